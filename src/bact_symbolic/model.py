@@ -1,0 +1,167 @@
+"""The numeric BACT model: a generated module plus a parameter set.
+
+``load_model()`` pairs the committed generated module with Tables 1–5;
+``Model.state_space(q_psf=…, velocity_fps=…)`` returns a python-control
+state-space system with named signals, and ``Model.matrices(...)`` the same
+matrices for a whole batch of conditions in one call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from bact_symbolic.errors import InputError
+from bact_symbolic.parameters import Parameters, load_parameters
+
+TURBULENCE_SYMBOLS = {"alpha_t": "alpha_t", "beta_p": "beta_p", "gamma_p": "gamma_p", "L_t": "L_t"}
+
+
+def check_condition(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
+    """``value`` as a float array, finite and positive (or ≥ 0); else InputError naming it."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    if allow_zero and np.any(array < 0):
+        raise InputError(f"{name} must be zero or positive, got {value!r}")
+    if not allow_zero and np.any(array <= 0):
+        raise InputError(f"{name} must be positive, got {value!r}")
+    return array
+
+
+@dataclass(frozen=True)
+class StateSpaceMatrices:
+    """x' = A x + B u, y = C x + D u, with batch axes leading."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    output_units: Mapping[str, str]
+
+
+class Model:
+    """A generated BACT model evaluated with one parameter set."""
+
+    def __init__(
+        self,
+        parameters: Parameters,
+        module: ModuleType | None = None,
+        extra: Mapping[str, float] | None = None,
+    ) -> None:
+        if module is None:
+            from bact_symbolic.generated import bact_linear as module
+        self.parameters = parameters
+        self.module = module
+        self.extra = dict(extra or {})
+        known = set(parameters.scalar_names()) | set(TURBULENCE_SYMBOLS) | {"V_ref"} | set(self.extra)
+        missing = [name for name in module.PARAMETER_NAMES if name not in known]
+        if missing:
+            raise InputError(f"model parameter(s) without a value: {', '.join(missing)}")
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(self.module.STATE_NAMES)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(self.module.INPUT_NAMES)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.module.OUTPUT_NAMES)
+
+    def with_parameters(self, **overrides: float) -> Model:
+        """The same model with some parameters replaced."""
+        scalar = {k: v for k, v in overrides.items() if k not in self.extra}
+        extra = self.extra | {k: float(v) for k, v in overrides.items() if k in self.extra}
+        return Model(self.parameters.replace(**scalar) if scalar else self.parameters, self.module, extra)
+
+    def parameter_vector(self, velocity_fps=400.0, reference_speed_fps=None) -> np.ndarray:
+        """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
+        come from the Table 4 column nearest ``reference_speed_fps`` (default:
+        the speed itself); an array of speeds gives one row per speed."""
+        reference = velocity_fps if reference_speed_fps is None else reference_speed_fps
+        reference = np.asarray(reference, dtype=float)
+        scalars = self.parameters.scalars() | self.extra
+        base = np.array([scalars.get(name, math.nan) for name in self.module.PARAMETER_NAMES])
+        names = list(self.module.PARAMETER_NAMES)
+        columns = [(names.index(n), n) for n in (*TURBULENCE_SYMBOLS, "V_ref") if n in names]
+        flat = reference.reshape(-1)
+        rows = [self.parameters.turbulence_row(float(v)) for v in flat]
+        if (len({r.reference_speed_fps for r in rows}) <= 1 and reference.ndim == 0) or len(set(rows)) == 1:
+            vector = base.copy()
+            row = rows[0]
+            for index, name in columns:
+                vector[index] = row.reference_speed_fps if name == "V_ref" else getattr(row, name)
+            return vector
+        vectors = np.repeat(base[None, :], flat.size, axis=0)
+        for k, row in enumerate(rows):
+            for index, name in columns:
+                vectors[k, index] = row.reference_speed_fps if name == "V_ref" else getattr(row, name)
+        return vectors.reshape((*reference.shape, base.size))
+
+    def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
+        """State-space matrices at one condition or a batch (arrays broadcast)."""
+        q = check_condition("q_psf", q_psf, allow_zero=True)
+        velocity = check_condition("velocity_fps", velocity_fps)
+        if reference_speed_fps is not None:
+            check_condition("reference_speed_fps", reference_speed_fps)
+        params = self.parameter_vector(velocity, reference_speed_fps)
+        A, B, C, D = self.module.state_space_matrices(params, q, velocity)
+        units = getattr(self.module, "OUTPUT_UNITS", {})
+        return StateSpaceMatrices(A, B, C, D, self.state_names, self.input_names, self.output_names, units)
+
+    def state_space(self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None):
+        """The complete linear model at one condition as ``control.StateSpace``.
+
+        Inputs ``te_cmd``, ``us_cmd``, ``ls_cmd`` (rad) and ``eta`` (unit white
+        noise); outputs ``lei``, ``leo``, ``tei``, ``teo`` (g, positive up),
+        ``pitch`` (rad) and ``plunge`` (ft, positive down)."""
+        import control
+
+        m = self.matrices(q_psf, velocity_fps, reference_speed_fps)
+        if m.A.ndim != 2:
+            raise InputError("state_space takes one condition; use matrices() for a batch")
+        return control.ss(
+            m.A, m.B, m.C, m.D, states=list(m.states), inputs=list(m.inputs), outputs=list(m.outputs),
+            name=f"bact_q{float(q_psf):g}_U{float(velocity_fps):g}",
+        )  # fmt: skip
+
+    def second_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
+        """The Eq 18 matrices (``EQ18_NAMES``)."""
+        q = check_condition("q_psf", q_psf, allow_zero=True)
+        velocity = check_condition("velocity_fps", velocity_fps)
+        return self.module.second_order_matrices(self.parameter_vector(velocity), q, velocity)
+
+    def first_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
+        """The Eq 22 matrices: A and the inputs' B_ddot, B_dot, B_0, B_w."""
+        q = check_condition("q_psf", q_psf, allow_zero=True)
+        velocity = check_condition("velocity_fps", velocity_fps)
+        return self.module.first_order_matrices(self.parameter_vector(velocity), q, velocity)
+
+    def equilibrium(self, q_psf, theta_t_rad, delta_rad=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Eq 19: (h_0 [ft], theta_0 [rad]) for turntable angle and surface angles in rad."""
+        q = check_condition("q_psf", q_psf, allow_zero=True)
+        theta_t = np.asarray(theta_t_rad, dtype=float)
+        delta = np.asarray(delta_rad, dtype=float)
+        if not (np.all(np.isfinite(theta_t)) and np.all(np.isfinite(delta))):
+            raise InputError("theta_t and the surface angles must be finite")
+        return self.module.equilibrium(self.parameter_vector(), q, theta_t, delta)
+
+
+def load_model(
+    overrides: Mapping[str, float] | None = None, parameter_file=None, module: ModuleType | None = None
+) -> Model:
+    """The BACT model with Tables 1–5 (optionally overridden, name → value)."""
+    return Model(load_parameters(parameter_file, overrides), module)

@@ -1,0 +1,163 @@
+"""Code generation: SymPy matrices → numpy code blocks → jinja2 templates.
+
+One strict jinja environment renders every template. Expressions of one
+block share common subexpressions (``_tmp0``, ``_tmp1``, …). Every free
+symbol of a generated expression must be a declared argument, otherwise
+generation stops and names it. Python output is formatted with the pinned
+ruff so that diffs stay readable and output is byte-identical on re-runs.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
+
+LINE_LENGTH = 100
+
+
+class CodegenError(ValueError):
+    """An expression cannot be generated (undeclared symbol, bad shape)."""
+
+
+class NumericPrinter(NumPyPrinter):
+    """NumPy printer with readable integer powers (1/x, x**2, not x**(-1.0))."""
+
+    def _print_Pow(self, expr, rational=False):
+        base, exponent = expr.as_base_exp()
+        if exponent.is_Integer and exponent < 0:
+            power = sp.Pow(base, -exponent, evaluate=False) if exponent != -1 else base
+            return f"1/{self.parenthesize(power, sp.printing.precedence.PRECEDENCE['Mul'] + 1)}"
+        if exponent == sp.Rational(1, 2):
+            return f"numpy.sqrt({self._print(base)})"
+        return super()._print_Pow(expr, rational=rational)
+
+
+_PRINTER = NumericPrinter({"fully_qualified_modules": True, "allow_unknown_functions": False})
+
+
+def python_expression(expr: sp.Expr) -> str:
+    return _PRINTER.doprint(expr)
+
+
+@dataclass(frozen=True)
+class Argument:
+    """A group of symbols passed to a generated function as one argument.
+
+    ``vector`` arguments are arrays whose last axis holds ``symbols`` in order
+    (``params[..., i]``); scalar arguments carry one symbol."""
+
+    name: str
+    symbols: tuple[sp.Symbol, ...]
+    vector: bool = True
+
+
+@dataclass(frozen=True)
+class Entry:
+    row: int
+    col: int
+    code: str
+
+
+@dataclass(frozen=True)
+class MatrixCode:
+    name: str
+    rows: int
+    cols: int
+    entries: tuple[Entry, ...]
+
+
+@dataclass(frozen=True)
+class Block:
+    """Code computing a set of named matrices from the declared arguments."""
+
+    unpack: tuple[str, ...]
+    temporaries: tuple[str, ...]
+    matrices: tuple[MatrixCode, ...]
+    operations: int
+    operations_before_cse: int
+    used_arguments: frozenset[str] = field(default_factory=frozenset)
+
+
+def generate_block(matrices: Mapping[str, sp.MatrixBase], arguments: Sequence[Argument]) -> Block:
+    """Generate code for ``matrices`` (name → SymPy matrix) with shared CSE."""
+    declared: dict[sp.Symbol, tuple[Argument, int]] = {}
+    for argument in arguments:
+        for index, symbol in enumerate(argument.symbols):
+            if symbol in declared:
+                raise CodegenError(f"symbol {symbol} is declared by two arguments")
+            declared[symbol] = (argument, index)
+    positions: list[tuple[str, int, int]] = []
+    expressions: list[sp.Expr] = []
+    for name, matrix in matrices.items():
+        for i in range(matrix.rows):
+            for j in range(matrix.cols):
+                value = matrix[i, j]
+                if value != 0:
+                    undeclared = value.free_symbols - declared.keys()
+                    if undeclared:
+                        names = ", ".join(sorted(str(s) for s in undeclared))
+                        raise CodegenError(f"{name}[{i}, {j}] uses undeclared symbol(s): {names}")
+                    positions.append((name, i, j))
+                    expressions.append(value)
+    operations_before = int(sum(sp.count_ops(e) for e in expressions))
+    replacements, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("_tmp"), order="canonical")
+    operations = int(sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced))
+    used = set().union(*(e.free_symbols for e in expressions)) if expressions else set()
+    unpack = []
+    for argument in arguments:
+        for index, symbol in enumerate(argument.symbols):
+            if symbol in used and not (symbol.name == argument.name and not argument.vector):
+                source = f"{argument.name}[..., {index}]" if argument.vector else argument.name
+                unpack.append(f"{symbol.name} = {source}")
+    temporaries = tuple(f"{symbol} = {python_expression(value)}" for symbol, value in replacements)
+    entries: dict[str, list[Entry]] = {name: [] for name in matrices}
+    for (name, i, j), value in zip(positions, reduced, strict=True):
+        entries[name].append(Entry(i, j, python_expression(value)))
+    codes = tuple(
+        MatrixCode(name, matrix.rows, matrix.cols, tuple(entries[name])) for name, matrix in matrices.items()
+    )
+    used_arguments = frozenset(a.name for a in arguments if any(s in used for s in a.symbols))
+    return Block(tuple(unpack), temporaries, codes, operations, operations_before, used_arguments)
+
+
+def templates_root() -> Path:
+    """The folder of the jinja2 templates, in a checkout or an installed package."""
+    return Path(str(resources.files("bact_symbolic.templates")))
+
+
+def python_environment() -> jinja2.Environment:
+    """The jinja environment for Python output."""
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(templates_root()),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def format_python(source: str, filename: str) -> str:
+    """Format generated Python with the pinned ruff (isolated from any config)."""
+    command = [
+        sys.executable, "-m", "ruff", "format", "--isolated",
+        f"--line-length={LINE_LENGTH}", f"--stdin-filename={filename}", "-",
+    ]  # fmt: skip
+    result = subprocess.run(command, input=source, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise CodegenError(f"ruff could not format {filename}: {result.stderr.strip()}")
+    return result.stdout
+
+
+def render_python(template_name: str, filename: str, **context) -> str:
+    """Render a Python template and format the result."""
+    source = python_environment().get_template(template_name).render(**context)
+    return format_python(source, filename)

@@ -1,0 +1,157 @@
+"""First-order (descriptor) form of linear equations and symbolic realizations
+of transfer functions: the route from Eq 22 plus actuators (Eq 23),
+turbulence (Eq 24) and sensors (Eq 25) to state-space matrices.
+
+The descriptor form ``E ẋ = F x + G u``, ``y = C x + C_ẋ ẋ + D u`` keeps the
+mass matrix in E: the generated code solves for ẋ numerically, so no
+symbolic matrix is ever inverted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+
+from bact_symbolic.symbolic.kinematics import Signal
+
+
+@dataclass(frozen=True)
+class Realization:
+    """A state realization of a transfer function from ``input`` to an output.
+
+    ``derivatives`` holds the state equations ẋ_k = f_k(x, u); ``output`` the
+    output y(x, u); ``output_rate`` ẏ(x, u); ``output_acceleration`` ÿ(x, u)
+    where the realization allows it (None otherwise)."""
+
+    states: tuple[sp.Symbol, ...]
+    derivatives: tuple[sp.Expr, ...]
+    output: sp.Expr
+    output_rate: sp.Expr
+    output_acceleration: sp.Expr | None
+
+
+def realize(
+    transfer_function: sp.Expr, s: sp.Symbol, input_symbol: sp.Symbol, state_names: Sequence[str]
+) -> Realization:
+    """Realize a proper rational transfer function y/u = N(s)/D(s).
+
+    With a constant numerator the states are the output and its derivatives
+    (y, ẏ, …), so that an actuator's states are the surface angle and rate.
+    Otherwise the controllable canonical form is used.
+    """
+    numerator, denominator = sp.fraction(sp.together(transfer_function))
+    den = sp.Poly(sp.expand(denominator), s)
+    num = sp.Poly(sp.expand(numerator), s)
+    order = den.degree()
+    if num.degree() >= order:
+        raise ValueError("transfer function must be strictly proper")
+    if len(state_names) != order:
+        raise ValueError(f"need {order} state names, got {len(state_names)}")
+    states = tuple(sp.Symbol(name, real=True) for name in state_names)
+    lead = den.coeff_monomial(s**order)
+    a = [sp.cancel(den.coeff_monomial(s**k) / lead) for k in range(order)]
+    b = [sp.cancel(num.coeff_monomial(s**k) / lead) for k in range(order)]
+    if num.degree() == 0:
+        # States y, ẏ, …: y⁽ⁿ⁾ = b₀ u − Σ a_k y⁽ᵏ⁾
+        highest = b[0] * input_symbol - sum(a[k] * states[k] for k in range(order))
+        derivatives = (*states[1:], highest)
+        rate = derivatives[0]
+        acceleration = derivatives[1] if order >= 2 else None
+        return Realization(states, derivatives, states[0], rate, acceleration)
+    # Controllable canonical form: D(s) z = u, y = N(s) z
+    highest = input_symbol - sum(a[k] * states[k] for k in range(order))
+    derivatives = (*states[1:], highest)
+    output = sum(b[k] * states[k] for k in range(order))
+    rate = sp.expand(sum(b[k] * derivatives[k] for k in range(order)))
+    return Realization(states, derivatives, output, rate, None)
+
+
+@dataclass(frozen=True)
+class Descriptor:
+    """E ẋ = F x + G u, y = C x + C_dot ẋ + D u, all symbolic."""
+
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    E: sp.Matrix
+    F: sp.Matrix
+    G: sp.Matrix
+    C: sp.Matrix
+    C_dot: sp.Matrix
+    D: sp.Matrix
+
+    implicit_rows: tuple[int, ...]
+
+    def check_structure(self) -> None:
+        """Explicit rows of E are unit rows; implicit rows (the mass block)
+        touch only implicit columns, so ẋ = E⁻¹(F x + G u) needs one small
+        numerical solve."""
+        implicit = set(self.implicit_rows)
+        for i in range(self.E.rows):
+            for j in range(self.E.cols):
+                if i in implicit:
+                    if j not in implicit and self.E[i, j] != 0:
+                        raise ValueError(f"E[{i}, {j}] couples an implicit row to an explicit state")
+                elif self.E[i, j] != (1 if i == j else 0):
+                    raise ValueError(f"explicit row {i} of E is not a unit row")
+
+
+def descriptor(
+    coordinates: Sequence[Signal],
+    mechanical: sp.Matrix,
+    explicit: Sequence[tuple[sp.Symbol, sp.Expr]],
+    inputs: Sequence[sp.Symbol],
+    outputs: Sequence[tuple[str, sp.Expr]],
+) -> Descriptor:
+    """Assemble the descriptor form.
+
+    States are ``[q̇…, q…, explicit…]``. ``mechanical`` rows r(q̈, x, u) = 0
+    are linear (second-order equations of the coordinates); ``explicit`` pairs
+    give ẋ = f(x, u) for further states (actuators, filters, lags). Outputs
+    may use q̈.
+    """
+    rates = [c.rate for c in coordinates]
+    values = [c.value for c in coordinates]
+    extra = [state for state, _ in explicit]
+    states = rates + values + extra
+    derivative_symbols = (
+        [c.acceleration for c in coordinates]
+        + rates
+        + [sp.Symbol(f"{x.name}__derivative", real=True) for x in extra]
+    )
+    n, nq = len(states), len(coordinates)
+    E, F, G = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, len(inputs))
+    x, u = sp.Matrix(states), sp.Matrix(list(inputs))
+    accelerations = sp.Matrix([c.acceleration for c in coordinates])
+    E[:nq, :nq] = sp.expand(mechanical.jacobian(accelerations))
+    F[:nq, :] = -sp.expand(mechanical.jacobian(x))
+    if inputs:
+        G[:nq, :] = -sp.expand(mechanical.jacobian(u))
+    for i in range(nq):
+        E[nq + i, nq + i] = 1
+        F[nq + i, i] = 1
+    for k, (_, rhs) in enumerate(explicit):
+        row = 2 * nq + k
+        E[row, row] = 1
+        F[row, :] = sp.expand(sp.Matrix([rhs]).jacobian(x))
+        if inputs:
+            G[row, :] = sp.expand(sp.Matrix([rhs]).jacobian(u))
+    check = mechanical - (E[:nq, :nq] * accelerations - F[:nq, :] * x - (G[:nq, :] * u if inputs else 0))
+    if sp.expand(check) != sp.zeros(nq, 1):
+        raise ValueError("mechanical rows are not linear in accelerations, states and inputs")
+    y = sp.Matrix([expr for _, expr in outputs])
+    xdot = sp.Matrix(derivative_symbols)
+    C = sp.expand(y.jacobian(x)) if outputs else sp.zeros(0, n)
+    C_dot = sp.expand(y.jacobian(xdot)) if outputs else sp.zeros(0, n)
+    D = sp.expand(y.jacobian(u)) if outputs and inputs else sp.zeros(len(outputs), len(inputs))
+    result = Descriptor(
+        tuple(s.name for s in states),
+        tuple(s.name for s in inputs),
+        tuple(name for name, _ in outputs),
+        E, F, G, C, C_dot, D,
+        tuple(range(nq)),
+    )  # fmt: skip
+    result.check_structure()
+    return result

@@ -1,0 +1,99 @@
+"""Generalized forces by the principle of virtual work (the paper's Eq 10):
+Q_i = ∂δW/∂δq_i, for viscous damping (Eq 11) and a pressure distribution
+over a wing with hinged surfaces (Eqs 12–14)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+
+
+def virtual_displacements(names: Sequence[str]) -> list[sp.Symbol]:
+    """Symbols δq_i for the virtual displacements of the named coordinates."""
+    return [sp.Symbol(f"virtual_{name}", real=True) for name in names]
+
+
+def generalized_forces(virtual_work: sp.Expr, displacements: Sequence[sp.Symbol]) -> sp.Matrix:
+    """Q_i = ∂δW/∂δq_i (Eq 10); δW must be linear in the δq_i."""
+    forces = sp.Matrix([sp.diff(virtual_work, d) for d in displacements])
+    remainder = sp.expand(virtual_work - (forces.T * sp.Matrix(displacements))[0])
+    if remainder != 0:
+        raise ValueError("virtual work is not linear in the virtual displacements")
+    return forces
+
+
+def viscous_virtual_work(
+    damping: sp.Matrix, rates: Sequence[sp.Expr], displacements: Sequence[sp.Symbol]
+) -> sp.Expr:
+    """δW = −δqᵀ C q̇ of a viscous damping matrix C acting on the rates."""
+    return -(sp.Matrix(displacements).T * damping * sp.Matrix(list(rates)))[0]
+
+
+@dataclass(frozen=True)
+class HingedSurface:
+    """A surface hinged at chordwise station ``hinge`` (ft, aft of the shear
+    center) and spanning [hinge, hinge + chord] along the chord."""
+
+    name: str
+    hinge: sp.Symbol
+    chord: sp.Symbol
+    virtual_rotation: sp.Symbol
+
+
+@dataclass(frozen=True)
+class PressureWork:
+    """The virtual work of a differential pressure p(x, y, t) (psf, positive
+    up) over a wing section and the generalized forces it gives.
+
+    Virtual displacement (Eq 13), positive down, x aft of the shear center::
+
+        δz = δh + (x − x_p) δθ + Σ_j χ_j(x) (x − x_f,j) δδ_j
+
+    where χ_j is 1 on surface j and 0 elsewhere. δW = −∫∫ p δz dx dy.
+    """
+
+    virtual_work: sp.Expr
+    forces: sp.Matrix
+    displacement: sp.Expr
+    resultants: dict[str, sp.Expr]
+
+
+def pressure_virtual_work(
+    pressure: sp.Expr,
+    x: sp.Symbol,
+    y: sp.Symbol,
+    leading_edge: sp.Expr,
+    trailing_edge: sp.Expr,
+    semispan: sp.Symbol,
+    reference_point: sp.Symbol,
+    virtual_plunge: sp.Symbol,
+    virtual_pitch: sp.Symbol,
+    surfaces: Sequence[HingedSurface],
+) -> PressureWork:
+    """Eqs 12–14: δW of the pressure and Q = (Q_h, Q_θ, Q_δ…) from it.
+
+    Returns the generalized forces as unevaluated integrals and names them
+    (Eq 14): Q_h = −L, Q_θ = M_p (nose-up moment about x_p), Q_δj = H_j."""
+    displacement = virtual_plunge + (x - reference_point) * virtual_pitch
+    for surface in surfaces:
+        indicator = sp.Piecewise(
+            (1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True)
+        )
+        displacement += indicator * (x - surface.hinge) * surface.virtual_rotation
+    limits = ((x, leading_edge, trailing_edge), (y, 0, semispan))
+    virtual_work = -sp.Integral(sp.expand(pressure * displacement), *limits)
+    displacements = [virtual_plunge, virtual_pitch] + [s.virtual_rotation for s in surfaces]
+    forces = sp.Matrix(
+        [-sp.Integral(sp.diff(sp.expand(pressure * displacement), d), *limits) for d in displacements]
+    )
+    check = sp.expand(
+        -(pressure * displacement) - sum(-sp.diff(pressure * displacement, d) * d for d in displacements)
+    )
+    if check != 0:
+        raise ValueError("pressure virtual work is not linear in the virtual displacements")
+    resultants = {"L": -forces[0], "M_p": forces[1]}
+    for surface, force in zip(surfaces, forces[2:], strict=True):
+        resultants[f"H_{surface.name}"] = force
+    return PressureWork(virtual_work, forces, displacement, resultants)

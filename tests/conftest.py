@@ -1,0 +1,41 @@
+"""Shared fixtures: the default model and random parameter sets."""
+
+import numpy as np
+import pytest
+
+import bact_symbolic
+
+
+@pytest.fixture(scope="session")
+def model():
+    return bact_symbolic.load_model()
+
+
+@pytest.fixture(scope="session")
+def paper_parameters(model):
+    """Table 1-5 values as a dict, with the 400 fps turbulence row."""
+    values = model.parameters.scalars()
+    row = model.parameters.turbulence_row(400.0)
+    values |= {
+        "alpha_t": row.alpha_t,
+        "beta_p": row.beta_p,
+        "gamma_p": row.gamma_p,
+        "L_t": row.L_t,
+        "V_ref": 400.0,
+    }
+    return values
+
+
+def random_parameters(base: dict, seed: int) -> dict:
+    """Every value scaled by a random factor in [0.5, 1.5]; zero values (C_L0,
+    rate derivatives, lower spoiler) replaced by random ones of a plausible
+    size, so that every term of the equations is exercised."""
+    rng = np.random.default_rng(seed)
+    values = {}
+    for name, value in base.items():
+        if value == 0.0:
+            scale = 1e-3 if name.startswith("s_") else 0.3
+            values[name] = float(rng.uniform(-1, 1) * scale)
+        else:
+            values[name] = float(value * rng.uniform(0.5, 1.5))
+    return values
