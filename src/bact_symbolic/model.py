@@ -91,24 +91,21 @@ class Model:
         """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
         the speed itself); an array of speeds gives one row per speed."""
-        reference = velocity_fps if reference_speed_fps is None else reference_speed_fps
-        reference = np.asarray(reference, dtype=float)
+        reference = np.asarray(velocity_fps if reference_speed_fps is None else reference_speed_fps, dtype=float)
         scalars = self.parameters.scalars() | self.extra
-        base = np.array([scalars.get(name, math.nan) for name in self.module.PARAMETER_NAMES])
         names = list(self.module.PARAMETER_NAMES)
+        base = np.array([scalars.get(name, math.nan) for name in names])
         columns = [(names.index(n), n) for n in (*TURBULENCE_SYMBOLS, "V_ref") if n in names]
-        flat = reference.reshape(-1)
-        rows = [self.parameters.turbulence_row(float(v)) for v in flat]
-        if (len({r.reference_speed_fps for r in rows}) <= 1 and reference.ndim == 0) or len(set(rows)) == 1:
-            vector = base.copy()
-            row = rows[0]
+        rows = [self.parameters.turbulence_row(float(v)) for v in reference.reshape(-1)]
+
+        def filled(vector: np.ndarray, row) -> np.ndarray:
             for index, name in columns:
                 vector[index] = row.reference_speed_fps if name == "V_ref" else getattr(row, name)
             return vector
-        vectors = np.repeat(base[None, :], flat.size, axis=0)
-        for k, row in enumerate(rows):
-            for index, name in columns:
-                vectors[k, index] = row.reference_speed_fps if name == "V_ref" else getattr(row, name)
+
+        if len(set(rows)) == 1:
+            return filled(base.copy(), rows[0])
+        vectors = np.stack([filled(base.copy(), row) for row in rows])
         return vectors.reshape((*reference.shape, base.size))
 
     def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
