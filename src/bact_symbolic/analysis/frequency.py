@@ -1,0 +1,195 @@
+"""Frequency responses from the surface commands to the outputs, per degree
+of command: accelerometers in g/deg, pitch in deg/deg, plunge in ft/deg.
+
+``evaluate`` is the batched kernel: C (jωI − A)⁻¹ B + D for all frequencies
+(and any leading batch axes of A, B, C, D) in one complex solve.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.analysis.signals import OUTPUTS, PER_DEGREE_UNITS, SURFACE_INPUTS, checked_names, surface_names
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+#: Upper bound on the elements of one batched solve (complex), to bound memory.
+_CHUNK_ELEMENTS = 4_000_000
+
+
+def evaluate(A, B, C, D, omega_rad_s) -> np.ndarray:
+    """C (jωI − A)⁻¹ B + D at each ω (rad/s): complex (..., n_f, n_out, n_in).
+
+    A (..., n, n), B (..., n, m), C (..., p, n), D (..., p, m) or None; their
+    leading batch axes broadcast. The frequencies are solved together (one
+    batched LU per chunk), not in a Python loop per frequency."""
+    A = np.asarray(A)
+    B = np.asarray(B)
+    C = np.asarray(C)
+    n, m, p = A.shape[-1], B.shape[-1], C.shape[-2]
+    if A.shape[-2] != n or B.shape[-2] != n or C.shape[-1] != n:
+        raise InputError(f"inconsistent shapes A {A.shape}, B {B.shape}, C {C.shape}")
+    D = np.zeros((p, m)) if D is None else np.asarray(D)
+    if D.shape[-2:] != (p, m):
+        raise InputError(f"D must end in ({p}, {m}), got {D.shape}")
+    omega = np.asarray(omega_rad_s, dtype=float)
+    if omega.ndim != 1:
+        raise InputError(f"omega_rad_s must be 1-D, got shape {omega.shape}")
+    batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], C.shape[:-2], D.shape[:-2])
+    A = np.broadcast_to(A, (*batch, n, n))[..., None, :, :]
+    B = np.broadcast_to(B, (*batch, n, m))[..., None, :, :]
+    C = np.broadcast_to(C, (*batch, p, n))[..., None, :, :]
+    D = np.broadcast_to(D, (*batch, p, m))[..., None, :, :]
+    identity = np.eye(n)
+    result = np.empty((*batch, omega.size, p, m), dtype=complex)
+    chunk = max(1, _CHUNK_ELEMENTS // max(1, int(np.prod(batch, dtype=int)) * n * (n + m)))
+    for start in range(0, omega.size, chunk):
+        w = omega[start : start + chunk]
+        resolvent = 1j * w[:, None, None] * identity - A
+        X = np.linalg.solve(resolvent, np.broadcast_to(B, (*resolvent.shape[:-1], m)))
+        result[..., start : start + chunk, :, :] = C @ X + D
+    return result
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Response per degree of command at one condition.
+
+    ``response`` is complex (n_f, n_outputs, n_inputs); ``units`` gives each
+    output's unit per degree (g/deg, deg/deg, ft/deg)."""
+
+    frequency_hz: np.ndarray
+    response: np.ndarray
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    units: dict[str, str]
+    q_psf: float
+    velocity_fps: float
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """|response|, in ``units``."""
+        return np.abs(self.response)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Phase in deg, unwrapped along frequency. Where the response is zero
+        (an accelerometer at 0 Hz, a channel without effect) the phase is
+        undefined and takes the value of the nearest frequency where it is
+        defined (0 for a channel that is zero everywhere)."""
+        return unwrapped_phase_deg(self.response)
+
+
+def unwrapped_phase_deg(response: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Unwrapped phase (deg) along ``axis``, zeros bridged by their nearest defined neighbour."""
+    values = np.moveaxis(np.asarray(response, dtype=complex), axis, 0)
+    magnitude = np.abs(values)
+    defined = magnitude > 1e-12 * magnitude.max(axis=0, keepdims=True)
+    index = np.arange(values.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1))
+    # nearest defined sample: the next one after, else the last one before
+    after = np.where(defined, index, values.shape[0])
+    after = np.flip(np.minimum.accumulate(np.flip(after, 0), axis=0), 0)
+    before = np.maximum.accumulate(np.where(defined, index, -1), axis=0)
+    source = np.where(after < values.shape[0], after, before)
+    angle = np.angle(values)
+    filled = np.where(source >= 0, np.take_along_axis(angle, np.clip(source, 0, None), axis=0), 0.0)
+    return np.moveaxis(np.degrees(np.unwrap(filled, axis=0)), 0, axis)
+
+    def channel(self, output: str, input: str) -> np.ndarray:
+        """The complex response of one output to one input, (n_f,)."""
+        (output,) = checked_names(output, self.outputs, "output")
+        (short,) = surface_names(input)
+        if short not in self.inputs:
+            raise InputError(f"input {input!r} is not in this response: {', '.join(self.inputs)}")
+        return self.response[:, self.outputs.index(output), self.inputs.index(short)]
+
+
+def check_frequencies(frequency_hz) -> np.ndarray:
+    """A 1-D array of finite frequencies ≥ 0 (Hz); else InputError."""
+    f = check_condition("frequency_hz", frequency_hz, allow_zero=True)
+    f = np.atleast_1d(f)
+    if f.ndim != 1:
+        raise InputError(f"frequency_hz must be 1-D, got shape {f.shape}")
+    return f
+
+
+def frequency_response(
+    model: Model,
+    q_psf: float,
+    velocity_fps: float,
+    frequency_hz,
+    inputs: str | Iterable[str] | None = None,
+    outputs: str | Iterable[str] | None = None,
+) -> FrequencyResponse:
+    """Frequency response at q̄ (psf) and U (fps) from surface commands
+    (``te``, ``us``, ``ls``; default all) to outputs (default all six), per
+    degree of command, at ``frequency_hz`` (Hz)."""
+    f = check_frequencies(frequency_hz)
+    chosen_inputs = surface_names(inputs)
+    chosen_outputs = checked_names(outputs, OUTPUTS, "output")
+    m = model.matrices(q_psf, velocity_fps)
+    if m.A.ndim != 2:
+        raise InputError("frequency_response takes one condition (scalar q_psf and velocity_fps)")
+    columns = [m.inputs.index(SURFACE_INPUTS[name]) for name in chosen_inputs]
+    rows = [m.outputs.index(name) for name in chosen_outputs]
+    G = evaluate(m.A, m.B[:, columns], m.C[rows], m.D[np.ix_(rows, columns)], 2 * np.pi * f)
+    # Per degree of command; pitch rad → deg.
+    scale = np.array([np.degrees(1.0) if name == "pitch" else 1.0 for name in chosen_outputs])
+    G = G * np.radians(1.0) * scale[:, None]
+    return FrequencyResponse(
+        frequency_hz=f,
+        response=G,
+        inputs=chosen_inputs,
+        outputs=chosen_outputs,
+        units={name: PER_DEGREE_UNITS[name] for name in chosen_outputs},
+        q_psf=float(q_psf),
+        velocity_fps=float(velocity_fps),
+    )
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A local maximum of a magnitude response."""
+
+    frequency_hz: float
+    magnitude: float
+
+
+def response_peaks(
+    model: Model,
+    q_psf: float,
+    velocity_fps: float,
+    input: str,
+    output: str,
+    f_min_hz: float = 0.0,
+    f_max_hz: float = 12.0,
+    points: int = 2401,
+    rtol: float = 1e-8,
+) -> list[Peak]:
+    """Local maxima of |response| (per degree of command) in [f_min, f_max] Hz,
+    found on a grid of ``points`` and refined by bounded maximization; by
+    frequency."""
+    from scipy.optimize import minimize_scalar
+
+    if not 0 <= f_min_hz < f_max_hz:
+        raise InputError(f"need 0 <= f_min_hz < f_max_hz, got {f_min_hz!r}, {f_max_hz!r}")
+    grid = np.linspace(f_min_hz, f_max_hz, int(points))
+
+    def magnitude(f):
+        return np.abs(frequency_response(model, q_psf, velocity_fps, f, input, output).response[:, 0, 0])
+
+    values = magnitude(grid)
+    peaks = []
+    for j in range(1, grid.size - 1):
+        if values[j] > values[j - 1] and values[j] >= values[j + 1]:
+            best = minimize_scalar(
+                lambda f: -magnitude(np.array([f]))[0],
+                bounds=(grid[j - 1], grid[j + 1]),
+                method="bounded",
+                options={"xatol": rtol * grid[j]},
+            )
+            peaks.append(Peak(float(best.x), float(-best.fun)))
+    return peaks

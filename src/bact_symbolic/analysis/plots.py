@@ -1,0 +1,174 @@
+"""Figures of the analyses: V-g/V-f diagram, root locus, Bode plots (paper
+style: 0–12 Hz linear, g/deg, deg) and turbulence PSD.
+
+Each ``*_plot`` draws a response object and writes ``<stem>.png`` and
+``<stem>.pdf`` byte-reproducibly (no dates or software versions in the
+metadata, fixed dpi), for the report; it returns the two paths. matplotlib
+(Agg, no pyplot state) is imported only here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.analysis.flutter import FlutterPoint, RootLocusData, VgData
+from bact_symbolic.analysis.frequency import FrequencyResponse
+from bact_symbolic.analysis.turbulence import TurbulencePsd
+
+DPI = 150
+PDF_METADATA = {"CreationDate": None, "Creator": None, "Producer": None}
+PNG_METADATA = {"Software": None}
+STYLE = {
+    "font.size": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.35,
+    "legend.fontsize": 8,
+    "figure.figsize": (6.4, 4.8),
+}
+
+
+def _figure(rows: int = 1, sharex: bool = False):
+    from matplotlib.figure import Figure
+
+    figure = Figure(layout="constrained")
+    axes = figure.subplots(rows, 1, sharex=sharex, squeeze=False)[:, 0]
+    return figure, axes
+
+
+def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
+    """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically; return their paths."""
+    stem = Path(path_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
+    with _style():
+        figure.savefig(png, dpi=DPI, metadata=PNG_METADATA)
+        figure.savefig(pdf, dpi=DPI, metadata=PDF_METADATA)
+    return png, pdf
+
+
+def _style():
+    import matplotlib
+
+    return matplotlib.rc_context(STYLE)
+
+
+def vg_figure(vg: VgData, flutter: FlutterPoint | None = None):
+    """V-g (damping ratio) and V-f (frequency) against q̄, one curve per mode."""
+    with _style():
+        figure, (damping, frequency) = _figure(2, sharex=True)
+        for k, name in enumerate(vg.modes):
+            damping.plot(vg.q_psf, vg.damping_ratio[:, k], label=f"{name} mode")
+            frequency.plot(vg.q_psf, vg.frequency_hz[:, k], label=f"{name} mode")
+        damping.axhline(0.0, color="black", linewidth=0.8)
+        if flutter is not None and np.isfinite(flutter.q_psf) and flutter.q_psf <= vg.q_psf[-1]:
+            label = f"{flutter.kind}: {flutter.q_psf:.1f} psf, {flutter.frequency_hz:.2f} Hz"
+            for axis in (damping, frequency):
+                axis.axvline(flutter.q_psf, color="gray", linestyle="--", linewidth=0.8)
+            frequency.plot([flutter.q_psf], [flutter.frequency_hz], "ko", label=label)
+        damping.set_ylabel(r"damping ratio $\zeta$ (–)")
+        frequency.set_ylabel("frequency (Hz)")
+        frequency.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
+        damping.set_title(f"V-g / V-f at {vg.velocity_fps:g} fps")
+        damping.legend()
+        frequency.legend()
+    return figure
+
+
+def vg_plot(vg: VgData, path_stem: str | Path, flutter: FlutterPoint | None = None) -> tuple[Path, Path]:
+    """Write the V-g/V-f diagram to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(vg_figure(vg, flutter), path_stem)
+
+
+def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
+    """Wing eigenvalues in the complex plane as q̄ rises; markers at the first and last q̄."""
+    with _style():
+        figure, (axis,) = _figure()
+        colours = {}
+        for k, name in enumerate(data.modes):
+            values = data.eigenvalues[:, k]
+            colour = colours.get(name)
+            (line,) = axis.plot(values.real, values.imag, color=colour, label=None if colour else f"{name} mode")
+            colours[name] = line.get_color()
+            axis.plot(values.real[0], values.imag[0], "x", color=line.get_color())
+            axis.plot(values.real[-1], values.imag[-1], "o", color=line.get_color(), markersize=4)
+        if flutter is not None and flutter.kind in ("flutter", "divergence"):
+            axis.plot(
+                [0.0, 0.0],
+                [flutter.eigenvalue.imag, -flutter.eigenvalue.imag],
+                "k*",
+                label=f"{flutter.kind} at {flutter.q_psf:.1f} psf",
+            )
+        axis.axvline(0.0, color="black", linewidth=0.8)
+        axis.set_xlabel("real part (1/s)")
+        axis.set_ylabel("imaginary part (rad/s)")
+        axis.set_title(
+            f"Root locus, $\\bar q$ = {data.q_psf[0]:g} (x) to {data.q_psf[-1]:g} psf (o), {data.velocity_fps:g} fps"
+        )
+        axis.legend()
+    return figure
+
+
+def root_locus_plot(data: RootLocusData, path_stem: str | Path, flutter: FlutterPoint | None = None):
+    """Write the root locus against q̄ to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(root_locus_figure(data, flutter), path_stem)
+
+
+def bode_figure(response: FrequencyResponse, f_max_hz: float | None = 12.0):
+    """Magnitude (per degree of command) and phase (deg) on a linear frequency axis."""
+    magnitude, phase = response.magnitude, response.phase_deg
+    with _style():
+        figure, (top, bottom) = _figure(2, sharex=True)
+        units = sorted(set(response.units.values()))
+        for i, output in enumerate(response.outputs):
+            for j, surface in enumerate(response.inputs):
+                label = f"{output.upper()} due to {surface.upper()}"
+                top.plot(response.frequency_hz, magnitude[:, i, j], label=label)
+                bottom.plot(response.frequency_hz, phase[:, i, j], label=label)
+        top.set_ylabel(f"magnitude ({', '.join(units)})")
+        bottom.set_ylabel("phase (deg)")
+        bottom.set_xlabel("frequency (Hz)")
+        top.set_title(f"Frequency response at {response.q_psf:g} psf, {response.velocity_fps:g} fps")
+        if f_max_hz is not None:
+            bottom.set_xlim(0.0, f_max_hz)
+        top.set_ylim(bottom=0.0)
+        top.legend()
+        bottom.legend()
+    return figure
+
+
+def bode_plot(response: FrequencyResponse, path_stem: str | Path, f_max_hz: float | None = 12.0):
+    """Write the Bode plot (paper style, 0–``f_max_hz`` Hz linear) to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(bode_figure(response, f_max_hz), path_stem)
+
+
+def psd_figure(psd: TurbulencePsd):
+    """One-sided PSD (g²/Hz) of each sensor: strictly proper part and with the ẇ_g feed-through."""
+    with _style():
+        figure, (axis,) = _figure()
+        for k, sensor in enumerate(psd.sensors):
+            (line,) = axis.semilogy(psd.frequency_hz, psd.psd_g2_per_hz[:, k], label=f"{sensor.upper()}")
+            axis.semilogy(
+                psd.frequency_hz,
+                psd.psd_with_feedthrough_g2_per_hz[:, k],
+                linestyle=":",
+                color=line.get_color(),
+                label=f"{sensor.upper()} with $\\dot w_g$ feed-through",
+            )
+        axis.set_xlabel("frequency (Hz)")
+        axis.set_ylabel("one-sided PSD (g$^2$/Hz)")
+        axis.set_xlim(psd.frequency_hz[0], psd.frequency_hz[-1])
+        top = float(np.max(psd.psd_g2_per_hz))
+        axis.set_ylim(top * 1e-7, top * 3)  # the PSDs vanish at 0 Hz: keep eight decades
+        axis.set_title(
+            f"Turbulence response at {psd.q_psf:.1f} psf, {psd.velocity_fps:g} fps "
+            f"(Table 4 at {psd.reference_speed_fps:g} fps)"
+        )
+        axis.legend()
+    return figure
+
+
+def psd_plot(psd: TurbulencePsd, path_stem: str | Path) -> tuple[Path, Path]:
+    """Write the turbulence PSD plot to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(psd_figure(psd), path_stem)

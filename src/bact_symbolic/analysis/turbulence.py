@@ -1,0 +1,167 @@
+"""Accelerometer response to tunnel turbulence (Eq 24 filter driven by white noise).
+
+Convention: η is unit-intensity white noise, E[η(t) η(t+τ)] = δ(τ), i.e. a
+two-sided spectral density of 1 in rad/s. An output y = G(s) η then has
+variance (1/2π) ∫ |G(jω)|² dω over all ω, equal to C P Cᵀ with
+A P + P Aᵀ + B Bᵀ = 0; its one-sided PSD in g²/Hz is 2 |G(j2πf)|².
+
+Feed-through: the Eq 24 filter has relative degree one, so ẇ_g carries η
+straight to the accelerations (a D term of the model). That white part has
+unbounded variance. ``rms_response`` excludes it, using the strictly proper
+part C (sI − A)⁻¹ B (D_η = 0); the option ``bandwidth_hz`` instead integrates
+the complete PSD, feed-through included, up to a cutoff (a band-limited
+sensor).
+
+The filter parameters are the Table 4 column nearest the reference speed
+(default 400 fps, as in the paper's Table 7).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.analysis.frequency import check_frequencies, evaluate
+from bact_symbolic.analysis.signals import NOISE_INPUT, SENSORS, checked_names
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+CONVENTION = (
+    "eta is unit-intensity white noise, E[eta(t) eta(t+tau)] = delta(tau) (two-sided PSD 1 in rad/s); "
+    "variance = (1/2pi) integral of |G(jw)|^2 dw = C P C^T with A P + P A^T + B B^T = 0"
+)
+FEEDTHROUGH_NOTE = (
+    "the white w_g_dot feed-through from eta to the accelerations (D_eta) is excluded: "
+    "the RMS is that of the strictly proper part C (sI - A)^-1 B"
+)
+
+
+@dataclass(frozen=True)
+class TurbulenceRms:
+    """RMS accelerations (g) per sensor at one condition; indexable by sensor name."""
+
+    rms_g: dict[str, float]
+    q_psf: float
+    velocity_fps: float
+    reference_speed_fps: float
+    method: str
+    convention: str = CONVENTION
+
+    def __getitem__(self, sensor: str) -> float:
+        return self.rms_g[sensor]
+
+
+@dataclass(frozen=True)
+class TurbulencePsd:
+    """One-sided PSD (g²/Hz) of each sensor, (n_f, n_sensors): ``psd_g2_per_hz``
+    of the strictly proper part (what the RMS integrates) and
+    ``psd_with_feedthrough_g2_per_hz`` including the white ẇ_g feed-through."""
+
+    frequency_hz: np.ndarray
+    sensors: tuple[str, ...]
+    psd_g2_per_hz: np.ndarray
+    psd_with_feedthrough_g2_per_hz: np.ndarray
+    q_psf: float
+    velocity_fps: float
+    reference_speed_fps: float
+    convention: str = CONVENTION
+
+
+def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensors):
+    q = float(check_condition("q_psf", q_psf, allow_zero=True))
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    reference = float(check_condition("reference_speed_fps", reference_speed_fps))
+    chosen = checked_names(sensors, SENSORS, "sensor")
+    m = model.matrices(q, velocity, reference)
+    if m.A.ndim != 2:
+        raise InputError("the turbulence response takes one condition (scalar q_psf and velocity_fps)")
+    growth = np.linalg.eigvals(m.A).real.max()
+    if growth >= 0:
+        raise InputError(
+            f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
+            "the response to turbulence is unbounded"
+        )
+    rows = [m.outputs.index(name) for name in chosen]
+    column = m.inputs.index(NOISE_INPUT)
+    return m.A, m.B[:, [column]], m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
+
+
+def output_variance(A, B, C) -> np.ndarray:
+    """Variance of each output of x' = A x + B η, y = C x, η unit-intensity
+    white noise: diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 (A stable)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    A, B, C = (np.asarray(x, dtype=float) for x in (A, B, C))
+    P = solve_continuous_lyapunov(A, -B @ B.T)
+    return np.einsum("ij,jk,ik->i", C, P, C)
+
+
+def _integration_grid(A: np.ndarray, f_max_hz: float, points: int) -> np.ndarray:
+    """Frequencies (Hz) on [0, f_max]: uniform, plus clusters around each lightly damped pole."""
+    parts = [np.linspace(0.0, f_max_hz, points)]
+    for pole in np.linalg.eigvals(A):
+        f0 = abs(pole.imag) / (2 * np.pi)
+        width = max(abs(pole.real), 1e-9) / (2 * np.pi)  # half-power half-width, Hz
+        if 0 < f0 < f_max_hz and width < f0:
+            parts.append(np.clip(f0 + width * np.linspace(-50, 50, 2001), 0.0, f_max_hz))
+    return np.unique(np.concatenate(parts))
+
+
+def rms_response(
+    model: Model,
+    q_psf: float,
+    velocity_fps: float = 400.0,
+    reference_speed_fps: float = 400.0,
+    sensors: str | Iterable[str] | None = None,
+    bandwidth_hz: float | None = None,
+) -> TurbulenceRms:
+    """RMS acceleration (g) of each accelerometer in turbulence at q̄ (psf)
+    and U (fps), filter at ``reference_speed_fps``.
+
+    Default: Lyapunov equation of the strictly proper part (feed-through
+    excluded; see the module docstring). With ``bandwidth_hz`` the complete
+    one-sided PSD, feed-through included, is integrated numerically up to that
+    cutoff (Hz)."""
+    A, B, C, D, chosen, (q, velocity, reference) = _noise_system(
+        model, q_psf, velocity_fps, reference_speed_fps, sensors
+    )
+    if bandwidth_hz is None:
+        variance = output_variance(A, B, C)
+        method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
+    else:
+        cutoff = float(check_condition("bandwidth_hz", bandwidth_hz))
+        f = _integration_grid(A, cutoff, 20001)
+        G = evaluate(A, B, C, D, 2 * np.pi * f)[..., 0]
+        variance = np.trapezoid(2 * np.abs(G) ** 2, f, axis=0)
+        method = f"PSD integral to {cutoff:g} Hz, w_g_dot feed-through included"
+    rms = {name: float(np.sqrt(v)) for name, v in zip(chosen, variance, strict=True)}
+    return TurbulenceRms(rms_g=rms, q_psf=q, velocity_fps=velocity, reference_speed_fps=reference, method=method)
+
+
+def turbulence_psd(
+    model: Model,
+    q_psf: float,
+    velocity_fps: float = 400.0,
+    frequency_hz=None,
+    reference_speed_fps: float = 400.0,
+    sensors: str | Iterable[str] | None = None,
+) -> TurbulencePsd:
+    """One-sided PSD (g²/Hz) of the accelerometers in turbulence at q̄ (psf),
+    U (fps), at ``frequency_hz`` (default 0–40 Hz, 4001 points)."""
+    f = np.linspace(0.0, 40.0, 4001) if frequency_hz is None else check_frequencies(frequency_hz)
+    A, B, C, D, chosen, (q, velocity, reference) = _noise_system(
+        model, q_psf, velocity_fps, reference_speed_fps, sensors
+    )
+    strictly_proper = evaluate(A, B, C, None, 2 * np.pi * f)[..., 0]
+    complete = strictly_proper + D[:, 0]
+    return TurbulencePsd(
+        frequency_hz=f,
+        sensors=chosen,
+        psd_g2_per_hz=2 * np.abs(strictly_proper) ** 2,
+        psd_with_feedthrough_g2_per_hz=2 * np.abs(complete) ** 2,
+        q_psf=q,
+        velocity_fps=velocity,
+        reference_speed_fps=reference,
+    )

@@ -1,0 +1,272 @@
+"""Every number of the paper's validation section next to ours: the flutter
+point, Table 6 and its increments, Table 7 and its ratio, and the 125 psf
+frequency-response peaks. The paper's values live in ``analysis.paper``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from bact_symbolic.analysis import paper
+from bact_symbolic.model import Model
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """One validation number. ``difference`` = ours − paper (None where the
+    paper gives no number); ``tolerance``, where set, bounds |difference|."""
+
+    key: str
+    group: str
+    quantity: str
+    paper: float | None
+    ours: float
+    difference: float | None
+    unit: str
+    note: str = ""
+    experiment: float | None = None
+    tolerance: float | None = None
+
+    @property
+    def within_tolerance(self) -> bool | None:
+        if self.tolerance is None or self.difference is None:
+            return None
+        return abs(self.difference) <= self.tolerance
+
+    def as_dict(self) -> dict:
+        return asdict(self) | {"within_tolerance": self.within_tolerance}
+
+
+def _row(key, group, quantity, paper_value, ours, unit, **extra) -> ValidationRow:
+    ours = float(ours)
+    difference = None if paper_value is None else ours - paper_value
+    return ValidationRow(key, group, quantity, paper_value, ours, difference, unit, **extra)
+
+
+def flutter_rows(model: Model) -> list[ValidationRow]:
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    target = paper.FLUTTER
+    point = flutter_point(model, target.velocity_fps)
+    where = f"{target.velocity_fps:g} fps, Mach {target.mach:g}"
+    note = f"{point.kind} of the {point.mode} mode; ISAC {target.isac_q_psf[0]:g}-{target.isac_q_psf[1]:g} psf"
+    tolerance = paper.FLUTTER_RELATIVE_TOLERANCE
+    return [
+        _row(
+            "flutter.q_psf",
+            "flutter",
+            f"flutter q ({where})",
+            target.q_psf,
+            point.q_psf,
+            "psf",
+            note=note,
+            experiment=target.experiment_q_psf,
+            tolerance=tolerance * target.q_psf,
+        ),
+        _row(
+            "flutter.frequency_hz",
+            "flutter",
+            f"flutter frequency ({where})",
+            target.frequency_hz,
+            point.frequency_hz,
+            "Hz",
+            note=f"ISAC about {target.isac_frequency_hz:g} Hz",
+            experiment=target.experiment_frequency_hz,
+            tolerance=tolerance * target.frequency_hz,
+        ),
+    ]
+
+
+def table6_pitch(model: Model) -> np.ndarray:
+    """Our θ_T + θ_0 (deg) at each Table 6 condition, gravity included."""
+    from bact_symbolic.analysis.equilibrium import static_equilibrium
+
+    rows = paper.TABLE6
+    result = static_equilibrium(
+        model,
+        q_psf=[r.q_psf for r in rows],
+        theta_t_deg=[r.theta_t_deg for r in rows],
+        delta_te_deg=[r.delta_te_deg for r in rows],
+        delta_us_deg=[r.delta_us_deg for r in rows],
+        mach=[r.mach for r in rows],
+    )
+    return np.asarray(result.pitch_deg)
+
+
+def table6_rows(model: Model) -> list[ValidationRow]:
+    pitch = table6_pitch(model)
+    result = []
+    for i, (r, ours) in enumerate(zip(paper.TABLE6, pitch, strict=True)):
+        condition = (
+            f"M {r.mach:.2f}, q {r.q_psf:g} psf, theta_T {r.theta_t_deg:g}, "
+            f"TE {r.delta_te_deg:g}, US {r.delta_us_deg:g} deg"
+        )
+        note = "model has no Mach dependence (Mach 0.77 data)" if r.mach != paper.MACH else ""
+        result.append(
+            _row(
+                f"table6.row{i + 1}",
+                "table6",
+                f"Table 6 pitch: {condition}",
+                r.pitch_model_deg,
+                ours,
+                "deg",
+                note=note,
+                experiment=r.pitch_experiment_deg,
+                tolerance=paper.TABLE6_TOLERANCE_DEG,
+            )
+        )
+    for inc in paper.TABLE6_INCREMENTS:
+        ours = pitch[inc.baseline] - pitch[inc.changed]
+        quantity = f"Table 6 increment {inc.label} (row {inc.baseline + 1} - row {inc.changed + 1})"
+        result.append(
+            _row(
+                f"table6.increment_{inc.name}",
+                "table6-increment",
+                quantity,
+                inc.model_deg,
+                ours,
+                "deg",
+                experiment=inc.experiment_deg,
+            )
+        )
+    return result
+
+
+def table7_rows(model: Model) -> list[ValidationRow]:
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.analysis.turbulence import rms_response
+
+    q_flutter = flutter_point(model, paper.TABLE7_VELOCITY_FPS).q_psf
+    values = []
+    result = []
+    for row in paper.TABLE7:
+        q = row.q_over_qf * q_flutter
+        rms = rms_response(
+            model, q, paper.TABLE7_VELOCITY_FPS, paper.TABLE7_REFERENCE_SPEED_FPS, sensors=paper.TABLE7_SENSOR
+        )[paper.TABLE7_SENSOR]
+        values.append(rms)
+        result.append(
+            _row(
+                f"table7.q{round(row.q_over_qf * 100)}",
+                "table7",
+                f"Table 7 RMS TEI at {row.q_over_qf:.2f} q_f ({q:.1f} psf, {paper.TABLE7_VELOCITY_FPS:g} fps)",
+                row.model_g,
+                rms,
+                "g",
+                experiment=row.experiment_g,
+                note="known exception: no reading of Eq 24 reproduces both rows; strictly proper part, "
+                "unit-intensity white noise, Table 4 at 400 fps",
+            )
+        )
+    experiment_ratio = paper.TABLE7[1].experiment_g / paper.TABLE7[0].experiment_g
+    result.append(
+        _row(
+            "table7.ratio",
+            "table7",
+            "Table 7 ratio RMS(0.90 q_f) / RMS(0.75 q_f)",
+            paper.TABLE7_MODEL_RATIO,
+            values[1] / values[0],
+            "-",
+            experiment=experiment_ratio,
+            note="set by the distance to flutter, not by the spectrum level",
+        )
+    )
+    return result
+
+
+def _nearest_peak(peaks, frequency_hz):
+    return min(peaks, key=lambda p: abs(p.frequency_hz - frequency_hz))
+
+
+def frequency_response_rows(model: Model) -> list[ValidationRow]:
+    from bact_symbolic.analysis.frequency import response_peaks
+
+    t = paper.FREQUENCY_RESPONSE
+    result = []
+    for surface in t.inputs:
+        peaks = response_peaks(model, t.q_psf, t.velocity_fps, surface, t.output, 0.0, t.f_max_hz)
+        near = _nearest_peak(peaks, t.peak_frequency_hz)
+        largest = max(peaks, key=lambda p: p.magnitude)
+        name = f"{t.output.upper()}/{surface.upper()} at {t.q_psf:g} psf, {t.velocity_fps:g} fps"
+        others = ", ".join(f"{p.frequency_hz:.2f} Hz: {p.magnitude:.3g} g/deg" for p in peaks)
+        result += [
+            _row(
+                f"frf.{surface}.peak_frequency_hz",
+                "frf",
+                f"{name}: peak near 3.5 Hz, frequency",
+                t.peak_frequency_hz,
+                near.frequency_hz,
+                "Hz",
+                note=f"paper: 'peak near 3.5 hertz'; peaks {others}",
+            ),
+            _row(
+                f"frf.{surface}.peak_magnitude",
+                "frf",
+                f"{name}: peak near 3.5 Hz, magnitude",
+                None,
+                near.magnitude,
+                "g/deg",
+                note="paper gives the figure only",
+            ),
+            _row(
+                f"frf.{surface}.largest_peak_frequency_hz",
+                "frf",
+                f"{name}: largest peak 0-12 Hz, frequency",
+                None,
+                largest.frequency_hz,
+                "Hz",
+            ),
+            _row(
+                f"frf.{surface}.largest_peak_magnitude",
+                "frf",
+                f"{name}: largest peak 0-12 Hz, magnitude",
+                None,
+                largest.magnitude,
+                "g/deg",
+            ),
+        ]
+    return result
+
+
+def validation_rows(model: Model) -> list[ValidationRow]:
+    """All validation rows: flutter, Table 6 (+ increments), Table 7 (+ ratio), FRF peaks."""
+    return flutter_rows(model) + table6_rows(model) + table7_rows(model) + frequency_response_rows(model)
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return f"{value:.{digits}g}"
+
+
+def format_table(rows: list[ValidationRow]) -> str:
+    """A plain-text table of the rows (for a terminal), notes below."""
+    header = ("quantity", "experiment", "paper", "ours", "difference", "unit", "ok")
+    body = []
+    for r in rows:
+        ok = {None: "", True: "yes", False: "NO"}[r.within_tolerance]
+        body.append(
+            (
+                r.quantity,
+                _number(r.experiment),
+                _number(r.paper),
+                _number(r.ours, 5),
+                _number(r.difference, 3),
+                r.unit,
+                ok,
+            )
+        )
+    widths = [max(len(line[i]) for line in (header, *body)) for i in range(len(header))]
+
+    def line(cells):
+        return "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    lines = [line(header), "  ".join("-" * w for w in widths), *(line(b) for b in body)]
+    notes = [f"  {r.key}: {r.note}" for r in rows if r.note]
+    if notes:
+        lines += ["", "notes:", *notes]
+    return "\n".join(lines)
