@@ -1,0 +1,7 @@
+"""`python -m bact_symbolic`: the ``bact`` command line."""
+
+import sys
+
+from bact_symbolic.cli import main
+
+sys.exit(main())
