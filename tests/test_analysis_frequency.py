@@ -1,0 +1,142 @@
+"""Frequency responses: python-control on the same system, the hand-coded
+model, the static equilibrium at 0 Hz, and the paper's peak near 3.5 Hz."""
+
+import numpy as np
+import pytest
+
+import hand_reference
+from bact_symbolic.analysis import paper
+from bact_symbolic.analysis.equilibrium import static_equilibrium
+from bact_symbolic.analysis.frequency import evaluate, frequency_response, response_peaks, unwrapped_phase_deg
+from bact_symbolic.errors import InputError
+
+FREQUENCY_HZ = np.linspace(0.0, 12.0, 301)
+
+
+def test_evaluate_matches_python_control(model):
+    """All 4 inputs x 6 outputs of the same system, 1000 frequencies."""
+    import control
+
+    system = model.state_space(125.0, 400.0)
+    omega = np.linspace(0.1, 200.0, 1000)
+    m = model.matrices(125.0, 400.0)
+    ours = evaluate(m.A, m.B, m.C, m.D, omega)
+    theirs = control.frequency_response(system, omega)
+    reference = np.moveaxis(np.asarray(theirs.magnitude * np.exp(1j * theirs.phase)), -1, 0)
+    np.testing.assert_allclose(ours, reference, rtol=1e-9, atol=1e-12 * np.abs(reference).max())
+    for k in (0, 500, 999):
+        np.testing.assert_allclose(ours[k], control.evalfr(system, 1j * omega[k]), rtol=1e-9, atol=1e-15)
+
+
+def test_per_degree_response_matches_hand_model(model, paper_parameters):
+    """Scaling per degree of command: accelerometers g/rad → g/deg, pitch
+    rad/rad → deg/deg (unchanged), plunge ft/rad → ft/deg."""
+    A, B, C, D = hand_reference.state_space(paper_parameters, 125.0, 400.0)
+    response = frequency_response(model, 125.0, 400.0, FREQUENCY_HZ)
+    assert response.response.shape == (FREQUENCY_HZ.size, 6, 3)
+    assert response.units == {
+        "lei": "g/deg",
+        "leo": "g/deg",
+        "tei": "g/deg",
+        "teo": "g/deg",
+        "pitch": "deg/deg",
+        "plunge": "ft/deg",
+    }
+    scale = np.array([np.pi / 180] * 4 + [1.0, np.pi / 180])[:, None]
+    for k in (1, 100, 300):
+        s = 2j * np.pi * FREQUENCY_HZ[k]
+        hand = (C @ np.linalg.inv(s * np.eye(12) - A) @ B + D)[:, :3] * scale
+        np.testing.assert_allclose(response.response[k], hand, rtol=1e-9, atol=1e-14)
+
+
+def test_zero_frequency_is_the_static_equilibrium(model, paper_parameters):
+    """At 0 Hz the pitch and plunge per degree of command are the Eq 19
+    increments per degree of surface times the actuator gain; accelerations vanish."""
+    response = frequency_response(model, 120.0, 400.0, [0.0])
+    base = static_equilibrium(model, 120.0, 0.0)
+    for j, surface in enumerate(("te", "us", "ls")):
+        moved = static_equilibrium(model, 120.0, 0.0, **{f"delta_{surface}_deg": 1.0})
+        gain = paper_parameters[f"k_{surface}"]
+        np.testing.assert_allclose(
+            response.response[0, 4, j].real, gain * (moved.pitch_deg - base.pitch_deg), rtol=1e-9
+        )
+        np.testing.assert_allclose(
+            response.response[0, 5, j].real, gain * (moved.plunge_ft - base.plunge_ft), rtol=1e-9
+        )
+        assert np.all(np.abs(response.response[0, :4, j]) < 1e-14)
+
+
+def test_batched_evaluate_equals_single(model):
+    m = model.matrices([100.0, 125.0, 140.0], 400.0)
+    omega = 2 * np.pi * FREQUENCY_HZ
+    batched = evaluate(m.A, m.B, m.C, None, omega)
+    assert batched.shape == (3, omega.size, 6, 4)
+    for k in range(3):
+        np.testing.assert_allclose(batched[k], evaluate(m.A[k], m.B[k], m.C[k], np.zeros((6, 4)), omega), rtol=1e-13)
+
+
+def test_evaluate_chunks_give_the_same_answer(model, monkeypatch):
+    from bact_symbolic.analysis import frequency
+
+    m = model.matrices(125.0, 400.0)
+    omega = np.linspace(0.0, 100.0, 333)
+    whole = evaluate(m.A, m.B, m.C, m.D, omega)
+    monkeypatch.setattr(frequency, "_CHUNK_ELEMENTS", 1000)
+    np.testing.assert_array_equal(evaluate(m.A, m.B, m.C, m.D, omega), whole)
+
+
+def test_phase_is_unwrapped_and_consistent(model):
+    f = np.linspace(0.0, 12.0, 4801)
+    response = frequency_response(model, 125.0, 400.0, f, ["te", "us"], "tei")
+    phase = response.phase_deg
+    assert np.abs(np.diff(phase, axis=0)).max() < 60.0
+    unit = response.response[1:] / np.abs(response.response[1:])
+    np.testing.assert_allclose(np.exp(1j * np.radians(phase[1:])), unit, atol=1e-9)
+    # at 0 Hz the accelerometer response is zero: the phase takes the next value
+    assert phase[0, 0, 0] == phase[1, 0, 0]
+
+
+def test_zero_channel_has_zero_phase(model):
+    """The lower spoiler has no aerodynamic data and no inertial coupling: no response."""
+    response = frequency_response(model, 125.0, 400.0, FREQUENCY_HZ, "ls")
+    assert np.all(response.magnitude == 0.0)
+    assert np.all(response.phase_deg == 0.0)
+
+
+def test_unwrapped_phase_bridges_zeros():
+    values = np.array([0.0, np.exp(1j * 3.0), np.exp(-1j * 3.0), 0.0])
+    np.testing.assert_allclose(unwrapped_phase_deg(values), np.degrees([3.0, 3.0, 2 * np.pi - 3.0, 2 * np.pi - 3.0]))
+
+
+@pytest.mark.parametrize("surface", paper.FREQUENCY_RESPONSE.inputs)
+def test_peak_near_3_5_hz(model, paper_parameters, surface):
+    """Figs 6-7: a magnitude peak near 3.5 Hz at 125 psf. Ours sits at the
+    plunge-mode frequency of the hand model, and the refined peak is not
+    beaten by a fine grid."""
+    t = paper.FREQUENCY_RESPONSE
+    peaks = response_peaks(model, t.q_psf, t.velocity_fps, surface, t.output, 0.0, t.f_max_hz)
+    near = min(peaks, key=lambda p: abs(p.frequency_hz - t.peak_frequency_hz))
+    assert abs(near.frequency_hz - t.peak_frequency_hz) < 0.25
+    eig = np.linalg.eigvals(hand_reference.eq22(paper_parameters, t.q_psf, t.velocity_fps)["A"])
+    modes_hz = np.sort(np.abs(eig[eig.imag > 0])) / (2 * np.pi)
+    assert abs(near.frequency_hz - modes_hz[0]) < 0.03
+    fine = np.linspace(near.frequency_hz - 0.05, near.frequency_hz + 0.05, 2001)
+    magnitude = frequency_response(model, t.q_psf, t.velocity_fps, fine, surface, t.output).magnitude[:, 0, 0]
+    assert magnitude.max() <= near.magnitude * (1 + 1e-9)
+    assert magnitude.max() > near.magnitude * (1 - 1e-6)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"inputs": "xx"}, "input"),
+        ({"outputs": "yy"}, "output"),
+        ({"frequency_hz": [-1.0, 2.0]}, "frequency_hz"),
+        ({"frequency_hz": [np.nan]}, "frequency_hz"),
+        ({"q_psf": -3.0}, "q_psf"),
+    ],
+)
+def test_bad_input(model, kwargs, match):
+    arguments = {"q_psf": 125.0, "velocity_fps": 400.0, "frequency_hz": FREQUENCY_HZ} | kwargs
+    with pytest.raises(InputError, match=match):
+        frequency_response(model, **arguments)

@@ -1,0 +1,233 @@
+"""The ``bact`` command line through ``python -m bact_symbolic``: JSON results
+checked against the paper and the hand-coded model, every error case, imports."""
+
+import io
+import json
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_lyapunov
+
+import hand_reference
+from bact_symbolic import cli
+
+SUBCOMMANDS = ("derive", "flutter", "equilibrium", "frf", "rms", "eig", "validate", "plot")
+
+
+def bact(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    result = subprocess.run([sys.executable, "-m", "bact_symbolic", *args], capture_output=True, text=True, timeout=120)
+    if check:
+        assert result.returncode == 0, result.stderr
+        assert "Traceback" not in result.stderr
+    return result
+
+
+def bact_json(*args: str) -> dict:
+    return json.loads(bact(*args, "--json").stdout)
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_help(command):
+    result = bact(command, "--help")
+    assert "--json" in result.stdout and result.stdout.startswith("usage: bact " + command)
+
+
+def test_top_level_help_lists_subcommands():
+    out = bact("--help").stdout
+    assert all(command in out for command in SUBCOMMANDS)
+
+
+def test_flutter_json():
+    data = bact_json("flutter")
+    assert data["velocity_fps"] == 400.0
+    assert abs(data["q_psf"] / 150.8 - 1) < 0.01 and abs(data["frequency_hz"] / 4.16 - 1) < 0.01
+    assert data["kind"] == "flutter" and data["mode"] == "pitch" and "0.77" in data["note"]
+
+
+def test_flutter_boundary_json_is_quiet_off_a_terminal():
+    result = bact("flutter", "--velocity-fps", "30", "400", "--json")
+    data = json.loads(result.stdout)
+    assert data["velocity_fps"] == [30.0, 400.0] and data["kind"] == ["divergence", "flutter"]
+    assert data["frequency_hz"][0] == 0.0 and len(data["points"]) == 2
+    result = bact("flutter", "--velocity-range-fps", "100", "400", "4")
+    assert result.stderr == "" and len(result.stdout.strip().splitlines()) == 5
+
+
+def test_progress_bar_on_a_terminal_only(monkeypatch, capsys):
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert cli.main(["flutter", "--velocity-range-fps", "100", "400", "3"]) == 0
+    assert "flutter boundary" in terminal.getvalue()
+    assert "flutter at" in capsys.readouterr().out
+    quiet = Terminal()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    assert cli.main(["flutter", "--velocity-range-fps", "100", "400", "3", "--json"]) == 0
+    assert quiet.getvalue() == ""
+    assert len(json.loads(capsys.readouterr().out)["q_psf"]) == 3
+
+
+def test_equilibrium_json(paper_parameters):
+    data = bact_json("equilibrium", "--mach", "0.77", "--q-psf", "120", "--theta-t-deg", "4.5")
+    assert abs(data["pitch_deg"] - 6.27) <= 0.02  # Table 6, paper's model column
+    h0, theta0 = hand_reference.equilibrium(paper_parameters, 120.0, np.radians(4.5), np.zeros(3))
+    assert data["pitch_deg"] == pytest.approx(4.5 + np.degrees(theta0), rel=1e-12)
+    assert data["plunge_ft"] == pytest.approx(h0, rel=1e-10)
+    assert data["mach"] == 0.77
+    data = bact_json("equilibrium", "--mach", "0.65", "--q-psf", "115", "--theta-t-deg", "1.6", "--delta-us-deg", "-10")
+    assert abs(data["pitch_deg"] - 2.05) <= 0.02 and data["mach"] == 0.65
+
+
+def test_frf_json(paper_parameters):
+    data = bact_json(
+        "frf",
+        "--q-psf",
+        "125",
+        "--input",
+        "us",
+        "--output",
+        "tei",
+        "--f-min-hz",
+        "1",
+        "--f-max-hz",
+        "10",
+        "--points",
+        "10",
+    )
+    f = np.array(data["frequency_hz"])
+    np.testing.assert_allclose(f, np.linspace(1, 10, 10))
+    A, B, C, D = hand_reference.state_space(paper_parameters, 125.0, 400.0)
+    hand = np.array([(C @ np.linalg.solve(2j * np.pi * fi * np.eye(12) - A, B) + D)[2, 1] for fi in f]) * np.pi / 180
+    np.testing.assert_allclose(data["magnitude"], np.abs(hand), rtol=1e-9)
+    wrapped = (np.array(data["phase_deg"]) - np.degrees(np.angle(hand)) + 180) % 360 - 180
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-7)
+    assert data["unit"] == "g/deg"
+
+
+def test_rms_json(paper_parameters):
+    data = bact_json("rms", "--q-psf", "120", "--sensor", "teo")
+    A, B, C, _ = hand_reference.state_space(paper_parameters, 120.0, 400.0)
+    P = solve_continuous_lyapunov(A, -np.outer(B[:, 3], B[:, 3]))
+    assert data["sensor"] == "teo" and data["q_psf"] == 120.0
+    assert data["rms_g"] == pytest.approx(np.sqrt(C[3] @ P @ C[3]), rel=1e-8)
+    assert "excluded" in data["feedthrough"] and "unit-intensity" in data["convention"]
+    fraction = bact_json("rms", "--q-over-qf", "0.75")
+    assert fraction["q_psf"] == pytest.approx(0.75 * fraction["q_flutter_psf"])
+
+
+def test_eig_json(paper_parameters):
+    data = bact_json("eig", "--q-psf", "125")
+    ours = np.array([complex(re, im) for re, im in data["eigenvalues"]])
+    A = hand_reference.state_space(paper_parameters, 125.0, 400.0)[0]
+    hand = np.linalg.eigvals(A)
+    assert len(ours) == 12 and data["stable"] is True
+    for value in hand:
+        assert np.min(np.abs(ours - value)) < 1e-5 * abs(value)
+    wing = bact_json("eig", "--q-psf", "160", "--states", "wing")
+    assert len(wing["eigenvalues"]) == 4 and wing["stable"] is False
+
+
+def test_validate_json_and_table():
+    data = bact_json("validate")
+    keys = {"quantity", "paper", "ours", "difference"}
+    assert data["rows"] and all(keys <= set(row) for row in data["rows"])
+    assert data["failed"] == []
+    text = bact("validate").stdout
+    assert "Table 7 ratio" in text and "flutter q" in text
+
+
+def test_plot_writes_png_and_pdf(tmp_path):
+    data = bact_json("plot", "bode", "--out", str(tmp_path))
+    assert sorted(data["files"]) == sorted([str(tmp_path / "bode.png"), str(tmp_path / "bode.pdf")])
+    data = bact_json("plot", "--kind", "vg", "--out", str(tmp_path), "--points", "101")
+    assert (tmp_path / "vg.png").read_bytes().startswith(b"\x89PNG") and (tmp_path / "vg.pdf").exists()
+
+
+@pytest.mark.slow
+def test_plot_all_and_derive(tmp_path):
+    data = bact_json("plot", "all", "--out", str(tmp_path / "figures"))
+    assert len(data["files"]) == 8
+    data = bact_json("derive", "--out", str(tmp_path / "generated"))
+    assert data["exit_status"] == 0
+    assert (tmp_path / "generated" / "bact_linear.py").read_text().startswith("# Generated by bact_symbolic")
+
+
+ERRORS = [
+    (["flutter", "--velocity-fps", "0"], "--velocity-fps must be positive"),
+    (["flutter", "--velocity-fps", "-400"], "--velocity-fps must be positive, got -400"),
+    (["flutter", "--velocity-fps", "nan"], "--velocity-fps"),
+    (["flutter", "--velocity-fps"], "--velocity-fps"),
+    (["equilibrium", "--theta-t-deg", "1"], "--q-psf"),
+    (["equilibrium", "--q-psf", "-1", "--theta-t-deg", "1"], "--q-psf must be positive, got -1"),
+    (["equilibrium", "--q-psf", "0", "--theta-t-deg", "1"], "--q-psf must be positive, got 0"),
+    (["equilibrium", "--q-psf", "120", "--theta-t-deg", "nan"], "--theta-t-deg"),
+    (["equilibrium", "--q-psf", "120", "--theta-t-deg", "1", "--mach", "-0.5"], "--mach"),
+    (["frf", "--q-psf", "nan"], "--q-psf"),
+    (["frf", "--q-psf", "abc"], "--q-psf"),
+    (["frf"], "--q-psf"),
+    (["frf", "--q-psf", "125", "--velocity-fps", "0"], "--velocity-fps"),
+    (["frf", "--q-psf", "125", "--input", "flap"], "--input"),
+    (["frf", "--q-psf", "125", "--output", "yaw"], "--output"),
+    (["frf", "--q-psf", "125", "--f-min-hz", "5", "--f-max-hz", "5"], "--f-min-hz"),
+    (["frf", "--q-psf", "125", "--f-min-hz", "8", "--f-max-hz", "2"], "--f-min-hz"),
+    (["frf", "--q-psf", "125", "--points", "1"], "--points"),
+    (["rms"], "--q-psf"),
+    (["rms", "--q-psf", "120", "--sensor", "pitch"], "--sensor"),
+    (["rms", "--q-psf", "-2"], "--q-psf"),
+    (["rms", "--q-psf", "200"], "--q-psf"),
+    (["rms", "--q-psf", "120", "--velocity-fps", "-1"], "--velocity-fps"),
+    (["eig", "--q-psf", "inf"], "--q-psf"),
+    (["plot", "vg"], "--out"),
+    (["plot", "--out", "x", "--kind", "nyquist"], "--kind"),
+    (["plot", "psd", "--out", "x", "--sensor", "tip"], "--sensor"),
+    (["bogus"], "command"),
+    ([], "command"),
+]
+
+
+@pytest.mark.parametrize("argv, message", ERRORS, ids=[" ".join(a) or "(none)" for a, _ in ERRORS])
+def test_bad_input_is_one_line_exit_2(argv, message, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", *argv], capture_output=True, text=True, timeout=60, cwd=tmp_path
+    )
+    assert result.returncode == 2, (result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("bact: error: ") and message in lines[0], lines[0]
+    assert result.stdout == ""
+    assert not (tmp_path / "x").exists()
+
+
+IMPORTS = textwrap.dedent(
+    """
+    import contextlib, io, sys
+    from bact_symbolic.cli import main
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(sys.argv[1:]) == 0
+    heavy = [name for name in ("sympy", "matplotlib", "control", "jinja2") if name in sys.modules]
+    assert not heavy, heavy
+    """
+)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["flutter", "--json"],
+        ["equilibrium", "--q-psf", "120", "--theta-t-deg", "1"],
+        ["frf", "--q-psf", "125", "--json"],
+        ["rms", "--q-psf", "120"],
+        ["eig", "--q-psf", "120"],
+        ["validate", "--json"],
+    ],
+)
+def test_numeric_subcommands_do_not_import_heavy_packages(argv):
+    result = subprocess.run([sys.executable, "-c", IMPORTS, *argv], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
