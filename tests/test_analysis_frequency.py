@@ -13,14 +13,15 @@ from bact_symbolic.errors import InputError
 FREQUENCY_HZ = np.linspace(0.0, 12.0, 301)
 
 
-def test_evaluate_matches_python_control(model):
+@pytest.mark.parametrize("method", ["schur", "solve"])
+def test_evaluate_matches_python_control(model, method):
     """All 4 inputs x 6 outputs of the same system, 1000 frequencies."""
     import control
 
     system = model.state_space(125.0, 400.0)
     omega = np.linspace(0.1, 200.0, 1000)
     m = model.matrices(125.0, 400.0)
-    ours = evaluate(m.A, m.B, m.C, m.D, omega)
+    ours = evaluate(m.A, m.B, m.C, m.D, omega, method)
     theirs = control.frequency_response(system, omega)
     reference = np.moveaxis(np.asarray(theirs.magnitude * np.exp(1j * theirs.phase)), -1, 0)
     np.testing.assert_allclose(ours, reference, rtol=1e-9, atol=1e-12 * np.abs(reference).max())
@@ -66,13 +67,17 @@ def test_zero_frequency_is_the_static_equilibrium(model, paper_parameters):
         assert np.all(np.abs(response.response[0, :4, j]) < 1e-14)
 
 
-def test_batched_evaluate_equals_single(model):
-    m = model.matrices([100.0, 125.0, 140.0], 400.0)
+@pytest.mark.parametrize("method", ["schur", "solve"])
+def test_batched_evaluate_equals_single(model, method):
+    """Batch axes (2 x 3 conditions, B shared) against one condition at a time with the other method."""
+    m = model.matrices(np.array([[100.0, 125.0, 140.0], [20.0, 60.0, 150.0]]), 400.0)
     omega = 2 * np.pi * FREQUENCY_HZ
-    batched = evaluate(m.A, m.B, m.C, None, omega)
-    assert batched.shape == (3, omega.size, 6, 4)
-    for k in range(3):
-        np.testing.assert_allclose(batched[k], evaluate(m.A[k], m.B[k], m.C[k], np.zeros((6, 4)), omega), rtol=1e-13)
+    batched = evaluate(m.A, m.B[0, 0], m.C, None, omega, method)
+    assert batched.shape == (2, 3, omega.size, 6, 4)
+    other = "solve" if method == "schur" else "schur"
+    for i, k in np.ndindex(2, 3):
+        single = evaluate(m.A[i, k], m.B[0, 0], m.C[i, k], np.zeros((6, 4)), omega, other)
+        np.testing.assert_allclose(batched[i, k], single, rtol=1e-8, atol=1e-12 * np.abs(single).max())
 
 
 def test_evaluate_chunks_give_the_same_answer(model, monkeypatch):
@@ -80,9 +85,9 @@ def test_evaluate_chunks_give_the_same_answer(model, monkeypatch):
 
     m = model.matrices(125.0, 400.0)
     omega = np.linspace(0.0, 100.0, 333)
-    whole = evaluate(m.A, m.B, m.C, m.D, omega)
+    whole = evaluate(m.A, m.B, m.C, m.D, omega, "solve")
     monkeypatch.setattr(frequency, "_CHUNK_ELEMENTS", 1000)
-    np.testing.assert_array_equal(evaluate(m.A, m.B, m.C, m.D, omega), whole)
+    np.testing.assert_array_equal(evaluate(m.A, m.B, m.C, m.D, omega, "solve"), whole)
 
 
 def test_phase_is_unwrapped_and_consistent(model):

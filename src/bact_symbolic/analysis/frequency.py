@@ -2,7 +2,7 @@
 of command: accelerometers in g/deg, pitch in deg/deg, plunge in ft/deg.
 
 ``evaluate`` is the batched kernel: C (jωI − A)⁻¹ B + D for all frequencies
-(and any leading batch axes of A, B, C, D) in one complex solve.
+(and any leading batch axes of A, B, C, D) at once.
 """
 
 from __future__ import annotations
@@ -18,14 +18,22 @@ from bact_symbolic.model import Model, check_condition
 
 #: Upper bound on the elements of one batched solve (complex), to bound memory.
 _CHUNK_ELEMENTS = 4_000_000
+METHODS = ("schur", "solve")
 
 
-def evaluate(A, B, C, D, omega_rad_s) -> np.ndarray:
+def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
     """C (jωI − A)⁻¹ B + D at each ω (rad/s): complex (..., n_f, n_out, n_in).
 
     A (..., n, n), B (..., n, m), C (..., p, n), D (..., p, m) or None; their
-    leading batch axes broadcast. The frequencies are solved together (one
-    batched LU per chunk), not in a Python loop per frequency."""
+    leading batch axes broadcast. All frequencies are solved together, never
+    in a Python loop per frequency:
+
+    - ``"schur"`` (default): A = Z T Zᴴ (complex Schur, unitary, fine for
+      defective A such as the turbulence filter's double pole), then
+      (jωI − T) X = Zᴴ B by back substitution vectorized over ω, batch and
+      inputs; a Python loop over the n states only.
+    - ``"solve"``: one batched LU solve of (jωI − A) X = B per chunk of
+      frequencies (a check on the first; about 5x slower for the 12-state model)."""
     A = np.asarray(A)
     B = np.asarray(B)
     C = np.asarray(C)
@@ -38,11 +46,45 @@ def evaluate(A, B, C, D, omega_rad_s) -> np.ndarray:
     omega = np.asarray(omega_rad_s, dtype=float)
     if omega.ndim != 1:
         raise InputError(f"omega_rad_s must be 1-D, got shape {omega.shape}")
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}: choose from {', '.join(METHODS)}")
     batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], C.shape[:-2], D.shape[:-2])
-    A = np.broadcast_to(A, (*batch, n, n))[..., None, :, :]
-    B = np.broadcast_to(B, (*batch, n, m))[..., None, :, :]
-    C = np.broadcast_to(C, (*batch, p, n))[..., None, :, :]
-    D = np.broadcast_to(D, (*batch, p, m))[..., None, :, :]
+    A = np.broadcast_to(A, (*batch, n, n))
+    B = np.broadcast_to(B, (*batch, n, m))
+    C = np.broadcast_to(C, (*batch, p, n))
+    D = np.broadcast_to(D, (*batch, p, m))
+    if method == "schur":
+        return _evaluate_schur(A, B, C, D, omega)
+    return _evaluate_solve(A, B, C, D, omega)
+
+
+def _evaluate_schur(A, B, C, D, omega):
+    from scipy.linalg import schur
+
+    batch, n, m, p, f = A.shape[:-2], A.shape[-1], B.shape[-1], C.shape[-2], omega.size
+    flat = A.reshape(-1, n, n)
+    T = np.empty(flat.shape, dtype=complex)
+    Z = np.empty(flat.shape, dtype=complex)
+    for k, matrix in enumerate(flat):  # one small Schur per batch item
+        T[k], Z[k] = schur(matrix, output="complex")
+    T, Z = T.reshape(*batch, n, n), Z.reshape(*batch, n, n)
+    Bt = np.swapaxes(Z, -1, -2).conj() @ B  # (..., n, m)
+    Ct = C @ Z  # (..., p, n)
+    s = 1j * omega
+    X = np.empty((*batch, n, f * m), dtype=complex)  # row i: X_i at every (ω, input)
+    for i in range(n - 1, -1, -1):
+        rhs = np.broadcast_to(Bt[..., i, None, :], (*batch, f, m)).reshape(*batch, f * m)
+        if i < n - 1:
+            rhs = rhs + (T[..., i : i + 1, i + 1 :] @ X[..., i + 1 :, :])[..., 0, :]
+        pivot = np.repeat(s - T[..., i, i, None], m, axis=-1)  # (..., f*m)
+        X[..., i, :] = rhs / pivot
+    Y = (Ct @ X).reshape(*batch, p, f, m)
+    return np.moveaxis(Y, -3, -2) + D[..., None, :, :]
+
+
+def _evaluate_solve(A, B, C, D, omega):
+    batch, n, m, p = A.shape[:-2], A.shape[-1], B.shape[-1], C.shape[-2]
+    A, B, C, D = (x[..., None, :, :] for x in (A, B, C, D))
     identity = np.eye(n)
     result = np.empty((*batch, omega.size, p, m), dtype=complex)
     chunk = max(1, _CHUNK_ELEMENTS // max(1, int(np.prod(batch, dtype=int)) * n * (n + m)))
