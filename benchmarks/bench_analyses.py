@@ -15,6 +15,7 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
@@ -112,15 +113,19 @@ def main() -> None:
     t_theirs = best_of(lambda: control_rms(control_system(model, control, q), control), repeat=15, number=50)
     row("turbulence RMS, 4 sensors (Lyapunov)", t_ours, t_theirs)
 
-    def process(*argv: str) -> float:
+    def process(*argv: str, python: bool = True) -> float:
         runs = []
         for _ in range(10):
             start = time.perf_counter()
-            subprocess.run([sys.executable, *argv], check=True, capture_output=True)
+            subprocess.run([sys.executable, *argv] if python else list(argv), check=True, capture_output=True)
             runs.append(time.perf_counter() - start)
         return statistics.median(runs)
 
     print("whole process, median of 10 runs:")
+    script = Path(sys.executable).with_name("bact")
+    if script.exists():
+        seconds = process(str(script), "flutter", "--json", python=False)
+        print(f"  bact flutter --json (console script)     {seconds:.3f} s")
     print(f"  python -m bact_symbolic flutter --json   {process('-m', 'bact_symbolic', 'flutter', '--json'):.3f} s")
     print(f"  python -c 'import control' (for scale)   {process('-c', 'import control'):.3f} s")
     print(f"  python -c 'import bact_symbolic'         {process('-c', 'import bact_symbolic'):.3f} s")

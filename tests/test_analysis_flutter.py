@@ -204,6 +204,15 @@ def test_vg_damping_of_flutter_mode_crosses_zero_at_flutter(vg, point):
     assert np.all(other > 0)
 
 
+def test_vg_on_a_coarse_late_grid_keeps_the_modes(vg, model):
+    """Three q values starting at 120 psf, far from q = 0 and one step across
+    flutter: the same modes as on the fine grid."""
+    coarse = vg_data(model, [120.0, 150.0, 180.0], 400.0)
+    rows = [np.argmin(np.abs(vg.q_psf - q)) for q in coarse.q_psf]
+    np.testing.assert_allclose(coarse.eigenvalues, vg.eigenvalues[rows], rtol=1e-12)
+    assert coarse.modes == vg.modes
+
+
 def test_root_locus_columns_come_in_conjugate_pairs(model):
     data = root_locus_data(model, np.linspace(0.0, 200.0, 201), 400.0)
     assert data.eigenvalues.shape == (201, 4)

@@ -354,8 +354,10 @@ def _cmd_plot(args) -> int:
             inputs = (args.input,) if args.input else ("te", "us")
             args.points = 1201 if args.points is None else args.points
             f = _frequency_range(args)
-            response = frequency_response(model, 125.0 if q is None else q, velocity, f, inputs, args.output or "tei")
-            files += plots.bode_plot(response, out / "bode", f_max_hz=float(f[-1]))
+            output = args.output or "tei"
+            response = frequency_response(model, 125.0 if q is None else q, velocity, f, inputs, output)
+            stem = "bode" if args.input is None and args.output is None else f"bode_{output}_{'_'.join(inputs)}"
+            files += plots.bode_plot(response, out / stem, f_max_hz=float(f[-1]))
         else:
             from bact_symbolic.analysis.turbulence import turbulence_psd
 
@@ -364,7 +366,7 @@ def _cmd_plot(args) -> int:
             f = np.linspace(0.0, 40.0, _points("--points", 4001 if args.points is None else args.points, 2))
             reference = _positive("--reference-speed-fps", args.reference_speed_fps)
             psd = turbulence_psd(model, 0.9 * flutter.q_psf if q is None else q, velocity, f, reference, args.sensor)
-            files += plots.psd_plot(psd, out / "psd")
+            files += plots.psd_plot(psd, out / ("psd" if args.sensor == "tei" else f"psd_{args.sensor}"))
     payload = {"kind": list(kinds), "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(str(path) for path in files))
     return 0

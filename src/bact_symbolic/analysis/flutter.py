@@ -156,12 +156,22 @@ def mode_names(model: Model, velocity_fps: float) -> tuple[np.ndarray, tuple[str
     return values, tuple(names)
 
 
+#: Tracking runs on at least this many steps from q̄ = 0, whatever grid is asked for.
+TRACKING_STEPS = 400
+
+
 def _tracked(model: Model, q_psf: np.ndarray, velocity_fps: float, progress: bool = False):
-    """Wing eigenvalues along increasing q̄ (starting at 0), tracked, with the names of the columns."""
+    """Wing eigenvalues at increasing q̄ (psf), tracked from q̄ = 0, with the
+    names of the columns. Tracking runs on the asked q̄ merged with a fine
+    uniform grid from 0, so a coarse or late-starting grid does not switch modes."""
     start, names = mode_names(model, velocity_fps)
-    rest = np.linalg.eigvals(wing_matrix(model, q_psf, velocity_fps))
-    rows = np.concatenate([start[None, :], rest], axis=0)
-    return track_modes(rows, progress)[1:], names
+    fine = np.linspace(0.0, q_psf[-1], TRACKING_STEPS + 1)[1:]
+    grid = np.union1d(q_psf[q_psf > 0], fine)
+    rows = np.concatenate([start[None, :], np.linalg.eigvals(wing_matrix(model, grid, velocity_fps))], axis=0)
+    tracked = track_modes(rows, progress)
+    # row 0 is q = 0; the asked q̄ are found in the merged grid
+    index = np.where(q_psf > 0, np.searchsorted(grid, q_psf) + 1, 0)
+    return tracked[index], names
 
 
 def _check_q_grid(q_psf) -> np.ndarray:
@@ -282,8 +292,7 @@ def flutter_point(
     if crossing is None:
         return FlutterPoint(velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max)
     # Follow the modes from q = 0 to the crossing to name the unstable one.
-    track = np.linspace(0.0, crossing, max(int(points), 200))
-    values, names = _tracked(model, track, velocity)
+    values, names = _tracked(model, np.array([crossing]), velocity)
     last = values[-1]
     scale = np.abs(last).max()
     index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair

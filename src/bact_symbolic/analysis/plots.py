@@ -148,7 +148,9 @@ def psd_figure(psd: TurbulencePsd):
     with _style():
         figure, (axis,) = _figure()
         for k, sensor in enumerate(psd.sensors):
-            (line,) = axis.semilogy(psd.frequency_hz, psd.psd_g2_per_hz[:, k], label=f"{sensor.upper()}")
+            (line,) = axis.semilogy(
+                psd.frequency_hz, psd.psd_g2_per_hz[:, k], label=f"{sensor.upper()}, strictly proper (RMS)"
+            )
             axis.semilogy(
                 psd.frequency_hz,
                 psd.psd_with_feedthrough_g2_per_hz[:, k],
