@@ -162,7 +162,7 @@ TRACKING_STEPS = 400
 
 def _tracked(model: Model, q_psf: np.ndarray, velocity_fps: float, progress: bool = False):
     """Wing eigenvalues at increasing q̄ (psf), tracked from q̄ = 0, with the
-    names of the columns. Tracking runs on the asked q̄ merged with a fine
+    names of the columns and the q̄ = 0 eigenvalues. Tracking runs on the asked q̄ merged with a fine
     uniform grid from 0, so a coarse or late-starting grid does not switch modes."""
     start, names = mode_names(model, velocity_fps)
     fine = np.linspace(0.0, q_psf[-1], TRACKING_STEPS + 1)[1:]
@@ -171,7 +171,7 @@ def _tracked(model: Model, q_psf: np.ndarray, velocity_fps: float, progress: boo
     tracked = track_modes(rows, progress)
     # row 0 is q = 0; the asked q̄ are found in the merged grid
     index = np.where(q_psf > 0, np.searchsorted(grid, q_psf) + 1, 0)
-    return tracked[index], names
+    return tracked[index], names, start
 
 
 def _check_q_grid(q_psf) -> np.ndarray:
@@ -187,8 +187,7 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
     """Damping ratio and frequency of each wing mode against q̄ (psf) at one speed (fps)."""
     q = _check_q_grid(q_psf)
     velocity = float(check_condition("velocity_fps", velocity_fps))
-    values, names = _tracked(model, q, velocity, progress)
-    start, _ = mode_names(model, velocity)
+    values, names, start = _tracked(model, q, velocity, progress)
     keep = np.nonzero(start.imag >= 0)[0]
     keep = keep[np.argsort(np.abs(start[keep]))]
     eig = values[:, keep]
@@ -206,7 +205,7 @@ def root_locus_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: 
     """All wing eigenvalues (rad/s) against q̄ (psf) at one speed (fps), tracked by continuity."""
     q = _check_q_grid(q_psf)
     velocity = float(check_condition("velocity_fps", velocity_fps))
-    values, names = _tracked(model, q, velocity, progress)
+    values, names, _ = _tracked(model, q, velocity, progress)
     return RootLocusData(velocity_fps=velocity, q_psf=q, modes=names, eigenvalues=values)
 
 
@@ -292,7 +291,7 @@ def flutter_point(
     if crossing is None:
         return FlutterPoint(velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max)
     # Follow the modes from q = 0 to the crossing to name the unstable one.
-    values, names = _tracked(model, np.array([crossing]), velocity)
+    values, names, _ = _tracked(model, np.array([crossing]), velocity)
     last = values[-1]
     scale = np.abs(last).max()
     index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
