@@ -75,10 +75,12 @@ def _evaluate_schur(A, B, C, D, omega):
     for i in range(n - 1, -1, -1):
         rhs = np.broadcast_to(Bt[..., i, None, :], (*batch, f, m)).reshape(*batch, f * m)
         if i < n - 1:
-            rhs = rhs + (T[..., i : i + 1, i + 1 :] @ X[..., i + 1 :, :])[..., 0, :]
+            # einsum, not matmul: these thin products are faster in numpy's own
+            # loop than in a threaded BLAS, which stalls on a busy machine
+            rhs = rhs + np.einsum("...k,...kj->...j", T[..., i, i + 1 :], X[..., i + 1 :, :])
         pivot = np.repeat(s - T[..., i, i, None], m, axis=-1)  # (..., f*m)
         X[..., i, :] = rhs / pivot
-    Y = (Ct @ X).reshape(*batch, p, f, m)
+    Y = np.einsum("...pn,...nj->...pj", Ct, X).reshape(*batch, p, f, m)
     return np.moveaxis(Y, -3, -2) + D[..., None, :, :]
 
 
