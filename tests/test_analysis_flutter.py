@@ -166,6 +166,13 @@ def test_track_modes_through_a_crossing():
     assert abs(truth[k + 1, 1] - truth[k, 0]) < abs(truth[k + 1, 0] - truth[k, 0])
 
 
+def test_track_modes_assigns_when_two_roots_share_a_nearest_candidate():
+    """Both roots are nearest to 0.45: the assignment (not the nearest
+    neighbour) gives 0 → 0.45 and 1 → 5 (total 4.45 against 5.55)."""
+    rows = np.array([[0.0, 1.0], [5.0, 0.45]], dtype=complex)
+    np.testing.assert_array_equal(track_modes(rows)[1], [0.45, 5.0])
+
+
 # ------------------------------------------------------------- V-g, root locus
 
 

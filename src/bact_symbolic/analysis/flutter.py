@@ -128,10 +128,14 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
+    n = values.shape[1]
     for k in steps:
         predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
         cost = np.abs(predicted[:, None] - values[k][None, :])
-        _, columns = linear_sum_assignment(cost)
+        columns = cost.argmin(axis=1)
+        # each root's nearest candidate distinct: that is the optimal assignment already
+        if np.unique(columns).size != n:
+            _, columns = linear_sum_assignment(cost)
         values[k] = values[k][columns]
     return values
 
@@ -284,7 +288,13 @@ def flutter_point(
     if not 4 * np.finfo(float).eps <= rtol < 1:
         raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
     grid = np.linspace(0.0, q_max, int(points))
-    crossing = first_crossing(lambda x: growth_rate(model, x, velocity), grid, rtol)
+    params = model.parameter_vector(velocity)  # once: the root finder calls growth ~10 times
+
+    def growth(q: np.ndarray) -> np.ndarray:
+        A = model.module.first_order_matrices(params, q, velocity)["A"]
+        return np.linalg.eigvals(A).real.max(axis=-1)
+
+    crossing = first_crossing(growth, grid, rtol)
     singular = _mass_singularity(model, grid, velocity, rtol)
     if singular is not None and (crossing is None or singular <= crossing * (1 + 10 * rtol)):
         return FlutterPoint(velocity, singular, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
