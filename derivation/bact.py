@@ -12,7 +12,6 @@ positive trailing edge down, x aft of the shear center, lift positive up.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -36,6 +35,7 @@ SURFACES = ("te", "us", "ls")
 SURFACE_LATEX = {"te": r"\mathrm{TE}", "us": r"\mathrm{US}", "ls": r"\mathrm{LS}"}
 SENSORS = ("lei", "leo", "tei", "teo")
 SENSOR_LATEX = {name: rf"\mathrm{{{name.upper()}}}" for name in SENSORS}
+OUTBOARD_SENSORS = ("leo", "teo")
 
 
 def declare_parameters() -> SymbolTable:
@@ -81,9 +81,7 @@ def declare_parameters() -> SymbolTable:
     for j in SURFACES:
         s = SURFACE_LATEX[j]
         p.declare(f"C_Ldelta_{j}", rf"C_{{L_{{\delta_{{{s}}}}}}}", "1/rad", f"{j.upper()} lift effectiveness")
-        p.declare(
-            f"C_Mdelta_{j}", rf"C_{{M_{{\delta_{{{s}}}}}}}", "1/rad", f"{j.upper()} moment effectiveness"
-        )
+        p.declare(f"C_Mdelta_{j}", rf"C_{{M_{{\delta_{{{s}}}}}}}", "1/rad", f"{j.upper()} moment effectiveness")
         p.declare(
             f"C_Ldeltadot_{j}",
             rf"C_{{L_{{\dot{{\delta}}_{{{s}}}}}}}",
@@ -157,6 +155,85 @@ def declare_body_parameters() -> SymbolTable:
 
 
 @dataclass(frozen=True)
+class Augmentations:
+    """Physical effects added to the paper's model, each an extra term,
+    coordinate or element of the derivation (the discrepancy workflow's
+    catalog). Every one reduces to the paper's model at its neutral values.
+
+    - ``effectiveness``: a factor κ on each control derivative C_Lδ, C_Mδ of
+      each surface (Eqs 15–16); neutral κ = 1.
+    - ``structural_mode``: a further flexible mode ξ with modal mass μ,
+      frequency f_ξ and damping ζ_ξ. Its shape at the aerodynamic section,
+      (φ_h + φ_θ x) ξ, gives its generalized aerodynamic force by virtual
+      work and its angle of attack; the accelerometers see it with the shape
+      at their own span station, (φ_h,i + φ_θ,i x) inboard (LEI, TEI) and
+      (φ_h,o + φ_θ,o x) outboard (LEO, TEO), since a wing mode varies along
+      the span; neutral φ = 0.
+    - ``delay_order``: a pure delay τ in every command path, as a Padé
+      approximant of this order (0: none); neutral τ → 0.
+    - ``circulatory_lags``: lag states of the circulatory (α) part of the
+      aerodynamic forces, C(s̄) = 1 − Σ A_i s̄/(s̄ + b_i) with s̄ = s c/(2U)
+      (R. T. Jones form; 0: quasi-steady); neutral A_i = 0.
+    """
+
+    effectiveness: bool = False
+    structural_mode: bool = False
+    delay_order: int = 0
+    circulatory_lags: int = 0
+
+    def union(self, other: Augmentations) -> Augmentations:
+        return Augmentations(
+            self.effectiveness or other.effectiveness,
+            self.structural_mode or other.structural_mode,
+            max(self.delay_order, other.delay_order),
+            max(self.circulatory_lags, other.circulatory_lags),
+        )
+
+    @property
+    def label(self) -> str:
+        parts = []
+        if self.effectiveness:
+            parts.append("effectiveness")
+        if self.structural_mode:
+            parts.append("structural mode")
+        if self.delay_order:
+            parts.append(f"delay (Padé {self.delay_order})")
+        if self.circulatory_lags:
+            parts.append(f"{self.circulatory_lags} circulatory lag(s)")
+        return ", ".join(parts) or "the paper's model"
+
+
+def declare_augmentation_parameters(augmentations: Augmentations) -> SymbolTable:
+    """Parameters that augmentations add, after the paper's in vector order."""
+    a = SymbolTable()
+    if augmentations.effectiveness:
+        for j in SURFACES:
+            s = SURFACE_LATEX[j]
+            a.declare(f"factor_CL_{j}", rf"\kappa_{{L,{s}}}", "-", f"{j.upper()} lift effectiveness factor")
+            a.declare(f"factor_CM_{j}", rf"\kappa_{{M,{s}}}", "-", f"{j.upper()} moment effectiveness factor")
+    if augmentations.structural_mode:
+        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency")
+        a.declare("mode_damping_ratio", r"\zeta_{\xi}", "-", "further structural mode: damping ratio")
+        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass")
+        a.declare(
+            "mode_phi_h", r"\phi_{h}", "ft/ft", "aerodynamic mode shape: downward motion of the shear center per unit ξ"
+        )
+        a.declare("mode_phi_theta", r"\phi_{\theta}", "rad/ft", "aerodynamic mode shape: nose-up rotation per unit ξ")
+        for station, latex in (("inboard", "i"), ("outboard", "o")):
+            a.declare(
+                f"mode_phi_h_{station}", rf"\phi_{{h,{latex}}}", "ft/ft", f"mode shape at the {station} sensors: plunge"
+            )
+            a.declare(f"mode_phi_theta_{station}", rf"\phi_{{\theta,{latex}}}", "rad/ft",
+                      f"mode shape at the {station} sensors: pitch")  # fmt: skip
+    if augmentations.delay_order:
+        a.declare("delay_s", r"\tau", "s", "pure delay in every command path")
+    for i in range(1, augmentations.circulatory_lags + 1):
+        a.declare(f"lag_amplitude_{i}", rf"A_{{{i}}}", "-", f"circulatory lag {i}: amplitude")
+        a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", f"circulatory lag {i}: reduced pole (on the semichord)")
+    return a
+
+
+@dataclass(frozen=True)
 class Signals:
     """The time signals of the system."""
 
@@ -165,27 +242,30 @@ class Signals:
     surfaces: tuple[Signal, ...]
     commands: tuple[Signal, ...]
     gust: Signal
-
-    @property
-    def coordinates(self) -> tuple[Signal, ...]:
-        return (self.plunge, self.pitch, *self.surfaces)
+    mode: Signal | None = None
 
     @property
     def wing(self) -> tuple[Signal, ...]:
-        return (self.plunge, self.pitch)
+        """The coordinates kept after the stiff-actuator step."""
+        return (self.plunge, self.pitch) + ((self.mode,) if self.mode else ())
+
+    @property
+    def coordinates(self) -> tuple[Signal, ...]:
+        return (*self.wing, *self.surfaces)
 
     @property
     def all(self) -> tuple[Signal, ...]:
-        return (self.plunge, self.pitch, *self.surfaces, *self.commands, self.gust)
+        return (*self.coordinates, *self.commands, self.gust)
 
 
-def declare_signals() -> Signals:
+def declare_signals(structural_mode: bool = False) -> Signals:
     return Signals(
         plunge=signal("h", "h"),
         pitch=signal("theta", r"\theta"),
         surfaces=tuple(signal(f"delta_{j}", rf"\delta_{{{SURFACE_LATEX[j]}}}") for j in SURFACES),
         commands=tuple(signal(f"delta_c_{j}", rf"\delta_{{c,{SURFACE_LATEX[j]}}}") for j in SURFACES),
         gust=signal("w_g", "w_{g}"),
+        mode=signal("xi", r"\xi") if structural_mode else None,
     )
 
 
@@ -227,8 +307,14 @@ class Derivation:
     turbulence_tf: sp.Expr
     sensor_outputs: dict[str, sp.Expr]
     full: state_space.Descriptor
-    nonlinear_rows: sp.Matrix
+    nonlinear_rows: sp.Matrix | None
     laplace: sp.Symbol
+    augmentations: Augmentations = field(default_factory=Augmentations)
+    augmentation_parameters: SymbolTable = field(default_factory=SymbolTable)
+    delays: dict[str, state_space.Realization] = field(default_factory=dict)
+    delay_tf: sp.Expr | None = None
+    circulatory_direction: sp.Matrix | None = None
+    lag_states: tuple[sp.Symbol, ...] = ()
     notes: dict[str, str] = field(default_factory=dict)
 
     def latex_names(self) -> dict[sp.Symbol, str]:
@@ -239,16 +325,29 @@ class Derivation:
         return names
 
 
-def _surface_signal(signals: Signals, name: str) -> Signal:
-    return signals.surfaces[SURFACES.index(name)]
+@dataclass(frozen=True)
+class _Structure:
+    """The structural stage: bodies to the stiff-actuator wing rows."""
+
+    bodies: tuple[kinematics.RigidBody, ...]
+    gravity_vector: sp.Matrix
+    kinetic: sp.Expr
+    gravitational: sp.Expr
+    strain: sp.Expr
+    lagrange_rows: sp.Matrix
+    eq6: dict[str, sp.Matrix]
+    lumped: LumpedParameters
+    eq6_lumped: dict[str, sp.Matrix]
+    stiff: reduction.StiffActuatorLimit
+    eq9: dict[str, sp.Matrix]
+    damping_work: sp.Expr
+    damping_forces: sp.Matrix
 
 
-def derive() -> Derivation:
-    """Run the derivation of the BACT equations of motion, Eqs 1–25."""
-    p, cond, body = declare_parameters(), declare_conditions(), declare_body_parameters()
-    sig = declare_signals()
-    h, theta = sig.plunge, sig.pitch
-    q_bar, speed, theta_t = cond["q_psf"], cond["velocity_fps"], cond["theta_t"]
+def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig: Signals) -> _Structure:
+    """Kinematics, energies (Eqs 2–4), Lagrange (Eqs 5–6), lumped parameters
+    (Eq 7), stiff actuators (Eqs 8–9) and damping (Eq 11)."""
+    h, theta, theta_t = sig.plunge, sig.pitch, cond["theta_t"]
 
     # Kinematics: inertial frame at the undeformed shear center; wing frame
     # moved down by h and turned nose up by θ; one frame per surface hinge.
@@ -265,12 +364,15 @@ def derive() -> Derivation:
     gravity_vector = sp.Matrix([0, p["g"] * sp.cos(theta_t)])
     kinetic = energies.kinetic_energy(bodies)
     gravitational = energies.gravitational_potential(bodies, gravity_vector)
-    springs = [
-        energies.Spring("plunge", p["K_h"], h.function),
-        energies.Spring("pitch", p["K_theta"], theta.function),
-    ]
+    springs = [energies.Spring("plunge", p["K_h"], h.function), energies.Spring("pitch", p["K_theta"], theta.function)]
     for j, delta, command in zip(SURFACES, sig.surfaces, sig.commands, strict=True):
         springs.append(energies.Spring(j, body[f"K_delta_{j}"], delta.function - command.function))
+    if sig.mode is not None:
+        # A further normal mode: modal mass μ, stiffness μ (2π f_ξ)², no
+        # inertial coupling to the rigid-body coordinates (orthogonality).
+        mode_omega = 2 * sp.pi * p["mode_frequency_hz"]
+        kinetic += sp.Rational(1, 2) * p["mode_mass"] * sig.mode.d1**2
+        springs.append(energies.Spring("mode", p["mode_mass"] * mode_omega**2, sig.mode.function))
     strain = energies.strain_energy(springs)
 
     # Lagrange's equations (Eq 5) → Eq 6, nonlinear, then small-angle.
@@ -281,14 +383,17 @@ def derive() -> Derivation:
     values = [s.value for s in coordinates]
     command_values = [s.value for s in sig.commands]
     mass_matrix = lagrange.coefficient_matrix(small, accelerations)
-    stiffness_matrix = lagrange.coefficient_matrix(small, values)
-    forcing = -small.xreplace({v: 0 for v in accelerations + values}).xreplace({v: 0 for v in command_values})
-    command_matrix = -lagrange.coefficient_matrix(small, command_values)
-    eq6 = {"M": mass_matrix, "K": stiffness_matrix, "gravity": forcing, "K_c": command_matrix}
+    eq6 = {
+        "M": mass_matrix,
+        "K": lagrange.coefficient_matrix(small, values),
+        "gravity": -small.xreplace({v: 0 for v in accelerations + values + command_values}),
+        "K_c": -lagrange.coefficient_matrix(small, command_values),
+    }
 
     # Eq 7: lumped parameters recognized from the mass matrix.
+    first_surface = len(sig.wing)
     entries = [(p["m"], 0, 0), (p["s_htheta"], 0, 1), (p["I_theta"], 1, 1)]
-    for k, j in enumerate(SURFACES, start=2):
+    for k, j in enumerate(SURFACES, start=first_surface):
         entries += [(p[f"s_hdelta_{j}"], 0, k), (p[f"s_thetadelta_{j}"], 1, k), (body[f"I_delta_{j}"], k, k)]
     inertial_parameters = [body[n] for n in ("m_1", "I_1", "e_1")]
     inertial_parameters += [body[f"{n}_{j}"] for j in SURFACES for n in ("m", "I", "e", "r")]
@@ -296,11 +401,9 @@ def derive() -> Derivation:
     eq6_lumped = {name: lumped.rewrite(matrix) for name, matrix in eq6.items()}
 
     # Eqs 8–9: stiff actuators, K_δ⁻¹ = ε → 0: δ = δ_c and the surface rows go.
-    lumped_rows = lumped.rewrite(small)
-    row_names = [s.name for s in coordinates]
     stiff = reduction.stiff_actuator_limit(
-        lumped_rows,
-        row_names,
+        lumped.rewrite(small),
+        [s.name for s in coordinates],
         [
             (delta.name, delta.value, command.value, body[f"K_delta_{j}"])
             for j, delta, command in zip(SURFACES, sig.surfaces, sig.commands, strict=True)
@@ -308,8 +411,8 @@ def derive() -> Derivation:
         body["epsilon"],
     )
     wing_rows = stiff.rows
-    wing_acc = [h.acceleration, theta.acceleration]
-    wing_val = [h.value, theta.value]
+    wing_acc = [s.acceleration for s in sig.wing]
+    wing_val = [s.value for s in sig.wing]
     surface_acc = [s.acceleration for s in sig.surfaces]
     wing_mass = lagrange.coefficient_matrix(wing_rows, wing_acc)
     eq9 = {
@@ -320,43 +423,79 @@ def derive() -> Derivation:
     }
 
     # Eq 11: viscous damping by virtual work, C = M diag(2ζω).
-    virtual = virtual_displacements(["h", "theta"])
-    modal = sp.diag(2 * p["zeta_h"] * p["omega_h"], 2 * p["zeta_theta"] * p["omega_theta"])
-    damping_work = viscous_virtual_work(wing_mass * modal, [h.rate, theta.rate], virtual)
+    virtual = virtual_displacements([s.name for s in sig.wing])
+    modal = [2 * p["zeta_h"] * p["omega_h"], 2 * p["zeta_theta"] * p["omega_theta"]]
+    if sig.mode is not None:
+        modal.append(2 * p["mode_damping_ratio"] * 2 * sp.pi * p["mode_frequency_hz"])
+    damping_work = viscous_virtual_work(wing_mass * sp.diag(*modal), [s.rate for s in sig.wing], virtual)
     damping_forces = generalized_forces(damping_work, virtual)
+    return _Structure(
+        tuple(bodies), gravity_vector, kinetic, gravitational, strain, rows, eq6, lumped, eq6_lumped, stiff, eq9,
+        damping_work, damping_forces,
+    )  # fmt: skip
 
-    # Eqs 12–14: virtual work of the pressure distribution.
+
+def _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate):
+    """Eqs 15–16: lift (up) and nose-up moment about the shear center."""
+    surfaces = list(zip(SURFACES, sig.surfaces, strict=True))
+    factor_L = {j: p[f"factor_CL_{j}"] if aug.effectiveness else 1 for j in SURFACES}
+    factor_M = {j: p[f"factor_CM_{j}"] if aug.effectiveness else 1 for j in SURFACES}
+    lift = aerodynamics.coefficient_resultant(
+        q_bar, p["S"], 1, p["c"], speed, p["C_L0"],
+        static_terms=[Term(p["C_Lalpha"], alpha)]
+        + [Term(factor_L[j] * p[f"C_Ldelta_{j}"], d.function) for j, d in surfaces],
+        rate_terms=[Term(p["C_Lalphadot"], alpha_rate), Term(p["C_Lq"], sig.pitch.d1)]
+        + [Term(p[f"C_Ldeltadot_{j}"], d.d1) for j, d in surfaces],
+    )  # fmt: skip
+    moment = aerodynamics.coefficient_resultant(
+        q_bar, p["S"], p["c"], p["c"], speed, p["C_M0"],
+        static_terms=[Term(p["C_Malpha"], alpha)]
+        + [Term(factor_M[j] * p[f"C_Mdelta_{j}"], d.function) for j, d in surfaces],
+        rate_terms=[Term(p["C_Malphadot"], alpha_rate), Term(p["C_Mq"], sig.pitch.d1)]
+        + [Term(p[f"C_Mdeltadot_{j}"], d.d1) for j, d in surfaces],
+    )  # fmt: skip
+    return lift, moment
+
+
+def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True) -> Derivation:
+    """Run the derivation of the BACT equations of motion, Eqs 1–25, with
+    any ``augmentations``; ``nonlinear=False`` skips the nonlinear rows."""
+    aug = augmentations or Augmentations()
+    extra = declare_augmentation_parameters(aug)
+    p = declare_parameters().merged(extra)
+    cond, body = declare_conditions(), declare_body_parameters()
+    sig = declare_signals(aug.structural_mode)
+    h, theta, mode = sig.plunge, sig.pitch, sig.mode
+    q_bar, speed, theta_t = cond["q_psf"], cond["velocity_fps"], cond["theta_t"]
+    st = _structural_stage(p, body, cond, sig)
+
+    # Eqs 12–14: virtual work of the pressure distribution; the reference
+    # point x_p is the shear center, the origin of x.
     x, y = sp.symbols("x y", real=True)
+    x_p = sp.Symbol("x_p", real=True)
     pressure = sp.Function("p", real=True)(x, y, kinematics.TIME)
     surfaces_vw = [
         HingedSurface(j, sp.Symbol(f"x_f_{j}", real=True), sp.Symbol(f"c_f_{j}", positive=True),
                       sp.Symbol(f"virtual_delta_{j}", real=True))
         for j in SURFACES
     ]  # fmt: skip
+    virtual = virtual_displacements([s.name for s in sig.wing])
+    modes = [(virtual[2], p["mode_phi_h"] + p["mode_phi_theta"] * (x - x_p))] if mode else []
     pressure_work = pressure_virtual_work(
         pressure, x, y, -sp.Symbol("c_minus", positive=True), sp.Symbol("c_plus", positive=True),
-        sp.Symbol("b", positive=True), sp.Symbol("x_p", real=True), virtual[0], virtual[1], surfaces_vw,
+        sp.Symbol("b", positive=True), x_p, virtual[0], virtual[1], surfaces_vw, modes,
     )  # fmt: skip
 
-    # Eqs 1, 15–16: angle of attack and coefficient aerodynamics; the
-    # reference point x_p is the shear center, so M_p is about it.
-    alpha = aerodynamics.angle_of_attack(
-        theta_t, theta.function, h.function, p["l_ref"], speed, sig.gust.function
-    )
+    # Eqs 1, 15–16: angle of attack and coefficient aerodynamics. With the
+    # further mode the section moves by h + φ_h ξ and turns by θ + φ_θ ξ.
+    plunge, pitch = h.function, theta.function
+    if mode is not None:
+        plunge += p["mode_phi_h"] * mode.function
+        pitch += p["mode_phi_theta"] * mode.function
+    alpha = aerodynamics.angle_of_attack(theta_t, pitch, plunge, p["l_ref"], speed, sig.gust.function)
     alpha_rate = sp.diff(alpha, kinematics.TIME)
-    surfaces = list(zip(SURFACES, sig.surfaces, strict=True))
-    lift = aerodynamics.coefficient_resultant(
-        q_bar, p["S"], 1, p["c"], speed, p["C_L0"],
-        static_terms=[Term(p["C_Lalpha"], alpha)] + [Term(p[f"C_Ldelta_{j}"], d.function) for j, d in surfaces],
-        rate_terms=[Term(p["C_Lalphadot"], alpha_rate), Term(p["C_Lq"], theta.d1)]
-        + [Term(p[f"C_Ldeltadot_{j}"], d.d1) for j, d in surfaces],
-    )  # fmt: skip
-    moment = aerodynamics.coefficient_resultant(
-        q_bar, p["S"], p["c"], p["c"], speed, p["C_M0"],
-        static_terms=[Term(p["C_Malpha"], alpha)] + [Term(p[f"C_Mdelta_{j}"], d.function) for j, d in surfaces],
-        rate_terms=[Term(p["C_Malphadot"], alpha_rate), Term(p["C_Mq"], theta.d1)]
-        + [Term(p[f"C_Mdeltadot_{j}"], d.d1) for j, d in surfaces],
-    )  # fmt: skip
+    lift, moment = _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate)
+
     # Eq 14: Q_h = −L, Q_θ = M_p (the hinge moments H_j leave with the
     # surface rows); the coefficient model (Eqs 15–16) supplies L and M_p.
     lift_symbol, moment_symbol = sp.Symbol("L", real=True), sp.Symbol("M_p", real=True)
@@ -365,29 +504,47 @@ def derive() -> Derivation:
     )
     if named_forces != sp.Matrix([-lift_symbol, moment_symbol]):
         raise ValueError(f"unexpected generalized forces of the pressure: {named_forces.T}")
+    for a_coefficient, b_coefficient in pressure_work.modal_forces.values():
+        named_forces = named_forces.col_join(sp.Matrix([-a_coefficient * lift_symbol + b_coefficient * moment_symbol]))
     aero_forces_functions = named_forces.xreplace({lift_symbol: lift, moment_symbol: moment})
     gust = [sig.gust.value, sig.gust.rate]
     aero_forces = sp.expand(to_plain(aero_forces_functions, sig.all))
 
     # Eq 17: the aerodynamic forces as matrices (M_a, D_a, K_a and the loads).
-    structural = sp.expand(wing_rows - damping_forces)
+    structural = sp.expand(st.stiff.rows - st.damping_forces)
+    n = len(sig.wing)
     eq18 = second_order_form(structural, aero_forces, sig.wing, sig.surfaces, gust, theta_t, p["g"])
-    aero_only = second_order_form(sp.zeros(2, 1), aero_forces, sig.wing, sig.surfaces, gust, theta_t, p["g"])
+    aero_only = second_order_form(sp.zeros(n, 1), aero_forces, sig.wing, sig.surfaces, gust, theta_t, p["g"])
     eq17 = {name: aero_only[name] for name in ("M_a", "D_a", "K_a", "Q_0", "Q_thetaT", "B_1", "B_0", "E")}
 
     # Eqs 19–22: equilibrium and perturbation equations.
     eq22 = perturbation(eq18)
+    surface_acc = [s.acceleration for s in sig.surfaces]
     wing_inputs = surface_acc + [s.rate for s in sig.surfaces] + [s.value for s in sig.surfaces] + gust
     wing_descriptor = state_space.descriptor(sig.wing, eq22.residual, [], wing_inputs, [])
 
-    # Eq 23: actuators, δ/δ_c = k ω² / (s² + 2ζωs + ω²); states δ, δ̇.
+    # Eq 23: actuators, δ/δ_c = k ω² / (s² + 2ζωs + ω²); states δ, δ̇. With a
+    # delay, each actuator is driven by a Padé approximant of e^{−sτ}.
     s_lap = sp.Symbol("s")
-    actuators, actuator_tf = {}, {}
     commands = [sp.Symbol(f"{j}_cmd", real=True) for j in SURFACES]
-    for j, delta, command in zip(SURFACES, sig.surfaces, commands, strict=True):
+    actuator_inputs = [sp.Symbol(f"{j}_actuator_input", real=True) for j in SURFACES]
+    actuators, actuator_tf, delays, delay_tf = {}, {}, {}, None
+    explicit: list[tuple[sp.Symbol, sp.Expr]] = []
+    command_path = {}
+    if aug.delay_order:
+        delay_tf = pade_delay(s_lap, p["delay_s"], aug.delay_order)
+    for j, delta, command, actuator_input in zip(SURFACES, sig.surfaces, commands, actuator_inputs, strict=True):
         k, zeta, omega = p[f"k_{j}"], p[f"zeta_{j}"], p[f"omega_{j}"]
         actuator_tf[j] = k * omega**2 / (s_lap**2 + 2 * zeta * omega * s_lap + omega**2)
-        actuators[j] = state_space.realize(actuator_tf[j], s_lap, command, [delta.name, delta.rate.name])
+        actuators[j] = state_space.realize(actuator_tf[j], s_lap, actuator_input, [delta.name, delta.rate.name])
+        explicit += list(zip(actuators[j].states, actuators[j].derivatives, strict=True))
+        if delay_tf is not None:
+            names = [f"delay_{j}_{i}" for i in range(1, aug.delay_order + 1)]
+            delays[j] = state_space.realize(delay_tf, s_lap, command, names)
+            explicit += list(zip(delays[j].states, delays[j].derivatives, strict=True))
+            command_path[actuator_input] = delays[j].output
+        else:
+            command_path[actuator_input] = command
 
     # Eq 24: turbulence filter from unit white noise η to w_g.
     beta = p["beta_p"] * 2 * sp.pi * p["L_t"] / p["V_ref"]
@@ -395,46 +552,81 @@ def derive() -> Derivation:
     eta = sp.Symbol("eta", real=True)
     turbulence_tf = p["alpha_t"] * (1 + beta * s_lap / (2 * sp.pi)) / (1 + gamma * s_lap / (2 * sp.pi)) ** 2
     turbulence = state_space.realize(turbulence_tf, s_lap, eta, ["turbulence_1", "turbulence_2"])
+    explicit += list(zip(turbulence.states, turbulence.derivatives, strict=True))
 
-    # Eq 25: accelerometers in g, positive up: z̈(d) = −(ḧ + d θ̈)/g.
-    sensor_outputs = {
-        sensor: -(h.acceleration + p[f"d_{sensor}"] * theta.acceleration) / p["g"] for sensor in SENSORS
-    }
+    # Circulatory lags: the α part of the forces, ∂Q/∂α = Q_θT of Eq 18, sees
+    # C(s̄) α̃ instead of α̃, with states ẋ_i = −λ_i x_i + α̃, λ_i = b_i 2U/c:
+    # C α̃ − α̃ = Σ A_i (λ_i x_i − α̃).
+    mechanical = eq22.residual
+    lag_states: tuple[sp.Symbol, ...] = ()
+    circulatory = None
+    if aug.circulatory_lags:
+        circulatory = eq18["Q_thetaT"]
+        alpha_dynamic = sp.expand(to_plain(alpha, sig.all).xreplace({theta_t: 0}))
+        lag_states = tuple(sp.Symbol(f"lag_{i}", real=True) for i in range(1, aug.circulatory_lags + 1))
+        lag_force = sp.Integer(0)
+        for i, state in enumerate(lag_states, start=1):
+            rate = p[f"lag_pole_{i}"] * 2 * speed / p["c"]
+            explicit.append((state, -rate * state + alpha_dynamic))
+            lag_force += p[f"lag_amplitude_{i}"] * (rate * state - alpha_dynamic)
+        mechanical = mechanical - circulatory * lag_force
+
+    # Eq 25: accelerometers in g, positive up: z̈(d) = −(ḧ + d θ̈)/g, plus the
+    # further mode's motion at the sensor.
+    sensor_outputs = {}
+    for sensor in SENSORS:
+        d = p[f"d_{sensor}"]
+        down = h.acceleration + d * theta.acceleration
+        if mode is not None:
+            suffix = "_outboard" if sensor in OUTBOARD_SENSORS else "_inboard"
+            down += (p[f"mode_phi_h{suffix}"] + p[f"mode_phi_theta{suffix}"] * d) * mode.acceleration
+        sensor_outputs[sensor] = -down / p["g"]
 
     # The complete linear model: Eq 22 driven by actuators and turbulence.
-    drive = {}
-    for j, delta in zip(SURFACES, sig.surfaces, strict=True):
-        drive[delta.acceleration] = actuators[j].output_acceleration
+    drive = {
+        delta.acceleration: actuators[j].output_acceleration for j, delta in zip(SURFACES, sig.surfaces, strict=True)
+    }
     drive[sig.gust.value] = turbulence.output
     drive[sig.gust.rate] = turbulence.output_rate
-    mechanical = sp.expand(eq22.residual.xreplace(drive))
-    explicit = []
-    for j in SURFACES:
-        explicit += list(zip(actuators[j].states, actuators[j].derivatives, strict=True))
-    explicit += list(zip(turbulence.states, turbulence.derivatives, strict=True))
+
+    def driven(expr):
+        return sp.expand(expr.xreplace(drive).xreplace(command_path))
+
+    mechanical = driven(mechanical)
+    explicit = [(state, driven(rhs)) for state, rhs in explicit]
     outputs = [(sensor, expr) for sensor, expr in sensor_outputs.items()]
     outputs += [("pitch", theta.value), ("plunge", h.value)]
     full = state_space.descriptor(sig.wing, mechanical, explicit, [*commands, eta], outputs)
 
     # The nonlinear equations (before the small-angle step), for checking
     # the linearization: Lagrange rows with δ = δ_c, Eq 11 damping, Eq 17 forces.
-    nonlinear_lumped = lumped.rewrite(to_plain(rows, sig.all))
-    surface_rows = [row_names.index(s.name) for s in sig.surfaces]
-    nonlinear_wing = sp.Matrix([nonlinear_lumped[i] for i in range(len(row_names)) if i not in surface_rows])
-    nonlinear_rows = sp.expand(nonlinear_wing - damping_forces - aero_forces)
+    nonlinear_rows = None
+    if nonlinear:
+        nonlinear_lumped = st.lumped.rewrite(to_plain(st.lagrange_rows, sig.all))
+        surface_rows = range(len(sig.wing), len(sig.coordinates))
+        wing_part = sp.Matrix([nonlinear_lumped[i] for i in range(len(sig.coordinates)) if i not in surface_rows])
+        nonlinear_rows = sp.expand(wing_part - st.damping_forces - aero_forces)
 
     return Derivation(
-        parameters=p, conditions=cond, body_parameters=body, signals=sig, bodies=tuple(bodies),
-        positions=kinematics.positions(bodies), velocities=kinematics.velocities(bodies),
-        gravity_vector=gravity_vector, kinetic=kinetic, gravitational=gravitational, strain=strain,
-        lagrange_rows=rows, eq6=eq6, lumped=lumped, eq6_lumped=eq6_lumped, stiff=stiff, eq9=eq9,
-        damping_work=damping_work, damping_forces=damping_forces, pressure=pressure_work,
+        parameters=p, conditions=cond, body_parameters=body, signals=sig, bodies=st.bodies,
+        positions=kinematics.positions(st.bodies), velocities=kinematics.velocities(st.bodies),
+        gravity_vector=st.gravity_vector, kinetic=st.kinetic, gravitational=st.gravitational, strain=st.strain,
+        lagrange_rows=st.lagrange_rows, eq6=st.eq6, lumped=st.lumped, eq6_lumped=st.eq6_lumped, stiff=st.stiff,
+        eq9=st.eq9, damping_work=st.damping_work, damping_forces=st.damping_forces, pressure=pressure_work,
         angle_of_attack=alpha, lift=lift, moment=moment, aero_forces=aero_forces, eq17=eq17, eq18=eq18,
         eq22=eq22, wing_descriptor=wing_descriptor, actuators=actuators, actuator_tf=actuator_tf,
         turbulence=turbulence, turbulence_tf=turbulence_tf, sensor_outputs=sensor_outputs, full=full,
-        nonlinear_rows=nonlinear_rows, laplace=s_lap,
+        nonlinear_rows=nonlinear_rows, laplace=s_lap, augmentations=aug, augmentation_parameters=extra,
+        delays=delays, delay_tf=delay_tf, circulatory_direction=circulatory, lag_states=lag_states,
     )  # fmt: skip
 
 
-def model_inputs(derivation: Derivation) -> Sequence[str]:
-    return derivation.full.inputs
+def pade_delay(s: sp.Symbol, delay: sp.Expr, order: int) -> sp.Expr:
+    """The [order/order] Padé approximant of e^{−sτ}:
+    Σ c_k (−sτ)^k / Σ c_k (sτ)^k with c_k = (2n−k)! n! / ((2n)! k! (n−k)!)."""
+    n = order
+    f = sp.factorial
+    coefficients = [f(2 * n - k) * f(n) / (f(2 * n) * f(k) * f(n - k)) for k in range(n + 1)]
+    numerator = sum(c * (-s * delay) ** k for k, c in enumerate(coefficients))
+    denominator = sum(c * (s * delay) ** k for k, c in enumerate(coefficients))
+    return numerator / denominator

@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import functools
 import importlib.metadata
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from types import ModuleType
 
 import sympy as sp
 
-from bact_symbolic.derivation.bact import Derivation, derive
+from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
 from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
@@ -27,6 +29,7 @@ DERIVATION_FILE = "derivation/bact.py"
 OUTPUT_UNITS = {"lei": "g", "leo": "g", "tei": "g", "teo": "g", "pitch": "rad", "plunge": "ft"}
 
 
+@functools.cache
 def toolchain_versions() -> str:
     ruff = subprocess.run(
         [sys.executable, "-m", "ruff", "--version"], capture_output=True, text=True, check=True
@@ -119,9 +122,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
 
 
 def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
-    hinge_inertias = tuple(
-        d.body_parameters[f"I_delta_{s.name.removeprefix('delta_')}"] for s in d.signals.surfaces
-    )
+    hinge_inertias = tuple(d.body_parameters[f"I_delta_{s.name.removeprefix('delta_')}"] for s in d.signals.surfaces)
     params = Argument("params", tuple(d.parameters.symbols) + hinge_inertias)
     block = generate_block(
         {"residual": d.nonlinear_rows},
@@ -142,13 +143,30 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
     }
 
 
+def render_linear(d: Derivation, versions: str | None = None) -> str:
+    """The source of the linear model module for a derivation (augmented or not)."""
+    template = "python/linear_model.py.jinja"
+    context = linear_context(d, versions or toolchain_versions(), template)
+    if d.augmentations != Augmentations():
+        context["title"] = f"Linear BACT model augmented with {d.augmentations.label}, generated from the derivation."
+    return render_python(template, "bact_linear.py", **context)
+
+
+def module_from_source(source: str, name: str) -> ModuleType:
+    """Import generated source as a module without writing it anywhere."""
+    module = ModuleType(name)
+    module.__file__ = f"<generated {name}>"
+    exec(compile(source, module.__file__, "exec"), module.__dict__)
+    return module
+
+
 def render_all(d: Derivation | None = None) -> dict[str, str]:
     """File name → generated source, for every generated module."""
     d = d or derive()
     versions = toolchain_versions()
     files = {}
+    files["bact_linear.py"] = render_linear(d, versions)
     for filename, template, context in (
-        ("bact_linear.py", "python/linear_model.py.jinja", linear_context),
         ("bact_nonlinear.py", "python/nonlinear_model.py.jinja", nonlinear_context),
         (
             "__init__.py",
@@ -167,9 +185,7 @@ def write_files(files: dict[str, str], output_dir: Path) -> list[Path]:
     written = []
     for name, source in files.items():
         target = output_dir / name
-        with tempfile.NamedTemporaryFile(
-            "w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8"
-        ) as tmp:
+        with tempfile.NamedTemporaryFile("w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
         Path(tmp.name).replace(target)
         written.append(target)
@@ -193,15 +209,9 @@ def drift(files: dict[str, str], output_dir: Path) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: the generated/ package)"
-    )
-    parser.add_argument(
-        "--check", action="store_true", help="compare with the output folder instead of writing"
-    )
+    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: the generated/ package)")
+    parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     args = parser.parse_args(argv)
     output_dir = args.out or default_output_dir()
     files = render_all()

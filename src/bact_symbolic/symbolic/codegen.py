@@ -121,9 +121,7 @@ def generate_block(matrices: Mapping[str, sp.MatrixBase], arguments: Sequence[Ar
     entries: dict[str, list[Entry]] = {name: [] for name in matrices}
     for (name, i, j), value in zip(positions, reduced, strict=True):
         entries[name].append(Entry(i, j, python_expression(value)))
-    codes = tuple(
-        MatrixCode(name, matrix.rows, matrix.cols, tuple(entries[name])) for name, matrix in matrices.items()
-    )
+    codes = tuple(MatrixCode(name, matrix.rows, matrix.cols, tuple(entries[name])) for name, matrix in matrices.items())
     used_arguments = frozenset(a.name for a in arguments if any(s in used for s in a.symbols))
     return Block(tuple(unpack), temporaries, codes, operations, operations_before, used_arguments)
 

@@ -57,9 +57,7 @@ def to_plain(expr: sp.Expr | sp.MatrixBase, signals: Iterable[Signal]) -> sp.Exp
     """Replace each signal's function and derivatives by its plain symbols."""
     signals = list(signals)
     for order, attribute in ((2, "acceleration"), (1, "rate")):
-        expr = expr.xreplace(
-            {sp.Derivative(s.function, (TIME, order)): getattr(s, attribute) for s in signals}
-        )
+        expr = expr.xreplace({sp.Derivative(s.function, (TIME, order)): getattr(s, attribute) for s in signals})
     return expr.xreplace({s.function: s.value for s in signals})
 
 

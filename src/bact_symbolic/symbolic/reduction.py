@@ -68,9 +68,7 @@ def stiff_actuator_limit(
         relations[angle] = solution[0][angle]
         scaled[angle] = scaled_row
         if relations[angle] != command:
-            raise ValueError(
-                f"stiff-actuator limit of row {row_name} gives {relations[angle]}, not {command}"
-            )
+            raise ValueError(f"stiff-actuator limit of row {row_name} gives {relations[angle]}, not {command}")
     eliminated = {row_name for row_name, *_ in surfaces}
     stiffnesses = {stiffness for *_, stiffness in surfaces}
     kept = [rows[i] for i, name in enumerate(names) if name not in eliminated]

@@ -28,7 +28,7 @@ class Realization:
     states: tuple[sp.Symbol, ...]
     derivatives: tuple[sp.Expr, ...]
     output: sp.Expr
-    output_rate: sp.Expr
+    output_rate: sp.Expr | None
     output_acceleration: sp.Expr | None
 
 
@@ -39,20 +39,23 @@ def realize(
 
     With a constant numerator the states are the output and its derivatives
     (y, ẏ, …), so that an actuator's states are the surface angle and rate.
-    Otherwise the controllable canonical form is used.
+    Otherwise the controllable canonical form is used, with a feedthrough
+    d = N_n/D_n when N and D have the same degree.
     """
     numerator, denominator = sp.fraction(sp.together(transfer_function))
     den = sp.Poly(sp.expand(denominator), s)
     num = sp.Poly(sp.expand(numerator), s)
     order = den.degree()
-    if num.degree() >= order:
-        raise ValueError("transfer function must be strictly proper")
+    if num.degree() > order:
+        raise ValueError("transfer function must be proper")
     if len(state_names) != order:
         raise ValueError(f"need {order} state names, got {len(state_names)}")
     states = tuple(sp.Symbol(name, real=True) for name in state_names)
     lead = den.coeff_monomial(s**order)
     a = [sp.cancel(den.coeff_monomial(s**k) / lead) for k in range(order)]
-    b = [sp.cancel(num.coeff_monomial(s**k) / lead) for k in range(order)]
+    feedthrough = sp.cancel(num.coeff_monomial(s**order) / lead)
+    # N/D = d + (N − d D)/D: b_k are the coefficients of the strictly proper part
+    b = [sp.cancel(num.coeff_monomial(s**k) / lead - feedthrough * a[k]) for k in range(order)]
     if num.degree() == 0:
         # States y, ẏ, …: y⁽ⁿ⁾ = b₀ u − Σ a_k y⁽ᵏ⁾
         highest = b[0] * input_symbol - sum(a[k] * states[k] for k in range(order))
@@ -63,8 +66,8 @@ def realize(
     # Controllable canonical form: D(s) z = u, y = N(s) z
     highest = input_symbol - sum(a[k] * states[k] for k in range(order))
     derivatives = (*states[1:], highest)
-    output = sum(b[k] * states[k] for k in range(order))
-    rate = sp.expand(sum(b[k] * derivatives[k] for k in range(order)))
+    output = sp.expand(sum(b[k] * states[k] for k in range(order)) + feedthrough * input_symbol)
+    rate = sp.expand(sum(b[k] * derivatives[k] for k in range(order))) if feedthrough == 0 else None
     return Realization(states, derivatives, output, rate, None)
 
 

@@ -33,9 +33,7 @@ class SymbolTable:
 
     entries: dict[str, Declared] = field(default_factory=dict)
 
-    def declare(
-        self, name: str, latex: str, unit: str = "-", description: str = "", **assumptions
-    ) -> sp.Symbol:
+    def declare(self, name: str, latex: str, unit: str = "-", description: str = "", **assumptions) -> sp.Symbol:
         if name in self.entries:
             raise ValueError(f"symbol {name!r} declared twice")
         if not name.isidentifier():

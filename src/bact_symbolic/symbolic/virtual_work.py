@@ -5,7 +5,7 @@ over a wing with hinged surfaces (Eqs 12–14)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -58,6 +58,7 @@ class PressureWork:
     forces: sp.Matrix
     displacement: sp.Expr
     resultants: dict[str, sp.Expr]
+    modal_forces: dict[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
 
 
 def pressure_virtual_work(
@@ -71,12 +72,18 @@ def pressure_virtual_work(
     virtual_plunge: sp.Symbol,
     virtual_pitch: sp.Symbol,
     surfaces: Sequence[HingedSurface],
+    modes: Sequence[tuple[sp.Symbol, sp.Expr]] = (),
 ) -> PressureWork:
     """Eqs 12–14: δW of the pressure and Q = (Q_h, Q_θ, Q_δ…) from it.
 
     Returns the generalized forces as unevaluated integrals and names them
-    (Eq 14): Q_h = −L, Q_θ = M_p (nose-up moment about x_p), Q_δj = H_j."""
+    (Eq 14): Q_h = −L, Q_θ = M_p (nose-up moment about x_p), Q_δj = H_j.
+    ``modes`` adds flexible modes (virtual displacement δξ, downward shape
+    φ(x) linear in x); their forces come out as Q_ξ = −a L + b M_p with
+    (a, b) in ``modal_forces``: the virtual work of the same pressure."""
     displacement = virtual_plunge + (x - reference_point) * virtual_pitch
+    for virtual, shape in modes:
+        displacement += shape * virtual
     for surface in surfaces:
         indicator = sp.Piecewise(
             (1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True)
@@ -85,6 +92,7 @@ def pressure_virtual_work(
     limits = ((x, leading_edge, trailing_edge), (y, 0, semispan))
     virtual_work = -sp.Integral(sp.expand(pressure * displacement), *limits)
     displacements = [virtual_plunge, virtual_pitch] + [s.virtual_rotation for s in surfaces]
+    displacements += [virtual for virtual, _ in modes]
     forces = sp.Matrix(
         [-sp.Integral(sp.diff(sp.expand(pressure * displacement), d), *limits) for d in displacements]
     )
@@ -94,6 +102,14 @@ def pressure_virtual_work(
     if check != 0:
         raise ValueError("pressure virtual work is not linear in the virtual displacements")
     resultants = {"L": -forces[0], "M_p": forces[1]}
-    for surface, force in zip(surfaces, forces[2:], strict=True):
+    for surface, force in zip(surfaces, forces[2 : 2 + len(surfaces)], strict=True):
         resultants[f"H_{surface.name}"] = force
-    return PressureWork(virtual_work, forces, displacement, resultants)
+    modal = {}
+    for virtual, shape in modes:
+        # φ(x) = a + b (x − x_p): Q_ξ = −∫∫p φ = −a ∫∫p − b ∫∫p (x − x_p) = −a L + b M_p
+        b = sp.diff(shape, x)
+        a = sp.expand(shape - b * (x - reference_point))
+        if sp.diff(b, x) != 0 or a.has(x):
+            raise ValueError(f"mode shape {shape} is not linear in {x}")
+        modal[virtual] = (a, b)
+    return PressureWork(virtual_work, forces, displacement, resultants, modal)
