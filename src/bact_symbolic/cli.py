@@ -222,7 +222,7 @@ def _cmd_frf(args) -> int:
 
 
 def _cmd_rms(args) -> int:
-    from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, rms_response
+    from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, READING, rms_response
 
     model = _model()
     velocity = _positive("--velocity-fps", args.velocity_fps)
@@ -257,6 +257,7 @@ def _cmd_rms(args) -> int:
         "all_sensors_rms_g": result.rms_g,
         "method": result.method,
         "convention": CONVENTION,
+        "reading": READING,
         "feedthrough": FEEDTHROUGH_NOTE if bandwidth is None else "included, band-limited",
     }
 
@@ -266,6 +267,7 @@ def _cmd_rms(args) -> int:
             *(f"  {name.upper()}: {value:.5g} g" for name, value in result.rms_g.items()),
             f"method: {result.method}",
             f"convention: {CONVENTION}",
+            f"filter: {READING}",
         ]
         return "\n".join(lines)
 

@@ -32,6 +32,11 @@ CONVENTION = (
     "eta is unit-intensity white noise, E[eta(t) eta(t+tau)] = delta(tau) (two-sided PSD 1 in rad/s); "
     "variance = (1/2pi) integral of |G(jw)|^2 dw = C P C^T with A P + P A^T + B B^T = 0"
 )
+READING = (
+    "Eq 24 read as w_g/eta = alpha_t (1 + beta s/2pi) / (1 + gamma s/2pi)^2 (zero at 2pi/beta, double pole at "
+    "2pi/gamma, DC gain alpha_t), beta = beta_p 2pi L_t/V, gamma = gamma_p 2pi L_t/V, Table 4 column nearest the "
+    "reference speed V"
+)
 FEEDTHROUGH_NOTE = (
     "the white w_g_dot feed-through from eta to the accelerations (D_eta) is excluded: "
     "the RMS is that of the strictly proper part C (sI - A)^-1 B"

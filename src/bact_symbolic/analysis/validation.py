@@ -10,7 +10,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bact_symbolic.analysis import paper
+from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, READING
 from bact_symbolic.model import Model
+
+TABLE7_METHOD = f"{READING}; {CONVENTION}; {FEEDTHROUGH_NOTE}"
 
 
 @dataclass(frozen=True)
@@ -156,8 +159,7 @@ def table7_rows(model: Model) -> list[ValidationRow]:
                 rms,
                 "g",
                 experiment=row.experiment_g,
-                note="known exception: no reading of Eq 24 reproduces both rows; strictly proper part, "
-                "unit-intensity white noise, Table 4 at 400 fps",
+                note="known exception: no reading of Eq 24 reproduces both rows; not tuned. " + TABLE7_METHOD,
             )
         )
     experiment_ratio = paper.TABLE7[1].experiment_g / paper.TABLE7[0].experiment_g
