@@ -6,9 +6,9 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: all setup derive check-generated test test-fast lint bench clean
+.PHONY: all setup derive check-generated report tex-tools test test-fast lint bench clean
 
-all: derive
+all: report
 	$(PY) -m bact_symbolic.example
 
 $(STAMP): pyproject.toml requirements-lock.txt
@@ -19,15 +19,27 @@ $(STAMP): pyproject.toml requirements-lock.txt
 
 setup: $(STAMP)
 
-## Regenerate generated/ from the derivation (byte-identical on a re-run).
+## Regenerate generated/ from the derivation (byte-identical on a re-run):
+## the code, the report's LaTeX and figures, and its PDF where TeX is installed.
 derive: setup
 	$(PY) -m bact_symbolic.derivation
+	$(PY) -m bact_symbolic.report --pdf-if-available
 
 ## Fail with a diff if generated/ is not what the derivation produces.
 check-generated: setup
 	$(PY) -m bact_symbolic.derivation --check
+	$(PY) -m bact_symbolic.report --check
 
-test: setup
+## Install (as root) or name the Debian TeX packages the report needs (.ci/tex-packages.txt).
+tex-tools:
+	@bash .ci/install-tex
+
+## Build generated/report/bact-derivation.pdf (latexmk, fixed SOURCE_DATE_EPOCH: reproducible).
+report: setup tex-tools
+	$(PY) -m bact_symbolic.derivation
+	$(PY) -m bact_symbolic.report --pdf --build-dir build/report
+
+test: setup tex-tools
 	$(PY) -m pytest
 
 test-fast: setup
