@@ -133,7 +133,7 @@ def test_extra_sections_are_inserted(tmp_path, files):
     out = build.render_all(extra_sections=[section], template_dirs=[tmp_path])
     tex = out[build.TEX_NAME]
     assert "\\section{Extra findings}\n\\label{sec:extra}\nValue: 1.25; model q 2." in tex
-    assert tex.index("sec:parameters") < tex.index("sec:extra") < tex.index("sec:validation")
+    assert tex.index(r"\label{sec:parameters}") < tex.index(r"\label{sec:extra}") < tex.index(r"\label{sec:validation}")
     assert out["figures/extra.pdf"] == b"%PDF-1.4 stand-in"
     assert {k: v for k, v in out.items() if k != build.TEX_NAME and k != "figures/extra.pdf"} == {
         k: v for k, v in files.items() if k != build.TEX_NAME

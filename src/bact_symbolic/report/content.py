@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 
 import sympy as sp
 
 from bact_symbolic.derivation.bact import SURFACE_LATEX, SURFACES, Derivation
-from bact_symbolic.report.latex import TAG_EM, TEXT_WIDTH_EM, Entry, ReportError, Typesetter, latex_width
+from bact_symbolic.report.latex import TAG_EM, TEXT_WIDTH_EM, Entry, ReportError, Row, Typesetter, latex_width
 from bact_symbolic.symbolic.kinematics import TIME, rotation, to_plain
 
 #: LaTeX of the symbols that ``derive()`` creates along the way (not in its
@@ -103,13 +102,6 @@ def _zero(expr) -> bool:
     return expr == 0
 
 
-@dataclass(frozen=True)
-class Equation:
-    """A display equation: its align rows (lines of LaTeX, ``% entry`` markers included)."""
-
-    lines: tuple[str, ...]
-
-
 def align_lines(entries: Sequence[Entry], relation: str = "=") -> tuple[str, ...]:
     """The body of an ``align*`` (or ``aligned``) for a list of entries."""
     lines: list[str] = []
@@ -122,11 +114,47 @@ def align_lines(entries: Sequence[Entry], relation: str = "=") -> tuple[str, ...
     return tuple(lines)
 
 
+def _fixed_lines(items: Sequence[tuple[str, str, str]]) -> tuple[str, ...]:
+    """``align`` lines for equations whose right sides are LaTeX already (no layout)."""
+    return align_lines([Entry(key, (Row(lhs, rhs, True),)) for key, lhs, rhs in items])
+
+
+def _row_vector(ts: Typesetter, symbols: Iterable[sp.Expr]) -> str:
+    """A column vector printed as a transposed row (for long ones)."""
+    return ts.bmatrix(sp.Matrix([list(symbols)])) + r"^{\mathsf T}"
+
+
 def vector(ts: Typesetter, symbols: Iterable[sp.Expr]) -> str:
     return ts.bmatrix(sp.Matrix(list(symbols)))
 
 
-def _by_acceleration(d: Derivation, rows: Sequence[sp.Symbol]):
+def _by_signal(d: Derivation):
+    """Sort key: constant terms first, then by the signals a term contains, in
+    the order q, q̇, q̈, δ, δ̇, δ̈, w_g, ẇ_g (coordinates in their order)."""
+    order: list[sp.Symbol] = []
+    for group in (d.signals.wing, d.signals.surfaces):
+        for attribute in ("value", "rate", "acceleration"):
+            order += [getattr(s, attribute) for s in group]
+    order += [d.signals.gust.value, d.signals.gust.rate]
+    index = {symbol: k for k, symbol in enumerate(order)}
+
+    def key(term: sp.Expr):
+        return (sorted(index[s] for s in term.free_symbols if s in index), sp.default_sort_key(term))
+
+    return key
+
+
+def _by_body(d: Derivation):
+    """Sort key: the body whose mass or inertia a term contains, in body order."""
+    owners = {b.mass: k for k, b in enumerate(d.bodies)} | {b.inertia: k for k, b in enumerate(d.bodies)}
+
+    def key(term: sp.Expr):
+        return (min((owners[s] for s in term.free_symbols if s in owners), default=-1), sp.default_sort_key(term))
+
+    return key
+
+
+def _by_acceleration(d: Derivation):
     """Sort key: terms with accelerations first (coordinate order), then rates, then the rest."""
     accelerations = [s.acceleration for s in d.signals.coordinates]
     rates = {s.rate for s in d.signals.all}
@@ -195,15 +223,15 @@ def energies_context(d: Derivation, ts: Typesetter) -> dict:
         per_body.append((f"kinetic:{body.name}", rf"T_{{{BODY_LATEX[body.name]}}}", part))
     _expect(_zero(total - kinetic), "T as the sum of the bodies' kinetic energies")
     width = TEXT_WIDTH_EM
-    kinetic_entries = ts.entries(per_body, width)
+    kinetic_entries = ts.entries(per_body, width, _by_signal(d))
     gravitational = plain(d, d.gravitational)
     strain = plain(d, d.strain)
     return {
         "kinetic_sum": " + ".join(rf"T_{{{BODY_LATEX[b.name]}}}" for b in d.bodies),
         "kinetic": align_lines(kinetic_entries),
-        "gravitational": align_lines(ts.entries([("eq3", "U_{g}", gravitational)], width - TAG_EM)),
-        "strain": align_lines(ts.entries([("eq4", "U_{e}", strain)], width - TAG_EM)),
-        "gravity_vector": ts.bmatrix(d.gravity_vector),
+        "gravitational": align_lines(ts.entries([("eq3", "U_{g}", gravitational)], width - TAG_EM, _by_body(d))),
+        "strain": align_lines(ts.entries([("eq4", "U_{e}", strain)], width - TAG_EM, _by_signal(d))),
+        "gravity_vector": ts.bmatrix(d.gravity_vector, small=True),
     }
 
 
@@ -213,13 +241,13 @@ def _coordinate_force(signal_latex: str) -> str:
 
 def lagrange_context(d: Derivation, ts: Typesetter) -> dict:
     s = d.signals
-    key = _by_acceleration(d, [])
+    key = _by_acceleration(d)
     rows = []
     for signal, row in zip(s.coordinates, d.lagrange_rows, strict=True):
         expr = sp.expand(plain(d, row))
         rows.append((f"lagrange:{signal.name}", _coordinate_force(signal.latex), expr))
     lhs_width = max(latex_width(lhs) for _, lhs, _ in rows) + latex_width("=")
-    entries = [ts_entry for ts_entry in _entries_ordered(ts, rows, TEXT_WIDTH_EM - lhs_width, key)]
+    entries = [Entry(k, ts.rows(lhs, expr, TEXT_WIDTH_EM - lhs_width, key)) for k, lhs, expr in rows]
 
     eq6 = d.eq6_lumped
     gravity = eq6["gravity"]
@@ -262,10 +290,6 @@ def _small_rows(d: Derivation) -> sp.Matrix:
     from bact_symbolic.symbolic.reduction import small_angle
 
     return small_angle(d.lagrange_rows, d.signals.all)
-
-
-def _entries_ordered(ts: Typesetter, items, budget, key) -> list[Entry]:
-    return [Entry(k, ts.rows(lhs, expr, budget, key)) for k, lhs, expr in items]
 
 
 def stiff_context(d: Derivation, ts: Typesetter) -> dict:
@@ -448,7 +472,7 @@ def coefficients_context(d: Derivation, ts: Typesetter) -> dict:
         "resultants": {
             key: align_lines(ts.entries([(key, lhs, e)], TEXT_WIDTH_EM - TAG_EM)) for key, lhs, e in resultants
         },
-        "aero_rows": align_lines(ts.entries(q_rows, TEXT_WIDTH_EM)),
+        "aero_rows": align_lines(ts.entries(q_rows, TEXT_WIDTH_EM, _by_signal(d))),
         "eq17_lines": align_lines(eq17_entries),
         "gust": vector(ts, [d.signals.gust.value, d.signals.gust.rate]),
     }
@@ -511,7 +535,8 @@ def perturbation_context(d: Derivation, ts: Typesetter) -> dict:
         full = value.xreplace(solution[0])
         _expect(_zero(sp.simplify(full - solution[0][u])), f"{u} of Eq 19")
         numerator, denominator = sp.fraction(sp.together(value))
-        if sp.expand(denominator).could_extract_minus_sign():
+        negative = [t.could_extract_minus_sign() for t in sp.Add.make_args(sp.expand(numerator))]
+        if 2 * sum(negative) > len(negative):  # show the numerator mostly positive
             numerator, denominator = -numerator, -denominator
         solved.append((f"eq19:{u.name}", ts.latex(u), sp.expand(numerator) / sp.expand(denominator)))
     rows = [(f"eq19:row{k + 1}", "0", row) for k, row in enumerate(equilibrium)]
@@ -539,8 +564,8 @@ def perturbation_context(d: Derivation, ts: Typesetter) -> dict:
         "solution": align_lines(ts.entries(solved, TEXT_WIDTH_EM)),
         "q0": vector(ts, unknowns),
         "delta0": vector(ts, pert.surface_bias),
-        "x": vector(ts, states),
-        "u": vector(ts, inputs),
+        "x": _row_vector(ts, states),
+        "u": _row_vector(ts, inputs),
         "blocks": blocks,
         "mass_rows": k,
     }
@@ -548,44 +573,31 @@ def perturbation_context(d: Derivation, ts: Typesetter) -> dict:
 
 def components_context(d: Derivation, ts: Typesetter) -> dict:
     s_lap = d.laplace
-    actuators = []
+    names = latex_names(d)
+    actuators, act_items = [], []
     for j, delta, command in zip(SURFACES, d.signals.surfaces, d.signals.commands, strict=True):
-        actuators.append(
-            (
-                f"eq23:{j}",
-                rf"\frac{{{ts.latex(delta.value)}(s)}}{{{ts.latex(command.value)}(s)}}",
-                d.actuator_tf[j],
-            )
-        )
-    realizations = []
-    for j in SURFACES:
+        lhs = rf"\frac{{{ts.latex(delta.value)}(s)}}{{{ts.latex(command.value)}(s)}}"
+        actuators.append((f"eq23:{j}", lhs, ts.transfer_function(d.actuator_tf[j], s_lap)))
         r = d.actuators[j]
-        items = [
-            (
-                f"act:{j}:{state.name}",
-                rf"\dot{{{ts.latex(state)}}}"
-                if "dot" not in state.name
-                else rf"\ddot{{{ts.latex(d.signals.surfaces[SURFACES.index(j)].value)}}}",
-                derivative,
-            )
-            for state, derivative in zip(r.states, r.derivatives, strict=True)
-        ]
-        realizations.append(items)
-    act_items = [item for items in realizations for item in items]
+        _expect(r.states == (delta.value, delta.rate), f"{j} actuator states are δ and its rate")
+        for state, derivative, rate in zip(r.states, r.derivatives, (delta.rate, delta.acceleration), strict=True):
+            act_items.append((f"act:{j}:{state.name}", ts.latex(rate), derivative))
     turbulence = d.turbulence
     turb_items = [
-        (f"turb:{state.name}", rf"\dot{{{ts.latex(state)}}}", derivative)
+        (f"turb:{state.name}", _accent("dot", names[state.name]), derivative)
         for state, derivative in zip(turbulence.states, turbulence.derivatives, strict=True)
     ]
     turb_items.append(("turb:w_g", ts.latex(d.signals.gust.value), turbulence.output))
     if turbulence.output_rate is not None:
         turb_items.append(("turb:w_g_dot", ts.latex(d.signals.gust.rate), turbulence.output_rate))
-    sensors = [
-        (f"eq25:{name}", rf"\ddot{{z}}_{{\mathrm{{{name.upper()}}}}}", expr) for name, expr in d.sensor_outputs.items()
-    ]
+    sensors = []
+    for name, expr in d.sensor_outputs.items():
+        shown = -sp.factor_terms(-expr)  # −(ḧ + d θ̈)/g, as the paper writes Eq 25
+        _expect(_zero(shown - expr), f"Eq 25 {name}")
+        sensors.append((f"eq25:{name}", rf"\ddot{{z}}_{{\mathrm{{{name.upper()}}}}}", shown))
     full = d.full
     return {
-        "actuators": align_lines(ts.entries(actuators, TEXT_WIDTH_EM - TAG_EM)),
+        "actuators": _fixed_lines(actuators),
         "actuator_states": align_lines(ts.entries(act_items, TEXT_WIDTH_EM)),
         "turbulence_tf": ts.latex(d.turbulence_tf),
         "turbulence_states": align_lines(ts.entries(turb_items, TEXT_WIDTH_EM)),

@@ -161,7 +161,7 @@ class ReportPrinter(LatexPrinter):
         if expr.could_extract_minus_sign():
             return "- " + self._print(-expr)
         numerator, denominator = sp.fraction(expr, exact=True)
-        if denominator != 1 and isinstance(numerator, sp.Mul):
+        if denominator != 1 and not denominator.has(sp.Add) and isinstance(numerator, sp.Mul):
             sums = [f for f in numerator.args if isinstance(f, sp.Add)]
             if len(sums) == 1:
                 rest = sp.Mul(*[f for f in numerator.args if f is not sums[0]])
@@ -265,14 +265,27 @@ class Typesetter:
         (1-based; one index for a column vector), and the LaTeX indices of
         its zero entries."""
         items, zeros = [], []
+        comma = "," if max(matrix.rows, matrix.cols) > 9 else ""
         for i in range(matrix.rows):
             for j in range(matrix.cols):
-                index = f"{i + 1}" if matrix.cols == 1 else f"{i + 1}{j + 1}"
+                index = f"{i + 1}" if matrix.cols == 1 else f"{i + 1}{comma}{j + 1}"
                 if matrix[i, j] == 0:
                     zeros.append(index)
                 else:
                     items.append((f"{key}[{i + 1},{j + 1}]", rf"({name})_{{{index}}}", matrix[i, j]))
         return self.entries(items, width_em), zeros
+
+    def polynomial(self, expr: sp.Expr, variable: sp.Symbol) -> str:
+        """A polynomial in ``variable`` with its terms in descending powers (s² + 2ζωs + ω²)."""
+        poly = sp.Poly(sp.expand(expr), variable)
+        terms = [coefficient * variable**power for (power,), coefficient in sorted(poly.terms(), reverse=True)]
+        pieces = self.pieces(sp.Add(*terms, evaluate=False), float("inf"), order=lambda t: -sp.degree(t, variable))
+        return " ".join(pieces)
+
+    def transfer_function(self, expr: sp.Expr, variable: sp.Symbol) -> str:
+        """A rational function as one fraction, numerator and denominator in descending powers."""
+        numerator, denominator = sp.fraction(sp.cancel(sp.together(expr)))
+        return rf"\frac{{{self.polynomial(numerator, variable)}}}{{{self.polynomial(denominator, variable)}}}"
 
     def bmatrix(self, matrix: sp.MatrixBase, small: bool = False) -> str:
         """A matrix as ``bmatrix`` (for small ones; see ``matrix_width``), or

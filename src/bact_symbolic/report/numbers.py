@@ -16,6 +16,7 @@ TABLES = (
     ("structure", "Table 1: mass, stiffness and damping"),
     ("aerodynamics", "Table 2: aerodynamics (Mach 0.77, 143 psf)"),
     ("actuators", "Table 3: actuators"),
+    ("turbulence", "Table 4: tunnel turbulence (air data)"),
     ("sensors", "Table 5: accelerometers, chordwise position aft of the shear center"),
     ("constants", "Constants"),
 )
@@ -24,7 +25,7 @@ TABLES = (
 def _sections() -> dict[str, list[str]]:
     """Parameter names by section of the package's parameter file (the grouping of the tables)."""
     data = tomllib.loads(default_parameter_file().read_text(encoding="utf-8"))
-    return {name: list(data[name]) for name, _ in TABLES}
+    return {name: list(data[name]) for name, _ in TABLES if name != "turbulence"}
 
 
 def parameter_tables(d: Derivation, model: Model) -> list[dict]:
@@ -34,6 +35,9 @@ def parameter_tables(d: Derivation, model: Model) -> list[dict]:
     sections = _sections()
     tables = []
     for section, title in TABLES:
+        if section == "turbulence":
+            tables.append({"section": section, "title": title, "rows": []})
+            continue
         rows = []
         for name in sections[section]:
             entry = d.parameters.entries[name]
