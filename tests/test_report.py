@@ -278,3 +278,14 @@ def test_wheel_carries_templates_and_report(tmp_path):
     subprocess.run(
         [sys.executable, "-c", code], check=True, cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}
     )
+
+
+def test_overridden_values_are_marked(files):
+    """A model with an overridden parameter marks it in Tables 1-5 and names it."""
+    import bact_symbolic
+
+    model = bact_symbolic.load_model(overrides={"C_Mdelta_te": -0.12})
+    tex = build.render_all(model=model)[build.TEX_NAME]
+    assert r"$C_{M_{\delta_{\mathrm{TE}}}}$ & TE moment effectiveness & $-0.12$\overriddenmark" in tex
+    assert r"(\texttt{C\_Mdelta\_te})" in tex
+    assert r"\overriddenmark" not in files[build.TEX_NAME].split(r"\newcommand{\overriddenmark}")[1]

@@ -44,10 +44,15 @@ def _percent(ours: float, reference: float | None) -> str:
     return f"${100 * (ours - reference) / reference:+.1f}\\,\\%$"
 
 
+def _quantity(text: str) -> str:
+    """A validation row's description as LaTeX text (q_f as math)."""
+    return escape_tex(text).replace(r"q\_f", r"$\bar q_f$")
+
+
 def _row(r) -> dict:
     return {
         "key": r.key,
-        "quantity": escape_tex(r.quantity),
+        "quantity": _quantity(r.quantity),
         "experiment": _num(r.experiment),
         "paper": _num(r.paper),
         "ours": _num(r.ours, 5),
@@ -70,11 +75,11 @@ def validation_context(model: Model) -> dict:
         r = by_key[f"table6.row{i + 1}"]
         table6.append(
             {
-                "mach": f"{condition.mach:.2f}",
-                "q": f"{condition.q_psf:g}",
-                "theta_t": f"{condition.theta_t_deg:g}",
-                "te": f"{condition.delta_te_deg:g}",
-                "us": f"{condition.delta_us_deg:g}",
+                "mach": f"${condition.mach:.2f}$",
+                "q": f"${condition.q_psf:g}$",
+                "theta_t": f"${condition.theta_t_deg:g}$",
+                "te": f"${condition.delta_te_deg:g}$",
+                "us": f"${condition.delta_us_deg:g}$",
                 "experiment": _fixed(condition.pitch_experiment_deg, 1),
                 "paper": _fixed(condition.pitch_model_deg, 2),
                 "ours": _fixed(r.ours, 3),
