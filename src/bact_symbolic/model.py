@@ -64,6 +64,7 @@ class Model:
         self.parameters = parameters
         self.module = module
         self.extra = dict(extra or {})
+        self._values = parameters.scalars() | self.extra
         known = set(parameters.scalar_names()) | set(TURBULENCE_SYMBOLS) | {"V_ref"} | set(self.extra)
         missing = [name for name in module.PARAMETER_NAMES if name not in known]
         if missing:
@@ -92,9 +93,8 @@ class Model:
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
         the speed itself); an array of speeds gives one row per speed."""
         reference = np.asarray(velocity_fps if reference_speed_fps is None else reference_speed_fps, dtype=float)
-        scalars = self.parameters.scalars() | self.extra
         names = list(self.module.PARAMETER_NAMES)
-        base = np.array([scalars.get(name, math.nan) for name in names])
+        base = np.array([self._values.get(name, math.nan) for name in names])
         columns = [(names.index(n), n) for n in (*TURBULENCE_SYMBOLS, "V_ref") if n in names]
         rows = [self.parameters.turbulence_row(float(v)) for v in reference.reshape(-1)]
 
@@ -132,7 +132,7 @@ class Model:
             raise InputError("state_space takes one condition; use matrices() for a batch")
         return control.ss(
             m.A, m.B, m.C, m.D, states=list(m.states), inputs=list(m.inputs), outputs=list(m.outputs),
-            name=f"bact_q{float(q_psf):g}_U{float(velocity_fps):g}",
+            name=f"bact_q{float(q_psf):g}_U{float(velocity_fps):g}".replace(".", "p"),
         )  # fmt: skip
 
     def second_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
