@@ -45,9 +45,7 @@ def eq18(p: dict, q_psf: float, U: float) -> dict:
             [qS * c * k * p[f"C_Mdeltadot_{j}"] for j in SURFACES],
         ]
     )
-    B_0 = np.array(
-        [[-qS * p[f"C_Ldelta_{j}"] for j in SURFACES], [qS * c * p[f"C_Mdelta_{j}"] for j in SURFACES]]
-    )
+    B_0 = np.array([[-qS * p[f"C_Ldelta_{j}"] for j in SURFACES], [qS * c * p[f"C_Mdelta_{j}"] for j in SURFACES]])
     E = np.array(
         [
             [qS * CLa / U, qS * k * CLad / U],
@@ -84,12 +82,7 @@ def eq22(p: dict, q_psf: float, U: float) -> dict:
 def equilibrium(p: dict, q_psf: float, theta_t: float, delta: np.ndarray) -> np.ndarray:
     """Eq 19."""
     e = eq18(p, q_psf, 400.0)
-    load = (
-        e["Q_0"]
-        + e["Q_thetaT"] * theta_t
-        + e["M_g"] * p["g"] * np.cos(theta_t)
-        + e["B_0"] @ delta.reshape(3, 1)
-    )
+    load = e["Q_0"] + e["Q_thetaT"] * theta_t + e["M_g"] * p["g"] * np.cos(theta_t) + e["B_0"] @ delta.reshape(3, 1)
     return np.linalg.solve(e["K_s"] - e["K_a"], load)[:, 0]
 
 

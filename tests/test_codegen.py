@@ -14,9 +14,7 @@ def test_undeclared_symbol_is_named():
 
 def test_common_subexpressions_are_hoisted():
     x, y = sp.symbols("x y")
-    block = generate_block(
-        {"M": sp.Matrix([[sp.cos(x) ** 2 * y, sp.cos(x) ** 2 + y]])}, [Argument("params", (x, y))]
-    )
+    block = generate_block({"M": sp.Matrix([[sp.cos(x) ** 2 * y, sp.cos(x) ** 2 + y]])}, [Argument("params", (x, y))])
     assert block.temporaries and "numpy.cos(x)" in block.temporaries[0]
     assert block.operations < block.operations_before_cse
     assert block.unpack == ("x = params[..., 0]", "y = params[..., 1]")

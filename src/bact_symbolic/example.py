@@ -26,7 +26,8 @@ def main() -> None:
         (126, 1.6, 10, 0, 2.20), (120, 1.4, 0, 0, 1.95), (120, 4.5, 0, 0, 6.27),
     ]:  # fmt: skip
         theta0 = model.equilibrium(q_psf, np.radians(theta_t), np.radians([te, us, 0.0]))[1]
-        print(f"  q={q_psf:3d} psf theta_T={theta_t} TE={te:3d} US={us:4d}: {theta_t + np.degrees(theta0):.3f} vs {paper}")
+        pitch = theta_t + np.degrees(theta0)
+        print(f"  q={q_psf:3d} psf theta_T={theta_t} TE={te:3d} US={us:4d}: {pitch:.3f} vs {paper}")
 
 
 if __name__ == "__main__":

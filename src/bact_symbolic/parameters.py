@@ -142,9 +142,7 @@ def default_parameter_file() -> Path:
     return Path(str(resources.files("bact_symbolic.data") / "bact_parameters.toml"))
 
 
-def load_parameters(
-    path: str | Path | None = None, overrides: Mapping[str, float] | None = None
-) -> Parameters:
+def load_parameters(path: str | Path | None = None, overrides: Mapping[str, float] | None = None) -> Parameters:
     """Read Tables 1–5 from a TOML file (default: the package's own) and
     apply ``overrides`` (name → value)."""
     path = Path(path) if path is not None else default_parameter_file()

@@ -120,9 +120,7 @@ def descriptor(
     extra = [state for state, _ in explicit]
     states = rates + values + extra
     derivative_symbols = (
-        [c.acceleration for c in coordinates]
-        + rates
-        + [sp.Symbol(f"{x.name}__derivative", real=True) for x in extra]
+        [c.acceleration for c in coordinates] + rates + [sp.Symbol(f"{x.name}__derivative", real=True) for x in extra]
     )
     n, nq = len(states), len(coordinates)
     E, F, G = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, len(inputs))

@@ -24,9 +24,7 @@ def generalized_forces(virtual_work: sp.Expr, displacements: Sequence[sp.Symbol]
     return forces
 
 
-def viscous_virtual_work(
-    damping: sp.Matrix, rates: Sequence[sp.Expr], displacements: Sequence[sp.Symbol]
-) -> sp.Expr:
+def viscous_virtual_work(damping: sp.Matrix, rates: Sequence[sp.Expr], displacements: Sequence[sp.Symbol]) -> sp.Expr:
     """δW = −δqᵀ C q̇ of a viscous damping matrix C acting on the rates."""
     return -(sp.Matrix(displacements).T * damping * sp.Matrix(list(rates)))[0]
 
@@ -85,20 +83,14 @@ def pressure_virtual_work(
     for virtual, shape in modes:
         displacement += shape * virtual
     for surface in surfaces:
-        indicator = sp.Piecewise(
-            (1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True)
-        )
+        indicator = sp.Piecewise((1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True))
         displacement += indicator * (x - surface.hinge) * surface.virtual_rotation
     limits = ((x, leading_edge, trailing_edge), (y, 0, semispan))
     virtual_work = -sp.Integral(sp.expand(pressure * displacement), *limits)
     displacements = [virtual_plunge, virtual_pitch] + [s.virtual_rotation for s in surfaces]
     displacements += [virtual for virtual, _ in modes]
-    forces = sp.Matrix(
-        [-sp.Integral(sp.diff(sp.expand(pressure * displacement), d), *limits) for d in displacements]
-    )
-    check = sp.expand(
-        -(pressure * displacement) - sum(-sp.diff(pressure * displacement, d) * d for d in displacements)
-    )
+    forces = sp.Matrix([-sp.Integral(sp.diff(sp.expand(pressure * displacement), d), *limits) for d in displacements])
+    check = sp.expand(-(pressure * displacement) - sum(-sp.diff(pressure * displacement, d) * d for d in displacements))
     if check != 0:
         raise ValueError("pressure virtual work is not linear in the virtual displacements")
     resultants = {"L": -forces[0], "M_p": forces[1]}
