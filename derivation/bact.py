@@ -12,6 +12,7 @@ positive trailing edge down, x aft of the shear center, lift positive up.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -435,8 +436,19 @@ def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig:
     )  # fmt: skip
 
 
-def _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate):
-    """Eqs 15–16: lift (up) and nose-up moment about the shear center."""
+@functools.cache
+def _structural_stage_cached(structural_mode: bool) -> _Structure:
+    """The structural stage depends on the augmentations only through the
+    further mode; derivations in one process share it (SymPy symbols are
+    equal by name and assumptions)."""
+    augmentations = Augmentations(structural_mode=structural_mode)
+    p = declare_parameters().merged(declare_augmentation_parameters(augmentations))
+    return _structural_stage(p, declare_body_parameters(), declare_conditions(), declare_signals(structural_mode))
+
+
+def _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate, pitch_rate):
+    """Eqs 15–16: lift (up) and nose-up moment about the shear center;
+    ``pitch_rate`` is the section's (θ̇, plus the further mode's twist rate)."""
     surfaces = list(zip(SURFACES, sig.surfaces, strict=True))
     factor_L = {j: p[f"factor_CL_{j}"] if aug.effectiveness else 1 for j in SURFACES}
     factor_M = {j: p[f"factor_CM_{j}"] if aug.effectiveness else 1 for j in SURFACES}
@@ -444,14 +456,14 @@ def _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate):
         q_bar, p["S"], 1, p["c"], speed, p["C_L0"],
         static_terms=[Term(p["C_Lalpha"], alpha)]
         + [Term(factor_L[j] * p[f"C_Ldelta_{j}"], d.function) for j, d in surfaces],
-        rate_terms=[Term(p["C_Lalphadot"], alpha_rate), Term(p["C_Lq"], sig.pitch.d1)]
+        rate_terms=[Term(p["C_Lalphadot"], alpha_rate), Term(p["C_Lq"], pitch_rate)]
         + [Term(p[f"C_Ldeltadot_{j}"], d.d1) for j, d in surfaces],
     )  # fmt: skip
     moment = aerodynamics.coefficient_resultant(
         q_bar, p["S"], p["c"], p["c"], speed, p["C_M0"],
         static_terms=[Term(p["C_Malpha"], alpha)]
         + [Term(factor_M[j] * p[f"C_Mdelta_{j}"], d.function) for j, d in surfaces],
-        rate_terms=[Term(p["C_Malphadot"], alpha_rate), Term(p["C_Mq"], sig.pitch.d1)]
+        rate_terms=[Term(p["C_Malphadot"], alpha_rate), Term(p["C_Mq"], pitch_rate)]
         + [Term(p[f"C_Mdeltadot_{j}"], d.d1) for j, d in surfaces],
     )  # fmt: skip
     return lift, moment
@@ -467,7 +479,7 @@ def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True
     sig = declare_signals(aug.structural_mode)
     h, theta, mode = sig.plunge, sig.pitch, sig.mode
     q_bar, speed, theta_t = cond["q_psf"], cond["velocity_fps"], cond["theta_t"]
-    st = _structural_stage(p, body, cond, sig)
+    st = _structural_stage_cached(aug.structural_mode)
 
     # Eqs 12–14: virtual work of the pressure distribution; the reference
     # point x_p is the shear center, the origin of x.
@@ -494,7 +506,7 @@ def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True
         pitch += p["mode_phi_theta"] * mode.function
     alpha = aerodynamics.angle_of_attack(theta_t, pitch, plunge, p["l_ref"], speed, sig.gust.function)
     alpha_rate = sp.diff(alpha, kinematics.TIME)
-    lift, moment = _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate)
+    lift, moment = _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate, sp.diff(pitch, kinematics.TIME))
 
     # Eq 14: Q_h = −L, Q_θ = M_p (the hinge moments H_j leave with the
     # surface rows); the coefficient model (Eqs 15–16) supplies L and M_p.

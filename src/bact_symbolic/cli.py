@@ -8,6 +8,7 @@
     bact validate
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--out DIR] [--check]
+    bact discrepancy DATASET_DIR [--out DIR]
 
 Every subcommand takes ``--json`` (results on stdout). Bad input gives one
 line on stderr, ``bact: error: ...``, and exit status 2. Numeric
@@ -396,6 +397,30 @@ def _cmd_derive(args) -> int:
     return status
 
 
+def _cmd_discrepancy(args) -> int:
+    from bact_symbolic.discrepancy.report import summary
+    from bact_symbolic.discrepancy.workflow import run, to_plain
+
+    bar = None
+    if _progress(args):
+        from tqdm import tqdm
+
+        bar = tqdm(desc="discrepancy", unit="fit", leave=False, file=sys.stderr)
+
+    def progress(message: str) -> None:
+        if bar is not None:
+            bar.set_postfix_str(message, refresh=False)
+            bar.update(1)
+
+    try:
+        result = run(args.dataset, out=args.out, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    _emit(args, to_plain(result.to_json()), lambda: summary(result))
+    return 0
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -524,6 +549,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
     p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)")
     p.add_argument("--points", type=int, default=None, help="samples (vg 401, bode 1201, psd 4001)")
+
+    p = command(
+        "discrepancy",
+        _cmd_discrepancy,
+        "compare the model with measured data, name the missing effect, add it to the derivation and refit",
+    )
+    p.add_argument(
+        "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
+    )
+    p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
 
     p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")

@@ -1,0 +1,269 @@
+"""The catalog of physical effects the paper's model leaves out.
+
+Each candidate is an augmentation of the symbolic derivation
+(``bact_symbolic.derivation.bact.Augmentations``: an extra term, coordinate
+or element, derived and generated like the base model) or a term the base
+derivation already carries with a value the paper had to assume (damping
+ratios, actuator models, rate derivatives, sensor stations), with named
+parameters, bounds and starting guesses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from bact_symbolic.discrepancy.dataset import Dataset
+from bact_symbolic.parameters import Parameters
+
+EFFECTS = (
+    "none",
+    "control_effectiveness",
+    "control_rate_derivatives",
+    "time_delay",
+    "structural_mode",
+    "unsteady_aerodynamics",
+    "structural_damping",
+    "actuator_dynamics",
+    "sensor_location",
+)
+SURFACE_NAMES = {"te": "trailing-edge flap", "us": "upper spoiler", "ls": "lower spoiler"}
+#: Values that make each augmentation's extra parameters neutral.
+NEUTRAL = {
+    **{f"factor_C{c}_{j}": 1.0 for c in "LM" for j in ("te", "us", "ls")},
+    "mode_frequency_hz": 30.0,
+    "mode_damping_ratio": 0.02,
+    "mode_mass": 1.0,
+    "mode_phi_h": 0.0,
+    "mode_phi_theta": 0.0,
+    "mode_phi_h_inboard": 0.0,
+    "mode_phi_theta_inboard": 0.0,
+    "mode_phi_h_outboard": 0.0,
+    "mode_phi_theta_outboard": 0.0,
+    "delay_s": 1e-4,
+    **{f"lag_amplitude_{i}": 0.0 for i in (1, 2)},
+    **{f"lag_pole_{i}": 0.1 for i in (1, 2)},
+}
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """A fitted parameter: its name in the results, the model parameter it
+    sets, a starting value and bounds (in the model parameter's unit)."""
+
+    name: str
+    model_name: str
+    start: float
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate effect, possibly one variant of it (a surface, a sensor)."""
+
+    effect: str
+    labels: Mapping[str, str]
+    augmentation: str | None
+    parameters: tuple[FitParameter, ...]
+    describe: Callable[[Mapping[str, float]], str]
+    extra_starts: tuple[tuple[float, ...], ...] = ()
+    fixed: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        suffix = ",".join(f"{k}={v}" for k, v in self.labels.items())
+        return f"{self.effect}[{suffix}]" if suffix else self.effect
+
+    def starts(self) -> list[tuple[float, ...]]:
+        return [tuple(p.start for p in self.parameters), *self.extra_starts]
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.3g}"
+
+
+def build_catalog(
+    dataset: Dataset, parameters: Parameters, hints: Mapping[str, float] | None = None
+) -> list[Candidate]:
+    """The candidates the dataset can inform. ``hints`` carries starting
+    guesses from the localization (``delay_s``, ``mode_frequency_hz``)."""
+    hints = hints or {}
+    frf_inputs = sorted({c.input for c in dataset.channels}, key=("te", "us", "ls").index)
+    frf_outputs = {c.output for c in dataset.channels}
+    static_surfaces = []
+    if dataset.static is not None:
+        s = dataset.static
+        for surface, column in (("te", s.delta_te_deg), ("us", s.delta_us_deg), ("ls", s.delta_ls_deg)):
+            if (column != 0).any():
+                static_surfaces.append(surface)
+    dynamic = bool(dataset.channels) or dataset.rms is not None or dataset.flutter is not None
+    p = parameters
+    candidates: list[Candidate] = []
+
+    # Control effectiveness: a factor on C_Lδ or C_Mδ of a surface with data
+    # and a non-zero paper value (the lower spoiler has none).
+    for surface in ("te", "us", "ls"):
+        if surface not in frf_inputs and surface not in static_surfaces:
+            continue
+        for coefficient in ("C_L", "C_M"):
+            base = getattr(p, f"{coefficient}delta_{surface}")
+            if base == 0:
+                continue
+            if coefficient == "C_L" and not frf_inputs:
+                continue  # lift does not move the static pitch (Eq 19 is triangular)
+
+            def describe(v, s=surface, c=coefficient, base=base):
+                return (
+                    f"The {SURFACE_NAMES[s]}'s {(c[-1] == 'M' and 'pitching-moment') or 'lift'} effectiveness "
+                    f"{c}δ is {_fmt(v['factor'])} times the paper's value {base:g} per rad."
+                )
+
+            candidates.append(
+                Candidate(
+                    "control_effectiveness",
+                    {"surface": surface, "coefficient": coefficient},
+                    "effectiveness",
+                    (FitParameter("factor", f"factor_{coefficient.replace('_', '')}_{surface}", 1.0, -5.0, 20.0),),
+                    describe,
+                    extra_starts=((3.0,),),
+                )
+            )
+
+    # Control-rate derivatives (zero in the paper): need dynamic data.
+    for surface in frf_inputs:
+        candidates.append(
+            Candidate(
+                "control_rate_derivatives",
+                {"surface": surface},
+                None,
+                (
+                    FitParameter("C_L_rate", f"C_Ldeltadot_{surface}", 0.0, -30.0, 30.0),
+                    FitParameter("C_M_rate", f"C_Mdeltadot_{surface}", 0.0, -30.0, 30.0),
+                ),
+                lambda v, s=surface: (
+                    f"The {SURFACE_NAMES[s]} has rate derivatives C_Lδ̇ = {_fmt(v['C_L_rate'])} and "
+                    f"C_Mδ̇ = {_fmt(v['C_M_rate'])} per rad (the paper assumed zero)."
+                ),
+            )
+        )
+
+    if frf_inputs:
+        start = min(max(hints.get("delay_s", 0.003), 2e-4), 0.04)
+        candidates.append(
+            Candidate(
+                "time_delay",
+                {},
+                "delay",
+                (FitParameter("delay_s", "delay_s", start, 1e-5, 0.05),),
+                lambda v: (
+                    f"Every surface command reaches its actuator {1000 * v['delay_s']:.3g} ms late "
+                    "(a pure delay, as from digital control or computation)."
+                ),
+                extra_starts=((0.002,), (0.01,)),
+            )
+        )
+
+    if dynamic:
+        f0 = hints.get("mode_frequency_hz", 10.0)
+        starts = tuple((f, 0.02, *(0.05,) * 6) for f in (6.0, 14.0, 25.0) if abs(f - f0) > 2.0)
+        candidates.append(
+            Candidate(
+                "structural_mode",
+                {},
+                "mode",
+                (
+                    FitParameter("frequency_hz", "mode_frequency_hz", f0, 4.0, 80.0),
+                    FitParameter("damping_ratio", "mode_damping_ratio", 0.02, 0.002, 0.3),
+                    FitParameter("phi_h_ft", "mode_phi_h", 0.05, -3.0, 3.0),
+                    FitParameter("phi_theta_rad_per_ft", "mode_phi_theta", 0.05, -3.0, 3.0),
+                    FitParameter("phi_h_inboard_ft", "mode_phi_h_inboard", 0.05, -3.0, 3.0),
+                    FitParameter("phi_theta_inboard_rad_per_ft", "mode_phi_theta_inboard", 0.05, -3.0, 3.0),
+                    FitParameter("phi_h_outboard_ft", "mode_phi_h_outboard", 0.05, -3.0, 3.0),
+                    FitParameter("phi_theta_outboard_rad_per_ft", "mode_phi_theta_outboard", 0.05, -3.0, 3.0),
+                ),
+                lambda v: (
+                    f"A further structural mode at {_fmt(v['frequency_hz'])} Hz (damping ratio "
+                    f"{_fmt(v['damping_ratio'])}) couples with pitch and plunge through the aerodynamic forces "
+                    f"and shows in the accelerometers."
+                ),
+                extra_starts=starts,
+                fixed={"mode_mass": 1.0},
+            )
+        )
+        candidates.append(
+            Candidate(
+                "unsteady_aerodynamics",
+                {},
+                "lag",
+                (
+                    FitParameter("lag_amplitude", "lag_amplitude_1", 0.3, 0.0, 1.5),
+                    FitParameter("lag_pole", "lag_pole_1", 0.1, 0.005, 3.0),
+                ),
+                lambda v: (
+                    f"The circulatory lift lags the motion: C(k) ≈ 1 − {_fmt(v['lag_amplitude'])} ik/(ik + "
+                    f"{_fmt(v['lag_pole'])}) (k on the semichord) instead of quasi-steady aerodynamics."
+                ),
+                extra_starts=((0.5, 0.3),),
+            )
+        )
+        candidates.append(
+            Candidate(
+                "structural_damping",
+                {},
+                None,
+                (
+                    FitParameter("zeta_h", "zeta_h", p.zeta_h, 0.0, 0.3),
+                    FitParameter("zeta_theta", "zeta_theta", p.zeta_theta, 0.0, 0.3),
+                ),
+                lambda v: (
+                    f"The structural damping ratios are ζ_h = {_fmt(v['zeta_h'])} and ζ_θ = "
+                    f"{_fmt(v['zeta_theta'])}, not Table 1's {p.zeta_h:g} and {p.zeta_theta:g}."
+                ),
+            )
+        )
+
+    for surface in frf_inputs:
+        k, zeta, omega = (getattr(p, f"{n}_{surface}") for n in ("k", "zeta", "omega"))
+        candidates.append(
+            Candidate(
+                "actuator_dynamics",
+                {"surface": surface},
+                None,
+                (
+                    FitParameter("gain", f"k_{surface}", k, 0.1, 5.0),
+                    FitParameter("frequency_rad_s", f"omega_{surface}", omega, 20.0, 1500.0),
+                    FitParameter("damping_ratio", f"zeta_{surface}", zeta, 0.05, 3.0),
+                ),
+                lambda v, s=surface, k=k, zeta=zeta, omega=omega: (
+                    f"The {SURFACE_NAMES[s]} actuator has gain {_fmt(v['gain'])}, frequency "
+                    f"{_fmt(v['frequency_rad_s'])} rad/s and damping ratio {_fmt(v['damping_ratio'])} "
+                    f"(Table 3: {k:g}, {omega:g} rad/s, {zeta:g})."
+                ),
+            )
+        )
+
+    sensors = [
+        s
+        for s in ("lei", "leo", "tei", "teo")
+        if s in frf_outputs or (dataset.rms is not None and s in dataset.rms.sensor)
+    ]
+    for sensor in sensors:
+        d = getattr(p, f"d_{sensor}")
+        candidates.append(
+            Candidate(
+                "sensor_location",
+                {"sensor": sensor},
+                None,
+                (FitParameter("d_ft", f"d_{sensor}", d, -2.0, 2.0),),
+                lambda v, s=sensor, d=d: (
+                    f"The {s.upper()} accelerometer sits {_fmt(v['d_ft'])} ft aft of the shear "
+                    f"center, not {d:g} ft as Table 5 says."
+                ),
+            )
+        )
+    return candidates
+
+
+def candidates_of(catalog: Sequence[Candidate], effect: str) -> list[Candidate]:
+    return [c for c in catalog if c.effect == effect]

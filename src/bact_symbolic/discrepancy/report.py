@@ -1,0 +1,178 @@
+"""What `bact discrepancy --out DIR` writes besides the model: overlay plots
+(measured, paper's model, augmented model), a residual map over frequency
+and channel, and a short markdown summary."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.analysis.plots import _style, save
+
+SURFACE_WORD = {"te": "TE", "us": "US", "ls": "LS"}
+
+
+def _figure(rows: int, cols: int, width: float, height: float):
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), layout="constrained")
+    return figure, figure.subplots(rows, cols, squeeze=False)
+
+
+def frf_overlays(result, fitter, folder: Path) -> list[Path]:
+    """One figure per condition: magnitude and phase of every channel."""
+    dataset = result.dataset
+    base = fitter.predictor.frf(result.baseline.model)
+    augmented = fitter.predictor.frf(result.final.model)
+    written = []
+    conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
+    label = result.final.key if result.selected else "paper's model"
+    for q, velocity in conditions:
+        members = [i for i, c in enumerate(dataset.channels) if (c.q_psf, c.velocity_fps) == (q, velocity)]
+        inputs = sorted({dataset.channels[i].input for i in members}, key=list(SURFACE_WORD).index)
+        outputs = sorted({dataset.channels[i].output for i in members})
+        with _style():
+            figure, axes = _figure(2 * len(outputs), len(inputs), 3.4 * len(inputs), 1.6 * 2 * len(outputs))
+            for i in members:
+                c = dataset.channels[i]
+                row, col = 2 * outputs.index(c.output), inputs.index(c.input)
+                magnitude, phase = axes[row, col], axes[row + 1, col]
+                magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
+                magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label="paper's model")
+                magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
+                measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
+                offset = 360 * np.round((np.degrees(np.angle(base[i][0])) - measured_phase[0]) / 360)
+                phase.plot(c.frequency_hz, measured_phase + offset, ".", ms=2, color="0.4")
+                for response, style, color in ((base[i], "-", "tab:blue"), (augmented[i], "--", "tab:red")):
+                    phase.plot(c.frequency_hz, np.degrees(np.unwrap(np.angle(response))), style, lw=1, color=color)
+                unit = (
+                    "g/deg"
+                    if c.output in ("lei", "leo", "tei", "teo")
+                    else ("deg/deg" if c.output == "pitch" else "ft/deg")
+                )
+                magnitude.set_title(f"{SURFACE_WORD[c.input]} → {c.output.upper()}", fontsize=8)
+                magnitude.set_ylabel(f"|G| ({unit})")
+                phase.set_ylabel("phase (deg)")
+                phase.set_xlabel("frequency (Hz)")
+            axes[0, 0].legend(loc="best")
+            figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
+            written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
+    return written
+
+
+def residual_map(result, folder: Path) -> list[Path]:
+    """Normalized residual |z| (magnitude and phase combined) over frequency
+    and channel, before and after adding the effect(s)."""
+    dataset = result.dataset
+    channels = dataset.channels
+    grid = np.unique(np.concatenate([c.frequency_hz for c in channels]))
+    labels = [f"{SURFACE_WORD[c.input]}→{c.output.upper()} {c.q_psf:g}" for c in channels]
+    with _style():
+        figure, axes = _figure(1, 2, 10.0, 0.25 * len(channels) + 1.8)
+        image = None
+        for ax, fit, title in ((axes[0, 0], result.baseline, "paper's model"), (axes[0, 1], result.final, "augmented")):
+            values = np.full((len(channels), grid.size), np.nan)
+            for k, (c, zm, zp) in enumerate(
+                zip(channels, fit.residuals.frf_magnitude, fit.residuals.frf_phase, strict=True)
+            ):
+                values[k, np.searchsorted(grid, c.frequency_hz)] = np.sqrt((zm**2 + zp**2) / 2)
+            image = ax.pcolormesh(
+                grid, np.arange(len(channels)), values, shading="nearest", vmin=0, vmax=6, cmap="magma_r"
+            )
+            ax.set_xscale("log")
+            ax.set_yticks(range(len(channels)), labels if ax is axes[0, 0] else [""] * len(channels), fontsize=6)
+            ax.set_xlabel("frequency (Hz)")
+            ax.set_title(f"{title}: gap {fit.gaps.get('frf', 0.0):.2f}")
+        figure.colorbar(image, ax=axes[0, :], label="normalized residual |z| (noise units)")
+        return list(save(figure, folder / "residual_map"))
+
+
+def static_plot(result, fitter, folder: Path) -> list[Path]:
+    s = result.dataset.static
+    base = fitter.predictor.static(result.baseline.model)
+    augmented = fitter.predictor.static(result.final.model)
+    rows = np.arange(len(s))
+    labels = [
+        f"{q:g} psf\nθT {t:g}\nTE {te:g} US {us:g}"
+        for q, t, te, us in zip(s.q_psf, s.theta_t_deg, s.delta_te_deg, s.delta_us_deg, strict=True)
+    ]
+    with _style():
+        figure, axes = _figure(1, 1, 7.0, 3.6)
+        ax = axes[0, 0]
+        ax.plot(rows, s.pitch_deg - base, "s", color="tab:blue", label="paper's model")
+        ax.plot(rows, s.pitch_deg - augmented, "o", color="tab:red", label="augmented")
+        ax.axhline(0, color="0.3", lw=0.8)
+        ax.set_xticks(rows, labels, fontsize=6)
+        ax.set_ylabel("measured − model pitch (deg)")
+        ax.legend(loc="best")
+        ax.set_title(f"{result.dataset.name}: static pitch (θ_T + θ)")
+        return list(save(figure, folder / "static"))
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}" if math.isfinite(value) else "–"
+    return str(value)
+
+
+def summary(result) -> str:
+    data = result.to_json()
+    lines = [f"# Discrepancy analysis: {result.dataset.name}", ""]
+    if result.dataset.description:
+        lines += [result.dataset.description, ""]
+    lines += [f"**Effect:** `{data['effect']}`. {data['description']}", ""]
+    lines += ["| gap (noise units) | before | after |", "|---|---|---|"]
+    for kind in data["gaps_before"]:
+        lines.append(f"| {kind} | {data['gaps_before'][kind]:.3f} | {data['gaps_after'].get(kind, float('nan')):.3f} |")
+    before, after = data["gap_before"], data["gap_after"]
+    if before > 0:
+        lines += [
+            "",
+            f"The effect(s) remove {100 * (before - after) / before:.0f} % of the total gap "
+            f"({100 * (1 - (after / before) ** 2):.0f} % of its square).",
+        ]
+    lines += ["", "## Effects selected", ""]
+    if not data["effects"]:
+        lines.append("None.")
+    for k, effect in enumerate(data["effects"], start=1):
+        parameters = ", ".join(
+            f"{name} = {_fmt(value)}"
+            + (f" ± {_fmt(effect['uncertainties'][name])}" if name in effect["uncertainties"] else "")
+            for name, value in effect["parameters"].items()
+        )
+        lines.append(f"{k}. `{effect['effect']}` ({parameters}); total gap after: {effect['gap_after']:.3f}.")
+    lines += ["", "## Where the paper's model and the data disagree", ""]
+    lines += [f"- {finding['finding']}" for finding in data["where"]]
+    lines += [
+        "",
+        "## Ranking of the catalog (score = BIC improvement over `none`)",
+        "",
+        "| effect | variant | gap after | score |",
+        "|---|---|---|---|",
+    ]
+    for row in data["ranking"]:
+        variant = ", ".join(f"{k}={v}" for k, v in row["variant"].items())
+        lines.append(f"| {row['effect']} | {variant} | {row['gap_after']:.3f} | {row['score']:.1f} |")
+    lines += ["", "## Noise", ""] + [f"- {kind}: {how}" for kind, how in data["noise"].get("sources", {}).items()]
+    lines += [
+        "",
+        "Files: `model/bact_linear.py` (the augmented model, generated from the derivation), "
+        "`model/parameters.json` (its fitted values), `result.json`, and the figures.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write(result, out: Path, fitter) -> list[Path]:
+    written: list[Path] = []
+    if result.dataset.channels:
+        written += frf_overlays(result, fitter, out)
+        written += residual_map(result, out)
+    if result.dataset.static is not None:
+        written += static_plot(result, fitter, out)
+    path = out / "summary.md"
+    path.write_text(summary(result), encoding="utf-8")
+    written.append(path)
+    return written

@@ -1,0 +1,123 @@
+"""The derivation's augmentations against hand-written frequency-domain models.
+
+Each augmented model is derived and generated (in memory) like the paper's
+model; its frequency responses must equal a hand model of the same physics,
+and at neutral parameter values the paper's model itself."""
+
+import math
+
+import numpy as np
+import pytest
+from synthetic import SENSORS, SURFACES, Truth
+
+import bact_symbolic
+from bact_symbolic.derivation import bact, generate
+from bact_symbolic.discrepancy.catalog import NEUTRAL
+from bact_symbolic.discrepancy.predict import PER_DEGREE
+from bact_symbolic.model import Model
+
+FREQUENCIES_HZ = np.array([0.7, 2.0, 3.4, 4.6, 8.0, 13.0])
+CONDITION = (95.0, 380.0)
+
+
+@pytest.fixture(scope="module")
+def base():
+    return bact_symbolic.load_model()
+
+
+def augmented(base, **augmentations) -> Model:
+    derivation = bact.derive(bact.Augmentations(**augmentations), nonlinear=False)
+    module = generate.module_from_source(generate.render_linear(derivation), "augmented")
+    extra = {n: NEUTRAL[n] for n in module.PARAMETER_NAMES if n not in base.module.PARAMETER_NAMES}
+    return Model(base.parameters, module, extra)
+
+
+def response(model: Model) -> dict:
+    """(input, sensor) → complex response per degree, by a dense solve per frequency."""
+    m = model.matrices(*CONDITION)
+    out = {}
+    for f in FREQUENCIES_HZ:
+        G = m.C @ np.linalg.solve(2j * math.pi * f * np.eye(m.A.shape[0]) - m.A, m.B) + m.D
+        for i, name in enumerate(("te", "us")):
+            for sensor in SENSORS:
+                out.setdefault((name, sensor), []).append(G[m.outputs.index(sensor), i] * PER_DEGREE[sensor])
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def assert_same(a: dict, b: dict, rtol: float):
+    for key in a:
+        scale = np.abs(b[key]).max()
+        np.testing.assert_allclose(a[key], b[key], rtol=0, atol=rtol * scale, err_msg=str(key))
+
+
+def test_neutral_values_give_the_paper_model(base):
+    model = augmented(base, effectiveness=True, structural_mode=True, circulatory_lags=2)
+    assert_same(response(model), response(base), 1e-12)
+    q0 = model.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0]))
+    np.testing.assert_allclose(q0[:2], base.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0])), rtol=1e-12)
+
+
+def test_effectiveness_factor_scales_the_derivative(base):
+    model = augmented(base, effectiveness=True).with_parameters(factor_CM_te=2.5, factor_CL_us=0.6)
+    by_hand = base.with_parameters(C_Mdelta_te=2.5 * base.parameters.C_Mdelta_te,
+                                   C_Ldelta_us=0.6 * base.parameters.C_Ldelta_us)  # fmt: skip
+    assert_same(response(model), response(by_hand), 1e-12)
+
+
+@pytest.mark.parametrize("delay_s", [0.002, 0.006])
+def test_delay_is_the_pade_approximant(base, delay_s):
+    """[2/2] Padé: (1 − sτ/2 + (sτ)²/12)/(1 + sτ/2 + (sτ)²/12), written by hand;
+    and within its known error of e^{−sτ}."""
+    model = augmented(base, delay_order=2).with_parameters(delay_s=delay_s)
+    s = 2j * math.pi * FREQUENCIES_HZ
+    x = s * delay_s
+    pade = (1 - x / 2 + x**2 / 12) / (1 + x / 2 + x**2 / 12)
+    paper = response(base)
+    assert_same(response(model), {k: v * pade for k, v in paper.items()}, 1e-10)
+    exact = {k: v * np.exp(-s * delay_s) for k, v in paper.items()}
+    assert_same(response(model), exact, 1e-4)
+
+
+def test_circulatory_lag_against_hand_model(base):
+    """C(s̄) = 1 − A s̄/(s̄ + b) on the circulatory forces, s̄ = s c/(2U): the
+    hand model of tests/synthetic.py with that C."""
+    A, b = 0.3, 0.12
+    model = augmented(base, circulatory_lags=1).with_parameters(lag_amplitude_1=A, lag_pole_1=b)
+    truth = Truth(base.parameters.scalars(), circulatory=lambda k: 1 - A * 1j * k / (1j * k + b))
+    by_hand = {k: v for k, v in truth.frf(*CONDITION, FREQUENCIES_HZ).items()}
+    assert_same(response(model), by_hand, 1e-10)
+
+
+def test_structural_mode_against_hand_model(base):
+    """A further mode ξ: the section moves by (φ_h + φ_θ x) ξ for the
+    aerodynamics (forces by virtual work, Q_ξ = φ_h Q_h + φ_θ Q_θ), the
+    sensors by their own shapes; modal mass μ, no inertial coupling."""
+    values = dict(mode_frequency_hz=11.0, mode_damping_ratio=0.03, mode_mass=1.0, mode_phi_h=0.08,
+                  mode_phi_theta=0.05, mode_phi_h_inboard=0.2, mode_phi_theta_inboard=0.3,
+                  mode_phi_h_outboard=0.25, mode_phi_theta_outboard=0.4)  # fmt: skip
+    model = augmented(base, structural_mode=True).with_parameters(**values)
+    p = base.parameters.scalars()
+    truth = Truth(p)
+    omega = 2 * math.pi * values["mode_frequency_hz"]
+    T = np.array([[1.0, 0.0, values["mode_phi_h"]], [0.0, 1.0, values["mode_phi_theta"]]])
+    by_hand = {}
+    for f in FREQUENCIES_HZ:
+        s = 2j * math.pi * f
+        M, D, K, B_inertial = truth._structure()
+        A_q, A_d, _, _ = truth._aero(*CONDITION, s)
+        Z = np.zeros((3, 3), dtype=complex)
+        Z[:2, :2] = M * s**2 + D * s + K
+        Z[2, 2] = values["mode_mass"] * (s**2 + 2 * values["mode_damping_ratio"] * omega * s + omega**2)
+        Z -= T.T @ A_q @ T
+        F = T.T @ A_d
+        F[:2] += B_inertial * s**2
+        actuators = np.array([truth.actuator(j, s) for j in SURFACES])
+        x = np.linalg.solve(Z, F * actuators[None, :])
+        for sensor in SENSORS:
+            station = "outboard" if sensor in ("leo", "teo") else "inboard"
+            d = p[f"d_{sensor}"]
+            shape = values[f"mode_phi_h_{station}"] + values[f"mode_phi_theta_{station}"] * d
+            down = x[0] + d * x[1] + shape * x[2]
+            for i, name in enumerate(("te", "us")):
+                by_hand.setdefault((name, sensor), []).append(-(s**2) * down[i] / p["g"] * math.pi / 180)
+    assert_same(response(model), {k: np.array(v) for k, v in by_hand.items()}, 1e-10)

@@ -1,0 +1,160 @@
+"""The discrepancy workflow on data with a hidden effect.
+
+Datasets come from the independent frequency-domain truth model of
+``tests/synthetic.py`` (not the package's model, not the fitting models),
+with one effect injected at a seeded random magnitude, several conditions
+below flutter and noise on magnitude (2 %), phase (1.5°) and statics
+(0.01°). The workflow is told nothing: it must name the effect, recover its
+parameters within the stated tolerance and remove at least 80 % of the gap.
+"""
+
+import json
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from synthetic import make_truth, theodorsen, write_dataset
+
+import bact_symbolic
+from bact_symbolic.discrepancy.workflow import run
+
+EXAMPLE = Path(__file__).parent / "data" / "example-delay"
+PAPER_TABLE6 = Path(bact_symbolic.__file__).parent / "data" / "examples" / "paper-table6"
+
+#: Relative tolerances on recovered parameters (absolute in ft for d_ft).
+TOLERANCE = {
+    "time_delay": {"delay_s": 0.03},
+    "control_effectiveness": {"factor": 0.03},
+    "control_rate_derivatives": {"C_L_rate": 0.05, "C_M_rate": 0.05},
+    "structural_damping": {"zeta_h": 0.05, "zeta_theta": 0.05},
+    # the data's actuator has a further real pole at 2000 rad/s: the fitted
+    # second-order model sits a little off the data's second-order part
+    "actuator_dynamics": {"frequency_rad_s": 0.08, "damping_ratio": 0.08, "gain": 0.03},
+    "sensor_location": {"d_ft": 0.02},
+    # the data's mode is coupled inertially and has its own shape
+    "structural_mode": {"frequency_hz": 0.02, "damping_ratio": 0.3},
+    "unsteady_aerodynamics": {},
+    "none": {},
+}
+
+
+def dataset_for(effects, tmp_path: Path, **kwargs):
+    paper = bact_symbolic.load_model().parameters.scalars()
+    key = "+".join((effects,) if isinstance(effects, str) else effects)
+    rng = np.random.default_rng(zlib.crc32(key.encode()))
+    truth = make_truth(effects, paper, rng)
+    folder = write_dataset(tmp_path / key, truth, rng, q_values=(60.0, 120.0), points=60, **kwargs)
+    return truth, folder
+
+
+def check_parameters(effect: str, fitted: dict, truth: dict) -> None:
+    for name, tolerance in TOLERANCE[effect].items():
+        if name == "d_ft":
+            assert abs(fitted[name] - truth[name]) <= tolerance, (name, fitted[name], truth[name])
+        else:
+            assert fitted[name] == pytest.approx(truth[name], rel=tolerance), (name, fitted[name], truth[name])
+    for label in ("surface", "coefficient", "sensor"):
+        if label in truth and label in fitted:
+            assert fitted[label] == truth[label]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("effect", [e for e in TOLERANCE if e != "none"])
+def test_hidden_effect_is_named_fitted_and_removes_the_gap(effect, tmp_path):
+    truth, folder = dataset_for(effect, tmp_path)
+    result = run(folder).to_json()
+    assert result["effect"] == effect, [(r["effect"], r["score"]) for r in result["ranking"][:4]]
+    check_parameters(effect, result["parameters"], truth.notes)
+    assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
+    assert [e["effect"] for e in result["effects"]] == [effect]
+    if effect == "unsteady_aerodynamics":
+        # The one-lag C(k) fitted to data made with the exact Theodorsen
+        # function matches it within 3 % over 1–6 Hz, where the pitch and
+        # plunge modes put the information (measured: 1.9 %; 12 % at 15 Hz,
+        # beyond what one lag can follow).
+        c, velocity = bact_symbolic.load_model().parameters.c, 380.0
+        k = 2 * np.pi * np.geomspace(1.0, 6.0, 50) * c / (2 * velocity)
+        A, b = result["parameters"]["lag_amplitude"], result["parameters"]["lag_pole"]
+        fitted = 1 - A * 1j * k / (1j * k + b)
+        assert np.max(np.abs(fitted - theodorsen(k)) / np.abs(theodorsen(k))) < 0.03
+
+
+@pytest.mark.slow
+def test_no_effect_answers_none(tmp_path):
+    _, folder = dataset_for("none", tmp_path)
+    result = run(folder).to_json()
+    assert result["effect"] == "none"
+    assert result["effects"] == []
+    assert result["gap_before"] < 0.3
+
+
+@pytest.mark.slow
+def test_two_effects_are_named_in_order(tmp_path):
+    truth, folder = dataset_for(("time_delay", "structural_damping"), tmp_path)
+    result = run(folder).to_json()
+    named = [e["effect"] for e in result["effects"]]
+    assert set(named) == {"time_delay", "structural_damping"}, named
+    assert result["effects"][0]["effect"] == result["effect"]
+    final = result["effects"][-1]
+    assert final["gap_after"] <= 0.2 * result["gap_before"]
+    for effect in result["effects"]:
+        check_parameters(effect["effect"], effect["parameters"], truth.notes)
+
+
+@pytest.mark.slow
+def test_example_from_a_separate_implementation():
+    """shared/data/example-delay (copied to tests/data): a 4 ms delay."""
+    result = run(EXAMPLE).to_json()
+    assert result["effect"] == "time_delay"
+    assert result["parameters"]["delay_s"] == pytest.approx(0.004, rel=0.03)
+    assert result["gap_after"] <= 0.2 * result["gap_before"]
+    assert any("delay of" in finding["finding"] for finding in result["where"])
+
+
+def test_paper_static_data_point_at_te_moment_effectiveness():
+    """Table 6, experimental column: the TE pitch increment is about five
+    times the model's; the workflow names the TE moment effectiveness."""
+    result = run(PAPER_TABLE6, workers=0).to_json()
+    assert result["effect"] == "control_effectiveness"
+    assert (result["parameters"]["surface"], result["parameters"]["coefficient"]) == ("te", "C_M")
+    assert 4.0 <= result["parameters"]["factor"] <= 7.0
+    assert result["gap_after"] < result["gap_before"]
+    findings = [f["finding"] for f in result["where"]]
+    assert any("TE static pitch increment" in f and "times the model's" in f for f in findings)
+
+
+@pytest.mark.slow
+def test_command_line_json_and_outputs(tmp_path):
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "bact_symbolic", "discrepancy", str(PAPER_TABLE6), "--json"]
+    before = set(Path.cwd().iterdir())
+    result = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+    assert set(Path.cwd().iterdir()) == before, "nothing may be written without --out"
+    for key in ("effect", "description", "parameters", "gap_before", "gap_after", "where", "ranking", "effects"):
+        assert key in result
+    assert all({"effect", "gap_after", "score"} <= set(row) for row in result["ranking"])
+    subprocess.run([*command, "--out", str(out)], check=True, capture_output=True)
+    expected = ("summary.md", "result.json", "static.png", "static.pdf", "model/bact_linear.py")
+    expected += ("model/parameters.json",)
+    for name in expected:
+        assert (out / name).is_file(), name
+    model_source = (out / "model" / "bact_linear.py").read_text()
+    assert model_source.startswith("# Generated by bact_symbolic") and "factor_CM_te" in model_source
+    assert "TE" in (out / "summary.md").read_text()
+
+
+def test_refused_dataset_writes_nothing(tmp_path):
+    folder = tmp_path / "bad"
+    folder.mkdir()
+    header = "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,pitch_deg\n"
+    (folder / "static.csv").write_text(header + "0.7,-126,1.6,0,0,2.4\n")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "bact_symbolic", "discrepancy", str(folder), "--out", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip() == "bact: error: static.csv, line 2, column q_psf: -126 must be zero or positive"
+    assert "Traceback" not in done.stderr
+    assert not out.exists()
