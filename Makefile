@@ -1,4 +1,6 @@
-# bact-symbolic: `make` sets up, derives, generates and runs the main job;
+# bact-symbolic: `make` sets up, derives, generates, builds the report and
+# runs the main job (the paper's validation, the discrepancy workflow on the
+# paper's static data);
 # `make test` runs the tests. Both create the virtual environment if needed.
 
 PYTHON ?= python3
@@ -9,7 +11,8 @@ STAMP := $(VENV)/.installed
 .PHONY: all setup derive check-generated report tex-tools test test-fast lint bench clean
 
 all: report
-	$(PY) -m bact_symbolic.example
+	$(PY) -m bact_symbolic validate
+	$(PY) -m bact_symbolic discrepancy src/bact_symbolic/data/examples/paper-table6
 
 $(STAMP): pyproject.toml requirements-lock.txt
 	$(PYTHON) -m venv $(VENV)
@@ -51,6 +54,8 @@ lint: setup
 
 bench: setup
 	$(PY) benchmarks/bench_model.py
+	$(PY) benchmarks/bench_analyses.py
+	$(PY) benchmarks/bench_discrepancy.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache

@@ -158,3 +158,14 @@ def test_refused_dataset_writes_nothing(tmp_path):
     assert done.stderr.strip() == "bact: error: static.csv, line 2, column q_psf: -126 must be zero or positive"
     assert "Traceback" not in done.stderr
     assert not out.exists()
+
+
+def test_report_has_the_discrepancy_section():
+    """The committed report carries the workflow's section with its result on
+    the paper's data (the drift tests keep it in step with the code)."""
+    import bact_symbolic.generated
+
+    tex = (Path(bact_symbolic.generated.__file__).parent / "report" / "bact-derivation.tex").read_text()
+    assert r"\label{sec:discrepancy}" in tex
+    assert r"\texttt{control\_effectiveness}" in tex
+    assert "figures/discrepancy-static.pdf" in tex

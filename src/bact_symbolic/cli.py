@@ -27,6 +27,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from bact_symbolic.errors import InputError
+from bact_symbolic.jsonable import jsonable
 from bact_symbolic.parameters import ParameterError
 
 SURFACES = ("te", "us", "ls")
@@ -87,24 +88,9 @@ def _frequency_range(args) -> np.ndarray:
 # ---------------------------------------------------------------- output
 
 
-def _jsonable(value):
-    """numpy scalars and arrays → Python; non-finite floats → None."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    return value
-
-
 def _emit(args, payload: dict, text: Callable[[], str]) -> None:
     if args.json:
-        print(json.dumps(_jsonable(payload), indent=2, allow_nan=False))
+        print(json.dumps(jsonable(payload), indent=2, allow_nan=False))
     else:
         print(text())
 
@@ -399,7 +385,7 @@ def _cmd_derive(args) -> int:
 
 def _cmd_discrepancy(args) -> int:
     from bact_symbolic.discrepancy.report import summary
-    from bact_symbolic.discrepancy.workflow import run, to_plain
+    from bact_symbolic.discrepancy.workflow import run
 
     bar = None
     if _progress(args):
@@ -417,7 +403,7 @@ def _cmd_discrepancy(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _emit(args, to_plain(result.to_json()), lambda: summary(result))
+    _emit(args, result.to_json(), lambda: summary(result))
     return 0
 
 

@@ -16,11 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from bact_symbolic.analysis.signals import OUTPUTS, SENSORS, SURFACE_INPUTS
 from bact_symbolic.errors import InputError
 
-INPUTS = ("te", "us", "ls")
-OUTPUTS = ("lei", "leo", "tei", "teo", "pitch", "plunge")
-SENSORS = ("lei", "leo", "tei", "teo")
+INPUTS = tuple(SURFACE_INPUTS)
 NOISE_KEYS = {
     "static_pitch_deg": "standard deviation of a static pitch reading, deg",
     "rms_log": "standard deviation of ln(rms_g)",

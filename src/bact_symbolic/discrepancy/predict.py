@@ -14,20 +14,14 @@ import numpy as np
 
 from bact_symbolic.analysis.flutter import first_crossing
 from bact_symbolic.analysis.frequency import evaluate
+from bact_symbolic.analysis.signals import PER_DEGREE_UNITS, SURFACE_INPUTS
 from bact_symbolic.analysis.turbulence import output_variance
 from bact_symbolic.discrepancy.dataset import Dataset
 from bact_symbolic.model import Model
 
 #: Per-degree scale of each output: g/rad → g/deg, rad/rad → deg/deg, ft/rad → ft/deg.
-PER_DEGREE = {
-    "lei": math.pi / 180,
-    "leo": math.pi / 180,
-    "tei": math.pi / 180,
-    "teo": math.pi / 180,
-    "pitch": 1.0,
-    "plunge": math.pi / 180,
-}
-COMMANDS = {"te": "te_cmd", "us": "us_cmd", "ls": "ls_cmd"}
+PER_DEGREE = {name: 1.0 if unit == "deg/deg" else math.pi / 180 for name, unit in PER_DEGREE_UNITS.items()}
+COMMANDS = SURFACE_INPUTS
 
 
 def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.analysis.plots import _style, save
+from bact_symbolic.analysis.signals import PER_DEGREE_UNITS
 
 SURFACE_WORD = {"te": "TE", "us": "US", "ls": "LS"}
 
@@ -47,11 +48,7 @@ def frf_overlays(result, fitter, folder: Path) -> list[Path]:
                 phase.plot(c.frequency_hz, measured_phase + offset, ".", ms=2, color="0.4")
                 for response, style, color in ((base[i], "-", "tab:blue"), (augmented[i], "--", "tab:red")):
                     phase.plot(c.frequency_hz, np.degrees(np.unwrap(np.angle(response))), style, lw=1, color=color)
-                unit = (
-                    "g/deg"
-                    if c.output in ("lei", "leo", "tei", "teo")
-                    else ("deg/deg" if c.output == "pitch" else "ft/deg")
-                )
+                unit = PER_DEGREE_UNITS[c.output]
                 magnitude.set_title(f"{SURFACE_WORD[c.input]} → {c.output.upper()}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
                 phase.set_ylabel("phase (deg)")

@@ -9,19 +9,17 @@ symbolic model, regenerate, and show how much of the gap is gone.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import numpy as np
 
 from bact_symbolic.discrepancy.catalog import Candidate, build_catalog
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
 from bact_symbolic.discrepancy.fit import MAX_EFFECTS, SELECTION, Fit, Fitter, ModelFactory, accepts
 from bact_symbolic.discrepancy.gap import estimate_noise
 from bact_symbolic.discrepancy.localize import Localization, localize
+from bact_symbolic.jsonable import jsonable
 from bact_symbolic.model import Model, load_model
 
 
@@ -280,19 +278,6 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, fitter: Fitt
     )
     written += [model_dir / "bact_linear.py", model_dir / "parameters.json"]
     written += report.write(result, out, fitter)
-    (out / "result.json").write_text(json.dumps(to_plain(result.to_json()), indent=2) + "\n", encoding="utf-8")
+    (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")
     return written
-
-
-def to_plain(value):
-    """JSON-safe copy: numpy scalars to floats, NaN/inf to None."""
-    if isinstance(value, dict):
-        return {str(k): to_plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
