@@ -316,6 +316,7 @@ class Derivation:
     delay_tf: sp.Expr | None = None
     circulatory_direction: sp.Matrix | None = None
     lag_states: tuple[sp.Symbol, ...] = ()
+    damping_rates: sp.Matrix = field(default_factory=lambda: sp.zeros(0, 0))
     notes: dict[str, str] = field(default_factory=dict)
 
     def latex_names(self) -> dict[sp.Symbol, str]:
@@ -343,6 +344,7 @@ class _Structure:
     eq9: dict[str, sp.Matrix]
     damping_work: sp.Expr
     damping_forces: sp.Matrix
+    damping_rates: sp.Matrix
 
 
 def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig: Signals) -> _Structure:
@@ -428,11 +430,12 @@ def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig:
     modal = [2 * p["zeta_h"] * p["omega_h"], 2 * p["zeta_theta"] * p["omega_theta"]]
     if sig.mode is not None:
         modal.append(2 * p["mode_damping_ratio"] * 2 * sp.pi * p["mode_frequency_hz"])
-    damping_work = viscous_virtual_work(wing_mass * sp.diag(*modal), [s.rate for s in sig.wing], virtual)
+    damping_rates = sp.diag(*modal)
+    damping_work = viscous_virtual_work(wing_mass * damping_rates, [s.rate for s in sig.wing], virtual)
     damping_forces = generalized_forces(damping_work, virtual)
     return _Structure(
         tuple(bodies), gravity_vector, kinetic, gravitational, strain, rows, eq6, lumped, eq6_lumped, stiff, eq9,
-        damping_work, damping_forces,
+        damping_work, damping_forces, damping_rates,
     )  # fmt: skip
 
 
@@ -624,7 +627,8 @@ def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True
         positions=kinematics.positions(st.bodies), velocities=kinematics.velocities(st.bodies),
         gravity_vector=st.gravity_vector, kinetic=st.kinetic, gravitational=st.gravitational, strain=st.strain,
         lagrange_rows=st.lagrange_rows, eq6=st.eq6, lumped=st.lumped, eq6_lumped=st.eq6_lumped, stiff=st.stiff,
-        eq9=st.eq9, damping_work=st.damping_work, damping_forces=st.damping_forces, pressure=pressure_work,
+        eq9=st.eq9, damping_work=st.damping_work, damping_forces=st.damping_forces, damping_rates=st.damping_rates,
+        pressure=pressure_work,
         angle_of_attack=alpha, lift=lift, moment=moment, aero_forces=aero_forces, eq17=eq17, eq18=eq18,
         eq22=eq22, wing_descriptor=wing_descriptor, actuators=actuators, actuator_tf=actuator_tf,
         turbulence=turbulence, turbulence_tf=turbulence_tf, sensor_outputs=sensor_outputs, full=full,

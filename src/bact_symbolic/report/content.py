@@ -339,8 +339,9 @@ def damping_context(d: Derivation, ts: Typesetter) -> dict:
     rates = sp.Matrix([c.rate for c in s.wing])
     damping = -d.damping_forces.jacobian(rates)
     mass = d.eq9["M"]
-    modal = sp.simplify(mass.inv() * damping)
+    modal = d.damping_rates  # diag(2ζω) of Eq 11, as the derivation stated it
     _expect(modal.is_diagonal(), "the damping is M times a diagonal matrix")
+    _expect(_zero(sp.expand(mass * modal - damping)), "the damping matrix is M diag(2ζω)")
     _expect(_zero(-mass * modal * rates - d.damping_forces), "Eq 11")
     virtual = [sp.Symbol("virtual_h", real=True), sp.Symbol("virtual_theta", real=True)]
     work_entries = ts.entries([("damping:work", r"\delta W_{\mathrm{nc}}", d.damping_work)], TEXT_WIDTH_EM)
