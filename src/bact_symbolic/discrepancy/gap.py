@@ -94,21 +94,32 @@ def estimate_noise(dataset: Dataset) -> Noise:
         log_magnitude.append(sigma_mag * scale)
         phase.append(sigma_phase * scale)
     stated = dataset.noise
-    sources = {
-        "frf": "estimated from the data: MAD of second differences along frequency"
-        + (", scaled by coherence" if any(c.coherence is not None for c in dataset.channels) else "")
+    sources = {}
+    if dataset.channels:
+        sigma_mag = float(np.median(np.concatenate(log_magnitude)))
+        sigma_phase = math.degrees(float(np.median(np.concatenate(phase))))
+        how = "estimated from the data (MAD of second differences along frequency"
+        how += (
+            ", scaled point by point by coherence)" if any(c.coherence is not None for c in dataset.channels) else ")"
+        )
+        sources["frf"] = f"median σ {sigma_mag:.3g} in ln|G|, {sigma_phase:.3g} deg in phase: {how}"
+    present = {
+        "static_pitch_deg": dataset.static is not None,
+        "rms_log": dataset.rms is not None,
+        "flutter_q_rel": dataset.flutter is not None,
+        "flutter_frequency_rel": dataset.flutter is not None,
     }
     values = {}
     for key, (default, reason) in DEFAULT_NOISE.items():
-        if key in stated:
-            values[key] = float(stated[key])
-            sources[key] = "stated in dataset.toml"
-        else:
-            values[key] = default
-            sources[key] = f"default: {reason}"
-    if "static_pitch_deg" not in stated and dataset.static is not None:
-        rounding = 10.0 ** (-dataset.static.decimals) / math.sqrt(12.0)
-        values["static_pitch_deg"] = max(values["static_pitch_deg"], rounding)
+        values[key] = float(stated.get(key, default))
+        source = "stated in dataset.toml" if key in stated else f"default, {reason}"
+        if key == "static_pitch_deg" and key not in stated and dataset.static is not None:
+            rounding = 10.0 ** (-dataset.static.decimals) / math.sqrt(12.0)
+            if rounding > values[key]:
+                values[key] = rounding
+                source = f"the data's rounding to {10.0 ** (-dataset.static.decimals):g} deg (its width over √12)"
+        if present[key]:
+            sources[key] = f"{values[key]:.3g}: {source}"
     return Noise(tuple(log_magnitude), tuple(phase), sources=sources, **values)
 
 

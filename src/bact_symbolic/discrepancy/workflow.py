@@ -181,7 +181,7 @@ def run(
             return _run(dataset, out, base, noise, ModelFactory(base, derive_source, executor), say, start)
     finally:
         if executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
+            executor.shutdown(wait=True, cancel_futures=True)
 
 
 def _run(dataset, out, base, noise, factory, say, start) -> Result:
