@@ -24,27 +24,13 @@ import bact_symbolic
 from bact_symbolic.analysis.flutter import flutter_point
 from bact_symbolic.analysis.frequency import evaluate, frequency_response
 from bact_symbolic.analysis.turbulence import rms_response
-
-
-def best_of(function, repeat: int, number: int) -> float:
-    """Median over ``repeat`` runs of the mean time of ``number`` calls, in s
-    (the median resists the bursts of a shared machine)."""
-    function()  # warm: lazy imports
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            function()
-        times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+from timing import best_of
 
 
 def control_system(model, control, q_psf: float, velocity_fps: float = 400.0):
-    """control.StateSpace of the model's matrices. (``Model.state_space`` names
-    the system after q and U, which python-control refuses when q has a
-    decimal point; reported for model.py.)"""
-    m = model.matrices(q_psf, velocity_fps, 400.0)
-    return control.ss(m.A, m.B, m.C, m.D, states=list(m.states), inputs=list(m.inputs), outputs=list(m.outputs))
+    """The model as python-control's StateSpace (turbulence at 400 fps)."""
+    del control  # Model.state_space imports it
+    return model.state_space(q_psf, velocity_fps, 400.0)
 
 
 def control_flutter(model, control, velocity_fps: float = 400.0) -> float:

@@ -18,17 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import bact_symbolic
-
-
-def best_of(function, repeat: int, number: int) -> float:
-    """Median over ``repeat`` runs of the mean time of ``number`` calls, in s."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            function()
-        times.append((time.perf_counter() - start) / number)
-    return statistics.median(times)
+from timing import best_of
 
 
 def main() -> None:

@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 import pytest
-from synthetic import SENSORS, SURFACES, Truth
 
 import bact_symbolic
 from bact_symbolic.derivation import bact, generate
 from bact_symbolic.discrepancy.catalog import NEUTRAL
 from bact_symbolic.discrepancy.predict import PER_DEGREE
 from bact_symbolic.model import Model
+from synthetic import SENSORS, SURFACES, Truth
 
 FREQUENCIES_HZ = np.array([0.7, 2.0, 3.4, 4.6, 8.0, 13.0])
 CONDITION = (95.0, 380.0)

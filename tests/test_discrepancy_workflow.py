@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from synthetic import make_truth, theodorsen, write_dataset
 
 import bact_symbolic
 from bact_symbolic.discrepancy.workflow import run
+from synthetic import make_truth, theodorsen, write_dataset
 
 EXAMPLE = Path(__file__).parent / "data" / "example-delay"
 PAPER_TABLE6 = Path(bact_symbolic.__file__).parent / "data" / "examples" / "paper-table6"

@@ -21,14 +21,17 @@ from bact_symbolic.parameters import Parameters, load_parameters
 TURBULENCE_SYMBOLS = {"alpha_t": "alpha_t", "beta_p": "beta_p", "gamma_p": "gamma_p", "L_t": "L_t"}
 
 
-def check_condition(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
-    """``value`` as a float array, finite and positive (or ≥ 0); else InputError naming it."""
+def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: bool = False) -> np.ndarray:
+    """``value`` as a float array, finite and positive (or ≥ 0, or of any sign);
+    else InputError naming it."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, got {value!r}") from None
     if not np.all(np.isfinite(array)):
         raise InputError(f"{name} must be finite, got {value!r}")
+    if any_sign:
+        return array
     if allow_zero and np.any(array < 0):
         raise InputError(f"{name} must be zero or positive, got {value!r}")
     if not allow_zero and np.any(array <= 0):

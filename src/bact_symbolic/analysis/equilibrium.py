@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
@@ -42,16 +41,6 @@ class Equilibrium:
         }
 
 
-def _finite(name: str, value) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} must be finite, got {value!r}")
-    return array
-
-
 def _out(value: np.ndarray) -> float | np.ndarray:
     return float(value) if np.ndim(value) == 0 else value
 
@@ -70,9 +59,9 @@ def static_equilibrium(
     broadcast (numpy rules); Mach is reported only (see ``MACH_NOTE``)."""
     q = check_condition("q_psf", q_psf, allow_zero=True)
     mach_value = check_condition("mach", mach)
-    theta_t = _finite("theta_t_deg", theta_t_deg)
+    theta_t = check_condition("theta_t_deg", theta_t_deg, any_sign=True)
     deltas = [
-        _finite(name, value)
+        check_condition(name, value, any_sign=True)
         for name, value in (
             ("delta_te_deg", delta_te_deg),
             ("delta_us_deg", delta_us_deg),
