@@ -145,6 +145,8 @@ def build_catalog(
                     f"The {SURFACE_NAMES[s]} has rate derivatives C_Lδ̇ = {_fmt(v['C_L_rate'])} and "
                     f"C_Mδ̇ = {_fmt(v['C_M_rate'])} per rad (the paper assumed zero)."
                 ),
+                # the neutral start can stall in a flat valley (measured: one of six starts)
+                extra_starts=((-1.0, -0.5), (1.0, 0.5)),
             )
         )
 
@@ -220,6 +222,7 @@ def build_catalog(
                     f"The structural damping ratios are ζ_h = {_fmt(v['zeta_h'])} and ζ_θ = "
                     f"{_fmt(v['zeta_theta'])}, not Table 1's {p.zeta_h:g} and {p.zeta_theta:g}."
                 ),
+                extra_starts=((0.02, 0.02),),
             )
         )
 
@@ -240,6 +243,7 @@ def build_catalog(
                     f"{_fmt(v['frequency_rad_s'])} rad/s and damping ratio {_fmt(v['damping_ratio'])} "
                     f"(Table 3: {k:g}, {omega:g} rad/s, {zeta:g})."
                 ),
+                extra_starts=((k, 0.7 * omega, 1.3 * zeta), (k, 1.4 * omega, 0.8 * zeta)),
             )
         )
 
@@ -260,6 +264,7 @@ def build_catalog(
                     f"The {s.upper()} accelerometer sits {_fmt(v['d_ft'])} ft aft of the shear "
                     f"center, not {d:g} ft as Table 5 says."
                 ),
+                extra_starts=((d - 0.3,), (d + 0.3,)),
             )
         )
     return candidates
