@@ -12,6 +12,7 @@ positive trailing edge down, x aft of the shear center, lift positive up.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 
@@ -270,17 +271,11 @@ def declare_signals(structural_mode: bool = False) -> Signals:
     )
 
 
-@dataclass
-class Derivation:
-    """Every intermediate result of the derivation, as SymPy objects."""
+@dataclass(frozen=True)
+class _Structure:
+    """The structural stage: bodies to the stiff-actuator wing rows."""
 
-    parameters: SymbolTable
-    conditions: SymbolTable
-    body_parameters: SymbolTable
-    signals: Signals
     bodies: tuple[kinematics.RigidBody, ...]
-    positions: dict[str, sp.Matrix]
-    velocities: dict[str, sp.Matrix]
     gravity_vector: sp.Matrix
     kinetic: sp.Expr
     gravitational: sp.Expr
@@ -293,6 +288,20 @@ class Derivation:
     eq9: dict[str, sp.Matrix]
     damping_work: sp.Expr
     damping_forces: sp.Matrix
+    damping_rates: sp.Matrix
+
+
+@dataclass(frozen=True)
+class Derivation(_Structure):
+    """Every intermediate result of the derivation, as SymPy objects: the
+    structural stage's (``_Structure``) and those below."""
+
+    parameters: SymbolTable
+    conditions: SymbolTable
+    body_parameters: SymbolTable
+    signals: Signals
+    positions: dict[str, sp.Matrix]
+    velocities: dict[str, sp.Matrix]
     pressure: PressureWork
     angle_of_attack: sp.Expr
     lift: sp.Expr
@@ -316,8 +325,6 @@ class Derivation:
     delay_tf: sp.Expr | None = None
     circulatory_direction: sp.Matrix | None = None
     lag_states: tuple[sp.Symbol, ...] = ()
-    damping_rates: sp.Matrix = field(default_factory=lambda: sp.zeros(0, 0))
-    notes: dict[str, str] = field(default_factory=dict)
 
     def latex_names(self) -> dict[sp.Symbol, str]:
         names = {}
@@ -325,26 +332,6 @@ class Derivation:
             names |= table.latex_names()
         names |= kinematics.signal_latex_names(self.signals.all)
         return names
-
-
-@dataclass(frozen=True)
-class _Structure:
-    """The structural stage: bodies to the stiff-actuator wing rows."""
-
-    bodies: tuple[kinematics.RigidBody, ...]
-    gravity_vector: sp.Matrix
-    kinetic: sp.Expr
-    gravitational: sp.Expr
-    strain: sp.Expr
-    lagrange_rows: sp.Matrix
-    eq6: dict[str, sp.Matrix]
-    lumped: LumpedParameters
-    eq6_lumped: dict[str, sp.Matrix]
-    stiff: reduction.StiffActuatorLimit
-    eq9: dict[str, sp.Matrix]
-    damping_work: sp.Expr
-    damping_forces: sp.Matrix
-    damping_rates: sp.Matrix
 
 
 def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig: Signals) -> _Structure:
@@ -623,17 +610,15 @@ def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True
         nonlinear_rows = sp.expand(wing_part - st.damping_forces - aero_forces)
 
     return Derivation(
-        parameters=p, conditions=cond, body_parameters=body, signals=sig, bodies=st.bodies,
+        **{f.name: getattr(st, f.name) for f in dataclasses.fields(_Structure)},
+        parameters=p, conditions=cond, body_parameters=body, signals=sig,
         positions=kinematics.positions(st.bodies), velocities=kinematics.velocities(st.bodies),
-        gravity_vector=st.gravity_vector, kinetic=st.kinetic, gravitational=st.gravitational, strain=st.strain,
-        lagrange_rows=st.lagrange_rows, eq6=st.eq6, lumped=st.lumped, eq6_lumped=st.eq6_lumped, stiff=st.stiff,
-        eq9=st.eq9, damping_work=st.damping_work, damping_forces=st.damping_forces, damping_rates=st.damping_rates,
-        pressure=pressure_work,
-        angle_of_attack=alpha, lift=lift, moment=moment, aero_forces=aero_forces, eq17=eq17, eq18=eq18,
-        eq22=eq22, wing_descriptor=wing_descriptor, actuators=actuators, actuator_tf=actuator_tf,
-        turbulence=turbulence, turbulence_tf=turbulence_tf, sensor_outputs=sensor_outputs, full=full,
-        nonlinear_rows=nonlinear_rows, laplace=s_lap, augmentations=aug, augmentation_parameters=extra,
-        delays=delays, delay_tf=delay_tf, circulatory_direction=circulatory, lag_states=lag_states,
+        pressure=pressure_work, angle_of_attack=alpha, lift=lift, moment=moment, aero_forces=aero_forces,
+        eq17=eq17, eq18=eq18, eq22=eq22, wing_descriptor=wing_descriptor, actuators=actuators,
+        actuator_tf=actuator_tf, turbulence=turbulence, turbulence_tf=turbulence_tf,
+        sensor_outputs=sensor_outputs, full=full, nonlinear_rows=nonlinear_rows, laplace=s_lap,
+        augmentations=aug, augmentation_parameters=extra, delays=delays, delay_tf=delay_tf,
+        circulatory_direction=circulatory, lag_states=lag_states,
     )  # fmt: skip
 
 

@@ -208,6 +208,16 @@ def drift(files: dict[str, str], output_dir: Path) -> str:
     return "".join(chunks)
 
 
+def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
+    """Print a drift check's outcome: the diff and a one-line remedy (status 1), or "up to date" (0)."""
+    if diff:
+        sys.stdout.write(diff)
+        print(f"\n{what} in {output_dir} is out of date: run `{remedy}`", file=sys.stderr)
+        return 1
+    print(f"{output_dir}: up to date")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: the generated/ package)")
@@ -216,13 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     output_dir = args.out or default_output_dir()
     files = render_all()
     if args.check:
-        diff = drift(files, output_dir)
-        if diff:
-            sys.stdout.write(diff)
-            print(f"\ngenerated code in {output_dir} is out of date: run `make derive`", file=sys.stderr)
-            return 1
-        print(f"{output_dir}: up to date")
-        return 0
+        return report_drift(drift(files, output_dir), output_dir, "generated code", "make derive")
     for path in write_files(files, output_dir):
         print(f"wrote {path}")
     return 0

@@ -58,10 +58,12 @@ def test_neutral_values_give_the_paper_model(base):
 
 
 def test_effectiveness_factor_scales_the_derivative(base):
+    """Against the hand frequency-domain model with the derivatives scaled."""
     model = augmented(base, effectiveness=True).with_parameters(factor_CM_te=2.5, factor_CL_us=0.6)
-    by_hand = base.with_parameters(C_Mdelta_te=2.5 * base.parameters.C_Mdelta_te,
-                                   C_Ldelta_us=0.6 * base.parameters.C_Ldelta_us)  # fmt: skip
-    assert_same(response(model), response(by_hand), 1e-12)
+    p = base.parameters.scalars()
+    p["C_Mdelta_te"] *= 2.5
+    p["C_Ldelta_us"] *= 0.6
+    assert_same(response(model), Truth(p).frf(*CONDITION, FREQUENCIES_HZ), 1e-10)
 
 
 @pytest.mark.parametrize("delay_s", [0.002, 0.006])
@@ -72,7 +74,7 @@ def test_delay_is_the_pade_approximant(base, delay_s):
     s = 2j * math.pi * FREQUENCIES_HZ
     x = s * delay_s
     pade = (1 - x / 2 + x**2 / 12) / (1 + x / 2 + x**2 / 12)
-    paper = response(base)
+    paper = Truth(base.parameters.scalars()).frf(*CONDITION, FREQUENCIES_HZ)  # the hand model, no delay
     assert_same(response(model), {k: v * pade for k, v in paper.items()}, 1e-10)
     exact = {k: v * np.exp(-s * delay_s) for k, v in paper.items()}
     assert_same(response(model), exact, 1e-4)

@@ -10,7 +10,7 @@ parameters, bounds and starting guesses.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from bact_symbolic.discrepancy.dataset import Dataset
@@ -268,7 +268,3 @@ def build_catalog(
             )
         )
     return candidates
-
-
-def candidates_of(catalog: Sequence[Candidate], effect: str) -> list[Candidate]:
-    return [c for c in catalog if c.effect == effect]

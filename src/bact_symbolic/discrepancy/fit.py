@@ -15,16 +15,16 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import BrokenExecutor, Executor, Future
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from bact_symbolic.discrepancy.catalog import NEUTRAL, Candidate
+from bact_symbolic.discrepancy.catalog import NEUTRAL, Candidate, FitParameter
 from bact_symbolic.discrepancy.dataset import Dataset
 from bact_symbolic.discrepancy.gap import Noise, Residuals, residuals
-from bact_symbolic.discrepancy.predict import Predictor
+from bact_symbolic.discrepancy.predict import Prediction, Predictor
 from bact_symbolic.model import Model
 
 #: Selection rules: the BIC improvement an effect needs (10: "very strong"
@@ -50,8 +50,6 @@ class Fit:
     n_parameters: int
     n_residuals: int
     seconds: float = 0.0
-    message: str = ""
-    extras: dict = field(default_factory=dict)
 
     @property
     def bic(self) -> float:
@@ -130,9 +128,10 @@ class Fitter:
     def evaluate(self, model: Model) -> Residuals:
         return residuals(self.dataset, self.noise, self.predictor.predict(model))
 
-    def baseline(self) -> Fit:
+    def baseline(self, prediction: Prediction | None = None) -> Fit:
+        """The paper's model as a fit with no parameters (``prediction`` of it, if already made)."""
         model = self.factory.base
-        r = self.evaluate(model)
+        r = residuals(self.dataset, self.noise, prediction or self.predictor.predict(model))
         return Fit((), (), (), model, r, r.chi_square(), 0, r.vector().size)
 
     def fit(self, candidates: Sequence[Candidate], previous: Fit | None = None, max_evaluations: int = 100) -> Fit:
@@ -146,10 +145,9 @@ class Fitter:
         starts = self._starts(candidates, previous)
 
         def vector(x: np.ndarray) -> np.ndarray:
-            values = {p.model_name: float(v) for p, v in zip(parameters, x, strict=True)}
-            return self.evaluate(model.with_parameters(**values)).vector()
+            return self.evaluate(model.with_parameters(**_values(parameters, x))).vector()
 
-        best = None
+        best, best_residuals, message = None, None, ""
         for start in starts:
             x0 = np.clip(np.array(start, dtype=float), lower + 1e-9 * (upper - lower), upper - 1e-9 * (upper - lower))
             try:
@@ -170,15 +168,13 @@ class Fitter:
                 continue
             if best is None or result.cost < best.cost:
                 best = result
-                message = result.message
-            values = {p.model_name: float(v) for p, v in zip(parameters, best.x, strict=True)}
-            if self.evaluate(model.with_parameters(**values)).gaps()["total"] < SELECTION["min_gap"]:
+                best_residuals = self.evaluate(model.with_parameters(**_values(parameters, best.x)))
+            if best_residuals.gaps()["total"] < SELECTION["min_gap"]:
                 break  # agrees within noise: no other start can do better in a way that matters
         if best is None:
             raise RuntimeError(f"no start converged for {', '.join(c.key for c in candidates)}: {message}")
-        values_flat = {p.model_name: float(v) for p, v in zip(parameters, best.x, strict=True)}
-        fitted = model.with_parameters(**values_flat)
-        r = self.evaluate(fitted)
+        fitted = model.with_parameters(**_values(parameters, best.x))
+        r = best_residuals
         chi_square = r.chi_square()
         n = r.vector().size
         sigmas = _uncertainties(best.jac, chi_square, n)
@@ -201,7 +197,6 @@ class Fitter:
             len(parameters),
             n,
             time.perf_counter() - start_time,
-            message,
         )
 
     def _starts(self, candidates: Sequence[Candidate], previous: Fit | None) -> list[tuple[float, ...]]:
@@ -217,6 +212,11 @@ class Fitter:
                 options = candidate.starts()
             combined = [a + b for a in combined for b in options]
         return combined
+
+
+def _values(parameters: Sequence[FitParameter], x: np.ndarray) -> dict[str, float]:
+    """Model parameter name → value for an optimizer vector."""
+    return {p.model_name: float(v) for p, v in zip(parameters, x, strict=True)}
 
 
 def _uncertainties(jacobian: np.ndarray, chi_square: float, n: int) -> np.ndarray:

@@ -25,8 +25,6 @@ class Localization:
 
     findings: list[dict] = field(default_factory=list)
     hints: dict[str, float] = field(default_factory=dict)
-    channel_gaps: list[dict] = field(default_factory=list)
-    band_edges_hz: tuple[float, float] | None = None
 
     def add(self, kind: str, finding: str, **details) -> None:
         self.findings.append({"kind": kind, "finding": finding, **details})
@@ -112,7 +110,6 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
                 "phase": excess(zp),
             }
         )
-    loc.channel_gaps = per_channel
     if gaps["frf"] < MIN_FINDING_GAP:
         return
     ranked = sorted(per_channel, key=lambda g: -g["gap"])
@@ -175,7 +172,6 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
     first = channels[0]
     low, high = modal_band(model, first.q_psf, first.velocity_fps)
     edges = (0.7 * low, 1.3 * high)
-    loc.band_edges_hz = edges
     band_z = {"below the modes": [], "around the modes": [], "above the modes": []}
     for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True):
         for name, mask in (

@@ -22,11 +22,11 @@ def _figure(rows: int, cols: int, width: float, height: float):
     return figure, figure.subplots(rows, cols, squeeze=False)
 
 
-def frf_overlays(result, fitter, folder: Path) -> list[Path]:
+def frf_overlays(result, predictor, folder: Path) -> list[Path]:
     """One figure per condition: magnitude and phase of every channel."""
     dataset = result.dataset
-    base = fitter.predictor.frf(result.baseline.model)
-    augmented = fitter.predictor.frf(result.final.model)
+    base = predictor.frf(result.baseline.model)
+    augmented = predictor.frf(result.final.model)
     written = []
     conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
     label = result.final.key if result.selected else "paper's model"
@@ -86,10 +86,10 @@ def residual_map(result, folder: Path) -> list[Path]:
         return list(save(figure, folder / "residual_map"))
 
 
-def static_plot(result, fitter, folder: Path) -> list[Path]:
+def static_plot(result, predictor, folder: Path) -> list[Path]:
     s = result.dataset.static
-    base = fitter.predictor.static(result.baseline.model)
-    augmented = fitter.predictor.static(result.final.model)
+    base = predictor.static(result.baseline.model)
+    augmented = predictor.static(result.final.model)
     rows = np.arange(len(s))
     labels = [
         f"{q:g} psf\nθT {t:g}\nTE {te:g} US {us:g}"
@@ -162,13 +162,13 @@ def summary(result) -> str:
     return "\n".join(lines)
 
 
-def write(result, out: Path, fitter) -> list[Path]:
+def write(result, out: Path, predictor) -> list[Path]:
     written: list[Path] = []
     if result.dataset.channels:
-        written += frf_overlays(result, fitter, out)
+        written += frf_overlays(result, predictor, out)
         written += residual_map(result, out)
     if result.dataset.static is not None:
-        written += static_plot(result, fitter, out)
+        written += static_plot(result, predictor, out)
     path = out / "summary.md"
     path.write_text(summary(result), encoding="utf-8")
     written.append(path)

@@ -84,7 +84,7 @@ def _context(inputs: Inputs) -> Mapping[str, object]:
         "findings": [f["finding"] for f in data["where"]],
         "turntable_excess": _turntable_excess(data["where"]),
         "ranking": ranking,
-        "noise": number_tex(_static_sigma(result), 2),
+        "noise": number_tex(result.noise.static_pitch_deg, 2),
         "dataset": result.dataset.name,
     }
 
@@ -97,22 +97,13 @@ def _turntable_excess(findings) -> str:
     return "--"
 
 
-def _static_sigma(result) -> float:
-    from bact_symbolic.discrepancy.gap import estimate_noise
-
-    return estimate_noise(result.dataset).static_pitch_deg
-
-
 def _figures(inputs: Inputs) -> Mapping[str, bytes]:
-    from bact_symbolic.discrepancy.fit import Fitter, ModelFactory
-    from bact_symbolic.discrepancy.gap import estimate_noise
+    from bact_symbolic.discrepancy.predict import Predictor
     from bact_symbolic.discrepancy.report import static_plot
-    from bact_symbolic.discrepancy.workflow import derive_source
 
     result = inputs.extra.get("discrepancy_result") or _result()
-    fitter = Fitter(result.dataset, estimate_noise(result.dataset), ModelFactory(result.baseline.model, derive_source))
     with tempfile.TemporaryDirectory() as folder:
-        paths = static_plot(result, fitter, Path(folder))
+        paths = static_plot(result, Predictor(result.dataset), Path(folder))
         pdf = next(p for p in paths if p.suffix == ".pdf")
         return {"discrepancy-static.pdf": pdf.read_bytes()}
 

@@ -11,14 +11,15 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from bact_symbolic.discrepancy.catalog import Candidate, build_catalog
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
 from bact_symbolic.discrepancy.fit import MAX_EFFECTS, SELECTION, Fit, Fitter, ModelFactory, accepts
-from bact_symbolic.discrepancy.gap import estimate_noise
+from bact_symbolic.discrepancy.gap import Noise, estimate_noise
 from bact_symbolic.discrepancy.localize import Localization, localize
+from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.jsonable import jsonable
 from bact_symbolic.model import Model, load_model
 
@@ -47,12 +48,12 @@ class Result:
     """Everything the workflow found; ``to_json`` gives the command's output."""
 
     dataset: Dataset
+    noise: Noise
     baseline: Fit
     fits: list[Fit]
     selected: list[Fit]
     localization: Localization
     seconds: float
-    timings: dict[str, float] = field(default_factory=dict)
 
     @property
     def final(self) -> Fit:
@@ -137,13 +138,9 @@ class Result:
             "ranking": self.ranking(),
             "effects": effects,
             "selection": dict(SELECTION),
-            "noise": self.noise_summary(),
+            "noise": {"sources": self.noise.sources},
             "seconds": self.seconds,
         }
-
-    def noise_summary(self) -> dict:
-        fitter_noise = self.timings.get("noise")
-        return fitter_noise if isinstance(fitter_noise, dict) else {}
 
 
 def run(
@@ -186,11 +183,10 @@ def run(
 
 def _run(dataset, out, base, noise, factory, say, start) -> Result:
     fitter = Fitter(dataset, noise, factory)
-    baseline = fitter.baseline()
     prediction = fitter.predictor.predict(base)
+    baseline = fitter.baseline(prediction)
     where = localize(dataset, noise, prediction, baseline.residuals, base)
     catalog = build_catalog(dataset, base.parameters, where.hints)
-    timings: dict = {"noise": {"sources": noise.sources}}
     # Derive the augmented models in the background; fit the others first.
     # The mode's derivation is the longest: start it first.
     needed = dict.fromkeys(frozenset({c.augmentation}) for c in catalog if c.augmentation)
@@ -228,9 +224,9 @@ def _run(dataset, out, base, noise, factory, say, start) -> Result:
                 selected.append(trials[0])
             else:
                 break
-    result = Result(dataset, baseline, fits, selected, where, time.perf_counter() - start, timings)
+    result = Result(dataset, noise, baseline, fits, selected, where, time.perf_counter() - start)
     if out is not None:
-        write_outputs(result, out, factory, fitter)
+        write_outputs(result, out, factory, fitter.predictor)
     result.seconds = time.perf_counter() - start
     return result
 
@@ -239,7 +235,7 @@ def _augmentation_names(candidates: tuple[Candidate, ...]) -> frozenset[str]:
     return frozenset(c.augmentation for c in candidates if c.augmentation)
 
 
-def write_outputs(result: Result, out: Path, factory: ModelFactory, fitter: Fitter) -> list[Path]:
+def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: Predictor) -> list[Path]:
     """The augmented generated model, its parameters, plots and a summary."""
     from bact_symbolic.discrepancy import report
 
@@ -277,7 +273,7 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, fitter: Fitt
         encoding="utf-8",
     )
     written += [model_dir / "bact_linear.py", model_dir / "parameters.json"]
-    written += report.write(result, out, fitter)
+    written += report.write(result, out, predictor)
     (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")
     return written

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from bact_symbolic.derivation.generate import report_drift
 from bact_symbolic.report import build
 from bact_symbolic.report.latex import ReportError
 
@@ -51,12 +52,7 @@ def _check(files: dict, output_dir: Path, pdf: bool, build_dir: Path | None) -> 
     if pdf and not diff:
         result = build.build_pdf(output_dir, build_dir)
         diff = build.output_drift({build.PDF_NAME: result.pdf}, output_dir)
-    if diff:
-        sys.stdout.write(diff)
-        print(f"\nthe report in {output_dir} is out of date: run `make report`", file=sys.stderr)
-        return 1
-    print(f"{output_dir}: up to date")
-    return 0
+    return report_drift(diff, output_dir, "the report", "make report")
 
 
 if __name__ == "__main__":
