@@ -85,6 +85,29 @@ class Model:
     def output_names(self) -> tuple[str, ...]:
         return tuple(self.module.OUTPUT_NAMES)
 
+    @property
+    def output_units(self) -> dict[str, str]:
+        """Output name → unit (g for accelerometers, rad, ft)."""
+        return dict(self.module.OUTPUT_UNITS)
+
+    @property
+    def surface_names(self) -> tuple[str, ...]:
+        """Short surface names (``te``, ...); the command input of surface ``j`` is ``f"{j}_cmd"``."""
+        return tuple(self.module.SURFACE_NAMES)
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The accelerometer outputs (unit g)."""
+        return tuple(name for name in self.output_names if self.output_units.get(name) == "g")
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return tuple(self.module.COORDINATE_NAMES)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(self.module.PARAMETER_NAMES)
+
     def with_parameters(self, **overrides: float) -> Model:
         """The same model with some parameters replaced."""
         scalar = {k: v for k, v in overrides.items() if k not in self.extra}
