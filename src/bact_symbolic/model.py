@@ -173,6 +173,22 @@ class Model:
         velocity = check_condition("velocity_fps", velocity_fps)
         return self.module.first_order_matrices(self.parameter_vector(velocity), q, velocity)
 
+    @property
+    def aeroelastic_states(self) -> tuple[str, ...]:
+        """The states of the aeroelastic block: those the wing couples with
+        (the other states drive it but are not driven by it)."""
+        n = 2 * len(self.coordinate_names)
+        return tuple(self.state_names[:n])
+
+    def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None) -> np.ndarray:
+        """The state matrix of the aeroelastic block (``aeroelastic_states``),
+        batched over q̄ (psf), U (fps) and the leading axes of
+        ``parameter_vector`` (default: this model's values at U)."""
+        q = check_condition("q_psf", q_psf, allow_zero=True)
+        velocity = check_condition("velocity_fps", velocity_fps)
+        params = self.parameter_vector(velocity) if parameter_vector is None else parameter_vector
+        return self.module.first_order_matrices(params, q, velocity)["A"]
+
     def equilibrium(self, q_psf, theta_t_rad, delta_rad=(0.0, 0.0, 0.0)) -> np.ndarray:
         """Eq 19: (h_0 [ft], theta_0 [rad]) for turntable angle and surface angles in rad."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
