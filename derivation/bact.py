@@ -3,8 +3,15 @@
 What is stated here by hand is what the paper assumes: the bodies and their
 geometry, the springs, the damping form, the angle of attack (Eq 1) and the
 coefficient model (Eqs 15–16), the actuator and turbulence transfer
-functions (Eqs 23–24) and the sensor kinematics (Eq 25). Everything from
-Eq 6 on is derived by ``derive()``.
+functions (Eqs 23–24) and the sensor kinematics (Eq 25). The surfaces and
+accelerometers come from the system file (``bact-system.toml``, read by
+``system.load_system``); the effects beyond the paper's model from its
+augmentations (``augmentations.py``), which hook into the stages below.
+Everything from Eq 6 on is derived by ``derive()``, stage by stage:
+
+    declarations → structure (Eqs 2–11) → aerodynamics (Eqs 12–22)
+    → actuators and delay (Eq 23) → turbulence (Eq 24) → lags → sensors (Eq 25)
+    → assembly (the complete linear model) [→ nonlinear rows]
 
 Signs: h plunge positive down, θ pitch positive nose up, δ surface rotation
 positive trailing edge down, x aft of the shear center, lift positive up.
@@ -12,12 +19,13 @@ positive trailing edge down, x aft of the shear center, lift positive up.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import sympy as sp
 
+from bact_symbolic.derivation import augmentations as aug
+from bact_symbolic.derivation.system import AugmentationSpec, System, load_system
 from bact_symbolic.symbolic import aerodynamics, energies, kinematics, lagrange, reduction, state_space
 from bact_symbolic.symbolic.aerodynamics import Term
 from bact_symbolic.symbolic.kinematics import Signal, signal, to_plain
@@ -33,31 +41,27 @@ from bact_symbolic.symbolic.virtual_work import (
     viscous_virtual_work,
 )
 
-SURFACES = ("te", "us", "ls")
-SURFACE_LATEX = {"te": r"\mathrm{TE}", "us": r"\mathrm{US}", "ls": r"\mathrm{LS}"}
-SENSORS = ("lei", "leo", "tei", "teo")
-SENSOR_LATEX = {name: rf"\mathrm{{{name.upper()}}}" for name in SENSORS}
-OUTBOARD_SENSORS = ("leo", "teo")
+#: Units of the outputs that are not accelerometers (those are in g).
+MOTION_OUTPUTS = (("pitch", "rad"), ("plunge", "ft"))
+NOISE_INPUT = "eta"
 
 
-def declare_parameters() -> SymbolTable:
+# --------------------------------------------------------------------------- declarations
+
+
+def declare_parameters(system: System) -> SymbolTable:
     """Parameters of the generated numeric model (Tables 1–5), in vector order."""
     p = SymbolTable()
     p.declare("m", "m", "slug", "plunge generalized mass (all bodies)")
     p.declare("I_theta", r"I_{\theta}", "slug ft^2", "pitch inertia about the shear center")
     p.declare("s_htheta", r"s_{h\theta}", "slug ft", "plunge-pitch inertial coupling")
-    for j in SURFACES:
+    for s in system.surfaces:
+        p.declare(f"s_hdelta_{s.name}", rf"s_{{h\delta_{{{s.latex}}}}}", "slug ft", f"plunge-{s.abbreviation} coupling")
         p.declare(
-            f"s_hdelta_{j}",
-            rf"s_{{h\delta_{{{SURFACE_LATEX[j]}}}}}",
-            "slug ft",
-            f"plunge-{j.upper()} coupling",
-        )
-        p.declare(
-            f"s_thetadelta_{j}",
-            rf"s_{{\theta\delta_{{{SURFACE_LATEX[j]}}}}}",
+            f"s_thetadelta_{s.name}",
+            rf"s_{{\theta\delta_{{{s.latex}}}}}",
             "slug ft^2",
-            f"pitch-{j.upper()} coupling",
+            f"pitch-{s.abbreviation} coupling",
         )
     p.declare("K_h", "K_{h}", "lb/ft", "plunge stiffness")
     p.declare("K_theta", r"K_{\theta}", "ft lb/rad", "pitch stiffness")
@@ -80,38 +84,31 @@ def declare_parameters() -> SymbolTable:
         ("C_Mq", "C_{M_{q}}", "moment due to pitch rate"),
     ):
         p.declare(coefficient, latex, "1/rad" if coefficient[-1] != "0" else "-", meaning)
-    for j in SURFACES:
-        s = SURFACE_LATEX[j]
-        p.declare(f"C_Ldelta_{j}", rf"C_{{L_{{\delta_{{{s}}}}}}}", "1/rad", f"{j.upper()} lift effectiveness")
-        p.declare(f"C_Mdelta_{j}", rf"C_{{M_{{\delta_{{{s}}}}}}}", "1/rad", f"{j.upper()} moment effectiveness")
+    for s in system.surfaces:
+        j, x, name = s.name, s.latex, s.abbreviation
+        p.declare(f"C_Ldelta_{j}", rf"C_{{L_{{\delta_{{{x}}}}}}}", "1/rad", f"{name} lift effectiveness")
+        p.declare(f"C_Mdelta_{j}", rf"C_{{M_{{\delta_{{{x}}}}}}}", "1/rad", f"{name} moment effectiveness")
         p.declare(
-            f"C_Ldeltadot_{j}",
-            rf"C_{{L_{{\dot{{\delta}}_{{{s}}}}}}}",
-            "1/rad",
-            f"{j.upper()} rate lift effectiveness",
+            f"C_Ldeltadot_{j}", rf"C_{{L_{{\dot{{\delta}}_{{{x}}}}}}}", "1/rad", f"{name} rate lift effectiveness"
         )
         p.declare(
-            f"C_Mdeltadot_{j}",
-            rf"C_{{M_{{\dot{{\delta}}_{{{s}}}}}}}",
-            "1/rad",
-            f"{j.upper()} rate moment effectiveness",
+            f"C_Mdeltadot_{j}", rf"C_{{M_{{\dot{{\delta}}_{{{x}}}}}}}", "1/rad", f"{name} rate moment effectiveness"
         )
-    for j in SURFACES:
-        s = SURFACE_LATEX[j]
-        p.declare(f"k_{j}", rf"k_{{{s}}}", "deg/deg", f"{j.upper()} actuator gain")
-        p.declare(f"zeta_{j}", rf"\zeta_{{{s}}}", "-", f"{j.upper()} actuator damping ratio")
-        p.declare(f"omega_{j}", rf"\omega_{{{s}}}", "rad/s", f"{j.upper()} actuator frequency")
+    for s in system.surfaces:
+        p.declare(f"k_{s.name}", rf"k_{{{s.latex}}}", "deg/deg", f"{s.abbreviation} actuator gain")
+        p.declare(f"zeta_{s.name}", rf"\zeta_{{{s.latex}}}", "-", f"{s.abbreviation} actuator damping ratio")
+        p.declare(f"omega_{s.name}", rf"\omega_{{{s.latex}}}", "rad/s", f"{s.abbreviation} actuator frequency")
     p.declare("alpha_t", r"\alpha_{t}", "fps", "turbulence gain")
     p.declare("beta_p", r"\beta_{p}", "-", "turbulence zero parameter")
     p.declare("gamma_p", r"\gamma_{p}", "-", "turbulence pole parameter")
     p.declare("L_t", "L_{t}", "ft", "turbulence length scale")
     p.declare("V_ref", "V", "fps", "turbulence reference speed")
-    for sensor in SENSORS:
+    for sensor in system.sensors:
         p.declare(
-            f"d_{sensor}",
-            rf"d_{{{SENSOR_LATEX[sensor]}}}",
+            f"d_{sensor.name}",
+            rf"d_{{{sensor.latex}}}",
             "ft",
-            f"{sensor.upper()} accelerometer, aft of the shear center",
+            f"{sensor.abbreviation} accelerometer, aft of the shear center",
         )
     return p
 
@@ -125,114 +122,34 @@ def declare_conditions() -> SymbolTable:
     return c
 
 
-def declare_body_parameters() -> SymbolTable:
+def declare_body_parameters(system: System) -> SymbolTable:
     """Parameters of the individual rigid bodies (Figure 4); they reach the
     numeric model only through the lumped parameters of Eq 7."""
     b = SymbolTable()
     b.declare("m_1", "m_{1}", "slug", "wing/PAPA mass")
     b.declare("I_1", "I_{1}", "slug ft^2", "wing/PAPA inertia about its c.g.")
     b.declare("e_1", "e_{1}", "ft", "wing/PAPA c.g. aft of the shear center")
-    for j in SURFACES:
-        s = SURFACE_LATEX[j]
-        b.declare(f"m_{j}", rf"m_{{{s}}}", "slug", f"{j.upper()} mass")
-        b.declare(f"I_{j}", rf"I_{{{s}}}", "slug ft^2", f"{j.upper()} inertia about its c.g.")
-        b.declare(f"e_{j}", rf"e_{{{s}}}", "ft", f"{j.upper()} hinge aft of the shear center")
-        b.declare(f"r_{j}", rf"r_{{{s}}}", "ft", f"{j.upper()} c.g. aft of its hinge")
-    for j in SURFACES:
+    for s in system.surfaces:
+        b.declare(f"m_{s.name}", rf"m_{{{s.latex}}}", "slug", f"{s.abbreviation} mass")
+        b.declare(f"I_{s.name}", rf"I_{{{s.latex}}}", "slug ft^2", f"{s.abbreviation} inertia about its c.g.")
+        b.declare(f"e_{s.name}", rf"e_{{{s.latex}}}", "ft", f"{s.abbreviation} hinge aft of the shear center")
+        b.declare(f"r_{s.name}", rf"r_{{{s.latex}}}", "ft", f"{s.abbreviation} c.g. aft of its hinge")
+    for s in system.surfaces:
         b.declare(
-            f"K_delta_{j}",
-            rf"K_{{\delta_{{{SURFACE_LATEX[j]}}}}}",
+            f"K_delta_{s.name}",
+            rf"K_{{\delta_{{{s.latex}}}}}",
             "ft lb/rad",
-            f"{j.upper()} actuator support stiffness",
+            f"{s.abbreviation} actuator support stiffness",
         )
-    for j in SURFACES:
+    for s in system.surfaces:
         b.declare(
-            f"I_delta_{j}",
-            rf"I_{{\delta_{{{SURFACE_LATEX[j]}}}}}",
+            f"I_delta_{s.name}",
+            rf"I_{{\delta_{{{s.latex}}}}}",
             "slug ft^2",
-            f"{j.upper()} inertia about its hinge",
+            f"{s.abbreviation} inertia about its hinge",
         )
     b.declare("epsilon", r"\varepsilon", "rad/(ft lb)", "inverse actuator stiffness")
     return b
-
-
-@dataclass(frozen=True)
-class Augmentations:
-    """Physical effects added to the paper's model, each an extra term,
-    coordinate or element of the derivation (the discrepancy workflow's
-    catalog). Every one reduces to the paper's model at its neutral values.
-
-    - ``effectiveness``: a factor κ on each control derivative C_Lδ, C_Mδ of
-      each surface (Eqs 15–16); neutral κ = 1.
-    - ``structural_mode``: a further flexible mode ξ with modal mass μ,
-      frequency f_ξ and damping ζ_ξ. Its shape at the aerodynamic section,
-      (φ_h + φ_θ x) ξ, gives its generalized aerodynamic force by virtual
-      work and its angle of attack; the accelerometers see it with the shape
-      at their own span station, (φ_h,i + φ_θ,i x) inboard (LEI, TEI) and
-      (φ_h,o + φ_θ,o x) outboard (LEO, TEO), since a wing mode varies along
-      the span; neutral φ = 0.
-    - ``delay_order``: a pure delay τ in every command path, as a Padé
-      approximant of this order (0: none); neutral τ → 0.
-    - ``circulatory_lags``: lag states of the circulatory (α) part of the
-      aerodynamic forces, C(s̄) = 1 − Σ A_i s̄/(s̄ + b_i) with s̄ = s c/(2U)
-      (R. T. Jones form; 0: quasi-steady); neutral A_i = 0.
-    """
-
-    effectiveness: bool = False
-    structural_mode: bool = False
-    delay_order: int = 0
-    circulatory_lags: int = 0
-
-    def union(self, other: Augmentations) -> Augmentations:
-        return Augmentations(
-            self.effectiveness or other.effectiveness,
-            self.structural_mode or other.structural_mode,
-            max(self.delay_order, other.delay_order),
-            max(self.circulatory_lags, other.circulatory_lags),
-        )
-
-    @property
-    def label(self) -> str:
-        parts = []
-        if self.effectiveness:
-            parts.append("effectiveness")
-        if self.structural_mode:
-            parts.append("structural mode")
-        if self.delay_order:
-            parts.append(f"delay (Padé {self.delay_order})")
-        if self.circulatory_lags:
-            parts.append(f"{self.circulatory_lags} circulatory lag(s)")
-        return ", ".join(parts) or "the paper's model"
-
-
-def declare_augmentation_parameters(augmentations: Augmentations) -> SymbolTable:
-    """Parameters that augmentations add, after the paper's in vector order."""
-    a = SymbolTable()
-    if augmentations.effectiveness:
-        for j in SURFACES:
-            s = SURFACE_LATEX[j]
-            a.declare(f"factor_CL_{j}", rf"\kappa_{{L,{s}}}", "-", f"{j.upper()} lift effectiveness factor")
-            a.declare(f"factor_CM_{j}", rf"\kappa_{{M,{s}}}", "-", f"{j.upper()} moment effectiveness factor")
-    if augmentations.structural_mode:
-        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency")
-        a.declare("mode_damping_ratio", r"\zeta_{\xi}", "-", "further structural mode: damping ratio")
-        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass")
-        a.declare(
-            "mode_phi_h", r"\phi_{h}", "ft/ft", "aerodynamic mode shape: downward motion of the shear center per unit ξ"
-        )
-        a.declare("mode_phi_theta", r"\phi_{\theta}", "rad/ft", "aerodynamic mode shape: nose-up rotation per unit ξ")
-        for station, latex in (("inboard", "i"), ("outboard", "o")):
-            a.declare(
-                f"mode_phi_h_{station}", rf"\phi_{{h,{latex}}}", "ft/ft", f"mode shape at the {station} sensors: plunge"
-            )
-            a.declare(f"mode_phi_theta_{station}", rf"\phi_{{\theta,{latex}}}", "rad/ft",
-                      f"mode shape at the {station} sensors: pitch")  # fmt: skip
-    if augmentations.delay_order:
-        a.declare("delay_s", r"\tau", "s", "pure delay in every command path")
-    for i in range(1, augmentations.circulatory_lags + 1):
-        a.declare(f"lag_amplitude_{i}", rf"A_{{{i}}}", "-", f"circulatory lag {i}: amplitude")
-        a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", f"circulatory lag {i}: reduced pole (on the semichord)")
-    return a
 
 
 @dataclass(frozen=True)
@@ -244,12 +161,12 @@ class Signals:
     surfaces: tuple[Signal, ...]
     commands: tuple[Signal, ...]
     gust: Signal
-    mode: Signal | None = None
+    extra: tuple[Signal, ...] = ()
 
     @property
     def wing(self) -> tuple[Signal, ...]:
-        """The coordinates kept after the stiff-actuator step."""
-        return (self.plunge, self.pitch) + ((self.mode,) if self.mode else ())
+        """The coordinates kept after the stiff-actuator step: h, θ and any the augmentations add."""
+        return (self.plunge, self.pitch, *self.extra)
 
     @property
     def coordinates(self) -> tuple[Signal, ...]:
@@ -260,20 +177,55 @@ class Signals:
         return (*self.coordinates, *self.commands, self.gust)
 
 
-def declare_signals(structural_mode: bool = False) -> Signals:
+def declare_signals(system: System, extra: tuple[Signal, ...] = ()) -> Signals:
     return Signals(
-        plunge=signal("h", "h"),
-        pitch=signal("theta", r"\theta"),
-        surfaces=tuple(signal(f"delta_{j}", rf"\delta_{{{SURFACE_LATEX[j]}}}") for j in SURFACES),
-        commands=tuple(signal(f"delta_c_{j}", rf"\delta_{{c,{SURFACE_LATEX[j]}}}") for j in SURFACES),
-        gust=signal("w_g", "w_{g}"),
-        mode=signal("xi", r"\xi") if structural_mode else None,
+        plunge=signal("h", "h", "plunge"),
+        pitch=signal("theta", r"\theta", "pitch"),
+        surfaces=tuple(signal(f"delta_{s.name}", rf"\delta_{{{s.latex}}}", s.label) for s in system.surfaces),
+        commands=tuple(signal(f"delta_c_{s.name}", rf"\delta_{{c,{s.latex}}}") for s in system.surfaces),
+        gust=signal("w_g", "w_{g}", "gust velocity"),
+        extra=extra,
     )
 
 
 @dataclass(frozen=True)
-class _Structure:
-    """The structural stage: bodies to the stiff-actuator wing rows."""
+class Declarations:
+    """The declared symbols of a system and its augmentations: what every stage starts from."""
+
+    system: System
+    augmentations: tuple[aug.Augmentation, ...]
+    parameters: SymbolTable
+    augmentation_parameters: SymbolTable
+    body_parameters: SymbolTable
+    conditions: SymbolTable
+    signals: Signals
+
+
+def declare(system: System) -> Declarations:
+    augmentations = aug.instantiate(system.augmentations)
+    extra = SymbolTable()
+    for a in augmentations:
+        extra = extra.merged(a.declare(system))
+    coordinates = tuple(c for a in augmentations for c in a.coordinates())
+    return Declarations(
+        system=system,
+        augmentations=augmentations,
+        parameters=declare_parameters(system).merged(extra),
+        augmentation_parameters=extra,
+        body_parameters=declare_body_parameters(system),
+        conditions=declare_conditions(),
+        signals=declare_signals(system, coordinates),
+    )
+
+
+# --------------------------------------------------------------------------- structure (Eqs 2–11)
+
+
+@dataclass(frozen=True)
+class Structure:
+    """The structural stage: bodies, energies (Eqs 2–4), Lagrange's equations
+    (Eqs 5–6, nonlinear and at small angles), lumped parameters (Eq 7), stiff
+    actuators (Eqs 8–9) and damping by virtual work (Eq 11)."""
 
     bodies: tuple[kinematics.RigidBody, ...]
     gravity_vector: sp.Matrix
@@ -281,6 +233,7 @@ class _Structure:
     gravitational: sp.Expr
     strain: sp.Expr
     lagrange_rows: sp.Matrix
+    small_rows: sp.Matrix
     eq6: dict[str, sp.Matrix]
     lumped: LumpedParameters
     eq6_lumped: dict[str, sp.Matrix]
@@ -291,78 +244,36 @@ class _Structure:
     damping_rates: sp.Matrix
 
 
-@dataclass(frozen=True)
-class Derivation(_Structure):
-    """Every intermediate result of the derivation, as SymPy objects: the
-    structural stage's (``_Structure``) and those below."""
-
-    parameters: SymbolTable
-    conditions: SymbolTable
-    body_parameters: SymbolTable
-    signals: Signals
-    positions: dict[str, sp.Matrix]
-    velocities: dict[str, sp.Matrix]
-    pressure: PressureWork
-    angle_of_attack: sp.Expr
-    lift: sp.Expr
-    moment: sp.Expr
-    aero_forces: sp.Matrix
-    eq17: dict[str, sp.Matrix]
-    eq18: SecondOrderForm
-    eq22: Perturbation
-    wing_descriptor: state_space.Descriptor
-    actuators: dict[str, state_space.Realization]
-    actuator_tf: dict[str, sp.Expr]
-    turbulence: state_space.Realization
-    turbulence_tf: sp.Expr
-    sensor_outputs: dict[str, sp.Expr]
-    full: state_space.Descriptor
-    nonlinear_rows: sp.Matrix | None
-    laplace: sp.Symbol
-    augmentations: Augmentations = field(default_factory=Augmentations)
-    augmentation_parameters: SymbolTable = field(default_factory=SymbolTable)
-    delays: dict[str, state_space.Realization] = field(default_factory=dict)
-    delay_tf: sp.Expr | None = None
-    circulatory_direction: sp.Matrix | None = None
-    lag_states: tuple[sp.Symbol, ...] = ()
-
-    def latex_names(self) -> dict[sp.Symbol, str]:
-        names = {}
-        for table in (self.parameters, self.conditions, self.body_parameters):
-            names |= table.latex_names()
-        names |= kinematics.signal_latex_names(self.signals.all)
-        return names
-
-
-def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig: Signals) -> _Structure:
-    """Kinematics, energies (Eqs 2–4), Lagrange (Eqs 5–6), lumped parameters
-    (Eq 7), stiff actuators (Eqs 8–9) and damping (Eq 11)."""
-    h, theta, theta_t = sig.plunge, sig.pitch, cond["theta_t"]
-
-    # Kinematics: inertial frame at the undeformed shear center; wing frame
-    # moved down by h and turned nose up by θ; one frame per surface hinge.
-    inertial = kinematics.inertial_frame()
-    wing_frame = kinematics.translated_frame("wing", inertial, h.function, theta.function)
+def _bodies(d: Declarations) -> tuple[kinematics.RigidBody, ...]:
+    """Inertial frame at the undeformed shear center; wing frame moved down
+    by h and turned nose up by θ; one frame per surface hinge."""
+    body, sig = d.body_parameters, d.signals
+    wing_frame = kinematics.translated_frame(
+        "wing", kinematics.inertial_frame(), sig.plunge.function, sig.pitch.function
+    )
     bodies = [kinematics.RigidBody("wing", wing_frame, body["m_1"], body["I_1"], body["e_1"])]
-    for j, delta in zip(SURFACES, sig.surfaces, strict=True):
+    for j, delta in zip(d.system.surface_names, sig.surfaces, strict=True):
         frame = wing_frame.child(j, body[f"e_{j}"], delta.function)
         bodies.append(kinematics.RigidBody(j, frame, body[f"m_{j}"], body[f"I_{j}"], body[f"r_{j}"]))
+    return tuple(bodies)
+
+
+def structure(d: Declarations) -> Structure:
+    p, body, sig, surfaces = d.parameters, d.body_parameters, d.signals, d.system.surface_names
+    h, theta, theta_t = sig.plunge, sig.pitch, d.conditions["theta_t"]
+    bodies = _bodies(d)
+    terms = [a.structure(d) for a in d.augmentations]
 
     # Energies (Eqs 2–4). Gravity: the component along the plunge axis,
     # g cos θ_T, as the paper's Eq 3 (the chordwise component is carried by
     # the PAPA's fore-aft stiffening and does no work to first order).
     gravity_vector = sp.Matrix([0, p["g"] * sp.cos(theta_t)])
-    kinetic = energies.kinetic_energy(bodies)
+    kinetic = energies.kinetic_energy(bodies) + sum((t.kinetic for t in terms), sp.Integer(0))
     gravitational = energies.gravitational_potential(bodies, gravity_vector)
     springs = [energies.Spring("plunge", p["K_h"], h.function), energies.Spring("pitch", p["K_theta"], theta.function)]
-    for j, delta, command in zip(SURFACES, sig.surfaces, sig.commands, strict=True):
+    for j, delta, command in zip(surfaces, sig.surfaces, sig.commands, strict=True):
         springs.append(energies.Spring(j, body[f"K_delta_{j}"], delta.function - command.function))
-    if sig.mode is not None:
-        # A further normal mode: modal mass μ, stiffness μ (2π f_ξ)², no
-        # inertial coupling to the rigid-body coordinates (orthogonality).
-        mode_omega = 2 * sp.pi * p["mode_frequency_hz"]
-        kinetic += sp.Rational(1, 2) * p["mode_mass"] * sig.mode.d1**2
-        springs.append(energies.Spring("mode", p["mode_mass"] * mode_omega**2, sig.mode.function))
+    springs += [spring for t in terms for spring in t.springs]
     strain = energies.strain_energy(springs)
 
     # Lagrange's equations (Eq 5) → Eq 6, nonlinear, then small-angle.
@@ -381,12 +292,11 @@ def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig:
     }
 
     # Eq 7: lumped parameters recognized from the mass matrix.
-    first_surface = len(sig.wing)
     entries = [(p["m"], 0, 0), (p["s_htheta"], 0, 1), (p["I_theta"], 1, 1)]
-    for k, j in enumerate(SURFACES, start=first_surface):
+    for k, j in enumerate(surfaces, start=len(sig.wing)):
         entries += [(p[f"s_hdelta_{j}"], 0, k), (p[f"s_thetadelta_{j}"], 1, k), (body[f"I_delta_{j}"], k, k)]
     inertial_parameters = [body[n] for n in ("m_1", "I_1", "e_1")]
-    inertial_parameters += [body[f"{n}_{j}"] for j in SURFACES for n in ("m", "I", "e", "r")]
+    inertial_parameters += [body[f"{n}_{j}"] for j in surfaces for n in ("m", "I", "e", "r")]
     lumped = lump(mass_matrix, entries, inertial_parameters)
     eq6_lumped = {name: lumped.rewrite(matrix) for name, matrix in eq6.items()}
 
@@ -396,7 +306,7 @@ def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig:
         [s.name for s in coordinates],
         [
             (delta.name, delta.value, command.value, body[f"K_delta_{j}"])
-            for j, delta, command in zip(SURFACES, sig.surfaces, sig.commands, strict=True)
+            for j, delta, command in zip(surfaces, sig.surfaces, sig.commands, strict=True)
         ],
         body["epsilon"],
     )
@@ -415,88 +325,120 @@ def _structural_stage(p: SymbolTable, body: SymbolTable, cond: SymbolTable, sig:
     # Eq 11: viscous damping by virtual work, C = M diag(2ζω).
     virtual = virtual_displacements([s.name for s in sig.wing])
     modal = [2 * p["zeta_h"] * p["omega_h"], 2 * p["zeta_theta"] * p["omega_theta"]]
-    if sig.mode is not None:
-        modal.append(2 * p["mode_damping_ratio"] * 2 * sp.pi * p["mode_frequency_hz"])
+    modal += [rate for t in terms for rate in t.modal_damping]
     damping_rates = sp.diag(*modal)
     damping_work = viscous_virtual_work(wing_mass * damping_rates, [s.rate for s in sig.wing], virtual)
     damping_forces = generalized_forces(damping_work, virtual)
-    return _Structure(
-        tuple(bodies), gravity_vector, kinetic, gravitational, strain, rows, eq6, lumped, eq6_lumped, stiff, eq9,
+    return Structure(
+        bodies, gravity_vector, kinetic, gravitational, strain, rows, small, eq6, lumped, eq6_lumped, stiff, eq9,
         damping_work, damping_forces, damping_rates,
     )  # fmt: skip
 
 
 @functools.cache
-def _structural_stage_cached(structural_mode: bool) -> _Structure:
-    """The structural stage depends on the augmentations only through the
-    further mode; derivations in one process share it (SymPy symbols are
-    equal by name and assumptions)."""
-    augmentations = Augmentations(structural_mode=structural_mode)
-    p = declare_parameters().merged(declare_augmentation_parameters(augmentations))
-    return _structural_stage(p, declare_body_parameters(), declare_conditions(), declare_signals(structural_mode))
+def _structure_cached(system: System) -> Structure:
+    """The structural stage depends on the surfaces and on the augmentations
+    that add coordinates, not on sensors or other augmentations: derivations in
+    one process share it (SymPy symbols are equal by name and assumptions)."""
+    return structure(declare(system))
 
 
-def _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate, pitch_rate):
+def structural_key(d: Declarations) -> System:
+    """The part of the system the structural stage depends on (its cache key)."""
+    kept = tuple(a.spec for a in d.augmentations if a.coordinates())
+    first = d.system.sensors[:1]
+    return System("structure", "structure", d.system.surfaces, first, kept)
+
+
+# --------------------------------------------------------------------------- aerodynamics (Eqs 12–22)
+
+
+@dataclass(frozen=True)
+class Aerodynamics:
+    """The pressure's virtual work (Eqs 12–14), the angle of attack (Eq 1),
+    the coefficient model (Eqs 15–16), the aerodynamic forces as matrices
+    (Eq 17), the complete equations (Eq 18), equilibrium and perturbation
+    (Eqs 19–22) and the first-order wing model."""
+
+    pressure: PressureWork
+    angle_of_attack: sp.Expr
+    lift: sp.Expr
+    moment: sp.Expr
+    aero_forces: sp.Matrix
+    eq17: dict[str, sp.Matrix]
+    eq18: SecondOrderForm
+    eq22: Perturbation
+    wing_descriptor: state_space.Descriptor
+
+    @functools.cached_property
+    def equilibrium_solution(self) -> dict[sp.Symbol, sp.Expr]:
+        """Eq 19 solved for q_0 (closed form, for the report)."""
+        solution = sp.solve(list(self.eq22.equilibrium), list(self.eq22.equilibrium_unknowns), dict=True)
+        if len(solution) != 1:
+            raise ValueError("Eq 19 does not have one solution")
+        return solution[0]
+
+
+def _coefficient_model(d: Declarations, alpha, alpha_rate, pitch_rate):
     """Eqs 15–16: lift (up) and nose-up moment about the shear center;
-    ``pitch_rate`` is the section's (θ̇, plus the further mode's twist rate)."""
-    surfaces = list(zip(SURFACES, sig.surfaces, strict=True))
-    factor_L = {j: p[f"factor_CL_{j}"] if aug.effectiveness else 1 for j in SURFACES}
-    factor_M = {j: p[f"factor_CM_{j}"] if aug.effectiveness else 1 for j in SURFACES}
+    ``pitch_rate`` is the section's (θ̇ plus what augmentations add)."""
+    p, sig = d.parameters, d.signals
+    q_bar, speed = d.conditions["q_psf"], d.conditions["velocity_fps"]
+    factors: dict[tuple[str, str], sp.Expr] = {}
+    for a in d.augmentations:
+        factors |= a.control_factors(d)
+    surfaces = list(zip(d.system.surface_names, sig.surfaces, strict=True))
     lift = aerodynamics.coefficient_resultant(
         q_bar, p["S"], 1, p["c"], speed, p["C_L0"],
         static_terms=[Term(p["C_Lalpha"], alpha)]
-        + [Term(factor_L[j] * p[f"C_Ldelta_{j}"], d.function) for j, d in surfaces],
+        + [Term(factors.get(("L", j), 1) * p[f"C_Ldelta_{j}"], s.function) for j, s in surfaces],
         rate_terms=[Term(p["C_Lalphadot"], alpha_rate), Term(p["C_Lq"], pitch_rate)]
-        + [Term(p[f"C_Ldeltadot_{j}"], d.d1) for j, d in surfaces],
+        + [Term(p[f"C_Ldeltadot_{j}"], s.d1) for j, s in surfaces],
     )  # fmt: skip
     moment = aerodynamics.coefficient_resultant(
         q_bar, p["S"], p["c"], p["c"], speed, p["C_M0"],
         static_terms=[Term(p["C_Malpha"], alpha)]
-        + [Term(factor_M[j] * p[f"C_Mdelta_{j}"], d.function) for j, d in surfaces],
+        + [Term(factors.get(("M", j), 1) * p[f"C_Mdelta_{j}"], s.function) for j, s in surfaces],
         rate_terms=[Term(p["C_Malphadot"], alpha_rate), Term(p["C_Mq"], pitch_rate)]
-        + [Term(p[f"C_Mdeltadot_{j}"], d.d1) for j, d in surfaces],
+        + [Term(p[f"C_Mdeltadot_{j}"], s.d1) for j, s in surfaces],
     )  # fmt: skip
     return lift, moment
 
 
-def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True) -> Derivation:
-    """Run the derivation of the BACT equations of motion, Eqs 1–25, with
-    any ``augmentations``; ``nonlinear=False`` skips the nonlinear rows."""
-    aug = augmentations or Augmentations()
-    extra = declare_augmentation_parameters(aug)
-    p = declare_parameters().merged(extra)
-    cond, body = declare_conditions(), declare_body_parameters()
-    sig = declare_signals(aug.structural_mode)
-    h, theta, mode = sig.plunge, sig.pitch, sig.mode
-    q_bar, speed, theta_t = cond["q_psf"], cond["velocity_fps"], cond["theta_t"]
-    st = _structural_stage_cached(aug.structural_mode)
-
-    # Eqs 12–14: virtual work of the pressure distribution; the reference
-    # point x_p is the shear center, the origin of x.
+def _pressure_work(d: Declarations) -> PressureWork:
+    """Eqs 12–14: virtual work of the pressure distribution; the reference
+    point x_p is the shear center, the origin of x."""
     x, y = sp.symbols("x y", real=True)
     x_p = sp.Symbol("x_p", real=True)
     pressure = sp.Function("p", real=True)(x, y, kinematics.TIME)
-    surfaces_vw = [
+    hinged = [
         HingedSurface(j, sp.Symbol(f"x_f_{j}", real=True), sp.Symbol(f"c_f_{j}", positive=True),
                       sp.Symbol(f"virtual_delta_{j}", real=True))
-        for j in SURFACES
+        for j in d.system.surface_names
     ]  # fmt: skip
-    virtual = virtual_displacements([s.name for s in sig.wing])
-    modes = [(virtual[2], p["mode_phi_h"] + p["mode_phi_theta"] * (x - x_p))] if mode else []
-    pressure_work = pressure_virtual_work(
+    virtual = virtual_displacements([s.name for s in d.signals.wing])
+    by_name = {s.name: v for s, v in zip(d.signals.wing, virtual, strict=True)}
+    modes = [mode for a in d.augmentations for mode in a.pressure_modes(d, x, x_p, by_name)]
+    return pressure_virtual_work(
         pressure, x, y, -sp.Symbol("c_minus", positive=True), sp.Symbol("c_plus", positive=True),
-        sp.Symbol("b", positive=True), x_p, virtual[0], virtual[1], surfaces_vw, modes,
+        sp.Symbol("b", positive=True), x_p, virtual[0], virtual[1], hinged, modes,
     )  # fmt: skip
 
-    # Eqs 1, 15–16: angle of attack and coefficient aerodynamics. With the
-    # further mode the section moves by h + φ_h ξ and turns by θ + φ_θ ξ.
-    plunge, pitch = h.function, theta.function
-    if mode is not None:
-        plunge += p["mode_phi_h"] * mode.function
-        pitch += p["mode_phi_theta"] * mode.function
+
+def aerodynamic_stage(d: Declarations, st: Structure) -> Aerodynamics:
+    p, sig = d.parameters, d.signals
+    speed, theta_t = d.conditions["velocity_fps"], d.conditions["theta_t"]
+    pressure_work = _pressure_work(d)
+
+    # Eqs 1, 15–16: angle of attack and coefficient aerodynamics, at the
+    # section's motion (h and θ, plus what augmentations add).
+    plunge, pitch = sig.plunge.function, sig.pitch.function
+    for a in d.augmentations:
+        extra_plunge, extra_pitch = a.section_motion(d)
+        plunge, pitch = plunge + extra_plunge, pitch + extra_pitch
     alpha = aerodynamics.angle_of_attack(theta_t, pitch, plunge, p["l_ref"], speed, sig.gust.function)
     alpha_rate = sp.diff(alpha, kinematics.TIME)
-    lift, moment = _coefficient_model(p, aug, sig, q_bar, speed, alpha, alpha_rate, sp.diff(pitch, kinematics.TIME))
+    lift, moment = _coefficient_model(d, alpha, alpha_rate, sp.diff(pitch, kinematics.TIME))
 
     # Eq 14: Q_h = −L, Q_θ = M_p (the hinge moments H_j leave with the
     # surface rows); the coefficient model (Eqs 15–16) supplies L and M_p.
@@ -524,110 +466,276 @@ def derive(augmentations: Augmentations | None = None, *, nonlinear: bool = True
     surface_acc = [s.acceleration for s in sig.surfaces]
     wing_inputs = surface_acc + [s.rate for s in sig.surfaces] + [s.value for s in sig.surfaces] + gust
     wing_descriptor = state_space.descriptor(sig.wing, eq22.residual, [], wing_inputs, [])
-
-    # Eq 23: actuators, δ/δ_c = k ω² / (s² + 2ζωs + ω²); states δ, δ̇. With a
-    # delay, each actuator is driven by a Padé approximant of e^{−sτ}.
-    s_lap = sp.Symbol("s")
-    commands = [sp.Symbol(f"{j}_cmd", real=True) for j in SURFACES]
-    actuator_inputs = [sp.Symbol(f"{j}_actuator_input", real=True) for j in SURFACES]
-    actuators, actuator_tf, delays, delay_tf = {}, {}, {}, None
-    explicit: list[tuple[sp.Symbol, sp.Expr]] = []
-    command_path = {}
-    if aug.delay_order:
-        delay_tf = pade_delay(s_lap, p["delay_s"], aug.delay_order)
-    for j, delta, command, actuator_input in zip(SURFACES, sig.surfaces, commands, actuator_inputs, strict=True):
-        k, zeta, omega = p[f"k_{j}"], p[f"zeta_{j}"], p[f"omega_{j}"]
-        actuator_tf[j] = k * omega**2 / (s_lap**2 + 2 * zeta * omega * s_lap + omega**2)
-        actuators[j] = state_space.realize(actuator_tf[j], s_lap, actuator_input, [delta.name, delta.rate.name])
-        explicit += list(zip(actuators[j].states, actuators[j].derivatives, strict=True))
-        if delay_tf is not None:
-            names = [f"delay_{j}_{i}" for i in range(1, aug.delay_order + 1)]
-            delays[j] = state_space.realize(delay_tf, s_lap, command, names)
-            explicit += list(zip(delays[j].states, delays[j].derivatives, strict=True))
-            command_path[actuator_input] = delays[j].output
-        else:
-            command_path[actuator_input] = command
-
-    # Eq 24: turbulence filter from unit white noise η to w_g.
-    beta = p["beta_p"] * 2 * sp.pi * p["L_t"] / p["V_ref"]
-    gamma = p["gamma_p"] * 2 * sp.pi * p["L_t"] / p["V_ref"]
-    eta = sp.Symbol("eta", real=True)
-    turbulence_tf = p["alpha_t"] * (1 + beta * s_lap / (2 * sp.pi)) / (1 + gamma * s_lap / (2 * sp.pi)) ** 2
-    turbulence = state_space.realize(turbulence_tf, s_lap, eta, ["turbulence_1", "turbulence_2"])
-    explicit += list(zip(turbulence.states, turbulence.derivatives, strict=True))
-
-    # Circulatory lags: the α part of the forces, ∂Q/∂α = Q_θT of Eq 18, sees
-    # C(s̄) α̃ instead of α̃, with states ẋ_i = −λ_i x_i + α̃, λ_i = b_i 2U/c:
-    # C α̃ − α̃ = Σ A_i (λ_i x_i − α̃).
-    mechanical = eq22.residual
-    lag_states: tuple[sp.Symbol, ...] = ()
-    circulatory = None
-    if aug.circulatory_lags:
-        circulatory = eq18["Q_thetaT"]
-        alpha_dynamic = sp.expand(to_plain(alpha, sig.all).xreplace({theta_t: 0}))
-        lag_states = tuple(sp.Symbol(f"lag_{i}", real=True) for i in range(1, aug.circulatory_lags + 1))
-        lag_force = sp.Integer(0)
-        for i, state in enumerate(lag_states, start=1):
-            rate = p[f"lag_pole_{i}"] * 2 * speed / p["c"]
-            explicit.append((state, -rate * state + alpha_dynamic))
-            lag_force += p[f"lag_amplitude_{i}"] * (rate * state - alpha_dynamic)
-        mechanical = mechanical - circulatory * lag_force
-
-    # Eq 25: accelerometers in g, positive up: z̈(d) = −(ḧ + d θ̈)/g, plus the
-    # further mode's motion at the sensor.
-    sensor_outputs = {}
-    for sensor in SENSORS:
-        d = p[f"d_{sensor}"]
-        down = h.acceleration + d * theta.acceleration
-        if mode is not None:
-            suffix = "_outboard" if sensor in OUTBOARD_SENSORS else "_inboard"
-            down += (p[f"mode_phi_h{suffix}"] + p[f"mode_phi_theta{suffix}"] * d) * mode.acceleration
-        sensor_outputs[sensor] = -down / p["g"]
-
-    # The complete linear model: Eq 22 driven by actuators and turbulence.
-    drive = {
-        delta.acceleration: actuators[j].output_acceleration for j, delta in zip(SURFACES, sig.surfaces, strict=True)
-    }
-    drive[sig.gust.value] = turbulence.output
-    drive[sig.gust.rate] = turbulence.output_rate
-
-    def driven(expr):
-        return sp.expand(expr.xreplace(drive).xreplace(command_path))
-
-    mechanical = driven(mechanical)
-    explicit = [(state, driven(rhs)) for state, rhs in explicit]
-    outputs = [(sensor, expr) for sensor, expr in sensor_outputs.items()]
-    outputs += [("pitch", theta.value), ("plunge", h.value)]
-    full = state_space.descriptor(sig.wing, mechanical, explicit, [*commands, eta], outputs)
-
-    # The nonlinear equations (before the small-angle step), for checking
-    # the linearization: Lagrange rows with δ = δ_c, Eq 11 damping, Eq 17 forces.
-    nonlinear_rows = None
-    if nonlinear:
-        nonlinear_lumped = st.lumped.rewrite(to_plain(st.lagrange_rows, sig.all))
-        surface_rows = range(len(sig.wing), len(sig.coordinates))
-        wing_part = sp.Matrix([nonlinear_lumped[i] for i in range(len(sig.coordinates)) if i not in surface_rows])
-        nonlinear_rows = sp.expand(wing_part - st.damping_forces - aero_forces)
-
-    return Derivation(
-        **{f.name: getattr(st, f.name) for f in dataclasses.fields(_Structure)},
-        parameters=p, conditions=cond, body_parameters=body, signals=sig,
-        positions=kinematics.positions(st.bodies), velocities=kinematics.velocities(st.bodies),
-        pressure=pressure_work, angle_of_attack=alpha, lift=lift, moment=moment, aero_forces=aero_forces,
-        eq17=eq17, eq18=eq18, eq22=eq22, wing_descriptor=wing_descriptor, actuators=actuators,
-        actuator_tf=actuator_tf, turbulence=turbulence, turbulence_tf=turbulence_tf,
-        sensor_outputs=sensor_outputs, full=full, nonlinear_rows=nonlinear_rows, laplace=s_lap,
-        augmentations=aug, augmentation_parameters=extra, delays=delays, delay_tf=delay_tf,
-        circulatory_direction=circulatory, lag_states=lag_states,
+    return Aerodynamics(
+        pressure_work, alpha, lift, moment, aero_forces, eq17, eq18, eq22, wing_descriptor,
     )  # fmt: skip
 
 
-def pade_delay(s: sp.Symbol, delay: sp.Expr, order: int) -> sp.Expr:
-    """The [order/order] Padé approximant of e^{−sτ}:
-    Σ c_k (−sτ)^k / Σ c_k (sτ)^k with c_k = (2n−k)! n! / ((2n)! k! (n−k)!)."""
-    n = order
-    f = sp.factorial
-    coefficients = [f(2 * n - k) * f(n) / (f(2 * n) * f(k) * f(n - k)) for k in range(n + 1)]
-    numerator = sum(c * (-s * delay) ** k for k, c in enumerate(coefficients))
-    denominator = sum(c * (s * delay) ** k for k, c in enumerate(coefficients))
-    return numerator / denominator
+# --------------------------------------------------------------------------- actuators and delay (Eq 23)
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Eq 23 per surface, δ/δ_c = k ω² / (s² + 2ζωs + ω²), with states δ and
+    δ̇; each driven by its command through the augmentations' command filter
+    (a Padé delay), if any."""
+
+    laplace: sp.Symbol
+    commands: tuple[sp.Symbol, ...]
+    transfer_functions: dict[str, sp.Expr]
+    realizations: dict[str, state_space.Realization]
+    filter_tf: sp.Expr | None
+    filters: dict[str, state_space.Realization]
+    explicit: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    command_path: dict[sp.Symbol, sp.Expr]
+
+
+def actuator_stage(d: Declarations) -> Actuators:
+    p, sig = d.parameters, d.signals
+    s_lap = sp.Symbol("s")
+    surfaces = d.system.surface_names
+    commands = tuple(sp.Symbol(f"{j}_cmd", real=True) for j in surfaces)
+    filters_found = [f for a in d.augmentations if (f := a.command_filter(d, s_lap)) is not None]
+    if len(filters_found) > 1:
+        raise ValueError("more than one augmentation filters the command paths")
+    filter_tf, stem = filters_found[0] if filters_found else (None, "")
+    transfer_functions, realizations, filters, explicit, command_path = {}, {}, {}, [], {}
+    for j, delta, command in zip(surfaces, sig.surfaces, commands, strict=True):
+        k, zeta, omega = p[f"k_{j}"], p[f"zeta_{j}"], p[f"omega_{j}"]
+        actuator_input = sp.Symbol(f"{j}_actuator_input", real=True)
+        transfer_functions[j] = k * omega**2 / (s_lap**2 + 2 * zeta * omega * s_lap + omega**2)
+        realizations[j] = state_space.realize(
+            transfer_functions[j], s_lap, actuator_input, [delta.name, delta.rate.name]
+        )
+        explicit += list(zip(realizations[j].states, realizations[j].derivatives, strict=True))
+        if filter_tf is not None:
+            order = sp.Poly(sp.fraction(sp.together(filter_tf))[1], s_lap).degree()
+            filters[j] = state_space.realize(
+                filter_tf, s_lap, command, [f"{stem}_{j}_{i}" for i in range(1, order + 1)]
+            )
+            explicit += list(zip(filters[j].states, filters[j].derivatives, strict=True))
+            command_path[actuator_input] = filters[j].output
+        else:
+            command_path[actuator_input] = command
+    return Actuators(
+        s_lap, commands, transfer_functions, realizations, filter_tf, filters, tuple(explicit), command_path
+    )
+
+
+# --------------------------------------------------------------------------- turbulence (Eq 24)
+
+
+@dataclass(frozen=True)
+class Turbulence:
+    """Eq 24: the filter from unit white noise η to w_g (and ẇ_g)."""
+
+    transfer_function: sp.Expr
+    realization: state_space.Realization
+    noise: sp.Symbol
+
+
+def turbulence_stage(d: Declarations, s_lap: sp.Symbol) -> Turbulence:
+    p = d.parameters
+    beta = p["beta_p"] * 2 * sp.pi * p["L_t"] / p["V_ref"]
+    gamma = p["gamma_p"] * 2 * sp.pi * p["L_t"] / p["V_ref"]
+    eta = sp.Symbol(NOISE_INPUT, real=True)
+    tf = p["alpha_t"] * (1 + beta * s_lap / (2 * sp.pi)) / (1 + gamma * s_lap / (2 * sp.pi)) ** 2
+    return Turbulence(tf, state_space.realize(tf, s_lap, eta, ["turbulence_1", "turbulence_2"]), eta)
+
+
+# --------------------------------------------------------------------------- lags
+
+
+@dataclass(frozen=True)
+class Lags:
+    """Lag states of the circulatory forces (from the augmentations; none in the paper's model)."""
+
+    states: tuple[sp.Symbol, ...]
+    explicit: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    direction: sp.Matrix | None
+    force: sp.Expr
+
+
+def lag_stage(d: Declarations, ae: Aerodynamics) -> Lags:
+    alpha = sp.expand(to_plain(ae.angle_of_attack, d.signals.all).xreplace({d.conditions["theta_t"]: 0}))
+    found = [t for a in d.augmentations if (t := a.lags(d, alpha, d.conditions["velocity_fps"])) is not None]
+    if not found:
+        return Lags((), (), None, sp.Integer(0))
+    states = tuple(s for t in found for s in t.states)
+    explicit = tuple(pair for t in found for pair in zip(t.states, t.derivatives, strict=True))
+    return Lags(states, explicit, ae.eq18["Q_thetaT"], sum((t.force for t in found), sp.Integer(0)))
+
+
+# --------------------------------------------------------------------------- sensors (Eq 25)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Eq 25: accelerometers in g, positive up, z̈(d) = −(ḧ + d θ̈)/g plus what
+    augmentations add at the sensor; and the pitch and plunge outputs."""
+
+    accelerations: dict[str, sp.Expr]
+    outputs: tuple[tuple[str, sp.Expr], ...]
+    units: dict[str, str]
+
+
+def sensor_stage(d: Declarations) -> Sensors:
+    p, sig = d.parameters, d.signals
+    accelerations = {}
+    for sensor in d.system.sensors:
+        down = sig.plunge.acceleration + p[f"d_{sensor.name}"] * sig.pitch.acceleration
+        for a in d.augmentations:
+            down += a.sensor_motion(d, sensor)
+        accelerations[sensor.name] = -down / p["g"]
+    outputs = (*accelerations.items(), ("pitch", sig.pitch.value), ("plunge", sig.plunge.value))
+    units = dict.fromkeys(accelerations, "g") | dict(MOTION_OUTPUTS)
+    return Sensors(accelerations, outputs, units)
+
+
+# --------------------------------------------------------------------------- assembly
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """The complete linear model: Eq 22 driven by actuators and turbulence,
+    with lags and sensors, as a descriptor; and the aeroelastic states (those
+    whose dynamics change with q̄: the wing's and any coupled to it)."""
+
+    full: state_space.Descriptor
+    aeroelastic_states: tuple[str, ...]
+
+
+def assembly_stage(
+    d: Declarations, ae: Aerodynamics, act: Actuators, turb: Turbulence, lags: Lags, sensors: Sensors
+) -> Assembly:
+    sig = d.signals
+    mechanical = ae.eq22.residual
+    if lags.direction is not None:
+        mechanical = mechanical - lags.direction * lags.force
+    explicit = [*act.explicit]
+    explicit += list(zip(turb.realization.states, turb.realization.derivatives, strict=True))
+    explicit += list(lags.explicit)
+    drive = {
+        delta.acceleration: act.realizations[j].output_acceleration
+        for j, delta in zip(d.system.surface_names, sig.surfaces, strict=True)
+    }
+    drive[sig.gust.value] = turb.realization.output
+    drive[sig.gust.rate] = turb.realization.output_rate
+
+    def driven(expr):
+        return sp.expand(expr.xreplace(drive).xreplace(act.command_path))
+
+    full = state_space.descriptor(
+        sig.wing,
+        driven(mechanical),
+        [(state, driven(rhs)) for state, rhs in explicit],
+        [*act.commands, turb.noise],
+        list(sensors.outputs),
+    )
+    seeds = [s.rate.name for s in sig.wing] + [s.name for s in sig.wing]
+    return Assembly(full, state_space.coupled_states(full, seeds, d.conditions["q_psf"]))
+
+
+# --------------------------------------------------------------------------- the derivation
+
+
+def nonlinear_rows(d: Declarations, st: Structure, ae: Aerodynamics) -> sp.Matrix:
+    """The equations before the small-angle step, for checking the
+    linearization: Lagrange rows with δ = δ_c, Eq 11 damping, Eq 17 forces."""
+    sig = d.signals
+    lumped_rows = st.lumped.rewrite(to_plain(st.lagrange_rows, sig.all))
+    wing_part = sp.Matrix([lumped_rows[i] for i in range(len(sig.wing))])
+    return sp.expand(wing_part - st.damping_forces - ae.aero_forces)
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """Every stage of the derivation, as SymPy objects (see the module docstring)."""
+
+    declarations: Declarations
+    structure: Structure
+    aerodynamics: Aerodynamics
+    actuators: Actuators
+    turbulence: Turbulence
+    lags: Lags
+    sensors: Sensors
+    assembly: Assembly
+    nonlinear_rows: sp.Matrix | None
+
+    # The quantities most callers need, named as before the stages.
+    @property
+    def system(self) -> System:
+        return self.declarations.system
+
+    @property
+    def parameters(self) -> SymbolTable:
+        return self.declarations.parameters
+
+    @property
+    def augmentation_parameters(self) -> SymbolTable:
+        return self.declarations.augmentation_parameters
+
+    @property
+    def body_parameters(self) -> SymbolTable:
+        return self.declarations.body_parameters
+
+    @property
+    def conditions(self) -> SymbolTable:
+        return self.declarations.conditions
+
+    @property
+    def signals(self) -> Signals:
+        return self.declarations.signals
+
+    @property
+    def eq18(self) -> SecondOrderForm:
+        return self.aerodynamics.eq18
+
+    @property
+    def eq22(self) -> Perturbation:
+        return self.aerodynamics.eq22
+
+    @property
+    def full(self) -> state_space.Descriptor:
+        return self.assembly.full
+
+    @property
+    def laplace(self) -> sp.Symbol:
+        return self.actuators.laplace
+
+    @property
+    def augmented(self) -> bool:
+        return bool(self.declarations.augmentations)
+
+    @property
+    def label(self) -> str:
+        """The augmentations in words, or "the paper's model"."""
+        return ", ".join(a.label for a in self.declarations.augmentations) or "the paper's model"
+
+    def latex_names(self) -> dict[sp.Symbol, str]:
+        names = {}
+        for table in (self.parameters, self.conditions, self.body_parameters):
+            names |= table.latex_names()
+        names |= kinematics.signal_latex_names(self.signals.all)
+        return names
+
+
+def derive(
+    system: System | None = None, *, augmentations: tuple[AugmentationSpec, ...] = (), nonlinear: bool = True
+) -> Derivation:
+    """Run the derivation of Eqs 1–25 for a system (default: the shipped
+    ``bact-system.toml``) with its augmentations and any further
+    ``augmentations``; ``nonlinear=False`` skips the nonlinear rows."""
+    system = system or load_system()
+    if augmentations:
+        system = system.with_augmentations(*augmentations)
+    d = declare(system)
+    st = _structure_cached(structural_key(d))
+    ae = aerodynamic_stage(d, st)
+    act = actuator_stage(d)
+    turb = turbulence_stage(d, act.laplace)
+    lags = lag_stage(d, ae)
+    sensors = sensor_stage(d)
+    assembly = assembly_stage(d, ae, act, turb, lags, sensors)
+    rows = nonlinear_rows(d, st, ae) if nonlinear else None
+    return Derivation(d, st, ae, act, turb, lags, sensors, assembly, rows)

@@ -1,10 +1,14 @@
-"""Generate the numeric modules from the derivation (what `make derive` runs).
+"""Generate model folders from the derivation (what `make derive` and `bact derive` run).
 
-    python -m bact_symbolic.derivation [--out DIR] [--check]
+    python -m bact_symbolic.derivation [--system FILE] [--out DIR] [--check]
 
-Writes ``bact_linear.py`` and ``bact_nonlinear.py`` (and the package marker)
-into ``generated/``; ``--check`` compares instead of writing and prints a
-unified diff of any drift.
+A model folder holds the generated numeric modules (``bact_linear.py``,
+``bact_nonlinear.py``), ``manifest.json`` (the system, every name and unit,
+each parameter's unit and meaning, the toolchain), ``system.toml`` (the
+system file it was derived from) and ``parameters.toml`` (the parameter
+values the derivation knows of). Without ``--out`` the shipped system is
+derived into ``generated/`` (in a checkout only); ``--check`` compares
+instead of writing and prints a unified diff of any drift.
 """
 
 from __future__ import annotations
@@ -13,20 +17,30 @@ import argparse
 import difflib
 import functools
 import importlib.metadata
+import json
+import os
 import subprocess
 import sys
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 
 import sympy as sp
 
-from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
-from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
+from bact_symbolic.derivation.augmentations import neutral_values
+from bact_symbolic.derivation.bact import Derivation, derive
+from bact_symbolic.derivation.system import load_system
+from bact_symbolic.model_folder import MANIFEST_FORMAT, MANIFEST_NAME, PARAMETER_FILE, SYSTEM_FILE
+from bact_symbolic.parameters import Parameters, dump_parameters, load_parameters
+from bact_symbolic.symbolic.codegen import Argument, CodegenError, generate_block, render_python
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
-OUTPUT_UNITS = {"lei": "g", "leo": "g", "tei": "g", "teo": "g", "pitch": "rad", "plunge": "ft"}
+LINEAR_MODULE = "bact_linear.py"
+NONLINEAR_MODULE = "bact_nonlinear.py"
+#: Units of the generalized coordinates the derivation can have.
+COORDINATE_UNITS = {"h": "ft", "theta": "rad", "xi": "ft"}
 
 
 @functools.cache
@@ -60,6 +74,37 @@ def _conditions(d: Derivation, *names: str) -> list[Argument]:
     return [Argument(name, (d.conditions[name],), vector=False) for name in names]
 
 
+def affine_parts(matrix: sp.Matrix, variable: sp.Symbol, what: str) -> tuple[sp.Matrix, sp.Matrix]:
+    """(X0, X1) with ``matrix`` = X0 + variable X1; refuses a matrix that is not affine in ``variable``."""
+    slope = matrix.diff(variable)
+    if any(sp.diff(entry, variable) != 0 for entry in slope if entry != 0):
+        raise CodegenError(f"{what} is not affine in {variable}")
+    return sp.expand(matrix.xreplace({variable: 0})), sp.expand(slope)
+
+
+def state_space_coefficients(d: Derivation) -> dict[str, sp.Matrix]:
+    """The complete linear model as matrices affine in q̄: mass block, the
+    mass rows and the explicit rows of [F G] (each X0 + q̄ X1), and the
+    output rows [C D] and C_ẋ (free of q̄)."""
+    full, q = d.full, d.conditions["q_psf"]
+    k = len(full.implicit_rows)
+    FG = full.F.row_join(full.G)
+    parts = {}
+    parts["mass0"], parts["mass1"] = affine_parts(full.E[:k, :k], q, "the mass matrix")
+    parts["rows0"], parts["rows1"] = affine_parts(FG[:k, :], q, "the mass rows of [F G]")
+    parts["explicit0"], parts["explicit1"] = affine_parts(FG[k:, :], q, "the explicit rows of [F G]")
+    outputs = full.C.row_join(full.D)
+    for name, matrix in (("outputs", outputs), ("output_rates", full.C_dot)):
+        if matrix.has(q):
+            raise CodegenError(f"the {name} of the linear model depend on {q}")
+    parts["outputs"], parts["output_rates"] = outputs, full.C_dot
+    return parts
+
+
+def _names(names) -> list[str]:
+    return [str(name) for name in names]
+
+
 def linear_context(d: Derivation, versions: str, template: str) -> dict:
     params = Argument("params", tuple(d.parameters.symbols))
     eq18 = d.eq18
@@ -72,8 +117,8 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         {"stiffness": eq18.stiffness, "load": eq18.static_load()},
         [params, *_conditions(d, "q_psf", "theta_t"), _signal_arguments(d)[3]],
     )
-    k = len(d.wing_descriptor.implicit_rows)
-    wing = d.wing_descriptor
+    wing = d.aerodynamics.wing_descriptor
+    k = len(wing.implicit_rows)
     eq22_block = generate_block(
         {"mass": wing.E[:k, :k], "F": wing.F, "G": wing.G}, [params, *_conditions(d, "q_psf", "velocity_fps")]
     )
@@ -85,44 +130,64 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         ("B_w", 3 * n_surfaces, 3 * n_surfaces + 2),
     ]
     full = d.full
-    k_full = len(full.implicit_rows)
-    state_space_block = generate_block(
-        {
-            "mass": full.E[:k_full, :k_full],
-            "F": full.F,
-            "G": full.G,
-            "C_x": full.C,
-            "C_dot": full.C_dot,
-            "D_u": full.D,
-        },
-        [params, *_conditions(d, "q_psf", "velocity_fps")],
-    )
+    coefficients_block = generate_block(state_space_coefficients(d), [params, *_conditions(d, "velocity_fps")])
+    aeroelastic = d.assembly.aeroelastic_states
+    system = d.system
+    coordinates = d.signals.wing
     return {
         "template": template,
         "derivation": DERIVATION_FILE,
         "versions": versions,
-        "title": "Linear BACT model, generated from the symbolic derivation (Waszak, AIAA 96-3437).",
+        "title": _title(d),
+        "system_name": system.name,
+        "system_title": system.title,
+        "augmentations": [a.ID for a in d.declarations.augmentations],
         "parameter_names": [s.name for s in d.parameters.symbols],
         "parameter_units": [(e.name, e.unit) for e in d.parameters.entries.values()],
-        "coordinate_names": [s.name for s in d.signals.wing],
-        "surface_names": [s.name.removeprefix("delta_") for s in d.signals.surfaces],
+        "parameter_descriptions": [(e.name, e.description) for e in d.parameters.entries.values()],
+        "coordinate_names": [s.name for s in coordinates],
+        "coordinate_labels": [(s.name, s.label) for s in coordinates],
+        "coordinate_units": [(s.name, COORDINATE_UNITS.get(s.name, "-")) for s in coordinates],
+        "q_description": ", ".join(s.name for s in coordinates),
+        "surface_names": list(system.surface_names),
+        "surface_labels": [(s.name, s.label) for s in system.surfaces],
+        "surface_abbreviations": [(s.name, s.abbreviation) for s in system.surfaces],
+        "command_inputs": [(s.name, str(c)) for s, c in zip(system.surfaces, d.actuators.commands, strict=True)],
+        "noise_input": str(d.turbulence.noise),
+        "sensor_names": list(system.sensor_names),
+        "sensor_labels": [(s.name, s.label) for s in system.sensors],
+        "sensor_abbreviations": [(s.name, s.abbreviation) for s in system.sensors],
+        "sensor_stations": [(s.name, f"d_{s.name}") for s in system.sensors],
+        "sensor_sides": [(s.name, s.side) for s in system.sensors],
         "gust_names": [d.signals.gust.value.name, d.signals.gust.rate.name],
         "eq18_names": list(EQ18_NAMES),
         "state_names": list(full.states),
         "input_names": list(full.inputs),
+        "input_units": [(name, "-" if name == str(d.turbulence.noise) else "rad") for name in full.inputs],
         "output_names": list(full.outputs),
-        "output_units": [(name, OUTPUT_UNITS[name]) for name in full.outputs],
+        "output_units": [(name, d.sensors.units[name]) for name in full.outputs],
+        "aeroelastic_states": list(aeroelastic),
+        "aeroelastic_indices": [full.states.index(name) for name in aeroelastic],
+        "n_states": len(full.states),
+        "n_inputs": len(full.inputs),
+        "n_implicit": len(full.implicit_rows),
         "eq18_block": eq18_block,
         "residual_block": residual_block,
         "equilibrium_block": equilibrium_block,
         "eq22_block": eq22_block,
         "eq22_input_slices": eq22_input_slices,
-        "state_space_block": state_space_block,
+        "coefficients_block": coefficients_block,
     }
 
 
+def _title(d: Derivation) -> str:
+    if not d.augmented:
+        return "Linear BACT model, generated from the symbolic derivation (Waszak, AIAA 96-3437)."
+    return f"Linear BACT model augmented with {d.label}, generated from the derivation."
+
+
 def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
-    hinge_inertias = tuple(d.body_parameters[f"I_delta_{s.name.removeprefix('delta_')}"] for s in d.signals.surfaces)
+    hinge_inertias = tuple(d.body_parameters[f"I_delta_{j}"] for j in d.system.surface_names)
     params = Argument("params", tuple(d.parameters.symbols) + hinge_inertias)
     block = generate_block(
         {"residual": d.nonlinear_rows},
@@ -137,7 +202,8 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
         "parameter_names": [s.name for s in params.symbols],
         "parameter_units": units,
         "coordinate_names": [s.name for s in d.signals.wing],
-        "surface_names": [s.name.removeprefix("delta_") for s in d.signals.surfaces],
+        "q_description": ", ".join(s.name for s in d.signals.wing),
+        "surface_names": list(d.system.surface_names),
         "gust_names": [d.signals.gust.value.name, d.signals.gust.rate.name],
         "residual_block": block,
     }
@@ -146,10 +212,12 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
 def render_linear(d: Derivation, versions: str | None = None) -> str:
     """The source of the linear model module for a derivation (augmented or not)."""
     template = "python/linear_model.py.jinja"
-    context = linear_context(d, versions or toolchain_versions(), template)
-    if d.augmentations != Augmentations():
-        context["title"] = f"Linear BACT model augmented with {d.augmentations.label}, generated from the derivation."
-    return render_python(template, "bact_linear.py", **context)
+    return render_python(template, LINEAR_MODULE, **linear_context(d, versions or toolchain_versions(), template))
+
+
+def render_nonlinear(d: Derivation, versions: str | None = None) -> str:
+    template = "python/nonlinear_model.py.jinja"
+    return render_python(template, NONLINEAR_MODULE, **nonlinear_context(d, versions or toolchain_versions(), template))
 
 
 def module_from_source(source: str, name: str) -> ModuleType:
@@ -160,33 +228,104 @@ def module_from_source(source: str, name: str) -> ModuleType:
     return module
 
 
-def render_all(d: Derivation | None = None) -> dict[str, str]:
-    """File name → generated source, for every generated module."""
-    d = d or derive()
-    versions = toolchain_versions()
-    files = {}
-    files["bact_linear.py"] = render_linear(d, versions)
-    for filename, template, context in (
-        ("bact_nonlinear.py", "python/nonlinear_model.py.jinja", nonlinear_context),
-        (
-            "__init__.py",
-            "python/package_init.py.jinja",
-            lambda d, v, t: {"template": t, "derivation": DERIVATION_FILE, "versions": v},
-        ),
-    ):
-        files[filename] = render_python(template, filename, **context(d, versions, template))
+def manifest(d: Derivation, versions: str, values: Parameters) -> dict:
+    """What a model folder holds, for users and tools: the system, every
+    name with its unit, each parameter's unit, meaning and whether a value is
+    known, the toolchain."""
+    full, sensors = d.full, d.sensors
+    known = set(values.names()) | set(values.turbulence_names())
+    return {
+        "format": MANIFEST_FORMAT,
+        "title": _title(d),
+        "system": {
+            "name": d.system.name,
+            "title": d.system.title,
+            "file": SYSTEM_FILE,
+            "augmentations": [a.ID for a in d.declarations.augmentations],
+        },
+        "modules": {"linear": LINEAR_MODULE}
+        | ({"nonlinear": NONLINEAR_MODULE} if d.nonlinear_rows is not None else {}),
+        "parameter_file": PARAMETER_FILE,
+        "generated_by": {"derivation": DERIVATION_FILE, "toolchain": versions},
+        "coordinates": [
+            {"name": s.name, "label": s.label, "unit": COORDINATE_UNITS.get(s.name, "-")} for s in d.signals.wing
+        ],
+        "surfaces": [
+            {"name": s.name, "label": s.label, "abbreviation": s.abbreviation, "input": str(c)}
+            for s, c in zip(d.system.surfaces, d.actuators.commands, strict=True)
+        ],
+        "sensors": [
+            {"name": s.name, "label": s.label, "abbreviation": s.abbreviation, "station": f"d_{s.name}", "side": s.side}
+            for s in d.system.sensors
+        ],
+        "states": list(full.states),
+        "aeroelastic_states": list(d.assembly.aeroelastic_states),
+        "inputs": [{"name": n, "unit": "-" if n == str(d.turbulence.noise) else "rad"} for n in full.inputs],
+        "outputs": [{"name": n, "unit": sensors.units[n]} for n in full.outputs],
+        "parameters": [
+            {"name": e.name, "unit": e.unit, "description": e.description, "value_known": e.name in known}
+            for e in d.parameters.entries.values()
+        ],
+    }
+
+
+def known_values(d: Derivation, tables: Parameters | None = None) -> Parameters:
+    """The parameter values the derivation knows of: Tables 1–5 (the package's
+    parameter file, for the names the model has), the system file's own
+    ``values``, and the augmentations' neutral values."""
+    tables = tables or load_parameters()
+    names = [s.name for s in d.parameters.symbols]
+    entries = {name: tables.entry(name) for name in names if name in tables}
+    for name, value in d.system.parameter_values().items():
+        entries[name] = (value, d.parameters.entries[name].unit, f"system file {d.system.name}")
+    for name, value in neutral_values(d.declarations.augmentations, d.system).items():
+        entries[name] = (value, d.parameters.entries[name].unit, "neutral value of the augmentation")
+    return Parameters.from_entries(entries, tables.turbulence, tables.turbulence_units)
+
+
+def render_model_folder(d: Derivation, values: Parameters | None = None, versions: str | None = None) -> dict[str, str]:
+    """File name → content of the model folder of a derivation; ``values``
+    default to ``known_values(d)``."""
+    versions = versions or toolchain_versions()
+    values = values or known_values(d)
+    files = {LINEAR_MODULE: render_linear(d, versions)}
+    if d.nonlinear_rows is not None:
+        files[NONLINEAR_MODULE] = render_nonlinear(d, versions)
+    files[MANIFEST_NAME] = json.dumps(manifest(d, versions, values), indent=2, ensure_ascii=False) + "\n"
+    files[SYSTEM_FILE] = d.system.text or d.system.to_toml()
+    files[PARAMETER_FILE] = dump_parameters(values, f"Parameter values of the model derived from {d.system.name}")
     return files
 
 
-def write_files(files: dict[str, str], output_dir: Path) -> list[Path]:
+def render_all(d: Derivation | None = None) -> dict[str, str]:
+    """File name → generated source, for everything `make derive` writes into
+    generated/ besides the report: the shipped system's model folder and the
+    package marker."""
+    d = d or derive()
+    versions = toolchain_versions()
+    files = render_model_folder(d, versions=versions)
+    template = "python/package_init.py.jinja"
+    files["__init__.py"] = render_python(
+        template, "__init__.py", template=template, derivation=DERIVATION_FILE, versions=versions
+    )
+    return files
+
+
+def render_system(system_file: Path | None) -> dict[str, str]:
+    """The model folder of a system file (default: the shipped one)."""
+    return render_model_folder(derive(load_system(system_file)))
+
+
+def write_files(files: Mapping[str, str], output_dir: Path) -> list[Path]:
     """Write all files or none: render everything first, then replace each
-    file through a temporary file in the same folder."""
+    file through a temporary file in the same folder (mode 0644)."""
     output_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, source in files.items():
         target = output_dir / name
         with tempfile.NamedTemporaryFile("w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
+        os.chmod(tmp.name, 0o644)
         Path(tmp.name).replace(target)
         written.append(target)
     return written
@@ -220,11 +359,16 @@ def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: the generated/ package)")
+    parser.add_argument("--system", type=Path, default=None, help="system file (default: derivation/bact-system.toml)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="model folder to write (default: the generated/ package)"
+    )
     parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     args = parser.parse_args(argv)
+    if args.system is not None and args.out is None:
+        parser.error("--system needs --out: generated/ holds the shipped system's model")
+    files = render_all() if args.out is None and args.system is None else render_system(args.system)
     output_dir = args.out or default_output_dir()
-    files = render_all()
     if args.check:
         return report_drift(drift(files, output_dir), output_dir, "generated code", "make derive")
     for path in write_files(files, output_dir):

@@ -4,21 +4,31 @@
 
 """Linear BACT model, generated from the symbolic derivation (Waszak, AIAA 96-3437).
 
+System bact: BACT wing on the Pitch And Plunge Apparatus (Waszak, AIAA 96-3437).
+
 Functions of a parameter vector ``params`` (last axis ordered as
 ``PARAMETER_NAMES``), dynamic pressure ``q_psf`` (psf) and speed
 ``velocity_fps`` (fps). Any argument may carry leading batch axes; they
 broadcast together and lead every result (``numpy.broadcast_shapes``).
-Angles are in rad, lengths in ft, masses in slug, forces in lb.
+Angles are in rad, lengths in ft, masses in slug, forces in lb. The
+generalized coordinates are q = (h, theta).
 
 - ``second_order_matrices``: the Eq 18 matrices.
 - ``eq18_residual``: left minus right side of Eq 18 at given signals.
-- ``equilibrium``: the Eq 19 static solution q_0 = (h_0, theta_0).
+- ``equilibrium``: the Eq 19 static solution q_0.
 - ``first_order_matrices``: the Eq 22 perturbation form.
-- ``state_space_matrices``: the complete linear model (Eqs 22-25).
+- ``state_space_matrices``: the complete linear model (Eqs 22-25); it is
+  affine in q_psf, so ``state_space_coefficients`` (per speed) and
+  ``state_space_from_coefficients`` (per q_psf) split the work.
+- ``aeroelastic_matrix``: the state matrix of ``AEROELASTIC_STATES``, the
+  states whose dynamics change with q_psf; the others drive them but are not
+  driven by them (block triangular, checked when this module was derived).
 """
 
 import numpy
 
+SYSTEM_NAME = "bact"
+AUGMENTATIONS = ()
 PARAMETER_NAMES = (
     "m",
     "I_theta",
@@ -137,8 +147,116 @@ PARAMETER_UNITS = {
     "d_tei": "ft",
     "d_teo": "ft",
 }
+PARAMETER_DESCRIPTIONS = {
+    "m": "plunge generalized mass (all bodies)",
+    "I_theta": "pitch inertia about the shear center",
+    "s_htheta": "plunge-pitch inertial coupling",
+    "s_hdelta_te": "plunge-TE coupling",
+    "s_thetadelta_te": "pitch-TE coupling",
+    "s_hdelta_us": "plunge-US coupling",
+    "s_thetadelta_us": "pitch-US coupling",
+    "s_hdelta_ls": "plunge-LS coupling",
+    "s_thetadelta_ls": "pitch-LS coupling",
+    "K_h": "plunge stiffness",
+    "K_theta": "pitch stiffness",
+    "omega_h": "in-vacuo plunge frequency",
+    "omega_theta": "in-vacuo pitch frequency",
+    "zeta_h": "plunge damping ratio",
+    "zeta_theta": "pitch damping ratio",
+    "g": "gravitational acceleration",
+    "S": "planform area",
+    "c": "mean aerodynamic chord",
+    "l_ref": "shear center to angle-of-attack reference point, positive aft",
+    "C_L0": "lift at zero angle of attack",
+    "C_M0": "pitching moment at zero angle of attack",
+    "C_Lalpha": "lift-curve slope",
+    "C_Malpha": "moment-curve slope",
+    "C_Lalphadot": "lift due to angle-of-attack rate",
+    "C_Malphadot": "moment due to angle-of-attack rate",
+    "C_Lq": "lift due to pitch rate",
+    "C_Mq": "moment due to pitch rate",
+    "C_Ldelta_te": "TE lift effectiveness",
+    "C_Mdelta_te": "TE moment effectiveness",
+    "C_Ldeltadot_te": "TE rate lift effectiveness",
+    "C_Mdeltadot_te": "TE rate moment effectiveness",
+    "C_Ldelta_us": "US lift effectiveness",
+    "C_Mdelta_us": "US moment effectiveness",
+    "C_Ldeltadot_us": "US rate lift effectiveness",
+    "C_Mdeltadot_us": "US rate moment effectiveness",
+    "C_Ldelta_ls": "LS lift effectiveness",
+    "C_Mdelta_ls": "LS moment effectiveness",
+    "C_Ldeltadot_ls": "LS rate lift effectiveness",
+    "C_Mdeltadot_ls": "LS rate moment effectiveness",
+    "k_te": "TE actuator gain",
+    "zeta_te": "TE actuator damping ratio",
+    "omega_te": "TE actuator frequency",
+    "k_us": "US actuator gain",
+    "zeta_us": "US actuator damping ratio",
+    "omega_us": "US actuator frequency",
+    "k_ls": "LS actuator gain",
+    "zeta_ls": "LS actuator damping ratio",
+    "omega_ls": "LS actuator frequency",
+    "alpha_t": "turbulence gain",
+    "beta_p": "turbulence zero parameter",
+    "gamma_p": "turbulence pole parameter",
+    "L_t": "turbulence length scale",
+    "V_ref": "turbulence reference speed",
+    "d_lei": "LEI accelerometer, aft of the shear center",
+    "d_leo": "LEO accelerometer, aft of the shear center",
+    "d_tei": "TEI accelerometer, aft of the shear center",
+    "d_teo": "TEO accelerometer, aft of the shear center",
+}
 COORDINATE_NAMES = ("h", "theta")
+COORDINATE_LABELS = {
+    "h": "plunge",
+    "theta": "pitch",
+}
+COORDINATE_UNITS = {
+    "h": "ft",
+    "theta": "rad",
+}
 SURFACE_NAMES = ("te", "us", "ls")
+SURFACE_LABELS = {
+    "te": "trailing-edge flap",
+    "us": "upper spoiler",
+    "ls": "lower spoiler",
+}
+SURFACE_ABBREVIATIONS = {
+    "te": "TE",
+    "us": "US",
+    "ls": "LS",
+}
+COMMAND_INPUTS = {
+    "te": "te_cmd",
+    "us": "us_cmd",
+    "ls": "ls_cmd",
+}
+NOISE_INPUT = "eta"
+SENSOR_NAMES = ("lei", "leo", "tei", "teo")
+SENSOR_LABELS = {
+    "lei": "leading-edge inboard accelerometer",
+    "leo": "leading-edge outboard accelerometer",
+    "tei": "trailing-edge inboard accelerometer",
+    "teo": "trailing-edge outboard accelerometer",
+}
+SENSOR_ABBREVIATIONS = {
+    "lei": "LEI",
+    "leo": "LEO",
+    "tei": "TEI",
+    "teo": "TEO",
+}
+SENSOR_STATIONS = {
+    "lei": "d_lei",
+    "leo": "d_leo",
+    "tei": "d_tei",
+    "teo": "d_teo",
+}
+SENSOR_SIDES = {
+    "lei": "inboard",
+    "leo": "outboard",
+    "tei": "inboard",
+    "teo": "outboard",
+}
 GUST_NAMES = ("w_g", "w_g_dot")
 EQ18_NAMES = (
     "M_s",
@@ -171,6 +289,12 @@ STATE_NAMES = (
     "turbulence_2",
 )
 INPUT_NAMES = ("te_cmd", "us_cmd", "ls_cmd", "eta")
+INPUT_UNITS = {
+    "te_cmd": "rad",
+    "us_cmd": "rad",
+    "ls_cmd": "rad",
+    "eta": "-",
+}
 OUTPUT_NAMES = ("lei", "leo", "tei", "teo", "pitch", "plunge")
 OUTPUT_UNITS = {
     "lei": "g",
@@ -180,6 +304,9 @@ OUTPUT_UNITS = {
     "pitch": "rad",
     "plunge": "ft",
 }
+AEROELASTIC_STATES = ("h_dot", "theta_dot", "h", "theta")
+_AEROELASTIC = numpy.array([0, 1, 2, 3])
+_N_IMPLICIT = 2
 
 
 def _prepare(params, scalars, vectors):
@@ -511,7 +638,7 @@ def equilibrium(params, q_psf, theta_t, delta):
     """Eq 19: q_0 = (K_s - K_a)^-1 (Q_0 + Q_thetaT theta_T + M_g g cos theta_T + B_0 delta_0).
 
     ``theta_t`` turntable angle (rad), ``delta`` surface angles (rad, last
-    axis in ``SURFACE_NAMES`` order). Returns (h_0 [ft], theta_0 [rad])."""
+    axis in ``SURFACE_NAMES`` order). Returns q_0 = (h, theta) in ``COORDINATE_UNITS``."""
     params, (q_psf, theta_t), (delta,), shape = _prepare(
         params, (q_psf, theta_t), (("delta", delta, 3),)
     )
@@ -675,12 +802,15 @@ def first_order_matrices(params, q_psf, velocity_fps):
     }
 
 
-def state_space_matrices(params, q_psf, velocity_fps):
-    """The complete linear model: x_dot = A x + B u, y = C x + D u.
+def state_space_coefficients(params, velocity_fps):
+    """The complete linear model at speed(s) ``velocity_fps`` as matrices affine in q_psf.
 
-    States ``STATE_NAMES``, inputs ``INPUT_NAMES`` (surface commands in rad,
-    unit white noise eta), outputs ``OUTPUT_NAMES`` in ``OUTPUT_UNITS``."""
-    params, (q_psf, velocity_fps), _, shape = _prepare(params, (q_psf, velocity_fps), ())
+    Returns ``(mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates)``:
+    E x_dot = F x + G u has the mass block ``mass0 + q_psf mass1`` in its first
+    rows, whose [F G] rows are ``rows0 + q_psf rows1``; the other rows are unit
+    rows of E with [F G] rows ``explicit0 + q_psf explicit1``; the outputs are
+    y = [C D] (x, u) + C_dot x_dot with [C D] = ``outputs`` and C_dot = ``output_rates``."""
+    params, (velocity_fps,), _, shape = _prepare(params, (velocity_fps,), ())
     m = params[..., 0]
     I_theta = params[..., 1]
     s_htheta = params[..., 2]
@@ -736,139 +866,209 @@ def state_space_matrices(params, q_psf, velocity_fps):
     d_leo = params[..., 54]
     d_tei = params[..., 55]
     d_teo = params[..., 56]
-    # 46 common subexpressions; 204 operations (416 before elimination)
+    # 48 common subexpressions; 184 operations (370 before elimination)
     _tmp0 = 1 / velocity_fps**2
     _tmp1 = (1 / 2) * _tmp0
-    _tmp2 = S * q_psf
-    _tmp3 = _tmp2 * c
-    _tmp4 = C_Lalphadot * _tmp3
-    _tmp5 = _tmp1 * _tmp4
-    _tmp6 = c**2
-    _tmp7 = _tmp2 * _tmp6
-    _tmp8 = C_Malphadot * _tmp7
-    _tmp9 = _tmp1 * _tmp8
-    _tmp10 = 2 * omega_h * zeta_h
-    _tmp11 = 1 / velocity_fps
-    _tmp12 = C_Lalpha * _tmp2
-    _tmp13 = _tmp11 * _tmp12
-    _tmp14 = 2 * omega_theta * zeta_theta
-    _tmp15 = (1 / 2) * _tmp11
-    _tmp16 = _tmp15 * _tmp3
-    _tmp17 = omega_te**2
-    _tmp18 = omega_us**2
-    _tmp19 = omega_ls**2
-    _tmp20 = 1 / gamma_p**2
-    _tmp21 = 1 / L_t**2
-    _tmp22 = V_ref**2
-    _tmp23 = _tmp21 * _tmp22
-    _tmp24 = _tmp20 * _tmp23
-    _tmp25 = _tmp13 * alpha_t
-    _tmp26 = 1 / L_t**3
-    _tmp27 = V_ref**3
-    _tmp28 = 1 / gamma_p**4
-    _tmp29 = alpha_t * beta_p
-    _tmp30 = V_ref / L_t
-    _tmp31 = _tmp20 * _tmp30 * beta_p
-    _tmp32 = _tmp24 * alpha_t
-    _tmp33 = 1 / gamma_p**3
-    _tmp34 = C_Malpha * _tmp3
-    _tmp35 = _tmp11 * _tmp34
-    _tmp36 = _tmp15 * _tmp7
-    _tmp37 = _tmp17 * s_thetadelta_te
-    _tmp38 = 2 * omega_te * zeta_te
-    _tmp39 = _tmp18 * s_thetadelta_us
-    _tmp40 = 2 * omega_us * zeta_us
-    _tmp41 = _tmp19 * s_thetadelta_ls
-    _tmp42 = 2 * omega_ls * zeta_ls
-    _tmp43 = _tmp31 * alpha_t
-    _tmp44 = 1 / g
-    _tmp45 = -_tmp44
-    mass = numpy.zeros(shape + (2, 2))
-    mass[..., 0, 0] = _tmp5 + m
-    mass[..., 0, 1] = _tmp5 * l_ref + s_htheta
-    mass[..., 1, 0] = -_tmp9 + s_htheta
-    mass[..., 1, 1] = I_theta - _tmp9 * l_ref
-    F = numpy.zeros(shape + (12, 12))
-    F[..., 0, 0] = -_tmp10 * m - _tmp13
-    F[..., 0, 1] = -C_Lq * _tmp16 - _tmp13 * l_ref - _tmp14 * s_htheta - _tmp15 * _tmp4
-    F[..., 0, 2] = -K_h
-    F[..., 0, 3] = -_tmp12
-    F[..., 0, 4] = -C_Ldelta_te * _tmp2 + _tmp17 * s_hdelta_te
-    F[..., 0, 5] = -C_Ldeltadot_te * _tmp16 + 2 * omega_te * s_hdelta_te * zeta_te
-    F[..., 0, 6] = -C_Ldelta_us * _tmp2 + _tmp18 * s_hdelta_us
-    F[..., 0, 7] = -C_Ldeltadot_us * _tmp16 + 2 * omega_us * s_hdelta_us * zeta_us
-    F[..., 0, 8] = -C_Ldelta_ls * _tmp2 + _tmp19 * s_hdelta_ls
-    F[..., 0, 9] = -C_Ldeltadot_ls * _tmp16 + 2 * omega_ls * s_hdelta_ls * zeta_ls
-    F[..., 0, 10] = _tmp24 * _tmp25 - _tmp26 * _tmp27 * _tmp28 * _tmp29 * _tmp5
-    F[..., 0, 11] = -_tmp0 * _tmp23 * _tmp29 * _tmp33 * _tmp4 + _tmp25 * _tmp31 + _tmp32 * _tmp5
-    F[..., 1, 0] = -_tmp10 * s_htheta + _tmp35
-    F[..., 1, 1] = C_Mq * _tmp36 - I_theta * _tmp14 + _tmp15 * _tmp8 + _tmp35 * l_ref
-    F[..., 1, 3] = -K_theta + _tmp34
-    F[..., 1, 4] = C_Mdelta_te * _tmp3 + _tmp37
-    F[..., 1, 5] = C_Mdeltadot_te * _tmp36 + _tmp38 * s_thetadelta_te
-    F[..., 1, 6] = C_Mdelta_us * _tmp3 + _tmp39
-    F[..., 1, 7] = C_Mdeltadot_us * _tmp36 + _tmp40 * s_thetadelta_us
-    F[..., 1, 8] = C_Mdelta_ls * _tmp3 + _tmp41
-    F[..., 1, 9] = C_Mdeltadot_ls * _tmp36 + _tmp42 * s_thetadelta_ls
-    F[..., 1, 10] = (
-        (1 / 2)
-        * C_Malphadot
-        * S
-        * _tmp0
-        * _tmp26
-        * _tmp27
-        * _tmp28
-        * _tmp6
-        * alpha_t
-        * beta_p
-        * q_psf
-        - _tmp32 * _tmp35
+    _tmp2 = S * c
+    _tmp3 = C_Lalphadot * _tmp2
+    _tmp4 = _tmp1 * _tmp3
+    _tmp5 = c**2
+    _tmp6 = S * _tmp5
+    _tmp7 = C_Malphadot * _tmp6
+    _tmp8 = _tmp1 * _tmp7
+    _tmp9 = 2 * omega_h * zeta_h
+    _tmp10 = 2 * omega_theta * zeta_theta
+    _tmp11 = omega_te**2
+    _tmp12 = _tmp11 * s_hdelta_te
+    _tmp13 = 2 * omega_te * zeta_te
+    _tmp14 = omega_us**2
+    _tmp15 = _tmp14 * s_hdelta_us
+    _tmp16 = 2 * omega_us * zeta_us
+    _tmp17 = omega_ls**2
+    _tmp18 = _tmp17 * s_hdelta_ls
+    _tmp19 = 2 * omega_ls * zeta_ls
+    _tmp20 = _tmp11 * s_thetadelta_te
+    _tmp21 = _tmp14 * s_thetadelta_us
+    _tmp22 = _tmp17 * s_thetadelta_ls
+    _tmp23 = 1 / velocity_fps
+    _tmp24 = C_Lalpha * S
+    _tmp25 = _tmp23 * _tmp24
+    _tmp26 = (1 / 2) * _tmp23
+    _tmp27 = _tmp2 * _tmp26
+    _tmp28 = 1 / gamma_p**2
+    _tmp29 = 1 / L_t**2
+    _tmp30 = V_ref**2
+    _tmp31 = _tmp29 * _tmp30
+    _tmp32 = _tmp28 * _tmp31
+    _tmp33 = _tmp25 * alpha_t
+    _tmp34 = 1 / L_t**3
+    _tmp35 = V_ref**3
+    _tmp36 = 1 / gamma_p**4
+    _tmp37 = alpha_t * beta_p
+    _tmp38 = V_ref / L_t
+    _tmp39 = _tmp28 * _tmp38 * beta_p
+    _tmp40 = _tmp32 * alpha_t
+    _tmp41 = 1 / gamma_p**3
+    _tmp42 = _tmp39 * alpha_t
+    _tmp43 = C_Malpha * _tmp2
+    _tmp44 = _tmp23 * _tmp43
+    _tmp45 = _tmp26 * _tmp6
+    _tmp46 = 1 / g
+    _tmp47 = -_tmp46
+    mass0 = numpy.zeros(shape + (2, 2))
+    mass0[..., 0, 0] = m
+    mass0[..., 0, 1] = s_htheta
+    mass0[..., 1, 0] = s_htheta
+    mass0[..., 1, 1] = I_theta
+    mass1 = numpy.zeros(shape + (2, 2))
+    mass1[..., 0, 0] = _tmp4
+    mass1[..., 0, 1] = _tmp4 * l_ref
+    mass1[..., 1, 0] = -_tmp8
+    mass1[..., 1, 1] = -_tmp8 * l_ref
+    rows0 = numpy.zeros(shape + (2, 16))
+    rows0[..., 0, 0] = -_tmp9 * m
+    rows0[..., 0, 1] = -_tmp10 * s_htheta
+    rows0[..., 0, 2] = -K_h
+    rows0[..., 0, 4] = _tmp12
+    rows0[..., 0, 5] = _tmp13 * s_hdelta_te
+    rows0[..., 0, 6] = _tmp15
+    rows0[..., 0, 7] = _tmp16 * s_hdelta_us
+    rows0[..., 0, 8] = _tmp18
+    rows0[..., 0, 9] = _tmp19 * s_hdelta_ls
+    rows0[..., 0, 12] = -_tmp12 * k_te
+    rows0[..., 0, 13] = -_tmp15 * k_us
+    rows0[..., 0, 14] = -_tmp18 * k_ls
+    rows0[..., 1, 0] = -_tmp9 * s_htheta
+    rows0[..., 1, 1] = -I_theta * _tmp10
+    rows0[..., 1, 3] = -K_theta
+    rows0[..., 1, 4] = _tmp20
+    rows0[..., 1, 5] = _tmp13 * s_thetadelta_te
+    rows0[..., 1, 6] = _tmp21
+    rows0[..., 1, 7] = _tmp16 * s_thetadelta_us
+    rows0[..., 1, 8] = _tmp22
+    rows0[..., 1, 9] = _tmp19 * s_thetadelta_ls
+    rows0[..., 1, 12] = -_tmp20 * k_te
+    rows0[..., 1, 13] = -_tmp21 * k_us
+    rows0[..., 1, 14] = -_tmp22 * k_ls
+    rows1 = numpy.zeros(shape + (2, 16))
+    rows1[..., 0, 0] = -_tmp25
+    rows1[..., 0, 1] = -C_Lq * _tmp27 - _tmp25 * l_ref - _tmp26 * _tmp3
+    rows1[..., 0, 3] = -_tmp24
+    rows1[..., 0, 4] = -C_Ldelta_te * S
+    rows1[..., 0, 5] = -C_Ldeltadot_te * _tmp27
+    rows1[..., 0, 6] = -C_Ldelta_us * S
+    rows1[..., 0, 7] = -C_Ldeltadot_us * _tmp27
+    rows1[..., 0, 8] = -C_Ldelta_ls * S
+    rows1[..., 0, 9] = -C_Ldeltadot_ls * _tmp27
+    rows1[..., 0, 10] = _tmp32 * _tmp33 - _tmp34 * _tmp35 * _tmp36 * _tmp37 * _tmp4
+    rows1[..., 0, 11] = -_tmp0 * _tmp3 * _tmp31 * _tmp37 * _tmp41 + _tmp33 * _tmp39 + _tmp4 * _tmp40
+    rows1[..., 0, 15] = _tmp4 * _tmp42
+    rows1[..., 1, 0] = _tmp44
+    rows1[..., 1, 1] = C_Mq * _tmp45 + _tmp26 * _tmp7 + _tmp44 * l_ref
+    rows1[..., 1, 3] = _tmp43
+    rows1[..., 1, 4] = C_Mdelta_te * _tmp2
+    rows1[..., 1, 5] = C_Mdeltadot_te * _tmp45
+    rows1[..., 1, 6] = C_Mdelta_us * _tmp2
+    rows1[..., 1, 7] = C_Mdeltadot_us * _tmp45
+    rows1[..., 1, 8] = C_Mdelta_ls * _tmp2
+    rows1[..., 1, 9] = C_Mdeltadot_ls * _tmp45
+    rows1[..., 1, 10] = (
+        (1 / 2) * C_Malphadot * S * _tmp0 * _tmp34 * _tmp35 * _tmp36 * _tmp5 * alpha_t * beta_p
+        - _tmp40 * _tmp44
     )
-    F[..., 1, 11] = (
-        C_Malphadot * S * _tmp0 * _tmp21 * _tmp22 * _tmp33 * _tmp6 * alpha_t * beta_p * q_psf
-        - _tmp32 * _tmp9
-        - _tmp35 * _tmp43
+    rows1[..., 1, 11] = (
+        C_Malphadot * S * _tmp0 * _tmp29 * _tmp30 * _tmp41 * _tmp5 * alpha_t * beta_p
+        - _tmp40 * _tmp8
+        - _tmp42 * _tmp44
     )
-    F[..., 2, 0] = 1
-    F[..., 3, 1] = 1
-    F[..., 4, 5] = 1
-    F[..., 5, 4] = -_tmp17
-    F[..., 5, 5] = -_tmp38
-    F[..., 6, 7] = 1
-    F[..., 7, 6] = -_tmp18
-    F[..., 7, 7] = -_tmp40
-    F[..., 8, 9] = 1
-    F[..., 9, 8] = -_tmp19
-    F[..., 9, 9] = -_tmp42
-    F[..., 10, 11] = 1
-    F[..., 11, 10] = -_tmp24
-    F[..., 11, 11] = -2 * _tmp30 / gamma_p
-    G = numpy.zeros(shape + (12, 4))
-    G[..., 0, 0] = -_tmp17 * k_te * s_hdelta_te
-    G[..., 0, 1] = -_tmp18 * k_us * s_hdelta_us
-    G[..., 0, 2] = -_tmp19 * k_ls * s_hdelta_ls
-    G[..., 0, 3] = _tmp43 * _tmp5
-    G[..., 1, 0] = -_tmp37 * k_te
-    G[..., 1, 1] = -_tmp39 * k_us
-    G[..., 1, 2] = -_tmp41 * k_ls
-    G[..., 1, 3] = -_tmp43 * _tmp9
-    G[..., 5, 0] = _tmp17 * k_te
-    G[..., 7, 1] = _tmp18 * k_us
-    G[..., 9, 2] = _tmp19 * k_ls
-    G[..., 11, 3] = 1
-    C_x = numpy.zeros(shape + (6, 12))
-    C_x[..., 4, 3] = 1
-    C_x[..., 5, 2] = 1
-    C_dot = numpy.zeros(shape + (6, 12))
-    C_dot[..., 0, 0] = _tmp45
-    C_dot[..., 0, 1] = -_tmp44 * d_lei
-    C_dot[..., 1, 0] = _tmp45
-    C_dot[..., 1, 1] = -_tmp44 * d_leo
-    C_dot[..., 2, 0] = _tmp45
-    C_dot[..., 2, 1] = -_tmp44 * d_tei
-    C_dot[..., 3, 0] = _tmp45
-    C_dot[..., 3, 1] = -_tmp44 * d_teo
-    D_u = numpy.zeros(shape + (6, 4))
+    rows1[..., 1, 15] = -_tmp42 * _tmp8
+    explicit0 = numpy.zeros(shape + (10, 16))
+    explicit0[..., 0, 0] = 1
+    explicit0[..., 1, 1] = 1
+    explicit0[..., 2, 5] = 1
+    explicit0[..., 3, 4] = -_tmp11
+    explicit0[..., 3, 5] = -_tmp13
+    explicit0[..., 3, 12] = _tmp11 * k_te
+    explicit0[..., 4, 7] = 1
+    explicit0[..., 5, 6] = -_tmp14
+    explicit0[..., 5, 7] = -_tmp16
+    explicit0[..., 5, 13] = _tmp14 * k_us
+    explicit0[..., 6, 9] = 1
+    explicit0[..., 7, 8] = -_tmp17
+    explicit0[..., 7, 9] = -_tmp19
+    explicit0[..., 7, 14] = _tmp17 * k_ls
+    explicit0[..., 8, 11] = 1
+    explicit0[..., 9, 10] = -_tmp32
+    explicit0[..., 9, 11] = -2 * _tmp38 / gamma_p
+    explicit0[..., 9, 15] = 1
+    explicit1 = numpy.zeros(shape + (10, 16))
+    outputs = numpy.zeros(shape + (6, 16))
+    outputs[..., 4, 3] = 1
+    outputs[..., 5, 2] = 1
+    output_rates = numpy.zeros(shape + (6, 12))
+    output_rates[..., 0, 0] = _tmp47
+    output_rates[..., 0, 1] = -_tmp46 * d_lei
+    output_rates[..., 1, 0] = _tmp47
+    output_rates[..., 1, 1] = -_tmp46 * d_leo
+    output_rates[..., 2, 0] = _tmp47
+    output_rates[..., 2, 1] = -_tmp46 * d_tei
+    output_rates[..., 3, 0] = _tmp47
+    output_rates[..., 3, 1] = -_tmp46 * d_teo
 
-    A, B = _solve_mass_rows(mass, F, G)
-    return A, B, C_x + C_dot @ A, D_u + C_dot @ B
+    return mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates
+
+
+def _stacked(top, rest):
+    if top.shape[:-2] != rest.shape[:-2]:
+        shape = numpy.broadcast_shapes(top.shape[:-2], rest.shape[:-2])
+        top = numpy.broadcast_to(top, shape + top.shape[-2:])
+        rest = numpy.broadcast_to(rest, shape + rest.shape[-2:])
+    return numpy.concatenate([top, rest], axis=-2)
+
+
+def state_space_from_coefficients(coefficients, q_psf):
+    """A, B, C, D (x_dot = A x + B u, y = C x + D u) at dynamic pressure(s)
+    ``q_psf`` (psf) from ``state_space_coefficients``: one batched solve of the mass block."""
+    mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = coefficients
+    q = numpy.asarray(q_psf, dtype=float)[..., None, None]
+    top = numpy.linalg.solve(mass0 + q * mass1, rows0 + q * rows1)
+    AB = _stacked(top, explicit0 + q * explicit1)
+    CD = outputs + output_rates @ AB
+    return AB[..., :12], AB[..., 12:], CD[..., :12], CD[..., 12:]
+
+
+def state_space_matrices(params, q_psf, velocity_fps):
+    """The complete linear model: x_dot = A x + B u, y = C x + D u.
+
+    States ``STATE_NAMES``, inputs ``INPUT_NAMES`` (surface commands in rad,
+    unit white noise eta), outputs ``OUTPUT_NAMES`` in ``OUTPUT_UNITS``."""
+    return state_space_from_coefficients(state_space_coefficients(params, velocity_fps), q_psf)
+
+
+def aeroelastic_coefficients(coefficients):
+    """The part of ``state_space_coefficients`` that the ``AEROELASTIC_STATES`` block needs."""
+    mass0, mass1, rows0, rows1, explicit0, explicit1, _, _ = coefficients
+    rest = _AEROELASTIC[_AEROELASTIC >= _N_IMPLICIT] - _N_IMPLICIT
+    return (
+        mass0,
+        mass1,
+        rows0[..., _AEROELASTIC],
+        rows1[..., _AEROELASTIC],
+        explicit0[..., rest, :][..., _AEROELASTIC],
+        explicit1[..., rest, :][..., _AEROELASTIC],
+    )
+
+
+def aeroelastic_from_coefficients(coefficients, q_psf):
+    """The state matrix of ``AEROELASTIC_STATES`` at q_psf (psf) from ``aeroelastic_coefficients``."""
+    mass0, mass1, rows0, rows1, explicit0, explicit1 = coefficients
+    q = numpy.asarray(q_psf, dtype=float)[..., None, None]
+    top = numpy.linalg.solve(mass0 + q * mass1, rows0 + q * rows1)
+    return _stacked(top, explicit0 + q * explicit1)
+
+
+def aeroelastic_matrix(params, q_psf, velocity_fps):
+    """The state matrix of ``AEROELASTIC_STATES``: its eigenvalues are those of
+    the complete model that change with q_psf (flutter, divergence)."""
+    coefficients = aeroelastic_coefficients(state_space_coefficients(params, velocity_fps))
+    return aeroelastic_from_coefficients(coefficients, q_psf)

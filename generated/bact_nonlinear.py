@@ -149,7 +149,7 @@ def residual(
 ):
     """Left minus right side of the nonlinear wing equations, shape (..., 2).
 
-    ``q`` = (h [ft], theta [rad]), ``delta`` surface angles (rad) in
+    ``q`` = (h, theta) (ft, rad), ``delta`` surface angles (rad) in
     ``SURFACE_NAMES`` order, ``gust`` = (w_g [fps], w_g_dot [ft/s^2])."""
     arrays = [
         numpy.asarray(a, dtype=float)

@@ -27,13 +27,13 @@ def test_paper_values_as_printed():
     "row", paper.TABLE6, ids=lambda r: f"q{r.q_psf:g}-tt{r.theta_t_deg:g}-te{r.delta_te_deg:g}-us{r.delta_us_deg:g}"
 )
 def test_table6_within_tolerance_of_paper_model(model, row):
-    result = static_equilibrium(model, row.q_psf, row.theta_t_deg, row.delta_te_deg, row.delta_us_deg, mach=row.mach)
+    result = static_equilibrium(model, row.q_psf, row.theta_t_deg, row.deflections_deg, mach=row.mach)
     assert abs(result.pitch_deg - row.pitch_model_deg) <= paper.TABLE6_TOLERANCE_DEG
 
 
 def test_table6_increments(model):
     rows = paper.TABLE6
-    pitch = [static_equilibrium(model, r.q_psf, r.theta_t_deg, r.delta_te_deg, r.delta_us_deg).pitch_deg for r in rows]
+    pitch = [static_equilibrium(model, r.q_psf, r.theta_t_deg, r.deflections_deg).pitch_deg for r in rows]
     for inc in paper.TABLE6_INCREMENTS:
         assert abs(pitch[inc.baseline] - pitch[inc.changed] - inc.model_deg) <= paper.TABLE6_TOLERANCE_DEG
 
@@ -43,7 +43,7 @@ def test_against_hand_model(model, seed):
     rng = np.random.default_rng(seed)
     q, theta_t = rng.uniform(20, 180), rng.uniform(-3, 5)
     delta = rng.uniform(-10, 10, 3)
-    result = static_equilibrium(model, q, theta_t, *delta, mach=0.7)
+    result = static_equilibrium(model, q, theta_t, dict(zip(("te", "us", "ls"), delta, strict=True)), mach=0.7)
     h0, theta0 = hand_reference.equilibrium(model.parameters.scalars(), q, np.radians(theta_t), np.radians(delta))
     np.testing.assert_allclose(result.pitch_deg, theta_t + np.degrees(theta0), rtol=1e-12)
     np.testing.assert_allclose(result.theta_elastic_deg, np.degrees(theta0), rtol=1e-10)
@@ -73,11 +73,10 @@ def test_batched_equals_scalar(model):
         model,
         [r.q_psf for r in rows],
         [r.theta_t_deg for r in rows],
-        [r.delta_te_deg for r in rows],
-        [r.delta_us_deg for r in rows],
+        {"te": [r.delta_te_deg for r in rows], "us": [r.delta_us_deg for r in rows]},
     )
     for k, r in enumerate(rows):
-        single = static_equilibrium(model, r.q_psf, r.theta_t_deg, r.delta_te_deg, r.delta_us_deg)
+        single = static_equilibrium(model, r.q_psf, r.theta_t_deg, r.deflections_deg)
         assert batch.pitch_deg[k] == pytest.approx(single.pitch_deg, rel=1e-14)
         assert batch.plunge_ft[k] == pytest.approx(single.plunge_ft, rel=1e-14)
 
@@ -88,7 +87,8 @@ def test_batched_equals_scalar(model):
         ({"q_psf": -1.0}, "q_psf"),
         ({"q_psf": float("nan")}, "q_psf"),
         ({"theta_t_deg": float("inf")}, "theta_t_deg"),
-        ({"delta_us_deg": float("nan")}, "delta_us_deg"),
+        ({"deflections_deg": {"us": float("nan")}}, "delta_us_deg"),
+        ({"deflections_deg": {"xx": 1.0}}, "unknown surface 'xx': choose from te, us, ls"),
         ({"mach": 0.0}, "mach"),
     ],
 )

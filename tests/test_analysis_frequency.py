@@ -56,7 +56,7 @@ def test_zero_frequency_is_the_static_equilibrium(model, paper_parameters):
     response = frequency_response(model, 120.0, 400.0, [0.0])
     base = static_equilibrium(model, 120.0, 0.0)
     for j, surface in enumerate(("te", "us", "ls")):
-        moved = static_equilibrium(model, 120.0, 0.0, **{f"delta_{surface}_deg": 1.0})
+        moved = static_equilibrium(model, 120.0, 0.0, {surface: 1.0})
         gain = paper_parameters[f"k_{surface}"]
         np.testing.assert_allclose(
             response.response[0, 4, j].real, gain * (moved.pitch_deg - base.pitch_deg), rtol=1e-9

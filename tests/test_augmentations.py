@@ -11,10 +11,12 @@ import pytest
 
 import bact_symbolic
 from bact_symbolic.derivation import bact, generate
-from bact_symbolic.discrepancy.catalog import NEUTRAL
-from bact_symbolic.discrepancy.predict import PER_DEGREE
+from bact_symbolic.derivation.augmentations import spec
 from bact_symbolic.model import Model
 from synthetic import SENSORS, SURFACES, Truth
+
+#: g per rad of command → g per degree (the hand model's unit).
+PER_DEGREE = math.pi / 180
 
 FREQUENCIES_HZ = np.array([0.7, 2.0, 3.4, 4.6, 8.0, 13.0])
 CONDITION = (95.0, 380.0)
@@ -25,11 +27,11 @@ def base():
     return bact_symbolic.load_model()
 
 
-def augmented(base, **augmentations) -> Model:
-    derivation = bact.derive(bact.Augmentations(**augmentations), nonlinear=False)
+def augmented(*specs) -> Model:
+    """The model derived with these augmentations, at Tables 1–5 and the augmentations' neutral values."""
+    derivation = bact.derive(augmentations=specs, nonlinear=False)
     module = generate.module_from_source(generate.render_linear(derivation), "augmented")
-    extra = {n: NEUTRAL[n] for n in module.PARAMETER_NAMES if n not in base.module.PARAMETER_NAMES}
-    return Model(base.parameters, module, extra)
+    return Model(generate.known_values(derivation), module)
 
 
 def response(model: Model) -> dict:
@@ -40,7 +42,7 @@ def response(model: Model) -> dict:
         G = m.C @ np.linalg.solve(2j * math.pi * f * np.eye(m.A.shape[0]) - m.A, m.B) + m.D
         for i, name in enumerate(("te", "us")):
             for sensor in SENSORS:
-                out.setdefault((name, sensor), []).append(G[m.outputs.index(sensor), i] * PER_DEGREE[sensor])
+                out.setdefault((name, sensor), []).append(G[m.outputs.index(sensor), i] * PER_DEGREE)
     return {k: np.array(v) for k, v in out.items()}
 
 
@@ -51,7 +53,7 @@ def assert_same(a: dict, b: dict, rtol: float):
 
 
 def test_neutral_values_give_the_paper_model(base):
-    model = augmented(base, effectiveness=True, structural_mode=True, circulatory_lags=2)
+    model = augmented(spec("control_effectiveness"), spec("structural_mode"), spec("circulatory_lags", count=2))
     assert_same(response(model), response(base), 1e-12)
     q0 = model.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0]))
     np.testing.assert_allclose(q0[:2], base.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0])), rtol=1e-12)
@@ -59,7 +61,7 @@ def test_neutral_values_give_the_paper_model(base):
 
 def test_effectiveness_factor_scales_the_derivative(base):
     """Against the hand frequency-domain model with the derivatives scaled."""
-    model = augmented(base, effectiveness=True).with_parameters(factor_CM_te=2.5, factor_CL_us=0.6)
+    model = augmented(spec("control_effectiveness")).with_parameters(factor_CM_te=2.5, factor_CL_us=0.6)
     p = base.parameters.scalars()
     p["C_Mdelta_te"] *= 2.5
     p["C_Ldelta_us"] *= 0.6
@@ -70,7 +72,7 @@ def test_effectiveness_factor_scales_the_derivative(base):
 def test_delay_is_the_pade_approximant(base, delay_s):
     """[2/2] Padé: (1 − sτ/2 + (sτ)²/12)/(1 + sτ/2 + (sτ)²/12), written by hand;
     and within its known error of e^{−sτ}."""
-    model = augmented(base, delay_order=2).with_parameters(delay_s=delay_s)
+    model = augmented(spec("time_delay", order=2)).with_parameters(delay_s=delay_s)
     s = 2j * math.pi * FREQUENCIES_HZ
     x = s * delay_s
     pade = (1 - x / 2 + x**2 / 12) / (1 + x / 2 + x**2 / 12)
@@ -84,7 +86,7 @@ def test_circulatory_lag_against_hand_model(base):
     """C(s̄) = 1 − A s̄/(s̄ + b) on the circulatory forces, s̄ = s c/(2U): the
     hand model of tests/synthetic.py with that C."""
     A, b = 0.3, 0.12
-    model = augmented(base, circulatory_lags=1).with_parameters(lag_amplitude_1=A, lag_pole_1=b)
+    model = augmented(spec("circulatory_lags", count=1)).with_parameters(lag_amplitude_1=A, lag_pole_1=b)
     truth = Truth(base.parameters.scalars(), circulatory=lambda k: 1 - A * 1j * k / (1j * k + b))
     by_hand = {k: v for k, v in truth.frf(*CONDITION, FREQUENCIES_HZ).items()}
     assert_same(response(model), by_hand, 1e-10)
@@ -97,7 +99,7 @@ def test_structural_mode_against_hand_model(base):
     values = dict(mode_frequency_hz=11.0, mode_damping_ratio=0.03, mode_mass=1.0, mode_phi_h=0.08,
                   mode_phi_theta=0.05, mode_phi_h_inboard=0.2, mode_phi_theta_inboard=0.3,
                   mode_phi_h_outboard=0.25, mode_phi_theta_outboard=0.4)  # fmt: skip
-    model = augmented(base, structural_mode=True).with_parameters(**values)
+    model = augmented(spec("structural_mode")).with_parameters(**values)
     p = base.parameters.scalars()
     truth = Truth(p)
     omega = 2 * math.pi * values["mode_frequency_hz"]

@@ -6,6 +6,9 @@ import sympy as sp
 
 from bact_symbolic.derivation import bact
 
+#: The paper's surfaces (the shipped system file), for the hand derivations.
+SURFACES = ("te", "us", "ls")
+
 
 @pytest.fixture(scope="module")
 def derivation():
@@ -18,24 +21,24 @@ def test_lumped_parameters_match_hand_derivation(derivation):
     p = derivation.parameters
     m1, I1, e1 = b["m_1"], b["I_1"], b["e_1"]
     expected = {
-        p["m"]: m1 + sum(b[f"m_{j}"] for j in bact.SURFACES),
-        p["s_htheta"]: m1 * e1 + sum(b[f"m_{j}"] * (b[f"e_{j}"] + b[f"r_{j}"]) for j in bact.SURFACES),
+        p["m"]: m1 + sum(b[f"m_{j}"] for j in SURFACES),
+        p["s_htheta"]: m1 * e1 + sum(b[f"m_{j}"] * (b[f"e_{j}"] + b[f"r_{j}"]) for j in SURFACES),
         p["I_theta"]: I1
         + m1 * e1**2
-        + sum(b[f"I_{j}"] + b[f"m_{j}"] * (b[f"e_{j}"] + b[f"r_{j}"]) ** 2 for j in bact.SURFACES),
+        + sum(b[f"I_{j}"] + b[f"m_{j}"] * (b[f"e_{j}"] + b[f"r_{j}"]) ** 2 for j in SURFACES),
     }
-    for j in bact.SURFACES:
+    for j in SURFACES:
         m, inertia, e, r = b[f"m_{j}"], b[f"I_{j}"], b[f"e_{j}"], b[f"r_{j}"]
         expected[p[f"s_hdelta_{j}"]] = m * r
         expected[p[f"s_thetadelta_{j}"]] = inertia + m * r**2 + m * e * r
         expected[b[f"I_delta_{j}"]] = inertia + m * r**2
-    assert set(derivation.lumped.definitions) == set(expected)
+    assert set(derivation.structure.lumped.definitions) == set(expected)
     for symbol, definition in expected.items():
-        assert sp.simplify(derivation.lumped.definitions[symbol] - definition) == 0, symbol
+        assert sp.simplify(derivation.structure.lumped.definitions[symbol] - definition) == 0, symbol
 
 
 def test_no_inertial_coupling_between_surfaces(derivation):
-    M = derivation.eq6_lumped["M"]
+    M = derivation.structure.eq6_lumped["M"]
     for a in range(2, 5):
         for b_ in range(2, 5):
             if a != b_:
@@ -45,7 +48,7 @@ def test_no_inertial_coupling_between_surfaces(derivation):
 def test_mass_matrix_symmetric_positive_definite(derivation):
     """M = M(body parameters) is symmetric, and positive definite for any
     positive masses and inertias (random draws), as kinetic energy must be."""
-    M = derivation.eq6["M"]
+    M = derivation.structure.eq6["M"]
     assert sp.simplify(M - M.T) == sp.zeros(5, 5)
     symbols = sorted(M.free_symbols, key=str)
     rng = np.random.default_rng(7)
@@ -62,17 +65,15 @@ def test_mass_matrix_symmetric_positive_definite(derivation):
 def test_eq9_by_hand(derivation):
     """Eq 9: wing rows with δ = δ_c, inertial coupling to δ̈ kept."""
     p = derivation.parameters
-    eq9 = derivation.eq9
+    eq9 = derivation.structure.eq9
     assert eq9["M"] == sp.Matrix([[p["m"], p["s_htheta"]], [p["s_htheta"], p["I_theta"]]])
     assert eq9["K"] == sp.diag(p["K_h"], p["K_theta"])
     gravity = p["g"] * sp.cos(derivation.conditions["theta_t"])
     assert sp.expand(eq9["gravity"] - sp.Matrix([p["m"], p["s_htheta"]]) * gravity) == sp.zeros(2, 1)
-    expected_b = -sp.Matrix(
-        [[p[f"s_hdelta_{j}"] for j in bact.SURFACES], [p[f"s_thetadelta_{j}"] for j in bact.SURFACES]]
-    )
+    expected_b = -sp.Matrix([[p[f"s_hdelta_{j}"] for j in SURFACES], [p[f"s_thetadelta_{j}"] for j in SURFACES]])
     assert eq9["B_inertial"] == expected_b
     for delta, command in zip(derivation.signals.surfaces, derivation.signals.commands, strict=True):
-        assert derivation.stiff.relations[delta.value] == command.value
+        assert derivation.structure.stiff.relations[delta.value] == command.value
 
 
 def test_damping_by_virtual_work(derivation):
@@ -81,12 +82,12 @@ def test_damping_by_virtual_work(derivation):
     M = sp.Matrix([[p["m"], p["s_htheta"]], [p["s_htheta"], p["I_theta"]]])
     expected = -M * sp.diag(2 * p["zeta_h"] * p["omega_h"], 2 * p["zeta_theta"] * p["omega_theta"])
     expected = expected * sp.Matrix([s.plunge.rate, s.pitch.rate])
-    assert sp.expand(derivation.damping_forces - expected) == sp.zeros(2, 1)
+    assert sp.expand(derivation.structure.damping_forces - expected) == sp.zeros(2, 1)
 
 
 def test_pressure_virtual_work_gives_lift_and_moment(derivation):
     """Eq 14: Q_h = −∫∫p, Q_θ = −∫∫p(x − x_p), Q_δ = −∫∫_surface p(x − x_f)."""
-    forces = derivation.pressure.forces
+    forces = derivation.aerodynamics.pressure.forces
     integrand_h = forces[0].args[-1] if isinstance(forces[0], sp.Mul) else forces[0]
     assert isinstance(integrand_h, sp.Integral)
     assert integrand_h.function.func.__name__ == "p"

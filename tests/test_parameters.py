@@ -1,4 +1,4 @@
-"""Tables 1-5 from TOML: values, overrides and refused files."""
+"""Tables 1-5 from TOML: values, overrides checked against the model's names, refused files."""
 
 import pytest
 
@@ -10,28 +10,30 @@ from bact_symbolic.parameters import ParameterError, default_parameter_file
 
 def test_paper_values():
     p = load_parameters()
-    assert (p.m, p.I_theta, p.K_h, p.K_theta) == (6.08, 2.80, 2686.0, 3000.0)
-    assert p.l_ref == pytest.approx(-0.175 * 1.33)
+    assert (p["m"], p["I_theta"], p["K_h"], p["K_theta"]) == (6.08, 2.80, 2686.0, 3000.0)
+    assert p["l_ref"] == pytest.approx(-0.175 * 1.33)
     assert p.turbulence_row(380.0).reference_speed_fps == 400.0
     assert p.turbulence_row(140.0).reference_speed_fps == 100.0
 
 
 def test_every_generated_parameter_has_a_value():
-    names = set(load_parameters().scalar_names()) | {"alpha_t", "beta_p", "gamma_p", "L_t", "V_ref"}
+    names = set(load_parameters().names()) | {"alpha_t", "beta_p", "gamma_p", "L_t", "V_ref"}
     assert set(bact_linear.PARAMETER_NAMES) == names
 
 
 def test_override_changes_the_model():
     base = load_model()
     changed = load_model(overrides={"C_Mdelta_te": -0.12})
-    assert changed.parameters.C_Mdelta_te == -0.12
+    assert changed.parameters["C_Mdelta_te"] == -0.12
     assert changed.parameters.overridden == {"C_Mdelta_te"}
     assert (changed.matrices(120.0, 400.0).A != base.matrices(120.0, 400.0).A).any()
 
 
 def test_unknown_override_suggests():
-    with pytest.raises(ParameterError, match=r"unknown parameter 'C_Mdelta_TE' .*C_Mdelta_te"):
-        load_parameters(overrides={"C_Mdelta_TE": 1.0})
+    with pytest.raises(InputError, match=r"unknown parameter 'C_Mdelta_TE' .*C_Mdelta_te"):
+        load_model(overrides={"C_Mdelta_TE": 1.0})
+    with pytest.raises(InputError, match=r"unknown parameter 'zeta_hh' .*zeta_h"):
+        load_model().with_parameters(zeta_hh=0.1)
 
 
 def test_non_finite_override():
@@ -43,8 +45,8 @@ def test_refused_files(tmp_path):
     good = default_parameter_file().read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(good.replace("K_h = { value = 2686.0", "K_hh = { value = 2686.0"))
-    with pytest.raises(ParameterError, match=r"missing parameter.*K_h"):
-        load_parameters(bad)
+    with pytest.raises(InputError, match=r"without a value: K_h \(give them with --set"):
+        load_model(parameter_file=bad)
     bad.write_text("[structure\n")
     with pytest.raises(ParameterError, match=r"bad\.toml"):
         load_parameters(bad)

@@ -1,4 +1,4 @@
-"""The ``bact`` command line: derive the model, and run its analyses.
+"""The ``bact`` command line: derive models, and run their analyses.
 
     bact flutter [--velocity-fps 400] [--json]
     bact equilibrium --q-psf 120 --theta-t-deg 4.5 [--delta-te-deg 0] ...
@@ -7,11 +7,15 @@
     bact eig --q-psf 125
     bact validate
     bact plot vg|rootlocus|bode|psd|all --out DIR
-    bact derive [--out DIR] [--check]
+    bact derive [--system FILE] [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
 
-Every subcommand takes ``--json`` (results on stdout). Bad input gives one
-line on stderr, ``bact: error: ...``, and exit status 2. Numeric
+Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
+or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
+(repeatable: any parameter of the model). Names — surfaces, sensors,
+outputs, the per-surface ``--delta-<surface>-deg`` options — come from the
+model. Every subcommand takes ``--json`` (results on stdout). Bad input gives
+one line on stderr, ``bact: error: ...``, and exit status 2. Numeric
 subcommands load numpy and scipy only: SymPy loads for ``derive``,
 matplotlib for ``plot``.
 """
@@ -23,18 +27,17 @@ import json
 import math
 import sys
 from collections.abc import Callable, Sequence
+from types import ModuleType
 
 import numpy as np
 
 from bact_symbolic.errors import InputError
 from bact_symbolic.jsonable import jsonable
-from bact_symbolic.parameters import ParameterError
 
-SURFACES = ("te", "us", "ls")
-OUTPUTS = ("lei", "leo", "tei", "teo", "pitch", "plunge")
-SENSORS = ("lei", "leo", "tei", "teo")
 PLOT_KINDS = ("vg", "rootlocus", "bode", "psd", "all")
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
+#: Subcommands that analyse a model (they take --model and --set).
+MODEL_COMMANDS = ("flutter", "equilibrium", "frf", "rms", "eig", "plot", "validate", "discrepancy")
 
 
 class UsageError(Exception):
@@ -85,6 +88,48 @@ def _frequency_range(args) -> np.ndarray:
     return np.linspace(f_min, f_max, _points("--points", args.points, 2))
 
 
+def _assignment(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` of ``--set``."""
+    name, sign, value = text.partition("=")
+    name = name.strip()
+    if not sign or not name:
+        raise InputError(f"--set expects NAME=VALUE, got {text!r}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise InputError(f"--set {name}: {value.strip()!r} is not a number") from None
+    if not math.isfinite(number):
+        raise InputError(f"--set {name}: the value must be finite, got {value.strip()!r}")
+    return name, number
+
+
+# ---------------------------------------------------------------- the model of a command
+
+
+def _model_module(model_dir: str | None) -> ModuleType:
+    """The generated module whose names the parser offers (the shipped one without ``--model``)."""
+    if model_dir is None:
+        from bact_symbolic.generated import bact_linear
+
+        return bact_linear
+    from bact_symbolic import model_folder
+
+    return model_folder.load_module(model_dir)
+
+
+def _model(args):
+    """The model of ``--model`` (default: the shipped one) with the ``--set`` values."""
+    from bact_symbolic import load_model
+
+    overrides = dict(_assignment(text) for text in args.set or ())
+    return load_model(overrides=overrides, model_dir=args.model, module=args.module)
+
+
+def _preferred(choices: Sequence[str], preferred: str) -> str:
+    """The paper's default channel if the model has it, else its first."""
+    return preferred if preferred in choices else choices[0]
+
+
 # ---------------------------------------------------------------- output
 
 
@@ -97,12 +142,6 @@ def _emit(args, payload: dict, text: Callable[[], str]) -> None:
 
 def _progress(args) -> bool:
     return not args.json and sys.stderr.isatty()
-
-
-def _model():
-    from bact_symbolic import load_model
-
-    return load_model()
 
 
 # ---------------------------------------------------------------- subcommands
@@ -123,7 +162,8 @@ def _cmd_flutter(args) -> int:
     mach = _positive("--mach", args.mach)
     q_max = _positive("--q-max-psf", args.q_max_psf)
     points = _points("--points", args.points, 3)
-    boundary = flutter_boundary(_model(), velocities, q_max, points, progress=_progress(args) and velocities.size > 1)
+    model = _model(args)
+    boundary = flutter_boundary(model, velocities, q_max, points, progress=_progress(args) and velocities.size > 1)
     rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
     if len(rows) == 1:
         payload = rows[0] | {"note": MACH_NOTE}
@@ -149,25 +189,31 @@ def _cmd_flutter(args) -> int:
 def _cmd_equilibrium(args) -> int:
     from bact_symbolic.analysis.equilibrium import static_equilibrium
 
+    model = _model(args)
+    deflections = {j: _finite(f"--delta-{j}-deg", getattr(args, f"delta_{j}_deg")) for j in model.surface_names}
     result = static_equilibrium(
-        _model(),
+        model,
         q_psf=_positive("--q-psf", args.q_psf),
         theta_t_deg=_finite("--theta-t-deg", args.theta_t_deg),
-        delta_te_deg=_finite("--delta-te-deg", args.delta_te_deg),
-        delta_us_deg=_finite("--delta-us-deg", args.delta_us_deg),
-        delta_ls_deg=_finite("--delta-ls-deg", args.delta_ls_deg),
+        deflections_deg=deflections,
         mach=_positive("--mach", args.mach),
     )
     payload = result.as_dict()
+    words = model.surface_abbreviations
 
     def text() -> str:
+        surfaces = ", ".join(f"{words[j]} {v:g}" for j, v in result.deflections_deg.items())
         return "\n".join(
             [
-                f"Mach {result.mach:g}, q {result.q_psf:g} psf, theta_T {result.theta_t_deg:g} deg, "
-                f"TE {result.delta_te_deg:g}, US {result.delta_us_deg:g}, LS {result.delta_ls_deg:g} deg",
+                f"Mach {result.mach:g}, q {result.q_psf:g} psf, theta_T {result.theta_t_deg:g} deg, {surfaces} deg",
                 f"pitch (theta_T + theta_0): {result.pitch_deg:.4f} deg",
                 f"elastic pitch theta_0: {result.theta_elastic_deg:.4f} deg",
                 f"plunge h_0: {result.plunge_ft:.5f} ft (positive down)",
+                *(
+                    f"{model.coordinate_labels[name]} {name}_0: {value:.5g} {model.module.COORDINATE_UNITS[name]}"
+                    for name, value in result.coordinates.items()
+                    if name not in ("h", "theta")
+                ),
                 f"note: {result.note}",
             ]
         )
@@ -183,7 +229,8 @@ def _cmd_frf(args) -> int:
     velocity = _positive("--velocity-fps", args.velocity_fps)
     mach = _positive("--mach", args.mach)
     f = _frequency_range(args)
-    response = frequency_response(_model(), q, velocity, f, args.input, args.output)
+    model = _model(args)
+    response = frequency_response(model, q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
     payload = {
@@ -211,7 +258,7 @@ def _cmd_frf(args) -> int:
 def _cmd_rms(args) -> int:
     from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, READING, rms_response
 
-    model = _model()
+    model = _model(args)
     velocity = _positive("--velocity-fps", args.velocity_fps)
     reference = _positive("--reference-speed-fps", args.reference_speed_fps)
     mach = _positive("--mach", args.mach)
@@ -263,11 +310,11 @@ def _cmd_rms(args) -> int:
 
 
 def _cmd_eig(args) -> int:
-    model = _model()
+    model = _model(args)
     q = _positive("--q-psf", args.q_psf)
     velocity = _positive("--velocity-fps", args.velocity_fps)
     mach = _positive("--mach", args.mach)
-    A = model.first_order(q, velocity)["A"] if args.states == "wing" else model.matrices(q, velocity).A
+    A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
     magnitude = np.abs(values)
@@ -278,6 +325,7 @@ def _cmd_eig(args) -> int:
         "velocity_fps": velocity,
         "mach": mach,
         "states": args.states,
+        "state_names": list(model.aeroelastic_states if args.states == "wing" else model.state_names),
         "eigenvalues": [[v.real, v.imag] for v in values],
         "frequency_hz": frequency,
         "damping_ratio": damping,
@@ -285,7 +333,8 @@ def _cmd_eig(args) -> int:
     }
 
     def text() -> str:
-        lines = [f"eigenvalues ({args.states} model) at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
+        which = "aeroelastic block" if args.states == "wing" else f"{len(model.state_names)} states"
+        lines = [f"eigenvalues ({which}) at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
         lines += [
             f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(fi):8.4f} Hz   zeta {zi:8.5f}"
             for v, fi, zi in zip(values, frequency, damping, strict=True)
@@ -299,7 +348,7 @@ def _cmd_eig(args) -> int:
 def _cmd_validate(args) -> int:
     from bact_symbolic.analysis.validation import format_table, validation_rows
 
-    rows = validation_rows(_model())
+    rows = validation_rows(_model(args))
     failed = [row.key for row in rows if row.within_tolerance is False]
     payload = {"rows": [row.as_dict() for row in rows], "failed": failed}
     _emit(args, payload, lambda: format_table(rows))
@@ -308,6 +357,8 @@ def _cmd_validate(args) -> int:
 
 def _cmd_plot(args) -> int:
     from pathlib import Path
+
+    from bact_symbolic.analysis import paper
 
     kind = args.kind_option or args.kind
     if kind is None:
@@ -320,12 +371,13 @@ def _cmd_plot(args) -> int:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out must be a folder, got the file {out}")
     kinds = ("vg", "rootlocus", "bode", "psd") if kind == "all" else (kind,)
-    model = _model()
+    model = _model(args)
     files = []
     from bact_symbolic.analysis import plots
     from bact_symbolic.analysis.flutter import flutter_point, root_locus_data, vg_data
 
     flutter = flutter_point(model, velocity)
+    figures = paper.FREQUENCY_RESPONSE
     for name in kinds:
         if name in ("vg", "rootlocus"):
             q_max = _positive("--q-max-psf", args.q_max_psf)
@@ -340,11 +392,12 @@ def _cmd_plot(args) -> int:
         elif name == "bode":
             from bact_symbolic.analysis.frequency import frequency_response
 
-            inputs = (args.input,) if args.input else ("te", "us")
+            default_inputs = tuple(j for j in figures.inputs if j in model.surface_names) or model.surface_names[:1]
+            inputs = (args.input,) if args.input else default_inputs
             args.points = 1201 if args.points is None else args.points
             f = _frequency_range(args)
-            output = args.output or "tei"
-            response = frequency_response(model, 125.0 if q is None else q, velocity, f, inputs, output)
+            output = args.output or _preferred(model.sensor_names, figures.output)
+            response = frequency_response(model, figures.q_psf if q is None else q, velocity, f, inputs, output)
             stem = "bode" if args.input is None and args.output is None else f"bode_{output}_{'_'.join(inputs)}"
             files += plots.bode_plot(response, out / stem, f_max_hz=float(f[-1]))
         else:
@@ -354,8 +407,9 @@ def _cmd_plot(args) -> int:
                 raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
             f = np.linspace(0.0, 40.0, _points("--points", 4001 if args.points is None else args.points, 2))
             reference = _positive("--reference-speed-fps", args.reference_speed_fps)
-            psd = turbulence_psd(model, 0.9 * flutter.q_psf if q is None else q, velocity, f, reference, args.sensor)
-            files += plots.psd_plot(psd, out / ("psd" if args.sensor == "tei" else f"psd_{args.sensor}"))
+            sensor = args.sensor or _preferred(model.sensor_names, paper.TABLE7_SENSOR)
+            psd = turbulence_psd(model, 0.9 * flutter.q_psf if q is None else q, velocity, f, reference, sensor)
+            files += plots.psd_plot(psd, out / ("psd" if args.sensor is None else f"psd_{sensor}"))
     payload = {"kind": list(kinds), "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(str(path) for path in files))
     return 0
@@ -364,7 +418,8 @@ def _cmd_plot(args) -> int:
 def _cmd_derive(args) -> int:
     from bact_symbolic.derivation.generate import main as generate
 
-    argv = (["--out", args.out] if args.out else []) + (["--check"] if args.check else [])
+    argv = (["--system", args.system] if args.system else []) + (["--out", args.out] if args.out else [])
+    argv += ["--check"] if args.check else []
     if not args.json:
         return generate(argv)
     import contextlib
@@ -376,6 +431,7 @@ def _cmd_derive(args) -> int:
     payload = {
         "exit_status": status,
         "check": args.check,
+        "system": args.system,
         "out": args.out,
         "messages": captured.getvalue().splitlines(),
     }
@@ -387,6 +443,7 @@ def _cmd_discrepancy(args) -> int:
     from bact_symbolic.discrepancy.report import summary
     from bact_symbolic.discrepancy.workflow import run
 
+    model = _model(args)
     bar = None
     if _progress(args):
         from tqdm import tqdm
@@ -399,7 +456,7 @@ def _cmd_discrepancy(args) -> int:
             bar.update(1)
 
     try:
-        result = run(args.dataset, out=args.out, progress=progress)
+        result = run(args.dataset, out=args.out, model=model, progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -410,13 +467,34 @@ def _cmd_discrepancy(args) -> int:
 # ---------------------------------------------------------------- parser
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
+    """The parser, with the names (surfaces, sensors, outputs) of ``module``
+    (a generated model module; default: the shipped one)."""
+    from bact_symbolic.analysis import paper
+
+    module = module or _model_module(None)
+    surfaces, sensors, outputs = tuple(module.SURFACE_NAMES), tuple(module.SENSOR_NAMES), tuple(module.OUTPUT_NAMES)
+    words = module.SURFACE_ABBREVIATIONS
     parser = _Parser(prog="bact", description="The BACT wind-tunnel model (Waszak, AIAA 96-3437): derive and analyse.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="command", parser_class=_Parser)
 
     def command(name: str, handler, help_text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+        if name in MODEL_COMMANDS:
+            p.add_argument(
+                "--model",
+                metavar="DIR",
+                default=None,
+                help="a model folder (bact derive --out, or bact discrepancy --out's model/); default: shipped model",
+            )
+            p.add_argument(
+                "--set",
+                action="append",
+                metavar="NAME=VALUE",
+                default=[],
+                help="replace a parameter of the model (repeatable), e.g. --set C_Malpha=1.4",
+            )
         p.set_defaults(handler=handler)
         return p
 
@@ -459,25 +537,30 @@ def build_parser() -> argparse.ArgumentParser:
     mach(p)
     q(p)
     p.add_argument("--theta-t-deg", type=float, required=True, metavar="DEG", help="turntable angle, deg")
-    for surface in SURFACES:
+    for surface in surfaces:
         p.add_argument(
             f"--delta-{surface}-deg",
             type=float,
             default=0.0,
             metavar="DEG",
-            help=f"{surface.upper()} surface position, deg (default 0)",
+            help=f"{words[surface]} surface position, deg (default 0)",
         )
 
+    default_input = _preferred(surfaces, paper.FREQUENCY_RESPONSE.inputs[0])
+    default_output = _preferred(sensors, paper.FREQUENCY_RESPONSE.output)
     p = command("frf", _cmd_frf, "frequency response from a surface command to an output, per degree of command")
     q(p)
     velocity(p)
     mach(p)
-    p.add_argument("--input", choices=SURFACES, default="te", help="surface command (default te)")
-    p.add_argument("--output", choices=OUTPUTS, default="tei", help="output (default tei)")
+    p.add_argument(
+        "--input", choices=surfaces, default=default_input, help=f"surface command (default {default_input})"
+    )
+    p.add_argument("--output", choices=outputs, default=default_output, help=f"output (default {default_output})")
     p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
     p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
     p.add_argument("--points", type=int, default=241, help="number of frequencies (default 241)")
 
+    default_sensor = _preferred(sensors, paper.TABLE7_SENSOR)
     p = command("rms", _cmd_rms, "RMS accelerations in tunnel turbulence (Lyapunov, Eq 24 filter)")
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--q-psf", type=float, metavar="PSF", help="dynamic pressure, psf")
@@ -493,7 +576,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FPS",
         help="turbulence reference speed: nearest Table 4 column (default 400)",
     )
-    p.add_argument("--sensor", choices=SENSORS, default="tei", help="accelerometer for rms_g (default tei)")
+    p.add_argument(
+        "--sensor", choices=sensors, default=default_sensor, help=f"accelerometer for rms_g (default {default_sensor})"
+    )
     p.add_argument(
         "--bandwidth-hz",
         type=float,
@@ -510,7 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--states",
         choices=("full", "wing"),
         default="full",
-        help="full model (12 states) or the wing alone (Eq 22, 4 states); default full",
+        help="full model, or the aeroelastic block (the wing and what couples to it); default full",
     )
 
     command("validate", _cmd_validate, "the paper's validation numbers next to ours")
@@ -522,9 +607,9 @@ def build_parser() -> argparse.ArgumentParser:
     velocity(p)
     q(p, required=False, help_text="dynamic pressure, psf (bode default 125, psd default 0.9 flutter q)")
     p.add_argument("--q-max-psf", type=float, default=200.0, metavar="PSF", help="vg/rootlocus: q range (default 200)")
-    p.add_argument("--input", choices=SURFACES, default=None, help="bode: one surface (default te and us)")
-    p.add_argument("--output", choices=OUTPUTS, default=None, help="bode: output (default tei)")
-    p.add_argument("--sensor", choices=SENSORS, default="tei", help="psd: accelerometer (default tei)")
+    p.add_argument("--input", choices=surfaces, default=None, help="bode: one surface (default: the paper's Figs 6-7)")
+    p.add_argument("--output", choices=outputs, default=None, help=f"bode: output (default {default_output})")
+    p.add_argument("--sensor", choices=sensors, default=None, help=f"psd: accelerometer (default {default_sensor})")
     p.add_argument(
         "--reference-speed-fps",
         type=float,
@@ -546,8 +631,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
 
-    p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")
+    p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
+    p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")
+    p.add_argument("--out", default=None, metavar="DIR", help="model folder to write (default: the generated/ package)")
     p.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     return parser
 
@@ -556,12 +642,23 @@ def _one_line(message: str) -> str:
     return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
+def _model_dir_argument(argv: Sequence[str]) -> str | None:
+    """The ``--model DIR`` of a command line, before the full parse (its names shape the parser)."""
+    pre = _Parser(add_help=False)
+    pre.add_argument("--model", default=None)
+    known, _ = pre.parse_known_args(list(argv))
+    return known.model
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bact``; returns the exit status (2 for bad input)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser.parse_args(argv)
+        model_dir = _model_dir_argument(argv)
+        module = _model_module(model_dir)
+        args = build_parser(module).parse_args(argv)
+        args.module = module if model_dir is not None else None
         return int(args.handler(args) or 0)
-    except (UsageError, InputError, ParameterError) as error:
+    except (UsageError, InputError) as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 2

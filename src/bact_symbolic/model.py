@@ -1,24 +1,30 @@
-"""The numeric BACT model: a generated module plus a parameter set.
+"""The numeric model: a generated module plus its parameter values.
 
-``load_model()`` pairs the committed generated module with Tables 1–5;
-``Model.state_space(q_psf=…, velocity_fps=…)`` returns a python-control
-state-space system with named signals, and ``Model.matrices(...)`` the same
-matrices for a whole batch of conditions in one call.
+``load_model()`` pairs the shipped generated model with Tables 1–5;
+``load_model(model_dir=DIR)`` loads any model folder (``bact derive --out``,
+``bact discrepancy --out``). Every name — coordinates, surfaces, sensors,
+states, inputs, outputs, parameters and their units — comes from the
+generated module. ``Model.state_space(q_psf=…, velocity_fps=…)`` returns a
+python-control system with named signals, ``Model.matrices(...)`` the same
+matrices for one condition or a whole batch in one call.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
 from bact_symbolic.errors import InputError
-from bact_symbolic.parameters import Parameters, load_parameters
+from bact_symbolic.parameters import REFERENCE_SPEED, TURBULENCE_COLUMNS, TURBULENCE_NAMES, Parameters, load_parameters
 
-TURBULENCE_SYMBOLS = {"alpha_t": "alpha_t", "beta_p": "beta_p", "gamma_p": "gamma_p", "L_t": "L_t"}
+#: Cached coefficient sets per model (distinct speeds); a cache this size holds a whole flutter boundary.
+_COEFFICIENT_CACHE = 256
 
 
 def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: bool = False) -> np.ndarray:
@@ -39,6 +45,17 @@ def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: boo
     return array
 
 
+def _scalar(value) -> bool:
+    return type(value) is float or type(value) is int
+
+
+def unknown_name_error(name: str, known, what: str = "parameter") -> InputError:
+    """InputError for an unknown name, with the closest known names."""
+    close = difflib.get_close_matches(name, list(known), n=3)
+    hint = f" (did you mean {', '.join(close)}?)" if close else ""
+    return InputError(f"unknown {what} {name!r}{hint}")
+
+
 @dataclass(frozen=True)
 class StateSpaceMatrices:
     """x' = A x + B u, y = C x + D u, with batch axes leading."""
@@ -54,24 +71,27 @@ class StateSpaceMatrices:
 
 
 class Model:
-    """A generated BACT model evaluated with one parameter set."""
+    """A generated model evaluated with one parameter set."""
 
-    def __init__(
-        self,
-        parameters: Parameters,
-        module: ModuleType | None = None,
-        extra: Mapping[str, float] | None = None,
-    ) -> None:
+    def __init__(self, parameters: Parameters, module: ModuleType | None = None, folder: Path | None = None) -> None:
         if module is None:
             from bact_symbolic.generated import bact_linear as module
         self.parameters = parameters
         self.module = module
-        self.extra = dict(extra or {})
-        self._values = parameters.scalars() | self.extra
-        known = set(parameters.scalar_names()) | set(TURBULENCE_SYMBOLS) | {"V_ref"} | set(self.extra)
-        missing = [name for name in module.PARAMETER_NAMES if name not in known]
+        self.folder = folder
+        names = tuple(module.PARAMETER_NAMES)
+        missing = [n for n in names if n not in parameters and n not in TURBULENCE_NAMES]
         if missing:
-            raise InputError(f"model parameter(s) without a value: {', '.join(missing)}")
+            raise InputError(
+                f"model parameter(s) without a value: {', '.join(missing)} (give them with --set NAME=VALUE)"
+            )
+        self._base = np.array([parameters.values.get(n, math.nan) for n in names])
+        self._row_columns = tuple((names.index(n), n) for n in TURBULENCE_NAMES if n in names and n not in parameters)
+        self._vectors: dict[float, np.ndarray] = {}
+        self._coefficients: dict[tuple[float, float], tuple] = {}
+        self._aeroelastic: dict[tuple[float, float], tuple] = {}
+
+    # ---------------------------------------------------------------- names (all from the generated module)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -92,65 +112,170 @@ class Model:
 
     @property
     def surface_names(self) -> tuple[str, ...]:
-        """Short surface names (``te``, ...); the command input of surface ``j`` is ``f"{j}_cmd"``."""
+        """Short surface names (``te``, ...); surface ``j`` is driven by ``command_input(j)``."""
         return tuple(self.module.SURFACE_NAMES)
+
+    @property
+    def surface_labels(self) -> dict[str, str]:
+        return dict(self.module.SURFACE_LABELS)
+
+    @property
+    def surface_abbreviations(self) -> dict[str, str]:
+        return dict(self.module.SURFACE_ABBREVIATIONS)
+
+    def command_input(self, surface: str) -> str:
+        """The input name of a surface's command (rad)."""
+        return self.module.COMMAND_INPUTS[surface]
+
+    @property
+    def noise_input(self) -> str:
+        """The turbulence input: unit-intensity white noise."""
+        return self.module.NOISE_INPUT
 
     @property
     def sensor_names(self) -> tuple[str, ...]:
         """The accelerometer outputs (unit g)."""
-        return tuple(name for name in self.output_names if self.output_units.get(name) == "g")
+        return tuple(self.module.SENSOR_NAMES)
+
+    @property
+    def sensor_labels(self) -> dict[str, str]:
+        return dict(self.module.SENSOR_LABELS)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
         return tuple(self.module.COORDINATE_NAMES)
 
     @property
+    def coordinate_labels(self) -> dict[str, str]:
+        """Coordinate → what it is in words (``h`` → plunge)."""
+        return dict(self.module.COORDINATE_LABELS)
+
+    @property
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(self.module.PARAMETER_NAMES)
 
+    @property
+    def parameter_units(self) -> dict[str, str]:
+        return dict(self.module.PARAMETER_UNITS)
+
+    @property
+    def parameter_descriptions(self) -> dict[str, str]:
+        return dict(self.module.PARAMETER_DESCRIPTIONS)
+
+    @property
+    def aeroelastic_states(self) -> tuple[str, ...]:
+        """The states whose dynamics change with q̄: the wing's and any coupled
+        to it (the others drive them but are not driven by them)."""
+        return tuple(self.module.AEROELASTIC_STATES)
+
+    @property
+    def system_file(self) -> Path:
+        """The system file this model was derived from (in its model folder)."""
+        from bact_symbolic import model_folder
+
+        return (self.folder or model_folder.default_model_dir()) / model_folder.SYSTEM_FILE
+
+    @property
+    def title(self) -> str:
+        return (self.module.__doc__ or "").strip().splitlines()[0] if self.module.__doc__ else "generated model"
+
+    # ---------------------------------------------------------------- parameters
+
     def with_parameters(self, **overrides: float) -> Model:
-        """The same model with some parameters replaced."""
-        scalar = {k: v for k, v in overrides.items() if k not in self.extra}
-        extra = self.extra | {k: float(v) for k, v in overrides.items() if k in self.extra}
-        return Model(self.parameters.replace(**scalar) if scalar else self.parameters, self.module, extra)
+        """The same model with some parameters replaced (names checked against the model's)."""
+        known = self.parameter_names
+        for name in overrides:
+            if name not in known:
+                raise unknown_name_error(name, known)
+        return Model(self.parameters.replace(**overrides), self.module, self.folder)
+
+    def value(self, name: str, velocity_fps: float = 400.0) -> float:
+        """A parameter's value (turbulence ones from the Table 4 row nearest the speed)."""
+        vector = self.parameter_vector(velocity_fps)
+        return float(vector[self.parameter_names.index(name)])
+
+    def _vector(self, reference_fps: float) -> np.ndarray:
+        vector = self._vectors.get(reference_fps)
+        if vector is None:
+            vector = self._base.copy()
+            if self._row_columns:
+                row = self.parameters.turbulence_row(reference_fps)
+                for index, name in self._row_columns:
+                    vector[index] = row.reference_speed_fps if name == REFERENCE_SPEED else getattr(row, name)
+            vector.setflags(write=False)
+            self._vectors[reference_fps] = vector
+        return vector
 
     def parameter_vector(self, velocity_fps=400.0, reference_speed_fps=None) -> np.ndarray:
         """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
         the speed itself); an array of speeds gives one row per speed."""
         reference = np.asarray(velocity_fps if reference_speed_fps is None else reference_speed_fps, dtype=float)
-        names = list(self.module.PARAMETER_NAMES)
-        base = np.array([self._values.get(name, math.nan) for name in names])
-        columns = [(names.index(n), n) for n in (*TURBULENCE_SYMBOLS, "V_ref") if n in names]
-        rows = [self.parameters.turbulence_row(float(v)) for v in reference.reshape(-1)]
+        if reference.ndim == 0:
+            return self._vector(float(reference))
+        rows = [self._vector(float(v)) for v in reference.reshape(-1)]
+        if all(row is rows[0] or np.array_equal(row, rows[0]) for row in rows):
+            return rows[0]
+        return np.stack(rows).reshape((*reference.shape, self._base.size))
 
-        def filled(vector: np.ndarray, row) -> np.ndarray:
-            for index, name in columns:
-                vector[index] = row.reference_speed_fps if name == "V_ref" else getattr(row, name)
-            return vector
+    # ---------------------------------------------------------------- evaluation
 
-        if len(set(rows)) == 1:
-            return filled(base.copy(), rows[0])
-        vectors = np.stack([filled(base.copy(), row) for row in rows])
-        return vectors.reshape((*reference.shape, base.size))
+    def _scalar_coefficients(self, velocity: float, reference: float) -> tuple:
+        key = (velocity, reference)
+        coefficients = self._coefficients.get(key)
+        if coefficients is None:
+            if len(self._coefficients) >= _COEFFICIENT_CACHE:
+                self._coefficients.clear()
+            coefficients = self.module.state_space_coefficients(self._vector(reference), velocity)
+            self._coefficients[key] = coefficients
+        return coefficients
 
-    def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
-        """State-space matrices at one condition or a batch (arrays broadcast)."""
-        q = check_condition("q_psf", q_psf, allow_zero=True)
+    def coefficients(self, velocity_fps, reference_speed_fps=None, parameter_vector=None) -> tuple:
+        """``state_space_coefficients`` at speed(s) U (fps): the complete model
+        affine in q̄ (cached per speed for this model's own parameters)."""
+        if parameter_vector is None and _scalar(velocity_fps) and reference_speed_fps is None:
+            velocity = float(velocity_fps)
+            if not math.isfinite(velocity) or velocity <= 0:
+                raise InputError(f"velocity_fps must be positive and finite, got {velocity_fps!r}")
+            return self._scalar_coefficients(velocity, velocity)
         velocity = check_condition("velocity_fps", velocity_fps)
         if reference_speed_fps is not None:
             check_condition("reference_speed_fps", reference_speed_fps)
-        params = self.parameter_vector(velocity, reference_speed_fps)
-        A, B, C, D = self.module.state_space_matrices(params, q, velocity)
-        units = getattr(self.module, "OUTPUT_UNITS", {})
-        return StateSpaceMatrices(A, B, C, D, self.state_names, self.input_names, self.output_names, units)
+        params = self.parameter_vector(velocity, reference_speed_fps) if parameter_vector is None else parameter_vector
+        return self.module.state_space_coefficients(params, velocity)
+
+    def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
+        """State-space matrices at one condition or a batch (arrays broadcast)."""
+        if _scalar(q_psf):
+            if not (math.isfinite(q_psf) and q_psf >= 0):
+                raise InputError(f"q_psf must be zero or positive and finite, got {q_psf!r}")
+            q = float(q_psf)
+        else:
+            q = check_condition("q_psf", q_psf, allow_zero=True)
+        coefficients = self.coefficients(velocity_fps, reference_speed_fps)
+        A, B, C, D = self.module.state_space_from_coefficients(coefficients, q)
+        return StateSpaceMatrices(A, B, C, D, self.state_names, self.input_names, self.output_names, self.output_units)
+
+    def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None) -> np.ndarray:
+        """The state matrix of the aeroelastic block (``aeroelastic_states``),
+        batched over q̄ (psf), U (fps) and the leading axes of
+        ``parameter_vector`` (default: this model's values at U)."""
+        q = float(q_psf) if _scalar(q_psf) else check_condition("q_psf", q_psf, allow_zero=True)
+        if parameter_vector is None and _scalar(velocity_fps):
+            key = (float(velocity_fps), float(velocity_fps))
+            block = self._aeroelastic.get(key)
+            if block is None:
+                if len(self._aeroelastic) >= _COEFFICIENT_CACHE:
+                    self._aeroelastic.clear()
+                block = self.module.aeroelastic_coefficients(self.coefficients(velocity_fps))
+                self._aeroelastic[key] = block
+        else:
+            block = self.module.aeroelastic_coefficients(self.coefficients(velocity_fps, None, parameter_vector))
+        return self.module.aeroelastic_from_coefficients(block, q)
 
     def state_space(self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None):
-        """The complete linear model at one condition as ``control.StateSpace``.
-
-        Inputs ``te_cmd``, ``us_cmd``, ``ls_cmd`` (rad) and ``eta`` (unit white
-        noise); outputs ``lei``, ``leo``, ``tei``, ``teo`` (g, positive up),
-        ``pitch`` (rad) and ``plunge`` (ft, positive down)."""
+        """The complete linear model at one condition as ``control.StateSpace``,
+        with the model's state, input and output names."""
         import control
 
         m = self.matrices(q_psf, velocity_fps, reference_speed_fps)
@@ -173,34 +298,46 @@ class Model:
         velocity = check_condition("velocity_fps", velocity_fps)
         return self.module.first_order_matrices(self.parameter_vector(velocity), q, velocity)
 
-    @property
-    def aeroelastic_states(self) -> tuple[str, ...]:
-        """The states of the aeroelastic block: those the wing couples with
-        (the other states drive it but are not driven by it)."""
-        n = 2 * len(self.coordinate_names)
-        return tuple(self.state_names[:n])
-
-    def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None) -> np.ndarray:
-        """The state matrix of the aeroelastic block (``aeroelastic_states``),
-        batched over q̄ (psf), U (fps) and the leading axes of
-        ``parameter_vector`` (default: this model's values at U)."""
-        q = check_condition("q_psf", q_psf, allow_zero=True)
-        velocity = check_condition("velocity_fps", velocity_fps)
-        params = self.parameter_vector(velocity) if parameter_vector is None else parameter_vector
-        return self.module.first_order_matrices(params, q, velocity)["A"]
-
-    def equilibrium(self, q_psf, theta_t_rad, delta_rad=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """Eq 19: (h_0 [ft], theta_0 [rad]) for turntable angle and surface angles in rad."""
+    def equilibrium(self, q_psf, theta_t_rad, delta_rad=None) -> np.ndarray:
+        """Eq 19: q_0 (``coordinate_names``, ft and rad) for turntable angle and
+        surface angles in rad (last axis in ``surface_names`` order; default all zero)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         theta_t = np.asarray(theta_t_rad, dtype=float)
-        delta = np.asarray(delta_rad, dtype=float)
+        delta = np.zeros(len(self.surface_names)) if delta_rad is None else np.asarray(delta_rad, dtype=float)
         if not (np.all(np.isfinite(theta_t)) and np.all(np.isfinite(delta))):
             raise InputError("theta_t and the surface angles must be finite")
         return self.module.equilibrium(self.parameter_vector(), q, theta_t, delta)
 
 
 def load_model(
-    overrides: Mapping[str, float] | None = None, parameter_file=None, module: ModuleType | None = None
+    overrides: Mapping[str, float] | None = None,
+    parameter_file=None,
+    module: ModuleType | None = None,
+    model_dir: str | Path | None = None,
 ) -> Model:
-    """The BACT model with Tables 1–5 (optionally overridden, name → value)."""
-    return Model(load_parameters(parameter_file, overrides), module)
+    """A model with its parameter values, some replaced by ``overrides`` (name → value, checked).
+
+    Default: the shipped model (generated/) with Tables 1–5. ``model_dir``: a
+    model folder (``bact derive --out``, or ``bact discrepancy --out``'s
+    ``model/``) with its own parameter values; ``parameter_file`` replaces the
+    values, ``module`` the generated module."""
+    from bact_symbolic import model_folder
+
+    folder = None
+    if model_dir is not None:
+        folder = Path(model_dir)
+        manifest = model_folder.read_manifest(folder)
+        module = module or model_folder.load_module(folder, manifest)
+        parameter_file = parameter_file or folder / manifest.get("parameter_file", model_folder.PARAMETER_FILE)
+    if module is None:
+        from bact_symbolic.generated import bact_linear as module
+    parameters = load_parameters(parameter_file)
+    if overrides:
+        for name in overrides:
+            if name not in module.PARAMETER_NAMES:
+                raise unknown_name_error(name, module.PARAMETER_NAMES)
+        parameters = parameters.replace(**overrides)
+    return Model(parameters, module, folder)
+
+
+__all__ = ["TURBULENCE_COLUMNS", "Model", "StateSpaceMatrices", "check_condition", "load_model"]

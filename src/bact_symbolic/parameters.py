@@ -1,25 +1,32 @@
-"""The numerical parameters of the BACT model (the paper's Tables 1–5),
-loaded from the package's TOML data file into a typed, immutable object."""
+"""Parameter values of a model: scalars by name (Tables 1–3 and 5 of the
+paper for the shipped model) and the Table 4 turbulence rows, read from a
+TOML parameter file into an immutable object.
+
+Which names a model needs is the generated model's business
+(``PARAMETER_NAMES``); ``bact_symbolic.model.Model`` checks that each has a
+value and refuses unknown overrides. The file format: any table except
+``[turbulence]`` holds entries ``name = { value = ..., unit = "...", source = "..." }``;
+``[turbulence]`` holds columns over ``reference_speed_fps``.
+"""
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
 import math
 import tomllib
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
-#: Sections of the TOML file that hold scalar parameters.
-SCALAR_SECTIONS = ("structure", "constants", "aerodynamics", "actuators", "sensors")
+from bact_symbolic.errors import InputError
+
 TURBULENCE_COLUMNS = ("alpha_t", "beta_p", "gamma_p", "L_t")
-SURFACES = ("te", "us", "ls")
-SENSORS = ("lei", "leo", "tei", "teo")
+#: The parameter that carries the reference speed of the turbulence row used.
+REFERENCE_SPEED = "V_ref"
+TURBULENCE_NAMES = (*TURBULENCE_COLUMNS, REFERENCE_SPEED)
 
 
-class ParameterError(ValueError):
+class ParameterError(InputError):
     """A parameter file or override is invalid; the message names it."""
 
 
@@ -36,93 +43,68 @@ class TurbulenceRow:
 
 @dataclass(frozen=True)
 class Parameters:
-    """Tables 1–5. Units: slug, ft, lb, s, rad (see ``units``)."""
+    """Scalar values by name and the turbulence rows. Units: slug, ft, lb, s, rad (see ``units``).
 
-    # Table 1: mass, stiffness, damping
-    m: float
-    I_theta: float
-    s_htheta: float
-    s_hdelta_te: float
-    s_thetadelta_te: float
-    s_hdelta_us: float
-    s_thetadelta_us: float
-    s_hdelta_ls: float
-    s_thetadelta_ls: float
-    K_h: float
-    K_theta: float
-    omega_h: float
-    omega_theta: float
-    zeta_h: float
-    zeta_theta: float
-    g: float
-    # Table 2: aerodynamics
-    S: float
-    c: float
-    l_ref: float
-    C_L0: float
-    C_M0: float
-    C_Lalpha: float
-    C_Malpha: float
-    C_Lalphadot: float
-    C_Malphadot: float
-    C_Lq: float
-    C_Mq: float
-    C_Ldelta_te: float
-    C_Mdelta_te: float
-    C_Ldeltadot_te: float
-    C_Mdeltadot_te: float
-    C_Ldelta_us: float
-    C_Mdelta_us: float
-    C_Ldeltadot_us: float
-    C_Mdeltadot_us: float
-    C_Ldelta_ls: float
-    C_Mdelta_ls: float
-    C_Ldeltadot_ls: float
-    C_Mdeltadot_ls: float
-    # Table 3: actuators
-    k_te: float
-    zeta_te: float
-    omega_te: float
-    k_us: float
-    zeta_us: float
-    omega_us: float
-    k_ls: float
-    zeta_ls: float
-    omega_ls: float
-    # Table 5: accelerometers
-    d_lei: float
-    d_leo: float
-    d_tei: float
-    d_teo: float
-    # Table 4: turbulence, one row per reference speed
+    The turbulence names (``TURBULENCE_NAMES``) take their values from the row
+    nearest the speed unless ``values`` gives them (an override)."""
+
+    values: Mapping[str, float]
     turbulence: tuple[TurbulenceRow, ...]
     units: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
     sources: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
     overridden: frozenset[str] = field(default_factory=frozenset, compare=False)
+    turbulence_units: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
-    def scalar_names(cls) -> tuple[str, ...]:
-        skip = {"turbulence", "units", "sources", "overridden"}
-        return tuple(f.name for f in dataclasses.fields(cls) if f.name not in skip)
+    def from_entries(
+        cls,
+        entries: Mapping[str, tuple[float, str, str]],
+        turbulence: tuple[TurbulenceRow, ...],
+        turbulence_units: Mapping[str, str] | None = None,
+    ) -> Parameters:
+        """From name → (value, unit, source)."""
+        return cls(
+            {name: float(value) for name, (value, _, _) in entries.items()},
+            tuple(turbulence),
+            {name: unit for name, (_, unit, _) in entries.items()},
+            {name: source for name, (_, _, source) in entries.items()},
+            turbulence_units=dict(turbulence_units or {}),
+        )
+
+    def __getitem__(self, name: str) -> float:
+        return self.values[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.values
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.values)
+
+    @staticmethod
+    def turbulence_names() -> tuple[str, ...]:
+        return TURBULENCE_NAMES
 
     def scalars(self) -> dict[str, float]:
-        return {name: getattr(self, name) for name in self.scalar_names()}
+        return dict(self.values)
 
-    def replace(self, **overrides: float) -> Parameters:
-        """A copy with some scalar values replaced (and marked as overridden)."""
-        names = self.scalar_names()
-        checked = {}
-        for name, value in overrides.items():
-            if name not in names:
-                close = difflib.get_close_matches(name, names, n=3)
-                hint = f" (did you mean {', '.join(close)}?)" if close else ""
-                raise ParameterError(f"unknown parameter {name!r}{hint}")
-            checked[name] = _finite(value, f"parameter {name}")
-        return dataclasses.replace(self, **checked, overridden=self.overridden | frozenset(checked))
+    def entry(self, name: str) -> tuple[float, str, str]:
+        """(value, unit, source) of a scalar parameter."""
+        return self.values[name], self.units.get(name, "-"), self.sources.get(name, "")
+
+    def replace(self, source: str = "override", **overrides: float) -> Parameters:
+        """A copy with some values replaced or added (and marked as overridden);
+        names are checked by the model, values here (finite numbers)."""
+        checked = {name: _finite(value, f"parameter {name}") for name, value in overrides.items()}
+        return replace(
+            self,
+            values={**self.values, **checked},
+            sources={**self.sources, **dict.fromkeys(checked, source)},
+            overridden=self.overridden | frozenset(checked),
+        )
 
     def turbulence_row(self, velocity_fps: float) -> TurbulenceRow:
         """The Table 4 column whose reference speed is nearest ``velocity_fps``
-        (the paper: R-12 tests used the nearest air-data speed)."""
+        (the paper: R-12 tests used the nearest air-data speed); ties go to the lower speed."""
         return min(
             self.turbulence,
             key=lambda row: (abs(row.reference_speed_fps - velocity_fps), row.reference_speed_fps),
@@ -143,37 +125,33 @@ def default_parameter_file() -> Path:
 
 
 def load_parameters(path: str | Path | None = None, overrides: Mapping[str, float] | None = None) -> Parameters:
-    """Read Tables 1–5 from a TOML file (default: the package's own) and
-    apply ``overrides`` (name → value)."""
+    """Read a parameter file (default: the package's Tables 1–5) and apply
+    ``overrides`` (name → value)."""
     path = Path(path) if path is not None else default_parameter_file()
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(f"{path}: no such parameter file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ParameterError(f"{path}: cannot be read ({error})") from None
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{path}: {error}") from None
-    values, units, sources = {}, {}, {}
-    for section in SCALAR_SECTIONS:
-        table = data.get(section)
+    entries: dict[str, tuple[float, str, str]] = {}
+    for section, table in data.items():
+        if section == "turbulence":
+            continue
         if not isinstance(table, dict):
-            raise ParameterError(f"{path}: missing section [{section}]")
+            raise ParameterError(f"{path}: {section} must be a table of parameters")
         for name, entry in table.items():
             if not isinstance(entry, dict) or "value" not in entry:
                 raise ParameterError(f"{path}: [{section}] {name} must be a table with a 'value'")
-            if name in values:
+            if name in entries:
                 raise ParameterError(f"{path}: parameter {name} given twice")
-            values[name] = _finite(entry["value"], f"{path}: [{section}] {name}")
-            units[name] = str(entry.get("unit", "-"))
-            sources[name] = str(entry.get("source", ""))
-    expected = set(Parameters.scalar_names())
-    missing, unknown = expected - values.keys(), values.keys() - expected
-    if missing:
-        raise ParameterError(f"{path}: missing parameter(s) {', '.join(sorted(missing))}")
-    if unknown:
-        raise ParameterError(f"{path}: unknown parameter(s) {', '.join(sorted(unknown))}")
+            value = _finite(entry["value"], f"{path}: [{section}] {name}")
+            entries[name] = (value, str(entry.get("unit", "-")), str(entry.get("source", "")))
     turbulence = _turbulence_rows(data.get("turbulence"), path)
-    units |= dict(data["turbulence"].get("units", {}))
-    parameters = Parameters(**values, turbulence=turbulence, units=units, sources=sources)
+    units = data["turbulence"].get("units", {})
+    parameters = Parameters.from_entries(entries, turbulence, units if isinstance(units, dict) else {})
     return parameters.replace(**overrides) if overrides else parameters
 
 
@@ -194,3 +172,32 @@ def _turbulence_rows(table: object, path: Path) -> tuple[TurbulenceRow, ...]:
     if any(row.reference_speed_fps <= 0 for row in rows):
         raise ParameterError(f"{path}: [turbulence] reference_speed_fps must be positive")
     return rows
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string (JSON's escapes are TOML's)."""
+    import json
+
+    return json.dumps(text, ensure_ascii=False)
+
+
+def _numbers(values: Iterable[float]) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def dump_parameters(parameters: Parameters, title: str, names: Iterable[str] | None = None) -> str:
+    """The parameter file of ``parameters`` (the format ``load_parameters`` reads);
+    ``names`` (default: all) in order."""
+    lines = [f"# {title}.", "# Units: slug, ft, lb, s, rad. Read by bact_symbolic.parameters.load_parameters.", ""]
+    lines.append("[parameters]")
+    for name in names if names is not None else parameters.names():
+        value, unit, source = parameters.entry(name)
+        lines.append(f"{name} = {{ value = {value!r}, unit = {_toml_string(unit)}, source = {_toml_string(source)} }}")
+    rows = parameters.turbulence
+    lines += ["", "[turbulence] # Table 4: the row nearest the speed is used"]
+    lines.append(f"reference_speed_fps = {_numbers(r.reference_speed_fps for r in rows)}")
+    for column in TURBULENCE_COLUMNS:
+        lines.append(f"{column} = {_numbers(getattr(r, column) for r in rows)}")
+    units = ", ".join(f"{k} = {_toml_string(v)}" for k, v in parameters.turbulence_units.items())
+    lines.append(f"units = {{ {units} }}" if units else "units = {}")
+    return "\n".join(lines) + "\n"

@@ -7,10 +7,12 @@ Mach dependence: Mach is accepted and reported, not used.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
@@ -20,25 +22,36 @@ MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach depe
 class Equilibrium:
     """Eq 19 solution. Angles in deg; ``pitch_deg`` = θ_T + θ_0 (the measured
     pitch), ``theta_elastic_deg`` = θ_0; ``plunge_ft`` = h_0 (positive down).
-    Deflections are surface positions (the actuator gain does not apply).
-    Fields are floats for scalar input, arrays for batched input."""
+    ``deflections_deg`` are surface positions by surface name (the actuator
+    gain does not apply); ``coordinates`` every q_0 entry in its unit (ft,
+    rad). Fields are floats for scalar input, arrays for batched input."""
 
     mach: float | np.ndarray
     q_psf: float | np.ndarray
     theta_t_deg: float | np.ndarray
-    delta_te_deg: float | np.ndarray
-    delta_us_deg: float | np.ndarray
-    delta_ls_deg: float | np.ndarray
+    deflections_deg: Mapping[str, float | np.ndarray]
     pitch_deg: float | np.ndarray
     theta_elastic_deg: float | np.ndarray
     plunge_ft: float | np.ndarray
+    coordinates: Mapping[str, float | np.ndarray] = field(default_factory=dict)
     note: str = MACH_NOTE
 
     def as_dict(self) -> dict:
-        return {
-            name: (np.asarray(value).tolist() if not isinstance(value, str) else value)
-            for name, value in self.__dict__.items()
+        """JSON-ready: the deflections as ``delta_<surface>_deg`` keys."""
+
+        def plain(value):
+            return np.asarray(value).tolist()
+
+        out = {"mach": plain(self.mach), "q_psf": plain(self.q_psf), "theta_t_deg": plain(self.theta_t_deg)}
+        out |= {f"delta_{name}_deg": plain(value) for name, value in self.deflections_deg.items()}
+        out |= {
+            "pitch_deg": plain(self.pitch_deg),
+            "theta_elastic_deg": plain(self.theta_elastic_deg),
+            "plunge_ft": plain(self.plunge_ft),
+            "coordinates": {name: plain(value) for name, value in self.coordinates.items()},
+            "note": self.note,
         }
+        return out
 
 
 def _out(value: np.ndarray) -> float | np.ndarray:
@@ -49,38 +62,34 @@ def static_equilibrium(
     model: Model,
     q_psf,
     theta_t_deg,
-    delta_te_deg=0.0,
-    delta_us_deg=0.0,
-    delta_ls_deg=0.0,
+    deflections_deg: Mapping[str, object] | None = None,
     mach=0.77,
 ) -> Equilibrium:
     """Eq 19 with gravity: pitch θ_T + θ_0 (deg) and plunge h_0 (ft, down)
-    at q̄ (psf, ≥ 0), turntable angle and surface positions (deg). Arguments
-    broadcast (numpy rules); Mach is reported only (see ``MACH_NOTE``)."""
+    at q̄ (psf, ≥ 0), turntable angle (deg) and surface positions (deg, by
+    the model's surface names; others zero). Arguments broadcast (numpy
+    rules); Mach is reported only (see ``MACH_NOTE``)."""
     q = check_condition("q_psf", q_psf, allow_zero=True)
     mach_value = check_condition("mach", mach)
     theta_t = check_condition("theta_t_deg", theta_t_deg, any_sign=True)
-    deltas = [
-        check_condition(name, value, any_sign=True)
-        for name, value in (
-            ("delta_te_deg", delta_te_deg),
-            ("delta_us_deg", delta_us_deg),
-            ("delta_ls_deg", delta_ls_deg),
-        )
-    ]
+    given = dict(deflections_deg or {})
+    for name in given:
+        if name not in model.surface_names:
+            raise InputError(f"unknown surface {name!r}: choose from {', '.join(model.surface_names)}")
+    deltas = [check_condition(f"delta_{name}_deg", given.get(name, 0.0), any_sign=True) for name in model.surface_names]
     shape = np.broadcast_shapes(q.shape, theta_t.shape, mach_value.shape, *(d.shape for d in deltas))
     q, theta_t, mach_value, *deltas = (np.broadcast_to(a, shape) for a in (q, theta_t, mach_value, *deltas))
     delta_rad = np.radians(np.stack(deltas, axis=-1))
-    h0, theta0 = np.moveaxis(model.equilibrium(q, np.radians(theta_t), delta_rad), -1, 0)
-    theta0_deg = np.degrees(theta0)
+    q0 = np.moveaxis(model.equilibrium(q, np.radians(theta_t), delta_rad), -1, 0)
+    coordinates = dict(zip(model.coordinate_names, q0, strict=True))
+    theta0_deg = np.degrees(coordinates["theta"])
     return Equilibrium(
         mach=_out(mach_value),
         q_psf=_out(q),
         theta_t_deg=_out(theta_t),
-        delta_te_deg=_out(deltas[0]),
-        delta_us_deg=_out(deltas[1]),
-        delta_ls_deg=_out(deltas[2]),
+        deflections_deg={name: _out(d) for name, d in zip(model.surface_names, deltas, strict=True)},
         pitch_deg=_out(theta_t + theta0_deg),
         theta_elastic_deg=_out(theta0_deg),
-        plunge_ft=_out(h0),
+        plunge_ft=_out(coordinates["h"]),
+        coordinates={name: _out(value) for name, value in coordinates.items()},
     )

@@ -2,13 +2,16 @@
 becomes unstable, the flutter boundary over speed, and the data of V-g/V-f
 and root-locus diagrams.
 
-The analyses use the aeroelastic dynamics of Eq 22 (``model.first_order``,
-states ḣ, θ̇, h, θ). The actuator (Eq 23) and turbulence-filter (Eq 24)
-states drive the wing but are not driven by it: the complete A is block
-triangular, and its other eigenvalues do not depend on q̄, so they cannot
-flutter. Eigenvalues are in rad/s; modes are named after the in-vacuo mode
-(q̄ = 0) they continue, "plunge" or "pitch", by the coordinate that holds most
-of the mode's kinetic energy.
+The analyses use the aeroelastic block of the generated model
+(``model.aeroelastic_matrix``, states ``model.aeroelastic_states``: the
+wing's, and any that couple to it such as circulatory lags). The other
+states (actuators, Eq 23; turbulence filter, Eq 24; command delays) drive the
+block but are not driven by it, and their dynamics do not depend on q̄: the
+generated model checked that the complete A is block triangular, so they
+cannot flutter. Eigenvalues are in rad/s; modes are named after the
+in-vacuo mode (q̄ = 0) they continue, by the coordinate that holds most of the
+mode's kinetic energy (``model.coordinate_labels``: "plunge", "pitch", ...)
+or, for a real root of a state that is not a coordinate, after that state.
 """
 
 from __future__ import annotations
@@ -24,7 +27,6 @@ from bact_symbolic.model import Model, check_condition
 
 #: Kinds of the first instability.
 KINDS = ("flutter", "divergence", "mass-singularity", "none")
-COORDINATE_MODES = {"h": "plunge", "theta": "pitch"}
 
 
 @dataclass(frozen=True)
@@ -102,8 +104,8 @@ def _finite_or_none(value: float) -> float | None:
 
 
 def wing_matrix(model: Model, q_psf, velocity_fps) -> np.ndarray:
-    """The Eq 22 A matrix (states q̇, q), batched over q̄ (psf) and U (fps)."""
-    return model.first_order(q_psf, velocity_fps)["A"]
+    """The aeroelastic block's state matrix, batched over q̄ (psf) and U (fps)."""
+    return model.aeroelastic_matrix(q_psf, velocity_fps)
 
 
 def growth_rate(model: Model, q_psf, velocity_fps) -> np.ndarray:
@@ -141,15 +143,25 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
 
 
 def mode_names(model: Model, velocity_fps: float) -> tuple[np.ndarray, tuple[str, ...]]:
-    """The in-vacuo (q̄ = 0) wing eigenvalues and a name for each: the
-    coordinate with the larger kinetic energy M_ii |x_i|² in its eigenvector."""
+    """The in-vacuo (q̄ = 0) eigenvalues of the aeroelastic block and a name for
+    each: the coordinate with the largest kinetic energy M_ii |q̇_i|² in its
+    eigenvector, or the state with the largest share of a real root that moves
+    no coordinate (a lag state)."""
     A = wing_matrix(model, 0.0, velocity_fps)
     values, vectors = np.linalg.eig(A)
-    n = A.shape[-1] // 2
+    states = model.aeroelastic_states
+    coordinates = model.coordinate_names
+    rates = [states.index(f"{c}_dot") for c in coordinates]
     mass = np.diag(model.second_order(0.0, velocity_fps)["M_s"])
-    energy = mass[:, None] * np.abs(vectors[n:, :]) ** 2
-    coordinates = tuple(model.module.COORDINATE_NAMES)
-    names = [COORDINATE_MODES.get(coordinates[i], coordinates[i]) for i in np.argmax(energy, axis=0)]
+    energy = mass[:, None] * np.abs(vectors[rates, :]) ** 2
+    labels = model.coordinate_labels
+    names = []
+    for k in range(values.size):
+        share = energy[:, k].sum() / max(np.sum(np.abs(vectors[:, k]) ** 2), 1e-300)
+        if share > 1e-6:
+            names.append(labels.get(coordinates[int(np.argmax(energy[:, k]))], coordinates[0]))
+        else:
+            names.append(states[int(np.argmax(np.abs(vectors[:, k])))])
     # Two distinct pairs named alike: number them by frequency.
     for name in set(names):
         members = [i for i, other in enumerate(names) if other == name]
@@ -288,11 +300,9 @@ def flutter_point(
     if not 4 * np.finfo(float).eps <= rtol < 1:
         raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
     grid = np.linspace(0.0, q_max, int(points))
-    params = model.parameter_vector(velocity)  # once: the root finder calls growth ~10 times
 
-    def growth(q: np.ndarray) -> np.ndarray:
-        A = model.module.first_order_matrices(params, q, velocity)["A"]
-        return np.linalg.eigvals(A).real.max(axis=-1)
+    def growth(q: np.ndarray) -> np.ndarray:  # the model caches its coefficients at this speed
+        return np.linalg.eigvals(model.aeroelastic_matrix(q, velocity)).real.max(axis=-1)
 
     crossing = first_crossing(growth, grid, rtol)
     singular = _mass_singularity(model, grid, velocity, rtol)

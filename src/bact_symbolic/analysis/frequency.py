@@ -1,5 +1,6 @@
 """Frequency responses from the surface commands to the outputs, per degree
-of command: accelerometers in g/deg, pitch in deg/deg, plunge in ft/deg.
+of command: accelerometers in g/deg, pitch in deg/deg, plunge in ft/deg
+(``signals.per_degree``).
 
 ``evaluate`` is the batched kernel: C (jωI − A)⁻¹ B + D for all frequencies
 (and any leading batch axes of A, B, C, D) at once.
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bact_symbolic.analysis.signals import OUTPUTS, PER_DEGREE_UNITS, SURFACE_INPUTS, checked_names, surface_names
+from bact_symbolic.analysis.signals import checked_names, per_degree, surface_names
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
@@ -142,14 +143,6 @@ def unwrapped_phase_deg(response: np.ndarray, axis: int = 0) -> np.ndarray:
     filled = np.where(source >= 0, np.take_along_axis(angle, np.clip(source, 0, None), axis=0), 0.0)
     return np.moveaxis(np.degrees(np.unwrap(filled, axis=0)), 0, axis)
 
-    def channel(self, output: str, input: str) -> np.ndarray:
-        """The complex response of one output to one input, (n_f,)."""
-        (output,) = checked_names(output, self.outputs, "output")
-        (short,) = surface_names(input)
-        if short not in self.inputs:
-            raise InputError(f"input {input!r} is not in this response: {', '.join(self.inputs)}")
-        return self.response[:, self.outputs.index(output), self.inputs.index(short)]
-
 
 def check_frequencies(frequency_hz) -> np.ndarray:
     """A 1-D array of finite frequencies ≥ 0 (Hz); else InputError."""
@@ -169,26 +162,25 @@ def frequency_response(
     outputs: str | Iterable[str] | None = None,
 ) -> FrequencyResponse:
     """Frequency response at q̄ (psf) and U (fps) from surface commands
-    (``te``, ``us``, ``ls``; default all) to outputs (default all six), per
+    (the model's surface names; default all) to outputs (default all), per
     degree of command, at ``frequency_hz`` (Hz)."""
     f = check_frequencies(frequency_hz)
-    chosen_inputs = surface_names(inputs)
-    chosen_outputs = checked_names(outputs, OUTPUTS, "output")
+    chosen_inputs = surface_names(model, inputs)
+    chosen_outputs = checked_names(outputs, model.output_names, "output")
     m = model.matrices(q_psf, velocity_fps)
     if m.A.ndim != 2:
         raise InputError("frequency_response takes one condition (scalar q_psf and velocity_fps)")
-    columns = [m.inputs.index(SURFACE_INPUTS[name]) for name in chosen_inputs]
+    columns = [m.inputs.index(model.command_input(name)) for name in chosen_inputs]
     rows = [m.outputs.index(name) for name in chosen_outputs]
     G = evaluate(m.A, m.B[:, columns], m.C[rows], m.D[np.ix_(rows, columns)], 2 * np.pi * f)
-    # Per degree of command; pitch rad → deg.
-    scale = np.array([np.degrees(1.0) if name == "pitch" else 1.0 for name in chosen_outputs])
-    G = G * np.radians(1.0) * scale[:, None]
+    units = {name: per_degree(m.output_units[name]) for name in chosen_outputs}
+    G = G * np.array([units[name][1] for name in chosen_outputs])[:, None]
     return FrequencyResponse(
         frequency_hz=f,
         response=G,
         inputs=chosen_inputs,
         outputs=chosen_outputs,
-        units={name: PER_DEGREE_UNITS[name] for name in chosen_outputs},
+        units={name: unit for name, (unit, _) in units.items()},
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
     )

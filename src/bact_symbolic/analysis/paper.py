@@ -52,6 +52,11 @@ class Table6Row:
     pitch_experiment_deg: float
     pitch_model_deg: float
 
+    @property
+    def deflections_deg(self) -> dict[str, float]:
+        """The paper's surface positions by the shipped model's surface names."""
+        return {"te": self.delta_te_deg, "us": self.delta_us_deg}
+
 
 TABLE6 = (
     Table6Row(0.65, 112.0, 1.6, 0.0, 0.0, 2.1, 2.17),

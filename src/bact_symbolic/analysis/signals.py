@@ -1,44 +1,41 @@
-"""Signal names shared by the analyses and the command line: surface
-commands, outputs, sensors, and the per-degree units of the responses."""
+"""Signal names and units shared by the analyses and the command line, all
+taken from the model: surface commands, outputs, sensors, and the one
+conversion of a response to units per degree of command."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 from bact_symbolic.errors import InputError
 
-#: Short surface-command names → the model's input names.
-SURFACE_INPUTS = {"te": "te_cmd", "us": "us_cmd", "ls": "ls_cmd"}
-#: The turbulence input (unit-intensity white noise).
-NOISE_INPUT = "eta"
-#: Model outputs: four accelerometers (g, positive up), pitch and plunge.
-OUTPUTS = ("lei", "leo", "tei", "teo", "pitch", "plunge")
-SENSORS = ("lei", "leo", "tei", "teo")
-#: Units of a response per degree of surface command.
-PER_DEGREE_UNITS = {
-    "lei": "g/deg",
-    "leo": "g/deg",
-    "tei": "g/deg",
-    "teo": "g/deg",
-    "pitch": "deg/deg",
-    "plunge": "ft/deg",
-}
+#: An output unit → (its unit per degree of command, the factor from per rad to per degree).
+#: Angles are shown in degrees per degree; others per degree of command.
+_PER_DEGREE = {"rad": ("deg/deg", 1.0)}
 
 
-def surface_names(names: str | Iterable[str] | None) -> tuple[str, ...]:
-    """Short surface names (``te``, ``us``, ``ls``); ``te_cmd`` etc. are accepted too."""
+def per_degree(unit: str) -> tuple[str, float]:
+    """(unit per degree of command, factor from per-rad-of-command to it) for an output in ``unit``:
+    g → g/deg (× π/180), rad → deg/deg (× 1), ft → ft/deg (× π/180)."""
+    return _PER_DEGREE.get(unit, (f"{unit}/deg", math.pi / 180))
+
+
+def surface_names(model, names: str | Iterable[str] | None) -> tuple[str, ...]:
+    """Short surface names of ``model`` (default: all); ``te_cmd``-style input names are accepted too."""
+    known = model.surface_names
     if names is None:
-        return tuple(SURFACE_INPUTS)
+        return known
     if isinstance(names, str):
         names = (names,)
+    commands = {model.command_input(j): j for j in known}
     result = []
     for name in names:
-        short = name.removesuffix("_cmd") if isinstance(name, str) else name
-        if short not in SURFACE_INPUTS:
-            raise InputError(f"unknown input {name!r}: choose from {', '.join(SURFACE_INPUTS)}")
+        short = commands.get(name, name)
+        if short not in known:
+            raise InputError(f"unknown input {name!r}: choose from {', '.join(known)}")
         result.append(short)
     if not result:
-        raise InputError("no input given: choose from " + ", ".join(SURFACE_INPUTS))
+        raise InputError("no input given: choose from " + ", ".join(known))
     return tuple(result)
 
 

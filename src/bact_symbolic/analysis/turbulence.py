@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bact_symbolic.analysis.frequency import check_frequencies, evaluate
-from bact_symbolic.analysis.signals import NOISE_INPUT, SENSORS, checked_names
+from bact_symbolic.analysis.signals import checked_names
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
@@ -78,7 +78,7 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
     q = float(check_condition("q_psf", q_psf, allow_zero=True))
     velocity = float(check_condition("velocity_fps", velocity_fps))
     reference = float(check_condition("reference_speed_fps", reference_speed_fps))
-    chosen = checked_names(sensors, SENSORS, "sensor")
+    chosen = checked_names(sensors, model.sensor_names, "sensor")
     m = model.matrices(q, velocity, reference)
     if m.A.ndim != 2:
         raise InputError("the turbulence response takes one condition (scalar q_psf and velocity_fps)")
@@ -89,7 +89,7 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
             "the response to turbulence is unbounded"
         )
     rows = [m.outputs.index(name) for name in chosen]
-    column = m.inputs.index(NOISE_INPUT)
+    column = m.inputs.index(model.noise_input)
     return m.A, m.B[:, [column]], m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
 
 

@@ -25,7 +25,7 @@ class ValidationRow:
     group: str
     quantity: str
     paper: float | None
-    ours: float
+    ours: float | None
     difference: float | None
     unit: str
     note: str = ""
@@ -43,9 +43,16 @@ class ValidationRow:
 
 
 def _row(key, group, quantity, paper_value, ours, unit, **extra) -> ValidationRow:
-    ours = float(ours)
-    difference = None if paper_value is None else ours - paper_value
+    ours = None if ours is None else float(ours)
+    difference = None if paper_value is None or ours is None else ours - paper_value
     return ValidationRow(key, group, quantity, paper_value, ours, difference, unit, **extra)
+
+
+def _lacking(model: Model, surfaces=(), outputs=()) -> str:
+    """A note naming what of the paper's setup the model lacks ('' if nothing)."""
+    missing = [s for s in surfaces if s not in model.surface_names]
+    missing += [o for o in outputs if o not in model.output_names]
+    return f"not computed: this model has no {', '.join(missing)}" if missing else ""
 
 
 def flutter_rows(model: Model) -> list[ValidationRow]:
@@ -83,19 +90,21 @@ def flutter_rows(model: Model) -> list[ValidationRow]:
 
 
 def table6_pitch(model: Model) -> np.ndarray:
-    """Our θ_T + θ_0 (deg) at each Table 6 condition, gravity included."""
+    """Our θ_T + θ_0 (deg) at each Table 6 condition, gravity included (NaN
+    where the model lacks a surface the row deflects)."""
     from bact_symbolic.analysis.equilibrium import static_equilibrium
 
     rows = paper.TABLE6
+    usable = [all(v == 0 or s in model.surface_names for s, v in r.deflections_deg.items()) for r in rows]
+    names = [s for s in rows[0].deflections_deg if s in model.surface_names]
     result = static_equilibrium(
         model,
         q_psf=[r.q_psf for r in rows],
         theta_t_deg=[r.theta_t_deg for r in rows],
-        delta_te_deg=[r.delta_te_deg for r in rows],
-        delta_us_deg=[r.delta_us_deg for r in rows],
+        deflections_deg={s: [r.deflections_deg[s] for r in rows] for s in names},
         mach=[r.mach for r in rows],
     )
-    return np.asarray(result.pitch_deg)
+    return np.where(usable, np.asarray(result.pitch_deg), np.nan)
 
 
 def table6_rows(model: Model) -> list[ValidationRow]:
@@ -107,6 +116,8 @@ def table6_rows(model: Model) -> list[ValidationRow]:
             f"TE {r.delta_te_deg:g}, US {r.delta_us_deg:g} deg"
         )
         note = "model has no Mach dependence (Mach 0.77 data)" if r.mach != paper.MACH else ""
+        if not np.isfinite(ours):
+            ours, note = None, _lacking(model, [s for s, v in r.deflections_deg.items() if v])
         result.append(
             _row(
                 f"table6.row{i + 1}",
@@ -122,6 +133,7 @@ def table6_rows(model: Model) -> list[ValidationRow]:
         )
     for inc in paper.TABLE6_INCREMENTS:
         ours = pitch[inc.baseline] - pitch[inc.changed]
+        ours = ours if np.isfinite(ours) else None
         quantity = f"Table 6 increment {inc.label} (row {inc.baseline + 1} - row {inc.changed + 1})"
         result.append(
             _row(
@@ -141,6 +153,9 @@ def table7_rows(model: Model) -> list[ValidationRow]:
     from bact_symbolic.analysis.flutter import flutter_point
     from bact_symbolic.analysis.turbulence import rms_response
 
+    lacking = _lacking(model, outputs=[paper.TABLE7_SENSOR])
+    if lacking:
+        return [_row("table7", "table7", "Table 7 RMS", None, None, "g", note=lacking)]
     q_flutter = flutter_point(model, paper.TABLE7_VELOCITY_FPS).q_psf
     values = []
     result = []
@@ -186,6 +201,9 @@ def frequency_response_rows(model: Model) -> list[ValidationRow]:
     from bact_symbolic.analysis.frequency import response_peaks
 
     t = paper.FREQUENCY_RESPONSE
+    lacking = _lacking(model, t.inputs, [t.output])
+    if lacking:
+        return [_row("frf", "frf", "frequency-response peaks (Figs 6-7)", None, None, "Hz", note=lacking)]
     result = []
     for surface in t.inputs:
         peaks = response_peaks(model, t.q_psf, t.velocity_fps, surface, t.output, 0.0, t.f_max_hz)

@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from bact_symbolic.discrepancy.dataset import Dataset
-from bact_symbolic.parameters import Parameters
+from bact_symbolic.model import Model
 
 EFFECTS = (
     "none",
@@ -27,23 +27,6 @@ EFFECTS = (
     "actuator_dynamics",
     "sensor_location",
 )
-SURFACE_NAMES = {"te": "trailing-edge flap", "us": "upper spoiler", "ls": "lower spoiler"}
-#: Values that make each augmentation's extra parameters neutral.
-NEUTRAL = {
-    **{f"factor_C{c}_{j}": 1.0 for c in "LM" for j in ("te", "us", "ls")},
-    "mode_frequency_hz": 30.0,
-    "mode_damping_ratio": 0.02,
-    "mode_mass": 1.0,
-    "mode_phi_h": 0.0,
-    "mode_phi_theta": 0.0,
-    "mode_phi_h_inboard": 0.0,
-    "mode_phi_theta_inboard": 0.0,
-    "mode_phi_h_outboard": 0.0,
-    "mode_phi_theta_outboard": 0.0,
-    "delay_s": 1e-4,
-    **{f"lag_amplitude_{i}": 0.0 for i in (1, 2)},
-    **{f"lag_pole_{i}": 0.1 for i in (1, 2)},
-}
 
 
 @dataclass(frozen=True)
@@ -83,31 +66,32 @@ def _fmt(value: float) -> str:
     return f"{value:.3g}"
 
 
-def build_catalog(
-    dataset: Dataset, parameters: Parameters, hints: Mapping[str, float] | None = None
-) -> list[Candidate]:
-    """The candidates the dataset can inform. ``hints`` carries starting
-    guesses from the localization (``delay_s``, ``mode_frequency_hz``)."""
+def build_catalog(dataset: Dataset, model: Model, hints: Mapping[str, float] | None = None) -> list[Candidate]:
+    """The candidates the dataset can inform, for the model's surfaces and
+    sensors. ``hints`` carries starting guesses from the localization
+    (``delay_s``, ``mode_frequency_hz``)."""
+    from bact_symbolic.discrepancy.predict import static_deflections_deg
+
     hints = hints or {}
-    frf_inputs = sorted({c.input for c in dataset.channels}, key=("te", "us", "ls").index)
+    surfaces = model.surface_names
+    labels = model.surface_labels
+    frf_inputs = sorted({c.input for c in dataset.channels}, key=surfaces.index)
     frf_outputs = {c.output for c in dataset.channels}
     static_surfaces = []
     if dataset.static is not None:
-        s = dataset.static
-        for surface, column in (("te", s.delta_te_deg), ("us", s.delta_us_deg), ("ls", s.delta_ls_deg)):
-            if (column != 0).any():
-                static_surfaces.append(surface)
+        deflections = static_deflections_deg(dataset.static, surfaces)
+        static_surfaces = [j for k, j in enumerate(surfaces) if (deflections[:, k] != 0).any()]
     dynamic = bool(dataset.channels) or dataset.rms is not None or dataset.flutter is not None
-    p = parameters
+    p = model.parameters
     candidates: list[Candidate] = []
 
     # Control effectiveness: a factor on C_Lδ or C_Mδ of a surface with data
     # and a non-zero paper value (the lower spoiler has none).
-    for surface in ("te", "us", "ls"):
+    for surface in surfaces:
         if surface not in frf_inputs and surface not in static_surfaces:
             continue
         for coefficient in ("C_L", "C_M"):
-            base = getattr(p, f"{coefficient}delta_{surface}")
+            base = p[f"{coefficient}delta_{surface}"]
             if base == 0:
                 continue
             if coefficient == "C_L" and not frf_inputs:
@@ -115,7 +99,7 @@ def build_catalog(
 
             def describe(v, s=surface, c=coefficient, base=base):
                 return (
-                    f"The {SURFACE_NAMES[s]}'s {(c[-1] == 'M' and 'pitching-moment') or 'lift'} effectiveness "
+                    f"The {labels[s]}'s {(c[-1] == 'M' and 'pitching-moment') or 'lift'} effectiveness "
                     f"{c}δ is {_fmt(v['factor'])} times the paper's value {base:g} per rad."
                 )
 
@@ -142,7 +126,7 @@ def build_catalog(
                     FitParameter("C_M_rate", f"C_Mdeltadot_{surface}", 0.0, -30.0, 30.0),
                 ),
                 lambda v, s=surface: (
-                    f"The {SURFACE_NAMES[s]} has rate derivatives C_Lδ̇ = {_fmt(v['C_L_rate'])} and "
+                    f"The {labels[s]} has rate derivatives C_Lδ̇ = {_fmt(v['C_L_rate'])} and "
                     f"C_Mδ̇ = {_fmt(v['C_M_rate'])} per rad (the paper assumed zero)."
                 ),
                 # the neutral start can stall in a flat valley (measured: one of six starts)
@@ -215,19 +199,19 @@ def build_catalog(
                 {},
                 None,
                 (
-                    FitParameter("zeta_h", "zeta_h", p.zeta_h, 0.0, 0.3),
-                    FitParameter("zeta_theta", "zeta_theta", p.zeta_theta, 0.0, 0.3),
+                    FitParameter("zeta_h", "zeta_h", p["zeta_h"], 0.0, 0.3),
+                    FitParameter("zeta_theta", "zeta_theta", p["zeta_theta"], 0.0, 0.3),
                 ),
                 lambda v: (
                     f"The structural damping ratios are ζ_h = {_fmt(v['zeta_h'])} and ζ_θ = "
-                    f"{_fmt(v['zeta_theta'])}, not Table 1's {p.zeta_h:g} and {p.zeta_theta:g}."
+                    f"{_fmt(v['zeta_theta'])}, not Table 1's {p['zeta_h']:g} and {p['zeta_theta']:g}."
                 ),
                 extra_starts=((0.02, 0.02),),
             )
         )
 
     for surface in frf_inputs:
-        k, zeta, omega = (getattr(p, f"{n}_{surface}") for n in ("k", "zeta", "omega"))
+        k, zeta, omega = (p[f"{n}_{surface}"] for n in ("k", "zeta", "omega"))
         candidates.append(
             Candidate(
                 "actuator_dynamics",
@@ -239,7 +223,7 @@ def build_catalog(
                     FitParameter("damping_ratio", f"zeta_{surface}", zeta, 0.05, 3.0),
                 ),
                 lambda v, s=surface, k=k, zeta=zeta, omega=omega: (
-                    f"The {SURFACE_NAMES[s]} actuator has gain {_fmt(v['gain'])}, frequency "
+                    f"The {labels[s]} actuator has gain {_fmt(v['gain'])}, frequency "
                     f"{_fmt(v['frequency_rad_s'])} rad/s and damping ratio {_fmt(v['damping_ratio'])} "
                     f"(Table 3: {k:g}, {omega:g} rad/s, {zeta:g})."
                 ),
@@ -248,12 +232,10 @@ def build_catalog(
         )
 
     sensors = [
-        s
-        for s in ("lei", "leo", "tei", "teo")
-        if s in frf_outputs or (dataset.rms is not None and s in dataset.rms.sensor)
+        s for s in model.sensor_names if s in frf_outputs or (dataset.rms is not None and s in dataset.rms.sensor)
     ]
     for sensor in sensors:
-        d = getattr(p, f"d_{sensor}")
+        d = p[f"d_{sensor}"]
         candidates.append(
             Candidate(
                 "sensor_location",

@@ -16,10 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic.analysis.signals import OUTPUTS, SENSORS, SURFACE_INPUTS
 from bact_symbolic.errors import InputError
+from bact_symbolic.generated import bact_linear as _shipped
 
-INPUTS = tuple(SURFACE_INPUTS)
+# The shipped model's names (until datasets are checked against the model in use).
+INPUTS = tuple(_shipped.SURFACE_NAMES)
+OUTPUTS = tuple(_shipped.OUTPUT_NAMES)
+SENSORS = tuple(_shipped.SENSOR_NAMES)
 NOISE_KEYS = {
     "static_pitch_deg": "standard deviation of a static pitch reading, deg",
     "rms_log": "standard deviation of ln(rms_g)",

@@ -21,7 +21,7 @@ from types import ModuleType
 import numpy as np
 from scipy.optimize import least_squares
 
-from bact_symbolic.discrepancy.catalog import NEUTRAL, Candidate, FitParameter
+from bact_symbolic.discrepancy.catalog import Candidate, FitParameter
 from bact_symbolic.discrepancy.dataset import Dataset
 from bact_symbolic.discrepancy.gap import Noise, Residuals, residuals
 from bact_symbolic.discrepancy.predict import Prediction, Predictor
@@ -64,56 +64,80 @@ class Fit:
         return " + ".join(c.key for c in self.candidates) or "none"
 
 
-class ModelFactory:
-    """Numeric models of the BACT family, one per set of augmentations, each
-    derived and generated once. ``derive_source`` (a picklable function of
-    the augmentation names returning module source) runs in ``executor``'s
-    worker processes when one is given, so derivations overlap the fits."""
+@dataclass(frozen=True)
+class DerivedModel:
+    """A model folder's files (name → text) derived for a set of augmentations,
+    and the neutral values of the parameters the augmentations add."""
 
-    def __init__(self, base: Model, derive_source: Callable[[frozenset[str]], str], executor: Executor | None = None):
+    files: dict[str, str]
+    neutral: dict[str, float]
+
+
+class ModelFactory:
+    """Numeric models of the base model's family, one per set of augmentations,
+    each derived and generated once. ``derive`` (a picklable function of the
+    base system file's text and the augmentation names returning a
+    ``DerivedModel``) runs in ``executor``'s worker processes when one is
+    given, so derivations overlap the fits."""
+
+    def __init__(
+        self,
+        base: Model,
+        derive: Callable[[str, frozenset[str]], DerivedModel],
+        executor: Executor | None = None,
+    ):
         self.base = base
-        self.derive_source = derive_source
+        self.derive = derive
         self.executor = executor
-        self.sources: dict[frozenset[str], Future | str] = {}
+        self.system_text = base.system_file.read_text(encoding="utf-8")
+        self.pending: dict[frozenset[str], Future | DerivedModel] = {}
+        self.results: dict[frozenset[str], DerivedModel] = {}
         self.modules: dict[frozenset[str], ModuleType] = {frozenset(): base.module}
 
     def prefetch(self, names: frozenset[str]) -> None:
         """Start deriving a model without waiting for it."""
-        if names in self.modules or names in self.sources:
+        if not names or names in self.results or names in self.pending:
             return
         if self.executor is None:
-            self.sources[names] = self.derive_source(names)
+            self.pending[names] = self.derive(self.system_text, names)
         else:
-            self.sources[names] = self.executor.submit(self.derive_source, names)
+            self.pending[names] = self.executor.submit(self.derive, self.system_text, names)
 
     def ready(self, names: frozenset[str]) -> bool:
         """Whether ``module(names)`` would return without waiting."""
-        pending = self.sources.get(names)
-        return names in self.modules or not isinstance(pending, Future) or pending.done()
+        pending = self.pending.get(names)
+        return not names or names in self.results or not isinstance(pending, Future) or pending.done()
+
+    def derived(self, names: frozenset[str]) -> DerivedModel:
+        """The derived model folder of the base system with these augmentations (none: the base's own)."""
+        if names not in self.results:
+            self.prefetch(names)
+            pending = self.pending.get(names)
+            if pending is None:  # the base model itself
+                pending = self.derive(self.system_text, names)
+            try:
+                self.results[names] = pending.result() if isinstance(pending, Future) else pending
+            except BrokenExecutor:  # a worker died: derive here instead
+                self.results[names] = self.derive(self.system_text, names)
+        return self.results[names]
 
     def module(self, names: frozenset[str]) -> ModuleType:
         if names not in self.modules:
-            from bact_symbolic.derivation.generate import module_from_source
+            from bact_symbolic.derivation.generate import LINEAR_MODULE, module_from_source
 
-            self.prefetch(names)
-            pending = self.sources[names]
-            try:
-                source = pending.result() if isinstance(pending, Future) else pending
-            except BrokenExecutor:  # a worker died: derive here instead
-                source = self.derive_source(names)
-            module = module_from_source(source, "bact_linear_" + "_".join(sorted(names)))
-            module.SOURCE = source
-            self.modules[names] = module
+            source = self.derived(names).files[LINEAR_MODULE]
+            self.modules[names] = module_from_source(source, "bact_linear_" + "_".join(sorted(names)))
         return self.modules[names]
 
     def model(self, candidates: Sequence[Candidate]) -> Model:
         names = frozenset(c.augmentation for c in candidates if c.augmentation)
+        if not names:
+            return self.base
         module = self.module(names)
-        extra_names = [n for n in module.PARAMETER_NAMES if n not in self.base.module.PARAMETER_NAMES]
-        extra = {name: NEUTRAL[name] for name in extra_names}
+        extra = dict(self.derived(names).neutral)
         for candidate in candidates:
             extra.update({k: v for k, v in candidate.fixed.items() if k in extra})
-        return Model(self.base.parameters, module, extra)
+        return Model(self.base.parameters.replace(source="neutral value of the augmentation", **extra), module)
 
 
 class Fitter:

@@ -14,7 +14,6 @@ from bact_symbolic.discrepancy.gap import Noise, Residuals, excess
 from bact_symbolic.discrepancy.predict import Prediction
 from bact_symbolic.model import Model
 
-SURFACE_WORD = {"te": "TE", "us": "US", "ls": "LS"}
 MIN_FINDING_GAP = 0.3
 
 
@@ -42,7 +41,7 @@ def _weighted_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> tuple[flo
 
 def modal_band(model: Model, q_psf: float, velocity_fps: float) -> tuple[float, float]:
     """The damped frequencies (Hz) of the model's pitch and plunge modes."""
-    eig = np.linalg.eigvals(model.first_order(q_psf, velocity_fps)["A"])
+    eig = np.linalg.eigvals(model.aeroelastic_matrix(q_psf, velocity_fps))
     f = np.sort(np.abs(eig.imag[eig.imag > 0])) / (2 * np.pi)
     if f.size == 0:
         return (1.0, 10.0)
@@ -55,7 +54,7 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
     if dataset.channels:
         _frf(dataset, noise, prediction, r, model, gaps, loc)
     if dataset.static is not None:
-        _static(dataset, prediction, r, gaps, loc)
+        _static(dataset, prediction, r, gaps, loc, model)
     if dataset.rms is not None:
         ratio = prediction.rms_g / dataset.rms.rms_g
         worst = int(np.nanargmax(np.abs(np.log(ratio)))) if np.isfinite(ratio).any() else 0
@@ -113,8 +112,9 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
     if gaps["frf"] < MIN_FINDING_GAP:
         return
     ranked = sorted(per_channel, key=lambda g: -g["gap"])
+    words = model.surface_abbreviations
     top = ", ".join(
-        f"{SURFACE_WORD[g['input']]}→{g['output'].upper()} at {g['q_psf']:g} psf ({g['gap']:.2f})" for g in ranked[:3]
+        f"{words[g['input']]}→{g['output'].upper()} at {g['q_psf']:g} psf ({g['gap']:.2f})" for g in ranked[:3]
     )
     loc.add("frf", f"largest on {top}", channels=ranked[:3])
     squared = np.array([g["gap"] ** 2 for g in per_channel])
@@ -242,7 +242,9 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
         )
 
 
-def _static(dataset, prediction, r, gaps, loc) -> None:
+def _static(dataset, prediction, r, gaps, loc, model) -> None:
+    from bact_symbolic.discrepancy.predict import static_deflections_deg
+
     s = dataset.static
     error = r.static_deg
     worst = int(np.argmax(np.abs(error)))
@@ -255,8 +257,8 @@ def _static(dataset, prediction, r, gaps, loc) -> None:
     # Increments between rows that differ in one setting only (at most 3 %
     # apart in q̄), as the paper compares them: from the row with the setting
     # at zero (or the lower turntable angle) to the other.
-    settings = np.stack([s.theta_t_deg, s.delta_te_deg, s.delta_us_deg, s.delta_ls_deg], axis=1)
-    names = ("θ_T", "TE", "US", "LS")
+    settings = np.column_stack([s.theta_t_deg, static_deflections_deg(s, model.surface_names)])
+    names = ("θ_T", *(model.surface_abbreviations[j] for j in model.surface_names))
     for i, j in itertools.combinations(range(len(s)), 2):
         if abs(s.mach[i] - s.mach[j]) > 1e-9 or abs(s.q_psf[i] - s.q_psf[j]) > 0.03 * max(s.q_psf[i], 1e-9):
             continue

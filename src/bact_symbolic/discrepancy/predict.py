@@ -14,14 +14,16 @@ import numpy as np
 
 from bact_symbolic.analysis.flutter import first_crossing
 from bact_symbolic.analysis.frequency import evaluate
-from bact_symbolic.analysis.signals import PER_DEGREE_UNITS, SURFACE_INPUTS
+from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import output_variance
-from bact_symbolic.discrepancy.dataset import Dataset
+from bact_symbolic.discrepancy.dataset import Dataset, StaticData
 from bact_symbolic.model import Model
 
-#: Per-degree scale of each output: g/rad → g/deg, rad/rad → deg/deg, ft/rad → ft/deg.
-PER_DEGREE = {name: 1.0 if unit == "deg/deg" else math.pi / 180 for name, unit in PER_DEGREE_UNITS.items()}
-COMMANDS = SURFACE_INPUTS
+
+def static_deflections_deg(static: StaticData, surfaces: tuple[str, ...]) -> np.ndarray:
+    """The static rows' surface positions (deg), (n_rows, n_surfaces) in ``surfaces`` order (absent: zero)."""
+    zero = np.zeros(len(static))
+    return np.stack([np.asarray(getattr(static, f"delta_{j}_deg", zero), dtype=float) for j in surfaces], axis=-1)
 
 
 def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -105,7 +107,7 @@ class Predictor:
         m = model.matrices(q, velocity)
         A, B, C, D = (np.reshape(x, (len(q), *x.shape[-2:])) for x in (m.A, m.B, m.C, m.D))
         for k, (members, grid, positions) in enumerate(self.groups):
-            inputs = sorted({COMMANDS[channels[i].input] for i in members})
+            inputs = sorted({model.command_input(channels[i].input) for i in members})
             outputs = sorted({channels[i].output for i in members})
             columns = [m.inputs.index(name) for name in inputs]
             rows = [m.outputs.index(name) for name in outputs]
@@ -113,17 +115,17 @@ class Predictor:
             for i, where in zip(members, positions, strict=True):
                 channel = channels[i]
                 row = outputs.index(channel.output)
-                col = inputs.index(COMMANDS[channel.input])
-                out[i] = response[where, row, col] * PER_DEGREE[channel.output]
+                col = inputs.index(model.command_input(channel.input))
+                out[i] = response[where, row, col] * per_degree(m.output_units[channel.output])[1]
         return tuple(out)
 
     def static(self, model: Model) -> np.ndarray:
         """Pitch θ_T + θ_0 (deg) for each static row (Eq 19, gravity included)."""
         s = self.dataset.static
         theta_t = np.radians(s.theta_t_deg)
-        delta = np.radians(np.stack([s.delta_te_deg, s.delta_us_deg, s.delta_ls_deg], axis=-1))
+        delta = np.radians(static_deflections_deg(s, model.surface_names))
         q0 = model.equilibrium(s.q_psf, theta_t, delta)
-        return s.theta_t_deg + np.degrees(q0[..., 1])
+        return s.theta_t_deg + np.degrees(q0[..., model.coordinate_names.index("theta")])
 
     def rms(self, model: Model) -> np.ndarray:
         """RMS acceleration (g) per row; turbulence at the Table 4 speed nearest
@@ -134,7 +136,7 @@ class Predictor:
             m = model.matrices(q, velocity)
             if np.linalg.eigvals(m.A).real.max() >= 0:
                 continue
-            column = m.inputs.index("eta")
+            column = m.inputs.index(model.noise_input)
             rows = [i for i in range(len(r)) if (r.q_psf[i], r.velocity_fps[i]) == (q, velocity)]
             sensors = [m.outputs.index(r.sensor[i]) for i in rows]
             variance = output_variance(m.A, m.B[:, [column]], m.C[sensors])

@@ -10,9 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.analysis.plots import _style, save
-from bact_symbolic.analysis.signals import PER_DEGREE_UNITS
-
-SURFACE_WORD = {"te": "TE", "us": "US", "ls": "LS"}
+from bact_symbolic.analysis.signals import per_degree
+from bact_symbolic.discrepancy.predict import static_deflections_deg
 
 
 def _figure(rows: int, cols: int, width: float, height: float):
@@ -30,9 +29,11 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
     written = []
     conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
     label = result.final.key if result.selected else "paper's model"
+    model = result.baseline.model
+    words = model.surface_abbreviations
     for q, velocity in conditions:
         members = [i for i, c in enumerate(dataset.channels) if (c.q_psf, c.velocity_fps) == (q, velocity)]
-        inputs = sorted({dataset.channels[i].input for i in members}, key=list(SURFACE_WORD).index)
+        inputs = sorted({dataset.channels[i].input for i in members}, key=model.surface_names.index)
         outputs = sorted({dataset.channels[i].output for i in members})
         with _style():
             figure, axes = _figure(2 * len(outputs), len(inputs), 3.4 * len(inputs), 1.6 * 2 * len(outputs))
@@ -48,8 +49,8 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
                 phase.plot(c.frequency_hz, measured_phase + offset, ".", ms=2, color="0.4")
                 for response, style, color in ((base[i], "-", "tab:blue"), (augmented[i], "--", "tab:red")):
                     phase.plot(c.frequency_hz, np.degrees(np.unwrap(np.angle(response))), style, lw=1, color=color)
-                unit = PER_DEGREE_UNITS[c.output]
-                magnitude.set_title(f"{SURFACE_WORD[c.input]} → {c.output.upper()}", fontsize=8)
+                unit = per_degree(model.output_units[c.output])[0]
+                magnitude.set_title(f"{words[c.input]} → {c.output.upper()}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
                 phase.set_ylabel("phase (deg)")
                 phase.set_xlabel("frequency (Hz)")
@@ -65,7 +66,8 @@ def residual_map(result, folder: Path) -> list[Path]:
     dataset = result.dataset
     channels = dataset.channels
     grid = np.unique(np.concatenate([c.frequency_hz for c in channels]))
-    labels = [f"{SURFACE_WORD[c.input]}→{c.output.upper()} {c.q_psf:g}" for c in channels]
+    words = result.baseline.model.surface_abbreviations
+    labels = [f"{words[c.input]}→{c.output.upper()} {c.q_psf:g}" for c in channels]
     with _style():
         figure, axes = _figure(1, 2, 10.0, 0.25 * len(channels) + 1.8)
         image = None
@@ -91,9 +93,13 @@ def static_plot(result, predictor, folder: Path) -> list[Path]:
     base = predictor.static(result.baseline.model)
     augmented = predictor.static(result.final.model)
     rows = np.arange(len(s))
+    model = result.baseline.model
+    deflections = static_deflections_deg(s, model.surface_names)
+    shown = [k for k in range(deflections.shape[1]) if np.any(deflections[:, k] != 0)]
+    words = [model.surface_abbreviations[model.surface_names[k]] for k in shown]
     labels = [
-        f"{q:g} psf\nθT {t:g}\nTE {te:g} US {us:g}"
-        for q, t, te, us in zip(s.q_psf, s.theta_t_deg, s.delta_te_deg, s.delta_us_deg, strict=True)
+        f"{q:g} psf\nθT {t:g}\n" + " ".join(f"{w} {d[k]:g}" for w, k in zip(words, shown, strict=True))
+        for q, t, d in zip(s.q_psf, s.theta_t_deg, deflections, strict=True)
     ]
     with _style():
         figure, axes = _figure(1, 1, 7.0, 3.6)

@@ -16,31 +16,33 @@ from pathlib import Path
 
 from bact_symbolic.discrepancy.catalog import Candidate, build_catalog
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
-from bact_symbolic.discrepancy.fit import MAX_EFFECTS, SELECTION, Fit, Fitter, ModelFactory, accepts
+from bact_symbolic.discrepancy.fit import MAX_EFFECTS, SELECTION, DerivedModel, Fit, Fitter, ModelFactory, accepts
 from bact_symbolic.discrepancy.gap import Noise, estimate_noise
 from bact_symbolic.discrepancy.localize import Localization, localize
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.jsonable import jsonable
 from bact_symbolic.model import Model, load_model
 
+#: Catalog augmentation names → the derivation's augmentation (id, options).
+AUGMENTATION_SPECS = {
+    "effectiveness": ("control_effectiveness", {}),
+    "mode": ("structural_mode", {}),
+    "delay": ("time_delay", {"order": 2}),
+    "lag": ("circulatory_lags", {"count": 1}),
+}
 
-def augmentations_for(names: frozenset[str]):
-    """The derivation's Augmentations for catalog augmentation names."""
-    from bact_symbolic.derivation.bact import Augmentations
 
-    return Augmentations(
-        effectiveness="effectiveness" in names,
-        structural_mode="mode" in names,
-        delay_order=2 if "delay" in names else 0,
-        circulatory_lags=1 if "lag" in names else 0,
+def derive_model(system_text: str, names: frozenset[str]) -> DerivedModel:
+    """Derive the base system with the named augmentations symbolically and
+    render its model folder (runs in a worker process)."""
+    from bact_symbolic.derivation import augmentations, bact, generate, system
+
+    base = system.parse_system(system_text, "the model's system file")
+    specs = tuple(augmentations.spec(AUGMENTATION_SPECS[n][0], **AUGMENTATION_SPECS[n][1]) for n in sorted(names))
+    d = bact.derive(base, augmentations=specs, nonlinear=False)
+    return DerivedModel(
+        generate.render_model_folder(d), augmentations.neutral_values(d.declarations.augmentations, d.system)
     )
-
-
-def derive_source(names: frozenset[str]) -> str:
-    """Derive the augmented model symbolically and render its module."""
-    from bact_symbolic.derivation import bact, generate
-
-    return generate.render_linear(bact.derive(augmentations_for(names), nonlinear=False))
 
 
 @dataclass
@@ -175,7 +177,8 @@ def run(
         # Small matrices: threaded BLAS only contends for the cores the
         # derivation workers need (measured: 41 s → 23 s on 2 cores).
         with threadpool_limits(limits=1):
-            return _run(dataset, out, base, noise, ModelFactory(base, derive_source, executor), say, start)
+            factory = ModelFactory(base, derive_model, executor)
+            return _run(dataset, out, base, noise, factory, say, start)
     finally:
         if executor is not None:
             executor.shutdown(wait=True, cancel_futures=True)
@@ -186,7 +189,7 @@ def _run(dataset, out, base, noise, factory, say, start) -> Result:
     prediction = fitter.predictor.predict(base)
     baseline = fitter.baseline(prediction)
     where = localize(dataset, noise, prediction, baseline.residuals, base)
-    catalog = build_catalog(dataset, base.parameters, where.hints)
+    catalog = build_catalog(dataset, base, where.hints)
     # Derive the augmented models in the background; fit the others first.
     # The mode's derivation is the longest: start it first.
     needed = dict.fromkeys(frozenset({c.augmentation}) for c in catalog if c.augmentation)
@@ -236,43 +239,33 @@ def _augmentation_names(candidates: tuple[Candidate, ...]) -> frozenset[str]:
 
 
 def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: Predictor) -> list[Path]:
-    """The augmented generated model, its parameters, plots and a summary."""
+    """The augmented model folder (re-derived, with its fitted parameters), plots and a summary."""
+    from bact_symbolic.derivation.generate import write_files
     from bact_symbolic.discrepancy import report
+    from bact_symbolic.model_folder import PARAMETER_FILE
+    from bact_symbolic.parameters import dump_parameters
 
     out.mkdir(parents=True, exist_ok=True)
     final = result.final
-    names = _augmentation_names(final.candidates)
-    module = factory.module(names)
-    source = getattr(module, "SOURCE", None)
-    if source is None:
-        source = derive_source(names)
-    written = []
-    model_dir = out / "model"
-    model_dir.mkdir(exist_ok=True)
-    (model_dir / "bact_linear.py").write_text(source, encoding="utf-8")
-    (model_dir / "__init__.py").write_text(
-        '"""Augmented BACT model written by `bact discrepancy`."""\n', encoding="utf-8"
+    derived = factory.derived(_augmentation_names(final.candidates))
+    fitted = {p.model_name for c in final.candidates for p in c.parameters} | {
+        name for c in final.candidates for name in c.fixed
+    }
+    source = f"fitted by bact discrepancy to {result.dataset.name}"
+    parameters = final.model.parameters
+    parameters = type(parameters)(
+        parameters.values,
+        parameters.turbulence,
+        parameters.units,
+        {**parameters.sources, **dict.fromkeys(fitted, source)},
+        parameters.overridden,
+        parameters.turbulence_units,
     )
-    values = {}
-    for candidate, fitted in zip(final.candidates, final.values, strict=True):
-        for p in candidate.parameters:
-            values[p.model_name] = fitted[p.name]
-        values.update(candidate.fixed)
-    extra = {k: v for k, v in final.model.extra.items()}
-    overrides = {k: v for k, v in values.items() if k not in extra}
-    (model_dir / "parameters.json").write_text(
-        json.dumps(
-            {
-                "overrides": overrides,
-                "augmentation_parameters": extra | {k: v for k, v in values.items() if k in extra},
-                "augmentations": sorted(names),
-            },
-            indent=2,
-        )
-        + "\n",
-        encoding="utf-8",
-    )
-    written += [model_dir / "bact_linear.py", model_dir / "parameters.json"]
+    files = dict(derived.files)
+    title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
+    names = [name for name in final.model.parameter_names if name in parameters]
+    files[PARAMETER_FILE] = dump_parameters(parameters, title, names)
+    written = write_files(files, out / "model")
     written += report.write(result, out, predictor)
     (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")

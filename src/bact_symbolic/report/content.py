@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 
 import sympy as sp
 
-from bact_symbolic.derivation.bact import SURFACE_LATEX, SURFACES, Derivation
+from bact_symbolic.derivation.bact import Derivation
 from bact_symbolic.report.latex import TAG_EM, TEXT_WIDTH_EM, Entry, ReportError, Row, Typesetter, latex_width
 from bact_symbolic.symbolic.kinematics import TIME, rotation, to_plain
 
@@ -46,20 +46,31 @@ EXTRA_NAMES: dict[str, str] = {
     "alpha_dot": r"\dot{\alpha}",
     "W_nc": r"\delta W_{\mathrm{nc}}",
 }
-for _j in SURFACES:
-    _s = SURFACE_LATEX[_j]
-    EXTRA_NAMES |= {
-        f"x_f_{_j}": rf"x_{{f,{_s}}}",
-        f"c_f_{_j}": rf"c_{{f,{_s}}}",
-        f"virtual_delta_{_j}": rf"\delta\delta_{{{_s}}}",
-        f"delta_{_j}_0": rf"\delta_{{{_s},0}}",
-        f"{_j}_cmd": rf"\delta_{{c,{_s}}}",
-        f"{_j}_actuator_input": rf"u_{{{_s}}}",
-        f"H_{_j}": rf"H_{{{_s}}}",
-    }
 
-FUNCTION_NAMES = {"p": "p"} | {f"chi_{j}": rf"\chi_{{{SURFACE_LATEX[j]}}}" for j in SURFACES}
-BODY_LATEX = {"wing": r"\mathrm{wing}"} | {j: SURFACE_LATEX[j] for j in SURFACES}
+
+def surface_names(d: Derivation) -> dict[str, str]:
+    """LaTeX of the per-surface symbols ``derive()`` creates along the way, by symbol name."""
+    names = {}
+    for surface in d.system.surfaces:
+        j, x = surface.name, surface.latex
+        names |= {
+            f"x_f_{j}": rf"x_{{f,{x}}}",
+            f"c_f_{j}": rf"c_{{f,{x}}}",
+            f"virtual_delta_{j}": rf"\delta\delta_{{{x}}}",
+            f"delta_{j}_0": rf"\delta_{{{x},0}}",
+            f"{j}_cmd": rf"\delta_{{c,{x}}}",
+            f"{j}_actuator_input": rf"u_{{{x}}}",
+            f"H_{j}": rf"H_{{{x}}}",
+        }
+    return names
+
+
+def function_names(d: Derivation) -> dict[str, str]:
+    return {"p": "p"} | {f"chi_{s.name}": rf"\chi_{{{s.latex}}}" for s in d.system.surfaces}
+
+
+def body_latex(d: Derivation) -> dict[str, str]:
+    return {"wing": r"\mathrm{wing}"} | {s.name: s.latex for s in d.system.surfaces}
 
 
 def _accent(accent: str, latex: str) -> str:
@@ -76,13 +87,13 @@ def latex_names(d: Derivation) -> dict[str, str]:
     for signal in d.signals.all:
         names[signal.rate.name] = _accent("dot", signal.latex)
         names[signal.acceleration.name] = _accent("ddot", signal.latex)
-    for name, latex in EXTRA_NAMES.items():
+    for name, latex in (EXTRA_NAMES | surface_names(d)).items():
         names.setdefault(name, latex)
     return names
 
 
 def typesetter(d: Derivation) -> Typesetter:
-    return Typesetter(latex_names(d), FUNCTION_NAMES)
+    return Typesetter(latex_names(d), function_names(d))
 
 
 def plain(d: Derivation, expr):
@@ -146,7 +157,8 @@ def _by_signal(d: Derivation):
 
 def _by_body(d: Derivation):
     """Sort key: the body whose mass or inertia a term contains, in body order."""
-    owners = {b.mass: k for k, b in enumerate(d.bodies)} | {b.inertia: k for k, b in enumerate(d.bodies)}
+    bodies = d.structure.bodies
+    owners = {b.mass: k for k, b in enumerate(bodies)} | {b.inertia: k for k, b in enumerate(bodies)}
 
     def key(term: sp.Expr):
         return (min((owners[s] for s in term.free_symbols if s in owners), default=-1), sp.default_sort_key(term))
@@ -183,25 +195,25 @@ def system_context(d: Derivation, ts: Typesetter) -> dict:
         "q_vector": vector(ts, [c.value for c in s.coordinates]),
         "bodies": [
             {
-                "name": BODY_LATEX[b.name],
+                "name": body_latex(d)[b.name],
                 "mass": ts.latex(b.mass),
                 "inertia": ts.latex(b.inertia),
                 "cg": ts.latex(b.cg_xi),
                 "frame": b.frame.name,
             }
-            for b in d.bodies
+            for b in d.structure.bodies
         ],
     }
 
 
 def kinematics_context(d: Derivation, ts: Typesetter) -> dict:
     bodies = []
-    for body in d.bodies:
-        position = plain(d, d.positions[body.name])
-        velocity = plain(d, d.velocities[body.name])
+    for body in d.structure.bodies:
+        position = plain(d, body.cg_position())
+        velocity = plain(d, body.cg_velocity())
         omega = plain(d, body.angular_velocity())
-        _expect(_zero(velocity - plain(d, sp.diff(d.positions[body.name], TIME))), f"velocity of {body.name}")
-        name = BODY_LATEX[body.name]
+        _expect(_zero(velocity - plain(d, sp.diff(body.cg_position(), TIME))), f"velocity of {body.name}")
+        name = body_latex(d)[body.name]
         items = [
             (f"kinematics:{body.name}:x", rf"x_{{{name}}}", position[0]),
             (f"kinematics:{body.name}:z", rf"z_{{{name}}}", position[1]),
@@ -214,24 +226,24 @@ def kinematics_context(d: Derivation, ts: Typesetter) -> dict:
 
 
 def energies_context(d: Derivation, ts: Typesetter) -> dict:
-    kinetic = sp.expand(plain(d, d.kinetic))
+    kinetic = sp.expand(plain(d, d.structure.kinetic))
     per_body, total = [], sp.Integer(0)
-    for body in d.bodies:
+    for body in d.structure.bodies:
         own = {body.mass, body.inertia}
         part = sp.Add(*[t for t in sp.Add.make_args(kinetic) if t.free_symbols & own])
         total += part
-        per_body.append((f"kinetic:{body.name}", rf"T_{{{BODY_LATEX[body.name]}}}", part))
+        per_body.append((f"kinetic:{body.name}", rf"T_{{{body_latex(d)[body.name]}}}", part))
     _expect(_zero(total - kinetic), "T as the sum of the bodies' kinetic energies")
     width = TEXT_WIDTH_EM
     kinetic_entries = ts.entries(per_body, width, _by_signal(d))
-    gravitational = plain(d, d.gravitational)
-    strain = plain(d, d.strain)
+    gravitational = plain(d, d.structure.gravitational)
+    strain = plain(d, d.structure.strain)
     return {
-        "kinetic_sum": " + ".join(rf"T_{{{BODY_LATEX[b.name]}}}" for b in d.bodies),
+        "kinetic_sum": " + ".join(rf"T_{{{body_latex(d)[b.name]}}}" for b in d.structure.bodies),
         "kinetic": align_lines(kinetic_entries),
         "gravitational": align_lines(ts.entries([("eq3", "U_{g}", gravitational)], width - TAG_EM, _by_body(d))),
         "strain": align_lines(ts.entries([("eq4", "U_{e}", strain)], width - TAG_EM, _by_signal(d))),
-        "gravity_vector": ts.bmatrix(d.gravity_vector, small=True),
+        "gravity_vector": ts.bmatrix(d.structure.gravity_vector, small=True),
     }
 
 
@@ -243,13 +255,13 @@ def lagrange_context(d: Derivation, ts: Typesetter) -> dict:
     s = d.signals
     key = _by_acceleration(d)
     rows = []
-    for signal, row in zip(s.coordinates, d.lagrange_rows, strict=True):
+    for signal, row in zip(s.coordinates, d.structure.lagrange_rows, strict=True):
         expr = sp.expand(plain(d, row))
         rows.append((f"lagrange:{signal.name}", _coordinate_force(signal.latex), expr))
     lhs_width = max(latex_width(lhs) for _, lhs, _ in rows) + latex_width("=")
     entries = [Entry(k, ts.rows(lhs, expr, TEXT_WIDTH_EM - lhs_width, key)) for k, lhs, expr in rows]
 
-    eq6 = d.eq6_lumped
+    eq6 = d.structure.eq6_lumped
     gravity = eq6["gravity"]
     g_cos = d.parameters["g"] * sp.cos(d.conditions["theta_t"])
     gravity_vector = sp.expand(gravity / g_cos)
@@ -260,11 +272,12 @@ def lagrange_context(d: Derivation, ts: Typesetter) -> dict:
     small = sp.Matrix(qdd)
     check = eq6["M"] * small + eq6["K"] * sp.Matrix(q) - gravity - eq6["K_c"] * sp.Matrix(commands)
     # The small-angle rows in the lumped parameters are exactly Eq 6.
-    small_rows = d.lumped.rewrite(_small_rows(d))
+    small_rows = d.structure.lumped.rewrite(d.structure.small_rows)
     _expect(_zero(check - small_rows), "Eq 6 = small-angle Lagrange rows")
 
     lumped = [
-        (f"eq7:{symbol.name}", ts.latex(symbol), definition) for symbol, definition in d.lumped.definitions.items()
+        (f"eq7:{symbol.name}", ts.latex(symbol), definition)
+        for symbol, definition in d.structure.lumped.definitions.items()
     ]
     lumped_entries = ts.entries(lumped, TEXT_WIDTH_EM)
     return {
@@ -285,25 +298,18 @@ def lagrange_context(d: Derivation, ts: Typesetter) -> dict:
     }
 
 
-def _small_rows(d: Derivation) -> sp.Matrix:
-    """The small-angle rows as the derivation forms them (for the Eq 6 check)."""
-    from bact_symbolic.symbolic.reduction import small_angle
-
-    return small_angle(d.lagrange_rows, d.signals.all)
-
-
 def stiff_context(d: Derivation, ts: Typesetter) -> dict:
     s = d.signals
     eps = d.body_parameters["epsilon"]
     scaled = []
     relations = []
-    for j, delta in zip(SURFACES, s.surfaces, strict=True):
-        row = d.stiff.scaled_rows[delta.value]
+    for j, delta in zip(d.system.surface_names, s.surfaces, strict=True):
+        row = d.structure.stiff.scaled_rows[delta.value]
         scaled.append((f"stiff:{j}", rf"\varepsilon\, {_coordinate_force(delta.latex)}", row))
-        limit = sp.limit(row, eps, 0)
-        relations.append((f"eq8:{j}", ts.latex(delta.value), d.stiff.relations[delta.value]))
-        _expect(_zero(limit - (delta.value - d.stiff.relations[delta.value])), f"limit of the {j} row")
-    eq9 = d.eq9
+        limit = d.structure.stiff.limits[delta.value]
+        relations.append((f"eq8:{j}", ts.latex(delta.value), d.structure.stiff.relations[delta.value]))
+        _expect(_zero(limit - (delta.value - d.structure.stiff.relations[delta.value])), f"limit of the {j} row")
+    eq9 = d.structure.eq9
     g_cos = d.parameters["g"] * sp.cos(d.conditions["theta_t"])
     gravity_vector = sp.expand(eq9["gravity"] / g_cos)
     _expect(not gravity_vector.has(d.parameters["g"], d.conditions["theta_t"]), "Eq 9 gravity ∝ g cos θ_T")
@@ -314,10 +320,10 @@ def stiff_context(d: Derivation, ts: Typesetter) -> dict:
         - eq9["gravity"]
         - eq9["B_inertial"] * sp.Matrix([c.acceleration for c in s.surfaces])
     )
-    _expect(_zero(rows - d.stiff.rows), "Eq 9 = the retained rows")
+    _expect(_zero(rows - d.structure.stiff.rows), "Eq 9 = the retained rows")
     return {
         "epsilon": ts.latex(eps),
-        "stiffness_names": ", ".join(ts.latex(d.body_parameters[f"K_delta_{j}"]) for j in SURFACES),
+        "stiffness_names": ", ".join(ts.latex(d.body_parameters[f"K_delta_{j}"]) for j in d.system.surface_names),
         "scaled": align_lines(ts.entries(scaled, TEXT_WIDTH_EM)),
         "relations": align_lines(ts.entries(relations, TEXT_WIDTH_EM / 2)),
         "mass": ts.bmatrix(eq9["M"]),
@@ -337,14 +343,14 @@ def stiff_context(d: Derivation, ts: Typesetter) -> dict:
 def damping_context(d: Derivation, ts: Typesetter) -> dict:
     s = d.signals
     rates = sp.Matrix([c.rate for c in s.wing])
-    damping = -d.damping_forces.jacobian(rates)
-    mass = d.eq9["M"]
-    modal = d.damping_rates  # diag(2ζω) of Eq 11, as the derivation stated it
+    damping = -d.structure.damping_forces.jacobian(rates)
+    mass = d.structure.eq9["M"]
+    modal = d.structure.damping_rates  # diag(2ζω) of Eq 11, as the derivation stated it
     _expect(modal.is_diagonal(), "the damping is M times a diagonal matrix")
     _expect(_zero(sp.expand(mass * modal - damping)), "the damping matrix is M diag(2ζω)")
-    _expect(_zero(-mass * modal * rates - d.damping_forces), "Eq 11")
+    _expect(_zero(-mass * modal * rates - d.structure.damping_forces), "Eq 11")
     virtual = [sp.Symbol("virtual_h", real=True), sp.Symbol("virtual_theta", real=True)]
-    work_entries = ts.entries([("damping:work", r"\delta W_{\mathrm{nc}}", d.damping_work)], TEXT_WIDTH_EM)
+    work_entries = ts.entries([("damping:work", r"\delta W_{\mathrm{nc}}", d.structure.damping_work)], TEXT_WIDTH_EM)
     return {
         "work": align_lines(work_entries),
         "mass": ts.bmatrix(mass),
@@ -355,7 +361,8 @@ def damping_context(d: Derivation, ts: Typesetter) -> dict:
 
 
 def pressure_context(d: Derivation, ts: Typesetter) -> dict:
-    pw = d.pressure
+    pw = d.aerodynamics.pressure
+    surfaces = list(d.system.surface_names)
     integrals = [a for a in sp.preorder_traversal(pw.virtual_work) if isinstance(a, sp.Integral)]
     _expect(bool(integrals), "δW of the pressure is an integral")
     limits = integrals[0].limits
@@ -363,14 +370,14 @@ def pressure_context(d: Derivation, ts: Typesetter) -> dict:
     # The indicator of each surface, χ_j(x) = 1 on the surface, as a named function.
     indicators, chi_rows = {}, []
     for piece in sorted(pw.displacement.atoms(sp.Piecewise), key=sp.default_sort_key):
-        hinge = [j for j in SURFACES if piece.has(sp.Symbol(f"x_f_{j}", real=True))]
+        hinge = [j for j in surfaces if piece.has(sp.Symbol(f"x_f_{j}", real=True))]
         _expect(len(hinge) == 1, "one indicator per surface")
         chi = sp.Function(f"chi_{hinge[0]}")(x)
         indicators[piece] = chi
-        chi_rows.append((SURFACES.index(hinge[0]), chi, piece))
+        chi_rows.append((surfaces.index(hinge[0]), chi, piece))
     chi_rows.sort(key=lambda r: r[0])
     displacement = pw.displacement.xreplace(indicators)
-    virtual_order = [str(v) for v in ("virtual_h", "virtual_theta", *[f"virtual_delta_{j}" for j in SURFACES])]
+    virtual_order = [str(v) for v in ("virtual_h", "virtual_theta", *[f"virtual_delta_{j}" for j in surfaces])]
 
     def by_virtual(term: sp.Expr):
         names = {str(s) for s in term.free_symbols}
@@ -384,9 +391,9 @@ def pressure_context(d: Derivation, ts: Typesetter) -> dict:
     work = -sp.Integral(p * virtual_z, *limits)
     _expect(integrals[0] == sp.Integral(sp.expand(p * pw.displacement), *limits), "δW = −∫∫ p δz dx dy")
     _expect(pw.virtual_work == -integrals[0], "δW = −∫∫ p δz dx dy")
-    names = ["h", "theta", *[f"delta_{j}" for j in SURFACES]]
+    names = ["h", "theta", *[f"delta_{j}" for j in surfaces]]
     signals = {c.name: c for c in d.signals.coordinates}
-    resultant_names = {"h": ("L", -1), "theta": ("M_p", 1)} | {f"delta_{j}": (f"H_{j}", 1) for j in SURFACES}
+    resultant_names = {"h": ("L", -1), "theta": ("M_p", 1)} | {f"delta_{j}": (f"H_{j}", 1) for j in surfaces}
     forces = []
     for name, force in zip(names, pw.forces, strict=False):
         resultant, sign = resultant_names[name]
@@ -452,24 +459,26 @@ def _indicator(ts: Typesetter, chi: sp.Expr, piece: sp.Piecewise, x: sp.Symbol) 
 def coefficients_context(d: Derivation, ts: Typesetter) -> dict:
     alpha = sp.Symbol("alpha", real=True)
     alpha_dot = sp.Symbol("alpha_dot", real=True)
-    alpha_rate = sp.diff(d.angle_of_attack, TIME)
-    replace = {d.angle_of_attack: alpha, alpha_rate: alpha_dot}
+    alpha_rate = sp.diff(d.aerodynamics.angle_of_attack, TIME)
+    replace = {d.aerodynamics.angle_of_attack: alpha, alpha_rate: alpha_dot}
     resultants = []
-    for key, lhs, expr in (("eq15", "L", d.lift), ("eq16", "M_{p}", d.moment)):
+    for key, lhs, expr in (("eq15", "L", d.aerodynamics.lift), ("eq16", "M_{p}", d.aerodynamics.moment)):
         shown = expr.xreplace(replace)
-        back = shown.xreplace({alpha: d.angle_of_attack, alpha_dot: alpha_rate})
+        back = shown.xreplace({alpha: d.aerodynamics.angle_of_attack, alpha_dot: alpha_rate})
         _expect(_zero(back - expr), f"{key} with α")
         _expect(not shown.has(d.conditions["theta_t"]), f"{key} in α")
         resultants.append((key, lhs, plain(d, shown)))
-    aero = d.aero_forces
+    aero = d.aerodynamics.aero_forces
     q_rows = [(f"aero:{c.name}", _coordinate_force(c.latex), aero[k]) for k, c in enumerate(d.signals.wing)]
     eq17_entries = []
     for name in ("Q_0", "Q_thetaT", "K_a", "D_a", "M_a", "B_0", "B_1", "E"):
-        entries, _ = ts.matrix_entries(f"eq17:{name}", MATRIX_LATEX[name], d.eq17[name], TEXT_WIDTH_EM)
+        entries, _ = ts.matrix_entries(f"eq17:{name}", MATRIX_LATEX[name], d.aerodynamics.eq17[name], TEXT_WIDTH_EM)
         eq17_entries.extend(entries)
     return {
         "alpha_rate": ts.latex(plain(d, alpha_rate)),
-        "alpha": align_lines(ts.entries([("eq1", r"\alpha", plain(d, d.angle_of_attack))], TEXT_WIDTH_EM - TAG_EM)),
+        "alpha": align_lines(
+            ts.entries([("eq1", r"\alpha", plain(d, d.aerodynamics.angle_of_attack))], TEXT_WIDTH_EM - TAG_EM)
+        ),
         "resultants": {
             key: align_lines(ts.entries([(key, lhs, e)], TEXT_WIDTH_EM - TAG_EM)) for key, lhs, e in resultants
         },
@@ -524,24 +533,23 @@ def perturbation_context(d: Derivation, ts: Typesetter) -> dict:
     pert = d.eq22
     equilibrium = pert.equilibrium
     unknowns = list(pert.equilibrium_unknowns)
-    solution = sp.solve(list(equilibrium), unknowns, dict=True)
-    _expect(len(solution) == 1, "Eq 19 has one solution")
-    # Solve the last unknown first, then each earlier one in terms of the later
-    # ones (K_s − K_a is triangular): short closed forms.
+    solution = d.aerodynamics.equilibrium_solution
+    # Each row of Eq 19 rearranged for its own unknown (the last in terms of
+    # the others: K_s − K_a is triangular), checked against the stage's solution.
     solved = []
     for k, u in enumerate(unknowns):
-        row = sp.solve(equilibrium[k], u, dict=True)
-        _expect(len(row) == 1, f"row {k + 1} of Eq 19 fixes {u}")
-        value = row[0][u]
-        full = value.xreplace(solution[0])
-        _expect(_zero(sp.simplify(full - solution[0][u])), f"{u} of Eq 19")
+        coefficient = sp.diff(equilibrium[k], u)
+        _expect(coefficient != 0 and not coefficient.has(u), f"row {k + 1} of Eq 19 is linear in {u}")
+        value = -equilibrium[k].xreplace({u: 0}) / coefficient
+        full = value.xreplace(solution)
+        _expect(_zero(sp.simplify(full - solution[u])), f"{u} of Eq 19")
         numerator, denominator = sp.fraction(sp.together(value))
         negative = [t.could_extract_minus_sign() for t in sp.Add.make_args(sp.expand(numerator))]
         if 2 * sum(negative) > len(negative):  # show the numerator mostly positive
             numerator, denominator = -numerator, -denominator
         solved.append((f"eq19:{u.name}", ts.latex(u), sp.expand(numerator) / sp.expand(denominator)))
     rows = [(f"eq19:row{k + 1}", "0", row) for k, row in enumerate(equilibrium)]
-    wing = d.wing_descriptor
+    wing = d.aerodynamics.wing_descriptor
     k = len(wing.implicit_rows)
     states = [sp.Symbol(n, real=True) for n in wing.states]
     inputs = [sp.Symbol(n, real=True) for n in wing.inputs]
@@ -576,14 +584,14 @@ def components_context(d: Derivation, ts: Typesetter) -> dict:
     s_lap = d.laplace
     names = latex_names(d)
     actuators, act_items = [], []
-    for j, delta, command in zip(SURFACES, d.signals.surfaces, d.signals.commands, strict=True):
+    for j, delta, command in zip(d.system.surface_names, d.signals.surfaces, d.signals.commands, strict=True):
         lhs = rf"\frac{{{ts.latex(delta.value)}(s)}}{{{ts.latex(command.value)}(s)}}"
-        actuators.append((f"eq23:{j}", lhs, ts.transfer_function(d.actuator_tf[j], s_lap)))
-        r = d.actuators[j]
+        actuators.append((f"eq23:{j}", lhs, ts.transfer_function(d.actuators.transfer_functions[j], s_lap)))
+        r = d.actuators.realizations[j]
         _expect(r.states == (delta.value, delta.rate), f"{j} actuator states are δ and its rate")
         for state, derivative, rate in zip(r.states, r.derivatives, (delta.rate, delta.acceleration), strict=True):
             act_items.append((f"act:{j}:{state.name}", ts.latex(rate), derivative))
-    turbulence = d.turbulence
+    turbulence = d.turbulence.realization
     turb_items = [
         (f"turb:{state.name}", _accent("dot", names[state.name]), derivative)
         for state, derivative in zip(turbulence.states, turbulence.derivatives, strict=True)
@@ -592,7 +600,7 @@ def components_context(d: Derivation, ts: Typesetter) -> dict:
     if turbulence.output_rate is not None:
         turb_items.append(("turb:w_g_dot", ts.latex(d.signals.gust.rate), turbulence.output_rate))
     sensors = []
-    for name, expr in d.sensor_outputs.items():
+    for name, expr in d.sensors.accelerations.items():
         shown = -sp.factor_terms(-expr)  # −(ḧ + d θ̈)/g, as the paper writes Eq 25
         _expect(_zero(shown - expr), f"Eq 25 {name}")
         sensors.append((f"eq25:{name}", rf"\ddot{{z}}_{{\mathrm{{{name.upper()}}}}}", shown))
@@ -600,7 +608,7 @@ def components_context(d: Derivation, ts: Typesetter) -> dict:
     return {
         "actuators": _fixed_lines(actuators),
         "actuator_states": align_lines(ts.entries(act_items, TEXT_WIDTH_EM)),
-        "turbulence_tf": ts.latex(d.turbulence_tf),
+        "turbulence_tf": ts.latex(d.turbulence.transfer_function),
         "turbulence_states": align_lines(ts.entries(turb_items, TEXT_WIDTH_EM)),
         "sensors": align_lines(ts.entries(sensors, TEXT_WIDTH_EM - TAG_EM)),
         "laplace": ts.latex(s_lap),

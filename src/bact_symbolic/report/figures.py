@@ -68,7 +68,7 @@ def _naca0012(x_over_c: np.ndarray) -> np.ndarray:
 def schematic(model: Model) -> bytes:
     """The wing section with h, θ, the TE hinge, spoilers, c.g. offsets, l and the accelerometers."""
     p = model.parameters
-    c = p.c
+    c = p["c"]
     le = -c / 2  # shear center at mid-chord
     te = c / 2
     hinge = le + (1 - FLAP_CHORD) * c
@@ -156,19 +156,21 @@ def schematic(model: Model) -> bytes:
             ax.text((x0 + x1) / 2, z - 0.015, label, ha="center", va="top")
         # Angle-of-attack reference point l (above the section).
         z_l = 0.20
-        ax.plot([p.l_ref], [0.0], marker="^", color="C2", ms=5, zorder=6)
-        for xe in (0.0, p.l_ref):
+        ax.plot([p["l_ref"]], [0.0], marker="^", color="C2", ms=5, zorder=6)
+        for xe in (0.0, p["l_ref"]):
             ax.plot([xe, xe], [0.03, z_l + 0.015], color="0.55", lw=0.4)
         ax.annotate(
             "",
-            xy=(p.l_ref, z_l),
+            xy=(p["l_ref"], z_l),
             xytext=(0.0, z_l),
             arrowprops={"arrowstyle": "<|-|>", "lw": 0.5, "color": "0.3", "mutation_scale": 6},
         )
-        ax.text(p.l_ref / 2, z_l + 0.015, f"$l = {p.l_ref / c:.3g}\\,c = {p.l_ref:.3g}$ ft", ha="center", va="bottom")
+        l_ref = p["l_ref"]
+        ax.text(l_ref / 2, z_l + 0.015, f"$l = {l_ref / c:.3g}\\,c = {l_ref:.3g}$ ft", ha="center", va="bottom")
         # Accelerometers (Table 5), drawn above the chord line at their d;
         # sensors closer than 0.05 ft share a label.
-        sensors = sorted((getattr(p, f"d_{n}"), n.upper()) for n in ("lei", "leo", "tei", "teo"))
+        abbreviations = model.module.SENSOR_ABBREVIATIONS
+        sensors = sorted((p[f"d_{n}"], abbreviations[n]) for n in model.sensor_names)
         groups: list[list[tuple[float, str]]] = []
         for d, name in sensors:
             if groups and d - groups[-1][-1][0] < 0.05:

@@ -132,8 +132,8 @@ def templates_root() -> Path:
 
 
 def python_environment() -> jinja2.Environment:
-    """The jinja environment for Python output."""
-    return jinja2.Environment(
+    """The jinja environment for Python output; the filter ``py`` prints a Python literal (``repr``)."""
+    environment = jinja2.Environment(
         loader=jinja2.FileSystemLoader(templates_root()),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -141,6 +141,8 @@ def python_environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    environment.filters["py"] = repr
+    return environment
 
 
 def format_python(source: str, filename: str) -> str:

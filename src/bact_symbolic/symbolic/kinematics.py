@@ -27,6 +27,7 @@ class Signal:
     rate: sp.Symbol
     acceleration: sp.Symbol
     latex: str
+    label: str = ""
 
     @property
     def name(self) -> str:
@@ -41,15 +42,17 @@ class Signal:
         return sp.diff(self.function, TIME, 2)
 
 
-def signal(name: str, latex: str) -> Signal:
+def signal(name: str, latex: str, label: str = "") -> Signal:
     """Declare a time signal ``name(t)`` with plain stand-ins ``name``,
-    ``name_dot`` and ``name_ddot``."""
+    ``name_dot`` and ``name_ddot``; ``label`` says what it is in words
+    ("plunge"), where that differs from the name."""
     return Signal(
         function=sp.Function(name, real=True)(TIME),
         value=sp.Symbol(name, real=True),
         rate=sp.Symbol(f"{name}_dot", real=True),
         acceleration=sp.Symbol(f"{name}_ddot", real=True),
         latex=latex,
+        label=label or name,
     )
 
 

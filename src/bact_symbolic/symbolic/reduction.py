@@ -34,12 +34,14 @@ def small_angle(rows: sp.Matrix, signals: Sequence[Signal]) -> sp.Matrix:
 
 @dataclass(frozen=True)
 class StiffActuatorLimit:
-    """Result of the stiff-actuator step: the retained rows and the relation
-    each eliminated surface obeys (Eq 8, δ = δ_c)."""
+    """Result of the stiff-actuator step: the retained rows, the relation
+    each eliminated surface obeys (Eq 8, δ = δ_c), each surface row scaled by
+    ε = 1/K_δ, and that row's limit as ε → 0."""
 
     rows: sp.Matrix
     relations: dict[sp.Symbol, sp.Expr]
     scaled_rows: dict[sp.Symbol, sp.Expr]
+    limits: dict[sp.Symbol, sp.Expr]
 
 
 def stiff_actuator_limit(
@@ -58,6 +60,7 @@ def stiff_actuator_limit(
     names = list(row_names)
     relations: dict[sp.Symbol, sp.Expr] = {}
     scaled: dict[sp.Symbol, sp.Expr] = {}
+    limits: dict[sp.Symbol, sp.Expr] = {}
     for row_name, angle, command, stiffness in surfaces:
         row = rows[names.index(row_name)]
         scaled_row = sp.expand(row.xreplace({stiffness: 1 / epsilon}) * epsilon)
@@ -67,6 +70,7 @@ def stiff_actuator_limit(
             raise ValueError(f"stiff-actuator limit of row {row_name} does not fix {angle}")
         relations[angle] = solution[0][angle]
         scaled[angle] = scaled_row
+        limits[angle] = limit
         if relations[angle] != command:
             raise ValueError(f"stiff-actuator limit of row {row_name} gives {relations[angle]}, not {command}")
     eliminated = {row_name for row_name, *_ in surfaces}
@@ -75,4 +79,4 @@ def stiff_actuator_limit(
     for row in kept:
         if row.free_symbols & stiffnesses:
             raise ValueError("a retained row depends on an actuator stiffness")
-    return StiffActuatorLimit(sp.Matrix(kept), relations, scaled)
+    return StiffActuatorLimit(sp.Matrix(kept), relations, scaled, limits)

@@ -156,3 +156,28 @@ def descriptor(
     )  # fmt: skip
     result.check_structure()
     return result
+
+
+def coupled_states(form: Descriptor, seeds: Sequence[str], varying: sp.Symbol) -> tuple[str, ...]:
+    """The states whose dynamics can change with ``varying`` (e.g. the dynamic
+    pressure): the smallest set S containing ``seeds`` that no state outside it
+    depends on (E and F are zero from S's columns into the other rows), so the
+    state matrix is block triangular and its eigenvalues are those of the S
+    block and of the rest. If the rest still depends on ``varying``, S is every
+    state (no shortcut holds). In state order."""
+    index = {name: k for k, name in enumerate(form.states)}
+    inside = {index[name] for name in seeds}
+    grown = True
+    while grown:
+        grown = False
+        for row in range(len(form.states)):
+            if row in inside:
+                continue
+            if any(form.F[row, col] != 0 or form.E[row, col] != 0 for col in inside):
+                inside.add(row)
+                grown = True
+    outside = [k for k in range(len(form.states)) if k not in inside]
+    rest = [form.F[i, j] for i in outside for j in outside] + [form.E[i, j] for i in outside for j in outside]
+    if any(entry.has(varying) for entry in rest):
+        return form.states
+    return tuple(name for k, name in enumerate(form.states) if k in inside)

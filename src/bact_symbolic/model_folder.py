@@ -1,0 +1,74 @@
+"""Model folders: what ``bact derive --out DIR`` (and ``make derive`` into
+``generated/``, and ``bact discrepancy --out DIR`` into ``DIR/model``) write,
+and what ``load_model(model_dir=DIR)`` and ``--model DIR`` read.
+
+A folder holds ``manifest.json`` (format, system, names, units, parameter
+meanings, toolchain), ``system.toml`` (the system file it was derived from,
+augmentations included), ``parameters.toml`` (parameter values) and the
+generated modules ``bact_linear.py`` (numpy only) and, optionally,
+``bact_nonlinear.py``. Reading needs no SymPy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+from pathlib import Path
+from types import ModuleType
+
+from bact_symbolic.errors import InputError
+
+MANIFEST_NAME = "manifest.json"
+MANIFEST_FORMAT = "bact-model/1"
+PARAMETER_FILE = "parameters.toml"
+SYSTEM_FILE = "system.toml"
+LINEAR_MODULE = "bact_linear.py"
+
+
+def default_model_dir() -> Path:
+    """The shipped model's folder: the ``generated`` package."""
+    import bact_symbolic.generated
+
+    return Path(bact_symbolic.generated.__file__).parent
+
+
+def read_manifest(folder: str | Path) -> dict:
+    """The manifest of a model folder; a folder that is not a model is refused in one line."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(
+            f"{folder}: not a model folder (no such folder)" if not folder.exists() else f"{folder}: not a folder"
+        )
+    path = folder / MANIFEST_NAME
+    if not path.is_file():
+        raise InputError(f"{folder}: not a model folder (no {MANIFEST_NAME}; `bact derive --out DIR` writes one)")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise InputError(f"{path}: not a readable manifest ({error})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
+        found = manifest.get("format") if isinstance(manifest, dict) else None
+        raise InputError(f"{path}: not a model manifest of format {MANIFEST_FORMAT!r} (found {found!r})")
+    for name in (manifest.get("modules", {}).get("linear", LINEAR_MODULE), PARAMETER_FILE):
+        if not (folder / name).is_file():
+            raise InputError(f"{folder}: incomplete model folder (no {name})")
+    return manifest
+
+
+def load_module(folder: str | Path, manifest: dict | None = None) -> ModuleType:
+    """Import a model folder's generated linear module (under a name unique to its path and content)."""
+    folder = Path(folder).resolve()
+    manifest = manifest or read_manifest(folder)
+    path = folder / manifest.get("modules", {}).get("linear", LINEAR_MODULE)
+    digest = hashlib.sha256(str(path).encode() + path.read_bytes()).hexdigest()[:12]
+    spec = importlib.util.spec_from_file_location(f"bact_model_{digest}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as error:  # a broken or foreign file: say so in one line
+        raise InputError(f"{path}: cannot be loaded as a generated model ({type(error).__name__}: {error})") from None
+    for name in ("PARAMETER_NAMES", "STATE_NAMES", "INPUT_NAMES", "OUTPUT_NAMES", "state_space_matrices"):
+        if not hasattr(module, name):
+            raise InputError(f"{path}: not a generated model (no {name}); regenerate it with `bact derive`")
+    return module
