@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from bact_symbolic.symbolic.kinematics import TIME, Signal
 
@@ -15,11 +16,47 @@ def lagrange_operator(kinetic: sp.Expr, potential: sp.Expr, coordinates: Sequenc
         d/dt(∂T/∂q̇_i) − ∂T/∂q_i + ∂U/∂q_i
 
     Equating it to the generalized force Q_i gives the equation of motion.
+
+    The partial derivatives are taken with plain stand-ins x, ẋ, ẍ for every
+    function of time in T and U (differentiating by symbols, not by
+    ``Derivative`` objects, which SymPy does much more slowly), and the time
+    derivative of the momentum by the chain rule,
+    d/dt p = Σ_x (∂p/∂x ẋ + ∂p/∂ẋ ẍ) + ∂p/∂t. The rows are returned in the
+    functions of time again.
     """
+    functions = sorted(
+        {f for f in (kinetic + potential).atoms(AppliedUndef) if f.args == (TIME,)} | {q.function for q in coordinates},
+        key=sp.default_sort_key,
+    )
+    stand_ins = {f: tuple(sp.Dummy(f"{f.func.__name__}_{k}", real=True) for k in range(3)) for f in functions}
+    to_plain = {}
+    for f, (value, rate, acceleration) in stand_ins.items():
+        to_plain[sp.Derivative(f, (TIME, 2))] = acceleration
+        to_plain[sp.Derivative(f, TIME)] = rate
+    back = {d: derivative for derivative, d in to_plain.items()}
+    back |= {value: f for f, (value, _, _) in stand_ins.items()}
+
+    def plain(expr: sp.Expr) -> sp.Expr:
+        expr = expr.xreplace({d: to_plain[d] for d in expr.atoms(sp.Derivative) if d in to_plain})
+        expr = expr.xreplace({f: stand_ins[f][0] for f in functions})
+        if expr.has(sp.Derivative) or any(f.has(TIME) for f in expr.atoms(AppliedUndef)):
+            raise ValueError("Lagrange's equations need energies in functions of time and their first derivatives")
+        return expr
+
+    kinetic_plain, potential_plain = sp.expand(plain(kinetic)), sp.expand(plain(potential))
     rows = []
     for q in coordinates:
-        momentum = sp.diff(kinetic, q.d1)
-        rows.append(sp.diff(momentum, TIME) - sp.diff(kinetic, q.function) + sp.diff(potential, q.function))
+        value, rate, _ = stand_ins[q.function]
+        momentum = sp.diff(kinetic_plain, rate)
+        present = momentum.free_symbols
+        momentum_rate = sp.diff(momentum, TIME) if TIME in present else sp.Integer(0)
+        for x, x_dot, x_ddot in stand_ins.values():
+            if x in present:
+                momentum_rate += sp.diff(momentum, x) * x_dot
+            if x_dot in present:
+                momentum_rate += sp.diff(momentum, x_dot) * x_ddot
+        row = momentum_rate - sp.diff(kinetic_plain, value) + sp.diff(potential_plain, value)
+        rows.append(row.xreplace(back))
     return sp.Matrix(rows)
 
 

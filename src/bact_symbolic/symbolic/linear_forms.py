@@ -4,11 +4,13 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
 
+from bact_symbolic.symbolic.coefficients import NotAffineError, affine_coefficients
 from bact_symbolic.symbolic.kinematics import Signal
 
 #: Names of the Eq 18 matrices, in the order the paper introduces them.
@@ -28,12 +30,6 @@ def _rates(signals: Sequence[Signal]) -> list[sp.Symbol]:
 
 def _accelerations(signals: Sequence[Signal]) -> list[sp.Symbol]:
     return [s.acceleration for s in signals]
-
-
-def _jacobian(rows: sp.Matrix, variables: Sequence[sp.Symbol]) -> sp.Matrix:
-    if not variables:
-        return sp.zeros(rows.rows, 0)
-    return sp.expand(rows.jacobian(sp.Matrix(list(variables))))
 
 
 @dataclass(frozen=True)
@@ -104,30 +100,44 @@ def second_order_form(
     ``aerodynamic`` the aerodynamic generalized forces; both must be affine in
     the plain symbols of coordinates, surfaces and gusts (checked).
     """
-    residual = structural - aerodynamic
     q, qd, qdd = _values(coordinates), _rates(coordinates), _accelerations(coordinates)
     d, dd, ddd = _values(surfaces), _rates(surfaces), _accelerations(surfaces)
-    variables = q + qd + qdd + d + dd + ddd + list(gusts)
-    constant = residual.xreplace({v: 0 for v in variables})
+    groups = {"q": q, "qd": qd, "qdd": qdd, "d": d, "dd": dd, "ddd": ddd, "w": list(gusts)}
+    variables = [v for group in groups.values() for v in group]
+    try:
+        structural_jacobian, structural_constant = affine_coefficients(structural, variables)
+        aero_jacobian, aero_constant = affine_coefficients(aerodynamic, variables)
+    except NotAffineError as error:
+        raise ValueError(f"equations are not affine in the coordinates and inputs: {error}") from None
+    residual_jacobian = (structural_jacobian - aero_jacobian).applyfunc(sp.expand)
+    starts = dict(zip(groups, itertools.accumulate((len(g) for g in groups.values()), initial=0), strict=False))
+
+    def block(jacobian: sp.Matrix, name: str) -> sp.Matrix:
+        return jacobian[:, starts[name] : starts[name] + len(groups[name])]
+
+    constant = sp.expand(structural_constant - aero_constant)
     gravity_part = sp.expand(-constant.diff(gravity) / sp.cos(turntable))
     aero_constant = constant.xreplace({gravity: 0})
     matrices = {
-        "M_s": _jacobian(structural, qdd),
-        "M_a": _jacobian(aerodynamic, qdd),
-        "D_s": _jacobian(structural, qd),
-        "D_a": _jacobian(aerodynamic, qd),
-        "K_s": _jacobian(structural, q),
-        "K_a": _jacobian(aerodynamic, q),
+        "M_s": block(structural_jacobian, "qdd"),
+        "M_a": block(aero_jacobian, "qdd"),
+        "D_s": block(structural_jacobian, "qd"),
+        "D_a": block(aero_jacobian, "qd"),
+        "K_s": block(structural_jacobian, "q"),
+        "K_a": block(aero_jacobian, "q"),
         "Q_0": sp.expand(-aero_constant.xreplace({turntable: 0})),
         "Q_thetaT": sp.expand(-aero_constant.diff(turntable)),
         "M_g": gravity_part,
-        "B_2": -_jacobian(residual, ddd),
-        "B_1": -_jacobian(residual, dd),
-        "B_0": -_jacobian(residual, d),
-        "E": -_jacobian(residual, gusts),
+        "B_2": -block(residual_jacobian, "ddd"),
+        "B_1": -block(residual_jacobian, "dd"),
+        "B_0": -block(residual_jacobian, "d"),
+        "E": -block(residual_jacobian, "w"),
     }
     form = SecondOrderForm(tuple(coordinates), tuple(surfaces), tuple(gusts), turntable, gravity, matrices)
-    leftover = sp.expand(form.residual() - residual)
+    # The terms in the variables are the matrices by construction; the
+    # constant terms must be Q_0 + Q_θT θ_T + M_g g cos θ_T.
+    load = matrices["Q_0"] + matrices["Q_thetaT"] * turntable + matrices["M_g"] * gravity * sp.cos(turntable)
+    leftover = sp.expand(constant + load)
     if leftover != sp.zeros(*leftover.shape):
         raise ValueError(f"equations are not affine in the coordinates and inputs: {leftover.T}")
     return form

@@ -4,9 +4,63 @@ parameters, and expressions rewritten from body parameters into them."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
+
+#: A monomial in the body parameters: the exponent of each, in ``body_symbols`` order.
+Monomial = tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class _Basis:
+    """The definitions as columns of a monomial-coefficient matrix, with the
+    inverse of one invertible square block of it (rows ``pivots``), computed
+    once: a target's coefficients on the pivot monomials give the unique
+    candidate combination, which is then checked on every monomial."""
+
+    columns: tuple[dict[Monomial, sp.Rational], ...]
+    pivots: tuple[Monomial, ...]
+    inverse: sp.Matrix
+
+    @classmethod
+    def of(cls, definitions: Sequence[sp.Expr], body_symbols: Sequence[sp.Symbol]) -> _Basis:
+        columns = tuple(_monomials(sp.expand(d), body_symbols) for d in definitions)
+        monomials = sorted({m for column in columns for m in column})
+        matrix = sp.Matrix([[column.get(m, 0) for column in columns] for m in monomials])
+        pivot_rows = matrix.T.rref()[1]  # independent rows of the matrix: pivot columns of its transpose
+        if len(pivot_rows) < len(columns):
+            raise ValueError("lumped parameter definitions are not independent")
+        pivots = tuple(monomials[i] for i in pivot_rows)
+        return cls(columns, pivots, matrix.extract(list(pivot_rows), list(range(len(columns)))).inv())
+
+    def solve(self, target: dict[Monomial, sp.Rational]) -> list[sp.Rational] | None:
+        """The coefficients a_k with Σ a_k column_k = target, or None if there are none."""
+        rhs = sp.Matrix([target.get(m, 0) for m in self.pivots])
+        solution = list(self.inverse * rhs)
+        for m in set(target).union(*self.columns):
+            total = sum((a * column.get(m, 0) for a, column in zip(solution, self.columns, strict=True)), sp.Integer(0))
+            if total != target.get(m, 0):
+                return None
+        return solution
+
+
+def _monomials(polynomial: sp.Expr, body_symbols: Sequence[sp.Symbol]) -> dict[Monomial, sp.Rational]:
+    """Exponent tuple → rational coefficient of an expanded polynomial in ``body_symbols``."""
+    index = {s: i for i, s in enumerate(body_symbols)}
+    result: dict[Monomial, sp.Rational] = {}
+    for term in sp.Add.make_args(polynomial):
+        number, rest = term.as_coeff_Mul()
+        exponents = [0] * len(body_symbols)
+        for base, exponent in rest.as_powers_dict().items():
+            if base == 1:
+                continue
+            if base not in index or not (exponent.is_Integer and exponent > 0):
+                raise ValueError(f"{polynomial} is not a polynomial in the body parameters")
+            exponents[index[base]] += int(exponent)
+        key = tuple(exponents)
+        result[key] = result.get(key, sp.Integer(0)) + number
+    return {m: c for m, c in result.items() if c != 0}
 
 
 @dataclass(frozen=True)
@@ -17,11 +71,16 @@ class LumpedParameters:
     parameters (m₁, I₁, e₁, m_j, I_j, e_j, r_j). ``rewrite`` recognizes, in any
     expression, each coefficient of body parameters as a linear combination
     of the definitions — exact linear algebra on monomial coefficients, no
-    simplification heuristics — and fails if one is not.
+    simplification heuristics — and fails if one is not. The monomial matrix
+    of the definitions is factored once, when the parameters are made.
     """
 
     definitions: dict[sp.Symbol, sp.Expr]
     body_symbols: tuple[sp.Symbol, ...]
+    _basis: _Basis = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_basis", _Basis.of(list(self.definitions.values()), self.body_symbols))
 
     def rewrite(self, expr):
         """Express ``expr`` (a scalar or a matrix) in the lumped parameters."""
@@ -31,32 +90,27 @@ class LumpedParameters:
 
     def _rewrite_scalar(self, expr: sp.Expr) -> sp.Expr:
         # Group the terms by their factor free of body parameters (signals,
-        # trigonometric functions, g, other parameters).
+        # trigonometric functions, g, other parameters); the rest of each term
+        # is a number times a monomial of body parameters.
+        body = set(self.body_symbols)
         groups: dict[sp.Expr, sp.Expr] = {}
         for term in sp.Add.make_args(sp.expand(expr)):
-            key, coefficient = term.as_independent(*self.body_symbols, as_Add=False)
-            number, key = key.as_coeff_Mul()
-            groups[key] = groups.get(key, sp.Integer(0)) + number * coefficient
-        return sp.Add(*(key * self._combination(coefficient) for key, coefficient in groups.items()))
+            number, rest = term.as_coeff_Mul()
+            factors = sp.Mul.make_args(rest)
+            dependent = [f for f in factors if not f.free_symbols.isdisjoint(body)]
+            key = sp.Mul(*(f for f in factors if f.free_symbols.isdisjoint(body)))
+            groups.setdefault(key, []).append(number * sp.Mul(*dependent))
+        return sp.Add(*(key * self._combination(sp.Add(*terms)) for key, terms in groups.items()))
 
     def _combination(self, coefficient: sp.Expr) -> sp.Expr:
         """The linear combination Σ a_k λ_k of lumped parameters λ_k whose
         definitions sum to ``coefficient`` (a polynomial in body parameters)."""
-        if not coefficient.free_symbols & set(self.body_symbols):
+        if coefficient.free_symbols.isdisjoint(self.body_symbols):
             return coefficient
-        symbols = list(self.definitions)
-        polys = [sp.Poly(self.definitions[s], *self.body_symbols) for s in symbols]
-        target = sp.Poly(coefficient, *self.body_symbols)
-        monomials = sorted({m for p in [*polys, target] for m in p.monoms()})
-        matrix = sp.Matrix([[p.coeff_monomial(m) for p in polys] for m in monomials])
-        rhs = sp.Matrix([target.coeff_monomial(m) for m in monomials])
-        try:
-            solution, free = matrix.gauss_jordan_solve(rhs)
-        except ValueError:
-            raise ValueError(f"{coefficient} is not a combination of the lumped parameters") from None
-        if free.shape[0]:
-            raise ValueError("lumped parameter definitions are not independent")
-        return sp.Add(*(a * s for a, s in zip(solution, symbols, strict=True)))
+        solution = self._basis.solve(_monomials(coefficient, self.body_symbols))
+        if solution is None:
+            raise ValueError(f"{coefficient} is not a combination of the lumped parameters")
+        return sp.Add(*(a * s for a, s in zip(solution, self.definitions, strict=True)))
 
 
 def lump(

@@ -26,10 +26,50 @@ def small_angle(rows: sp.Matrix, signals: Sequence[Signal]) -> sp.Matrix:
     """
     plain = to_plain(rows, signals)
     variables = plain_variables(signals)
+    return plain.applyfunc(lambda row: first_order(row, variables))
+
+
+def first_order(expr: sp.Expr, variables: Sequence[sp.Symbol]) -> sp.Expr:
+    """The first-order Taylor polynomial of ``expr`` about ``variables`` = 0,
+    expanded: f(0) + Σ_v ∂f/∂v(0) v.
+
+    Term by term of the expanded ``expr``: a product of factors f_k is, to
+    first order, Π f_k(0) + Σ_j f_j'(0) Π_{k≠j} f_k(0), where f_j'(0) is the
+    linear part of the factor alone (a small expression, differentiated
+    directly). Terms with two or more factors that vanish at rest drop out.
+    """
+    small = set(variables)
     at_rest = {v: 0 for v in variables}
-    constant = plain.xreplace(at_rest)
-    jacobian = plain.jacobian(sp.Matrix(variables)).xreplace(at_rest)
-    return sp.expand(constant + jacobian * sp.Matrix(variables))
+    cache: dict[sp.Expr, tuple[sp.Expr, sp.Expr]] = {}
+
+    def factor(f: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+        """(value at rest, linear part) of one factor."""
+        if f not in cache:
+            present = [v for v in variables if v in f.free_symbols]
+            if not present:
+                cache[f] = (f, sp.Integer(0))
+            else:
+                linear = sp.Add(*(sp.diff(f, v).xreplace(at_rest) * v for v in present))
+                cache[f] = (f.xreplace(at_rest), linear)
+        return cache[f]
+
+    terms = []
+    for term in sp.Add.make_args(sp.expand(expr)):
+        if term.free_symbols.isdisjoint(small):
+            terms.append(term)
+            continue
+        parts = [factor(f) for f in sp.Mul.make_args(term)]
+        vanishing = [k for k, (value, _) in enumerate(parts) if value == 0]
+        if len(vanishing) > 1:
+            continue
+        values = [value for value, _ in parts]
+        candidates = vanishing or range(len(parts))
+        if not vanishing:
+            terms.append(sp.Mul(*values))
+        for j in candidates:
+            if parts[j][1] != 0:
+                terms.append(sp.Mul(*values[:j], parts[j][1], *values[j + 1 :]))
+    return sp.expand(sp.Add(*terms))
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from bact_symbolic.symbolic.coefficients import NotAffineError, affine_coefficients
 from bact_symbolic.symbolic.kinematics import Signal
 
 
@@ -122,31 +123,45 @@ def descriptor(
     derivative_symbols = (
         [c.acceleration for c in coordinates] + rates + [sp.Symbol(f"{x.name}__derivative", real=True) for x in extra]
     )
-    n, nq = len(states), len(coordinates)
-    E, F, G = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, len(inputs))
-    x, u = sp.Matrix(states), sp.Matrix(list(inputs))
-    accelerations = sp.Matrix([c.acceleration for c in coordinates])
-    E[:nq, :nq] = sp.expand(mechanical.jacobian(accelerations))
-    F[:nq, :] = -sp.expand(mechanical.jacobian(x))
-    if inputs:
-        G[:nq, :] = -sp.expand(mechanical.jacobian(u))
+    n, nq, nu = len(states), len(coordinates), len(inputs)
+    E, F, G = sp.zeros(n, n), sp.zeros(n, n), sp.zeros(n, nu)
+    x_and_u = [*states, *inputs]
+    accelerations = [c.acceleration for c in coordinates]
+    try:
+        mechanical_jacobian, constant = affine_coefficients(mechanical, [*accelerations, *x_and_u])
+    except NotAffineError as error:
+        raise ValueError(f"mechanical rows are not linear in accelerations, states and inputs: {error}") from None
+    if constant != sp.zeros(nq, 1):
+        raise ValueError("mechanical rows are not linear in accelerations, states and inputs")
+    E[:nq, :nq] = mechanical_jacobian[:, :nq]
+    F[:nq, :] = -mechanical_jacobian[:, nq : nq + n]
+    G[:nq, :] = -mechanical_jacobian[:, nq + n :]
     for i in range(nq):
         E[nq + i, nq + i] = 1
         F[nq + i, i] = 1
-    for k, (_, rhs) in enumerate(explicit):
+    for k, (state, rhs) in enumerate(explicit):
         row = 2 * nq + k
         E[row, row] = 1
-        F[row, :] = sp.expand(sp.Matrix([rhs]).jacobian(x))
-        if inputs:
-            G[row, :] = sp.expand(sp.Matrix([rhs]).jacobian(u))
-    check = mechanical - (E[:nq, :nq] * accelerations - F[:nq, :] * x - (G[:nq, :] * u if inputs else 0))
-    if sp.expand(check) != sp.zeros(nq, 1):
-        raise ValueError("mechanical rows are not linear in accelerations, states and inputs")
+        try:
+            jacobian, constant = affine_coefficients(sp.Matrix([rhs]), x_and_u)
+        except NotAffineError as error:
+            raise ValueError(f"the equation of state {state} is not linear: {error}") from None
+        if constant[0] != 0:
+            raise ValueError(f"the equation of state {state} has a constant term: {constant[0]}")
+        F[row, :] = jacobian[:, :n]
+        G[row, :] = jacobian[:, n:]
     y = sp.Matrix([expr for _, expr in outputs])
-    xdot = sp.Matrix(derivative_symbols)
-    C = sp.expand(y.jacobian(x)) if outputs else sp.zeros(0, n)
-    C_dot = sp.expand(y.jacobian(xdot)) if outputs else sp.zeros(0, n)
-    D = sp.expand(y.jacobian(u)) if outputs and inputs else sp.zeros(len(outputs), len(inputs))
+    if outputs:
+        # The rates are states and also derivatives of the values: an output
+        # term in a rate counts in C and in C_dot alike (as ∂y/∂x and ∂y/∂ẋ).
+        try:
+            output_jacobian, _ = affine_coefficients(y, x_and_u)
+            C_dot, _ = affine_coefficients(y, derivative_symbols)
+        except NotAffineError as error:
+            raise ValueError(f"outputs are not linear: {error}") from None
+        C, D = output_jacobian[:, :n], output_jacobian[:, n:]
+    else:
+        C, C_dot, D = sp.zeros(0, n), sp.zeros(0, n), sp.zeros(0, nu)
     result = Descriptor(
         tuple(s.name for s in states),
         tuple(s.name for s in inputs),
