@@ -22,7 +22,14 @@ from types import ModuleType
 import sympy as sp
 
 from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
-from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
+from bact_symbolic.symbolic.codegen import (
+    Argument,
+    format_python_files,
+    generate_block,
+    render_python,
+    render_template,
+    ruff_command,
+)
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
@@ -31,9 +38,7 @@ OUTPUT_UNITS = {"lei": "g", "leo": "g", "tei": "g", "teo": "g", "pitch": "rad", 
 
 @functools.cache
 def toolchain_versions() -> str:
-    ruff = subprocess.run(
-        [sys.executable, "-m", "ruff", "--version"], capture_output=True, text=True, check=True
-    ).stdout.split()[-1]
+    ruff = subprocess.run([*ruff_command(), "--version"], capture_output=True, text=True, check=True).stdout.split()[-1]
     return f"SymPy {sp.__version__}, Jinja2 {importlib.metadata.version('jinja2')}, ruff {ruff}"
 
 
@@ -143,13 +148,20 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
     }
 
 
+def titled_linear_context(d: Derivation, versions: str, template: str) -> dict:
+    """``linear_context`` with a title naming the augmentations, if any."""
+    context = linear_context(d, versions, template)
+    if d.augmentations != Augmentations():
+        context["title"] = f"Linear BACT model augmented with {d.augmentations.label}, generated from the derivation."
+    return context
+
+
 def render_linear(d: Derivation, versions: str | None = None) -> str:
     """The source of the linear model module for a derivation (augmented or not)."""
     template = "python/linear_model.py.jinja"
-    context = linear_context(d, versions or toolchain_versions(), template)
-    if d.augmentations != Augmentations():
-        context["title"] = f"Linear BACT model augmented with {d.augmentations.label}, generated from the derivation."
-    return render_python(template, "bact_linear.py", **context)
+    return render_python(
+        template, "bact_linear.py", **titled_linear_context(d, versions or toolchain_versions(), template)
+    )
 
 
 def module_from_source(source: str, name: str) -> ModuleType:
@@ -161,12 +173,12 @@ def module_from_source(source: str, name: str) -> ModuleType:
 
 
 def render_all(d: Derivation | None = None) -> dict[str, str]:
-    """File name → generated source, for every generated module."""
+    """File name → generated source, for every generated module (formatted by one ruff run)."""
     d = d or derive()
     versions = toolchain_versions()
-    files = {}
-    files["bact_linear.py"] = render_linear(d, versions)
+    unformatted = {}
     for filename, template, context in (
+        ("bact_linear.py", "python/linear_model.py.jinja", titled_linear_context),
         ("bact_nonlinear.py", "python/nonlinear_model.py.jinja", nonlinear_context),
         (
             "__init__.py",
@@ -174,8 +186,8 @@ def render_all(d: Derivation | None = None) -> dict[str, str]:
             lambda d, v, t: {"template": t, "derivation": DERIVATION_FILE, "versions": v},
         ),
     ):
-        files[filename] = render_python(template, filename, **context(d, versions, template))
-    return files
+        unformatted[filename] = render_template(template, **context(d, versions, template))
+    return format_python_files(unformatted)
 
 
 def write_files(files: dict[str, str], output_dir: Path) -> list[Path]:

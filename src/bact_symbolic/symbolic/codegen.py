@@ -9,8 +9,10 @@ ruff so that diffs stay readable and output is byte-identical on re-runs.
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
+import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -131,8 +133,9 @@ def templates_root() -> Path:
     return Path(str(resources.files("bact_symbolic.templates")))
 
 
+@functools.cache
 def python_environment() -> jinja2.Environment:
-    """The jinja environment for Python output."""
+    """The jinja environment for Python output (one per process: templates compile once)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(templates_root()),
         undefined=jinja2.StrictUndefined,
@@ -143,19 +146,56 @@ def python_environment() -> jinja2.Environment:
     )
 
 
+@functools.cache
+def ruff_command() -> tuple[str, ...]:
+    """The pinned ruff: its binary, run directly (no Python start-up per call),
+    or ``python -m ruff`` where the binary cannot be found."""
+    try:
+        from ruff import find_ruff_bin
+
+        return (find_ruff_bin(),)
+    except (ImportError, FileNotFoundError):
+        return (sys.executable, "-m", "ruff")
+
+
+def _format_arguments() -> list[str]:
+    return ["format", "--isolated", f"--line-length={LINE_LENGTH}"]
+
+
 def format_python(source: str, filename: str) -> str:
     """Format generated Python with the pinned ruff (isolated from any config)."""
-    command = [
-        sys.executable, "-m", "ruff", "format", "--isolated",
-        f"--line-length={LINE_LENGTH}", f"--stdin-filename={filename}", "-",
-    ]  # fmt: skip
+    command = [*ruff_command(), *_format_arguments(), f"--stdin-filename={filename}", "-"]
     result = subprocess.run(command, input=source, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         raise CodegenError(f"ruff could not format {filename}: {result.stderr.strip()}")
     return result.stdout
 
 
+def format_python_files(sources: Mapping[str, str]) -> dict[str, str]:
+    """Format several generated Python files with one ruff run (as
+    ``format_python`` does each): written to a temporary folder, formatted in
+    place, read back."""
+    with tempfile.TemporaryDirectory(prefix="bact-codegen-") as folder:
+        paths = {name: Path(folder) / name for name in sources}
+        for name, path in paths.items():
+            path.write_text(sources[name], encoding="utf-8", newline="")
+        command = [*ruff_command(), *_format_arguments(), "--quiet", *map(str, paths.values())]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            raise CodegenError(f"ruff could not format {', '.join(sources)}: {result.stderr.strip()}")
+        return {name: _read(path) for name, path in paths.items()}
+
+
+def _read(path: Path) -> str:
+    with path.open(encoding="utf-8", newline="") as file:
+        return file.read()
+
+
+def render_template(template_name: str, **context) -> str:
+    """Render a Python template, unformatted."""
+    return python_environment().get_template(template_name).render(**context)
+
+
 def render_python(template_name: str, filename: str, **context) -> str:
     """Render a Python template and format the result."""
-    source = python_environment().get_template(template_name).render(**context)
-    return format_python(source, filename)
+    return format_python(render_template(template_name, **context), filename)

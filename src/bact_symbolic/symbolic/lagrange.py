@@ -30,7 +30,7 @@ def lagrange_operator(kinetic: sp.Expr, potential: sp.Expr, coordinates: Sequenc
     )
     stand_ins = {f: tuple(sp.Dummy(f"{f.func.__name__}_{k}", real=True) for k in range(3)) for f in functions}
     to_plain = {}
-    for f, (value, rate, acceleration) in stand_ins.items():
+    for f, (_, rate, acceleration) in stand_ins.items():
         to_plain[sp.Derivative(f, (TIME, 2))] = acceleration
         to_plain[sp.Derivative(f, TIME)] = rate
     back = {d: derivative for derivative, d in to_plain.items()}
