@@ -118,7 +118,7 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
     Row k+1 is matched to a linear prediction from rows k−1, k (the previous
     row alone at the start) by the Hungarian algorithm on the distance, so the
     order LAPACK happens to return and mode crossings do not switch modes."""
-    from scipy.optimize import linear_sum_assignment
+    from bact_symbolic.analysis.solvers import assignment
 
     values = np.array(eigenvalues, dtype=complex)
     if values.ndim != 2:
@@ -135,7 +135,7 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
         columns = cost.argmin(axis=1)
         # each root's nearest candidate distinct: that is the optimal assignment already
         if np.unique(columns).size != n:
-            _, columns = linear_sum_assignment(cost)
+            columns = assignment(cost)
         values[k] = values[k][columns]
     return values
 
@@ -222,7 +222,7 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     hump that crosses zero between samples and turns back is caught, while one
     that only touches zero is not a crossing. The bracket is then refined
     with Brent's method to a relative tolerance ``rtol``."""
-    from scipy.optimize import brentq, minimize_scalar
+    from bact_symbolic.analysis.solvers import bounded_minimum, brent_root
 
     q = np.asarray(q_grid, dtype=float)
     values = np.asarray(growth(q), dtype=float)
@@ -237,23 +237,18 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     bracket = (float(q[end - 1]), float(q[end])) if positive.size else None
     for j in range(1, end):
         if values[j] >= values[j - 1] and values[j] >= values[j + 1]:
-            peak = minimize_scalar(
-                lambda x: -scalar(x),
-                bounds=(q[j - 1], q[j + 1]),
-                method="bounded",
-                options={"xatol": rtol * max(abs(q[j]), 1e-12)},
-            )
+            peak = bounded_minimum(lambda x: -scalar(x), q[j - 1], q[j + 1], xatol=rtol * max(abs(q[j]), 1e-12))
             if -peak.fun > 0:
                 bracket = (float(q[j - 1]), float(peak.x))
                 break
     if bracket is None:
         return None
-    return float(brentq(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200))
+    return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
 def _mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
     """Lowest q̄ on the grid's range where det(M_s − M_a) changes sign, or None."""
-    from scipy.optimize import brentq
+    from bact_symbolic.analysis.solvers import brent_root
 
     def determinant(x):
         e = model.second_order(x, velocity_fps)
@@ -264,7 +259,7 @@ def _mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: fl
     if not change.size:
         return None
     k = int(change[0])
-    return float(brentq(lambda x: float(determinant(x)), q[k], q[k + 1], xtol=1e-12, rtol=rtol))
+    return brent_root(lambda x: float(determinant(x)), q[k], q[k + 1], xtol=1e-12, rtol=rtol)
 
 
 def flutter_point(
