@@ -52,7 +52,13 @@ lint: setup
 	$(PY) -m ruff check src derivation tests benchmarks
 	$(PY) -m ruff format --check src derivation tests benchmarks
 
+## The side-by-side table of issue 14 (ours / peer, same run) and the growth
+## curves, into build/bench/; BENCH_FLAGS=--discrepancy adds the (slow)
+## discrepancy rows and series. Then the per-topic benchmark scripts.
+BENCH_FLAGS ?=
 bench: setup
+	$(PY) benchmarks/ratios.py $(BENCH_FLAGS)
+	$(PY) benchmarks/growth.py $(BENCH_FLAGS)
 	$(PY) benchmarks/bench_model.py
 	$(PY) benchmarks/bench_analyses.py
 	$(PY) benchmarks/bench_discrepancy.py
