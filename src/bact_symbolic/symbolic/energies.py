@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
-from sympy.simplify.fu import TR10i
+from sympy.simplify.fu import TR8
 
 from bact_symbolic.symbolic.kinematics import RigidBody
 
@@ -15,9 +15,9 @@ from bact_symbolic.symbolic.kinematics import RigidBody
 def kinetic_energy(bodies: Sequence[RigidBody]) -> sp.Expr:
     """T = Σ ½ m v_cg·v_cg + ½ I ω² (ft-lb).
 
-    Each body's v·v is reduced with cos a cos b + sin a sin b = cos(a − b)
-    and sin² a = 1 − cos² a (exact rewrite rules, no heuristic search), so
-    that T shows relative angles as the paper's Eq 2 does."""
+    Each body's v·v is reduced to cosines of relative angles by the exact
+    product-to-sum rules (the absolute angles cancel in a rigid body's
+    speed), so that T shows relative angles as the paper's Eq 2 does."""
     total = sp.Integer(0)
     for body in bodies:
         velocity = body.cg_velocity()
@@ -28,15 +28,36 @@ def kinetic_energy(bodies: Sequence[RigidBody]) -> sp.Expr:
 
 
 def relative_angles(expr: sp.Expr) -> sp.Expr:
-    """Rewrite products of sines and cosines of absolute angles into cosines
-    of relative angles: TR10i, then sin² → 1 − cos² and expansion."""
-    combined = TR10i(expr)
-    squared_sines = {
-        power: 1 - sp.cos(power.base.args[0]) ** 2
-        for power in combined.atoms(sp.Pow)
-        if power.exp == 2 and isinstance(power.base, sp.sin)
-    }
-    return sp.expand(combined.xreplace(squared_sines))
+    """Rewrite products of sines and cosines of absolute angles by the
+    product-to-sum rules, cos a cos b = ½[cos(a − b) + cos(a + b)],
+    sin a sin b = ½[cos(a − b) − cos(a + b)], sin a cos b = ½[sin(a + b) + sin(a − b)],
+    and expand: in v·v the sums of angles cancel and cosines of the relative
+    angles a − b remain (sin² + cos² = 1 included)."""
+    return sp.expand(sp.Add(*(_product_to_sum(term) for term in sp.Add.make_args(sp.expand(expr)))))
+
+
+def _product_to_sum(term: sp.Expr) -> sp.Expr:
+    """One term with its product of two sines or cosines as a sum (other terms as they are)."""
+    trigonometric, rest = [], []
+    for factor in sp.Mul.make_args(term):
+        base, exponent = factor.as_base_exp()
+        if isinstance(base, (sp.sin, sp.cos)) and exponent.is_Integer and exponent > 0:
+            trigonometric += [base] * int(exponent)
+        else:
+            rest.append(factor)
+    if len(trigonometric) < 2:
+        return term
+    if len(trigonometric) > 2:
+        return TR8(term)
+    f, g = sorted(trigonometric, key=lambda t: isinstance(t, sp.sin))  # cosines first
+    a, b = f.args[0], g.args[0]
+    if isinstance(g, sp.cos):  # cos a cos b
+        combined = sp.cos(a - b) + sp.cos(a + b)
+    elif isinstance(f, sp.sin):  # sin a sin b
+        combined = sp.cos(a - b) - sp.cos(a + b)
+    else:  # cos a sin b
+        combined = sp.sin(a + b) - sp.sin(a - b)
+    return sp.Mul(*rest) * combined / 2
 
 
 def gravitational_potential(bodies: Sequence[RigidBody], gravity: sp.Matrix) -> sp.Expr:

@@ -47,17 +47,32 @@ def lagrange_operator(kinetic: sp.Expr, potential: sp.Expr, coordinates: Sequenc
     rows = []
     for q in coordinates:
         value, rate, _ = stand_ins[q.function]
-        momentum = sp.diff(kinetic_plain, rate)
+        momentum = derivative(kinetic_plain, rate)
         present = momentum.free_symbols
-        momentum_rate = sp.diff(momentum, TIME) if TIME in present else sp.Integer(0)
+        momentum_rate = [derivative(momentum, TIME)] if TIME in present else []
         for x, x_dot, x_ddot in stand_ins.values():
             if x in present:
-                momentum_rate += sp.diff(momentum, x) * x_dot
+                momentum_rate.append(derivative(momentum, x) * x_dot)
             if x_dot in present:
-                momentum_rate += sp.diff(momentum, x_dot) * x_ddot
-        row = momentum_rate - sp.diff(kinetic_plain, value) + sp.diff(potential_plain, value)
+                momentum_rate.append(derivative(momentum, x_dot) * x_ddot)
+        row = sp.Add(*momentum_rate) - derivative(kinetic_plain, value) + derivative(potential_plain, value)
         rows.append(row.xreplace(back))
     return sp.Matrix(rows)
+
+
+def derivative(expr: sp.Expr, variable: sp.Symbol) -> sp.Expr:
+    """∂expr/∂variable, term by term and factor by factor (the product rule),
+    with SymPy differentiating only the factors that contain the variable:
+    the same derivative as ``sp.diff``, much faster on long expanded sums."""
+    parts = []
+    for term in sp.Add.make_args(expr):
+        if variable not in term.free_symbols:
+            continue
+        factors = sp.Mul.make_args(term)
+        for i, factor in enumerate(factors):
+            if variable in factor.free_symbols:
+                parts.append(sp.Mul(*factors[:i], sp.diff(factor, variable), *factors[i + 1 :]))
+    return sp.Add(*parts)
 
 
 def coefficient_matrix(rows: sp.Matrix, variables: Sequence[sp.Symbol]) -> sp.Matrix:
