@@ -78,4 +78,5 @@ def derivative(expr: sp.Expr, variable: sp.Symbol) -> sp.Expr:
 def coefficient_matrix(rows: sp.Matrix, variables: Sequence[sp.Symbol]) -> sp.Matrix:
     """∂row_i/∂v_j: for rows linear in ``variables`` the coefficient matrix,
     for nonlinear rows the configuration-dependent one (e.g. M(q) for q̈)."""
-    return rows.jacobian(sp.Matrix(list(variables)))
+    variables = list(variables)
+    return sp.Matrix(rows.rows, len(variables), lambda i, j: derivative(rows[i], variables[j]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import sympy as sp
 
@@ -17,38 +18,53 @@ class _Basis:
     """The definitions as columns of a monomial-coefficient matrix, with the
     inverse of one invertible square block of it (rows ``pivots``), computed
     once: a target's coefficients on the pivot monomials give the unique
-    candidate combination, which is then checked on every monomial."""
+    candidate combination, which is then checked on every monomial. Exact
+    rational arithmetic (``Fraction``) throughout."""
 
-    columns: tuple[dict[Monomial, sp.Rational], ...]
+    columns: tuple[dict[Monomial, Fraction], ...]
     pivots: tuple[Monomial, ...]
-    inverse: sp.Matrix
+    inverse: tuple[tuple[Fraction, ...], ...]
 
     @classmethod
     def of(cls, definitions: Sequence[sp.Expr], body_symbols: Sequence[sp.Symbol]) -> _Basis:
         columns = tuple(_monomials(sp.expand(d), body_symbols) for d in definitions)
         monomials = sorted({m for column in columns for m in column})
-        matrix = sp.Matrix([[column.get(m, 0) for column in columns] for m in monomials])
+        matrix = sp.Matrix([[_rational(column.get(m, 0)) for column in columns] for m in monomials])
         pivot_rows = matrix.T.rref()[1]  # independent rows of the matrix: pivot columns of its transpose
         if len(pivot_rows) < len(columns):
             raise ValueError("lumped parameter definitions are not independent")
-        pivots = tuple(monomials[i] for i in pivot_rows)
-        return cls(columns, pivots, matrix.extract(list(pivot_rows), list(range(len(columns)))).inv())
+        inverse = matrix.extract(list(pivot_rows), list(range(len(columns)))).inv()
+        return cls(
+            columns,
+            tuple(monomials[i] for i in pivot_rows),
+            tuple(tuple(_fraction(inverse[i, k]) for k in range(inverse.cols)) for i in range(inverse.rows)),
+        )
 
-    def solve(self, target: dict[Monomial, sp.Rational]) -> list[sp.Rational] | None:
+    def solve(self, target: dict[Monomial, Fraction]) -> list[sp.Rational] | None:
         """The coefficients a_k with Σ a_k column_k = target, or None if there are none."""
-        rhs = sp.Matrix([target.get(m, 0) for m in self.pivots])
-        solution = list(self.inverse * rhs)
+        rhs = [target.get(m, 0) for m in self.pivots]
+        solution = [sum((a * b for a, b in zip(row, rhs, strict=True)), Fraction(0)) for row in self.inverse]
         for m in set(target).union(*self.columns):
-            total = sum((a * column.get(m, 0) for a, column in zip(solution, self.columns, strict=True)), sp.Integer(0))
-            if total != target.get(m, 0):
+            if sum(a * column.get(m, 0) for a, column in zip(solution, self.columns, strict=True)) != target.get(m, 0):
                 return None
-        return solution
+        return [_rational(a) for a in solution]
 
 
-def _monomials(polynomial: sp.Expr, body_symbols: Sequence[sp.Symbol]) -> dict[Monomial, sp.Rational]:
+def _fraction(number: sp.Rational) -> Fraction:
+    if not number.is_Rational:
+        raise ValueError(f"{number} is not a rational coefficient")
+    return Fraction(int(number.p), int(number.q))
+
+
+def _rational(number: Fraction | int) -> sp.Rational:
+    number = Fraction(number)
+    return sp.Rational(number.numerator, number.denominator)
+
+
+def _monomials(polynomial: sp.Expr, body_symbols: Sequence[sp.Symbol]) -> dict[Monomial, Fraction]:
     """Exponent tuple → rational coefficient of an expanded polynomial in ``body_symbols``."""
     index = {s: i for i, s in enumerate(body_symbols)}
-    result: dict[Monomial, sp.Rational] = {}
+    result: dict[Monomial, Fraction] = {}
     for term in sp.Add.make_args(polynomial):
         number, rest = term.as_coeff_Mul()
         exponents = [0] * len(body_symbols)
@@ -59,7 +75,7 @@ def _monomials(polynomial: sp.Expr, body_symbols: Sequence[sp.Symbol]) -> dict[M
                 raise ValueError(f"{polynomial} is not a polynomial in the body parameters")
             exponents[index[base]] += int(exponent)
         key = tuple(exponents)
-        result[key] = result.get(key, sp.Integer(0)) + number
+        result[key] = result.get(key, Fraction(0)) + _fraction(number)
     return {m: c for m, c in result.items() if c != 0}
 
 

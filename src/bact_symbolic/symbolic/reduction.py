@@ -72,6 +72,24 @@ def first_order(expr: sp.Expr, variables: Sequence[sp.Symbol]) -> sp.Expr:
     return sp.expand(sp.Add(*terms))
 
 
+def _limit_relation(scaled_row: sp.Expr, epsilon: sp.Symbol, angle: sp.Symbol, row_name: str) -> sp.Expr:
+    """The angle that the row's ε → 0 limit fixes. A row polynomial in ε
+    (the usual case: linear in the stiffness) tends to its value at ε = 0,
+    and a limit linear in the angle is solved directly; anything else goes
+    to ``sp.limit`` and ``sp.solve``."""
+    if scaled_row.is_polynomial(epsilon):
+        limit = sp.expand(scaled_row.xreplace({epsilon: 0}))
+    else:
+        limit = sp.limit(scaled_row, epsilon, 0)
+    slope = sp.diff(limit, angle)
+    if slope != 0 and not slope.has(angle):
+        return sp.expand(-limit.xreplace({angle: 0}) / slope)
+    solution = sp.solve(limit, angle, dict=True)
+    if len(solution) != 1:
+        raise ValueError(f"stiff-actuator limit of row {row_name} does not fix {angle}")
+    return solution[0][angle]
+
+
 @dataclass(frozen=True)
 class StiffActuatorLimit:
     """Result of the stiff-actuator step: the retained rows and the relation
@@ -101,11 +119,7 @@ def stiff_actuator_limit(
     for row_name, angle, command, stiffness in surfaces:
         row = rows[names.index(row_name)]
         scaled_row = sp.expand(row.xreplace({stiffness: 1 / epsilon}) * epsilon)
-        limit = sp.limit(scaled_row, epsilon, 0)
-        solution = sp.solve(limit, angle, dict=True)
-        if len(solution) != 1:
-            raise ValueError(f"stiff-actuator limit of row {row_name} does not fix {angle}")
-        relations[angle] = solution[0][angle]
+        relations[angle] = _limit_relation(scaled_row, epsilon, angle, row_name)
         scaled[angle] = scaled_row
         if relations[angle] != command:
             raise ValueError(f"stiff-actuator limit of row {row_name} gives {relations[angle]}, not {command}")

@@ -86,11 +86,12 @@ def pressure_virtual_work(
         indicator = sp.Piecewise((1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True))
         displacement += indicator * (x - surface.hinge) * surface.virtual_rotation
     limits = ((x, leading_edge, trailing_edge), (y, 0, semispan))
-    virtual_work = -sp.Integral(sp.expand(pressure * displacement), *limits)
+    integrand = sp.expand(pressure * displacement)
+    virtual_work = -sp.Integral(integrand, *limits)
     displacements = [virtual_plunge, virtual_pitch] + [s.virtual_rotation for s in surfaces]
     displacements += [virtual for virtual, _ in modes]
-    forces = sp.Matrix([-sp.Integral(sp.diff(sp.expand(pressure * displacement), d), *limits) for d in displacements])
-    check = sp.expand(-(pressure * displacement) - sum(-sp.diff(pressure * displacement, d) * d for d in displacements))
+    forces = sp.Matrix([-sp.Integral(sp.diff(integrand, d), *limits) for d in displacements])
+    check = sp.expand(-integrand - sum(-sp.diff(integrand, d) * d for d in displacements))
     if check != 0:
         raise ValueError("pressure virtual work is not linear in the virtual displacements")
     resultants = {"L": -forces[0], "M_p": forces[1]}
