@@ -643,9 +643,8 @@ def nonlinear_rows(d: Declarations, st: Structure, ae: Aerodynamics) -> sp.Matri
     """The equations before the small-angle step, for checking the
     linearization: Lagrange rows with δ = δ_c, Eq 11 damping, Eq 17 forces."""
     sig = d.signals
-    lumped_rows = st.lumped.rewrite(to_plain(st.lagrange_rows, sig.all))
-    wing_part = sp.Matrix([lumped_rows[i] for i in range(len(sig.wing))])
-    return sp.expand(wing_part - st.damping_forces - ae.aero_forces)
+    wing_rows = sp.Matrix(st.lagrange_rows[: len(sig.wing), :])
+    return sp.expand(st.lumped.rewrite(to_plain(wing_rows, sig.all)) - st.damping_forces - ae.aero_forces)
 
 
 @dataclass(frozen=True)

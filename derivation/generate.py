@@ -33,7 +33,15 @@ from bact_symbolic.derivation.bact import Derivation, derive
 from bact_symbolic.derivation.system import load_system
 from bact_symbolic.model_folder import MANIFEST_FORMAT, MANIFEST_NAME, PARAMETER_FILE, SYSTEM_FILE
 from bact_symbolic.parameters import Parameters, dump_parameters, load_parameters
-from bact_symbolic.symbolic.codegen import Argument, CodegenError, generate_block, render_python
+from bact_symbolic.symbolic.codegen import (
+    Argument,
+    CodegenError,
+    format_python_files,
+    generate_block,
+    render_python,
+    render_template,
+    ruff_command,
+)
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
@@ -45,9 +53,7 @@ COORDINATE_UNITS = {"h": "ft", "theta": "rad", "xi": "ft"}
 
 @functools.cache
 def toolchain_versions() -> str:
-    ruff = subprocess.run(
-        [sys.executable, "-m", "ruff", "--version"], capture_output=True, text=True, check=True
-    ).stdout.split()[-1]
+    ruff = subprocess.run([*ruff_command(), "--version"], capture_output=True, text=True, check=True).stdout.split()[-1]
     return f"SymPy {sp.__version__}, Jinja2 {importlib.metadata.version('jinja2')}, ruff {ruff}"
 
 
@@ -99,10 +105,6 @@ def state_space_coefficients(d: Derivation) -> dict[str, sp.Matrix]:
             raise CodegenError(f"the {name} of the linear model depend on {q}")
     parts["outputs"], parts["output_rates"] = outputs, full.C_dot
     return parts
-
-
-def _names(names) -> list[str]:
-    return [str(name) for name in names]
 
 
 def linear_context(d: Derivation, versions: str, template: str) -> dict:
@@ -283,14 +285,21 @@ def known_values(d: Derivation, tables: Parameters | None = None) -> Parameters:
     return Parameters.from_entries(entries, tables.turbulence, tables.turbulence_units)
 
 
-def render_model_folder(d: Derivation, values: Parameters | None = None, versions: str | None = None) -> dict[str, str]:
+def render_model_folder(
+    d: Derivation, values: Parameters | None = None, versions: str | None = None, extra_python: Mapping | None = None
+) -> dict[str, str]:
     """File name → content of the model folder of a derivation; ``values``
-    default to ``known_values(d)``."""
+    default to ``known_values(d)``. The Python files (and ``extra_python``,
+    name → (template, context)) are formatted by one ruff run."""
     versions = versions or toolchain_versions()
     values = values or known_values(d)
-    files = {LINEAR_MODULE: render_linear(d, versions)}
+    python = {LINEAR_MODULE: ("python/linear_model.py.jinja", linear_context)}
     if d.nonlinear_rows is not None:
-        files[NONLINEAR_MODULE] = render_nonlinear(d, versions)
+        python[NONLINEAR_MODULE] = ("python/nonlinear_model.py.jinja", nonlinear_context)
+    unformatted = {name: render_template(t, **context(d, versions, t)) for name, (t, context) in python.items()}
+    for name, (template, context) in (extra_python or {}).items():
+        unformatted[name] = render_template(template, **context)
+    files = format_python_files(unformatted)
     files[MANIFEST_NAME] = json.dumps(manifest(d, versions, values), indent=2, ensure_ascii=False) + "\n"
     files[SYSTEM_FILE] = d.system.text or d.system.to_toml()
     files[PARAMETER_FILE] = dump_parameters(values, f"Parameter values of the model derived from {d.system.name}")
@@ -303,12 +312,9 @@ def render_all(d: Derivation | None = None) -> dict[str, str]:
     package marker."""
     d = d or derive()
     versions = toolchain_versions()
-    files = render_model_folder(d, versions=versions)
     template = "python/package_init.py.jinja"
-    files["__init__.py"] = render_python(
-        template, "__init__.py", template=template, derivation=DERIVATION_FILE, versions=versions
-    )
-    return files
+    marker = {"template": template, "derivation": DERIVATION_FILE, "versions": versions}
+    return render_model_folder(d, versions=versions, extra_python={"__init__.py": (template, marker)})
 
 
 def render_system(system_file: Path | None) -> dict[str, str]:
