@@ -2,8 +2,8 @@
 
     python -m bact_symbolic.derivation [--out DIR] [--check]
 
-Writes ``bact_linear.py`` and ``bact_nonlinear.py`` (and the package marker)
-into ``generated/``; ``--check`` compares instead of writing and prints a
+Writes ``bact_linear.py``, ``bact_nonlinear.py`` and ``bact_sensitivity.py``
+(and the package marker) into ``generated/``; ``--check`` compares instead of writing and prints a
 unified diff of any drift.
 """
 
@@ -22,7 +22,8 @@ from types import ModuleType
 import sympy as sp
 
 from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
-from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
+from bact_symbolic.symbolic.codegen import Argument, CodegenError, generate_block, render_python
+from bact_symbolic.symbolic.derivatives import stacked_derivatives
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
@@ -143,6 +144,68 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
     }
 
 
+def sensitivity_context(d: Derivation, versions: str, template: str) -> dict:
+    """Context of the sensitivity module: ∂/∂p for every parameter p and
+    ∂/∂q̄ of the complete linear model's E (its mass block) and F, and of
+    the Eq 19 stiffness K_s − K_a and static load."""
+    symbols = tuple(d.parameters.symbols)
+    params = Argument("params", symbols)
+    q_bar, speed, theta_t = (d.conditions[name] for name in ("q_psf", "velocity_fps", "theta_t"))
+    full = d.full
+    k = len(full.implicit_rows)
+    if full.implicit_rows != tuple(range(k)):
+        raise CodegenError(f"the implicit rows of the linear model must lead, got {full.implicit_rows}")
+    mass, F = full.E[:k, :k], full.F
+    state_block = generate_block(
+        {
+            "mass": mass,
+            "F": F,
+            "dmass_dparams": stacked_derivatives(mass, symbols),
+            "dF_dparams": stacked_derivatives(F, symbols),
+            "dmass_dq_psf": mass.diff(q_bar),
+            "dF_dq_psf": F.diff(q_bar),
+        },
+        [params, Argument("q_psf", (q_bar,), vector=False), Argument("velocity_fps", (speed,), vector=False)],
+    )
+    stiffness, load = d.eq18.stiffness, d.eq18.static_load()
+    equilibrium_block = generate_block(
+        {
+            "stiffness": stiffness,
+            "load": load,
+            "dstiffness_dparams": stacked_derivatives(stiffness, symbols),
+            "dload_dparams": stacked_derivatives(load, symbols),
+            "dstiffness_dq_psf": stiffness.diff(q_bar),
+            "dload_dq_psf": load.diff(q_bar),
+        },
+        [
+            params,
+            Argument("q_psf", (q_bar,), vector=False),
+            Argument("theta_t", (theta_t,), vector=False),
+            Argument("delta", tuple(s.value for s in d.signals.surfaces)),
+        ],
+    )
+    return {
+        "template": template,
+        "derivation": DERIVATION_FILE,
+        "versions": versions,
+        "parameter_names": [s.name for s in symbols],
+        "parameter_units": [(e.name, e.unit) for e in d.parameters.entries.values()],
+        "state_names": list(full.states),
+        "coordinate_names": [s.name for s in d.signals.wing],
+        "surface_names": [s.name.removeprefix("delta_") for s in d.signals.surfaces],
+        "implicit": k,
+        "state_block": state_block,
+        "equilibrium_block": equilibrium_block,
+    }
+
+
+def render_sensitivity(d: Derivation, versions: str | None = None) -> str:
+    """The source of the sensitivity module for a derivation (augmented or not)."""
+    template = "python/sensitivity_model.py.jinja"
+    context = sensitivity_context(d, versions or toolchain_versions(), template)
+    return render_python(template, "bact_sensitivity.py", **context)
+
+
 def render_linear(d: Derivation, versions: str | None = None) -> str:
     """The source of the linear model module for a derivation (augmented or not)."""
     template = "python/linear_model.py.jinja"
@@ -166,6 +229,7 @@ def render_all(d: Derivation | None = None) -> dict[str, str]:
     versions = toolchain_versions()
     files = {}
     files["bact_linear.py"] = render_linear(d, versions)
+    files["bact_sensitivity.py"] = render_sensitivity(d, versions)
     for filename, template, context in (
         ("bact_nonlinear.py", "python/nonlinear_model.py.jinja", nonlinear_context),
         (
