@@ -9,6 +9,7 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact sensitivity [--velocity-fps 400] | --equilibrium --q-psf 120 --theta-t-deg 4.5 [--delta-te-deg 10]
 
 Every subcommand takes ``--json`` (results on stdout). Bad input gives one
 line on stderr, ``bact: error: ...``, and exit status 2. Numeric
@@ -407,6 +408,14 @@ def _cmd_discrepancy(args) -> int:
     return 0
 
 
+def _cmd_sensitivity(args) -> int:
+    from bact_symbolic.sensitivity_command import run
+
+    payload, text = run(_model(), args)
+    _emit(args, payload, text)
+    return 0
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -545,6 +554,15 @@ def build_parser() -> argparse.ArgumentParser:
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+
+    p = command(
+        "sensitivity",
+        _cmd_sensitivity,
+        "exact sensitivities of the flutter point (or, with --equilibrium, the static pitch) to every parameter",
+    )
+    from bact_symbolic.sensitivity_command import add_arguments as sensitivity_arguments
+
+    sensitivity_arguments(p)
 
     p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")
