@@ -1,5 +1,5 @@
 """Figures of the analyses: V-g/V-f diagram, root locus, Bode plots (paper
-style: 0–12 Hz linear, g/deg, deg) and turbulence PSD.
+style: 0–12 Hz linear, g/deg, deg), turbulence PSD and flutter sensitivities.
 
 Each ``*_plot`` draws a response object and writes ``<stem>.png`` and
 ``<stem>.pdf`` byte-reproducibly (no dates or software versions in the
@@ -9,12 +9,14 @@ metadata, fixed dpi), for the report; it returns the two paths. matplotlib
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterPoint, RootLocusData, VgData
 from bact_symbolic.analysis.frequency import FrequencyResponse
+from bact_symbolic.analysis.sensitivity import FlutterSensitivity
 from bact_symbolic.analysis.turbulence import TurbulencePsd
 
 DPI = 150
@@ -174,3 +176,32 @@ def psd_figure(psd: TurbulencePsd):
 def psd_plot(psd: TurbulencePsd, path_stem: str | Path) -> tuple[Path, Path]:
     """Write the turbulence PSD plot to ``<stem>.png`` and ``<stem>.pdf``."""
     return save(psd_figure(psd), path_stem)
+
+
+def sensitivity_figure(result: FlutterSensitivity, count: int = 10, labels: Mapping[str, str] | None = None):
+    """Horizontal bars of the ``count`` largest normalized flutter
+    sensitivities (p/q_f) dq_f/dp, largest on top; ``labels`` maps parameter
+    names to axis labels (mathtext allowed; default: the names)."""
+    ranked = result.ranked()[:count][::-1]
+    values = result.normalized[ranked]
+    names = [result.parameter_names[k] for k in ranked]
+    with _style():
+        figure, (axis,) = _figure()
+        colours = ["tab:blue" if v >= 0 else "tab:red" for v in values]
+        axis.barh(range(len(ranked)), values, color=colours)
+        axis.set_yticks(range(len(ranked)), [(labels or {}).get(n, n) for n in names], fontsize=11)
+        axis.axvline(0.0, color="black", linewidth=0.8)
+        axis.grid(axis="y", visible=False)
+        axis.set_xlabel(r"normalized sensitivity $(p/\bar q_f)\,d\bar q_f/dp$ (–)")
+        axis.set_title(
+            f"Largest flutter sensitivities at {result.velocity_fps:g} fps, "
+            f"$\\bar q_f$ = {result.q_psf:.1f} psf (blue: raises $\\bar q_f$)"
+        )
+    return figure
+
+
+def sensitivity_plot(
+    result: FlutterSensitivity, path_stem: str | Path, count: int = 10, labels: Mapping[str, str] | None = None
+) -> tuple[Path, Path]:
+    """Write the bar chart of the largest normalized flutter sensitivities to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(sensitivity_figure(result, count, labels), path_stem)
