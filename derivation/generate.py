@@ -3,7 +3,8 @@
     python -m bact_symbolic.derivation [--system FILE] [--out DIR] [--check]
 
 A model folder holds the generated numeric modules (``bact_linear.py``,
-``bact_nonlinear.py``), ``manifest.json`` (the system, every name and unit,
+``bact_nonlinear.py``, ``bact_sensitivity.py``: the derivatives of the
+model's matrices by every parameter), ``manifest.json`` (the system, every name and unit,
 each parameter's unit and meaning, the toolchain), ``system.toml`` (the
 system file it was derived from) and ``parameters.toml`` (the parameter
 values the derivation knows of). Without ``--out`` the shipped system is
@@ -42,11 +43,13 @@ from bact_symbolic.symbolic.codegen import (
     render_template,
     ruff_command,
 )
+from bact_symbolic.symbolic.derivatives import stacked_derivatives
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
 LINEAR_MODULE = "bact_linear.py"
 NONLINEAR_MODULE = "bact_nonlinear.py"
+SENSITIVITY_MODULE = "bact_sensitivity.py"
 #: Units of the generalized coordinates the derivation can have.
 COORDINATE_UNITS = {"h": "ft", "theta": "rad", "xi": "ft"}
 
@@ -211,6 +214,68 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
     }
 
 
+def sensitivity_context(d: Derivation, versions: str, template: str) -> dict:
+    """Context of the sensitivity module: ∂/∂p for every parameter p and
+    ∂/∂q̄ of the complete linear model's E (its mass block) and F, and of
+    the Eq 19 stiffness K_s − K_a and static load."""
+    symbols = tuple(d.parameters.symbols)
+    params = Argument("params", symbols)
+    q_bar, speed, theta_t = (d.conditions[name] for name in ("q_psf", "velocity_fps", "theta_t"))
+    full = d.full
+    k = len(full.implicit_rows)
+    if full.implicit_rows != tuple(range(k)):
+        raise CodegenError(f"the implicit rows of the linear model must lead, got {full.implicit_rows}")
+    mass, F = full.E[:k, :k], full.F
+    state_block = generate_block(
+        {
+            "mass": mass,
+            "F": F,
+            "dmass_dparams": stacked_derivatives(mass, symbols),
+            "dF_dparams": stacked_derivatives(F, symbols),
+            "dmass_dq_psf": mass.diff(q_bar),
+            "dF_dq_psf": F.diff(q_bar),
+        },
+        [params, Argument("q_psf", (q_bar,), vector=False), Argument("velocity_fps", (speed,), vector=False)],
+    )
+    stiffness, load = d.eq18.stiffness, d.eq18.static_load()
+    equilibrium_block = generate_block(
+        {
+            "stiffness": stiffness,
+            "load": load,
+            "dstiffness_dparams": stacked_derivatives(stiffness, symbols),
+            "dload_dparams": stacked_derivatives(load, symbols),
+            "dstiffness_dq_psf": stiffness.diff(q_bar),
+            "dload_dq_psf": load.diff(q_bar),
+        },
+        [
+            params,
+            Argument("q_psf", (q_bar,), vector=False),
+            Argument("theta_t", (theta_t,), vector=False),
+            Argument("delta", tuple(s.value for s in d.signals.surfaces)),
+        ],
+    )
+    return {
+        "template": template,
+        "derivation": DERIVATION_FILE,
+        "versions": versions,
+        "parameter_names": [s.name for s in symbols],
+        "parameter_units": [(e.name, e.unit) for e in d.parameters.entries.values()],
+        "state_names": list(full.states),
+        "coordinate_names": [s.name for s in d.signals.wing],
+        "surface_names": [s.name.removeprefix("delta_") for s in d.signals.surfaces],
+        "implicit": k,
+        "state_block": state_block,
+        "equilibrium_block": equilibrium_block,
+    }
+
+
+def render_sensitivity(d: Derivation, versions: str | None = None) -> str:
+    """The source of the sensitivity module for a derivation (augmented or not)."""
+    template = "python/sensitivity_model.py.jinja"
+    context = sensitivity_context(d, versions or toolchain_versions(), template)
+    return render_python(template, SENSITIVITY_MODULE, **context)
+
+
 def render_linear(d: Derivation, versions: str | None = None) -> str:
     """The source of the linear model module for a derivation (augmented or not)."""
     template = "python/linear_model.py.jinja"
@@ -245,7 +310,7 @@ def manifest(d: Derivation, versions: str, values: Parameters) -> dict:
             "file": SYSTEM_FILE,
             "augmentations": [a.ID for a in d.declarations.augmentations],
         },
-        "modules": {"linear": LINEAR_MODULE}
+        "modules": {"linear": LINEAR_MODULE, "sensitivity": SENSITIVITY_MODULE}
         | ({"nonlinear": NONLINEAR_MODULE} if d.nonlinear_rows is not None else {}),
         "parameter_file": PARAMETER_FILE,
         "generated_by": {"derivation": DERIVATION_FILE, "toolchain": versions},
@@ -293,7 +358,10 @@ def render_model_folder(
     name → (template, context)) are formatted by one ruff run."""
     versions = versions or toolchain_versions()
     values = values or known_values(d)
-    python = {LINEAR_MODULE: ("python/linear_model.py.jinja", linear_context)}
+    python = {
+        LINEAR_MODULE: ("python/linear_model.py.jinja", linear_context),
+        SENSITIVITY_MODULE: ("python/sensitivity_model.py.jinja", sensitivity_context),
+    }
     if d.nonlinear_rows is not None:
         python[NONLINEAR_MODULE] = ("python/nonlinear_model.py.jinja", nonlinear_context)
     unformatted = {name: render_template(t, **context(d, versions, t)) for name, (t, context) in python.items()}

@@ -160,6 +160,10 @@ def test_command_line_on_the_variant(variant_dir, paper):
     assert code == 2 and err.strip() == (
         "bact: error: model parameter(s) without a value: d_mid (give them with --set NAME=VALUE)"
     )
+    code, out, _ = bact("sensitivity", "--model", str(variant_dir), "--set", "d_mid=0", "--json")
+    sensitivities = json.loads(out)["parameters"]
+    assert code == 0 and "C_Ldelta_fs" in sensitivities and "C_Ldelta_ls" not in sensitivities
+    assert sensitivities["K_theta"]["normalized"] > 0.5
     code, _, err = bact("flutter", "--model", str(variant_dir.parent))
     assert code == 2 and "not a model folder" in err and "Traceback" not in err
 

@@ -9,6 +9,7 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--system FILE] [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact sensitivity [--velocity-fps 400] | --equilibrium --q-psf 120 --theta-t-deg 4.5 [--delta-te-deg 10]
 
 Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
@@ -37,7 +38,7 @@ from bact_symbolic.jsonable import jsonable
 PLOT_KINDS = ("vg", "rootlocus", "bode", "psd", "all")
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
 #: Subcommands that analyse a model (they take --model and --set).
-MODEL_COMMANDS = ("flutter", "equilibrium", "frf", "rms", "eig", "plot", "validate", "discrepancy")
+MODEL_COMMANDS = ("flutter", "equilibrium", "frf", "rms", "eig", "plot", "validate", "discrepancy", "sensitivity")
 
 
 class UsageError(Exception):
@@ -464,6 +465,14 @@ def _cmd_discrepancy(args) -> int:
     return 0
 
 
+def _cmd_sensitivity(args) -> int:
+    from bact_symbolic.sensitivity_command import run
+
+    payload, text = run(_model(args), args)
+    _emit(args, payload, text)
+    return 0
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -630,6 +639,15 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+
+    p = command(
+        "sensitivity",
+        _cmd_sensitivity,
+        "exact sensitivities of the flutter point (or, with --equilibrium, the static pitch) to every parameter",
+    )
+    from bact_symbolic.sensitivity_command import add_arguments as sensitivity_arguments
+
+    sensitivity_arguments(p, surfaces)
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
     p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")

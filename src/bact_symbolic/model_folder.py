@@ -56,19 +56,33 @@ def read_manifest(folder: str | Path) -> dict:
     return manifest
 
 
-def load_module(folder: str | Path, manifest: dict | None = None) -> ModuleType:
-    """Import a model folder's generated linear module (under a name unique to its path and content)."""
+#: What each kind of generated module must define.
+REQUIRED = {
+    "linear": ("PARAMETER_NAMES", "STATE_NAMES", "INPUT_NAMES", "OUTPUT_NAMES", "state_space_matrices"),
+    "sensitivity": ("PARAMETER_NAMES", "STATE_NAMES", "state_matrix_sensitivities"),
+    "nonlinear": ("PARAMETER_NAMES", "residual"),
+}
+
+
+def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "linear") -> ModuleType:
+    """Import one of a model folder's generated modules (``kind``: linear,
+    sensitivity, nonlinear) under a name unique to its path and content."""
     folder = Path(folder).resolve()
     manifest = manifest or read_manifest(folder)
-    path = folder / manifest.get("modules", {}).get("linear", LINEAR_MODULE)
+    filename = manifest.get("modules", {}).get(kind)
+    if filename is None and kind == "linear":
+        filename = LINEAR_MODULE
+    if filename is None or not (folder / filename).is_file():
+        raise InputError(f"{folder}: this model folder has no {kind} module; derive it again with `bact derive`")
+    path = folder / filename
     digest = hashlib.sha256(str(path).encode() + path.read_bytes()).hexdigest()[:12]
-    spec = importlib.util.spec_from_file_location(f"bact_model_{digest}", path)
+    spec = importlib.util.spec_from_file_location(f"bact_model_{kind}_{digest}", path)
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
     except Exception as error:  # a broken or foreign file: say so in one line
         raise InputError(f"{path}: cannot be loaded as a generated model ({type(error).__name__}: {error})") from None
-    for name in ("PARAMETER_NAMES", "STATE_NAMES", "INPUT_NAMES", "OUTPUT_NAMES", "state_space_matrices"):
+    for name in REQUIRED[kind]:
         if not hasattr(module, name):
-            raise InputError(f"{path}: not a generated model (no {name}); regenerate it with `bact derive`")
+            raise InputError(f"{path}: not a generated {kind} module (no {name}); regenerate it with `bact derive`")
     return module
