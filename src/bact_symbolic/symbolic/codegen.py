@@ -1,10 +1,12 @@
-"""Code generation: SymPy matrices → numpy code blocks → jinja2 templates.
+"""Code generation: SymPy matrices → code blocks → jinja2 templates.
 
 One strict jinja environment renders every template. Expressions of one
-block share common subexpressions (``_tmp0``, ``_tmp1``, …). Every free
-symbol of a generated expression must be a declared argument, otherwise
-generation stops and names it. Python output is formatted with the pinned
-ruff so that diffs stay readable and output is byte-identical on re-runs.
+block share common subexpressions (``_tmp0``, ``_tmp1``, … in Python). Every
+free symbol of a generated expression must be a declared argument, otherwise
+generation stops and names it. A ``Language`` says how a block is spelled:
+``PYTHON`` (numpy) here, MATLAB/Octave in ``bact_symbolic.export.matlab``.
+Python output is formatted with the pinned ruff so that diffs stay readable
+and output is byte-identical on re-runs.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import jinja2
 import sympy as sp
+from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.numpy import NumPyPrinter
 
 LINE_LENGTH = 100
@@ -45,6 +48,37 @@ _PRINTER = NumericPrinter({"fully_qualified_modules": True, "allow_unknown_funct
 
 def python_expression(expr: sp.Expr) -> str:
     return _PRINTER.doprint(expr)
+
+
+@dataclass(frozen=True)
+class Language:
+    """How a block is spelled in one target language.
+
+    ``printer`` prints expressions; ``cse_prefix`` names the common
+    subexpressions; the format strings write a statement: ``unpack_vector``
+    takes ``symbol``, ``argument`` and ``index`` (the symbol's position in a
+    vector argument), ``unpack_scalar`` ``symbol`` and ``argument``,
+    ``assignment`` ``name`` and ``code``."""
+
+    name: str
+    printer: CodePrinter
+    cse_prefix: str
+    unpack_vector: str
+    unpack_scalar: str
+    assignment: str
+
+    def expression(self, expr: sp.Expr) -> str:
+        return self.printer.doprint(expr)
+
+
+PYTHON = Language(
+    name="Python",
+    printer=_PRINTER,
+    cse_prefix="_tmp",
+    unpack_vector="{symbol} = {argument}[..., {index}]",
+    unpack_scalar="{symbol} = {argument}",
+    assignment="{name} = {code}",
+)
 
 
 @dataclass(frozen=True)
@@ -86,14 +120,15 @@ class Block:
     used_arguments: frozenset[str] = field(default_factory=frozenset)
 
 
-def generate_block(matrices: Mapping[str, sp.MatrixBase], arguments: Sequence[Argument]) -> Block:
-    """Generate code for ``matrices`` (name → SymPy matrix) with shared CSE."""
-    declared: dict[sp.Symbol, tuple[Argument, int]] = {}
-    for argument in arguments:
-        for index, symbol in enumerate(argument.symbols):
-            if symbol in declared:
-                raise CodegenError(f"symbol {symbol} is declared by two arguments")
-            declared[symbol] = (argument, index)
+def generate_block(
+    matrices: Mapping[str, sp.MatrixBase], arguments: Sequence[Argument], language: Language = PYTHON
+) -> Block:
+    """Generate code for ``matrices`` (name → SymPy matrix) with shared CSE,
+    spelled in ``language``."""
+    declared = _declared(arguments)
+    clash = sorted(name for name in matrices if name in {s.name for s in declared})
+    if clash:
+        raise CodegenError(f"matrix name(s) {', '.join(clash)} are also argument symbols")
     positions: list[tuple[str, int, int]] = []
     expressions: list[sp.Expr] = []
     for name, matrix in matrices.items():
@@ -108,22 +143,36 @@ def generate_block(matrices: Mapping[str, sp.MatrixBase], arguments: Sequence[Ar
                     positions.append((name, i, j))
                     expressions.append(value)
     operations_before = int(sum(sp.count_ops(e) for e in expressions))
-    replacements, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("_tmp"), order="canonical")
+    taken = {s.name for s in declared} | set(matrices)
+    temporary_names = (s for s in sp.numbered_symbols(language.cse_prefix) if s.name not in taken)
+    replacements, reduced = sp.cse(expressions, symbols=temporary_names, order="canonical")
     operations = int(sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced))
     used = set().union(*(e.free_symbols for e in expressions)) if expressions else set()
     unpack = []
     for argument in arguments:
         for index, symbol in enumerate(argument.symbols):
             if symbol in used and not (symbol.name == argument.name and not argument.vector):
-                source = f"{argument.name}[..., {index}]" if argument.vector else argument.name
-                unpack.append(f"{symbol.name} = {source}")
-    temporaries = tuple(f"{symbol} = {python_expression(value)}" for symbol, value in replacements)
+                form = language.unpack_vector if argument.vector else language.unpack_scalar
+                unpack.append(form.format(symbol=symbol.name, argument=argument.name, index=index))
+    temporaries = tuple(
+        language.assignment.format(name=symbol, code=language.expression(value)) for symbol, value in replacements
+    )
     entries: dict[str, list[Entry]] = {name: [] for name in matrices}
     for (name, i, j), value in zip(positions, reduced, strict=True):
-        entries[name].append(Entry(i, j, python_expression(value)))
+        entries[name].append(Entry(i, j, language.expression(value)))
     codes = tuple(MatrixCode(name, matrix.rows, matrix.cols, tuple(entries[name])) for name, matrix in matrices.items())
     used_arguments = frozenset(a.name for a in arguments if any(s in used for s in a.symbols))
     return Block(tuple(unpack), temporaries, codes, operations, operations_before, used_arguments)
+
+
+def _declared(arguments: Sequence[Argument]) -> dict[sp.Symbol, tuple[Argument, int]]:
+    declared: dict[sp.Symbol, tuple[Argument, int]] = {}
+    for argument in arguments:
+        for index, symbol in enumerate(argument.symbols):
+            if symbol in declared:
+                raise CodegenError(f"symbol {symbol} is declared by two arguments")
+            declared[symbol] = (argument, index)
+    return declared
 
 
 def templates_root() -> Path:
@@ -131,8 +180,8 @@ def templates_root() -> Path:
     return Path(str(resources.files("bact_symbolic.templates")))
 
 
-def python_environment() -> jinja2.Environment:
-    """The jinja environment for Python output."""
+def code_environment() -> jinja2.Environment:
+    """The strict jinja environment for generated code (Python, MATLAB)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(templates_root()),
         undefined=jinja2.StrictUndefined,
@@ -157,5 +206,5 @@ def format_python(source: str, filename: str) -> str:
 
 def render_python(template_name: str, filename: str, **context) -> str:
     """Render a Python template and format the result."""
-    source = python_environment().get_template(template_name).render(**context)
+    source = code_environment().get_template(template_name).render(**context)
     return format_python(source, filename)
