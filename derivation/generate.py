@@ -3,8 +3,9 @@
     python -m bact_symbolic.derivation [--out DIR] [--check]
 
 Writes ``bact_linear.py`` and ``bact_nonlinear.py`` (and the package marker)
-into ``generated/``; ``--check`` compares instead of writing and prints a
-unified diff of any drift.
+into ``generated/``, and the MATLAB/Octave functions of the paper's model
+into ``generated/matlab/``; ``--check`` compares instead of writing and
+prints a unified diff of any drift.
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from types import ModuleType
 import sympy as sp
 
 from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
-from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
+from bact_symbolic.symbolic.codegen import Argument, CodegenError, generate_block, render_python
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
+#: The subfolder of generated/ with the MATLAB/Octave functions of the paper's model.
+MATLAB_FOLDER = "matlab"
 OUTPUT_UNITS = {"lei": "g", "leo": "g", "tei": "g", "teo": "g", "pitch": "rad", "plunge": "ft"}
 
 
@@ -60,6 +63,20 @@ def _conditions(d: Derivation, *names: str) -> list[Argument]:
     return [Argument(name, (d.conditions[name],), vector=False) for name in names]
 
 
+def state_space_parts(d: Derivation) -> dict[str, sp.Matrix]:
+    """The pieces the generated state-space functions evaluate (every target
+    language): the mass block of E, F, G and the output matrices. The
+    functions then solve the mass rows numerically, A = E⁻¹F and B = E⁻¹G,
+    and form C = C_x + C_dot A, D = D_u + C_dot B; nothing is inverted
+    symbolically."""
+    full = d.full
+    full.check_structure()
+    k = len(full.implicit_rows)
+    if tuple(full.implicit_rows) != tuple(range(k)):
+        raise CodegenError(f"the implicit (mass) rows must come first, got {full.implicit_rows}")
+    return {"mass": full.E[:k, :k], "F": full.F, "G": full.G, "C_x": full.C, "C_dot": full.C_dot, "D_u": full.D}
+
+
 def linear_context(d: Derivation, versions: str, template: str) -> dict:
     params = Argument("params", tuple(d.parameters.symbols))
     eq18 = d.eq18
@@ -85,18 +102,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         ("B_w", 3 * n_surfaces, 3 * n_surfaces + 2),
     ]
     full = d.full
-    k_full = len(full.implicit_rows)
-    state_space_block = generate_block(
-        {
-            "mass": full.E[:k_full, :k_full],
-            "F": full.F,
-            "G": full.G,
-            "C_x": full.C,
-            "C_dot": full.C_dot,
-            "D_u": full.D,
-        },
-        [params, *_conditions(d, "q_psf", "velocity_fps")],
-    )
+    state_space_block = generate_block(state_space_parts(d), [params, *_conditions(d, "q_psf", "velocity_fps")])
     return {
         "template": template,
         "derivation": DERIVATION_FILE,
@@ -161,7 +167,11 @@ def module_from_source(source: str, name: str) -> ModuleType:
 
 
 def render_all(d: Derivation | None = None) -> dict[str, str]:
-    """File name → generated source, for every generated module."""
+    """File name → generated source, for every generated module, and the
+    MATLAB/Octave functions of the paper's model under ``matlab/``."""
+    from bact_symbolic.export.matlab import parameter_values, render_matlab
+    from bact_symbolic.parameters import load_parameters
+
     d = d or derive()
     versions = toolchain_versions()
     files = {}
@@ -175,6 +185,8 @@ def render_all(d: Derivation | None = None) -> dict[str, str]:
         ),
     ):
         files[filename] = render_python(template, filename, **context(d, versions, template))
+    matlab = render_matlab(d, parameter_values(d, load_parameters()), versions)
+    files |= {f"{MATLAB_FOLDER}/{name}": source for name, source in matlab.items()}
     return files
 
 
@@ -185,7 +197,8 @@ def write_files(files: dict[str, str], output_dir: Path) -> list[Path]:
     written = []
     for name, source in files.items():
         target = output_dir / name
-        with tempfile.NamedTemporaryFile("w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=target.parent, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
         Path(tmp.name).replace(target)
         written.append(target)

@@ -1,0 +1,95 @@
+"""The state space at given conditions as a MATLAB ``.mat`` file.
+
+``write_mat(model, q_psf, velocity_fps, path)`` evaluates the model at the
+dynamic pressures ``q_psf`` (psf) and one speed ``velocity_fps`` (fps) and
+writes, with ``scipy.io.savemat``:
+
+- ``A``, ``B``, ``C``, ``D``: n × n × k, n × m × k, p × n × k, p × m × k arrays,
+  the layout of MATLAB's ``ss`` arrays (``sys = ss(A, B, C, D)``);
+- ``q_psf`` (k × 1) and ``velocity_fps``;
+- ``state_names``, ``input_names``, ``output_names``: cell arrays of strings
+  (columns); ``output_units`` the unit of each output, in the same order;
+- ``parameters``: a struct of the parameter values used (the Table 4 entries
+  those of the column chosen for the speed), ``parameter_units`` their units.
+
+numpy and scipy only: no SymPy at run time.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.io
+
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+
+@dataclass(frozen=True)
+class MatExport:
+    """What ``write_mat`` wrote: the file and the array sizes."""
+
+    path: Path
+    conditions: int
+    states: int
+    inputs: int
+    outputs: int
+
+
+def _cell(names) -> np.ndarray:
+    """A column cell array of strings for savemat."""
+    cell = np.empty((len(names), 1), dtype=object)
+    for index, name in enumerate(names):
+        cell[index, 0] = str(name)
+    return cell
+
+
+def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
+    """The variables of the ``.mat`` file (name → value for ``savemat``)."""
+    q = np.atleast_1d(check_condition("q_psf", q_psf, allow_zero=True)).astype(float)
+    if q.ndim != 1:
+        raise InputError(f"q_psf must be a list of dynamic pressures, got shape {q.shape}")
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    m = model.matrices(q, velocity)
+    vector = model.parameter_vector(velocity)
+    units = getattr(model.module, "PARAMETER_UNITS", {})
+    return {
+        "A": np.moveaxis(m.A, 0, -1),
+        "B": np.moveaxis(m.B, 0, -1),
+        "C": np.moveaxis(m.C, 0, -1),
+        "D": np.moveaxis(m.D, 0, -1),
+        "q_psf": q.reshape(-1, 1),
+        "velocity_fps": velocity,
+        "state_names": _cell(m.states),
+        "input_names": _cell(m.inputs),
+        "output_names": _cell(m.outputs),
+        "output_units": _cell([m.output_units[name] for name in m.outputs]),
+        "parameters": {name: float(value) for name, value in zip(model.parameter_names, vector, strict=True)},
+        "parameter_units": {name: units.get(name, "") for name in model.parameter_names},
+    }
+
+
+def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> MatExport:
+    """Write the ``.mat`` file (all or nothing: a temporary file, then renamed)."""
+    path = Path(path)
+    if path.suffix != ".mat":
+        raise InputError(f"--out must name a .mat file, got {path}")
+    if path.is_dir():
+        raise InputError(f"--out must name a .mat file, got the folder {path}")
+    if not path.parent.is_dir():
+        raise InputError(f"--out: no such folder {path.parent}")
+    contents = mat_contents(model, q_psf, velocity_fps)
+    handle, name = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    os.close(handle)
+    try:
+        scipy.io.savemat(name, contents, appendmat=False, oned_as="column", do_compression=True, long_field_names=True)
+    except BaseException:
+        Path(name).unlink()
+        raise
+    Path(name).replace(path)
+    A = contents["A"]
+    return MatExport(path, A.shape[2], A.shape[0], contents["B"].shape[1], contents["C"].shape[0])
