@@ -14,7 +14,7 @@ from scipy.linalg import solve_continuous_lyapunov
 import hand_reference
 from bact_symbolic import cli
 
-SUBCOMMANDS = ("derive", "flutter", "equilibrium", "frf", "rms", "eig", "validate", "plot")
+SUBCOMMANDS = ("derive", "flutter", "equilibrium", "frf", "rms", "eig", "validate", "plot", "export")
 
 
 def bact(*args: str, check: bool = True) -> subprocess.CompletedProcess:

@@ -9,6 +9,8 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact export matlab --out DIR
+    bact export mat --q-psf 100,125,150 --velocity-fps 400 --out FILE.mat
 
 Every subcommand takes ``--json`` (results on stdout). Bad input gives one
 line on stderr, ``bact: error: ...``, and exit status 2. Numeric
@@ -407,6 +409,47 @@ def _cmd_discrepancy(args) -> int:
     return 0
 
 
+def _cmd_export(args) -> int:
+    from pathlib import Path
+
+    out = Path(args.out)
+    if args.format == "mat":
+        from bact_symbolic.export.mat import write_mat
+
+        if args.q_psf is None:
+            raise InputError("--q-psf is required for `bact export mat`")
+        q = [_nonnegative("--q-psf", value) for value in _number_list("--q-psf", args.q_psf)]
+        velocity = _positive("--velocity-fps", args.velocity_fps)
+        result = write_mat(_model(), q, velocity, out)
+        files = [result.path]
+        payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
+    else:
+        from bact_symbolic.derivation.bact import derive
+        from bact_symbolic.export.matlab import export_matlab, parameter_values
+
+        for option, value in (("--q-psf", args.q_psf), ("--velocity-fps", args.velocity_fps)):
+            if value is not None:
+                raise InputError(f"{option} belongs to `bact export mat`; the MATLAB functions take the conditions")
+        model = _model()
+        derivation = derive(nonlinear=False)
+        files = export_matlab(derivation, parameter_values(derivation, model.parameters, model.extra), out)
+        payload = {"format": "matlab", "files": [str(path) for path in files]}
+    _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))
+    return 0
+
+
+def _number_list(option: str, texts: Sequence[str]) -> list[float]:
+    """Numbers given as one or more arguments, each possibly comma-separated."""
+    numbers = []
+    for text in texts:
+        for part in text.split(","):
+            try:
+                numbers.append(float(part))
+            except ValueError:
+                raise InputError(f"{option}: {part.strip()!r} is not a number") from None
+    return numbers
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -545,6 +588,17 @@ def build_parser() -> argparse.ArgumentParser:
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+
+    p = command("export", _cmd_export, "MATLAB/Octave functions of the model (matlab) or its state space (mat)")
+    p.add_argument(
+        "format",
+        choices=("matlab", "mat"),
+        help="matlab: functions generated from the derivation into the folder --out (loads SymPy); "
+        "mat: A, B, C, D at the conditions, names and parameters into the .mat file --out",
+    )
+    p.add_argument("--out", required=True, metavar="PATH", help="output folder (matlab) or .mat file (mat)")
+    p.add_argument("--q-psf", nargs="+", default=None, metavar="LIST", help="mat: dynamic pressures, psf (100,125,150)")
+    p.add_argument("--velocity-fps", type=float, default=None, metavar="FPS", help="mat: speed, fps")
 
     p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")

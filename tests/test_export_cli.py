@@ -1,0 +1,137 @@
+"""``bact export mat`` and ``bact export matlab``: the .mat file read back
+with scipy (layout, names, parameters, eigenvalues against the Python model
+and the hand-coded one), the MATLAB folder against the committed one, and
+every bad input as one line with exit status 2."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.io
+
+import hand_reference
+from bact_symbolic import cli
+from bact_symbolic.derivation import generate
+
+Q_PSF = (0.0, 80.0, 125.0, 150.0)
+
+
+def _strings(cell: np.ndarray) -> list[str]:
+    """A column cell array of strings as loaded by scipy (each a 1-element array, '' empty)."""
+    return [str(item[0]) if item.size else "" for item in cell[:, 0]]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mat") / "bact.mat"
+    status = cli.main(["export", "mat", "--q-psf", "0,80", "125", "150", "--velocity-fps", "400", "--out", str(path)])
+    assert status == 0
+    return scipy.io.loadmat(path)
+
+
+def test_mat_layout_is_that_of_ss_arrays(exported, model):
+    n, m, p, k = len(model.state_names), len(model.input_names), len(model.output_names), len(Q_PSF)
+    assert exported["A"].shape == (n, n, k) and exported["B"].shape == (n, m, k)
+    assert exported["C"].shape == (p, n, k) and exported["D"].shape == (p, m, k)
+    assert exported["q_psf"].shape == (k, 1) and list(exported["q_psf"][:, 0]) == list(Q_PSF)
+    assert exported["velocity_fps"].item() == 400.0
+    for index, q in enumerate(Q_PSF):
+        expected = model.matrices(q, 400.0)
+        for name in "ABCD":
+            np.testing.assert_array_equal(exported[name][:, :, index], getattr(expected, name))
+
+
+def test_mat_names_and_units(exported, model):
+    assert _strings(exported["state_names"]) == list(model.state_names)
+    assert _strings(exported["input_names"]) == list(model.input_names)
+    assert _strings(exported["output_names"]) == list(model.output_names)
+    assert _strings(exported["output_units"]) == [model.output_units[name] for name in model.output_names]
+    assert exported["state_names"].dtype == object and exported["state_names"].shape == (len(model.state_names), 1)
+
+
+def test_mat_parameters_struct(exported, model, paper_parameters):
+    parameters = exported["parameters"]
+    assert parameters.shape == (1, 1) and list(parameters.dtype.names) == list(model.parameter_names)
+    values = {name: parameters[name][0, 0].item() for name in parameters.dtype.names}
+    assert values == paper_parameters  # Tables 1-5 and the 400 fps column of Table 4
+    units = exported["parameter_units"]
+    assert units["K_theta"][0, 0].item() == "ft lb/rad"
+
+
+def test_mat_eigenvalues(exported, model, paper_parameters):
+    """Eigenvalues of the exported A: those of the Python model, and of the hand model."""
+    for index, q in enumerate(Q_PSF):
+        found = np.sort_complex(np.linalg.eigvals(exported["A"][:, :, index]))
+        np.testing.assert_array_equal(found, np.sort_complex(np.linalg.eigvals(model.matrices(q, 400.0).A)))
+        hand = np.sort_complex(np.linalg.eigvals(hand_reference.state_space(paper_parameters, q, 400.0)[0]))
+        # the Eq 24 double pole (defective) scatters by ~sqrt(eps) |lambda| in any computation
+        np.testing.assert_allclose(found, hand, rtol=1e-6)
+        simple = np.abs(hand.real + 180.0) > 10.0
+        np.testing.assert_allclose(found[simple], hand[simple], rtol=1e-9)
+
+
+def test_mat_json(tmp_path, capsys):
+    path = tmp_path / "one.mat"
+    assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "300", "--out", str(path), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload == {"format": "mat", "files": [str(path)], "q_psf": [100.0], "velocity_fps": 300.0}
+    assert scipy.io.loadmat(path)["A"].shape[2:] in ((), (1,))
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["mat", "--velocity-fps", "400"], "--q-psf is required"),
+        (["mat", "--q-psf", "100,x", "--velocity-fps", "400"], "--q-psf: 'x' is not a number"),
+        (["mat", "--q-psf", "-5", "--velocity-fps", "400"], "--q-psf must be zero or positive"),
+        (["mat", "--q-psf", "nan", "--velocity-fps", "400"], "--q-psf must be zero or positive"),
+        (["mat", "--q-psf", "100"], "--velocity-fps is required"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "0"], "--velocity-fps must be positive"),
+        (["matlab", "--q-psf", "100"], "--q-psf belongs to `bact export mat`"),
+        (["matlab", "--velocity-fps", "400"], "--velocity-fps belongs to `bact export mat`"),
+        (["fortran"], "invalid choice: 'fortran'"),
+    ],
+)
+def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv, message):
+    out = tmp_path / ("bact.mat" if argv[0] == "mat" else "matlab")
+    assert cli.main(["export", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: ") and message in err and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("bact.txt", "--out must name a .mat file, got"),
+        ("missing/bact.mat", "--out: no such folder"),
+        ("folder.mat", "--out must name a .mat file, got the folder"),
+    ],
+)
+def test_bad_mat_path(tmp_path, capsys, name, message):
+    out = tmp_path / name
+    if name == "folder.mat":
+        out.mkdir()
+    assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+    assert [p for p in tmp_path.rglob("*") if p.is_file()] == [], "nothing written"
+
+
+def test_matlab_out_must_be_a_folder(tmp_path, capsys):
+    path = tmp_path / "file"
+    path.write_text("x")
+    assert cli.main(["export", "matlab", "--out", str(path)]) == 2
+    assert "--out must be a folder, got the file" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_export_matlab_writes_the_committed_functions(tmp_path, capsys):
+    """The paper's model through the CLI: the files of generated/matlab, byte for byte."""
+    out = tmp_path / "matlab"
+    assert cli.main(["export", "matlab", "--out", str(out), "--json"]) == 0
+    written = json.loads(capsys.readouterr().out)["files"]
+    committed = generate.default_output_dir() / generate.MATLAB_FOLDER
+    assert sorted(written) == sorted(str(out / p.name) for p in committed.glob("*.m"))
+    for path in committed.glob("*.m"):
+        assert (out / path.name).read_bytes() == path.read_bytes(), path.name
