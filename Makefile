@@ -23,7 +23,8 @@ $(STAMP): pyproject.toml requirements-lock.txt
 setup: $(STAMP)
 
 ## Regenerate generated/ from the derivation (byte-identical on a re-run):
-## the code, the report's LaTeX and figures, and its PDF where TeX is installed.
+## the Python modules, the MATLAB/Octave functions (generated/matlab), the
+## report's LaTeX and figures, and its PDF where TeX is installed.
 derive: setup
 	$(PY) -m bact_symbolic.derivation
 	$(PY) -m bact_symbolic.report --pdf-if-available
