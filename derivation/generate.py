@@ -8,7 +8,8 @@ model's matrices by every parameter), ``manifest.json`` (the system, every name 
 each parameter's unit and meaning, the toolchain), ``system.toml`` (the
 system file it was derived from) and ``parameters.toml`` (the parameter
 values the derivation knows of). Without ``--out`` the shipped system is
-derived into ``generated/`` (in a checkout only); ``--check`` compares
+derived into ``generated/`` (in a checkout only), with its MATLAB/Octave
+functions in ``generated/matlab/``; ``--check`` compares
 instead of writing and prints a unified diff of any drift.
 """
 
@@ -52,6 +53,8 @@ NONLINEAR_MODULE = "bact_nonlinear.py"
 SENSITIVITY_MODULE = "bact_sensitivity.py"
 #: Units of the generalized coordinates the derivation can have.
 COORDINATE_UNITS = {"h": "ft", "theta": "rad", "xi": "ft"}
+#: The subfolder of generated/ with the MATLAB/Octave functions of the paper's model.
+MATLAB_FOLDER = "matlab"
 
 
 @functools.cache
@@ -108,6 +111,20 @@ def state_space_coefficients(d: Derivation) -> dict[str, sp.Matrix]:
             raise CodegenError(f"the {name} of the linear model depend on {q}")
     parts["outputs"], parts["output_rates"] = outputs, full.C_dot
     return parts
+
+
+def state_space_parts(d: Derivation) -> dict[str, sp.Matrix]:
+    """The pieces the generated state-space functions evaluate (every target
+    language): the mass block of E, F, G and the output matrices. The
+    functions then solve the mass rows numerically, A = E⁻¹F and B = E⁻¹G,
+    and form C = C_x + C_dot A, D = D_u + C_dot B; nothing is inverted
+    symbolically."""
+    full = d.full
+    full.check_structure()
+    k = len(full.implicit_rows)
+    if tuple(full.implicit_rows) != tuple(range(k)):
+        raise CodegenError(f"the implicit (mass) rows must come first, got {full.implicit_rows}")
+    return {"mass": full.E[:k, :k], "F": full.F, "G": full.G, "C_x": full.C, "C_dot": full.C_dot, "D_u": full.D}
 
 
 def linear_context(d: Derivation, versions: str, template: str) -> dict:
@@ -378,11 +395,15 @@ def render_all(d: Derivation | None = None) -> dict[str, str]:
     """File name → generated source, for everything `make derive` writes into
     generated/ besides the report: the shipped system's model folder and the
     package marker."""
+    from bact_symbolic.export.matlab import parameter_values, render_matlab
+
     d = d or derive()
     versions = toolchain_versions()
     template = "python/package_init.py.jinja"
     marker = {"template": template, "derivation": DERIVATION_FILE, "versions": versions}
-    return render_model_folder(d, versions=versions, extra_python={"__init__.py": (template, marker)})
+    files = render_model_folder(d, versions=versions, extra_python={"__init__.py": (template, marker)})
+    matlab = render_matlab(d, parameter_values(d, known_values(d)), versions)
+    return files | {f"{MATLAB_FOLDER}/{name}": source for name, source in matlab.items()}
 
 
 def render_system(system_file: Path | None) -> dict[str, str]:
@@ -397,7 +418,8 @@ def write_files(files: Mapping[str, str], output_dir: Path) -> list[Path]:
     written = []
     for name, source in files.items():
         target = output_dir / name
-        with tempfile.NamedTemporaryFile("w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=target.parent, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
         os.chmod(tmp.name, 0o644)
         Path(tmp.name).replace(target)

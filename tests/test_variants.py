@@ -234,3 +234,38 @@ def test_lag_augmented_flutter_agrees_with_hand_det_zero(augmented_dirs, paper):
     assert ours.frequency_hz == pytest.approx(f_hand, rel=1e-5)
     # and the lag moves flutter: the paper's model flutters elsewhere
     assert abs(ours.q_psf - flutter_point(paper, 400.0).q_psf) > 1.0
+
+
+@pytest.mark.slow
+def test_matlab_export_of_a_model_folder(augmented_dirs, tmp_path):
+    """`bact export matlab --model DIR` derives the folder's own system again
+    (its augmentation included): the functions run in Octave give the
+    folder's Python model."""
+    import scipy.io
+    from test_export_matlab import run_octave
+
+    _, lag_dir = augmented_dirs
+    out = tmp_path / "matlab"
+    done = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "export", "matlab", "--model", str(lag_dir),
+         "--set", "lag_amplitude_1=0.3", "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    run_octave(
+        f"""
+        addpath('{out}');
+        [A, B, C, D] = bact_state_space(120, 400);
+        names = bact_signal_names();
+        save('-v7', 'lag.mat', 'A', 'B', 'C', 'D', 'names');
+        """,
+        tmp_path,
+    )
+    results = scipy.io.loadmat(tmp_path / "lag.mat", simplify_cells=True)
+    model = bact_symbolic.load_model(model_dir=lag_dir, overrides={"lag_amplitude_1": 0.3})
+    m = model.matrices(120.0, 400.0)
+    assert list(results["names"]["states"]) == list(model.state_names)
+    for name in "ABCD":
+        np.testing.assert_allclose(
+            results[name], getattr(m, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(m, name)).max()
+        )

@@ -10,6 +10,8 @@
     bact derive [--system FILE] [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
     bact sensitivity [--velocity-fps 400] | --equilibrium --q-psf 120 --theta-t-deg 4.5 [--delta-te-deg 10]
+    bact export matlab --out DIR
+    bact export mat --q-psf 100,125,150 --velocity-fps 400 --out FILE.mat
 
 Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
@@ -38,7 +40,18 @@ from bact_symbolic.jsonable import jsonable
 PLOT_KINDS = ("vg", "rootlocus", "bode", "psd", "all")
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
 #: Subcommands that analyse a model (they take --model and --set).
-MODEL_COMMANDS = ("flutter", "equilibrium", "frf", "rms", "eig", "plot", "validate", "discrepancy", "sensitivity")
+MODEL_COMMANDS = (
+    "flutter",
+    "equilibrium",
+    "frf",
+    "rms",
+    "eig",
+    "plot",
+    "validate",
+    "discrepancy",
+    "sensitivity",
+    "export",
+)
 
 
 class UsageError(Exception):
@@ -473,6 +486,49 @@ def _cmd_sensitivity(args) -> int:
     return 0
 
 
+def _cmd_export(args) -> int:
+    from pathlib import Path
+
+    out = Path(args.out)
+    if args.format == "mat":
+        from bact_symbolic.export.mat import write_mat
+
+        if args.q_psf is None:
+            raise InputError("--q-psf is required for `bact export mat`")
+        q = [_nonnegative("--q-psf", value) for value in _number_list("--q-psf", args.q_psf)]
+        velocity = _positive("--velocity-fps", args.velocity_fps)
+        result = write_mat(_model(args), q, velocity, out)
+        files = [result.path]
+        payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
+    else:
+        from bact_symbolic.derivation.bact import derive
+        from bact_symbolic.derivation.system import load_system
+        from bact_symbolic.export.matlab import export_matlab, parameter_values
+
+        for option, value in (("--q-psf", args.q_psf), ("--velocity-fps", args.velocity_fps)):
+            if value is not None:
+                raise InputError(f"{option} belongs to `bact export mat`; the MATLAB functions take the conditions")
+        model = _model(args)
+        # the model's own system file (its augmentations included) derives it again
+        derivation = derive(load_system(model.system_file), nonlinear=False)
+        files = export_matlab(derivation, parameter_values(derivation, model.parameters), out)
+        payload = {"format": "matlab", "files": [str(path) for path in files]}
+    _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))
+    return 0
+
+
+def _number_list(option: str, texts: Sequence[str]) -> list[float]:
+    """Numbers given as one or more arguments, each possibly comma-separated."""
+    numbers = []
+    for text in texts:
+        for part in text.split(","):
+            try:
+                numbers.append(float(part))
+            except ValueError:
+                raise InputError(f"{option}: {part.strip()!r} is not a number") from None
+    return numbers
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -648,6 +704,17 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     from bact_symbolic.sensitivity_command import add_arguments as sensitivity_arguments
 
     sensitivity_arguments(p, surfaces)
+
+    p = command("export", _cmd_export, "MATLAB/Octave functions of the model (matlab) or its state space (mat)")
+    p.add_argument(
+        "format",
+        choices=("matlab", "mat"),
+        help="matlab: functions generated from the derivation into the folder --out (loads SymPy); "
+        "mat: A, B, C, D at the conditions, names and parameters into the .mat file --out",
+    )
+    p.add_argument("--out", required=True, metavar="PATH", help="output folder (matlab) or .mat file (mat)")
+    p.add_argument("--q-psf", nargs="+", default=None, metavar="LIST", help="mat: dynamic pressures, psf (100,125,150)")
+    p.add_argument("--velocity-fps", type=float, default=None, metavar="FPS", help="mat: speed, fps")
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
     p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")
