@@ -34,6 +34,16 @@ def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
       inputs; a Python loop over the n states only.
     - ``"solve"``: one batched LU solve of (jωI − A) X = B per chunk of
       frequencies (a check on the first; about 5x slower for the 12-state model)."""
+    omega = np.asarray(omega_rad_s, dtype=float)
+    if omega.ndim != 1:
+        raise InputError(f"omega_rad_s must be 1-D, got shape {omega.shape}")
+    return evaluate_at(A, B, C, D, 1j * omega, method)
+
+
+def evaluate_at(A, B, C, D, points, method: str = "schur") -> np.ndarray:
+    """C (sI − A)⁻¹ B + D at complex ``points`` s: the Laplace variable, or z
+    for a discrete-time system (z = e^{jωdt} on the unit circle). Shapes and
+    methods as in ``evaluate``, which is this at s = jω."""
     A = np.asarray(A)
     B = np.asarray(B)
     C = np.asarray(C)
@@ -43,9 +53,9 @@ def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
     D = np.zeros((p, m)) if D is None else np.asarray(D)
     if D.shape[-2:] != (p, m):
         raise InputError(f"D must end in ({p}, {m}), got {D.shape}")
-    omega = np.asarray(omega_rad_s, dtype=float)
-    if omega.ndim != 1:
-        raise InputError(f"omega_rad_s must be 1-D, got shape {omega.shape}")
+    s = np.asarray(points, dtype=complex)
+    if s.ndim != 1:
+        raise InputError(f"points must be 1-D, got shape {s.shape}")
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}: choose from {', '.join(METHODS)}")
     batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], C.shape[:-2], D.shape[:-2])
@@ -54,14 +64,14 @@ def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
     C = np.broadcast_to(C, (*batch, p, n))
     D = np.broadcast_to(D, (*batch, p, m))
     if method == "schur":
-        return _evaluate_schur(A, B, C, D, omega)
-    return _evaluate_solve(A, B, C, D, omega)
+        return _evaluate_schur(A, B, C, D, s)
+    return _evaluate_solve(A, B, C, D, s)
 
 
-def _evaluate_schur(A, B, C, D, omega):
+def _evaluate_schur(A, B, C, D, s):
     from scipy.linalg import schur
 
-    batch, n, m, p, f = A.shape[:-2], A.shape[-1], B.shape[-1], C.shape[-2], omega.size
+    batch, n, m, p, f = A.shape[:-2], A.shape[-1], B.shape[-1], C.shape[-2], s.size
     flat = A.reshape(-1, n, n)
     T = np.empty(flat.shape, dtype=complex)
     Z = np.empty(flat.shape, dtype=complex)
@@ -70,7 +80,6 @@ def _evaluate_schur(A, B, C, D, omega):
     T, Z = T.reshape(*batch, n, n), Z.reshape(*batch, n, n)
     Bt = np.swapaxes(Z, -1, -2).conj() @ B  # (..., n, m)
     Ct = C @ Z  # (..., p, n)
-    s = 1j * omega
     X = np.empty((*batch, n, f * m), dtype=complex)  # row i: X_i at every (ω, input)
     for i in range(n - 1, -1, -1):
         rhs = np.broadcast_to(Bt[..., i, None, :], (*batch, f, m)).reshape(*batch, f * m)
@@ -84,15 +93,15 @@ def _evaluate_schur(A, B, C, D, omega):
     return np.moveaxis(Y, -3, -2) + D[..., None, :, :]
 
 
-def _evaluate_solve(A, B, C, D, omega):
+def _evaluate_solve(A, B, C, D, s):
     batch, n, m, p = A.shape[:-2], A.shape[-1], B.shape[-1], C.shape[-2]
     A, B, C, D = (x[..., None, :, :] for x in (A, B, C, D))
     identity = np.eye(n)
-    result = np.empty((*batch, omega.size, p, m), dtype=complex)
+    result = np.empty((*batch, s.size, p, m), dtype=complex)
     chunk = max(1, _CHUNK_ELEMENTS // max(1, int(np.prod(batch, dtype=int)) * n * (n + m)))
-    for start in range(0, omega.size, chunk):
-        w = omega[start : start + chunk]
-        resolvent = 1j * w[:, None, None] * identity - A
+    for start in range(0, s.size, chunk):
+        w = s[start : start + chunk]
+        resolvent = w[:, None, None] * identity - A
         X = np.linalg.solve(resolvent, np.broadcast_to(B, (*resolvent.shape[:-1], m)))
         result[..., start : start + chunk, :, :] = C @ X + D
     return result
