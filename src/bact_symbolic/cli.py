@@ -9,8 +9,11 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact margins --controller FILE --q-psf Q [--velocity-fps V]
+    bact design lqg --q-psf Q --velocity-fps V --sensors tei,teo --surfaces te --out FILE [--weights ...]
 
-Every subcommand takes ``--json`` (results on stdout). Bad input gives one
+``flutter``, ``eig``, ``frf``, ``rms`` and ``plot`` take ``--controller FILE``
+(close the loop). Every subcommand takes ``--json`` (results on stdout). Bad input gives one
 line on stderr, ``bact: error: ...``, and exit status 2. Numeric
 subcommands load numpy and scipy only: SymPy loads for ``derive``,
 matplotlib for ``plot``.
@@ -111,6 +114,11 @@ def _model():
 def _cmd_flutter(args) -> int:
     from bact_symbolic.analysis.flutter import flutter_boundary
 
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        return commands.flutter(args, _model())
+
     if args.velocity_range_fps is not None:
         start, stop, count = args.velocity_range_fps
         _positive("--velocity-range-fps start", start)
@@ -179,6 +187,11 @@ def _cmd_equilibrium(args) -> int:
 def _cmd_frf(args) -> int:
     from bact_symbolic.analysis.frequency import frequency_response
 
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        return commands.frf(args, _model())
+
     q = _positive("--q-psf", args.q_psf)
     velocity = _positive("--velocity-fps", args.velocity_fps)
     mach = _positive("--mach", args.mach)
@@ -210,6 +223,11 @@ def _cmd_frf(args) -> int:
 
 def _cmd_rms(args) -> int:
     from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, READING, rms_response
+
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        return commands.rms(args, _model())
 
     model = _model()
     velocity = _positive("--velocity-fps", args.velocity_fps)
@@ -264,6 +282,10 @@ def _cmd_rms(args) -> int:
 
 def _cmd_eig(args) -> int:
     model = _model()
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        return commands.eig(args, model)
     q = _positive("--q-psf", args.q_psf)
     velocity = _positive("--velocity-fps", args.velocity_fps)
     mach = _positive("--mach", args.mach)
@@ -322,6 +344,13 @@ def _cmd_plot(args) -> int:
     kinds = ("vg", "rootlocus", "bode", "psd") if kind == "all" else (kind,)
     model = _model()
     files = []
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        kinds = ("vg", "rootlocus", "bode") if kind == "all" else kinds
+        files = commands.plot(args, model, kinds, out)
+        _emit(args, {"kind": list(kinds), "files": [str(path) for path in files]}, lambda: "\n".join(map(str, files)))
+        return 0
     from bact_symbolic.analysis import plots
     from bact_symbolic.analysis.flutter import flutter_point, root_locus_data, vg_data
 
@@ -359,6 +388,18 @@ def _cmd_plot(args) -> int:
     payload = {"kind": list(kinds), "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(str(path) for path in files))
     return 0
+
+
+def _cmd_margins(args) -> int:
+    from bact_symbolic.controller import commands
+
+    return commands.margins(args, _model())
+
+
+def _cmd_design(args) -> int:
+    from bact_symbolic.controller import commands
+
+    return commands.design(args, _model())
 
 
 def _cmd_derive(args) -> int:
@@ -434,6 +475,15 @@ def build_parser() -> argparse.ArgumentParser:
     def q(p, required: bool = True, help_text: str = "dynamic pressure, psf"):
         p.add_argument("--q-psf", type=float, required=required, metavar="PSF", help=help_text)
 
+    def controller(p, required: bool = False):
+        p.add_argument(
+            "--controller",
+            required=required,
+            default=None,
+            metavar="FILE",
+            help="close the loop with this controller (.toml or .mat; u = K y as written)",
+        )
+
     p = command("flutter", _cmd_flutter, "flutter (or divergence) onset: lowest unstable q at each speed")
     group = p.add_mutually_exclusive_group()
     group.add_argument(
@@ -454,6 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
     mach(p)
     p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
     p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
+    controller(p)
 
     p = command("equilibrium", _cmd_equilibrium, "static equilibrium (Eq 19, gravity included): pitch and plunge")
     mach(p)
@@ -477,6 +528,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
     p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
     p.add_argument("--points", type=int, default=241, help="number of frequencies (default 241)")
+    controller(p)
 
     p = command("rms", _cmd_rms, "RMS accelerations in tunnel turbulence (Lyapunov, Eq 24 filter)")
     group = p.add_mutually_exclusive_group(required=True)
@@ -501,6 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="HZ",
         help="instead: integrate the PSD with the feed-through up to this cutoff",
     )
+    controller(p)
 
     p = command("eig", _cmd_eig, "eigenvalues of the linear model at one condition")
     q(p)
@@ -512,6 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="full",
         help="full model (12 states) or the wing alone (Eq 22, 4 states); default full",
     )
+    controller(p)
 
     command("validate", _cmd_validate, "the paper's validation numbers next to ours")
 
@@ -535,6 +589,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
     p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)")
     p.add_argument("--points", type=int, default=None, help="samples (vg 401, bode 1201, psd 4001)")
+    controller(p)
+
+    p = command("margins", _cmd_margins, "stability margins of a closed loop: loop at a time and multivariable")
+    controller(p, required=True)
+    q(p)
+    velocity(p)
+
+    p = command("design", _cmd_design, "design a flutter-suppression controller and write it as a controller file")
+    p.add_argument("method", choices=("lqg",), help="design method: lqg (python-control)")
+    q(p, help_text="design dynamic pressure, psf")
+    velocity(p)
+    p.add_argument(
+        "--sensors", required=True, metavar="NAMES", help="plant outputs the controller reads, comma-separated"
+    )
+    p.add_argument("--surfaces", required=True, metavar="NAMES", help="surfaces it drives, comma-separated")
+    p.add_argument("--out", required=True, metavar="FILE", help="controller file to write (.toml)")
+    p.add_argument(
+        "--weights",
+        default=None,
+        metavar="NAME=VALUE,...",
+        help="LQG weights, default " + _lqg_weights_text(),
+    )
 
     p = command(
         "discrepancy",
@@ -550,6 +626,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")
     p.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     return parser
+
+
+def _lqg_weights_text() -> str:
+    from bact_symbolic.controller.design import LqgWeights
+
+    return ",".join(f"{name}={value:g}" for name, value in LqgWeights().as_dict().items())
 
 
 def _one_line(message: str) -> str:

@@ -1,0 +1,438 @@
+"""The command-line side of flutter suppression: what ``bact flutter``, ``eig``,
+``frf``, ``rms`` and ``plot`` do with ``--controller FILE``, and the
+subcommands ``bact margins`` and ``bact design lqg``.
+
+Each function takes the parsed arguments and the model and returns the exit
+status; ``bact_symbolic.cli`` holds the parser and calls them, so the
+option checks and the output (``--json``) are the rest of the command
+line's.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.controller.file import Controller, load_controller
+from bact_symbolic.errors import InputError
+
+
+def _cli():
+    from bact_symbolic import cli
+
+    return cli
+
+
+def controller_from(args, model) -> Controller:
+    """The ``--controller`` file, checked against the model."""
+    return load_controller(args.controller, model)
+
+
+def _velocities(args) -> np.ndarray:
+    cli = _cli()
+    if args.velocity_range_fps is not None:
+        start, stop, count = args.velocity_range_fps
+        cli._positive("--velocity-range-fps start", start)
+        cli._positive("--velocity-range-fps stop", stop)
+        if count != int(count) or count < 1:
+            raise InputError(f"--velocity-range-fps count must be a positive integer, got {count:g}")
+        return np.linspace(start, stop, int(count))
+    return np.array([cli._positive("--velocity-fps", v) for v in args.velocity_fps])
+
+
+# ---------------------------------------------------------------- flutter, eig
+
+
+def flutter(args, model) -> int:
+    """``bact flutter --controller FILE``: the closed-loop flutter point (boundary over speed)."""
+    from bact_symbolic.controller.flutter import closed_loop_flutter_boundary
+
+    cli = _cli()
+    controller = controller_from(args, model)
+    velocities = _velocities(args)
+    mach = cli._positive("--mach", args.mach)
+    q_max = cli._positive("--q-max-psf", args.q_max_psf)
+    points = cli._points("--points", args.points, 3)
+    progress = cli._progress(args) and velocities.size > 1
+    boundary = closed_loop_flutter_boundary(model, controller, velocities, q_max, points, progress=progress)
+    rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
+    if len(rows) == 1:
+        payload = rows[0] | {"note": cli.MACH_NOTE}
+    else:
+        payload = {key: [row[key] for row in rows] for key in rows[0]} | {"points": rows, "note": cli.MACH_NOTE}
+
+    def text() -> str:
+        lines = [f"closed loop with {controller.source}{_digital_note(controller)}:"]
+        for p in boundary.points:
+            where = f"{p.velocity_fps:g} fps, Mach {mach:g}"
+            if p.kind == "none":
+                lines.append(f"{where}: stable up to {p.q_max_psf:g} psf")
+            elif p.kind == "mass-singularity":
+                lines.append(f"{where}: mass matrix singular at {p.q_psf:.6g} psf (apparent mass; model not valid)")
+            else:
+                lines.append(f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)")
+        return "\n".join([*lines, f"note: {cli.MACH_NOTE}"])
+
+    cli._emit(args, payload, text)
+    return 0
+
+
+def _digital_note(controller: Controller) -> str:
+    if not controller.digital:
+        return ""
+    return f" (digital, dt {controller.dt:g} s, delay {controller.delay_samples} samples)"
+
+
+def eig(args, model) -> int:
+    """``bact eig --controller FILE``: every closed-loop eigenvalue."""
+    from bact_symbolic.controller.flutter import closed_loop_eigenvalues
+
+    cli = _cli()
+    if args.states != "full":
+        raise InputError("--states wing is the open-loop wing alone: with --controller the closed loop is full")
+    controller = controller_from(args, model)
+    q = cli._positive("--q-psf", args.q_psf)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    mach = cli._positive("--mach", args.mach)
+    result = closed_loop_eigenvalues(model, controller, q, velocity)
+    values = result.s
+    magnitude = np.abs(values)
+    finite = np.isfinite(magnitude) & (magnitude > 0)
+    damping = np.divide(-values.real, magnitude, out=np.ones_like(magnitude), where=finite)
+    payload = {
+        "q_psf": q,
+        "velocity_fps": velocity,
+        "mach": mach,
+        "states": "closed loop",
+        "controller": controller.source,
+        "sample_period_s": controller.dt if controller.digital else None,
+        "eigenvalues": [[v.real, v.imag] for v in values],
+        "z": None if result.z is None else [[v.real, v.imag] for v in result.z],
+        "frequency_hz": values.imag / (2 * np.pi),
+        "damping_ratio": damping,
+        "stable": result.stable,
+    }
+
+    def text() -> str:
+        lines = [f"closed-loop eigenvalues with {controller.source} at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
+        if controller.digital:
+            lines[0] = lines[0][:-1] + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
+        lines += [
+            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}"
+            for v, zi in zip(values, damping, strict=True)
+        ]
+        lines.append("stable" if result.stable else "UNSTABLE")
+        return "\n".join(lines)
+
+    cli._emit(args, payload, text)
+    return 0
+
+
+# ---------------------------------------------------------------- frf, rms
+
+
+def frf(args, model) -> int:
+    """``bact frf --controller FILE``: the closed-loop response from a surface command to an output."""
+    from bact_symbolic.controller.response import closed_loop_frequency_response
+
+    cli = _cli()
+    controller = controller_from(args, model)
+    q = cli._positive("--q-psf", args.q_psf)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    mach = cli._positive("--mach", args.mach)
+    f = cli._frequency_range(args)
+    response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output)
+    magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
+    unit = response.units[args.output]
+    driven = f"{args.input}_cmd" in controller.outputs
+    payload = {
+        "input": args.input,
+        "output": args.output,
+        "q_psf": q,
+        "velocity_fps": velocity,
+        "mach": mach,
+        "unit": unit,
+        "controller": controller.source,
+        "input_driven_by_controller": driven,
+        "frequency_hz": f,
+        "magnitude": magnitude,
+        "phase_deg": phase,
+    }
+
+    def text() -> str:
+        extra = " (added to the controller's command)" if driven else ""
+        head = f"closed loop with {controller.source}: {args.output.upper()} due to {args.input.upper()} command{extra}"
+        lines = [f"{head} at {q:g} psf, {velocity:g} fps"]
+        lines.append(f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}")
+        lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
+        return "\n".join(lines)
+
+    cli._emit(args, payload, text)
+    return 0
+
+
+def rms(args, model) -> int:
+    """``bact rms --controller FILE``: closed-loop RMS of sensors, commands and surfaces in turbulence."""
+    from bact_symbolic.analysis.turbulence import CONVENTION, READING
+    from bact_symbolic.controller.response import closed_loop_rms
+
+    cli = _cli()
+    controller = controller_from(args, model)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    reference = cli._positive("--reference-speed-fps", args.reference_speed_fps)
+    mach = cli._positive("--mach", args.mach)
+    if args.bandwidth_hz is not None:
+        raise InputError("--bandwidth-hz is for the open loop: with --controller the RMS is by the Lyapunov equation")
+    q_flutter = None
+    if args.q_over_qf is not None:
+        q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
+        q = cli._positive("--q-over-qf", args.q_over_qf) * q_flutter
+    else:
+        q = cli._positive("--q-psf", args.q_psf)
+    try:
+        result = closed_loop_rms(model, controller, q, velocity, reference)
+    except InputError as error:
+        option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
+        raise InputError(f"{option}: {error}") from None
+    payload = {
+        "sensor": args.sensor,
+        "rms_g": result[args.sensor],
+        "q_psf": q,
+        "q_flutter_open_loop_psf": q_flutter,
+        "velocity_fps": velocity,
+        "reference_speed_fps": reference,
+        "mach": mach,
+        "controller": controller.source,
+        "rms": result.rms,
+        "units": result.units,
+        "method": result.method,
+        "convention": CONVENTION,
+        "reading": READING,
+    }
+
+    def text() -> str:
+        lines = [f"closed-loop RMS in turbulence with {controller.source} at {q:.6g} psf, {velocity:g} fps:"]
+        lines += [f"  {line}" for line in rms_lines(result)]
+        return "\n".join([*lines, f"method: {result.method}", f"convention: {CONVENTION}"])
+
+    cli._emit(args, payload, text)
+    return 0
+
+
+def rms_lines(result) -> list[str]:
+    """One line per output: its RMS in its unit (and deg, deg/s for angles)."""
+    lines = []
+    for name, value in result.rms.items():
+        unit = result.units[name]
+        if unit in ("rad", "rad/s"):
+            lines.append(f"{name}: {value:.5g} {unit} ({math.degrees(value):.4g} {unit.replace('rad', 'deg')})")
+        else:
+            lines.append(f"{name}: {value:.5g} {unit}")
+    return lines
+
+
+def _open_loop_flutter_q(model, velocity: float, option: str) -> float:
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    point = flutter_point(model, velocity)
+    if point.kind in ("none", "mass-singularity"):
+        raise InputError(f"{option} needs an open-loop flutter point; at {velocity:g} fps there is none ({point.kind})")
+    return point.q_psf
+
+
+# ---------------------------------------------------------------- plot
+
+
+def plot(args, model, kinds, out: Path) -> list[Path]:
+    """``bact plot vg|rootlocus|bode --controller FILE``: the closed-loop figures; returns the files."""
+    from bact_symbolic.analysis import plots
+    from bact_symbolic.controller import plots as loop_plots
+    from bact_symbolic.controller.flutter import (
+        closed_loop_flutter_point,
+        closed_loop_root_locus,
+        closed_loop_vg_data,
+    )
+
+    cli = _cli()
+    controller = controller_from(args, model)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    if "psd" in kinds:
+        raise InputError("plot psd is the open-loop turbulence PSD: with --controller use vg, rootlocus or bode")
+    files = []
+    flutter = closed_loop_flutter_point(model, controller, velocity)
+    for name in kinds:
+        if name in ("vg", "rootlocus"):
+            q_max = cli._positive("--q-max-psf", args.q_max_psf)
+            points = 401 if args.points is None else args.points
+            grid = np.linspace(0.0, q_max, cli._points("--points", points, 2))
+            if name == "vg":
+                data = closed_loop_vg_data(model, controller, grid, velocity, progress=cli._progress(args))
+                files += plots.vg_plot(data, out / "vg-closed-loop", flutter)
+            else:
+                from bact_symbolic.analysis.flutter import flutter_point, root_locus_data
+
+                closed = closed_loop_root_locus(model, controller, grid, velocity, progress=cli._progress(args))
+                opened = root_locus_data(model, grid, velocity)
+                figure = loop_plots.root_locus_comparison_figure(
+                    opened, closed, flutter_point(model, velocity), flutter
+                )
+                files += plots.save(figure, out / "rootlocus-closed-loop")
+        else:
+            from bact_symbolic.controller.response import closed_loop_frequency_response, default_inputs
+
+            q = 125.0 if args.q_psf is None else cli._positive("--q-psf", args.q_psf)
+            inputs = (args.input,) if args.input else default_inputs(model, controller)
+            args.points = 1201 if args.points is None else args.points
+            f = cli._frequency_range(args)
+            output = args.output or "tei"
+            response = closed_loop_frequency_response(model, controller, q, velocity, f, inputs, output)
+            files += plots.bode_plot(response, out / "bode-closed-loop", f_max_hz=float(f[-1]))
+    return files
+
+
+# ---------------------------------------------------------------- margins, design
+
+
+def margins(args, model) -> int:
+    """``bact margins --controller FILE --q-psf Q``: loop-at-a-time and multivariable margins."""
+    from bact_symbolic.controller.margins import margins as compute
+
+    cli = _cli()
+    controller = controller_from(args, model)
+    q = cli._positive("--q-psf", args.q_psf)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    result = compute(model, controller, q, velocity)
+    cli._emit(args, result.as_dict(), lambda: "\n".join(margin_lines(result)))
+    return 0
+
+
+def margin_lines(result) -> list[str]:
+    """The margins as text."""
+
+    def factor(x):
+        return "none" if x is None else f"{x:.4g} ({20 * math.log10(x):+.2f} dB)" if x > 0 else "0"
+
+    head = f"margins at {result.q_psf:g} psf, {result.velocity_fps:g} fps with {result.controller}"
+    lines = [head + ("" if result.stable else ": the closed loop is UNSTABLE")]
+    for loop in result.loops:
+        phase = "none" if loop.phase_margin_deg is None else f"{loop.phase_margin_deg:.2f} deg"
+        lines.append(
+            f"  {loop.loop}: gain {factor(loop.gain_margin_lower)} .. {factor(loop.gain_margin_upper)}, "
+            f"phase {phase}, disk {loop.disk_margin:.4g}"
+        )
+    low, high = result.disk_gain_range
+    top = "inf" if not math.isfinite(high) else f"{high:.4g}"
+    lines.append(
+        f"  all loops at once: disk margin {result.disk_margin:.4g} "
+        f"(gains {low:.4g} .. {top} with phases +-{result.disk_phase_deg:.2f} deg)"
+    )
+    lines.append(f"  (gain margins searched up to {result.gain_limit:g}; none: stable up to there)")
+    return lines
+
+
+def design(args, model) -> int:
+    """``bact design lqg``: design, write the controller file, print its evaluation."""
+    from bact_symbolic.controller.design import design_lqg, parse_weights
+    from bact_symbolic.controller.file import write_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.controller.loop import surface_states
+    from bact_symbolic.controller.margins import margins as compute
+    from bact_symbolic.controller.response import closed_loop_rms
+
+    cli = _cli()
+    q = cli._positive("--q-psf", args.q_psf)
+    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    weights = parse_weights(args.weights)
+    out = Path(args.out)
+    if out.suffix.lower() != ".toml":
+        raise InputError(f"--out: the controller is written as TOML, the file name must end in .toml, got {out}")
+    if out.is_dir():
+        raise InputError(f"--out must be a file name, got the folder {out}")
+    sensors = _list("--sensors", args.sensors)
+    surfaces = _list("--surfaces", args.surfaces)
+    result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))
+    controller = result.controller
+    q_flutter = _open_loop_flutter_q(model, velocity, "--velocity-fps")
+    point = closed_loop_flutter_point(model, controller, velocity)
+    evaluation = compute(model, controller, q, velocity)
+    rms = {}
+    for fraction in (0.9, 1.2):
+        try:
+            rms[fraction] = closed_loop_rms(model, controller, fraction * q_flutter, velocity)
+        except InputError:
+            rms[fraction] = None
+    command = " ".join(["bact design lqg", *_argv(args)])
+    write_controller(controller, out, comments=design_comments(result, command))
+    payload = {
+        "out": str(out),
+        "q_psf": q,
+        "velocity_fps": velocity,
+        "sensors": list(sensors),
+        "surfaces": list(surfaces),
+        "weights": weights.as_dict(),
+        "order": controller.order,
+        "margins": evaluation.as_dict(),
+        "closed_loop_flutter": point.as_dict(),
+        "open_loop_flutter_q_psf": q_flutter,
+        "rms": [
+            {"q_over_qf": fraction, "q_psf": fraction * q_flutter}
+            | ({"rms": r.rms, "units": r.units} if r is not None else {"unstable": True})
+            for fraction, r in rms.items()
+        ],
+    }
+
+    def text() -> str:
+        lines = [f"wrote {out}: LQG controller of order {controller.order}, designed at {q:g} psf, {velocity:g} fps"]
+        lines.append("weights: " + ", ".join(f"{k}={v:g}" for k, v in weights.as_dict().items()))
+        lines += margin_lines(evaluation)
+        if point.kind in ("flutter", "divergence"):
+            lines.append(
+                f"closed-loop {point.kind} at {point.q_psf:.6g} psf, {point.frequency_hz:.4g} Hz "
+                f"({point.q_psf / q_flutter:.3g} of the open-loop {q_flutter:.5g} psf)"
+            )
+        else:
+            lines.append(f"closed loop: {point.kind} up to {point.q_max_psf:g} psf")
+        motion = [name for surface in surfaces for name in surface_states(model).get(surface, ())]
+        for fraction, r in rms.items():
+            where = f"{fraction:g} q_f = {fraction * q_flutter:.5g} psf"
+            if r is None:
+                lines.append(f"RMS in turbulence at {where}: the closed loop is unstable")
+                continue
+            values = [
+                f"{name} {math.degrees(r.rms[name]):.4g} {r.units[name].replace('rad', 'deg')}" for name in motion
+            ]
+            lines.append(f"RMS in turbulence at {where}: " + ", ".join(values))
+        return "\n".join(lines)
+
+    cli._emit(args, payload, text)
+    return 0
+
+
+def _list(option: str, text: str) -> tuple[str, ...]:
+    names = tuple(part.strip() for part in text.split(",") if part.strip())
+    if not names:
+        raise InputError(f"{option}: give a comma-separated list of names")
+    return names
+
+
+def _argv(args) -> list[str]:
+    parts = [f"--q-psf {args.q_psf:g}", f"--velocity-fps {args.velocity_fps:g}"]
+    parts += [f"--sensors {args.sensors}", f"--surfaces {args.surfaces}"]
+    if args.weights:
+        parts.append(f"--weights {args.weights}")
+    return parts
+
+
+def design_comments(result, command: str) -> list[str]:
+    """The header of a designed controller file."""
+    weights = ", ".join(f"{k} = {v:g}" for k, v in result.weights.as_dict().items())
+    return [
+        f"LQG flutter-suppression controller written by `{command}`.",
+        f"Designed at {result.q_psf:g} psf, {result.velocity_fps:g} fps; reads {', '.join(result.sensors)} (g),",
+        f"drives {', '.join(result.controller.outputs)} (rad); u = K y exactly as written (no implied minus sign).",
+        f"Weights: {weights}.",
+        "Its state estimates the design model's states (listed under [design]).",
+        "",
+    ]

@@ -1,0 +1,183 @@
+"""LQG flutter-suppression design with python-control.
+
+The design model is the plant at one condition (q̄, U) restricted to the
+states the chosen surfaces' commands and the turbulence reach (the wing, the
+chosen actuators, the turbulence filter; ``loop.reachable_states``): the
+others are not driven by the loop and leave it unchanged.
+
+- Regulator (``control.lqr``): minimizes
+  ∫ [w_E (q̇ᵀ M_s q̇ + qᵀ K_s q) + w_u uᵀ u] dt, twice the wing's
+  mechanical energy (M_s, K_s of Eq 9, ft·lb) against the commands (rad).
+- Estimator (Kalman filter, by duality with ``control.lqr``): process noise
+  the tunnel turbulence η (the model's own unit-intensity input) and a
+  fictitious noise of intensity w_ν on each command (rad² s; the LTR knob:
+  more of it recovers the regulator's loop at the plant input); sensor noise
+  of intensity w_v on each sensor (g² s), plus the turbulence's white
+  feed-through to the accelerations, correlated with η.
+- Controller: x̂' = A x̂ + B u + L (y − C x̂ − D u), u = −K x̂, written as
+  x_c' = (A − B K − L C + L D K) x_c + L y, u = −K x_c (u = K y as written:
+  the sign is in the file).
+
+The weights (``LqgWeights``) are ``energy`` w_E, ``control`` w_u,
+``input_noise`` w_ν, ``sensor_noise`` w_v. Their defaults were chosen so
+that the design at 170 psf, 400 fps with the TEI and TEO sensors and the TE
+surface keeps the loop stable from 0 to beyond 1.3 q_f (the requirement is
+0.5 to 1.3 q_f, 75.6 to 196.6 psf) with a disk margin above 1.1 there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from bact_symbolic.analysis.signals import NOISE_INPUT
+from bact_symbolic.controller.file import Controller, command_inputs, make_controller
+from bact_symbolic.controller.loop import reachable_states
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+
+@dataclass(frozen=True)
+class LqgWeights:
+    """LQG weights (see the module docstring): regulator ``energy`` and
+    ``control`` (per rad²), estimator ``input_noise`` (rad² s) and
+    ``sensor_noise`` (g² s)."""
+
+    energy: float = 1.0
+    control: float = 100.0
+    input_noise: float = 1e-4
+    sensor_noise: float = 1e-4
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def parse_weights(text: str | None, base: LqgWeights | None = None) -> LqgWeights:
+    """``NAME=VALUE,...`` (names of ``LqgWeights``) over ``base`` (default the defaults)."""
+    weights = base or LqgWeights()
+    if not text:
+        return weights
+    known = [f.name for f in fields(LqgWeights)]
+    changes = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in known:
+            raise InputError(f"--weights: expected NAME=VALUE with NAME one of {', '.join(known)}, got {item!r}")
+        try:
+            number = float(value)
+        except ValueError:
+            raise InputError(f"--weights: {name} must be a number, got {value!r}") from None
+        if not np.isfinite(number) or number <= 0:
+            raise InputError(f"--weights: {name} must be a positive number, got {value!r}")
+        changes[name] = number
+    return replace(weights, **changes)
+
+
+@dataclass(frozen=True)
+class LqgDesign:
+    """An LQG controller and how it was made: the design condition, signals,
+    weights, the design model's states (the controller's state x_c estimates
+    them), the regulator's and the estimator's poles (1/s, rad/s)."""
+
+    controller: Controller
+    q_psf: float
+    velocity_fps: float
+    sensors: tuple[str, ...]
+    surfaces: tuple[str, ...]
+    weights: LqgWeights
+    states: tuple[str, ...]
+    regulator_poles: np.ndarray
+    estimator_poles: np.ndarray
+
+
+def _names(chosen, valid, what: str) -> tuple[str, ...]:
+    chosen = tuple(chosen)
+    if not chosen:
+        raise InputError(f"no {what} given: choose from {', '.join(valid)}")
+    for name in chosen:
+        if name not in valid:
+            raise InputError(f"unknown {what} {name!r}: choose from {', '.join(valid)}")
+    if len(set(chosen)) != len(chosen):
+        raise InputError(f"a {what} is given twice: {', '.join(chosen)}")
+    return chosen
+
+
+def design_lqg(
+    model: Model,
+    q_psf: float,
+    velocity_fps: float,
+    sensors,
+    surfaces,
+    weights: LqgWeights | None = None,
+    reference_speed_fps: float | None = None,
+    source: str = "lqg design",
+) -> LqgDesign:
+    """An LQG controller reading ``sensors`` (model outputs) and driving
+    ``surfaces`` (short names, ``te``), designed at q̄ (psf), U (fps); the
+    turbulence model at ``reference_speed_fps`` (default U)."""
+    import control
+
+    weights = weights or LqgWeights()
+    q = float(check_condition("q_psf", q_psf))
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    sensors = _names(sensors, model.output_names, "sensor")
+    surfaces = _names(surfaces, model.surface_names, "surface")
+    commands = tuple(f"{surface}_cmd" for surface in surfaces)
+    _names(commands, command_inputs(model), "surface command")
+    plant = model.matrices(q, velocity, reference_speed_fps)
+    u = [plant.inputs.index(name) for name in commands]
+    eta = plant.inputs.index(NOISE_INPUT)
+    y = [plant.outputs.index(name) for name in sensors]
+    keep = np.nonzero(reachable_states(plant.A, plant.B, [*u, eta]))[0]
+    A = plant.A[np.ix_(keep, keep)]
+    B = plant.B[np.ix_(keep, u)]
+    G = plant.B[np.ix_(keep, [eta])]
+    C = plant.C[np.ix_(y, keep)]
+    D = plant.D[np.ix_(y, u)]
+    D_eta = plant.D[np.ix_(y, [eta])]
+    states = tuple(plant.states[i] for i in keep)
+
+    Q = weights.energy * _energy_weight(model, states, q, velocity)
+    R = weights.control * np.eye(len(u))
+    K, _, regulator_poles = control.lqr(A, B, Q, R)
+    # Kalman filter by duality: process noise G_w w, w = (eta, nu), and the
+    # measurement noise D_eta eta + v, correlated with w through eta.
+    G_w = np.hstack([G, B])
+    W = np.diag([1.0, *([weights.input_noise] * len(u))])
+    noise = _symmetric(G_w @ W @ G_w.T)
+    measurement = _symmetric(weights.sensor_noise * np.eye(len(y)) + D_eta @ D_eta.T)
+    cross = G @ D_eta.T
+    L_T, _, estimator_poles = control.lqr(A.T, C.T, noise, measurement, cross)
+    L = L_T.T
+    Ac = A - B @ K - L @ C + L @ D @ K
+    design = {
+        "method": "lqg",
+        "generator": "bact design lqg",
+        "q_psf": q,
+        "velocity_fps": velocity,
+        "sensors": list(sensors),
+        "surfaces": list(surfaces),
+        "weights": weights.as_dict(),
+        "states": [f"estimate of {name}" for name in states],
+    }
+    controller = make_controller(sensors, commands, Ac, L, -K, np.zeros((len(u), len(y))), source=source, design=design)
+    return LqgDesign(controller, q, velocity, sensors, surfaces, weights, states, regulator_poles, estimator_poles)
+
+
+def _symmetric(matrix: np.ndarray) -> np.ndarray:
+    return (matrix + matrix.T) / 2
+
+
+def _energy_weight(model: Model, states: tuple[str, ...], q: float, velocity: float) -> np.ndarray:
+    """Q with q̇ᵀ M_s q̇ + qᵀ K_s q on the wing's states (Eq 9's mass and stiffness), zero elsewhere."""
+    second = model.second_order(q, velocity)
+    M, K = second["M_s"], second["K_s"]
+    Q = np.zeros((len(states), len(states)))
+    coordinates = model.coordinate_names
+    for i, a in enumerate(coordinates):
+        for j, b in enumerate(coordinates):
+            Q[states.index(f"{a}_dot"), states.index(f"{b}_dot")] = M[i, j]
+            Q[states.index(a), states.index(b)] = K[i, j]
+    return Q

@@ -1,0 +1,374 @@
+"""The controller file: a linear controller in state space, read from TOML or
+from a MATLAB ``.mat`` file, and written back as TOML.
+
+TOML (``docs/controller-file.md`` documents it)::
+
+    [controller]
+    inputs  = ["tei", "teo"]      # plant outputs it reads (the model's output names)
+    outputs = ["te_cmd"]          # plant inputs it drives (the model's command inputs)
+    A = [[...]]                   # any order; A = [] (with B = [], C = []) is a static gain
+    B = [[...]]
+    C = [[...]]
+    D = [[...]]
+    dt = 0.005                    # optional: > 0 is a digital controller with this sample period, s
+    delay_samples = 0             # optional: computational delay of a digital controller, samples
+
+The controller is x_c' = A x_c + B y, u = C x_c + D y (x_c[k+1], u[k] for a
+digital one), and the loop closes as **u = K y exactly as written**, with no
+implied minus sign. Signals are in the model's units (g, rad, ft). A ``.mat``
+file holds the same fields as variables, or as the fields of one struct
+variable named ``controller``. Every check names the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.analysis.signals import NOISE_INPUT
+from bact_symbolic.errors import InputError
+
+REQUIRED_KEYS = ("inputs", "outputs", "A", "B", "C", "D")
+OPTIONAL_KEYS = ("dt", "delay_samples")
+#: Top-level tables a controller file may hold besides [controller] (free-form, not used to close the loop).
+INFORMATION_TABLES = ("design",)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A linear controller: x_c' = A x_c + B y, u = C x_c + D y.
+
+    ``inputs`` are the plant outputs it reads (y), ``outputs`` the plant
+    inputs it drives (u). ``dt`` > 0 makes it digital (sample period, s;
+    0 is continuous), with ``delay_samples`` samples of computational delay.
+    ``source`` and ``section`` name the file and the key prefix in messages;
+    ``design`` is the file's free-form [design] table."""
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float = 0.0
+    delay_samples: int = 0
+    source: str = "controller"
+    section: str = "controller."
+    design: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def order(self) -> int:
+        """The number of controller states."""
+        return self.A.shape[0]
+
+    @property
+    def digital(self) -> bool:
+        return self.dt > 0
+
+    def key(self, name: str) -> str:
+        """``name`` as the file spells the key (``controller.A``)."""
+        return f"{self.section}{name}"
+
+
+def make_controller(
+    inputs,
+    outputs,
+    A,
+    B,
+    C,
+    D,
+    dt=0.0,
+    delay_samples=0,
+    source: str = "controller",
+    section: str = "controller.",
+    design: Mapping[str, object] | None = None,
+) -> Controller:
+    """A validated ``Controller``; InputError naming ``source`` and the key otherwise."""
+
+    def where(key: str) -> str:
+        return f"{source}: key {section}{key}"
+
+    inputs = _names(inputs, where("inputs"))
+    outputs = _names(outputs, where("outputs"))
+    n_in, n_out = len(inputs), len(outputs)
+    A = _matrix(A, where("A"))
+    if A.shape[0] != A.shape[1]:
+        raise InputError(f"{where('A')}: must be square, got {A.shape[0]} x {A.shape[1]}")
+    n = A.shape[0]
+    B = _matrix(B, where("B"), empty_shape=(0, n_in) if n == 0 else None)
+    C = _matrix(C, where("C"), empty_shape=(n_out, 0) if n == 0 else None)
+    D = _matrix(D, where("D"))
+    expected = {"B": (n, n_in), "C": (n_out, n), "D": (n_out, n_in)}
+    meaning = {
+        "B": "(order of A) x (number of inputs)",
+        "C": "(number of outputs) x (order of A)",
+        "D": "(number of outputs) x (number of inputs)",
+    }
+    for key, matrix in (("B", B), ("C", C), ("D", D)):
+        if matrix.shape != expected[key]:
+            rows, columns = expected[key]
+            raise InputError(
+                f"{where(key)}: must be {rows} x {columns}, {meaning[key]}, got {matrix.shape[0]} x {matrix.shape[1]}"
+            )
+    dt = _number(dt, where("dt"))
+    if dt < 0:
+        raise InputError(f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}")
+    delay = _number(delay_samples, where("delay_samples"))
+    if delay != int(delay) or delay < 0:
+        raise InputError(f"{where('delay_samples')}: must be a whole number of samples >= 0, got {delay:g}")
+    if delay > 0 and dt == 0:
+        raise InputError(f"{where('delay_samples')}: a delay in samples needs a digital controller (dt > 0)")
+    return Controller(inputs, outputs, A, B, C, D, dt, int(delay), source, section, dict(design or {}))
+
+
+def _names(value, where: str) -> tuple[str, ...]:
+    if isinstance(value, str) or not isinstance(value, Sequence | np.ndarray):
+        raise InputError(f"{where}: must be a list of signal names, got {value!r}")
+    names = tuple(value)
+    if not names:
+        raise InputError(f"{where}: must name at least one signal")
+    for name in names:
+        if not isinstance(name, str) or not name:
+            raise InputError(f"{where}: signal names must be non-empty strings, got {name!r}")
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise InputError(f"{where}: {', '.join(repeated)} given more than once")
+    return names
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, int | float | np.integer | np.floating) and not isinstance(x, bool | np.bool_)
+
+
+def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np.ndarray:
+    """A 2-D finite float array from a list of rows (or an array); an empty
+    value takes ``empty_shape`` where given (a static gain's B and C)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise InputError(f"{where}: must hold numbers, got an array of {value.dtype}")
+        array = np.array(value, dtype=float)
+    else:
+        if isinstance(value, str) or not isinstance(value, Sequence):
+            raise InputError(f"{where}: must be a matrix (a list of rows), got {value!r}")
+        rows = list(value)
+        if rows and not all(isinstance(row, Sequence) and not isinstance(row, str) for row in rows):
+            raise InputError(f"{where}: must be a matrix (a list of rows of numbers), got {value!r}")
+        widths = {len(row) for row in rows}
+        if len(widths) > 1:
+            raise InputError(f"{where}: rows of different lengths {sorted(widths)}")
+        for i, row in enumerate(rows):
+            for j, x in enumerate(row):
+                if not _is_number(x):
+                    raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not a number: {x!r}")
+        array = np.array(rows, dtype=float).reshape(len(rows), widths.pop() if widths else 0)
+    if array.size == 0 and empty_shape is not None:
+        return np.zeros(empty_shape)
+    if array.ndim != 2:
+        raise InputError(f"{where}: must be a matrix (2-D), got {array.ndim}-D")
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        i, j = bad[0]
+        raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not finite: {array[i, j]!r}")
+    return array
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, np.ndarray):
+        if value.size != 1 or value.dtype.kind not in "iuf":
+            raise InputError(f"{where}: must be one number, got {value!r}")
+        value = value.reshape(-1)[0]
+    if not _is_number(value):
+        raise InputError(f"{where}: must be a number, got {value!r}")
+    if not math.isfinite(float(value)):
+        raise InputError(f"{where}: must be finite, got {value!r}")
+    return float(value)
+
+
+# ---------------------------------------------------------------- reading
+
+
+def load_controller(path: str | Path, model=None) -> Controller:
+    """Read a controller from a ``.toml`` or ``.mat`` file; with ``model``,
+    check its signal names against the model's (``check_signals``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"controller file {path} not found")
+    if path.suffix.lower() == ".mat":
+        controller = _load_mat(path)
+    elif path.suffix.lower() == ".toml":
+        controller = _load_toml(path)
+    else:
+        raise InputError(f"{path}: a controller file must end in .toml or .mat")
+    if model is not None:
+        check_signals(controller, model)
+    return controller
+
+
+def _load_toml(path: Path) -> Controller:
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as error:
+        raise InputError(f"{path}: not UTF-8 text ({error.reason})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML: {error}") from None
+    unknown = [key for key in data if key not in ("controller", *INFORMATION_TABLES)]
+    if unknown:
+        raise InputError(f"{path}: unknown key {unknown[0]!r} (a controller file holds [controller] and [design])")
+    table = data.get("controller")
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: missing table [controller]")
+    design = data.get("design", {})
+    if not isinstance(design, dict):
+        raise InputError(f"{path}: key design must be a table")
+    return _from_fields(table, str(path), "controller.", design)
+
+
+def _from_fields(fields: Mapping[str, object], source: str, section: str, design=None) -> Controller:
+    for key in REQUIRED_KEYS:
+        if key not in fields:
+            raise InputError(f"{source}: missing key {section}{key}")
+    unknown = [key for key in fields if key not in (*REQUIRED_KEYS, *OPTIONAL_KEYS)]
+    if unknown:
+        known = ", ".join((*REQUIRED_KEYS, *OPTIONAL_KEYS))
+        raise InputError(f"{source}: unknown key {section}{unknown[0]} (known: {known})")
+    return make_controller(
+        fields["inputs"],
+        fields["outputs"],
+        fields["A"],
+        fields["B"],
+        fields["C"],
+        fields["D"],
+        fields.get("dt", 0.0),
+        fields.get("delay_samples", 0),
+        source=source,
+        section=section,
+        design=design,
+    )
+
+
+def _load_mat(path: Path) -> Controller:
+    from scipy.io import loadmat
+
+    try:
+        data = loadmat(path, squeeze_me=False, chars_as_strings=True)
+    except Exception as error:  # scipy raises several types for a file it cannot read
+        raise InputError(f"{path}: not a readable MATLAB .mat file ({error})") from None
+    fields = {key: value for key, value in data.items() if not key.startswith("__")}
+    section = ""
+    struct = fields.get("controller")
+    if isinstance(struct, np.ndarray) and struct.dtype.names:
+        if struct.size != 1:
+            raise InputError(f"{path}: variable controller must be one struct, got {struct.size}")
+        record = struct.reshape(-1)[0]
+        fields = {name: record[name] for name in struct.dtype.names}
+        section = "controller."
+    for key in ("inputs", "outputs"):
+        if key in fields:
+            fields[key] = _mat_strings(fields[key], f"{path}: key {section}{key}")
+    return _from_fields(fields, str(path), section)
+
+
+def _mat_strings(value, where: str) -> list[str]:
+    """Names from a MATLAB char matrix, cell array of strings or string."""
+    if isinstance(value, str):
+        return [value.strip()]
+    if isinstance(value, np.ndarray) and value.dtype.kind == "U":
+        return [str(s).strip() for s in value.reshape(-1)]
+    if isinstance(value, np.ndarray) and value.dtype.kind == "O":
+        names = []
+        for item in value.reshape(-1):
+            inner = _mat_strings(item, where)
+            if len(inner) != 1:
+                raise InputError(f"{where}: each cell must hold one name, got {inner!r}")
+            names += inner
+        return names
+    raise InputError(f"{where}: must be a cell array of names (or a char matrix), got {value!r}")
+
+
+# ---------------------------------------------------------------- checks against a model
+
+
+def command_inputs(model) -> tuple[str, ...]:
+    """The plant inputs a controller may drive: every model input but the turbulence."""
+    return tuple(name for name in model.input_names if name != NOISE_INPUT)
+
+
+def check_signals(controller: Controller, model) -> None:
+    """The controller reads model outputs and drives model command inputs; else InputError naming the key."""
+    for key, names, valid, what in (
+        ("inputs", controller.inputs, model.output_names, "plant output"),
+        ("outputs", controller.outputs, command_inputs(model), "plant command input"),
+    ):
+        for name in names:
+            if name not in valid:
+                raise InputError(
+                    f"{controller.source}: key {controller.key(key)}: unknown {what} {name!r}: "
+                    f"choose from {', '.join(valid)}"
+                )
+
+
+# ---------------------------------------------------------------- writing
+
+
+def controller_toml(controller: Controller, comments: Sequence[str] = ()) -> str:
+    """The controller as TOML text (floats written to round-trip exactly)."""
+    lines = [f"# {line}" if line else "#" for line in comments]
+    lines += ["[controller]", f"inputs = {_toml_value(list(controller.inputs))}"]
+    lines += [f"outputs = {_toml_value(list(controller.outputs))}"]
+    if controller.digital:
+        lines += [f"dt = {_toml_float(controller.dt)}", f"delay_samples = {controller.delay_samples}"]
+    for key in ("A", "B", "C", "D"):
+        matrix = getattr(controller, key)
+        if matrix.size == 0:
+            lines.append(f"{key} = []")
+            continue
+        lines.append(f"{key} = [")
+        lines += ["    [" + ", ".join(_toml_float(x) for x in row) + "]," for row in matrix]
+        lines.append("]")
+    if controller.design:
+        lines += ["", "[design]"]
+        lines += [f"{key} = {_toml_value(value)}" for key, value in controller.design.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_float(x) -> str:
+    return repr(float(x))
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return _toml_float(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return f'"{escaped}"'
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{key} = {_toml_value(v)}" for key, v in value.items()) + " }"
+    if isinstance(value, Sequence | np.ndarray):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def write_controller(controller: Controller, path: str | Path, comments: Sequence[str] = ()) -> Path:
+    """Write the controller as TOML to ``path`` atomically (nothing half-written)."""
+    path = Path(path)
+    if path.suffix.lower() != ".toml":
+        raise InputError(f"{path}: the controller is written as TOML, the file name must end in .toml")
+    if path.is_dir():
+        raise InputError(f"{path} is a folder, not a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = controller_toml(controller, comments)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
+        tmp.write(text)
+    os.replace(tmp.name, path)
+    return path

@@ -1,0 +1,452 @@
+"""Closed-loop flutter: the lowest q̄ at which plant and controller together
+are unstable, the boundary over speed, the closed-loop eigenvalues, and the
+data of closed-loop V-g and root-locus diagrams.
+
+Stability is that of every closed-loop eigenvalue: Re s < 0, or |z| < 1 for
+a digital controller, whose eigenvalues are also given as s = ln(z)/dt (the
+growth rate Re s = ln|z|/dt in 1/s and the frequency |Im s|/2π in Hz of the
+sampled motion; |Im s| ≤ π/dt). Only the states the controller's commands
+reach take part in the loop (``loop.reachable_states``): the others (the
+turbulence filter, the actuators of undriven surfaces) drive the loop but
+are not driven by it, so their eigenvalues are the plant's own; they are
+included as they are.
+
+``LoopGrowth`` is the kernel: the largest closed-loop growth rate (1/s) as a
+function of q̄, batched over q̄ (one ``state_space_matrices`` call and one
+batched eigenvalue call for a whole grid). The crossing is found with the
+open-loop analysis' ``first_crossing`` (coarse scan, hump refinement,
+Brent).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bact_symbolic.analysis.flutter import (
+    TRACKING_STEPS,
+    FlutterPoint,
+    RootLocusData,
+    VgData,
+    _check_q_grid,
+    _mass_singularity,
+    first_crossing,
+    mode_names,
+    track_modes,
+)
+from bact_symbolic.controller.file import Controller, check_signals
+from bact_symbolic.controller.loop import (
+    close_arrays,
+    controller_state_names,
+    delayed,
+    reachable_states,
+    surface_states,
+    zoh,
+)
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+#: Growth rates (1/s) up to this count as stable: a controller's exact
+#: integrator (s = 0, |z| = 1) is marginal, not flutter; it moves a crossing
+#: by 1e-9 over the growth's slope (about 1e-8 psf).
+MARGINAL_GROWTH = 1e-9
+
+
+@dataclass(frozen=True)
+class ClosedLoopFlutterPoint(FlutterPoint):
+    """The first closed-loop instability at one speed (the fields of
+    ``FlutterPoint``): ``eigenvalue`` is the unstable closed-loop pole as s
+    (1/s, rad/s; ln(z)/dt when digital, ``z`` the pole itself), ``mode`` the
+    wing coordinate with the larger modal kinetic energy in its eigenvector.
+    q̄ = 0 when the loop is unstable already wind-off."""
+
+    controller: str = ""
+    sample_period_s: float = 0.0
+    z: complex | None = None
+
+    def as_dict(self) -> dict:
+        data = super().as_dict() | {"controller": self.controller, "closed_loop": True}
+        data["sample_period_s"] = self.sample_period_s if self.sample_period_s > 0 else None
+        data["z"] = None if self.z is None else [self.z.real, self.z.imag]
+        return data
+
+
+@dataclass(frozen=True)
+class ClosedLoopBoundary:
+    """First closed-loop instability at each speed (arrays over ``velocity_fps``)."""
+
+    velocity_fps: np.ndarray
+    q_psf: np.ndarray
+    frequency_hz: np.ndarray
+    kind: tuple[str, ...]
+    mode: tuple[str, ...]
+    points: tuple[ClosedLoopFlutterPoint, ...] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class ClosedLoopEigenvalues:
+    """Every closed-loop eigenvalue at one condition: ``s`` (1/s, rad/s;
+    ln(z)/dt for a digital loop, whose poles are ``z``), by frequency."""
+
+    q_psf: float
+    velocity_fps: float
+    s: np.ndarray
+    z: np.ndarray | None
+    sample_period_s: float
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.s.real < MARGINAL_GROWTH))
+
+
+#: |z| below this is taken as this in ln(z): a pole at z = 0 (a pure delay) stays finite in the s-plane.
+SMALLEST_Z = 1e-300
+
+
+def s_plane(z: np.ndarray, dt: float) -> np.ndarray:
+    """z-plane poles as s = ln(z)/dt (1/s, rad/s; |Im s| ≤ π/dt)."""
+    z = np.asarray(z, dtype=complex)
+    return (np.log(np.maximum(np.abs(z), SMALLEST_Z)) + 1j * np.angle(z)) / dt
+
+
+class LoopGrowth:
+    """Closed-loop eigenvalues and growth rate at one speed, batched over q̄.
+
+    Calling it with q̄ (psf, any shape) gives the largest growth rate (1/s)
+    of the closed loop, ``eigenvalues(q)`` the eigenvalues of its loop part
+    (s-plane) and ``loop_matrix(q)`` that part's state matrix."""
+
+    def __init__(self, model: Model, controller: Controller, velocity_fps: float) -> None:
+        check_signals(controller, model)
+        self.model = model
+        self.controller = controller
+        self.velocity = float(check_condition("velocity_fps", velocity_fps))
+        self.params = model.parameter_vector(self.velocity)
+        self.u_cols = [model.input_names.index(name) for name in controller.outputs]
+        self.y_rows = [model.output_names.index(name) for name in controller.inputs]
+        self.K = delayed(controller)
+        self.loop = None  # the loop part of the plant's states, found on the first evaluation
+        self._outside = (None, None)  # the last outside block and its largest real part
+
+    def loop_part(self) -> np.ndarray:
+        """Which plant states are in the loop (boolean, ``model.state_names`` order)."""
+        if self.loop is None:
+            self._plant(np.float64(0.0))
+        return self.loop
+
+    @property
+    def states(self) -> tuple[str, ...]:
+        """Plant-state names of the loop part, then the controller's."""
+        inside = (name for name, flag in zip(self.model.state_names, self.loop_part(), strict=True) if flag)
+        return (*inside, *controller_state_names(self.controller))
+
+    def _plant(self, q):
+        A, B, C, D = self.model.module.state_space_matrices(self.params, q, self.velocity)
+        if self.loop is None:
+            self.loop = reachable_states(A, B, self.u_cols)
+        outside = ~self.loop
+        driven = np.any(A[..., outside, :][..., :, self.loop] != 0) or np.any(B[..., outside, :][..., self.u_cols] != 0)
+        if driven:  # never for the BACT model: checked, not assumed
+            self.loop = reachable_states(A, B, self.u_cols) | self.loop
+            outside = ~self.loop
+        return A, B, C, D, outside
+
+    def loop_matrix(self, q, factors=None) -> np.ndarray:
+        """State matrix of the loop part (continuous, or the transition matrix when digital)."""
+        A, B, C, D, _ = self._plant(q)
+        return self._close(A, B, C, D, factors)
+
+    def _close(self, A, B, C, D, factors=None) -> np.ndarray:
+        inside = np.nonzero(self.loop)[0]
+        A = A[..., inside[:, None], inside]
+        B = B[..., inside, :][..., :, self.u_cols]
+        C = C[..., self.y_rows, :][..., :, inside]
+        D = D[..., self.y_rows, :][..., :, self.u_cols]
+        if self.controller.digital:
+            A, B = zoh(A, B, self.controller.dt)
+        m = len(self.u_cols)
+        Acl, *_ = close_arrays(A, B, C, D, self.K, list(range(m)), list(range(C.shape[-2])), factors, outputs=False)
+        return Acl
+
+    def eigenvalues(self, q, factors=None) -> np.ndarray:
+        """Loop-part eigenvalues in the s-plane, (..., n_loop)."""
+        values = _eigvals(self.loop_matrix(q, factors))
+        return s_plane(values, self.controller.dt) if self.controller.digital else values
+
+    def outside_growth(self, A: np.ndarray, outside: np.ndarray) -> np.ndarray:
+        """Largest real part of the eigenvalues outside the loop (the plant's own), batched."""
+        if not outside.any():
+            return np.full(A.shape[:-2], -np.inf)
+        index = np.nonzero(outside)[0]
+        block = A[..., index[:, None], index]
+        flat = block.reshape(-1, index.size, index.size)
+        cached, growth = self._outside
+        # the block does not depend on q for the BACT model: one eigenvalue call, checked not assumed
+        if cached is None or cached.shape != flat.shape[1:] or not np.all(flat == cached):
+            if np.all(flat == flat[0]):
+                growth = float(_eigvals(flat[0]).real.max())
+                self._outside = (flat[0].copy(), growth)
+            else:
+                return _eigvals(block).real.max(axis=-1)
+        return np.full(A.shape[:-2], growth)
+
+    def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄."""
+        A, B, C, D, outside = self._plant(q)
+        values = _eigvals(self._close(A, B, C, D))
+        if self.controller.digital:
+            values = s_plane(values, self.controller.dt)
+        growth = np.maximum(values.real.max(axis=-1), self.outside_growth(A, outside))
+        return growth - MARGINAL_GROWTH, values
+
+    def __call__(self, q) -> np.ndarray:
+        return self.evaluate(q)[0]
+
+
+def _eigvals(matrices: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a batch; a matrix with non-finite entries (at the
+    apparent-mass singularity) gets +inf, that is unstable."""
+    finite = np.all(np.isfinite(matrices), axis=(-2, -1))
+    if np.all(finite):
+        return np.linalg.eigvals(matrices)
+    values = np.full(matrices.shape[:-1], np.inf, dtype=complex)
+    values[finite] = np.linalg.eigvals(matrices[finite])
+    return values
+
+
+#: The scan grid is evaluated in chunks of this many q̄, up to the first unstable sample.
+SCAN_CHUNK = 40
+
+
+class _FirstScan:
+    """The scan of ``first_crossing``, evaluated in chunks from the start of
+    the grid up to its first positive sample: ``grid`` is the scan grid cut
+    there (``first_crossing`` looks no further), ``values`` the growth on it;
+    called with that grid, it answers from them."""
+
+    def __init__(self, growth: LoopGrowth, grid: np.ndarray) -> None:
+        self.growth = growth
+        parts, eigenvalues = [], []
+        for start in range(0, grid.size, SCAN_CHUNK):
+            values, eig = growth.evaluate(grid[start : start + SCAN_CHUNK])
+            parts.append(values)
+            eigenvalues.append(eig)
+            if np.any(values > 0):
+                break
+        values = np.concatenate(parts)
+        positive = np.nonzero(values > 0)[0]
+        end = int(positive[0]) + 1 if positive.size else grid.size
+        self.grid, self.values = grid[:end], values[:end]
+        #: The loop part's eigenvalues on ``grid`` (for following the modes).
+        self.eigenvalues = np.concatenate(eigenvalues)[:end]
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        if q is self.grid:
+            return self.values
+        return self.growth(q)
+
+
+def closed_loop_flutter_point(
+    model: Model,
+    controller: Controller,
+    velocity_fps: float = 400.0,
+    q_max_psf: float = 1000.0,
+    points: int = 201,
+    rtol: float = 1e-6,
+) -> ClosedLoopFlutterPoint:
+    """The lowest q̄ (psf) in [0, ``q_max_psf``] at which the closed loop is
+    unstable, at one speed (fps), to a relative tolerance ``rtol``; its
+    frequency is that of the unstable closed-loop pole. The search is that of
+    ``analysis.flutter.flutter_point`` (``points`` samples, then Brent),
+    and the apparent-mass singularity is reported the same way."""
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    q_max = float(check_condition("q_max_psf", q_max_psf))
+    if int(points) != points or points < 3:
+        raise InputError(f"points must be an integer of at least 3, got {points!r}")
+    if not 4 * np.finfo(float).eps <= rtol < 1:
+        raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
+    grid = np.linspace(0.0, q_max, int(points))
+    growth = LoopGrowth(model, controller, velocity)
+    scan = _FirstScan(growth, grid)
+    crossing = 0.0 if scan.values[0] > 0 else first_crossing(scan, scan.grid, rtol)
+    singular = _mass_singularity(model, grid, velocity, rtol)
+    common = {"controller": controller.source, "sample_period_s": controller.dt}
+    if singular is not None and (crossing is None or singular <= crossing * (1 + 10 * rtol)):
+        return ClosedLoopFlutterPoint(
+            velocity, singular, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max, **common
+        )
+    if crossing is None:
+        return ClosedLoopFlutterPoint(
+            velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max, **common
+        )
+    return _critical_pole(growth, scan, crossing, q_max, common)
+
+
+def _critical_pole(
+    growth: LoopGrowth, scan: _FirstScan, q: float, q_max: float, common: dict
+) -> ClosedLoopFlutterPoint:
+    """The unstable pole at the crossing q̄: kind, frequency, and the
+    open-loop pole it continues (followed along the scan from q̄ = 0)."""
+    dt = growth.controller.dt
+    A, *_, outside = growth._plant(np.float64(q))
+    closing, names = _closing(growth, CLOSING_STEPS)
+    below = scan.grid < q
+    rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([q]))]
+    last = track_modes(np.concatenate(rows, axis=0))[-1]
+    scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
+    index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
+    eigenvalue, mode = complex(last[index]), names[index]
+    if float(growth.outside_growth(A, outside)) > eigenvalue.real:  # a plant pole the loop does not reach
+        index_out = np.nonzero(outside)[0]
+        own = np.linalg.eigvals(A[np.ix_(index_out, index_out)])
+        eigenvalue, mode = complex(own[np.argmax(own.real)]), "plant"
+    divergence = abs(eigenvalue.imag) <= 1e-9 * scale
+    frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
+    kind = "divergence" if divergence else "flutter"
+    z = complex(np.exp(eigenvalue * dt)) if dt > 0 else None
+    return ClosedLoopFlutterPoint(growth.velocity, q, frequency_hz, kind, mode, eigenvalue, q_max, **common, z=z)
+
+
+def closed_loop_flutter_boundary(
+    model: Model,
+    controller: Controller,
+    velocities_fps: Sequence[float] | np.ndarray,
+    q_max_psf: float = 1000.0,
+    points: int = 201,
+    rtol: float = 1e-6,
+    progress: bool = False,
+) -> ClosedLoopBoundary:
+    """``closed_loop_flutter_point`` at each speed (fps); ``progress`` shows a bar on stderr."""
+    velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
+    if velocities.size == 0:
+        raise InputError("velocities_fps must hold at least one speed")
+    iterator = velocities
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(velocities, desc="closed-loop flutter boundary", unit="speed")
+    found = tuple(closed_loop_flutter_point(model, controller, float(v), q_max_psf, points, rtol) for v in iterator)
+    return ClosedLoopBoundary(
+        velocity_fps=velocities,
+        q_psf=np.array([p.q_psf for p in found]),
+        frequency_hz=np.array([p.frequency_hz for p in found]),
+        kind=tuple(p.kind for p in found),
+        mode=tuple(p.mode for p in found),
+        points=found,
+    )
+
+
+def closed_loop_eigenvalues(
+    model: Model, controller: Controller, q_psf: float, velocity_fps: float
+) -> ClosedLoopEigenvalues:
+    """Every eigenvalue of the closed loop (plant, controller, delay states) at one condition."""
+    from bact_symbolic.controller.loop import close_loop
+
+    q = float(check_condition("q_psf", q_psf, allow_zero=True))
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    loop = close_loop(model, controller, q, velocity)
+    values = _eigvals(loop.A)
+    z = values if loop.digital else None
+    s = s_plane(values, loop.dt) if loop.digital else values
+    order = np.lexsort((s.real, s.imag, np.abs(s.imag)))
+    return ClosedLoopEigenvalues(q, velocity, s[order], None if z is None else z[order], loop.dt)
+
+
+# ---------------------------------------------------------------- V-g and root locus
+
+
+def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
+    """Eigenvalues of the loop part with the controller disconnected, at
+    q̄ = 0, each named: the wing's modes as in the open-loop analysis, an
+    actuator's by its surface, the controller's "controller"."""
+    model, velocity = growth.model, growth.velocity
+    wing_values, wing_names = mode_names(model, velocity)
+    A = model.module.state_space_matrices(growth.params, 0.0, velocity)[0]
+    inside = [name for name, flag in zip(model.state_names, growth.loop_part(), strict=True) if flag]
+    values, names = list(wing_values), list(wing_names)
+    groups = {f"{s} actuator": states for s, states in surface_states(model).items()}
+    wing = set(model.aeroelastic_states)
+    rest = [name for name in inside if name not in wing and not any(name in g for g in groups.values())]
+    for label, states in [*groups.items(), ("plant", tuple(rest))]:
+        index = [model.state_names.index(name) for name in states if name in inside]
+        if index:
+            block = np.linalg.eigvals(A[np.ix_(index, index)])
+            values += list(block)
+            names += [label] * block.size
+    if growth.K.order:
+        block = np.linalg.eigvals(growth.K.A)
+        if growth.controller.digital:
+            block = s_plane(block, growth.controller.dt)
+        values += list(block)
+        names += ["controller"] * block.size
+    return np.array(values), names
+
+
+#: Steps of the loop factor from 0 to 1 at q̄ = 0 along which closed-loop poles are named.
+CLOSING_STEPS = 41
+
+
+def _closing(growth: LoopGrowth, steps: int) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The loop part's eigenvalues at q̄ = 0 as the loop factor rises from 0
+    (loop open) to 1 (closed), tracked, (steps, n); and each column's name,
+    that of the open-loop pole it starts from."""
+    from scipy.optimize import linear_sum_assignment
+
+    start, names = _open_loop_names(growth)
+    factors = np.linspace(0.0, 1.0, steps)[:, None] * np.ones(len(growth.u_cols))
+    closing = growth.eigenvalues(np.zeros(steps), factors)
+    # the open loop's eigenvalues are the named blocks' (equal up to rounding)
+    rows, columns = linear_sum_assignment(np.abs(start[:, None] - closing[0][None, :]))
+    order = np.empty(len(names), dtype=int)
+    order[rows] = columns
+    return track_modes(closing[:, order]), tuple(names)
+
+
+def _tracked_closed_loop(growth: LoopGrowth, q: np.ndarray, progress: bool = False):
+    """Closed-loop eigenvalues at the q̄ grid, tracked by continuity from the
+    open loop: at q̄ = 0 the loop factor rises from 0 to 1, then q̄ rises
+    (on the asked grid merged with a fine one). Returns them and the name of
+    the open-loop pole each column continues."""
+    closing, names = _closing(growth, 101)
+    fine = np.linspace(0.0, q[-1], TRACKING_STEPS + 1)[1:]
+    grid = np.union1d(q[q > 0], fine)
+    values = track_modes(np.concatenate([closing, growth.eigenvalues(grid)], axis=0), progress)
+    values = values[closing.shape[0] - 1 :]  # row 0 is q = 0, closed
+    index = np.where(q > 0, np.searchsorted(grid, q) + 1, 0)
+    return values[index], names
+
+
+def closed_loop_root_locus(
+    model: Model, controller: Controller, q_psf, velocity_fps: float = 400.0, progress: bool = False
+) -> RootLocusData:
+    """Closed-loop eigenvalues of the loop part (s-plane) against q̄ (psf) at
+    one speed (fps), tracked by continuity; each column is named after the
+    open-loop pole it continues (wing mode, actuator or controller)."""
+    q = _check_q_grid(q_psf)
+    growth = LoopGrowth(model, controller, velocity_fps)
+    values, names = _tracked_closed_loop(growth, q, progress)
+    return RootLocusData(velocity_fps=growth.velocity, q_psf=q, modes=names, eigenvalues=values)
+
+
+def closed_loop_vg_data(
+    model: Model, controller: Controller, q_psf, velocity_fps: float = 400.0, progress: bool = False
+) -> VgData:
+    """Damping ratio and frequency of the closed-loop oscillatory modes (those
+    complex at q̄ = 0, the upper member of each pair) against q̄ (psf)."""
+    q = _check_q_grid(q_psf)
+    growth = LoopGrowth(model, controller, velocity_fps)
+    values, names = _tracked_closed_loop(growth, q, progress)
+    keep = np.nonzero(values[0].imag > 0)[0]
+    keep = keep[np.argsort(np.abs(values[0][keep]))]
+    eig = values[:, keep]
+    return VgData(
+        velocity_fps=growth.velocity,
+        q_psf=q,
+        modes=tuple(names[i] for i in keep),
+        eigenvalues=eig,
+        frequency_hz=np.abs(eig.imag) / (2 * np.pi),
+        damping_ratio=-eig.real / np.abs(eig),
+    )

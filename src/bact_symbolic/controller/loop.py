@@ -1,0 +1,272 @@
+"""Plant and controller in one closed loop, continuous or digital.
+
+The plant is the model's x' = A x + B u, y = C x + D u (``Model.matrices``,
+batched over conditions); D carries the commands straight to the
+accelerations. The controller reads the plant outputs ``controller.inputs``
+(y_c) and drives the plant inputs ``controller.outputs``, as
+**v = K y_c exactly as written** (no implied minus sign).
+
+Every plant input stays an input r of the closed loop: an input the
+controller drives receives v + r (r is a command added at the plant input,
+zero in normal operation), the others r alone. With F = diag(f) an optional
+factor on each driven signal (f = 1 in normal operation; the margins vary
+it), v = F (C_c x_c + D_c y_c) and y_c = C_y x + D_y (r + E v): the
+algebraic loop through the plant's D and the controller's D_c is solved
+exactly, (I - F D_c D_yu) v = F (D_c C_y x + C_c x_c + D_c D_yr r), and is
+refused where that matrix is singular (the loop is not well posed).
+
+Digital (``controller.dt`` > 0): the plant is discretized exactly with a
+zero-order hold at dt (inputs held over a sample, outputs sampled); the same
+algebra then closes x[k+1] = Φ x[k] + Γ u[k], y[k] = C x[k] + D u[k] with
+x_c[k+1] = A_c x_c[k] + B_c y_c[k]; closed-loop stability is |z| < 1. A
+computational delay of d samples holds each command d samples before it
+reaches the plant: it becomes part of the controller (``delayed``), d·m
+extra states, and then no algebraic loop remains.
+
+Outputs of the closed loop: the plant outputs, the total command at each
+driven input (the plant input's name), and the surface deflections and rates
+(``surface_states``).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.controller.file import Controller, check_signals
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import StateSpaceMatrices
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed loop, batched over leading axes: x' = A x + B r, z = C x + D r,
+    or x[k+1] = A x[k] + B r[k], z[k] = C x[k] + D r[k] when ``dt`` > 0."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    output_units: dict[str, str]
+    dt: float
+
+    @property
+    def digital(self) -> bool:
+        return self.dt > 0
+
+
+def delayed(controller: Controller) -> Controller:
+    """A digital controller with ``delay_samples`` = d as the equivalent one
+    without delay: d further states per output hold each command, and the
+    plant receives the oldest (its D is then zero)."""
+    d = controller.delay_samples
+    if d == 0:
+        return controller
+    n, m, p = controller.order, len(controller.outputs), len(controller.inputs)
+    N = n + d * m
+    A = np.zeros((N, N))
+    B = np.zeros((N, p))
+    C = np.zeros((m, N))
+    A[:n, :n], B[:n] = controller.A, controller.B
+    A[n : n + m, :n], B[n : n + m] = controller.C, controller.D  # the newest command
+    for k in range(1, d):
+        A[n + k * m : n + (k + 1) * m, n + (k - 1) * m : n + k * m] = np.eye(m)
+    C[:, N - m :] = np.eye(m)
+    return Controller(
+        controller.inputs, controller.outputs, A, B, C, np.zeros((m, p)), controller.dt, 0,
+        controller.source, controller.section, controller.design,
+    )  # fmt: skip
+
+
+def controller_state_names(controller: Controller) -> tuple[str, ...]:
+    """Names of the controller's states in the closed loop (its delay states last)."""
+    names = [f"controller_{i + 1}" for i in range(controller.order)]
+    for k in range(controller.delay_samples):
+        names += [f"delay_{k + 1}_{output}" for output in controller.outputs]
+    return tuple(names)
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization at dt (s): Φ = e^{A dt},
+    Γ = ∫₀^dt e^{A s} ds B, batched over leading axes (the matrix exponential
+    of [[A, B], [0, 0]] dt).
+
+    One exponential per batch item, with one BLAS thread: a threaded BLAS
+    stalls on these 7 x 7 products on a busy machine (10 ms an exponential
+    instead of 15 µs on 2 shared cores). Entries below rounding (under eps
+    times the largest) are set to zero first (the generated A holds some of
+    1e-24 where the exact value is zero)."""
+    from scipy.linalg import expm
+
+    n, m = A.shape[-1], B.shape[-1]
+    batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
+    M = np.zeros((*batch, n + m, n + m), dtype=np.result_type(A, B))
+    M[..., :n, :n] = A
+    M[..., :n, n:] = B
+    flat = (M * dt).reshape(-1, n + m, n + m)
+    largest = np.abs(flat).max(axis=(-2, -1), keepdims=True)
+    flat = np.where(np.abs(flat) < np.finfo(float).eps * largest, 0.0, flat)
+    E = np.empty_like(flat)
+    with _blas_threads().limit(limits=1, user_api="blas"):
+        for k, matrix in enumerate(flat):
+            E[k] = expm(matrix)
+    E = E.reshape(M.shape)
+    return E[..., :n, :n], E[..., :n, n:]
+
+
+@functools.cache
+def _blas_threads():
+    """One threadpoolctl controller for the process (finding the libraries takes milliseconds, limiting µs)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def loop_indices(plant: StateSpaceMatrices, controller: Controller) -> tuple[list[int], list[int]]:
+    """Columns of the driven plant inputs and rows of the plant outputs the controller reads."""
+    for names, known, what in (
+        (controller.outputs, plant.inputs, "input"),
+        (controller.inputs, plant.outputs, "output"),
+    ):
+        unknown = [name for name in names if name not in known]
+        if unknown:
+            raise InputError(f"{controller.source}: the plant has no {what} {unknown[0]!r}: {', '.join(known)}")
+    return [plant.inputs.index(n) for n in controller.outputs], [plant.outputs.index(n) for n in controller.inputs]
+
+
+def close_arrays(A, B, C, D, controller: Controller, u_cols, y_rows, factors=None, outputs: bool = True):
+    """The closed-loop matrices of plant arrays (already discretized for a
+    digital loop) and a controller without delay (see the module docstring).
+
+    A (..., n, n), B (..., n, m), C (..., p, n), D (..., p, m); ``factors``
+    (..., m_c) multiply the driven signals (real or complex; default 1).
+    Returns (A_cl, B_cl, C_cl, D_cl) with states [x; x_c], inputs r (all m
+    plant inputs), outputs [y; u at the driven inputs]; only A_cl (the others
+    None) when ``outputs`` is False."""
+    if controller.delay_samples:
+        raise ValueError("close_arrays takes a controller without delay: use delayed()")
+    Ac, Bc, Cc, Dc = controller.A, controller.B, controller.C, controller.D
+    mc = Cc.shape[0]
+    Bu = B[..., :, u_cols]
+    Cy = C[..., y_rows, :]
+    Dyu = D[..., y_rows, :][..., :, u_cols]
+    f = np.ones(mc) if factors is None else np.asarray(factors)
+    F = f[..., :, None]  # F @ X == diag(f) X
+    loop = np.eye(mc) - F * (Dc @ Dyu)
+    try:
+        M = np.linalg.inv(loop)
+    except np.linalg.LinAlgError:
+        raise InputError(
+            f"{controller.source}: the loop is not well posed: I - D_c D_plant is singular "
+            "(the algebraic loop through the feed-throughs has no solution)"
+        ) from None
+    # v = Vx x + Vc x_c (+ Vr r)
+    MF = M * np.swapaxes(F, -1, -2)  # M diag(f)
+    Vx = MF @ (Dc @ Cy)
+    Vc = MF @ Cc
+    Acl = assemble([[A + Bu @ Vx, Bu @ Vc], [Bc @ (Cy + Dyu @ Vx), Ac + Bc @ Dyu @ Vc]])
+    if not outputs:
+        return Acl, None, None, None
+    Dyr = D[..., y_rows, :]
+    Vr = MF @ (Dc @ Dyr)
+    E = np.zeros((mc, B.shape[-1]))
+    E[np.arange(mc), u_cols] = 1.0
+    Du = D[..., :, u_cols]
+    Bcl = assemble([[B + Bu @ Vr], [Bc @ (Dyr + Dyu @ Vr)]])
+    Ccl = assemble([[C + Du @ Vx, Du @ Vc], [Vx, Vc]])
+    Dcl = assemble([[D + Du @ Vr], [E + Vr]])
+    return Acl, Bcl, Ccl, Dcl
+
+
+def assemble(blocks: Sequence[Sequence[np.ndarray]]) -> np.ndarray:
+    """``np.block`` for batched matrices: the blocks' leading axes broadcast."""
+    parts = [block for row in blocks for block in row]
+    batch = np.broadcast_shapes(*(part.shape[:-2] for part in parts))
+    heights = [row[0].shape[-2] for row in blocks]
+    widths = [block.shape[-1] for block in blocks[0]]
+    out = np.empty((*batch, sum(heights), sum(widths)), dtype=np.result_type(*parts))
+    top = 0
+    for row, height in zip(blocks, heights, strict=True):
+        left = 0
+        for block, width in zip(row, widths, strict=True):
+            out[..., top : top + height, left : left + width] = block
+            left += width
+        top += height
+    return out
+
+
+def surface_states(model) -> dict[str, tuple[str, str]]:
+    """Surface → (deflection state, rate state) of the actuator model (rad, rad/s)."""
+    found = {}
+    for surface in model.surface_names:
+        deflection, rate = f"delta_{surface}", f"delta_{surface}_dot"
+        if deflection in model.state_names and rate in model.state_names:
+            found[surface] = (deflection, rate)
+    return found
+
+
+def close_loop(
+    model,
+    controller: Controller,
+    q_psf,
+    velocity_fps,
+    reference_speed_fps=None,
+    factors=None,
+) -> ClosedLoop:
+    """The closed loop at q̄ (psf) and U (fps), batched like ``model.matrices``,
+    with every plant state (see the module docstring)."""
+    check_signals(controller, model)
+    plant = model.matrices(q_psf, velocity_fps, reference_speed_fps)
+    return close_plant(plant, controller, surface_states(model), factors)
+
+
+def close_plant(
+    plant: StateSpaceMatrices,
+    controller: Controller,
+    surfaces: dict[str, tuple[str, str]] | None = None,
+    factors=None,
+) -> ClosedLoop:
+    """``close_loop`` on given plant matrices; ``surfaces`` names the surface
+    states to add as outputs (``surface_states``)."""
+    u_cols, y_rows = loop_indices(plant, controller)
+    A, B, C, D = plant.A, plant.B, plant.C, plant.D
+    if controller.digital:
+        A, B = zoh(A, B, controller.dt)
+    K = delayed(controller)
+    Acl, Bcl, Ccl, Dcl = close_arrays(A, B, C, D, K, u_cols, y_rows, factors)
+    states = (*plant.states, *controller_state_names(controller))
+    outputs = [*plant.outputs, *controller.outputs]
+    units = dict(plant.output_units) | dict.fromkeys(controller.outputs, "rad")
+    rows = []
+    for deflection, rate in (surfaces or {}).values():
+        rows += [plant.states.index(deflection), plant.states.index(rate)]
+        outputs += [deflection, rate]
+        units |= {deflection: "rad", rate: "rad/s"}
+    if rows:
+        pick = np.zeros((len(rows), Acl.shape[-1]))
+        pick[np.arange(len(rows)), rows] = 1.0
+        Ccl = assemble([[Ccl], [pick]])
+        Dcl = assemble([[Dcl], [np.zeros((len(rows), Dcl.shape[-1]))]])
+    return ClosedLoop(Acl, Bcl, Ccl, Dcl, states, tuple(plant.inputs), tuple(outputs), units, controller.dt)
+
+
+def reachable_states(A: np.ndarray, B: np.ndarray, columns: Sequence[int]) -> np.ndarray:
+    """Which states the inputs ``columns`` reach through the structure of A
+    (entries nonzero anywhere in the batch): the loop's part of the plant.
+
+    The others are not driven by the loop (A is block triangular with them
+    upstream), so the feedback cannot move their eigenvalues."""
+    n = A.shape[-1]
+    pattern = np.any(A.reshape(-1, n, n) != 0, axis=0)
+    reached = np.any(B.reshape(-1, n, B.shape[-1])[..., list(columns)] != 0, axis=(0, 2))
+    while True:
+        grown = reached | pattern[:, reached].any(axis=1)
+        if np.array_equal(grown, reached):
+            return reached
+        reached = grown

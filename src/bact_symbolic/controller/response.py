@@ -1,0 +1,211 @@
+"""Closed-loop responses: frequency response from the plant inputs, and the
+RMS of sensors, commands and surface motion in tunnel turbulence.
+
+Frequency responses are per degree of command, as the open-loop ones
+(``analysis.frequency``): g/deg for accelerometers, deg/deg for angles,
+deg/s per deg for rates, ft/deg for plunge. An input the controller drives
+is a command added to the controller's (u = K y + r); the others are the
+plant's inputs as they are. A digital loop's response is that of the
+sampled system with held inputs, z = e^{jω dt}, up to the Nyquist
+frequency 1/(2 dt).
+
+Turbulence (``analysis.turbulence``'s convention: η unit-intensity white
+noise, the Eq 24 filter at the Table 4 column nearest the reference speed):
+continuous loops by the Lyapunov equation of the closed loop's strictly
+proper part (the white ẇ_g feed-through of the accelerations is excluded
+from the RMS, as open-loop; the controller still reads it); digital loops
+at the sampling instants, with the turbulence's exact discrete covariance
+over a sample (Van Loan) and sensors sampled without the white
+feed-through (an anti-aliasing filter), by the discrete Lyapunov equation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at
+from bact_symbolic.analysis.signals import NOISE_INPUT
+from bact_symbolic.analysis.turbulence import CONVENTION, output_variance
+from bact_symbolic.controller.file import Controller
+from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+
+#: Per degree of command: unit → (unit of the response, factor on the response in the model's unit per rad).
+PER_DEGREE = {"rad": ("deg/deg", 1.0), "rad/s": ("deg/s per deg", 1.0)}
+
+
+@dataclass(frozen=True)
+class ClosedLoopRms:
+    """RMS in turbulence of every closed-loop output at one condition, in
+    ``units`` (g, rad, rad/s, ft); indexable by name."""
+
+    rms: dict[str, float]
+    units: dict[str, str]
+    q_psf: float
+    velocity_fps: float
+    reference_speed_fps: float
+    controller: str
+    method: str
+    convention: str = CONVENTION
+
+    def __getitem__(self, name: str) -> float:
+        return self.rms[name]
+
+
+def _surface_inputs(model: Model, inputs) -> tuple[str, ...]:
+    """Plant input names from surface names (``te``) or input names (``te_cmd``)."""
+    commands = {surface: f"{surface}_cmd" for surface in model.surface_names}
+    chosen = []
+    for name in (inputs,) if isinstance(inputs, str) else inputs:
+        command = commands.get(name, name)
+        if command not in commands.values():
+            raise InputError(f"unknown input {name!r}: choose from {', '.join(commands)}")
+        chosen.append(command)
+    if not chosen:
+        raise InputError("no input given: choose from " + ", ".join(commands))
+    return tuple(chosen)
+
+
+def default_inputs(model: Model, controller: Controller) -> tuple[str, ...]:
+    """The surface commands the controller does not drive (all of them if it drives every one)."""
+    commands = [f"{surface}_cmd" for surface in model.surface_names]
+    remaining = tuple(name for name in commands if name not in controller.outputs)
+    return remaining or tuple(commands)
+
+
+def closed_loop_frequency_response(
+    model: Model,
+    controller: Controller,
+    q_psf: float,
+    velocity_fps: float,
+    frequency_hz,
+    inputs: str | Iterable[str] | None = None,
+    outputs: str | Iterable[str] | None = None,
+) -> FrequencyResponse:
+    """Closed-loop frequency response at q̄ (psf), U (fps) from surface
+    commands (default: those the controller does not drive) to closed-loop
+    outputs (default: the plant's), per degree of command, at
+    ``frequency_hz`` (Hz). The loop must be stable."""
+    f = check_frequencies(frequency_hz)
+    chosen_inputs = default_inputs(model, controller) if inputs is None else _surface_inputs(model, inputs)
+    loop = _stable_loop(model, controller, q_psf, velocity_fps)
+    chosen_outputs = tuple(model.output_names) if outputs is None else _outputs(loop, outputs)
+    if loop.digital and f.max() > 0.5 / loop.dt:
+        raise InputError(
+            f"frequency_hz: a digital loop's response ends at the Nyquist frequency {0.5 / loop.dt:g} Hz, "
+            f"got {f.max():g} Hz"
+        )
+    columns = [loop.inputs.index(name) for name in chosen_inputs]
+    rows = [loop.outputs.index(name) for name in chosen_outputs]
+    omega = 2 * np.pi * f
+    points = np.exp(1j * omega * loop.dt) if loop.digital else 1j * omega
+    G = evaluate_at(loop.A, loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)], points)
+    units, scale = {}, []
+    for name in chosen_outputs:
+        unit = loop.output_units[name]
+        per_degree, _ = PER_DEGREE.get(unit, (f"{unit}/deg", 1.0))
+        units[name] = per_degree
+        scale.append(np.degrees(1.0) if unit in PER_DEGREE else 1.0)
+    G = G * np.radians(1.0) * np.array(scale)[:, None]
+    return FrequencyResponse(
+        frequency_hz=f,
+        response=G,
+        inputs=tuple(name.removesuffix("_cmd") for name in chosen_inputs),
+        outputs=chosen_outputs,
+        units=units,
+        q_psf=float(q_psf),
+        velocity_fps=float(velocity_fps),
+    )
+
+
+def _outputs(loop: ClosedLoop, outputs) -> tuple[str, ...]:
+    chosen = (outputs,) if isinstance(outputs, str) else tuple(outputs)
+    for name in chosen:
+        if name not in loop.outputs:
+            raise InputError(f"unknown output {name!r}: choose from {', '.join(loop.outputs)}")
+    if not chosen:
+        raise InputError("no output given: choose from " + ", ".join(loop.outputs))
+    return chosen
+
+
+def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> ClosedLoop:
+    q = float(check_condition("q_psf", q_psf, allow_zero=True))
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    loop = close_loop(model, controller, q, velocity, reference_speed_fps)
+    values = np.linalg.eigvals(loop.A)
+    unstable = np.abs(values).max() >= 1 if loop.digital else values.real.max() >= 0
+    if unstable:
+        raise InputError(
+            f"the closed loop with {controller.source} is unstable at {q:g} psf, {velocity:g} fps: "
+            "its response is unbounded"
+        )
+    return loop
+
+
+def closed_loop_rms(
+    model: Model,
+    controller: Controller,
+    q_psf: float,
+    velocity_fps: float = 400.0,
+    reference_speed_fps: float = 400.0,
+) -> ClosedLoopRms:
+    """RMS of every closed-loop output (sensors in g, commands and the driven
+    surfaces' deflections in rad, rates in rad/s, pitch rad, plunge ft) in turbulence
+    at q̄ (psf), U (fps), filter at ``reference_speed_fps`` (see the module
+    docstring for continuous and digital loops)."""
+    reference = float(check_condition("reference_speed_fps", reference_speed_fps))
+    loop = _stable_loop(model, controller, q_psf, velocity_fps, reference)
+    noise = loop.inputs.index(NOISE_INPUT)
+    if loop.digital:
+        from scipy.linalg import solve_discrete_lyapunov
+
+        plant = model.matrices(q_psf, velocity_fps, reference)
+        n = plant.A.shape[-1]
+        covariance = np.zeros(loop.A.shape)
+        covariance[:n, :n] = noise_covariance(plant.A, plant.B[:, [noise]], loop.dt)
+        P = solve_discrete_lyapunov(loop.A, covariance)
+        variance = np.einsum("ij,jk,ik->i", loop.C, P, loop.C)
+        method = (
+            f"discrete lyapunov at the samples (dt {loop.dt:g} s), sensors sampled without the w_g_dot feed-through"
+        )
+    else:
+        variance = output_variance(loop.A, loop.B[:, [noise]], loop.C)
+        method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
+    # the motion of a surface the controller does not drive is zero: not listed
+    undriven = {
+        name
+        for surface, states in surface_states(model).items()
+        if f"{surface}_cmd" not in controller.outputs
+        for name in states
+    }
+    rms = {
+        name: float(np.sqrt(max(v, 0.0)))
+        for name, v in zip(loop.outputs, variance, strict=True)
+        if name not in undriven
+    }
+    return ClosedLoopRms(
+        rms=rms,
+        units=dict(loop.output_units),
+        q_psf=float(q_psf),
+        velocity_fps=float(velocity_fps),
+        reference_speed_fps=reference,
+        controller=controller.source,
+        method=method,
+    )
+
+
+def noise_covariance(A: np.ndarray, B: np.ndarray, dt: float) -> np.ndarray:
+    """Covariance over one sample of x' = A x + B η, η unit-intensity white
+    noise: ∫₀^dt e^{As} B Bᵀ e^{Aᵀs} ds (Van Loan's matrix exponential)."""
+    from scipy.linalg import expm
+
+    n = A.shape[-1]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:], M[n:, n:] = -A, B @ B.T, A.T
+    E = expm(M * dt)
+    Q = E[n:, n:].T @ E[:n, n:]
+    return (Q + Q.T) / 2

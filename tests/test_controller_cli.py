@@ -1,0 +1,196 @@
+"""``bact`` with controllers: ``--controller`` on flutter, eig, frf, rms and
+plot, ``bact margins`` and ``bact design lqg``, checked against the library
+and the hand closure; every error in one line, exit 2."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import controllers
+import hand_closure
+from bact_symbolic.controller.file import load_controller
+from bact_symbolic.controller.report_section import EXAMPLE
+
+EXAMPLE_FILE = str(EXAMPLE)
+
+
+def bact(*args: str, check: bool = True, cwd=None) -> subprocess.CompletedProcess:
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", *args], capture_output=True, text=True, timeout=300, cwd=cwd
+    )
+    if check:
+        assert result.returncode == 0, result.stderr
+        assert "Traceback" not in result.stderr
+    return result
+
+
+def bact_json(*args: str, cwd=None) -> dict:
+    return json.loads(bact(*args, "--json", cwd=cwd).stdout)
+
+
+def test_flutter_with_controller_matches_hand_closure(tmp_path, paper_parameters, model):
+    path = controllers.write(tmp_path, "digital-delay")
+    data = bact_json("flutter", "--controller", str(path))
+    q_hand, f_hand = hand_closure.flutter(paper_parameters, 400.0, load_controller(path, model))
+    assert data["closed_loop"] is True and data["controller"] == str(path) and data["sample_period_s"] == 0.005
+    assert abs(data["q_psf"] / q_hand - 1) < 2e-6 and abs(data["frequency_hz"] / f_hand - 1) < 1e-5
+    assert data["kind"] == "flutter" and data["mode"] == "pitch"
+    text = bact("flutter", "--controller", str(path)).stdout
+    assert f"flutter at {data['q_psf']:.6g} psf" in text and "digital, dt 0.005 s, delay 1 samples" in text
+
+
+def test_flutter_boundary_with_controller(tmp_path):
+    path = controllers.write(tmp_path, "mimo")
+    data = bact_json("flutter", "--controller", str(path), "--velocity-fps", "300", "400")
+    assert data["velocity_fps"] == [300.0, 400.0] and len(data["points"]) == 2
+    assert all(kind == "flutter" for kind in data["kind"]) and data["q_psf"][0] < data["q_psf"][1]
+
+
+def test_margins_json(paper_parameters, model):
+    data = bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "196.6")
+    assert data["stable"] is True and data["q_psf"] == 196.6 and data["velocity_fps"] == 400.0
+    (loop,) = data["loops"]
+    assert set(loop) == {"loop", "gain_margin_upper", "gain_margin_lower", "phase_margin_deg", "disk_margin"}
+    assert loop["loop"] == "te_cmd"
+    K = load_controller(EXAMPLE, model)
+    upper, lower = loop["gain_margin_upper"], loop["gain_margin_lower"]
+    assert hand_closure.stable(paper_parameters, 196.6, 400.0, K, [0.99 * upper])
+    assert not hand_closure.stable(paper_parameters, 196.6, 400.0, K, [1.01 * upper])
+    assert hand_closure.stable(paper_parameters, 196.6, 400.0, K, [1.01 * lower])
+    assert not hand_closure.stable(paper_parameters, 196.6, 400.0, K, [0.99 * lower])
+    assert 0 < data["disk_margin"] <= loop["disk_margin"] * (1 + 1e-9)
+    text = bact("margins", "--controller", EXAMPLE_FILE, "--q-psf", "196.6").stdout
+    assert "te_cmd: gain" in text and "all loops at once: disk margin" in text
+
+
+def test_design_writes_the_readme_controller(tmp_path, paper_parameters, model):
+    out = tmp_path / "lqg.toml"
+    args = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei,teo", "--surfaces", "te"]
+    result = bact(*args, "--out", str(out))
+    assert out.read_text().startswith("# LQG flutter-suppression controller written by `bact design lqg")
+    K = load_controller(out, model)
+    shipped = load_controller(EXAMPLE, model)
+    np.testing.assert_allclose(K.A, shipped.A, rtol=1e-8, atol=1e-10 * np.abs(K.A).max())
+    for line in ("wrote", "weights: energy=1, control=100", "te_cmd: gain", "closed-loop divergence at 426.4"):
+        assert line in result.stdout, result.stdout
+    assert "RMS in turbulence at 0.9 q_f" in result.stdout and "delta_te_dot" in result.stdout
+    # the JSON form: margins, flutter point and RMS at 0.9 and 1.2 q_f
+    data = bact_json(*args, "--out", str(tmp_path / "again.toml"), "--weights", "control=10")
+    assert data["weights"]["control"] == 10.0 and data["order"] == 8
+    assert [r["q_over_qf"] for r in data["rms"]] == [0.9, 1.2]
+    assert all("delta_te" in r["rms"] and "delta_te_dot" in r["rms"] for r in data["rms"])
+    assert data["margins"]["loops"][0]["loop"] == "te_cmd" and data["closed_loop_flutter"]["closed_loop"]
+    assert (tmp_path / "again.toml").exists()
+
+
+def test_eig_frf_rms_with_controller(tmp_path, paper_parameters, model):
+    path = controllers.write(tmp_path, "mimo")
+    K = load_controller(path, model)
+    data = bact_json("eig", "--controller", str(path), "--q-psf", "140")
+    hand = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, 140.0, 400.0, K))
+    ours = np.array([complex(*v) for v in data["eigenvalues"]])
+    assert data["stable"] is True and ours.size == hand.size
+    assert all(np.min(np.abs(ours - v)) < 1e-7 * max(abs(v), 1) for v in hand)
+    frf = bact_json("frf", "--controller", str(path), "--q-psf", "140", "--input", "ls", "--output", "tei")
+    assert frf["input_driven_by_controller"] is False and len(frf["magnitude"]) == 241
+    frf = bact_json("frf", "--controller", str(path), "--q-psf", "140", "--input", "te", "--points", "3")
+    assert frf["input_driven_by_controller"] is True and frf["unit"] == "g/deg"
+    rms = bact_json("rms", "--controller", str(path), "--q-over-qf", "0.9")
+    assert abs(rms["q_flutter_open_loop_psf"] / 151.2357 - 1) < 1e-5
+    assert {"tei", "te_cmd", "delta_te", "delta_te_dot", "delta_us"} <= set(rms["rms"])
+    assert rms["units"]["delta_te_dot"] == "rad/s" and rms["rms_g"] == rms["rms"]["tei"]
+
+
+@pytest.mark.slow
+def test_plot_with_controller(tmp_path):
+    data = bact_json("plot", "all", "--controller", EXAMPLE_FILE, "--out", str(tmp_path), "--points", "101")
+    names = sorted(p.rsplit("/", 1)[1] for p in data["files"])
+    assert names == sorted(
+        f"{stem}-closed-loop.{ext}" for stem in ("vg", "rootlocus", "bode") for ext in ("png", "pdf")
+    )
+
+
+GOOD = controllers.CONTROLLERS["mimo"]
+BAD_FILES = {
+    "missing": (GOOD.replace("D = [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]]\n", ""), "missing key controller.D"),
+    "unknown": (GOOD.replace('"pitch"', '"yaw"'), "key controller.inputs: unknown plant output 'yaw'"),
+    "shape": (GOOD.replace("[0.3, 1.0, -1.0]", "[0.3, 1.0]"), "key controller.B: rows of different lengths"),
+    "negative-dt": (GOOD + "dt = -0.005\n", "key controller.dt: must be zero"),
+}
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["flutter", "--controller", "{missing}"], "missing key controller.D"),
+        (["flutter", "--controller", "{unknown}"], "unknown plant output 'yaw': choose from lei, leo"),
+        (["eig", "--q-psf", "120", "--controller", "{shape}"], "key controller.B"),
+        (["margins", "--q-psf", "120", "--controller", "{negative-dt}"], "key controller.dt"),
+        (["flutter", "--controller", "nowhere.toml"], "controller file nowhere.toml not found"),
+        (["margins", "--q-psf", "120"], "--controller"),
+        (["margins", "--controller", "{good}"], "--q-psf"),
+        (["eig", "--q-psf", "120", "--states", "wing", "--controller", "{good}"], "--states wing"),
+        (["rms", "--q-psf", "120", "--bandwidth-hz", "50", "--controller", "{good}"], "--bandwidth-hz"),
+        (["rms", "--q-psf", "170", "--controller", "{good}"], "--q-psf: the closed loop with"),
+        (["frf", "--q-psf", "170", "--controller", "{good}"], "unstable at 170 psf"),
+        (["plot", "psd", "--out", "x", "--controller", "{good}"], "plot psd"),
+        (["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.txt"], "--out"),
+        (["design", "lqg", "--q-psf", "170", "--sensors", "tex", "--surfaces", "te", "--out", "x.toml"], "'tex'"),
+        (
+            [
+                "design",
+                "lqg",
+                "--q-psf",
+                "170",
+                "--sensors",
+                "tei",
+                "--surfaces",
+                "te",
+                "--out",
+                "x.toml",
+                "--weights",
+                "gain=3",
+            ],
+            "--weights",
+        ),
+        (["design", "lqg", "--q-psf", "-170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "--q-psf"),
+        (["design", "pid", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "pid"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(tmp_path, argv, message):
+    paths = {"good": tmp_path / "good.toml"}
+    paths["good"].write_text(GOOD)
+    for name, (text, _) in BAD_FILES.items():
+        paths[name] = tmp_path / f"{name}.toml"
+        paths[name].write_text(text)
+    argv = [arg.format(**{k: str(v) for k, v in paths.items()}) for arg in argv]
+    result = bact(*argv, check=False, cwd=tmp_path)
+    assert result.returncode == 2, (result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bact: error: ") and message in lines[0], result.stderr
+    assert result.stdout == ""
+    assert not (tmp_path / "x").exists() and not (tmp_path / "x.toml").exists()
+
+
+IMPORTS = textwrap.dedent(
+    """
+    import contextlib, io, sys
+    from bact_symbolic.cli import main
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(sys.argv[1:]) == 0
+    heavy = [name for name in ("sympy", "matplotlib", "control", "jinja2") if name in sys.modules]
+    assert not heavy, heavy
+    """
+)
+
+
+@pytest.mark.parametrize("command", [["flutter"], ["margins", "--q-psf", "170"], ["eig", "--q-psf", "170"]])
+def test_closed_loop_commands_do_not_import_heavy_packages(command):
+    argv = [*command, "--controller", EXAMPLE_FILE, "--json"]
+    result = subprocess.run([sys.executable, "-c", IMPORTS, *argv], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr

@@ -1,0 +1,96 @@
+"""The LQG design: the README's design (170 psf, 400 fps, TEI and TEO, TE)
+keeps the hand closure (``hand_closure``) stable from 0.5 to 1.3 of the
+open-loop flutter q̄ on a fine grid; the shipped example is that design;
+weights are parsed strictly and matter."""
+
+import numpy as np
+import pytest
+
+import hand_closure
+from bact_symbolic.analysis.flutter import flutter_point
+from bact_symbolic.controller.design import LqgWeights, design_lqg, parse_weights
+from bact_symbolic.controller.file import load_controller
+from bact_symbolic.controller.report_section import EXAMPLE
+from bact_symbolic.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def design(model):
+    return design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"])
+
+
+def test_design_is_stable_from_half_to_1_3_of_open_loop_flutter(model, paper_parameters, design):
+    q_f = flutter_point(model, 400.0).q_psf
+    assert abs(q_f - 151.2) < 0.1
+    q = np.arange(0.5 * q_f, 1.3 * q_f + 0.1, 0.1)  # 75.6 to 196.6 psf, every 0.1 psf
+    growth = np.array([hand_closure.growth(paper_parameters, x, 400.0, design.controller) for x in q])
+    assert growth.max() < -0.1, (q[growth.argmax()], growth.max())
+    # and the plant alone is unstable over the upper part: the controller does the work
+    from bact_symbolic.controller.file import make_controller
+
+    nothing = make_controller(["tei"], ["te_cmd"], [], [], [], [[0.0]])
+    assert hand_closure.growth(paper_parameters, 1.3 * q_f, 400.0, nothing) > 0.5
+
+
+def test_design_is_stable_from_wind_off_to_420_psf(paper_parameters, design):
+    """The README says: in fact from 0 to the closed-loop divergence at 426 psf."""
+    for x in np.arange(0.0, 420.5, 0.5):
+        assert hand_closure.stable(paper_parameters, x, 400.0, design.controller), x
+
+
+def test_other_weights_can_fail_the_requirement(paper_parameters, model):
+    """Not every LQG meets it: a fast Kalman filter without the input noise (no loop
+    recovery) destabilizes the model at 0.5 q_f, far from its design point, and a
+    weak regulator loses 1.3 q_f."""
+    fast = LqgWeights(input_noise=1e-9, sensor_noise=1e-8)
+    fragile = design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"], fast)
+    assert hand_closure.stable(paper_parameters, 170.0, 400.0, fragile.controller)
+    assert not hand_closure.stable(paper_parameters, 0.5 * 151.2357, 400.0, fragile.controller)
+    weak = design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"], LqgWeights(control=1e4))
+    assert not hand_closure.stable(paper_parameters, 1.3 * 151.2357, 400.0, weak.controller)
+
+
+def test_design_controller_fields(design):
+    K = design.controller
+    assert K.inputs == ("tei", "teo") and K.outputs == ("te_cmd",)
+    assert not K.digital and K.order == len(design.states) == 8
+    assert set(design.states) == {"h_dot", "theta_dot", "h", "theta", "delta_te", "delta_te_dot"} | {
+        "turbulence_1",
+        "turbulence_2",
+    }
+    assert np.all(K.D == 0)
+    assert np.all(design.regulator_poles.real < 0) and np.all(design.estimator_poles.real < 0)
+    assert K.design["weights"] == LqgWeights().as_dict() and K.design["q_psf"] == 170.0
+
+
+def test_shipped_example_is_the_readme_design(model, design):
+    """src/bact_symbolic/data/examples/controllers/lqg-te-170psf.toml is what
+    `bact design lqg --q-psf 170 --velocity-fps 400 --sensors tei,teo --surfaces te` writes now."""
+    shipped = load_controller(EXAMPLE, model)
+    for key in "ABCD":
+        fresh = getattr(design.controller, key)
+        np.testing.assert_allclose(getattr(shipped, key), fresh, rtol=1e-8, atol=1e-10 * np.abs(fresh).max())
+    assert shipped.design["weights"] == LqgWeights().as_dict()
+
+
+def test_weights_are_parsed_strictly():
+    assert parse_weights("control=10, sensor_noise=1e-5") == LqgWeights(control=10.0, sensor_noise=1e-5)
+    assert parse_weights(None) == LqgWeights()
+    for text, message in [
+        ("control", "expected NAME=VALUE"),
+        ("gain=2", "expected NAME=VALUE with NAME one of energy, control, input_noise, sensor_noise"),
+        ("control=abc", "control must be a number"),
+        ("control=-1", "control must be a positive number"),
+        ("energy=nan", "energy must be a positive number"),
+    ]:
+        with pytest.raises(InputError, match=message):
+            parse_weights(text)
+
+
+def test_design_refuses_unknown_signals(model):
+    with pytest.raises(InputError, match="unknown sensor 'tex': choose from lei, leo, tei, teo, pitch, plunge"):
+        design_lqg(model, 170.0, 400.0, ["tex"], ["te"])
+    with pytest.raises(InputError, match="unknown surface 'flap': choose from te, us, ls"):
+        design_lqg(model, 170.0, 400.0, ["tei"], ["flap"])
+    with pytest.raises(InputError, match="given twice"):
+        design_lqg(model, 170.0, 400.0, ["tei", "tei"], ["te"])

@@ -1,0 +1,173 @@
+"""Controller files: TOML and .mat read, written back exactly, and every bad
+file refused in one line that names the file and the key."""
+
+import numpy as np
+import pytest
+from scipy.io import savemat
+
+import controllers
+from bact_symbolic.controller.file import load_controller, make_controller, write_controller
+from bact_symbolic.errors import InputError
+
+GOOD = controllers.CONTROLLERS["mimo"]
+
+
+def test_toml_is_read(model, tmp_path):
+    K = load_controller(controllers.write(tmp_path, "mimo"), model)
+    assert K.inputs == ("tei", "teo", "pitch") and K.outputs == ("te_cmd", "us_cmd")
+    np.testing.assert_array_equal(K.A, [[-8.0, 3.0], [-3.0, -8.0]])
+    assert K.B.shape == (2, 3) and K.C.shape == (2, 2) and K.D.shape == (2, 3)
+    assert K.dt == 0.0 and K.delay_samples == 0 and not K.digital and K.order == 2
+
+
+def test_static_gain_and_digital(model, tmp_path):
+    K = load_controller(controllers.write(tmp_path, "digital-static-delay"), model)
+    assert K.order == 0 and K.B.shape == (0, 1) and K.C.shape == (1, 0)
+    assert K.digital and K.dt == 0.004 and K.delay_samples == 2
+
+
+def test_written_file_reads_back_exactly(model, tmp_path):
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3)) * 1e3
+    A[0, 0], A[1, 2] = 1e-300, -2.5e17  # extremes round-trip too
+    K = make_controller(
+        ["lei", "pitch"], ["ls_cmd"], A, rng.normal(size=(3, 2)) / 7,
+        rng.normal(size=(1, 3)) * 1e-9, rng.normal(size=(1, 2)), dt=0.0025, delay_samples=3,
+        design={"method": "test", "weights": {"a": 1.5}, "names": ["x", "y"]},
+    )  # fmt: skip
+    path = write_controller(K, tmp_path / "k.toml", comments=["a comment"])
+    back = load_controller(path, model)
+    for key in "ABCD":
+        np.testing.assert_array_equal(getattr(back, key), getattr(K, key))
+    assert (back.inputs, back.outputs, back.dt, back.delay_samples) == (K.inputs, K.outputs, 0.0025, 3)
+    assert back.design == {"method": "test", "weights": {"a": 1.5}, "names": ["x", "y"]}
+    assert path.read_text().startswith("# a comment\n[controller]\n")
+
+
+def test_mat_file_variables_and_struct(model, tmp_path):
+    A = np.array([[-8.0, 3.0], [-3.0, -8.0]])
+    B = np.array([[1.0, -0.5, 2.0], [0.3, 1.0, -1.0]])
+    C = np.array([[-0.04, 0.01], [0.02, 0.03]])
+    D = np.array([[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]])
+    toml = load_controller(controllers.write(tmp_path, "mimo"), model)
+    # variables, names as cell arrays
+    names = {
+        "inputs": np.array(["tei", "teo", "pitch"], dtype=object),
+        "outputs": np.array(["te_cmd", "us_cmd"], dtype=object),
+    }
+    savemat(tmp_path / "vars.mat", {**names, "A": A, "B": B, "C": C, "D": D})
+    # one struct, names as char matrices (padded rows), digital
+    struct = {"inputs": ["tei", "teo", "pitch"], "outputs": ["te_cmd", "us_cmd"], "A": A, "B": B, "C": C, "D": D}
+    savemat(tmp_path / "struct.mat", {"controller": struct | {"dt": 0.01, "delay_samples": 1}})
+    for name in ("vars.mat", "struct.mat"):
+        K = load_controller(tmp_path / name, model)
+        assert (K.inputs, K.outputs) == (toml.inputs, toml.outputs)
+        for key in "ABCD":
+            np.testing.assert_array_equal(getattr(K, key), getattr(toml, key))
+    K = load_controller(tmp_path / "struct.mat", model)
+    assert K.dt == 0.01 and K.delay_samples == 1
+
+
+def test_mat_static_gain(model, tmp_path):
+    savemat(
+        tmp_path / "gain.mat",
+        {"inputs": np.array(["tei"], dtype=object), "outputs": np.array(["te_cmd"], dtype=object),
+         "A": np.zeros((0, 0)), "B": np.zeros((0, 1)), "C": np.zeros((1, 0)), "D": np.array([[-0.02]])},
+    )  # fmt: skip
+    K = load_controller(tmp_path / "gain.mat", model)
+    assert K.order == 0 and K.D.tolist() == [[-0.02]]
+
+
+BAD = [
+    # (replace in the good text, or the whole text; the message's key part)
+    (("B = [[1.0, -0.5, 2.0], [0.3, 1.0, -1.0]]", "B = [[1.0, -0.5], [0.3, 1.0]]"), "key controller.B: must be 2 x 3"),
+    (("C = [[-0.04, 0.01], [0.02, 0.03]]", "C = [[-0.04, 0.01]]"), "key controller.C: must be 2 x 2"),
+    (
+        ("A = [[-8.0, 3.0], [-3.0, -8.0]]", "A = [[-8.0, 3.0, 1.0], [-3.0, -8.0, 1.0]]"),
+        "key controller.A: must be square",
+    ),
+    (
+        ("D = [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]]", "D = [[-0.01, 0.004], [0.002, -0.003]]"),
+        "key controller.D: must be 2 x 3",
+    ),
+    (
+        ('"tei", "teo", "pitch"', '"tei", "tex", "pitch"'),
+        "key controller.inputs: unknown plant output 'tex': choose from lei, leo, tei, teo, pitch, plunge",
+    ),
+    (
+        ('"te_cmd", "us_cmd"', '"te_cmd", "flap_cmd"'),
+        "key controller.outputs: unknown plant command input 'flap_cmd': choose from te_cmd, us_cmd, ls_cmd",
+    ),
+    (('"te_cmd", "us_cmd"', '"te_cmd", "eta"'), "key controller.outputs: unknown plant command input 'eta'"),
+    (('"te_cmd", "us_cmd"', '"te_cmd", "te_cmd"'), "key controller.outputs: te_cmd given more than once"),
+    (("[-8.0, 3.0], [-3.0, -8.0]", "[-8.0, nan], [-3.0, -8.0]"), "key controller.A: entry (1, 2) is not finite"),
+    (("[1.0, -0.5, 2.0]", "[1.0, inf, 2.0]"), "key controller.B: entry (1, 2) is not finite"),
+    (("[-0.04, 0.01]", '[-0.04, "x"]'), "key controller.C: entry (1, 2) is not a number"),
+    (("[-0.04, 0.01]", "[-0.04, true]"), "key controller.C: entry (1, 2) is not a number"),
+    (("[[-0.04, 0.01], [0.02, 0.03]]", "[[-0.04, 0.01], [0.02]]"), "key controller.C: rows of different lengths"),
+    (
+        ("D = [", "dt = -0.01\nD = ["),
+        "key controller.dt: must be zero (continuous) or a positive sample period in s, got -0.01",
+    ),
+    (("D = [", "dt = 0.01\ndelay_samples = 1.5\nD = ["), "key controller.delay_samples: must be a whole number"),
+    (
+        ("D = [", "delay_samples = 1\nD = ["),
+        "key controller.delay_samples: a delay in samples needs a digital controller",
+    ),
+    (("D = [", "dt = nan\nD = ["), "key controller.dt: must be finite"),
+    (("D = [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]]\n", ""), "missing key controller.D"),
+    (('inputs = ["tei", "teo", "pitch"]\n', ""), "missing key controller.inputs"),
+    (("D = [", "sample_time = 0.01\nD = ["), "unknown key controller.sample_time"),
+    (("[controller]", "[controler]"), "unknown key 'controler'"),
+    (("[controller]", "[design]"), "missing table [controller]"),
+    (("A = [[", "A = [[[["), "not valid TOML"),
+    (('inputs = ["tei", "teo", "pitch"]', "inputs = []"), "key controller.inputs: must name at least one signal"),
+    (('inputs = ["tei", "teo", "pitch"]', 'inputs = "tei"'), "key controller.inputs: must be a list of signal names"),
+]
+
+
+@pytest.mark.parametrize("change, message", BAD, ids=[m for _, m in BAD])
+def test_bad_toml_is_refused_naming_file_and_key(model, tmp_path, change, message):
+    old, new = change
+    assert old in GOOD
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(old, new, 1))
+    with pytest.raises(InputError) as error:
+        load_controller(path, model)
+    text = str(error.value)
+    assert str(path) in text and message in text, text
+    assert "\n" not in text
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"B": np.ones((3, 3))}, "key B: must be 2 x 3"),
+        ({"A": np.array([[np.nan, 0.0], [0.0, 1.0]])}, "key A: entry (1, 1) is not finite"),
+        ({"inputs": np.array(["tei", "nope", "pitch"], dtype=object)}, "key inputs: unknown plant output 'nope'"),
+        ({"dt": -1.0}, "key dt: must be zero"),
+        ({"D": None}, "missing key D"),
+    ],
+)
+def test_bad_mat_is_refused_naming_file_and_key(model, tmp_path, fields, message):
+    data = {
+        "inputs": np.array(["tei", "teo", "pitch"], dtype=object),
+        "outputs": np.array(["te_cmd", "us_cmd"], dtype=object),
+        "A": np.eye(2), "B": np.ones((2, 3)), "C": np.ones((2, 2)), "D": np.zeros((2, 3)),
+    } | fields  # fmt: skip
+    data = {k: v for k, v in data.items() if v is not None}
+    savemat(tmp_path / "bad.mat", data)
+    with pytest.raises(InputError) as error:
+        load_controller(tmp_path / "bad.mat", model)
+    assert str(tmp_path / "bad.mat") in str(error.value) and message in str(error.value), str(error.value)
+
+
+def test_other_files_are_refused(model, tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_controller(tmp_path / "none.toml", model)
+    (tmp_path / "k.json").write_text("{}")
+    with pytest.raises(InputError, match=r"must end in \.toml or \.mat"):
+        load_controller(tmp_path / "k.json", model)
+    (tmp_path / "k.mat").write_bytes(b"not a mat file")
+    with pytest.raises(InputError, match=r"not a readable MATLAB \.mat file"):
+        load_controller(tmp_path / "k.mat", model)

@@ -1,0 +1,215 @@
+"""The closed loop against a hand closure (``hand_closure``: the hand-coded
+plant and the controller wired as a linear-fractional interconnection,
+scipy's ZOH): closed-loop flutter point and frequency to 1e-6, continuous
+and digital, SISO and MIMO; the closed-loop matrices themselves; the
+closed-loop frequency response and turbulence RMS."""
+
+import numpy as np
+import pytest
+from scipy.integrate import quad_vec
+from scipy.linalg import expm, solve_continuous_lyapunov, solve_discrete_lyapunov
+
+import controllers
+import hand_closure
+import hand_reference
+from bact_symbolic.controller.file import load_controller
+from bact_symbolic.controller.flutter import (
+    closed_loop_eigenvalues,
+    closed_loop_flutter_boundary,
+    closed_loop_flutter_point,
+    closed_loop_root_locus,
+    closed_loop_vg_data,
+)
+from bact_symbolic.controller.loop import close_loop
+from bact_symbolic.controller.response import closed_loop_frequency_response, closed_loop_rms
+from bact_symbolic.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("controllers")
+
+
+def controller(model, folder, name):
+    return load_controller(controllers.write(folder, name), model)
+
+
+@pytest.mark.parametrize("name", list(controllers.CONTROLLERS))
+def test_closed_loop_flutter_matches_hand_closure(model, paper_parameters, folder, name):
+    K = controller(model, folder, name)
+    for velocity in (400.0, 300.0) if name == "mimo" else (400.0,):
+        point = closed_loop_flutter_point(model, K, velocity, rtol=1e-10)
+        q_hand, f_hand = hand_closure.flutter(paper_parameters, velocity, K)
+        assert point.kind == "flutter", point
+        assert abs(point.q_psf / q_hand - 1) < 1e-6, (point, q_hand)
+        assert abs(point.frequency_hz / f_hand - 1) < 1e-6, (point, f_hand)
+        # and the loop really changes the flutter point (the test would not see a dropped loop)
+        assert abs(q_hand / 151.2357 - 1) > 0.005
+
+
+def test_default_tolerance_and_boundary(model, paper_parameters, folder):
+    """The default search (rtol 1e-6) brackets the hand root; the boundary gives each speed's point."""
+    K = controller(model, folder, "mimo")
+    boundary = closed_loop_flutter_boundary(model, K, [300.0, 400.0])
+    for point in boundary.points:
+        q_hand, _ = hand_closure.flutter(paper_parameters, point.velocity_fps, K)
+        assert abs(point.q_psf / q_hand - 1) < 2e-6
+        below, above = point.q_psf * (1 - 3e-6), point.q_psf * (1 + 3e-6)
+        assert hand_closure.stable(paper_parameters, below, point.velocity_fps, K)
+        assert not hand_closure.stable(paper_parameters, above, point.velocity_fps, K)
+    np.testing.assert_array_equal(boundary.velocity_fps, [300.0, 400.0])
+
+
+def test_zero_controller_gives_the_open_loop_point(model, folder, tmp_path):
+    """A controller that does nothing: the closed loop flutters where the open loop does, in the same mode."""
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    path = tmp_path / "zero.toml"
+    path.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\nD = [[0.0]]\n')
+    point = closed_loop_flutter_point(model, load_controller(path, model), 400.0)
+    open_point = flutter_point(model, 400.0)
+    assert abs(point.q_psf / open_point.q_psf - 1) < 2e-6
+    assert abs(point.frequency_hz / open_point.frequency_hz - 1) < 1e-6
+    assert point.mode == open_point.mode == "pitch"
+
+
+@pytest.mark.parametrize("name", ["mimo", "digital-delay", "digital-mimo"])
+def test_closed_loop_eigenvalues_match_hand_closure(model, paper_parameters, folder, name):
+    K = controller(model, folder, name)
+    for q in (0.0, 120.0, 180.0):
+        ours = closed_loop_eigenvalues(model, K, q, 400.0)
+        matrix = hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K)
+        hand = np.linalg.eigvals(matrix)
+        mine = ours.z if K.digital else ours.s
+        assert mine.size == hand.size
+        # the same set, to a relative 1e-7: the turbulence filter's double pole is defective,
+        # and computed eigenvalues of a defective pair are only good to about sqrt(eps)
+        for value in hand:
+            assert np.min(np.abs(mine - value)) <= 1e-7 * max(abs(value), 1.0), value
+        assert ours.stable == (hand_closure.growth(paper_parameters, q, 400.0, K) < 0)
+
+
+def test_closed_loop_matrices_match_hand_closure_up_to_similarity(model, paper_parameters, folder):
+    """Same characteristic polynomial as the hand closure (the state order differs)."""
+    K = controller(model, folder, "mimo")
+    loop = close_loop(model, K, 150.0, 400.0)
+    hand = hand_closure.closed_loop_matrix(paper_parameters, 150.0, 400.0, K)
+    np.testing.assert_allclose(np.poly(loop.A), np.poly(hand), rtol=1e-7)
+
+
+@pytest.mark.parametrize("name, inputs", [("static", ["us", "te"]), ("mimo", ["te", "us"])])
+def test_frequency_response_matches_hand_closure(model, paper_parameters, folder, name, inputs):
+    """Closed-loop response to TEI and the TE deflection from an undriven command (US
+    with the static gain) and from commands added at driven inputs, by a hand solve."""
+    K = controller(model, folder, name)
+    q, U = 130.0, 400.0
+    f = np.array([0.5, 3.0, 4.2, 7.0])
+    response = closed_loop_frequency_response(model, K, q, U, f, inputs, ["tei", "delta_te"])
+    A, B, C, D = hand_reference.state_space(paper_parameters, q, U)
+    u = [hand_closure.INPUTS.index(n) for n in K.outputs]
+    y = [hand_closure.OUTPUTS.index(n) for n in K.inputs]
+    columns = [hand_closure.INPUTS.index(f"{n}_cmd") for n in inputs]
+    for k, fk in enumerate(f):
+        s = 2j * np.pi * fk
+        X = np.linalg.solve(s * np.eye(12) - A, B)  # states / plant inputs
+        P = C @ X + D  # plant outputs / plant inputs
+        Kc = K.D if K.order == 0 else K.C @ np.linalg.solve(s * np.eye(K.order) - K.A, K.B) + K.D
+        # u_all = r + E v, v = Kc P[y] u_all  ->  u_all = (I - E Kc P[y])^-1 r
+        E = np.zeros((4, len(u)))
+        E[u, range(len(u))] = 1.0
+        total = np.linalg.solve(np.eye(4) - E @ Kc @ P[y], np.eye(4))
+        tei, delta_te = (P @ total)[2], (X @ total)[4]
+        for j, column in enumerate(columns):
+            expected = np.radians(1.0) * np.array([tei[column], delta_te[column] * 180 / np.pi])
+            assert np.all(np.abs(expected) > 1e-6)
+            np.testing.assert_allclose(response.response[k, :, j], expected, rtol=1e-9)
+    assert response.units == {"tei": "g/deg", "delta_te": "deg/deg"}
+
+
+def test_rms_matches_hand_lyapunov(model, paper_parameters, folder):
+    """Continuous: the hand closed loop's Lyapunov equation; the TE deflection and the TEI sensor."""
+    K = controller(model, folder, "mimo")
+    q, U = 130.0, 400.0
+    result = closed_loop_rms(model, K, q, U, 400.0)
+    Acl = hand_closure.closed_loop_matrix(paper_parameters, q, U, K)
+    A, B, C, D = hand_reference.state_space(paper_parameters, q, U)
+    # eta: into the plant states, and through D into the controller (which reads it)
+    y = [hand_closure.OUTPUTS.index(n) for n in K.inputs]
+    u = [hand_closure.INPUTS.index(n) for n in K.outputs]
+    Bn = _noise_input(A, B, C, D, K, u, y)
+    P = solve_continuous_lyapunov(Acl, -Bn @ Bn.T)
+    assert abs(np.sqrt(P[4, 4]) / result["delta_te"] - 1) < 1e-8
+    assert abs(np.sqrt(P[5, 5]) / result["delta_te_dot"] - 1) < 1e-8
+    # TEI = C x + D u with u from the states (the white eta part excluded)
+    Cu = _command_rows(Acl, A, B, C, D, K, u, y)
+    tei = np.concatenate([C[2], np.zeros(K.order)]) + D[2, u] @ Cu
+    assert abs(np.sqrt(tei @ P @ tei) / result["tei"] - 1) < 1e-8
+    assert "delta_us" in result.rms and "delta_ls" not in result.rms  # driven surfaces only
+    assert result.units["delta_te_dot"] == "rad/s"
+
+
+def _noise_input(A, B, C, D, K, u, y):
+    """The closed loop's eta column: the plant's, plus what the controller passes on (by hand)."""
+    eta = hand_closure.INPUTS.index("eta")
+    Dyu = D[np.ix_(y, u)]
+    M = np.linalg.inv(np.eye(len(u)) - K.D @ Dyu)
+    v = M @ K.D @ D[y, eta]  # the command from the eta feed-through
+    return np.concatenate([B[:, eta] + B[:, u] @ v, K.B @ (D[y, eta] + Dyu @ v)])[:, None]
+
+
+def _command_rows(Acl, A, B, C, D, K, u, y):
+    """v as a function of the closed-loop state (x, x_c)."""
+    Dyu = D[np.ix_(y, u)]
+    M = np.linalg.inv(np.eye(len(u)) - K.D @ Dyu)
+    return M @ np.hstack([K.D @ C[y], K.C])
+
+
+def test_digital_rms_matches_hand_discrete_lyapunov(model, paper_parameters, folder):
+    """Digital: the covariance over a sample by quadrature (not Van Loan), the
+    discrete Lyapunov equation of the hand closed loop, at the samples."""
+    K = controller(model, folder, "digital-delay")
+    q, U = 130.0, 400.0
+    result = closed_loop_rms(model, K, q, U, 400.0)
+    Acl = hand_closure.closed_loop_matrix(paper_parameters, q, U, K)
+    A, B, _, _ = hand_reference.state_space(paper_parameters, q, U)
+    b = B[:, [3]]
+    Q, _ = quad_vec(lambda s: expm(A * s) @ b @ b.T @ expm(A.T * s), 0.0, K.dt, epsabs=1e-14, epsrel=1e-12)
+    full = np.zeros(Acl.shape)
+    full[:12, :12] = Q
+    P = solve_discrete_lyapunov(Acl, full)
+    assert abs(np.sqrt(P[4, 4]) / result["delta_te"] - 1) < 1e-6
+    assert abs(np.sqrt(P[5, 5]) / result["delta_te_dot"] - 1) < 1e-6
+    assert "discrete" in result.method
+
+
+def test_unstable_loop_has_no_rms_or_response(model, folder):
+    K = controller(model, folder, "static")
+    with pytest.raises(InputError, match="unstable"):
+        closed_loop_rms(model, K, 200.0, 400.0)
+    with pytest.raises(InputError, match="unstable"):
+        closed_loop_frequency_response(model, K, 200.0, 400.0, [1.0])
+
+
+def test_digital_response_stops_at_nyquist(model, folder):
+    K = controller(model, folder, "digital-mimo")
+    with pytest.raises(InputError, match="Nyquist frequency 50 Hz"):
+        closed_loop_frequency_response(model, K, 100.0, 400.0, [10.0, 60.0])
+
+
+def test_root_locus_and_vg_follow_the_modes(model, folder):
+    """The tracked closed-loop eigenvalues at each q̄ are that q̄'s eigenvalues
+    (loop part), named after the open-loop poles; V-g keeps the oscillatory ones."""
+    K = controller(model, folder, "mimo")
+    q = np.linspace(0.0, 200.0, 21)
+    locus = closed_loop_root_locus(model, K, q, 400.0)
+    assert locus.eigenvalues.shape == (21, 4 + 4 + K.order)  # wing, TE and US actuators, controller
+    assert set(locus.modes) == {"plunge", "pitch", "te actuator", "us actuator", "controller"}
+    full = closed_loop_eigenvalues(model, K, 150.0, 400.0).s
+    for value in locus.eigenvalues[15]:
+        assert np.min(np.abs(full - value)) < 1e-8 * max(abs(value), 1.0)
+    vg = closed_loop_vg_data(model, K, q, 400.0)
+    assert "pitch" in vg.modes and "plunge" in vg.modes
+    pitch = vg.modes.index("pitch")
+    point = closed_loop_flutter_point(model, K, 400.0)
+    k = int(np.argmax(vg.damping_ratio[:, pitch] < 0))  # the pitch mode's damping changes sign there
+    assert k > 0 and q[k - 1] <= point.q_psf <= q[k]
