@@ -1,0 +1,44 @@
+"""Benchmark of the closed loop (issue 11): the closed-loop flutter point at
+one speed against the open-loop one (the requirement: less than 3 times its
+cost), and the margins and LQG design.
+
+    .venv/bin/python benchmarks/bench_closed_loop.py
+
+Controllers: the shipped LQG example (8 states, continuous) and a digital
+one (the same read at dt = 5 ms with 1 sample of delay, a static gain).
+Each time is the median of repeated runs (``timing.best_of``).
+"""
+
+from __future__ import annotations
+
+import bact_symbolic
+from bact_symbolic.analysis.flutter import flutter_point
+from bact_symbolic.controller.design import design_lqg
+from bact_symbolic.controller.file import load_controller, make_controller
+from bact_symbolic.controller.flutter import closed_loop_flutter_point
+from bact_symbolic.controller.margins import margins
+from bact_symbolic.controller.report_section import EXAMPLE
+from timing import best_of
+
+
+def main() -> None:
+    model = bact_symbolic.load_model()
+    lqg = load_controller(EXAMPLE, model)
+    digital = make_controller(["tei"], ["te_cmd"], [[0.9]], [[1.0]], [[-0.004]], [[-0.01]], dt=0.005, delay_samples=1)
+    open_s = best_of(lambda: flutter_point(model, 400.0), repeat=7, number=5)
+    print(f"{'open-loop flutter point, 400 fps':58s} {1e3 * open_s:8.2f} ms")
+    for name, controller in (("LQG, 8 states, continuous", lqg), ("digital, dt 5 ms, 1-sample delay", digital)):
+        closed_s = best_of(lambda c=controller: closed_loop_flutter_point(model, c, 400.0), repeat=7, number=5)
+        point = closed_loop_flutter_point(model, controller, 400.0)
+        print(
+            f"{'closed-loop flutter point, ' + name:58s} {1e3 * closed_s:8.2f} ms  "
+            f"ratio {closed_s / open_s:5.2f} (requirement < 3); {point.kind} at {point.q_psf:.4f} psf"
+        )
+    margin_s = best_of(lambda: margins(model, lqg, 170.0, 400.0), repeat=5, number=1)
+    print(f"{'margins of the LQG loop at 170 psf':58s} {1e3 * margin_s:8.2f} ms")
+    design_s = best_of(lambda: design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"]), repeat=5, number=1)
+    print(f"{'LQG design at 170 psf, 400 fps':58s} {1e3 * design_s:8.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
