@@ -135,9 +135,10 @@ def test_extra_sections_are_inserted(tmp_path, files):
     assert "\\section{Extra findings}\n\\label{sec:extra}\nValue: 1.25; model q 2." in tex
     assert tex.index(r"\label{sec:parameters}") < tex.index(r"\label{sec:extra}") < tex.index(r"\label{sec:validation}")
     assert out["figures/extra.pdf"] == b"%PDF-1.4 stand-in"
-    # the other figures are the report's own (extra_sections replaces the discovered discrepancy section)
+    # the other figures are the report's own (extra_sections replaces the discovered sections)
+    discovered = ("figures/discrepancy", "figures/control")
     assert {k: v for k, v in out.items() if k != build.TEX_NAME and k != "figures/extra.pdf"} == {
-        k: v for k, v in files.items() if k != build.TEX_NAME and not k.startswith("figures/discrepancy")
+        k: v for k, v in files.items() if k != build.TEX_NAME and not k.startswith(discovered)
     }
     with pytest.raises(ReportError, match="no section 'nowhere'"):
         build.render_all(extra_sections=[build.Section("x", "latex/extra.tex.jinja", dict, after="nowhere")])

@@ -7,9 +7,10 @@ them atomically, ``output_drift`` compares them with a folder, and
 byte-for-byte reproducible.
 
 Sections are templates under ``templates/latex/sections/`` filled from a
-context function each. Extra sections (the discrepancy workflow's) are
-added without editing this module: pass ``extra_sections`` or provide
-``bact_symbolic.discrepancy.report_section.report_sections()``.
+context function each. Extra sections (the discrepancy workflow's, flutter
+suppression's) are added without editing this module: pass
+``extra_sections`` or provide ``report_sections()`` in one of the modules
+of ``SECTION_MODULES``.
 """
 
 from __future__ import annotations
@@ -102,16 +103,21 @@ def default_sections() -> list[Section]:
     ]
 
 
+#: Modules whose ``report_sections()`` add sections to the report, in this order (those that exist).
+SECTION_MODULES = ("bact_symbolic.discrepancy.report_section", "bact_symbolic.controller.report_section")
+
+
 def discovered_sections() -> list[Section]:
-    """Sections provided by ``bact_symbolic.discrepancy.report_section.report_sections()``, if that module exists."""
-    name = "bact_symbolic.discrepancy.report_section"
-    try:
-        spec = importlib.util.find_spec(name)
-    except ModuleNotFoundError:
-        spec = None
-    if spec is None:
-        return []
-    return list(importlib.import_module(name).report_sections())
+    """Sections provided by ``report_sections()`` of each module of ``SECTION_MODULES`` that exists."""
+    sections = []
+    for name in SECTION_MODULES:
+        try:
+            spec = importlib.util.find_spec(name)
+        except ModuleNotFoundError:
+            spec = None
+        if spec is not None:
+            sections += importlib.import_module(name).report_sections()
+    return sections
 
 
 def ordered_sections(extra: Sequence[Section]) -> list[Section]:
