@@ -234,6 +234,7 @@ def rms_lines(result) -> list[str]:
 
 
 def _open_loop_flutter_q(model, velocity: float, option: str) -> float:
+    """The open-loop flutter q̄ (psf) at U (fps); InputError naming ``option`` if there is none."""
     from bact_symbolic.analysis.flutter import flutter_point
 
     point = flutter_point(model, velocity)
@@ -334,12 +335,8 @@ def margin_lines(result) -> list[str]:
 
 def design(args, model) -> int:
     """``bact design lqg``: design, write the controller file, print its evaluation."""
-    from bact_symbolic.controller.design import design_lqg, parse_weights
+    from bact_symbolic.controller.design import design_lqg, evaluate_design, parse_weights
     from bact_symbolic.controller.file import write_controller
-    from bact_symbolic.controller.flutter import closed_loop_flutter_point
-    from bact_symbolic.controller.loop import surface_states
-    from bact_symbolic.controller.margins import margins as compute
-    from bact_symbolic.controller.response import closed_loop_rms
 
     cli = _cli()
     q = cli._positive("--q-psf", args.q_psf)
@@ -353,18 +350,10 @@ def design(args, model) -> int:
     sensors = _list("--sensors", args.sensors)
     surfaces = _list("--surfaces", args.surfaces)
     result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))
-    controller = result.controller
-    q_flutter = _open_loop_flutter_q(model, velocity, "--velocity-fps")
-    point = closed_loop_flutter_point(model, controller, velocity)
-    evaluation = compute(model, controller, q, velocity)
-    rms = {}
-    for fraction in (0.9, 1.2):
-        try:
-            rms[fraction] = closed_loop_rms(model, controller, fraction * q_flutter, velocity)
-        except InputError:
-            rms[fraction] = None
+    evaluation = evaluate_design(model, result)
     command = " ".join(["bact design lqg", *_argv(args)])
-    write_controller(controller, out, comments=design_comments(result, command))
+    write_controller(result.controller, out, comments=design_comments(result, command))
+    q_f = evaluation.q_flutter_open_loop_psf
     payload = {
         "out": str(out),
         "q_psf": q,
@@ -372,42 +361,47 @@ def design(args, model) -> int:
         "sensors": list(sensors),
         "surfaces": list(surfaces),
         "weights": weights.as_dict(),
-        "order": controller.order,
-        "margins": evaluation.as_dict(),
-        "closed_loop_flutter": point.as_dict(),
-        "open_loop_flutter_q_psf": q_flutter,
+        "order": result.controller.order,
+        "margins": evaluation.margins.as_dict(),
+        "closed_loop_flutter": evaluation.flutter.as_dict(),
+        "open_loop_flutter_q_psf": q_f,
         "rms": [
-            {"q_over_qf": fraction, "q_psf": fraction * q_flutter}
+            {"q_over_qf": fraction, "q_psf": fraction * q_f}
             | ({"rms": r.rms, "units": r.units} if r is not None else {"unstable": True})
-            for fraction, r in rms.items()
+            for fraction, r in evaluation.rms.items()
         ],
     }
-
-    def text() -> str:
-        lines = [f"wrote {out}: LQG controller of order {controller.order}, designed at {q:g} psf, {velocity:g} fps"]
-        lines.append("weights: " + ", ".join(f"{k}={v:g}" for k, v in weights.as_dict().items()))
-        lines += margin_lines(evaluation)
-        if point.kind in ("flutter", "divergence"):
-            lines.append(
-                f"closed-loop {point.kind} at {point.q_psf:.6g} psf, {point.frequency_hz:.4g} Hz "
-                f"({point.q_psf / q_flutter:.3g} of the open-loop {q_flutter:.5g} psf)"
-            )
-        else:
-            lines.append(f"closed loop: {point.kind} up to {point.q_max_psf:g} psf")
-        motion = [name for surface in surfaces for name in surface_states(model).get(surface, ())]
-        for fraction, r in rms.items():
-            where = f"{fraction:g} q_f = {fraction * q_flutter:.5g} psf"
-            if r is None:
-                lines.append(f"RMS in turbulence at {where}: the closed loop is unstable")
-                continue
-            values = [
-                f"{name} {math.degrees(r.rms[name]):.4g} {r.units[name].replace('rad', 'deg')}" for name in motion
-            ]
-            lines.append(f"RMS in turbulence at {where}: " + ", ".join(values))
-        return "\n".join(lines)
-
-    cli._emit(args, payload, text)
+    cli._emit(args, payload, lambda: "\n".join(design_lines(model, result, evaluation, out)))
     return 0
+
+
+def design_lines(model, result, evaluation, out: Path) -> list[str]:
+    """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter, RMS."""
+    from bact_symbolic.controller.loop import surface_states
+
+    controller, point, q_f = result.controller, evaluation.flutter, evaluation.q_flutter_open_loop_psf
+    lines = [
+        f"wrote {out}: LQG controller of order {controller.order}, "
+        f"designed at {result.q_psf:g} psf, {result.velocity_fps:g} fps",
+        "weights: " + ", ".join(f"{k}={v:g}" for k, v in result.weights.as_dict().items()),
+        *margin_lines(evaluation.margins),
+    ]
+    if point.kind in ("flutter", "divergence"):
+        lines.append(
+            f"closed-loop {point.kind} at {point.q_psf:.6g} psf, {point.frequency_hz:.4g} Hz "
+            f"({point.q_psf / q_f:.3g} of the open-loop {q_f:.5g} psf)"
+        )
+    else:
+        lines.append(f"closed loop: {point.kind} up to {point.q_max_psf:g} psf")
+    motion = [name for surface in result.surfaces for name in surface_states(model).get(surface, ())]
+    for fraction, r in evaluation.rms.items():
+        where = f"{fraction:g} q_f = {fraction * q_f:.5g} psf"
+        if r is None:
+            lines.append(f"RMS in turbulence at {where}: the closed loop is unstable")
+            continue
+        values = [f"{name} {math.degrees(r.rms[name]):.4g} {r.units[name].replace('rad', 'deg')}" for name in motion]
+        lines.append(f"RMS in turbulence at {where}: " + ", ".join(values))
+    return lines
 
 
 def _list(option: str, text: str) -> tuple[str, ...]:

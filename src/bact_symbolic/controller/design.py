@@ -181,3 +181,45 @@ def _energy_weight(model: Model, states: tuple[str, ...], q: float, velocity: fl
             Q[states.index(f"{a}_dot"), states.index(f"{b}_dot")] = M[i, j]
             Q[states.index(a), states.index(b)] = K[i, j]
     return Q
+
+
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """What ``bact design`` prints about a design: its margins at the design
+    point, its closed-loop flutter point at the design speed, the open-loop
+    q_f there (psf), and the closed-loop RMS in turbulence at fractions of
+    it (None where the closed loop is unstable)."""
+
+    margins: object
+    flutter: object
+    q_flutter_open_loop_psf: float
+    rms: dict
+
+
+#: Fractions of the open-loop q_f at which a design's turbulence RMS is evaluated.
+RMS_FRACTIONS = (0.9, 1.2)
+
+
+def evaluate_design(model: Model, design: LqgDesign) -> DesignEvaluation:
+    """Margins, closed-loop flutter point and RMS (``RMS_FRACTIONS`` of the open-loop q_f) of a design."""
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.controller.margins import margins
+    from bact_symbolic.controller.response import closed_loop_rms
+
+    controller, velocity = design.controller, design.velocity_fps
+    opened = flutter_point(model, velocity)
+    if opened.kind in ("none", "mass-singularity"):
+        raise InputError(f"no open-loop flutter point at {velocity:g} fps ({opened.kind}): no q_f to scale the RMS")
+    rms = {}
+    for fraction in RMS_FRACTIONS:
+        try:
+            rms[fraction] = closed_loop_rms(model, controller, fraction * opened.q_psf, velocity)
+        except InputError:  # unstable there
+            rms[fraction] = None
+    return DesignEvaluation(
+        margins=margins(model, controller, design.q_psf, velocity),
+        flutter=closed_loop_flutter_point(model, controller, velocity),
+        q_flutter_open_loop_psf=opened.q_psf,
+        rms=rms,
+    )

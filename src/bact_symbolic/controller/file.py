@@ -98,7 +98,7 @@ def make_controller(
     inputs = _names(inputs, where("inputs"))
     outputs = _names(outputs, where("outputs"))
     n_in, n_out = len(inputs), len(outputs)
-    A = _matrix(A, where("A"))
+    A = _matrix(A, where("A"), empty_shape=(0, 0))
     if A.shape[0] != A.shape[1]:
         raise InputError(f"{where('A')}: must be square, got {A.shape[0]} x {A.shape[1]}")
     n = A.shape[0]
@@ -128,15 +128,21 @@ def make_controller(
     return Controller(inputs, outputs, A, B, C, D, dt, int(delay), source, section, dict(design or {}))
 
 
+def _show(value, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to ``limit`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _names(value, where: str) -> tuple[str, ...]:
     if isinstance(value, str) or not isinstance(value, Sequence | np.ndarray):
-        raise InputError(f"{where}: must be a list of signal names, got {value!r}")
+        raise InputError(f"{where}: must be a list of signal names, got {_show(value)}")
     names = tuple(value)
     if not names:
         raise InputError(f"{where}: must name at least one signal")
     for name in names:
         if not isinstance(name, str) or not name:
-            raise InputError(f"{where}: signal names must be non-empty strings, got {name!r}")
+            raise InputError(f"{where}: signal names must be non-empty strings, got {_show(name)}")
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:
         raise InputError(f"{where}: {', '.join(repeated)} given more than once")
@@ -156,17 +162,17 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
         array = np.array(value, dtype=float)
     else:
         if isinstance(value, str) or not isinstance(value, Sequence):
-            raise InputError(f"{where}: must be a matrix (a list of rows), got {value!r}")
+            raise InputError(f"{where}: must be a matrix (a list of rows), got {_show(value)}")
         rows = list(value)
         if rows and not all(isinstance(row, Sequence) and not isinstance(row, str) for row in rows):
-            raise InputError(f"{where}: must be a matrix (a list of rows of numbers), got {value!r}")
+            raise InputError(f"{where}: must be a matrix (a list of rows of numbers), got {_show(value)}")
         widths = {len(row) for row in rows}
         if len(widths) > 1:
             raise InputError(f"{where}: rows of different lengths {sorted(widths)}")
         for i, row in enumerate(rows):
             for j, x in enumerate(row):
                 if not _is_number(x):
-                    raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not a number: {x!r}")
+                    raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not a number: {_show(x)}")
         array = np.array(rows, dtype=float).reshape(len(rows), widths.pop() if widths else 0)
     if array.size == 0 and empty_shape is not None:
         return np.zeros(empty_shape)
@@ -175,19 +181,19 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
     bad = np.argwhere(~np.isfinite(array))
     if bad.size:
         i, j = bad[0]
-        raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not finite: {array[i, j]!r}")
+        raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not finite: {float(array[i, j])!r}")
     return array
 
 
 def _number(value, where: str) -> float:
     if isinstance(value, np.ndarray):
         if value.size != 1 or value.dtype.kind not in "iuf":
-            raise InputError(f"{where}: must be one number, got {value!r}")
+            raise InputError(f"{where}: must be one number, got {_show(value)}")
         value = value.reshape(-1)[0]
     if not _is_number(value):
-        raise InputError(f"{where}: must be a number, got {value!r}")
+        raise InputError(f"{where}: must be a number, got {_show(value)}")
     if not math.isfinite(float(value)):
-        raise InputError(f"{where}: must be finite, got {value!r}")
+        raise InputError(f"{where}: must be finite, got {_show(value)}")
     return float(value)
 
 
@@ -259,7 +265,7 @@ def _load_mat(path: Path) -> Controller:
     try:
         data = loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as error:  # scipy raises several types for a file it cannot read
-        raise InputError(f"{path}: not a readable MATLAB .mat file ({error})") from None
+        raise InputError(f"{path}: not a readable MATLAB .mat file ({' '.join(str(error).split())})") from None
     fields = {key: value for key, value in data.items() if not key.startswith("__")}
     section = ""
     struct = fields.get("controller")
@@ -286,10 +292,10 @@ def _mat_strings(value, where: str) -> list[str]:
         for item in value.reshape(-1):
             inner = _mat_strings(item, where)
             if len(inner) != 1:
-                raise InputError(f"{where}: each cell must hold one name, got {inner!r}")
+                raise InputError(f"{where}: each cell must hold one name, got {_show(inner)}")
             names += inner
         return names
-    raise InputError(f"{where}: must be a cell array of names (or a char matrix), got {value!r}")
+    raise InputError(f"{where}: must be a cell array of names (or a char matrix), got {_show(value)}")
 
 
 # ---------------------------------------------------------------- checks against a model

@@ -12,7 +12,7 @@ are not driven by it, so their eigenvalues are the plant's own; they are
 included as they are.
 
 ``LoopGrowth`` is the kernel: the largest closed-loop growth rate (1/s) as a
-function of q̄, batched over q̄ (one ``state_space_matrices`` call and one
+function of q̄, batched over q̄ (one ``Model.matrices`` call and one
 batched eigenvalue call for a whole grid). The crossing is found with the
 open-loop analysis' ``first_crossing`` (coarse scan, hump refinement,
 Brent).
@@ -124,7 +124,6 @@ class LoopGrowth:
         self.model = model
         self.controller = controller
         self.velocity = float(check_condition("velocity_fps", velocity_fps))
-        self.params = model.parameter_vector(self.velocity)
         self.u_cols = [model.input_names.index(name) for name in controller.outputs]
         self.y_rows = [model.output_names.index(name) for name in controller.inputs]
         self.K = delayed(controller)
@@ -134,7 +133,7 @@ class LoopGrowth:
     def loop_part(self) -> np.ndarray:
         """Which plant states are in the loop (boolean, ``model.state_names`` order)."""
         if self.loop is None:
-            self._plant(np.float64(0.0))
+            self.plant(np.float64(0.0))
         return self.loop
 
     @property
@@ -143,8 +142,10 @@ class LoopGrowth:
         inside = (name for name, flag in zip(self.model.state_names, self.loop_part(), strict=True) if flag)
         return (*inside, *controller_state_names(self.controller))
 
-    def _plant(self, q):
-        A, B, C, D = self.model.module.state_space_matrices(self.params, q, self.velocity)
+    def plant(self, q):
+        """The plant's (A, B, C, D) at q̄ (batched) and which states are outside the loop."""
+        m = self.model.matrices(q, self.velocity)
+        A, B, C, D = m.A, m.B, m.C, m.D
         if self.loop is None:
             self.loop = reachable_states(A, B, self.u_cols)
         outside = ~self.loop
@@ -156,10 +157,11 @@ class LoopGrowth:
 
     def loop_matrix(self, q, factors=None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
-        A, B, C, D, _ = self._plant(q)
-        return self._close(A, B, C, D, factors)
+        A, B, C, D, _ = self.plant(q)
+        return self.close(A, B, C, D, factors)
 
-    def _close(self, A, B, C, D, factors=None) -> np.ndarray:
+    def close(self, A, B, C, D, factors=None) -> np.ndarray:
+        """The loop part's closed-loop state matrix from the plant's matrices (``factors`` on the commands)."""
         inside = np.nonzero(self.loop)[0]
         A = A[..., inside[:, None], inside]
         B = B[..., inside, :][..., :, self.u_cols]
@@ -195,8 +197,8 @@ class LoopGrowth:
 
     def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
         """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄."""
-        A, B, C, D, outside = self._plant(q)
-        values = _eigvals(self._close(A, B, C, D))
+        A, B, C, D, outside = self.plant(q)
+        values = _eigvals(self.close(A, B, C, D))
         if self.controller.digital:
             values = s_plane(values, self.controller.dt)
         growth = np.maximum(values.real.max(axis=-1), self.outside_growth(A, outside))
@@ -291,7 +293,7 @@ def _critical_pole(
     """The unstable pole at the crossing q̄: kind, frequency, and the
     open-loop pole it continues (followed along the scan from q̄ = 0)."""
     dt = growth.controller.dt
-    A, *_, outside = growth._plant(np.float64(q))
+    A, *_, outside = growth.plant(np.float64(q))
     closing, names = _closing(growth, CLOSING_STEPS)
     below = scan.grid < q
     rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([q]))]
@@ -364,7 +366,7 @@ def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
     actuator's by its surface, the controller's "controller"."""
     model, velocity = growth.model, growth.velocity
     wing_values, wing_names = mode_names(model, velocity)
-    A = model.module.state_space_matrices(growth.params, 0.0, velocity)[0]
+    A = model.matrices(0.0, velocity).A
     inside = [name for name, flag in zip(model.state_names, growth.loop_part(), strict=True) if flag]
     values, names = list(wing_values), list(wing_names)
     groups = {f"{s} actuator": states for s, states in surface_states(model).items()}
@@ -386,7 +388,7 @@ def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
 
 
 #: Steps of the loop factor from 0 to 1 at q̄ = 0 along which closed-loop poles are named.
-CLOSING_STEPS = 41
+CLOSING_STEPS = 21
 
 
 def _closing(growth: LoopGrowth, steps: int) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -129,14 +129,14 @@ class _FactorGrowth:
 
     def __init__(self, growth: LoopGrowth, q: float) -> None:
         self.growth = growth
-        A, B, C, D, outside = growth._plant(np.float64(q))
+        A, B, C, D, outside = growth.plant(np.float64(q))
         self.plant = (A, B, C, D)
         self.outside = float(growth.outside_growth(A, outside))
 
     def __call__(self, loop: int, factors: np.ndarray) -> np.ndarray:
         f = np.ones((factors.size, len(self.growth.u_cols)), dtype=np.result_type(factors, float))
         f[:, loop] = factors.reshape(-1)
-        matrices = self.growth._close(*self.plant, factors=f)
+        matrices = self.growth.close(*self.plant, factors=f)
         values = np.linalg.eigvals(matrices)
         if self.growth.controller.digital:
             values = s_plane(values, self.growth.controller.dt)
