@@ -71,7 +71,7 @@ def stable(p, q_psf, velocity_fps, K, factors=None) -> bool:
     return growth(p, q_psf, velocity_fps, K, factors) < 0
 
 
-def flutter(p, velocity_fps, K, q_max=400.0, step=0.5):
+def flutter(p, velocity_fps, K, q_max=300.0, step=1.0):
     """The lowest q̄ (psf) at which the hand closed loop is unstable (scan, then
     Brent to 1e-12), and the frequency (Hz) of its unstable pole."""
     q = np.arange(0.0, q_max + step, step)

@@ -32,6 +32,14 @@ def bact_json(*args: str, cwd=None) -> dict:
     return json.loads(bact(*args, "--json", cwd=cwd).stdout)
 
 
+@pytest.mark.parametrize("command", ["margins", "design"])
+def test_help(command):
+    out = bact(command, "--help").stdout
+    assert out.startswith("usage: bact " + command)
+    assert ("--controller FILE" if command == "margins" else "--weights NAME=VALUE") in out
+    assert "--controller FILE" in bact("flutter", "--help").stdout
+
+
 def test_flutter_with_controller_matches_hand_closure(tmp_path, paper_parameters, model):
     path = controllers.write(tmp_path, "digital-delay")
     data = bact_json("flutter", "--controller", str(path))
