@@ -11,12 +11,12 @@ from bact_symbolic.errors import InputError
 
 #: An output unit → (its unit per degree of command, the factor from per rad to per degree).
 #: Angles are shown in degrees per degree; others per degree of command.
-_PER_DEGREE = {"rad": ("deg/deg", 1.0)}
+_PER_DEGREE = {"rad": ("deg/deg", 1.0), "rad/s": ("deg/s per deg", 1.0)}
 
 
 def per_degree(unit: str) -> tuple[str, float]:
     """(unit per degree of command, factor from per-rad-of-command to it) for an output in ``unit``:
-    g → g/deg (× π/180), rad → deg/deg (× 1), ft → ft/deg (× π/180)."""
+    g → g/deg (× π/180), rad → deg/deg (× 1), rad/s → deg/s per deg (× 1), ft → ft/deg (× π/180)."""
     return _PER_DEGREE.get(unit, (f"{unit}/deg", math.pi / 180))
 
 

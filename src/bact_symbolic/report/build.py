@@ -8,9 +8,9 @@ byte-for-byte reproducible.
 
 Sections are templates under ``templates/latex/sections/`` filled from a
 context function each. Extra sections (the discrepancy workflow's, the
-sensitivities') are added without editing this module: pass
-``extra_sections`` or provide ``report_sections()`` in one of
-``SECTION_MODULES``.
+sensitivities', flutter suppression's) are added without editing this
+module: pass ``extra_sections`` or provide ``report_sections()`` in one
+of ``SECTION_MODULES``.
 """
 
 from __future__ import annotations
@@ -104,7 +104,11 @@ def default_sections() -> list[Section]:
 
 
 #: Modules that may provide further sections, each by a ``report_sections()`` function.
-SECTION_MODULES = ("bact_symbolic.discrepancy.report_section", "bact_symbolic.report.sensitivity")
+SECTION_MODULES = (
+    "bact_symbolic.discrepancy.report_section",
+    "bact_symbolic.report.sensitivity",
+    "bact_symbolic.controller.report_section",
+)
 
 
 def discovered_sections() -> list[Section]:
