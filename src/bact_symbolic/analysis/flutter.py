@@ -1,30 +1,56 @@
 """Flutter and divergence: the lowest dynamic pressure at which the wing
-becomes unstable, the flutter boundary over speed, and the data of V-g/V-f
-and root-locus diagrams.
+becomes unstable, the flutter boundary over speed, batches of parameter
+samples, and the data of V-g/V-f and root-locus diagrams.
 
-The analyses use the aeroelastic dynamics of Eq 22 (``model.first_order``,
-states ḣ, θ̇, h, θ). The actuator (Eq 23) and turbulence-filter (Eq 24)
-states drive the wing but are not driven by it: the complete A is block
-triangular, and its other eigenvalues do not depend on q̄, so they cannot
-flutter. Eigenvalues are in rad/s; modes are named after the in-vacuo mode
-(q̄ = 0) they continue, "plunge" or "pitch", by the coordinate that holds most
-of the mode's kinetic energy.
+The analyses use the aeroelastic block (``model.aeroelastic_matrix``,
+states ``model.aeroelastic_states``: the Eq 22 wing, q̇ and q, and any extra
+states that couple with it). The actuator (Eq 23) and turbulence-filter
+(Eq 24) states drive the block but are not driven by it: the complete A is
+block triangular, and its other eigenvalues do not depend on q̄, so they
+cannot flutter. Eigenvalues are in rad/s; modes are named after the
+in-vacuo mode (q̄ = 0) they continue (``modes``: "plunge" or "pitch" by the
+coordinate that holds most of the mode's kinetic energy).
+
+The search itself is ``flutter_search``: batched over rows (speeds or
+parameter samples), Routh–Hurwitz on a coarse scan, a polynomial zero
+verified by eigenvalues, tracking only where roots come close.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from bact_symbolic.analysis import flutter_search
+from bact_symbolic.analysis.modes import COORDINATE_MODES, InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
-#: Kinds of the first instability.
-KINDS = ("flutter", "divergence", "mass-singularity", "none")
-COORDINATE_MODES = {"h": "plunge", "theta": "pitch"}
+#: Kinds of the first instability ("unstable": already at q̄ = 0, a sample's outcome only).
+KINDS = flutter_search.KIND_NAMES
+__all__ = [
+    "COORDINATE_MODES",
+    "KINDS",
+    "FlutterBoundary",
+    "FlutterPoint",
+    "FlutterRows",
+    "RootLocusData",
+    "VgData",
+    "first_crossing",
+    "flutter_boundary",
+    "flutter_point",
+    "flutter_rows",
+    "growth_rate",
+    "mode_names",
+    "root_locus_data",
+    "track_modes",
+    "vg_data",
+    "wing_matrix",
+]
 
 
 @dataclass(frozen=True)
@@ -97,67 +123,77 @@ class RootLocusData:
     eigenvalues: np.ndarray
 
 
+@dataclass(frozen=True)
+class FlutterRows:
+    """First instability for k rows (parameter samples, or speeds), arrays
+    of length k in row order. ``kind`` per row: "flutter", "divergence",
+    "mass-singularity", "none" (stable up to ``q_max_psf``) or "unstable"
+    (unstable already at q̄ = 0, ``q_psf`` 0). q̄ and frequency are NaN
+    where there is none; ``point(i)`` gives row i as a ``FlutterPoint``."""
+
+    velocity_fps: np.ndarray
+    q_psf: np.ndarray
+    frequency_hz: np.ndarray
+    kind: tuple[str, ...]
+    mode: tuple[str, ...]
+    eigenvalue: np.ndarray
+    q_max_psf: float
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def point(self, i: int) -> FlutterPoint:
+        return FlutterPoint(
+            float(self.velocity_fps[i]),
+            float(self.q_psf[i]),
+            float(self.frequency_hz[i]),
+            self.kind[i],
+            self.mode[i],
+            complex(self.eigenvalue[i]),
+            self.q_max_psf,
+        )
+
+
 def _finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
 def wing_matrix(model: Model, q_psf, velocity_fps) -> np.ndarray:
-    """The Eq 22 A matrix (states q̇, q), batched over q̄ (psf) and U (fps)."""
-    return model.first_order(q_psf, velocity_fps)["A"]
+    """The aeroelastic block's state matrix, batched over q̄ (psf) and U (fps)."""
+    return model.aeroelastic_matrix(q_psf, velocity_fps)
 
 
 def growth_rate(model: Model, q_psf, velocity_fps) -> np.ndarray:
-    """Largest real part of the wing eigenvalues (1/s), batched over q̄."""
+    """Largest real part of the aeroelastic eigenvalues (1/s), batched over q̄."""
     return np.linalg.eigvals(wing_matrix(model, q_psf, velocity_fps)).real.max(axis=-1)
 
 
-def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
-    """Reorder each row of ``eigenvalues`` (n_steps, n) so that each column
-    follows one root by continuity.
+# ------------------------------------------------------- cached per model and speed
 
-    Row k+1 is matched to a linear prediction from rows k−1, k (the previous
-    row alone at the start) by the Hungarian algorithm on the distance, so the
-    order LAPACK happens to return and mode crossings do not switch modes."""
-    from scipy.optimize import linear_sum_assignment
+#: Model → {speed: (parameter vector, in-vacuo modes)}; entries die with the model.
+_PREPARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_PREPARED_SPEEDS = 256
 
-    values = np.array(eigenvalues, dtype=complex)
-    if values.ndim != 2:
-        raise InputError(f"eigenvalues must be (n_steps, n), got shape {values.shape}")
-    steps = range(1, values.shape[0])
-    if progress:
-        from tqdm import tqdm
 
-        steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
-    n = values.shape[1]
-    for k in steps:
-        predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
-        cost = np.abs(predicted[:, None] - values[k][None, :])
-        columns = cost.argmin(axis=1)
-        # each root's nearest candidate distinct: that is the optimal assignment already
-        if np.unique(columns).size != n:
-            _, columns = linear_sum_assignment(cost)
-        values[k] = values[k][columns]
-    return values
+def _prepared(model: Model, velocity_fps: float) -> tuple[np.ndarray, InVacuoModes]:
+    """The parameter vector at one speed and the in-vacuo modes there, computed once per model and speed."""
+    speeds = _PREPARED.setdefault(model, {})
+    entry = speeds.get(velocity_fps)
+    if entry is None:
+        params = np.asarray(model.parameter_vector(velocity_fps), dtype=float)[None, :]
+        speed = np.array([velocity_fps])
+        A0 = model.aeroelastic_matrix(np.zeros((1, 1)), speed[:, None], params[:, None, :])[:, 0]
+        entry = (params, in_vacuo_modes(model, A0, params, speed))
+        if len(speeds) >= _PREPARED_SPEEDS:
+            speeds.pop(next(iter(speeds)))
+        speeds[velocity_fps] = entry
+    return entry
 
 
 def mode_names(model: Model, velocity_fps: float) -> tuple[np.ndarray, tuple[str, ...]]:
-    """The in-vacuo (q̄ = 0) wing eigenvalues and a name for each: the
-    coordinate with the larger kinetic energy M_ii |x_i|² in its eigenvector."""
-    A = wing_matrix(model, 0.0, velocity_fps)
-    values, vectors = np.linalg.eig(A)
-    n = A.shape[-1] // 2
-    mass = np.diag(model.second_order(0.0, velocity_fps)["M_s"])
-    energy = mass[:, None] * np.abs(vectors[n:, :]) ** 2
-    coordinates = tuple(model.module.COORDINATE_NAMES)
-    names = [COORDINATE_MODES.get(coordinates[i], coordinates[i]) for i in np.argmax(energy, axis=0)]
-    # Two distinct pairs named alike: number them by frequency.
-    for name in set(names):
-        members = [i for i, other in enumerate(names) if other == name]
-        pairs = sorted({round(abs(values[i].imag), 9) for i in members})
-        if len(pairs) > 1:
-            for i in members:
-                names[i] = f"{name} {pairs.index(round(abs(values[i].imag), 9)) + 1}"
-    return values, tuple(names)
+    """The in-vacuo (q̄ = 0) eigenvalues of the aeroelastic block and a name for each (see ``modes``)."""
+    _, start = _prepared(model, float(velocity_fps))
+    return start.eigenvalues[0], start.names(0)
 
 
 #: Tracking runs on at least this many steps from q̄ = 0, whatever grid is asked for.
@@ -165,17 +201,19 @@ TRACKING_STEPS = 400
 
 
 def _tracked(model: Model, q_psf: np.ndarray, velocity_fps: float, progress: bool = False):
-    """Wing eigenvalues at increasing q̄ (psf), tracked from q̄ = 0, with the
+    """Eigenvalues at increasing q̄ (psf), tracked from q̄ = 0, with the
     names of the columns and the q̄ = 0 eigenvalues. Tracking runs on the asked q̄ merged with a fine
     uniform grid from 0, so a coarse or late-starting grid does not switch modes."""
-    start, names = mode_names(model, velocity_fps)
+    params, start = _prepared(model, velocity_fps)
+    values0, names = start.eigenvalues[0], start.names(0)
     fine = np.linspace(0.0, q_psf[-1], TRACKING_STEPS + 1)[1:]
     grid = np.union1d(q_psf[q_psf > 0], fine)
-    rows = np.concatenate([start[None, :], np.linalg.eigvals(wing_matrix(model, grid, velocity_fps))], axis=0)
+    A = model.aeroelastic_matrix(grid, velocity_fps, params[0])
+    rows = np.concatenate([values0[None, :], np.linalg.eigvals(A)], axis=0)
     tracked = track_modes(rows, progress)
     # row 0 is q = 0; the asked q̄ are found in the merged grid
     index = np.where(q_psf > 0, np.searchsorted(grid, q_psf) + 1, 0)
-    return tracked[index], names, start
+    return tracked[index], names, values0
 
 
 def _check_q_grid(q_psf) -> np.ndarray:
@@ -188,7 +226,7 @@ def _check_q_grid(q_psf) -> np.ndarray:
 
 
 def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> VgData:
-    """Damping ratio and frequency of each wing mode against q̄ (psf) at one speed (fps)."""
+    """Damping ratio and frequency of each mode against q̄ (psf) at one speed (fps)."""
     q = _check_q_grid(q_psf)
     velocity = float(check_condition("velocity_fps", velocity_fps))
     values, names, start = _tracked(model, q, velocity, progress)
@@ -206,7 +244,7 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
 
 
 def root_locus_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> RootLocusData:
-    """All wing eigenvalues (rad/s) against q̄ (psf) at one speed (fps), tracked by continuity."""
+    """All aeroelastic eigenvalues (rad/s) against q̄ (psf) at one speed (fps), tracked by continuity."""
     q = _check_q_grid(q_psf)
     velocity = float(check_condition("velocity_fps", velocity_fps))
     values, names, _ = _tracked(model, q, velocity, progress)
@@ -251,20 +289,32 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return float(brentq(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200))
 
 
-def _mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
-    """Lowest q̄ on the grid's range where det(M_s − M_a) changes sign, or None."""
-    from scipy.optimize import brentq
+def _check_search(q_max_psf, points, rtol) -> float:
+    q_max = float(check_condition("q_max_psf", q_max_psf))
+    if int(points) != points or points < 3:
+        raise InputError(f"points must be an integer of at least 3, got {points!r}")
+    if not 4 * np.finfo(float).eps <= rtol < 1:
+        raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
+    return q_max
 
-    def determinant(x):
-        e = model.second_order(x, velocity_fps)
-        return np.linalg.det(e["M_s"] - e["M_a"])
 
-    values = determinant(q)
-    change = np.nonzero(np.sign(values[1:]) != np.sign(values[:-1]))[0]
-    if not change.size:
-        return None
-    k = int(change[0])
-    return float(brentq(lambda x: float(determinant(x)), q[k], q[k + 1], xtol=1e-12, rtol=rtol))
+def _rows(solution: flutter_search.RowsSolution, velocity: np.ndarray, q_max: float) -> FlutterRows:
+    kind = solution.kind
+    eigenvalue = solution.eigenvalue
+    frequency = np.where(kind == flutter_search.FLUTTER, np.abs(eigenvalue.imag) / (2 * np.pi), np.nan)
+    frequency[kind == flutter_search.DIVERGENCE] = 0.0
+    modes = solution.modes
+    single = modes.eigenvalues.shape[0] == 1
+    names = tuple(modes.name(0 if single else i, int(c)) if c >= 0 else "-" for i, c in enumerate(solution.column))
+    return FlutterRows(
+        velocity_fps=velocity,
+        q_psf=solution.q_psf,
+        frequency_hz=frequency,
+        kind=tuple(KINDS[int(c)] for c in kind),
+        mode=names,
+        eigenvalue=eigenvalue,
+        q_max_psf=q_max,
+    )
 
 
 def flutter_point(
@@ -275,41 +325,51 @@ def flutter_point(
     rtol: float = 1e-6,
 ) -> FlutterPoint:
     """The first instability at one speed (fps): the lowest q̄ (psf) in
-    [0, ``q_max_psf``] at which a wing eigenvalue enters the right half-plane.
+    [0, ``q_max_psf``] at which an aeroelastic eigenvalue enters the right
+    half-plane, to a relative tolerance ``rtol``.
 
-    q̄ is scanned on ``points`` samples for the first bracket (see
-    ``first_crossing``) and refined with Brent's method on the largest real
-    part to a relative tolerance ``rtol``. The unstable mode is followed from
-    q̄ = 0 by continuity to name it."""
+    q̄ is scanned on ``points`` samples (Routh–Hurwitz, see
+    ``flutter_search``); a mode that goes unstable between two samples and
+    turns back is caught, one that only touches zero is not. The unstable
+    mode is followed from q̄ = 0 by continuity to name it. The parameter
+    vector and in-vacuo modes are computed once per model and speed."""
     velocity = float(check_condition("velocity_fps", velocity_fps))
-    q_max = float(check_condition("q_max_psf", q_max_psf))
-    if int(points) != points or points < 3:
-        raise InputError(f"points must be an integer of at least 3, got {points!r}")
-    if not 4 * np.finfo(float).eps <= rtol < 1:
-        raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
-    grid = np.linspace(0.0, q_max, int(points))
-    params = model.parameter_vector(velocity)  # once: the root finder calls growth ~10 times
+    q_max = _check_search(q_max_psf, points, rtol)
+    params, start = _prepared(model, velocity)
+    solution = flutter_search.solve_rows(model, params, np.array([velocity]), q_max, int(points), rtol, start)
+    if solution.kind[0] == flutter_search.UNSTABLE:
+        raise InputError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
+    return _rows(solution, np.array([velocity]), q_max).point(0)
 
-    def growth(q: np.ndarray) -> np.ndarray:
-        A = model.module.first_order_matrices(params, q, velocity)["A"]
-        return np.linalg.eigvals(A).real.max(axis=-1)
 
-    crossing = first_crossing(growth, grid, rtol)
-    singular = _mass_singularity(model, grid, velocity, rtol)
-    if singular is not None and (crossing is None or singular <= crossing * (1 + 10 * rtol)):
-        return FlutterPoint(velocity, singular, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
-    if crossing is None:
-        return FlutterPoint(velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max)
-    # Follow the modes from q = 0 to the crossing to name the unstable one.
-    values, names, _ = _tracked(model, np.array([crossing]), velocity)
-    last = values[-1]
-    scale = np.abs(last).max()
-    index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
-    eigenvalue = complex(last[index])
-    divergence = abs(eigenvalue.imag) <= 1e-9 * scale
-    frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
-    kind = "divergence" if divergence else "flutter"
-    return FlutterPoint(velocity, crossing, frequency_hz, kind, names[index], eigenvalue, q_max)
+def flutter_rows(
+    model: Model,
+    parameter_vectors,
+    velocity_fps=400.0,
+    q_max_psf: float = 1000.0,
+    points: int = 201,
+    rtol: float = 1e-6,
+) -> FlutterRows:
+    """``flutter_point`` for k parameter vectors at once: ``parameter_vectors``
+    (k, P) in ``model.parameter_names`` order (e.g. Monte Carlo samples), at
+    one speed or one per row (fps). The search is batched over the rows (no
+    Python loop over them); each row gets its own outcome, never dropped."""
+    params = np.asarray(parameter_vectors, dtype=float)
+    if params.ndim != 2 or params.shape[1] != len(model.parameter_names):
+        raise InputError(
+            f"parameter_vectors must be (k, {len(model.parameter_names)}) in model.parameter_names order, "
+            f"got shape {params.shape}"
+        )
+    if not np.all(np.isfinite(params)):
+        bad = int(np.nonzero(~np.all(np.isfinite(params), axis=1))[0][0])
+        raise InputError(f"parameter_vectors row {bad} is not finite")
+    velocity = np.broadcast_to(check_condition("velocity_fps", velocity_fps), params.shape[:1]).astype(float)
+    q_max = _check_search(q_max_psf, points, rtol)
+    if params.shape[0] == 0:
+        empty = np.zeros(0)
+        return FlutterRows(velocity, empty, empty, (), (), empty.astype(complex), q_max)
+    solution = flutter_search.solve_rows(model, params, velocity, q_max, int(points), rtol)
+    return _rows(solution, velocity, q_max)
 
 
 def flutter_boundary(
@@ -320,21 +380,30 @@ def flutter_boundary(
     rtol: float = 1e-6,
     progress: bool = False,
 ) -> FlutterBoundary:
-    """``flutter_point`` at each speed (fps); ``progress`` shows a bar on stderr."""
+    """``flutter_point`` at each speed (fps), batched over the speeds;
+    ``progress`` shows a bar on stderr."""
     velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
     if velocities.size == 0:
         raise InputError("velocities_fps must hold at least one speed")
-    iterator = velocities
+    q_max = _check_search(q_max_psf, points, rtol)
+    params = np.broadcast_to(model.parameter_vector(velocities), (velocities.size, len(model.parameter_names)))
+    chunks = [np.arange(velocities.size)]
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(velocities, desc="flutter boundary", unit="speed")
-    found = tuple(flutter_point(model, float(v), q_max_psf, points, rtol) for v in iterator)
+        chunks = tqdm(np.array_split(np.arange(velocities.size), -(-velocities.size // 16)), desc="flutter boundary")
+    found: list[FlutterPoint] = []
+    for chunk in chunks:
+        rows = flutter_rows(model, params[chunk], velocities[chunk], q_max, points, rtol)
+        for i in range(len(rows)):
+            if rows.kind[i] == "unstable":
+                raise InputError(f"already unstable at the start of the range, q = 0 psf (at {velocities[i]:g} fps)")
+            found.append(rows.point(i))
     return FlutterBoundary(
         velocity_fps=velocities,
         q_psf=np.array([p.q_psf for p in found]),
         frequency_hz=np.array([p.frequency_hz for p in found]),
         kind=tuple(p.kind for p in found),
         mode=tuple(p.mode for p in found),
-        points=found,
+        points=tuple(found),
     )

@@ -1,0 +1,496 @@
+"""The batched flutter kernel: the first instability of the aeroelastic
+block A(q̄) for k rows (a parameter vector and a speed each) at once.
+
+Per row, on the grid q̄ = linspace(0, q_max, points):
+
+1. **Scan** (one batched evaluation per chunk of the grid, from q̄ = 0 up,
+   until each row meets an unstable sample): the Routh–Hurwitz test and the
+   two functions whose zeros bound the stable region, Δₙ₋₁ and aₙ
+   (``stability``); no eigenvalues.
+2. **Humps**: a local minimum of Δₙ₋₁ or aₙ among the samples before the
+   first unstable one may dip below zero between samples and come back (a
+   mode that goes unstable and stable again). It is passed over when the
+   parabola through the three samples stays positive by more than the
+   cubic term (a bound on the interpolation error); otherwise it is
+   refined by batched minimization, and it counts as a crossing only if the
+   function goes negative there (touching zero is not crossing).
+3. **Root**: a polynomial through the six samples around the bracket gives
+   the zero q̂, and one batched evaluation at q̂(1 − rtol/2), q̂, q̂(1 + rtol/2)
+   verifies it with eigenvalues: the largest real part must be ≤ 0 at the
+   first point and > 0 at the last. Rows that fail, and hump crossings, are
+   refined by batched subdivision of the bracket on the largest real part.
+4. **Kind**: a mass singularity (a root through infinity, where the
+   apparent mass cancels the structural mass) shows as a jump of the largest
+   real part across the final bracket rather than a linear change; otherwise
+   a complex critical root is flutter and a real one divergence.
+5. **Mode**: the eigenvalues at q̂/3, 2q̂/3 and q̂ are matched to the in-vacuo
+   modes by continuity (``modes.follow``), on a finer path only for the rows
+   where two differently named roots come close.
+
+There is no Python loop over rows except in the rare refinements.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.analysis.modes import InVacuoModes, follow, in_vacuo_modes
+from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
+
+FLUTTER, DIVERGENCE, SINGULARITY, NONE, UNSTABLE = range(5)
+#: Kind names, indexed by the codes above.
+KIND_NAMES = ("flutter", "divergence", "mass-singularity", "none", "unstable")
+#: Samples the polynomial through the bracket uses.
+WINDOW = 6
+#: A jump of the growth across the final bracket larger than this fraction of the change is a singularity.
+JUMP_RATIO = 0.25
+#: Finest tracking path (steps from q̄ = 0 to the crossing) before the assignment is taken as it is.
+MAX_TRACKING_STEPS = 384
+
+Evaluate = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class RowsSolution:
+    """First instability per row (arrays of length k): q̄ (psf; NaN for
+    "none"; 0 for "unstable"), kind codes (``KIND_NAMES``), the critical
+    eigenvalue (rad/s; inf for a singularity, NaN for none) and its in-vacuo
+    column (−1 without a mode)."""
+
+    q_psf: np.ndarray
+    kind: np.ndarray
+    eigenvalue: np.ndarray
+    column: np.ndarray
+    modes: InVacuoModes
+
+
+def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> Evaluate:
+    """A(rows, q): the aeroelastic block for the given rows at q̄ (r, m) psf, (r, m, n, n)."""
+
+    def evaluate(rows: np.ndarray, q: np.ndarray) -> np.ndarray:
+        speed, vector = velocity_fps[rows, None], params[rows, None, :]
+        try:
+            return model.aeroelastic_matrix(q, speed, vector)
+        except np.linalg.LinAlgError:  # a sample exactly on a mass singularity
+            return _one_by_one(model, q, speed, vector)
+
+    return evaluate
+
+
+def _one_by_one(model, q, speed, vector):
+    out = None
+    for index in np.ndindex(q.shape):
+        r = index[0]
+        try:
+            A = model.aeroelastic_matrix(q[index], speed[r, 0], vector[r, 0])
+        except np.linalg.LinAlgError:
+            A = None
+        if out is None and A is not None:
+            out = np.full((*q.shape, *A.shape), np.inf)
+        if A is not None:
+            out[index] = A
+    if out is None:
+        raise np.linalg.LinAlgError("the aeroelastic block is singular at every point asked")
+    return out
+
+
+def solve_rows(
+    model,
+    params: np.ndarray,
+    velocity_fps: np.ndarray,
+    q_max_psf: float,
+    points: int,
+    rtol: float,
+    start: InVacuoModes | None = None,
+) -> RowsSolution:
+    """The first instability in [0, q_max] for each row of ``params`` (k, P)
+    at ``velocity_fps`` (k,); ``start`` the rows' in-vacuo modes if known."""
+    params = np.asarray(params, dtype=float)
+    velocity = np.asarray(velocity_fps, dtype=float)
+    k = params.shape[0]
+    evaluate = block_evaluator(model, params, velocity)
+    grid = np.linspace(0.0, q_max_psf, points)
+    scan = _scan(evaluate, k, grid)
+    if start is None:
+        start = in_vacuo_modes(model, scan.first_matrices, params, velocity)
+    q = np.full(k, np.nan)
+    kind = np.full(k, NONE)
+    eigenvalue = np.full(k, complex(np.nan, np.nan))
+    column = np.full(k, -1)
+    unstable = scan.first == 0
+    if unstable.any():
+        kind[unstable], q[unstable] = UNSTABLE, 0.0
+    brackets = _brackets(evaluate, scan, grid, rtol)
+    rows = np.flatnonzero(~unstable & ~np.isnan(brackets.lo))
+    if rows.size:
+        final = _locate(evaluate, scan, grid, brackets, rows, rtol)
+        q[rows], kind[rows] = final.q, final.kind
+        regular = final.kind <= DIVERGENCE
+        eigenvalue[rows[final.kind == SINGULARITY]] = complex(np.inf, 0.0)
+        if regular.all():
+            values, columns = _critical(evaluate, start, rows, final.path_q, final.path_values)
+            eigenvalue[rows], column[rows] = values, columns
+        elif regular.any():
+            chosen = rows[regular]
+            values, columns = _critical(evaluate, start, chosen, final.path_q[regular], final.path_values[regular])
+            eigenvalue[chosen], column[chosen] = values, columns
+    return RowsSolution(q, kind, eigenvalue, column, start)
+
+
+# ---------------------------------------------------------------- 1. scan
+
+
+@dataclass
+class _Scan:
+    first: np.ndarray  # (k,) first unstable sample, points if none
+    margins: np.ndarray  # (k, points, 2) Δₙ₋₁ and aₙ (NaN where not evaluated)
+    done: np.ndarray  # (k,) samples evaluated
+    scale: np.ndarray  # (k,) the scale of A at q̄ = 0
+    first_matrices: np.ndarray  # (k, n, n) A at q̄ = 0
+
+
+def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
+    """Margins on the grid from q̄ = 0 up to each row's first unstable sample
+    and two more (for the polynomial around the bracket). One row scans a
+    quarter of the grid per evaluation (few calls); many rows scan 8 samples
+    at a time at first (few samples past each row's crossing). The result
+    does not depend on the chunks."""
+    points = grid.size
+    first = np.full(k, points)
+    margins = np.full((k, points, 2), np.nan)
+    done = np.zeros(k, dtype=int)
+    active = np.arange(k)
+    sizes = [points // 4 + 1] if k == 1 else [8, 8, 8, 8]
+    begin, chunk, size = 0, 0, 0
+    scale = first_matrices = None
+    while active.size and begin < points:
+        size = sizes[chunk] if chunk < len(sizes) else 2 * size
+        end = min(points, begin + max(3, size))
+        A = evaluate(active, np.broadcast_to(grid[begin:end], (active.size, end - begin)))
+        if scale is None:
+            first_matrices = A[:, 0]
+            scale = np.maximum(np.abs(first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+        stable = _store_margins(A, scale[active], margins, active, begin, end)
+        done[active] = end
+        found = ~stable.all(axis=1)
+        first[active[found]] = begin + np.argmin(stable[found], axis=1)
+        active = active[~found]
+        begin, chunk = end, chunk + 1
+    short = np.flatnonzero((first < points) & (done < np.minimum(first + 3, points)))
+    if short.size:  # the window around the bracket reaches past the last chunk
+        end = int(np.minimum(first[short] + 3, points).max())
+        begin = int(done[short].min())
+        A = evaluate(short, np.broadcast_to(grid[begin:end], (short.size, end - begin)))
+        _store_margins(A, scale[short], margins, short, begin, end, keep=True)
+        done[short] = end
+    return _Scan(first, margins, done, scale, first_matrices)
+
+
+def _store_margins(A, scale, margins, rows, begin, end, keep=False) -> np.ndarray:
+    """Hurwitz margins of A (r, m, n, n) into ``margins[rows, begin:end]`` (values
+    already there stay if ``keep``); returns the stability (r, m)."""
+    with np.errstate(all="ignore"):
+        stable, last, a_n = stability_margins(characteristic_coefficients(A, scale[:, None]))
+    new = np.stack([last, a_n], axis=-1)
+    if keep:
+        new = np.where(np.isnan(margins[rows, begin:end]), new, margins[rows, begin:end])
+    margins[rows, begin:end] = new
+    return stable
+
+
+# ---------------------------------------------------------------- 2. brackets and humps
+
+
+@dataclass
+class _Brackets:
+    lo: np.ndarray  # (k,) stable end (NaN: none in range)
+    hi: np.ndarray  # (k,) unstable end
+    fast: np.ndarray  # (k,) bool: the scan's own bracket, for the polynomial estimate
+
+
+def _brackets(evaluate: Evaluate, scan: _Scan, grid: np.ndarray, rtol: float) -> _Brackets:
+    """The first bracket of each row: a hump that crosses zero, else the
+    scan's last stable and first unstable samples."""
+    k, points = scan.first.size, grid.size
+    lo, hi = np.full(k, np.nan), np.full(k, np.nan)
+    fast = np.zeros(k, dtype=bool)
+    inside = (scan.first > 0) & (scan.first < points)
+    lo[inside], hi[inside] = grid[scan.first[inside] - 1], grid[scan.first[inside]]
+    fast[inside] = True
+    hump = np.full(k, points)  # sample of the first hump that crosses
+    for row, j, which in _hump_candidates(scan, points):
+        if j > hump[row]:
+            continue  # an earlier hump already crossed
+        crossing = _refine_hump(evaluate, row, which, grid[j - 1], grid[j + 1], scan.scale[row], rtol)
+        if crossing is not None and (hump[row] == points or crossing[1] < hi[row]):
+            lo[row], hi[row], fast[row], hump[row] = crossing[0], crossing[1], False, j
+    return _Brackets(lo, hi, fast)
+
+
+def _hump_candidates(scan: _Scan, points: int):
+    """(row, sample, function) of the local minima before each row's first
+    unstable sample that could dip below zero, in order of q̄."""
+    if points < 4:
+        return []
+    f = scan.margins
+    center, left, right, far = f[:, 1:-2], f[:, :-3], f[:, 2:-1], f[:, 3:]
+    before = (np.arange(2, points - 1) < scan.first[:, None])[:, :, None]
+    minimum = (center <= left) & (center <= right) & before
+    if not minimum.any():
+        return []
+    with np.errstate(all="ignore"):
+        curvature = left - 2 * center + right
+        parabola = np.where(curvature > 0, center - (left - right) ** 2 / (8 * curvature), center)
+        cubic = np.abs(far - 3 * right + 3 * center - left)
+        clear = (parabola > cubic) & np.isfinite(cubic)
+    rows, samples, which = np.nonzero(minimum & ~clear)
+    order = np.lexsort((which, samples, rows))
+    return [(int(rows[i]), int(samples[i]) + 1, int(which[i])) for i in order]
+
+
+def _refine_hump(evaluate: Evaluate, row: int, which: int, lo: float, hi: float, scale: float, rtol: float):
+    """Minimize margin ``which`` of one row on [lo, hi] by subdivision: the
+    bracket (last point ≥ 0, first point < 0) if it goes negative, else None."""
+    rows = np.array([row])
+    while hi - lo > rtol * max(lo, np.finfo(float).tiny):
+        x = np.linspace(lo, hi, 11)
+        with np.errstate(all="ignore"):
+            A = evaluate(rows, x[None, :])
+            _, last, a_n = stability_margins(characteristic_coefficients(A, np.array([[scale]])))
+        f = (last, a_n)[which][0]
+        negative = np.nonzero(f < 0)[0]
+        if negative.size:
+            return float(x[negative[0] - 1]), float(x[negative[0]])
+        m = int(np.clip(np.argmin(f), 1, x.size - 2))
+        lo, hi = float(x[m - 1]), float(x[m + 1])
+        curvature = f[m - 1] - 2 * f[m] + f[m + 1]
+        parabola = f[m] - (f[m - 1] - f[m + 1]) ** 2 / (8 * curvature) if curvature > 0 else f[m]
+        cubic = abs(f[min(m + 2, x.size - 1)] - 3 * f[m + 1] + 3 * f[m] - f[m - 1]) if m + 2 < x.size else np.inf
+        if parabola > cubic:
+            return None
+    return None
+
+
+# ---------------------------------------------------------------- 3-4. root and kind
+
+
+@dataclass
+class _Located:
+    q: np.ndarray
+    kind: np.ndarray
+    path_q: np.ndarray  # (r, 3): q̂/3, 2q̂/3, q̂
+    path_values: np.ndarray  # (r, 3, n) eigenvalues there
+
+
+def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
+    r = rows.size
+    fast = brackets.fast[rows]
+    estimate = np.full(r, np.nan)
+    if fast.all():
+        estimate = _polynomial_zero(scan, grid, rows)
+    elif fast.any():
+        estimate[fast] = _polynomial_zero(scan, grid, rows[fast])
+    q = np.full(r, np.nan)
+    kind = np.full(r, NONE)
+    path_q = np.full((r, 3), np.nan)
+    path_values = None
+    lo, hi = brackets.lo[rows], brackets.hi[rows]
+    g_lo, g_hi = np.full(r, np.nan), np.full(r, np.nan)
+    tried = np.flatnonzero(~np.isnan(estimate))
+    if tried.size:
+        x = estimate[tried, None] * np.array([1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2])
+        values = _eigenvalues(evaluate(rows[tried], x))
+        growth = values.real.max(axis=-1)
+        ok = (growth[:, 2] <= 0) & (growth[:, 4] > 0)
+        path_values = np.full((r, 3, values.shape[-1]), complex(np.nan, np.nan))
+        good = tried[ok]
+        if ok.all():
+            x_ok, values_ok, growth_ok = x, values, growth
+        else:
+            x_ok, values_ok, growth_ok = x[ok], values[ok], growth[ok]
+            # a failed check still narrows the bracket
+            bad, x_bad, growth_bad = tried[~ok], x[~ok], growth[~ok]
+            up = (growth_bad[:, 4] <= 0) & (x_bad[:, 4] < hi[bad])
+            down = (growth_bad[:, 2] > 0) & (x_bad[:, 2] > lo[bad])
+            lo[bad[up]], g_lo[bad[up]] = x_bad[up, 4], growth_bad[up, 4]
+            hi[bad[down]], g_hi[bad[down]] = x_bad[down, 2], growth_bad[down, 2]
+        q[good] = x_ok[:, 3]
+        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 3])
+        path_q[good] = x_ok[:, _PATH]
+        path_values[good] = values_ok[:, _PATH]
+    slow = np.flatnonzero(np.isnan(q))
+    if slow.size:
+        result = _subdivide(evaluate, rows[slow], lo[slow], hi[slow], g_lo[slow], g_hi[slow], rtol, grid)
+        q[slow], kind[slow], path_q[slow] = result.q, result.kind, result.path_q
+        if path_values is None:
+            path_values = np.full((r, 3, result.path_values.shape[-1]), complex(np.nan, np.nan))
+        path_values[slow] = result.path_values
+    return _Located(q, kind, path_q, path_values)
+
+
+#: Columns of the verification points that make the tracking path: q̂/3, 2q̂/3, q̂.
+_PATH = [0, 1, 3]
+
+
+def _polynomial_zero(scan: _Scan, grid: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Zero in the scan's bracket of the polynomial through the samples
+    around it, of the margin (Δₙ₋₁ or aₙ) that changes sign there; NaN
+    where neither or both do (those rows take the slow path)."""
+    first, points = scan.first[rows], grid.size
+    r = np.arange(rows.size)
+    crossing = scan.margins[rows, first] < 0  # (r, 2)
+    width = min(WINDOW, points)
+    begin = np.clip(first - width // 2, 0, points - width)
+    index = begin[:, None] + np.arange(width)
+    f = scan.margins[rows[:, None], index, crossing[:, 1, None].astype(int)]  # (r, width)
+    # in u = (q̄ − q̄_(first−1))/h the bracket is [0, 1] and the samples sit at begin − first + 1 + 0, 1, …
+    shift = begin - first + 1
+    inverse, powers = _vandermonde_inverse(width)
+    with np.errstate(all="ignore"):
+        coefficients = (inverse[shift + width] @ f[:, :, None])[:, :, 0]  # (r, width), in powers of u
+        f0, f1 = f[r, -shift], f[r, 1 - shift]
+        x = f0 / (f0 - f1)
+        slope = coefficients[:, 1:] * powers[1:]
+        for _ in range(3):
+            xp = x[:, None] ** powers
+            x = x - (xp * coefficients).sum(axis=1) / (xp[:, :-1] * slope).sum(axis=1)
+        good = (crossing[:, 0] != crossing[:, 1]) & (x >= 0) & (x <= 1)
+    return np.where(good, grid[first - 1] + (grid[1] - grid[0]) * x, np.nan)
+
+
+_VANDERMONDE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _vandermonde_inverse(width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses of the Vandermonde matrices of the nodes s, s + 1, … s + width − 1
+    for every shift s in [−width, width) (indexed by s + width), and the powers."""
+    if width not in _VANDERMONDE:
+        powers = np.arange(width)
+        nodes = np.arange(-width, width)[:, None] + powers  # (2 width, width)
+        _VANDERMONDE[width] = (np.linalg.inv(nodes[:, :, None] ** powers.astype(float)), powers)
+    return _VANDERMONDE[width]
+
+
+def _eigenvalues(A: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a stack; a matrix with non-finite entries (on a mass
+    singularity) gets +inf for all of them."""
+    finite = np.all(np.isfinite(A), axis=(-2, -1))
+    if np.all(finite):
+        return np.linalg.eigvals(A)
+    values = np.full(A.shape[:-1], complex(np.inf, 0.0))
+    values[finite] = np.linalg.eigvals(A[finite])
+    return values
+
+
+def _kind(growth: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """From the growth at (q̂(1 − δ), q̂, q̂(1 + δ)) and the eigenvalues at q̂:
+    a jump (not a linear change) is a singularity; else a real critical root
+    is divergence, a complex one flutter."""
+    with np.errstate(all="ignore"):
+        bend = np.abs(growth[:, 1] - 0.5 * (growth[:, 0] + growth[:, 2]))
+        linear = bend <= JUMP_RATIO * (growth[:, 2] - growth[:, 0])
+    scale = np.abs(values).max(axis=-1)
+    critical = values[np.arange(values.shape[0]), _critical_index(values, scale)]
+    real = np.abs(critical.imag) <= 1e-9 * scale
+    return np.where(linear, np.where(real, DIVERGENCE, FLUTTER), SINGULARITY)
+
+
+def _critical_index(values: np.ndarray, scale=None) -> np.ndarray:
+    """The root with the largest real part; of a pair, the upper member."""
+    if scale is None:
+        scale = np.abs(values).max(axis=-1)
+    return np.argmax(values.real + (1e-12 * scale)[..., None] * np.sign(values.imag), axis=-1)
+
+
+@dataclass
+class _Subdivided:
+    q: np.ndarray
+    kind: np.ndarray
+    path_q: np.ndarray
+    path_values: np.ndarray
+
+
+def _growth(evaluate: Evaluate, rows: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return _eigenvalues(evaluate(rows, x)).real.max(axis=-1)
+
+
+def _subdivide(evaluate, rows, lo, hi, g_lo, g_hi, rtol, grid) -> _Subdivided:
+    """Bracket refinement on the largest real part: each round evaluates 15
+    equally spaced interior points and a few near the secant zero, and keeps
+    the first sign change."""
+    lo, hi, g_lo, g_hi = lo.copy(), hi.copy(), g_lo.copy(), g_hi.copy()
+    unknown = np.isnan(g_lo) | np.isnan(g_hi)
+    if np.any(unknown):
+        ends = _growth(evaluate, rows[unknown], np.stack([lo[unknown], hi[unknown]], axis=1))
+        g_lo[unknown] = np.where(np.isnan(g_lo[unknown]), ends[:, 0], g_lo[unknown])
+        g_hi[unknown] = np.where(np.isnan(g_hi[unknown]), ends[:, 1], g_hi[unknown])
+    consistent = (g_lo <= 0) & (g_hi > 0)
+    active = np.nonzero(consistent & (hi - lo > rtol * lo))[0]
+    offsets = rtol / 2 * np.array([-1000.0, -100.0, -10.0, -1.0, 1.0, 10.0, 100.0, 1000.0])
+    while active.size:
+        a, b = lo[active], hi[active]
+        with np.errstate(all="ignore"):
+            secant = a + (b - a) * np.clip(g_lo[active] / (g_lo[active] - g_hi[active]), 0.0, 1.0)
+        near = np.clip(secant[:, None] * (1 + offsets), a[:, None], b[:, None])
+        x = np.sort(np.concatenate([a[:, None] + (b - a)[:, None] * np.arange(1, 16) / 16, near], axis=1), axis=1)
+        g = _growth(evaluate, rows[active], x)
+        x = np.concatenate([a[:, None], x, b[:, None]], axis=1)
+        g = np.concatenate([g_lo[active, None], g, g_hi[active, None]], axis=1)
+        j = np.argmax(g > 0, axis=1)  # the last column is positive
+        r = np.arange(active.size)
+        lo[active], g_lo[active] = x[r, j - 1], g[r, j - 1]
+        hi[active], g_hi[active] = x[r, j], g[r, j]
+        active = active[hi[active] - lo[active] > rtol * lo[active]]
+    for i in np.nonzero(~consistent)[0]:
+        # the Hurwitz test and the eigenvalues disagree at a bracket end (an
+        # ill-conditioned block): this row is solved on eigenvalues alone
+        lo[i], hi[i], g_lo[i], g_hi[i] = _eigenvalue_bracket(evaluate, rows[i], grid, rtol)
+    mid = 0.5 * (lo + hi)
+    x = mid[:, None] * np.array([1 / 3, 2 / 3, 1.0])
+    values = _eigenvalues(evaluate(rows, np.where(np.isfinite(x), x, 0.0)))
+    growth = np.stack([g_lo, values[:, 2].real.max(axis=-1), g_hi], axis=1)
+    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 2]), NONE)
+    return _Subdivided(mid, kind, x, values)
+
+
+def _eigenvalue_bracket(evaluate: Evaluate, row: int, grid: np.ndarray, rtol: float):
+    """(lo, hi, growth at lo, growth at hi) around the first crossing of the
+    largest real part (``flutter.first_crossing`` on the grid), NaN if none."""
+    from bact_symbolic.analysis.flutter import first_crossing
+
+    rows = np.array([row])
+    crossing = first_crossing(lambda x: _growth(evaluate, rows, np.asarray(x)[None, :])[0], grid, rtol / 4)
+    if crossing is None:
+        return np.nan, np.nan, np.nan, np.nan
+    x = crossing * np.array([1 - rtol / 2, 1 + rtol / 2])
+    g = _growth(evaluate, rows, x[None, :])[0]
+    return x[0], x[1], g[0], g[1]
+
+
+# ---------------------------------------------------------------- 5. mode
+
+
+def _critical(evaluate, start: InVacuoModes, rows, path_q, path_values):
+    """The critical eigenvalue at the end of each path and the in-vacuo column it continues."""
+    sub = _subset(start, rows)
+    ordered, ambiguous = follow(sub, path_q, path_values)
+    steps = 2 * path_q.shape[1]
+    while np.any(ambiguous):
+        redo = np.nonzero(ambiguous)[0]
+        force = steps >= MAX_TRACKING_STEPS
+        x = path_q[redo, -1:] * np.arange(1, steps + 1) / steps
+        values = _eigenvalues(evaluate(rows[redo], x))
+        ordered[redo], again = follow(_subset(sub, redo), x, values, force=force)
+        ambiguous[:] = False
+        ambiguous[redo] = again
+        steps *= 2
+    column = _critical_index(ordered)
+    return ordered[np.arange(rows.size), column], column
+
+
+def _subset(modes: InVacuoModes, rows) -> InVacuoModes:
+    pick = np.zeros(len(rows), dtype=int) if modes.eigenvalues.shape[0] == 1 else np.asarray(rows)
+    return InVacuoModes(modes.eigenvalues[pick], modes.base[pick], modes.rank[pick], modes.numbered[pick], modes.labels)

@@ -1,0 +1,189 @@
+"""Names of the aeroelastic modes, and their tracking by continuity in q̄.
+
+A mode is named after the in-vacuo mode (q̄ = 0) it continues. An in-vacuo
+mode in which the structural coordinates take part (participation factors
+of their displacement and rate states, summed, at least one half) is named
+by the coordinate with the largest kinetic energy M_ii |x_i|² ("plunge" for
+h, "pitch" for θ, else the coordinate's own name); any other mode (one of
+the extra states of an augmented block, such as an aerodynamic lag) is
+named after the state that takes the largest part. Two distinct modes named
+alike are numbered by frequency ("plunge 1", "plunge 2").
+
+Everything is batched over rows: k parameter vectors and speeds at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bact_symbolic.errors import InputError
+
+COORDINATE_MODES = {"h": "plunge", "theta": "pitch"}
+#: Tracking is unambiguous when every root's nearest candidate is at least
+#: this many times nearer than any candidate held by a differently named root.
+CLEAR_RATIO = 3.0
+
+
+@dataclass(frozen=True)
+class InVacuoModes:
+    """The aeroelastic block's eigenvalues at q̄ = 0 (rad/s) for k rows,
+    (k, n), and their names: ``base`` indexes ``labels``, ``rank`` numbers
+    distinct modes of one base by frequency, ``numbered`` says whether the
+    number is part of the name. Equal ``codes`` mean equal names."""
+
+    eigenvalues: np.ndarray
+    base: np.ndarray
+    rank: np.ndarray
+    numbered: np.ndarray
+    labels: tuple[str, ...]
+
+    @property
+    def codes(self) -> np.ndarray:
+        return self.base * self.eigenvalues.shape[-1] + self.rank
+
+    def name(self, row: int, column: int) -> str:
+        label = self.labels[int(self.base[row, column])]
+        return f"{label} {int(self.rank[row, column]) + 1}" if self.numbered[row, column] else label
+
+    def names(self, row: int) -> tuple[str, ...]:
+        return tuple(self.name(row, i) for i in range(self.eigenvalues.shape[-1]))
+
+    def row(self, index: int) -> InVacuoModes:
+        """The modes of one row, as a batch of one."""
+        pick = slice(index, index + 1)
+        return InVacuoModes(self.eigenvalues[pick], self.base[pick], self.rank[pick], self.numbered[pick], self.labels)
+
+
+def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.ndarray) -> InVacuoModes:
+    """Name the eigenvalues of the aeroelastic blocks ``A0`` (k, n, n) at
+    q̄ = 0, for parameter vectors ``params`` (k, P) and speeds (k,) fps."""
+    values, vectors = np.linalg.eig(A0)
+    states = tuple(model.aeroelastic_states)
+    coordinates = tuple(model.coordinate_names)
+    missing = [c for c in coordinates if c not in states]
+    if missing:
+        raise InputError(f"the aeroelastic block has no state for coordinate(s) {', '.join(missing)}")
+    group = [next((i for i, c in enumerate(coordinates) if s in (c, f"{c}_dot")), -1) for s in states]
+    extras = [i for i, g in enumerate(group) if g < 0]
+    mass = model.module.second_order_matrices(params, 0.0, velocity_fps)["M_s"]
+    mass = np.broadcast_to(mass, (values.shape[0], len(coordinates), len(coordinates)))
+    displacement = [states.index(c) for c in coordinates]
+    energy = np.diagonal(mass, axis1=-2, axis2=-1)[..., None] * np.abs(vectors[:, displacement, :]) ** 2
+    base = np.argmax(energy, axis=1)
+    if extras:
+        base = _extra_state_names(vectors, group, extras, base, len(coordinates))
+    rank, numbered = _numbering(values, base)
+    labels = tuple(COORDINATE_MODES.get(c, c) for c in coordinates) + tuple(states[i] for i in extras)
+    return InVacuoModes(values, base, rank, numbered, labels)
+
+
+def _extra_state_names(vectors, group, extras, base, n_coordinates):
+    """Modes in which the coordinates take less than half part are named after
+    the extra state with the largest participation factor |x_s y_s|."""
+    try:
+        left = np.linalg.inv(vectors)  # rows: left eigenvectors, normalized to yᵀx = 1
+    except np.linalg.LinAlgError:
+        left = np.linalg.pinv(vectors)
+    participation = np.abs(vectors * np.swapaxes(left, -1, -2))  # (k, state, mode)
+    participation /= participation.sum(axis=1, keepdims=True)
+    coordinate_share = participation[:, [i for i, g in enumerate(group) if g >= 0], :].sum(axis=1)
+    extra = np.argmax(participation[:, extras, :], axis=1) + n_coordinates
+    return np.where(coordinate_share >= 0.5, base, extra)
+
+
+def _numbering(values: np.ndarray, base: np.ndarray):
+    """Rank of each mode's frequency among the distinct modes of its base, and
+    whether that base holds more than one (a pair counts once, real roots
+    together once)."""
+    frequency = np.abs(values.imag)
+    tolerance = 1e-9 * np.maximum(np.abs(values).max(axis=-1, keepdims=True), 1e-300)
+    same = base[:, :, None] == base[:, None, :]
+    upper = values.imag > tolerance
+    real = frequency <= tolerance
+    below = frequency[:, None, :] < frequency[:, :, None] - tolerance[..., None]
+    rank = np.sum(same & upper[:, None, :] & below, axis=-1)
+    has_real = np.any(same & real[:, None, :], axis=-1)
+    rank += has_real & ~real
+    distinct = np.sum(same & upper[:, None, :], axis=-1) + has_real
+    return rank, distinct > 1
+
+
+def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, force: bool = False):
+    """Order the eigenvalues along a path so that column i continues the
+    in-vacuo root i.
+
+    ``path_q`` (k, T) increasing q̄ > 0, ``path_values`` (k, T, n) the
+    eigenvalues there in any order. Each step is matched to a linear
+    prediction from the two before (q̄ = 0 is the first point). Returns the
+    ordered eigenvalues at the last point (k, n) and, per row, whether some
+    step was ambiguous: a root's nearest candidate less than ``CLEAR_RATIO``
+    times nearer than one held by a differently named root (``force``: never)."""
+    codes = start.codes
+    k, steps, n = path_values.shape
+    rows, columns = np.arange(k)[:, None], np.arange(n)
+    rival_codes = codes[:, None, :] != codes[:, :, None]  # (k, root, other root)
+    previous_q, previous = np.zeros(k), start.eigenvalues
+    before_q = before = None
+    ambiguous = np.zeros(k, dtype=bool)
+    for t in range(steps):
+        q = path_q[:, t]
+        if before is None:
+            predicted = previous
+        else:
+            predicted = previous + (previous - before) * ((q - previous_q) / (previous_q - before_q))[:, None]
+        candidates = path_values[:, t]
+        cost = np.abs(predicted[:, :, None] - candidates[:, None, :])
+        match = cost.argmin(axis=2)
+        if (np.sort(match, axis=1) != columns).any():
+            match = _assign(cost, match)
+        if not force:
+            # root i is ambiguous if a candidate held by a differently named root is not clearly farther
+            nearest = cost[rows, columns, match]
+            owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
+            held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
+            ambiguous |= (held & (cost < CLEAR_RATIO * nearest[:, :, None])).any(axis=(1, 2))
+        before_q, before = previous_q, previous
+        previous_q, previous = q, candidates[rows, match]
+    return previous, ambiguous
+
+
+def _assign(cost: np.ndarray, match: np.ndarray) -> np.ndarray:
+    """The Hungarian assignment for the rows whose nearest candidates are not distinct."""
+    from scipy.optimize import linear_sum_assignment
+
+    n = cost.shape[-1]
+    match = match.copy()
+    for r in np.nonzero(np.any(np.sort(match, axis=1) != np.arange(n), axis=1))[0]:
+        match[r] = linear_sum_assignment(cost[r])[1]
+    return match
+
+
+def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
+    """Reorder each row of ``eigenvalues`` (n_steps, n) so that each column
+    follows one root by continuity.
+
+    Row k+1 is matched to a linear prediction from rows k−1, k (the previous
+    row alone at the start) by the Hungarian algorithm on the distance, so the
+    order LAPACK happens to return and mode crossings do not switch modes."""
+    from scipy.optimize import linear_sum_assignment
+
+    values = np.array(eigenvalues, dtype=complex)
+    if values.ndim != 2:
+        raise InputError(f"eigenvalues must be (n_steps, n), got shape {values.shape}")
+    steps = range(1, values.shape[0])
+    if progress:
+        from tqdm import tqdm
+
+        steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
+    n = values.shape[1]
+    for k in steps:
+        predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
+        cost = np.abs(predicted[:, None] - values[k][None, :])
+        columns = cost.argmin(axis=1)
+        # each root's nearest candidate distinct: that is the optimal assignment already
+        if np.unique(columns).size != n:
+            _, columns = linear_sum_assignment(cost)
+        values[k] = values[k][columns]
+    return values

@@ -1,0 +1,79 @@
+"""Stability of real square matrices without eigenvalues, batched over any
+leading axes: the characteristic polynomial and its Hurwitz determinants.
+
+For a real n×n matrix A with det(sI − A) = sⁿ + a₁sⁿ⁻¹ + … + aₙ, every
+eigenvalue lies in the open left half-plane if and only if a₁ … aₙ > 0 and
+the Hurwitz determinants Δₙ₋₁, Δₙ₋₃, … > 0 (Liénard–Chipart). Along a path
+A(q̄) that starts stable, stability is lost first where aₙ = det(−A) = ∏(−λᵢ)
+or Δₙ₋₁ = ±∏ᵢ<ⱼ(λᵢ + λⱼ) (Orlando's formula) crosses zero: aₙ for a real
+root through the origin (divergence), Δₙ₋₁ for a complex pair through the
+imaginary axis (flutter). Both are polynomials in the entries of A, smooth
+wherever A is, so a coarse scan of them brackets the first instability and
+a polynomial through the samples locates it, without one eigenvalue problem
+per sample.
+
+The polynomial comes from the Faddeev–LeVerrier recursion (n − 1 matrix
+products), on A divided by a positive ``scale`` per matrix (which leaves
+every sign unchanged and keeps the coefficients near one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
+    """a₁ … aₙ of det(sI − A/scale), (..., n), for A (..., n, n) and a
+    positive ``scale`` broadcasting with the leading axes (default 1)."""
+    A = np.asarray(A, dtype=float)
+    if scale is not None:
+        A = A / np.asarray(scale, dtype=float)[..., None, None]
+    n = A.shape[-1]
+    identity = np.eye(n)
+    coefficients = np.empty(A.shape[:-1])
+    product = A  # A M_k, M_1 = I, M_k+1 = A M_k + a_k I
+    for k in range(1, n + 1):
+        a_k = np.einsum("...ii->...", product) * (-1.0 / k)
+        coefficients[..., k - 1] = a_k
+        if k < n:
+            product = A @ (product + a_k[..., None, None] * identity)
+    return coefficients
+
+
+def hurwitz_determinant(a: np.ndarray, order: int) -> np.ndarray:
+    """The Hurwitz determinant Δ_order of the monic polynomial with
+    coefficients ``a`` (..., n) = a₁ … aₙ; Δ₀ = 1."""
+    n = a.shape[-1]
+    if order == 0:
+        return np.ones(a.shape[:-1])
+
+    def c(k: int):
+        return a[..., k - 1] if 1 <= k <= n else (1.0 if k == 0 else 0.0)
+
+    if order == 1:
+        return a[..., 0].copy()
+    if order == 2:
+        return c(1) * c(2) - c(3)
+    if order == 3:
+        return c(3) * (c(1) * c(2) - c(3)) - c(1) * (c(1) * c(4) - c(5))
+    H = np.zeros((*a.shape[:-1], order, order))
+    for i in range(order):
+        for j in range(order):
+            k = 2 * (j + 1) - (i + 1)
+            if 0 <= k <= n:
+                H[..., i, j] = c(k)
+    return np.linalg.det(H)
+
+
+def stability_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For coefficients ``a`` (..., n): (stable, Δₙ₋₁, aₙ).
+
+    ``stable`` is the Liénard–Chipart test (all roots in the open left
+    half-plane); Δₙ₋₁ and aₙ are the two functions whose zeros bound the
+    stable region (see the module docstring)."""
+    n = a.shape[-1]
+    stable = np.all(a > 0, axis=-1)
+    last = hurwitz_determinant(a, n - 1)
+    for order in range(n - 1, 1, -2):  # Δ₁ = a₁ is checked already
+        stable &= (last if order == n - 1 else hurwitz_determinant(a, order)) > 0
+    return stable, last, a[..., n - 1].copy()

@@ -1,0 +1,166 @@
+"""The batched flutter kernel on blocks whose answer is known: synthetic
+growth curves with the classical traps, divergence and a root through
+infinity, an augmented block with extra states, and the characteristic
+polynomial against eigenvalues."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
+from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
+
+
+class Synthetic:
+    """A stand-in for the model: only what the kernel asks of it, with the
+    aeroelastic block A(q̄) given by a function of q̄ (one parameter, unused)."""
+
+    parameter_names = ("unused",)
+
+    def __init__(self, block, states, coordinates, mass):
+        self._block = block
+        self.aeroelastic_states = states
+        self.coordinate_names = coordinates
+        self.module = SimpleNamespace(second_order_matrices=lambda params, q, U: {"M_s": np.asarray(mass)})
+
+    def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None):
+        q = np.asarray(q_psf, dtype=float)
+        return self._block(q)
+
+
+def pair_with_real_part(sigma, omega=3.0):
+    """A 2x2 block with eigenvalues sigma(q) ± i omega."""
+
+    def block(q):
+        s = sigma(q)
+        return np.stack([np.stack([s, omega + 0 * s], -1), np.stack([-omega + 0 * s, s], -1)], -2)
+
+    return Synthetic(block, ("h_dot", "h"), ("h",), [[1.0]])
+
+
+def one_root(value):
+    """A 1x1 block whose eigenvalue is value(q)."""
+    return Synthetic(lambda q: value(q)[..., None, None], ("h",), ("h",), [[1.0]])
+
+
+def solve(model, q_max=100.0, points=11, rtol=1e-9):
+    return flutter_rows(model, np.zeros((1, 1)), 400.0, q_max, points, rtol).point(0)
+
+
+def _late(q):
+    return (q - 80.0) / 10.0
+
+
+@pytest.mark.parametrize(
+    "hump, expected",
+    [
+        # crosses zero between samples (positive on 52..54) and turns back: caught
+        (lambda q: 0.01 - ((q - 53.0) / 10.0) ** 2, 52.0),
+        # only touches zero: not a crossing
+        (lambda q: -(((q - 53.0) / 10.0) ** 2), 80.0),
+        # comes within 1e-6 of zero: not a crossing
+        (lambda q: -1e-6 - ((q - 53.0) / 10.0) ** 2, 80.0),
+        # unstable on (21, 31), stable again, unstable from 80: the first one
+        (lambda q: 1.0 - ((q - 26.0) / 5.0) ** 2, 21.0),
+    ],
+)
+def test_traps_between_samples(hump, expected):
+    found = solve(pair_with_real_part(lambda q: np.maximum(hump(q), _late(q))))
+    assert found.kind == "flutter" and found.mode == "plunge"
+    np.testing.assert_allclose(found.q_psf, expected, rtol=1e-8)
+    np.testing.assert_allclose(found.frequency_hz, 3.0 / (2 * np.pi), rtol=1e-12)
+
+
+def test_stable_in_range_is_none():
+    found = solve(pair_with_real_part(lambda q: -1.0 - q))
+    assert found.kind == "none" and np.isnan(found.q_psf) and found.mode == "-"
+
+
+def test_divergence_of_a_real_root():
+    found = solve(one_root(lambda q: -1.0 + q / 47.0))
+    assert found.kind == "divergence" and found.frequency_hz == 0.0
+    np.testing.assert_allclose(found.q_psf, 47.0, rtol=1e-8)
+
+
+def test_root_through_infinity_is_a_singularity_not_a_crossing():
+    """-1 - 10/(q_s - q): -> -inf below q_s, +inf above; the growth jumps there."""
+    q_s = 63.3
+    found = solve(one_root(lambda q: -1.0 - 10.0 / (q_s - q)))
+    assert found.kind == "mass-singularity" and np.isinf(found.eigenvalue.real)
+    np.testing.assert_allclose(found.q_psf, q_s, rtol=1e-8)
+
+
+def test_each_row_gets_its_own_outcome(model):
+    """Rows that flutter, are stable in range and are unstable at q = 0, in
+    one batch, in row order: none dropped."""
+    base = model.parameter_vector(400.0)
+    rows = np.repeat(base[None], 3, axis=0)
+    damping = model.parameter_names.index("zeta_theta")
+    stiffness = model.parameter_names.index("K_theta")
+    rows[1, stiffness] *= 20.0  # a stiff wing: no flutter below 200 psf
+    rows[2, damping] = -0.05  # negative structural damping: unstable in still air
+    found = flutter_rows(model, rows, 400.0, q_max_psf=200.0)
+    assert found.kind == ("flutter", "none", "unstable")
+    assert found.q_psf[2] == 0.0 and np.isnan(found.q_psf[1])
+    assert found.point(0).q_psf == flutter_point(model, 400.0, q_max_psf=200.0).q_psf
+
+
+def _augmented(model, velocity=400.0):
+    """The BACT block with two first-order lag states driven by the pitch
+    rate and feeding back into both coordinates' accelerations."""
+    params = model.parameter_vector(velocity)
+    coupling = np.array([[0.0, 4.0, 0.0, 0.0], [0.0, 0.0, 0.0, 9.0]])  # lag rows: from theta_dot and theta
+    feedback = np.array([[0.2, -0.1], [-1.5, 0.8], [0.0, 0.0], [0.0, 0.0]])  # into h_ddot, theta_ddot
+
+    def block(q):
+        A = model.aeroelastic_matrix(q, velocity, params)
+        lags = np.broadcast_to(np.diag([-60.0, -140.0]), (*A.shape[:-2], 2, 2))
+        scaled = feedback * (np.asarray(q)[..., None, None] / 150.0)
+        top = np.concatenate([A, scaled], axis=-1)
+        bottom = np.concatenate([np.broadcast_to(coupling, (*A.shape[:-2], 2, 4)), lags], axis=-1)
+        return np.concatenate([top, bottom], axis=-2)
+
+    mass = model.second_order(0.0, velocity)["M_s"]
+    states = (*model.aeroelastic_states, "lag_1", "lag_2")
+    return Synthetic(block, states, model.coordinate_names, mass), block
+
+
+def test_augmented_block_against_a_fine_eigenvalue_scan(model):
+    """A 6-state block: the flutter point matches a 0.01 psf eigenvalue scan
+    refined by bisection, and the lag modes are named after their states."""
+    synthetic, block = _augmented(model)
+    found = flutter_rows(synthetic, np.zeros((1, 1)), 400.0, 1000.0).point(0)
+
+    def growth(q):
+        return np.linalg.eigvals(block(np.atleast_1d(q))).real.max(axis=-1)
+
+    q = np.arange(0.0, 400.0, 0.01)
+    k = int(np.argmax(growth(q) > 0))
+    lo, hi = q[k - 1], q[k]
+    while hi - lo > 1e-9 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if growth(mid)[0] > 0 else (mid, hi)
+    assert found.kind == "flutter"
+    np.testing.assert_allclose(found.q_psf, hi, rtol=2e-6)
+    values = np.linalg.eigvals(block(np.array([found.q_psf])))[0]
+    critical = values[np.argmax(values.real)]
+    np.testing.assert_allclose(found.frequency_hz, abs(critical.imag) / (2 * np.pi), rtol=1e-6)
+    from bact_symbolic.analysis.modes import in_vacuo_modes
+
+    modes = in_vacuo_modes(synthetic, block(np.zeros(1)), np.zeros((1, 1)), np.array([400.0]))
+    names = modes.names(0)
+    assert sorted(names) == ["lag_1", "lag_2", "pitch", "pitch", "plunge", "plunge"]
+
+
+def test_characteristic_polynomial_and_routh_hurwitz_against_eigenvalues():
+    rng = np.random.default_rng(5)
+    for n in range(1, 9):
+        A = rng.normal(size=(4000, n, n)) - rng.uniform(0, 2, size=(4000, 1, 1)) * np.eye(n)
+        a = characteristic_coefficients(A)
+        expected = np.array([np.poly(x)[1:] for x in A[:40]])
+        np.testing.assert_allclose(a[:40], expected, rtol=1e-9, atol=1e-9)
+        stable, _, a_n = stability_margins(a)
+        values = np.linalg.eigvals(A)
+        np.testing.assert_array_equal(stable, values.real.max(axis=-1) < 0)
+        np.testing.assert_allclose(a_n, np.prod(-values, axis=-1).real, rtol=1e-8, atol=1e-10)
