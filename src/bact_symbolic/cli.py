@@ -9,6 +9,7 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact montecarlo --uncertainty FILE.toml --samples N [--seed S] | --samples-file CSV [--q-psf Q] [--workers N]
 
 Every subcommand takes ``--json`` (results on stdout). Bad input gives one
 line on stderr, ``bact: error: ...``, and exit status 2. Numeric
@@ -407,6 +408,14 @@ def _cmd_discrepancy(args) -> int:
     return 0
 
 
+def _cmd_montecarlo(args) -> int:
+    from bact_symbolic.uncertainty import command
+
+    payload, text = command.run(args, _model())
+    _emit(args, payload, text)
+    return 0
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -545,6 +554,11 @@ def build_parser() -> argparse.ArgumentParser:
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+
+    p = command("montecarlo", _cmd_montecarlo, "flutter under parameter uncertainty: one flutter point per sample")
+    from bact_symbolic.uncertainty.command import add_arguments as montecarlo_arguments
+
+    montecarlo_arguments(p)
 
     p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")

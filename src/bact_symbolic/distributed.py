@@ -1,0 +1,95 @@
+"""Map a function over chunks of work, in order: in this process, on a
+local Dask cluster, or on an existing Dask cluster.
+
+    with executor(scheduler="tcp://10.0.0.5:8786") as run:   # or workers=4, or neither
+        results = run.map(function, chunks)                   # results[i] = function(chunks[i])
+
+``function`` must be picklable (a module-level function) and ``chunks``
+picklable values; the results come back in the order of ``chunks``
+whichever way they ran, so that a computation split into the same chunks
+gives the same result in-process and on a cluster. The workers import
+their code from their own environment: a cluster runs this package's
+version (a shared virtual environment, or the same version installed).
+
+Dask (``dask[distributed]``) is imported only when a cluster is asked for.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from bact_symbolic.errors import InputError
+
+#: Seconds to wait for an existing scheduler before giving up.
+CONNECT_TIMEOUT_S = 15
+
+
+class InProcess:
+    """Runs every chunk here, one after the other."""
+
+    description = "in-process"
+
+    def map(self, function: Callable[[Any], Any], chunks: Sequence[Any]) -> list:
+        return [function(chunk) for chunk in chunks]
+
+
+class DaskCluster:
+    """Runs the chunks as Dask tasks through a ``distributed.Client``."""
+
+    def __init__(self, client, description: str) -> None:
+        self.client = client
+        self.description = description
+
+    def map(self, function: Callable[[Any], Any], chunks: Sequence[Any]) -> list:
+        # pure=False: equal chunks are still separate tasks (no result sharing by hash)
+        futures = self.client.map(function, list(chunks), pure=False)
+        return self.client.gather(futures)
+
+    @property
+    def workers(self) -> int:
+        return len(self.client.scheduler_info().get("workers", {}))
+
+
+@contextmanager
+def executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[InProcess | DaskCluster]:
+    """An executor for ``map``: the Dask scheduler at ``scheduler`` (an
+    address such as ``tcp://host:8786``), else a local cluster of
+    ``workers`` processes (one thread each) started and stopped here, else
+    in-process."""
+    if scheduler is not None and workers is not None:
+        raise InputError("give --scheduler or --workers, not both")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise InputError(f"--workers must be a positive integer, got {workers!r}")
+    if scheduler is None and workers is None:
+        yield InProcess()
+        return
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as error:  # pragma: no cover - a dependency of the package
+        raise InputError(f"a Dask cluster needs dask[distributed]: {error}") from None
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except (OSError, TimeoutError) as error:
+            raise InputError(f"--scheduler: cannot reach the Dask scheduler at {scheduler}: {error}") from None
+        try:
+            yield DaskCluster(client, f"Dask scheduler {scheduler}")
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=int(workers),
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    client = Client(cluster)
+    try:
+        yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
+    finally:
+        client.close()
+        cluster.close()

@@ -1,0 +1,85 @@
+"""``bact montecarlo``: options and handler (the CLI module only wires them in).
+
+bact montecarlo --uncertainty FILE.toml --samples N [--seed S] [--velocity-fps V] [--q-psf Q] [--out DIR]
+bact montecarlo --samples-file CSV ...
+... [--scheduler ADDRESS | --workers N] [--json]
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from bact_symbolic.errors import InputError
+
+
+def add_arguments(p) -> None:
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--samples-file", metavar="CSV", help="one sample per row, columns named after parameters")
+    source.add_argument("--uncertainty", metavar="TOML", help="a distribution per parameter (docs/uncertainty-file.md)")
+    p.add_argument("--samples", type=int, default=None, metavar="N", help="with --uncertainty: number of samples")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="with --uncertainty: random seed (default 0)")
+    p.add_argument("--velocity-fps", type=float, default=400.0, metavar="FPS", help="speed, fps (default 400)")
+    p.add_argument("--q-psf", type=float, default=None, metavar="PSF", help="report P(q_f < this), psf")
+    p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
+    p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write histogram and CDF plots (PNG, PDF) here")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://...)")
+    where.add_argument("--workers", type=int, default=None, metavar="N", help="run on a local Dask cluster of N")
+
+
+def run(args, model) -> tuple[dict, callable]:
+    """Check the options, run, write the plots; returns the JSON payload and a text maker."""
+    from bact_symbolic.distributed import executor
+    from bact_symbolic.uncertainty import distributions
+    from bact_symbolic.uncertainty.montecarlo import run_montecarlo, write_plots
+
+    for option, value in (("--velocity-fps", args.velocity_fps), ("--q-max-psf", args.q_max_psf)):
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"{option} must be a finite positive number, got {value:g}")
+    if args.q_psf is not None and not (math.isfinite(args.q_psf) and args.q_psf > 0):
+        raise InputError(f"--q-psf must be a finite positive number, got {args.q_psf:g}")
+    if args.q_psf is not None and args.q_psf > args.q_max_psf:
+        raise InputError(f"--q-psf {args.q_psf:g} must not exceed --q-max-psf {args.q_max_psf:g}")
+    if args.points < 3:
+        raise InputError(f"--points must be at least 3, got {args.points}")
+    out = None if args.out is None else Path(args.out)
+    if out is not None and out.exists() and not out.is_dir():
+        raise InputError(f"--out must be a folder, got the file {out}")
+    settings = {}
+    if args.uncertainty is not None:
+        if args.samples is None:
+            raise InputError("--uncertainty needs --samples N")
+        laws = distributions.load_uncertainty(args.uncertainty, model)
+        samples = distributions.sample_parameters(laws, args.samples, args.seed)
+        samples = distributions.Samples(samples.parameters, samples.values, str(args.uncertainty))
+        settings = {"seed": args.seed, "distributions": [law.describe() for law in laws]}
+    else:
+        if args.samples is not None:
+            raise InputError("--samples goes with --uncertainty; a --samples-file has its own rows")
+        samples = distributions.load_samples_csv(args.samples_file, model)
+    with executor(args.scheduler, args.workers) as where:
+        result = run_montecarlo(
+            model, samples, args.velocity_fps, args.q_max_psf, args.points, q_threshold_psf=args.q_psf, executor=where
+        )
+    files = write_plots(result, out) if out is not None else []
+    payload = result.to_json() | settings | {"files": [str(f) for f in files]}
+    return payload, lambda: text(result, files)
+
+
+def text(result, files) -> str:
+    s = result.summary
+    lines = [f"Monte Carlo flutter at {result.velocity_fps:g} fps: {len(result.samples)} samples ({result.executor})"]
+    lines.append("  outcomes: " + ", ".join(f"{n} {kind}" for kind, n in s.counts.items() if n))
+    for label, stats, unit in (("q_f", s.q_psf, "psf"), ("f_f", s.frequency_hz, "Hz")):
+        if stats.rows:
+            p = stats.percentiles
+            lines.append(
+                f"  {label}: mean {stats.mean:.6g} {unit}, std {stats.std:.4g}, "
+                f"percentiles 1/5/50/95/99: {p['1']:.5g} / {p['5']:.5g} / {p['50']:.5g} / {p['95']:.5g} / {p['99']:.5g}"
+            )
+    if s.q_threshold_psf is not None:
+        lines.append(f"  P(q_f < {s.q_threshold_psf:g} psf) = {s.probability_q_below:.6g}")
+    lines += [f"  {path}" for path in files]
+    return "\n".join(lines)

@@ -1,0 +1,210 @@
+"""Parameter samples: stated distributions (an uncertainty TOML file) or
+given rows (a CSV file). The file formats are in docs/uncertainty-file.md.
+
+Uncertainty file, one table per parameter (names: ``model.parameter_names``)::
+
+    [parameters.K_theta]
+    distribution = "normal"      # mean (default: the model's value), std > 0
+    std = 150.0
+
+    [parameters.C_Malpha]
+    distribution = "uniform"     # low < high
+    low = 0.5
+    high = 0.7
+
+    [parameters.zeta_theta]
+    distribution = "lognormal"   # mean (default: the model's value) != 0, std > 0
+    std = 0.0003
+
+``std`` may instead be given as ``relative_std`` (a fraction of |mean|).
+A lognormal parameter X has X/mean lognormal with mean 1: ln(X/mean) is
+normal with σ² = ln(1 + (std/mean)²) and mean −σ²/2, so X has the given
+mean and standard deviation and never changes sign.
+
+Each parameter draws from its own stream, seeded by (seed, parameter
+name): adding or reordering parameters does not change the others' draws.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import math
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.errors import InputError
+
+KINDS = {
+    "normal": ("mean", "std", "relative_std"),
+    "uniform": ("low", "high"),
+    "lognormal": ("mean", "std", "relative_std"),
+}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """One parameter's distribution; ``mean``/``std`` for normal and
+    lognormal, ``low``/``high`` for uniform (unused fields NaN)."""
+
+    parameter: str
+    kind: str
+    mean: float = math.nan
+    std: float = math.nan
+    low: float = math.nan
+    high: float = math.nan
+
+    def sample(self, count: int, seed: int) -> np.ndarray:
+        """``count`` draws, reproducible from ``seed``."""
+        rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(self.parameter.encode())])
+        if self.kind == "normal":
+            return rng.normal(self.mean, self.std, count)
+        if self.kind == "uniform":
+            return rng.uniform(self.low, self.high, count)
+        sigma2 = math.log1p((self.std / self.mean) ** 2)
+        return self.mean * np.exp(rng.normal(-0.5 * sigma2, math.sqrt(sigma2), count))
+
+    def describe(self) -> str:
+        if self.kind == "uniform":
+            return f"{self.parameter}: uniform on [{self.low:g}, {self.high:g}]"
+        return f"{self.parameter}: {self.kind}, mean {self.mean:g}, std {self.std:g}"
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Values (n, len(parameters)) of the varied parameters, one row per
+    sample; every other parameter keeps the model's value."""
+
+    parameters: tuple[str, ...]
+    values: np.ndarray
+    source: str
+
+    def __len__(self) -> int:
+        return self.values.shape[0]
+
+
+def unknown_parameter(name: str, known: tuple[str, ...]) -> str:
+    """'unknown parameter X; closest: A, B' (or the first few known names)."""
+    close = difflib.get_close_matches(name, known, n=3, cutoff=0.5)
+    hint = f"closest: {', '.join(close)}" if close else f"known: {', '.join(known[:8])}, ..."
+    return f"unknown parameter {name!r}; {hint}"
+
+
+def load_uncertainty(path: str | Path, model) -> tuple[Distribution, ...]:
+    """The distributions of an uncertainty TOML file, checked against the model's parameter names."""
+    path = Path(path)
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML: {error}") from None
+    extra = sorted(set(document) - {"parameters"})
+    if extra:
+        raise InputError(f"{path}: unknown top-level key(s) {', '.join(extra)}: expected [parameters.NAME] tables")
+    tables = document.get("parameters")
+    if not isinstance(tables, dict) or not tables:
+        raise InputError(f"{path}: no [parameters.NAME] table")
+    known = tuple(model.parameter_names)
+    nominal = dict(zip(known, np.asarray(model.parameter_vector(), dtype=float), strict=True))
+    return tuple(_distribution(path, name, table, known, nominal) for name, table in tables.items())
+
+
+def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
+    where = f"{path}: [parameters.{name}]"
+    if name not in known:
+        raise InputError(f"{where}: {unknown_parameter(name, known)}")
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: must be a table with 'distribution' and its values")
+    kind = table.get("distribution")
+    if kind not in KINDS:
+        raise InputError(f"{where}: distribution must be one of {', '.join(KINDS)}, got {kind!r}")
+    allowed = KINDS[kind]
+    extra = sorted(set(table) - {"distribution", *allowed})
+    if extra:
+        raise InputError(f"{where}: unknown key(s) {', '.join(extra)} for {kind} (allowed: {', '.join(allowed)})")
+    values = {}
+    for key in allowed:
+        if key in table:
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise InputError(f"{where}: {key} must be a finite number, got {value!r}")
+            values[key] = float(value)
+    if kind == "uniform":
+        missing = [key for key in ("low", "high") if key not in values]
+        if missing:
+            raise InputError(f"{where}: uniform needs {' and '.join(missing)}")
+        if not values["low"] < values["high"]:
+            raise InputError(f"{where}: need low < high, got {values['low']:g} >= {values['high']:g}")
+        return Distribution(name, kind, low=values["low"], high=values["high"])
+    mean = values.get("mean", float(nominal[name]))
+    if ("std" in values) == ("relative_std" in values):
+        raise InputError(f"{where}: give exactly one of std and relative_std")
+    std = values["std"] if "std" in values else values["relative_std"] * abs(mean)
+    if not std > 0:
+        raise InputError(f"{where}: the standard deviation must be positive, got {std:g}")
+    if kind == "lognormal" and mean == 0:
+        raise InputError(f"{where}: a lognormal needs a nonzero mean (the model's value is 0: give mean)")
+    return Distribution(name, kind, mean=mean, std=std)
+
+
+def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed: int) -> Samples:
+    """``count`` samples of every distribution (seeded per parameter)."""
+    if int(count) != count or count < 1:
+        raise InputError(f"--samples must be a positive integer, got {count!r}")
+    if int(seed) != seed or seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {seed!r}")
+    values = np.stack([d.sample(int(count), int(seed)) for d in distributions], axis=1)
+    return Samples(tuple(d.parameter for d in distributions), values, "distributions")
+
+
+def load_samples_csv(path: str | Path, model) -> Samples:
+    """Rows of a CSV file whose header names parameters (``model.parameter_names``).
+
+    Blank lines and lines starting with ``#`` are skipped; every cell must be a finite number."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    lines = [(number, line) for number, line in enumerate(text.splitlines(), start=1)]
+    lines = [(number, line) for number, line in lines if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"{path}: empty file: expected a header of parameter names and one row per sample")
+    try:
+        rows = list(csv.reader(line for _, line in lines))
+    except csv.Error as error:
+        raise InputError(f"{path}: not valid CSV: {error}") from None
+    header_line, header = lines[0][0], [cell.strip() for cell in rows[0]]
+    known = tuple(model.parameter_names)
+    for column, name in enumerate(header, start=1):
+        if name not in known:
+            raise InputError(f"{path}: line {header_line}, column {column}: {unknown_parameter(name, known)}")
+        if header.index(name) != column - 1:
+            raise InputError(f"{path}: line {header_line}, column {column}: parameter {name!r} given twice")
+    if len(rows) < 2:
+        raise InputError(f"{path}: no sample rows after the header")
+    values = np.empty((len(rows) - 1, len(header)))
+    for r, ((number, _), row) in enumerate(zip(lines[1:], rows[1:], strict=True)):
+        if len(row) != len(header):
+            raise InputError(f"{path}: line {number}: {len(row)} values for {len(header)} columns")
+        for column, cell in enumerate(row):
+            try:
+                value = float(cell)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise InputError(
+                    f"{path}: line {number}, column {column + 1} ({header[column]}): "
+                    f"expected a finite number, got {cell.strip()!r}"
+                )
+            values[r, column] = value
+    return Samples(tuple(header), values, str(path))

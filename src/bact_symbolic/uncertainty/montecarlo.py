@@ -1,0 +1,252 @@
+"""Monte Carlo flutter: the flutter point of every parameter sample.
+
+The samples are split into chunks of ``CHUNK_ROWS`` rows, each solved by
+``flutter_rows`` (batched over its rows: no Python loop over samples), and
+the chunks run in-process or on a Dask cluster (``distributed``). The
+samples are drawn once, here; the chunks and their order do not depend on
+where they run, so the results are identical whichever way is used.
+
+Statistics: q_f over the rows with an instability in range (flutter or
+divergence), f_f over the flutter rows; the probability that q_f falls
+below a threshold counts, over all rows, the flutter and divergence rows
+below it and the rows unstable already at q̄ = 0, and (conservatively) the
+rows whose mass matrix turns singular below it (the model says nothing
+beyond that point); rows stable up to q_max are not below (the threshold
+may not exceed q_max).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
+from bact_symbolic.distributed import InProcess
+from bact_symbolic.errors import InputError
+from bact_symbolic.model import Model, check_condition
+from bact_symbolic.uncertainty.distributions import Samples
+
+#: Rows per task (fixed, so that the chunks do not depend on the executor).
+CHUNK_ROWS = 1000
+PERCENTILES = (1, 5, 50, 95, 99)
+
+
+@dataclass(frozen=True)
+class ModelRef:
+    """A picklable reference to a model's generated module, for the workers:
+    its import name, and its file for a module that is not importable by name."""
+
+    module: str
+    path: str | None
+
+    @classmethod
+    def of(cls, model: Model) -> ModelRef:
+        return cls(model.module.__name__, getattr(model.module, "__file__", None))
+
+    def load(self) -> Model:
+        cached = _MODELS.get(self)
+        if cached is None:
+            from bact_symbolic import load_model
+
+            cached = _MODELS[self] = load_model(module=self._module())
+        return cached
+
+    def _module(self):
+        try:
+            return importlib.import_module(self.module)
+        except ImportError:
+            if self.path is None:
+                raise
+            spec = importlib.util.spec_from_file_location(self.module, self.path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module
+
+
+_MODELS: dict[ModelRef, Model] = {}
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One task: parameter vectors (rows, P) and the search settings."""
+
+    model: ModelRef
+    parameter_vectors: np.ndarray
+    velocity_fps: float
+    q_max_psf: float
+    points: int
+    rtol: float
+
+
+def solve_chunk(chunk: Chunk) -> FlutterRows:
+    """The flutter point of every row of one chunk (runs where the executor puts it)."""
+    model = chunk.model.load()
+    return flutter_rows(model, chunk.parameter_vectors, chunk.velocity_fps, chunk.q_max_psf, chunk.points, chunk.rtol)
+
+
+def parameter_rows(model: Model, samples: Samples, velocity_fps: float) -> np.ndarray:
+    """The full parameter vectors (n, P) of the samples: the model's values at
+    the speed, with the sampled parameters replaced."""
+    names = tuple(model.parameter_names)
+    base = np.asarray(model.parameter_vector(velocity_fps), dtype=float)
+    rows = np.repeat(base[None, :], len(samples), axis=0)
+    for column, name in enumerate(samples.parameters):
+        rows[:, names.index(name)] = samples.values[:, column]
+    return rows
+
+
+@dataclass(frozen=True)
+class Statistics:
+    """Mean, standard deviation (ddof 1) and percentiles (linear
+    interpolation) of one quantity over ``rows`` samples; None without rows."""
+
+    rows: int
+    mean: float | None
+    std: float | None
+    percentiles: dict[str, float | None]
+
+    @classmethod
+    def of(cls, values: np.ndarray) -> Statistics:
+        values = np.asarray(values, dtype=float)
+        if values.size == 0:
+            return cls(0, None, None, {str(p): None for p in PERCENTILES})
+        std = float(np.std(values, ddof=1)) if values.size > 1 else 0.0
+        points = np.percentile(values, PERCENTILES)
+        table = {str(p): float(v) for p, v in zip(PERCENTILES, points, strict=True)}
+        return cls(int(values.size), float(np.mean(values)), std, table)
+
+    def as_dict(self) -> dict:
+        return {"rows": self.rows, "mean": self.mean, "std": self.std, "percentiles": dict(self.percentiles)}
+
+
+@dataclass(frozen=True)
+class Summary:
+    q_psf: Statistics
+    frequency_hz: Statistics
+    counts: dict[str, int]
+    q_threshold_psf: float | None = None
+    probability_q_below: float | None = None
+
+    def as_dict(self) -> dict:
+        out = {"q_psf": self.q_psf.as_dict(), "frequency_hz": self.frequency_hz.as_dict(), "counts": dict(self.counts)}
+        if self.q_threshold_psf is not None:
+            out["q_threshold_psf"] = self.q_threshold_psf
+            out["probability_q_below"] = self.probability_q_below
+        return out
+
+
+def summarize(rows: FlutterRows, q_threshold_psf: float | None = None) -> Summary:
+    """Statistics of q_f and f_f and, with a threshold (psf), P(q_f < threshold); see the module docstring."""
+    kind = np.array(rows.kind)
+    found = (kind == "flutter") | (kind == "divergence")
+    counts = {name: int(np.count_nonzero(kind == name)) for name in KINDS}
+    probability = None
+    if q_threshold_psf is not None:
+        if q_threshold_psf > rows.q_max_psf:
+            raise InputError(
+                f"--q-psf {q_threshold_psf:g} is above --q-max-psf {rows.q_max_psf:g}: "
+                "samples stable in range could still flutter below it"
+            )
+        below = (found | (kind == "mass-singularity")) & (rows.q_psf < q_threshold_psf)
+        below |= kind == "unstable"
+        probability = float(np.count_nonzero(below)) / len(kind) if len(kind) else None
+    return Summary(
+        q_psf=Statistics.of(rows.q_psf[found]),
+        frequency_hz=Statistics.of(rows.frequency_hz[kind == "flutter"]),
+        counts=counts,
+        q_threshold_psf=q_threshold_psf,
+        probability_q_below=probability,
+    )
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    samples: Samples
+    velocity_fps: float
+    rows: FlutterRows
+    summary: Summary
+    executor: str
+    settings: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        samples = [
+            {"q_psf": _finite(q), "frequency_hz": _finite(f), "mode": mode, "kind": kind}
+            for q, f, mode, kind in zip(
+                self.rows.q_psf.tolist(), self.rows.frequency_hz.tolist(), self.rows.mode, self.rows.kind, strict=True
+            )
+        ]
+        return {
+            "velocity_fps": self.velocity_fps,
+            "count": len(self.samples),
+            "parameters": list(self.samples.parameters),
+            "source": self.samples.source,
+            "executor": self.executor,
+            **self.settings,
+            "samples": samples,
+            "summary": self.summary.as_dict(),
+        }
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def run_montecarlo(
+    model: Model,
+    samples: Samples,
+    velocity_fps: float = 400.0,
+    q_max_psf: float = 1000.0,
+    points: int = 201,
+    rtol: float = 1e-6,
+    q_threshold_psf: float | None = None,
+    executor=None,
+    chunk_rows: int = CHUNK_ROWS,
+) -> MonteCarloResult:
+    """The flutter point of every sample at one speed (fps), in row order, and
+    their statistics. ``executor``: ``distributed.executor(...)``'s object
+    (default in-process)."""
+    velocity = float(check_condition("velocity_fps", velocity_fps))
+    q_max = float(check_condition("q_max_psf", q_max_psf))
+    if q_threshold_psf is not None:
+        q_threshold_psf = float(check_condition("q_psf", q_threshold_psf))
+    vectors = parameter_rows(model, samples, velocity)
+    reference = ModelRef.of(model)
+    _MODELS.setdefault(reference, model)
+    chunks = [
+        Chunk(reference, vectors[start : start + chunk_rows], velocity, q_max, int(points), float(rtol))
+        for start in range(0, len(vectors), chunk_rows)
+    ]
+    run = executor or InProcess()
+    parts = run.map(solve_chunk, chunks)
+    rows = _concatenate(parts, q_max)
+    if len(rows) != len(samples):
+        raise RuntimeError(f"{len(rows)} results for {len(samples)} samples")  # never drop a row
+    summary = summarize(rows, q_threshold_psf)
+    settings = {"q_max_psf": q_max, "points": int(points), "rtol": float(rtol)}
+    return MonteCarloResult(samples, velocity, rows, summary, run.description, settings)
+
+
+def _concatenate(parts: list[FlutterRows], q_max: float) -> FlutterRows:
+    return FlutterRows(
+        velocity_fps=np.concatenate([p.velocity_fps for p in parts]),
+        q_psf=np.concatenate([p.q_psf for p in parts]),
+        frequency_hz=np.concatenate([p.frequency_hz for p in parts]),
+        kind=tuple(k for p in parts for k in p.kind),
+        mode=tuple(m for p in parts for m in p.mode),
+        eigenvalue=np.concatenate([p.eigenvalue for p in parts]),
+        q_max_psf=q_max,
+    )
+
+
+def write_plots(result: MonteCarloResult, out: str | Path) -> list[Path]:
+    """Histogram and empirical CDF of q_f (and the f_f histogram) as PNG and PDF in ``out``."""
+    from bact_symbolic.uncertainty import plots
+
+    out = Path(out)
+    histogram = plots.histogram_plot(result, out / "montecarlo_histogram")
+    return [*histogram, *plots.cdf_plot(result, out / "montecarlo_cdf")]

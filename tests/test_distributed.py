@@ -1,0 +1,122 @@
+"""The executors: results in order, and a Monte Carlo run identical
+in-process, on a LocalCluster, and on a scheduler with two workers started
+here as processes on 127.0.0.1 (the `dask` command of this environment)."""
+
+import operator
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bact_symbolic.distributed import executor
+from bact_symbolic.errors import InputError
+from bact_symbolic.uncertainty.distributions import Samples
+from bact_symbolic.uncertainty.montecarlo import run_montecarlo
+
+DASK = Path(sys.executable).with_name("dask")
+
+
+def samples(model, count=2300, seed=3):
+    """More rows than one chunk (1000), varied enough to give several outcomes."""
+    rng = np.random.default_rng(seed)
+    names = ("K_theta", "C_Malpha", "zeta_theta")
+    nominal = np.array([model.parameters.K_theta, model.parameters.C_Malpha, model.parameters.zeta_theta])
+    values = nominal * (1 + np.array([0.1, 0.1, 1.0]) * rng.standard_normal((count, 3)))
+    return Samples(names, values, "test")
+
+
+def run(model, data, where):
+    return run_montecarlo(model, data, 400.0, q_max_psf=170.0, executor=where)
+
+
+def assert_identical(a, b):
+    assert a.rows.kind == b.rows.kind and a.rows.mode == b.rows.mode
+    np.testing.assert_array_equal(a.rows.q_psf, b.rows.q_psf)
+    np.testing.assert_array_equal(a.rows.frequency_hz, b.rows.frequency_hz)
+    assert a.summary == b.summary
+
+
+@pytest.fixture(scope="module")
+def in_process(model):
+    with executor() as where:
+        result = run(model, samples(model), where)
+    assert {"flutter", "none", "unstable"} <= set(result.rows.kind)
+    return result
+
+
+def test_in_process_map_keeps_order():
+    with executor() as where:
+        assert where.map(operator.neg, [3, 1, 2]) == [-3, -1, -2]
+
+
+def test_bad_options():
+    with pytest.raises(InputError, match="not both"), executor("tcp://127.0.0.1:1", 2):
+        pass
+    with pytest.raises(InputError, match="positive integer"), executor(workers=0):
+        pass
+
+
+@pytest.mark.slow
+def test_local_cluster_gives_the_in_process_result(model, in_process):
+    with executor(workers=2) as where:
+        assert where.workers == 2
+        assert where.map(operator.neg, list(range(7))) == [-i for i in range(7)]
+        assert_identical(run(model, samples(model), where), in_process)
+
+
+@pytest.mark.slow
+def test_scheduler_and_two_workers_give_the_in_process_result(model, in_process, tmp_path):
+    scheduler_file = tmp_path / "scheduler.json"
+    log = (tmp_path / "dask.log").open("w")
+    common = {"cwd": tmp_path, "stdout": log, "stderr": subprocess.STDOUT}
+    started = [
+        subprocess.Popen(
+            [
+                *(str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0"),
+                *("--no-dashboard", "--scheduler-file", str(scheduler_file)),
+            ],
+            **common,
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 120
+        while not scheduler_file.exists():
+            assert time.monotonic() < deadline and started[0].poll() is None, "the scheduler did not start"
+            time.sleep(0.2)
+        for _ in range(2):
+            started.append(
+                subprocess.Popen(
+                    [
+                        *(str(DASK), "worker", "--scheduler-file", str(scheduler_file), "--nworkers", "1"),
+                        *("--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"),
+                    ],
+                    **common,
+                )
+            )
+        import json
+
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        with executor(scheduler=address) as where:
+            where.client.wait_for_workers(2, timeout=120)
+            assert where.workers == 2
+            assert_identical(run(model, samples(model), where), in_process)
+    finally:
+        for process in reversed(started):
+            process.terminate()
+        for process in reversed(started):
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        log.close()
+
+
+def test_unreachable_scheduler_is_one_line(monkeypatch):
+    monkeypatch.setattr("bact_symbolic.distributed.CONNECT_TIMEOUT_S", 2)
+    with pytest.raises(InputError, match="cannot reach the Dask scheduler"), executor("tcp://127.0.0.1:9"):
+        pass

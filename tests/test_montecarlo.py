@@ -1,0 +1,232 @@
+"""Monte Carlo flutter: rows against a hand flutter solve of the hand-coded
+model, the batched solve against the single-point one, every outcome per
+row, the input files, the statistics and the command line."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import hand_reference
+from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
+from bact_symbolic.cli import main
+from bact_symbolic.errors import InputError
+from bact_symbolic.uncertainty.distributions import (
+    Samples,
+    load_samples_csv,
+    load_uncertainty,
+    sample_parameters,
+)
+from bact_symbolic.uncertainty.montecarlo import parameter_rows, run_montecarlo, summarize
+
+VARIED = ("K_theta", "K_h", "I_theta", "m", "zeta_theta", "C_Malpha", "C_Lalpha", "C_Mq", "C_Malphadot")
+
+
+def random_samples(model, count, seed, spread=0.08):
+    rng = np.random.default_rng(seed)
+    nominal = dict(zip(model.parameter_names, model.parameter_vector(400.0), strict=True))
+    values = np.array([[nominal[name] * (1 + spread * rng.standard_normal()) for name in VARIED] for _ in range(count)])
+    return Samples(VARIED, values, "test")
+
+
+def hand_flutter(p, velocity_fps, q_max=1000.0, step=1.0):
+    """First crossing of the largest real part of the hand-coded Eq 22 A: a
+    1 psf scan, then bisection to 1e-10; (q, frequency Hz) or None."""
+
+    def growth(q):
+        values = np.linalg.eigvals(hand_reference.eq22(p, q, velocity_fps)["A"])
+        return values[np.argmax(values.real)]
+
+    previous = 0.0
+    for q in np.arange(step, q_max + step / 2, step):
+        if growth(q).real > 0:
+            lo, hi = previous, q
+            while hi - lo > 1e-10 * hi:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if growth(mid).real > 0 else (mid, hi)
+            return hi, abs(growth(hi).imag) / (2 * np.pi)
+        previous = q
+    return None
+
+
+def hand_parameters(paper_parameters, samples, row):
+    return paper_parameters | dict(zip(samples.parameters, samples.values[row], strict=True))
+
+
+def test_rows_match_a_hand_flutter_solve_of_the_hand_model(model, paper_parameters):
+    samples = random_samples(model, 8, seed=11)
+    result = run_montecarlo(model, samples, 400.0)
+    for row in range(len(samples)):
+        q, f = hand_flutter(hand_parameters(paper_parameters, samples, row), 400.0)
+        assert result.rows.kind[row] == "flutter"
+        np.testing.assert_allclose(result.rows.q_psf[row], q, rtol=1e-5)
+        np.testing.assert_allclose(result.rows.frequency_hz[row], f, rtol=1e-5)
+
+
+def test_batched_solve_equals_single_point_solves(model):
+    samples = random_samples(model, 6, seed=4, spread=0.15)
+    rows = flutter_rows(model, parameter_rows(model, samples, 400.0), 400.0)
+    for row in range(len(samples)):
+        single = flutter_point(model.with_parameters(**dict(zip(VARIED, samples.values[row], strict=True))), 400.0)
+        assert (rows.kind[row], rows.mode[row]) == (single.kind, single.mode)
+        np.testing.assert_allclose(rows.q_psf[row], single.q_psf, rtol=1e-12)
+        np.testing.assert_allclose(rows.frequency_hz[row], single.frequency_hz, rtol=1e-12)
+
+
+def test_divergence_rows_at_low_speed_are_closed_form(model, paper_parameters):
+    """At 30 fps every sample diverges where K_theta = q S c C_Malpha."""
+    samples = random_samples(model, 5, seed=2)
+    result = run_montecarlo(model, samples, 30.0)
+    assert result.rows.kind == ("divergence",) * 5
+    for row in range(5):
+        p = hand_parameters(paper_parameters, samples, row)
+        np.testing.assert_allclose(result.rows.q_psf[row], p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"]), rtol=2e-6)
+    assert np.all(result.rows.frequency_hz == 0.0)
+
+
+def test_every_outcome_is_a_row_in_order(model):
+    names = ("K_theta", "zeta_theta")
+    nominal = [model.parameters.K_theta, model.parameters.zeta_theta]
+    values = np.array([nominal, [20 * nominal[0], nominal[1]], [nominal[0], -0.05], nominal])
+    result = run_montecarlo(model, Samples(names, values, "test"), 400.0, q_max_psf=200.0, q_threshold_psf=160.0)
+    assert result.rows.kind == ("flutter", "none", "unstable", "flutter")
+    payload = result.to_json()
+    assert [s["kind"] for s in payload["samples"]] == list(result.rows.kind)
+    assert payload["samples"][1]["q_psf"] is None and payload["samples"][2]["q_psf"] == 0.0
+    summary = payload["summary"]
+    assert summary["counts"] == {"flutter": 2, "divergence": 0, "mass-singularity": 0, "none": 1, "unstable": 1}
+    assert summary["q_psf"]["rows"] == 2 and summary["probability_q_below"] == 0.75  # 2 flutter + 1 unstable of 4
+
+
+def test_mass_singularity_rows(model):
+    samples = random_samples(model, 3, seed=8, spread=0.02)
+    result = run_montecarlo(model, samples, 10.0)
+    assert result.rows.kind == ("mass-singularity",) * 3
+    assert all(mode == "-" for mode in result.rows.mode) and np.all(np.isfinite(result.rows.q_psf))
+
+
+def test_summary_statistics(model):
+    samples = random_samples(model, 40, seed=5)
+    result = run_montecarlo(model, samples, 400.0, q_threshold_psf=150.0)
+    q = result.rows.q_psf
+    s = result.summary
+    assert s.q_psf.rows == 40
+    np.testing.assert_allclose(s.q_psf.mean, q.mean(), rtol=1e-14)
+    np.testing.assert_allclose(s.q_psf.std, q.std(ddof=1), rtol=1e-14)
+    np.testing.assert_allclose(s.q_psf.percentiles["5"], np.sort(q)[1] + 0.95 * (np.sort(q)[2] - np.sort(q)[1]))
+    assert s.probability_q_below == np.count_nonzero(q < 150.0) / 40
+    with pytest.raises(InputError, match="above --q-max-psf"):
+        summarize(result.rows, 2000.0)
+
+
+# ------------------------------------------------------------------- input files
+
+
+def test_samples_csv_round_trip_and_errors(model, tmp_path):
+    path = tmp_path / "s.csv"
+    path.write_text("# comment\nK_theta, C_Malpha\n1300.5, 0.6\n\n1250, 0.61\n")
+    samples = load_samples_csv(path, model)
+    assert samples.parameters == ("K_theta", "C_Malpha")
+    np.testing.assert_array_equal(samples.values, [[1300.5, 0.6], [1250, 0.61]])
+    cases = {
+        "K_thetaa,C_Malpha\n1,2\n": r"line 1, column 1: unknown parameter 'K_thetaa'; closest: K_theta",
+        "K_theta,K_theta\n1,2\n": "given twice",
+        "K_theta\n1\nabc\n": r"line 3, column 1 \(K_theta\): expected a finite number, got 'abc'",
+        "K_theta\nnan\n": "line 2, column 1",
+        "K_theta,m\n1\n": "line 2: 1 values for 2 columns",
+        "K_theta\n": "no sample rows",
+        "": "empty file",
+    }
+    for text, match in cases.items():
+        path.write_text(text)
+        with pytest.raises(InputError, match=match):
+            load_samples_csv(path, model)
+
+
+def test_uncertainty_file_and_sampling(model, tmp_path):
+    path = tmp_path / "u.toml"
+    path.write_text(
+        "[parameters.K_theta]\ndistribution = 'normal'\nmean = 1000.0\nstd = 50.0\n"
+        "[parameters.C_Malpha]\ndistribution = 'uniform'\nlow = 0.5\nhigh = 0.7\n"
+        "[parameters.zeta_theta]\ndistribution = 'lognormal'\nrelative_std = 0.5\n"
+    )
+    laws = load_uncertainty(path, model)
+    samples = sample_parameters(laws, 40000, seed=7)
+    k, c, z = samples.values.T
+    n = len(k)
+    assert abs(k.mean() - 1000.0) < 4 * 50 / math.sqrt(n) and abs(k.std() / 50.0 - 1) < 0.03
+    assert c.min() >= 0.5 and c.max() <= 0.7 and abs(c.mean() - 0.6) < 4 * 0.2 / math.sqrt(12 * n)
+    zeta = model.parameters.zeta_theta
+    assert z.min() > 0 and abs(z.mean() / zeta - 1) < 0.02 and abs(z.std() / (0.5 * zeta) - 1) < 0.05
+    np.testing.assert_array_equal(sample_parameters(laws, 100, 7).values, samples.values[:100])
+    # each parameter has its own stream: dropping one leaves the others' draws as they were
+    np.testing.assert_array_equal(sample_parameters(laws[1:], 100, 7).values, samples.values[:100, 1:])
+    assert not np.array_equal(sample_parameters(laws, 100, 8).values, samples.values[:100])
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("[parameters.K_thetaa]\ndistribution='normal'\nstd=1\n", "unknown parameter 'K_thetaa'; closest: K_theta"),
+        ("[parameters.K_theta]\ndistribution='gauss'\nstd=1\n", "distribution must be one of"),
+        ("[parameters.K_theta]\ndistribution='normal'\n", "exactly one of std and relative_std"),
+        ("[parameters.K_theta]\ndistribution='normal'\nstd=-1\n", "must be positive"),
+        ("[parameters.K_theta]\ndistribution='uniform'\nlow=2\nhigh=1\n", "need low < high"),
+        ("[parameters.K_theta]\ndistribution='uniform'\nlow=1\n", "uniform needs high"),
+        ("[parameters.K_theta]\ndistribution='normal'\nstd=1\nsigma=2\n", "unknown key"),
+        ("[parameters.C_L0]\ndistribution='lognormal'\nstd=1\n", "nonzero mean"),
+        ("[parameters.K_theta\n", "not valid TOML"),
+        ("title = 'x'\n", "unknown top-level"),
+    ],
+)
+def test_uncertainty_file_errors(model, tmp_path, text, match):
+    path = tmp_path / "u.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=match):
+        load_uncertainty(path, model)
+
+
+# ------------------------------------------------------------------ command line
+
+
+def test_cli_json_and_plots(tmp_path, capsys):
+    path = tmp_path / "u.toml"
+    path.write_text("[parameters.K_theta]\ndistribution = 'normal'\nrelative_std = 0.05\n")
+    out = tmp_path / "plots"
+    argv = ["montecarlo", "--uncertainty", str(path), "--samples", "30", "--seed", "1", "--q-psf", "150"]
+    assert main([*argv, "--json", "--out", str(out)]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert len(payload["samples"]) == 30 and set(payload["samples"][0]) == {"q_psf", "frequency_hz", "mode", "kind"}
+    assert set(payload["summary"]["q_psf"]["percentiles"]) == {"1", "5", "50", "95", "99"}
+    assert 0 <= payload["summary"]["probability_q_below"] <= 1 and payload["seed"] == 1
+    assert sorted(p.name for p in out.iterdir()) == [
+        "montecarlo_cdf.pdf",
+        "montecarlo_cdf.png",
+        "montecarlo_histogram.pdf",
+        "montecarlo_histogram.png",
+    ]
+    assert main([*argv, "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["samples"] == payload["samples"]  # deterministic with --seed
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--samples", "10"], "one of the arguments --samples-file --uncertainty is required"),
+        (["--uncertainty", "{u}"], "--uncertainty needs --samples"),
+        (["--samples-file", "{u}", "--samples", "3"], "--samples goes with --uncertainty"),
+        (["--uncertainty", "{u}", "--samples", "0"], "--samples must be a positive integer"),
+        (["--uncertainty", "{u}", "--samples", "3", "--q-psf", "2000"], "must not exceed --q-max-psf"),
+        (["--uncertainty", "{u}", "--samples", "3", "--workers", "2", "--scheduler", "x"], "not allowed with"),
+        (["--uncertainty", "{u}", "--samples", "3", "--workers", "0"], "--workers must be a positive integer"),
+    ],
+)
+def test_cli_errors(tmp_path, capsys, argv, match):
+    path = tmp_path / "u.toml"
+    path.write_text("[parameters.K_theta]\ndistribution = 'normal'\nrelative_std = 0.05\n")
+    assert main(["montecarlo", *(a.format(u=path) for a in argv)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: ") and len(err.strip().splitlines()) == 1
+    assert match in err
