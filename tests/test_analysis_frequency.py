@@ -13,7 +13,7 @@ from bact_symbolic.errors import InputError
 FREQUENCY_HZ = np.linspace(0.0, 12.0, 301)
 
 
-@pytest.mark.parametrize("method", ["schur", "solve"])
+@pytest.mark.parametrize("method", ["blocks", "schur", "solve"])
 def test_evaluate_matches_python_control(model, method):
     """All 4 inputs x 6 outputs of the same system, 1000 frequencies."""
     import control
@@ -67,7 +67,7 @@ def test_zero_frequency_is_the_static_equilibrium(model, paper_parameters):
         assert np.all(np.abs(response.response[0, :4, j]) < 1e-14)
 
 
-@pytest.mark.parametrize("method", ["schur", "solve"])
+@pytest.mark.parametrize("method", ["blocks", "schur", "solve"])
 def test_batched_evaluate_equals_single(model, method):
     """Batch axes (2 x 3 conditions, B shared) against one condition at a time with the other method."""
     m = model.matrices(np.array([[100.0, 125.0, 140.0], [20.0, 60.0, 150.0]]), 400.0)
@@ -78,6 +78,38 @@ def test_batched_evaluate_equals_single(model, method):
     for i, k in np.ndindex(2, 3):
         single = evaluate(m.A[i, k], m.B[0, 0], m.C[i, k], np.zeros((6, 4)), omega, other)
         np.testing.assert_allclose(batched[i, k], single, rtol=1e-8, atol=1e-12 * np.abs(single).max())
+
+
+def test_block_order_of_a_known_graph():
+    """x0 depends on itself and x1, x1 on x2, x2 and x3 on each other, x4 on
+    nothing: blocks {0}, {1}, {2, 3}, {4}, with {2, 3} solved before {1} before {0}."""
+    from bact_symbolic.analysis.frequency import triangular_blocks
+
+    pattern = np.zeros((5, 5), dtype=bool)
+    pattern[0, 1] = pattern[1, 2] = pattern[2, 3] = pattern[3, 2] = pattern[0, 0] = True
+    blocks = [b.tolist() for b in triangular_blocks(pattern)]
+    assert sorted(map(tuple, blocks)) == [(0,), (1,), (2, 3), (4,)]
+    assert blocks.index([2, 3]) < blocks.index([1]) < blocks.index([0])
+
+
+@pytest.mark.parametrize("case", ["dense", "defective", "triangular"])
+def test_blocks_method_on_general_matrices(case):
+    """One dense block (eigenvectors), a Jordan block (eigenvectors useless:
+    LU), and a triangular matrix (blocks of one state) against LU per frequency."""
+    rng = np.random.default_rng(2)
+    n = 5
+    if case == "dense":
+        A = rng.normal(size=(n, n)) - 3 * np.eye(n)
+    elif case == "defective":
+        A = -2.0 * np.eye(n) + np.diag(np.ones(n - 1), 1)
+    else:
+        A = np.triu(rng.normal(size=(n, n))) - 3 * np.eye(n)
+    B, C, D = rng.normal(size=(n, 2)), rng.normal(size=(3, n)), rng.normal(size=(3, 2))
+    omega = np.linspace(0.0, 20.0, 57)
+    ours = evaluate(A, B, C, D, omega, "blocks")
+    for k in (0, 20, 56):
+        expected = C @ np.linalg.solve(1j * omega[k] * np.eye(n) - A, B) + D
+        np.testing.assert_allclose(ours[k], expected, rtol=1e-10, atol=1e-13)
 
 
 def test_evaluate_chunks_give_the_same_answer(model, monkeypatch):

@@ -31,6 +31,21 @@ def hand_gain(paper_parameters, q_psf, feedthrough: bool):
     return squared, sorted({abs(p.imag) for p in poles if 0 < abs(p.imag) < 300})
 
 
+def test_variance_on_the_reached_states_equals_the_full_lyapunov(model, q_flutter):
+    """The noise reaches the filter and the wing, not the actuators: the
+    reduced Lyapunov equation gives the full one's variances."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    from bact_symbolic.analysis.turbulence import reachable_states
+
+    m = model.matrices(0.8 * q_flutter, 400.0, 400.0)
+    B = m.B[:, [m.inputs.index("eta")]]
+    reached = [m.states[i] for i in reachable_states(m.A, B)]
+    assert reached == ["h_dot", "theta_dot", "h", "theta", "turbulence_1", "turbulence_2"]
+    P = solve_continuous_lyapunov(m.A, -B @ B.T)
+    np.testing.assert_allclose(output_variance(m.A, B, m.C[:4]), np.diag(m.C[:4] @ P @ m.C[:4].T), rtol=1e-10)
+
+
 def test_convention_first_order_system():
     """x' = -a x + b eta, y = c x with unit-intensity white eta: var = c² b² / (2a)."""
     a, b, c = 3.0, 2.0, 0.5

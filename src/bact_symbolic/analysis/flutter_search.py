@@ -155,19 +155,17 @@ class _Scan:
 def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
     """Margins on the grid from q̄ = 0 up to each row's first unstable sample
     and two more (for the polynomial around the bracket). One row scans a
-    quarter of the grid per evaluation (few calls); many rows scan 8 samples
-    at a time at first (few samples past each row's crossing). The result
-    does not depend on the chunks."""
+    quarter of the grid per evaluation, doubling (few calls); many rows scan
+    8 samples at a time up to sample 64, then doubling (few samples past
+    each row's crossing). The result does not depend on the chunks."""
     points = grid.size
     first = np.full(k, points)
     margins = np.full((k, points, 2), np.nan)
     done = np.zeros(k, dtype=int)
     active = np.arange(k)
-    sizes = [points // 4 + 1] if k == 1 else [8, 8, 8, 8]
-    begin, chunk, size = 0, 0, 0
+    begin, size = 0, (points // 4 + 1 if k == 1 else 8)
     scale = first_matrices = None
     while active.size and begin < points:
-        size = sizes[chunk] if chunk < len(sizes) else 2 * size
         end = min(points, begin + max(3, size))
         A = evaluate(active, np.broadcast_to(grid[begin:end], (active.size, end - begin)))
         if scale is None:
@@ -178,26 +176,26 @@ def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
         found = ~stable.all(axis=1)
         first[active[found]] = begin + np.argmin(stable[found], axis=1)
         active = active[~found]
-        begin, chunk = end, chunk + 1
+        begin = end
+        if k == 1 or end >= 64:
+            size *= 2
     short = np.flatnonzero((first < points) & (done < np.minimum(first + 3, points)))
-    if short.size:  # the window around the bracket reaches past the last chunk
-        end = int(np.minimum(first[short] + 3, points).max())
-        begin = int(done[short].min())
-        A = evaluate(short, np.broadcast_to(grid[begin:end], (short.size, end - begin)))
-        _store_margins(A, scale[short], margins, short, begin, end, keep=True)
-        done[short] = end
+    if short.size:  # the window around the bracket reaches past the last chunk: up to two samples more
+        index = np.minimum(done[short, None] + np.arange(2), points - 1)
+        A = evaluate(short, grid[index])
+        with np.errstate(all="ignore"):
+            _, last, a_n = stability_margins(characteristic_coefficients(A, scale[short, None]))
+        margins[short[:, None], index] = np.stack([last, a_n], axis=-1)
+        done[short] = index[:, -1] + 1
     return _Scan(first, margins, done, scale, first_matrices)
 
 
-def _store_margins(A, scale, margins, rows, begin, end, keep=False) -> np.ndarray:
-    """Hurwitz margins of A (r, m, n, n) into ``margins[rows, begin:end]`` (values
-    already there stay if ``keep``); returns the stability (r, m)."""
+def _store_margins(A, scale, margins, rows, begin, end) -> np.ndarray:
+    """Hurwitz margins of A (r, m, n, n) into ``margins[rows, begin:end]``; returns the stability (r, m)."""
     with np.errstate(all="ignore"):
         stable, last, a_n = stability_margins(characteristic_coefficients(A, scale[:, None]))
-    new = np.stack([last, a_n], axis=-1)
-    if keep:
-        new = np.where(np.isnan(margins[rows, begin:end]), new, margins[rows, begin:end])
-    margins[rows, begin:end] = new
+    margins[rows, begin:end, 0] = last
+    margins[rows, begin:end, 1] = a_n
     return stable
 
 

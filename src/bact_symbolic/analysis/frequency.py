@@ -2,7 +2,12 @@
 of command: accelerometers in g/deg, pitch in deg/deg, plunge in ft/deg.
 
 ``evaluate`` is the batched kernel: C (jωI − A)⁻¹ B + D for all frequencies
-(and any leading batch axes of A, B, C, D) at once.
+(and any leading batch axes of A, B, C, D) at once. By default it solves
+block by block: the state graph of A (x_i depends on x_j where A_ij ≠ 0)
+splits into strongly connected blocks that can be solved one after the
+other (for the BACT model: each actuator, the turbulence filter, then the
+wing), each block in closed form (one or two states) or through its
+eigenvectors, vectorized over all frequencies.
 """
 
 from __future__ import annotations
@@ -18,17 +23,23 @@ from bact_symbolic.model import Model, check_condition
 
 #: Upper bound on the elements of one batched solve (complex), to bound memory.
 _CHUNK_ELEMENTS = 4_000_000
-METHODS = ("schur", "solve")
+METHODS = ("blocks", "schur", "solve")
+#: A block's eigenvectors are used when their condition number is below this, else the block is LU-solved.
+_EIGENVECTOR_CONDITION = 1e8
 
 
-def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
+def evaluate(A, B, C, D, omega_rad_s, method: str = "blocks") -> np.ndarray:
     """C (jωI − A)⁻¹ B + D at each ω (rad/s): complex (..., n_f, n_out, n_in).
 
     A (..., n, n), B (..., n, m), C (..., p, n), D (..., p, m) or None; their
     leading batch axes broadcast. All frequencies are solved together, never
     in a Python loop per frequency:
 
-    - ``"schur"`` (default): A = Z T Zᴴ (complex Schur, unitary, fine for
+    - ``"blocks"`` (default): block-triangular solve (module docstring):
+      blocks of one or two states in closed form (exact also for a double
+      pole), larger ones through their eigenvectors where those are well
+      conditioned, else by LU; a Python loop over the blocks only.
+    - ``"schur"``: A = Z T Zᴴ (complex Schur, unitary, fine for
       defective A such as the turbulence filter's double pole), then
       (jωI − T) X = Zᴴ B by back substitution vectorized over ω, batch and
       inputs; a Python loop over the n states only.
@@ -53,9 +64,145 @@ def evaluate(A, B, C, D, omega_rad_s, method: str = "schur") -> np.ndarray:
     B = np.broadcast_to(B, (*batch, n, m))
     C = np.broadcast_to(C, (*batch, p, n))
     D = np.broadcast_to(D, (*batch, p, m))
+    if method == "blocks":
+        with _one_blas_thread():
+            return _evaluate_blocks(A, B, C, D, omega)
     if method == "schur":
         return _evaluate_schur(A, B, C, D, omega)
     return _evaluate_solve(A, B, C, D, omega)
+
+
+_CONTROLLER = []
+
+
+def _one_blas_thread():
+    """One BLAS thread for the thin products of the block solve: a threaded
+    BLAS only stalls on them on a busy machine (about 2 µs to switch)."""
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0].limit(limits=1, user_api="blas")
+
+
+def triangular_blocks(pattern: np.ndarray) -> list[np.ndarray]:
+    """The strongly connected components of the graph i → j where
+    ``pattern[i, j]`` (state i depends on state j), in an order in which each
+    block depends only on blocks before it (Tarjan's algorithm)."""
+    key = (pattern.shape[0], np.packbits(pattern).tobytes())
+    if key in _BLOCKS:
+        return _BLOCKS[key]
+    n = pattern.shape[0]
+    successors = [np.flatnonzero(pattern[i]).tolist() for i in range(n)]
+    index, low, on_stack, stack, blocks = [-1] * n, [0] * n, [False] * n, [], []
+    counter = 0
+    for root in range(n):
+        if index[root] >= 0:
+            continue
+        work = [(root, 0)]
+        while work:
+            node, edge = work.pop()
+            if edge == 0:
+                index[node] = low[node] = counter
+                counter += 1
+                stack.append(node)
+                on_stack[node] = True
+            if edge < len(successors[node]):
+                work.append((node, edge + 1))
+                child = successors[node][edge]
+                if index[child] < 0:
+                    work.append((child, 0))
+                elif on_stack[child]:
+                    low[node] = min(low[node], index[child])
+                continue
+            if low[node] == index[node]:
+                block = []
+                while True:
+                    member = stack.pop()
+                    on_stack[member] = False
+                    block.append(member)
+                    if member == node:
+                        break
+                blocks.append(np.array(sorted(block)))
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+    _BLOCKS[key] = blocks
+    return blocks
+
+
+_BLOCKS: dict = {}
+
+
+def _evaluate_blocks(A, B, C, D, omega):
+    batch, n, m, f = A.shape[:-2], A.shape[-1], B.shape[-1], omega.size
+    pattern = np.any(A.reshape(-1, n, n) != 0, axis=0)
+    s = 1j * omega
+    X = np.empty((*batch, n, f, m), dtype=complex)  # state i at every (ω, input)
+    for block, inputs in _solve_order(pattern):
+        rhs = np.empty((*batch, block.size, f, m), dtype=complex)
+        rhs[...] = B[..., block, None, :]
+        if inputs.size:
+            rhs += _real_times(A[..., block[:, None], inputs], X[..., inputs, :, :])
+        X[..., block, :, :] = _solve_block(A[..., block[:, None], block], s, rhs)
+    Y = np.moveaxis(_real_times(C, X), -3, -2)
+    Y += D[..., None, :, :]
+    return Y
+
+
+def _solve_order(pattern: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The blocks of ``triangular_blocks`` with the earlier states each one depends on."""
+    key = ("order", pattern.shape[0], np.packbits(pattern).tobytes())
+    if key not in _BLOCKS:
+        order, solved = [], []
+        for block in triangular_blocks(pattern):
+            inputs = np.array([j for j in solved if pattern[block, j].any()], dtype=int)
+            order.append((block, inputs))
+            solved += block.tolist()
+        _BLOCKS[key] = order
+    return _BLOCKS[key]
+
+
+def _real_times(M, X):
+    """M (..., p, k) real times X (..., k, f, m) complex, as one real product on the interleaved parts."""
+    shape = X.shape
+    flat = np.ascontiguousarray(X).reshape(*shape[:-2], -1).view(float)  # (..., k, 2 f m)
+    product = np.ascontiguousarray(M, dtype=float) @ flat
+    return product.view(complex).reshape(*product.shape[:-1], *shape[-2:])
+
+
+def _complex_times(M, X):
+    """M (..., p, k) complex times X (..., k, f, m) complex, as two real products."""
+    product = _real_times(M.real, X)
+    product += 1j * _real_times(M.imag, X)
+    return product
+
+
+def _solve_block(A, s, rhs):
+    """(sI − A)⁻¹ rhs for a block A (..., b, b), s (f,), rhs (..., b, f, m)."""
+    b = A.shape[-1]
+    column = s[:, None]  # (f, 1): broadcasts over the inputs
+    if b == 1:
+        return rhs / (column - A[..., None, None])[..., 0, :, :][..., None, :, :]
+    if b == 2:
+        a00, a01, a10, a11 = (A[..., i, j, None, None] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+        d0, d1 = column - a00, column - a11
+        det = d0 * d1 - a01 * a10
+        r0, r1 = rhs[..., 0, :, :], rhs[..., 1, :, :]
+        return np.stack([(d1 * r0 + a01 * r1) / det, (a10 * r0 + d0 * r1) / det], axis=-3)
+    values, vectors = np.linalg.eig(A)
+    try:
+        inverse = np.linalg.inv(vectors)
+        condition = np.abs(vectors).max(axis=(-2, -1)) * np.abs(inverse).max(axis=(-2, -1)) * b
+    except np.linalg.LinAlgError:
+        condition = np.inf
+    if np.all(condition < _EIGENVECTOR_CONDITION):
+        modal = _complex_times(inverse, rhs)
+        modal /= column - values[..., None, None]
+        return _complex_times(vectors, modal)
+    resolvent = s[:, None, None] * np.eye(b) - A[..., None, :, :]
+    solution = np.linalg.solve(resolvent, np.moveaxis(rhs, -3, -2))  # (..., f, b, m)
+    return np.moveaxis(solution, -2, -3)
 
 
 def _evaluate_schur(A, B, C, D, omega):

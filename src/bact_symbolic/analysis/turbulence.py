@@ -82,25 +82,61 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
     m = model.matrices(q, velocity, reference)
     if m.A.ndim != 2:
         raise InputError("the turbulence response takes one condition (scalar q_psf and velocity_fps)")
-    growth = np.linalg.eigvals(m.A).real.max()
+    rows = [m.outputs.index(name) for name in chosen]
+    column = m.inputs.index(NOISE_INPUT)
+    B = m.B[:, [column]]
+    reached = reachable_states(m.A, B)
+    growth = np.linalg.eigvals(m.A[np.ix_(reached, reached)]).real.max()
     if growth >= 0:
         raise InputError(
             f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
             "the response to turbulence is unbounded"
         )
-    rows = [m.outputs.index(name) for name in chosen]
-    column = m.inputs.index(NOISE_INPUT)
-    return m.A, m.B[:, [column]], m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
+    return m.A, B, m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
+
+
+def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Indices of the states the inputs reach: those with a B entry, and every
+    state that depends (A_ij ≠ 0) on a reached one. The others stay at zero."""
+    depends = np.asarray(A) != 0
+    reached = np.any(np.asarray(B) != 0, axis=1)
+    key = (depends.shape[0], np.packbits(depends).tobytes(), np.packbits(reached).tobytes())
+    if key not in _REACHED:
+        while True:
+            more = reached | np.any(depends[:, reached], axis=1)
+            if np.array_equal(more, reached):
+                break
+            reached = more
+        if len(_REACHED) > 64:
+            _REACHED.clear()
+        _REACHED[key] = np.flatnonzero(reached)
+    return _REACHED[key]
+
+
+_REACHED: dict = {}
 
 
 def output_variance(A, B, C) -> np.ndarray:
     """Variance of each output of x' = A x + B η, y = C x, η unit-intensity
-    white noise: diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 (A stable)."""
-    from scipy.linalg import solve_continuous_lyapunov
+    white noise: diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 (A stable).
 
+    The Lyapunov equation is solved on the states the noise reaches only (the
+    others have no variance), as one linear system in the entries of P
+    (Kronecker form) where that is small, else by Bartels–Stewart."""
     A, B, C = (np.asarray(x, dtype=float) for x in (A, B, C))
-    P = solve_continuous_lyapunov(A, -B @ B.T)
-    return np.einsum("ij,jk,ik->i", C, P, C)
+    keep = reachable_states(A, B)
+    A, B, C = A[np.ix_(keep, keep)], B[keep], C[:, keep]
+    n = A.shape[0]
+    if n <= 16:
+        identity = np.eye(n)
+        # (A ⊗ I + I ⊗ A) vec(P) = −vec(B Bᵀ), row-major vec: entry [i, j, k, l] = A_ik δ_jl + δ_ik A_jl
+        operator = A[:, None, :, None] * identity[None, :, None, :] + identity[:, None, :, None] * A[None, :, None, :]
+        P = np.linalg.solve(operator.reshape(n * n, n * n), -(B @ B.T).reshape(-1)).reshape(n, n)
+    else:
+        from scipy.linalg import solve_continuous_lyapunov
+
+        P = solve_continuous_lyapunov(A, -B @ B.T)
+    return ((C @ P) * C).sum(axis=1)
 
 
 def _integration_grid(A: np.ndarray, f_max_hz: float, points: int) -> np.ndarray:

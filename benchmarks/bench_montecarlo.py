@@ -1,0 +1,80 @@
+"""Benchmark of the Monte Carlo flutter solve (issue 13): batched rows
+against the single-point solve called in a loop.
+
+    .venv/bin/python benchmarks/bench_montecarlo.py [--samples 5000] [--loop 200] [--workers N]
+
+Samples: nine structural and aerodynamic parameters, each scaled by
+1 + 0.08 N(0, 1) (seed 1), at 400 fps, q in [0, 1000] psf, 201 scan points,
+rtol 1e-6. Prints the flutter solves per second of ``flutter_rows`` on one
+core (in-process, best of 3), of ``flutter_point(model.with_parameters(...))``
+in a loop over the first ``--loop`` samples, their ratio per sample, and
+that the two agree; with ``--workers`` also the whole ``run_montecarlo`` on
+a local Dask cluster.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import bact_symbolic
+from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
+from bact_symbolic.uncertainty.distributions import Samples
+from bact_symbolic.uncertainty.montecarlo import parameter_rows, run_montecarlo
+
+VARIED = ("K_theta", "K_h", "I_theta", "m", "zeta_theta", "C_Malpha", "C_Lalpha", "C_Mq", "C_Malphadot")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=5000)
+    parser.add_argument("--loop", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    model = bact_symbolic.load_model()
+    rng = np.random.default_rng(1)
+    nominal = np.array([getattr(model.parameters, name) for name in VARIED])
+    samples = Samples(VARIED, nominal * (1 + 0.08 * rng.standard_normal((args.samples, len(VARIED)))), "bench")
+    vectors = parameter_rows(model, samples, 400.0)
+
+    flutter_rows(model, vectors[:50], 400.0)  # warm-up (imports)
+    batched = []
+    for _ in range(3):
+        start = time.perf_counter()
+        rows = flutter_rows(model, vectors, 400.0)
+        batched.append(time.perf_counter() - start)
+    t_batched = min(batched) / args.samples
+
+    loop = min(args.loop, args.samples)
+    start = time.perf_counter()
+    single = [
+        flutter_point(model.with_parameters(**dict(zip(VARIED, samples.values[i], strict=True))), 400.0)
+        for i in range(loop)
+    ]
+    t_loop = (time.perf_counter() - start) / loop
+    difference = max(abs(p.q_psf / rows.q_psf[i] - 1) for i, p in enumerate(single) if p.kind == "flutter")
+    same = all(p.kind == rows.kind[i] and p.mode == rows.mode[i] for i, p in enumerate(single))
+
+    kinds = {kind: rows.kind.count(kind) for kind in sorted(set(rows.kind))}
+    print(f"{args.samples} samples at 400 fps ({kinds}), numpy {np.__version__}")
+    print(f"  batched flutter_rows, one core:      {1 / t_batched:10.0f} solves/s   ({t_batched * 1e6:8.1f} us/sample)")
+    print(f"  flutter_point in a loop ({loop} rows): {1 / t_loop:10.0f} solves/s   ({t_loop * 1e6:8.1f} us/sample)")
+    print(
+        f"  per-sample speed-up: x{t_loop / t_batched:.1f}; same kinds and modes: {same}; "
+        f"max relative q difference {difference:.1e}"
+    )
+    if args.workers:
+        from bact_symbolic.distributed import executor
+
+        with executor(workers=args.workers) as where:
+            run_montecarlo(model, samples, 400.0, executor=where)  # warm the workers
+            start = time.perf_counter()
+            run_montecarlo(model, samples, 400.0, executor=where)
+            seconds = time.perf_counter() - start
+        print(f"  run_montecarlo on {args.workers} local Dask worker(s): {args.samples / seconds:10.0f} solves/s")
+
+
+if __name__ == "__main__":
+    main()
