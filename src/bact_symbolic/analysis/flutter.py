@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bact_symbolic.analysis import flutter_search
+from bact_symbolic.analysis import flutter_one, flutter_search
 from bact_symbolic.analysis.modes import COORDINATE_MODES, InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
@@ -289,8 +289,15 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return float(brentq(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200))
 
 
+def _positive(name: str, value) -> float:
+    """A finite positive float (plain Python for one number: this is on every flutter_point call)."""
+    if isinstance(value, float | int) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+        return float(value)
+    return float(check_condition(name, value))
+
+
 def _check_search(q_max_psf, points, rtol) -> float:
-    q_max = float(check_condition("q_max_psf", q_max_psf))
+    q_max = _positive("q_max_psf", q_max_psf)
     if int(points) != points or points < 3:
         raise InputError(f"points must be an integer of at least 3, got {points!r}")
     if not 4 * np.finfo(float).eps <= rtol < 1:
@@ -333,13 +340,18 @@ def flutter_point(
     turns back is caught, one that only touches zero is not. The unstable
     mode is followed from q̄ = 0 by continuity to name it. The parameter
     vector and in-vacuo modes are computed once per model and speed."""
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    velocity = _positive("velocity_fps", velocity_fps)
     q_max = _check_search(q_max_psf, points, rtol)
     params, start = _prepared(model, velocity)
-    solution = flutter_search.solve_rows(model, params, np.array([velocity]), q_max, int(points), rtol, start)
-    if solution.kind[0] == flutter_search.UNSTABLE:
+    solution = flutter_one.solve_one(model, params, velocity, q_max, int(points), rtol, start)
+    kind = int(solution.kind[0])
+    if kind == flutter_search.UNSTABLE:
         raise InputError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
-    return _rows(solution, np.array([velocity]), q_max).point(0)
+    eigenvalue, column = complex(solution.eigenvalue[0]), int(solution.column[0])
+    frequency = {flutter_search.FLUTTER: abs(eigenvalue.imag) / (2 * math.pi), flutter_search.DIVERGENCE: 0.0}
+    mode = start.name(0, column) if column >= 0 else "-"
+    q = float(solution.q_psf[0])
+    return FlutterPoint(velocity, q, frequency.get(kind, math.nan), KINDS[kind], mode, eigenvalue, q_max)
 
 
 def flutter_rows(
@@ -380,30 +392,25 @@ def flutter_boundary(
     rtol: float = 1e-6,
     progress: bool = False,
 ) -> FlutterBoundary:
-    """``flutter_point`` at each speed (fps), batched over the speeds;
-    ``progress`` shows a bar on stderr."""
+    """``flutter_point`` at each speed (fps); ``progress`` shows a bar on stderr.
+
+    One speed after the other, each with ``flutter_point``'s one-row kernel
+    (a boundary point is the same number as the single point); for many
+    parameter sets at once see ``flutter_rows``."""
     velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
     if velocities.size == 0:
         raise InputError("velocities_fps must hold at least one speed")
-    q_max = _check_search(q_max_psf, points, rtol)
-    params = np.broadcast_to(model.parameter_vector(velocities), (velocities.size, len(model.parameter_names)))
-    chunks = [np.arange(velocities.size)]
+    iterator = velocities
     if progress:
         from tqdm import tqdm
 
-        chunks = tqdm(np.array_split(np.arange(velocities.size), -(-velocities.size // 16)), desc="flutter boundary")
-    found: list[FlutterPoint] = []
-    for chunk in chunks:
-        rows = flutter_rows(model, params[chunk], velocities[chunk], q_max, points, rtol)
-        for i in range(len(rows)):
-            if rows.kind[i] == "unstable":
-                raise InputError(f"already unstable at the start of the range, q = 0 psf (at {velocities[i]:g} fps)")
-            found.append(rows.point(i))
+        iterator = tqdm(velocities, desc="flutter boundary", unit="speed")
+    found = tuple(flutter_point(model, float(v), q_max_psf, points, rtol) for v in iterator)
     return FlutterBoundary(
         velocity_fps=velocities,
         q_psf=np.array([p.q_psf for p in found]),
         frequency_hz=np.array([p.frequency_hz for p in found]),
         kind=tuple(p.kind for p in found),
         mode=tuple(p.mode for p in found),
-        points=tuple(found),
+        points=found,
     )

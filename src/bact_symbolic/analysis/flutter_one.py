@@ -1,0 +1,131 @@
+"""The flutter kernel for one row (``flutter_point``): the batched kernel's
+scan, then the root, the kind and the mode in plain Python numbers.
+
+After the scan only a few dozen numbers are left to handle (six margins,
+five sets of eigenvalues), where numpy's cost per call would dominate: the
+polynomial zero, the checks of ``flutter_search`` step 3-4 and the
+tracking of step 5 are done here on Python floats, with the same rules.
+Anything out of the ordinary (a hump to refine, a failed check, an
+ambiguous tracking step) goes to the batched kernel, which handles it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bact_symbolic.analysis import flutter_search as fs
+from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes
+
+
+def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int, rtol: float, start: InVacuoModes):
+    """``flutter_search.solve_rows`` for one row (params (1, P)), ``start`` its in-vacuo modes."""
+    speed = np.array([velocity_fps])
+    evaluate = fs.block_evaluator(model, params, speed)
+    grid = np.linspace(0.0, q_max_psf, points)
+    scan = fs._scan(evaluate, 1, grid)
+    first = int(scan.first[0])
+    if first == 0:
+        return _solution(0.0, fs.UNSTABLE, complex(math.nan, math.nan), -1, start)
+    humps = fs._hump_candidates(scan, points)
+    if first == points and not humps:
+        return _solution(math.nan, fs.NONE, complex(math.nan, math.nan), -1, start)
+    found = None if humps or first == points else _regular(evaluate, scan, grid, first, rtol, start)
+    return found or fs.solve_rows(model, params, speed, q_max_psf, points, rtol, start)
+
+
+def _solution(q, kind, eigenvalue, column, start) -> fs.RowsSolution:
+    return fs.RowsSolution(np.array([q]), np.array([kind]), np.array([eigenvalue]), np.array([column]), start)
+
+
+def _regular(evaluate, scan, grid, first, rtol, start):
+    """The polynomial zero, verified, its kind and mode; None if any step needs the batched kernel."""
+    estimate = _polynomial_zero(scan.margins[0], grid, first)
+    if estimate is None:
+        return None
+    x = estimate * np.array([1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2])
+    values = fs._eigenvalues(evaluate(np.zeros(1, dtype=int), x[None, :]))[0]
+    g0, g, g1 = values.real.max(axis=1).tolist()[2:]
+    if not g0 <= 0 < g1:
+        return None
+    if not abs(g - 0.5 * (g0 + g1)) <= fs.JUMP_RATIO * (g1 - g0):
+        return _solution(float(x[3]), fs.SINGULARITY, complex(math.inf, 0.0), -1, start)
+    path = values[[0, 1, 3]].tolist()
+    ordered, ambiguous = _follow(start, x[[0, 1, 3]].tolist(), path)
+    if ambiguous:
+        rows, steps = np.zeros(1, dtype=int), [0, 1, 3]
+        found, column = fs._critical(evaluate, start, rows, x[None, steps], values[None, steps])
+        eigenvalue, column = complex(found[0]), int(column[0])
+    else:
+        column = _critical_index(ordered)
+        eigenvalue = ordered[column]
+    scale = max(abs(v) for v in path[-1])
+    kind = fs.DIVERGENCE if abs(eigenvalue.imag) <= 1e-9 * scale else fs.FLUTTER
+    return _solution(float(x[3]), kind, eigenvalue, column, start)
+
+
+def _polynomial_zero(margins: np.ndarray, grid: np.ndarray, first: int) -> float | None:
+    """``flutter_search._polynomial_zero`` for one row, on floats."""
+    crossing = (margins[first] < 0).tolist()
+    if crossing[0] == crossing[1]:
+        return None
+    which = int(crossing[1])
+    points = grid.size
+    width = min(fs.WINDOW, points)
+    begin = min(max(first - width // 2, 0), points - width)
+    shift = begin - first + 1
+    inverse, _ = fs._vandermonde_inverse(width)
+    samples = margins[begin : begin + width, which]
+    coefficients = (inverse[shift + width] @ samples).tolist()
+    f0, f1 = float(samples[-shift]), float(samples[1 - shift])
+    try:
+        x = f0 / (f0 - f1)
+        for _ in range(3):
+            p = dp = 0.0
+            for c in reversed(coefficients):
+                dp = dp * x + p
+                p = p * x + c
+            x -= p / dp
+    except ZeroDivisionError:
+        return None
+    if not 0.0 <= x <= 1.0:
+        return None
+    return float(grid[first - 1] + (grid[1] - grid[0]) * x)
+
+
+def _critical_index(values: list[complex]) -> int:
+    scale = max(abs(v) for v in values)
+    keys = [v.real + 1e-12 * scale * ((v.imag > 0) - (v.imag < 0)) for v in values]
+    return max(range(len(values)), key=keys.__getitem__)
+
+
+def _follow(start: InVacuoModes, path_q: list[float], path: list[list[complex]]):
+    """``modes.follow`` for one row, on Python numbers."""
+    codes = start.codes[0].tolist()
+    previous_q, previous = 0.0, start.eigenvalues[0].tolist()
+    before_q = before = None
+    n = len(previous)
+    ambiguous = False
+    for q, candidates in zip(path_q, path, strict=True):
+        if before is None:
+            predicted = previous
+        else:
+            slope = (q - previous_q) / (previous_q - before_q)
+            predicted = [p + (p - b) * slope for p, b in zip(previous, before, strict=True)]
+        cost = [[abs(p - c) for c in candidates] for p in predicted]
+        match = [min(range(n), key=row.__getitem__) for row in cost]
+        if len(set(match)) < n:
+            from scipy.optimize import linear_sum_assignment
+
+            match = linear_sum_assignment(np.array(cost))[1].tolist()
+        owner = [0] * n
+        for i, j in enumerate(match):
+            owner[j] = i
+        for i in range(n):
+            nearest = cost[i][match[i]]
+            if any(codes[owner[j]] != codes[i] and cost[i][j] < CLEAR_RATIO * nearest for j in range(n)):
+                ambiguous = True
+        before_q, before = previous_q, previous
+        previous_q, previous = q, [candidates[j] for j in match]
+    return previous, ambiguous
