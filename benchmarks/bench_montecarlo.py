@@ -40,30 +40,32 @@ def main() -> None:
     vectors = parameter_rows(model, samples, 400.0)
 
     flutter_rows(model, vectors[:50], 400.0)  # warm-up (imports)
-    batched = []
+    batched, batched_cpu = [], []
     for _ in range(3):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         rows = flutter_rows(model, vectors, 400.0)
         batched.append(time.perf_counter() - start)
-    t_batched = min(batched) / args.samples
+        batched_cpu.append(time.process_time() - cpu)
+    t_batched, c_batched = min(batched) / args.samples, min(batched_cpu) / args.samples
 
     loop = min(args.loop, args.samples)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     single = [
         flutter_point(model.with_parameters(**dict(zip(VARIED, samples.values[i], strict=True))), 400.0)
         for i in range(loop)
     ]
-    t_loop = (time.perf_counter() - start) / loop
+    t_loop, c_loop = (time.perf_counter() - start) / loop, (time.process_time() - cpu) / loop
     difference = max(abs(p.q_psf / rows.q_psf[i] - 1) for i, p in enumerate(single) if p.kind == "flutter")
     same = all(p.kind == rows.kind[i] and p.mode == rows.mode[i] for i, p in enumerate(single))
 
     kinds = {kind: rows.kind.count(kind) for kind in sorted(set(rows.kind))}
     print(f"{args.samples} samples at 400 fps ({kinds}), numpy {np.__version__}")
-    print(f"  batched flutter_rows, one core:      {1 / t_batched:10.0f} solves/s   ({t_batched * 1e6:8.1f} us/sample)")
-    print(f"  flutter_point in a loop ({loop} rows): {1 / t_loop:10.0f} solves/s   ({t_loop * 1e6:8.1f} us/sample)")
+    print("  (wall clock; CPU time of this process in brackets: the machine may be shared)")
+    print(f"  batched flutter_rows, one core:      {1 / t_batched:8.0f} solves/s ({1 / c_batched:8.0f})")
+    print(f"  flutter_point in a loop ({loop} rows): {1 / t_loop:8.0f} solves/s ({1 / c_loop:8.0f})")
     print(
-        f"  per-sample speed-up: x{t_loop / t_batched:.1f}; same kinds and modes: {same}; "
-        f"max relative q difference {difference:.1e}"
+        f"  per-sample speed-up: x{t_loop / t_batched:.1f} (x{c_loop / c_batched:.1f}); same kinds and modes: "
+        f"{same}; max relative q difference {difference:.1e}"
     )
     if args.workers:
         from bact_symbolic.distributed import executor

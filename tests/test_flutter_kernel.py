@@ -24,6 +24,9 @@ class Synthetic:
         self.coordinate_names = coordinates
         self.module = SimpleNamespace(second_order_matrices=lambda params, q, U: {"M_s": np.asarray(mass)})
 
+    def parameter_vector(self, velocity_fps=400.0):
+        return np.zeros(1)
+
     def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None):
         q = np.asarray(q_psf, dtype=float)
         return self._block(q)
@@ -164,3 +167,38 @@ def test_characteristic_polynomial_and_routh_hurwitz_against_eigenvalues():
         values = np.linalg.eigvals(A)
         np.testing.assert_array_equal(stable, values.real.max(axis=-1) < 0)
         np.testing.assert_allclose(a_n, np.prod(-values, axis=-1).real, rtol=1e-8, atol=1e-10)
+
+
+def crossing_modes():
+    """Two uncoupled modes whose frequencies cross at q = 50 with nearly equal
+    damping: plunge (h) 2 -> 4 rad/s, pitch (theta) 3.5 -> 2.5 rad/s, and the
+    pitch mode goes unstable at q = 80. Matching the three-point path by
+    distance would confuse them; the kernel must refine where they meet."""
+
+    def block(q):
+        a = np.zeros((*q.shape, 4, 4))
+        for dot, disp, sigma, omega in (
+            (0, 2, -0.05 + 0 * q, 2.0 + 0.02 * q),
+            (1, 3, (q - 80.0) / 1000.0, 3.5 - 0.01 * q),
+        ):
+            a[..., dot, dot] = a[..., disp, disp] = sigma
+            a[..., dot, disp], a[..., disp, dot] = omega, -omega
+        return a
+
+    return Synthetic(block, ("h_dot", "theta_dot", "h", "theta"), ("h", "theta"), np.eye(2))
+
+
+def test_tracking_through_a_frequency_crossing_names_the_right_mode(monkeypatch):
+    from bact_symbolic.analysis import flutter_search
+
+    refined = []
+    critical = flutter_search._critical
+    monkeypatch.setattr(flutter_search, "_critical", lambda *a: refined.append(1) or critical(*a))
+    model = crossing_modes()
+    single = flutter_point(model, 400.0, 100.0, 101)
+    assert refined  # the three-point path was ambiguous and refined
+    batch = flutter_rows(model, np.zeros((3, 1)), 400.0, 100.0, 101)
+    for found in (single, batch.point(2)):
+        assert found.kind == "flutter" and found.mode == "pitch"
+        np.testing.assert_allclose(found.q_psf, 80.0, rtol=1e-6)
+        np.testing.assert_allclose(found.frequency_hz, 2.7 / (2 * np.pi), rtol=1e-6)
