@@ -17,6 +17,7 @@ import numpy as np
 
 from bact_symbolic.analysis import flutter_search as fs
 from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes
+from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 
 
 def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int, rtol: float, start: InVacuoModes):
@@ -24,7 +25,7 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
     speed = np.array([velocity_fps])
     evaluate = fs.block_evaluator(model, params, speed)
     grid = np.linspace(0.0, q_max_psf, points)
-    scan = fs._scan(evaluate, 1, grid)
+    scan = _scan(evaluate, grid)
     first = int(scan.first[0])
     if first == 0:
         return _solution(0.0, fs.UNSTABLE, complex(math.nan, math.nan), -1, start)
@@ -33,6 +34,39 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
         return _solution(math.nan, fs.NONE, complex(math.nan, math.nan), -1, start)
     found = None if humps or first == points else _regular(evaluate, scan, grid, first, rtol, start)
     return found or fs.solve_rows(model, params, speed, q_max_psf, points, rtol, start)
+
+
+_ROW = np.zeros(1, dtype=int)
+
+
+def _scan(evaluate, grid: np.ndarray) -> fs._Scan:
+    """``flutter_search._scan`` for one row (the same chunks and margins, less bookkeeping)."""
+    points = grid.size
+    margins = np.full((1, points, 2), np.nan)
+    begin, size, first, done = 0, points // 4 + 1, points, points
+    scale = first_matrices = None
+    while begin < points:
+        end = min(points, begin + max(3, size))
+        A = evaluate(_ROW, grid[None, begin:end])
+        if scale is None:
+            first_matrices = A[:, 0]
+            scale = np.maximum(np.abs(first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+        with np.errstate(all="ignore"):
+            stable, last, a_n = stability_margins(characteristic_coefficients(A, scale[:, None]))
+        margins[0, begin:end, 0] = last[0]
+        margins[0, begin:end, 1] = a_n[0]
+        if not stable.all():
+            first, done = begin + int(np.argmin(stable[0])), end
+            break
+        begin, size = end, 2 * size
+    if first < points and done < min(first + 3, points):
+        index = np.minimum(done + np.arange(2), points - 1)
+        A = evaluate(_ROW, grid[None, index])
+        with np.errstate(all="ignore"):
+            _, last, a_n = stability_margins(characteristic_coefficients(A, scale[:, None]))
+        margins[0, index, 0], margins[0, index, 1] = last[0], a_n[0]
+        done = int(index[-1]) + 1
+    return fs._Scan(np.array([first]), margins, np.array([done]), scale, first_matrices)
 
 
 def _solution(q, kind, eigenvalue, column, start) -> fs.RowsSolution:
@@ -45,7 +79,11 @@ def _regular(evaluate, scan, grid, first, rtol, start):
     if estimate is None:
         return None
     x = estimate * np.array([1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2])
-    values = fs._eigenvalues(evaluate(np.zeros(1, dtype=int), x[None, :]))[0]
+    A = evaluate(_ROW, x[None, :])
+    try:
+        values = np.linalg.eigvals(A[0])
+    except np.linalg.LinAlgError:  # non-finite entries: on a mass singularity
+        values = fs._eigenvalues(A)[0]
     g0, g, g1 = values.real.max(axis=1).tolist()[2:]
     if not g0 <= 0 < g1:
         return None
@@ -114,18 +152,19 @@ def _follow(start: InVacuoModes, path_q: list[float], path: list[list[complex]])
             slope = (q - previous_q) / (previous_q - before_q)
             predicted = [p + (p - b) * slope for p, b in zip(previous, before, strict=True)]
         cost = [[abs(p - c) for c in candidates] for p in predicted]
-        match = [min(range(n), key=row.__getitem__) for row in cost]
+        match = [row.index(min(row)) for row in cost]
         if len(set(match)) < n:
             from scipy.optimize import linear_sum_assignment
 
             match = linear_sum_assignment(np.array(cost))[1].tolist()
-        owner = [0] * n
+        held = [0] * n  # the code of the root that takes candidate j
         for i, j in enumerate(match):
-            owner[j] = i
+            held[j] = codes[i]
         for i in range(n):
-            nearest = cost[i][match[i]]
-            if any(codes[owner[j]] != codes[i] and cost[i][j] < CLEAR_RATIO * nearest for j in range(n)):
+            limit, code, row = CLEAR_RATIO * cost[i][match[i]], codes[i], cost[i]
+            if any(row[j] < limit and held[j] != code for j in range(n)):
                 ambiguous = True
+                break
         before_q, before = previous_q, previous
         previous_q, previous = q, [candidates[j] for j in match]
     return previous, ambiguous
