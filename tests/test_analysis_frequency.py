@@ -92,10 +92,11 @@ def test_block_order_of_a_known_graph():
     assert blocks.index([2, 3]) < blocks.index([1]) < blocks.index([0])
 
 
-@pytest.mark.parametrize("case", ["dense", "defective", "triangular"])
+@pytest.mark.parametrize("case", ["dense", "defective", "triangular", "sparse"])
 def test_blocks_method_on_general_matrices(case):
     """One dense block (eigenvectors), a Jordan block (eigenvectors useless:
-    LU), and a triangular matrix (blocks of one state) against LU per frequency."""
+    LU), a triangular matrix (blocks of one state), and blocks that no input
+    reaches or no output sees (skipped), against LU per frequency."""
     rng = np.random.default_rng(2)
     n = 5
     if case == "dense":
@@ -105,6 +106,11 @@ def test_blocks_method_on_general_matrices(case):
     else:
         A = np.triu(rng.normal(size=(n, n))) - 3 * np.eye(n)
     B, C, D = rng.normal(size=(n, 2)), rng.normal(size=(3, n)), rng.normal(size=(3, 2))
+    if case == "sparse":  # x0 <- x1 <- {x2, x3}; x4 alone, unseen; input 1 reaches x3 only
+        A = np.diag([-1.0, -2.0, -3.0, -4.0, -5.0])
+        A[0, 1], A[1, 2], A[1, 3], A[2, 3], A[3, 2] = 1.0, 2.0, -1.0, 4.0, -4.0
+        B[:3, 1] = 0.0
+        C[:, 4] = 0.0
     omega = np.linspace(0.0, 20.0, 57)
     ours = evaluate(A, B, C, D, omega, "blocks")
     for k in (0, 20, 56):

@@ -136,57 +136,76 @@ _BLOCKS: dict = {}
 
 def _evaluate_blocks(A, B, C, D, omega):
     batch, n, m, f = A.shape[:-2], A.shape[-1], B.shape[-1], omega.size
+    p = C.shape[-2]
     pattern = np.any(A.reshape(-1, n, n) != 0, axis=0)
+    feeds = np.any(B.reshape(-1, n, m) != 0, axis=0)
+    observed = np.any(C.reshape(-1, p, n) != 0, axis=(0, 1))
     s = 1j * omega
-    X = np.empty((*batch, n, f, m), dtype=complex)  # state i at every (ω, input)
-    for block, inputs in _solve_order(pattern):
-        rhs = np.empty((*batch, block.size, f, m), dtype=complex)
-        rhs[...] = B[..., block, None, :]
+    X = np.zeros((*batch, n, m, f), dtype=complex)  # state i, input j, at every ω
+    for block, inputs, live in _solve_plan(pattern, feeds, observed):
+        rhs = np.empty((*batch, block.size, live.size, f), dtype=complex)
+        rhs[...] = B[..., block[:, None], live][..., None]
         if inputs.size:
-            rhs += _real_times(A[..., block[:, None], inputs], X[..., inputs, :, :])
-        X[..., block, :, :] = _solve_block(A[..., block[:, None], block], s, rhs)
-    Y = np.moveaxis(_real_times(C, X), -3, -2)
+            rhs += _real_times(A[..., block[:, None], inputs], X[..., inputs[:, None], live, :])
+        X[..., block[:, None], live, :] = _solve_block(A[..., block[:, None], block], s, rhs)
+    Y = np.moveaxis(_real_times(C, X), -1, -3)  # (..., f, p, m)
     Y += D[..., None, :, :]
     return Y
 
 
-def _solve_order(pattern: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The blocks of ``triangular_blocks`` with the earlier states each one depends on."""
-    key = ("order", pattern.shape[0], np.packbits(pattern).tobytes())
-    if key not in _BLOCKS:
-        order, solved = [], []
-        for block in triangular_blocks(pattern):
+def _solve_plan(pattern: np.ndarray, feeds: np.ndarray, observed: np.ndarray):
+    """The blocks of ``triangular_blocks`` that reach an output, each with the
+    earlier states it depends on and the inputs that reach it (the others
+    are zero there and are not computed)."""
+    key = (*(np.packbits(x).tobytes() for x in (pattern, feeds, observed)), pattern.shape, feeds.shape)
+    if key in _BLOCKS:
+        return _BLOCKS[key]
+    blocks = triangular_blocks(pattern)
+    state_block = np.empty(pattern.shape[0], dtype=int)
+    for k, block in enumerate(blocks):
+        state_block[block] = k
+    reach = [feeds[block].any(axis=0) for block in blocks]
+    for k, block in enumerate(blocks):
+        for j in set(state_block[np.flatnonzero(pattern[block].any(axis=0))].tolist()) - {k}:
+            reach[k] = reach[k] | reach[j]
+    needed = [bool(observed[block].any()) for block in blocks]
+    for k in range(len(blocks) - 1, -1, -1):
+        dependents = [i for i in range(k + 1, len(blocks)) if pattern[np.ix_(blocks[i], blocks[k])].any()]
+        needed[k] = needed[k] or any(needed[i] for i in dependents)
+    plan, solved = [], []
+    for k, block in enumerate(blocks):
+        live = np.flatnonzero(reach[k])
+        if needed[k] and live.size:
             inputs = np.array([j for j in solved if pattern[block, j].any()], dtype=int)
-            order.append((block, inputs))
-            solved += block.tolist()
-        _BLOCKS[key] = order
-    return _BLOCKS[key]
+            plan.append((block, inputs, live))
+        solved += block.tolist()
+    _BLOCKS[key] = plan
+    return plan
 
 
 def _real_times(M, X):
-    """M (..., p, k) real times X (..., k, f, m) complex, as one real product on the interleaved parts."""
+    """M (..., p, k) real times X (..., k, a, b) complex, as one real product on the interleaved parts."""
     shape = X.shape
-    flat = np.ascontiguousarray(X).reshape(*shape[:-2], -1).view(float)  # (..., k, 2 f m)
+    flat = np.ascontiguousarray(X).reshape(*shape[:-2], -1).view(float)  # (..., k, 2 a b)
     product = np.ascontiguousarray(M, dtype=float) @ flat
     return product.view(complex).reshape(*product.shape[:-1], *shape[-2:])
 
 
 def _complex_times(M, X):
-    """M (..., p, k) complex times X (..., k, f, m) complex, as two real products."""
+    """M (..., p, k) complex times X (..., k, a, b) complex, as two real products."""
     product = _real_times(M.real, X)
     product += 1j * _real_times(M.imag, X)
     return product
 
 
 def _solve_block(A, s, rhs):
-    """(sI − A)⁻¹ rhs for a block A (..., b, b), s (f,), rhs (..., b, f, m)."""
+    """(sI − A)⁻¹ rhs for a block A (..., b, b), s (f,), rhs (..., b, m, f)."""
     b = A.shape[-1]
-    column = s[:, None]  # (f, 1): broadcasts over the inputs
     if b == 1:
-        return rhs / (column - A[..., None, None])[..., 0, :, :][..., None, :, :]
+        return rhs / (s - A[..., 0, 0, None, None, None])
     if b == 2:
         a00, a01, a10, a11 = (A[..., i, j, None, None] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
-        d0, d1 = column - a00, column - a11
+        d0, d1 = s - a00, s - a11
         det = d0 * d1 - a01 * a10
         r0, r1 = rhs[..., 0, :, :], rhs[..., 1, :, :]
         return np.stack([(d1 * r0 + a01 * r1) / det, (a10 * r0 + d0 * r1) / det], axis=-3)
@@ -198,11 +217,11 @@ def _solve_block(A, s, rhs):
         condition = np.inf
     if np.all(condition < _EIGENVECTOR_CONDITION):
         modal = _complex_times(inverse, rhs)
-        modal /= column - values[..., None, None]
+        modal /= s - values[..., None, None]
         return _complex_times(vectors, modal)
-    resolvent = s[:, None, None] * np.eye(b) - A[..., None, :, :]
-    solution = np.linalg.solve(resolvent, np.moveaxis(rhs, -3, -2))  # (..., f, b, m)
-    return np.moveaxis(solution, -2, -3)
+    resolvent = s[:, None, None] * np.eye(b) - A[..., None, :, :]  # (..., f, b, b)
+    solution = np.linalg.solve(resolvent, np.moveaxis(rhs, -1, -3))  # (..., f, b, m)
+    return np.moveaxis(solution, -3, -1)
 
 
 def _evaluate_schur(A, B, C, D, omega):
