@@ -18,6 +18,7 @@ The filter parameters are the Table 4 column nearest the reference speed
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -75,9 +76,9 @@ class TurbulencePsd:
 
 
 def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensors):
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    velocity = float(check_condition("velocity_fps", velocity_fps))
-    reference = float(check_condition("reference_speed_fps", reference_speed_fps))
+    q = _number("q_psf", q_psf, allow_zero=True)
+    velocity = _number("velocity_fps", velocity_fps)
+    reference = _number("reference_speed_fps", reference_speed_fps)
     chosen = checked_names(sensors, SENSORS, "sensor")
     m = model.matrices(q, velocity, reference)
     if m.A.ndim != 2:
@@ -93,6 +94,14 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
             "the response to turbulence is unbounded"
         )
     return m.A, B, m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
+
+
+def _number(name: str, value, allow_zero: bool = False) -> float:
+    """``check_condition`` for one plain number, without numpy for the common case."""
+    plain = isinstance(value, float | int) and not isinstance(value, bool) and math.isfinite(value)
+    if plain and (value > 0 or (allow_zero and value == 0)):
+        return float(value)
+    return float(check_condition(name, value, allow_zero=allow_zero))
 
 
 def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
