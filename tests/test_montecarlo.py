@@ -230,3 +230,20 @@ def test_cli_errors(tmp_path, capsys, argv, match):
     err = capsys.readouterr().err
     assert err.startswith("bact: error: ") and len(err.strip().splitlines()) == 1
     assert match in err
+
+
+def test_model_reference_rebuilds_the_model_on_a_worker(model):
+    """What a worker gets: the module by name and the extra parameters; the
+    rebuilt model gives the same rows."""
+    from bact_symbolic.uncertainty.montecarlo import _MODELS, Chunk, ModelRef, solve_chunk
+
+    reference = ModelRef.of(model)
+    assert reference == ModelRef("bact_symbolic.generated.bact_linear", reference.path, ())
+    samples = random_samples(model, 4, seed=9)
+    chunk = Chunk(reference, parameter_rows(model, samples, 400.0), 400.0, 1000.0, 201, 1e-6)
+    _MODELS.pop(reference, None)  # as in a fresh worker process
+    rebuilt = solve_chunk(chunk)
+    assert _MODELS[reference] is not model
+    direct = flutter_rows(model, chunk.parameter_vectors, 400.0)
+    np.testing.assert_array_equal(rebuilt.q_psf, direct.q_psf)
+    assert rebuilt.mode == direct.mode

@@ -38,22 +38,27 @@ PERCENTILES = (1, 5, 50, 95, 99)
 
 @dataclass(frozen=True)
 class ModelRef:
-    """A picklable reference to a model's generated module, for the workers:
-    its import name, and its file for a module that is not importable by name."""
+    """A picklable reference to a model, for the workers: its generated
+    module's import name (and file, for a module not importable by name) and
+    the values of the module's parameters that are not in Tables 1–5. The
+    tables themselves need not travel: every sample row is a full parameter
+    vector."""
 
     module: str
     path: str | None
+    extra: tuple[tuple[str, float], ...] = ()
 
     @classmethod
     def of(cls, model: Model) -> ModelRef:
-        return cls(model.module.__name__, getattr(model.module, "__file__", None))
+        extra = tuple(sorted((name, float(value)) for name, value in model.extra.items()))
+        return cls(model.module.__name__, getattr(model.module, "__file__", None), extra)
 
     def load(self) -> Model:
         cached = _MODELS.get(self)
         if cached is None:
-            from bact_symbolic import load_model
+            from bact_symbolic.parameters import load_parameters
 
-            cached = _MODELS[self] = load_model(module=self._module())
+            cached = _MODELS[self] = Model(load_parameters(), self._module(), dict(self.extra))
         return cached
 
     def _module(self):
@@ -216,7 +221,7 @@ def run_montecarlo(
         q_threshold_psf = float(check_condition("q_psf", q_threshold_psf))
     vectors = parameter_rows(model, samples, velocity)
     reference = ModelRef.of(model)
-    _MODELS.setdefault(reference, model)
+    _MODELS[reference] = model  # in-process chunks use this very model
     chunks = [
         Chunk(reference, vectors[start : start + chunk_rows], velocity, q_max, int(points), float(rtol))
         for start in range(0, len(vectors), chunk_rows)
