@@ -4,6 +4,9 @@ local Dask cluster, or on an existing Dask cluster.
     with executor(scheduler="tcp://10.0.0.5:8786") as run:   # or workers=4, or neither
         results = run.map(function, chunks)                   # results[i] = function(chunks[i])
 
+A command takes the options with ``add_arguments(parser)`` and passes
+``args.scheduler, args.workers`` to ``executor``.
+
 ``function`` must be picklable (a module-level function) and ``chunks``
 picklable values; the results come back in the order of ``chunks``
 whichever way they ran, so that a computation split into the same chunks
@@ -25,6 +28,13 @@ from bact_symbolic.errors import InputError
 
 #: Seconds to wait for an existing scheduler before giving up.
 CONNECT_TIMEOUT_S = 15
+
+
+def add_arguments(parser) -> None:
+    """The command-line options of ``executor``: ``--scheduler ADDRESS`` or ``--workers N``."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://...)")
+    where.add_argument("--workers", type=int, default=None, metavar="N", help="run on a local Dask cluster of N")
 
 
 class InProcess:

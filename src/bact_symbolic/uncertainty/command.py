@@ -24,9 +24,9 @@ def add_arguments(p) -> None:
     p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
     p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
     p.add_argument("--out", default=None, metavar="DIR", help="write histogram and CDF plots (PNG, PDF) here")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://...)")
-    where.add_argument("--workers", type=int, default=None, metavar="N", help="run on a local Dask cluster of N")
+    from bact_symbolic.distributed import add_arguments as executor_arguments
+
+    executor_arguments(p)
 
 
 def run(args, model) -> tuple[dict, callable]:
