@@ -48,7 +48,12 @@ def one_root(value):
 
 
 def solve(model, q_max=100.0, points=11, rtol=1e-9):
-    return flutter_rows(model, np.zeros((1, 1)), 400.0, q_max, points, rtol).point(0)
+    """The one-row kernel (flutter_point) and the batched one (flutter_rows) must agree."""
+    single = flutter_point(model, 400.0, q_max, points, rtol)
+    batched = flutter_rows(model, np.zeros((2, 1)), 400.0, q_max, points, rtol).point(1)
+    assert (single.kind, single.mode) == (batched.kind, batched.mode)
+    np.testing.assert_allclose(single.q_psf, batched.q_psf, rtol=1e-12)
+    return single
 
 
 def _late(q):
