@@ -8,6 +8,7 @@ bact montecarlo --samples-file CSV ...
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from bact_symbolic.errors import InputError
@@ -29,7 +30,7 @@ def add_arguments(p) -> None:
     executor_arguments(p)
 
 
-def run(args, model) -> tuple[dict, callable]:
+def run(args, model) -> tuple[dict, Callable[[], str]]:
     """Check the options, run, write the plots; returns the JSON payload and a text maker."""
     from bact_symbolic.distributed import executor
     from bact_symbolic.uncertainty import distributions
