@@ -240,7 +240,10 @@ def test_model_reference_rebuilds_the_model_on_a_worker(model):
     reference = ModelRef.of(model)
     assert reference == ModelRef("bact_symbolic.generated.bact_linear", reference.path, ())
     samples = random_samples(model, 4, seed=9)
-    chunk = Chunk(reference, parameter_rows(model, samples, 400.0), 400.0, 1000.0, 201, 1e-6)
+    vectors = parameter_rows(model, samples, 400.0)
+    columns = np.array([model.parameter_names.index(name) for name in samples.parameters])
+    chunk = Chunk(reference, vectors[0], columns, samples.values, 400.0, 1000.0, 201, 1e-6)
+    np.testing.assert_array_equal(chunk.parameter_vectors, vectors)
     _MODELS.pop(reference, None)  # as in a fresh worker process
     rebuilt = solve_chunk(chunk)
     assert _MODELS[reference] is not model

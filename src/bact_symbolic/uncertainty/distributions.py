@@ -9,8 +9,8 @@ Uncertainty file, one table per parameter (names: ``model.parameter_names``)::
 
     [parameters.C_Malpha]
     distribution = "uniform"     # low < high
-    low = 0.5
-    high = 0.7
+    low = 1.4
+    high = 1.6
 
     [parameters.zeta_theta]
     distribution = "lognormal"   # mean (default: the model's value) != 0, std > 0

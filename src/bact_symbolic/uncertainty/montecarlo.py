@@ -78,14 +78,24 @@ _MODELS: dict[ModelRef, Model] = {}
 
 @dataclass(frozen=True)
 class Chunk:
-    """One task: parameter vectors (rows, P) and the search settings."""
+    """One task: the sampled columns of some rows, the vector they go into,
+    and the search settings (the full vectors are built where the task runs,
+    so that a million samples do not travel as a million full vectors)."""
 
     model: ModelRef
-    parameter_vectors: np.ndarray
+    base: np.ndarray  # (P,) the model's parameter vector at the speed
+    columns: np.ndarray  # (p,) where the sampled parameters go in it
+    values: np.ndarray  # (rows, p)
     velocity_fps: float
     q_max_psf: float
     points: int
     rtol: float
+
+    @property
+    def parameter_vectors(self) -> np.ndarray:
+        rows = np.repeat(self.base[None, :], self.values.shape[0], axis=0)
+        rows[:, self.columns] = self.values
+        return rows
 
 
 def solve_chunk(chunk: Chunk) -> FlutterRows:
@@ -97,12 +107,16 @@ def solve_chunk(chunk: Chunk) -> FlutterRows:
 def parameter_rows(model: Model, samples: Samples, velocity_fps: float) -> np.ndarray:
     """The full parameter vectors (n, P) of the samples: the model's values at
     the speed, with the sampled parameters replaced."""
+    base, columns = _base_and_columns(model, samples, velocity_fps)
+    rows = np.repeat(base[None, :], len(samples), axis=0)
+    rows[:, columns] = samples.values
+    return rows
+
+
+def _base_and_columns(model: Model, samples: Samples, velocity_fps: float) -> tuple[np.ndarray, np.ndarray]:
     names = tuple(model.parameter_names)
     base = np.asarray(model.parameter_vector(velocity_fps), dtype=float)
-    rows = np.repeat(base[None, :], len(samples), axis=0)
-    for column, name in enumerate(samples.parameters):
-        rows[:, names.index(name)] = samples.values[:, column]
-    return rows
+    return base, np.array([names.index(name) for name in samples.parameters], dtype=int)
 
 
 @dataclass(frozen=True)
@@ -219,12 +233,12 @@ def run_montecarlo(
     q_max = float(check_condition("q_max_psf", q_max_psf))
     if q_threshold_psf is not None:
         q_threshold_psf = float(check_condition("q_psf", q_threshold_psf))
-    vectors = parameter_rows(model, samples, velocity)
+    base, columns = _base_and_columns(model, samples, velocity)
     reference = ModelRef.of(model)
     _MODELS[reference] = model  # in-process chunks use this very model
     chunks = [
-        Chunk(reference, vectors[start : start + chunk_rows], velocity, q_max, int(points), float(rtol))
-        for start in range(0, len(vectors), chunk_rows)
+        Chunk(reference, base, columns, samples.values[start : start + chunk_rows], velocity, q_max, int(points), rtol)
+        for start in range(0, len(samples), chunk_rows)
     ]
     run = executor or InProcess()
     parts = run.map(solve_chunk, chunks)
