@@ -55,6 +55,8 @@ lint: setup
 bench: setup
 	$(PY) benchmarks/bench_model.py
 	$(PY) benchmarks/bench_analyses.py
+	$(PY) benchmarks/bench_kernels.py
+	$(PY) benchmarks/bench_montecarlo.py
 	$(PY) benchmarks/bench_discrepancy.py
 
 clean:

@@ -70,7 +70,7 @@ def main() -> None:
     t_ours = best_of(lambda: flutter_point(model, 400.0), repeat=15, number=20)
     t_theirs = best_of(lambda: control_flutter(model, control), repeat=15, number=2)
     print(f"flutter at 400 fps: ours {ours_point.q_psf:.6f} psf, python-control {theirs_q:.6f} psf")
-    row("flutter solve (scan 201 q + Brent, rtol 1e-6)", t_ours, t_theirs)
+    row("flutter solve (rtol 1e-6) vs 201-point scan + Brent on poles", t_ours, t_theirs)
 
     omega = 2 * np.pi * np.linspace(0.0, 12.0, 1000)
     m = model.matrices(125.0, 400.0)
@@ -80,7 +80,7 @@ def main() -> None:
     error = np.abs(ours - reference).max() / np.abs(reference).max()
     print(f"frequency response, 1000 frequencies x 6 outputs x 4 inputs: max relative difference {error:.1e}")
     t_theirs = best_of(lambda: control.frequency_response(system, omega), repeat=15, number=5)
-    for method in ("schur", "solve"):
+    for method in ("blocks", "schur", "solve"):
         t_ours = best_of(lambda: evaluate(m.A, m.B, m.C, m.D, omega, method), repeat=15, number=20)  # noqa: B023
         row(f"FRF kernel evaluate(..., method={method!r}) vs frequency_response", t_ours, t_theirs)
     f_hz = omega / (2 * np.pi)
