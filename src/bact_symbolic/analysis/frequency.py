@@ -127,11 +127,18 @@ def triangular_blocks(pattern: np.ndarray) -> list[np.ndarray]:
             if work:
                 parent = work[-1][0]
                 low[parent] = min(low[parent], low[node])
-    _BLOCKS[key] = blocks
+    _remember(key, blocks)
     return blocks
 
 
 _BLOCKS: dict = {}
+
+
+def _remember(key, value) -> None:
+    """Keep the block structures of the last few sparsity patterns (a model has one or two)."""
+    if len(_BLOCKS) > 64:
+        _BLOCKS.clear()
+    _BLOCKS[key] = value
 
 
 def _evaluate_blocks(A, B, C, D, omega):
@@ -179,7 +186,7 @@ def _solve_plan(pattern: np.ndarray, feeds: np.ndarray, observed: np.ndarray):
             inputs = np.array([j for j in solved if pattern[block, j].any()], dtype=int)
             plan.append((block, inputs, live))
         solved += block.tolist()
-    _BLOCKS[key] = plan
+    _remember(key, plan)
     return plan
 
 
