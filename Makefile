@@ -62,6 +62,8 @@ bench: setup
 	$(PY) benchmarks/growth.py $(BENCH_FLAGS)
 	$(PY) benchmarks/bench_model.py
 	$(PY) benchmarks/bench_analyses.py
+	$(PY) benchmarks/bench_kernels.py
+	$(PY) benchmarks/bench_montecarlo.py
 	$(PY) benchmarks/bench_discrepancy.py
 	$(PY) benchmarks/bench_sensitivity.py
 

@@ -14,6 +14,7 @@
     bact export mat --q-psf 100,125,150 --velocity-fps 400 --out FILE.mat
     bact margins --controller FILE --q-psf Q [--velocity-fps V]
     bact design lqg --q-psf Q --velocity-fps V --sensors tei,teo --surfaces te --out FILE [--weights ...]
+    bact montecarlo --uncertainty FILE.toml --samples N [--seed S] | --samples-file CSV [--q-psf Q] [--workers N]
 
 Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
@@ -56,6 +57,7 @@ MODEL_COMMANDS = (
     "export",
     "margins",
     "design",
+    "montecarlo",
 )
 
 
@@ -460,6 +462,14 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_montecarlo(args) -> int:
+    from bact_symbolic.uncertainty import command
+
+    payload, text = command.run(args, _model(args))
+    _emit(args, payload, text)
+    return 0
+
+
 def _cmd_margins(args) -> int:
     from bact_symbolic.controller import commands
 
@@ -742,6 +752,11 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)")
     p.add_argument("--points", type=int, default=None, help="samples (vg 401, bode 1201, psd 4001)")
     controller(p)
+
+    p = command("montecarlo", _cmd_montecarlo, "flutter under parameter uncertainty: one flutter point per sample")
+    from bact_symbolic.uncertainty.command import add_arguments as montecarlo_arguments
+
+    montecarlo_arguments(p)
 
     p = command("margins", _cmd_margins, "stability margins of a closed loop: loop at a time and multivariable")
     controller(p, required=True)

@@ -32,8 +32,8 @@ from bact_symbolic.analysis.flutter import (
     RootLocusData,
     VgData,
     _check_q_grid,
-    _mass_singularity,
     first_crossing,
+    mass_singularity,
     mode_names,
     track_modes,
 )
@@ -274,7 +274,7 @@ def closed_loop_flutter_point(
     growth = LoopGrowth(model, controller, velocity)
     scan = _FirstScan(growth, grid)
     crossing = 0.0 if scan.values[0] > 0 else first_crossing(scan, scan.grid, rtol)
-    singular = _mass_singularity(model, grid, velocity, rtol)
+    singular = mass_singularity(model, grid, velocity, rtol)
     common = {"controller": controller.source, "sample_period_s": controller.dt}
     if singular is not None and (crossing is None or singular <= crossing * (1 + 10 * rtol)):
         return ClosedLoopFlutterPoint(
