@@ -233,11 +233,15 @@ class Model:
     def coefficients(self, velocity_fps, reference_speed_fps=None, parameter_vector=None) -> tuple:
         """``state_space_coefficients`` at speed(s) U (fps): the complete model
         affine in q̄ (cached per speed for this model's own parameters)."""
-        if parameter_vector is None and _scalar(velocity_fps) and reference_speed_fps is None:
+        if parameter_vector is None and _scalar(velocity_fps) and (
+            reference_speed_fps is None or _scalar(reference_speed_fps)
+        ):
             velocity = float(velocity_fps)
-            if not math.isfinite(velocity) or velocity <= 0:
-                raise InputError(f"velocity_fps must be positive and finite, got {velocity_fps!r}")
-            return self._scalar_coefficients(velocity, velocity)
+            reference = velocity if reference_speed_fps is None else float(reference_speed_fps)
+            if not (math.isfinite(velocity) and velocity > 0 and math.isfinite(reference) and reference > 0):
+                name = "velocity_fps" if not (math.isfinite(velocity) and velocity > 0) else "reference_speed_fps"
+                raise InputError(f"{name} must be positive and finite, got {velocity_fps!r}, {reference_speed_fps!r}")
+            return self._scalar_coefficients(velocity, reference)
         velocity = check_condition("velocity_fps", velocity_fps)
         if reference_speed_fps is not None:
             check_condition("reference_speed_fps", reference_speed_fps)
@@ -261,6 +265,13 @@ class Model:
         batched over q̄ (psf), U (fps) and the leading axes of
         ``parameter_vector`` (default: this model's values at U)."""
         q = float(q_psf) if _scalar(q_psf) else check_condition("q_psf", q_psf, allow_zero=True)
+        if parameter_vector is not None:
+            # One row that is this model's own vector (as the flutter kernels pass it): the cached path.
+            speeds, vector = np.asarray(velocity_fps, dtype=float), np.asarray(parameter_vector, dtype=float)
+            if speeds.size == 1 and vector.size == self._base.size:
+                speed = float(speeds.reshape(-1)[0])
+                if speed > 0 and math.isfinite(speed) and np.array_equal(vector.reshape(-1), self._vector(speed)):
+                    parameter_vector, velocity_fps = None, speed
         if parameter_vector is None and _scalar(velocity_fps):
             key = (float(velocity_fps), float(velocity_fps))
             block = self._aeroelastic.get(key)

@@ -18,6 +18,7 @@ The filter parameters are the Table 4 column nearest the reference speed
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -76,6 +77,8 @@ class TurbulencePsd:
 
 
 def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensors):
+    """The system from η to the chosen sensors (A, B, C, D), the part of it
+    the noise reaches (A, B, C), the sensors and the condition."""
     q = _number("q_psf", q_psf, allow_zero=True)
     velocity = _number("velocity_fps", velocity_fps)
     reference = _number("reference_speed_fps", reference_speed_fps)
@@ -85,15 +88,17 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
         raise InputError("the turbulence response takes one condition (scalar q_psf and velocity_fps)")
     rows = [m.outputs.index(name) for name in chosen]
     column = m.inputs.index(model.noise_input)
-    B = m.B[:, [column]]
-    reached = reachable_states(m.A, B)
-    growth = np.linalg.eigvals(m.A[np.ix_(reached, reached)]).real.max()
-    if growth >= 0:
-        raise InputError(
-            f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
-            "the response to turbulence is unbounded"
-        )
-    return m.A, B, m.C[rows], m.D[rows][:, [column]], chosen, (q, velocity, reference)
+    B, C = m.B[:, [column]], m.C[rows]
+    return (m.A, B, C, m.D[rows][:, [column]]), _reached_system(m.A, B, C), chosen, (q, velocity, reference)
+
+
+def _unbounded(condition, A_reached: np.ndarray) -> InputError:
+    q, velocity, _ = condition
+    growth = np.linalg.eigvals(A_reached).real.max()
+    return InputError(
+        f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
+        "the response to turbulence is unbounded"
+    )
 
 
 def _number(name: str, value, allow_zero: bool = False) -> float:
@@ -130,22 +135,67 @@ def output_variance(A, B, C) -> np.ndarray:
     white noise: diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 (A stable).
 
     The Lyapunov equation is solved on the states the noise reaches only (the
-    others have no variance), as one linear system in the entries of P
-    (Kronecker form) where that is small, else by Bartels–Stewart."""
+    others have no variance), as one linear system in the n(n+1)/2 entries
+    of the symmetric P where that is small, else by Bartels–Stewart."""
+    variance, _ = _variance(*_reached_system(A, B, C))
+    return variance
+
+
+def _reached_system(A, B, C):
     A, B, C = (np.asarray(x, dtype=float) for x in (A, B, C))
     keep = reachable_states(A, B)
-    A, B, C = A[np.ix_(keep, keep)], B[keep], C[:, keep]
+    return A[np.ix_(keep, keep)], B[keep], C[:, keep]
+
+
+def _variance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, bool]:
+    """diag(C P Cᵀ) of the (reduced) system and whether A is stable. Stability
+    by Lyapunov's theorem, from the same factorization: A is stable if and only
+    if the solution of A X + X Aᵀ + I = 0 is positive definite."""
     n = A.shape[0]
-    if n <= 16:
-        identity = np.eye(n)
-        # (A ⊗ I + I ⊗ A) vec(P) = −vec(B Bᵀ), row-major vec: entry [i, j, k, l] = A_ik δ_jl + δ_ik A_jl
-        operator = A[:, None, :, None] * identity[None, :, None, :] + identity[:, None, :, None] * A[None, :, None, :]
-        P = np.linalg.solve(operator.reshape(n * n, n * n), -(B @ B.T).reshape(-1)).reshape(n, n)
-    else:
+    if n > 16:
         from scipy.linalg import solve_continuous_lyapunov
 
         P = solve_continuous_lyapunov(A, -B @ B.T)
-    return ((C @ P) * C).sum(axis=1)
+        return ((C @ P) * C).sum(axis=1), bool(np.all(np.linalg.eigvals(A).real < 0))
+    rows, columns, entries, unpack, diagonal = _symmetric_lyapunov(n)
+    m = n * (n + 1) // 2
+    operator = np.bincount(rows * m + columns, weights=A.reshape(-1)[entries], minlength=m * m).reshape(m, m)
+    rhs = np.zeros((m, 2))
+    rhs[:, 0] = -(B @ B.T)[np.triu_indices(n)]
+    rhs[diagonal, 1] = -1.0
+    try:
+        solution = np.linalg.solve(operator, rhs)
+    except np.linalg.LinAlgError:  # λ_i + λ_j = 0 for some pair: not asymptotically stable
+        return np.full(C.shape[0], np.nan), False
+    P, X = solution[unpack, 0], solution[unpack, 1]
+    try:
+        np.linalg.cholesky(X)
+        stable = True
+    except np.linalg.LinAlgError:
+        stable = False
+    return ((C @ P) * C).sum(axis=1), stable
+
+
+@functools.cache
+def _symmetric_lyapunov(n: int):
+    """Index arrays of A X + X Aᵀ on the upper-triangle entries u(k, l), k ≤ l,
+    of a symmetric X: equation (i, j), i ≤ j, is Σ_k A_ik X_kj + A_jk X_ik.
+    Returns (row, column, index into A.ravel()) triples, the (n, n) map from X
+    to its unknowns, and the unknowns on the diagonal."""
+    upper = {pair: u for u, pair in enumerate(zip(*np.triu_indices(n), strict=True))}
+
+    def unknown(a: int, b: int) -> int:
+        return upper[(min(a, b), max(a, b))]
+
+    rows, columns, entries = [], [], []
+    for (i, j), row in upper.items():
+        for k in range(n):
+            rows += [row, row]
+            columns += [unknown(k, j), unknown(i, k)]
+            entries += [i * n + k, j * n + k]
+    unpack = np.array([[unknown(a, b) for b in range(n)] for a in range(n)])
+    diagonal = np.array([upper[(a, a)] for a in range(n)])
+    return np.array(rows), np.array(columns), np.array(entries), unpack, diagonal
 
 
 def _integration_grid(A: np.ndarray, f_max_hz: float, points: int) -> np.ndarray:
@@ -174,13 +224,16 @@ def rms_response(
     excluded; see the module docstring). With ``bandwidth_hz`` the complete
     one-sided PSD, feed-through included, is integrated numerically up to that
     cutoff (Hz)."""
-    A, B, C, D, chosen, (q, velocity, reference) = _noise_system(
-        model, q_psf, velocity_fps, reference_speed_fps, sensors
-    )
+    (A, B, C, D), reached, chosen, condition = _noise_system(model, q_psf, velocity_fps, reference_speed_fps, sensors)
+    q, velocity, reference = condition
     if bandwidth_hz is None:
-        variance = output_variance(A, B, C)
+        variance, stable = _variance(*reached)
+        if not stable:
+            raise _unbounded(condition, reached[0])
         method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
     else:
+        if np.linalg.eigvals(reached[0]).real.max() >= 0:
+            raise _unbounded(condition, reached[0])
         cutoff = float(check_condition("bandwidth_hz", bandwidth_hz))
         f = _integration_grid(A, cutoff, 20001)
         G = evaluate(A, B, C, D, 2 * np.pi * f)[..., 0]
@@ -201,9 +254,10 @@ def turbulence_psd(
     """One-sided PSD (g²/Hz) of the accelerometers in turbulence at q̄ (psf),
     U (fps), at ``frequency_hz`` (default 0–40 Hz, 4001 points)."""
     f = np.linspace(0.0, 40.0, 4001) if frequency_hz is None else check_frequencies(frequency_hz)
-    A, B, C, D, chosen, (q, velocity, reference) = _noise_system(
-        model, q_psf, velocity_fps, reference_speed_fps, sensors
-    )
+    (A, B, C, D), reached, chosen, condition = _noise_system(model, q_psf, velocity_fps, reference_speed_fps, sensors)
+    q, velocity, reference = condition
+    if np.linalg.eigvals(reached[0]).real.max() >= 0:
+        raise _unbounded(condition, reached[0])
     strictly_proper = evaluate(A, B, C, None, 2 * np.pi * f)[..., 0]
     complete = strictly_proper + D[:, 0]
     return TurbulencePsd(
