@@ -45,6 +45,7 @@ from bact_symbolic.symbolic.codegen import (
     ruff_command,
 )
 from bact_symbolic.symbolic.derivatives import stacked_derivatives
+from bact_symbolic.symbolic import state_space
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
@@ -189,6 +190,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         "output_names": list(full.outputs),
         "output_units": [(name, d.sensors.units[name]) for name in full.outputs],
         "aeroelastic_states": list(aeroelastic),
+        "input_reach": [(name, list(state_space.reached_states(full, name))) for name in full.inputs],
         "aeroelastic_indices": [full.states.index(name) for name in aeroelastic],
         "n_states": len(full.states),
         "n_inputs": len(full.inputs),

@@ -305,6 +305,13 @@ OUTPUT_UNITS = {
     "plunge": "ft",
 }
 AEROELASTIC_STATES = ("h_dot", "theta_dot", "h", "theta")
+#: Input → the indices of the states it can move (the others stay at zero).
+INPUT_REACH = {
+    "te_cmd": (0, 1, 2, 3, 4, 5),
+    "us_cmd": (0, 1, 2, 3, 6, 7),
+    "ls_cmd": (0, 1, 2, 3, 8, 9),
+    "eta": (0, 1, 2, 3, 10, 11),
+}
 _AEROELASTIC = numpy.array([0, 1, 2, 3])
 _N_IMPLICIT = 2
 

@@ -89,7 +89,18 @@ def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensor
     rows = [m.outputs.index(name) for name in chosen]
     column = m.inputs.index(model.noise_input)
     B, C = m.B[:, [column]], m.C[rows]
-    return (m.A, B, C, m.D[rows][:, [column]]), _reached_system(m.A, B, C), chosen, (q, velocity, reference)
+    keep, block = _reach(model.module, model.noise_input)
+    reached = (m.A.reshape(-1)[block].reshape(keep.size, keep.size), B[keep], C[:, keep])
+    return (m.A, B, C, m.D[rows][:, [column]]), reached, chosen, (q, velocity, reference)
+
+
+@functools.lru_cache(maxsize=32)
+def _reach(module, input_name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The states an input can move (the generated ``INPUT_REACH``: from the
+    model's structure) and the flat indices of their block of A."""
+    keep = np.array(module.INPUT_REACH[input_name])
+    n = len(module.STATE_NAMES)
+    return keep, (keep[:, None] * n + keep[None, :]).reshape(-1)
 
 
 def _unbounded(condition, A_reached: np.ndarray) -> InputError:
@@ -157,45 +168,57 @@ def _variance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, 
 
         P = solve_continuous_lyapunov(A, -B @ B.T)
         return ((C @ P) * C).sum(axis=1), bool(np.all(np.linalg.eigvals(A).real < 0))
-    rows, columns, entries, unpack, diagonal = _symmetric_lyapunov(n)
-    m = n * (n + 1) // 2
-    operator = np.bincount(rows * m + columns, weights=A.reshape(-1)[entries], minlength=m * m).reshape(m, m)
-    rhs = np.zeros((m, 2))
-    rhs[:, 0] = -(B @ B.T)[np.triu_indices(n)]
-    rhs[diagonal, 1] = -1.0
+    form = _symmetric_lyapunov(n)
+    m = form.unknowns
+    rhs = form.rhs.copy()
+    rhs[:, 0] = -(B @ B.T).reshape(-1)[form.upper]
     try:
-        solution = np.linalg.solve(operator, rhs)
+        solution = np.linalg.solve((form.operator @ A.reshape(-1)).reshape(m, m), rhs)
     except np.linalg.LinAlgError:  # λ_i + λ_j = 0 for some pair: not asymptotically stable
         return np.full(C.shape[0], np.nan), False
-    P, X = solution[unpack, 0], solution[unpack, 1]
+    P, X = solution[form.unpack, 0], solution[form.unpack, 1]
     try:
         np.linalg.cholesky(X)
-        stable = True
     except np.linalg.LinAlgError:
-        stable = False
-    return ((C @ P) * C).sum(axis=1), stable
+        return ((C @ P) * C).sum(axis=1), False
+    return ((C @ P) * C).sum(axis=1), True
+
+
+@dataclass(frozen=True)
+class _SymmetricLyapunov:
+    """A X + X Aᵀ as a linear map on the upper-triangle entries of a symmetric
+    n×n X: ``operator`` @ A.ravel() is that map's matrix (unknowns²,), built
+    from A by one product; ``upper`` picks the unknowns from a ravelled
+    symmetric matrix, ``unpack`` (n, n) maps them back; ``rhs`` holds −I in its
+    second column (for the stability test)."""
+
+    unknowns: int
+    operator: np.ndarray
+    upper: np.ndarray
+    unpack: np.ndarray
+    rhs: np.ndarray
 
 
 @functools.cache
-def _symmetric_lyapunov(n: int):
-    """Index arrays of A X + X Aᵀ on the upper-triangle entries u(k, l), k ≤ l,
-    of a symmetric X: equation (i, j), i ≤ j, is Σ_k A_ik X_kj + A_jk X_ik.
-    Returns (row, column, index into A.ravel()) triples, the (n, n) map from X
-    to its unknowns, and the unknowns on the diagonal."""
-    upper = {pair: u for u, pair in enumerate(zip(*np.triu_indices(n), strict=True))}
+def _symmetric_lyapunov(n: int) -> _SymmetricLyapunov:
+    """Equation (i, j), i ≤ j, of A X + X Aᵀ is Σ_k A_ik X_kj + A_jk X_ik."""
+    pairs = list(zip(*np.triu_indices(n), strict=True))
+    index = {pair: u for u, pair in enumerate(pairs)}
+    m = len(pairs)
 
     def unknown(a: int, b: int) -> int:
-        return upper[(min(a, b), max(a, b))]
+        return index[(min(a, b), max(a, b))]
 
-    rows, columns, entries = [], [], []
-    for (i, j), row in upper.items():
+    operator = np.zeros((m * m, n * n))
+    for row, (i, j) in enumerate(pairs):
         for k in range(n):
-            rows += [row, row]
-            columns += [unknown(k, j), unknown(i, k)]
-            entries += [i * n + k, j * n + k]
+            operator[row * m + unknown(k, j), i * n + k] += 1.0
+            operator[row * m + unknown(i, k), j * n + k] += 1.0
+    rhs = np.zeros((m, 2))
+    rhs[[index[(a, a)] for a in range(n)], 1] = -1.0
+    upper = np.array([i * n + j for i, j in pairs])
     unpack = np.array([[unknown(a, b) for b in range(n)] for a in range(n)])
-    diagonal = np.array([upper[(a, a)] for a in range(n)])
-    return np.array(rows), np.array(columns), np.array(entries), unpack, diagonal
+    return _SymmetricLyapunov(m, operator, upper, unpack, rhs)
 
 
 def _integration_grid(A: np.ndarray, f_max_hz: float, points: int) -> np.ndarray:

@@ -196,3 +196,21 @@ def coupled_states(form: Descriptor, seeds: Sequence[str], varying: sp.Symbol) -
     if any(entry.has(varying) for entry in rest):
         return form.states
     return tuple(name for k, name in enumerate(form.states) if k in inside)
+
+
+def reached_states(form: Descriptor, input_name: str) -> tuple[int, ...]:
+    """Indices of the states an input can move, from the structure of the
+    descriptor: those it drives (G), and every state whose row depends (E or
+    F) on a reached one. The others stay at zero whatever the parameter
+    values (a superset of what a numeric test finds: entries may vanish at
+    some values, e.g. aerodynamic terms at q̄ = 0)."""
+    column = form.inputs.index(input_name)
+    reached = {i for i in range(len(form.states)) if form.G[i, column] != 0}
+    grown = True
+    while grown:
+        grown = False
+        for row in range(len(form.states)):
+            if row not in reached and any(form.F[row, j] != 0 or form.E[row, j] != 0 for j in reached):
+                reached.add(row)
+                grown = True
+    return tuple(sorted(reached))
