@@ -3,8 +3,11 @@
     python -m bact_symbolic.derivation [--out DIR] [--check]
 
 Writes ``bact_linear.py`` and ``bact_nonlinear.py`` (and the package marker)
-into ``generated/``; ``--check`` compares instead of writing and prints a
-unified diff of any drift.
+into ``generated/`` of a source checkout, or into ``--out DIR`` (the only
+place an installed package writes: without ``--out`` it refuses);
+``--check`` compares instead of writing, prints a unified diff of any
+drift and names a toolchain that differs from the one in the header.
+Files get mode 0644.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import argparse
 import difflib
 import functools
 import importlib.metadata
+import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -22,6 +27,7 @@ from types import ModuleType
 import sympy as sp
 
 from bact_symbolic.derivation.bact import Augmentations, Derivation, derive
+from bact_symbolic.errors import InputError
 from bact_symbolic.symbolic.codegen import Argument, generate_block, render_python
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
@@ -37,10 +43,51 @@ def toolchain_versions() -> str:
     return f"SymPy {sp.__version__}, Jinja2 {importlib.metadata.version('jinja2')}, ruff {ruff}"
 
 
-def default_output_dir() -> Path:
+#: The toolchain as the generated headers record it: "(SymPy 1.14.0, Jinja2 3.1.6, ruff 0.17.7)".
+RECORDED_TOOLCHAIN = re.compile(r"\((SymPy [^()]*)\)\.$", re.MULTILINE)
+
+
+def installed_output_dir() -> Path:
+    """The folder of the ``bact_symbolic.generated`` package this code runs with."""
     import bact_symbolic.generated
 
-    return Path(bact_symbolic.generated.__file__).parent
+    return Path(bact_symbolic.generated.__file__).resolve().parent
+
+
+def checkout_root() -> Path | None:
+    """The source checkout the package runs from (an editable install), or
+    None for an installed package: the generated package is a folder
+    ``generated/`` with ``pyproject.toml`` and ``derivation/`` next to it,
+    outside any site-packages."""
+    generated = installed_output_dir()
+    root = generated.parent
+    installed = any(part in ("site-packages", "dist-packages") for part in generated.parts)
+    in_checkout = (
+        generated.name == "generated"
+        and (root / "pyproject.toml").is_file()
+        and (root / "derivation" / "generate.py").is_file()
+    )
+    return root if in_checkout and not installed else None
+
+
+def default_output_dir() -> Path:
+    """``generated/`` of the source checkout; an installed package refuses (give ``--out``)."""
+    if checkout_root() is None:
+        raise InputError(
+            "outside a source checkout bact derive writes only where --out says: give --out DIR "
+            "(the installed package is not changed)"
+        )
+    return installed_output_dir()
+
+
+def recorded_toolchain(output_dir: Path) -> str | None:
+    """The toolchain named in the header of ``output_dir``'s generated linear model, or None."""
+    try:
+        head = (output_dir / "bact_linear.py").read_text(encoding="utf-8")[:2000]
+    except (OSError, UnicodeDecodeError):
+        return None
+    match = RECORDED_TOOLCHAIN.search(head)
+    return match.group(1) if match else None
 
 
 def _signal_arguments(d: Derivation) -> list[Argument]:
@@ -187,7 +234,12 @@ def write_files(files: dict[str, str], output_dir: Path) -> list[Path]:
         target = output_dir / name
         with tempfile.NamedTemporaryFile("w", dir=output_dir, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
-        Path(tmp.name).replace(target)
+        try:
+            os.chmod(tmp.name, 0o644)  # NamedTemporaryFile makes 0600: others could not import the module
+            Path(tmp.name).replace(target)
+        except BaseException:
+            Path(tmp.name).unlink(missing_ok=True)
+            raise
         written.append(target)
     return written
 
@@ -218,15 +270,40 @@ def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: the generated/ package)")
-    parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
-    args = parser.parse_args(argv)
-    output_dir = args.out or default_output_dir()
+def run(out: str | None = None, check: bool = False) -> int:
+    """Generate into ``out`` (default: the checkout's ``generated/``) or, with
+    ``check``, compare with it; InputError for an ``out`` that cannot be written."""
+    from bact_symbolic.output import check_output_path
+
+    if out is not None and not out.strip():
+        raise InputError("--out: give a folder name (got an empty one)")
+    if check:
+        output_dir = Path(out) if out is not None else installed_output_dir()
+    else:
+        output_dir = check_output_path(out) if out is not None else default_output_dir()
     files = render_all()
-    if args.check:
-        return report_drift(drift(files, output_dir), output_dir, "generated code", "make derive")
+    if check:
+        remedy = "make derive" if checkout_root() is not None and out is None else f"bact derive --out {output_dir}"
+        recorded, current = recorded_toolchain(output_dir), toolchain_versions()
+        if recorded is not None and recorded != current:
+            print(
+                f"toolchain differs: {output_dir} was generated with {recorded}, this environment has {current} "
+                "(the pins are in requirements-lock.txt)",
+                file=sys.stderr,
+            )
+        return report_drift(drift(files, output_dir), output_dir, "generated code", remedy)
     for path in write_files(files, output_dir):
         print(f"wrote {path}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default: generated/ of the source checkout)")
+    parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
+    args = parser.parse_args(argv)
+    try:
+        return run(args.out, args.check)
+    except InputError as error:
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return 2

@@ -145,8 +145,8 @@ def test_validate_json_and_table():
 def test_plot_writes_png_and_pdf(tmp_path):
     data = bact_json("plot", "bode", "--out", str(tmp_path))
     assert sorted(data["files"]) == sorted([str(tmp_path / "bode.png"), str(tmp_path / "bode.pdf")])
-    data = bact_json("plot", "--kind", "vg", "--out", str(tmp_path), "--points", "101")
-    assert (tmp_path / "vg.png").read_bytes().startswith(b"\x89PNG") and (tmp_path / "vg.pdf").exists()
+    data = bact_json("plot", "--kind", "vg", "--out", str(tmp_path / "vg"), "--points", "101")
+    assert (tmp_path / "vg" / "vg.png").read_bytes().startswith(b"\x89PNG") and (tmp_path / "vg" / "vg.pdf").exists()
 
 
 @pytest.mark.slow
@@ -159,13 +159,13 @@ def test_plot_all_and_derive(tmp_path):
 
 
 ERRORS = [
-    (["flutter", "--velocity-fps", "0"], "--velocity-fps must be positive"),
-    (["flutter", "--velocity-fps", "-400"], "--velocity-fps must be positive, got -400"),
-    (["flutter", "--velocity-fps", "nan"], "--velocity-fps"),
+    (["flutter", "--velocity-fps", "0"], "argument --velocity-fps: 0 is outside the speed range 1 to 3000 fps"),
+    (["flutter", "--velocity-fps", "-400"], "argument --velocity-fps: -400 is outside the speed range 1 to 3000 fps"),
+    (["flutter", "--velocity-fps", "nan"], "argument --velocity-fps: 'nan' is not a number"),
     (["flutter", "--velocity-fps"], "--velocity-fps"),
     (["equilibrium", "--theta-t-deg", "1"], "--q-psf"),
-    (["equilibrium", "--q-psf", "-1", "--theta-t-deg", "1"], "--q-psf must be positive, got -1"),
-    (["equilibrium", "--q-psf", "0", "--theta-t-deg", "1"], "--q-psf must be positive, got 0"),
+    (["equilibrium", "--q-psf", "-1", "--theta-t-deg", "1"], "--q-psf: -1 is outside the dynamic pressure range"),
+    (["equilibrium", "--q-psf", "2000.5", "--theta-t-deg", "1"], "--q-psf: 2000.5 is outside"),
     (["equilibrium", "--q-psf", "120", "--theta-t-deg", "nan"], "--theta-t-deg"),
     (["equilibrium", "--q-psf", "120", "--theta-t-deg", "1", "--mach", "-0.5"], "--mach"),
     (["frf", "--q-psf", "nan"], "--q-psf"),

@@ -11,7 +11,11 @@
     bact discrepancy DATASET_DIR [--out DIR]
 
 Every subcommand takes ``--json`` (results on stdout). Bad input gives one
-line on stderr, ``bact: error: ...``, and exit status 2. Numeric
+line on stderr, ``bact: error: ...``, and exit status 2: every number is
+read strictly and checked against its physical range (``ranges``) before
+any work. A result that comes out non-finite is an error (exit 1), Ctrl-C
+prints one line and exits 130, and ``--out`` folders are written whole or
+not at all (``output``). Numeric
 subcommands load numpy and scipy only: SymPy loads for ``derive``,
 matplotlib for ``plot``.
 """
@@ -20,13 +24,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
+from bact_symbolic import __version__, ranges
 from bact_symbolic.errors import InputError
+from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 from bact_symbolic.parameters import ParameterError
 
@@ -49,46 +55,18 @@ class _Parser(argparse.ArgumentParser):
 # ---------------------------------------------------------------- checks
 
 
-def _positive(option: str, value: float | None) -> float:
-    if value is None:
-        raise InputError(f"{option} is required")
-    if not math.isfinite(value):
-        raise InputError(f"{option} must be a finite positive number, got {value:g}")
-    if value <= 0:
-        raise InputError(f"{option} must be positive, got {value:g}")
-    return value
-
-
-def _nonnegative(option: str, value: float) -> float:
-    if not math.isfinite(value) or value < 0:
-        raise InputError(f"{option} must be zero or positive, got {value:g}")
-    return value
-
-
-def _finite(option: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise InputError(f"{option} must be a finite number, got {value:g}")
-    return value
-
-
-def _points(option: str, value: int, minimum: int) -> int:
-    if value < minimum:
-        raise InputError(f"{option} must be at least {minimum}, got {value}")
-    return value
-
-
 def _frequency_range(args) -> np.ndarray:
-    f_min = _nonnegative("--f-min-hz", args.f_min_hz)
-    f_max = _positive("--f-max-hz", args.f_max_hz)
+    f_min, f_max = args.f_min_hz, args.f_max_hz
     if f_min >= f_max:
         raise InputError(f"--f-min-hz must be below --f-max-hz, got {f_min:g} >= {f_max:g}")
-    return np.linspace(f_min, f_max, _points("--points", args.points, 2))
+    return np.linspace(f_min, f_max, args.points)
 
 
 # ---------------------------------------------------------------- output
 
 
 def _emit(args, payload: dict, text: Callable[[], str]) -> None:
+    require_finite(payload)
     if args.json:
         print(json.dumps(jsonable(payload), indent=2, allow_nan=False))
     else:
@@ -113,16 +91,13 @@ def _cmd_flutter(args) -> int:
 
     if args.velocity_range_fps is not None:
         start, stop, count = args.velocity_range_fps
-        _positive("--velocity-range-fps start", start)
-        _positive("--velocity-range-fps stop", stop)
-        if count != int(count) or count < 1:
-            raise InputError(f"--velocity-range-fps count must be a positive integer, got {count:g}")
-        velocities = np.linspace(start, stop, int(count))
+        start = ranges.SPEED_FPS.check(start, "--velocity-range-fps START")
+        stop = ranges.SPEED_FPS.check(stop, "--velocity-range-fps STOP")
+        velocities = np.linspace(start, stop, ranges.SPEED_COUNT.check(count, "--velocity-range-fps COUNT"))
     else:
-        velocities = np.array([_positive("--velocity-fps", v) for v in args.velocity_fps])
-    mach = _positive("--mach", args.mach)
-    q_max = _positive("--q-max-psf", args.q_max_psf)
-    points = _points("--points", args.points, 3)
+        ranges.SPEED_COUNT.check(len(args.velocity_fps), "--velocity-fps (number of speeds)")
+        velocities = np.array(args.velocity_fps)
+    mach, q_max, points = args.mach, args.q_max_psf, args.points
     boundary = flutter_boundary(_model(), velocities, q_max, points, progress=_progress(args) and velocities.size > 1)
     rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
     if len(rows) == 1:
@@ -151,12 +126,12 @@ def _cmd_equilibrium(args) -> int:
 
     result = static_equilibrium(
         _model(),
-        q_psf=_positive("--q-psf", args.q_psf),
-        theta_t_deg=_finite("--theta-t-deg", args.theta_t_deg),
-        delta_te_deg=_finite("--delta-te-deg", args.delta_te_deg),
-        delta_us_deg=_finite("--delta-us-deg", args.delta_us_deg),
-        delta_ls_deg=_finite("--delta-ls-deg", args.delta_ls_deg),
-        mach=_positive("--mach", args.mach),
+        q_psf=args.q_psf,
+        theta_t_deg=args.theta_t_deg,
+        delta_te_deg=args.delta_te_deg,
+        delta_us_deg=args.delta_us_deg,
+        delta_ls_deg=args.delta_ls_deg,
+        mach=args.mach,
     )
     payload = result.as_dict()
 
@@ -179,9 +154,7 @@ def _cmd_equilibrium(args) -> int:
 def _cmd_frf(args) -> int:
     from bact_symbolic.analysis.frequency import frequency_response
 
-    q = _positive("--q-psf", args.q_psf)
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    mach = _positive("--mach", args.mach)
+    q, velocity, mach = args.q_psf, args.velocity_fps, args.mach
     f = _frequency_range(args)
     response = frequency_response(_model(), q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
@@ -212,22 +185,20 @@ def _cmd_rms(args) -> int:
     from bact_symbolic.analysis.turbulence import CONVENTION, FEEDTHROUGH_NOTE, READING, rms_response
 
     model = _model()
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    reference = _positive("--reference-speed-fps", args.reference_speed_fps)
-    mach = _positive("--mach", args.mach)
+    velocity, reference, mach = args.velocity_fps, args.reference_speed_fps, args.mach
     q_flutter = None
     if args.q_over_qf is not None:
         from bact_symbolic.analysis.flutter import flutter_point
 
-        fraction = _positive("--q-over-qf", args.q_over_qf)
+        fraction = args.q_over_qf
         point = flutter_point(model, velocity)
         if point.kind in ("none", "mass-singularity"):
             raise InputError(f"--q-over-qf needs a flutter point; at {velocity:g} fps there is none ({point.kind})")
         q_flutter = point.q_psf
         q = fraction * q_flutter
     else:
-        q = _positive("--q-psf", args.q_psf)
-    bandwidth = None if args.bandwidth_hz is None else _positive("--bandwidth-hz", args.bandwidth_hz)
+        q = args.q_psf
+    bandwidth = args.bandwidth_hz
     try:
         result = rms_response(model, q, velocity, reference, bandwidth_hz=bandwidth)
     except InputError as error:
@@ -264,9 +235,7 @@ def _cmd_rms(args) -> int:
 
 def _cmd_eig(args) -> int:
     model = _model()
-    q = _positive("--q-psf", args.q_psf)
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    mach = _positive("--mach", args.mach)
+    q, velocity, mach = args.q_psf, args.velocity_fps, args.mach
     A = model.first_order(q, velocity)["A"] if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
@@ -307,30 +276,38 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from pathlib import Path
+    from bact_symbolic.output import final_path, output_folder
 
     kind = args.kind_option or args.kind
     if kind is None:
         raise InputError("which plot: give one of " + ", ".join(PLOT_KINDS) + " (or --kind)")
     if args.kind_option and args.kind and args.kind_option != args.kind:
         raise InputError(f"--kind {args.kind_option} contradicts the positional kind {args.kind}")
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    q = None if args.q_psf is None else _positive("--q-psf", args.q_psf)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out must be a folder, got the file {out}")
+    if kind in ("bode", "all"):
+        args.points = 1201 if args.points is None else args.points
+        _frequency_range(args)  # checked before any work
+    velocity, q = args.velocity_fps, args.q_psf
     kinds = ("vg", "rootlocus", "bode", "psd") if kind == "all" else (kind,)
-    model = _model()
-    files = []
+    with output_folder(args.out, f"bact plot {kind}", force=args.force) as out:
+        files = _plots(args, kinds, velocity, q, out)
+        shown = [final_path(path, out, args.out) for path in files]
+    payload = {"kind": list(kinds), "files": [str(path) for path in shown]}
+    _emit(args, payload, lambda: "\n".join(str(path) for path in shown))
+    return 0
+
+
+def _plots(args, kinds, velocity: float, q: float | None, out) -> list:
     from bact_symbolic.analysis import plots
     from bact_symbolic.analysis.flutter import flutter_point, root_locus_data, vg_data
 
+    model = _model()
+    files = []
     flutter = flutter_point(model, velocity)
+    if "psd" in kinds and q is None and flutter.kind != "flutter":
+        raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
     for name in kinds:
         if name in ("vg", "rootlocus"):
-            q_max = _positive("--q-max-psf", args.q_max_psf)
-            points = 401 if args.points is None else args.points
-            grid = np.linspace(0.0, q_max, _points("--points", points, 2))
+            grid = np.linspace(0.0, args.q_max_psf, 401 if args.points is None else args.points)
             if name == "vg":
                 data = vg_data(model, grid, velocity, progress=_progress(args))
                 files += plots.vg_plot(data, out / "vg", flutter)
@@ -341,7 +318,6 @@ def _cmd_plot(args) -> int:
             from bact_symbolic.analysis.frequency import frequency_response
 
             inputs = (args.input,) if args.input else ("te", "us")
-            args.points = 1201 if args.points is None else args.points
             f = _frequency_range(args)
             output = args.output or "tei"
             response = frequency_response(model, 125.0 if q is None else q, velocity, f, inputs, output)
@@ -350,29 +326,24 @@ def _cmd_plot(args) -> int:
         else:
             from bact_symbolic.analysis.turbulence import turbulence_psd
 
-            if q is None and flutter.kind != "flutter":
-                raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
-            f = np.linspace(0.0, 40.0, _points("--points", 4001 if args.points is None else args.points, 2))
-            reference = _positive("--reference-speed-fps", args.reference_speed_fps)
+            f = np.linspace(0.0, 40.0, 4001 if args.points is None else args.points)
+            reference = args.reference_speed_fps
             psd = turbulence_psd(model, 0.9 * flutter.q_psf if q is None else q, velocity, f, reference, args.sensor)
             files += plots.psd_plot(psd, out / ("psd" if args.sensor == "tei" else f"psd_{args.sensor}"))
-    payload = {"kind": list(kinds), "files": [str(path) for path in files]}
-    _emit(args, payload, lambda: "\n".join(str(path) for path in files))
-    return 0
+    return files
 
 
 def _cmd_derive(args) -> int:
-    from bact_symbolic.derivation.generate import main as generate
+    from bact_symbolic.derivation.generate import run as generate
 
-    argv = (["--out", args.out] if args.out else []) + (["--check"] if args.check else [])
     if not args.json:
-        return generate(argv)
+        return generate(args.out, args.check)
     import contextlib
     import io
 
     captured = io.StringIO()
     with contextlib.redirect_stdout(captured):
-        status = generate(argv)
+        status = generate(args.out, args.check)
     payload = {
         "exit_status": status,
         "check": args.check,
@@ -384,8 +355,12 @@ def _cmd_derive(args) -> int:
 
 
 def _cmd_discrepancy(args) -> int:
+    import contextlib
+    from pathlib import Path
+
     from bact_symbolic.discrepancy.report import summary
     from bact_symbolic.discrepancy.workflow import run
+    from bact_symbolic.output import output_folder
 
     bar = None
     if _progress(args):
@@ -393,13 +368,22 @@ def _cmd_discrepancy(args) -> int:
 
         bar = tqdm(desc="discrepancy", unit="fit", leave=False, file=sys.stderr)
 
-    def progress(message: str) -> None:
-        if bar is not None:
+    def progress(message: str, total: int | None = None) -> None:
+        if bar is None:
+            return
+        if total is not None:
+            bar.total = total
+            bar.refresh()
+        else:
             bar.set_postfix_str(message, refresh=False)
             bar.update(1)
 
+    writing = contextlib.nullcontext(None)
+    if args.out is not None:
+        writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=[Path(args.dataset)])
     try:
-        result = run(args.dataset, out=args.out, progress=progress)
+        with writing as out:
+            result = run(args.dataset, out=out, progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -412,6 +396,7 @@ def _cmd_discrepancy(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="bact", description="The BACT wind-tunnel model (Waszak, AIAA 96-3437): derive and analyse.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="command", parser_class=_Parser)
 
     def command(name: str, handler, help_text: str) -> argparse.ArgumentParser:
@@ -421,24 +406,30 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     def velocity(p):
-        p.add_argument("--velocity-fps", type=float, default=400.0, metavar="FPS", help="speed, fps (default 400)")
+        p.add_argument(
+            "--velocity-fps",
+            type=ranges.SPEED_FPS.argument(),
+            default=400.0,
+            metavar="FPS",
+            help="speed, fps (default 400)",
+        )
 
     def mach(p):
         p.add_argument(
             "--mach",
-            type=float,
+            type=ranges.MACH.argument(),
             default=0.77,
             help="Mach number, reported only (aerodynamic data are for Mach 0.77; default 0.77)",
         )
 
     def q(p, required: bool = True, help_text: str = "dynamic pressure, psf"):
-        p.add_argument("--q-psf", type=float, required=required, metavar="PSF", help=help_text)
+        p.add_argument("--q-psf", type=ranges.Q_PSF.argument(), required=required, metavar="PSF", help=help_text)
 
     p = command("flutter", _cmd_flutter, "flutter (or divergence) onset: lowest unstable q at each speed")
     group = p.add_mutually_exclusive_group()
     group.add_argument(
         "--velocity-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         nargs="+",
         default=[400.0],
         metavar="FPS",
@@ -446,23 +437,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     group.add_argument(
         "--velocity-range-fps",
-        type=float,
         nargs=3,
         metavar=("START", "STOP", "COUNT"),
         help="flutter boundary at COUNT speeds from START to STOP fps",
     )
     mach(p)
-    p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
-    p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=1000.0,
+        metavar="PSF",
+        help="search up to this q (default 1000)",
+    )
+    p.add_argument(
+        "--points",
+        type=ranges.POINTS.argument(),
+        default=201,
+        help="coarse-scan samples of q in [0, q-max] (default 201)",
+    )
 
     p = command("equilibrium", _cmd_equilibrium, "static equilibrium (Eq 19, gravity included): pitch and plunge")
     mach(p)
     q(p)
-    p.add_argument("--theta-t-deg", type=float, required=True, metavar="DEG", help="turntable angle, deg")
+    p.add_argument(
+        "--theta-t-deg", type=ranges.ANGLE_DEG.argument(), required=True, metavar="DEG", help="turntable angle, deg"
+    )
     for surface in SURFACES:
         p.add_argument(
             f"--delta-{surface}-deg",
-            type=float,
+            type=ranges.ANGLE_DEG.argument(),
             default=0.0,
             metavar="DEG",
             help=f"{surface.upper()} surface position, deg (default 0)",
@@ -474,21 +477,25 @@ def build_parser() -> argparse.ArgumentParser:
     mach(p)
     p.add_argument("--input", choices=SURFACES, default="te", help="surface command (default te)")
     p.add_argument("--output", choices=OUTPUTS, default="tei", help="output (default tei)")
-    p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
-    p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
-    p.add_argument("--points", type=int, default=241, help="number of frequencies (default 241)")
+    frequency = ranges.FREQUENCY_HZ.argument()
+    p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
+    p.add_argument("--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
+    p.add_argument("--points", type=ranges.POINTS.argument(), default=241, help="number of frequencies (default 241)")
 
     p = command("rms", _cmd_rms, "RMS accelerations in tunnel turbulence (Lyapunov, Eq 24 filter)")
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--q-psf", type=float, metavar="PSF", help="dynamic pressure, psf")
+    group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
     group.add_argument(
-        "--q-over-qf", type=float, metavar="FRACTION", help="dynamic pressure as a fraction of flutter q"
+        "--q-over-qf",
+        type=ranges.Q_OVER_QF.argument(),
+        metavar="FRACTION",
+        help="dynamic pressure as a fraction of flutter q",
     )
     velocity(p)
     mach(p)
     p.add_argument(
         "--reference-speed-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         default=400.0,
         metavar="FPS",
         help="turbulence reference speed: nearest Table 4 column (default 400)",
@@ -496,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sensor", choices=SENSORS, default="tei", help="accelerometer for rms_g (default tei)")
     p.add_argument(
         "--bandwidth-hz",
-        type=float,
+        type=ranges.FREQUENCY_HZ.positive.argument(),
         default=None,
         metavar="HZ",
         help="instead: integrate the PSD with the feed-through up to this cutoff",
@@ -518,38 +525,75 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("plot", _cmd_plot, "write a figure as PNG and PDF to --out")
     p.add_argument("kind", nargs="?", choices=PLOT_KINDS, help="which plot")
     p.add_argument("--kind", dest="kind_option", choices=PLOT_KINDS, help="which plot (instead of the positional)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (written whole, or not at all)")
+    p.add_argument(
+        "--force", action="store_true", help="replace a non-empty --out that is not an earlier plot of this kind"
+    )
     velocity(p)
     q(p, required=False, help_text="dynamic pressure, psf (bode default 125, psd default 0.9 flutter q)")
-    p.add_argument("--q-max-psf", type=float, default=200.0, metavar="PSF", help="vg/rootlocus: q range (default 200)")
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=200.0,
+        metavar="PSF",
+        help="vg/rootlocus: q range (default 200)",
+    )
     p.add_argument("--input", choices=SURFACES, default=None, help="bode: one surface (default te and us)")
     p.add_argument("--output", choices=OUTPUTS, default=None, help="bode: output (default tei)")
     p.add_argument("--sensor", choices=SENSORS, default="tei", help="psd: accelerometer (default tei)")
     p.add_argument(
         "--reference-speed-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         default=400.0,
         metavar="FPS",
         help="psd: turbulence reference speed (default 400)",
     )
-    p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
-    p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)")
-    p.add_argument("--points", type=int, default=None, help="samples (vg 401, bode 1201, psd 4001)")
+    p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
+    p.add_argument(
+        "--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)"
+    )
+    p.add_argument(
+        "--points", type=ranges.POINTS.argument(), default=None, help="samples (vg 401, bode 1201, psd 4001)"
+    )
 
     p = command(
         "discrepancy",
         _cmd_discrepancy,
         "compare the model with measured data, name the missing effect, add it to the derivation and refit",
     )
+    p.epilog = f"The measured-data format (files, columns, units, keys, refusals): {_data_format_page()}"
     p.add_argument(
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
-    p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="write the augmented model, plots and a summary here (whole or not at all)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a non-empty --out that is not an earlier discrepancy output"
+    )
 
     p = command("derive", _cmd_derive, "derive the equations and generate the numeric model (loads SymPy)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the generated/ package)")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: generated/ of the source checkout; an installed package needs --out)",
+    )
     p.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     return parser
+
+
+def _data_format_page() -> str:
+    """Where the measured-data format is documented: docs/measured-data.md, and its installed copy."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("bact_symbolic.docs")
+    if spec is None or not spec.submodule_search_locations:
+        return "docs/measured-data.md"
+    return str(Path(next(iter(spec.submodule_search_locations))) / "measured-data.md")
 
 
 def _one_line(message: str) -> str:
@@ -565,3 +609,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, InputError, ParameterError) as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 2
+    except ResultError as error:
+        print(f"bact: error: {_one_line(error)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("bact: interrupted; nothing written", file=sys.stderr)
+        return 130

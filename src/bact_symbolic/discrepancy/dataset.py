@@ -1,31 +1,57 @@
 """Measured datasets: one folder with dataset.toml and any of frf.csv,
-static.csv, rms.csv, flutter.csv (format: shared/spec/measured-data.md).
+static.csv, rms.csv, flutter.csv (the format: docs/measured-data.md).
 
 Loading checks everything before anything else happens; a refused dataset
-raises ``DatasetError`` with a message naming the file, line and column.
+raises ``DatasetError`` (an ``InputError``) with one line naming the file
+and, where there is one, the line, the column or the key:
+
+- numbers are plain decimal or scientific notation (``ranges.NUMBER_PATTERN``)
+  and lie in the physical range of their column (``ranges``);
+- names (surface commands, outputs, sensors) are the model's;
+- ``dataset.toml`` holds known keys only, each of its type and range;
+- a data file that is a folder, a broken or looping link, a device or too
+  large, is not UTF-8 or is badly quoted, is refused, not skipped.
 """
 
 from __future__ import annotations
 
 import csv
+import difflib
+import errno
+import io
 import math
+import os
+import re
+import stat
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic.analysis.signals import OUTPUTS, SENSORS, SURFACE_INPUTS
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
+from bact_symbolic.ranges import Range
 
-INPUTS = tuple(SURFACE_INPUTS)
+#: The data files, in the order they are read.
+DATA_FILES = ("frf", "static", "rms", "flutter")
+#: A dataset file may be at most this large.
+MAX_FILE_BYTES = 64 * 1024 * 1024
+#: ``[noise]`` keys of dataset.toml: meaning and range.
 NOISE_KEYS = {
-    "static_pitch_deg": "standard deviation of a static pitch reading, deg",
-    "rms_log": "standard deviation of ln(rms_g)",
-    "flutter_q_rel": "relative standard deviation of the flutter dynamic pressure",
-    "flutter_frequency_rel": "relative standard deviation of the flutter frequency",
+    "static_pitch_deg": ("standard deviation of a static pitch reading, deg", ranges.NOISE_DEG),
+    "rms_log": ("standard deviation of ln(rms_g)", ranges.NOISE_RELATIVE),
+    "flutter_q_rel": ("relative standard deviation of the flutter dynamic pressure", ranges.NOISE_RELATIVE),
+    "flutter_frequency_rel": ("relative standard deviation of the flutter frequency", ranges.NOISE_RELATIVE),
 }
+#: Top-level keys of dataset.toml (``noise`` is the table above).
+TOML_KEYS = ("name", "description", "mach", "velocity_fps", "noise")
+#: The static file needs the deflection columns of this many of the model's
+#: first surfaces (the paper's Table 6 gives TE and US); the others may be absent (zero).
+REQUIRED_STATIC_SURFACES = 2
+#: Longest dataset name, characters.
+MAX_NAME_LENGTH = 200
 
 
 class DatasetError(InputError):
@@ -59,17 +85,31 @@ class Channel:
 
 @dataclass(frozen=True)
 class StaticData:
+    """Static pitch readings, one row per condition. ``deflections_deg`` is
+    (n_rows, n_surfaces), columns in ``surfaces`` order (the model's);
+    ``delta_<surface>_deg`` gives one column (``delta_te_deg``, ...)."""
+
     mach: np.ndarray
     q_psf: np.ndarray
     theta_t_deg: np.ndarray
-    delta_te_deg: np.ndarray
-    delta_us_deg: np.ndarray
-    delta_ls_deg: np.ndarray
+    surfaces: tuple[str, ...]
+    deflections_deg: np.ndarray
     pitch_deg: np.ndarray
     decimals: int
 
     def __len__(self) -> int:
         return len(self.q_psf)
+
+    def deflection_deg(self, surface: str) -> np.ndarray:
+        """The deflection (deg) of one surface in every row."""
+        return self.deflections_deg[:, self.surfaces.index(surface)]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        surfaces = self.__dict__.get("surfaces", ())
+        match = re.fullmatch(r"delta_(\w+)_deg", name)
+        if match and match.group(1) in surfaces:
+            return self.deflection_deg(match.group(1))
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def baselines(self) -> np.ndarray:
         """For each row, the row it is an increment from, or −1.
@@ -77,7 +117,7 @@ class StaticData:
         A row with one surface deflected is paired with a row at the same
         Mach number and turntable angle, q̄ within 3 %, and every surface at
         zero — the comparison the paper makes (Table 6: Δθ(δ_TE), Δθ(δ_US))."""
-        deflections = np.stack([self.delta_te_deg, self.delta_us_deg, self.delta_ls_deg], axis=1)
+        deflections = self.deflections_deg
         out = np.full(len(self), -1)
         for i in range(len(self)):
             if np.count_nonzero(deflections[i]) != 1:
@@ -146,82 +186,139 @@ class Dataset:
         return tuple(present)
 
 
-class _Table:
-    """Rows of one CSV file with checked access to typed cells."""
+@dataclass(frozen=True)
+class Names:
+    """The names a dataset may use: the model's surfaces, outputs and sensors."""
 
-    def __init__(self, path: Path, required: tuple[str, ...], defaults: Mapping[str, object]):
-        self.path = path
-        self.name = path.name
+    surfaces: tuple[str, ...]
+    outputs: tuple[str, ...]
+    sensors: tuple[str, ...]
+
+    @classmethod
+    def of(cls, model) -> Names:
+        return cls(tuple(model.surface_names), tuple(model.output_names), tuple(model.sensor_names))
+
+
+# ---------------------------------------------------------------- reading files
+
+
+def _closest(word: str, choices: Sequence[str]) -> str:
+    """' (did you mean X?)' for the closest of ``choices``, or ''."""
+    match = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _line_of(data: bytes, position: int) -> int:
+    """The line (from 1) holding byte ``position``; line breaks as the CSV reader counts them."""
+    return len(re.split(rb"\r\n|\r|\n", data[:position]))
+
+
+def read_text(path: Path) -> str | None:
+    """The text of a dataset file, or None if there is none; anything but a
+    readable UTF-8 regular file of at most ``MAX_FILE_BYTES`` is refused."""
+    name = path.name
+    if not os.path.lexists(path):
+        return None
+    try:
+        info = path.stat()
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise DatasetError(f"{name}: a symbolic link that loops, not a file") from None
+        if error.errno == errno.ENOENT:
+            raise DatasetError(f"{name}: a symbolic link to nothing, not a file") from None
+        raise DatasetError(f"{name}: cannot be read ({error.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise DatasetError(f"{name}: a folder, not a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise DatasetError(f"{name}: not a regular file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise DatasetError(f"{name}: {info.st_size} bytes, more than the {MAX_FILE_BYTES} a dataset file may have")
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise DatasetError(f"{name}: cannot be read ({error.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        line = _line_of(data, error.start)
+        raise DatasetError(f"{name}, line {line}: not UTF-8 text (byte 0x{data[error.start]:02x})") from None
+
+
+def _records(name: str, text: str) -> list[tuple[int, list[str]]]:
+    """CSV records with the line each starts on; quoting errors name that line."""
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    records = []
+    start = 1
+    while True:
         try:
-            text = path.read_text(encoding="utf-8-sig")
-        except UnicodeDecodeError as error:
-            raise DatasetError(f"{self.name}: not UTF-8 text ({error.reason})") from None
+            cells = next(reader)
+        except StopIteration:
+            return records
+        except csv.Error as error:
+            if "end of data" in str(error):
+                reason = "a quoted field is not closed"
+            elif "NUL" in str(error):
+                reason = "contains a NUL character"
+            else:
+                reason = f"not valid CSV ({error})"
+            raise DatasetError(f"{name}, line {start}: {reason}") from None
+        records.append((start, cells))
+        start = reader.line_num + 1
+
+
+class _Table:
+    """Rows of one CSV file with checked access to typed cells. ``defaults``
+    (from dataset.toml) stand in for an absent column or an empty cell."""
+
+    def __init__(self, path: Path, text: str, required: tuple[str, ...], defaults: Mapping[str, object]):
+        self.name = path.name
         if not text.strip():
             raise DatasetError(f"{self.name}, line 1: the file is empty")
-        reader = csv.reader(text.splitlines())
-        try:
-            header = [cell.strip() for cell in next(reader)]
-        except csv.Error as error:
-            raise DatasetError(f"{self.name}, line 1: {error}") from None
+        records = [(line, cells) for line, cells in _records(self.name, text) if any(c.strip() for c in cells)]
+        if not records:
+            raise DatasetError(f"{self.name}, line 1: the file has no header")
+        (header_line, header_cells), rows = records[0], records[1:]
+        header = [cell.strip() for cell in header_cells]
         seen = set()
         for column in header:
             if column in seen:
-                raise DatasetError(f"{self.name}, line 1, column {column}: column given twice")
+                raise DatasetError(f"{self.name}, line {header_line}, column {column}: column given twice")
             seen.add(column)
-        self.defaults = {k: v for k, v in defaults.items() if k not in seen}
+        self.defaults = dict(defaults)
         for column in required:
             if column not in seen and column not in self.defaults:
-                raise DatasetError(f"{self.name}, line 1, column {column}: missing required column")
+                raise DatasetError(f"{self.name}, line {header_line}, column {column}: missing required column")
         self.header = header
         self.rows: list[tuple[int, dict[str, str]]] = []
-        try:
-            for line, cells in enumerate(reader, start=2):
-                if not cells or all(not c.strip() for c in cells):
-                    continue
-                if len(cells) != len(header):
-                    raise DatasetError(f"{self.name}, line {line}: {len(cells)} fields, the header has {len(header)}")
-                self.rows.append((line, {h: c.strip() for h, c in zip(header, cells, strict=True)}))
-        except csv.Error as error:
-            raise DatasetError(f"{self.name}, line {reader.line_num}: {error}") from None
+        for line, cells in rows:
+            if len(cells) != len(header):
+                raise DatasetError(f"{self.name}, line {line}: {len(cells)} fields, the header has {len(header)}")
+            self.rows.append((line, {h: c.strip() for h, c in zip(header, cells, strict=True)}))
         if not self.rows:
-            raise DatasetError(f"{self.name}, line 2: the file has a header but no data")
+            raise DatasetError(f"{self.name}, line {header_line + 1}: the file has a header but no data")
 
     def has(self, column: str) -> bool:
         return column in self.header or column in self.defaults
 
-    def number(
-        self,
-        line: int,
-        row: dict[str, str],
-        column: str,
-        *,
-        minimum: float | None = None,
-        strictly: bool = False,
-        maximum: float | None = None,
-    ) -> float:
-        if column not in row:
+    def number(self, line: int, row: dict[str, str], column: str, allowed: Range) -> float:
+        """The cell as a number in ``allowed`` (the column's default if it is absent or empty)."""
+        text = row.get(column, "")
+        if not text and column in self.defaults:
             return float(self.defaults[column])
-        text = row[column]
+        where = f"{self.name}, line {line}, column {column}"
+        if not text:
+            raise DatasetError(f"{where}: empty; a number is needed")
         try:
-            value = float(text)
-        except ValueError:
-            raise DatasetError(f"{self.name}, line {line}, column {column}: {text!r} is not a number") from None
-        if not math.isfinite(value):
-            raise DatasetError(f"{self.name}, line {line}, column {column}: {text!r} is not a finite number")
-        if minimum is not None and (value < minimum or (strictly and value == minimum)):
-            need = "positive" if strictly and minimum == 0 else f"at least {minimum:g}"
-            if minimum == 0 and not strictly:
-                need = "zero or positive"
-            raise DatasetError(f"{self.name}, line {line}, column {column}: {text} must be {need}")
-        if maximum is not None and value > maximum:
-            raise DatasetError(f"{self.name}, line {line}, column {column}: {text} must be at most {maximum:g}")
-        return value
+            return float(allowed.check(text, where))
+        except InputError as error:
+            raise DatasetError(str(error)) from None
 
     def name_in(self, line: int, row: dict[str, str], column: str, allowed: tuple[str, ...]) -> str:
         text = row[column].strip().lower()
         if text not in allowed:
             raise DatasetError(
-                f"{self.name}, line {line}, column {column}: unknown name {row[column]!r} (one of {', '.join(allowed)})"
+                f"{self.name}, line {line}, column {column}: unknown name {row[column]!r} "
+                f"(one of {', '.join(allowed)}){_closest(text, allowed)}"
             )
         return text
 
@@ -238,73 +335,119 @@ class _Table:
         return most
 
 
-def _read_toml(path: Path) -> dict:
+# ---------------------------------------------------------------- dataset.toml
+
+
+def _toml_number(file: str, key: str, value: object, allowed: Range) -> float:
+    where = f"{file}, key {key}"
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise DatasetError(f"{where}: must be a number, got {value!r}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return float(allowed.check(value, where))
+    except InputError as error:
+        raise DatasetError(str(error)) from None
+
+
+def _toml_text(file: str, key: str, value: object, longest: int | None) -> str:
+    if not isinstance(value, str):
+        raise DatasetError(f"{file}, key {key}: must be a string, got {value!r}")
+    if longest is not None and ("\n" in value or len(value) > longest):
+        raise DatasetError(f"{file}, key {key}: must be one line of at most {longest} characters")
+    return value
+
+
+def read_toml(path: Path) -> dict:
+    """dataset.toml checked key by key ({} if there is none)."""
+    text = read_text(path)
+    if text is None:
+        return {}
+    file = path.name
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise DatasetError(f"{path.name}: {error}") from None
-    except UnicodeDecodeError as error:
-        raise DatasetError(f"{path.name}: not UTF-8 text ({error.reason})") from None
-    for key in ("mach", "velocity_fps"):
-        if key in data and (isinstance(data[key], bool) or not isinstance(data[key], int | float)):
-            raise DatasetError(f"{path.name}: {key} must be a number, got {data[key]!r}")
-    if "velocity_fps" in data and not data["velocity_fps"] > 0:
-        raise DatasetError(f"{path.name}: velocity_fps must be positive, got {data['velocity_fps']!r}")
+        raise DatasetError(f"{file}: {error}") from None
+    for key in data:
+        if key not in TOML_KEYS:
+            raise DatasetError(f"{file}: unknown key {key!r}{_closest(key, TOML_KEYS)}; known: {', '.join(TOML_KEYS)}")
+    meta: dict = {}
+    if "name" in data:
+        meta["name"] = _toml_text(file, "name", data["name"], MAX_NAME_LENGTH)
+    if "description" in data:
+        meta["description"] = _toml_text(file, "description", data["description"], None)
+    if "mach" in data:
+        meta["mach"] = _toml_number(file, "mach", data["mach"], ranges.MACH)
+    if "velocity_fps" in data:
+        meta["velocity_fps"] = _toml_number(file, "velocity_fps", data["velocity_fps"], ranges.SPEED_FPS)
     noise = data.get("noise", {})
     if not isinstance(noise, dict):
-        raise DatasetError(f"{path.name}: [noise] must be a table")
+        raise DatasetError(f"{file}, key noise: must be a table ([noise]), got {noise!r}")
+    meta["noise"] = {}
     for key, value in noise.items():
         if key not in NOISE_KEYS:
-            raise DatasetError(f"{path.name}: [noise] unknown key {key!r} (one of {', '.join(NOISE_KEYS)})")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise DatasetError(f"{path.name}: [noise] {key} must be a positive number, got {value!r}")
-    return data
+            raise DatasetError(
+                f"{file}: [noise] unknown key {key!r}{_closest(key, tuple(NOISE_KEYS))}; known: {', '.join(NOISE_KEYS)}"
+            )
+        meta["noise"][key] = _toml_number(file, f"noise.{key}", value, NOISE_KEYS[key][1])
+    return meta
 
 
-def load_dataset(folder: str | Path) -> Dataset:
-    """Read and check a measured dataset folder."""
+# ---------------------------------------------------------------- the dataset
+
+
+def load_dataset(folder: str | Path, model=None) -> Dataset:
+    """Read and check a measured dataset folder. Surface, output and sensor
+    names are those of ``model`` (default: the paper's, ``load_model()``)."""
     folder = Path(folder)
-    if not folder.is_dir():
+    try:
+        is_folder = folder.is_dir()
+    except OSError:
+        is_folder = False
+    if not is_folder:
         raise DatasetError(f"{folder}: not a dataset folder")
-    meta = _read_toml(folder / "dataset.toml") if (folder / "dataset.toml").is_file() else {}
+    if model is None:
+        from bact_symbolic import load_model
+
+        model = load_model()
+    names = Names.of(model)
+    meta = read_toml(folder / "dataset.toml")
     defaults = {k: meta[k] for k in ("mach", "velocity_fps") if k in meta}
-    files = {name: folder / f"{name}.csv" for name in ("frf", "static", "rms", "flutter")}
-    if not any(path.is_file() for path in files.values()):
+    texts = {kind: read_text(folder / f"{kind}.csv") for kind in DATA_FILES}
+    if all(text is None for text in texts.values()):
         raise DatasetError(f"{folder}: no frf.csv, static.csv, rms.csv or flutter.csv")
-    channels = _load_frf(files["frf"], defaults) if files["frf"].is_file() else ()
-    static = _load_static(files["static"], defaults) if files["static"].is_file() else None
-    rms = _load_rms(files["rms"], defaults) if files["rms"].is_file() else None
-    flutter = _load_flutter(files["flutter"], defaults) if files["flutter"].is_file() else None
+
+    def table(kind: str, required: tuple[str, ...], extra: Mapping[str, object] | None = None) -> _Table:
+        return _Table(folder / f"{kind}.csv", texts[kind], required, {**defaults, **(extra or {})})
+
     return Dataset(
         path=folder,
-        name=str(meta.get("name", folder.name)),
-        description=str(meta.get("description", "")),
+        name=meta.get("name", folder.name),
+        description=meta.get("description", ""),
         mach=meta.get("mach"),
         velocity_fps=meta.get("velocity_fps"),
-        channels=channels,
-        static=static,
-        rms=rms,
-        flutter=flutter,
-        noise=dict(meta.get("noise", {})),
+        channels=_load_frf(table, names) if texts["frf"] is not None else (),
+        static=_load_static(table, names) if texts["static"] is not None else None,
+        rms=_load_rms(table, names) if texts["rms"] is not None else None,
+        flutter=_load_flutter(table) if texts["flutter"] is not None else None,
+        noise=meta.get("noise", {}),
     )
 
 
-def _load_frf(path: Path, defaults: Mapping[str, object]) -> tuple[Channel, ...]:
-    required = ("q_psf", "velocity_fps", "input", "output", "frequency_hz", "magnitude", "phase_deg")
-    table = _Table(path, required, defaults)
+def _load_frf(table, names: Names) -> tuple[Channel, ...]:
+    frf = table("frf", ("q_psf", "velocity_fps", "input", "output", "frequency_hz", "magnitude", "phase_deg"))
+    coherent = frf.has("coherence")
     groups: dict[tuple, list] = {}
-    for line, row in table.rows:
+    for line, row in frf.rows:
         key = (
-            table.number(line, row, "q_psf", minimum=0),
-            table.number(line, row, "velocity_fps", minimum=0, strictly=True),
-            table.name_in(line, row, "input", INPUTS),
-            table.name_in(line, row, "output", OUTPUTS),
+            frf.number(line, row, "q_psf", ranges.Q_PSF),
+            frf.number(line, row, "velocity_fps", ranges.SPEED_FPS),
+            frf.name_in(line, row, "input", names.surfaces),
+            frf.name_in(line, row, "output", names.outputs),
         )
         values = (
-            table.number(line, row, "frequency_hz", minimum=0, strictly=True),
-            table.number(line, row, "magnitude", minimum=0, strictly=True),
-            table.number(line, row, "phase_deg"),
-            table.number(line, row, "coherence", minimum=0, maximum=1) if table.has("coherence") else math.nan,
+            frf.number(line, row, "frequency_hz", ranges.FREQUENCY_HZ.positive),
+            frf.number(line, row, "magnitude", ranges.FRF_MAGNITUDE),
+            frf.number(line, row, "phase_deg", ranges.PHASE_DEG),
+            frf.number(line, row, "coherence", ranges.COHERENCE) if coherent else math.nan,
             line,
         )
         groups.setdefault(key, []).append(values)
@@ -316,45 +459,56 @@ def _load_frf(path: Path, defaults: Mapping[str, object]) -> tuple[Channel, ...]
         repeated = np.nonzero(np.diff(frequencies) == 0)[0]
         if repeated.size:
             line = int(data[repeated[0] + 1, 4])
-            raise DatasetError(f"{path.name}, line {line}, column frequency_hz: frequency repeated in one channel")
-        coherence = data[:, 3] if table.has("coherence") else None
+            raise DatasetError(f"frf.csv, line {line}, column frequency_hz: frequency repeated in one channel")
+        coherence = data[:, 3] if coherent else None
         channels.append(
             Channel(q, velocity, inp, out, frequencies, data[:, 1], data[:, 2], coherence, data[:, 4].astype(int))
         )
-    channels.sort(key=lambda c: (c.velocity_fps, c.q_psf, INPUTS.index(c.input), OUTPUTS.index(c.output)))
+    order = names.surfaces, names.outputs
+    channels.sort(key=lambda c: (c.velocity_fps, c.q_psf, order[0].index(c.input), order[1].index(c.output)))
     return tuple(channels)
 
 
-def _load_static(path: Path, defaults: Mapping[str, object]) -> StaticData:
-    required = ("mach", "q_psf", "theta_t_deg", "delta_te_deg", "delta_us_deg", "pitch_deg")
-    table = _Table(path, required, {**defaults, "delta_ls_deg": 0.0})
-    columns = {name: [] for name in (*required, "delta_ls_deg")}
-    for line, row in table.rows:
-        columns["mach"].append(table.number(line, row, "mach", minimum=0))
-        columns["q_psf"].append(table.number(line, row, "q_psf", minimum=0))
-        for name in ("theta_t_deg", "delta_te_deg", "delta_us_deg", "delta_ls_deg", "pitch_deg"):
-            columns[name].append(table.number(line, row, name))
-    arrays = {name: np.array(values) for name, values in columns.items()}
-    return StaticData(**arrays, decimals=table.decimals("pitch_deg"))
+def _load_static(table, names: Names) -> StaticData:
+    surfaces = names.surfaces
+    columns = [f"delta_{surface}_deg" for surface in surfaces]
+    required = ("mach", "q_psf", "theta_t_deg", *columns[:REQUIRED_STATIC_SURFACES], "pitch_deg")
+    static = table("static", required, dict.fromkeys(columns[REQUIRED_STATIC_SURFACES:], 0.0))
+    mach, q, theta_t, deflections, pitch = [], [], [], [], []
+    for line, row in static.rows:
+        mach.append(static.number(line, row, "mach", ranges.MACH))
+        q.append(static.number(line, row, "q_psf", ranges.Q_PSF))
+        theta_t.append(static.number(line, row, "theta_t_deg", ranges.ANGLE_DEG))
+        deflections.append([static.number(line, row, column, ranges.ANGLE_DEG) for column in columns])
+        pitch.append(static.number(line, row, "pitch_deg", ranges.ANGLE_DEG))
+    return StaticData(
+        mach=np.array(mach),
+        q_psf=np.array(q),
+        theta_t_deg=np.array(theta_t),
+        surfaces=surfaces,
+        deflections_deg=np.array(deflections, dtype=float).reshape(len(q), len(surfaces)),
+        pitch_deg=np.array(pitch),
+        decimals=static.decimals("pitch_deg"),
+    )
 
 
-def _load_rms(path: Path, defaults: Mapping[str, object]) -> RmsData:
-    table = _Table(path, ("q_psf", "velocity_fps", "sensor", "rms_g"), defaults)
-    q, velocity, sensor, rms = [], [], [], []
-    for line, row in table.rows:
-        q.append(table.number(line, row, "q_psf", minimum=0))
-        velocity.append(table.number(line, row, "velocity_fps", minimum=0, strictly=True))
-        sensor.append(table.name_in(line, row, "sensor", SENSORS))
-        rms.append(table.number(line, row, "rms_g", minimum=0, strictly=True))
-    return RmsData(np.array(q), np.array(velocity), tuple(sensor), np.array(rms))
+def _load_rms(table, names: Names) -> RmsData:
+    rms = table("rms", ("q_psf", "velocity_fps", "sensor", "rms_g"))
+    q, velocity, sensor, level = [], [], [], []
+    for line, row in rms.rows:
+        q.append(rms.number(line, row, "q_psf", ranges.Q_PSF))
+        velocity.append(rms.number(line, row, "velocity_fps", ranges.SPEED_FPS))
+        sensor.append(rms.name_in(line, row, "sensor", names.sensors))
+        level.append(rms.number(line, row, "rms_g", ranges.RMS_G))
+    return RmsData(np.array(q), np.array(velocity), tuple(sensor), np.array(level))
 
 
-def _load_flutter(path: Path, defaults: Mapping[str, object]) -> FlutterData:
-    table = _Table(path, ("mach", "velocity_fps", "q_psf", "frequency_hz"), defaults)
+def _load_flutter(table) -> FlutterData:
+    flutter = table("flutter", ("mach", "velocity_fps", "q_psf", "frequency_hz"))
     mach, velocity, q, frequency = [], [], [], []
-    for line, row in table.rows:
-        mach.append(table.number(line, row, "mach", minimum=0))
-        velocity.append(table.number(line, row, "velocity_fps", minimum=0, strictly=True))
-        q.append(table.number(line, row, "q_psf", minimum=0, strictly=True))
-        frequency.append(table.number(line, row, "frequency_hz", minimum=0, strictly=True))
+    for line, row in flutter.rows:
+        mach.append(flutter.number(line, row, "mach", ranges.MACH))
+        velocity.append(flutter.number(line, row, "velocity_fps", ranges.SPEED_FPS))
+        q.append(flutter.number(line, row, "q_psf", ranges.Q_PSF.positive))
+        frequency.append(flutter.number(line, row, "frequency_hz", ranges.FREQUENCY_HZ.positive))
     return FlutterData(np.array(mach), np.array(velocity), np.array(q), np.array(frequency))

@@ -57,14 +57,7 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
     if dataset.static is not None:
         _static(dataset, prediction, r, gaps, loc)
     if dataset.rms is not None:
-        ratio = prediction.rms_g / dataset.rms.rms_g
-        worst = int(np.nanargmax(np.abs(np.log(ratio)))) if np.isfinite(ratio).any() else 0
-        loc.add(
-            "rms",
-            f"turbulence RMS: gap {gaps['rms']:.2f}; the largest difference is {dataset.rms.sensor[worst].upper()} "
-            f"at {dataset.rms.q_psf[worst]:g} psf, model/measured = {ratio[worst]:.3g}",
-            gap=gaps["rms"],
-        )
+        _rms(dataset, prediction, gaps, loc)
     if dataset.flutter is not None:
         f = dataset.flutter
         dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf * 100
@@ -80,6 +73,27 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
             frequency_percent=[float(x) for x in df],
         )
     return loc
+
+
+def _rms(dataset, prediction, gaps, loc) -> None:
+    """The largest RMS difference among the conditions where the model is
+    stable; the conditions where it is not (no RMS: at or above its flutter) named as such."""
+    r = dataset.rms
+    stable = np.isfinite(prediction.rms_g)
+    parts = [f"turbulence RMS: gap {gaps['rms']:.2f}"]
+    if stable.any():
+        ratio = np.where(stable, prediction.rms_g, 1.0) / r.rms_g
+        worst = int(np.argmax(np.where(stable, np.abs(np.log(ratio)), -1.0)))
+        parts.append(
+            f"the largest difference is {r.sensor[worst].upper()} at {r.q_psf[worst]:g} psf, "
+            f"model/measured = {ratio[worst]:.3g}"
+        )
+    conditions = zip(r.q_psf, r.velocity_fps, stable, strict=True)
+    unstable = sorted({(float(q), float(v)) for q, v, ok in conditions if not ok})
+    if unstable:
+        where = ", ".join(f"{q:g} psf at {v:g} fps" for q, v in unstable)
+        parts.append(f"the model is unstable (at or above its flutter point) at {where}: it has no RMS there")
+    loc.add("rms", "; ".join(parts), gap=gaps["rms"], unstable=[{"q_psf": q, "velocity_fps": v} for q, v in unstable])
 
 
 def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:

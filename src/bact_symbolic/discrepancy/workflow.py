@@ -147,38 +147,29 @@ def run(
     dataset_dir: str | Path,
     out: str | Path | None = None,
     model: Model | None = None,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[..., None] | None = None,
     workers: int = 2,
 ) -> Result:
-    """Run the workflow on a dataset folder; write to ``out`` only if given.
+    """Run the workflow on a dataset folder; write into the folder ``out``
+    only if given (``bact discrepancy --out`` gives a temporary folder that
+    ``bact_symbolic.output`` checks first and puts in place at the end).
     ``workers`` processes derive the augmented models while fits run
-    (0: derive in this process)."""
+    (0: derive in this process). ``progress(message, total=None)`` is told
+    of each fit and, when known, of the number of fits."""
     start = time.perf_counter()
-    say = progress or (lambda message: None)
-    dataset = load_dataset(dataset_dir)
-    if out is not None:
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            from bact_symbolic.errors import InputError
-
-            raise InputError(f"--out {out}: exists and is not a folder")
+    say = progress or (lambda message, total=None: None)
+    dataset = load_dataset(dataset_dir, model)
     base = model or load_model()
     noise = estimate_noise(dataset)
-    executor = None
-    if workers > 0:
-        from concurrent.futures import ProcessPoolExecutor
+    from threadpoolctl import threadpool_limits
 
-        executor = ProcessPoolExecutor(max_workers=workers)
-    try:
-        from threadpoolctl import threadpool_limits
+    from bact_symbolic.workers import worker_pool
 
-        # Small matrices: threaded BLAS only contends for the cores the
-        # derivation workers need (measured: 41 s → 23 s on 2 cores).
-        with threadpool_limits(limits=1):
-            return _run(dataset, out, base, noise, ModelFactory(base, derive_source, executor), say, start)
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
+    # Small matrices: threaded BLAS only contends for the cores the
+    # derivation workers need (measured: 41 s → 23 s on 2 cores).
+    with worker_pool(workers) as executor, threadpool_limits(limits=1):
+        factory = ModelFactory(base, derive_source, executor)
+        return _run(dataset, None if out is None else Path(out), base, noise, factory, say, start)
 
 
 def _run(dataset, out, base, noise, factory, say, start) -> Result:
@@ -194,6 +185,8 @@ def _run(dataset, out, base, noise, factory, say, start) -> Result:
         factory.prefetch(names)
     fits = []
     remaining = list(catalog)
+    total = len(remaining)
+    say("fits", total=total)
     while remaining:
         # parameter-only candidates first, then whichever derived model is ready
         ready = [c for c in remaining if c.augmentation is None or factory.ready(frozenset({c.augmentation}))]
@@ -216,6 +209,8 @@ def _run(dataset, out, base, noise, factory, say, start) -> Result:
             for candidate in others:
                 factory.prefetch(frozenset(c.augmentation for c in (*current.candidates, candidate) if c.augmentation))
             trials = []
+            total += len(others)
+            say("fits", total=total)
             for candidate in others:
                 say(f"fitting {current.key} + {candidate.key}")
                 trials.append(fitter.fit([*current.candidates, candidate], previous=current))

@@ -1,0 +1,183 @@
+"""Output folders written whole or not at all.
+
+Every ``--out DIR`` of the command line goes through ``output_folder``:
+
+    with output_folder(args.out, "bact plot vg", force=args.force) as folder:
+        ...                       # write results into ``folder``
+    # now DIR holds exactly what was written, or, after an error or Ctrl-C, is as before
+
+- ``--out`` is checked when the ``with`` is entered, before any work: not
+  empty (``""``), not a file or a symbolic link, creatable and writable.
+- A folder that is not empty and not an earlier output of the same command
+  (outputs are marked with a small ``.bact-output`` file naming the command)
+  is refused unless ``force``; an earlier output, or with ``force`` any
+  folder, is replaced whole, never merged with.
+- Results are written into a temporary folder beside DIR, given the usual
+  permissions (files 0644, folders 0755), marked, and renamed into place at
+  the end. A failure or Ctrl-C on the way removes the temporary folder:
+  nothing is left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import tempfile
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, suppress
+from pathlib import Path
+
+from bact_symbolic.errors import InputError
+
+#: The file that marks a folder as the output of a command; it holds the command.
+MARKER = ".bact-output"
+FILE_MODE = 0o644
+FOLDER_MODE = 0o755
+
+
+def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> Path:
+    """``out`` as an absolute path that can be created and written; else InputError naming ``option``."""
+    if out is None or not str(out).strip():
+        raise InputError(f"{option}: give a folder name (got an empty one)")
+    target = Path(out).expanduser().absolute()
+    if target.is_symlink():
+        raise InputError(f"{option} {out}: is a symbolic link; give the folder itself")
+    if target.exists() and not target.is_dir():
+        raise InputError(f"{option} {out}: exists and is not a folder")
+    existing = target.parent
+    while not existing.exists():
+        if existing.is_symlink():  # a dangling link on the way
+            raise InputError(f"{option} {out}: {existing} is a broken symbolic link")
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"{option} {out}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {out}: cannot write in {existing}")
+    if target.exists() and not os.access(target, os.R_OK | os.W_OK | os.X_OK):
+        raise InputError(f"{option} {out}: the folder cannot be read and replaced (permissions)")
+    return target
+
+
+def marked_command(folder: Path) -> str | None:
+    """The command that wrote ``folder`` (its marker's first line), or None."""
+    try:
+        return (folder / MARKER).read_text(encoding="utf-8").splitlines()[0].strip()
+    except (OSError, UnicodeDecodeError, IndexError):
+        return None
+
+
+def check_replaceable(
+    target: Path, command: str, force: bool, option: str = "--out", keep: Sequence[Path] = ()
+) -> None:
+    """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless
+    ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
+    if not target.is_dir():
+        return
+    guarded = [Path.cwd(), Path.home(), *(Path(p).absolute() for p in keep)]
+    for path in guarded:
+        if target == path or target in path.parents:
+            raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
+    try:
+        empty = next(target.iterdir(), None) is None
+    except OSError as error:
+        raise InputError(f"{option} {target}: cannot be read ({error.strerror})") from None
+    if empty or force or marked_command(target) == command:
+        return
+    raise InputError(
+        f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
+        "give an empty or new folder, or --force to replace it whole"
+    )
+
+
+@contextmanager
+def output_folder(
+    out: str | os.PathLike | None,
+    command: str,
+    force: bool = False,
+    option: str = "--out",
+    keep: Sequence[Path] = (),
+) -> Iterator[Path]:
+    """Check ``out`` now; yield a temporary folder to write into; on success
+    put it in place of ``out`` whole, else remove it (see the module docstring)."""
+    target = check_output_path(out, option)
+    check_replaceable(target, command, force, option, keep)
+    created = _make_parents(target.parent, option)
+    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    try:
+        yield temporary
+        (temporary / MARKER).write_text(f"{command}\n", encoding="utf-8")
+        set_modes(temporary)
+        with _no_interrupt():
+            _move_into_place(temporary, target)
+    except BaseException:
+        shutil.rmtree(temporary, ignore_errors=True)
+        for folder in reversed(created):
+            with suppress(OSError):
+                folder.rmdir()
+        raise
+
+
+def final_path(path: Path, temporary: Path, out: str | os.PathLike) -> Path:
+    """Where ``path``, written under ``temporary``, is once the folder is in place at ``out``."""
+    return Path(out) / Path(path).relative_to(temporary)
+
+
+def set_modes(root: Path) -> None:
+    """Files 0644 and folders 0755 under ``root`` (and ``root`` itself): readable by all, whatever the umask."""
+    root.chmod(FOLDER_MODE)
+    for folder, subfolders, files in os.walk(root):
+        for name in subfolders:
+            (Path(folder) / name).chmod(FOLDER_MODE)
+        for name in files:
+            path = Path(folder) / name
+            if not path.is_symlink():
+                path.chmod(FILE_MODE)
+
+
+def _make_parents(folder: Path, option: str) -> list[Path]:
+    """Create ``folder`` and its missing parents; the ones created, outermost first."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    created = []
+    for path in reversed(missing):
+        try:
+            path.mkdir(mode=FOLDER_MODE)
+        except OSError as error:
+            for done in reversed(created):
+                done.rmdir()
+            raise InputError(f"{option}: cannot create {path} ({error.strerror})") from None
+        created.append(path)
+    return created
+
+
+def _move_into_place(temporary: Path, target: Path) -> None:
+    """Rename ``temporary`` to ``target``; an old ``target`` is moved aside first and removed after."""
+    if not target.exists():
+        temporary.rename(target)
+        return
+    aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
+    aside.rmdir()
+    target.rename(aside)
+    try:
+        temporary.rename(target)
+    except BaseException:
+        aside.rename(target)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+@contextmanager
+def _no_interrupt() -> Iterator[None]:
+    """Hold SIGINT back for the two renames (main thread only), so Ctrl-C cannot split them."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

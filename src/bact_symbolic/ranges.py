@@ -1,0 +1,162 @@
+"""The physical ranges every number from a user must lie in, stated once.
+
+The command line and the measured-data loader check each number against
+one of these ranges before any work is done; a number outside gets one
+line that names where it came from (an option, or file, line and column)
+and the range:
+
+    bact: error: argument --q-psf: 1e308 is outside the dynamic pressure range 0 to 2000 psf
+    frf.csv, line 7, column magnitude: 1e308 is outside the FRF magnitude range above 0 per deg, up to 1e+06 per deg
+
+``Range.argument()`` is the argparse ``type`` of an option, ``Range.check``
+the check of a number from anywhere else.
+
+Numbers are read as plain decimal or scientific notation only
+(``NUMBER_PATTERN``): Python's wider float syntax (``1_000``, ``inf``,
+``nan``, ``infinity``) is refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bact_symbolic.errors import InputError
+
+#: Plain decimal or scientific notation: ``12``, ``-0.5``, ``.5``, ``3.``, ``1.2e-3``.
+NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+NUMBER = re.compile(NUMBER_PATTERN)
+
+
+def parse_number(text: str) -> float:
+    """``text`` as a float if it is plain decimal or scientific notation, else ValueError."""
+    if not isinstance(text, str) or not NUMBER.fullmatch(text.strip()):
+        raise ValueError(f"{text!r} is not a number (plain decimal or scientific notation)")
+    return float(text)
+
+
+def _number_text(value: float) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed (or, with ``low_open``/``high_open``, half-open) interval of
+        one physical quantity in one unit. ``integer`` ranges hold counts (a
+    whole number, which may be written ``1e3``)."""
+
+    quantity: str
+    unit: str
+    low: float
+    high: float
+    low_open: bool = False
+    high_open: bool = False
+    integer: bool = False
+
+    def __str__(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        low, high = _number_text(self.low), _number_text(self.high)
+        if self.low_open and self.high_open:
+            return f"above {low} and below {high}{unit}"
+        if self.low_open:
+            return f"above {low}{unit}, up to {high}{unit}"
+        if self.high_open:
+            return f"{low}{unit} up to below {high}{unit}"
+        return f"{low} to {high}{unit}"
+
+    @property
+    def positive(self) -> Range:
+        """The same range without its lower end (for quantities that must be above it)."""
+        return replace(self, low_open=True)
+
+    def contains(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def refusal(self, text: str) -> str:
+        """Why a number is refused: the number as given and the range."""
+        return f"{text} is outside the {self.quantity} range {self}"
+
+    def verify(self, value) -> float | int:
+        """``value`` (a number, or its text read strictly) if it lies in the range; else ValueError saying why."""
+        if isinstance(value, str):
+            text, value = value.strip(), parse_number(value)
+        else:
+            text = _number_text(value)
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise ValueError(f"{value!r} is not a number")
+        try:
+            number = float(value)
+        except OverflowError:  # an integer with hundreds of digits
+            number = math.inf
+        if not self.contains(number):
+            raise ValueError(self.refusal(text))
+        if self.integer and number != int(number):
+            raise ValueError(f"{text} is not a whole number")
+        return int(number) if self.integer else number
+
+    def check(self, value, where: str) -> float | int:
+        """``verify`` with InputError naming ``where`` (an option, or file, line and column)."""
+        try:
+            return self.verify(value)
+        except ValueError as error:
+            raise InputError(f"{where}: {error}") from None
+
+    def check_array(self, values, where: str) -> np.ndarray:
+        """Every entry of ``values`` in the range; else InputError naming ``where`` and the first outlier."""
+        array = np.asarray(values, dtype=float)
+        for value in array.reshape(-1):
+            self.check(float(value), where)
+        return array
+
+    def argument(self):
+        """An argparse ``type``: the option's text read strictly and checked here; argparse
+        reports a refusal as ``argument OPTION: <number> is outside the ... range ...``."""
+
+        def parse(text: str):
+            try:
+                return self.verify(text)
+            except ValueError as error:
+                raise argparse.ArgumentTypeError(str(error)) from None
+
+        parse.__name__ = self.quantity.replace(" ", "_")
+        return parse
+
+
+# ---------------------------------------------------------------- the ranges
+
+#: Dynamic pressure q̄.
+Q_PSF = Range("dynamic pressure", "psf", 0.0, 2000.0)
+#: Freestream (or turbulence reference) speed U.
+SPEED_FPS = Range("speed", "fps", 1.0, 3000.0)
+#: Mach number (reported only: the aerodynamic data are for Mach 0.77).
+MACH = Range("Mach number", "", 0.0, 5.0, low_open=True)
+#: Angles: turntable, surface deflections, static pitch.
+ANGLE_DEG = Range("angle", "deg", -90.0, 90.0)
+#: Frequencies (of a response, a flutter onset, a band limit).
+FREQUENCY_HZ = Range("frequency", "Hz", 0.0, 1000.0)
+#: Numbers of samples (of q̄, of frequency).
+POINTS = Range("point count", "", 3, 100_000, integer=True)
+#: Numbers of speeds of a flutter boundary.
+SPEED_COUNT = Range("speed count", "", 1, 10_000, integer=True)
+#: Frequency-response magnitudes, output units per degree of command.
+FRF_MAGNITUDE = Range("FRF magnitude", "per deg", 0.0, 1e6, low_open=True)
+#: Frequency-response phases, wrapped or unwrapped (100 turns either way).
+PHASE_DEG = Range("phase", "deg", -36000.0, 36000.0)
+#: Coherence of a frequency-response estimate.
+COHERENCE = Range("coherence", "", 0.0, 1.0)
+#: RMS accelerations in turbulence.
+RMS_G = Range("RMS acceleration", "g", 0.0, 1000.0, low_open=True)
+#: A dynamic pressure as a fraction of the flutter dynamic pressure (below flutter).
+Q_OVER_QF = Range("fraction of the flutter dynamic pressure", "", 0.0, 1.0, low_open=True, high_open=True)
+#: Standard deviations stated in a dataset: of a static pitch reading (deg).
+NOISE_DEG = Range("standard deviation", "deg", 0.0, 90.0, low_open=True)
+#: Relative standard deviations and standard deviations of a logarithm.
+NOISE_RELATIVE = Range("relative standard deviation", "", 0.0, 10.0, low_open=True)
