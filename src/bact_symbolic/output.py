@@ -55,6 +55,10 @@ def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> P
         raise InputError(f"{option} {out}: {existing} is not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise InputError(f"{option} {out}: cannot write in {existing}")
+    try:  # the permission bits do not tell everything (read-only file systems, /proc, root)
+        Path(tempfile.mkdtemp(prefix=".bact-probe.", dir=existing)).rmdir()
+    except OSError as error:
+        raise InputError(f"{option} {out}: cannot write in {existing} ({error.strerror})") from None
     if target.exists() and not os.access(target, os.R_OK | os.W_OK | os.X_OK):
         raise InputError(f"{option} {out}: the folder cannot be read and replaced (permissions)")
     return target

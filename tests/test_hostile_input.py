@@ -1,0 +1,171 @@
+"""Hostile numbers on the command line: refused in one line naming the
+option and its range (exit 2) before any work; valid extremes give a finite
+answer or a one-line refusal; a non-finite result is an error, never a
+printed NaN."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from bact_symbolic import cli, ranges
+from bact_symbolic.errors import InputError
+
+#: The extreme values the issue lists, and more of their kind: (argv, what the one line must say).
+REFUSED = [
+    (["flutter", "--q-max-psf", "1e308"], "--q-max-psf: 1e308 is outside the dynamic pressure range"),
+    (["eig", "--q-psf", "1e308"], "--q-psf: 1e308 is outside the dynamic pressure range 0 to 2000 psf"),
+    (["frf", "--q-psf", "125", "--velocity-fps", "1e-300"], "--velocity-fps: 1e-300 is outside the speed range"),
+    (["rms", "--q-psf", "1e308"], "--q-psf: 1e308 is outside"),
+    (["equilibrium", "--q-psf", "1e308", "--theta-t-deg", "1"], "--q-psf: 1e308 is outside"),
+    (["rms", "--q-psf", "100", "--bandwidth-hz", "1e308"], "--bandwidth-hz: 1e308 is outside the frequency range"),
+    (["rms", "--q-psf", "100", "--bandwidth-hz", "0"], "--bandwidth-hz: 0 is outside the frequency range above 0"),
+    (["flutter", "--velocity-fps", "1e308"], "--velocity-fps: 1e308 is outside the speed range 1 to 3000 fps"),
+    (["flutter", "--velocity-fps", "400", "1e308"], "--velocity-fps: 1e308 is outside"),
+    (["flutter", "--points", "1000000000"], "--points: 1000000000 is outside the point count range 3 to 100000"),
+    (["flutter", "--points", "2"], "--points: 2 is outside the point count range"),
+    (["flutter", "--points", "3.5"], "--points: 3.5 is not a whole number"),
+    (
+        ["flutter", "--velocity-range-fps", "300", "500", "1e9"],
+        "COUNT: 1e9 is outside the speed count range 1 to 10000",
+    ),
+    (["flutter", "--velocity-range-fps", "300", "1e9", "3"], "STOP: 1e9 is outside the speed range"),
+    (["flutter", "--velocity-range-fps", "0", "500", "3"], "START: 0 is outside the speed range"),
+    (["flutter", "--velocity-range-fps", "300", "500", "0"], "COUNT: 0 is outside the speed count range"),
+    (["flutter", "--mach", "0"], "--mach: 0 is outside the Mach number range above 0, up to 5"),
+    (["flutter", "--mach", "6"], "--mach: 6 is outside the Mach number range"),
+    (
+        ["equilibrium", "--q-psf", "120", "--theta-t-deg", "91"],
+        "--theta-t-deg: 91 is outside the angle range -90 to 90",
+    ),
+    (["equilibrium", "--q-psf", "120", "--theta-t-deg", "1", "--delta-te-deg=-1e308"], "--delta-te-deg: -1e308"),
+    (["frf", "--q-psf", "125", "--f-max-hz", "1e308"], "--f-max-hz: 1e308 is outside the frequency range 0 to 1000"),
+    (["frf", "--q-psf", "125", "--f-min-hz", "-1"], "--f-min-hz: -1 is outside"),
+    (["frf", "--q-psf", "125", "--points", "100001"], "--points: 100001 is outside"),
+    (["frf", "--q-psf", "0_0003"], "--q-psf: '0_0003' is not a number (plain decimal or scientific notation)"),
+    (["frf", "--q-psf", "infinity"], "--q-psf: 'infinity' is not a number"),
+    (["frf", "--q-psf", "0x10"], "--q-psf: '0x10' is not a number"),
+    (["frf", "--q-psf", "1" * 400], "is outside the dynamic pressure range"),
+    (["rms", "--q-over-qf", "1"], "--q-over-qf: 1 is outside the fraction of the flutter dynamic pressure range"),
+    (["rms", "--q-over-qf", "1e308"], "--q-over-qf: 1e308 is outside"),
+    (["rms", "--q-psf", "100", "--reference-speed-fps", "0"], "--reference-speed-fps: 0 is outside the speed range"),
+    (["plot", "vg", "--out", "x", "--points", "1e9"], "--points: 1e9 is outside"),
+    (["plot", "vg", "--out", "x", "--q-max-psf", "0"], "--q-max-psf: 0 is outside"),
+    (["plot", "psd", "--out", "x", "--reference-speed-fps", "1e300"], "--reference-speed-fps: 1e300 is outside"),
+    (["plot", "bode", "--out", "x", "--f-min-hz", "5", "--f-max-hz", "2"], "--f-min-hz must be below --f-max-hz"),
+]
+
+
+@pytest.mark.parametrize("argv, message", REFUSED, ids=[" ".join(a)[:60] for a, _ in REFUSED])
+def test_extreme_numbers_are_refused_in_one_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bact: error: "), captured.err
+    assert message in lines[0], lines[0]
+    assert captured.out == ""
+    assert list(tmp_path.iterdir()) == []  # nothing written, not even --out x
+
+
+def test_too_many_speeds_are_refused(capsys):
+    speeds = ["400"] * (ranges.SPEED_COUNT.high + 1)
+    assert cli.main(["flutter", "--velocity-fps", *speeds]) == 2
+    assert (
+        "--velocity-fps (number of speeds): 10001 is outside the speed count range 1 to 10000"
+        in capsys.readouterr().err
+    )
+
+
+def test_the_flutter_at_1e308_fps_case_through_the_real_entry_point():
+    """The issue's 'flutter at 220 psf, plunge mode' answer for 1e308 fps, as a user runs it."""
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "flutter", "--velocity-fps", "1e308"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr == ("bact: error: argument --velocity-fps: 1e308 is outside the speed range 1 to 3000 fps\n")
+
+
+#: Valid but extreme: the corners of the ranges. Each gives a finite answer or a one-line refusal.
+CORNERS = [
+    ["eig", "--q-psf", "2000", "--velocity-fps", "1"],
+    ["eig", "--q-psf", "0", "--velocity-fps", "3000", "--states", "wing"],
+    ["eig", "--q-psf", "1e-300", "--velocity-fps", "1"],
+    ["frf", "--q-psf", "2000", "--velocity-fps", "1", "--f-max-hz", "1000", "--points", "50"],
+    ["frf", "--q-psf", "0", "--velocity-fps", "3000", "--f-min-hz", "999.999999", "--f-max-hz", "1000"],
+    ["rms", "--q-psf", "0", "--velocity-fps", "3000", "--bandwidth-hz", "1000"],
+    ["rms", "--q-psf", "150", "--velocity-fps", "30", "--bandwidth-hz", "1e-300"],
+    ["rms", "--q-psf", "2000", "--velocity-fps", "400"],
+    ["rms", "--q-over-qf", "0.999999"],
+    ["rms", "--q-over-qf", "0.5", "--velocity-fps", "1"],
+    ["equilibrium", "--q-psf", "2000", "--theta-t-deg", "-90", "--delta-te-deg", "90", "--delta-us-deg", "-90"],
+    ["equilibrium", "--q-psf", "0", "--theta-t-deg", "90", "--mach", "5"],
+    ["flutter", "--velocity-fps", "1", "--q-max-psf", "2000", "--points", "3"],
+    ["flutter", "--velocity-fps", "3000", "--q-max-psf", "1e-300", "--points", "3"],
+    ["flutter", "--velocity-range-fps", "1", "3000", "7", "--q-max-psf", "2000"],
+]
+
+
+@pytest.mark.parametrize("argv", CORNERS, ids=[" ".join(a) for a in CORNERS])
+def test_range_corners_give_a_finite_answer_or_one_line(argv, capsys):
+    """pytest turns warnings into errors here: a NumPy RuntimeWarning fails too."""
+    status = cli.main([*argv, "--json"])
+    captured = capsys.readouterr()
+    if status == 2:
+        assert len(captured.err.splitlines()) == 1 and captured.out == ""
+        return
+    assert status == 0, captured.err
+    payload = json.loads(captured.out)
+
+    def numbers(value):
+        if isinstance(value, dict):
+            for item in value.values():
+                yield from numbers(item)
+        elif isinstance(value, list):
+            for item in value:
+                yield from numbers(item)
+        elif isinstance(value, float):
+            yield value
+
+    assert all(math.isfinite(x) for x in numbers(payload))
+
+
+def test_a_non_finite_result_is_an_error_with_exit_1(monkeypatch, capsys):
+    """A NaN that the input did not cause (here: a broken analysis) is not printed: exit 1, one line."""
+    from bact_symbolic.analysis import equilibrium
+
+    class Broken:
+        def as_dict(self):
+            return {"pitch_deg": math.nan}
+
+    monkeypatch.setattr(equilibrium, "static_equilibrium", lambda *args, **kwargs: Broken())
+    for extra in ([], ["--json"]):
+        assert cli.main(["equilibrium", "--q-psf", "120", "--theta-t-deg", "1", *extra]) == 1
+        captured = capsys.readouterr()
+        assert captured.out == ""
+        assert captured.err.splitlines() == [
+            "bact: error: result.pitch_deg came out NaN or infinite for a valid input (a fault, please report it)"
+        ]
+
+
+def test_range_messages_and_strict_numbers():
+    assert str(ranges.Q_PSF) == "0 to 2000 psf"
+    assert str(ranges.MACH) == "above 0, up to 5"
+    assert str(ranges.Q_OVER_QF) == "above 0 and below 1"
+    with pytest.raises(InputError, match=r"^frf\.csv, line 3, column q_psf: 2001 is outside the dynamic pressure"):
+        ranges.Q_PSF.check("2001", "frf.csv, line 3, column q_psf")
+    for good in ("1", "-1", "+1.", ".5", "1e3", "1E-3", "0.5e+2", " 7 "):
+        assert ranges.parse_number(good) == float(good)
+    for bad in ("1_000", "inf", "nan", "infinity", "0x10", "1e", ".", "", "1.2.3", "١", "1 000", "+-1"):
+        with pytest.raises(ValueError):
+            ranges.parse_number(bad)
+    assert ranges.POINTS.check("1e3", "--points") == 1000
+    with pytest.raises(InputError, match="outside"):
+        ranges.POINTS.check(10**400, "--points")
+    with pytest.raises(InputError, match=r"^x: nan is outside"):
+        ranges.ANGLE_DEG.check_array([1.0, math.nan], "x")

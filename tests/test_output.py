@@ -1,0 +1,297 @@
+"""Output folders are written whole or not at all: ``--out`` checked before
+any work, foreign folders refused unless --force, old output replaced whole,
+nothing left behind by a failure or a Ctrl-C, usual permissions."""
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import bact_symbolic
+from bact_symbolic import cli
+from bact_symbolic.errors import InputError
+from bact_symbolic.output import MARKER, output_folder
+
+EXAMPLE = Path(__file__).parent / "data" / "example-delay"
+PAPER_TABLE6 = Path(bact_symbolic.__file__).parent / "data" / "examples" / "paper-table6"
+
+
+def entries(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def write_two_files(folder: Path) -> None:
+    (folder / "a.txt").write_text("a")
+    (folder / "sub").mkdir()
+    (folder / "sub" / "b.txt").write_text("b")
+
+
+# ---------------------------------------------------------------- the module
+
+
+def test_a_new_folder_is_written_whole_with_usual_modes(tmp_path):
+    target = tmp_path / "new" / "deeper"
+    previous = os.umask(0o077)
+    try:
+        with output_folder(target, "bact test") as folder:
+            assert folder.parent == target.parent and folder != target
+            write_two_files(folder)
+            assert not target.exists()
+    finally:
+        os.umask(previous)
+    assert entries(target) == [MARKER, "a.txt", "sub"]
+    assert (target / MARKER).read_text() == "bact test\n"
+    assert stat.S_IMODE((target / "a.txt").stat().st_mode) == 0o644
+    assert stat.S_IMODE((target / "sub" / "b.txt").stat().st_mode) == 0o644
+    assert stat.S_IMODE(target.stat().st_mode) == 0o755
+    assert stat.S_IMODE((target / "sub").stat().st_mode) == 0o755
+    assert entries(tmp_path / "new") == ["deeper"]  # no temporary folder left beside it
+
+
+@pytest.mark.parametrize("error", [RuntimeError("boom"), KeyboardInterrupt()])
+def test_a_failure_leaves_nothing_behind(tmp_path, error):
+    target = tmp_path / "parent" / "out"
+    with pytest.raises(type(error)), output_folder(target, "bact test") as folder:
+        write_two_files(folder)
+        raise error
+    assert entries(tmp_path) == []  # neither the output, the temporary folder nor the parent made for it
+
+
+def test_a_failure_keeps_the_earlier_output(tmp_path):
+    target = tmp_path / "out"
+    with output_folder(target, "bact test") as folder:
+        (folder / "old.txt").write_text("old")
+    with pytest.raises(RuntimeError), output_folder(target, "bact test") as folder:
+        (folder / "new.txt").write_text("new")
+        raise RuntimeError("boom")
+    assert entries(target) == [MARKER, "old.txt"] and entries(tmp_path) == ["out"]
+
+
+def test_an_earlier_output_of_the_same_command_is_replaced_whole(tmp_path):
+    target = tmp_path / "out"
+    with output_folder(target, "bact test") as folder:
+        (folder / "stale.txt").write_text("from the first run")
+    with output_folder(target, "bact test") as folder:
+        (folder / "fresh.txt").write_text("from the second run")
+    assert entries(target) == [MARKER, "fresh.txt"] and entries(tmp_path) == ["out"]
+
+
+def test_a_foreign_folder_is_refused_unless_forced(tmp_path):
+    target = tmp_path / "mine"
+    target.mkdir()
+    (target / "thesis.tex").write_text("precious")
+    refused = pytest.raises(InputError, match=r"not empty and not an earlier output of `bact test`.*--force")
+    with refused, output_folder(target, "bact test"):
+        raise AssertionError("no work may start")
+    assert entries(target) == ["thesis.tex"]
+    with output_folder(target, "bact test", force=True) as folder:
+        (folder / "result.txt").write_text("r")
+    assert entries(target) == [MARKER, "result.txt"]
+
+
+@pytest.mark.parametrize("out", ["", "   ", None])
+def test_an_empty_name_is_refused(out):
+    with pytest.raises(InputError, match=r"^--out: give a folder name"), output_folder(out, "bact test"):
+        pass
+
+
+def test_files_links_and_protected_folders_are_refused(tmp_path, monkeypatch):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="exists and is not a folder"), output_folder(tmp_path / "file", "t"):
+        pass
+    with pytest.raises(InputError, match="is not a folder"), output_folder(tmp_path / "file" / "sub", "t"):
+        pass
+    (tmp_path / "link").symlink_to(tmp_path)
+    with pytest.raises(InputError, match="is a symbolic link"), output_folder(tmp_path / "link", "t", force=True):
+        pass
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "frf.csv").write_text("x")
+    guarded = pytest.raises(InputError, match="refusing to replace a folder that holds")
+    with guarded, output_folder(data, "t", force=True, keep=[data / "frf.csv"]):
+        pass
+    monkeypatch.chdir(data)
+    with pytest.raises(InputError, match="refusing to replace a folder that holds"), output_folder(".", "t", True):
+        pass
+    assert (data / "frf.csv").read_text() == "x"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere: permissions cannot refuse it")
+def test_an_unwritable_place_is_refused_before_any_work(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        with pytest.raises(InputError, match="cannot write in"), output_folder(locked / "out", "t"):
+            raise AssertionError("no work may start")
+    finally:
+        locked.chmod(0o755)
+    assert entries(locked) == []
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs a /proc file system")
+def test_a_place_nobody_can_write_is_refused_even_for_root(monkeypatch, capsys):
+    """/proc accepts no folders, whatever the permission bits say (root passes them all)."""
+    from bact_symbolic.discrepancy import workflow
+
+    monkeypatch.setattr(workflow, "run", lambda *a, **k: pytest.fail("the workflow must not start"))
+    for argv in (["discrepancy", str(PAPER_TABLE6)], ["plot", "vg"]):
+        assert cli.main([*argv, "--out", "/proc/bact-symbolic-out"]) == 2
+        err = capsys.readouterr().err
+        assert (
+            err.startswith("bact: error: --out /proc/bact-symbolic-out: cannot write in /proc") and err.count("\n") == 1
+        )
+
+
+# ---------------------------------------------------------------- the commands
+
+
+def test_plot_out_rules(tmp_path, capsys):
+    out = tmp_path / "figures"
+    assert cli.main(["plot", "bode", "--out", str(out), "--points", "50"]) == 0
+    assert entries(out) == [MARKER, "bode.pdf", "bode.png"]
+    assert capsys.readouterr().out.split() == [str(out / "bode.png"), str(out / "bode.pdf")]
+    assert cli.main(["plot", "bode", "--out", str(out), "--points", "60"]) == 0  # its own output: replaced
+    assert cli.main(["plot", "vg", "--out", str(out), "--points", "50"]) == 2  # another kind's: refused
+    assert "not an earlier output of `bact plot vg`" in capsys.readouterr().err
+    assert cli.main(["plot", "vg", "--out", str(out), "--points", "50", "--force"]) == 0
+    assert entries(out) == [MARKER, "vg.pdf", "vg.png"]  # replaced whole: no stale bode files
+    assert entries(tmp_path) == ["figures"]
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o644 for p in out.iterdir())
+
+
+def test_discrepancy_out_is_checked_before_any_work(tmp_path, monkeypatch, capsys):
+    from bact_symbolic.discrepancy import workflow
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the workflow must not start")
+
+    monkeypatch.setattr(workflow, "run", no_work)
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "notes.txt").write_text("mine")
+    (tmp_path / "file").write_text("x")
+    cases = {
+        "": "--out: give a folder name",
+        str(tmp_path / "busy"): "not an earlier output of `bact discrepancy`",
+        str(tmp_path / "file"): "exists and is not a folder",
+        str(tmp_path / "file" / "sub"): "is not a folder",
+        str(PAPER_TABLE6): "refusing to replace a folder that holds",
+    }
+    for out, message in cases.items():
+        force = ["--force"] if out == str(PAPER_TABLE6) else []
+        assert cli.main(["discrepancy", str(PAPER_TABLE6), "--out", out, *force]) == 2
+        err = capsys.readouterr().err
+        assert len(err.splitlines()) == 1 and message in err, err
+    assert entries(tmp_path) == ["busy", "file"] and entries(tmp_path / "busy") == ["notes.txt"]
+
+
+def test_discrepancy_writes_its_folder_whole(tmp_path, capsys):
+    out = tmp_path / "result"
+    assert cli.main(["discrepancy", str(PAPER_TABLE6), "--out", str(out), "--json"]) == 0
+    assert (out / MARKER).read_text() == "bact discrepancy\n"
+    assert {"summary.md", "result.json", "static.png", "model"} <= set(entries(out))
+    for path in out.rglob("*"):
+        assert stat.S_IMODE(path.stat().st_mode) == (0o755 if path.is_dir() else 0o644), path
+    assert entries(tmp_path) == ["result"]
+
+
+def test_a_refused_dataset_writes_nothing(tmp_path, capsys):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "static.csv").write_text((PAPER_TABLE6 / "static.csv").read_text().replace("112", "1e308", 1))
+    assert cli.main(["discrepancy", str(data), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: static.csv, line 2, column q_psf: 1e308 is outside") and err.count("\n") == 1
+    assert entries(tmp_path) == ["data"]
+
+
+def test_derive_refuses_outside_a_checkout(monkeypatch, tmp_path):
+    """Installed (the generated package under site-packages), bact derive writes only where --out says."""
+    from bact_symbolic.derivation import generate
+
+    assert generate.checkout_root() is not None  # the tests run from the checkout
+    installed = tmp_path / "lib" / "python3.11" / "site-packages" / "bact_symbolic" / "generated"
+    installed.mkdir(parents=True)
+    monkeypatch.setattr(generate, "installed_output_dir", lambda: installed)
+    assert generate.checkout_root() is None
+    with pytest.raises(InputError, match="give --out DIR"):
+        generate.default_output_dir()
+
+
+def test_derive_check_names_a_toolchain_that_differs(monkeypatch, tmp_path, capsys):
+    from bact_symbolic.derivation import generate
+
+    header = "# with the template templates/python/linear_model.py.jinja (SymPy 0.1, Jinja2 0.2, ruff 0.3).\n"
+    (tmp_path / "bact_linear.py").write_text("# Generated by bact_symbolic\n" + header)
+    monkeypatch.setattr(generate, "render_all", lambda: {"bact_linear.py": "derived\n"})
+    monkeypatch.setattr(generate, "toolchain_versions", lambda: "SymPy 9, Jinja2 9, ruff 9")
+    assert generate.recorded_toolchain(tmp_path) == "SymPy 0.1, Jinja2 0.2, ruff 0.3"
+    assert generate.run(str(tmp_path), check=True) == 1
+    err = capsys.readouterr().err
+    assert (
+        "toolchain differs" in err and "SymPy 0.1, Jinja2 0.2, ruff 0.3" in err and "SymPy 9, Jinja2 9, ruff 9" in err
+    )
+    assert f"bact derive --out {tmp_path}" in err
+
+
+def test_generated_files_are_0644_whatever_the_umask(tmp_path):
+    from bact_symbolic.derivation import generate
+
+    previous = os.umask(0o077)
+    try:
+        written = generate.write_files({"a.py": "x = 1\n", "b.py": "y = 2\n"}, tmp_path / "gen")
+    finally:
+        os.umask(previous)
+    assert [stat.S_IMODE(p.stat().st_mode) for p in written] == [0o644, 0o644]
+    assert entries(tmp_path / "gen") == ["a.py", "b.py"]
+
+
+def test_the_actual_committed_header_names_the_toolchain():
+    from bact_symbolic.derivation import generate
+
+    recorded = generate.recorded_toolchain(generate.installed_output_dir())
+    assert recorded is not None and recorded.startswith("SymPy ") and "ruff " in recorded
+
+
+# ---------------------------------------------------------------- Ctrl-C
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc to find the worker processes")
+def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
+    """A real SIGINT to the process group (what Ctrl-C at a terminal sends) once
+    the derivation workers are running and the fits are under way."""
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bact_symbolic", "discrepancy", str(EXAMPLE), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        cwd=tmp_path,
+    )
+    deadline = time.monotonic() + 60
+    while len(_children(process.pid)) < 2 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.1)
+    workers = _children(process.pid)
+    assert len(workers) == 2, "the workers did not start"
+    time.sleep(1.5)  # the fits are running, the derivations too
+    assert process.poll() is None, "finished before the interrupt"
+    os.killpg(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130
+    assert stderr == "bact: interrupted; nothing written\n" and stdout == ""
+    assert entries(tmp_path) == []
+    time.sleep(0.2)
+    assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
