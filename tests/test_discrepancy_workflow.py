@@ -106,7 +106,7 @@ def test_two_effects_are_named_in_order(tmp_path):
 
 @pytest.mark.slow
 def test_example_from_a_separate_implementation():
-    """shared/data/example-delay (copied to tests/data): a 4 ms delay."""
+    """tests/data/example-delay (see its README): a 4 ms delay."""
     result = run(EXAMPLE).to_json()
     assert result["effect"] == "time_delay"
     assert result["parameters"]["delay_s"] == pytest.approx(0.004, rel=0.03)
