@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import bact_symbolic
+import paper_tables
 
 
 @pytest.fixture(scope="session")
@@ -12,18 +13,11 @@ def model():
 
 
 @pytest.fixture(scope="session")
-def paper_parameters(model):
-    """Table 1-5 values as a dict, with the 400 fps turbulence row."""
-    values = model.parameters.scalars()
-    row = model.parameters.turbulence_row(400.0)
-    values |= {
-        "alpha_t": row.alpha_t,
-        "beta_p": row.beta_p,
-        "gamma_p": row.gamma_p,
-        "L_t": row.L_t,
-        "V_ref": 400.0,
-    }
-    return values
+def paper_parameters():
+    """Table 1-5 values as a dict, with the 400 fps turbulence row: typed from
+    the paper's tables (tests/paper_tables.py), not read through the package,
+    so the hand-coded references check the package's numbers too."""
+    return paper_tables.with_turbulence(400.0)
 
 
 def random_parameters(base: dict, seed: int) -> dict:

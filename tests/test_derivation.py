@@ -85,15 +85,28 @@ def test_damping_by_virtual_work(derivation):
 
 
 def test_pressure_virtual_work_gives_lift_and_moment(derivation):
-    """Eq 14: Q_h = −∫∫p, Q_θ = −∫∫p(x − x_p), Q_δ = −∫∫_surface p(x − x_f)."""
+    """Eq 14: Q_h = −∫∫p, Q_θ = −∫∫p(x − x_p), Q_δ = −∫∫_surface p(x − x_f).
+
+    The sign is checked exactly: p is the upward differential pressure, so
+    a uniform p > 0 lifts the wing and, h being positive down, Q_h = −L < 0."""
     forces = derivation.pressure.forces
-    integrand_h = forces[0].args[-1] if isinstance(forces[0], sp.Mul) else forces[0]
-    assert isinstance(integrand_h, sp.Integral)
-    assert integrand_h.function.func.__name__ == "p"
+    sign, integral_h = forces[0].as_coeff_Mul()
+    assert sign == -1 and isinstance(integral_h, sp.Integral)
+    pressure = integral_h.function
+    assert pressure.func.__name__ == "p"
     x_p = sp.Symbol("x_p", real=True)
     x = sp.Symbol("x", real=True)
-    moment = -forces[1]
-    assert sp.expand(moment.function - integrand_h.function * (x - x_p)) == 0
+    sign, integral_theta = forces[1].as_coeff_Mul()
+    assert sign == -1 and isinstance(integral_theta, sp.Integral)
+    assert sp.expand(integral_theta.function - pressure * (x - x_p)) == 0
+    # a uniform pressure p0 over the wing (chord c⁻ + c⁺, span b): Q_h = −p0 (c⁻ + c⁺) b exactly
+    p0 = sp.Symbol("p_0", positive=True)
+    uniform = forces[0].replace(pressure.func, lambda *args: p0).doit()
+    (x_limits, y_limits) = integral_h.limits
+    area = (x_limits[2] - x_limits[1]) * (y_limits[2] - y_limits[1])
+    assert sp.simplify(uniform + p0 * area) == 0
+    positive = {s: 1 for s in area.free_symbols}
+    assert uniform.subs(positive | {p0: 1}) == -(area.subs(positive))
 
 
 def test_small_angle_and_perturbation_steps(derivation):
