@@ -62,15 +62,19 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
         f = dataset.flutter
         dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf * 100
         df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz * 100
+        found = np.isfinite(dq)
         parts = [
-            f"{v:g} fps: q̄ {a:+.2f} %, frequency {b:+.2f} %" for v, a, b in zip(f.velocity_fps, dq, df, strict=True)
+            f"{v:g} fps: q̄ {a:+.2f} %, frequency {b:+.2f} %"
+            if ok
+            else f"{v:g} fps: the model has no flutter onset between 0 and 3 times the measured {q:g} psf"
+            for v, q, a, b, ok in zip(f.velocity_fps, f.q_psf, dq, df, found, strict=True)
         ]
         loc.add(
             "flutter",
             f"flutter onset (model − measured): {'; '.join(parts)}; gap {gaps['flutter']:.2f}",
             gap=gaps["flutter"],
-            q_percent=[float(x) for x in dq],
-            frequency_percent=[float(x) for x in df],
+            q_percent=[float(x) if ok else None for x, ok in zip(dq, found, strict=True)],
+            frequency_percent=[float(x) if ok else None for x, ok in zip(df, found, strict=True)],
         )
     return loc
 
@@ -80,14 +84,18 @@ def _rms(dataset, prediction, gaps, loc) -> None:
     stable; the conditions where it is not (no RMS: at or above its flutter) named as such."""
     r = dataset.rms
     stable = np.isfinite(prediction.rms_g)
+    responds = stable & (np.where(stable, prediction.rms_g, 0.0) > 0)
     parts = [f"turbulence RMS: gap {gaps['rms']:.2f}"]
-    if stable.any():
-        ratio = np.where(stable, prediction.rms_g, 1.0) / r.rms_g
-        worst = int(np.argmax(np.where(stable, np.abs(np.log(ratio)), -1.0)))
+    if responds.any():
+        ratio = np.where(responds, prediction.rms_g, 1.0) / r.rms_g
+        worst = int(np.argmax(np.where(responds, np.abs(np.log(ratio)), -1.0)))
         parts.append(
             f"the largest difference is {r.sensor[worst].upper()} at {r.q_psf[worst]:g} psf, "
             f"model/measured = {ratio[worst]:.3g}"
         )
+    silent = sorted({f"{q:g} psf" for q, ok, no in zip(r.q_psf, stable, responds, strict=True) if ok and not no})
+    if silent:
+        parts.append(f"the model's RMS is zero at {', '.join(silent)} (no aerodynamic forces at zero q̄)")
     conditions = zip(r.q_psf, r.velocity_fps, stable, strict=True)
     unstable = sorted({(float(q), float(v)) for q, v, ok in conditions if not ok})
     if unstable:
@@ -281,14 +289,15 @@ def _static(dataset, prediction, r, gaps, loc) -> None:
         base, other = (i, j) if abs(settings[i, k]) <= abs(settings[j, k]) else (j, i)
         measured = s.pitch_deg[other] - s.pitch_deg[base]
         modeled = prediction.static_pitch_deg[other] - prediction.static_pitch_deg[base]
-        ratio = measured / modeled if modeled != 0 else math.inf
+        ratio = float(measured / modeled) if modeled != 0 else None
         step = settings[other, k] - settings[base, k]
+        times = f"is {ratio:.3g} times the model's" if ratio is not None else "has no counterpart in the model"
         loc.add(
             "static",
             f"{names[k]} static pitch increment ({step:+g} deg, {s.q_psf[base]:g} to {s.q_psf[other]:g} psf) "
-            f"is {ratio:.3g} times the model's (measured {measured:+.3g} deg, model {modeled:+.3g} deg)",
+            f"{times} (measured {measured:+.3g} deg, model {modeled:+.3g} deg)",
             setting=names[k],
             measured_deg=float(measured),
             model_deg=float(modeled),
-            ratio=float(ratio),
+            ratio=ratio,
         )

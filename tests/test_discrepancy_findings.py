@@ -1,0 +1,73 @@
+"""Findings at measured conditions where the model has no answer: an RMS
+point at or above the model's flutter, a zero model RMS, no model flutter
+onset near the measured one, a static increment the model does not respond
+to. Each is said in words; no NaN or infinity reaches the result."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bact_symbolic import load_model
+from bact_symbolic.discrepancy.dataset import load_dataset
+from bact_symbolic.discrepancy.gap import estimate_noise, residuals
+from bact_symbolic.discrepancy.localize import localize
+from bact_symbolic.discrepancy.predict import Predictor
+from bact_symbolic.finite import require_finite
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+def findings(folder: Path, files: dict[str, str], model) -> dict[str, list[dict]]:
+    folder.mkdir()
+    for name, text in files.items():
+        (folder / name).write_text(text)
+    dataset = load_dataset(folder, model)
+    noise = estimate_noise(dataset)
+    prediction = Predictor(dataset).predict(model)
+    where = localize(dataset, noise, prediction, residuals(dataset, noise, prediction), model)
+    require_finite(where.findings, "findings")
+    by_kind: dict[str, list[dict]] = {}
+    for finding in where.findings:
+        by_kind.setdefault(finding["kind"], []).append(finding)
+    return by_kind
+
+
+def test_rms_above_flutter_and_at_zero_q(tmp_path, model):
+    rms = "q_psf,velocity_fps,sensor,rms_g\n120,400,tei,0.05\n160,400,tei,0.2\n2000,400,teo,10\n0,400,lei,0.001\n"
+    (finding,) = findings(tmp_path / "rms", {"rms.csv": rms}, model)["rms"]
+    text = finding["finding"]
+    assert "nan" not in text.lower()
+    assert "the largest difference is TEI at 120 psf, model/measured = " in text
+    assert "the model is unstable (at or above its flutter point) at 160 psf at 400 fps, 2000 psf at 400 fps" in text
+    assert "the model's RMS is zero at 0 psf" in text
+    assert finding["unstable"] == [{"q_psf": 160.0, "velocity_fps": 400.0}, {"q_psf": 2000.0, "velocity_fps": 400.0}]
+
+
+def test_rms_only_above_flutter(tmp_path, model):
+    (finding,) = findings(tmp_path / "rms", {"rms.csv": "q_psf,velocity_fps,sensor,rms_g\n170,400,tei,0.3\n"}, model)[
+        "rms"
+    ]
+    assert "largest difference" not in finding["finding"] and "unstable" in finding["finding"]
+
+
+def test_no_model_flutter_near_the_measured_one(tmp_path, model):
+    flutter = "mach,velocity_fps,q_psf,frequency_hz\n0.77,1,1e-3,1e-3\n0.77,400,150,4.2\n"
+    (finding,) = findings(tmp_path / "flutter", {"flutter.csv": flutter}, model)["flutter"]
+    assert "1 fps: the model has no flutter onset between 0 and 3 times the measured 0.001 psf" in finding["finding"]
+    assert finding["q_percent"][0] is None and finding["frequency_percent"][0] is None
+    assert np.isfinite(finding["q_percent"][1]) and np.isfinite(finding["frequency_percent"][1])
+
+
+def test_a_static_increment_the_model_does_not_respond_to(tmp_path, model):
+    """The lower spoiler has no aerodynamic data: the model's LS increment is zero."""
+    static = (
+        "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,delta_ls_deg,pitch_deg\n"
+        "0.77,120,1.4,0,0,0,2.0\n0.77,120,1.4,0,0,10,2.1\n"
+    )
+    found = findings(tmp_path / "static", {"static.csv": static}, model)["static"]
+    (increment,) = [f for f in found if f.get("setting") == "LS"]
+    assert "has no counterpart in the model" in increment["finding"] and increment["ratio"] is None
