@@ -1,5 +1,6 @@
 """A hand-coded reference of the nonlinear wing equations (before the
-small-angle step), written from the spec independently of the derivation:
+small-angle step), written from the paper's equations (Eqs 1–4, 11,
+15–17) independently of the derivation:
 Kane's method on the four rigid bodies instead of Lagrange's equations.
 
 Bodies, in the wing's plane, x aft and z down from the undeformed shear
@@ -18,7 +19,7 @@ damping Eq 11; aerodynamics Eqs 15–17 with Q_h = −L, Q_θ = M_p. The residua
 is inertia + springs − gravity − damping − aerodynamics, as the generated
 module's ``residual``.
 
-``lumped`` turns body parameters into the model's lumped ones (spec Eq 7).
+``lumped`` turns body parameters into the model's lumped ones (Eq 7).
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""A hand-coded numeric BACT model, written from the spec's equations
+"""A hand-coded numeric BACT model, written from the paper's equations
 (Eqs 9, 11, 17, 22-25) independently of the derivation and the generated
 code. Tests compare the generated modules with it."""
 

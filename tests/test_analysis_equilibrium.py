@@ -51,7 +51,7 @@ def test_against_hand_model(model, seed):
 
 
 def test_gravity_is_included(model):
-    """The gravity term raises the pitch by about 0.012 deg (spec §10): the
+    """The gravity term raises the pitch by about 0.012 deg (Table 6 rows): the
     hand model with g = 0 is lower by that much."""
     p = model.parameters.scalars()
     result = static_equilibrium(model, 120.0, 4.5)

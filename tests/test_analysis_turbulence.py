@@ -85,8 +85,8 @@ def test_psd_integrates_to_the_variance(model, q_flutter):
 
 
 def test_table7_ratio_in_the_independent_range(model, q_flutter):
-    """Spec §8: for any reading of Eq 24 the 0.90/0.75 q_f ratio comes out at
-    1.73–1.78 (set by the distance to flutter), against the paper's 1.86."""
+    """For any reading of the scrambled Eq 24 the 0.90/0.75 q_f ratio comes out
+    at 1.73–1.78 (set by the distance to flutter), against the paper's 1.86."""
     low, high = (rms_response(model, r.q_over_qf * q_flutter)[paper.TABLE7_SENSOR] for r in paper.TABLE7)
     assert 1.73 <= high / low <= 1.78
     assert abs(paper.TABLE7_MODEL_RATIO - 1.8617) < 1e-4

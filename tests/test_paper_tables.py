@@ -43,8 +43,8 @@ TABLE7_MODEL_G = {0.75: 0.0188, 0.90: 0.0350}
 @pytest.mark.parametrize("fraction, paper_g", sorted(TABLE7_MODEL_G.items()))
 def test_table7_level_is_four_times_the_papers_and_no_more(fraction, paper_g):
     """Our RMS is 0.078 g and 0.138 g against the paper's 0.0188 g and 0.035 g:
-    4.2 and 3.9 times. Why about four, and why it is left so (spec §8, the
-    README): Eq 24 is scrambled in the paper and no white-noise convention is
+    4.2 and 3.9 times. Why about four, and why it is left so (the Table 7 notes
+    of `bact validate`): Eq 24 is scrambled in the paper and no white-noise convention is
     stated; no reading of it reproduces both rows of Table 7, and the
     parameters are not tuned to hit the table. Our reading (DC gain α_t,
     unit-intensity white noise η of two-sided PSD 1 in rad/s, the ẇ_g

@@ -213,7 +213,7 @@ def test_pdf_text_has_every_section_and_key_number(pdf):
         "Frequency responses at 125 psf",
     ):
         assert title in flat, f"section {title!r} missing from the PDF text"
-    # The paper's numbers (spec §9–10) ...
+    # The paper's numbers (Tables 1–7, flutter) ...
     for number in ("150.8", "4.16", "148", "2.17", "2.05", "2.28", "2.20", "1.95", "6.27", "0.0188", "0.035"):
         assert re.search(rf"(?<![\d.]){re.escape(number)}(?![\d])", flat), f"paper value {number} missing"
     for number in ("6.08", "2.8", "2686", "3000", "21.01", "32.72", "4.584", "1.49", "−3.1064", "165.3", "0.082"):
