@@ -169,3 +169,16 @@ def test_range_messages_and_strict_numbers():
         ranges.POINTS.check(10**400, "--points")
     with pytest.raises(InputError, match=r"^x: nan is outside"):
         ranges.ANGLE_DEG.check_array([1.0, math.nan], "x")
+
+
+def test_a_singular_model_at_a_valid_condition_is_one_line_exit_2(monkeypatch, capsys):
+    import numpy as np
+
+    from bact_symbolic.model import Model
+
+    def singular(self, q_psf, velocity_fps):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(Model, "first_order", singular)
+    assert cli.main(["eig", "--q-psf", "0.5", "--velocity-fps", "1", "--states", "wing"]) == 2
+    assert capsys.readouterr().err == "bact: error: the model has no solution at this condition (Singular matrix)\n"

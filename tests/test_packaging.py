@@ -36,6 +36,17 @@ def test_version_from_one_place(capsys):
     assert done.value.code == 0 and capsys.readouterr().out == f"bact {bact_symbolic.__version__}\n"
 
 
+def test_discrepancy_help_names_the_data_format_page(capsys):
+    from bact_symbolic import cli
+
+    with pytest.raises(SystemExit):
+        cli.main(["discrepancy", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    page = help_text.split("refusals): ")[1].split()[0]
+    assert page.endswith("measured-data.md") and Path(page).is_file()
+    assert Path(page).read_text() == (ROOT / "docs" / "measured-data.md").read_text()
+
+
 def test_runtime_dependencies_are_ranges_and_the_lock_pins_them():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert project["license"] == "MIT"

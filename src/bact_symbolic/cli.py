@@ -609,6 +609,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, InputError, ParameterError) as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 2
+    except np.linalg.LinAlgError as error:
+        # in-range inputs at which a matrix of the model is singular (e.g. the apparent
+        # mass cancelling the structural mass at very low speed): the condition has no answer
+        print(f"bact: error: the model has no solution at this condition ({_one_line(error)})", file=sys.stderr)
+        return 2
     except ResultError as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 1
