@@ -19,6 +19,7 @@ Numbers are read as plain decimal or scientific notation only
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import re
 from dataclasses import dataclass, replace
@@ -68,7 +69,7 @@ class Range:
             return f"{low}{unit} up to below {high}{unit}"
         return f"{low} to {high}{unit}"
 
-    @property
+    @functools.cached_property
     def positive(self) -> Range:
         """The same range without its lower end (for quantities that must be above it)."""
         return replace(self, low_open=True)
@@ -87,20 +88,23 @@ class Range:
     def verify(self, value) -> float | int:
         """``value`` (a number, or its text read strictly) if it lies in the range; else ValueError saying why."""
         if isinstance(value, str):
-            text, value = value.strip(), parse_number(value)
+            text = value.strip()
+            number = parse_number(text)
+        elif isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise ValueError(f"{value!r} is not a number")
         else:
             text = _number_text(value)
-        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-            raise ValueError(f"{value!r} is not a number")
-        try:
-            number = float(value)
-        except OverflowError:  # an integer with hundreds of digits
-            number = math.inf
+            try:
+                number = float(value)
+            except OverflowError:  # an integer with hundreds of digits
+                number = math.inf
         if not self.contains(number):
             raise ValueError(self.refusal(text))
-        if self.integer and number != int(number):
-            raise ValueError(f"{text} is not a whole number")
-        return int(number) if self.integer else number
+        if self.integer:
+            if number != int(number):
+                raise ValueError(f"{text} is not a whole number")
+            return int(number)
+        return number
 
     def check(self, value, where: str) -> float | int:
         """``verify`` with InputError naming ``where`` (an option, or file, line and column)."""

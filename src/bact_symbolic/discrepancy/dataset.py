@@ -305,13 +305,12 @@ class _Table:
         text = row.get(column, "")
         if not text and column in self.defaults:
             return float(self.defaults[column])
-        where = f"{self.name}, line {line}, column {column}"
         if not text:
-            raise DatasetError(f"{where}: empty; a number is needed")
+            raise DatasetError(f"{self.name}, line {line}, column {column}: empty; a number is needed")
         try:
-            return float(allowed.check(text, where))
-        except InputError as error:
-            raise DatasetError(str(error)) from None
+            return float(allowed.verify(text))
+        except ValueError as error:
+            raise DatasetError(f"{self.name}, line {line}, column {column}: {error}") from None
 
     def name_in(self, line: int, row: dict[str, str], column: str, allowed: tuple[str, ...]) -> str:
         text = row[column].strip().lower()
