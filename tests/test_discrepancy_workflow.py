@@ -155,7 +155,9 @@ def test_refused_dataset_writes_nothing(tmp_path):
     command = [sys.executable, "-m", "bact_symbolic", "discrepancy", str(folder), "--out", str(out)]
     done = subprocess.run(command, capture_output=True, text=True)
     assert done.returncode == 2
-    assert done.stderr.strip() == "bact: error: static.csv, line 2, column q_psf: -126 must be zero or positive"
+    assert done.stderr.strip() == (
+        "bact: error: static.csv, line 2, column q_psf: -126 is outside the dynamic pressure range 0 to 2000 psf"
+    )
     assert "Traceback" not in done.stderr
     assert not out.exists()
 
