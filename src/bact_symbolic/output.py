@@ -79,8 +79,7 @@ def check_replaceable(
     ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
     if not target.is_dir():
         return
-    guarded = [Path.cwd(), Path.home(), *(Path(p).absolute() for p in keep)]
-    for path in guarded:
+    for path in _guarded(keep):
         if target == path or target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
     try:
@@ -93,6 +92,15 @@ def check_replaceable(
         f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
         "give an empty or new folder, or --force to replace it whole"
     )
+
+
+def _guarded(keep: Sequence[Path]) -> list[Path]:
+    """Folders an output may never replace or hold: the current and home folders and ``keep``."""
+    guarded = [Path(p).absolute() for p in keep]
+    for where in (Path.cwd, Path.home):
+        with suppress(OSError, RuntimeError, KeyError):  # a removed current folder, no home
+            guarded.append(where())
+    return guarded
 
 
 @contextmanager
