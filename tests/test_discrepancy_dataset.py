@@ -368,18 +368,19 @@ class FourSurfaceModel:
     sensor_names: tuple = ("lei", "tei")
 
 
+def frf_text(inp: str, out: str, frequencies=(1.0, 2.0, 3.0)) -> str:
+    rows = "".join(f"60,380,{inp},{out},{f},0.001,170\n" for f in frequencies)
+    return "q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg\n" + rows
+
+
 def test_names_come_from_the_model(tmp_path):
     folder = tmp_path / "frf"
     folder.mkdir()
-    (folder / "frf.csv").write_text(
-        "q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg\n60,380,le,tei,1.0,0.001,170\n"
-    )
+    (folder / "frf.csv").write_text(frf_text("le", "tei"))
     with pytest.raises(DatasetError, match=r"column input: unknown name 'le' \(one of te, us, ls\)"):
         load_dataset(folder)
     assert load_dataset(folder, FourSurfaceModel()).channels[0].input == "le"
-    (folder / "frf.csv").write_text(
-        "q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg\n60,380,te,leo,1.0,0.001,170\n"
-    )
+    (folder / "frf.csv").write_text(frf_text("te", "leo"))
     assert load_dataset(folder).channels[0].output == "leo"
     with pytest.raises(DatasetError, match=r"column output: unknown name 'leo' \(one of lei, tei, pitch\)"):
         load_dataset(folder, FourSurfaceModel())
@@ -387,6 +388,18 @@ def test_names_come_from_the_model(tmp_path):
     (folder / "rms.csv").write_text("q_psf,velocity_fps,sensor,rms_g\n120,400,pitch,0.02\n")
     with pytest.raises(DatasetError, match=r"column sensor: unknown name 'pitch' \(one of lei, leo, tei, teo\)"):
         load_dataset(folder)
+
+
+def test_a_channel_has_3_to_100000_frequencies(tmp_path):
+    folder = tmp_path / "frf"
+    folder.mkdir()
+    (folder / "frf.csv").write_text(frf_text("te", "tei", (1.0, 2.0)))
+    with pytest.raises(
+        DatasetError, match=r"^frf\.csv, line 2: the channel te→tei at 60 psf, 380 fps has 2 frequencies; "
+    ):
+        load_dataset(folder)
+    (folder / "frf.csv").write_text(frf_text("te", "tei", (1.0, 2.0, 3.0)))
+    assert load_dataset(folder).channels[0].frequency_hz.size == 3
 
 
 def test_static_deflections_follow_the_model_surfaces(tmp_path):

@@ -3,6 +3,9 @@ point at or above the model's flutter, a zero model RMS, no model flutter
 onset near the measured one, a static increment the model does not respond
 to. Each is said in words; no NaN or infinity reaches the result."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -71,3 +74,34 @@ def test_a_static_increment_the_model_does_not_respond_to(tmp_path, model):
     found = findings(tmp_path / "static", {"static.csv": static}, model)["static"]
     (increment,) = [f for f in found if f.get("setting") == "LS"]
     assert "has no counterpart in the model" in increment["finding"] and increment["ratio"] is None
+
+
+def frf_rows(channels, frequencies) -> str:
+    rows = "".join(f"100,400,{i},{o},{f:g},0.01,10\n" for i, o in channels for f in frequencies)
+    return "q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg\n" + rows
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name, frf",
+    [
+        # the lower spoiler: the model has no aerodynamic data, so no response at all
+        (
+            "lower-spoiler",
+            frf_rows([("ls", "tei"), ("ls", "pitch"), ("ls", "plunge")], [0.5 + 0.4 * k for k in range(30)]),
+        ),
+        # the fewest frequencies a channel may have, and grid cells without a channel in the overlay
+        ("three-points", frf_rows([("te", "tei"), ("us", "pitch")], [1, 2, 3])),
+    ],
+)
+def test_odd_but_valid_frf_runs_to_the_end_quietly(tmp_path, name, frf):
+    """The whole workflow with --out, every Python warning an error: exit 0, nothing on stderr."""
+    data = tmp_path / name
+    data.mkdir()
+    (data / "frf.csv").write_text(frf)
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "discrepancy", str(data), "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=600, env=os.environ | {"PYTHONWARNINGS": "error"},
+    )  # fmt: skip
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    assert (tmp_path / "out" / "summary.md").is_file() and (tmp_path / "out" / "residual_map.png").is_file()

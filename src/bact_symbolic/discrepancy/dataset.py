@@ -459,6 +459,11 @@ def _load_frf(table, names: Names) -> tuple[Channel, ...]:
         if repeated.size:
             line = int(data[repeated[0] + 1, 4])
             raise DatasetError(f"frf.csv, line {line}, column frequency_hz: frequency repeated in one channel")
+        if not ranges.POINTS.contains(len(points)):
+            raise DatasetError(
+                f"frf.csv, line {int(data[0, 4])}: the channel {inp}→{out} at {q:g} psf, {velocity:g} fps has "
+                f"{len(points)} frequencies; a channel needs {ranges.POINTS} (the point count range)"
+            )
         coherence = data[:, 3] if coherent else None
         channels.append(
             Channel(q, velocity, inp, out, frequencies, data[:, 1], data[:, 2], coherence, data[:, 4].astype(int))

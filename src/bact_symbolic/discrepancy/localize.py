@@ -168,15 +168,20 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
     slopes, errors = [], []
     explained = []
     for c, model_response, sigma in zip(channels, prediction.frf, noise.phase_rad, strict=True):
-        phase_error = np.degrees(np.angle(c.response / model_response))  # measured − model
-        slope, intercept, error = _weighted_line(c.frequency_hz, phase_error, np.degrees(sigma))
+        # where the model responds (not at all to a surface without aerodynamic data: the LS)
+        responds = np.abs(model_response) > 0
+        if np.count_nonzero(responds) < 3:
+            continue
+        frequency = c.frequency_hz[responds]
+        phase_error = np.degrees(np.angle(c.response[responds] / model_response[responds]))  # measured − model
+        slope, intercept, error = _weighted_line(frequency, phase_error, np.degrees(sigma[responds]))
         slopes.append(slope)
         errors.append(error)
-        line = intercept + slope * c.frequency_hz
+        line = intercept + slope * frequency
         total = np.sum(phase_error**2)
         explained.append(1 - np.sum((phase_error - line) ** 2) / total if total > 0 else 0.0)
     slopes, errors = np.array(slopes), np.array(errors)
-    if split["phase"] >= MIN_FINDING_GAP:
+    if slopes.size and split["phase"] >= MIN_FINDING_GAP:
         same_sign = np.mean(np.sign(slopes) == np.sign(np.median(slopes)))
         significant = np.mean(np.abs(slopes) > 3 * errors)
         if same_sign > 0.8 and significant > 0.8 and np.median(explained) > 0.5:

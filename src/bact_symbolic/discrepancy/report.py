@@ -5,6 +5,7 @@ and channel, and a short markdown summary."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -36,10 +37,12 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
         outputs = sorted({dataset.channels[i].output for i in members})
         with _style():
             figure, axes = _figure(2 * len(outputs), len(inputs), 3.4 * len(inputs), 1.6 * 2 * len(outputs))
+            legend = None  # the first axes with data: a grid cell without a channel has nothing to label
             for i in members:
                 c = dataset.channels[i]
                 row, col = 2 * outputs.index(c.output), inputs.index(c.input)
                 magnitude, phase = axes[row, col], axes[row + 1, col]
+                legend = legend or magnitude
                 magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
                 magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label="paper's model")
                 magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
@@ -53,7 +56,10 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
                 magnitude.set_ylabel(f"|G| ({unit})")
                 phase.set_ylabel("phase (deg)")
                 phase.set_xlabel("frequency (Hz)")
-            axes[0, 0].legend(loc="best")
+            # below the grid, not inside one small axes: a long effect label would squeeze the layout to nothing
+            handles, labels = legend.get_legend_handles_labels()
+            labels = [textwrap.fill(text, 50) for text in labels]
+            figure.legend(handles, labels, loc="outside lower center", ncols=3)
             figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
             written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
     return written
@@ -67,7 +73,8 @@ def residual_map(result, folder: Path) -> list[Path]:
     grid = np.unique(np.concatenate([c.frequency_hz for c in channels]))
     labels = [f"{SURFACE_WORD[c.input]}→{c.output.upper()} {c.q_psf:g}" for c in channels]
     with _style():
-        figure, axes = _figure(1, 2, 10.0, 0.25 * len(channels) + 1.8)
+        # at least 3.2 in: with few channels a shorter figure leaves the axes no room (constrained layout)
+        figure, axes = _figure(1, 2, 10.0, max(0.25 * len(channels) + 1.8, 3.2))
         image = None
         for ax, fit, title in ((axes[0, 0], result.baseline, "paper's model"), (axes[0, 1], result.final, "augmented")):
             values = np.full((len(channels), grid.size), np.nan)
