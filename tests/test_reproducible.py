@@ -74,7 +74,8 @@ def test_installed_wheel_finds_templates_and_model(tmp_path):
         assert (codegen.templates_root() / "python" / "linear_model.py.jinja").is_file()
         from bact_symbolic.derivation import generate
         files = generate.render_all()
-        assert not generate.drift(files, generate.default_output_dir())
+        assert not generate.drift(files, generate.installed_output_dir())
+        assert generate.checkout_root() is None  # installed: bact derive writes only into --out
         bact_symbolic.load_model().state_space(q_psf=100.0, velocity_fps=400.0)
         """
     )
