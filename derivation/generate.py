@@ -8,9 +8,11 @@ model's matrices by every parameter), ``manifest.json`` (the system, every name 
 each parameter's unit and meaning, the toolchain), ``system.toml`` (the
 system file it was derived from) and ``parameters.toml`` (the parameter
 values the derivation knows of). Without ``--out`` the shipped system is
-derived into ``generated/`` (in a checkout only), with its MATLAB/Octave
-functions in ``generated/matlab/``; ``--check`` compares
-instead of writing and prints a unified diff of any drift.
+derived into ``generated/`` of a source checkout, with its MATLAB/Octave
+functions in ``generated/matlab/``; an installed package writes only where
+``--out`` says (without it, it refuses). ``--check`` compares instead of
+writing, prints a unified diff of any drift and names a toolchain that
+differs from the one in the header. Files get mode 0644.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import functools
 import importlib.metadata
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -33,8 +36,10 @@ import sympy as sp
 from bact_symbolic.derivation.augmentations import neutral_values
 from bact_symbolic.derivation.bact import Derivation, derive
 from bact_symbolic.derivation.system import load_system
+from bact_symbolic.errors import InputError
 from bact_symbolic.model_folder import MANIFEST_FORMAT, MANIFEST_NAME, PARAMETER_FILE, SYSTEM_FILE
 from bact_symbolic.parameters import Parameters, dump_parameters, load_parameters
+from bact_symbolic.symbolic import state_space
 from bact_symbolic.symbolic.codegen import (
     Argument,
     CodegenError,
@@ -45,7 +50,6 @@ from bact_symbolic.symbolic.codegen import (
     ruff_command,
 )
 from bact_symbolic.symbolic.derivatives import stacked_derivatives
-from bact_symbolic.symbolic import state_space
 from bact_symbolic.symbolic.linear_forms import EQ18_NAMES
 
 DERIVATION_FILE = "derivation/bact.py"
@@ -64,10 +68,51 @@ def toolchain_versions() -> str:
     return f"SymPy {sp.__version__}, Jinja2 {importlib.metadata.version('jinja2')}, ruff {ruff}"
 
 
-def default_output_dir() -> Path:
+#: The toolchain as the generated headers record it: "(SymPy 1.14.0, Jinja2 3.1.6, ruff 0.17.7)".
+RECORDED_TOOLCHAIN = re.compile(r"\((SymPy [^()]*)\)\.$", re.MULTILINE)
+
+
+def installed_output_dir() -> Path:
+    """The folder of the ``bact_symbolic.generated`` package this code runs with."""
     import bact_symbolic.generated
 
-    return Path(bact_symbolic.generated.__file__).parent
+    return Path(bact_symbolic.generated.__file__).resolve().parent
+
+
+def checkout_root() -> Path | None:
+    """The source checkout the package runs from (an editable install), or
+    None for an installed package: the generated package is a folder
+    ``generated/`` with ``pyproject.toml`` and ``derivation/`` next to it,
+    outside any site-packages."""
+    generated = installed_output_dir()
+    root = generated.parent
+    installed = any(part in ("site-packages", "dist-packages") for part in generated.parts)
+    in_checkout = (
+        generated.name == "generated"
+        and (root / "pyproject.toml").is_file()
+        and (root / "derivation" / "generate.py").is_file()
+    )
+    return root if in_checkout and not installed else None
+
+
+def default_output_dir() -> Path:
+    """``generated/`` of the source checkout; an installed package refuses (give ``--out``)."""
+    if checkout_root() is None:
+        raise InputError(
+            "outside a source checkout bact derive writes only where --out says: give --out DIR "
+            "(the installed package is not changed)"
+        )
+    return installed_output_dir()
+
+
+def recorded_toolchain(output_dir: Path) -> str | None:
+    """The toolchain named in the header of ``output_dir``'s generated linear model, or None."""
+    try:
+        head = (output_dir / "bact_linear.py").read_text(encoding="utf-8")[:2000]
+    except (OSError, UnicodeDecodeError):
+        return None
+    match = RECORDED_TOOLCHAIN.search(head)
+    return match.group(1) if match else None
 
 
 def _signal_arguments(d: Derivation) -> list[Argument]:
@@ -423,8 +468,12 @@ def write_files(files: Mapping[str, str], output_dir: Path) -> list[Path]:
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile("w", dir=target.parent, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
             tmp.write(source)
-        os.chmod(tmp.name, 0o644)
-        Path(tmp.name).replace(target)
+        try:
+            os.chmod(tmp.name, 0o644)  # NamedTemporaryFile makes 0600: others could not import the module
+            Path(tmp.name).replace(target)
+        except BaseException:
+            Path(tmp.name).unlink(missing_ok=True)
+            raise
         written.append(target)
     return written
 
@@ -455,20 +504,51 @@ def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
-    parser.add_argument("--system", type=Path, default=None, help="system file (default: derivation/bact-system.toml)")
-    parser.add_argument(
-        "--out", type=Path, default=None, help="model folder to write (default: the generated/ package)"
-    )
-    parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
-    args = parser.parse_args(argv)
-    if args.system is not None and args.out is None:
-        parser.error("--system needs --out: generated/ holds the shipped system's model")
-    files = render_all() if args.out is None and args.system is None else render_system(args.system)
-    output_dir = args.out or default_output_dir()
-    if args.check:
-        return report_drift(drift(files, output_dir), output_dir, "generated code", "make derive")
-    for path in write_files(files, output_dir):
+def run(out: str | None = None, check: bool = False, system: str | None = None, force: bool = False) -> int:
+    """Derive the shipped system into ``generated/`` (a checkout only), or a
+    system file (default: the shipped one) into the model folder ``out``
+    (written whole, see ``bact_symbolic.output``); with ``check``, compare
+    instead. InputError for an ``out`` that cannot be written."""
+    from bact_symbolic.output import output_folder
+
+    if out is not None and not out.strip():
+        raise InputError("--out: give a folder name (got an empty one)")
+    if system is not None and out is None:
+        raise InputError("--system needs --out: generated/ holds the shipped system's model")
+    if check:
+        output_dir = Path(out) if out is not None else installed_output_dir()
+        files = render_all() if out is None else render_system(system)
+        remedy = "make derive" if checkout_root() is not None and out is None else f"bact derive --out {output_dir}"
+        recorded, current = recorded_toolchain(output_dir), toolchain_versions()
+        if recorded is not None and recorded != current:
+            print(
+                f"toolchain differs: {output_dir} was generated with {recorded}, this environment has {current} "
+                "(the pins are in requirements-lock.txt)",
+                file=sys.stderr,
+            )
+        return report_drift(drift(files, output_dir), output_dir, "generated code", remedy)
+    if out is None:
+        output_dir = default_output_dir()
+        written = write_files(render_all(), output_dir)
+    else:
+        with output_folder(out, "bact derive", force=force) as folder:
+            write_files(render_system(system), folder)
+            target = Path(out).expanduser().absolute()
+            written = [target / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]
+    for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
+    parser.add_argument("--system", default=None, help="system file (default: derivation/bact-system.toml)")
+    parser.add_argument("--out", default=None, help="model folder to write (default: generated/ of a source checkout)")
+    parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
+    parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder whole")
+    args = parser.parse_args(argv)
+    try:
+        return run(args.out, args.check, args.system, args.force)
+    except InputError as error:
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return 2

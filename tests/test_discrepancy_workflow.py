@@ -106,7 +106,7 @@ def test_two_effects_are_named_in_order(tmp_path):
 
 @pytest.mark.slow
 def test_example_from_a_separate_implementation():
-    """shared/data/example-delay (copied to tests/data): a 4 ms delay."""
+    """tests/data/example-delay (see its README): a 4 ms delay."""
     result = run(EXAMPLE).to_json()
     assert result["effect"] == "time_delay"
     assert result["parameters"]["delay_s"] == pytest.approx(0.004, rel=0.03)
@@ -166,7 +166,9 @@ def test_refused_dataset_writes_nothing(tmp_path):
     command = [sys.executable, "-m", "bact_symbolic", "discrepancy", str(folder), "--out", str(out)]
     done = subprocess.run(command, capture_output=True, text=True)
     assert done.returncode == 2
-    assert done.stderr.strip() == "bact: error: static.csv, line 2, column q_psf: -126 must be zero or positive"
+    assert done.stderr.strip() == (
+        "bact: error: static.csv, line 2, column q_psf: -126 is outside the dynamic pressure range 0 to 2000 psf"
+    )
     assert "Traceback" not in done.stderr
     assert not out.exists()
 

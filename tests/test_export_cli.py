@@ -53,7 +53,9 @@ def test_mat_parameters_struct(exported, model, paper_parameters):
     parameters = exported["parameters"]
     assert parameters.shape == (1, 1) and list(parameters.dtype.names) == list(model.parameter_names)
     values = {name: parameters[name][0, 0].item() for name in parameters.dtype.names}
-    assert values == paper_parameters  # Tables 1-5 and the 400 fps column of Table 4
+    assert values == pytest.approx(
+        paper_parameters, rel=1e-15
+    )  # Tables 1-5, 400 fps column of Table 4 (l = -0.175 c rounds)
     units = exported["parameter_units"]
     assert units["K_theta"][0, 0].item() == "ft lb/rad"
 
@@ -83,10 +85,10 @@ def test_mat_json(tmp_path, capsys):
     [
         (["mat", "--velocity-fps", "400"], "--q-psf is required"),
         (["mat", "--q-psf", "100,x", "--velocity-fps", "400"], "--q-psf: 'x' is not a number"),
-        (["mat", "--q-psf", "-5", "--velocity-fps", "400"], "--q-psf must be zero or positive"),
-        (["mat", "--q-psf", "nan", "--velocity-fps", "400"], "--q-psf must be zero or positive"),
+        (["mat", "--q-psf", "-5", "--velocity-fps", "400"], "--q-psf: -5 is outside the dynamic pressure range"),
+        (["mat", "--q-psf", "nan", "--velocity-fps", "400"], "--q-psf: 'nan' is not a number"),
         (["mat", "--q-psf", "100"], "--velocity-fps is required"),
-        (["mat", "--q-psf", "100", "--velocity-fps", "0"], "--velocity-fps must be positive"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "0"], "--velocity-fps: 0 is outside the speed range"),
         (["matlab", "--q-psf", "100"], "--q-psf belongs to `bact export mat`"),
         (["matlab", "--velocity-fps", "400"], "--velocity-fps belongs to `bact export mat`"),
         (["fortran"], "invalid choice: 'fortran'"),
@@ -122,7 +124,7 @@ def test_matlab_out_must_be_a_folder(tmp_path, capsys):
     path = tmp_path / "file"
     path.write_text("x")
     assert cli.main(["export", "matlab", "--out", str(path)]) == 2
-    assert "--out must be a folder, got the file" in capsys.readouterr().err
+    assert "exists and is not a folder" in capsys.readouterr().err
 
 
 @pytest.mark.slow

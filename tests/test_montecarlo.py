@@ -200,7 +200,7 @@ def test_cli_json_and_plots(tmp_path, capsys):
     assert len(payload["samples"]) == 30 and set(payload["samples"][0]) == {"q_psf", "frequency_hz", "mode", "kind"}
     assert set(payload["summary"]["q_psf"]["percentiles"]) == {"1", "5", "50", "95", "99"}
     assert 0 <= payload["summary"]["probability_q_below"] <= 1 and payload["seed"] == 1
-    assert sorted(p.name for p in out.iterdir()) == [
+    assert sorted(p.name for p in out.iterdir() if p.name != ".bact-output") == [
         "montecarlo_cdf.pdf",
         "montecarlo_cdf.png",
         "montecarlo_histogram.pdf",
@@ -217,7 +217,7 @@ def test_cli_json_and_plots(tmp_path, capsys):
         (["--samples", "10"], "one of the arguments --samples-file --uncertainty is required"),
         (["--uncertainty", "{u}"], "--uncertainty needs --samples"),
         (["--samples-file", "{u}", "--samples", "3"], "--samples goes with --uncertainty"),
-        (["--uncertainty", "{u}", "--samples", "0"], "--samples must be a positive integer"),
+        (["--uncertainty", "{u}", "--samples", "0"], "--samples: 0 is outside the sample count range 1 to 100000000"),
         (["--uncertainty", "{u}", "--samples", "3", "--q-psf", "2000"], "must not exceed --q-max-psf"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "2", "--scheduler", "x"], "not allowed with"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "0"], "--workers must be a positive integer"),

@@ -22,7 +22,11 @@ or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
 outputs, the per-surface ``--delta-<surface>-deg`` options — come from the
 model. ``flutter``, ``eig``, ``frf``, ``rms`` and ``plot`` take
 ``--controller FILE`` (close the loop). Every subcommand takes ``--json`` (results on stdout). Bad input gives
-one line on stderr, ``bact: error: ...``, and exit status 2. Numeric
+one line on stderr, ``bact: error: ...``, and exit status 2: every number is
+read strictly and checked against its physical range (``ranges``) before
+any work. A result that comes out non-finite is an error (exit 1), Ctrl-C
+prints one line and exits 130, and ``--out`` folders are written whole or
+not at all (``output``). Numeric
 subcommands load numpy and scipy only: SymPy loads for ``derive``,
 matplotlib for ``plot``.
 """
@@ -34,11 +38,14 @@ import json
 import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
+from bact_symbolic import __version__, ranges
 from bact_symbolic.errors import InputError
+from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 
 PLOT_KINDS = ("vg", "rootlocus", "bode", "psd", "all")
@@ -73,40 +80,23 @@ class _Parser(argparse.ArgumentParser):
 # ---------------------------------------------------------------- checks
 
 
-def _positive(option: str, value: float | None) -> float:
-    if value is None:
-        raise InputError(f"{option} is required")
-    if not math.isfinite(value):
-        raise InputError(f"{option} must be a finite positive number, got {value:g}")
-    if value <= 0:
-        raise InputError(f"{option} must be positive, got {value:g}")
-    return value
-
-
-def _nonnegative(option: str, value: float) -> float:
-    if not math.isfinite(value) or value < 0:
-        raise InputError(f"{option} must be zero or positive, got {value:g}")
-    return value
-
-
-def _finite(option: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise InputError(f"{option} must be a finite number, got {value:g}")
-    return value
-
-
-def _points(option: str, value: int, minimum: int) -> int:
-    if value < minimum:
-        raise InputError(f"{option} must be at least {minimum}, got {value}")
-    return value
-
-
 def _frequency_range(args) -> np.ndarray:
-    f_min = _nonnegative("--f-min-hz", args.f_min_hz)
-    f_max = _positive("--f-max-hz", args.f_max_hz)
+    """The frequencies of --f-min-hz, --f-max-hz and --points (each in its range already)."""
+    f_min, f_max = args.f_min_hz, args.f_max_hz
     if f_min >= f_max:
         raise InputError(f"--f-min-hz must be below --f-max-hz, got {f_min:g} >= {f_max:g}")
-    return np.linspace(f_min, f_max, _points("--points", args.points, 2))
+    return np.linspace(f_min, f_max, args.points)
+
+
+def _velocities(args) -> np.ndarray:
+    """The speeds of --velocity-fps (one or several) or --velocity-range-fps START STOP COUNT."""
+    if args.velocity_range_fps is not None:
+        start, stop, count = args.velocity_range_fps
+        start = ranges.SPEED_FPS.check(start, "--velocity-range-fps START")
+        stop = ranges.SPEED_FPS.check(stop, "--velocity-range-fps STOP")
+        return np.linspace(start, stop, ranges.SPEED_COUNT.check(count, "--velocity-range-fps COUNT"))
+    ranges.SPEED_COUNT.check(len(args.velocity_fps), "--velocity-fps (number of speeds)")
+    return np.array(args.velocity_fps)
 
 
 def _assignment(text: str) -> tuple[str, float]:
@@ -155,6 +145,7 @@ def _preferred(choices: Sequence[str], preferred: str) -> str:
 
 
 def _emit(args, payload: dict, text: Callable[[], str]) -> None:
+    require_finite(payload)
     if args.json:
         print(json.dumps(jsonable(payload), indent=2, allow_nan=False))
     else:
@@ -176,18 +167,10 @@ def _cmd_flutter(args) -> int:
 
         return commands.flutter(args, _model(args))
 
-    if args.velocity_range_fps is not None:
-        start, stop, count = args.velocity_range_fps
-        _positive("--velocity-range-fps start", start)
-        _positive("--velocity-range-fps stop", stop)
-        if count != int(count) or count < 1:
-            raise InputError(f"--velocity-range-fps count must be a positive integer, got {count:g}")
-        velocities = np.linspace(start, stop, int(count))
-    else:
-        velocities = np.array([_positive("--velocity-fps", v) for v in args.velocity_fps])
-    mach = _positive("--mach", args.mach)
-    q_max = _positive("--q-max-psf", args.q_max_psf)
-    points = _points("--points", args.points, 3)
+    velocities = _velocities(args)
+    mach = args.mach
+    q_max = args.q_max_psf
+    points = args.points
     model = _model(args)
     boundary = flutter_boundary(model, velocities, q_max, points, progress=_progress(args) and velocities.size > 1)
     rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
@@ -216,13 +199,13 @@ def _cmd_equilibrium(args) -> int:
     from bact_symbolic.analysis.equilibrium import static_equilibrium
 
     model = _model(args)
-    deflections = {j: _finite(f"--delta-{j}-deg", getattr(args, f"delta_{j}_deg")) for j in model.surface_names}
+    deflections = {j: getattr(args, f"delta_{j}_deg") for j in model.surface_names}
     result = static_equilibrium(
         model,
-        q_psf=_positive("--q-psf", args.q_psf),
-        theta_t_deg=_finite("--theta-t-deg", args.theta_t_deg),
+        q_psf=args.q_psf,
+        theta_t_deg=args.theta_t_deg,
         deflections_deg=deflections,
-        mach=_positive("--mach", args.mach),
+        mach=args.mach,
     )
     payload = result.as_dict()
     words = model.surface_abbreviations
@@ -256,9 +239,9 @@ def _cmd_frf(args) -> int:
 
         return commands.frf(args, _model(args))
 
-    q = _positive("--q-psf", args.q_psf)
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    mach = _positive("--mach", args.mach)
+    q = args.q_psf
+    velocity = args.velocity_fps
+    mach = args.mach
     f = _frequency_range(args)
     model = _model(args)
     response = frequency_response(model, q, velocity, f, args.input, args.output)
@@ -295,22 +278,22 @@ def _cmd_rms(args) -> int:
         return commands.rms(args, _model(args))
 
     model = _model(args)
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    reference = _positive("--reference-speed-fps", args.reference_speed_fps)
-    mach = _positive("--mach", args.mach)
+    velocity = args.velocity_fps
+    reference = args.reference_speed_fps
+    mach = args.mach
     q_flutter = None
     if args.q_over_qf is not None:
         from bact_symbolic.analysis.flutter import flutter_point
 
-        fraction = _positive("--q-over-qf", args.q_over_qf)
+        fraction = args.q_over_qf
         point = flutter_point(model, velocity)
         if point.kind in ("none", "mass-singularity"):
             raise InputError(f"--q-over-qf needs a flutter point; at {velocity:g} fps there is none ({point.kind})")
         q_flutter = point.q_psf
         q = fraction * q_flutter
     else:
-        q = _positive("--q-psf", args.q_psf)
-    bandwidth = None if args.bandwidth_hz is None else _positive("--bandwidth-hz", args.bandwidth_hz)
+        q = args.q_psf
+    bandwidth = args.bandwidth_hz
     try:
         result = rms_response(model, q, velocity, reference, bandwidth_hz=bandwidth)
     except InputError as error:
@@ -351,9 +334,9 @@ def _cmd_eig(args) -> int:
         from bact_symbolic.controller import commands
 
         return commands.eig(args, model)
-    q = _positive("--q-psf", args.q_psf)
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    mach = _positive("--mach", args.mach)
+    q = args.q_psf
+    velocity = args.velocity_fps
+    mach = args.mach
     A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
@@ -396,40 +379,45 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from pathlib import Path
-
-    from bact_symbolic.analysis import paper
+    from bact_symbolic.output import final_path, output_folder
 
     kind = args.kind_option or args.kind
     if kind is None:
         raise InputError("which plot: give one of " + ", ".join(PLOT_KINDS) + " (or --kind)")
     if args.kind_option and args.kind and args.kind_option != args.kind:
         raise InputError(f"--kind {args.kind_option} contradicts the positional kind {args.kind}")
-    velocity = _positive("--velocity-fps", args.velocity_fps)
-    q = None if args.q_psf is None else _positive("--q-psf", args.q_psf)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out must be a folder, got the file {out}")
+    if kind in ("bode", "all"):
+        args.points = 1201 if args.points is None else args.points
+        _frequency_range(args)  # checked before any work
     kinds = ("vg", "rootlocus", "bode", "psd") if kind == "all" else (kind,)
     model = _model(args)
     if args.controller:
-        from bact_symbolic.controller import commands
-
         kinds = ("vg", "rootlocus", "bode") if kind == "all" else kinds
-        files = commands.plot(args, model, kinds, out)
-        _emit(args, {"kind": list(kinds), "files": [str(path) for path in files]}, lambda: "\n".join(map(str, files)))
-        return 0
-    files = []
-    from bact_symbolic.analysis import plots
+    with output_folder(args.out, f"bact plot {kind}", force=args.force) as out:
+        files = _plots(args, model, kinds, out)
+        shown = [final_path(path, out, args.out) for path in files]
+    _emit(args, {"kind": list(kinds), "files": [str(path) for path in shown]}, lambda: "\n".join(map(str, shown)))
+    return 0
+
+
+def _plots(args, model, kinds, out: Path) -> list[Path]:
+    """The figures of ``kinds`` (PNG and PDF) written into ``out``."""
+    from bact_symbolic.analysis import paper, plots
     from bact_symbolic.analysis.flutter import flutter_point, root_locus_data, vg_data
 
+    if args.controller:
+        from bact_symbolic.controller import commands
+
+        return commands.plot(args, model, kinds, out)
+    velocity, q = args.velocity_fps, args.q_psf
     flutter = flutter_point(model, velocity)
+    if "psd" in kinds and q is None and flutter.kind != "flutter":
+        raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
     figures = paper.FREQUENCY_RESPONSE
+    files: list[Path] = []
     for name in kinds:
         if name in ("vg", "rootlocus"):
-            q_max = _positive("--q-max-psf", args.q_max_psf)
-            points = 401 if args.points is None else args.points
-            grid = np.linspace(0.0, q_max, _points("--points", points, 2))
+            grid = np.linspace(0.0, args.q_max_psf, 401 if args.points is None else args.points)
             if name == "vg":
                 data = vg_data(model, grid, velocity, progress=_progress(args))
                 files += plots.vg_plot(data, out / "vg", flutter)
@@ -441,7 +429,6 @@ def _cmd_plot(args) -> int:
 
             default_inputs = tuple(j for j in figures.inputs if j in model.surface_names) or model.surface_names[:1]
             inputs = (args.input,) if args.input else default_inputs
-            args.points = 1201 if args.points is None else args.points
             f = _frequency_range(args)
             output = args.output or _preferred(model.sensor_names, figures.output)
             response = frequency_response(model, figures.q_psf if q is None else q, velocity, f, inputs, output)
@@ -450,16 +437,12 @@ def _cmd_plot(args) -> int:
         else:
             from bact_symbolic.analysis.turbulence import turbulence_psd
 
-            if q is None and flutter.kind != "flutter":
-                raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
-            f = np.linspace(0.0, 40.0, _points("--points", 4001 if args.points is None else args.points, 2))
-            reference = _positive("--reference-speed-fps", args.reference_speed_fps)
+            f = np.linspace(0.0, 40.0, 4001 if args.points is None else args.points)
             sensor = args.sensor or _preferred(model.sensor_names, paper.TABLE7_SENSOR)
-            psd = turbulence_psd(model, 0.9 * flutter.q_psf if q is None else q, velocity, f, reference, sensor)
+            q_psd = 0.9 * flutter.q_psf if q is None else q
+            psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
             files += plots.psd_plot(psd, out / ("psd" if args.sensor is None else f"psd_{sensor}"))
-    payload = {"kind": list(kinds), "files": [str(path) for path in files]}
-    _emit(args, payload, lambda: "\n".join(str(path) for path in files))
-    return 0
+    return files
 
 
 def _cmd_montecarlo(args) -> int:
@@ -483,18 +466,19 @@ def _cmd_design(args) -> int:
 
 
 def _cmd_derive(args) -> int:
-    from bact_symbolic.derivation.generate import main as generate
+    from bact_symbolic.derivation.generate import run as generate
 
-    argv = (["--system", args.system] if args.system else []) + (["--out", args.out] if args.out else [])
-    argv += ["--check"] if args.check else []
+    def derive() -> int:
+        return generate(args.out, args.check, args.system, args.force)
+
     if not args.json:
-        return generate(argv)
+        return derive()
     import contextlib
     import io
 
     captured = io.StringIO()
     with contextlib.redirect_stdout(captured):
-        status = generate(argv)
+        status = derive()
     payload = {
         "exit_status": status,
         "check": args.check,
@@ -507,8 +491,11 @@ def _cmd_derive(args) -> int:
 
 
 def _cmd_discrepancy(args) -> int:
+    import contextlib
+
     from bact_symbolic.discrepancy.report import summary
     from bact_symbolic.discrepancy.workflow import run
+    from bact_symbolic.output import output_folder
 
     model = _model(args)
     bar = None
@@ -517,13 +504,22 @@ def _cmd_discrepancy(args) -> int:
 
         bar = tqdm(desc="discrepancy", unit="fit", leave=False, file=sys.stderr)
 
-    def progress(message: str) -> None:
-        if bar is not None:
+    def progress(message: str, total: int | None = None) -> None:
+        if bar is None:
+            return
+        if total is not None:
+            bar.total = total
+            bar.refresh()
+        else:
             bar.set_postfix_str(message, refresh=False)
             bar.update(1)
 
+    writing = contextlib.nullcontext(None)
+    if args.out is not None:
+        writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=[Path(args.dataset)])
     try:
-        result = run(args.dataset, out=args.out, model=model, progress=progress)
+        with writing as out:
+            result = run(args.dataset, out=out, model=model, progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -548,8 +544,10 @@ def _cmd_export(args) -> int:
 
         if args.q_psf is None:
             raise InputError("--q-psf is required for `bact export mat`")
-        q = [_nonnegative("--q-psf", value) for value in _number_list("--q-psf", args.q_psf)]
-        velocity = _positive("--velocity-fps", args.velocity_fps)
+        q = [ranges.Q_PSF.check(value, "--q-psf") for value in _number_list("--q-psf", args.q_psf)]
+        if args.velocity_fps is None:
+            raise InputError("--velocity-fps is required for `bact export mat`")
+        velocity = args.velocity_fps
         result = write_mat(_model(args), q, velocity, out)
         files = [result.path]
         payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
@@ -561,10 +559,14 @@ def _cmd_export(args) -> int:
         for option, value in (("--q-psf", args.q_psf), ("--velocity-fps", args.velocity_fps)):
             if value is not None:
                 raise InputError(f"{option} belongs to `bact export mat`; the MATLAB functions take the conditions")
+        from bact_symbolic.output import final_path, output_folder
+
         model = _model(args)
-        # the model's own system file (its augmentations included) derives it again
-        derivation = derive(load_system(model.system_file), nonlinear=False)
-        files = export_matlab(derivation, parameter_values(derivation, model.parameters), out)
+        with output_folder(args.out, "bact export matlab", force=args.force) as folder:
+            # the model's own system file (its augmentations included) derives it again
+            derivation = derive(load_system(model.system_file), nonlinear=False)
+            written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)
+            files = [final_path(path, folder, args.out) for path in written]
         payload = {"format": "matlab", "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))
     return 0
@@ -576,7 +578,7 @@ def _number_list(option: str, texts: Sequence[str]) -> list[float]:
     for text in texts:
         for part in text.split(","):
             try:
-                numbers.append(float(part))
+                numbers.append(ranges.parse_number(part))
             except ValueError:
                 raise InputError(f"{option}: {part.strip()!r} is not a number") from None
     return numbers
@@ -594,6 +596,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     surfaces, sensors, outputs = tuple(module.SURFACE_NAMES), tuple(module.SENSOR_NAMES), tuple(module.OUTPUT_NAMES)
     words = module.SURFACE_ABBREVIATIONS
     parser = _Parser(prog="bact", description="The BACT wind-tunnel model (Waszak, AIAA 96-3437): derive and analyse.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="command", parser_class=_Parser)
 
     def command(name: str, handler, help_text: str) -> argparse.ArgumentParser:
@@ -617,18 +620,24 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         return p
 
     def velocity(p):
-        p.add_argument("--velocity-fps", type=float, default=400.0, metavar="FPS", help="speed, fps (default 400)")
+        p.add_argument(
+            "--velocity-fps",
+            type=ranges.SPEED_FPS.argument(),
+            default=400.0,
+            metavar="FPS",
+            help="speed, fps (default 400)",
+        )
 
     def mach(p):
         p.add_argument(
             "--mach",
-            type=float,
+            type=ranges.MACH.argument(),
             default=0.77,
             help="Mach number, reported only (aerodynamic data are for Mach 0.77; default 0.77)",
         )
 
     def q(p, required: bool = True, help_text: str = "dynamic pressure, psf"):
-        p.add_argument("--q-psf", type=float, required=required, metavar="PSF", help=help_text)
+        p.add_argument("--q-psf", type=ranges.Q_PSF.argument(), required=required, metavar="PSF", help=help_text)
 
     def controller(p, required: bool = False):
         p.add_argument(
@@ -643,7 +652,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     group = p.add_mutually_exclusive_group()
     group.add_argument(
         "--velocity-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         nargs="+",
         default=[400.0],
         metavar="FPS",
@@ -651,24 +660,36 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     )
     group.add_argument(
         "--velocity-range-fps",
-        type=float,
         nargs=3,
         metavar=("START", "STOP", "COUNT"),
         help="flutter boundary at COUNT speeds from START to STOP fps",
     )
     mach(p)
-    p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
-    p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=1000.0,
+        metavar="PSF",
+        help="search up to this q (default 1000)",
+    )
+    p.add_argument(
+        "--points",
+        type=ranges.POINTS.argument(),
+        default=201,
+        help="coarse-scan samples of q in [0, q-max] (default 201)",
+    )
     controller(p)
 
     p = command("equilibrium", _cmd_equilibrium, "static equilibrium (Eq 19, gravity included): pitch and plunge")
     mach(p)
     q(p)
-    p.add_argument("--theta-t-deg", type=float, required=True, metavar="DEG", help="turntable angle, deg")
+    p.add_argument(
+        "--theta-t-deg", type=ranges.ANGLE_DEG.argument(), required=True, metavar="DEG", help="turntable angle, deg"
+    )
     for surface in surfaces:
         p.add_argument(
             f"--delta-{surface}-deg",
-            type=float,
+            type=ranges.ANGLE_DEG.argument(),
             default=0.0,
             metavar="DEG",
             help=f"{words[surface]} surface position, deg (default 0)",
@@ -684,23 +705,27 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "--input", choices=surfaces, default=default_input, help=f"surface command (default {default_input})"
     )
     p.add_argument("--output", choices=outputs, default=default_output, help=f"output (default {default_output})")
-    p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
-    p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
-    p.add_argument("--points", type=int, default=241, help="number of frequencies (default 241)")
+    frequency = ranges.FREQUENCY_HZ.argument()
+    p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
+    p.add_argument("--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
+    p.add_argument("--points", type=ranges.POINTS.argument(), default=241, help="number of frequencies (default 241)")
     controller(p)
 
     default_sensor = _preferred(sensors, paper.TABLE7_SENSOR)
     p = command("rms", _cmd_rms, "RMS accelerations in tunnel turbulence (Lyapunov, Eq 24 filter)")
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--q-psf", type=float, metavar="PSF", help="dynamic pressure, psf")
+    group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
     group.add_argument(
-        "--q-over-qf", type=float, metavar="FRACTION", help="dynamic pressure as a fraction of flutter q"
+        "--q-over-qf",
+        type=ranges.Q_OVER_QF.argument(),
+        metavar="FRACTION",
+        help="dynamic pressure as a fraction of the open-loop flutter q",
     )
     velocity(p)
     mach(p)
     p.add_argument(
         "--reference-speed-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         default=400.0,
         metavar="FPS",
         help="turbulence reference speed: nearest Table 4 column (default 400)",
@@ -710,7 +735,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--bandwidth-hz",
-        type=float,
+        type=ranges.FREQUENCY_HZ.positive.argument(),
         default=None,
         metavar="HZ",
         help="instead: integrate the PSD with the feed-through up to this cutoff",
@@ -734,23 +759,36 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p = command("plot", _cmd_plot, "write a figure as PNG and PDF to --out")
     p.add_argument("kind", nargs="?", choices=PLOT_KINDS, help="which plot")
     p.add_argument("--kind", dest="kind_option", choices=PLOT_KINDS, help="which plot (instead of the positional)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (written whole, or not at all)")
+    p.add_argument(
+        "--force", action="store_true", help="replace a non-empty --out that is not an earlier plot of this kind"
+    )
     velocity(p)
     q(p, required=False, help_text="dynamic pressure, psf (bode default 125, psd default 0.9 flutter q)")
-    p.add_argument("--q-max-psf", type=float, default=200.0, metavar="PSF", help="vg/rootlocus: q range (default 200)")
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=200.0,
+        metavar="PSF",
+        help="vg/rootlocus: q range (default 200)",
+    )
     p.add_argument("--input", choices=surfaces, default=None, help="bode: one surface (default: the paper's Figs 6-7)")
     p.add_argument("--output", choices=outputs, default=None, help=f"bode: output (default {default_output})")
     p.add_argument("--sensor", choices=sensors, default=None, help=f"psd: accelerometer (default {default_sensor})")
     p.add_argument(
         "--reference-speed-fps",
-        type=float,
+        type=ranges.SPEED_FPS.argument(),
         default=400.0,
         metavar="FPS",
         help="psd: turbulence reference speed (default 400)",
     )
-    p.add_argument("--f-min-hz", type=float, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
-    p.add_argument("--f-max-hz", type=float, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)")
-    p.add_argument("--points", type=int, default=None, help="samples (vg 401, bode 1201, psd 4001)")
+    p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
+    p.add_argument(
+        "--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)"
+    )
+    p.add_argument(
+        "--points", type=ranges.POINTS.argument(), default=None, help="samples (vg 401, bode 1201, psd 4001)"
+    )
     controller(p)
 
     p = command("montecarlo", _cmd_montecarlo, "flutter under parameter uncertainty: one flutter point per sample")
@@ -787,7 +825,16 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
-    p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+    p.epilog = f"The measured-data format (files, columns, units, keys, refusals): {_data_format_page()}"
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="write the augmented model, plots and a summary here (whole or not at all)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a non-empty --out that is not an earlier discrepancy output"
+    )
 
     p = command(
         "sensitivity",
@@ -807,13 +854,31 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, metavar="PATH", help="output folder (matlab) or .mat file (mat)")
     p.add_argument("--q-psf", nargs="+", default=None, metavar="LIST", help="mat: dynamic pressures, psf (100,125,150)")
-    p.add_argument("--velocity-fps", type=float, default=None, metavar="FPS", help="mat: speed, fps")
+    p.add_argument(
+        "--velocity-fps", type=ranges.SPEED_FPS.argument(), default=None, metavar="FPS", help="mat: speed, fps"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="matlab: replace a non-empty --out that is not an earlier export"
+    )
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
     p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")
     p.add_argument("--out", default=None, metavar="DIR", help="model folder to write (default: the generated/ package)")
     p.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
+    p.add_argument(
+        "--force", action="store_true", help="replace a non-empty --out that is not an earlier derive output"
+    )
     return parser
+
+
+def _data_format_page() -> str:
+    """Where the measured-data format is documented: docs/measured-data.md, and its installed copy."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("bact_symbolic.docs")
+    if spec is None or not spec.submodule_search_locations:
+        return "docs/measured-data.md"
+    return str(Path(next(iter(spec.submodule_search_locations))) / "measured-data.md")
 
 
 def _lqg_weights_text() -> str:
@@ -846,3 +911,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, InputError) as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 2
+    except np.linalg.LinAlgError as error:
+        # in-range inputs at which a matrix of the model is singular (e.g. the apparent
+        # mass cancelling the structural mass at very low speed): the condition has no answer
+        print(f"bact: error: the model has no solution at this condition ({_one_line(error)})", file=sys.stderr)
+        return 2
+    except ResultError as error:
+        print(f"bact: error: {_one_line(error)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("bact: interrupted; nothing written", file=sys.stderr)
+        return 130

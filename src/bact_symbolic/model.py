@@ -233,8 +233,10 @@ class Model:
     def coefficients(self, velocity_fps, reference_speed_fps=None, parameter_vector=None) -> tuple:
         """``state_space_coefficients`` at speed(s) U (fps): the complete model
         affine in q̄ (cached per speed for this model's own parameters)."""
-        if parameter_vector is None and _scalar(velocity_fps) and (
-            reference_speed_fps is None or _scalar(reference_speed_fps)
+        if (
+            parameter_vector is None
+            and _scalar(velocity_fps)
+            and (reference_speed_fps is None or _scalar(reference_speed_fps))
         ):
             velocity = float(velocity_fps)
             reference = velocity if reference_speed_fps is None else float(reference_speed_fps)

@@ -30,18 +30,6 @@ def controller_from(args, model) -> Controller:
     return load_controller(args.controller, model)
 
 
-def _velocities(args) -> np.ndarray:
-    cli = _cli()
-    if args.velocity_range_fps is not None:
-        start, stop, count = args.velocity_range_fps
-        cli._positive("--velocity-range-fps start", start)
-        cli._positive("--velocity-range-fps stop", stop)
-        if count != int(count) or count < 1:
-            raise InputError(f"--velocity-range-fps count must be a positive integer, got {count:g}")
-        return np.linspace(start, stop, int(count))
-    return np.array([cli._positive("--velocity-fps", v) for v in args.velocity_fps])
-
-
 # ---------------------------------------------------------------- flutter, eig
 
 
@@ -51,10 +39,10 @@ def flutter(args, model) -> int:
 
     cli = _cli()
     controller = controller_from(args, model)
-    velocities = _velocities(args)
-    mach = cli._positive("--mach", args.mach)
-    q_max = cli._positive("--q-max-psf", args.q_max_psf)
-    points = cli._points("--points", args.points, 3)
+    velocities = cli._velocities(args)
+    mach = args.mach
+    q_max = args.q_max_psf
+    points = args.points
     progress = cli._progress(args) and velocities.size > 1
     boundary = closed_loop_flutter_boundary(model, controller, velocities, q_max, points, progress=progress)
     rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
@@ -93,9 +81,9 @@ def eig(args, model) -> int:
     if args.states != "full":
         raise InputError("--states wing is the open-loop wing alone: with --controller the closed loop is full")
     controller = controller_from(args, model)
-    q = cli._positive("--q-psf", args.q_psf)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
-    mach = cli._positive("--mach", args.mach)
+    q = args.q_psf
+    velocity = args.velocity_fps
+    mach = args.mach
     result = closed_loop_eigenvalues(model, controller, q, velocity)
     values = result.s
     magnitude = np.abs(values)
@@ -139,9 +127,9 @@ def frf(args, model) -> int:
 
     cli = _cli()
     controller = controller_from(args, model)
-    q = cli._positive("--q-psf", args.q_psf)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
-    mach = cli._positive("--mach", args.mach)
+    q = args.q_psf
+    velocity = args.velocity_fps
+    mach = args.mach
     f = cli._frequency_range(args)
     response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
@@ -180,17 +168,17 @@ def rms(args, model) -> int:
 
     cli = _cli()
     controller = controller_from(args, model)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
-    reference = cli._positive("--reference-speed-fps", args.reference_speed_fps)
-    mach = cli._positive("--mach", args.mach)
+    velocity = args.velocity_fps
+    reference = args.reference_speed_fps
+    mach = args.mach
     if args.bandwidth_hz is not None:
         raise InputError("--bandwidth-hz is for the open loop: with --controller the RMS is by the Lyapunov equation")
     q_flutter = None
     if args.q_over_qf is not None:
         q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
-        q = cli._positive("--q-over-qf", args.q_over_qf) * q_flutter
+        q = args.q_over_qf * q_flutter
     else:
-        q = cli._positive("--q-psf", args.q_psf)
+        q = args.q_psf
     try:
         result = closed_loop_rms(model, controller, q, velocity, reference)
     except InputError as error:
@@ -258,16 +246,16 @@ def plot(args, model, kinds, out: Path) -> list[Path]:
 
     cli = _cli()
     controller = controller_from(args, model)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    velocity = args.velocity_fps
     if "psd" in kinds:
         raise InputError("plot psd is the open-loop turbulence PSD: with --controller use vg, rootlocus or bode")
     files = []
     flutter = closed_loop_flutter_point(model, controller, velocity)
     for name in kinds:
         if name in ("vg", "rootlocus"):
-            q_max = cli._positive("--q-max-psf", args.q_max_psf)
+            q_max = args.q_max_psf
             points = 401 if args.points is None else args.points
-            grid = np.linspace(0.0, q_max, cli._points("--points", points, 2))
+            grid = np.linspace(0.0, q_max, points)
             if name == "vg":
                 data = closed_loop_vg_data(model, controller, grid, velocity, progress=cli._progress(args))
                 files += plots.vg_plot(data, out / "vg-closed-loop", flutter)
@@ -285,7 +273,7 @@ def plot(args, model, kinds, out: Path) -> list[Path]:
             from bact_symbolic.controller.response import closed_loop_frequency_response, default_inputs
 
             figures = paper.FREQUENCY_RESPONSE
-            q = figures.q_psf if args.q_psf is None else cli._positive("--q-psf", args.q_psf)
+            q = figures.q_psf if args.q_psf is None else args.q_psf
             inputs = (args.input,) if args.input else default_inputs(model, controller)
             args.points = 1201 if args.points is None else args.points
             f = cli._frequency_range(args)
@@ -304,8 +292,8 @@ def margins(args, model) -> int:
 
     cli = _cli()
     controller = controller_from(args, model)
-    q = cli._positive("--q-psf", args.q_psf)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    q = args.q_psf
+    velocity = args.velocity_fps
     result = compute(model, controller, q, velocity)
     cli._emit(args, result.as_dict(), lambda: "\n".join(margin_lines(result)))
     return 0
@@ -341,8 +329,8 @@ def design(args, model) -> int:
     from bact_symbolic.controller.file import write_controller
 
     cli = _cli()
-    q = cli._positive("--q-psf", args.q_psf)
-    velocity = cli._positive("--velocity-fps", args.velocity_fps)
+    q = args.q_psf
+    velocity = args.velocity_fps
     weights = parse_weights(args.weights)
     out = Path(args.out)
     if out.suffix.lower() != ".toml":

@@ -56,29 +56,51 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
     if dataset.static is not None:
         _static(dataset, prediction, r, gaps, loc, model)
     if dataset.rms is not None:
-        ratio = prediction.rms_g / dataset.rms.rms_g
-        worst = int(np.nanargmax(np.abs(np.log(ratio)))) if np.isfinite(ratio).any() else 0
-        loc.add(
-            "rms",
-            f"turbulence RMS: gap {gaps['rms']:.2f}; the largest difference is {dataset.rms.sensor[worst].upper()} "
-            f"at {dataset.rms.q_psf[worst]:g} psf, model/measured = {ratio[worst]:.3g}",
-            gap=gaps["rms"],
-        )
+        _rms(dataset, prediction, gaps, loc)
     if dataset.flutter is not None:
         f = dataset.flutter
         dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf * 100
         df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz * 100
+        found = np.isfinite(dq)
         parts = [
-            f"{v:g} fps: q̄ {a:+.2f} %, frequency {b:+.2f} %" for v, a, b in zip(f.velocity_fps, dq, df, strict=True)
+            f"{v:g} fps: q̄ {a:+.2f} %, frequency {b:+.2f} %"
+            if ok
+            else f"{v:g} fps: the model has no flutter onset between 0 and 3 times the measured {q:g} psf"
+            for v, q, a, b, ok in zip(f.velocity_fps, f.q_psf, dq, df, found, strict=True)
         ]
         loc.add(
             "flutter",
             f"flutter onset (model − measured): {'; '.join(parts)}; gap {gaps['flutter']:.2f}",
             gap=gaps["flutter"],
-            q_percent=[float(x) for x in dq],
-            frequency_percent=[float(x) for x in df],
+            q_percent=[float(x) if ok else None for x, ok in zip(dq, found, strict=True)],
+            frequency_percent=[float(x) if ok else None for x, ok in zip(df, found, strict=True)],
         )
     return loc
+
+
+def _rms(dataset, prediction, gaps, loc) -> None:
+    """The largest RMS difference among the conditions where the model is
+    stable; the conditions where it is not (no RMS: at or above its flutter) named as such."""
+    r = dataset.rms
+    stable = np.isfinite(prediction.rms_g)
+    responds = stable & (np.where(stable, prediction.rms_g, 0.0) > 0)
+    parts = [f"turbulence RMS: gap {gaps['rms']:.2f}"]
+    if responds.any():
+        ratio = np.where(responds, prediction.rms_g, 1.0) / r.rms_g
+        worst = int(np.argmax(np.where(responds, np.abs(np.log(ratio)), -1.0)))
+        parts.append(
+            f"the largest difference is {r.sensor[worst].upper()} at {r.q_psf[worst]:g} psf, "
+            f"model/measured = {ratio[worst]:.3g}"
+        )
+    silent = sorted({f"{q:g} psf" for q, ok, no in zip(r.q_psf, stable, responds, strict=True) if ok and not no})
+    if silent:
+        parts.append(f"the model's RMS is zero at {', '.join(silent)} (no aerodynamic forces at zero q̄)")
+    conditions = zip(r.q_psf, r.velocity_fps, stable, strict=True)
+    unstable = sorted({(float(q), float(v)) for q, v, ok in conditions if not ok})
+    if unstable:
+        where = ", ".join(f"{q:g} psf at {v:g} fps" for q, v in unstable)
+        parts.append(f"the model is unstable (at or above its flutter point) at {where}: it has no RMS there")
+    loc.add("rms", "; ".join(parts), gap=gaps["rms"], unstable=[{"q_psf": q, "velocity_fps": v} for q, v in unstable])
 
 
 def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
@@ -146,15 +168,20 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
     slopes, errors = [], []
     explained = []
     for c, model_response, sigma in zip(channels, prediction.frf, noise.phase_rad, strict=True):
-        phase_error = np.degrees(np.angle(c.response / model_response))  # measured − model
-        slope, intercept, error = _weighted_line(c.frequency_hz, phase_error, np.degrees(sigma))
+        # where the model responds (not at all to a surface without aerodynamic data: the LS)
+        responds = np.abs(model_response) > 0
+        if np.count_nonzero(responds) < 3:
+            continue
+        frequency = c.frequency_hz[responds]
+        phase_error = np.degrees(np.angle(c.response[responds] / model_response[responds]))  # measured − model
+        slope, intercept, error = _weighted_line(frequency, phase_error, np.degrees(sigma[responds]))
         slopes.append(slope)
         errors.append(error)
-        line = intercept + slope * c.frequency_hz
+        line = intercept + slope * frequency
         total = np.sum(phase_error**2)
         explained.append(1 - np.sum((phase_error - line) ** 2) / total if total > 0 else 0.0)
     slopes, errors = np.array(slopes), np.array(errors)
-    if split["phase"] >= MIN_FINDING_GAP:
+    if slopes.size and split["phase"] >= MIN_FINDING_GAP:
         same_sign = np.mean(np.sign(slopes) == np.sign(np.median(slopes)))
         significant = np.mean(np.abs(slopes) > 3 * errors)
         if same_sign > 0.8 and significant > 0.8 and np.median(explained) > 0.5:
@@ -269,14 +296,15 @@ def _static(dataset, prediction, r, gaps, loc, model) -> None:
         base, other = (i, j) if abs(settings[i, k]) <= abs(settings[j, k]) else (j, i)
         measured = s.pitch_deg[other] - s.pitch_deg[base]
         modeled = prediction.static_pitch_deg[other] - prediction.static_pitch_deg[base]
-        ratio = measured / modeled if modeled != 0 else math.inf
+        ratio = float(measured / modeled) if modeled != 0 else None
         step = settings[other, k] - settings[base, k]
+        times = f"is {ratio:.3g} times the model's" if ratio is not None else "has no counterpart in the model"
         loc.add(
             "static",
             f"{names[k]} static pitch increment ({step:+g} deg, {s.q_psf[base]:g} to {s.q_psf[other]:g} psf) "
-            f"is {ratio:.3g} times the model's (measured {measured:+.3g} deg, model {modeled:+.3g} deg)",
+            f"{times} (measured {measured:+.3g} deg, model {modeled:+.3g} deg)",
             setting=names[k],
             measured_deg=float(measured),
             model_deg=float(modeled),
-            ratio=float(ratio),
+            ratio=ratio,
         )

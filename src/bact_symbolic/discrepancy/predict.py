@@ -23,7 +23,7 @@ from bact_symbolic.model import Model
 def static_deflections_deg(static: StaticData, surfaces: tuple[str, ...]) -> np.ndarray:
     """The static rows' surface positions (deg), (n_rows, n_surfaces) in ``surfaces`` order (absent: zero)."""
     zero = np.zeros(len(static))
-    return np.stack([np.asarray(getattr(static, f"delta_{j}_deg", zero), dtype=float) for j in surfaces], axis=-1)
+    return np.stack([static.deflection_deg(j) if j in static.surfaces else zero for j in surfaces], axis=-1)
 
 
 def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:

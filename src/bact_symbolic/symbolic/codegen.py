@@ -212,7 +212,7 @@ def ruff_command() -> tuple[str, ...]:
 
 
 def _format_arguments() -> list[str]:
-    return ["format", "--isolated", f"--line-length={LINE_LENGTH}"]
+    return ["format", "--isolated", "--no-cache", f"--line-length={LINE_LENGTH}"]
 
 
 def format_python(source: str, filename: str) -> str:

@@ -7,24 +7,54 @@ bact montecarlo --samples-file CSV ...
 
 from __future__ import annotations
 
-import math
+import contextlib
 from collections.abc import Callable
 from pathlib import Path
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
+from bact_symbolic.output import final_path
 
 
 def add_arguments(p) -> None:
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--samples-file", metavar="CSV", help="one sample per row, columns named after parameters")
     source.add_argument("--uncertainty", metavar="TOML", help="a distribution per parameter (docs/uncertainty-file.md)")
-    p.add_argument("--samples", type=int, default=None, metavar="N", help="with --uncertainty: number of samples")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="with --uncertainty: random seed (default 0)")
-    p.add_argument("--velocity-fps", type=float, default=400.0, metavar="FPS", help="speed, fps (default 400)")
-    p.add_argument("--q-psf", type=float, default=None, metavar="PSF", help="report P(q_f < this), psf")
-    p.add_argument("--q-max-psf", type=float, default=1000.0, metavar="PSF", help="search up to this q (default 1000)")
-    p.add_argument("--points", type=int, default=201, help="coarse-scan samples of q in [0, q-max] (default 201)")
+    p.add_argument(
+        "--samples", type=ranges.SAMPLE_COUNT.argument(), default=None, metavar="N", help="with --uncertainty: samples"
+    )
+    p.add_argument(
+        "--seed",
+        type=ranges.SEED.argument(),
+        default=0,
+        metavar="S",
+        help="with --uncertainty: random seed (default 0)",
+    )
+    p.add_argument(
+        "--velocity-fps",
+        type=ranges.SPEED_FPS.argument(),
+        default=400.0,
+        metavar="FPS",
+        help="speed, fps (default 400)",
+    )
+    p.add_argument(
+        "--q-psf", type=ranges.Q_PSF.positive.argument(), default=None, metavar="PSF", help="report P(q_f < this), psf"
+    )
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=1000.0,
+        metavar="PSF",
+        help="search up to this q (default 1000)",
+    )
+    p.add_argument(
+        "--points",
+        type=ranges.POINTS.argument(),
+        default=201,
+        help="coarse-scan samples of q in [0, q-max] (default 201)",
+    )
     p.add_argument("--out", default=None, metavar="DIR", help="write histogram and CDF plots (PNG, PDF) here")
+    p.add_argument("--force", action="store_true", help="replace a non-empty --out that is not an earlier one")
     from bact_symbolic.distributed import add_arguments as executor_arguments
 
     executor_arguments(p)
@@ -32,22 +62,22 @@ def add_arguments(p) -> None:
 
 def run(args, model) -> tuple[dict, Callable[[], str]]:
     """Check the options, run, write the plots; returns the JSON payload and a text maker."""
+    from bact_symbolic.output import output_folder
+
+    if args.q_psf is not None and args.q_psf > args.q_max_psf:
+        raise InputError(f"--q-psf {args.q_psf:g} must not exceed --q-max-psf {args.q_max_psf:g}")
+    writing = contextlib.nullcontext(None)
+    if args.out is not None:  # checked now, before any work; written whole at the end
+        writing = output_folder(args.out, "bact montecarlo", force=args.force)
+    with writing as out:
+        return _run(args, model, out)
+
+
+def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
     from bact_symbolic.distributed import executor
     from bact_symbolic.uncertainty import distributions
     from bact_symbolic.uncertainty.montecarlo import run_montecarlo, write_plots
 
-    for option, value in (("--velocity-fps", args.velocity_fps), ("--q-max-psf", args.q_max_psf)):
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"{option} must be a finite positive number, got {value:g}")
-    if args.q_psf is not None and not (math.isfinite(args.q_psf) and args.q_psf > 0):
-        raise InputError(f"--q-psf must be a finite positive number, got {args.q_psf:g}")
-    if args.q_psf is not None and args.q_psf > args.q_max_psf:
-        raise InputError(f"--q-psf {args.q_psf:g} must not exceed --q-max-psf {args.q_max_psf:g}")
-    if args.points < 3:
-        raise InputError(f"--points must be at least 3, got {args.points}")
-    out = None if args.out is None else Path(args.out)
-    if out is not None and out.exists() and not out.is_dir():
-        raise InputError(f"--out must be a folder, got the file {out}")
     settings = {}
     if args.uncertainty is not None:
         if args.samples is None:
@@ -64,7 +94,7 @@ def run(args, model) -> tuple[dict, Callable[[], str]]:
         result = run_montecarlo(
             model, samples, args.velocity_fps, args.q_max_psf, args.points, q_threshold_psf=args.q_psf, executor=where
         )
-    files = write_plots(result, out) if out is not None else []
+    files = [final_path(f, out, args.out) for f in write_plots(result, out)] if out is not None else []
     payload = result.to_json() | settings | {"files": [str(f) for f in files]}
     return payload, lambda: text(result, files)
 
