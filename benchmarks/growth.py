@@ -6,10 +6,9 @@ time against dataset size.
 
 Writes ``DIR/growth.csv``, ``DIR/growth.md`` and ``DIR/growth.png`` (default
 ``build/bench``) and prints the growth order found (the log-log slope over
-the largest sizes). The derive series needs the variant system files of the
-model-driven redesign: ``variant_system`` is the hook; until it exists the
-series is skipped with a note. ``--discrepancy`` adds the (slow) discrepancy
-series.
+the largest sizes). The derive series derives variant system files with 1
+to 6 surfaces and 1 to 8 accelerometers (``variant_text``) and generates
+their model folders. ``--discrepancy`` adds the (slow) discrepancy series.
 """
 
 from __future__ import annotations
@@ -87,21 +86,38 @@ def batched_evaluation() -> Series:
 # ----------------------------------------------------------------- derivation variants
 
 
-def variant_system(n_surfaces: int, n_sensors: int):
-    """HOOK: the derivation of a BACT-like system with ``n_surfaces`` control
-    surfaces and ``n_sensors`` accelerometers, from a variant system file.
+def variant_text(n_surfaces: int, n_sensors: int) -> str:
+    """A system file of the BACT family with ``n_surfaces`` surfaces (f1, f2, ...)
+    and ``n_sensors`` accelerometers (a1, a2, ..., inboard and outboard in turn)."""
+    lines = ["[system]", 'name = "variant"', 'title = "growth benchmark variant"']
+    for k in range(1, n_surfaces + 1):
+        lines += [
+            "",
+            f"[surfaces.f{k}]",
+            f'label = "flap {k}"',
+            f'abbreviation = "F{k}"',
+            f"latex = '\\mathrm{{F{k}}}'",
+        ]
+    for k in range(1, n_sensors + 1):
+        side = "inboard" if k % 2 else "outboard"
+        lines += ["", f"[sensors.a{k}]", f'label = "accelerometer {k}"', f'abbreviation = "A{k}"']
+        lines += [f"latex = '\\mathrm{{A{k}}}'", f'side = "{side}"']
+    return "\n".join(lines) + "\n"
 
-    Needs the system declaration as data (the TOML system files and
-    ``--model DIR`` of the model-driven redesign); replace this body by
-    loading the variant and returning what ``derive`` returns for it."""
-    raise NotImplementedError(
-        f"variant system with {n_surfaces} surface(s) and {n_sensors} sensor(s): "
-        "needs the TOML system files of the model-driven redesign (not on this branch)"
-    )
+
+def variant_system(n_surfaces: int, n_sensors: int):
+    """The derivation of a BACT-like system with ``n_surfaces`` control surfaces
+    and ``n_sensors`` accelerometers, and its generated model folder."""
+    from bact_symbolic.derivation import bact, generate
+    from bact_symbolic.derivation.system import parse_system
+
+    bact._structure_cached.cache_clear()  # each variant derived from the bodies up
+    d = bact.derive(parse_system(variant_text(n_surfaces, n_sensors), "variant"))
+    return d, generate.render_model_folder(d)
 
 
 def derive_time(n_surfaces: int, n_sensors: int) -> float:
-    """HOOK: seconds to derive (and generate, once implemented) one variant."""
+    """Seconds to derive and generate one variant (SymPy loaded already)."""
     start = time.perf_counter()
     variant_system(n_surfaces, n_sensors)
     return time.perf_counter() - start

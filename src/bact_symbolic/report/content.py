@@ -367,16 +367,14 @@ def pressure_context(d: Derivation, ts: Typesetter) -> dict:
     _expect(bool(integrals), "δW of the pressure is an integral")
     limits = integrals[0].limits
     x = limits[0][0]
-    # The indicator of each surface, χ_j(x) = 1 on the surface, as a named function.
-    indicators, chi_rows = {}, []
-    for piece in sorted(pw.displacement.atoms(sp.Piecewise), key=sp.default_sort_key):
+    # The indicator of each surface, χ_j(x) = 1 on the surface: a named function of the derivation.
+    chi_rows = []
+    for chi, piece in pw.indicators.items():
         hinge = [j for j in surfaces if piece.has(sp.Symbol(f"x_f_{j}", real=True))]
-        _expect(len(hinge) == 1, "one indicator per surface")
-        chi = sp.Function(f"chi_{hinge[0]}")(x)
-        indicators[piece] = chi
+        _expect(len(hinge) == 1 and chi.func.__name__ == f"chi_{hinge[0]}", "one indicator per surface")
         chi_rows.append((surfaces.index(hinge[0]), chi, piece))
     chi_rows.sort(key=lambda r: r[0])
-    displacement = pw.displacement.xreplace(indicators)
+    displacement = pw.displacement
     virtual_order = [str(v) for v in ("virtual_h", "virtual_theta", *[f"virtual_delta_{j}" for j in surfaces])]
 
     def by_virtual(term: sp.Expr):
@@ -398,7 +396,7 @@ def pressure_context(d: Derivation, ts: Typesetter) -> dict:
     for name, force in zip(names, pw.forces, strict=False):
         resultant, sign = resultant_names[name]
         _expect(_zero(sign * pw.resultants[resultant] - force), f"Q_{name} named {resultant}")
-        shown = _shown_force(force, indicators)
+        shown = _shown_force(force)
         named = sign * sp.Symbol(resultant, real=True)
         forces.append(
             {
@@ -418,27 +416,12 @@ def pressure_context(d: Derivation, ts: Typesetter) -> dict:
     }
 
 
-def _shown_force(force: sp.Expr, indicators: dict[sp.Piecewise, sp.Expr]) -> sp.Expr:
-    """A generalized force −∫∫ f dx dy with its integrand factored and each
-    surface's ``Piecewise((f, on surface), (0, True))`` written χ_j(x) f."""
+def _shown_force(force: sp.Expr) -> sp.Expr:
+    """A generalized force −∫∫ f dx dy with its integrand factored (χ_j(x) stays a factor)."""
     integral = next(a for a in sp.preorder_traversal(force) if isinstance(a, sp.Integral))
-    integrand = integral.function
-    conditions = {piece.args[0][1]: chi for piece, chi in indicators.items()}
-    if isinstance(integrand, sp.Piecewise):
-        (value, condition), (zero, _) = integrand.args
-        _expect(zero == 0 and condition in conditions, "hinge-moment integrand is f on the surface, 0 elsewhere")
-        integrand = conditions[condition] * sp.factor(value)
-    else:
-        integrand = sp.factor(integrand)
-    shown = force.xreplace({integral: sp.Integral(integrand, *integral.limits)})
-    _expect(
-        _zero(
-            sp.piecewise_fold(sp.expand(integrand.xreplace({v: k for k, v in indicators.items()})))
-            - sp.piecewise_fold(sp.expand(integral.function))
-        ),
-        "integrand",
-    )
-    return shown
+    integrand = sp.factor(integral.function)
+    _expect(_zero(sp.expand(integrand - integral.function)), "integrand")
+    return force.xreplace({integral: sp.Integral(integrand, *integral.limits)})
 
 
 def _indicator(ts: Typesetter, chi: sp.Expr, piece: sp.Piecewise, x: sp.Symbol) -> dict:

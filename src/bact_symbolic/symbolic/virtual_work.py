@@ -49,7 +49,11 @@ class PressureWork:
 
         δz = δh + (x − x_p) δθ + Σ_j χ_j(x) (x − x_f,j) δδ_j
 
-    where χ_j is 1 on surface j and 0 elsewhere. δW = −∫∫ p δz dx dy.
+    where χ_j is 1 on surface j and 0 elsewhere: a named function χ_j(x)
+    in the expressions, defined in ``indicators`` (χ_j(x) → its Piecewise),
+    so that integrals of sums over many surfaces stay sums (a Piecewise
+    integrand would be folded into one Piecewise of 2ⁿ cases).
+    δW = −∫∫ p δz dx dy.
     """
 
     virtual_work: sp.Expr
@@ -57,6 +61,7 @@ class PressureWork:
     displacement: sp.Expr
     resultants: dict[str, sp.Expr]
     modal_forces: dict[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
+    indicators: dict[sp.Expr, sp.Piecewise] = field(default_factory=dict)
 
 
 def pressure_virtual_work(
@@ -82,8 +87,12 @@ def pressure_virtual_work(
     displacement = virtual_plunge + (x - reference_point) * virtual_pitch
     for virtual, shape in modes:
         displacement += shape * virtual
+    indicators = {}
     for surface in surfaces:
-        indicator = sp.Piecewise((1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True))
+        indicator = sp.Function(f"chi_{surface.name}", real=True)(x)
+        indicators[indicator] = sp.Piecewise(
+            (1, sp.And(x >= surface.hinge, x <= surface.hinge + surface.chord)), (0, True)
+        )
         displacement += indicator * (x - surface.hinge) * surface.virtual_rotation
     limits = ((x, leading_edge, trailing_edge), (y, 0, semispan))
     integrand = sp.expand(pressure * displacement)
@@ -105,4 +114,4 @@ def pressure_virtual_work(
         if sp.diff(b, x) != 0 or a.has(x):
             raise ValueError(f"mode shape {shape} is not linear in {x}")
         modal[virtual] = (a, b)
-    return PressureWork(virtual_work, forces, displacement, resultants, modal)
+    return PressureWork(virtual_work, forces, displacement, resultants, modal, indicators)
