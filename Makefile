@@ -66,6 +66,8 @@ bench: setup
 	$(PY) benchmarks/bench_montecarlo.py
 	$(PY) benchmarks/bench_discrepancy.py
 	$(PY) benchmarks/bench_sensitivity.py
+	$(PY) benchmarks/bench_closed_loop.py
+	$(PY) benchmarks/bench_export.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
-from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
+from bact_symbolic.analysis.stability import characteristic_coefficients, routh_margins, stability_margins
 
 
 class Synthetic:
@@ -173,6 +173,19 @@ def test_characteristic_polynomial_and_routh_hurwitz_against_eigenvalues():
         values = np.linalg.eigvals(A)
         np.testing.assert_array_equal(stable, values.real.max(axis=-1) < 0)
         np.testing.assert_allclose(a_n, np.prod(-values, axis=-1).real, rtol=1e-8, atol=1e-10)
+
+
+def test_routh_array_against_eigenvalues_and_the_hurwitz_determinants():
+    rng = np.random.default_rng(6)
+    for n in range(1, 15):
+        A = rng.normal(size=(3000, n, n)) - rng.uniform(0, 2.5, size=(3000, 1, 1)) * np.eye(n)
+        a = characteristic_coefficients(A)
+        stable, last, a_n = routh_margins(a)
+        np.testing.assert_array_equal(stable, np.linalg.eigvals(A).real.max(axis=-1) < 0)
+        _, expected_last, expected_a_n = stability_margins(a)
+        assert stable.sum() > 3, n
+        np.testing.assert_allclose(last[stable], expected_last[stable], rtol=1e-9)
+        np.testing.assert_array_equal(a_n, expected_a_n)
 
 
 def crossing_modes():

@@ -29,14 +29,15 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
     if scale is not None:
         A = A / np.asarray(scale, dtype=float)[..., None, None]
     n = A.shape[-1]
-    identity = np.eye(n)
+    diagonal = np.arange(n)
     coefficients = np.empty(A.shape[:-1])
-    product = A  # A M_k, M_1 = I, M_k+1 = A M_k + a_k I
+    product = A.copy()  # A M_k, M_1 = I, M_k+1 = A M_k + a_k I
     for k in range(1, n + 1):
-        a_k = np.einsum("...ii->...", product) * (-1.0 / k)
+        a_k = np.trace(product, axis1=-2, axis2=-1) * (-1.0 / k)
         coefficients[..., k - 1] = a_k
         if k < n:
-            product = A @ (product + a_k[..., None, None] * identity)
+            product[..., diagonal, diagonal] += a_k[..., None]
+            product = A @ product
     return coefficients
 
 
@@ -76,4 +77,29 @@ def stability_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     last = hurwitz_determinant(a, n - 1)
     for order in range(n - 1, 1, -2):  # Δ₁ = a₁ is checked already
         stable &= (last if order == n - 1 else hurwitz_determinant(a, order)) > 0
+    return stable, last, a[..., n - 1].copy()
+
+
+def routh_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``stability_margins`` by the Routh array, O(n²) operations on the
+    batch instead of determinants (for large n): the first column f₁ … fₙ₋₁
+    of the array is Δ₁, Δ₂/Δ₁, …, Δₙ₋₁/Δₙ₋₂, so the test is f₁ … fₙ₋₁ > 0
+    and aₙ > 0, and Δₙ₋₁ = f₁ ⋯ fₙ₋₁. Where a pivot vanishes (only past a
+    loss of stability) Δₙ₋₁ is not finite and the row counts as unstable."""
+    a = np.asarray(a, dtype=float)
+    n = a.shape[-1]
+    c = np.concatenate([np.ones((*a.shape[:-1], 1)), a, np.zeros((*a.shape[:-1], 2))], axis=-1)
+    width = n // 2 + 1
+    above, row = c[..., 0 : 2 * width : 2], c[..., 1 : 2 * width + 1 : 2]
+    stable = a[..., n - 1] > 0
+    last = np.ones(a.shape[:-1])
+    with np.errstate(all="ignore"):
+        for _ in range(n - 1):
+            pivot = row[..., :1]
+            stable &= pivot[..., 0] > 0
+            last = last * pivot[..., 0]
+            below = np.zeros_like(row)
+            below[..., :-1] = above[..., 1:] - (above[..., :1] / pivot) * row[..., 1:]
+            above, row = row, below
+    stable &= np.isfinite(last)
     return stable, last, a[..., n - 1].copy()

@@ -11,16 +11,22 @@ turbulence filter, the actuators of undriven surfaces) drive the loop but
 are not driven by it, so their eigenvalues are the plant's own; they are
 included as they are.
 
-``LoopGrowth`` is the kernel: the largest closed-loop growth rate (1/s) as a
-function of q̄, batched over q̄ (one ``Model.matrices`` call and one
-batched eigenvalue call for a whole grid). The crossing is found with the
-open-loop analysis' ``first_crossing`` (coarse scan, hump refinement,
-Brent).
+``LoopGrowth`` builds the loop part's matrices, batched over q̄ (for a
+continuous loop without feed-through, from the model's coefficients as an
+affine term plus the mass block's low-rank solve: ``affine_loop``). The
+flutter point follows the closed-loop eigenvalues in q̄ (``loop_search``),
+certifies the crossing on every grid sample (Hurwitz test and hump rule),
+and falls back to the search on every sample (largest growth rate,
+``first_crossing``: scan, hump refinement, Brent) where either refuses.
+What a search at one speed needs before its first q̄ (the loop, its
+kernel, the q̄ = 0 eigenvalues and their names) is kept per model,
+controller and speed, as the open-loop analysis keeps its in-vacuo modes.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -37,6 +43,7 @@ from bact_symbolic.analysis.flutter import (
     mode_names,
     track_modes,
 )
+from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_signals
 from bact_symbolic.controller.loop import (
     close_arrays,
@@ -148,12 +155,78 @@ class LoopGrowth:
         A, B, C, D = m.A, m.B, m.C, m.D
         if self.loop is None:
             self.loop = reachable_states(A, B, self.u_cols)
-        outside = ~self.loop
-        driven = np.any(A[..., outside, :][..., :, self.loop] != 0) or np.any(B[..., outside, :][..., self.u_cols] != 0)
-        if driven:  # never for the BACT model: checked, not assumed
-            self.loop = reachable_states(A, B, self.u_cols) | self.loop
-            outside = ~self.loop
-        return A, B, C, D, outside
+            self._index()
+        if self._outside_index.size:
+            driven = np.any(A[..., self._outside_index[:, None], self._inside]) or np.any(
+                B[..., self._outside_index[:, None], self._u]
+            )
+            if driven:  # never for the BACT model: checked, not assumed
+                self.loop = reachable_states(A, B, self.u_cols) | self.loop
+                self._index()
+        return A, B, C, D, ~self.loop
+
+    def _index(self) -> None:
+        """Index arrays of the loop part and the controller's products that do not change with q̄."""
+        self._inside = np.nonzero(self.loop)[0]
+        self._outside_index = np.nonzero(~self.loop)[0]
+        self._u = np.asarray(self.u_cols)
+        self._y = np.asarray(self.y_rows)
+        K = self.K
+        #: without a feed-through the algebraic loop is empty: A_cl = [[A, B C_c], [B_c C, A_c + B_c D C_c]]
+        self._static_free = not np.any(K.D)
+
+    def affine_loop(self):
+        """The loop part's closed-loop matrix as a function of q̄ (psf, (k,)) built
+        from the model's coefficients: X₀ + q̄ X₁ + W T(q̄) P, where T(q̄) =
+        (M₀ + q̄ M₁)⁻¹ (R₀ + q̄ R₁) are the rows of the implicit states (the
+        mass block's solve, the only part of the plant not affine in q̄) and
+        the rest is linear in the plant's matrices. None where that form does
+        not hold: a digital loop, a controller feed-through (the algebraic
+        loop), an implicit state outside the loop, or a loop that drives the
+        states outside it; and it is checked against ``loop_matrix``."""
+        if self.controller.digital or np.any(self.K.D):
+            return None
+        self.loop_part()
+        mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = self.model.coefficients(self.velocity)
+        r, n = mass0.shape[-1], len(self.model.state_names)
+        inside, outside = self._inside, self._outside_index
+        if not np.all(self.loop[:r]):
+            return None
+        columns = np.concatenate([inside, n + self._u])
+        explicit_outside = outside[outside >= r] - r
+        if np.any(explicit0[np.ix_(explicit_outside, columns)]) or np.any(explicit1[np.ix_(explicit_outside, columns)]):
+            return None
+
+        def closure(AB: np.ndarray) -> np.ndarray:
+            CD = outputs + output_rates @ AB
+            return self.close(AB[:, :n], AB[:, n:], CD[:, :n], CD[:, n:])
+
+        zeros = np.zeros((r, explicit0.shape[-1]))
+        X0 = closure(np.concatenate([zeros, explicit0]))
+        X1 = closure(np.concatenate([zeros, explicit0 + explicit1])) - X0
+        n_in, K = inside.size, self.K
+        W = np.zeros((X0.shape[0], r))
+        W[np.searchsorted(inside, np.arange(r)), np.arange(r)] = 1.0
+        W[n_in:] = K.B @ output_rates[self._y, :r]
+        P = np.zeros((explicit0.shape[-1], X0.shape[0]))
+        P[inside, np.arange(n_in)] = 1.0
+        P[n + self._u, n_in:] = K.C
+
+        def matrix(q: np.ndarray, slope: bool = False):
+            """M at q̄ (k,), and with ``slope`` also dM/dq̄ (T' = (M₀ + q̄ M₁)⁻¹ (R₁ − M₁ T))."""
+            x = np.asarray(q, dtype=float)[..., None, None]
+            mass = mass0 + x * mass1
+            top = np.linalg.solve(mass, rows0 + x * rows1)
+            M = X0 + x * X1 + W @ (top @ P)
+            if not slope:
+                return M
+            return M, X1 + W @ (np.linalg.solve(mass, rows1 - mass1 @ top) @ P)
+
+        check = np.array([0.0, 0.37 * max(self.velocity, 1.0)])
+        expected = self.loop_matrix(check)
+        if not np.allclose(matrix(check), expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max()):
+            return None
+        return matrix
 
     def loop_matrix(self, q, factors=None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
@@ -162,13 +235,22 @@ class LoopGrowth:
 
     def close(self, A, B, C, D, factors=None) -> np.ndarray:
         """The loop part's closed-loop state matrix from the plant's matrices (``factors`` on the commands)."""
-        inside = np.nonzero(self.loop)[0]
+        inside = self._inside
         A = A[..., inside[:, None], inside]
-        B = B[..., inside, :][..., :, self.u_cols]
-        C = C[..., self.y_rows, :][..., :, inside]
-        D = D[..., self.y_rows, :][..., :, self.u_cols]
+        B = B[..., inside[:, None], self._u]
+        C = C[..., self._y[:, None], inside]
+        D = D[..., self._y[:, None], self._u]
         if self.controller.digital:
             A, B = zoh(A, B, self.controller.dt)
+        if factors is None and self._static_free:
+            K = self.K
+            n, order = A.shape[-1], K.order
+            out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
+            out[..., :n, :n] = A
+            out[..., :n, n:] = B @ K.C
+            out[..., n:, :n] = K.B @ C
+            out[..., n:, n:] = K.A + K.B @ D @ K.C
+            return out
         m = len(self.u_cols)
         Acl, *_ = close_arrays(A, B, C, D, self.K, list(range(m)), list(range(C.shape[-2])), factors, outputs=False)
         return Acl
@@ -261,21 +343,132 @@ def closed_loop_flutter_point(
 ) -> ClosedLoopFlutterPoint:
     """The lowest q̄ (psf) in [0, ``q_max_psf``] at which the closed loop is
     unstable, at one speed (fps), to a relative tolerance ``rtol``; its
-    frequency is that of the unstable closed-loop pole. The search is that of
-    ``analysis.flutter.flutter_point`` (``points`` samples, then Brent),
-    and the apparent-mass singularity is reported the same way."""
+    frequency is that of the unstable closed-loop pole, its mode the
+    open-loop pole that pole continues. The grid of ``points`` samples sets
+    the resolution (a crossing that turns back within less than a grid step
+    may be missed); the eigenvalues are followed in q̄ by ``loop_search``,
+    and what it does not settle is searched on every grid sample (Brent).
+    The apparent-mass singularity is reported as in the open loop."""
     velocity = float(check_condition("velocity_fps", velocity_fps))
     q_max = float(check_condition("q_max_psf", q_max_psf))
     if int(points) != points or points < 3:
         raise InputError(f"points must be an integer of at least 3, got {points!r}")
     if not 4 * np.finfo(float).eps <= rtol < 1:
         raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
-    grid = np.linspace(0.0, q_max, int(points))
-    growth = LoopGrowth(model, controller, velocity)
+    prepared = _prepared(model, controller, velocity)
+    singular = prepared.singularity(q_max, int(points), rtol)
+    common = {"controller": controller.source, "sample_period_s": controller.dt}
+    if singular is None and prepared.start is not None:
+        found = loop_search.search(prepared.kernel, prepared.start, q_max, int(points), rtol)
+        if found is not None and loop_search.certified(prepared.kernel, found.q_psf, q_max, int(points), rtol):
+            if math.isnan(found.q_psf):
+                return ClosedLoopFlutterPoint(
+                    velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max, **common
+                )
+            return _pole(prepared, found, q_max, common)
+    return _sampled_point(prepared.growth, np.linspace(0.0, q_max, int(points)), singular, rtol, common)
+
+
+class _Prepared:
+    """What a closed-loop flutter search at one speed needs before its first
+    q̄: the loop, its kernel, the eigenvalues and slopes at q̄ = 0 (None if
+    unstable there or not settled), their names (on first use), and the
+    plant's mass singularity for each grid (a plant property)."""
+
+    def __init__(self, model: Model, controller: Controller, velocity: float) -> None:
+        self.growth = growth = LoopGrowth(model, controller, velocity)
+        self.model, self.velocity = model, velocity
+        A, _, _, _, outside = growth.plant(np.float64(0.0))
+        self.outside_block = A[np.ix_(outside, outside)].copy()
+        own = float(growth.outside_growth(A, outside))
+        self._affine = growth.affine_loop()
+        if self._affine is not None:
+            self.kernel = loop_search.Kernel(self._affine, controller.dt, MARGINAL_GROWTH, slope=True)
+        else:
+            self.kernel = loop_search.Kernel(self._matrix, controller.dt, MARGINAL_GROWTH)
+        start = self.kernel.nodes(np.zeros(1), 1e-6)
+        self.start = start if start is not None and own < 0 and start.g.max() <= 0 else None
+        self._names: tuple[str, ...] | None = None
+        self._singular: dict[tuple, float | None] = {}
+
+    def _matrix(self, q: np.ndarray) -> np.ndarray:
+        """The loop part's matrix at q̄ (k,); non-finite when the plant's states outside the loop move with q̄."""
+        A, B, C, D, outside = self.growth.plant(q)
+        if outside.any() and not np.all(A[..., outside[:, None] & outside[None, :]] == self.outside_block.reshape(-1)):
+            return np.full((q.size, 1, 1), np.nan)  # the sampled search handles a moving outside block
+        return self.growth.close(A, B, C, D)
+
+    def names(self) -> tuple[str, ...]:
+        """The name of each q̄ = 0 eigenvalue (``start`` order): the open-loop pole it continues."""
+        if self._names is None:
+            from scipy.optimize import linear_sum_assignment
+
+            closing, names = _closing(self.growth, CLOSING_STEPS)
+            values = self.start.mu[0]
+            if self.growth.controller.digital:
+                values = s_plane(values, self.growth.controller.dt)
+            rows, columns = linear_sum_assignment(np.abs(values[:, None] - closing[-1][None, :]))
+            ordered = [""] * values.size
+            for row, column in zip(rows, columns, strict=True):
+                ordered[row] = names[column]
+            self._names = tuple(ordered)
+        return self._names
+
+    def singularity(self, q_max: float, points: int, rtol: float) -> float | None:
+        key = (q_max, points, rtol)
+        if key not in self._singular:
+            self._singular[key] = mass_singularity(self.model, np.linspace(0.0, q_max, points), self.velocity, rtol)
+        return self._singular[key]
+
+
+#: Searches prepared per model: (controller's contents, speed) → _Prepared, the latest few.
+_PREPARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_PREPARED_LOOPS = 8
+
+
+def _prepared(model: Model, controller: Controller, velocity: float) -> _Prepared:
+    loops = _PREPARED.setdefault(model, {})
+    key = (_fingerprint(controller), velocity)
+    entry = loops.get(key)
+    if entry is None:
+        entry = _Prepared(model, controller, velocity)
+        if len(loops) >= _PREPARED_LOOPS:
+            loops.pop(next(iter(loops)))
+        loops[key] = entry
+    return entry
+
+
+def _fingerprint(controller: Controller) -> tuple:
+    """The controller's contents (its arrays by value: an array changed in place is a new controller)."""
+    arrays = tuple((array.shape, array.tobytes()) for array in (controller.A, controller.B, controller.C, controller.D))
+    return (controller.inputs, controller.outputs, controller.dt, controller.delay_samples, controller.source, arrays)
+
+
+def _pole(prepared: _Prepared, found: loop_search.Crossing, q_max: float, common: dict) -> ClosedLoopFlutterPoint:
+    """The point from the kernel's crossing: the pole in the s-plane, its kind and its name."""
+    dt = prepared.growth.controller.dt
+    eigenvalue = complex(s_plane(np.array([found.mu]), dt)[0]) if dt > 0 else found.mu
+    if eigenvalue.imag < 0:
+        eigenvalue = eigenvalue.conjugate()  # the upper member of a pair
+    scale = max(float(np.abs(prepared.start.mu[0]).max()), abs(eigenvalue), 1.0)
+    if dt > 0:
+        scale = max(float(np.abs(s_plane(prepared.start.mu[0], dt)).max()), abs(eigenvalue), 1.0)
+    divergence = abs(eigenvalue.imag) <= 1e-9 * scale
+    frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
+    kind = "divergence" if divergence else "flutter"
+    mode = prepared.names()[found.column]
+    z = complex(found.mu if found.mu.imag >= 0 else found.mu.conjugate()) if dt > 0 else None
+    return ClosedLoopFlutterPoint(
+        prepared.velocity, found.q_psf, frequency_hz, kind, mode, eigenvalue, q_max, **common, z=z
+    )
+
+
+def _sampled_point(growth: LoopGrowth, grid: np.ndarray, singular, rtol: float, common: dict) -> ClosedLoopFlutterPoint:
+    """The search on every grid sample (``first_crossing``: coarse scan, hump refinement, Brent)."""
+    q_max = float(grid[-1])
+    velocity = growth.velocity
     scan = _FirstScan(growth, grid)
     crossing = 0.0 if scan.values[0] > 0 else first_crossing(scan, scan.grid, rtol)
-    singular = mass_singularity(model, grid, velocity, rtol)
-    common = {"controller": controller.source, "sample_period_s": controller.dt}
     if singular is not None and (crossing is None or singular <= crossing * (1 + 10 * rtol)):
         return ClosedLoopFlutterPoint(
             velocity, singular, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max, **common

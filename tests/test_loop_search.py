@@ -1,0 +1,152 @@
+"""The closed-loop flutter kernel (``controller.loop_search``): on matrices
+whose eigenvalues are known in closed form (a crossing, a hump that crosses
+and turns back, one that turns back short of zero, a divergence), and on the
+closed loops of the test controllers against the search on every grid
+sample (which the kernel must agree with to the tolerance)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import controllers
+from bact_symbolic.controller import loop_search
+from bact_symbolic.controller.file import load_controller, make_controller
+from bact_symbolic.controller.flutter import _prepared, _sampled_point, closed_loop_flutter_point
+
+
+def pair_block(growth, frequency_rad_s):
+    """A real 2 x 2 block with eigenvalues growth ± i frequency."""
+    return np.array([[growth, frequency_rad_s], [-frequency_rad_s, growth]])
+
+
+def kernel_for(growth_of_q, frequency=20.0, rest=(-3.0, -50.0)):
+    """A kernel on block-diagonal matrices: a pair with growth ``growth_of_q(q)``, two fixed real poles."""
+
+    def matrix(q, slope=False):
+        q = np.asarray(q, dtype=float)
+        out = np.zeros((q.size, 4, 4))
+        for k, x in enumerate(q):
+            out[k, :2, :2] = pair_block(growth_of_q(x), frequency + 0.01 * x)
+            out[k, 2, 2], out[k, 3, 3] = rest
+        return out
+
+    return loop_search.Kernel(matrix, 0.0, 1e-9)
+
+
+def run(kernel, q_max=1000.0, points=201, rtol=1e-8):
+    """The kernel's crossing, or None where it or the certification on every grid sample refuses it."""
+    start = kernel.nodes(np.zeros(1), 1e-3)
+    found = loop_search.search(kernel, start, q_max, points, rtol)
+    if found is None or not loop_search.certified(kernel, found.q_psf, q_max, points, rtol):
+        return None
+    return found
+
+
+def test_a_plain_crossing_is_found_to_the_tolerance():
+    found = run(kernel_for(lambda q: -2.0 + 0.01 * q + 2e-6 * q**2))
+    root = (-0.01 + math.sqrt(1e-4 + 8e-6 * (2.0 + 1e-9))) / 4e-6  # g(q) = marginal growth
+    assert found is not None and abs(found.q_psf / root - 1) < 1e-8
+    assert abs(found.mu.imag - (20.0 + 0.01 * root)) < 1e-6
+
+
+def test_a_hump_between_nodes_is_left_to_the_search_on_every_sample():
+    """Unstable over 20 psf (four grid steps) around 280 psf and stable again
+    after: invisible at the kernel's nodes (125 psf apart), so the kernel
+    follows the eigenvalues to the later crossing, and the certification on
+    every grid sample refuses it (the caller then searches every sample)."""
+
+    def growth(q):
+        return -1.0 + 1.2 * math.exp(-(((q - 300.0) / 20.0) ** 2)) + 0.002 * q
+
+    kernel = kernel_for(growth)
+    start = kernel.nodes(np.zeros(1), 1e-3)
+    found = loop_search.search(kernel, start, 1000.0, 201, 1e-8)
+    assert found is not None and found.q_psf > 400.0
+    assert not loop_search.certified(kernel, found.q_psf, 1000.0, 201, 1e-8)
+    assert run(kernel) is None
+
+
+def test_a_hump_that_crosses_between_two_samples_is_caught_by_the_margins():
+    """Stable at every grid sample, unstable between two of them (300 and 305
+    psf): the margins' dip there is refined, and the kernel's later crossing
+    is not certified."""
+
+    def growth(q):
+        return -0.8 + 0.6 * math.exp(-(((q - 302.5) / 4.0) ** 2)) + 0.001 * q  # +0.1 at 302.5 psf
+
+    samples = np.linspace(0.0, 1000.0, 201)
+    assert max(growth(q) for q in samples if q < 700) < 0  # every sample before the late crossing is stable
+    assert not loop_search.certified(kernel_for(growth), 700.0, 1000.0, 201, 1e-8)
+
+
+def test_a_hump_that_turns_back_short_of_zero_is_passed_over():
+    def growth(q):
+        return -1.0 + 0.8 * math.exp(-(((q - 300.0) / 20.0) ** 2)) + 0.0005 * q  # -0.05 at its peak
+
+    found = run(kernel_for(growth))
+    root = (1.0 + 1e-9) / 0.0005  # the linear rise reaches zero at 2000 psf: out of range
+    assert root > 1000.0
+    assert found is not None and math.isnan(found.q_psf)
+
+
+def test_a_real_root_through_zero():
+    def matrix(q, slope=False):
+        q = np.asarray(q, dtype=float)
+        out = np.zeros((q.size, 3, 3))
+        out[:, 0, 0] = -4.0 + 0.01 * q  # divergence at 400 psf
+        out[:, 1:, 1:] = pair_block(-1.0, 30.0)
+        return out
+
+    found = run(loop_search.Kernel(matrix, 0.0, 1e-9))
+    assert found is not None and abs(found.q_psf / (400.0 + 1e-7) - 1) < 1e-8 and found.mu.imag == 0
+
+
+def test_a_digital_kernel_crosses_the_unit_circle():
+    """z-plane poles r(q) e^{±iθ}: the crossing is where r = 1 (within the marginal growth)."""
+    dt = 0.01
+
+    def matrix(q, slope=False):
+        q = np.asarray(q, dtype=float)
+        radius = 0.9 + 2e-4 * q  # 1 at 500 psf
+        theta = 0.3
+        out = np.zeros((q.size, 2, 2))
+        out[:, 0, 0] = out[:, 1, 1] = radius * math.cos(theta)
+        out[:, 0, 1], out[:, 1, 0] = radius * math.sin(theta), -radius * math.sin(theta)
+        return out
+
+    found = run(loop_search.Kernel(matrix, dt, 1e-9))
+    root = (math.exp(1e-9 * dt) - 0.9) / 2e-4
+    assert found is not None and abs(found.q_psf / root - 1) < 1e-8
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("loop-search")
+
+
+def test_the_kernel_agrees_with_the_search_on_every_sample(model, folder):
+    """Each test controller, and random static and dynamic gains on the TE loop:
+    the kernel's point (when it settles) brackets the same crossing."""
+    loops = [load_controller(controllers.write(folder, name), model) for name in controllers.CONTROLLERS]
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        loops.append(make_controller(["tei", "teo"], ["te_cmd"], [], [], [], [rng.normal(0, 0.02, 2).tolist()]))
+        pole = -abs(rng.normal(20.0, 5.0))
+        loops.append(make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[rng.normal(0, 0.5)]], [[0.0]]))
+    settled = 0
+    for controller in loops:
+        for velocity in (300.0, 400.0):
+            point = closed_loop_flutter_point(model, controller, velocity)
+            prepared = _prepared(model, controller, velocity)
+            common = {"controller": controller.source, "sample_period_s": controller.dt}
+            reference = _sampled_point(prepared.growth, np.linspace(0.0, 1000.0, 201), None, 1e-6, common)
+            assert point.kind == reference.kind, (controller, velocity, point, reference)
+            if math.isnan(reference.q_psf):
+                assert math.isnan(point.q_psf)
+                continue
+            assert abs(point.q_psf / reference.q_psf - 1) < 2e-6, (point, reference)
+            if point.kind == "flutter":
+                assert abs(point.frequency_hz / reference.frequency_hz - 1) < 1e-5
+            settled += prepared.start is not None
+    assert settled >= len(loops)  # the kernel, not the fallback, answered most of them
