@@ -27,6 +27,7 @@ setup: $(STAMP)
 derive: setup
 	$(PY) -m bact_symbolic.derivation
 	$(PY) -m bact_symbolic.report --pdf-if-available
+	$(PY) -m bact_symbolic.discrepancy.effects README.md
 
 ## Fail with a diff if generated/ is not what the derivation produces.
 check-generated: setup

@@ -19,7 +19,15 @@ from timing import ROOT
 sys.path.insert(0, str(ROOT / "tests"))
 
 #: Hidden effects of the synthetic benchmark datasets (one dataset each).
-EFFECTS = ("none", "structural_mode", "unsteady_aerodynamics", ("time_delay", "structural_damping"))
+EFFECTS = (
+    "none",
+    "structural_mode",
+    "unsteady_aerodynamics",
+    ("time_delay", "structural_damping"),
+    "stability_derivatives:C_Malpha",
+)
+#: The paper's own static data (Table 6).
+PAPER_TABLE6 = ROOT / "src" / "bact_symbolic" / "data" / "examples" / "paper-table6"
 
 
 def _key(effect) -> str:
@@ -49,6 +57,7 @@ def discrepancy_rows(runs: int) -> list[Row]:
     with tempfile.TemporaryDirectory() as tmp:
         folders = [ROOT / "tests" / "data" / "example-delay"]
         folders += [synthetic_dataset(Path(tmp) / _key(e), e) for e in EFFECTS]
+        folders.append(PAPER_TABLE6)
         for folder in folders:
             rows.append(Row(f"bact discrepancy: {folder.name}", timed_run(folder), None, 15.0, "(none exists)"))
     return rows

@@ -24,14 +24,19 @@ import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
-from types import ModuleType
 
 import sympy as sp
 
 from bact_symbolic.derivation.augmentations import neutral_values
 from bact_symbolic.derivation.bact import Derivation, derive
 from bact_symbolic.derivation.system import load_system
-from bact_symbolic.model_folder import MANIFEST_FORMAT, MANIFEST_NAME, PARAMETER_FILE, SYSTEM_FILE
+from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-exported)
+    MANIFEST_FORMAT,
+    MANIFEST_NAME,
+    PARAMETER_FILE,
+    SYSTEM_FILE,
+    module_from_source,
+)
 from bact_symbolic.parameters import Parameters, dump_parameters, load_parameters
 from bact_symbolic.symbolic.codegen import (
     Argument,
@@ -220,14 +225,6 @@ def render_linear(d: Derivation, versions: str | None = None) -> str:
 def render_nonlinear(d: Derivation, versions: str | None = None) -> str:
     template = "python/nonlinear_model.py.jinja"
     return render_python(template, NONLINEAR_MODULE, **nonlinear_context(d, versions or toolchain_versions(), template))
-
-
-def module_from_source(source: str, name: str) -> ModuleType:
-    """Import generated source as a module without writing it anywhere."""
-    module = ModuleType(name)
-    module.__file__ = f"<generated {name}>"
-    exec(compile(source, module.__file__, "exec"), module.__dict__)
-    return module
 
 
 def manifest(d: Derivation, versions: str, values: Parameters) -> dict:

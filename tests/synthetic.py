@@ -7,7 +7,8 @@ fitting models: where the workflow fits a Padé delay, the data carry the
 exact e^{-sτ}; where it fits a one-lag circulatory model, the data carry the
 exact Theodorsen function; where it fits an orthogonal chordwise mode, the
 data's mode is inertially coupled to plunge and differs between inboard and
-outboard sensors; the data's actuator has a further real pole.
+outboard sensors; the data's actuator has a further real pole. A stability
+derivative error scales the derivative in this model's own aerodynamics.
 """
 
 from __future__ import annotations
@@ -191,6 +192,10 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         p["C_Ldeltadot_te"] = float(rng.uniform(-3.0, -1.5))
         p["C_Mdeltadot_te"] = float(rng.uniform(-1.0, -0.4))
         truth.notes |= {"surface": "te", "C_L_rate": p["C_Ldeltadot_te"], "C_M_rate": p["C_Mdeltadot_te"]}
+    elif effect == "control_rate_derivatives:us_moment":
+        # the upper spoiler's moment rate derivative alone (a case where a fitted mode used to stand in)
+        p["C_Mdeltadot_us"] = float(rng.uniform(-1.0, -0.4))
+        truth.notes |= {"surface": "us", "C_L_rate": 0.0, "C_M_rate": p["C_Mdeltadot_us"]}
     elif effect == "structural_damping":
         p["zeta_h"] = float(rng.uniform(0.012, 0.025))
         p["zeta_theta"] = float(rng.uniform(0.008, 0.02))
@@ -224,6 +229,12 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         truth.notes |= {"frequency_hz": frequency, "damping_ratio": truth.mode["damping_ratio"]}
     elif effect == "unsteady_aerodynamics":
         truth.circulatory = lambda k: theodorsen(np.array([k]))[0]
+    elif effect.partition(":")[0] == "stability_derivatives":
+        # "stability_derivatives:C_Malpha" names the derivative; else C_Mα or C_Lα at random
+        coefficient = effect.partition(":")[2] or str(rng.choice(["C_Malpha", "C_Lalpha"]))
+        factor = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.25))
+        p[coefficient] *= factor
+        truth.notes |= {"coefficient": coefficient, "factor": factor}
     elif effect != "none":
         raise ValueError(effect)
 

@@ -37,11 +37,13 @@ TOLERANCE = {
     # the data's mode is coupled inertially and has its own shape
     "structural_mode": {"frequency_hz": 0.02, "damping_ratio": 0.3},
     "unsteady_aerodynamics": {},
+    "stability_derivatives": {"factor": 0.01},
     "none": {},
 }
 
 
 def dataset_for(effects, tmp_path: Path, **kwargs):
+    """A dataset of the truth model with the effect(s) hidden (``effect:variant`` picks a variant)."""
     paper = bact_symbolic.load_model().parameters.scalars()
     key = "+".join((effects,) if isinstance(effects, str) else effects)
     rng = np.random.default_rng(zlib.crc32(key.encode()))
@@ -61,15 +63,28 @@ def check_parameters(effect: str, fitted: dict, truth: dict) -> None:
             assert fitted[label] == truth[label]
 
 
+def mode_is_refused_or_outranked(result: dict) -> None:
+    """A fitted structural mode is refused as implausible whenever it would beat the paper's model
+    (no mode is hidden in these datasets); its parameters cannot stand in for the effect that is."""
+    for row in result["ranking"]:
+        if row["effect"] == "structural_mode" and row["evidence"] > 0:
+            assert row.get("refused"), row
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("effect", [e for e in TOLERANCE if e != "none"])
-def test_hidden_effect_is_named_fitted_and_removes_the_gap(effect, tmp_path):
-    truth, folder = dataset_for(effect, tmp_path)
+@pytest.mark.parametrize(
+    "case", [e for e in TOLERANCE if e != "none"] + ["stability_derivatives:C_Malpha", "stability_derivatives:C_Lalpha"]
+)
+def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
+    effect = case.partition(":")[0]
+    truth, folder = dataset_for(case, tmp_path)
     result = run(folder).to_json()
     assert result["effect"] == effect, [(r["effect"], r["score"]) for r in result["ranking"][:4]]
     check_parameters(effect, result["parameters"], truth.notes)
     assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert [e["effect"] for e in result["effects"]] == [effect]
+    if effect != "structural_mode":
+        mode_is_refused_or_outranked(result)
     if effect == "unsteady_aerodynamics":
         # The one-lag C(k) fitted to data made with the exact Theodorsen
         # function matches it within 3 % over 1–6 Hz, where the pitch and
@@ -92,6 +107,21 @@ def test_no_effect_answers_none(tmp_path):
 
 
 @pytest.mark.slow
+def test_mode_does_not_stand_in_for_a_rate_derivative(tmp_path):
+    """The upper spoiler's moment rate derivative alone, the case where the
+    eight-parameter mode used to win when the true candidate's fit stalled:
+    the mode's fit is refused (it sits among the model's own modes), and the
+    rate derivative is named."""
+    truth, folder = dataset_for("control_rate_derivatives:us_moment", tmp_path)
+    result = run(folder).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["control_rate_derivatives"]
+    assert result["parameters"]["surface"] == "us"
+    assert result["parameters"]["C_M_rate"] == pytest.approx(truth.notes["C_M_rate"], rel=0.05)
+    mode = next(row for row in result["ranking"] if row["effect"] == "structural_mode")
+    assert mode["evidence"] > 0 and "among the model's own modes" in mode["refused"], mode
+
+
+@pytest.mark.slow
 def test_two_effects_are_named_in_order(tmp_path):
     truth, folder = dataset_for(("time_delay", "structural_damping"), tmp_path)
     result = run(folder).to_json()
@@ -102,6 +132,10 @@ def test_two_effects_are_named_in_order(tmp_path):
     assert final["gap_after"] <= 0.2 * result["gap_before"]
     for effect in result["effects"]:
         check_parameters(effect["effect"], effect["parameters"], truth.notes)
+        assert effect["evidence"] > 0
+    # the correlation between the delay and each damping ratio, from the joint fit
+    pairs = {(c["first"], c["second"]) for c in result["correlations"]}
+    assert len(pairs) == 2 and all(-1 <= c["correlation"] <= 1 for c in result["correlations"])
 
 
 @pytest.mark.slow
@@ -114,14 +148,22 @@ def test_example_from_a_separate_implementation():
     assert any("delay of" in finding["finding"] for finding in result["where"])
 
 
-def test_paper_static_data_point_at_te_moment_effectiveness():
+def test_paper_static_data_name_te_moment_effectiveness_and_c_malpha():
     """Table 6, experimental column: the TE pitch increment is about five
-    times the model's; the workflow names the TE moment effectiveness."""
+    times the model's and the θ_T increment 7 % below it; the workflow names
+    the TE moment effectiveness and C_Mα, and cuts the static gap by at least 35 %."""
     result = run(PAPER_TABLE6, workers=0).to_json()
-    assert result["effect"] == "control_effectiveness"
-    assert (result["parameters"]["surface"], result["parameters"]["coefficient"]) == ("te", "C_M")
-    assert 4.0 <= result["parameters"]["factor"] <= 7.0
-    assert result["gap_after"] < result["gap_before"]
+    named = {e["effect"]: e["parameters"] for e in result["effects"]}
+    assert set(named) == {"control_effectiveness", "stability_derivatives"}, named
+    assert (named["control_effectiveness"]["surface"], named["control_effectiveness"]["coefficient"]) == ("te", "C_M")
+    assert 4.0 <= named["control_effectiveness"]["factor"] <= 7.0
+    assert named["stability_derivatives"]["coefficient"] == "C_Malpha"
+    # the model's θ_T increment is 7.8 % larger than measured: C_Mα smaller by about that
+    assert 0.88 <= named["stability_derivatives"]["factor"] <= 0.97
+    assert result["gap_after"] <= 0.65 * result["gap_before"], (result["gap_before"], result["gap_after"])
+    assert "C_Mα" in result["description"] and "C_Mδ" in result["description"]
+    (correlation,) = result["correlations"]
+    assert {correlation["first"].split("[")[0], correlation["second"].split("[")[0]} == set(named)
     findings = [f["finding"] for f in result["where"]]
     assert any("TE static pitch increment" in f and "times the model's" in f for f in findings)
 

@@ -9,6 +9,7 @@
     bact plot vg|rootlocus|bode|psd|all --out DIR
     bact derive [--system FILE] [--out DIR] [--check]
     bact discrepancy DATASET_DIR [--out DIR]
+    bact effects
 
 Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
@@ -310,6 +311,8 @@ def _cmd_rms(args) -> int:
 
 
 def _cmd_eig(args) -> int:
+    from bact_symbolic.analysis import modal
+
     model = _model(args)
     q = _positive("--q-psf", args.q_psf)
     velocity = _positive("--velocity-fps", args.velocity_fps)
@@ -317,9 +320,8 @@ def _cmd_eig(args) -> int:
     A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
-    magnitude = np.abs(values)
-    frequency = values.imag / (2 * np.pi)
-    damping = np.divide(-values.real, magnitude, out=np.ones_like(magnitude), where=magnitude > 0)
+    frequency = np.sign(values.imag) * modal.frequency_hz(values)  # signed: one per member of a pair
+    damping = modal.damping_ratio(values)
     payload = {
         "q_psf": q,
         "velocity_fps": velocity,
@@ -461,6 +463,14 @@ def _cmd_discrepancy(args) -> int:
         if bar is not None:
             bar.close()
     _emit(args, result.to_json(), lambda: summary(result))
+    return 0
+
+
+def _cmd_effects(args) -> int:
+    from bact_symbolic.discrepancy.effects import listing, listing_markdown, listing_text
+
+    rows = listing()
+    _emit(args, rows, lambda: listing_markdown(rows) if args.markdown else listing_text(rows))
     return 0
 
 
@@ -630,6 +640,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
     p.add_argument("--out", default=None, metavar="DIR", help="write the augmented model, plots and a summary here")
+
+    p = command("effects", _cmd_effects, "the effects bact discrepancy can name, with their parameters")
+    p.add_argument("--markdown", action="store_true", help="as a Markdown list (the README's)")
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
     p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")

@@ -56,6 +56,14 @@ def read_manifest(folder: str | Path) -> dict:
     return manifest
 
 
+def module_from_source(source: str, name: str) -> ModuleType:
+    """Import generated source as a module without writing it anywhere."""
+    module = ModuleType(name)
+    module.__file__ = f"<generated {name}>"
+    exec(compile(source, module.__file__, "exec"), module.__dict__)
+    return module
+
+
 def load_module(folder: str | Path, manifest: dict | None = None) -> ModuleType:
     """Import a model folder's generated linear module (under a name unique to its path and content)."""
     folder = Path(folder).resolve()

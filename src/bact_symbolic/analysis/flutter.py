@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bact_symbolic.analysis import modal
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
@@ -212,8 +213,8 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
         q_psf=q,
         modes=tuple(names[i] for i in keep),
         eigenvalues=eig,
-        frequency_hz=np.abs(eig.imag) / (2 * np.pi),
-        damping_ratio=-eig.real / np.abs(eig),
+        frequency_hz=modal.frequency_hz(eig),
+        damping_ratio=modal.damping_ratio(eig),
     )
 
 
@@ -312,7 +313,7 @@ def flutter_point(
     index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
     eigenvalue = complex(last[index])
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
-    frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
+    frequency_hz = 0.0 if divergence else float(modal.frequency_hz(eigenvalue))
     kind = "divergence" if divergence else "flutter"
     return FlutterPoint(velocity, crossing, frequency_hz, kind, names[index], eigenvalue, q_max)
 

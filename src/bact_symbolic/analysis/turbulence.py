@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bact_symbolic.analysis.frequency import check_frequencies, evaluate
+from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.signals import checked_names
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
@@ -107,7 +108,7 @@ def _integration_grid(A: np.ndarray, f_max_hz: float, points: int) -> np.ndarray
     """Frequencies (Hz) on [0, f_max]: uniform, plus clusters around each lightly damped pole."""
     parts = [np.linspace(0.0, f_max_hz, points)]
     for pole in np.linalg.eigvals(A):
-        f0 = abs(pole.imag) / (2 * np.pi)
+        f0 = float(frequency_hz(pole))
         width = max(abs(pole.real), 1e-9) / (2 * np.pi)  # half-power half-width, Hz
         if 0 < f0 < f_max_hz and width < f0:
             parts.append(np.clip(f0 + width * np.linspace(-50, 50, 2001), 0.0, f_max_hz))

@@ -1,67 +1,118 @@
-"""Fitting candidate effects to a dataset and choosing among them.
+"""Fitting effects to a dataset.
 
-Each candidate's numeric model is generated once (``ModelFactory``); the
-optimizer only changes its parameter vector. Fits minimize the sum of
-squared normalized residuals (maximum likelihood for Gaussian noise of the
-estimated σ) with bounded least squares from a few starts. Candidates are
-ranked by the Bayesian information criterion BIC = χ² + k ln N; an effect is
-named only if it beats the model without it by a clear margin in BIC *and*
-removes a real part of the gap (see ``SELECTION``).
+A fit is one task: a ``FitTask`` (the dataset and its noise, the model to
+fit on as generated source and parameter values, the candidates and their
+starting points) handed to ``fit_task``, a module-level function of
+picklable arguments, so that the fits of a round are a map over independent
+tasks, in this process or in any executor's workers. A worker keeps what it
+prepared for a dataset (its predictor and flat data) and for a model source
+(the imported module) between tasks.
+
+Each candidate's numeric model is generated once (``ModelFactory``, the
+derivations running in worker processes); the optimizer only changes its
+parameter values. Fits minimize the sum of squared normalized residuals
+(maximum likelihood for Gaussian noise of the estimated σ) with bounded
+least squares from the candidates' starting points.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import BrokenExecutor, Executor, Future
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
-from scipy.optimize import least_squares
 
-from bact_symbolic.discrepancy.catalog import Candidate, FitParameter
 from bact_symbolic.discrepancy.dataset import Dataset
-from bact_symbolic.discrepancy.gap import Noise, Residuals, residuals
+from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Parameter
+from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Comparison, Gaps, Noise, Residuals
 from bact_symbolic.discrepancy.predict import Prediction, Predictor
 from bact_symbolic.model import Model
+from bact_symbolic.parameters import Parameters
 
-#: Selection rules: the BIC improvement an effect needs (10: "very strong"
-#: evidence), the least total gap worth explaining (below it the data agree
-#: with the model within noise), and the least fraction of the squared gap
-#: (the excess χ² per point) the first effect must remove, and a further
-#: effect must remove of what the earlier ones left (a further effect must
-#: explain most of the rest, not mop up model-form error).
-SELECTION = {"min_bic_improvement": 10.0, "min_gap": 0.3, "min_first_reduction": 0.25, "min_further_reduction": 0.5}
-MAX_EFFECTS = 3
+#: Residual change (noise units) below which a parameter is taken not to move the prediction.
+UNINFORMED = 1e-6
 
 
-@dataclass
+# ---------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A fitted parameter: value and one-sigma uncertainty, in ``unit``."""
+
+    name: str
+    unit: str
+    value: float
+    sigma: float
+
+
+@dataclass(frozen=True)
+class EffectFit:
+    """One candidate of a fit with its estimates."""
+
+    candidate: Candidate
+    estimates: tuple[Estimate, ...]
+
+    @property
+    def values(self) -> dict[str, float]:
+        return {e.name: e.value for e in self.estimates}
+
+    @property
+    def sigmas(self) -> dict[str, float]:
+        return {e.name: e.sigma for e in self.estimates}
+
+    def describe(self, model: Model) -> str:
+        return self.candidate.effect.text(model, self.candidate.labels, self.values, self.sigmas)
+
+    def describe_tex(self, model: Model) -> str:
+        return self.candidate.effect.tex(model, self.candidate.labels, self.values, self.sigmas)
+
+
+@dataclass(frozen=True)
 class Fit:
-    """A fitted model: one or more candidates with their parameter values."""
+    """A model fitted to the data: its effects (none for the paper's model),
+    the fitted model, its residuals, χ² over ``n_residuals`` and the
+    correlation matrix of the fitted parameters (in the effects' order)."""
 
-    candidates: tuple[Candidate, ...]
-    values: tuple[dict[str, float], ...]
-    uncertainties: tuple[dict[str, float], ...]
+    effects: tuple[EffectFit, ...]
     model: Model
     residuals: Residuals
     chi_square: float
-    n_parameters: int
     n_residuals: int
+    correlation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     seconds: float = 0.0
+    informed: bool = True
+
+    @property
+    def candidates(self) -> tuple[Candidate, ...]:
+        return tuple(e.candidate for e in self.effects)
+
+    @property
+    def n_parameters(self) -> int:
+        return sum(len(e.estimates) for e in self.effects)
 
     @property
     def bic(self) -> float:
+        """χ² + k ln N: −2 ln L under the noise model, up to a constant, plus the BIC penalty."""
         return self.chi_square + self.n_parameters * math.log(max(self.n_residuals, 1))
 
     @property
-    def gaps(self) -> dict[str, float]:
+    def gaps(self) -> Gaps:
         return self.residuals.gaps()
 
     @property
     def key(self) -> str:
         return " + ".join(c.key for c in self.candidates) or "none"
+
+    def estimate_labels(self) -> list[str]:
+        """``key.parameter`` for each fitted parameter, in the correlation matrix's order."""
+        return [f"{e.candidate.key}.{p.name}" for e in self.effects for p in e.estimates]
 
 
 @dataclass(frozen=True)
@@ -73,191 +124,360 @@ class DerivedModel:
     neutral: dict[str, float]
 
 
+# ---------------------------------------------------------------- tasks
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A dataset and its noise; ``token`` names it in a worker's cache."""
+
+    dataset: Dataset
+    noise: Noise
+    token: str
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """A generated linear module's source and the parameter values to evaluate it with."""
+
+    name: str
+    source: str
+    parameters: Parameters
+    digest: str
+
+    @classmethod
+    def of(cls, name: str, source: str, parameters: Parameters) -> ModelSource:
+        return cls(name, source, parameters, hashlib.sha256(source.encode()).hexdigest()[:16])
+
+
+@dataclass(frozen=True)
+class FitTask:
+    """Fit ``candidates`` together on ``model`` (which carries their
+    augmentations at neutral values), from each of ``starts`` (one value per
+    fitted parameter, in the candidates' order)."""
+
+    problem: Problem
+    model: ModelSource
+    candidates: tuple[Candidate, ...]
+    starts: tuple[tuple[float, ...], ...]
+    max_evaluations: int = 100
+
+
+@dataclass(frozen=True)
+class FitOutcome:
+    """What a task found: the best parameter vector with uncertainties and
+    correlations, its χ² and residuals; ``informed`` says per parameter
+    whether it moves the prediction at all."""
+
+    x: np.ndarray
+    sigma: np.ndarray
+    correlation: np.ndarray
+    chi_square: float
+    n_residuals: int
+    residuals: Residuals
+    informed: tuple[bool, ...]
+    seconds: float
+
+
+_PREPARED: dict[str, tuple[Predictor, Comparison]] = {}
+_MODULES: dict[str, ModuleType] = {}
+
+
+def _prepared(problem: Problem) -> tuple[Predictor, Comparison]:
+    if problem.token not in _PREPARED:
+        _PREPARED.clear()  # one dataset at a time per process
+        _PREPARED[problem.token] = (Predictor(problem.dataset), Comparison(problem.dataset, problem.noise))
+    return _PREPARED[problem.token]
+
+
+def register_module(source: ModelSource, module: ModuleType) -> None:
+    """Make an imported module known to this process's tasks (no second import)."""
+    _MODULES[source.digest] = module
+
+
+def _module(source: ModelSource) -> ModuleType:
+    if source.digest not in _MODULES:
+        from bact_symbolic.model_folder import module_from_source
+
+        _MODULES[source.digest] = module_from_source(source.source, f"bact_fit_{source.digest}")
+    return _MODULES[source.digest]
+
+
+def _parameters(candidates: Sequence[Candidate], model: Model) -> list[Parameter]:
+    out = []
+    for c in candidates:
+        by_name = {p.name: p for p in c.effect.parameters(model)}
+        out.extend(by_name[name] for name in c.parameter_names)
+    return out
+
+
+def overrides(candidates: Sequence[Candidate], model: Model, x: Sequence[float]) -> dict[str, float]:
+    """Model parameter → value for the candidates' fitted values ``x`` (factors apply to ``model``'s values)."""
+    out, k = {}, 0
+    for c in candidates:
+        n = len(c.parameter_names)
+        values = dict(zip(c.parameter_names, (float(v) for v in x[k : k + n]), strict=True))
+        out.update(c.effect.settings(model, c.labels, values))
+        k += n
+    return out
+
+
+def fit_task(task: FitTask) -> FitOutcome:
+    """Run one fit task (a picklable function of a picklable task: see the module docstring)."""
+    from scipy.optimize import least_squares
+
+    started = time.perf_counter()
+    predictor, comparison = _prepared(task.problem)
+    model = Model(task.model.parameters, _module(task.model))
+    parameters = _parameters(task.candidates, model)
+    lower = np.array([p.lower for p in parameters])
+    upper = np.array([p.upper for p in parameters])
+    margin = 1e-9 * (upper - lower)
+
+    def vector(x: np.ndarray) -> np.ndarray:
+        changed = model.with_parameters(**overrides(task.candidates, model, x))
+        return comparison.residuals(predictor.predict(changed)).vector()
+
+    first = np.clip(np.array(task.starts[0], dtype=float), lower + margin, upper - margin)
+    informed = _informed(vector, first, lower, upper)
+    if not any(informed):
+        r = comparison.residuals(predictor.predict(model))
+        nan = np.full(len(parameters), math.nan)
+        chi_square = float(np.sum(r.vector() ** 2))
+        return FitOutcome(first, nan, np.full((len(nan), len(nan)), math.nan), chi_square, r.vector().size, r,
+                          informed, time.perf_counter() - started)  # fmt: skip
+    best, message = None, ""
+    for start in task.starts:
+        x0 = np.clip(np.array(start, dtype=float), lower + margin, upper - margin)
+        try:
+            result = least_squares(
+                vector, x0, bounds=(lower, upper), x_scale="jac", diff_step=1e-6, max_nfev=task.max_evaluations,
+                method="trf", ftol=1e-7, xtol=1e-7, gtol=1e-7,
+            )  # fmt: skip
+        except (ValueError, np.linalg.LinAlgError) as error:
+            message = f"start {start}: {error}"
+            continue
+        if best is None or result.cost < best.cost:
+            best = result
+        if comparison.gaps(best.fun).total < RESOLVED_GAP:
+            break  # agrees within noise: no other start can do better in a way that matters
+    if best is None:
+        raise RuntimeError(f"no start converged for {', '.join(c.key for c in task.candidates)}: {message}")
+    r = comparison.residuals(predictor.predict(model.with_parameters(**overrides(task.candidates, model, best.x))))
+    chi_square = float(np.sum(best.fun**2))
+    sigma, correlation = covariance(best.jac, chi_square, best.fun.size)
+    return FitOutcome(best.x, sigma, correlation, chi_square, best.fun.size, r, informed,
+                      time.perf_counter() - started)  # fmt: skip
+
+
+def _informed(vector, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[bool, ...]:
+    """Per parameter: whether a step of 1e-4 of its range moves any residual."""
+    r0 = vector(x0)
+    out = []
+    for k in range(x0.size):
+        step = 1e-4 * (upper[k] - lower[k])
+        x = x0.copy()
+        x[k] = x[k] + step if x[k] + step <= upper[k] else x[k] - step
+        out.append(bool(np.max(np.abs(vector(x) - r0)) > UNINFORMED))
+    return tuple(out)
+
+
+def covariance(jacobian: np.ndarray, chi_square: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """One-sigma parameter uncertainties and their correlation matrix from the
+    Jacobian of the normalized residuals, inflated by the reduced χ² when the
+    fit is worse than noise."""
+    k = jacobian.shape[1]
+    scale = max(1.0, chi_square / max(n - k, 1))
+    matrix = np.linalg.pinv(jacobian.T @ jacobian) * scale
+    sigma = np.sqrt(np.clip(np.diag(matrix), 0.0, None))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        correlation = matrix / np.outer(sigma, sigma)
+    return sigma, np.clip(np.nan_to_num(correlation, nan=0.0), -1.0, 1.0)
+
+
+# ---------------------------------------------------------------- models
+
+
 class ModelFactory:
     """Numeric models of the base model's family, one per set of augmentations,
     each derived and generated once. ``derive`` (a picklable function of the
-    base system file's text and the augmentation names returning a
+    base system file's text and the augmentations returning a
     ``DerivedModel``) runs in ``executor``'s worker processes when one is
-    given, so derivations overlap the fits."""
+    given, so derivations overlap the fits.
+
+    The fits share models: ``plan`` takes the catalog's augmentations; every
+    fit needing only exactly neutral ones (``Augmentation.exact_neutral``)
+    runs on one model derived with all of them, a fit needing another (the
+    delay) on that model plus it. So a whole run derives one model per
+    augmentation that is not exactly neutral, plus one, and the forward
+    selection derives nothing new."""
 
     def __init__(
         self,
         base: Model,
-        derive: Callable[[str, frozenset[str]], DerivedModel],
+        derive: Callable[[str, tuple[Augmentation, ...]], DerivedModel],
         executor: Executor | None = None,
     ):
         self.base = base
         self.derive = derive
         self.executor = executor
         self.system_text = base.system_file.read_text(encoding="utf-8")
-        self.pending: dict[frozenset[str], Future | DerivedModel] = {}
-        self.results: dict[frozenset[str], DerivedModel] = {}
-        self.modules: dict[frozenset[str], ModuleType] = {frozenset(): base.module}
+        self.pending: dict[frozenset[Augmentation], Future | DerivedModel] = {}
+        self.results: dict[frozenset[Augmentation], DerivedModel] = {}
+        self.sources: dict[frozenset[Augmentation], ModelSource] = {}
+        self.shared: frozenset[Augmentation] = frozenset()
 
-    def prefetch(self, names: frozenset[str]) -> None:
+    @staticmethod
+    def needs(candidates: Iterable[Candidate]) -> frozenset[Augmentation]:
+        """The augmentations a set of candidates needs."""
+        return frozenset(c.augmentation for c in candidates if c.augmentation is not None)
+
+    def plan(self, catalog: Iterable[Candidate]) -> list[frozenset[Augmentation]]:
+        """Share models among the catalog's fits (see the class docstring);
+        returns the models the fits will use, to prefetch."""
+        catalog = list(catalog)
+        self.shared = frozenset(a for a in self.needs(catalog) if a.exact_neutral)
+        return sorted({self.key([c]) for c in catalog if c.augmentation is not None}, key=len)
+
+    def key(self, candidates: Iterable[Candidate]) -> frozenset[Augmentation]:
+        """The augmentations of the model a set of candidates is fitted on."""
+        needed = self.needs(candidates)
+        if not needed:
+            return needed
+        return needed | self.shared if needed else needed
+
+    def _ordered(self, names: frozenset[Augmentation]) -> tuple[Augmentation, ...]:
+        return tuple(sorted(names, key=lambda a: (a.id, a.options)))
+
+    def prefetch(self, names: frozenset[Augmentation]) -> None:
         """Start deriving a model without waiting for it."""
         if not names or names in self.results or names in self.pending:
             return
         if self.executor is None:
-            self.pending[names] = self.derive(self.system_text, names)
+            self.pending[names] = self.derive(self.system_text, self._ordered(names))
         else:
-            self.pending[names] = self.executor.submit(self.derive, self.system_text, names)
+            self.pending[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names))
 
-    def ready(self, names: frozenset[str]) -> bool:
-        """Whether ``module(names)`` would return without waiting."""
+    def ready(self, names: frozenset[Augmentation]) -> bool:
+        """Whether ``source(names)`` would return without waiting."""
         pending = self.pending.get(names)
         return not names or names in self.results or not isinstance(pending, Future) or pending.done()
 
-    def derived(self, names: frozenset[str]) -> DerivedModel:
+    def derived(self, names: frozenset[Augmentation]) -> DerivedModel:
         """The derived model folder of the base system with these augmentations (none: the base's own)."""
         if names not in self.results:
             self.prefetch(names)
             pending = self.pending.get(names)
             if pending is None:  # the base model itself
-                pending = self.derive(self.system_text, names)
+                pending = self.derive(self.system_text, self._ordered(names))
             try:
                 self.results[names] = pending.result() if isinstance(pending, Future) else pending
             except BrokenExecutor:  # a worker died: derive here instead
-                self.results[names] = self.derive(self.system_text, names)
+                self.results[names] = self.derive(self.system_text, self._ordered(names))
         return self.results[names]
 
-    def module(self, names: frozenset[str]) -> ModuleType:
-        if names not in self.modules:
-            from bact_symbolic.derivation.generate import LINEAR_MODULE, module_from_source
+    def source(self, candidates: Sequence[Candidate]) -> ModelSource:
+        """The model to fit ``candidates`` on: the base's module, or the one
+        derived with their augmentations, at neutral values (and the values
+        the candidates hold fixed)."""
+        from bact_symbolic.model_folder import LINEAR_MODULE, module_from_source
 
-            source = self.derived(names).files[LINEAR_MODULE]
-            self.modules[names] = module_from_source(source, "bact_linear_" + "_".join(sorted(names)))
-        return self.modules[names]
+        names = self.key(candidates)
+        if names not in self.sources:
+            if not names:
+                source = Path(self.base.module.__file__).read_text(encoding="utf-8")
+                module, parameters = self.base.module, self.base.parameters
+            else:
+                derived = self.derived(names)
+                source = derived.files[LINEAR_MODULE]
+                module = module_from_source(source, "bact_linear_" + "_".join(a.id for a in self._ordered(names)))
+                parameters = self.base.parameters.replace(source="neutral value of the augmentation", **derived.neutral)
+            self.sources[names] = ModelSource.of("+".join(a.id for a in self._ordered(names)) or "base",
+                                                 source, parameters)  # fmt: skip
+            register_module(self.sources[names], module)
+        source = self.sources[names]
+        fixed = {k: v for c in candidates for k, v in c.effect.fixed.items() if k in source.parameters}
+        if fixed:
+            source = ModelSource(source.name, source.source, source.parameters.replace(**fixed), source.digest)
+        return source
 
-    def model(self, candidates: Sequence[Candidate]) -> Model:
-        names = frozenset(c.augmentation for c in candidates if c.augmentation)
-        if not names:
-            return self.base
-        module = self.module(names)
-        extra = dict(self.derived(names).neutral)
-        for candidate in candidates:
-            extra.update({k: v for k, v in candidate.fixed.items() if k in extra})
-        return Model(self.base.parameters.replace(source="neutral value of the augmentation", **extra), module)
+    def model(self, source: ModelSource) -> Model:
+        return Model(source.parameters, _module(source), self.base.folder if source.name == "base" else None)
+
+
+# ---------------------------------------------------------------- the fitter
+
+
+Mapper = Callable[[Callable[[FitTask], FitOutcome], Iterable[FitTask]], Iterator[FitOutcome]]
 
 
 class Fitter:
-    """Fits candidates to one dataset."""
+    """Fits candidates to one dataset: builds the tasks, maps ``fit_task``
+    over them with ``mapper`` (default: in this process, in order) and turns
+    the outcomes into ``Fit`` results."""
 
-    def __init__(self, dataset: Dataset, noise: Noise, factory: ModelFactory):
-        self.dataset = dataset
-        self.noise = noise
+    def __init__(self, dataset: Dataset, noise: Noise, factory: ModelFactory, mapper: Mapper = map):
+        self.problem = Problem(dataset, noise, f"{dataset.path}:{id(dataset)}:{time.time_ns()}")
         self.factory = factory
-        self.predictor = Predictor(dataset)
+        self.mapper = mapper
+        self.predictor, self.comparison = _prepared(self.problem)
+
+    @property
+    def dataset(self) -> Dataset:
+        return self.problem.dataset
 
     def evaluate(self, model: Model) -> Residuals:
-        return residuals(self.dataset, self.noise, self.predictor.predict(model))
+        return self.comparison.residuals(self.predictor.predict(model))
 
     def baseline(self, prediction: Prediction | None = None) -> Fit:
         """The paper's model as a fit with no parameters (``prediction`` of it, if already made)."""
         model = self.factory.base
-        r = residuals(self.dataset, self.noise, prediction or self.predictor.predict(model))
-        return Fit((), (), (), model, r, r.chi_square(), 0, r.vector().size)
+        r = self.comparison.residuals(prediction or self.predictor.predict(model))
+        return Fit((), model, r, r.chi_square(), r.vector().size)
 
-    def fit(self, candidates: Sequence[Candidate], previous: Fit | None = None, max_evaluations: int = 100) -> Fit:
-        """Fit the parameters of ``candidates`` together; ``previous`` gives
-        starting values for candidates fitted before."""
-        start_time = time.perf_counter()
-        model = self.factory.model(candidates)
-        parameters = [p for c in candidates for p in c.parameters]
-        lower = np.array([p.lower for p in parameters])
-        upper = np.array([p.upper for p in parameters])
-        starts = self._starts(candidates, previous)
+    def task(self, candidates: Sequence[Candidate], starts: Sequence[tuple[float, ...]]) -> FitTask:
+        return FitTask(self.problem, self.factory.source(candidates), tuple(candidates), tuple(starts))
 
-        def vector(x: np.ndarray) -> np.ndarray:
-            return self.evaluate(model.with_parameters(**_values(parameters, x))).vector()
+    def fit_many(self, tasks: Sequence[FitTask]) -> list[Fit]:
+        """Run the tasks (independent of each other) and assemble their fits."""
+        return [self.assemble(t, o) for t, o in zip(tasks, self.mapper(fit_task, tasks), strict=True)]
 
-        best, best_residuals, message = None, None, ""
-        for start in starts:
-            x0 = np.clip(np.array(start, dtype=float), lower + 1e-9 * (upper - lower), upper - 1e-9 * (upper - lower))
-            try:
-                result = least_squares(
-                    vector,
-                    x0,
-                    bounds=(lower, upper),
-                    x_scale="jac",
-                    diff_step=1e-6,
-                    max_nfev=max_evaluations,
-                    method="trf",
-                    ftol=1e-7,
-                    xtol=1e-7,
-                    gtol=1e-7,
-                )
-            except (ValueError, np.linalg.LinAlgError) as error:
-                message = f"start {start}: {error}"
-                continue
-            if best is None or result.cost < best.cost:
-                best = result
-                best_residuals = self.evaluate(model.with_parameters(**_values(parameters, best.x)))
-            if best_residuals.gaps()["total"] < SELECTION["min_gap"]:
-                break  # agrees within noise: no other start can do better in a way that matters
-        if best is None:
-            raise RuntimeError(f"no start converged for {', '.join(c.key for c in candidates)}: {message}")
-        fitted = model.with_parameters(**_values(parameters, best.x))
-        r = best_residuals
-        chi_square = r.chi_square()
-        n = r.vector().size
-        sigmas = _uncertainties(best.jac, chi_square, n)
-        values, uncertainties, k = [], [], 0
-        for candidate in candidates:
-            v, u = {}, {}
-            for p in candidate.parameters:
-                v[p.name] = float(best.x[k])
-                u[p.name] = float(sigmas[k])
-                k += 1
-            values.append(v)
-            uncertainties.append(u)
-        return Fit(
-            tuple(candidates),
-            tuple(values),
-            tuple(uncertainties),
-            fitted,
-            r,
-            chi_square,
-            len(parameters),
-            n,
-            time.perf_counter() - start_time,
-        )
-
-    def _starts(self, candidates: Sequence[Candidate], previous: Fit | None) -> list[tuple[float, ...]]:
-        known: dict[str, Mapping[str, float]] = {}
-        if previous is not None:
-            for c, v in zip(previous.candidates, previous.values, strict=True):
-                known[c.key] = v
-        combined: list[tuple[float, ...]] = [()]
-        for candidate in candidates:
-            if candidate.key in known:
-                options = [tuple(known[candidate.key][p.name] for p in candidate.parameters)]
-            else:
-                options = candidate.starts()
-            combined = [a + b for a in combined for b in options]
-        return combined
+    def assemble(self, task: FitTask, outcome: FitOutcome) -> Fit:
+        model = self.factory.model(task.model)
+        parameters = _parameters(task.candidates, model)
+        effects, k = [], 0
+        for c in task.candidates:
+            n = len(c.parameter_names)
+            estimates = tuple(
+                Estimate(p.name, p.unit, float(outcome.x[k + i]), float(outcome.sigma[k + i]))
+                for i, p in enumerate(parameters[k : k + n])
+            )
+            effects.append(EffectFit(c, estimates))
+            k += n
+        fitted = model.with_parameters(**overrides(task.candidates, model, outcome.x))
+        return Fit(tuple(effects), fitted, outcome.residuals, outcome.chi_square, outcome.n_residuals,
+                   outcome.correlation, outcome.seconds, any(outcome.informed))  # fmt: skip
 
 
-def _values(parameters: Sequence[FitParameter], x: np.ndarray) -> dict[str, float]:
-    """Model parameter name → value for an optimizer vector."""
-    return {p.model_name: float(v) for p, v in zip(parameters, x, strict=True)}
-
-
-def _uncertainties(jacobian: np.ndarray, chi_square: float, n: int) -> np.ndarray:
-    """One-sigma parameter uncertainties from the Jacobian of the normalized
-    residuals, inflated by the reduced χ² when the fit is worse than noise."""
-    k = jacobian.shape[1]
-    scale = max(1.0, chi_square / max(n - k, 1))
-    covariance = np.linalg.pinv(jacobian.T @ jacobian) * scale
-    return np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-
-
-def accepts(current: Fit, candidate: Fit) -> bool:
-    """Whether ``candidate`` (current + one effect) is a real improvement."""
-    before, after = current.gaps["total"], candidate.gaps["total"]
-    if before < SELECTION["min_gap"]:
-        return False
-    if current.bic - candidate.bic < SELECTION["min_bic_improvement"]:
-        return False
-    needed = SELECTION["min_first_reduction"] if not current.candidates else SELECTION["min_further_reduction"]
-    return before**2 - after**2 >= needed * before**2
+def starting_points(
+    candidates: Sequence[Candidate],
+    model: Model,
+    scope,
+    current: Mapping[str, tuple[float, ...]] | None = None,
+    warm: Mapping[str, tuple[float, ...]] | None = None,
+) -> list[tuple[float, ...]]:
+    """Starts for fitting ``candidates`` together: those of the current fit
+    (``current``: key → values) start from their values only; a candidate
+    fitted alone before (``warm``) from those values, then from its first own
+    start (its others were tried alone); the others from their own starts
+    (every combination)."""
+    current, warm = current or {}, warm or {}
+    combined: list[tuple[float, ...]] = [()]
+    for c in candidates:
+        if c.key in current:
+            options = [tuple(current[c.key])]
+        else:
+            own = [tuple(x) for x in c.effect.starts(model, c.labels, scope)]
+            options = [tuple(warm[c.key]), own[0]] if c.key in warm else own
+        combined = [a + b for a in combined for b in options]
+    return combined

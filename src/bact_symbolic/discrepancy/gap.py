@@ -50,6 +50,11 @@ FLOOR_LOG_MAGNITUDE = 1e-3
 FLOOR_PHASE_RAD = math.radians(0.05)
 #: Residual standing in for a prediction the model cannot make (unstable).
 MISSING = 30.0
+#: The least total gap (noise units) the noise estimate resolves: a correct
+#: model shows a gap of 0.19 on the benchmark's 9600-point no-effect dataset
+#: (its noise does not scale with coherence as the estimate assumes), so a
+#: misfit below this is no evidence of a missing effect.
+RESOLVED_GAP = 0.3
 
 
 def robust_spread(second_differences: np.ndarray) -> float:
@@ -127,22 +132,69 @@ def wrap(angle_rad: np.ndarray) -> np.ndarray:
     return (angle_rad + np.pi) % (2 * np.pi) - np.pi
 
 
+#: The data kinds, in the order of the residual vector.
+KINDS = ("frf", "static", "rms", "flutter")
+
+
+@dataclass(frozen=True)
+class Gaps:
+    """The normalized gap (noise units) of each data kind present (None:
+    absent) and the total, the root mean square over the kinds present."""
+
+    total: float
+    frf: float | None = None
+    static: float | None = None
+    rms: float | None = None
+    flutter: float | None = None
+
+    @classmethod
+    def of(cls, by_kind: dict[str, float]) -> Gaps:
+        total = math.sqrt(sum(v**2 for v in by_kind.values()) / max(len(by_kind), 1))
+        return cls(total, **by_kind)
+
+    def by_kind(self) -> dict[str, float]:
+        """Kind → gap for the kinds present."""
+        return {kind: value for kind in KINDS if (value := getattr(self, kind)) is not None}
+
+    def to_json(self) -> dict[str, float]:
+        """As the command's JSON gives it: each kind present and ``total``."""
+        return {**self.by_kind(), "total": self.total}
+
+
 @dataclass(frozen=True)
 class Residuals:
-    """Normalized residuals (z = error/σ) by kind, plus raw errors."""
+    """Normalized residuals (z = error/σ) by kind, plus raw errors. The
+    frequency-response arrays hold every point, channel after channel
+    (``offsets``); ``frf_magnitude`` and the like split them per channel."""
 
-    frf_magnitude: tuple[np.ndarray, ...]
-    frf_phase: tuple[np.ndarray, ...]
-    frf_complex: tuple[np.ndarray, ...]
+    magnitude_z: np.ndarray
+    phase_z: np.ndarray
+    complex_error: np.ndarray
+    offsets: tuple[int, ...]
     static: np.ndarray | None
     static_deg: np.ndarray | None
     rms: np.ndarray | None
     flutter: np.ndarray | None
 
+    def _split(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
+        return tuple(np.split(values, self.offsets[1:-1])) if len(self.offsets) > 1 else ()
+
+    @property
+    def frf_magnitude(self) -> tuple[np.ndarray, ...]:
+        return self._split(self.magnitude_z)
+
+    @property
+    def frf_phase(self) -> tuple[np.ndarray, ...]:
+        return self._split(self.phase_z)
+
+    @property
+    def frf_complex(self) -> tuple[np.ndarray, ...]:
+        return self._split(self.complex_error)
+
     def by_kind(self) -> dict[str, np.ndarray]:
         kinds = {}
-        if self.frf_magnitude:
-            kinds["frf"] = np.concatenate([*self.frf_magnitude, *self.frf_phase])
+        if self.magnitude_z.size:
+            kinds["frf"] = np.concatenate([self.magnitude_z, self.phase_z])
         if self.static is not None:
             kinds["static"] = self.static
         if self.rms is not None:
@@ -158,20 +210,13 @@ class Residuals:
     def chi_square(self) -> float:
         return float(np.sum(self.vector() ** 2))
 
-    def gaps(self) -> dict[str, float]:
-        """Normalized gap per kind and ``total``."""
-        values = {kind: excess(z) for kind, z in self.by_kind().items()}
-        values["total"] = math.sqrt(sum(v**2 for v in values.values()) / max(len(values), 1))
-        return values
+    def gaps(self) -> Gaps:
+        """The normalized gap per kind and in total."""
+        return Gaps.of({kind: excess(z) for kind, z in self.by_kind().items()})
 
-    def frf_gaps(self) -> dict[str, float]:
-        """The frequency-response gap split into magnitude and phase."""
-        if not self.frf_magnitude:
-            return {}
-        return {
-            "magnitude": excess(np.concatenate(self.frf_magnitude)),
-            "phase": excess(np.concatenate(self.frf_phase)),
-        }
+    def frf_gaps(self) -> tuple[float, float]:
+        """The frequency-response gap split into (magnitude, phase)."""
+        return excess(self.magnitude_z), excess(self.phase_z)
 
 
 def excess(z: np.ndarray) -> float:
@@ -186,31 +231,71 @@ def _finite(z: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(z), z, MISSING)
 
 
+class Comparison:
+    """A dataset and its noise, laid out flat once, so that the residuals of
+    a prediction are a few vectorized operations."""
+
+    def __init__(self, dataset: Dataset, noise: Noise):
+        self.dataset = dataset
+        self.noise = noise
+        channels = dataset.channels
+        sizes = [c.frequency_hz.size for c in channels]
+        self.offsets = (0, *np.cumsum(sizes).tolist()) if channels else (0,)
+        if channels:
+            self.measured = np.concatenate([c.response for c in channels])
+            self.log_magnitude = np.concatenate([np.log(c.magnitude) for c in channels])
+            self.magnitude = np.concatenate([c.magnitude for c in channels])
+            self.angle = np.angle(self.measured)
+            self.sigma_magnitude = np.concatenate(noise.log_magnitude)
+            self.sigma_phase = np.concatenate(noise.phase_rad)
+        if dataset.static is not None:
+            baselines = dataset.static.baselines()
+            self.paired = np.nonzero(baselines >= 0)[0]
+            self.baseline_of = baselines[self.paired]
+            self.static_sigma = np.where(baselines >= 0, math.sqrt(2.0), 1.0) * noise.static_pitch_deg
+        sizes = {
+            "frf": 2 * self.offsets[-1],
+            "static": len(dataset.static) if dataset.static is not None else 0,
+            "rms": len(dataset.rms) if dataset.rms is not None else 0,
+            "flutter": 2 * len(dataset.flutter) if dataset.flutter is not None else 0,
+        }
+        self.kinds = tuple((kind, n) for kind, n in sizes.items() if n or kind in dataset.kinds)
+
+    def gaps(self, vector: np.ndarray) -> Gaps:
+        """The gaps of a residual vector (``Residuals.vector()``'s layout)."""
+        out, start = {}, 0
+        for kind, n in self.kinds:
+            out[kind] = excess(vector[start : start + n])
+            start += n
+        return Gaps.of(out)
+
+    def residuals(self, prediction: Prediction) -> Residuals:
+        """The normalized residuals of a prediction (see the module docstring)."""
+        d, noise = self.dataset, self.noise
+        magnitude = phase = complex_error = np.zeros(0)
+        if d.channels:
+            model = prediction.frf_points
+            with np.errstate(divide="ignore", invalid="ignore"):
+                magnitude = _finite((np.log(np.abs(model)) - self.log_magnitude) / self.sigma_magnitude)
+                phase = _finite(wrap(np.angle(model) - self.angle) / self.sigma_phase)
+            complex_error = (model - self.measured) / self.magnitude
+        static = static_deg = rms = flutter = None
+        if d.static is not None:
+            static_deg = prediction.static_pitch_deg - d.static.pitch_deg
+            compared = static_deg.copy()
+            compared[self.paired] -= static_deg[self.baseline_of]
+            static = _finite(compared / self.static_sigma)
+        if d.rms is not None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rms = _finite(np.log(prediction.rms_g / d.rms.rms_g) / noise.rms_log)
+        if d.flutter is not None:
+            f = d.flutter
+            dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf / noise.flutter_q_rel
+            df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz / noise.flutter_frequency_rel
+            flutter = _finite(np.concatenate([dq, df]))
+        return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter)
+
+
 def residuals(dataset: Dataset, noise: Noise, prediction: Prediction) -> Residuals:
-    magnitude, phase, complex_error = [], [], []
-    for channel, model, s_mag, s_phase in zip(
-        dataset.channels, prediction.frf, noise.log_magnitude, noise.phase_rad, strict=True
-    ):
-        measured = channel.response
-        with np.errstate(divide="ignore", invalid="ignore"):
-            magnitude.append(_finite((np.log(np.abs(model)) - np.log(channel.magnitude)) / s_mag))
-            phase.append(_finite(wrap(np.angle(model) - np.angle(measured)) / s_phase))
-        complex_error.append((model - measured) / channel.magnitude)
-    static = static_deg = rms = flutter = None
-    if dataset.static is not None:
-        static_deg = prediction.static_pitch_deg - dataset.static.pitch_deg
-        baselines = dataset.static.baselines()
-        paired = baselines >= 0
-        compared = static_deg.copy()
-        compared[paired] -= static_deg[baselines[paired]]
-        sigma = np.where(paired, math.sqrt(2.0), 1.0) * noise.static_pitch_deg
-        static = _finite(compared / sigma)
-    if dataset.rms is not None:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rms = _finite(np.log(prediction.rms_g / dataset.rms.rms_g) / noise.rms_log)
-    if dataset.flutter is not None:
-        f = dataset.flutter
-        dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf / noise.flutter_q_rel
-        df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz / noise.flutter_frequency_rel
-        flutter = _finite(np.concatenate([dq, df]))
-    return Residuals(tuple(magnitude), tuple(phase), tuple(complex_error), static, static_deg, rms, flutter)
+    """The normalized residuals of a prediction of ``dataset``."""
+    return Comparison(dataset, noise).residuals(prediction)

@@ -1,32 +1,169 @@
 """Where a model and a dataset disagree: per kind, condition, channel,
-frequency band; magnitude or phase; trends with q̄ and frequency."""
+frequency band; magnitude or phase; trends with q̄ and frequency.
+
+Each finding is a dataclass with a sentence (``finding``) and the numbers
+behind it; ``to_json`` gives them as the command's JSON does (``kind``,
+``finding`` and the fields).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from bact_symbolic.analysis.modal import damped_frequencies_hz
 from bact_symbolic.discrepancy.dataset import Dataset
 from bact_symbolic.discrepancy.gap import Noise, Residuals, excess
-from bact_symbolic.discrepancy.predict import Prediction
+from bact_symbolic.discrepancy.predict import Prediction, static_deflections_deg
 from bact_symbolic.model import Model
 
 MIN_FINDING_GAP = 0.3
 
 
-@dataclass
+@dataclass(frozen=True)
+class Finding:
+    """A sentence about one kind of data (``frf``, ``static``, ``rms``, ``flutter``)."""
+
+    kind: str
+    finding: str
+
+    def to_json(self) -> dict:
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+def _plain(value):
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+@dataclass(frozen=True)
+class KindGap(Finding):
+    """The gap of one data kind."""
+
+    gap: float
+
+
+@dataclass(frozen=True)
+class FrfGap(Finding):
+    """The frequency-response gap, split into magnitude and phase."""
+
+    gap: float
+    magnitude: float
+    phase: float
+
+
+@dataclass(frozen=True)
+class ChannelGap:
+    """The gap of one measured channel."""
+
+    q_psf: float
+    velocity_fps: float
+    input: str
+    output: str
+    gap: float
+    magnitude: float
+    phase: float
+
+
+@dataclass(frozen=True)
+class LargestChannels(Finding):
+    channels: tuple[ChannelGap, ...]
+
+
+@dataclass(frozen=True)
+class Concentrated(Finding):
+    """Most of the excess on one input or output."""
+
+    attribute: str
+    name: str
+    share: float
+
+
+@dataclass(frozen=True)
+class Spread(Finding):
+    """The excess shared by every input or output."""
+
+    attribute: str
+
+
+@dataclass(frozen=True)
+class PhaseSlope(Finding):
+    """A phase error linear in frequency on every channel (model − measured slope)."""
+
+    slope_deg_per_hz: float
+
+
+@dataclass(frozen=True)
+class Bands(Finding):
+    """The gap below, around and above the pitch and plunge modes."""
+
+    bands: dict[str, float]
+
+
+@dataclass(frozen=True)
+class LocalizedMisfit(Finding):
+    """A misfit concentrated near one frequency, away from the modes."""
+
+    frequency_hz: float
+
+
+@dataclass(frozen=True)
+class GrowingMisfit(Finding):
+    """A misfit growing toward the highest measured frequencies."""
+
+
+@dataclass(frozen=True)
+class ByCondition(Finding):
+    """The gap at each dynamic pressure (psf)."""
+
+    by_condition: dict[float, float]
+
+
+@dataclass(frozen=True)
+class FlutterOnset(Finding):
+    """Model − measured flutter q̄ and frequency (%) per speed."""
+
+    gap: float
+    q_percent: tuple[float, ...]
+    frequency_percent: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class StaticIncrement(Finding):
+    """A measured pitch increment between rows that differ in one setting, against the model's."""
+
+    setting: str
+    measured_deg: float
+    model_deg: float
+    ratio: float
+
+
+@dataclass(frozen=True)
+class Hints:
+    """Starting guesses the findings suggest: a delay (s), a mode's frequency (Hz)."""
+
+    delay_s: float | None = None
+    mode_frequency_hz: float | None = None
+
+
+@dataclass(frozen=True)
 class Localization:
-    """Findings (each a dict with ``kind`` and a sentence ``finding``) and
-    starting guesses for the fits they suggest (``hints``)."""
+    """The findings, in order, and the hints they give the fits."""
 
-    findings: list[dict] = field(default_factory=list)
-    hints: dict[str, float] = field(default_factory=dict)
+    findings: tuple[Finding, ...] = ()
+    hints: Hints = field(default_factory=Hints)
 
-    def add(self, kind: str, finding: str, **details) -> None:
-        self.findings.append({"kind": kind, "finding": finding, **details})
+    def to_json(self) -> list[dict]:
+        return [f.to_json() for f in self.findings]
 
 
 def _weighted_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> tuple[float, float, float]:
@@ -40,30 +177,29 @@ def _weighted_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> tuple[flo
 
 
 def modal_band(model: Model, q_psf: float, velocity_fps: float) -> tuple[float, float]:
-    """The damped frequencies (Hz) of the model's pitch and plunge modes."""
-    eig = np.linalg.eigvals(model.aeroelastic_matrix(q_psf, velocity_fps))
-    f = np.sort(np.abs(eig.imag[eig.imag > 0])) / (2 * np.pi)
+    """The lowest and highest damped frequencies (Hz) of the model's aeroelastic modes."""
+    f = damped_frequencies_hz(np.linalg.eigvals(model.aeroelastic_matrix(float(q_psf), float(velocity_fps))))
     if f.size == 0:
         return (1.0, 10.0)
     return (float(f[0]), float(f[-1]))
 
 
 def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residuals, model: Model) -> Localization:
-    loc = Localization()
+    findings: list[Finding] = []
+    hints: dict[str, float] = {}
     gaps = r.gaps()
     if dataset.channels:
-        _frf(dataset, noise, prediction, r, model, gaps, loc)
+        _frf(dataset, noise, prediction, r, model, gaps.frf, findings, hints)
     if dataset.static is not None:
-        _static(dataset, prediction, r, gaps, loc, model)
+        _static(dataset, prediction, r, gaps.static, findings, model)
     if dataset.rms is not None:
         ratio = prediction.rms_g / dataset.rms.rms_g
         worst = int(np.nanargmax(np.abs(np.log(ratio)))) if np.isfinite(ratio).any() else 0
-        loc.add(
-            "rms",
-            f"turbulence RMS: gap {gaps['rms']:.2f}; the largest difference is {dataset.rms.sensor[worst].upper()} "
-            f"at {dataset.rms.q_psf[worst]:g} psf, model/measured = {ratio[worst]:.3g}",
-            gap=gaps["rms"],
+        text = (
+            f"turbulence RMS: gap {gaps.rms:.2f}; the largest difference is {dataset.rms.sensor[worst].upper()} "
+            f"at {dataset.rms.q_psf[worst]:g} psf, model/measured = {ratio[worst]:.3g}"
         )
+        findings.append(KindGap("rms", text, gaps.rms))
     if dataset.flutter is not None:
         f = dataset.flutter
         dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf * 100
@@ -71,80 +207,61 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
         parts = [
             f"{v:g} fps: q̄ {a:+.2f} %, frequency {b:+.2f} %" for v, a, b in zip(f.velocity_fps, dq, df, strict=True)
         ]
-        loc.add(
-            "flutter",
-            f"flutter onset (model − measured): {'; '.join(parts)}; gap {gaps['flutter']:.2f}",
-            gap=gaps["flutter"],
-            q_percent=[float(x) for x in dq],
-            frequency_percent=[float(x) for x in df],
-        )
-    return loc
+        text = f"flutter onset (model − measured): {'; '.join(parts)}; gap {gaps.flutter:.2f}"
+        findings.append(FlutterOnset("flutter", text, gaps.flutter, tuple(map(float, dq)), tuple(map(float, df))))
+    return Localization(tuple(findings), Hints(**hints))
 
 
-def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
+def _channel_gaps(dataset: Dataset, r: Residuals) -> list[ChannelGap]:
+    out = []
+    for c, zm, zp in zip(dataset.channels, r.frf_magnitude, r.frf_phase, strict=True):
+        gap = excess(np.concatenate([zm, zp]))
+        out.append(ChannelGap(c.q_psf, c.velocity_fps, c.input, c.output, gap, excess(zm), excess(zp)))
+    return out
+
+
+def _frf(dataset, noise, prediction, r, model, gap, findings, hints) -> None:
     channels = dataset.channels
-    split = r.frf_gaps()
+    magnitude, phase = r.frf_gaps()
     dominant = (
-        "phase"
-        if split["phase"] > 1.5 * split["magnitude"]
-        else ("magnitude" if split["magnitude"] > 1.5 * split["phase"] else "magnitude and phase")
+        "phase" if phase > 1.5 * magnitude else ("magnitude" if magnitude > 1.5 * phase else "magnitude and phase")
     )
-    loc.add(
-        "frf",
-        f"frequency responses: gap {gaps['frf']:.2f} (magnitude {split['magnitude']:.2f}, "
-        f"phase {split['phase']:.2f}), mostly in {dominant}",
-        gap=gaps["frf"],
-        **split,
-    )
-    per_channel = []
-    for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True):
-        per_channel.append(
-            {
-                "q_psf": c.q_psf,
-                "velocity_fps": c.velocity_fps,
-                "input": c.input,
-                "output": c.output,
-                "gap": excess(np.concatenate([zm, zp])),
-                "magnitude": excess(zm),
-                "phase": excess(zp),
-            }
-        )
-    if gaps["frf"] < MIN_FINDING_GAP:
+    text = f"frequency responses: gap {gap:.2f} (magnitude {magnitude:.2f}, phase {phase:.2f}), mostly in {dominant}"
+    findings.append(FrfGap("frf", text, gap, magnitude, phase))
+    per_channel = _channel_gaps(dataset, r)
+    if gap < MIN_FINDING_GAP:
         return
-    ranked = sorted(per_channel, key=lambda g: -g["gap"])
+    ranked = sorted(per_channel, key=lambda g: -g.gap)
     words = model.surface_abbreviations
-    top = ", ".join(
-        f"{words[g['input']]}→{g['output'].upper()} at {g['q_psf']:g} psf ({g['gap']:.2f})" for g in ranked[:3]
-    )
-    loc.add("frf", f"largest on {top}", channels=ranked[:3])
-    squared = np.array([g["gap"] ** 2 for g in per_channel])
-    for attribute in ("input", "output"):
-        names = sorted({g[attribute] for g in per_channel})
-        if len(names) > 1:
-            shares = {
-                n: squared[[g[attribute] == n for g in per_channel]].sum() / max(squared.sum(), 1e-300) for n in names
-            }
-            name, share = max(shares.items(), key=lambda item: item[1])
-            if share > 0.7:
-                loc.add(
-                    "frf",
-                    f"concentrated on {attribute} {name.upper()} ({100 * share:.0f} % of the excess)",
-                    attribute=attribute,
-                    name=name,
-                    share=share,
-                )
-            elif min(shares.values()) > 0.5 / len(names):
-                loc.add(
-                    "frf",
-                    f"spread over every {attribute} ("
-                    + ", ".join(f"{n.upper()} {100 * s:.0f} %" for n, s in shares.items())
-                    + ")",
-                    attribute=attribute,
-                )
+    top = ", ".join(f"{words[g.input]}→{g.output.upper()} at {g.q_psf:g} psf ({g.gap:.2f})" for g in ranked[:3])
+    findings.append(LargestChannels("frf", f"largest on {top}", tuple(ranked[:3])))
+    _shares(per_channel, findings)
+    _phase_slope(channels, prediction, noise, phase, findings, hints)
+    edges = _bands(channels, r, model, findings)
+    _spectrum(channels, r, edges, findings, hints)
+    _by_condition(channels, r, per_channel, findings)
 
-    # Phase trend with frequency: a line through each channel's phase error.
-    slopes, errors = [], []
-    explained = []
+
+def _shares(per_channel: list[ChannelGap], findings: list[Finding]) -> None:
+    squared = np.array([g.gap**2 for g in per_channel])
+    for attribute in ("input", "output"):
+        names = sorted({getattr(g, attribute) for g in per_channel})
+        if len(names) < 2:
+            continue
+        total = max(squared.sum(), 1e-300)
+        shares = {n: squared[[getattr(g, attribute) == n for g in per_channel]].sum() / total for n in names}
+        name, share = max(shares.items(), key=lambda item: item[1])
+        if share > 0.7:
+            text = f"concentrated on {attribute} {name.upper()} ({100 * share:.0f} % of the excess)"
+            findings.append(Concentrated("frf", text, attribute, name, float(share)))
+        elif min(shares.values()) > 0.5 / len(names):
+            listed = ", ".join(f"{n.upper()} {100 * s:.0f} %" for n, s in shares.items())
+            findings.append(Spread("frf", f"spread over every {attribute} ({listed})", attribute))
+
+
+def _phase_slope(channels, prediction, noise, phase_gap, findings, hints) -> None:
+    """A line through each channel's phase error: a delay shows as the same slope on every channel."""
+    slopes, errors, explained = [], [], []
     for c, model_response, sigma in zip(channels, prediction.frf, noise.phase_rad, strict=True):
         phase_error = np.degrees(np.angle(c.response / model_response))  # measured − model
         slope, intercept, error = _weighted_line(c.frequency_hz, phase_error, np.degrees(sigma))
@@ -154,24 +271,32 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
         total = np.sum(phase_error**2)
         explained.append(1 - np.sum((phase_error - line) ** 2) / total if total > 0 else 0.0)
     slopes, errors = np.array(slopes), np.array(errors)
-    if split["phase"] >= MIN_FINDING_GAP:
-        same_sign = np.mean(np.sign(slopes) == np.sign(np.median(slopes)))
-        significant = np.mean(np.abs(slopes) > 3 * errors)
-        if same_sign > 0.8 and significant > 0.8 and np.median(explained) > 0.5:
-            lag = -np.median(slopes)  # deg/Hz, positive when the measured phase lags the model's
-            word = "lag" if lag > 0 else "lead"
-            finding = (
-                f"measured phase {word} on the model growing linearly with frequency on every channel "
-                f"({abs(lag):.3g} deg/Hz" + (f", as a delay of {lag / 360 * 1000:.3g} ms)" if lag > 0 else ")")
-            )
-            loc.add("frf", finding, slope_deg_per_hz=-lag)
-            if lag > 0:
-                loc.hints["delay_s"] = lag / 360.0
+    if phase_gap < MIN_FINDING_GAP:
+        return
+    same_sign = np.mean(np.sign(slopes) == np.sign(np.median(slopes)))
+    significant = np.mean(np.abs(slopes) > 3 * errors)
+    if same_sign > 0.8 and significant > 0.8 and np.median(explained) > 0.5:
+        lag = float(-np.median(slopes))  # deg/Hz, positive when the measured phase lags the model's
+        word = "lag" if lag > 0 else "lead"
+        text = (
+            f"measured phase {word} on the model growing linearly with frequency on every channel "
+            f"({abs(lag):.3g} deg/Hz" + (f", as a delay of {lag / 360 * 1000:.3g} ms)" if lag > 0 else ")")
+        )
+        findings.append(PhaseSlope("frf", text, -lag))
+        if lag > 0:
+            hints["delay_s"] = lag / 360.0
 
-    # Frequency bands around the pitch and plunge modes of the first condition.
+
+def mode_edges(model: Model, q_psf: float, velocity_fps: float) -> tuple[float, float]:
+    """The band (Hz) around the model's own modes at a condition: 0.7 × the lowest to 1.3 × the highest."""
+    low, high = modal_band(model, q_psf, velocity_fps)
+    return (0.7 * low, 1.3 * high)
+
+
+def _bands(channels, r, model, findings) -> tuple[float, float]:
+    """The gap below, around and above the modes of the first condition; returns the band's edges (Hz)."""
     first = channels[0]
-    low, high = modal_band(model, first.q_psf, first.velocity_fps)
-    edges = (0.7 * low, 1.3 * high)
+    edges = mode_edges(model, first.q_psf, first.velocity_fps)
     band_z = {"below the modes": [], "around the modes": [], "above the modes": []}
     for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True):
         for name, mask in (
@@ -182,78 +307,101 @@ def _frf(dataset, noise, prediction, r, model, gaps, loc) -> None:
             band_z[name].append(np.concatenate([zm[mask], zp[mask]]))
     band_gaps = {name: excess(np.concatenate(values)) for name, values in band_z.items() if np.concatenate(values).size}
     worst_band = max(band_gaps, key=band_gaps.get)
-    loc.add(
-        "frf",
+    text = (
         f"by band ({edges[0]:.2g} and {edges[1]:.2g} Hz edges): "
         + ", ".join(f"{name} {value:.2f}" for name, value in band_gaps.items())
-        + f"; largest {worst_band}",
-        bands=band_gaps,
+        + f"; largest {worst_band}"
     )
+    findings.append(Bands("frf", text, band_gaps))
+    return edges
 
-    # Growth with frequency of the magnitude error; localized bumps.
-    spectrum_f = np.concatenate([c.frequency_hz for c in channels])
-    spectrum_z = np.concatenate([zm**2 + zp**2 for zm, zp in zip(r.frf_magnitude, r.frf_phase, strict=True)])
-    order = np.argsort(spectrum_f)
-    bins = np.geomspace(spectrum_f.min(), spectrum_f.max() * 1.0001, 25)
-    index = np.digitize(spectrum_f[order], bins)
-    binned = np.array(
-        [spectrum_z[order][index == k].mean() if np.any(index == k) else 0.0 for k in range(1, len(bins))]
-    )
-    centers = np.sqrt(bins[:-1] * bins[1:])
+
+def binned_spectrum(frequency_hz: np.ndarray, z_squared: np.ndarray, bins: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """Mean z² in ``bins`` logarithmic frequency bins: (bin centres in Hz, values; 0 where a bin is empty)."""
+    edges = np.geomspace(frequency_hz.min(), frequency_hz.max() * 1.0001, bins + 1)
+    index = np.digitize(frequency_hz, edges)
+    sums = np.bincount(index, weights=z_squared, minlength=bins + 2)[1 : bins + 1]
+    counts = np.bincount(index, minlength=bins + 2)[1 : bins + 1]
+    values = np.divide(sums, counts, out=np.zeros(bins), where=counts > 0)
+    return np.sqrt(edges[:-1] * edges[1:]), values
+
+
+@dataclass(frozen=True)
+class MisfitPattern:
+    """A misfit along frequency that a further mode would explain: ``localized``
+    around ``frequency_hz`` (away from the model's own modes), or ``growing``
+    toward the highest measured frequency (a mode above the band)."""
+
+    kind: str
+    frequency_hz: float
+
+
+def misfit_pattern(frequency_hz: np.ndarray, z_squared: np.ndarray, edges: tuple[float, float]) -> MisfitPattern | None:
+    """The pattern of z² along frequency (Hz), if any: a peak of the binned
+    spectrum that falls to half on both sides and stands 4 times above its
+    median (and noise), outside the modes' band ``edges`` (Hz); else a top
+    quarter 4 times above the lower half."""
+    centers, binned = binned_spectrum(frequency_hz, z_squared)
     peak = int(np.argmax(binned))
     interior = 0 < peak < len(binned) - 1
     falls_after = interior and binned[peak + 1 :].min() < 0.5 * binned[peak]
     falls_before = interior and binned[:peak].min() < 0.5 * binned[peak]
     localized = falls_before and falls_after and binned[peak] > 4 * max(np.median(binned), 1.0)
     if localized and not (edges[0] <= centers[peak] <= edges[1]):
-        loc.add(
-            "frf",
-            f"a localized misfit near {centers[peak]:.3g} Hz, away from the pitch and plunge modes",
-            frequency_hz=float(centers[peak]),
-        )
-        loc.hints["mode_frequency_hz"] = float(centers[peak])
-    elif binned[-3:].mean() > 4 * max(binned[: len(binned) // 2].mean(), 1.0):
-        loc.add("frf", "misfit growing toward the highest measured frequencies")
-        loc.hints["mode_frequency_hz"] = float(min(1.5 * spectrum_f.max(), 60.0))
+        return MisfitPattern("localized", float(centers[peak]))
+    if binned[-3:].mean() > 4 * max(binned[: len(binned) // 2].mean(), 1.0):
+        return MisfitPattern("growing", float(min(1.5 * frequency_hz.max(), 60.0)))
+    return None
 
-    # Trend with dynamic pressure.
-    conditions = sorted({(g["q_psf"], g["velocity_fps"]) for g in per_channel})
-    if len(conditions) > 1:
-        by_q = [
-            excess(
-                np.concatenate(
-                    [
-                        np.concatenate([zm, zp])
-                        for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True)
-                        if (c.q_psf, c.velocity_fps) == cond
-                    ]
-                )
+
+def _spectrum(channels, r, edges, findings, hints) -> None:
+    """Growth with frequency of the misfit, and localized bumps."""
+    frequency_hz = np.concatenate([c.frequency_hz for c in channels])
+    pattern = misfit_pattern(frequency_hz, r.magnitude_z**2 + r.phase_z**2, edges)
+    if pattern is None:
+        return
+    if pattern.kind == "localized":
+        text = f"a localized misfit near {pattern.frequency_hz:.3g} Hz, away from the pitch and plunge modes"
+        findings.append(LocalizedMisfit("frf", text, pattern.frequency_hz))
+    else:
+        findings.append(GrowingMisfit("frf", "misfit growing toward the highest measured frequencies"))
+    hints["mode_frequency_hz"] = pattern.frequency_hz
+
+
+def _by_condition(channels, r, per_channel, findings) -> None:
+    """The gap at each dynamic pressure, and whether it follows q̄."""
+    conditions = sorted({(g.q_psf, g.velocity_fps) for g in per_channel})
+    if len(conditions) < 2:
+        return
+    by_q = [
+        excess(
+            np.concatenate(
+                [
+                    np.concatenate([zm, zp])
+                    for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True)
+                    if (c.q_psf, c.velocity_fps) == cond
+                ]
             )
-            for cond in conditions
-        ]
-        text = ", ".join(f"{q:g} psf {v:.2f}" for (q, _), v in zip(conditions, by_q, strict=True))
-        increasing = all(b >= a for a, b in itertools.pairwise(by_q)) and by_q[-1] > 1.5 * max(by_q[0], 0.1)
-        decreasing = all(b <= a for a, b in itertools.pairwise(by_q)) and by_q[0] > 1.5 * max(by_q[-1], 0.1)
-        trend = "grows with q̄" if increasing else ("shrinks with q̄" if decreasing else "does not follow q̄")
-        loc.add(
-            "frf",
-            f"by condition: {text}; the gap {trend}",
-            by_condition=dict(zip([q for q, _ in conditions], by_q, strict=True)),
         )
+        for cond in conditions
+    ]
+    text = ", ".join(f"{q:g} psf {v:.2f}" for (q, _), v in zip(conditions, by_q, strict=True))
+    increasing = all(b >= a for a, b in itertools.pairwise(by_q)) and by_q[-1] > 1.5 * max(by_q[0], 0.1)
+    decreasing = all(b <= a for a, b in itertools.pairwise(by_q)) and by_q[0] > 1.5 * max(by_q[-1], 0.1)
+    trend = "grows with q̄" if increasing else ("shrinks with q̄" if decreasing else "does not follow q̄")
+    by_condition = dict(zip([q for q, _ in conditions], by_q, strict=True))
+    findings.append(ByCondition("frf", f"by condition: {text}; the gap {trend}", by_condition))
 
 
-def _static(dataset, prediction, r, gaps, loc, model) -> None:
-    from bact_symbolic.discrepancy.predict import static_deflections_deg
-
+def _static(dataset, prediction, r, gap, findings, model) -> None:
     s = dataset.static
     error = r.static_deg
     worst = int(np.argmax(np.abs(error)))
-    loc.add(
-        "static",
-        f"static pitch: gap {gaps['static']:.2f}; RMS error {math.sqrt(np.mean(error**2)):.3g} deg, largest "
-        f"{error[worst]:+.3g} deg (model − measured) at {s.q_psf[worst]:g} psf, θ_T {s.theta_t_deg[worst]:g} deg",
-        gap=gaps["static"],
+    text = (
+        f"static pitch: gap {gap:.2f}; RMS error {math.sqrt(np.mean(error**2)):.3g} deg, largest "
+        f"{error[worst]:+.3g} deg (model − measured) at {s.q_psf[worst]:g} psf, θ_T {s.theta_t_deg[worst]:g} deg"
     )
+    findings.append(KindGap("static", text, gap))
     # Increments between rows that differ in one setting only (at most 3 %
     # apart in q̄), as the paper compares them: from the row with the setting
     # at zero (or the lower turntable angle) to the other.
@@ -267,16 +415,12 @@ def _static(dataset, prediction, r, gaps, loc, model) -> None:
             continue
         k = int(differ[0])
         base, other = (i, j) if abs(settings[i, k]) <= abs(settings[j, k]) else (j, i)
-        measured = s.pitch_deg[other] - s.pitch_deg[base]
-        modeled = prediction.static_pitch_deg[other] - prediction.static_pitch_deg[base]
+        measured = float(s.pitch_deg[other] - s.pitch_deg[base])
+        modeled = float(prediction.static_pitch_deg[other] - prediction.static_pitch_deg[base])
         ratio = measured / modeled if modeled != 0 else math.inf
         step = settings[other, k] - settings[base, k]
-        loc.add(
-            "static",
+        text = (
             f"{names[k]} static pitch increment ({step:+g} deg, {s.q_psf[base]:g} to {s.q_psf[other]:g} psf) "
-            f"is {ratio:.3g} times the model's (measured {measured:+.3g} deg, model {modeled:+.3g} deg)",
-            setting=names[k],
-            measured_deg=float(measured),
-            model_deg=float(modeled),
-            ratio=float(ratio),
+            f"is {ratio:.3g} times the model's (measured {measured:+.3g} deg, model {modeled:+.3g} deg)"
         )
+        findings.append(StaticIncrement("static", text, names[k], measured, modeled, ratio))

@@ -1,8 +1,13 @@
 """Model predictions of every measurement in a dataset, at its own condition.
 
-One ``Predictor`` per dataset precomputes the grouping (conditions,
-frequency grids, channel indices) so that predicting with another model or
-parameter set is a few batched numpy calls.
+One ``Predictor`` per dataset precomputes the layout (conditions, one
+frequency grid, the flat index of every frequency-response point) so that
+predicting with another model or parameter set is a few batched calls of
+the analyses' kernels: the state space at all conditions of one speed in
+one call (``Model.matrices``, coefficients cached per speed), every
+response at every condition and frequency by one ``analysis.frequency.evaluate``,
+the flutter onset by ``analysis.flutter``'s crossing search on the
+aeroelastic block.
 """
 
 from __future__ import annotations
@@ -12,12 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bact_symbolic.analysis.flutter import first_crossing
+from bact_symbolic.analysis.flutter import first_crossing, growth_rate
 from bact_symbolic.analysis.frequency import evaluate
+from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import output_variance
 from bact_symbolic.discrepancy.dataset import Dataset, StaticData
+from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model
+
+#: The flutter onset is searched on [0, FLUTTER_RANGE × the measured q̄] with this many samples.
+FLUTTER_RANGE = 3.0
+FLUTTER_POINTS = 41
+#: Relative tolerance of the onset (tight: the fits difference it).
+FLUTTER_RTOL = 1e-10
 
 
 def static_deflections_deg(static: StaticData, surfaces: tuple[str, ...]) -> np.ndarray:
@@ -27,10 +40,11 @@ def static_deflections_deg(static: StaticData, surfaces: tuple[str, ...]) -> np.
 
 
 def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Indices of the states that the inputs (columns of B) reach through
-    the nonzero pattern of A; the others cannot respond to these inputs."""
-    reached = np.any(B != 0, axis=1)
-    graph = A != 0
+    """Indices of the states that the inputs (columns of B) reach through the
+    nonzero pattern of A (any batch item): the others cannot respond to these
+    inputs, so a response is the same without them."""
+    reached = np.any(B != 0, axis=(*range(B.ndim - 2), B.ndim - 1))
+    graph = np.any(A != 0, axis=tuple(range(A.ndim - 2)))
     while True:
         grown = reached | np.any(graph[:, reached], axis=1)
         if (grown == reached).all():
@@ -38,37 +52,23 @@ def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         reached = grown
 
 
-def modal_response(A, B, C, D, omega_rad_s: np.ndarray) -> np.ndarray:
-    """C (jωI − A)⁻¹ B + D, (n_f, n_out, n_in), through the eigenvectors of
-    the balanced A (diagonal similarity T⁻¹AT) when they are well
-    conditioned, else by ``evaluate``'s batched solve. Only the states the
-    inputs reach take part."""
-    from scipy.linalg import matrix_balance
-
-    keep = reachable_states(A, B)
-    A, B, C = A[np.ix_(keep, keep)], B[keep], C[:, keep]
-    A, scaling = matrix_balance(A, permute=False, separate=True)
-    scale = scaling[0]
-    B, C = B / scale[:, None], C * scale[None, :]
-    eigenvalues, vectors = np.linalg.eig(A)
-    if np.linalg.cond(vectors) > 1e8:
-        return evaluate(A, B, C, D, omega_rad_s)
-    left = C @ vectors
-    right = np.linalg.solve(vectors, B)
-    resolvent = 1.0 / (1j * omega_rad_s[:, None] - eigenvalues[None, :])
-    return np.einsum("pn,fn,nm->fpm", left, resolvent, right) + D
-
-
 @dataclass(frozen=True)
 class Prediction:
     """Model values for each measurement (NaN where the model has none, e.g.
-    an RMS above the model's flutter)."""
+    an RMS above the model's flutter). ``frf_points`` holds every
+    frequency-response point (per degree of command), channel after channel."""
 
-    frf: tuple[np.ndarray, ...]
+    frf_points: np.ndarray
+    offsets: tuple[int, ...]
     static_pitch_deg: np.ndarray | None
     rms_g: np.ndarray | None
     flutter_q_psf: np.ndarray | None
     flutter_frequency_hz: np.ndarray | None
+
+    @property
+    def frf(self) -> tuple[np.ndarray, ...]:
+        """The complex response of each channel (views into ``frf_points``)."""
+        return tuple(np.split(self.frf_points, self.offsets[1:-1])) if len(self.offsets) > 1 else ()
 
 
 class Predictor:
@@ -76,48 +76,65 @@ class Predictor:
 
     def __init__(self, dataset: Dataset):
         self.dataset = dataset
-        conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
-        self.conditions = conditions
-        self.groups = []
-        for q, velocity in conditions:
-            members = [i for i, c in enumerate(dataset.channels) if (c.q_psf, c.velocity_fps) == (q, velocity)]
-            grid = np.unique(np.concatenate([dataset.channels[i].frequency_hz for i in members]))
-            positions = [np.searchsorted(grid, dataset.channels[i].frequency_hz) for i in members]
-            self.groups.append((members, grid, positions))
+        channels = dataset.channels
+        self.conditions = sorted({(c.q_psf, c.velocity_fps) for c in channels})
+        self.inputs = tuple(dict.fromkeys(c.input for c in channels))
+        self.outputs = tuple(dict.fromkeys(c.output for c in channels))
+        sizes = [c.frequency_hz.size for c in channels]
+        self.offsets = (0, *np.cumsum(sizes).tolist()) if channels else (0,)
+        if channels:
+            self.grid_hz = np.unique(np.concatenate([c.frequency_hz for c in channels]))
+            self._condition = np.repeat([self.conditions.index((c.q_psf, c.velocity_fps)) for c in channels], sizes)
+            self._frequency = np.concatenate([np.searchsorted(self.grid_hz, c.frequency_hz) for c in channels])
+            self._output = np.repeat([self.outputs.index(c.output) for c in channels], sizes)
+            self._input = np.repeat([self.inputs.index(c.input) for c in channels], sizes)
+        # conditions grouped by speed: one coefficient evaluation and one batched solve each
+        speeds = sorted({float(u) for _, u in self.conditions})
+        self._by_speed = [(u, np.array([k for k, (_, v) in enumerate(self.conditions) if v == u])) for u in speeds]
 
     def predict(self, model: Model) -> Prediction:
         d = self.dataset
         flutter = self.flutter(model) if d.flutter is not None else (None, None)
         return Prediction(
-            frf=self.frf(model) if d.channels else (),
+            frf_points=self.frf_points(model) if d.channels else np.zeros(0, dtype=complex),
+            offsets=tuple(self.offsets),
             static_pitch_deg=self.static(model) if d.static is not None else None,
             rms_g=self.rms(model) if d.rms is not None else None,
             flutter_q_psf=flutter[0],
             flutter_frequency_hz=flutter[1],
         )
 
+    def frf_points(self, model: Model) -> np.ndarray:
+        """Complex response per degree of command at every point of every channel (channel after channel)."""
+        columns = [model.input_names.index(model.command_input(j)) for j in self.inputs]
+        rows = [model.output_names.index(name) for name in self.outputs]
+        q = np.array([c[0] for c in self.conditions])
+        parts = []
+        for velocity, members in self._by_speed:
+            m = model.matrices(q[members], velocity)
+            parts.append((members, m))
+        n = parts[0][1].A.shape[-1]
+        A = np.empty((len(self.conditions), n, n))
+        B = np.empty((len(self.conditions), n, len(columns)))
+        C = np.empty((len(self.conditions), len(rows), n))
+        D = np.empty((len(self.conditions), len(rows), len(columns)))
+        for members, m in parts:
+            A[members] = m.A
+            B[members] = m.B[..., columns]
+            C[members] = m.C[..., rows, :]
+            D[members] = m.D[..., rows, :][..., columns]
+        keep = reachable_states(A, B)
+        A, B, C = A[:, keep][:, :, keep], B[:, keep], C[:, :, keep]
+        response = evaluate(A, B, C, D, 2 * np.pi * self.grid_hz)  # (condition, frequency, output, input)
+        units = model.output_units
+        scale = np.array([per_degree(units[name])[1] for name in self.outputs])
+        return response[self._condition, self._frequency, self._output, self._input] * scale[self._output]
+
     def frf(self, model: Model) -> tuple[np.ndarray, ...]:
         """Complex response per degree of command for each channel."""
-        channels = self.dataset.channels
-        out: list[np.ndarray | None] = [None] * len(channels)
-        if not channels:
+        if not self.dataset.channels:
             return ()
-        q = np.array([c[0] for c in self.conditions])
-        velocity = np.array([c[1] for c in self.conditions])
-        m = model.matrices(q, velocity)
-        A, B, C, D = (np.reshape(x, (len(q), *x.shape[-2:])) for x in (m.A, m.B, m.C, m.D))
-        for k, (members, grid, positions) in enumerate(self.groups):
-            inputs = sorted({model.command_input(channels[i].input) for i in members})
-            outputs = sorted({channels[i].output for i in members})
-            columns = [m.inputs.index(name) for name in inputs]
-            rows = [m.outputs.index(name) for name in outputs]
-            response = modal_response(A[k], B[k][:, columns], C[k][rows], D[k][rows][:, columns], 2 * np.pi * grid)
-            for i, where in zip(members, positions, strict=True):
-                channel = channels[i]
-                row = outputs.index(channel.output)
-                col = inputs.index(model.command_input(channel.input))
-                out[i] = response[where, row, col] * per_degree(m.output_units[channel.output])[1]
-        return tuple(out)
+        return tuple(np.split(self.frf_points(model), self.offsets[1:-1]))
 
     def static(self, model: Model) -> np.ndarray:
         """Pitch θ_T + θ_0 (deg) for each static row (Eq 19, gravity included)."""
@@ -144,28 +161,21 @@ class Predictor:
         return values
 
     def flutter(self, model: Model) -> tuple[np.ndarray, np.ndarray]:
-        """Flutter q̄ (psf) and frequency (Hz) at each row's speed, from the
-        complete state matrix: the first crossing on [0.6, 1.4] × the
-        measured q̄, or below or above it if none (up to 3 ×); NaN if none."""
+        """Flutter q̄ (psf) and frequency (Hz) at each row's speed: the first
+        crossing of the aeroelastic block's growth rate on [0, 3 ×] the measured
+        q̄ (``analysis.flutter.first_crossing``); NaN if there is none."""
         f = self.dataset.flutter
         q_out = np.full(len(f), math.nan)
         f_out = np.full(len(f), math.nan)
-        for i, (velocity, q_measured) in enumerate(zip(f.velocity_fps, f.q_psf, strict=True)):
-
-            def growth(q, velocity=velocity):
-                return np.linalg.eigvals(model.matrices(q, velocity).A).real.max(axis=-1)
-
-            crossing = None
-            for low, high, points in ((0.6, 1.4, 17), (0.0, 0.6, 13), (1.4, 3.0, 17)):
-                grid = np.linspace(low * q_measured, high * q_measured, points)
-                if growth(grid[:1])[0] > 0:
-                    continue  # unstable already at the start: the crossing is lower
-                crossing = first_crossing(growth, grid, rtol=1e-10)
-                if crossing is not None:
-                    break
+        for i, (velocity, q_measured) in enumerate(zip(f.velocity_fps.tolist(), f.q_psf.tolist(), strict=True)):
+            grid = np.linspace(0.0, FLUTTER_RANGE * q_measured, FLUTTER_POINTS)
+            try:
+                crossing = first_crossing(lambda q, u=velocity: growth_rate(model, q, u), grid, FLUTTER_RTOL)
+            except InputError:  # unstable already at q̄ = 0
+                crossing = None
             if crossing is None:
                 continue
-            eig = np.linalg.eigvals(model.matrices(crossing, velocity).A)
+            eig = np.linalg.eigvals(model.aeroelastic_matrix(crossing, velocity))
             q_out[i] = crossing
-            f_out[i] = abs(eig[np.argmax(eig.real)].imag) / (2 * np.pi)
+            f_out[i] = frequency_hz(eig[np.argmax(eig.real)])
         return q_out, f_out

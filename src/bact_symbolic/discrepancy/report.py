@@ -83,7 +83,7 @@ def residual_map(result, folder: Path) -> list[Path]:
             ax.set_xscale("log")
             ax.set_yticks(range(len(channels)), labels if ax is axes[0, 0] else [""] * len(channels), fontsize=6)
             ax.set_xlabel("frequency (Hz)")
-            ax.set_title(f"{title}: gap {fit.gaps.get('frf', 0.0):.2f}")
+            ax.set_title(f"{title}: gap {fit.gaps.frf or 0.0:.2f}")
         figure.colorbar(image, ax=axes[0, :], label="normalized residual |z| (noise units)")
         return list(save(figure, folder / "residual_map"))
 
@@ -125,7 +125,8 @@ def summary(result) -> str:
     lines = [f"# Discrepancy analysis: {result.dataset.name}", ""]
     if result.dataset.description:
         lines += [result.dataset.description, ""]
-    lines += [f"**Effect:** `{data['effect']}`. {data['description']}", ""]
+    named = ", ".join(f"`{e['effect']}`" for e in data["effects"]) or f"`{data['effect']}`"
+    lines += [f"**Effect{'s' if len(data['effects']) > 1 else ''}:** {named}. {data['description']}", ""]
     lines += ["| gap (noise units) | before | after |", "|---|---|---|"]
     for kind in data["gaps_before"]:
         lines.append(f"| {kind} | {data['gaps_before'][kind]:.3f} | {data['gaps_after'].get(kind, float('nan')):.3f} |")
@@ -145,24 +146,33 @@ def summary(result) -> str:
             + (f" ± {_fmt(effect['uncertainties'][name])}" if name in effect["uncertainties"] else "")
             for name, value in effect["parameters"].items()
         )
-        lines.append(f"{k}. `{effect['effect']}` ({parameters}); total gap after: {effect['gap_after']:.3f}.")
+        lines.append(
+            f"{k}. `{effect['effect']}` ({parameters}); evidence {effect['evidence']:.1f}; "
+            f"total gap after: {effect['gap_after']:.3f}."
+        )
+    if data["correlations"]:
+        lines += ["", "Correlation between the fitted parameters of the effects chosen together:", ""]
+        lines += [f"- {c['first']} and {c['second']}: {c['correlation']:+.2f}" for c in data["correlations"]]
     lines += ["", "## Where the paper's model and the data disagree", ""]
     lines += [f"- {finding['finding']}" for finding in data["where"]]
     lines += [
         "",
         "## Ranking of the catalog (score = BIC improvement over `none`)",
         "",
-        "| effect | variant | gap after | score |",
-        "|---|---|---|---|",
+        f"Selection: {data['selection']['criterion']}, an effect is added while {data['selection']['evidence']}.",
+        "",
+        "| effect | variant | gap after | score | note |",
+        "|---|---|---|---|---|",
     ]
     for row in data["ranking"]:
         variant = ", ".join(f"{k}={v}" for k, v in row["variant"].items())
-        lines.append(f"| {row['effect']} | {variant} | {row['gap_after']:.3f} | {row['score']:.1f} |")
+        note = f"refused: {row['refused']}" if row.get("refused") else ""
+        lines.append(f"| {row['effect']} | {variant} | {row['gap_after']:.3f} | {row['score']:.1f} | {note} |")
     lines += ["", "## Noise", ""] + [f"- {kind}: {how}" for kind, how in data["noise"].get("sources", {}).items()]
     lines += [
         "",
-        "Files: `model/bact_linear.py` (the augmented model, generated from the derivation), "
-        "`model/parameters.json` (its fitted values), `result.json`, and the figures.",
+        "Files: `model/` (the augmented model folder, generated from the derivation, with its fitted values in "
+        "`model/parameters.toml`: `bact frf --model model` analyses it), `result.json`, and the figures.",
         "",
     ]
     return "\n".join(lines)

@@ -1,6 +1,7 @@
 """The derivation report's section on the discrepancy workflow: the method,
-the catalog, and the workflow's result on the paper's own static data
-(Table 6, experimental column). Picked up by ``bact_symbolic.report``."""
+the catalog (from the registry of effects), and the workflow's result on the
+paper's own static data (Table 6, experimental column). Picked up by
+``bact_symbolic.report``."""
 
 from __future__ import annotations
 
@@ -9,38 +10,13 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
-from bact_symbolic.discrepancy.catalog import EFFECTS
-from bact_symbolic.discrepancy.fit import SELECTION
+from bact_symbolic.discrepancy.effects import REGISTRY
+from bact_symbolic.discrepancy.gap import RESOLVED_GAP
+from bact_symbolic.discrepancy.localize import StaticIncrement
 from bact_symbolic.report.build import Inputs, Section
-from bact_symbolic.report.latex import number_tex
+from bact_symbolic.report.latex import escape_tex, number_tex
 
 PAPER_DATASET = Path(__file__).resolve().parents[1] / "data" / "examples" / "paper-table6"
-
-#: One line per catalog effect: what the augmentation adds and what is fitted.
-CATALOG = {
-    "control_effectiveness": (
-        "a factor on a surface's $C_{L_\\delta}$ or $C_{M_\\delta}$ in Eqs (15)--(16)",
-        "surface, coefficient, factor",
-    ),
-    "control_rate_derivatives": (
-        "non-zero $C_{L_{\\dot\\delta}}$, $C_{M_{\\dot\\delta}}$ (zero in the paper)",
-        "surface, C\\_L\\_rate, C\\_M\\_rate",
-    ),
-    "time_delay": ("a [2/2] Pad\\'e delay $e^{-s\\tau}$ in every command path, as extra states", "delay\\_s"),
-    "structural_mode": (
-        "a further coordinate $\\xi$ with modal mass, stiffness and damping; forces by virtual "
-        "work of its aerodynamic shape; sensors see their own station's shape",
-        "frequency\\_hz, damping\\_ratio, shapes",
-    ),
-    "unsteady_aerodynamics": (
-        "circulatory lag states: $C(\\bar s) = 1 - A\\bar s/(\\bar s + b)$ on the $\\alpha$ forces ($\\bar s = sc/2U$)",
-        "lag\\_amplitude, lag\\_pole",
-    ),
-    "structural_damping": ("Eq (11) with other damping ratios", "zeta\\_h, zeta\\_theta"),
-    "actuator_dynamics": ("Eq (23) with another gain, frequency and damping", "surface, gain, frequency, damping"),
-    "sensor_location": ("Eq (25) with another station $d$", "sensor, d\\_ft"),
-    "none": ("the paper's model", "--"),
-}
 
 
 @functools.cache
@@ -52,48 +28,81 @@ def _result():
     return run(PAPER_DATASET, workers=0)
 
 
+def catalog_rows(model) -> list[dict]:
+    """One row per registered effect: id, what it changes, what is fitted (LaTeX)."""
+    rows = []
+    for effect in REGISTRY.values():
+        names = [c.name for c in effect.choices] + [p.name for p in effect.parameters(model)]
+        rows.append(
+            {
+                "effect": escape_tex(effect.id),
+                "adds": effect.changes_tex,
+                # long names may break after an underscore
+                "fitted": escape_tex(", ".join(names)).replace(r"\_", r"\_\allowbreak{}") if names else "--",
+            }
+        )
+    return rows
+
+
 def _context(inputs: Inputs) -> Mapping[str, object]:
     result = inputs.extra.get("discrepancy_result") or _result()
     data = result.to_json()
-    effects = data["effects"]
-    first = effects[0] if effects else None
+    model = result.baseline.model
     ranking = []
     for row in data["ranking"]:
         variant = ", ".join(f"{k} {v}" for k, v in row["variant"].items())
         ranking.append(
             {
-                "effect": row["effect"].replace("_", "\\_"),
-                "variant": variant.replace("_", "\\_"),
+                "effect": escape_tex(row["effect"]),
+                "variant": escape_tex(variant),
                 "gap": number_tex(row["gap_after"], 3),
                 "score": number_tex(row["score"], 3),
             }
         )
+    named = [
+        {
+            "effect": escape_tex(step.chosen.added.candidate.effect_id),
+            "text": effect.describe_tex(model),
+            "evidence": number_tex(step.chosen.evidence, 3),
+            "gap": number_tex(step.fit.gaps.total, 3),
+        }
+        for step, effect in zip(result.steps, result.final.effects, strict=True)
+    ]
+    correlations = [
+        {"first": _breakable(c.first), "second": _breakable(c.second), "value": number_tex(c.correlation, 2)}
+        for c in result.correlations()
+    ]
     before, after = data["gap_before"], data["gap_after"]
     return {
-        "catalog": [{"effect": e.replace("_", "\\_"), "adds": CATALOG[e][0], "fitted": CATALOG[e][1]} for e in EFFECTS],
-        "selection": {k: number_tex(v, 3) for k, v in SELECTION.items()},
-        "effect": data["effect"].replace("_", "\\_"),
-        "description": data["description"],
-        "factor": number_tex(first["parameters"]["factor"], 3) if first else "--",
-        "factor_sigma": number_tex(first["uncertainties"]["factor"], 2) if first else "--",
-        "surface": first["parameters"].get("surface", "").upper() if first else "",
+        "catalog": catalog_rows(model),
+        "resolved_gap": number_tex(RESOLVED_GAP, 3),
+        "named": named,
+        "correlations": correlations,
         "gap_before": number_tex(before, 3),
         "gap_after": number_tex(after, 3),
         "removed": number_tex(100 * (before - after) / before, 2) if before else "0",
         "removed_square": number_tex(100 * (1 - (after / before) ** 2), 2) if before else "0",
         "findings": [f["finding"] for f in data["where"]],
-        "turntable_excess": _turntable_excess(data["where"]),
+        "turntable_excess": _turntable_excess(result.localization.findings),
         "ranking": ranking,
         "noise": number_tex(result.noise.static_pitch_deg, 2),
         "dataset": result.dataset.name,
     }
 
 
+def _breakable(label: str) -> str:
+    """A candidate's parameter label in LaTeX, breakable after its punctuation."""
+    text = escape_tex(label)
+    for mark in (",", ".", "["):
+        text = text.replace(mark, mark + r"\allowbreak{}")
+    return text
+
+
 def _turntable_excess(findings) -> str:
     """How much larger (%) the model's θ_T pitch increment is than measured."""
     for finding in findings:
-        if finding.get("setting") == "θ_T" and finding.get("ratio"):
-            return number_tex(100 * (1 / finding["ratio"] - 1), 2)
+        if isinstance(finding, StaticIncrement) and finding.setting == "θ_T" and finding.ratio:
+            return number_tex(100 * (1 / finding.ratio - 1), 2)
     return "--"
 
 

@@ -1,0 +1,189 @@
+"""The registry of effects: every effect complete and consistent with the
+derivation's augmentations and the model's names; ``bact effects``; the
+selection's criterion and the mode's plausibility rule on constructed cases."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bact_symbolic
+from bact_symbolic.derivation import augmentations as derivation_augmentations
+from bact_symbolic.derivation.system import load_system
+from bact_symbolic.discrepancy.effects import REGISTRY, Candidate, Scope, candidates, listing, readme_with_catalog
+from bact_symbolic.discrepancy.localize import Hints, MisfitPattern
+from bact_symbolic.discrepancy.selection import Change
+
+ALL_KINDS = frozenset({"frf", "static", "rms", "flutter"})
+
+
+@pytest.fixture(scope="module")
+def model():
+    return bact_symbolic.load_model()
+
+
+@pytest.fixture(scope="module")
+def scope(model):
+    """Every kind of data, every surface driven and deflected, every sensor measured."""
+    return Scope(ALL_KINDS, model.surface_names, model.surface_names, model.sensor_names, (0.5, 15.0), (2.3, 6.3))
+
+
+def derivation_augmentation(effect):
+    spec = derivation_augmentations.spec(effect.augmentation.id, **dict(effect.augmentation.options))
+    return derivation_augmentations.REGISTRY[spec.id](spec)
+
+
+def augmentation_names(effect, system) -> set[str]:
+    """The parameter names the derivation's augmentation of an effect declares."""
+    if effect.augmentation is None:
+        return set()
+    return set(derivation_augmentation(effect).declare(system).entries)
+
+
+def with_neutral_values(model, effect, system):
+    """The model's values plus the augmentation's neutral ones (enough to read starting values from)."""
+    if effect.augmentation is None:
+        return model
+    neutral = derivation_augmentation(effect).neutral(system)
+    return bact_symbolic.Model(model.parameters.replace(**neutral), model.module)
+
+
+def test_ten_effects_with_unique_ids():
+    assert len(REGISTRY) == 10
+    assert all(key == effect.id for key, effect in REGISTRY.items())
+    assert "none" in REGISTRY and "stability_derivatives" in REGISTRY
+
+
+@pytest.mark.parametrize("effect_id", list(REGISTRY))
+def test_every_effect_is_complete(effect_id, model, scope):
+    effect = REGISTRY[effect_id]
+    system = load_system()
+    assert effect.description and "\n" not in effect.description and effect.description.endswith(".")
+    assert effect.changes_tex and effect.changes_tex.count("$") % 2 == 0
+    parameters = effect.parameters(model)
+    for p in parameters:
+        assert p.name and p.unit and p.description and p.lower < p.upper, p
+    if effect.augmentation is not None:
+        assert effect.augmentation.id in derivation_augmentations.REGISTRY
+        derivation_augmentations.spec(effect.augmentation.id, **dict(effect.augmentation.options))  # options valid
+    variants = effect.variants(model, scope)
+    if effect_id == "none":
+        assert variants == [] and parameters == ()
+        return
+    assert variants, "an effect must have a variant when every kind of data is there"
+    known = set(model.parameter_names) | augmentation_names(effect, system)
+    labels = {c.name for c in effect.choices}
+    for variant in variants:
+        assert set(variant) == labels
+        targets = effect.targets(model, variant)
+        assert set(targets) == {p.name for p in parameters}
+        assert set(targets.values()) <= known, set(targets.values()) - known
+        assert set(effect.fixed) <= known
+        for start in effect.starts(with_neutral_values(model, effect, system), variant, scope):
+            assert len(start) == len(parameters)
+            assert all(p.lower <= x <= p.upper for p, x in zip(parameters, start, strict=True)), (variant, start)
+        values = {p.name: 0.5 * (p.lower + p.upper) for p in parameters}
+        sigmas = dict.fromkeys(values, 0.01)
+        text = effect.text(model, variant, values, sigmas)
+        tex = effect.tex(model, variant, values, sigmas)
+        assert text.endswith(".") and "±" in text and "{" not in text
+        assert tex.count("$") % 2 == 0 and tex.count("{") == tex.count("}") and r"\pm" in tex
+
+
+def test_a_parameter_only_effect_at_its_neutral_values_is_the_paper_model(model, scope):
+    for effect in REGISTRY.values():
+        if effect.augmentation is not None:
+            continue
+        for variant in effect.variants(model, scope):
+            names = [p.name for p in effect.parameters(model)]
+            neutral = dict(zip(names, effect.neutral(model, variant), strict=True))
+            settings = effect.settings(model, variant, neutral)
+            assert all(settings[k] == model.parameters[k] for k in settings), (effect.id, variant)
+
+
+def test_stability_derivative_factor_scales_the_paper_value(model, scope):
+    effect = REGISTRY["stability_derivatives"]
+    coefficients = [v["coefficient"] for v in effect.variants(model, scope)]
+    assert coefficients == ["C_Lalpha", "C_Malpha", "C_Lq", "C_Mq", "C_Lalphadot", "C_Malphadot"]
+    settings = effect.settings(model, {"coefficient": "C_Malpha"}, {"factor": 0.9})
+    assert settings == {"C_Malpha": pytest.approx(0.9 * 1.490)}
+
+
+def test_variants_follow_the_data_and_the_model(model):
+    scope = Scope(frozenset({"frf"}), ("te",), (), ("tei",), (0.5, 15.0), (2.3, 6.3))
+    found = candidates(scope, model)
+    keys = {c.key for c in found}
+    assert "control_rate_derivatives[surface=te]" in keys and "control_rate_derivatives[surface=us]" not in keys
+    assert "sensor_location[sensor=tei]" in keys and "sensor_location[sensor=lei]" not in keys
+    static_only = Scope(frozenset({"static"}), (), ("te",), (), None)
+    effects = {c.effect_id for c in candidates(static_only, model)}
+    assert effects == {"control_effectiveness", "stability_derivatives"}
+    assert all(isinstance(c, Candidate) and c.parameter_names for c in found)
+
+
+def test_listing_is_the_json_of_bact_effects(model):
+    rows = listing(model)
+    assert [r["effect"] for r in rows] == list(REGISTRY)
+    for row in rows:
+        assert set(row) == {"effect", "description", "parameters"}
+        assert all(set(p) == {"name", "unit"} for p in row["parameters"])
+    stability = next(r for r in rows if r["effect"] == "stability_derivatives")
+    assert [p["name"] for p in stability["parameters"]] == ["coefficient", "factor"]
+    done = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "effects", "--json"], capture_output=True, text=True, check=True
+    )
+    assert json.loads(done.stdout) == rows
+    text = subprocess.run([sys.executable, "-m", "bact_symbolic", "effects"], capture_output=True, text=True).stdout
+    assert all(row["effect"] in text for row in rows)
+
+
+def test_readme_lists_the_registry(model):
+    """The README's catalog is the registry's (make derive rewrites it)."""
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    assert readme_with_catalog(readme, listing(model)) == readme
+    section = readme.split("## Finding what the model is missing")[1].split("\n## ")[0]
+    assert all(f"`{effect_id}`" in section for effect_id in REGISTRY)
+
+
+# ---------------------------------------------------------------- the structural mode's plausibility
+
+
+def change(pattern, magnitude_pattern=None, share_at=None):
+    """A Change whose whole improvement lies at ``share_at`` Hz."""
+    f = np.geomspace(0.5, 15.0, 100)
+    drop = np.zeros_like(f) if share_at is None else np.where(np.abs(np.log(f / share_at)) < 0.05, 1.0, 0.0)
+    return Change(f, drop, pattern, magnitude_pattern)
+
+
+@pytest.mark.parametrize(
+    ("frequency_hz", "pattern", "magnitude_pattern", "share_at", "refused"),
+    [
+        (12.0, MisfitPattern("localized", 12.2), None, 12.0, None),  # a mode where the misfit is
+        (5.0, MisfitPattern("localized", 12.2), None, 5.0, "among the model's own modes"),
+        (40.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 14.0, "outside the measured band"),
+        (9.0, None, None, 9.0, "neither localized nor growing"),
+        (7.0, MisfitPattern("localized", 13.0), None, 7.0, "not at its frequency"),
+        (14.0, MisfitPattern("growing", 22.5), None, 14.0, "in phase, not in magnitude"),
+        (14.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 14.0, None),
+        (12.0, MisfitPattern("localized", 12.2), None, 1.0, "of its improvement lies within"),
+    ],
+)
+def test_mode_plausibility(model, frequency_hz, pattern, magnitude_pattern, share_at, refused):
+    scope = Scope(frozenset({"frf"}), ("te",), (), ("tei",), (0.5, 15.0), (2.3, 6.3), Hints())
+    reason = REGISTRY["structural_mode"].implausible(
+        {"frequency_hz": frequency_hz}, scope, change(pattern, magnitude_pattern, share_at)
+    )
+    if refused is None:
+        assert reason is None
+    else:
+        assert reason is not None and refused in reason, reason
+
+
+def test_mode_without_frequency_responses_is_not_refused(model):
+    scope = Scope(frozenset({"flutter"}), (), (), (), None)
+    assert REGISTRY["structural_mode"].implausible({"frequency_hz": 12.0}, scope, change(None)) is None
+    assert math.isfinite(REGISTRY["structural_mode"].BAND_MARGIN)
