@@ -426,9 +426,6 @@ class Fitter:
     def dataset(self) -> Dataset:
         return self.problem.dataset
 
-    def evaluate(self, model: Model) -> Residuals:
-        return self.comparison.residuals(self.predictor.predict(model))
-
     def baseline(self, prediction: Prediction | None = None) -> Fit:
         """The paper's model as a fit with no parameters (``prediction`` of it, if already made)."""
         model = self.factory.base

@@ -295,7 +295,3 @@ class Comparison:
             flutter = _finite(np.concatenate([dq, df]))
         return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter)
 
-
-def residuals(dataset: Dataset, noise: Noise, prediction: Prediction) -> Residuals:
-    """The normalized residuals of a prediction of ``dataset``."""
-    return Comparison(dataset, noise).residuals(prediction)
