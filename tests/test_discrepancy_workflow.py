@@ -12,12 +12,14 @@ import json
 import subprocess
 import sys
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import bact_symbolic
+from bact_symbolic.discrepancy import fit
 from bact_symbolic.discrepancy.workflow import run
 from synthetic import make_truth, theodorsen, write_dataset
 
@@ -63,12 +65,15 @@ def check_parameters(effect: str, fitted: dict, truth: dict) -> None:
             assert fitted[label] == truth[label]
 
 
-def mode_is_refused_or_outranked(result: dict) -> None:
-    """A fitted structural mode is refused as implausible whenever it would beat the paper's model
-    (no mode is hidden in these datasets); its parameters cannot stand in for the effect that is."""
+def mode_is_refused_or_not_fitted(result: dict) -> None:
+    """No mode is hidden in these datasets: a structural mode is either not
+    fitted (the misfit has no pattern a mode explains) or, where its fit beats
+    the paper's model, refused as implausible; its parameters cannot stand in
+    for the effect that is there."""
     for row in result["ranking"]:
         if row["effect"] == "structural_mode" and row["evidence"] > 0:
             assert row.get("refused"), row
+    assert "structural_mode" not in [e["effect"] for e in result["effects"]]
 
 
 @pytest.mark.slow
@@ -84,7 +89,7 @@ def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
     assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert [e["effect"] for e in result["effects"]] == [effect]
     if effect != "structural_mode":
-        mode_is_refused_or_outranked(result)
+        mode_is_refused_or_not_fitted(result)
     if effect == "unsteady_aerodynamics":
         # The one-lag C(k) fitted to data made with the exact Theodorsen
         # function matches it within 3 % over 1–6 Hz, where the pitch and
@@ -107,18 +112,30 @@ def test_no_effect_answers_none(tmp_path):
 
 
 @pytest.mark.slow
-def test_mode_does_not_stand_in_for_a_rate_derivative(tmp_path):
+def test_mode_does_not_stand_in_for_a_rate_derivative(tmp_path, monkeypatch):
     """The upper spoiler's moment rate derivative alone, the case where the
     eight-parameter mode used to win when the true candidate's fit stalled:
-    the mode's fit is refused (it sits among the model's own modes), and the
-    rate derivative is named."""
+    the mode is not fitted or refused, and the rate derivative is named. With
+    the rate derivative's fit made to stall (neutral start only, two
+    evaluations), the mode still cannot take its place."""
     truth, folder = dataset_for("control_rate_derivatives:us_moment", tmp_path)
     result = run(folder).to_json()
     assert [e["effect"] for e in result["effects"]] == ["control_rate_derivatives"]
     assert result["parameters"]["surface"] == "us"
     assert result["parameters"]["C_M_rate"] == pytest.approx(truth.notes["C_M_rate"], rel=0.05)
-    mode = next(row for row in result["ranking"] if row["effect"] == "structural_mode")
-    assert mode["evidence"] > 0 and "among the model's own modes" in mode["refused"], mode
+    mode_is_refused_or_not_fitted(result)
+
+    task = fit.Fitter.task
+
+    def stalling(self, candidates, starts):
+        made = task(self, candidates, starts)
+        if candidates[-1].effect_id == "control_rate_derivatives":
+            return replace(made, starts=made.starts[:1], max_evaluations=2)
+        return made
+
+    monkeypatch.setattr(fit.Fitter, "task", stalling)
+    stalled = run(folder).to_json()
+    mode_is_refused_or_not_fitted(stalled)
 
 
 @pytest.mark.slow
@@ -222,3 +239,19 @@ def test_report_has_the_discrepancy_section():
     assert r"\label{sec:discrepancy}" in tex
     assert r"\texttt{control\_effectiveness}" in tex
     assert "figures/discrepancy-static.pdf" in tex
+
+
+def test_fits_run_in_other_processes_alike():
+    """The fits of a round are a map of a picklable function over picklable
+    tasks: mapped over a process pool they give what they give in this process."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    here = run(PAPER_TABLE6, workers=0).to_json()
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        there = run(PAPER_TABLE6, workers=0, mapper=lambda f, tasks: pool.map(f, tasks)).to_json()
+    assert [e["effect"] for e in there["effects"]] == [e["effect"] for e in here["effects"]]
+    for a, b in zip(here["effects"], there["effects"], strict=True):
+        assert a["parameters"].keys() == b["parameters"].keys()
+        for name, value in a["parameters"].items():
+            assert b["parameters"][name] == (value if isinstance(value, str) else pytest.approx(value, rel=1e-9))
+    assert there["gap_after"] == pytest.approx(here["gap_after"], rel=1e-9)

@@ -183,6 +183,12 @@ class Effect:
         """The same sentence in LaTeX."""
         raise NotImplementedError
 
+    def unsupported(self, scope: Scope, patterns) -> str | None:
+        """Why fitting this effect on top of a fit is pointless (None: fit it):
+        ``patterns`` (``localize.misfit_pattern`` of magnitude and phase, and of
+        magnitude alone) is that fit's misfit along frequency."""
+        return None
+
     def implausible(self, values: Mapping[str, float], scope: Scope, change) -> str | None:
         """Why a fit of this effect cannot be what the data show (None: nothing
         against it); ``change`` (``selection.Change``) says where along
@@ -383,19 +389,34 @@ class StructuralMode(Effect):
             "forces and shows in the accelerometers."
         )
 
-    def implausible(self, values, scope, change):
-        """A further mode is what the data show only if (1) it sits in or near
-        the measured band, (2) away from the model's own modes (there it would
-        be a change of those, which other effects describe), (3) the fit it
-        extends misfits in a pattern a mode explains: a localized misfit around
-        its frequency, or, for a mode near the top of the band, one growing
-        toward it in magnitude (a delay's grows in phase alone), and (4) most
-        of its improvement lies around its frequency.
-        Otherwise its parameters are standing in for another effect."""
+    def unsupported(self, scope, patterns):
+        """A further mode explains a misfit localized away from the model's
+        own modes, or, for a mode near the top of the band, one growing
+        toward it in magnitude (a delay's grows in phase alone); with no such
+        misfit in the fit it would extend, it is not fitted."""
         if scope.band_hz is None:
             return None  # no frequency responses: nothing to locate it by
+        pattern, magnitude = patterns
+        if pattern is None:
+            return "the misfit is neither localized nor growing toward the top of the band"
+        if pattern.kind == "growing" and getattr(magnitude, "kind", None) != "growing":
+            return "the misfit growing toward the top of the band is in phase, not in magnitude as a mode's would be"
+        return None
+
+    def implausible(self, values, scope, change):
+        """A fitted mode is what the data show only if the misfit it extends
+        has a mode's pattern (``unsupported``), it sits in or near the measured
+        band, away from the model's own modes (there it would stand for a
+        change of those, which other effects describe), at the pattern's
+        frequency, and most of its improvement lies around its frequency.
+        Otherwise its parameters are standing in for another effect."""
+        if scope.band_hz is None:
+            return None
+        reason = self.unsupported(scope, (change.pattern, change.magnitude_pattern))
+        if reason is not None:
+            return reason
         low, high = scope.band_hz
-        f, margin = values["frequency_hz"], self.BAND_MARGIN
+        f, margin, pattern = values["frequency_hz"], self.BAND_MARGIN, change.pattern
         if not low <= f <= high * margin:
             return f"its frequency {f:.3g} Hz is outside the measured band {low:.3g}-{high:.3g} Hz"
         if scope.modes_hz is not None and scope.modes_hz[0] <= f <= scope.modes_hz[1]:
@@ -403,15 +424,10 @@ class StructuralMode(Effect):
                 f"its frequency {f:.3g} Hz is among the model's own modes ({scope.modes_hz[0]:.3g}-"
                 f"{scope.modes_hz[1]:.3g} Hz), where it would stand for a change of those"
             )
-        pattern = change.pattern
-        if pattern is None:
-            return "the misfit it would explain is neither localized nor growing toward the top of the band"
         if pattern.kind == "localized" and not pattern.frequency_hz / margin <= f <= pattern.frequency_hz * margin:
             return f"the localized misfit is near {pattern.frequency_hz:.3g} Hz, not at its frequency {f:.3g} Hz"
         if pattern.kind == "growing" and f < high / margin:
             return f"the misfit grows toward {high:.3g} Hz, far above its frequency {f:.3g} Hz"
-        if pattern.kind == "growing" and getattr(change.magnitude_pattern, "kind", None) != "growing":
-            return "the misfit growing toward the top of the band is in phase, not in magnitude as a mode's would be"
         share = change.share(f / margin, f * margin)
         if share < self.LOCAL_SHARE:
             return (

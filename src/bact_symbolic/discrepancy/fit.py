@@ -37,6 +37,8 @@ from bact_symbolic.parameters import Parameters
 
 #: Residual change (noise units) below which a parameter is taken not to move the prediction.
 UNINFORMED = 1e-6
+#: Two starts whose χ² agree to this relative tolerance found the same minimum.
+SAME_MINIMUM = 1e-6
 
 
 # ---------------------------------------------------------------- results
@@ -257,6 +259,8 @@ def fit_task(task: FitTask) -> FitOutcome:
         except (ValueError, np.linalg.LinAlgError) as error:
             message = f"start {start}: {error}"
             continue
+        if best is not None and abs(result.cost - best.cost) <= SAME_MINIMUM * best.cost:
+            break  # a second start found the same minimum: the others would too
         if best is None or result.cost < best.cost:
             best = result
         if comparison.gaps(best.fun).total < RESOLVED_GAP:
@@ -306,11 +310,11 @@ class ModelFactory:
     given, so derivations overlap the fits.
 
     The fits share models: ``plan`` takes the catalog's augmentations; every
-    fit needing only exactly neutral ones (``Augmentation.exact_neutral``)
-    runs on one model derived with all of them, a fit needing another (the
-    delay) on that model plus it. So a whole run derives one model per
-    augmentation that is not exactly neutral, plus one, and the forward
-    selection derives nothing new."""
+    fit needing an exactly neutral one (``Augmentation.exact_neutral``) runs
+    on one model derived with all of them (plus any other it needs), a fit
+    needing only others (the delay alone) on a model of those. So the single
+    fits need at most two derivations, and the forward selection at most one
+    more (the delay with the shared ones)."""
 
     def __init__(
         self,
@@ -342,9 +346,9 @@ class ModelFactory:
     def key(self, candidates: Iterable[Candidate]) -> frozenset[Augmentation]:
         """The augmentations of the model a set of candidates is fitted on."""
         needed = self.needs(candidates)
-        if not needed:
-            return needed
-        return needed | self.shared if needed else needed
+        if any(a.exact_neutral for a in needed):
+            return needed | self.shared
+        return needed
 
     def _ordered(self, names: frozenset[Augmentation]) -> tuple[Augmentation, ...]:
         return tuple(sorted(names, key=lambda a: (a.id, a.options)))

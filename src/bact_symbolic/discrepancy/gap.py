@@ -294,4 +294,3 @@ class Comparison:
             df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz / noise.flutter_frequency_rel
             flutter = _finite(np.concatenate([dq, df]))
         return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter)
-

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
-from bact_symbolic.discrepancy.effects import Augmentation, Scope, candidates
+from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
 from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
 from bact_symbolic.discrepancy.gap import Noise, estimate_noise
 from bact_symbolic.discrepancy.localize import Localization, localize, misfit_pattern
@@ -70,6 +70,7 @@ class Result:
     localization: Localization
     criterion: Criterion
     seconds: float
+    skipped: tuple[Skipped, ...] = ()
 
     @property
     def selected(self) -> tuple[Fit, ...]:
@@ -189,6 +190,9 @@ class Result:
                     for s in self.steps
                 ],
                 "best_not_named": self._best_not_named(),
+                "not_fitted": [
+                    {"effect": s.candidate.key, "step": s.step + 1, "reason": s.reason} for s in self.skipped
+                ],
             },
             "noise": {"sources": self.noise.sources},
             "seconds": self.seconds,
@@ -200,13 +204,15 @@ def run(
     out: str | Path | None = None,
     model: Model | None = None,
     progress: Callable[[str], None] | None = None,
-    workers: int = 2,
+    workers: int = 1,
     mapper: Mapper = map,
 ) -> Result:
     """Run the workflow on a dataset folder; write to ``out`` only if given.
-    ``workers`` processes derive the augmented models while fits run
-    (0: derive in this process); ``mapper`` runs the fit tasks of a round
-    (``map(fit_task, tasks)``-like; default: in this process)."""
+    ``workers`` processes derive the augmented models while fits run (0:
+    derive in this process; one, the default, derives them one after the
+    other with its caches warm and leaves the other core of a two-core
+    machine to the fits: measured faster than two); ``mapper`` runs the fit
+    tasks of a round (``map(fit_task, tasks)``-like; default: in this process)."""
     start = time.perf_counter()
     say = progress or (lambda message: None)
     dataset = load_dataset(dataset_dir)
@@ -246,36 +252,15 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
     prediction = fitter.predictor.predict(base)
     baseline = fitter.baseline(prediction)
     where = localize(dataset, fitter.problem.noise, prediction, baseline.residuals, base)
-    scope = Scope.of(dataset, base, where.hints)
-    catalog = candidates(scope, base)
+    selection = _Selection(fitter, Scope.of(dataset, base, where.hints), say)
+    catalog = candidates(selection.scope, base)
     # Derive the models the fits share in the background (the largest first).
     for names in reversed(factory.plan(catalog)):
         factory.prefetch(names)
-    frequency_hz = np.concatenate([c.frequency_hz for c in dataset.channels]) if dataset.channels else np.zeros(0)
-    criterion = Criterion()
-
-    def judge(current: Fit, fits: list[Fit], tried: int) -> list[Trial]:
-        patterns = (None, None)
-        if dataset.channels:
-            r = current.residuals
-            patterns = (
-                misfit_pattern(frequency_hz, r.magnitude_z**2 + r.phase_z**2, scope.modes_hz),
-                misfit_pattern(frequency_hz, r.magnitude_z**2, scope.modes_hz),
-            )
-        trials = []
-        for fit in fits:
-            effect = fit.effects[-1]
-            change = Change.between(frequency_hz, current, fit, patterns)
-            refused = effect.candidate.effect.implausible(effect.values, scope, change)
-            trials.append(Trial(fit, criterion.evidence(current, fit, tried), refused))
-        return trials
-
-    singles = [f for f in _fit_round(fitter, [[c] for c in catalog], scope, {}, {}, say) if f.informed]
-    trials = judge(baseline, singles, len(singles))
+    trials = selection.round(baseline, [[c] for c in catalog])
     steps: list[Step] = []
-    current, round_trials = baseline, trials
-    rounds = [trials]
-    while len(steps) < MAX_EFFECTS and criterion.open(current):
+    current, round_trials, rounds = baseline, trials, [trials]
+    while len(steps) < MAX_EFFECTS and selection.criterion.open(current):
         supported = [t for t in round_trials if t.evidence > 0 and t.refused is None]
         if not supported:
             break
@@ -283,23 +268,84 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
         refused = tuple(t for t in round_trials if t.evidence > 0 and t.refused is not None)
         steps.append(Step(chosen, len(round_trials), refused))
         current = chosen.fit
-        # Candidates the data support alone (ΔBIC against the paper's model) are tried on top.
-        used = {c.key for c in current.candidates}
-        others = [
-            t.fit.effects[-1].candidate
-            for t in sorted(trials, key=lambda t: -t.evidence)
-            if t.added.candidate.key not in used
-            and baseline.chi_square - t.fit.chi_square > criterion.penalty(t.fit.n_parameters, t.fit.n_residuals, 1)
-        ]
-        if not others or not criterion.open(current):
+        others = selection.further(current, baseline, trials, catalog)
+        if not others or not selection.criterion.open(current):
             break
         known = {e.candidate.key: tuple(e.values.values()) for e in current.effects}
         warm = {t.added.candidate.key: tuple(t.added.values.values()) for t in trials}
-        sets = [[*current.candidates, c] for c in others]
-        round_trials = judge(current, _fit_round(fitter, sets, scope, known, warm, say), len(sets))
+        round_trials = selection.round(current, [[*current.candidates, c] for c in others], known, warm)
         rounds.append(round_trials)
-    return Result(dataset, fitter.problem.noise, baseline, tuple(singles), tuple(trials), tuple(steps),
-                  tuple(tuple(r) for r in rounds), where, criterion, time.perf_counter() - start)  # fmt: skip
+    return Result(dataset, fitter.problem.noise, baseline, tuple(t.fit for t in trials), tuple(trials),
+                  tuple(steps), tuple(tuple(r) for r in rounds), where, selection.criterion,
+                  time.perf_counter() - start, tuple(selection.skipped))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A candidate not fitted at a step, and why (the data show nothing it could explain)."""
+
+    candidate: Candidate
+    reason: str
+    step: int
+
+
+class _Selection:
+    """The rounds of the forward selection on one dataset: which candidates
+    are fitted, their fits and how the criterion judges them."""
+
+    def __init__(self, fitter: Fitter, scope: Scope, say: Callable[[str], None]):
+        self.fitter, self.scope, self.say = fitter, scope, say
+        self.criterion = Criterion()
+        channels = fitter.dataset.channels
+        self.frequency_hz = np.concatenate([c.frequency_hz for c in channels]) if channels else np.zeros(0)
+        self.skipped: list[Skipped] = []
+        self.rounds = 0
+
+    def patterns(self, fit: Fit):
+        """The misfit patterns of a fit along frequency (of magnitude and phase, of magnitude alone)."""
+        if not self.fitter.dataset.channels:
+            return None, None
+        r, f = fit.residuals, self.frequency_hz
+        both = misfit_pattern(f, r.magnitude_z**2 + r.phase_z**2, self.scope.modes_hz)
+        return both, misfit_pattern(f, r.magnitude_z**2, self.scope.modes_hz)
+
+    def round(self, current: Fit, sets: list[list[Candidate]], known=None, warm=None) -> list[Trial]:
+        """Fit each set (the current fit's candidates plus one) that the
+        current misfit could support, and judge it against ``current``."""
+        patterns = self.patterns(current)
+        viable = []
+        for members in sets:
+            reason = members[-1].effect.unsupported(self.scope, patterns)
+            if reason is None:
+                viable.append(members)
+            else:
+                self.skipped.append(Skipped(members[-1], reason, self.rounds))
+        self.rounds += 1
+        scope = self.scope
+        if patterns[0] is not None:  # start a mode where the current misfit is
+            scope = replace(scope, hints=replace(scope.hints, mode_frequency_hz=patterns[0].frequency_hz))
+        fits = [f for f in _fit_round(self.fitter, viable, scope, known or {}, warm or {}, self.say) if f.informed]
+        trials = []
+        for fit in fits:
+            effect = fit.effects[-1]
+            change = Change.between(self.frequency_hz, current, fit, patterns)
+            refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
+            trials.append(Trial(fit, self.criterion.evidence(current, fit, len(fits)), refused))
+        return trials
+
+    def further(self, current: Fit, baseline: Fit, singles: list[Trial], catalog: list[Candidate]) -> list[Candidate]:
+        """Candidates to try on top of ``current``: those the data support
+        alone (their BIC below the paper's model's), strongest first, and
+        those not fitted alone for want of a misfit they could explain."""
+        used = {c.key for c in current.candidates}
+        penalty = self.criterion.penalty
+        supported = [
+            t.added.candidate
+            for t in sorted(singles, key=lambda t: -t.evidence)
+            if baseline.chi_square - t.fit.chi_square > penalty(t.fit.n_parameters, t.fit.n_residuals, 1)
+        ]
+        unfitted = [s.candidate for s in self.skipped if s.step == 0]
+        return [c for c in dict.fromkeys(supported + unfitted) if c.key not in used]
 
 
 def _fit_round(fitter: Fitter, sets, scope, current, warm, say) -> list[Fit]:
@@ -307,6 +353,8 @@ def _fit_round(fitter: Fitter, sets, scope, current, warm, say) -> list[Fit]:
     ready first, the others as their derivations finish."""
     factory = fitter.factory
     base = factory.base
+    for names in {factory.key(members) for members in sets}:
+        factory.prefetch(names)
     order: list[int] = []
     fits: dict[int, Fit] = {}
     waiting = list(range(len(sets)))
