@@ -2,14 +2,14 @@
 derive time against the number of surfaces and accelerometers, discrepancy
 time against dataset size.
 
-    .venv/bin/python benchmarks/growth.py [--discrepancy] [--out DIR]
+    .venv/bin/python benchmarks/growth.py [--discrepancy | --only-discrepancy] [--out DIR]
 
 Writes ``DIR/growth.csv``, ``DIR/growth.md`` and ``DIR/growth.png`` (default
 ``build/bench``) and prints the growth order found (the log-log slope over
 the largest sizes). The derive series needs the variant system files of the
 model-driven redesign: ``variant_system`` is the hook; until it exists the
 series is skipped with a note. ``--discrepancy`` adds the (slow) discrepancy
-series.
+series; ``--only-discrepancy`` runs it alone.
 """
 
 from __future__ import annotations
@@ -167,12 +167,13 @@ def plot(series: list[Series], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--discrepancy", action="store_true", help="add the discrepancy series (slow: minutes)")
+    parser.add_argument("--only-discrepancy", action="store_true", help="the discrepancy series alone")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench")
     args = parser.parse_args(argv)
     where = machine()
     print(f"machine: {where}")
-    series = [batched_evaluation(), *derivation_growth()]
-    if args.discrepancy:
+    series = [] if args.only_discrepancy else [batched_evaluation(), *derivation_growth()]
+    if args.discrepancy or args.only_discrepancy:
         from rows_discrepancy import discrepancy_growth
 
         series.append(Series("bact discrepancy against conditions", "conditions", tuple(discrepancy_growth())))

@@ -355,7 +355,6 @@ def _fit_round(fitter: Fitter, sets, scope, current, warm, say) -> list[Fit]:
     base = factory.base
     for names in {factory.key(members) for members in sets}:
         factory.prefetch(names)
-    order: list[int] = []
     fits: dict[int, Fit] = {}
     waiting = list(range(len(sets)))
     while waiting:
@@ -366,9 +365,7 @@ def _fit_round(fitter: Fitter, sets, scope, current, warm, say) -> list[Fit]:
             say("fitting " + " + ".join(c.key for c in sets[i]))
             model = factory.model(factory.source(sets[i])) if factory.key(sets[i]) else base
             tasks.append(fitter.task(sets[i], starting_points(sets[i], model, scope, current, warm)))
-        for i, fit in zip(ready, fitter.fit_many(tasks), strict=True):
-            fits[i] = fit
-            order.append(i)
+        fits.update(zip(ready, fitter.fit_many(tasks), strict=True))
     return [fits[i] for i in range(len(sets))]
 
 
