@@ -127,8 +127,8 @@ def test_mode_does_not_stand_in_for_a_rate_derivative(tmp_path, monkeypatch):
 
     task = fit.Fitter.task
 
-    def stalling(self, candidates, starts):
-        made = task(self, candidates, starts)
+    def stalling(self, candidates, starts, held=0):
+        made = task(self, candidates, starts, held)
         if candidates[-1].effect_id == "control_rate_derivatives":
             return replace(made, starts=made.starts[:1], max_evaluations=2)
         return made

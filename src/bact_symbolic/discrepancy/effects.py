@@ -371,9 +371,16 @@ class StructuralMode(Effect):
         return out
 
     def starts(self, model, variant, scope):
+        """At the misfit's frequency (the hint), then at a few others where a
+        fit could be plausible: in or near the band, away from the model's own modes."""
         f0 = scope.hints.mode_frequency_hz or 10.0
         shapes = (0.05,) * (len(self.parameters(model)) - 2)
-        return tuple((f, 0.02, *shapes) for f in (f0, 6.0, 14.0, 25.0) if f == f0 or abs(f - f0) > 2.0)
+        others = [f for f in (6.0, 14.0, 25.0) if abs(f - f0) > 2.0]
+        if scope.band_hz is not None:
+            others = [f for f in others if f <= scope.band_hz[1] * self.BAND_MARGIN]
+        if scope.modes_hz is not None:
+            others = [f for f in others if not scope.modes_hz[0] <= f <= scope.modes_hz[1]]
+        return tuple((f, 0.02, *shapes) for f in (f0, *others))
 
     def text(self, model, variant, values, sigmas):
         return (

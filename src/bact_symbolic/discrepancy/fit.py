@@ -90,6 +90,10 @@ class Fit:
     correlation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     seconds: float = 0.0
     informed: bool = True
+    #: For a conditional fit (the earlier effects' parameters held): the χ² a
+    #: Gauss-Newton step freeing them would remove further (0 for a joint fit).
+    freed_gain: float = 0.0
+    conditional: bool = False
 
     @property
     def candidates(self) -> tuple[Candidate, ...]:
@@ -156,13 +160,16 @@ class ModelSource:
 class FitTask:
     """Fit ``candidates`` together on ``model`` (which carries their
     augmentations at neutral values), from each of ``starts`` (one value per
-    fitted parameter, in the candidates' order)."""
+    fitted parameter, in the candidates' order). The first ``held``
+    parameters stay at their starting values (a conditional fit: the
+    outcome then also estimates what freeing them would gain)."""
 
     problem: Problem
     model: ModelSource
     candidates: tuple[Candidate, ...]
     starts: tuple[tuple[float, ...], ...]
     max_evaluations: int = 100
+    held: int = 0
 
 
 @dataclass(frozen=True)
@@ -179,6 +186,7 @@ class FitOutcome:
     residuals: Residuals
     informed: tuple[bool, ...]
     seconds: float
+    freed_gain: float = 0.0
 
 
 _PREPARED: dict[str, tuple[Predictor, Comparison]] = {}
@@ -226,8 +234,6 @@ def overrides(candidates: Sequence[Candidate], model: Model, x: Sequence[float])
 
 def fit_task(task: FitTask) -> FitOutcome:
     """Run one fit task (a picklable function of a picklable task: see the module docstring)."""
-    from scipy.optimize import least_squares
-
     started = time.perf_counter()
     predictor, comparison = _prepared(task.problem)
     model = Model(task.model.parameters, _module(task.model))
@@ -235,50 +241,93 @@ def fit_task(task: FitTask) -> FitOutcome:
     lower = np.array([p.lower for p in parameters])
     upper = np.array([p.upper for p in parameters])
     margin = 1e-9 * (upper - lower)
+    starts = [np.clip(np.array(x, dtype=float), lower + margin, upper - margin) for x in task.starts]
+    free = np.arange(task.held, len(parameters))
+
+    def residuals(x: np.ndarray) -> Residuals:
+        return comparison.residuals(predictor.predict(model.with_parameters(**overrides(task.candidates, model, x))))
 
     def vector(x: np.ndarray) -> np.ndarray:
-        changed = model.with_parameters(**overrides(task.candidates, model, x))
-        return comparison.residuals(predictor.predict(changed)).vector()
+        return residuals(x).vector()
 
-    first = np.clip(np.array(task.starts[0], dtype=float), lower + margin, upper - margin)
-    informed = _informed(vector, first, lower, upper)
-    if not any(informed):
-        r = comparison.residuals(predictor.predict(model))
+    def free_vector(y: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+        x = fixed.copy()
+        x[free] = y
+        return vector(x)
+
+    informed = _informed(vector, starts[0], lower, upper, free)
+    if not any(informed[task.held :]):
+        r = residuals(starts[0])
         nan = np.full(len(parameters), math.nan)
         chi_square = float(np.sum(r.vector() ** 2))
-        return FitOutcome(first, nan, np.full((len(nan), len(nan)), math.nan), chi_square, r.vector().size, r,
+        return FitOutcome(starts[0], nan, np.full((nan.size, nan.size), math.nan), chi_square, r.vector().size, r,
                           informed, time.perf_counter() - started)  # fmt: skip
-    best, message = None, ""
-    for start in task.starts:
-        x0 = np.clip(np.array(start, dtype=float), lower + margin, upper - margin)
+    best, best_x = _best_of_starts(free_vector, starts, free, lower, upper, task, comparison)
+    r = residuals(best_x)
+    chi_square = float(np.sum(best.fun**2))
+    sigma = np.full(len(parameters), math.nan)
+    correlation = np.full((len(parameters),) * 2, math.nan)
+    sigma[free], correlation[np.ix_(free, free)] = covariance(best.jac, chi_square, best.fun.size)
+    gain = 0.0
+    if task.held:
+        held = np.arange(task.held)
+        jacobian = np.column_stack([_column(vector, best_x, best.fun, j, lower, upper) for j in held] + [best.jac])
+        gain = gauss_newton_gain(jacobian, best.fun)
+    return FitOutcome(best_x, sigma, correlation, chi_square, best.fun.size, r, informed,
+                      time.perf_counter() - started, gain)  # fmt: skip
+
+
+def _best_of_starts(free_vector, starts, free, lower, upper, task, comparison):
+    """least_squares over the free parameters from each start; stops when a
+    start agrees with the data within noise or a second one finds the same minimum."""
+    from scipy.optimize import least_squares
+
+    best, best_x, message = None, None, ""
+    for x0 in starts:
         try:
             result = least_squares(
-                vector, x0, bounds=(lower, upper), x_scale="jac", diff_step=1e-6, max_nfev=task.max_evaluations,
-                method="trf", ftol=1e-7, xtol=1e-7, gtol=1e-7,
+                lambda y, x0=x0: free_vector(y, x0), x0[free], bounds=(lower[free], upper[free]), x_scale="jac",
+                diff_step=1e-6, max_nfev=task.max_evaluations, method="trf", ftol=1e-7, xtol=1e-7, gtol=1e-7,
             )  # fmt: skip
         except (ValueError, np.linalg.LinAlgError) as error:
-            message = f"start {start}: {error}"
+            message = f"start {x0}: {error}"
             continue
         if best is not None and abs(result.cost - best.cost) <= SAME_MINIMUM * best.cost:
             break  # a second start found the same minimum: the others would too
         if best is None or result.cost < best.cost:
-            best = result
+            best, best_x = result, x0.copy()
+            best_x[free] = result.x
         if comparison.gaps(best.fun).total < RESOLVED_GAP:
             break  # agrees within noise: no other start can do better in a way that matters
     if best is None:
         raise RuntimeError(f"no start converged for {', '.join(c.key for c in task.candidates)}: {message}")
-    r = comparison.residuals(predictor.predict(model.with_parameters(**overrides(task.candidates, model, best.x))))
-    chi_square = float(np.sum(best.fun**2))
-    sigma, correlation = covariance(best.jac, chi_square, best.fun.size)
-    return FitOutcome(best.x, sigma, correlation, chi_square, best.fun.size, r, informed,
-                      time.perf_counter() - started)  # fmt: skip
+    return best, best_x
 
 
-def _informed(vector, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[bool, ...]:
-    """Per parameter: whether a step of 1e-4 of its range moves any residual."""
+def _column(vector, x: np.ndarray, r0: np.ndarray, j: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The Jacobian column of parameter ``j`` at ``x`` by a forward difference (least_squares' relative step)."""
+    step = 1e-6 * max(abs(x[j]), 1.0)
+    shifted = x.copy()
+    shifted[j] = x[j] + step if x[j] + step <= upper[j] else x[j] - step
+    return (vector(shifted) - r0) / (shifted[j] - x[j])
+
+
+def gauss_newton_gain(jacobian: np.ndarray, r: np.ndarray) -> float:
+    """The χ² decrease a Gauss-Newton step on all columns of ``jacobian``
+    would give from residuals ``r``: the squared norm of r's projection on
+    the columns (exact for a model linear in its parameters)."""
+    coefficients, *_ = np.linalg.lstsq(jacobian, r, rcond=None)
+    return float(max(np.sum(r**2) - np.sum((r - jacobian @ coefficients) ** 2), 0.0))
+
+
+def _informed(vector, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, which) -> tuple[bool, ...]:
+    """Per parameter: whether a step of 1e-4 of its range moves any residual (checked for ``which``; True else)."""
     r0 = vector(x0)
     out = []
     for k in range(x0.size):
+        if k not in which:
+            out.append(True)
+            continue
         step = 1e-4 * (upper[k] - lower[k])
         x = x0.copy()
         x[k] = x[k] + step if x[k] + step <= upper[k] else x[k] - step
@@ -436,8 +485,8 @@ class Fitter:
         r = self.comparison.residuals(prediction or self.predictor.predict(model))
         return Fit((), model, r, r.chi_square(), r.vector().size)
 
-    def task(self, candidates: Sequence[Candidate], starts: Sequence[tuple[float, ...]]) -> FitTask:
-        return FitTask(self.problem, self.factory.source(candidates), tuple(candidates), tuple(starts))
+    def task(self, candidates: Sequence[Candidate], starts: Sequence[tuple[float, ...]], held: int = 0) -> FitTask:
+        return FitTask(self.problem, self.factory.source(candidates), tuple(candidates), tuple(starts), held=held)
 
     def fit_many(self, tasks: Sequence[FitTask]) -> list[Fit]:
         """Run the tasks (independent of each other) and assemble their fits."""
@@ -457,7 +506,8 @@ class Fitter:
             k += n
         fitted = model.with_parameters(**overrides(task.candidates, model, outcome.x))
         return Fit(tuple(effects), fitted, outcome.residuals, outcome.chi_square, outcome.n_residuals,
-                   outcome.correlation, outcome.seconds, any(outcome.informed))  # fmt: skip
+                   outcome.correlation, outcome.seconds, any(outcome.informed[task.held :]), outcome.freed_gain,
+                   task.held > 0)  # fmt: skip
 
 
 def starting_points(

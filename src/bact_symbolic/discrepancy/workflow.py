@@ -311,7 +311,14 @@ class _Selection:
 
     def round(self, current: Fit, sets: list[list[Candidate]], known=None, warm=None) -> list[Trial]:
         """Fit each set (the current fit's candidates plus one) that the
-        current misfit could support, and judge it against ``current``."""
+        current misfit could support, and judge it against ``current``.
+
+        On top of earlier effects each candidate is first fitted with their
+        parameters held (cheap); a Gauss-Newton step freeing them says how
+        much more a joint fit could remove. Since freeing parameters only
+        lowers χ², the held fit's evidence is a lower bound: the candidates
+        whose bound plus that gain is positive are refitted jointly, and
+        their joint fits are judged."""
         patterns = self.patterns(current)
         viable = []
         for members in sets:
@@ -324,13 +331,33 @@ class _Selection:
         scope = self.scope
         if patterns[0] is not None:  # start a mode where the current misfit is
             scope = replace(scope, hints=replace(scope.hints, mode_frequency_hz=patterns[0].frequency_hz))
-        fits = [f for f in _fit_round(self.fitter, viable, scope, known or {}, warm or {}, self.say) if f.informed]
+        held = current.n_parameters
+        plans = [(m, self._starts(m, scope, known or {}, warm or {}), held) for m in viable]
+        trials = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(viable))
+        if held:
+            promising = [k for k, t in enumerate(trials) if t.evidence + t.fit.freed_gain > 0]
+            plans = [(list(trials[k].fit.candidates), [self._values(trials[k].fit)], 0) for k in promising]
+            joint = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(viable))
+            for k, trial in zip(promising, joint, strict=True):
+                trials[k] = trial
+        return trials
+
+    def _starts(self, members: list[Candidate], scope: Scope, known, warm) -> list[tuple[float, ...]]:
+        factory = self.fitter.factory
+        model = factory.model(factory.source(members)) if factory.key(members) else factory.base
+        return starting_points(members, model, scope, known, warm)
+
+    @staticmethod
+    def _values(fit: Fit) -> tuple[float, ...]:
+        return tuple(e.value for effect in fit.effects for e in effect.estimates)
+
+    def _judge(self, current: Fit, fits: list[Fit], patterns, tried: int) -> list[Trial]:
         trials = []
-        for fit in fits:
+        for fit in (f for f in fits if f.informed):
             effect = fit.effects[-1]
             change = Change.between(self.frequency_hz, current, fit, patterns)
             refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
-            trials.append(Trial(fit, self.criterion.evidence(current, fit, len(fits)), refused))
+            trials.append(Trial(fit, self.criterion.evidence(current, fit, tried), refused))
         return trials
 
     def further(self, current: Fit, baseline: Fit, singles: list[Trial], catalog: list[Candidate]) -> list[Candidate]:
@@ -348,25 +375,25 @@ class _Selection:
         return [c for c in dict.fromkeys(supported + unfitted) if c.key not in used]
 
 
-def _fit_round(fitter: Fitter, sets, scope, current, warm, say) -> list[Fit]:
-    """Fit each set of candidates (independent tasks): those whose model is
-    ready first, the others as their derivations finish."""
+def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
+    """Fit each plan (candidates, starts, number of leading parameters held)
+    as independent tasks: those whose model is ready first, the others as
+    their derivations finish."""
     factory = fitter.factory
-    base = factory.base
-    for names in {factory.key(members) for members in sets}:
+    for names in {factory.key(members) for members, _, _ in plans}:
         factory.prefetch(names)
     fits: dict[int, Fit] = {}
-    waiting = list(range(len(sets)))
+    waiting = list(range(len(plans)))
     while waiting:
-        ready = [i for i in waiting if factory.ready(factory.key(sets[i]))] or waiting[:1]
+        ready = [i for i in waiting if factory.ready(factory.key(plans[i][0]))] or waiting[:1]
         waiting = [i for i in waiting if i not in ready]
         tasks = []
         for i in ready:
-            say("fitting " + " + ".join(c.key for c in sets[i]))
-            model = factory.model(factory.source(sets[i])) if factory.key(sets[i]) else base
-            tasks.append(fitter.task(sets[i], starting_points(sets[i], model, scope, current, warm)))
+            members, starts, held = plans[i]
+            say("fitting " + " + ".join(c.key for c in members))
+            tasks.append(fitter.task(members, starts, held))
         fits.update(zip(ready, fitter.fit_many(tasks), strict=True))
-    return [fits[i] for i in range(len(sets))]
+    return [fits[i] for i in range(len(plans))]
 
 
 def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: Predictor) -> list[Path]:
