@@ -333,11 +333,12 @@ class _Selection:
             scope = replace(scope, hints=replace(scope.hints, mode_frequency_hz=patterns[0].frequency_hz))
         held = current.n_parameters
         plans = [(m, self._starts(m, scope, known or {}, warm or {}), held) for m in viable]
-        trials = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(viable))
+        fits = [f for f in _fit_round(self.fitter, plans, self.say) if f.informed]  # the candidates tried
+        trials = self._judge(current, fits, patterns, len(fits))
         if held:
             promising = [k for k, t in enumerate(trials) if t.evidence + t.fit.freed_gain > 0]
             plans = [(list(trials[k].fit.candidates), [self._values(trials[k].fit)], 0) for k in promising]
-            joint = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(viable))
+            joint = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(fits))
             for k, trial in zip(promising, joint, strict=True):
                 trials[k] = trial
         return trials
@@ -353,7 +354,7 @@ class _Selection:
 
     def _judge(self, current: Fit, fits: list[Fit], patterns, tried: int) -> list[Trial]:
         trials = []
-        for fit in (f for f in fits if f.informed):
+        for fit in fits:
             effect = fit.effects[-1]
             change = Change.between(self.frequency_hz, current, fit, patterns)
             refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
