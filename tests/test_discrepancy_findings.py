@@ -13,7 +13,7 @@ import pytest
 
 from bact_symbolic import load_model
 from bact_symbolic.discrepancy.dataset import load_dataset
-from bact_symbolic.discrepancy.gap import estimate_noise, residuals
+from bact_symbolic.discrepancy.gap import Comparison, estimate_noise
 from bact_symbolic.discrepancy.localize import localize
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.finite import require_finite
@@ -31,10 +31,11 @@ def findings(folder: Path, files: dict[str, str], model) -> dict[str, list[dict]
     dataset = load_dataset(folder, model)
     noise = estimate_noise(dataset)
     prediction = Predictor(dataset).predict(model)
-    where = localize(dataset, noise, prediction, residuals(dataset, noise, prediction), model)
-    require_finite(where.findings, "findings")
+    where = localize(dataset, noise, prediction, Comparison(dataset, noise).residuals(prediction), model)
+    found = where.to_json()
+    require_finite(found, "findings")
     by_kind: dict[str, list[dict]] = {}
-    for finding in where.findings:
+    for finding in found:
         by_kind.setdefault(finding["kind"], []).append(finding)
     return by_kind
 

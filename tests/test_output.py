@@ -281,15 +281,20 @@ def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
         start_new_session=True,
         cwd=tmp_path,
     )
-    deadline = time.monotonic() + 60
-    while len(_children(process.pid)) < 2 and time.monotonic() < deadline and process.poll() is None:
-        time.sleep(0.1)
-    workers = _children(process.pid)
-    assert len(workers) == 2, "the workers did not start"
-    time.sleep(1.5)  # the fits are running, the derivations too
-    assert process.poll() is None, "finished before the interrupt"
-    os.killpg(process.pid, signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=30)
+    try:
+        deadline = time.monotonic() + 60
+        while not _children(process.pid) and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.1)
+        workers = _children(process.pid)
+        assert workers, "the derivation worker did not start"
+        time.sleep(1.5)  # the fits are running, the derivations too
+        assert process.poll() is None, "finished before the interrupt"
+        os.killpg(process.pid, signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
     assert process.returncode == 130
     assert stderr == "bact: interrupted; nothing written\n" and stdout == ""
     assert entries(tmp_path) == []

@@ -52,4 +52,4 @@ def test_discrepancy_progress_shows_total_and_eta(monkeypatch, capsys):
     assert counts, shown
     done, total = map(int, counts[-1])
     assert total >= 2 and 1 <= done <= total
-    assert "**Effect:**" in capsys.readouterr().out
+    assert re.search(r"\*\*Effects?:\*\*", capsys.readouterr().out)

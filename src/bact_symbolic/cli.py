@@ -15,6 +15,7 @@
     bact margins --controller FILE --q-psf Q [--velocity-fps V]
     bact design lqg --q-psf Q --velocity-fps V --sensors tei,teo --surfaces te --out FILE [--weights ...]
     bact montecarlo --uncertainty FILE.toml --samples N [--seed S] | --samples-file CSV [--q-psf Q] [--workers N]
+    bact effects
 
 Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
@@ -329,6 +330,8 @@ def _cmd_rms(args) -> int:
 
 
 def _cmd_eig(args) -> int:
+    from bact_symbolic.analysis import modal
+
     model = _model(args)
     if args.controller:
         from bact_symbolic.controller import commands
@@ -340,9 +343,8 @@ def _cmd_eig(args) -> int:
     A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
-    magnitude = np.abs(values)
-    frequency = values.imag / (2 * np.pi)
-    damping = np.divide(-values.real, magnitude, out=np.ones_like(magnitude), where=magnitude > 0)
+    frequency = np.sign(values.imag) * modal.frequency_hz(values)  # signed: one per member of a pair
+    damping = modal.damping_ratio(values)
     payload = {
         "q_psf": q,
         "velocity_fps": velocity,
@@ -514,12 +516,15 @@ def _cmd_discrepancy(args) -> int:
             bar.set_postfix_str(message, refresh=False)
             bar.update(1)
 
+    from bact_symbolic.distributed import InProcess, executor
+
     writing = contextlib.nullcontext(None)
     if args.out is not None:
         writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=[Path(args.dataset)])
     try:
-        with writing as out:
-            result = run(args.dataset, out=out, model=model, progress=progress)
+        with executor(args.scheduler, args.workers) as cluster, writing as out:
+            mapper = map if isinstance(cluster, InProcess) else cluster.map  # the fits of each round
+            result = run(args.dataset, out=out, model=model, progress=progress, mapper=mapper)
     finally:
         if bar is not None:
             bar.close()
@@ -582,6 +587,14 @@ def _number_list(option: str, texts: Sequence[str]) -> list[float]:
             except ValueError:
                 raise InputError(f"{option}: {part.strip()!r} is not a number") from None
     return numbers
+
+
+def _cmd_effects(args) -> int:
+    from bact_symbolic.discrepancy.effects import listing, listing_markdown, listing_text
+
+    rows = listing()
+    _emit(args, rows, lambda: listing_markdown(rows) if args.markdown else listing_text(rows))
+    return 0
 
 
 # ---------------------------------------------------------------- parser
@@ -835,6 +848,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="replace a non-empty --out that is not an earlier discrepancy output"
     )
+    from bact_symbolic.distributed import add_arguments as executor_arguments
+
+    executor_arguments(p)  # the fits of each selection round on a Dask cluster
 
     p = command(
         "sensitivity",
@@ -860,6 +876,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="matlab: replace a non-empty --out that is not an earlier export"
     )
+
+    p = command("effects", _cmd_effects, "the effects bact discrepancy can name, with their parameters")
+    p.add_argument("--markdown", action="store_true", help="as a Markdown list (the README's)")
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
     p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")

@@ -64,6 +64,14 @@ REQUIRED = {
 }
 
 
+def module_from_source(source: str, name: str) -> ModuleType:
+    """Import generated source as a module without writing it anywhere."""
+    module = ModuleType(name)
+    module.__file__ = f"<generated {name}>"
+    exec(compile(source, module.__file__, "exec"), module.__dict__)
+    return module
+
+
 def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "linear") -> ModuleType:
     """Import one of a model folder's generated modules (``kind``: linear,
     sensitivity, nonlinear) under a name unique to its path and content."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bact_symbolic.analysis import flutter_one, flutter_search
+from bact_symbolic.analysis import flutter_one, flutter_search, modal
 from bact_symbolic.analysis.modes import InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
@@ -237,8 +237,8 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
         q_psf=q,
         modes=tuple(names[i] for i in keep),
         eigenvalues=eig,
-        frequency_hz=np.abs(eig.imag) / (2 * np.pi),
-        damping_ratio=-eig.real / np.abs(eig),
+        frequency_hz=modal.frequency_hz(eig),
+        damping_ratio=modal.damping_ratio(eig),
     )
 
 

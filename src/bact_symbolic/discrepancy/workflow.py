@@ -1,9 +1,13 @@
 """The model-discrepancy workflow: compare the model with measured data, say
-where they disagree, name the missing physical effect, add it to the
+where they disagree, name the missing physical effects, add them to the
 symbolic model, regenerate, and show how much of the gap is gone.
 
     result = run(dataset_dir)          # nothing written
     result = run(dataset_dir, out=dir) # augmented model, plots, summary
+
+Every candidate of the catalog (``effects.REGISTRY``) is fitted alone; then
+a forward selection adds, one at a time, the candidate that lowers the
+criterion of ``selection`` most, while one does.
 """
 
 from __future__ import annotations
@@ -11,64 +15,80 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from bact_symbolic.discrepancy.catalog import Candidate, build_catalog
+import numpy as np
+
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
-from bact_symbolic.discrepancy.fit import MAX_EFFECTS, SELECTION, DerivedModel, Fit, Fitter, ModelFactory, accepts
+from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
+from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
 from bact_symbolic.discrepancy.gap import Noise, estimate_noise
-from bact_symbolic.discrepancy.localize import Localization, localize
+from bact_symbolic.discrepancy.localize import Localization, localize, misfit_pattern
 from bact_symbolic.discrepancy.predict import Predictor
+from bact_symbolic.discrepancy.selection import Change, Criterion, Step, Trial
 from bact_symbolic.jsonable import jsonable
 from bact_symbolic.model import Model, load_model
 
-#: Catalog augmentation names → the derivation's augmentation (id, options).
-AUGMENTATION_SPECS = {
-    "effectiveness": ("control_effectiveness", {}),
-    "mode": ("structural_mode", {}),
-    "delay": ("time_delay", {"order": 2}),
-    "lag": ("circulatory_lags", {"count": 1}),
-}
+#: At most this many effects are named (a bound on the work, not a criterion).
+MAX_EFFECTS = 4
 
 
-def derive_model(system_text: str, names: frozenset[str]) -> DerivedModel:
-    """Derive the base system with the named augmentations symbolically and
-    render its model folder (runs in a worker process)."""
-    from bact_symbolic.derivation import augmentations, bact, generate, system
+def derive_model(system_text: str, augmentations: tuple[Augmentation, ...]) -> DerivedModel:
+    """Derive the base system with the augmentations symbolically and render
+    its model folder (runs in a worker process)."""
+    from bact_symbolic.derivation import augmentations as derivation_augmentations
+    from bact_symbolic.derivation import bact, generate, system
 
     base = system.parse_system(system_text, "the model's system file")
-    specs = tuple(augmentations.spec(AUGMENTATION_SPECS[n][0], **AUGMENTATION_SPECS[n][1]) for n in sorted(names))
+    specs = tuple(derivation_augmentations.spec(a.id, **dict(a.options)) for a in augmentations)
     d = bact.derive(base, augmentations=specs, nonlinear=False)
-    return DerivedModel(
-        generate.render_model_folder(d), augmentations.neutral_values(d.declarations.augmentations, d.system)
-    )
+    neutral = derivation_augmentations.neutral_values(d.declarations.augmentations, d.system)
+    return DerivedModel(generate.render_model_folder(d), neutral)
 
 
-@dataclass
+@dataclass(frozen=True)
+class Correlation:
+    """The correlation of two fitted parameters of different effects chosen together."""
+
+    first: str
+    second: str
+    correlation: float
+
+
+@dataclass(frozen=True)
 class Result:
     """Everything the workflow found; ``to_json`` gives the command's output."""
 
     dataset: Dataset
     noise: Noise
     baseline: Fit
-    fits: list[Fit]
-    selected: list[Fit]
+    fits: tuple[Fit, ...]
+    trials: tuple[Trial, ...]
+    steps: tuple[Step, ...]
+    rounds: tuple[tuple[Trial, ...], ...]
     localization: Localization
+    criterion: Criterion
     seconds: float
+    skipped: tuple[Skipped, ...] = ()
+
+    @property
+    def selected(self) -> tuple[Fit, ...]:
+        """The fit after each step (the last holds every effect named)."""
+        return tuple(step.fit for step in self.steps)
 
     @property
     def final(self) -> Fit:
-        return self.selected[-1] if self.selected else self.baseline
+        return self.steps[-1].fit if self.steps else self.baseline
 
     @property
     def effect(self) -> str:
-        return self.selected[0].candidates[0].effect if self.selected else "none"
+        return self.steps[0].chosen.added.candidate.effect_id if self.steps else "none"
 
     def description(self) -> str:
-        if not self.selected:
-            total = self.baseline.gaps["total"]
-            if total < SELECTION["min_gap"]:
+        if not self.steps:
+            total = self.baseline.gaps.total
+            if not self.criterion.open(self.baseline):
                 return (
                     f"The model agrees with the data within their noise (normalized gap {total:.2f}); "
                     "no effect is missing."
@@ -77,21 +97,34 @@ class Result:
                 f"No effect of the catalog explains the gap (normalized gap {total:.2f}) clearly enough to be "
                 "named; see the findings."
             )
-        fit = self.selected[0]
-        return fit.candidates[0].describe(fit.values[0])
+        return " ".join(e.describe(self.baseline.model) for e in self.final.effects)
+
+    def correlations(self) -> list[Correlation]:
+        """Correlations between the parameters of different effects in the final fit."""
+        final = self.final
+        labels = final.estimate_labels()
+        owner = [k for k, e in enumerate(final.effects) for _ in e.estimates]
+        out = []
+        for i in range(len(labels)):
+            for j in range(i + 1, len(labels)):
+                if owner[i] != owner[j]:
+                    out.append(Correlation(labels[i], labels[j], float(final.correlation[i, j])))
+        return out
 
     def effects(self) -> list[dict]:
+        """Each effect named, with its parameters from the final (joint) fit."""
         out = []
-        for fit in self.selected:
-            candidate, values, sigmas = fit.candidates[-1], fit.values[-1], fit.uncertainties[-1]
+        for step, effect in zip(self.steps, self.final.effects, strict=True):
+            c = effect.candidate
             out.append(
                 {
-                    "effect": candidate.effect,
-                    "parameters": {**candidate.labels, **values},
-                    "uncertainties": sigmas,
-                    "description": candidate.describe(values),
-                    "gap_after": fit.gaps["total"],
-                    "gaps_after": fit.gaps,
+                    "effect": c.effect_id,
+                    "parameters": {**c.labels, **effect.values},
+                    "uncertainties": effect.sigmas,
+                    "description": effect.describe(self.baseline.model),
+                    "evidence": step.chosen.evidence,
+                    "gap_after": step.fit.gaps.total,
+                    "gaps_after": step.fit.gaps.to_json(),
                 }
             )
         return out
@@ -102,27 +135,37 @@ class Result:
             {
                 "effect": "none",
                 "variant": {},
-                "gap_after": self.baseline.gaps["total"],
+                "gap_after": self.baseline.gaps.total,
                 "score": 0.0,
                 "bic": none_bic,
                 "parameters": {},
             }
         ]
-        for fit in self.fits:
-            c = fit.candidates[0]
-            rows.append(
-                {
-                    "effect": c.effect,
-                    "variant": dict(c.labels),
-                    "gap_after": fit.gaps["total"],
-                    "score": none_bic - fit.bic,
-                    "bic": fit.bic,
-                    "parameters": {**c.labels, **fit.values[0]},
-                    "uncertainties": fit.uncertainties[0],
-                    "seconds": fit.seconds,
-                }
-            )
+        for trial in self.trials:
+            fit, effect = trial.fit, trial.added
+            c = effect.candidate
+            row = {
+                "effect": c.effect_id,
+                "variant": c.labels,
+                "gap_after": fit.gaps.total,
+                "score": none_bic - fit.bic,
+                "bic": fit.bic,
+                "evidence": trial.evidence,
+                "parameters": {**c.labels, **effect.values},
+                "uncertainties": effect.sigmas,
+                "seconds": fit.seconds,
+            }
+            if trial.refused:
+                row["refused"] = trial.refused
+            rows.append(row)
         return sorted(rows, key=lambda row: -row["score"])
+
+    def _best_not_named(self) -> dict | None:
+        """The strongest candidate of the round that ended the selection (evidence ≤ 0, or refused)."""
+        if len(self.rounds) <= len(self.steps) or not self.rounds[len(self.steps)]:
+            return None
+        best = max(self.rounds[len(self.steps)], key=lambda t: t.evidence)
+        return {"effect": best.added.candidate.key, "evidence": best.evidence, "refused": best.refused}
 
     def to_json(self) -> dict:
         effects = self.effects()
@@ -132,14 +175,25 @@ class Result:
             "description": self.description(),
             "parameters": effects[0]["parameters"] if effects else {},
             "uncertainties": effects[0]["uncertainties"] if effects else {},
-            "gap_before": self.baseline.gaps["total"],
-            "gap_after": self.final.gaps["total"],
-            "gaps_before": self.baseline.gaps,
-            "gaps_after": self.final.gaps,
-            "where": self.localization.findings,
+            "gap_before": self.baseline.gaps.total,
+            "gap_after": self.final.gaps.total,
+            "gaps_before": self.baseline.gaps.to_json(),
+            "gaps_after": self.final.gaps.to_json(),
+            "where": self.localization.to_json(),
             "ranking": self.ranking(),
             "effects": effects,
-            "selection": dict(SELECTION),
+            "correlations": [vars(c) for c in self.correlations()],
+            "selection": {
+                **self.criterion.to_json(),
+                "steps": [
+                    {"effect": s.chosen.added.candidate.key, "evidence": s.chosen.evidence, "tried": s.tried}
+                    for s in self.steps
+                ],
+                "best_not_named": self._best_not_named(),
+                "not_fitted": [
+                    {"effect": s.candidate.key, "step": s.step + 1, "reason": s.reason} for s in self.skipped
+                ],
+            },
             "noise": {"sources": self.noise.sources},
             "seconds": self.seconds,
         }
@@ -150,116 +204,239 @@ def run(
     out: str | Path | None = None,
     model: Model | None = None,
     progress: Callable[..., None] | None = None,
-    workers: int = 2,
+    workers: int = 1,
+    mapper: Mapper = map,
 ) -> Result:
     """Run the workflow on a dataset folder; write into the folder ``out``
     only if given (``bact discrepancy --out`` gives a temporary folder that
     ``bact_symbolic.output`` checks first and puts in place at the end).
-    ``workers`` processes derive the augmented models while fits run
-    (0: derive in this process). ``progress(message, total=None)`` is told
-    of each fit and, when known, of the number of fits."""
-    start = time.perf_counter()
-    say = progress or (lambda message, total=None: None)
-    dataset = load_dataset(dataset_dir, model)
-    base = model or load_model()
-    noise = estimate_noise(dataset)
+    ``workers`` processes derive the augmented models while fits run (0:
+    derive in this process; one, the default, derives them one after the
+    other with its caches warm and leaves the other core of a two-core
+    machine to the fits: measured faster than two); ``mapper`` runs the fit
+    tasks of a round (``map(fit_task, tasks)``-like, e.g. a Dask client's;
+    default: in this process). ``progress(message, total=None)`` is told of
+    each fit and of the number of fits planned so far."""
     from threadpoolctl import threadpool_limits
 
     from bact_symbolic.workers import worker_pool
 
+    start = time.perf_counter()
+    say = _Progress(progress)
+    dataset = load_dataset(dataset_dir, model)
+    base = model or load_model()
+    noise = estimate_noise(dataset)
     # Small matrices: threaded BLAS only contends for the cores the
     # derivation workers need (measured: 41 s → 23 s on 2 cores).
     with worker_pool(workers) as executor, threadpool_limits(limits=1):
         factory = ModelFactory(base, derive_model, executor)
-        return _run(dataset, None if out is None else Path(out), base, noise, factory, say, start)
+        fitter = Fitter(dataset, noise, factory, mapper)
+        result = analyse(fitter, say, start)
+        if out is not None:
+            write_outputs(result, Path(out), factory, fitter.predictor)
+        return replace(result, seconds=time.perf_counter() - start)
 
 
-def _run(dataset, out, base, noise, factory, say, start) -> Result:
-    fitter = Fitter(dataset, noise, factory)
+class _Progress:
+    """Tells ``progress(message)`` of each fit, and ``progress(message, total=N)``
+    of the number of fits planned so far (it grows by round)."""
+
+    def __init__(self, progress: Callable[..., None] | None) -> None:
+        self.progress, self.total = progress, 0
+
+    def __call__(self, message: str) -> None:
+        if self.progress is not None:
+            self.progress(message)
+
+    def planned(self, count: int) -> None:
+        self.total += count
+        if self.progress is not None:
+            self.progress("fits", total=self.total)
+
+
+def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
+    """Baseline, localization, every candidate alone, then the forward selection."""
+    dataset, base, factory = fitter.dataset, fitter.factory.base, fitter.factory
     prediction = fitter.predictor.predict(base)
     baseline = fitter.baseline(prediction)
-    where = localize(dataset, noise, prediction, baseline.residuals, base)
-    catalog = build_catalog(dataset, base, where.hints)
-    # Derive the augmented models in the background; fit the others first.
-    # The mode's derivation is the longest: start it first.
-    needed = dict.fromkeys(frozenset({c.augmentation}) for c in catalog if c.augmentation)
-    for names in sorted(needed, key=lambda n: "mode" not in n):
+    where = localize(dataset, fitter.problem.noise, prediction, baseline.residuals, base)
+    selection = _Selection(fitter, Scope.of(dataset, base, where.hints), say)
+    catalog = candidates(selection.scope, base)
+    # Derive the models the fits share in the background (the largest first).
+    for names in reversed(factory.plan(catalog)):
         factory.prefetch(names)
-    fits = []
-    remaining = list(catalog)
-    total = len(remaining)
-    say("fits", total=total)
-    while remaining:
-        # parameter-only candidates first, then whichever derived model is ready
-        ready = [c for c in remaining if c.augmentation is None or factory.ready(frozenset({c.augmentation}))]
-        candidate = (ready or remaining)[0]
-        remaining.remove(candidate)
-        say(f"fitting {candidate.key}")
-        fits.append(fitter.fit([candidate]))
-    fits.sort(key=lambda f: f.bic)
-    selected: list[Fit] = []
-    if fits and accepts(baseline, fits[0]):
-        selected.append(fits[0])
-        while len(selected) < MAX_EFFECTS and selected[-1].gaps["total"] >= SELECTION["min_gap"]:
-            current = selected[-1]
-            used = {c.effect for c in current.candidates}
-            # Every other effect is tried: one that the first round ranked low
-            # (it could not explain a gap another effect dominated) may be the
-            # second effect. Cheap ones first, the mode last.
-            others = [f.candidates[0] for f in fits if f.candidates[0].effect not in used]
-            others.sort(key=lambda c: (c.augmentation is not None, c.augmentation == "mode"))
-            for candidate in others:
-                factory.prefetch(frozenset(c.augmentation for c in (*current.candidates, candidate) if c.augmentation))
-            trials = []
-            total += len(others)
-            say("fits", total=total)
-            for candidate in others:
-                say(f"fitting {current.key} + {candidate.key}")
-                trials.append(fitter.fit([*current.candidates, candidate], previous=current))
-            trials.sort(key=lambda f: f.bic)
-            if trials and accepts(current, trials[0]):
-                selected.append(trials[0])
+    trials = selection.round(baseline, [[c] for c in catalog])
+    steps: list[Step] = []
+    current, round_trials, rounds = baseline, trials, [trials]
+    while len(steps) < MAX_EFFECTS and selection.criterion.open(current):
+        supported = [t for t in round_trials if t.evidence > 0 and t.refused is None]
+        if not supported:
+            break
+        chosen = max(supported, key=lambda t: t.evidence)
+        refused = tuple(t for t in round_trials if t.evidence > 0 and t.refused is not None)
+        steps.append(Step(chosen, len(round_trials), refused))
+        current = chosen.fit
+        others = selection.further(current, baseline, trials, catalog)
+        if not others or not selection.criterion.open(current):
+            break
+        known = {e.candidate.key: tuple(e.values.values()) for e in current.effects}
+        warm = {t.added.candidate.key: tuple(t.added.values.values()) for t in trials}
+        round_trials = selection.round(current, [[*current.candidates, c] for c in others], known, warm)
+        rounds.append(round_trials)
+    return Result(dataset, fitter.problem.noise, baseline, tuple(t.fit for t in trials), tuple(trials),
+                  tuple(steps), tuple(tuple(r) for r in rounds), where, selection.criterion,
+                  time.perf_counter() - start, tuple(selection.skipped))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A candidate not fitted at a step, and why (the data show nothing it could explain)."""
+
+    candidate: Candidate
+    reason: str
+    step: int
+
+
+class _Selection:
+    """The rounds of the forward selection on one dataset: which candidates
+    are fitted, their fits and how the criterion judges them."""
+
+    def __init__(self, fitter: Fitter, scope: Scope, say: Callable[[str], None]):
+        self.fitter, self.scope, self.say = fitter, scope, say
+        self.criterion = Criterion()
+        channels = fitter.dataset.channels
+        self.frequency_hz = np.concatenate([c.frequency_hz for c in channels]) if channels else np.zeros(0)
+        self.skipped: list[Skipped] = []
+        self.rounds = 0
+
+    def patterns(self, fit: Fit):
+        """The misfit patterns of a fit along frequency (of magnitude and phase, of magnitude alone)."""
+        if not self.fitter.dataset.channels:
+            return None, None
+        r, f = fit.residuals, self.frequency_hz
+        both = misfit_pattern(f, r.magnitude_z**2 + r.phase_z**2, self.scope.modes_hz)
+        return both, misfit_pattern(f, r.magnitude_z**2, self.scope.modes_hz)
+
+    def round(self, current: Fit, sets: list[list[Candidate]], known=None, warm=None) -> list[Trial]:
+        """Fit each set (the current fit's candidates plus one) that the
+        current misfit could support, and judge it against ``current``.
+
+        On top of earlier effects each candidate is first fitted with their
+        parameters held (cheap); a Gauss-Newton step freeing them says how
+        much more a joint fit could remove. Since freeing parameters only
+        lowers χ², the held fit's evidence is a lower bound: the candidates
+        whose bound plus that gain is positive are refitted jointly, and
+        their joint fits are judged."""
+        patterns = self.patterns(current)
+        viable = []
+        for members in sets:
+            reason = members[-1].effect.unsupported(self.scope, patterns)
+            if reason is None:
+                viable.append(members)
             else:
-                break
-    result = Result(dataset, noise, baseline, fits, selected, where, time.perf_counter() - start)
-    if out is not None:
-        write_outputs(result, out, factory, fitter.predictor)
-    result.seconds = time.perf_counter() - start
-    return result
+                self.skipped.append(Skipped(members[-1], reason, self.rounds))
+        self.rounds += 1
+        scope = self.scope
+        if patterns[0] is not None:  # start a mode where the current misfit is
+            scope = replace(scope, hints=replace(scope.hints, mode_frequency_hz=patterns[0].frequency_hz))
+        held = current.n_parameters
+        plans = [(m, self._starts(m, scope, known or {}, warm or {}), held) for m in viable]
+        fits = [f for f in _fit_round(self.fitter, plans, self.say) if f.informed]  # the candidates tried
+        trials = self._judge(current, fits, patterns, len(fits))
+        if held:
+            promising = [k for k, t in enumerate(trials) if t.evidence + t.fit.freed_gain > 0]
+            plans = [(list(trials[k].fit.candidates), [self._values(trials[k].fit)], 0) for k in promising]
+            joint = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(fits))
+            for k, trial in zip(promising, joint, strict=True):
+                trials[k] = trial
+        return trials
+
+    def _starts(self, members: list[Candidate], scope: Scope, known, warm) -> list[tuple[float, ...]]:
+        factory = self.fitter.factory
+        model = factory.model(factory.source(members)) if factory.key(members) else factory.base
+        return starting_points(members, model, scope, known, warm)
+
+    @staticmethod
+    def _values(fit: Fit) -> tuple[float, ...]:
+        return tuple(e.value for effect in fit.effects for e in effect.estimates)
+
+    def _judge(self, current: Fit, fits: list[Fit], patterns, tried: int) -> list[Trial]:
+        trials = []
+        for fit in fits:
+            effect = fit.effects[-1]
+            change = Change.between(self.frequency_hz, current, fit, patterns)
+            refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
+            trials.append(Trial(fit, self.criterion.evidence(current, fit, tried), refused))
+        return trials
+
+    def further(self, current: Fit, baseline: Fit, singles: list[Trial], catalog: list[Candidate]) -> list[Candidate]:
+        """Candidates to try on top of ``current``: those the data support
+        alone (their BIC below the paper's model's), strongest first, and
+        those not fitted alone for want of a misfit they could explain."""
+        used = {c.key for c in current.candidates}
+        penalty = self.criterion.penalty
+        supported = [
+            t.added.candidate
+            for t in sorted(singles, key=lambda t: -t.evidence)
+            if baseline.chi_square - t.fit.chi_square > penalty(t.fit.n_parameters, t.fit.n_residuals, 1)
+        ]
+        unfitted = [s.candidate for s in self.skipped if s.step == 0]
+        return [c for c in dict.fromkeys(supported + unfitted) if c.key not in used]
 
 
-def _augmentation_names(candidates: tuple[Candidate, ...]) -> frozenset[str]:
-    return frozenset(c.augmentation for c in candidates if c.augmentation)
+def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
+    """Fit each plan (candidates, starts, number of leading parameters held)
+    as independent tasks: those whose model is ready first, the others as
+    their derivations finish."""
+    factory = fitter.factory
+    for names in {factory.key(members) for members, _, _ in plans}:
+        factory.prefetch(names)
+    planned = getattr(say, "planned", None)
+    if planned is not None:
+        planned(len(plans))
+    fits: dict[int, Fit] = {}
+    waiting = list(range(len(plans)))
+    while waiting:
+        ready = [i for i in waiting if factory.ready(factory.key(plans[i][0]))] or waiting[:1]
+        waiting = [i for i in waiting if i not in ready]
+        tasks = []
+        for i in ready:
+            members, starts, held = plans[i]
+            say("fitting " + " + ".join(c.key for c in members))
+            tasks.append(fitter.task(members, starts, held))
+        fits.update(zip(ready, fitter.fit_many(tasks), strict=True))
+    return [fits[i] for i in range(len(plans))]
 
 
 def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: Predictor) -> list[Path]:
-    """The augmented model folder (re-derived, with its fitted parameters), plots and a summary."""
-    from bact_symbolic.derivation.generate import write_files
+    """Into folder ``out``: the augmented model folder (``model/``, re-derived,
+    with its fitted parameters), plots, ``summary.md`` and ``result.json``."""
     from bact_symbolic.discrepancy import report
-    from bact_symbolic.model_folder import PARAMETER_FILE
+    from bact_symbolic.model_folder import MANIFEST_NAME, PARAMETER_FILE
     from bact_symbolic.parameters import dump_parameters
 
     out.mkdir(parents=True, exist_ok=True)
     final = result.final
-    derived = factory.derived(_augmentation_names(final.candidates))
-    fitted = {p.model_name for c in final.candidates for p in c.parameters} | {
-        name for c in final.candidates for name in c.fixed
-    }
+    derived = factory.derived(factory.needs(final.candidates))  # exactly the effects named
     source = f"fitted by bact discrepancy to {result.dataset.name}"
+    fitted_model = factory.model(factory.source(final.candidates))
+    fitted = set()
+    for effect in final.effects:
+        fitted |= set(effect.candidate.effect.targets(fitted_model, effect.candidate.labels).values())
+        fitted |= set(effect.candidate.effect.fixed)
     parameters = final.model.parameters
-    parameters = type(parameters)(
-        parameters.values,
-        parameters.turbulence,
-        parameters.units,
-        {**parameters.sources, **dict.fromkeys(fitted, source)},
-        parameters.overridden,
-        parameters.turbulence_units,
-    )
+    parameters = replace(parameters, sources={**parameters.sources, **dict.fromkeys(fitted, source)})
     files = dict(derived.files)
     title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
-    names = [name for name in final.model.parameter_names if name in parameters]
+    declared = [p["name"] for p in json.loads(derived.files[MANIFEST_NAME])["parameters"]]
+    names = [name for name in declared if name in parameters]
     files[PARAMETER_FILE] = dump_parameters(parameters, title, names)
-    written = write_files(files, out / "model")
+    folder = out / "model"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in files.items():
+        (folder / name).write_text(text, encoding="utf-8")
+        written.append(folder / name)
     written += report.write(result, out, predictor)
     (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")
