@@ -120,3 +120,25 @@ def test_unreachable_scheduler_is_one_line(monkeypatch):
     monkeypatch.setattr("bact_symbolic.distributed.CONNECT_TIMEOUT_S", 2)
     with pytest.raises(InputError, match="cannot reach the Dask scheduler"), executor("tcp://127.0.0.1:9"):
         pass
+
+
+@pytest.mark.slow
+def test_discrepancy_fits_on_a_local_cluster_give_the_in_process_result():
+    """`bact discrepancy --workers 2`: each round's fits as Dask tasks, the same effects and values."""
+    import json
+
+    from bact_symbolic.discrepancy.report_section import PAPER_DATASET
+
+    results = []
+    for extra in ([], ["--workers", "2"]):
+        out = subprocess.run(
+            [sys.executable, "-m", "bact_symbolic", "discrepancy", str(PAPER_DATASET), "--json", *extra],
+            capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        results.append(json.loads(out.stdout))
+    here, there = results
+    assert [e["effect"] for e in there["effects"]] == [e["effect"] for e in here["effects"]]
+    for a, b in zip(here["effects"], there["effects"], strict=True):
+        for name, value in a["parameters"].items():
+            assert b["parameters"][name] == (value if isinstance(value, str) else pytest.approx(value, rel=1e-9))
