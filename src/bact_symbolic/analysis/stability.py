@@ -29,9 +29,18 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
     if scale is not None:
         A = A / np.asarray(scale, dtype=float)[..., None, None]
     n = A.shape[-1]
-    diagonal = np.arange(n)
     coefficients = np.empty(A.shape[:-1])
-    product = A.copy()  # A M_k, M_1 = I, M_k+1 = A M_k + a_k I
+    if n <= SMALL_ORDER:  # fewest numpy calls
+        identity = np.eye(n)
+        product = A  # A M_k, M_1 = I, M_k+1 = A M_k + a_k I
+        for k in range(1, n + 1):
+            a_k = np.einsum("...ii->...", product) * (-1.0 / k)
+            coefficients[..., k - 1] = a_k
+            if k < n:
+                product = A @ (product + a_k[..., None, None] * identity)
+        return coefficients
+    diagonal = np.arange(n)
+    product = A.copy()  # the same, a_k added on the diagonal in place (no n x n temporaries)
     for k in range(1, n + 1):
         a_k = np.trace(product, axis1=-2, axis2=-1) * (-1.0 / k)
         coefficients[..., k - 1] = a_k
@@ -39,6 +48,10 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
             product[..., diagonal, diagonal] += a_k[..., None]
             product = A @ product
     return coefficients
+
+
+#: Up to this order the recursion builds a_k I (fewer calls); above it adds a_k on the diagonal in place.
+SMALL_ORDER = 8
 
 
 def hurwitz_determinant(a: np.ndarray, order: int) -> np.ndarray:
