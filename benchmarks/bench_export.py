@@ -53,7 +53,7 @@ printf('%.6f %.6f\\n', one, median(times));
 def main() -> None:
     model = bact_symbolic.load_model()
     d = derive(nonlinear=False)
-    values = parameter_values(d, model.parameters, model.extra)
+    values = parameter_values(d, model.parameters)
     versions = generate.toolchain_versions()
     runs = []
     for _ in range(3):

@@ -68,12 +68,23 @@ class RowsSolution:
 
 
 def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> Evaluate:
-    """A(rows, q): the aeroelastic block for the given rows at q̄ (r, m) psf, (r, m, n, n)."""
+    """A(rows, q): the aeroelastic block for the given rows at q̄ (r, m) psf, (r, m, n, n).
+
+    For several rows the block's coefficients (affine in q̄) are computed
+    once for all of them, and each evaluation only combines them at its q̄."""
+    block = None
+    module = getattr(model, "module", None)
+    if params.shape[0] > 1 and hasattr(module, "aeroelastic_coefficients") and hasattr(model, "coefficients"):
+        block = model.module.aeroelastic_coefficients(model.coefficients(velocity_fps, None, params))
+        if not all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
+            block = None  # not one coefficient set per row: evaluate through the model
 
     def evaluate(rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         speed, vector = velocity_fps[rows, None], params[rows, None, :]
         try:
-            return model.aeroelastic_matrix(q, speed, vector)
+            if block is None:
+                return model.aeroelastic_matrix(q, speed, vector)
+            return module.aeroelastic_from_coefficients(tuple(c[rows, None] for c in block), q)
         except np.linalg.LinAlgError:  # a sample exactly on a mass singularity
             return _one_by_one(model, q, speed, vector)
 
