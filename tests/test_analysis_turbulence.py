@@ -36,7 +36,7 @@ def test_variance_on_the_reached_states_equals_the_full_lyapunov(model, q_flutte
     reduced Lyapunov equation gives the full one's variances."""
     from scipy.linalg import solve_continuous_lyapunov
 
-    from bact_symbolic.analysis.turbulence import reachable_states
+    from bact_symbolic.analysis.reach import reachable_states
 
     m = model.matrices(0.8 * q_flutter, 400.0, 400.0)
     B = m.B[:, [m.inputs.index("eta")]]

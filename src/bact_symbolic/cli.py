@@ -153,6 +153,23 @@ def _emit(args, payload: dict, text: Callable[[], str]) -> None:
         print(text())
 
 
+def search_arguments(p) -> None:
+    """The flutter search's options: ``--q-max-psf`` and ``--points``."""
+    p.add_argument(
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=1000.0,
+        metavar="PSF",
+        help="search up to this q (default 1000)",
+    )
+    p.add_argument(
+        "--points",
+        type=ranges.POINTS.argument(),
+        default=201,
+        help="coarse-scan samples of q in [0, q-max] (default 201)",
+    )
+
+
 def _progress(args) -> bool:
     return not args.json and sys.stderr.isatty()
 
@@ -678,19 +695,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         help="flutter boundary at COUNT speeds from START to STOP fps",
     )
     mach(p)
-    p.add_argument(
-        "--q-max-psf",
-        type=ranges.Q_PSF.positive.argument(),
-        default=1000.0,
-        metavar="PSF",
-        help="search up to this q (default 1000)",
-    )
-    p.add_argument(
-        "--points",
-        type=ranges.POINTS.argument(),
-        default=201,
-        help="coarse-scan samples of q in [0, q-max] (default 201)",
-    )
+    search_arguments(p)
     controller(p)
 
     p = command("equilibrium", _cmd_equilibrium, "static equilibrium (Eq 19, gravity included): pitch and plunge")

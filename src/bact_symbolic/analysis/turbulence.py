@@ -27,6 +27,7 @@ import numpy as np
 
 from bact_symbolic.analysis.frequency import check_frequencies, evaluate
 from bact_symbolic.analysis.modal import frequency_hz
+from bact_symbolic.analysis.reach import reachable_states
 from bact_symbolic.analysis.signals import checked_names
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
@@ -119,27 +120,6 @@ def _number(name: str, value, allow_zero: bool = False) -> float:
     if plain and (value > 0 or (allow_zero and value == 0)):
         return float(value)
     return float(check_condition(name, value, allow_zero=allow_zero))
-
-
-def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Indices of the states the inputs reach: those with a B entry, and every
-    state that depends (A_ij ≠ 0) on a reached one. The others stay at zero."""
-    depends = np.asarray(A) != 0
-    reached = np.any(np.asarray(B) != 0, axis=1)
-    key = (depends.shape[0], np.packbits(depends).tobytes(), np.packbits(reached).tobytes())
-    if key not in _REACHED:
-        while True:
-            more = reached | np.any(depends[:, reached], axis=1)
-            if np.array_equal(more, reached):
-                break
-            reached = more
-        if len(_REACHED) > 64:
-            _REACHED.clear()
-        _REACHED[key] = np.flatnonzero(reached)
-    return _REACHED[key]
-
-
-_REACHED: dict = {}
 
 
 def output_variance(A, B, C) -> np.ndarray:

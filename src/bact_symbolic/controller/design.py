@@ -2,7 +2,7 @@
 
 The design model is the plant at one condition (q̄, U) restricted to the
 states the chosen surfaces' commands and the turbulence reach (the wing, the
-chosen actuators, the turbulence filter; ``loop.reachable_states``): the
+chosen actuators, the turbulence filter; ``analysis.reach``): the
 others are not driven by the loop and leave it unchanged.
 
 - Regulator (``control.lqr``): minimizes
@@ -31,8 +31,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller.file import Controller, command_inputs, make_controller
-from bact_symbolic.controller.loop import reachable_states
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
 
@@ -129,7 +129,7 @@ def design_lqg(
     u = [plant.inputs.index(name) for name in commands]
     eta = plant.inputs.index(model.noise_input)
     y = [plant.outputs.index(name) for name in sensors]
-    keep = np.nonzero(reachable_states(plant.A, plant.B, [*u, eta]))[0]
+    keep = np.nonzero(reached_mask(plant.A, plant.B, [*u, eta]))[0]
     A = plant.A[np.ix_(keep, keep)]
     B = plant.B[np.ix_(keep, u)]
     G = plant.B[np.ix_(keep, [eta])]

@@ -6,7 +6,7 @@ Stability is that of every closed-loop eigenvalue: Re s < 0, or |z| < 1 for
 a digital controller, whose eigenvalues are also given as s = ln(z)/dt (the
 growth rate Re s = ln|z|/dt in 1/s and the frequency |Im s|/2π in Hz of the
 sampled motion; |Im s| ≤ π/dt). Only the states the controller's commands
-reach take part in the loop (``loop.reachable_states``): the others (the
+reach take part in the loop (``analysis.reach.reached_mask``): the others (the
 turbulence filter, the actuators of undriven surfaces) drive the loop but
 are not driven by it, so their eigenvalues are the plant's own; they are
 included as they are.
@@ -28,12 +28,13 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from bact_symbolic.analysis.flutter import (
     TRACKING_STEPS,
+    FlutterBoundary,
     FlutterPoint,
     RootLocusData,
     VgData,
@@ -43,13 +44,13 @@ from bact_symbolic.analysis.flutter import (
     mode_names,
     track_modes,
 )
+from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_signals
 from bact_symbolic.controller.loop import (
     close_arrays,
     controller_state_names,
     delayed,
-    reachable_states,
     surface_states,
     zoh,
 )
@@ -79,18 +80,6 @@ class ClosedLoopFlutterPoint(FlutterPoint):
         data["sample_period_s"] = self.sample_period_s if self.sample_period_s > 0 else None
         data["z"] = None if self.z is None else [self.z.real, self.z.imag]
         return data
-
-
-@dataclass(frozen=True)
-class ClosedLoopBoundary:
-    """First closed-loop instability at each speed (arrays over ``velocity_fps``)."""
-
-    velocity_fps: np.ndarray
-    q_psf: np.ndarray
-    frequency_hz: np.ndarray
-    kind: tuple[str, ...]
-    mode: tuple[str, ...]
-    points: tuple[ClosedLoopFlutterPoint, ...] = field(repr=False)
 
 
 @dataclass(frozen=True)
@@ -154,14 +143,14 @@ class LoopGrowth:
         m = self.model.matrices(q, self.velocity)
         A, B, C, D = m.A, m.B, m.C, m.D
         if self.loop is None:
-            self.loop = reachable_states(A, B, self.u_cols)
+            self.loop = reached_mask(A, B, self.u_cols)
             self._index()
         if self._outside_index.size:
             driven = np.any(A[..., self._outside_index[:, None], self._inside]) or np.any(
                 B[..., self._outside_index[:, None], self._u]
             )
             if driven:  # never for the BACT model: checked, not assumed
-                self.loop = reachable_states(A, B, self.u_cols) | self.loop
+                self.loop = reached_mask(A, B, self.u_cols) | self.loop
                 self._index()
         return A, B, C, D, ~self.loop
 
@@ -513,8 +502,9 @@ def closed_loop_flutter_boundary(
     points: int = 201,
     rtol: float = 1e-6,
     progress: bool = False,
-) -> ClosedLoopBoundary:
-    """``closed_loop_flutter_point`` at each speed (fps); ``progress`` shows a bar on stderr."""
+) -> FlutterBoundary:
+    """``closed_loop_flutter_point`` at each speed (fps), as a ``FlutterBoundary``
+    of ``ClosedLoopFlutterPoint``s; ``progress`` shows a bar on stderr."""
     velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
     if velocities.size == 0:
         raise InputError("velocities_fps must hold at least one speed")
@@ -524,7 +514,7 @@ def closed_loop_flutter_boundary(
 
         iterator = tqdm(velocities, desc="closed-loop flutter boundary", unit="speed")
     found = tuple(closed_loop_flutter_point(model, controller, float(v), q_max_psf, points, rtol) for v in iterator)
-    return ClosedLoopBoundary(
+    return FlutterBoundary(
         velocity_fps=velocities,
         q_psf=np.array([p.q_psf for p in found]),
         frequency_hz=np.array([p.frequency_hz for p in found]),

@@ -254,19 +254,3 @@ def close_plant(
         Ccl = assemble([[Ccl], [pick]])
         Dcl = assemble([[Dcl], [np.zeros((len(rows), Dcl.shape[-1]))]])
     return ClosedLoop(Acl, Bcl, Ccl, Dcl, states, tuple(plant.inputs), tuple(outputs), units, controller.dt)
-
-
-def reachable_states(A: np.ndarray, B: np.ndarray, columns: Sequence[int]) -> np.ndarray:
-    """Which states the inputs ``columns`` reach through the structure of A
-    (entries nonzero anywhere in the batch): the loop's part of the plant.
-
-    The others are not driven by the loop (A is block triangular with them
-    upstream), so the feedback cannot move their eigenvalues."""
-    n = A.shape[-1]
-    pattern = np.any(A.reshape(-1, n, n) != 0, axis=0)
-    reached = np.any(B.reshape(-1, n, B.shape[-1])[..., list(columns)] != 0, axis=(0, 2))
-    while True:
-        grown = reached | pattern[:, reached].any(axis=1)
-        if np.array_equal(grown, reached):
-            return reached
-        reached = grown

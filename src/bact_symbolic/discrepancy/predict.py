@@ -20,6 +20,7 @@ import numpy as np
 from bact_symbolic.analysis.flutter import first_crossing, growth_rate
 from bact_symbolic.analysis.frequency import evaluate
 from bact_symbolic.analysis.modal import frequency_hz
+from bact_symbolic.analysis.reach import reachable_states
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import output_variance
 from bact_symbolic.discrepancy.dataset import Dataset, StaticData
@@ -37,19 +38,6 @@ def static_deflections_deg(static: StaticData, surfaces: tuple[str, ...]) -> np.
     """The static rows' surface positions (deg), (n_rows, n_surfaces) in ``surfaces`` order (absent: zero)."""
     zero = np.zeros(len(static))
     return np.stack([static.deflection_deg(j) if j in static.surfaces else zero for j in surfaces], axis=-1)
-
-
-def reachable_states(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Indices of the states that the inputs (columns of B) reach through the
-    nonzero pattern of A (any batch item): the others cannot respond to these
-    inputs, so a response is the same without them."""
-    reached = np.any(B != 0, axis=(*range(B.ndim - 2), B.ndim - 1))
-    graph = np.any(A != 0, axis=tuple(range(A.ndim - 2)))
-    while True:
-        grown = reached | np.any(graph[:, reached], axis=1)
-        if (grown == reached).all():
-            return np.nonzero(reached)[0]
-        reached = grown
 
 
 @dataclass(frozen=True)

@@ -40,19 +40,9 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--q-psf", type=ranges.Q_PSF.positive.argument(), default=None, metavar="PSF", help="report P(q_f < this), psf"
     )
-    p.add_argument(
-        "--q-max-psf",
-        type=ranges.Q_PSF.positive.argument(),
-        default=1000.0,
-        metavar="PSF",
-        help="search up to this q (default 1000)",
-    )
-    p.add_argument(
-        "--points",
-        type=ranges.POINTS.argument(),
-        default=201,
-        help="coarse-scan samples of q in [0, q-max] (default 201)",
-    )
+    from bact_symbolic.cli import search_arguments
+
+    search_arguments(p)
     p.add_argument("--out", default=None, metavar="DIR", help="write histogram and CDF plots (PNG, PDF) here")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out that is not an earlier one")
     from bact_symbolic.distributed import add_arguments as executor_arguments
