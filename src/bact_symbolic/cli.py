@@ -843,7 +843,8 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "dataset", metavar="DATASET_DIR", help="measured-data folder (frf.csv, static.csv, rms.csv, flutter.csv)"
     )
-    p.epilog = f"The measured-data format (files, columns, units, keys, refusals): {_data_format_page()}"
+    p.epilog = f"The measured-data format (files, columns, units, keys, refusals):\n  {_data_format_page()}"
+    p.formatter_class = argparse.RawDescriptionHelpFormatter  # the path whole: help wraps at hyphens
     p.add_argument(
         "--out",
         default=None,
