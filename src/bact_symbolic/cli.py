@@ -153,6 +153,16 @@ def _emit(args, payload: dict, text: Callable[[], str]) -> None:
         print(text())
 
 
+def flutter_line(p, mach: float) -> str:
+    """One flutter point (open or closed loop) as a line of text."""
+    where = f"{p.velocity_fps:g} fps, Mach {mach:g}"
+    if p.kind == "none":
+        return f"{where}: stable up to {p.q_max_psf:g} psf"
+    if p.kind == "mass-singularity":
+        return f"{where}: mass matrix singular at {p.q_psf:.6g} psf (apparent mass; model not valid)"
+    return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
+
+
 def search_arguments(p) -> None:
     """The flutter search's options: ``--q-max-psf`` and ``--points``."""
     p.add_argument(
@@ -198,15 +208,7 @@ def _cmd_flutter(args) -> int:
         payload = {key: [row[key] for row in rows] for key in rows[0]} | {"points": rows, "note": MACH_NOTE}
 
     def text() -> str:
-        lines = []
-        for p in boundary.points:
-            where = f"{p.velocity_fps:g} fps, Mach {mach:g}"
-            if p.kind == "none":
-                lines.append(f"{where}: stable up to {p.q_max_psf:g} psf")
-            elif p.kind == "mass-singularity":
-                lines.append(f"{where}: mass matrix singular at {p.q_psf:.6g} psf (apparent mass; model not valid)")
-            else:
-                lines.append(f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)")
+        lines = [flutter_line(p, mach) for p in boundary.points]
         return "\n".join([*lines, f"note: {MACH_NOTE}"])
 
     _emit(args, payload, text)

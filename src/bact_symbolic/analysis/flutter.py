@@ -409,6 +409,13 @@ def flutter_boundary(
     One speed after the other, each with ``flutter_point``'s one-row kernel
     (a boundary point is the same number as the single point); for many
     parameter sets at once see ``flutter_rows``."""
+    return sweep(
+        lambda v: flutter_point(model, v, q_max_psf, points, rtol), velocities_fps, progress, "flutter boundary"
+    )
+
+
+def sweep(point: Callable[[float], FlutterPoint], velocities_fps, progress: bool, label: str) -> FlutterBoundary:
+    """``point(v)`` at each speed (fps), as a boundary; ``progress`` shows a bar ``label`` on stderr."""
     velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
     if velocities.size == 0:
         raise InputError("velocities_fps must hold at least one speed")
@@ -416,8 +423,8 @@ def flutter_boundary(
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(velocities, desc="flutter boundary", unit="speed")
-    found = tuple(flutter_point(model, float(v), q_max_psf, points, rtol) for v in iterator)
+        iterator = tqdm(velocities, desc=label, unit="speed")
+    found = tuple(point(float(v)) for v in iterator)
     return FlutterBoundary(
         velocity_fps=velocities,
         q_psf=np.array([p.q_psf for p in found]),

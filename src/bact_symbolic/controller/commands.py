@@ -53,14 +53,7 @@ def flutter(args, model) -> int:
 
     def text() -> str:
         lines = [f"closed loop with {controller.source}{_digital_note(controller)}:"]
-        for p in boundary.points:
-            where = f"{p.velocity_fps:g} fps, Mach {mach:g}"
-            if p.kind == "none":
-                lines.append(f"{where}: stable up to {p.q_max_psf:g} psf")
-            elif p.kind == "mass-singularity":
-                lines.append(f"{where}: mass matrix singular at {p.q_psf:.6g} psf (apparent mass; model not valid)")
-            else:
-                lines.append(f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)")
+        lines += [cli.flutter_line(p, mach) for p in boundary.points]
         return "\n".join([*lines, f"note: {cli.MACH_NOTE}"])
 
     cli._emit(args, payload, text)

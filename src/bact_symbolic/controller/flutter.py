@@ -42,6 +42,7 @@ from bact_symbolic.analysis.flutter import (
     first_crossing,
     mass_singularity,
     mode_names,
+    sweep,
     track_modes,
 )
 from bact_symbolic.analysis.reach import reached_mask
@@ -505,22 +506,11 @@ def closed_loop_flutter_boundary(
 ) -> FlutterBoundary:
     """``closed_loop_flutter_point`` at each speed (fps), as a ``FlutterBoundary``
     of ``ClosedLoopFlutterPoint``s; ``progress`` shows a bar on stderr."""
-    velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
-    if velocities.size == 0:
-        raise InputError("velocities_fps must hold at least one speed")
-    iterator = velocities
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(velocities, desc="closed-loop flutter boundary", unit="speed")
-    found = tuple(closed_loop_flutter_point(model, controller, float(v), q_max_psf, points, rtol) for v in iterator)
-    return FlutterBoundary(
-        velocity_fps=velocities,
-        q_psf=np.array([p.q_psf for p in found]),
-        frequency_hz=np.array([p.frequency_hz for p in found]),
-        kind=tuple(p.kind for p in found),
-        mode=tuple(p.mode for p in found),
-        points=found,
+    return sweep(
+        lambda v: closed_loop_flutter_point(model, controller, v, q_max_psf, points, rtol),
+        velocities_fps,
+        progress,
+        "closed-loop flutter boundary",
     )
 
 
