@@ -126,15 +126,17 @@ def folder(tmp_path_factory):
 
 
 def test_the_kernel_agrees_with_the_search_on_every_sample(model, folder):
-    """Each test controller, and random static and dynamic gains on the TE loop:
-    the kernel's point (when it settles) brackets the same crossing."""
+    """Each test controller, and random static and dynamic gains on the TE
+    loop: where the kernel settles a point (and its certification holds) it
+    brackets the crossing the search on every sample finds, with its kind and
+    frequency; and it settles most of them (else it would only be the fallback)."""
     loops = [load_controller(controllers.write(folder, name), model) for name in controllers.CONTROLLERS]
     rng = np.random.default_rng(7)
     for _ in range(6):
         loops.append(make_controller(["tei", "teo"], ["te_cmd"], [], [], [], [rng.normal(0, 0.02, 2).tolist()]))
         pole = -abs(rng.normal(20.0, 5.0))
         loops.append(make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[rng.normal(0, 0.5)]], [[0.0]]))
-    settled = 0
+    settled = tried = 0
     for controller in loops:
         for velocity in (300.0, 400.0):
             point = closed_loop_flutter_point(model, controller, velocity)
@@ -144,9 +146,16 @@ def test_the_kernel_agrees_with_the_search_on_every_sample(model, folder):
             assert point.kind == reference.kind, (controller, velocity, point, reference)
             if math.isnan(reference.q_psf):
                 assert math.isnan(point.q_psf)
+            else:
+                assert abs(point.q_psf / reference.q_psf - 1) < 2e-6, (point, reference)
+                if point.kind == "flutter":
+                    assert abs(point.frequency_hz / reference.frequency_hz - 1) < 1e-5
+            if prepared.start is None:
                 continue
-            assert abs(point.q_psf / reference.q_psf - 1) < 2e-6, (point, reference)
-            if point.kind == "flutter":
-                assert abs(point.frequency_hz / reference.frequency_hz - 1) < 1e-5
-            settled += prepared.start is not None
-    assert settled >= len(loops)  # the kernel, not the fallback, answered most of them
+            tried += 1
+            found = loop_search.search(prepared.kernel, prepared.start, 1000.0, 201, 1e-6)
+            if found is not None and loop_search.certified(prepared.kernel, found.q_psf, 1000.0, 201, 1e-6):
+                settled += 1
+                if not math.isnan(found.q_psf):
+                    assert abs(found.q_psf / reference.q_psf - 1) < 2e-6
+    assert tried >= len(loops) and settled >= 0.75 * tried, (settled, tried)
