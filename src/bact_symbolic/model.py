@@ -267,8 +267,14 @@ class Model:
         batched over q̄ (psf), U (fps) and the leading axes of
         ``parameter_vector`` (default: this model's values at U)."""
         q = float(q_psf) if _scalar(q_psf) else check_condition("q_psf", q_psf, allow_zero=True)
+        return self.module.aeroelastic_from_coefficients(self.aeroelastic_block(velocity_fps, parameter_vector), q)
+
+    def aeroelastic_block(self, velocity_fps, parameter_vector=None) -> tuple:
+        """The generated ``aeroelastic_coefficients`` at U (fps): what the
+        aeroelastic block needs, affine in q̄ (``module.aeroelastic_from_coefficients``
+        combines them at any q̄). Cached per speed for this model's own
+        parameter vector, also when it is passed explicitly (as the flutter kernels do)."""
         if parameter_vector is not None:
-            # One row that is this model's own vector (as the flutter kernels pass it): the cached path.
             speeds, vector = np.asarray(velocity_fps, dtype=float), np.asarray(parameter_vector, dtype=float)
             if speeds.size == 1 and vector.size == self._base.size:
                 speed = float(speeds.reshape(-1)[0])
@@ -282,9 +288,8 @@ class Model:
                     self._aeroelastic.clear()
                 block = self.module.aeroelastic_coefficients(self.coefficients(velocity_fps))
                 self._aeroelastic[key] = block
-        else:
-            block = self.module.aeroelastic_coefficients(self.coefficients(velocity_fps, None, parameter_vector))
-        return self.module.aeroelastic_from_coefficients(block, q)
+            return block
+        return self.module.aeroelastic_coefficients(self.coefficients(velocity_fps, None, parameter_vector))
 
     def state_space(self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None):
         """The complete linear model at one condition as ``control.StateSpace``,

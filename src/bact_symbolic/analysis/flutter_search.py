@@ -72,16 +72,21 @@ def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> Eval
 
     For several rows the block's coefficients (affine in q̄) are computed
     once for all of them, and each evaluation only combines them at its q̄."""
-    block = None
+    block = one = None
     module = getattr(model, "module", None)
-    if params.shape[0] > 1 and hasattr(module, "aeroelastic_coefficients") and hasattr(model, "coefficients"):
-        block = model.module.aeroelastic_coefficients(model.coefficients(velocity_fps, None, params))
-        if not all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
-            block = None  # not one coefficient set per row: evaluate through the model
+    if hasattr(module, "aeroelastic_from_coefficients") and hasattr(model, "aeroelastic_block"):
+        if params.shape[0] == 1:
+            one = model.aeroelastic_block(float(velocity_fps[0]), params[0])  # cached for the model's own vector
+        else:
+            block = model.aeroelastic_block(velocity_fps, params)
+            if not all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
+                block = None  # not one coefficient set per row: evaluate through the model
 
     def evaluate(rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         speed, vector = velocity_fps[rows, None], params[rows, None, :]
         try:
+            if one is not None:
+                return module.aeroelastic_from_coefficients(one, q)
             if block is None:
                 return model.aeroelastic_matrix(q, speed, vector)
             return module.aeroelastic_from_coefficients(tuple(c[rows, None] for c in block), q)
