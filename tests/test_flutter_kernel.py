@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from bact_symbolic.analysis import flutter_search
 from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
 from bact_symbolic.analysis.stability import characteristic_coefficients, routh_margins, stability_margins
 
@@ -112,7 +113,8 @@ def test_each_row_gets_its_own_outcome(model):
     found = flutter_rows(model, rows, 400.0, q_max_psf=200.0)
     assert found.kind == ("flutter", "none", "unstable")
     assert found.q_psf[2] == 0.0 and np.isnan(found.q_psf[1])
-    assert found.point(0).q_psf == flutter_point(model, 400.0, q_max_psf=200.0).q_psf
+    # the one-row kernel samples the grid, the batched one interpolates: the same zero to rounding
+    np.testing.assert_allclose(found.point(0).q_psf, flutter_point(model, 400.0, q_max_psf=200.0).q_psf, rtol=1e-12)
 
 
 def _augmented(model, velocity=400.0):
@@ -221,3 +223,66 @@ def test_tracking_through_a_frequency_crossing_names_the_right_mode(monkeypatch)
         assert found.kind == "flutter" and found.mode == "pitch"
         np.testing.assert_allclose(found.q_psf, 80.0, rtol=1e-6)
         np.testing.assert_allclose(found.frequency_hz, 2.7 / (2 * np.pi), rtol=1e-6)
+
+
+def _perturbed_rows(model, rows=48, seed=3):
+    base = model.parameter_vector(400.0)
+    rng = np.random.default_rng(seed)
+    return base[None] * (1 + 0.1 * rng.standard_normal((rows, base.size)))
+
+
+def _sampled_scan(evaluate, k, grid):
+    evaluate.order = None  # as for a block of any other form
+    return flutter_search._scan(evaluate, k, grid)
+
+
+def _assert_same_margins(interpolated, sampled, rows):
+    np.testing.assert_array_equal(interpolated.first[rows], sampled.first[rows])
+    for r in rows:
+        both = ~np.isnan(interpolated.margins[r]) & ~np.isnan(sampled.margins[r])
+        assert both[: sampled.first[r] + 1].all()
+        a, b = interpolated.margins[r][both], sampled.margins[r][both]
+        size = np.abs(sampled.margins[r, : sampled.first[r] + 1]).max(axis=0)
+        assert np.all(np.abs(a - b).reshape(-1, 2) <= 1e-8 * np.abs(b).reshape(-1, 2) + 1e-10 * size)
+
+
+@pytest.mark.parametrize("augmented", [False, True], ids=["paper", "lag-and-mode"])
+def test_interpolated_scan_reproduces_the_sampled_scan(model, augmented):
+    """The batched scan interpolates det M(q̄)·det(sI − A(q̄)) in q̄ (degree at
+    most the block's order); its margins on the grid must be those of the
+    block evaluated at every sample, for perturbed rows and for a 7-state block."""
+    if augmented:
+        from test_augmentations import augmented as derive_augmented
+
+        from bact_symbolic.derivation.augmentations import spec
+
+        model = derive_augmented(spec("circulatory_lags", count=1), spec("structural_mode")).with_parameters(
+            lag_amplitude_1=0.3, lag_pole_1=0.12, mode_frequency_hz=11.0, mode_mass=1.0, mode_phi_theta=0.05
+        )
+    params = _perturbed_rows(model)
+    speed = np.full(params.shape[0], 400.0)
+    grid = np.linspace(0.0, 1000.0, 201)
+    evaluate = flutter_search.block_evaluator(model, params, speed)
+    assert evaluate.order == len(model.aeroelastic_states)
+    interpolated = flutter_search._scan(evaluate, params.shape[0], grid)
+    assert (interpolated.first < grid.size).all()
+    _assert_same_margins(interpolated, _sampled_scan(evaluate, params.shape[0], grid), range(params.shape[0]))
+
+
+class _WrongDegree(flutter_search.BlockEvaluator):
+    """det M(q̄) times 1 + (q̄/300)^(n+1) on the even rows: a degree above the bound, which the check node must see."""
+
+    def mass_determinant(self, rows, q):
+        bent = 1 + (np.asarray(q) / 300.0) ** (self.order + 1) * (np.asarray(rows)[:, None] % 2 == 0)
+        return super().mass_determinant(rows, q) * bent
+
+
+def test_rows_that_fail_the_check_are_sampled(model):
+    params = _perturbed_rows(model, rows=6)
+    speed = np.full(6, 400.0)
+    grid = np.linspace(0.0, 1000.0, 201)
+    scan = flutter_search._scan(_WrongDegree(model, params, speed), 6, grid)
+    sampled = _sampled_scan(flutter_search.block_evaluator(model, params, speed), 6, grid)
+    np.testing.assert_array_equal(scan.margins[::2], sampled.margins[::2])  # the same path: the same numbers
+    assert (scan.done[1::2] != sampled.done[1::2]).all()  # the odd rows are interpolated (other chunks)
+    _assert_same_margins(scan, sampled, range(6))

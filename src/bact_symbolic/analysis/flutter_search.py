@@ -3,10 +3,13 @@ block A(q̄) for k rows (a parameter vector and a speed each) at once.
 
 Per row, on the grid q̄ = linspace(0, q_max, points):
 
-1. **Scan** (one batched evaluation per chunk of the grid, from q̄ = 0 up,
-   until each row meets an unstable sample): the Routh–Hurwitz test and the
-   two functions whose zeros bound the stable region, Δₙ₋₁ and aₙ
-   (``stability``); no eigenvalues.
+1. **Scan** (by chunks of the grid, from q̄ = 0 up, until each row meets
+   an unstable sample): the Routh–Hurwitz test and the two functions whose
+   zeros bound the stable region, Δₙ₋₁ and aₙ (``stability``); no
+   eigenvalues. For the generated block, det M(q̄)·det(sI − A(q̄)) is a
+   polynomial in q̄ of degree at most n: its coefficients are interpolated
+   from n + 1 evaluations, checked at one more, and give the margins at
+   every sample; other blocks are evaluated at each sample.
 2. **Humps**: a local minimum of Δₙ₋₁ or aₙ among the samples before the
    first unstable one may dip below zero between samples and come back (a
    mode that goes unstable and stable again). It is passed over when the
@@ -32,6 +35,7 @@ There is no Python loop over rows except in the rare refinements.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -67,33 +71,50 @@ class RowsSolution:
     modes: InVacuoModes
 
 
-def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> Evaluate:
+class BlockEvaluator:
     """A(rows, q): the aeroelastic block for the given rows at q̄ (r, m) psf, (r, m, n, n).
 
     For several rows the block's coefficients (affine in q̄) are computed
-    once for all of them, and each evaluation only combines them at its q̄."""
-    block = one = None
-    module = getattr(model, "module", None)
-    if hasattr(module, "aeroelastic_from_coefficients") and hasattr(model, "aeroelastic_block"):
-        if params.shape[0] == 1:
-            one = model.aeroelastic_block(float(velocity_fps[0]), params[0])  # cached for the model's own vector
-        else:
-            block = model.aeroelastic_block(velocity_fps, params)
-            if not all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
-                block = None  # not one coefficient set per row: evaluate through the model
+    once for all of them, and each evaluation only combines them at its q̄.
+    Where the block is the generated affine form (mass, rows and explicit
+    rows each affine in q̄), ``order`` is its size and ``mass_determinant``
+    gives det M(q̄) (r, m); otherwise both are None."""
 
-    def evaluate(rows: np.ndarray, q: np.ndarray) -> np.ndarray:
-        speed, vector = velocity_fps[rows, None], params[rows, None, :]
+    def __init__(self, model, params: np.ndarray, velocity_fps: np.ndarray):
+        self.model, self.params, self.velocity_fps = model, params, velocity_fps
+        self.one = self.block = None
+        self.module = getattr(model, "module", None)
+        if hasattr(self.module, "aeroelastic_from_coefficients") and hasattr(model, "aeroelastic_block"):
+            if params.shape[0] == 1:
+                self.one = model.aeroelastic_block(
+                    float(velocity_fps[0]), params[0]
+                )  # cached for the model's own vector
+            else:
+                block = model.aeroelastic_block(velocity_fps, params)
+                if all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
+                    self.block = block  # else not one coefficient set per row: evaluate through the model
+        known = self.one if self.one is not None else self.block
+        self.order = None if known is None else int(known[2].shape[-1])
+
+    def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         try:
-            if one is not None:
-                return module.aeroelastic_from_coefficients(one, q)
-            if block is None:
-                return model.aeroelastic_matrix(q, speed, vector)
-            return module.aeroelastic_from_coefficients(tuple(c[rows, None] for c in block), q)
+            if self.one is not None:
+                return self.module.aeroelastic_from_coefficients(self.one, q)
+            if self.block is None:
+                return self.model.aeroelastic_matrix(q, self.velocity_fps[rows, None], self.params[rows, None, :])
+            return self.module.aeroelastic_from_coefficients(tuple(c[rows, None] for c in self.block), q)
         except np.linalg.LinAlgError:  # a sample exactly on a mass singularity
-            return _one_by_one(model, q, speed, vector)
+            return _one_by_one(self.model, q, self.velocity_fps[rows, None], self.params[rows, None, :])
 
-    return evaluate
+    def mass_determinant(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
+        mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
+        return np.linalg.det(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+
+
+def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> BlockEvaluator:
+    """The aeroelastic block of ``params`` (k, P) at ``velocity_fps`` (k,) as a function of (rows, q̄)."""
+    return BlockEvaluator(model, params, velocity_fps)
 
 
 def _one_by_one(model, q, speed, vector):
@@ -170,40 +191,136 @@ class _Scan:
 
 def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
     """Margins on the grid from q̄ = 0 up to each row's first unstable sample
-    and two more (for the polynomial around the bracket). One row scans a
-    quarter of the grid per evaluation, doubling (few calls); many rows scan
-    8 samples at a time up to sample 64, then doubling (few samples past
-    each row's crossing). The result does not depend on the chunks."""
+    and two more (for the polynomial around the bracket).
+
+    Where the block is the generated affine form, its characteristic
+    polynomial times det M(q̄) has coefficients that are polynomials in q̄ of
+    degree at most the block's order n (every entry of the pencil
+    s·M(q̄) − R(q̄) is affine in q̄). They are interpolated from n + 1
+    evaluations (Chebyshev–Lobatto nodes on [0, q_max]), checked at one more,
+    and the margins on the grid follow from them without further
+    evaluations of the block. Rows that fail the check, and blocks of any
+    other form, are sampled on the grid (``_scan_samples``)."""
     points = grid.size
-    first = np.full(k, points)
-    margins = np.full((k, points, 2), np.nan)
-    done = np.zeros(k, dtype=int)
-    active = np.arange(k)
+    scan = _Scan(np.full(k, points), np.full((k, points, 2), np.nan), np.zeros(k, dtype=int), None, None)
+    rows = np.arange(k)
+    if getattr(evaluate, "order", None) and grid[0] == 0.0 and points > 1:
+        coefficients, ok = _characteristic_polynomials(evaluate, k, float(grid[-1]), scan)
+        _scan_polynomials(coefficients, rows[ok], points, scan)
+        rows = rows[~ok]
+    if rows.size:
+        _scan_samples(evaluate, rows, grid, scan)
+    return scan
+
+
+#: The interpolated polynomials must reproduce the check node to this fraction of their size there.
+CHECK_TOLERANCE = 1e-8
+
+
+def _characteristic_polynomials(evaluate, k: int, q_max: float, scan: _Scan):
+    """Chebyshev coefficients (k, n + 1, n + 1) in t = q̄/q_max of d(q̄)·(1, a₁ … aₙ)
+    (the coefficients of A/scale, d = det M(q̄)/det M(0)), and per row whether
+    they reproduce the check node. Sets the scan's scale and A at q̄ = 0."""
+    degree = evaluate.order
+    nodes, to_coefficients, check_row = _interpolation(degree)
+    rows = np.arange(k)
+    q = np.broadcast_to(q_max * nodes, (k, nodes.size))
+    A = evaluate(rows, q)
+    scan.first_matrices = A[:, 0]
+    with np.errstate(all="ignore"):
+        scan.scale = np.maximum(np.abs(scan.first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+        determinant = evaluate.mass_determinant(rows, q)
+        a = characteristic_coefficients(A, scan.scale[:, None])
+        values = (
+            np.concatenate([np.ones((*a.shape[:-1], 1)), a], axis=-1) * (determinant / determinant[:, :1])[..., None]
+        )
+        coefficients = to_coefficients @ values[:, :-1]
+        size = np.abs(values[:, :-1]).max(axis=1)
+        error = np.abs(check_row @ coefficients - values[:, -1])
+        ok = np.all(error <= CHECK_TOLERANCE * size, axis=1) & np.all(np.isfinite(values), axis=(1, 2))
+    return coefficients, ok
+
+
+def _scan_polynomials(coefficients: np.ndarray, rows: np.ndarray, points: int, scan: _Scan) -> None:
+    """``_scan_samples`` on the interpolated polynomials of ``rows``: 64 samples, then doubling."""
+    if not rows.size:
+        return
+    degree = coefficients.shape[1] - 1
+    basis = _grid_basis(degree, points)
+    active, begin, size = rows, 0, (points if rows.size == 1 else 64)
+    while active.size and begin < points:
+        end = min(points, begin + size)
+        stable = _polynomial_margins(basis[begin:end] @ coefficients[active], scan, active, np.arange(begin, end))
+        scan.done[active] = end
+        found = ~stable.all(axis=1)
+        scan.first[active[found]] = begin + np.argmin(stable[found], axis=1)
+        active = active[~found]
+        begin, size = end, 2 * size
+    short = rows[(scan.first[rows] < points) & (scan.done[rows] < np.minimum(scan.first[rows] + 3, points))]
+    if short.size:  # two samples past the last chunk, for the window around the bracket
+        index = np.minimum(scan.done[short, None] + np.arange(2), points - 1)
+        _polynomial_margins(basis[index] @ coefficients[short], scan, short, index)
+        scan.done[short] = index[:, -1] + 1
+
+
+def _polynomial_margins(values: np.ndarray, scan: _Scan, rows: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Margins of d·(1, a₁ … aₙ) ``values`` (r, m, n + 1) into ``scan.margins[rows, index]``; the stability (r, m)."""
+    with np.errstate(all="ignore"):
+        stable, last, a_n = stability_margins(values[..., 1:] / values[..., :1])
+    where = (rows[:, None], index) if index.ndim == 2 else (rows[:, None], index[None, :])
+    scan.margins[where] = np.stack([last, a_n], axis=-1)
+    return stable
+
+
+@functools.lru_cache(maxsize=32)
+def _interpolation(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nodes t on [0, 1]: degree + 1 Chebyshev–Lobatto nodes (t = 0 first)
+    and a check node last; the matrix from values at the first degree + 1
+    to Chebyshev coefficients in x = 2t − 1; the Chebyshev basis at the check node."""
+    t = (1 - np.cos(np.pi * np.arange(degree + 1) / degree)) / 2
+    check = 0.5 * t[1]
+    to_coefficients = np.linalg.inv(np.polynomial.chebyshev.chebvander(2 * t - 1, degree))
+    check_row = np.polynomial.chebyshev.chebvander(np.array([2 * check - 1]), degree)[0]
+    return np.append(t, check), to_coefficients, check_row
+
+
+@functools.lru_cache(maxsize=32)
+def _grid_basis(degree: int, points: int) -> np.ndarray:
+    """The Chebyshev basis (points, degree + 1) at the grid t = linspace(0, 1, points)."""
+    return np.polynomial.chebyshev.chebvander(np.linspace(-1.0, 1.0, points), degree)
+
+
+def _scan_samples(evaluate: Evaluate, rows: np.ndarray, grid: np.ndarray, scan: _Scan) -> None:
+    """The scan of ``rows`` by evaluating the block on the grid. One row
+    scans a quarter of the grid per evaluation, doubling (few calls); many
+    rows scan 8 samples at a time up to sample 64, then doubling (few
+    samples past each row's crossing). The result does not depend on the chunks."""
+    points, k = grid.size, rows.size
+    active = rows
     begin, size = 0, (points // 4 + 1 if k == 1 else 8)
-    scale = first_matrices = None
     while active.size and begin < points:
         end = min(points, begin + max(3, size))
         A = evaluate(active, np.broadcast_to(grid[begin:end], (active.size, end - begin)))
-        if scale is None:
-            first_matrices = A[:, 0]
-            scale = np.maximum(np.abs(first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
-        stable = _store_margins(A, scale[active], margins, active, begin, end)
-        done[active] = end
+        if scan.scale is None:  # every row is sampled: the scale comes from the first chunk
+            scan.first_matrices = A[:, 0]
+            scan.scale = np.maximum(np.abs(scan.first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+        stable = _store_margins(A, scan.scale[active], scan.margins, active, begin, end)
+        scan.done[active] = end
         found = ~stable.all(axis=1)
-        first[active[found]] = begin + np.argmin(stable[found], axis=1)
+        scan.first[active[found]] = begin + np.argmin(stable[found], axis=1)
         active = active[~found]
         begin = end
         if k == 1 or end >= 64:
             size *= 2
-    short = np.flatnonzero((first < points) & (done < np.minimum(first + 3, points)))
+    first, done = scan.first[rows], scan.done[rows]
+    short = rows[(first < points) & (done < np.minimum(first + 3, points))]
     if short.size:  # the window around the bracket reaches past the last chunk: up to two samples more
-        index = np.minimum(done[short, None] + np.arange(2), points - 1)
+        index = np.minimum(scan.done[short, None] + np.arange(2), points - 1)
         A = evaluate(short, grid[index])
         with np.errstate(all="ignore"):
-            _, last, a_n = stability_margins(characteristic_coefficients(A, scale[short, None]))
-        margins[short[:, None], index] = np.stack([last, a_n], axis=-1)
-        done[short] = index[:, -1] + 1
-    return _Scan(first, margins, done, scale, first_matrices)
+            _, last, a_n = stability_margins(characteristic_coefficients(A, scan.scale[short, None]))
+        scan.margins[short[:, None], index] = np.stack([last, a_n], axis=-1)
+        scan.done[short] = index[:, -1] + 1
 
 
 def _store_margins(A, scale, margins, rows, begin, end) -> np.ndarray:
