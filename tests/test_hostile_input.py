@@ -56,7 +56,33 @@ REFUSED = [
     (["plot", "vg", "--out", "x", "--q-max-psf", "0"], "--q-max-psf: 0 is outside"),
     (["plot", "psd", "--out", "x", "--reference-speed-fps", "1e300"], "--reference-speed-fps: 1e300 is outside"),
     (["plot", "bode", "--out", "x", "--f-min-hz", "5", "--f-max-hz", "2"], "--f-min-hz must be below --f-max-hz"),
+    (["sensitivity", "--velocity-fps", "1e9"], "--velocity-fps: 1e9 is outside the speed range 1 to 3000 fps"),
+    (["sensitivity", "--velocity-fps", "0.5"], "--velocity-fps: 0.5 is outside the speed range"),
+    (["sensitivity", "--q-max-psf", "1e308"], "--q-max-psf: 1e308 is outside the dynamic pressure range"),
+    (["sensitivity", "--equilibrium", "--q-psf", "1e308", "--theta-t-deg", "1"], "--q-psf: 1e308 is outside"),
+    (["sensitivity", "--equilibrium", "--q-psf", "120", "--theta-t-deg", "400"], "--theta-t-deg: 400 is outside"),
+    (["montecarlo", "--samples-file", "x.csv", "--workers", "1000000"], "--workers: 1000000 is outside the worker count"),
+    (["montecarlo", "--samples-file", "x.csv", "--workers", "1_0"], "--workers: '1_0' is not a number"),
+    (["discrepancy", "x", "--workers", "0"], "--workers: 0 is outside the worker count range 1 to 256"),
 ]
+
+
+def _options(parser, path=()):
+    """(subcommand path, option, type) of every option of the command line, subcommands included."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _options(sub, (*path, name))
+        elif action.option_strings:
+            yield path, action.option_strings[-1], action.type
+
+
+def test_every_numeric_option_is_read_against_a_range():
+    """No option takes a bare float or int: each number goes through ``ranges`` (strict form, stated range)."""
+    bare = [(" ".join(path), option) for path, option, kind in _options(cli.build_parser()) if kind in (float, int)]
+    assert bare == []
 
 
 @pytest.mark.parametrize("argv, message", REFUSED, ids=[" ".join(a)[:60] for a, _ in REFUSED])

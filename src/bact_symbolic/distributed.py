@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
 #: Seconds to wait for an existing scheduler before giving up.
@@ -34,7 +35,13 @@ def add_arguments(parser) -> None:
     """The command-line options of ``executor``: ``--scheduler ADDRESS`` or ``--workers N``."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://...)")
-    where.add_argument("--workers", type=int, default=None, metavar="N", help="run on a local Dask cluster of N")
+    where.add_argument(
+        "--workers",
+        type=ranges.WORKER_COUNT.argument(),
+        default=None,
+        metavar="N",
+        help="run on a local Dask cluster of N worker processes (1 to 256)",
+    )
 
 
 class InProcess:

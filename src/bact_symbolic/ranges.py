@@ -168,3 +168,5 @@ NOISE_RELATIVE = Range("relative standard deviation", "", 0.0, 10.0, low_open=Tr
 SAMPLE_COUNT = Range("sample count", "", 1, 100_000_000, integer=True)
 #: Random seeds.
 SEED = Range("random seed", "", 0, 2**63 - 1, integer=True)
+#: Worker processes of a local Dask cluster (one machine).
+WORKER_COUNT = Range("worker count", "", 1, 256, integer=True)

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import check_condition
 
@@ -35,20 +36,32 @@ def _surface_names() -> tuple[str, ...]:
 def add_arguments(parser: argparse.ArgumentParser, surface_names: tuple[str, ...] | None = None) -> None:
     """The options of ``bact sensitivity`` (surfaces: the generated model's by default)."""
     parser.add_argument(
-        "--velocity-fps", type=float, default=None, metavar="FPS",
+        "--velocity-fps", type=ranges.SPEED_FPS.argument(), default=None, metavar="FPS",
         help=f"flutter: speed, fps (default {DEFAULT_VELOCITY_FPS:g})",
     )  # fmt: skip
     parser.add_argument(
-        "--q-max-psf", type=float, default=None, metavar="PSF", help="flutter: search up to this q (default 1000)"
+        "--q-max-psf",
+        type=ranges.Q_PSF.positive.argument(),
+        default=None,
+        metavar="PSF",
+        help="flutter: search up to this q (default 1000)",
     )
     parser.add_argument(
         "--equilibrium", action="store_true", help="sensitivities of the static pitch (Eq 19) instead of flutter"
     )
-    parser.add_argument("--q-psf", type=float, default=None, metavar="PSF", help="equilibrium: dynamic pressure, psf")
-    parser.add_argument("--theta-t-deg", type=float, default=None, metavar="DEG", help="equilibrium: turntable, deg")
+    parser.add_argument(
+        "--q-psf", type=ranges.Q_PSF.argument(), default=None, metavar="PSF", help="equilibrium: dynamic pressure, psf"
+    )
+    parser.add_argument(
+        "--theta-t-deg",
+        type=ranges.ANGLE_DEG.argument(),
+        default=None,
+        metavar="DEG",
+        help="equilibrium: turntable, deg",
+    )
     for surface in surface_names or _surface_names():
         parser.add_argument(
-            f"--delta-{surface}-deg", type=float, default=None, metavar="DEG",
+            f"--delta-{surface}-deg", type=ranges.ANGLE_DEG.argument(), default=None, metavar="DEG",
             help=f"equilibrium: {surface.upper()} surface position, deg (default 0)",
         )  # fmt: skip
 
