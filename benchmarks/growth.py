@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import statistics
 import sys
 import time
 from dataclasses import dataclass
@@ -46,6 +47,14 @@ class Series:
             return None
         (n1, t1), (n2, t2) = self.points[-2:]
         return math.log(t2 / t1) / math.log(n2 / n1)
+
+    def line(self) -> tuple[float, float] | None:
+        """(a, b) of the least-squares line t = a + b n, s and s per unit (the cost of one more)."""
+        if len(self.points) < 2:
+            return None
+        n, t = np.array(self.points, dtype=float).T
+        b, a = np.polyfit(n, t, 1)
+        return float(a), float(b)
 
 
 # ----------------------------------------------------------------- batched evaluation
@@ -116,15 +125,19 @@ def variant_system(n_surfaces: int, n_sensors: int):
     return d, generate.render_model_folder(d)
 
 
-def derive_time(n_surfaces: int, n_sensors: int) -> float:
-    """Seconds to derive and generate one variant (SymPy loaded already)."""
-    start = time.perf_counter()
-    variant_system(n_surfaces, n_sensors)
-    return time.perf_counter() - start
+def derive_time(n_surfaces: int, n_sensors: int, repeat: int = 3) -> float:
+    """Seconds to derive and generate one variant (SymPy loaded already), the median of ``repeat`` runs."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        variant_system(n_surfaces, n_sensors)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
 
 
 def derivation_growth() -> list[Series]:
     series = []
+    variant_system(3, 4)  # warm-up: SymPy's own caches and lazy imports, not the derivation
     for name, size, cases in (
         ("derive against surfaces (4 sensors)", "surfaces", [(n, (n, 4)) for n in SURFACE_COUNTS]),
         ("derive against accelerometers (3 surfaces)", "accelerometers", [(n, (3, n)) for n in SENSOR_COUNTS]),
@@ -150,9 +163,13 @@ def write(series: list[Series], out: Path, where: str) -> None:
     lines = [f"Machine: {where}", "", "| series | n | time | growth order |", "|---|---|---|---|"]
     for s in series:
         order = s.order()
+        line = s.line() if s.size != "batch size" else None
         for k, (n, t) in enumerate(s.points):
             last = k == len(s.points) - 1
-            lines.append(f"| {s.name} | {n:,} | {t:.3g} s | {f'n^{order:.2f}' if last and order else ''} |")
+            growth = f"n^{order:.2f}" if last and order else ""
+            if last and line:
+                growth += f"; line {line[0]:.3g} s + {line[1]:.3g} s per {s.size.rstrip('s')}"
+            lines.append(f"| {s.name} | {n:,} | {t:.3g} s | {growth} |")
         if not s.points:
             lines.append(f"| {s.name} | – | – | {s.note} |")
     (out / "growth.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -196,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     for s in series:
         order = s.order()
         print(f"{s.name}:" + (f" growth order n^{order:.2f} (largest sizes)" if order is not None else ""))
+        if s.line() is not None and s.size != "batch size":
+            a, b = s.line()
+            print(f"  least-squares line: {a:.3g} s + {b:.3g} s per {s.size.rstrip('s')}")
         for n, t in s.points:
             print(f"  {n:>9,}  {t:.3g} s  ({t / n * 1e6:.3g} µs each)")
         if s.note:

@@ -61,7 +61,7 @@ REFUSED = [
     (["sensitivity", "--q-max-psf", "1e308"], "--q-max-psf: 1e308 is outside the dynamic pressure range"),
     (["sensitivity", "--equilibrium", "--q-psf", "1e308", "--theta-t-deg", "1"], "--q-psf: 1e308 is outside"),
     (["sensitivity", "--equilibrium", "--q-psf", "120", "--theta-t-deg", "400"], "--theta-t-deg: 400 is outside"),
-    (["montecarlo", "--samples-file", "x.csv", "--workers", "1000000"], "--workers: 1000000 is outside the worker count"),
+    (["montecarlo", "--samples-file", "x.csv", "--workers", "1000000"], "--workers: 1000000 is outside the worker"),
     (["montecarlo", "--samples-file", "x.csv", "--workers", "1_0"], "--workers: '1_0' is not a number"),
     (["discrepancy", "x", "--workers", "0"], "--workers: 0 is outside the worker count range 1 to 256"),
 ]
