@@ -220,7 +220,7 @@ def test_cli_json_and_plots(tmp_path, capsys):
         (["--uncertainty", "{u}", "--samples", "0"], "--samples: 0 is outside the sample count range 1 to 100000000"),
         (["--uncertainty", "{u}", "--samples", "3", "--q-psf", "2000"], "must not exceed --q-max-psf"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "2", "--scheduler", "x"], "not allowed with"),
-        (["--uncertainty", "{u}", "--samples", "3", "--workers", "0"], "--workers must be a positive integer"),
+        (["--uncertainty", "{u}", "--samples", "3", "--workers", "0"], "--workers: 0 is outside the worker count"),
     ],
 )
 def test_cli_errors(tmp_path, capsys, argv, match):

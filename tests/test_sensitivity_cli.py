@@ -63,15 +63,15 @@ def test_equilibrium_json_and_text(model):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (("--velocity-fps", "-3"), "--velocity-fps must be positive"),
+        (("--velocity-fps", "-3"), "--velocity-fps: -3 is outside the speed range 1 to 3000 fps"),
         (("--q-max-psf", "100"), "no flutter point at 400 fps up to 100 psf (none); try another --velocity-fps"),
         (("--q-psf", "3"), "--q-psf applies only with --equilibrium"),
         (("--delta-te-deg", "3"), "--delta-te-deg applies only with --equilibrium"),
         (("--equilibrium", "--theta-t-deg", "3"), "--q-psf is required with --equilibrium"),
         (("--equilibrium", "--q-psf", "120"), "--theta-t-deg is required with --equilibrium"),
         (("--equilibrium", "--q-psf", "120", "--theta-t-deg", "4", "--velocity-fps", "300"), "does not apply"),
-        (("--equilibrium", "--q-psf", "-1", "--theta-t-deg", "4"), "--q-psf must be zero or positive"),
-        (("--equilibrium", "--q-psf", "120", "--theta-t-deg", "inf"), "--theta-t-deg must be finite"),
+        (("--equilibrium", "--q-psf", "-1", "--theta-t-deg", "4"), "--q-psf: -1 is outside the dynamic pressure range"),
+        (("--equilibrium", "--q-psf", "120", "--theta-t-deg", "inf"), "--theta-t-deg: 'inf' is not a number"),
     ],
 )
 def test_errors_are_one_line(args, message):
