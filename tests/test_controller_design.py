@@ -79,9 +79,11 @@ def test_weights_are_parsed_strictly():
     for text, message in [
         ("control", "expected NAME=VALUE"),
         ("gain=2", "expected NAME=VALUE with NAME one of energy, control, input_noise, sensor_noise"),
-        ("control=abc", "control must be a number"),
-        ("control=-1", "control must be a positive number"),
-        ("energy=nan", "energy must be a positive number"),
+        ("control=abc", "--weights control: 'abc' is not a number"),
+        ("control=-1", "--weights control: -1 is outside the LQG weight range 1e-12 to 1e"),
+        ("energy=nan", "--weights energy: 'nan' is not a number"),
+        ("energy=1_0", "--weights energy: '1_0' is not a number"),
+        ("sensor_noise=1e308", "--weights sensor_noise: 1e308 is outside the LQG weight range"),
     ]:
         with pytest.raises(InputError, match=message):
             parse_weights(text)

@@ -64,6 +64,33 @@ REFUSED = [
     (["montecarlo", "--samples-file", "x.csv", "--workers", "1000000"], "--workers: 1000000 is outside the worker"),
     (["montecarlo", "--samples-file", "x.csv", "--workers", "1_0"], "--workers: '1_0' is not a number"),
     (["discrepancy", "x", "--workers", "0"], "--workers: 0 is outside the worker count range 1 to 256"),
+    (["flutter", "--set", "C_Malpha=1e308"], "--set C_Malpha: 1e308 is outside the parameter value range"),
+    (["flutter", "--set", "m=1_0"], "--set m: '1_0' is not a number"),
+    (["flutter", "--set", "m=inf"], "--set m: 'inf' is not a number"),
+    (["flutter", "--set", "m"], "--set expects NAME=VALUE"),
+    # in range, but the model has no finite answer with them: the input's fault, exit 2
+    (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
+    (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: the model has no finite answer"),
+    (["frf", "--q-psf", "125", "--set", "m=7", "--set", "L_t=0"], "--set m=7 L_t=0: the model has no finite answer"),
+    (
+        [
+            "design",
+            "lqg",
+            "--q-psf",
+            "170",
+            "--velocity-fps",
+            "400",
+            "--sensors",
+            "tei",
+            "--surfaces",
+            "te",
+            "--out",
+            "c.toml",
+            "--weights",
+            "sensor_noise=1e308",
+        ],
+        "--weights sensor_noise: 1e308 is outside the LQG weight range",
+    ),
 ]
 
 

@@ -221,6 +221,8 @@ def test_cli_json_and_plots(tmp_path, capsys):
         (["--uncertainty", "{u}", "--samples", "3", "--q-psf", "2000"], "must not exceed --q-max-psf"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "2", "--scheduler", "x"], "not allowed with"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "0"], "--workers: 0 is outside the worker count"),
+        (["--uncertainty", "{u}", "--samples", "3", "--scheduler", "garbage"], "--scheduler: 'garbage' is not a Dask"),
+        (["--uncertainty", "{u}", "--samples", "3", "--scheduler", "http://127.0.0.1:1"], "is not a Dask scheduler"),
     ],
 )
 def test_cli_errors(tmp_path, capsys, argv, match):

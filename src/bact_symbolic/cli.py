@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -106,13 +106,7 @@ def _assignment(text: str) -> tuple[str, float]:
     name = name.strip()
     if not sign or not name:
         raise InputError(f"--set expects NAME=VALUE, got {text!r}")
-    try:
-        number = float(value)
-    except ValueError:
-        raise InputError(f"--set {name}: {value.strip()!r} is not a number") from None
-    if not math.isfinite(number):
-        raise InputError(f"--set {name}: the value must be finite, got {value.strip()!r}")
-    return name, number
+    return name, float(ranges.PARAMETER.check(value, f"--set {name}"))
 
 
 # ---------------------------------------------------------------- the model of a command
@@ -929,21 +923,32 @@ def _model_dir_argument(argv: Sequence[str]) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bact``; returns the exit status (2 for bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    assigned = ""
     try:
         model_dir = _model_dir_argument(argv)
         module = _model_module(model_dir)
         args = build_parser(module).parse_args(argv)
         args.module = module if model_dir is not None else None
-        return int(args.handler(args) or 0)
+        assigned = " ".join(getattr(args, "set", None) or ())
+        with warnings.catch_warnings():
+            # numpy's overflow and division warnings: what they warn of is caught
+            # as a non-finite result (``require_finite``) and reported in one line
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.handler(args) or 0)
     except (UsageError, InputError) as error:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except np.linalg.LinAlgError as error:
         # in-range inputs at which a matrix of the model is singular (e.g. the apparent
         # mass cancelling the structural mass at very low speed): the condition has no answer
-        print(f"bact: error: the model has no solution at this condition ({_one_line(error)})", file=sys.stderr)
+        where = f"with --set {assigned} " if assigned else ""
+        print(f"bact: error: the model has no solution {where}at this condition ({_one_line(error)})", file=sys.stderr)
         return 2
     except ResultError as error:
+        if assigned:  # the user's parameter values gave the model no finite answer: the input's fault
+            message = f"the model has no finite answer with these values ({error.field} came out NaN or infinite)"
+            print(f"bact: error: --set {assigned}: {message}", file=sys.stderr)
+            return 2
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -92,6 +92,10 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
         except (OSError, TimeoutError) as error:
             raise InputError(f"--scheduler: cannot reach the Dask scheduler at {scheduler}: {error}") from None
+        except (ValueError, TypeError) as error:  # not an address: no scheme, no port, an unknown scheme
+            raise InputError(
+                f"--scheduler: {scheduler!r} is not a Dask scheduler address (tcp://HOST:PORT): {error}"
+            ) from None
         try:
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
         finally:

@@ -20,7 +20,11 @@ import numpy as np
 
 
 class ResultError(RuntimeError):
-    """A result came out NaN or infinite although the input was valid."""
+    """A result came out NaN or infinite although the input was valid; ``field`` names it."""
+
+    def __init__(self, message: str, field: str = "result"):
+        super().__init__(message)
+        self.field = field
 
 
 def first_non_finite(value, path: str = "result") -> str | None:
@@ -51,5 +55,5 @@ def require_finite(payload, what: str = "result"):
     """``payload`` unchanged if every number in it is finite; else ResultError naming the field."""
     found = first_non_finite(payload, what)
     if found is not None:
-        raise ResultError(f"{found} came out NaN or infinite for a valid input (a fault, please report it)")
+        raise ResultError(f"{found} came out NaN or infinite for a valid input (a fault, please report it)", found)
     return payload

@@ -168,5 +168,9 @@ NOISE_RELATIVE = Range("relative standard deviation", "", 0.0, 10.0, low_open=Tr
 SAMPLE_COUNT = Range("sample count", "", 1, 100_000_000, integer=True)
 #: Random seeds.
 SEED = Range("random seed", "", 0, 2**63 - 1, integer=True)
+#: A model parameter set on the command line (``--set``), in the parameter's own unit (Tables 1–5 reach 3000).
+PARAMETER = Range("parameter value", "(in the parameter's unit)", -1e6, 1e6)
+#: The weights of an LQG design (their ratios set the design).
+LQG_WEIGHT = Range("LQG weight", "", 1e-12, 1e12)
 #: Worker processes of a local Dask cluster (one machine).
 WORKER_COUNT = Range("worker count", "", 1, 256, integer=True)

@@ -31,6 +31,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from bact_symbolic import ranges
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller.file import Controller, command_inputs, make_controller
 from bact_symbolic.errors import InputError
@@ -64,13 +65,7 @@ def parse_weights(text: str | None, base: LqgWeights | None = None) -> LqgWeight
         name = name.strip()
         if not sep or name not in known:
             raise InputError(f"--weights: expected NAME=VALUE with NAME one of {', '.join(known)}, got {item!r}")
-        try:
-            number = float(value)
-        except ValueError:
-            raise InputError(f"--weights: {name} must be a number, got {value!r}") from None
-        if not np.isfinite(number) or number <= 0:
-            raise InputError(f"--weights: {name} must be a positive number, got {value!r}")
-        changes[name] = number
+        changes[name] = float(ranges.LQG_WEIGHT.check(value, f"--weights {name}"))
     return replace(weights, **changes)
 
 
