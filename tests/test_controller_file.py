@@ -29,7 +29,7 @@ def test_static_gain_and_digital(model, tmp_path):
 def test_written_file_reads_back_exactly(model, tmp_path):
     rng = np.random.default_rng(3)
     A = rng.normal(size=(3, 3)) * 1e3
-    A[0, 0], A[1, 2] = 1e-300, -2.5e17  # extremes round-trip too
+    A[0, 0], A[1, 2] = 1e-300, -98765432.123456789  # extremes (within the entry range) round-trip too
     K = make_controller(
         ["lei", "pitch"], ["ls_cmd"], A, rng.normal(size=(3, 2)) / 7,
         rng.normal(size=(1, 3)) * 1e-9, rng.normal(size=(1, 2)), dt=0.0025, delay_samples=3,
@@ -115,6 +115,14 @@ BAD = [
         "key controller.delay_samples: a delay in samples needs a digital controller",
     ),
     (("D = [", "dt = nan\nD = ["), "key controller.dt: must be finite"),
+    (("D = [", "dt = 1e308\nD = ["), "key controller.dt (0 for a continuous controller): 1e+308 is outside the sample"),
+    (("D = [", "dt = 1e-300\nD = ["), "1e-300 is outside the sample period range 1e-06 to 1 s"),
+    (("D = [", "dt = 0.01\ndelay_samples = 100000\nD = ["), "delay_samples: 100000 is outside the computational"),
+    (
+        ("[-8.0, 3.0], [-3.0, -8.0]", "[-8.0, 3.0], [-3.0, -1e308]"),
+        "key controller.A: entry (2, 2): -1e+308 is outside",
+    ),
+    (("[-0.01, 0.004, 0.05]", "[-0.01, 2e8, 0.05]"), "controller.D: entry (1, 2): 2e+08 is outside the controller"),
     (("D = [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]]\n", ""), "missing key controller.D"),
     (('inputs = ["tei", "teo", "pitch"]\n', ""), "missing key controller.inputs"),
     (("D = [", "sample_time = 0.01\nD = ["), "unknown key controller.sample_time"),

@@ -170,6 +170,14 @@ SAMPLE_COUNT = Range("sample count", "", 1, 100_000_000, integer=True)
 SEED = Range("random seed", "", 0, 2**63 - 1, integer=True)
 #: A model parameter set on the command line (``--set``), in the parameter's own unit (Tables 1–5 reach 3000).
 PARAMETER = Range("parameter value", "(in the parameter's unit)", -1e6, 1e6)
+#: Entries of a controller's A, B, C, D (signals in g, rad and ft, time in s).
+CONTROLLER_ENTRY = Range("controller matrix entry", "", -1e8, 1e8)
+#: States of a controller.
+CONTROLLER_ORDER = Range("controller order", "states", 0, 200, integer=True)
+#: The sample period of a digital controller (``dt = 0`` is a continuous one).
+SAMPLE_PERIOD_S = Range("sample period", "s", 1e-6, 1.0)
+#: The computational delay of a digital controller.
+DELAY_SAMPLES = Range("computational delay", "samples", 0, 100, integer=True)
 #: The weights of an LQG design (their ratios set the design).
 LQG_WEIGHT = Range("LQG weight", "", 1e-12, 1e12)
 #: Worker processes of a local Dask cluster (one machine).

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
 REQUIRED_KEYS = ("inputs", "outputs", "A", "B", "C", "D")
@@ -100,7 +101,7 @@ def make_controller(
     A = _matrix(A, where("A"), empty_shape=(0, 0))
     if A.shape[0] != A.shape[1]:
         raise InputError(f"{where('A')}: must be square, got {A.shape[0]} x {A.shape[1]}")
-    n = A.shape[0]
+    n = ranges.CONTROLLER_ORDER.check(A.shape[0], f"{where('A')}: order")
     B = _matrix(B, where("B"), empty_shape=(0, n_in) if n == 0 else None)
     C = _matrix(C, where("C"), empty_shape=(n_out, 0) if n == 0 else None)
     D = _matrix(D, where("D"))
@@ -116,12 +117,19 @@ def make_controller(
             raise InputError(
                 f"{where(key)}: must be {rows} x {columns}, {meaning[key]}, got {matrix.shape[0]} x {matrix.shape[1]}"
             )
+    for key, matrix in (("A", A), ("B", B), ("C", C), ("D", D)):
+        if matrix.size and np.abs(matrix).max() > ranges.CONTROLLER_ENTRY.high:
+            i, j = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
+            ranges.CONTROLLER_ENTRY.check(float(matrix[i, j]), f"{where(key)}: entry ({i + 1}, {j + 1})")
     dt = _number(dt, where("dt"))
     if dt < 0:
         raise InputError(f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}")
+    if dt > 0:
+        ranges.SAMPLE_PERIOD_S.check(dt, f"{where('dt')} (0 for a continuous controller)")
     delay = _number(delay_samples, where("delay_samples"))
     if delay != int(delay) or delay < 0:
         raise InputError(f"{where('delay_samples')}: must be a whole number of samples >= 0, got {delay:g}")
+    ranges.DELAY_SAMPLES.check(delay, where("delay_samples"))
     if delay > 0 and dt == 0:
         raise InputError(f"{where('delay_samples')}: a delay in samples needs a digital controller (dt > 0)")
     return Controller(inputs, outputs, A, B, C, D, dt, int(delay), source, section, dict(design or {}))
