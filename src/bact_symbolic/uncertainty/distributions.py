@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
 KINDS = {
@@ -135,7 +136,8 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
             value = table[key]
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise InputError(f"{where}: {key} must be a finite number, got {value!r}")
-            values[key] = float(value)
+            limit = ranges.NOISE_RELATIVE if key == "relative_std" else ranges.PARAMETER
+            values[key] = float(limit.check(value, f"{where}: {key}"))
     if kind == "uniform":
         missing = [key for key in ("low", "high") if key not in values]
         if missing:
@@ -180,7 +182,7 @@ def load_samples_csv(path: str | Path, model) -> Samples:
     if not lines:
         raise InputError(f"{path}: empty file: expected a header of parameter names and one row per sample")
     try:
-        rows = list(csv.reader(line for _, line in lines))
+        rows = list(csv.reader((line for _, line in lines), strict=True))
     except csv.Error as error:
         raise InputError(f"{path}: not valid CSV: {error}") from None
     header_line, header = lines[0][0], [cell.strip() for cell in rows[0]]
@@ -197,14 +199,7 @@ def load_samples_csv(path: str | Path, model) -> Samples:
         if len(row) != len(header):
             raise InputError(f"{path}: line {number}: {len(row)} values for {len(header)} columns")
         for column, cell in enumerate(row):
-            try:
-                value = float(cell)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise InputError(
-                    f"{path}: line {number}, column {column + 1} ({header[column]}): "
-                    f"expected a finite number, got {cell.strip()!r}"
-                )
-            values[r, column] = value
+            values[r, column] = ranges.PARAMETER.check(
+                cell, f"{path}: line {number}, column {column + 1} ({header[column]})"
+            )
     return Samples(tuple(header), values, str(path))
