@@ -105,19 +105,31 @@ def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv, message):
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("bact.txt", "--out must name a .mat file, got"),
-        ("missing/bact.mat", "--out: no such folder"),
-        ("folder.mat", "--out must name a .mat file, got the folder"),
+        ("bact.txt", "the file name must end in .mat"),
+        ("file/bact.mat", "/file is not a folder"),
+        ("folder.mat", "is a folder; give a file name ending in .mat"),
+        ("/proc/bact.mat", "--out /proc/bact.mat: cannot write in /proc"),
     ],
 )
 def test_bad_mat_path(tmp_path, capsys, name, message):
+    """Refused before any work: the name, a parent that is a file, a folder, a place that cannot be written."""
     out = tmp_path / name
     if name == "folder.mat":
         out.mkdir()
+    if name == "file/bact.mat":
+        (tmp_path / "file").write_text("")
+    before = sorted(tmp_path.rglob("*"))
     assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
-    assert [p for p in tmp_path.rglob("*") if p.is_file()] == [], "nothing written"
+    assert sorted(tmp_path.rglob("*")) == before, "nothing written"
+
+
+def test_mat_file_is_written_whole_with_the_usual_permissions(tmp_path, capsys):
+    out = tmp_path / "new" / "folder" / "bact.mat"  # missing folders are created, as for --out DIR
+    assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(out)]) == 0
+    assert out.stat().st_mode & 0o777 == 0o644
+    assert sorted(p.name for p in out.parent.iterdir()) == ["bact.mat"]  # no temporary left beside it
 
 
 def test_matlab_out_must_be_a_folder(tmp_path, capsys):

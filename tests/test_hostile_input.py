@@ -91,6 +91,24 @@ REFUSED = [
         ],
         "--weights sensor_noise: 1e308 is outside the LQG weight range",
     ),
+    (
+        [
+            "design",
+            "lqg",
+            "--q-psf",
+            "170",
+            "--velocity-fps",
+            "400",
+            "--sensors",
+            "tei",
+            "--surfaces",
+            "te",
+            "--out",
+            "/proc/c.toml",
+        ],
+        "--out /proc/c.toml: cannot write in /proc",
+    ),
+    (["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", ""], "--out: give a file name"),
 ]
 
 

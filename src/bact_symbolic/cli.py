@@ -554,9 +554,6 @@ def _cmd_sensitivity(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from pathlib import Path
-
-    out = Path(args.out)
     if args.format == "mat":
         from bact_symbolic.export.mat import write_mat
 
@@ -566,7 +563,7 @@ def _cmd_export(args) -> int:
         if args.velocity_fps is None:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
-        result = write_mat(_model(args), q, velocity, out)
+        result = write_mat(_model(args), q, velocity, args.out)
         files = [result.path]
         payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
     else:

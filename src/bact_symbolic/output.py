@@ -25,7 +25,7 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
@@ -46,6 +46,14 @@ def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> P
         raise InputError(f"{option} {out}: is a symbolic link; give the folder itself")
     if target.exists() and not target.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
+    _check_writable_parent(target, out, option)
+    if target.exists() and not os.access(target, os.R_OK | os.W_OK | os.X_OK):
+        raise InputError(f"{option} {out}: the folder cannot be read and replaced (permissions)")
+    return target
+
+
+def _check_writable_parent(target: Path, out, option: str) -> None:
+    """The nearest existing folder above ``target`` is a folder this process can create entries in."""
     existing = target.parent
     while not existing.exists():
         if existing.is_symlink():  # a dangling link on the way
@@ -59,9 +67,43 @@ def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> P
         Path(tempfile.mkdtemp(prefix=".bact-probe.", dir=existing)).rmdir()
     except OSError as error:
         raise InputError(f"{option} {out}: cannot write in {existing} ({error.strerror})") from None
-    if target.exists() and not os.access(target, os.R_OK | os.W_OK | os.X_OK):
-        raise InputError(f"{option} {out}: the folder cannot be read and replaced (permissions)")
+
+
+def check_output_file(out: str | os.PathLike | None, suffix: str, option: str = "--out") -> Path:
+    """``out`` as an absolute path of a ``suffix`` file that can be created (or
+    replaced) and written; else InputError naming ``option``. Checked before any work."""
+    if out is None or not str(out).strip():
+        raise InputError(f"{option}: give a file name (got an empty one)")
+    target = Path(out).expanduser().absolute()
+    if str(out).endswith(("/", os.sep)) or target.is_dir():
+        raise InputError(f"{option} {out}: is a folder; give a file name ending in {suffix}")
+    if target.suffix.lower() != suffix:
+        raise InputError(f"{option} {out}: the file name must end in {suffix}")
+    _check_writable_parent(target, out, option)
+    if target.exists() and not os.access(target, os.W_OK):
+        raise InputError(f"{option} {out}: the file cannot be replaced (permissions)")
     return target
+
+
+def write_file(path: Path, write: Callable[[Path], None], option: str = "--out") -> Path:
+    """``write(temporary)`` into a temporary file beside ``path`` (its folders
+    created), mode 0644, then renamed onto ``path``: the file is whole or absent."""
+    created = _make_parents(path.parent, option)
+    handle, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    os.close(handle)
+    temporary = Path(name)
+    try:
+        write(temporary)
+        temporary.chmod(FILE_MODE)
+        with _no_interrupt():
+            temporary.replace(path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        for folder in reversed(created):
+            with suppress(OSError):
+                folder.rmdir()
+        raise
+    return path
 
 
 def marked_command(folder: Path) -> str | None:

@@ -320,16 +320,14 @@ def design(args, model) -> int:
     """``bact design lqg``: design, write the controller file, print its evaluation."""
     from bact_symbolic.controller.design import design_lqg, evaluate_design, parse_weights
     from bact_symbolic.controller.file import write_controller
+    from bact_symbolic.output import check_output_file
 
     cli = _cli()
     q = args.q_psf
     velocity = args.velocity_fps
     weights = parse_weights(args.weights)
+    check_output_file(args.out, ".toml")  # the controller is written as TOML; checked before the design
     out = Path(args.out)
-    if out.suffix.lower() != ".toml":
-        raise InputError(f"--out: the controller is written as TOML, the file name must end in .toml, got {out}")
-    if out.is_dir():
-        raise InputError(f"--out must be a file name, got the folder {out}")
     sensors = _list("--sensors", args.sensors)
     surfaces = _list("--surfaces", args.surfaces)
     result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))

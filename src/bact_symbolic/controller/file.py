@@ -23,8 +23,6 @@ variable named ``controller``. Every check names the file and the key.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -374,14 +372,8 @@ def _toml_value(value) -> str:
 
 def write_controller(controller: Controller, path: str | Path, comments: Sequence[str] = ()) -> Path:
     """Write the controller as TOML to ``path`` atomically (nothing half-written)."""
-    path = Path(path)
-    if path.suffix.lower() != ".toml":
-        raise InputError(f"{path}: the controller is written as TOML, the file name must end in .toml")
-    if path.is_dir():
-        raise InputError(f"{path} is a folder, not a file name")
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from bact_symbolic.output import check_output_file, write_file
+
+    path = check_output_file(path, ".toml", option=str(path))
     text = controller_toml(controller, comments)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp", encoding="utf-8") as tmp:
-        tmp.write(text)
-    os.replace(tmp.name, path)
-    return path
+    return write_file(path, lambda temporary: temporary.write_text(text, encoding="utf-8"), option=str(path))

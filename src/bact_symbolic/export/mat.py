@@ -17,8 +17,6 @@ numpy and scipy only: no SymPy at run time.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +25,7 @@ import scipy.io
 
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
+from bact_symbolic.output import check_output_file, write_file
 
 
 @dataclass(frozen=True)
@@ -75,21 +74,13 @@ def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
 
 def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> MatExport:
     """Write the ``.mat`` file (all or nothing: a temporary file, then renamed)."""
-    path = Path(path)
-    if path.suffix != ".mat":
-        raise InputError(f"--out must name a .mat file, got {path}")
-    if path.is_dir():
-        raise InputError(f"--out must name a .mat file, got the folder {path}")
-    if not path.parent.is_dir():
-        raise InputError(f"--out: no such folder {path.parent}")
+    path = check_output_file(path, ".mat")
     contents = mat_contents(model, q_psf, velocity_fps)
-    handle, name = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    os.close(handle)
-    try:
-        scipy.io.savemat(name, contents, appendmat=False, oned_as="column", do_compression=True, long_field_names=True)
-    except BaseException:
-        Path(name).unlink()
-        raise
-    Path(name).replace(path)
+
+    def save(temporary: Path) -> None:
+        options = {"appendmat": False, "oned_as": "column", "do_compression": True, "long_field_names": True}
+        scipy.io.savemat(temporary, contents, **options)
+
+    write_file(path, save)
     A = contents["A"]
     return MatExport(path, A.shape[2], A.shape[0], contents["B"].shape[1], contents["C"].shape[0])
