@@ -528,7 +528,8 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         output_dir = default_output_dir()
         written = write_files(render_all(), output_dir)
     else:
-        with output_folder(out, "bact derive", force=force) as folder:
+        keep = [Path(system)] if system is not None else []  # never replace the folder that holds the system file
+        with output_folder(out, "bact derive", force=force, keep=keep) as folder:
             write_files(render_system(system), folder)
             target = Path(out).expanduser().absolute()
             written = [target / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]

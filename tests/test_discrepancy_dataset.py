@@ -200,6 +200,18 @@ def test_plain_and_scientific_numbers_load(tmp_path, text):
         ("static.csv", "0.65,112,1.6,0,0,0,2.1789", "0.65,112,1.6,0,0,1e3,2.1789", r"column delta_ls_deg: 1e3"),
         ("flutter.csv", "0.77,380,151.144,4.1722", "0.77,380,0,4.1722", r"column q_psf: 0 is outside .* above 0 psf"),
         ("flutter.csv", "0.77,380,151.144,4.1722", "6,380,151.144,4.1722", r"column mach: 6 is outside .* up to 5"),
+        (
+            "flutter.csv",
+            "0.77,380,151.144,4.1722",
+            "0.77,380,151.144,1e-300",
+            r"column frequency_hz: 1e-300 is outside the flutter frequency range 0\.01 to 1000 Hz",
+        ),
+        (
+            "dataset.toml",
+            "mach = 0.77",
+            "mach = 0.77\n[noise]\nstatic_pitch_deg = 1e-300",
+            r"key noise\.static_pitch_deg: 1e-300 is outside the standard deviation range 1e-06 to 90 deg",
+        ),
         ("dataset.toml", "mach = 0.77", "mach = -3", r"dataset\.toml, key mach: -3 is outside the Mach number range"),
         ("dataset.toml", "mach = 0.77", "mach = nan", r"dataset\.toml, key mach: nan is outside"),
         ("dataset.toml", "mach = 0.77", 'mach = "0.77"', r"dataset\.toml, key mach: must be a number"),

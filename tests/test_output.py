@@ -45,7 +45,7 @@ def test_a_new_folder_is_written_whole_with_usual_modes(tmp_path):
     finally:
         os.umask(previous)
     assert entries(target) == [MARKER, "a.txt", "sub"]
-    assert (target / MARKER).read_text() == "bact test\n"
+    assert (target / MARKER).read_text() == "bact test\na.txt\nsub\n"  # the command, then what it wrote
     assert stat.S_IMODE((target / "a.txt").stat().st_mode) == 0o644
     assert stat.S_IMODE((target / "sub" / "b.txt").stat().st_mode) == 0o644
     assert stat.S_IMODE(target.stat().st_mode) == 0o755
@@ -163,6 +163,28 @@ def test_plot_out_rules(tmp_path, capsys):
     assert entries(out) == [MARKER, "vg.pdf", "vg.png"]  # replaced whole: no stale bode files
     assert entries(tmp_path) == ["figures"]
     assert all(stat.S_IMODE(p.stat().st_mode) == 0o644 for p in out.iterdir())
+    (out / "notes.txt").write_text("mine")  # a file of the user's in an earlier output: not replaced silently
+    assert cli.main(["plot", "vg", "--out", str(out), "--points", "50"]) == 2
+    assert "an earlier output of `bact plot vg`, but notes.txt was not written by it" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_an_out_that_holds_an_input_is_never_replaced(tmp_path, capsys):
+    """Not even with --force: the samples, the system file, the model folder of the command itself."""
+    model = bact_symbolic.load_model()
+    folder = tmp_path / "work"
+    folder.mkdir()
+    (folder / "s.csv").write_text(f"K_theta\n{model.parameters['K_theta']}\n")
+    (folder / "my-system.toml").write_text("[surfaces]\n")
+    cases = [
+        ["montecarlo", "--samples-file", str(folder / "s.csv"), "--out", str(folder), "--force"],
+        ["derive", "--system", str(folder / "my-system.toml"), "--out", str(folder), "--force"],
+    ]
+    for argv in cases:
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert "refusing to replace a folder that holds" in err and len(err.splitlines()) == 1, err
+    assert entries(folder) == ["my-system.toml", "s.csv"]
 
 
 def test_discrepancy_out_is_checked_before_any_work(tmp_path, monkeypatch, capsys):
@@ -193,7 +215,7 @@ def test_discrepancy_out_is_checked_before_any_work(tmp_path, monkeypatch, capsy
 def test_discrepancy_writes_its_folder_whole(tmp_path, capsys):
     out = tmp_path / "result"
     assert cli.main(["discrepancy", str(PAPER_TABLE6), "--out", str(out), "--json"]) == 0
-    assert (out / MARKER).read_text() == "bact discrepancy\n"
+    assert (out / MARKER).read_text().splitlines()[0] == "bact discrepancy"
     assert {"summary.md", "result.json", "static.png", "model"} <= set(entries(out))
     for path in out.rglob("*"):
         assert stat.S_IMODE(path.stat().st_mode) == (0o755 if path.is_dir() else 0o644), path

@@ -131,6 +131,13 @@ def _model(args):
     return load_model(overrides=overrides, model_dir=args.model, module=args.module)
 
 
+def command_inputs(args, *more) -> list[Path]:
+    """The files and folders a command reads (``--model``, ``--controller`` and ``more``):
+    an ``--out`` that holds one of them is never replaced, not even with ``--force``."""
+    given = [getattr(args, name, None) for name in ("model", "controller")] + list(more)
+    return [Path(path) for path in given if path]
+
+
 def _preferred(choices: Sequence[str], preferred: str) -> str:
     """The paper's default channel if the model has it, else its first."""
     return preferred if preferred in choices else choices[0]
@@ -408,7 +415,7 @@ def _cmd_plot(args) -> int:
     model = _model(args)
     if args.controller:
         kinds = ("vg", "rootlocus", "bode") if kind == "all" else kinds
-    with output_folder(args.out, f"bact plot {kind}", force=args.force) as out:
+    with output_folder(args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args)) as out:
         files = _plots(args, model, kinds, out)
         shown = [final_path(path, out, args.out) for path in files]
     _emit(args, {"kind": list(kinds), "files": [str(path) for path in shown]}, lambda: "\n".join(map(str, shown)))
@@ -533,7 +540,8 @@ def _cmd_discrepancy(args) -> int:
 
     writing = contextlib.nullcontext(None)
     if args.out is not None:
-        writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=[Path(args.dataset)])
+        inputs = command_inputs(args, args.dataset)
+        writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=inputs)
     try:
         with executor(args.scheduler, args.workers) as cluster, writing as out:
             mapper = map if isinstance(cluster, InProcess) else cluster.map  # the fits of each round
@@ -577,7 +585,7 @@ def _cmd_export(args) -> int:
         from bact_symbolic.output import final_path, output_folder
 
         model = _model(args)
-        with output_folder(args.out, "bact export matlab", force=args.force) as folder:
+        with output_folder(args.out, "bact export matlab", force=args.force, keep=command_inputs(args)) as folder:
             # the model's own system file (its augmentations included) derives it again
             derivation = derive(load_system(model.system_file), nonlinear=False)
             written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)

@@ -9,9 +9,11 @@ Every ``--out DIR`` of the command line goes through ``output_folder``:
 - ``--out`` is checked when the ``with`` is entered, before any work: not
   empty (``""``), not a file or a symbolic link, creatable and writable.
 - A folder that is not empty and not an earlier output of the same command
-  (outputs are marked with a small ``.bact-output`` file naming the command)
-  is refused unless ``force``; an earlier output, or with ``force`` any
-  folder, is replaced whole, never merged with.
+  (outputs are marked with a small ``.bact-output`` file naming the command
+  and what it wrote) is refused unless ``force``, and so is an earlier output
+  that holds anything else; an earlier output, or with ``force`` any folder,
+  is replaced whole, never merged with. A folder that holds one of the
+  command's own inputs (``keep``) is never replaced.
 - Results are written into a temporary folder beside DIR, given the usual
   permissions (files 0644, folders 0755), marked, and renamed into place at
   the end. A failure or Ctrl-C on the way removes the temporary folder:
@@ -108,10 +110,18 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
 
 def marked_command(folder: Path) -> str | None:
     """The command that wrote ``folder`` (its marker's first line), or None."""
+    return _marker(folder)[0]
+
+
+def _marker(folder: Path) -> tuple[str | None, list[str]]:
+    """The command that wrote ``folder`` and the entries it wrote there (the marker's other lines)."""
     try:
-        return (folder / MARKER).read_text(encoding="utf-8").splitlines()[0].strip()
-    except (OSError, UnicodeDecodeError, IndexError):
-        return None
+        lines = (folder / MARKER).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return None, []
+    if not lines:
+        return None, []
+    return lines[0].strip(), [line.strip() for line in lines[1:] if line.strip()]
 
 
 def check_replaceable(
@@ -125,11 +135,20 @@ def check_replaceable(
         if target == path or target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
     try:
-        empty = next(target.iterdir(), None) is None
+        entries = sorted(path.name for path in target.iterdir())
     except OSError as error:
         raise InputError(f"{option} {target}: cannot be read ({error.strerror})") from None
-    if empty or force or marked_command(target) == command:
+    if not entries or force:
         return
+    marked, written = _marker(target)
+    if marked == command:
+        added = [name for name in entries if name != MARKER and name not in written]
+        if not written or not added:
+            return
+        raise InputError(
+            f"{option} {target}: an earlier output of `{command}`, but {added[0]} was not written by it; "
+            "move it away, or give --force to replace the folder whole"
+        )
     raise InputError(
         f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
         "give an empty or new folder, or --force to replace it whole"
@@ -161,7 +180,8 @@ def output_folder(
     temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
     try:
         yield temporary
-        (temporary / MARKER).write_text(f"{command}\n", encoding="utf-8")
+        written = sorted(path.name for path in temporary.iterdir())
+        (temporary / MARKER).write_text("".join(f"{line}\n" for line in (command, *written)), encoding="utf-8")
         set_modes(temporary)
         with _no_interrupt():
             _move_into_place(temporary, target)

@@ -146,6 +146,8 @@ MACH = Range("Mach number", "", 0.0, 5.0, low_open=True)
 ANGLE_DEG = Range("angle", "deg", -90.0, 90.0)
 #: Frequencies (of a response, a flutter onset, a band limit).
 FREQUENCY_HZ = Range("frequency", "Hz", 0.0, 1000.0)
+#: A measured flutter onset frequency (its noise is relative to it).
+FLUTTER_FREQUENCY_HZ = Range("flutter frequency", "Hz", 0.01, 1000.0)
 #: Numbers of samples (of q̄, of frequency).
 POINTS = Range("point count", "", 3, 100_000, integer=True)
 #: Numbers of speeds of a flutter boundary.
@@ -161,9 +163,9 @@ RMS_G = Range("RMS acceleration", "g", 0.0, 1000.0, low_open=True)
 #: A dynamic pressure as a fraction of the open-loop flutter dynamic pressure (above 1 only a closed loop is stable).
 Q_OVER_QF = Range("fraction of the flutter dynamic pressure", "", 0.0, 5.0, low_open=True)
 #: Standard deviations stated in a dataset: of a static pitch reading (deg).
-NOISE_DEG = Range("standard deviation", "deg", 0.0, 90.0, low_open=True)
+NOISE_DEG = Range("standard deviation", "deg", 1e-6, 90.0)
 #: Relative standard deviations and standard deviations of a logarithm.
-NOISE_RELATIVE = Range("relative standard deviation", "", 0.0, 10.0, low_open=True)
+NOISE_RELATIVE = Range("relative standard deviation", "", 1e-6, 10.0)
 #: Numbers of Monte Carlo samples.
 SAMPLE_COUNT = Range("sample count", "", 1, 100_000_000, integer=True)
 #: Random seeds.

@@ -514,5 +514,5 @@ def _load_flutter(table) -> FlutterData:
         mach.append(flutter.number(line, row, "mach", ranges.MACH))
         velocity.append(flutter.number(line, row, "velocity_fps", ranges.SPEED_FPS))
         q.append(flutter.number(line, row, "q_psf", ranges.Q_PSF.positive))
-        frequency.append(flutter.number(line, row, "frequency_hz", ranges.FREQUENCY_HZ.positive))
+        frequency.append(flutter.number(line, row, "frequency_hz", ranges.FLUTTER_FREQUENCY_HZ))
     return FlutterData(np.array(mach), np.array(velocity), np.array(q), np.array(frequency))

@@ -58,7 +58,10 @@ def run(args, model) -> tuple[dict, Callable[[], str]]:
         raise InputError(f"--q-psf {args.q_psf:g} must not exceed --q-max-psf {args.q_max_psf:g}")
     writing = contextlib.nullcontext(None)
     if args.out is not None:  # checked now, before any work; written whole at the end
-        writing = output_folder(args.out, "bact montecarlo", force=args.force)
+        from bact_symbolic.cli import command_inputs
+
+        inputs = command_inputs(args, args.samples_file, args.uncertainty)
+        writing = output_folder(args.out, "bact montecarlo", force=args.force, keep=inputs)
     with writing as out:
         return _run(args, model, out)
 
