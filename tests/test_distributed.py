@@ -142,3 +142,21 @@ def test_discrepancy_fits_on_a_local_cluster_give_the_in_process_result():
     for a, b in zip(here["effects"], there["effects"], strict=True):
         for name, value in a["parameters"].items():
             assert b["parameters"][name] == (value if isinstance(value, str) else pytest.approx(value, rel=1e-9))
+
+
+@pytest.mark.slow
+def test_local_cluster_starts_when_the_dashboard_port_is_taken():
+    """Another Dask cluster on this machine holds 8787: no warning (the suite runs with warnings as errors)."""
+    import socket
+
+    holder = socket.socket()
+    try:
+        holder.bind(("0.0.0.0", 8787))
+        holder.listen()
+    except OSError:
+        pass  # taken already: what the test needs
+    try:
+        with executor(workers=1) as where:
+            assert where.map(operator.neg, [1, 2]) == [-1, -2]
+    finally:
+        holder.close()

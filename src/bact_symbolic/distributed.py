@@ -105,7 +105,7 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
         n_workers=int(workers),
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",  # the HTTP server on a free port: 8787 may be taken by another cluster
         silence_logs=logging.ERROR,
     )
     client = Client(cluster)
