@@ -254,3 +254,11 @@ def test_a_singular_model_at_a_valid_condition_is_one_line_exit_2(monkeypatch, c
     monkeypatch.setattr(Model, "aeroelastic_matrix", singular)
     assert cli.main(["eig", "--q-psf", "0.5", "--velocity-fps", "1", "--states", "wing"]) == 2
     assert capsys.readouterr().err == "bact: error: the model has no solution at this condition (Singular matrix)\n"
+
+
+def test_a_model_folder_that_is_a_symlink_loop_is_refused_in_one_line(tmp_path, capsys):
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    assert cli.main(["flutter", "--model", str(loop)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith(f"bact: error: {loop}: not a model folder"), err

@@ -75,8 +75,8 @@ def module_from_source(source: str, name: str) -> ModuleType:
 def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "linear") -> ModuleType:
     """Import one of a model folder's generated modules (``kind``: linear,
     sensitivity, nonlinear) under a name unique to its path and content."""
+    manifest = manifest or read_manifest(folder)  # refuses a missing folder or a symbolic-link loop in one line
     folder = Path(folder).resolve()
-    manifest = manifest or read_manifest(folder)
     filename = manifest.get("modules", {}).get(kind)
     if filename is None and kind == "linear":
         filename = LINEAR_MODULE
