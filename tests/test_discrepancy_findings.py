@@ -59,7 +59,7 @@ def test_rms_only_above_flutter(tmp_path, model):
 
 
 def test_no_model_flutter_near_the_measured_one(tmp_path, model):
-    flutter = "mach,velocity_fps,q_psf,frequency_hz\n0.77,1,1e-3,1e-3\n0.77,400,150,4.2\n"
+    flutter = "mach,velocity_fps,q_psf,frequency_hz\n0.77,1,1e-3,0.05\n0.77,400,150,4.2\n"
     (finding,) = findings(tmp_path / "flutter", {"flutter.csv": flutter}, model)["flutter"]
     assert "1 fps: the model has no flutter onset between 0 and 3 times the measured 0.001 psf" in finding["finding"]
     assert finding["q_percent"][0] is None and finding["frequency_percent"][0] is None
