@@ -72,6 +72,9 @@ REFUSED = [
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: the model has no finite answer"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "L_t=0"], "--set m=7 L_t=0: the model has no finite answer"),
+    # values an analysis cannot work with at all (a zero gain, a zero speed ratio): one line, not a traceback
+    (["validate", "--set", "alpha_t=0"], "--set alpha_t=0: the model has no answer with these values"),
+    (["validate", "--set", "g=0"], "--set g=0: the model has no answer with these values"),
     (
         [
             "design",

@@ -949,6 +949,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"with --set {assigned} " if assigned else ""
         print(f"bact: error: the model has no solution {where}at this condition ({_one_line(error)})", file=sys.stderr)
         return 2
+    except (ValueError, IndexError, ArithmeticError) as error:
+        if not assigned:
+            raise  # with the model's own values this is a fault: keep its traceback
+        # parameter values the analyses cannot work with (zero gains, frequencies, lengths)
+        message = f"the model has no answer with these values ({type(error).__name__}: {_one_line(error)})"
+        print(f"bact: error: --set {assigned}: {message}", file=sys.stderr)
+        return 2
     except ResultError as error:
         if assigned:  # the user's parameter values gave the model no finite answer: the input's fault
             message = f"the model has no finite answer with these values ({error.field} came out NaN or infinite)"
