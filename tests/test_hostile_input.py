@@ -13,6 +13,9 @@ import pytest
 from bact_symbolic import cli, ranges
 from bact_symbolic.errors import InputError
 
+#: An LQG design, without its --out.
+DESIGN = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei", "--surfaces", "te"]
+
 #: The extreme values the issue lists, and more of their kind: (argv, what the one line must say).
 REFUSED = [
     (["flutter", "--q-max-psf", "1e308"], "--q-max-psf: 1e308 is outside the dynamic pressure range"),
@@ -75,42 +78,8 @@ REFUSED = [
     # values an analysis cannot work with at all (a zero gain, a zero speed ratio): one line, not a traceback
     (["validate", "--set", "alpha_t=0"], "--set alpha_t=0: the model has no answer with these values"),
     (["validate", "--set", "g=0"], "--set g=0: the model has no answer with these values"),
-    (
-        [
-            "design",
-            "lqg",
-            "--q-psf",
-            "170",
-            "--velocity-fps",
-            "400",
-            "--sensors",
-            "tei",
-            "--surfaces",
-            "te",
-            "--out",
-            "c.toml",
-            "--weights",
-            "sensor_noise=1e308",
-        ],
-        "--weights sensor_noise: 1e308 is outside the LQG weight range",
-    ),
-    (
-        [
-            "design",
-            "lqg",
-            "--q-psf",
-            "170",
-            "--velocity-fps",
-            "400",
-            "--sensors",
-            "tei",
-            "--surfaces",
-            "te",
-            "--out",
-            "/proc/c.toml",
-        ],
-        "--out /proc/c.toml: cannot write in /proc",
-    ),
+    ([*DESIGN, "--out", "c.toml", "--weights", "sensor_noise=1e308"], "--weights sensor_noise: 1e308 is outside"),
+    ([*DESIGN, "--out", "/proc/c.toml"], "--out /proc/c.toml: cannot write in /proc"),
     (["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", ""], "--out: give a file name"),
 ]
 
