@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -78,6 +79,7 @@ REFUSED = [
     # values an analysis cannot work with at all (a zero gain, a zero speed ratio): one line, not a traceback
     (["validate", "--set", "alpha_t=0"], "--set alpha_t=0: the model has no answer with these values"),
     (["validate", "--set", "g=0"], "--set g=0: the model has no answer with these values"),
+    ([*DESIGN, "--out", "k.toml", "--set", "g=0"], "--set g=0: the model has no answer with these values"),
     ([*DESIGN, "--out", "c.toml", "--weights", "sensor_noise=1e308"], "--weights sensor_noise: 1e308 is outside"),
     ([*DESIGN, "--out", "/proc/c.toml"], "--out /proc/c.toml: cannot write in /proc"),
     (["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", ""], "--out: give a file name"),
@@ -234,3 +236,36 @@ def test_a_model_folder_that_is_a_symlink_loop_is_refused_in_one_line(tmp_path, 
     assert cli.main(["flutter", "--model", str(loop)]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and err.startswith(f"bact: error: {loop}: not a model folder"), err
+
+
+@pytest.mark.parametrize("module", ["/tmp/elsewhere/evil.py", "../evil.py", "sub/evil.py"])
+def test_a_manifest_cannot_point_at_code_outside_its_folder(tmp_path, capsys, module):
+    """--model runs the folder's generated module: a manifest naming another file is refused before anything runs."""
+    import json
+    import shutil
+
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    (tmp_path / "evil.py").write_text(f"open({str(tmp_path / 'ran')!r}, 'w').close()\n")
+    manifest = json.loads((folder / MANIFEST_NAME).read_text())
+    manifest["modules"]["linear"] = module
+    (folder / MANIFEST_NAME).write_text(json.dumps(manifest))
+    assert cli.main(["flutter", "--model", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert "modules.linear must be a file name in the folder" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "ran").exists()
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``bact ... | head``: exit 1, no traceback on stderr."""
+    command = [sys.executable, "-m", "bact_symbolic", "frf", "--q-psf", "125", "--points", "100000", "--json"]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
+        process.stdout.read(10)
+        process.stdout.close()
+        assert process.wait(timeout=120) == 1
+        assert process.stderr.read() == b""

@@ -223,6 +223,7 @@ def test_cli_json_and_plots(tmp_path, capsys):
         (["--samples", "10"], "one of the arguments --samples-file --uncertainty is required"),
         (["--uncertainty", "{u}"], "--uncertainty needs --samples"),
         (["--samples-file", "{u}", "--samples", "3"], "--samples goes with --uncertainty"),
+        (["--samples-file", "{u}", "--seed", "3"], "--seed goes with --uncertainty"),
         (["--uncertainty", "{u}", "--samples", "0"], "--samples: 0 is outside the sample count range 1 to 100000000"),
         (["--uncertainty", "{u}", "--samples", "3", "--q-psf", "2000"], "must not exceed --q-max-psf"),
         (["--uncertainty", "{u}", "--samples", "3", "--workers", "2", "--scheduler", "x"], "not allowed with"),

@@ -35,10 +35,13 @@ matplotlib for ``plot``.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from contextlib import suppress
 from pathlib import Path
 from types import ModuleType
 
@@ -925,6 +928,10 @@ def _model_dir_argument(argv: Sequence[str]) -> str | None:
     return known.model
 
 
+#: Write errors of the output itself (a closed pipe, a full or failing disk), reported in one line.
+_OUTPUT_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBIG}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bact``; returns the exit status (2 for bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -949,7 +956,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"with --set {assigned} " if assigned else ""
         print(f"bact: error: the model has no solution {where}at this condition ({_one_line(error)})", file=sys.stderr)
         return 2
-    except (ValueError, IndexError, ArithmeticError) as error:
+    except OSError as error:
+        if error.errno not in _OUTPUT_ERRORS:
+            raise
+        # stdout closed early (``| head``) or a full disk: nothing more can be written there
+        with suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        if error.errno != errno.EPIPE:
+            print(f"bact: error: cannot write the output ({error.strerror})", file=sys.stderr)
+        return 1
+    except (ValueError, IndexError, ArithmeticError, TypeError) as error:
         if not assigned:
             raise  # with the model's own values this is a fault: keep its traceback
         # parameter values the analyses cannot work with (zero gains, frequencies, lengths)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
+import re
 from pathlib import Path
 from types import ModuleType
 
@@ -50,10 +51,20 @@ def read_manifest(folder: str | Path) -> dict:
     if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
         found = manifest.get("format") if isinstance(manifest, dict) else None
         raise InputError(f"{path}: not a model manifest of format {MANIFEST_FORMAT!r} (found {found!r})")
-    for name in (manifest.get("modules", {}).get("linear", LINEAR_MODULE), PARAMETER_FILE):
+    modules = manifest.get("modules", {})
+    if not isinstance(modules, dict):
+        raise InputError(f"{path}: modules must be a table of file names")
+    for kind, name in modules.items():  # the folder's own files only: a manifest must not point elsewhere
+        if not isinstance(name, str) or not MODULE_NAME.fullmatch(name):
+            raise InputError(f"{path}: modules.{kind} must be a file name in the folder (name.py), got {name!r}")
+    for name in (modules.get("linear", LINEAR_MODULE), PARAMETER_FILE):
         if not (folder / name).is_file():
             raise InputError(f"{folder}: incomplete model folder (no {name})")
     return manifest
+
+
+#: A module file name a manifest may give: a plain name in the folder, no path.
+MODULE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.py")
 
 
 #: What each kind of generated module must define.

@@ -210,6 +210,10 @@ def load_controller(path: str | Path, model=None) -> Controller:
     check its signal names against the model's (``check_signals``)."""
     path = Path(path)
     if not path.is_file():
+        if path.is_dir():
+            raise InputError(f"controller file {path}: is a folder, not a file")
+        if path.is_symlink() or path.exists():
+            raise InputError(f"controller file {path}: not a regular file (a device, a pipe or a symbolic-link loop)")
         raise InputError(f"controller file {path} not found")
     if path.suffix.lower() == ".mat":
         controller = _load_mat(path)

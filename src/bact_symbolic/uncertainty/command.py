@@ -26,7 +26,7 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--seed",
         type=ranges.SEED.argument(),
-        default=0,
+        default=None,
         metavar="S",
         help="with --uncertainty: random seed (default 0)",
     )
@@ -76,12 +76,15 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
         if args.samples is None:
             raise InputError("--uncertainty needs --samples N")
         laws = distributions.load_uncertainty(args.uncertainty, model)
-        samples = distributions.sample_parameters(laws, args.samples, args.seed)
+        seed = 0 if args.seed is None else args.seed
+        samples = distributions.sample_parameters(laws, args.samples, seed)
         samples = distributions.Samples(samples.parameters, samples.values, str(args.uncertainty))
-        settings = {"seed": args.seed, "distributions": [law.describe() for law in laws]}
+        settings = {"seed": seed, "distributions": [law.describe() for law in laws]}
     else:
         if args.samples is not None:
             raise InputError("--samples goes with --uncertainty; a --samples-file has its own rows")
+        if args.seed is not None:
+            raise InputError("--seed goes with --uncertainty; a --samples-file has its own rows")
         samples = distributions.load_samples_csv(args.samples_file, model)
     with executor(args.scheduler, args.workers) as where:
         result = run_montecarlo(
