@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
 #: Keys of a surface table, and the parameter stems its optional ``values`` may set.
@@ -168,6 +169,7 @@ def load_system(path: str | Path | None = None) -> System:
 
 def parse_system(text: str, where: str = "system file") -> System:
     """Parse and check the text of a system file; ``where`` names it in messages."""
+    ranges.check_toml_numbers(text, where, SystemFileError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

@@ -213,6 +213,8 @@ def test_plain_and_scientific_numbers_load(tmp_path, text):
             r"key noise\.static_pitch_deg: 1e-300 is outside the standard deviation range 1e-06 to 90 deg",
         ),
         ("dataset.toml", "mach = 0.77", "mach = -3", r"dataset\.toml, key mach: -3 is outside the Mach number range"),
+        ("dataset.toml", "mach = 0.77", "mach = 0x1", r"dataset\.toml, line \d+: '0x1' is not a number"),
+        ("dataset.toml", "velocity_fps = 380.0", "velocity_fps = 3_80", r"'3_80' is not a number"),
         ("dataset.toml", "mach = 0.77", "mach = nan", r"dataset\.toml, key mach: nan is outside"),
         ("dataset.toml", "mach = 0.77", 'mach = "0.77"', r"dataset\.toml, key mach: must be a number"),
         ("dataset.toml", "mach = 0.77", "mach = true", r"dataset\.toml, key mach: must be a number"),

@@ -269,3 +269,29 @@ def test_a_closed_pipe_ends_quietly():
         process.stdout.close()
         assert process.wait(timeout=120) == 1
         assert process.stderr.read() == b""
+
+
+@pytest.mark.parametrize(
+    "text, found",
+    [
+        ("mach = 0x1", (1, "0x1")),
+        ("velocity_fps = 3_80", (1, "3_80")),
+        ("a = 0o574\n", (1, "0o574")),
+        ("b = 1\nA = [[-1.0, 0], [0, 0b1]]", (2, "0b1")),
+        ("values = { k = 1_0 }", (1, "1_0")),
+        ("s = '''\n0x1\n'''\nv = +1_000.5", (4, "+1_000.5")),
+        ('name = "3_000 0x1"  # 1_0', None),  # strings and comments are not numbers
+        ("lag_amplitude_1 = 0.3\n[surfaces.te_2]\nx = -1.5e-3", None),  # keys with digits
+    ],
+)
+def test_toml_numbers_other_than_plain_decimal_are_found(text, found):
+    assert ranges.toml_number_form(text) == found
+
+
+def test_toml_files_refuse_other_number_forms(tmp_path):
+    from bact_symbolic.uncertainty.distributions import load_uncertainty
+
+    path = tmp_path / "u.toml"
+    path.write_text("[parameters.K_theta]\ndistribution = 'normal'\nstd = 1_50\n")
+    with pytest.raises(InputError, match=r"u\.toml, line 3: '1_50' is not a number"):
+        load_uncertainty(path, None)

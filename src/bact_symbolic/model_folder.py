@@ -57,7 +57,7 @@ def read_manifest(folder: str | Path) -> dict:
     for kind, name in modules.items():  # the folder's own files only: a manifest must not point elsewhere
         if not isinstance(name, str) or not MODULE_NAME.fullmatch(name):
             raise InputError(f"{path}: modules.{kind} must be a file name in the folder (name.py), got {name!r}")
-    for name in (modules.get("linear", LINEAR_MODULE), PARAMETER_FILE):
+    for name in (modules.get("linear", LINEAR_MODULE), PARAMETER_FILE, SYSTEM_FILE):
         if not (folder / name).is_file():
             raise InputError(f"{folder}: incomplete model folder (no {name})")
     return manifest

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
+from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
 TURBULENCE_COLUMNS = ("alpha_t", "beta_p", "gamma_p", "L_t")
@@ -129,7 +130,9 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
     ``overrides`` (name → value)."""
     path = Path(path) if path is not None else default_parameter_file()
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        ranges.check_toml_numbers(text, str(path), ParameterError)
+        data = tomllib.loads(text)
     except FileNotFoundError:
         raise ParameterError(f"{path}: no such parameter file") from None
     except (OSError, UnicodeDecodeError) as error:

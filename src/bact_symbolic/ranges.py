@@ -40,6 +40,34 @@ def parse_number(text: str) -> float:
     return float(text)
 
 
+#: TOML's number forms beyond plain decimal and scientific: hexadecimal, octal,
+#: binary, digits grouped by underscores (``0x10``, ``0o17``, ``0b1``, ``3_000``).
+_TOML_OTHER_NUMBER = re.compile(
+    r"(?<![\w.])[+-]?(?:0[xob][0-9A-Fa-f_]+|[0-9][0-9]*_[0-9_]*(?:\.[0-9_]*)?(?:[eE][+-]?[0-9_]+)?)(?![\w.])"
+)
+_TOML_STRING = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'')
+
+
+def toml_number_form(text: str) -> tuple[int, str] | None:
+    """(line, token) of the first number in TOML ``text`` written in a form other
+    than plain decimal or scientific (``0x1``, ``3_80``), or None; strings and
+    comments are not looked at. Files are read with ``tomllib`` after this check."""
+    blanked = _TOML_STRING.sub(lambda match: "\n" * match.group().count("\n") + '""', text)
+    for number, line in enumerate(blanked.splitlines(), start=1):
+        found = _TOML_OTHER_NUMBER.search(line.split("#", 1)[0])
+        if found:
+            return number, found.group()
+    return None
+
+
+def check_toml_numbers(text: str, where: str, error: type[InputError] = InputError) -> None:
+    """``error`` naming ``where`` and the line if ``text`` holds a number in another form (``toml_number_form``)."""
+    found = toml_number_form(text)
+    if found is not None:
+        line, token = found
+        raise error(f"{where}, line {line}: {token!r} is not a number (plain decimal or scientific notation)")
+
+
 def _number_text(value: float) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 

@@ -228,7 +228,9 @@ def load_controller(path: str | Path, model=None) -> Controller:
 
 def _load_toml(path: Path) -> Controller:
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        ranges.check_toml_numbers(text, str(path))
+        data = tomllib.loads(text)
     except UnicodeDecodeError as error:
         raise InputError(f"{path}: not UTF-8 text ({error.reason})") from None
     except tomllib.TOMLDecodeError as error:

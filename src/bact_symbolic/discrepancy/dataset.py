@@ -361,6 +361,7 @@ def read_toml(path: Path) -> dict:
     if text is None:
         return {}
     file = path.name
+    ranges.check_toml_numbers(text, file, DatasetError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

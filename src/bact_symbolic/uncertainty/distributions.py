@@ -99,7 +99,9 @@ def load_uncertainty(path: str | Path, model) -> tuple[Distribution, ...]:
     """The distributions of an uncertainty TOML file, checked against the model's parameter names."""
     path = Path(path)
     try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        ranges.check_toml_numbers(text, str(path))
+        document = tomllib.loads(text)
     except OSError as error:
         raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
     except UnicodeDecodeError:
