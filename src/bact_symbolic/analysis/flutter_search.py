@@ -242,34 +242,17 @@ def _characteristic_polynomials(evaluate, k: int, q_max: float, scan: _Scan):
 
 
 def _scan_polynomials(coefficients: np.ndarray, rows: np.ndarray, points: int, scan: _Scan) -> None:
-    """``_scan_samples`` on the interpolated polynomials of ``rows``: 64 samples, then doubling."""
+    """``_scan_chunks`` on the interpolated polynomials of ``rows``: 64 samples, then doubling."""
     if not rows.size:
         return
-    degree = coefficients.shape[1] - 1
-    basis = _grid_basis(degree, points)
-    active, begin, size = rows, 0, (points if rows.size == 1 else 64)
-    while active.size and begin < points:
-        end = min(points, begin + size)
-        stable = _polynomial_margins(basis[begin:end] @ coefficients[active], scan, active, np.arange(begin, end))
-        scan.done[active] = end
-        found = ~stable.all(axis=1)
-        scan.first[active[found]] = begin + np.argmin(stable[found], axis=1)
-        active = active[~found]
-        begin, size = end, 2 * size
-    short = rows[(scan.first[rows] < points) & (scan.done[rows] < np.minimum(scan.first[rows] + 3, points))]
-    if short.size:  # two samples past the last chunk, for the window around the bracket
-        index = np.minimum(scan.done[short, None] + np.arange(2), points - 1)
-        _polynomial_margins(basis[index] @ coefficients[short], scan, short, index)
-        scan.done[short] = index[:, -1] + 1
+    basis = _grid_basis(coefficients.shape[1] - 1, points)
 
+    def margins(active: np.ndarray, index: np.ndarray) -> np.ndarray:
+        values = basis[index] @ coefficients[active]  # d·(1, a₁ … aₙ), (r, m, n + 1)
+        with np.errstate(all="ignore"):
+            return _store(scan, active, index, stability_margins(values[..., 1:] / values[..., :1]))
 
-def _polynomial_margins(values: np.ndarray, scan: _Scan, rows: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """Margins of d·(1, a₁ … aₙ) ``values`` (r, m, n + 1) into ``scan.margins[rows, index]``; the stability (r, m)."""
-    with np.errstate(all="ignore"):
-        stable, last, a_n = stability_margins(values[..., 1:] / values[..., :1])
-    where = (rows[:, None], index) if index.ndim == 2 else (rows[:, None], index[None, :])
-    scan.margins[where] = np.stack([last, a_n], axis=-1)
-    return stable
+    _scan_chunks(rows, points, scan, margins, points if rows.size == 1 else 64, grow_from=0)
 
 
 @functools.lru_cache(maxsize=32)
@@ -291,44 +274,53 @@ def _grid_basis(degree: int, points: int) -> np.ndarray:
 
 
 def _scan_samples(evaluate: Evaluate, rows: np.ndarray, grid: np.ndarray, scan: _Scan) -> None:
-    """The scan of ``rows`` by evaluating the block on the grid. One row
-    scans a quarter of the grid per evaluation, doubling (few calls); many
-    rows scan 8 samples at a time up to sample 64, then doubling (few
-    samples past each row's crossing). The result does not depend on the chunks."""
-    points, k = grid.size, rows.size
-    active = rows
-    begin, size = 0, (points // 4 + 1 if k == 1 else 8)
-    while active.size and begin < points:
-        end = min(points, begin + max(3, size))
-        A = evaluate(active, np.broadcast_to(grid[begin:end], (active.size, end - begin)))
-        if scan.scale is None:  # every row is sampled: the scale comes from the first chunk
+    """``_scan_chunks`` by evaluating the block on the grid. One row scans a
+    quarter of the grid per evaluation, doubling (few calls); many rows scan
+    8 samples at a time up to sample 64, then doubling (few samples past each
+    row's crossing)."""
+
+    def margins(active: np.ndarray, index: np.ndarray) -> np.ndarray:
+        A = evaluate(active, grid[index])
+        if scan.scale is None:  # every row is sampled: the scale comes from the first chunk (q̄ = 0 first)
             scan.first_matrices = A[:, 0]
             scan.scale = np.maximum(np.abs(scan.first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
-        stable = _store_margins(A, scan.scale[active], scan.margins, active, begin, end)
+        with np.errstate(all="ignore"):
+            coefficients = characteristic_coefficients(A, scan.scale[active, None])
+            return _store(scan, active, index, stability_margins(coefficients))
+
+    single = rows.size == 1
+    _scan_chunks(rows, grid.size, scan, margins, grid.size // 4 + 1 if single else 8, grow_from=0 if single else 64)
+
+
+def _scan_chunks(rows, points: int, scan: _Scan, margins, size: int, grow_from: int) -> None:
+    """The scan of ``rows`` from q̄ = 0 up, ``size`` samples per chunk (doubling
+    once a chunk ends at ``grow_from`` or later), each row until its first
+    unstable sample and two more (for the polynomial around the bracket).
+    ``margins(rows, index)`` stores the margins at the samples ``index`` (r, m)
+    and returns their stability. The result does not depend on the chunks."""
+    active, begin = rows, 0
+    while active.size and begin < points:
+        end = min(points, begin + max(3, size))
+        stable = margins(active, np.broadcast_to(np.arange(begin, end), (active.size, end - begin)))
         scan.done[active] = end
         found = ~stable.all(axis=1)
         scan.first[active[found]] = begin + np.argmin(stable[found], axis=1)
         active = active[~found]
         begin = end
-        if k == 1 or end >= 64:
+        if end >= grow_from:
             size *= 2
     first, done = scan.first[rows], scan.done[rows]
     short = rows[(first < points) & (done < np.minimum(first + 3, points))]
     if short.size:  # the window around the bracket reaches past the last chunk: up to two samples more
         index = np.minimum(scan.done[short, None] + np.arange(2), points - 1)
-        A = evaluate(short, grid[index])
-        with np.errstate(all="ignore"):
-            _, last, a_n = stability_margins(characteristic_coefficients(A, scan.scale[short, None]))
-        scan.margins[short[:, None], index] = np.stack([last, a_n], axis=-1)
+        margins(short, index)
         scan.done[short] = index[:, -1] + 1
 
 
-def _store_margins(A, scale, margins, rows, begin, end) -> np.ndarray:
-    """Hurwitz margins of A (r, m, n, n) into ``margins[rows, begin:end]``; returns the stability (r, m)."""
-    with np.errstate(all="ignore"):
-        stable, last, a_n = stability_margins(characteristic_coefficients(A, scale[:, None]))
-    margins[rows, begin:end, 0] = last
-    margins[rows, begin:end, 1] = a_n
+def _store(scan: _Scan, rows: np.ndarray, index: np.ndarray, result) -> np.ndarray:
+    """``stability_margins``' (stable, Δₙ₋₁, aₙ) into ``scan.margins[rows, index]``; the stability."""
+    stable, last, a_n = result
+    scan.margins[rows[:, None], index] = np.stack([last, a_n], axis=-1)
     return stable
 
 
