@@ -1,13 +1,15 @@
 """The closed-loop flutter kernel (``controller.loop_search``): on matrices
 whose eigenvalues are known in closed form (a crossing, a hump that crosses
-and turns back, one that turns back short of zero, a divergence), and on the
-closed loops of the test controllers against the search on every grid
-sample (which the kernel must agree with to the tolerance)."""
+and turns back, one that crosses between two grid samples, one that turns
+back short of zero, a divergence, a digital loop), and on the closed loops
+of the test controllers against the search on every grid sample (which the
+kernel must agree with to the tolerance)."""
 
 import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 import controllers
 from bact_symbolic.controller import loop_search
@@ -21,9 +23,9 @@ def pair_block(growth, frequency_rad_s):
 
 
 def kernel_for(growth_of_q, frequency=20.0, rest=(-3.0, -50.0)):
-    """A kernel on block-diagonal matrices: a pair with growth ``growth_of_q(q)``, two fixed real poles."""
+    """An evaluator of block-diagonal matrices: a pair with growth ``growth_of_q(q)``, two fixed real poles."""
 
-    def matrix(q, slope=False):
+    def matrix(q):
         q = np.asarray(q, dtype=float)
         out = np.zeros((q.size, 4, 4))
         for k, x in enumerate(q):
@@ -31,16 +33,19 @@ def kernel_for(growth_of_q, frequency=20.0, rest=(-3.0, -50.0)):
             out[k, 2, 2], out[k, 3, 3] = rest
         return out
 
-    return loop_search.Kernel(matrix, 0.0, 1e-9)
+    return loop_search.LoopEvaluator(matrix, 0.0, 1e-9)
 
 
-def run(kernel, q_max=1000.0, points=201, rtol=1e-8):
-    """The kernel's crossing, or None where it or the certification on every grid sample refuses it."""
-    start = kernel.nodes(np.zeros(1), 1e-3)
-    found = loop_search.search(kernel, start, q_max, points, rtol)
-    if found is None or not loop_search.certified(kernel, found.q_psf, q_max, points, rtol):
-        return None
-    return found
+def run(evaluator, q_max=1000.0, points=201, rtol=1e-8):
+    """The kernel's crossing (None where it leaves it to the search on every sample)."""
+    start = np.linalg.eigvals(evaluator.matrix(np.zeros(1))[0])
+    modes = loop_search.start_modes(evaluator, start, ["root"] * start.size)
+    return loop_search.search(evaluator, modes, q_max, points, rtol)
+
+
+def zero_of(growth, lo, hi):
+    """Where the growth reaches the marginal growth (1e-9 1/s) in [lo, hi]."""
+    return brentq(lambda q: growth(q) - 1e-9, lo, hi, xtol=1e-12, rtol=1e-14)
 
 
 def test_a_plain_crossing_is_found_to_the_tolerance():
@@ -50,34 +55,30 @@ def test_a_plain_crossing_is_found_to_the_tolerance():
     assert abs(found.mu.imag - (20.0 + 0.01 * root)) < 1e-6
 
 
-def test_a_hump_between_nodes_is_left_to_the_search_on_every_sample():
-    """Unstable over 20 psf (four grid steps) around 280 psf and stable again
-    after: invisible at the kernel's nodes (125 psf apart), so the kernel
-    follows the eigenvalues to the later crossing, and the certification on
-    every grid sample refuses it (the caller then searches every sample)."""
+def test_a_hump_that_turns_back_is_its_first_crossing():
+    """Unstable over about 20 psf (four grid steps) below 300 psf and stable
+    again after, then unstable for good past 400 psf: the first crossing is
+    the hump's."""
 
     def growth(q):
         return -1.0 + 1.2 * math.exp(-(((q - 300.0) / 20.0) ** 2)) + 0.002 * q
 
-    kernel = kernel_for(growth)
-    start = kernel.nodes(np.zeros(1), 1e-3)
-    found = loop_search.search(kernel, start, 1000.0, 201, 1e-8)
-    assert found is not None and found.q_psf > 400.0
-    assert not loop_search.certified(kernel, found.q_psf, 1000.0, 201, 1e-8)
-    assert run(kernel) is None
+    found = run(kernel_for(growth))
+    assert found is not None and abs(found.q_psf / zero_of(growth, 250.0, 300.0) - 1) < 1e-8
 
 
 def test_a_hump_that_crosses_between_two_samples_is_caught_by_the_margins():
     """Stable at every grid sample, unstable between two of them (300 and 305
-    psf): the margins' dip there is refined, and the kernel's later crossing
-    is not certified."""
+    psf): the margins' dip there is refined, and the crossing is the dip's,
+    not the late one (or the kernel leaves it to the search on every sample)."""
 
     def growth(q):
         return -0.8 + 0.6 * math.exp(-(((q - 302.5) / 4.0) ** 2)) + 0.001 * q  # +0.1 at 302.5 psf
 
     samples = np.linspace(0.0, 1000.0, 201)
     assert max(growth(q) for q in samples if q < 700) < 0  # every sample before the late crossing is stable
-    assert not loop_search.certified(kernel_for(growth), 700.0, 1000.0, 201, 1e-8)
+    found = run(kernel_for(growth))
+    assert found is None or abs(found.q_psf / zero_of(growth, 295.0, 302.5) - 1) < 1e-8
 
 
 def test_a_hump_that_turns_back_short_of_zero_is_passed_over():
@@ -91,14 +92,14 @@ def test_a_hump_that_turns_back_short_of_zero_is_passed_over():
 
 
 def test_a_real_root_through_zero():
-    def matrix(q, slope=False):
+    def matrix(q):
         q = np.asarray(q, dtype=float)
         out = np.zeros((q.size, 3, 3))
         out[:, 0, 0] = -4.0 + 0.01 * q  # divergence at 400 psf
         out[:, 1:, 1:] = pair_block(-1.0, 30.0)
         return out
 
-    found = run(loop_search.Kernel(matrix, 0.0, 1e-9))
+    found = run(loop_search.LoopEvaluator(matrix, 0.0, 1e-9))
     assert found is not None and abs(found.q_psf / (400.0 + 1e-7) - 1) < 1e-8 and found.mu.imag == 0
 
 
@@ -106,7 +107,7 @@ def test_a_digital_kernel_crosses_the_unit_circle():
     """z-plane poles r(q) e^{±iθ}: the crossing is where r = 1 (within the marginal growth)."""
     dt = 0.01
 
-    def matrix(q, slope=False):
+    def matrix(q):
         q = np.asarray(q, dtype=float)
         radius = 0.9 + 2e-4 * q  # 1 at 500 psf
         theta = 0.3
@@ -115,7 +116,7 @@ def test_a_digital_kernel_crosses_the_unit_circle():
         out[:, 0, 1], out[:, 1, 0] = radius * math.sin(theta), -radius * math.sin(theta)
         return out
 
-    found = run(loop_search.Kernel(matrix, dt, 1e-9))
+    found = run(loop_search.LoopEvaluator(matrix, dt, 1e-9))
     root = (math.exp(1e-9 * dt) - 0.9) / 2e-4
     assert found is not None and abs(found.q_psf / root - 1) < 1e-8
 
@@ -150,12 +151,27 @@ def test_the_kernel_agrees_with_the_search_on_every_sample(model, folder):
                 assert abs(point.q_psf / reference.q_psf - 1) < 2e-6, (point, reference)
                 if point.kind == "flutter":
                     assert abs(point.frequency_hz / reference.frequency_hz - 1) < 1e-5
-            if prepared.start is None:
+            if prepared.modes() is None:
                 continue
             tried += 1
-            found = loop_search.search(prepared.kernel, prepared.start, 1000.0, 201, 1e-6)
-            if found is not None and loop_search.certified(prepared.kernel, found.q_psf, 1000.0, 201, 1e-6):
+            found = loop_search.search(prepared.evaluator, prepared.modes(), 1000.0, 201, 1e-6)
+            if found is not None:
                 settled += 1
                 if not math.isnan(found.q_psf):
                     assert abs(found.q_psf / reference.q_psf - 1) < 2e-6
     assert tried >= len(loops) and settled >= 0.75 * tried, (settled, tried)
+
+
+def test_the_batched_exponential_matches_scipy():
+    """``loop.expm`` (one call for a batch, each matrix scaled by its own
+    power of two) against ``scipy.linalg.expm`` per matrix, from norms that
+    need no squaring to ones that need six."""
+    from scipy.linalg import expm as scipy_expm
+
+    from bact_symbolic.controller.loop import expm
+
+    rng = np.random.default_rng(3)
+    A = np.concatenate([rng.normal(size=(20, 8, 8)) * scale for scale in (1e-4, 0.05, 1.0, 10.0, 30.0)])
+    expected = np.array([scipy_expm(a) for a in A])
+    size = np.abs(expected).max(axis=(1, 2), keepdims=True)
+    assert np.all(np.abs(expm(A) - expected) <= 1e-11 * size)

@@ -77,8 +77,9 @@ class BlockEvaluator:
     For several rows the block's coefficients (affine in q̄) are computed
     once for all of them, and each evaluation only combines them at its q̄.
     Where the block is the generated affine form (mass, rows and explicit
-    rows each affine in q̄), ``order`` is its size and ``mass_determinant``
-    gives det M(q̄) (r, m); otherwise both are None."""
+    rows each affine in q̄), ``order`` is its size (the bound on the degree
+    in q̄ that ``_scan`` interpolates) and ``mass_determinant`` gives
+    det M(q̄) (r, m); otherwise both are None."""
 
     def __init__(self, model, params: np.ndarray, velocity_fps: np.ndarray):
         self.model, self.params, self.velocity_fps = model, params, velocity_fps
@@ -147,12 +148,27 @@ def solve_rows(
     at ``velocity_fps`` (k,); ``start`` the rows' in-vacuo modes if known."""
     params = np.asarray(params, dtype=float)
     velocity = np.asarray(velocity_fps, dtype=float)
-    k = params.shape[0]
     evaluate = block_evaluator(model, params, velocity)
     grid = np.linspace(0.0, q_max_psf, points)
-    scan = _scan(evaluate, k, grid)
     if start is None:
-        start = in_vacuo_modes(model, scan.first_matrices, params, velocity)
+        return solve(evaluate, params.shape[0], grid, rtol, lambda A0: in_vacuo_modes(model, A0, params, velocity))
+    return solve(evaluate, params.shape[0], grid, rtol, start)
+
+
+def solve(
+    evaluate: Evaluate,
+    k: int,
+    grid: np.ndarray,
+    rtol: float,
+    start: InVacuoModes | Callable[[np.ndarray], InVacuoModes],
+) -> RowsSolution:
+    """Steps 1-5 for the k rows of any ``evaluate(rows, q)`` (matrices (r, m, n, n)
+    at q̄ (r, m) psf; with ``order`` and ``mass_determinant`` for the
+    interpolated scan), on ``grid`` (q̄ = 0 first); ``start`` names the roots
+    at q̄ = 0, or makes their names from the matrices there (k, n, n)."""
+    scan = _scan(evaluate, k, grid)
+    if callable(start):
+        start = start(scan.first_matrices)
     q = np.full(k, np.nan)
     kind = np.full(k, NONE)
     eigenvalue = np.full(k, complex(np.nan, np.nan))
@@ -196,7 +212,9 @@ def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
     Where the block is the generated affine form, its characteristic
     polynomial times det M(q̄) has coefficients that are polynomials in q̄ of
     degree at most the block's order n (every entry of the pencil
-    s·M(q̄) − R(q̄) is affine in q̄). They are interpolated from n + 1
+    s·M(q̄) − R(q̄) is affine in q̄; an evaluator may state a lower bound
+    d as its ``order``: the number of the pencil's rows that depend on q̄).
+    They are interpolated from d + 1
     evaluations (Chebyshev–Lobatto nodes on [0, q_max]), checked at one more,
     and the margins on the grid follow from them without further
     evaluations of the block. Rows that fail the check, and blocks of any
@@ -218,8 +236,8 @@ CHECK_TOLERANCE = 1e-8
 
 
 def _characteristic_polynomials(evaluate, k: int, q_max: float, scan: _Scan):
-    """Chebyshev coefficients (k, n + 1, n + 1) in t = q̄/q_max of d(q̄)·(1, a₁ … aₙ)
-    (the coefficients of A/scale, d = det M(q̄)/det M(0)), and per row whether
+    """Chebyshev coefficients (k, d + 1, n + 1) in t = q̄/q_max (d = ``evaluate.order``) of δ(q̄)·(1, a₁ … aₙ)
+    (the coefficients of A/scale, δ = det M(q̄)/det M(0)), and per row whether
     they reproduce the check node. Sets the scan's scale and A at q̄ = 0."""
     degree = evaluate.order
     nodes, to_coefficients, check_row = _interpolation(degree)
@@ -597,20 +615,28 @@ def _eigenvalue_bracket(evaluate: Evaluate, row: int, grid: np.ndarray, rtol: fl
 
 
 def _critical(evaluate, start: InVacuoModes, rows, path_q, path_values):
-    """The critical eigenvalue at the end of each path and the in-vacuo column it continues."""
+    """The critical eigenvalue at the end of each path and the in-vacuo column
+    it continues. A path (uniform: q̂/T, 2q̂/T, … q̂) that is ambiguous for the
+    critical root is halved, its points kept, up to ``MAX_TRACKING_STEPS``."""
     sub = _subset(start, rows)
-    ordered, ambiguous = follow(sub, path_q, path_values)
-    steps = 2 * path_q.shape[1]
+    ordered, unclear = follow(sub, path_q, path_values)
+    column = _critical_index(ordered)
+    ambiguous = unclear[np.arange(rows.size), column]  # only the critical root's name matters
+    steps, known = path_q.shape[1], path_values
     while np.any(ambiguous):
         redo = np.nonzero(ambiguous)[0]
+        steps *= 2
         force = steps >= MAX_TRACKING_STEPS
         x = path_q[redo, -1:] * np.arange(1, steps + 1) / steps
-        values = _eigenvalues(evaluate(rows[redo], x))
+        values = np.empty((redo.size, steps, known.shape[-1]), dtype=complex)
+        values[:, 1::2] = known[redo]
+        values[:, 0::2] = _eigenvalues(evaluate(rows[redo], x[:, 0::2]))
+        known = np.full((rows.size, *values.shape[1:]), complex(np.nan, np.nan))
+        known[redo] = values
         ordered[redo], again = follow(_subset(sub, redo), x, values, force=force)
+        column[redo] = _critical_index(ordered[redo])
         ambiguous[:] = False
-        ambiguous[redo] = again
-        steps *= 2
-    column = _critical_index(ordered)
+        ambiguous[redo] = again[np.arange(redo.size), column[redo]]
     return ordered[np.arange(rows.size), column], column
 
 

@@ -117,16 +117,20 @@ def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, for
     ``path_q`` (k, T) increasing q̄ > 0, ``path_values`` (k, T, n) the
     eigenvalues there in any order. Each step is matched to a linear
     prediction from the two before (q̄ = 0 is the first point). Returns the
-    ordered eigenvalues at the last point (k, n) and, per row, whether some
-    step was ambiguous: a root's nearest candidate less than ``CLEAR_RATIO``
-    times nearer than one held by a differently named root (``force``: never)."""
+    ordered eigenvalues at the last point (k, n) and, per row and root
+    (k, n), whether some step was ambiguous for it: its match less than
+    ``CLEAR_RATIO`` times nearer than a candidate held by a differently
+    named root (its match, or a namesake's candidate where that is nearer),
+    or it holds such a candidate of another root (``force``: never). A root
+    whose flag is clear continues its in-vacuo root, whatever happened to
+    the others."""
     codes = start.codes
     k, steps, n = path_values.shape
     rows, columns = np.arange(k)[:, None], np.arange(n)
     rival_codes = codes[:, None, :] != codes[:, :, None]  # (k, root, other root)
     previous_q, previous = np.zeros(k), start.eigenvalues
     before_q = before = None
-    ambiguous = np.zeros(k, dtype=bool)
+    ambiguous = np.zeros((k, n), dtype=bool)
     for t in range(steps):
         q = path_q[:, t]
         if before is None:
@@ -139,11 +143,16 @@ def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, for
         if (np.sort(match, axis=1) != columns).any():
             match = _assign(cost, match)
         if not force:
-            # root i is ambiguous if a candidate held by a differently named root is not clearly farther
-            nearest = cost[rows, columns, match]
+            # root i is ambiguous if a candidate held by a differently named root is not clearly
+            # farther than the nearest one held by a root of its name (its own match or a
+            # namesake's: two roots named alike may meet and part without changing any name)
             owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
             held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
-            ambiguous |= (held & (cost < CLEAR_RATIO * nearest[:, :, None])).any(axis=(1, 2))
+            kin = np.where(held, np.inf, cost).min(axis=2)
+            close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
+            ambiguous |= close.any(axis=2)
+            row, _, candidate = np.nonzero(close)
+            ambiguous[row, owner[row, candidate]] = True  # the rival that holds the candidate
         before_q, before = previous_q, previous
         previous_q, previous = q, candidates[rows, match]
     return previous, ambiguous

@@ -13,7 +13,10 @@ a polynomial through the samples locates it, without one eigenvalue problem
 per sample.
 
 The polynomial comes from the Faddeev–LeVerrier recursion (n − 1 matrix
-products), on A divided by a positive ``scale`` per matrix (which leaves
+products) up to order ``RECURSION_ORDER``, and from the eigenvalues above it
+(the recursion loses the last coefficients' digits there: 1e-8 relative on
+the 14-state closed loop of the shipped LQG example, against 1e-14 from the
+eigenvalues), on A divided by a positive ``scale`` per matrix (which leaves
 every sign unchanged and keeps the coefficients near one).
 """
 
@@ -29,6 +32,8 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
     if scale is not None:
         A = A / np.asarray(scale, dtype=float)[..., None, None]
     n = A.shape[-1]
+    if n > RECURSION_ORDER:
+        return _from_eigenvalues(np.linalg.eigvals(A))
     coefficients = np.empty(A.shape[:-1])
     if n <= SMALL_ORDER:  # fewest numpy calls
         identity = np.eye(n)
@@ -52,6 +57,18 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
 
 #: Up to this order the recursion builds a_k I (fewer calls); above it adds a_k on the diagonal in place.
 SMALL_ORDER = 8
+#: Above this order the coefficients come from the eigenvalues (see the module docstring).
+RECURSION_ORDER = 10
+
+
+def _from_eigenvalues(values: np.ndarray) -> np.ndarray:
+    """a₁ … aₙ of ∏(s − λᵢ) for eigenvalues (..., n) of real matrices (the product expanded root by root)."""
+    n = values.shape[-1]
+    product = np.zeros((*values.shape[:-1], n + 1), dtype=complex)
+    product[..., 0] = 1.0
+    for i in range(n):
+        product[..., 1 : i + 2] -= values[..., i, None] * product[..., : i + 1]
+    return product[..., 1:].real.copy()
 
 
 def hurwitz_determinant(a: np.ndarray, order: int) -> np.ndarray:
@@ -86,11 +103,17 @@ def stability_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     half-plane); Δₙ₋₁ and aₙ are the two functions whose zeros bound the
     stable region (see the module docstring)."""
     n = a.shape[-1]
+    if n > HURWITZ_ORDER:
+        return routh_margins(a)
     stable = np.all(a > 0, axis=-1)
     last = hurwitz_determinant(a, n - 1)
     for order in range(n - 1, 1, -2):  # Δ₁ = a₁ is checked already
         stable &= (last if order == n - 1 else hurwitz_determinant(a, order)) > 0
     return stable, last, a[..., n - 1].copy()
+
+
+#: Above this order ``stability_margins`` uses the Routh array (the determinants cost O(n⁴) there).
+HURWITZ_ORDER = 6
 
 
 def routh_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -14,20 +14,21 @@ included as they are.
 ``LoopGrowth`` builds the loop part's matrices, batched over q̄ (for a
 continuous loop without feed-through, from the model's coefficients as an
 affine term plus the mass block's low-rank solve: ``affine_loop``). The
-flutter point follows the closed-loop eigenvalues in q̄ (``loop_search``),
-certifies the crossing on every grid sample (Hurwitz test and hump rule),
-and falls back to the search on every sample (largest growth rate,
-``first_crossing``: scan, hump refinement, Brent) where either refuses.
-What a search at one speed needs before its first q̄ (the loop, its
-kernel, the q̄ = 0 eigenvalues and their names) is kept per model,
-controller and speed, as the open-loop analysis keeps its in-vacuo modes.
+flutter point comes from the open loop's kernel on the loop's matrices
+(``loop_search``: Hurwitz scan of the grid, hump rule, verified polynomial
+zero, roots followed from q̄ = 0), and from the search on every sample
+(largest growth rate, ``first_crossing``: scan, hump refinement, Brent)
+where that kernel does not settle it. What a search at one speed needs
+before its first q̄ (the loop, its evaluator, the q̄ = 0 eigenvalues and
+their names) is kept per model, controller and speed, as the open-loop
+analysis keeps its in-vacuo modes.
 """
 
 from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,16 @@ def s_plane(z: np.ndarray, dt: float) -> np.ndarray:
     return (np.log(np.maximum(np.abs(z), SMALLEST_Z)) + 1j * np.angle(z)) / dt
 
 
+@dataclass(frozen=True)
+class AffineLoop:
+    """The continuous loop's matrix M(q̄) (psf, (k,) → (k, N, N)), the degree
+    in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄)), and det(M₀ + q̄M₁) ((k,) → (k,))."""
+
+    matrix: Callable[[np.ndarray], np.ndarray]
+    degree: int
+    mass_determinant: Callable[[np.ndarray], np.ndarray]
+
+
 class LoopGrowth:
     """Closed-loop eigenvalues and growth rate at one speed, batched over q̄.
 
@@ -165,7 +176,7 @@ class LoopGrowth:
         #: without a feed-through the algebraic loop is empty: A_cl = [[A, B C_c], [B_c C, A_c + B_c D C_c]]
         self._static_free = not np.any(K.D)
 
-    def affine_loop(self):
+    def affine_loop(self) -> AffineLoop | None:
         """The loop part's closed-loop matrix as a function of q̄ (psf, (k,)) built
         from the model's coefficients: X₀ + q̄ X₁ + W T(q̄) P, where T(q̄) =
         (M₀ + q̄ M₁)⁻¹ (R₀ + q̄ R₁) are the rows of the implicit states (the
@@ -173,7 +184,8 @@ class LoopGrowth:
         the rest is linear in the plant's matrices. None where that form does
         not hold: a digital loop, a controller feed-through (the algebraic
         loop), an implicit state outside the loop, or a loop that drives the
-        states outside it; and it is checked against ``loop_matrix``."""
+        states outside it; and it is checked against ``loop_matrix``. With it
+        the degree in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄)) (``loop_search``)."""
         if self.controller.digital or np.any(self.K.D):
             return None
         self.loop_part()
@@ -202,21 +214,23 @@ class LoopGrowth:
         P[inside, np.arange(n_in)] = 1.0
         P[n + self._u, n_in:] = K.C
 
-        def matrix(q: np.ndarray, slope: bool = False):
-            """M at q̄ (k,), and with ``slope`` also dM/dq̄ (T' = (M₀ + q̄ M₁)⁻¹ (R₁ − M₁ T))."""
+        def matrix(q: np.ndarray) -> np.ndarray:
+            """M at q̄ (k,)."""
             x = np.asarray(q, dtype=float)[..., None, None]
-            mass = mass0 + x * mass1
-            top = np.linalg.solve(mass, rows0 + x * rows1)
-            M = X0 + x * X1 + W @ (top @ P)
-            if not slope:
-                return M
-            return M, X1 + W @ (np.linalg.solve(mass, rows1 - mass1 @ top) @ P)
+            return X0 + x * X1 + W @ (np.linalg.solve(mass0 + x * mass1, rows0 + x * rows1) @ P)
+
+        def mass_determinant(q: np.ndarray) -> np.ndarray:
+            return np.linalg.det(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
 
         check = np.array([0.0, 0.37 * max(self.velocity, 1.0)])
         expected = self.loop_matrix(check)
         if not np.allclose(matrix(check), expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max()):
             return None
-        return matrix
+        # rows of the pencil [[sI - X0 - q X1, -W], [-(R0 + q R1) P, M0 + q M1]] that depend on q
+        degree = np.count_nonzero(np.any(X1 != 0, axis=1)) + np.count_nonzero(
+            np.any(np.concatenate([rows1 @ P, mass1], axis=1) != 0, axis=1)
+        )
+        return AffineLoop(matrix, int(degree), mass_determinant)
 
     def loop_matrix(self, q, factors=None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
@@ -231,7 +245,7 @@ class LoopGrowth:
         C = C[..., self._y[:, None], inside]
         D = D[..., self._y[:, None], self._u]
         if self.controller.digital:
-            A, B = zoh(A, B, self.controller.dt)
+            A, B = zoh(A, B, self.controller.dt, batched=True)
         if factors is None and self._static_free:
             K = self.K
             n, order = A.shape[-1], K.order
@@ -336,8 +350,8 @@ def closed_loop_flutter_point(
     frequency is that of the unstable closed-loop pole, its mode the
     open-loop pole that pole continues. The grid of ``points`` samples sets
     the resolution (a crossing that turns back within less than a grid step
-    may be missed); the eigenvalues are followed in q̄ by ``loop_search``,
-    and what it does not settle is searched on every grid sample (Brent).
+    may be missed); ``loop_search`` finds it, and what that does not settle
+    is searched on every grid sample (Brent).
     The apparent-mass singularity is reported as in the open loop."""
     velocity = float(check_condition("velocity_fps", velocity_fps))
     q_max = float(check_condition("q_max_psf", q_max_psf))
@@ -348,9 +362,10 @@ def closed_loop_flutter_point(
     prepared = _prepared(model, controller, velocity)
     singular = prepared.singularity(q_max, int(points), rtol)
     common = {"controller": controller.source, "sample_period_s": controller.dt}
-    if singular is None and prepared.start is not None:
-        found = loop_search.search(prepared.kernel, prepared.start, q_max, int(points), rtol)
-        if found is not None and loop_search.certified(prepared.kernel, found.q_psf, q_max, int(points), rtol):
+    modes = prepared.modes() if singular is None else None
+    if modes is not None:
+        found = loop_search.search(prepared.evaluator, modes, q_max, int(points), rtol)
+        if found is not None:
             if math.isnan(found.q_psf):
                 return ClosedLoopFlutterPoint(
                     velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max, **common
@@ -361,9 +376,10 @@ def closed_loop_flutter_point(
 
 class _Prepared:
     """What a closed-loop flutter search at one speed needs before its first
-    q̄: the loop, its kernel, the eigenvalues and slopes at q̄ = 0 (None if
-    unstable there or not settled), their names (on first use), and the
-    plant's mass singularity for each grid (a plant property)."""
+    q̄: the loop, its evaluator, the loop's eigenvalues at q̄ = 0 (None if
+    unstable there), their names and roots in the evaluator's plane (on
+    first use), and the plant's mass singularity for each grid (a plant
+    property)."""
 
     def __init__(self, model: Model, controller: Controller, velocity: float) -> None:
         self.growth = growth = LoopGrowth(model, controller, velocity)
@@ -371,22 +387,34 @@ class _Prepared:
         A, _, _, _, outside = growth.plant(np.float64(0.0))
         self.outside_block = A[np.ix_(outside, outside)].copy()
         own = float(growth.outside_growth(A, outside))
-        self._affine = growth.affine_loop()
-        if self._affine is not None:
-            self.kernel = loop_search.Kernel(self._affine, controller.dt, MARGINAL_GROWTH, slope=True)
+        affine = growth.affine_loop()
+        if affine is not None:
+            self.evaluator = loop_search.LoopEvaluator(
+                affine.matrix, 0.0, MARGINAL_GROWTH, affine.degree, affine.mass_determinant
+            )
         else:
-            self.kernel = loop_search.Kernel(self._matrix, controller.dt, MARGINAL_GROWTH)
-        start = self.kernel.nodes(np.zeros(1), 1e-6)
-        self.start = start if start is not None and own < 0 and start.g.max() <= 0 else None
+            self.evaluator = loop_search.LoopEvaluator(self._matrix, controller.dt, MARGINAL_GROWTH)
+        start = _eigvals(growth.loop_matrix(np.float64(0.0)))
+        rate = (s_plane(start, controller.dt) if controller.digital else start).real
+        self.start = start if own < 0 and np.all(np.isfinite(start)) and rate.max() <= MARGINAL_GROWTH else None
         self._names: tuple[str, ...] | None = None
+        self._modes = None
         self._singular: dict[tuple, float | None] = {}
 
     def _matrix(self, q: np.ndarray) -> np.ndarray:
-        """The loop part's matrix at q̄ (k,); non-finite when the plant's states outside the loop move with q̄."""
+        """The loop part's matrix at q̄ (k,); ``Unsettled`` when the plant's states outside the loop move with q̄."""
         A, B, C, D, outside = self.growth.plant(q)
         if outside.any() and not np.all(A[..., outside[:, None] & outside[None, :]] == self.outside_block.reshape(-1)):
-            return np.full((q.size, 1, 1), np.nan)  # the sampled search handles a moving outside block
+            raise loop_search.Unsettled  # the sampled search handles a moving outside block
         return self.growth.close(A, B, C, D)
+
+    def modes(self):
+        """The q̄ = 0 roots for ``loop_search.search`` (None if the loop is unstable there, or they do not match)."""
+        if self.start is None:
+            return None
+        if self._modes is None:
+            self._modes = loop_search.start_modes(self.evaluator, self.start, self.names()) or False
+        return self._modes or None
 
     def names(self) -> tuple[str, ...]:
         """The name of each q̄ = 0 eigenvalue (``start`` order): the open-loop pole it continues."""
@@ -394,7 +422,7 @@ class _Prepared:
             from scipy.optimize import linear_sum_assignment
 
             closing, names = _closing(self.growth, CLOSING_STEPS)
-            values = self.start.mu[0]
+            values = self.start
             if self.growth.controller.digital:
                 values = s_plane(values, self.growth.controller.dt)
             rows, columns = linear_sum_assignment(np.abs(values[:, None] - closing[-1][None, :]))
@@ -440,9 +468,9 @@ def _pole(prepared: _Prepared, found: loop_search.Crossing, q_max: float, common
     eigenvalue = complex(s_plane(np.array([found.mu]), dt)[0]) if dt > 0 else found.mu
     if eigenvalue.imag < 0:
         eigenvalue = eigenvalue.conjugate()  # the upper member of a pair
-    scale = max(float(np.abs(prepared.start.mu[0]).max()), abs(eigenvalue), 1.0)
+    scale = max(float(np.abs(prepared.start).max()), abs(eigenvalue), 1.0)
     if dt > 0:
-        scale = max(float(np.abs(s_plane(prepared.start.mu[0], dt)).max()), abs(eigenvalue), 1.0)
+        scale = max(float(np.abs(s_plane(prepared.start, dt)).max()), abs(eigenvalue), 1.0)
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
     frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
     kind = "divergence" if divergence else "flutter"

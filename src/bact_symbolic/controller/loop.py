@@ -92,18 +92,14 @@ def controller_state_names(controller: Controller) -> tuple[str, ...]:
     return tuple(names)
 
 
-def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh(A: np.ndarray, B: np.ndarray, dt: float, batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretization at dt (s): Φ = e^{A dt},
     Γ = ∫₀^dt e^{A s} ds B, batched over leading axes (the matrix exponential
-    of [[A, B], [0, 0]] dt).
-
-    One exponential per batch item, with one BLAS thread: a threaded BLAS
-    stalls on these 7 x 7 products on a busy machine (10 ms an exponential
-    instead of 15 µs on 2 shared cores). Entries below rounding (under eps
-    times the largest) are set to zero first (the generated A holds some of
-    1e-24 where the exact value is zero)."""
-    from scipy.linalg import expm
-
+    of [[A, B], [0, 0]] dt: ``scipy.linalg.expm`` per matrix, or ``expm``
+    for the whole batch in one call with ``batched``, as the flutter search
+    does; the two agree to rounding, 3e-13 relative). Entries below rounding
+    (under eps times the largest) are set to zero first (the generated A
+    holds some of 1e-24 where the exact value is zero)."""
     n, m = A.shape[-1], B.shape[-1]
     batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
     M = np.zeros((*batch, n + m, n + m), dtype=np.result_type(A, B))
@@ -112,20 +108,64 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     flat = (M * dt).reshape(-1, n + m, n + m)
     largest = np.abs(flat).max(axis=(-2, -1), keepdims=True)
     flat = np.where(np.abs(flat) < np.finfo(float).eps * largest, 0.0, flat)
-    E = np.empty_like(flat)
-    with _blas_threads().limit(limits=1, user_api="blas"):
-        for k, matrix in enumerate(flat):
-            E[k] = expm(matrix)
+    if batched:
+        E = expm(flat)
+    else:
+        from scipy.linalg import expm as scipy_expm
+
+        E = np.empty_like(flat)
+        with _blas_threads().limit(limits=1, user_api="blas"):
+            for k, matrix in enumerate(flat):
+                E[k] = scipy_expm(matrix)
     E = E.reshape(M.shape)
     return E[..., :n, :n], E[..., :n, n:]
 
 
 @functools.cache
 def _blas_threads():
-    """One threadpoolctl controller for the process (finding the libraries takes milliseconds, limiting µs)."""
+    """One threadpoolctl controller for the process (finding the libraries takes
+    milliseconds, limiting µs). scipy's expm runs with one BLAS thread: a
+    threaded BLAS stalls on its 7 x 7 products on a busy machine (10 ms an
+    exponential instead of 15 µs on 2 shared cores)."""
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
+
+
+#: The degree-13 Padé approximant's coefficients and the 1-norm up to which it
+#: is exact to rounding (Higham 2005, "The scaling and squaring method for the
+#: matrix exponential revisited", Table 2.3).
+_PADE_13 = (
+    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+    40840800.0, 960960.0, 16380.0, 182.0, 1.0,
+)  # fmt: skip
+_THETA_13 = 5.371920351148152
+
+
+def expm(A: np.ndarray) -> np.ndarray:
+    """The matrix exponential of a batch A (k, n, n) by scaling and squaring
+    with the degree-13 Padé approximant (Higham 2005), in batched numpy
+    products: the same algorithm as ``scipy.linalg.expm`` for norms above
+    its lower degrees, one call for the batch instead of one per matrix
+    (scipy's takes 12 µs a 7 x 7 matrix; here a batch of 50 costs about as
+    much as four of those). Each matrix is scaled by its own power of two."""
+    b = _PADE_13
+    norm = np.abs(A).sum(axis=-2).max(axis=-1)  # the 1-norm
+    with np.errstate(divide="ignore"):
+        squarings = np.maximum(0, np.ceil(np.log2(norm / _THETA_13))).astype(int)
+    X = A / (2.0**squarings)[:, None, None]
+    identity = np.eye(A.shape[-1])
+    X2 = X @ X
+    X4 = X2 @ X2
+    X6 = X4 @ X2
+    U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * identity)
+    V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * identity
+    E = np.linalg.solve(V - U, V + U)
+    for step in range(int(squarings.max(initial=0))):
+        more = squarings > step
+        E[more] = E[more] @ E[more]
+    return E
 
 
 def loop_indices(plant: StateSpaceMatrices, controller: Controller) -> tuple[list[int], list[int]]:
