@@ -46,6 +46,25 @@ def test_variance_on_the_reached_states_equals_the_full_lyapunov(model, q_flutte
     np.testing.assert_allclose(output_variance(m.A, B, m.C[:4]), np.diag(m.C[:4] @ P @ m.C[:4].T), rtol=1e-10)
 
 
+@pytest.mark.parametrize("sensors", [None, ("teo", "lei")])
+def test_the_noise_block_gives_the_full_models_variances(model, q_flutter, sensors):
+    """``rms_response`` builds only the part the noise reaches (``_NoiseBlock``):
+    the same RMS as the full 12-state matrices' Lyapunov equation, at several
+    conditions, reference speeds and sensor subsets."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    for fraction, velocity, reference in ((0.0, 400.0, 400.0), (0.5, 300.0, 400.0), (0.95, 400.0, 300.0)):
+        q = fraction * q_flutter
+        m = model.matrices(q, velocity, reference)
+        chosen = list(sensors or model.sensor_names)
+        rows = [m.outputs.index(name) for name in chosen]
+        B = m.B[:, [m.inputs.index("eta")]]
+        P = solve_continuous_lyapunov(m.A, -B @ B.T)
+        expected = np.sqrt(np.diag(m.C[rows] @ P @ m.C[rows].T))
+        rms = rms_response(model, q, velocity, reference, sensors=sensors)
+        np.testing.assert_allclose([rms[name] for name in chosen], expected, rtol=1e-9)
+
+
 def test_convention_first_order_system():
     """x' = -a x + b eta, y = c x with unit-intensity white eta: var = c² b² / (2a)."""
     a, b, c = 3.0, 2.0, 0.5

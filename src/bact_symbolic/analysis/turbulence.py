@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -105,6 +106,69 @@ def _reach(module, input_name: str) -> tuple[np.ndarray, np.ndarray]:
     return keep, (keep[:, None] * n + keep[None, :]).reshape(-1)
 
 
+@dataclass(frozen=True)
+class _NoiseBlock:
+    """The part of the model the noise reaches (states ``keep``, the mass
+    rows first) at one speed, for the chosen sensors, in the generated
+    coefficients' form: affine in q̄ but for the mass block's solve. The
+    states the noise does not reach have no derivative in its response, so
+    the sensors' rows need only the reached states' rates."""
+
+    mass0: np.ndarray  # (r, r)
+    mass1: np.ndarray
+    rows0: np.ndarray  # (r, K + 1): the mass rows, columns keep and the noise
+    rows1: np.ndarray
+    explicit0: np.ndarray  # (K - r, K + 1): the reached explicit rows
+    explicit1: np.ndarray
+    outputs: np.ndarray  # (p, K + 1): the sensors
+    output_rates: np.ndarray  # (p, K)
+
+    def at(self, q: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C) of the reached part at q̄ (psf)."""
+        mass, rows = self.mass0 + q * self.mass1, self.rows0 + q * self.rows1
+        if not math.isfinite(mass.sum() + rows.sum()):  # non-finite coefficients: a non-finite answer
+            K = self.output_rates.shape[1]
+            return np.full((K, K), np.nan), np.full((K, 1), np.nan), np.full((self.outputs.shape[0], K), np.nan)
+        _, _, top, info = _lapack("gesv")(mass, rows)
+        if info != 0:  # on the mass singularity: as numpy's solve in ``Model.matrices``
+            raise np.linalg.LinAlgError("Singular matrix")
+        AB = np.concatenate([top, self.explicit0 + q * self.explicit1])
+        C = self.outputs + self.output_rates @ AB
+        return AB[:, :-1], AB[:, -1:], C[:, :-1]
+
+
+#: Noise blocks per model: (speed, reference speed, sensors) → _NoiseBlock (None: the form does not hold).
+_NOISE_BLOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _noise_block(model: Model, velocity: float, reference: float, sensors: tuple[str, ...]) -> _NoiseBlock | None:
+    """The model's noise block (cached per model, speeds and sensors), None
+    where the generated coefficients are not of that form."""
+    blocks = _NOISE_BLOCKS.setdefault(model, {})
+    key = (velocity, reference, sensors)
+    if key in blocks:
+        return blocks[key]
+    block = None
+    coefficients = model.coefficients(velocity, reference) if hasattr(model.module, "INPUT_REACH") else None
+    if coefficients is not None and len(coefficients) == 8:
+        mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = coefficients
+        keep, _ = _reach(model.module, model.noise_input)
+        r, n = mass0.shape[-1], len(model.state_names)
+        if mass0.ndim == 2 and np.array_equal(keep[:r], np.arange(r)):
+            columns = np.append(keep, n + model.input_names.index(model.noise_input))
+            rows = [model.output_names.index(name) for name in sensors]
+            explicit = keep[r:] - r
+            block = _NoiseBlock(
+                mass0, mass1, rows0[:, columns], rows1[:, columns],
+                explicit0[np.ix_(explicit, columns)], explicit1[np.ix_(explicit, columns)],
+                outputs[np.ix_(rows, columns)], output_rates[np.ix_(rows, keep)],
+            )  # fmt: skip
+    if len(blocks) >= 64:
+        blocks.clear()
+    blocks[key] = block
+    return block
+
+
 def _unbounded(condition, A_reached: np.ndarray) -> InputError:
     q, velocity, _ = condition
     growth = np.linalg.eigvals(A_reached).real.max()
@@ -153,16 +217,24 @@ def _variance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, 
     m = form.unknowns
     rhs = form.rhs.copy()
     rhs[:, 0] = -(B @ B.T).reshape(-1)[form.upper]
-    try:
-        solution = np.linalg.solve((form.operator @ A.reshape(-1)).reshape(m, m), rhs)
-    except np.linalg.LinAlgError:  # λ_i + λ_j = 0 for some pair: not asymptotically stable
+    if not math.isfinite(A.sum() + rhs[:, 0].sum()):  # a sum overflows only past 1e308
+        return np.full(C.shape[0], np.nan), False
+    operator = (form.operator @ A.reshape(-1)).reshape(m, m)
+    # LAPACK directly (dgesv, dpotrf): numpy's wrappers cost more than these small factorizations
+    _, _, solution, info = _lapack("gesv")(operator, rhs)
+    if info != 0:  # λ_i + λ_j = 0 for some pair: not asymptotically stable
         return np.full(C.shape[0], np.nan), False
     P, X = solution[form.unpack, 0], solution[form.unpack, 1]
-    try:
-        np.linalg.cholesky(X)
-    except np.linalg.LinAlgError:
-        return ((C @ P) * C).sum(axis=1), False
-    return ((C @ P) * C).sum(axis=1), True
+    _, info = _lapack("potrf")(X)
+    return ((C @ P) * C).sum(axis=1), info == 0
+
+
+@functools.cache
+def _lapack(name: str):
+    """The double-precision LAPACK routine ``name`` (scipy's binding)."""
+    from scipy.linalg import lapack
+
+    return getattr(lapack, "d" + name)
 
 
 @dataclass(frozen=True)
@@ -228,11 +300,28 @@ def rms_response(
     excluded; see the module docstring). With ``bandwidth_hz`` the complete
     one-sided PSD, feed-through included, is integrated numerically up to that
     cutoff (Hz)."""
-    (A, B, C, D), reached, chosen, condition = _noise_system(model, q_psf, velocity_fps, reference_speed_fps, sensors)
+    block = None
+    if bandwidth_hz is None:  # the noise block at this speed (the common case: no 12-state matrices)
+        condition = tuple(
+            _number(name, value, allow_zero=name == "q_psf")
+            for name, value in (
+                ("q_psf", q_psf),
+                ("velocity_fps", velocity_fps),
+                ("reference_speed_fps", reference_speed_fps),
+            )
+        )
+        chosen = checked_names(sensors, model.sensor_names, "sensor")
+        block = _noise_block(model, condition[1], condition[2], chosen)
+    if block is not None:
+        reached = block.at(condition[0])
+    else:
+        (A, B, C, D), reached, chosen, condition = _noise_system(
+            model, q_psf, velocity_fps, reference_speed_fps, sensors
+        )
     q, velocity, reference = condition
     if bandwidth_hz is None:
         variance, stable = _variance(*reached)
-        if not stable:
+        if not stable and np.all(np.isfinite(reached[0])):  # non-finite matrices: a NaN result (``finite``)
             raise _unbounded(condition, reached[0])
         method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
     else:
