@@ -249,7 +249,8 @@ def _assert_same_margins(interpolated, sampled, rows):
 @pytest.mark.parametrize("augmented", [False, True], ids=["paper", "lag-and-mode"])
 def test_interpolated_scan_reproduces_the_sampled_scan(model, augmented):
     """The batched scan interpolates det M(q̄)·det(sI − A(q̄)) in q̄ (degree at
-    most the block's order); its margins on the grid must be those of the
+    most the number of the pencil's rows that move with q̄: here the mass
+    rows, one per coordinate); its margins on the grid must be those of the
     block evaluated at every sample, for perturbed rows and for a 7-state block."""
     if augmented:
         from test_augmentations import augmented as derive_augmented
@@ -263,7 +264,7 @@ def test_interpolated_scan_reproduces_the_sampled_scan(model, augmented):
     speed = np.full(params.shape[0], 400.0)
     grid = np.linspace(0.0, 1000.0, 201)
     evaluate = flutter_search.block_evaluator(model, params, speed)
-    assert evaluate.order == len(model.aeroelastic_states)
+    assert evaluate.order == len(model.coordinate_names) < len(model.aeroelastic_states)
     interpolated = flutter_search._scan(evaluate, params.shape[0], grid)
     assert (interpolated.first < grid.size).all()
     _assert_same_margins(interpolated, _sampled_scan(evaluate, params.shape[0], grid), range(params.shape[0]))

@@ -175,3 +175,30 @@ def test_the_batched_exponential_matches_scipy():
     expected = np.array([scipy_expm(a) for a in A])
     size = np.abs(expected).max(axis=(1, 2), keepdims=True)
     assert np.all(np.abs(expm(A) - expected) <= 1e-11 * size)
+
+
+@pytest.mark.parametrize("name", ["static", "mimo", "lqg"])
+def test_continuous_loops_are_interpolated_exactly(model, folder, name):
+    """A continuous loop's δ(q̄)·det(sI − M(q̄)) is quadratic in q̄, with a
+    controller feed-through (the algebraic loop) or without: the scan's
+    margins from four evaluations equal those of the loop's matrix at every
+    grid sample, and the first unstable sample is the same."""
+    from bact_symbolic.analysis import flutter_search
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    path = EXAMPLE if name == "lqg" else controllers.write(folder, name)
+    prepared = _prepared(model, load_controller(path, model), 400.0)
+    evaluator = prepared.evaluator
+    assert evaluator.order == 2
+    grid = np.linspace(0.0, 1000.0, 201)
+    blank = flutter_search._Scan(np.full(1, 201), np.full((1, 201, 2), np.nan), np.zeros(1, dtype=int), None, None)
+    _, ok = flutter_search._characteristic_polynomials(evaluator, 1, 1000.0, blank)
+    assert ok.all()  # the check node holds: the margins below come from the polynomials, not from sampling
+    interpolated = flutter_search._scan(evaluator, 1, grid)
+    sampled_evaluator = loop_search.LoopEvaluator(evaluator.matrix, 0.0, evaluator.marginal)
+    sampled = flutter_search._scan(sampled_evaluator, 1, grid)
+    assert interpolated.first[0] == sampled.first[0] < grid.size
+    end = int(sampled.first[0]) + 1
+    a, b = interpolated.margins[0, :end], sampled.margins[0, :end]
+    size = np.abs(b).max(axis=0)
+    assert np.all(np.abs(a - b) <= 1e-7 * np.abs(b) + 1e-9 * size)

@@ -77,8 +77,8 @@ class BlockEvaluator:
     For several rows the block's coefficients (affine in q̄) are computed
     once for all of them, and each evaluation only combines them at its q̄.
     Where the block is the generated affine form (mass, rows and explicit
-    rows each affine in q̄), ``order`` is its size (the bound on the degree
-    in q̄ that ``_scan`` interpolates) and ``mass_determinant`` gives
+    rows each affine in q̄), ``order`` bounds the degree in q̄ that ``_scan``
+    interpolates (``_degree_bound``) and ``mass_determinant`` gives
     det M(q̄) (r, m); otherwise both are None."""
 
     def __init__(self, model, params: np.ndarray, velocity_fps: np.ndarray):
@@ -95,7 +95,7 @@ class BlockEvaluator:
                 if all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
                     self.block = block  # else not one coefficient set per row: evaluate through the model
         known = self.one if self.one is not None else self.block
-        self.order = None if known is None else int(known[2].shape[-1])
+        self.order = None if known is None else _degree_bound(known)
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         try:
@@ -111,6 +111,16 @@ class BlockEvaluator:
         """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
         mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
         return np.linalg.det(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+
+
+def _degree_bound(block: tuple) -> int:
+    """The degree in q̄ of det M(q̄)·det(sI − A(q̄)) for the block's coefficients
+    (mass, rows, explicit rows, each affine in q̄): the number of rows of the
+    pencil s·[M(q̄), 0; 0, I] − [R(q̄); E(q̄)] that depend on q̄, i.e. the mass
+    rows and the explicit rows with a q̄ term (none in the paper's block: 2)."""
+    mass0, _, _, _, _, explicit1 = block
+    moving = np.any(explicit1.reshape(-1, *explicit1.shape[-2:]) != 0, axis=(0, 2))
+    return int(mass0.shape[-1] + np.count_nonzero(moving))
 
 
 def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> BlockEvaluator:

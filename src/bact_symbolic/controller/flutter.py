@@ -232,6 +232,34 @@ class LoopGrowth:
         )
         return AffineLoop(matrix, int(degree), mass_determinant)
 
+    def feedthrough_loop(self, matrix: Callable[[np.ndarray], np.ndarray]) -> AffineLoop | None:
+        """A continuous loop whose controller has a feed-through: its matrix
+        ``matrix`` (from the plant's matrices, the algebraic loop solved), the
+        degree bound and the factor δ(q̄) that make δ(q̄)·det(sI − M(q̄)) a
+        polynomial in q̄ (``loop_search``). In the loop's pencil (states,
+        commands and sensor signals as unknowns) only the mass rows and the
+        explicit rows that move with q̄ depend on q̄; its leading coefficient in
+        s is δ(q̄) = det(M₀ + q̄M₁)·det(I − D_c D(q̄)), D(q̄) the plant's
+        feed-through from the driven inputs to the read outputs. The scan's
+        check node tests the form. None for a digital loop."""
+        if self.controller.digital:
+            return None
+        self.loop_part()
+        mass0, mass1, _, _, _, explicit1, _, _ = self.model.coefficients(self.velocity)
+        r = mass0.shape[-1]
+        if not np.all(self.loop[:r]):
+            return None
+        inside = self._inside
+        moving = np.count_nonzero(np.any(explicit1[inside[inside >= r] - r] != 0, axis=1))
+        identity, Dc = np.eye(len(self.u_cols)), self.K.D
+
+        def mass_determinant(q: np.ndarray) -> np.ndarray:
+            q = np.asarray(q, dtype=float)
+            D = self.plant(q)[3][..., self._y[:, None], self._u]
+            return np.linalg.det(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ D)
+
+        return AffineLoop(matrix, int(r + moving), mass_determinant)
+
     def loop_matrix(self, q, factors=None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
         A, B, C, D, _ = self.plant(q)
@@ -387,7 +415,7 @@ class _Prepared:
         A, _, _, _, outside = growth.plant(np.float64(0.0))
         self.outside_block = A[np.ix_(outside, outside)].copy()
         own = float(growth.outside_growth(A, outside))
-        affine = growth.affine_loop()
+        affine = growth.affine_loop() or growth.feedthrough_loop(self._matrix)
         if affine is not None:
             self.evaluator = loop_search.LoopEvaluator(
                 affine.matrix, 0.0, MARGINAL_GROWTH, affine.degree, affine.mass_determinant
