@@ -4,8 +4,9 @@ cost), and the margins and LQG design.
 
     .venv/bin/python benchmarks/bench_closed_loop.py
 
-Controllers: the shipped LQG example (8 states, continuous) and a digital
-one (the same read at dt = 5 ms with 1 sample of delay, a static gain).
+Controllers: the shipped LQG example (8 states, continuous), a first-order
+continuous one and a static gain (a feed-through: the algebraic loop), and
+a digital one (dt = 5 ms, 1 sample of delay).
 Each time is the median of repeated runs (``timing.best_of``).
 """
 
@@ -25,9 +26,17 @@ def main() -> None:
     model = bact_symbolic.load_model()
     lqg = load_controller(EXAMPLE, model)
     digital = make_controller(["tei"], ["te_cmd"], [[0.9]], [[1.0]], [[-0.004]], [[-0.01]], dt=0.005, delay_samples=1)
+    first_order = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
+    static = make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]])
     open_s = best_of(lambda: flutter_point(model, 400.0), repeat=7, number=5)
     print(f"{'open-loop flutter point, 400 fps':58s} {1e3 * open_s:8.2f} ms")
-    for name, controller in (("LQG, 8 states, continuous", lqg), ("digital, dt 5 ms, 1-sample delay", digital)):
+    loops = (
+        ("LQG, 8 states, continuous", lqg),
+        ("first order, continuous", first_order),
+        ("static gain, continuous (feed-through)", static),
+        ("digital, dt 5 ms, 1-sample delay", digital),
+    )
+    for name, controller in loops:
         closed_s = best_of(lambda c=controller: closed_loop_flutter_point(model, c, 400.0), repeat=7, number=5)
         point = closed_loop_flutter_point(model, controller, 400.0)
         print(

@@ -202,3 +202,36 @@ def test_continuous_loops_are_interpolated_exactly(model, folder, name):
     a, b = interpolated.margins[0, :end], sampled.margins[0, :end]
     size = np.abs(b).max(axis=0)
     assert np.all(np.abs(a - b) <= 1e-7 * np.abs(b) + 1e-9 * size)
+
+
+def test_the_unstable_root_is_named_through_a_close_approach():
+    """Pair "a" sweeps from 14.8 to 39 rad/s (fast at first: as the square
+    root of q̄) past pair "b" (20 rad/s), which goes unstable at 400 psf. On
+    the coarse path (q̂/3, 2q̂/3, q̂) the nearest match names the unstable
+    root "a"; its steps are ambiguous, so they are halved until they are
+    not: the unstable root is named "b", as following it on a fine path
+    (2000 steps, ``track_modes``) does."""
+    from bact_symbolic.analysis.modes import follow, track_modes
+
+    def matrix(q):
+        q = np.asarray(q, dtype=float)
+        out = np.zeros((q.size, 4, 4))
+        for k, x in enumerate(q):
+            out[k, :2, :2] = pair_block(-1.92 + x / 400.0, 14.8 + 24.2 * math.sqrt(x / 400.0))
+            out[k, 2:, 2:] = pair_block(-1.0 + x / 400.0, 20.0)
+        return out
+
+    evaluator = loop_search.LoopEvaluator(matrix, 0.0, 0.0)
+    start = np.linalg.eigvals(matrix(np.zeros(1))[0])
+    names = ["a" if abs(abs(v.imag) - 14.8) < 1e-9 else "b" for v in start]
+    modes = loop_search.start_modes(evaluator, start, names)
+    found = loop_search.search(evaluator, modes, 1000.0, 201, 1e-8)
+    assert found is not None and abs(found.q_psf / 400.0 - 1) < 1e-8
+    fine = np.linspace(0.0, found.q_psf, 2001)
+    tracked = track_modes(np.linalg.eigvals(matrix(fine)))
+    order = [int(np.argmin(np.abs(tracked[0] - v))) for v in start]
+    critical = int(np.argmax(tracked[-1][order].real + 1e-12 * np.sign(tracked[-1][order].imag)))
+    assert names[found.column] == names[critical] == "b"
+    coarse = found.q_psf * np.array([1 / 3, 2 / 3, 1.0])
+    ordered, _ = follow(modes, coarse[None], np.linalg.eigvals(matrix(coarse))[None], force=True)
+    assert names[int(np.argmax(ordered[0].real + 1e-12 * np.sign(ordered[0].imag)))] == "a"  # what it corrects

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bact_symbolic.analysis.modes import InVacuoModes, follow, in_vacuo_modes
+from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow, in_vacuo_modes
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 
 FLUTTER, DIVERGENCE, SINGULARITY, NONE, UNSTABLE = range(5)
@@ -625,29 +625,47 @@ def _eigenvalue_bracket(evaluate: Evaluate, row: int, grid: np.ndarray, rtol: fl
 
 
 def _critical(evaluate, start: InVacuoModes, rows, path_q, path_values):
-    """The critical eigenvalue at the end of each path and the in-vacuo column
-    it continues. A path (uniform: q̂/T, 2q̂/T, … q̂) that is ambiguous for the
-    critical root is halved, its points kept, up to ``MAX_TRACKING_STEPS``."""
+    """The critical eigenvalue at the end of each path and the in-vacuo
+    column it continues. Where the path is ambiguous for the critical root
+    (``modes.follow``), that row's path is refined (``_refined``)."""
     sub = _subset(start, rows)
     ordered, unclear = follow(sub, path_q, path_values)
     column = _critical_index(ordered)
-    ambiguous = unclear[np.arange(rows.size), column]  # only the critical root's name matters
-    steps, known = path_q.shape[1], path_values
-    while np.any(ambiguous):
-        redo = np.nonzero(ambiguous)[0]
-        steps *= 2
-        force = steps >= MAX_TRACKING_STEPS
-        x = path_q[redo, -1:] * np.arange(1, steps + 1) / steps
-        values = np.empty((redo.size, steps, known.shape[-1]), dtype=complex)
-        values[:, 1::2] = known[redo]
-        values[:, 0::2] = _eigenvalues(evaluate(rows[redo], x[:, 0::2]))
-        known = np.full((rows.size, *values.shape[1:]), complex(np.nan, np.nan))
-        known[redo] = values
-        ordered[redo], again = follow(_subset(sub, redo), x, values, force=force)
-        column[redo] = _critical_index(ordered[redo])
-        ambiguous[:] = False
-        ambiguous[redo] = again[np.arange(redo.size), column[redo]]
+    for i in np.nonzero(unclear[np.arange(rows.size), column])[0]:  # only the critical root's name matters
+        ordered[i], column[i] = _refined(evaluate, _subset(sub, [i]), rows[i : i + 1], path_q[i], path_values[i])
     return ordered[np.arange(rows.size), column], column
+
+
+def _refined(evaluate, start: InVacuoModes, row: np.ndarray, q: np.ndarray, values: np.ndarray):
+    """Halve each step of one row's path at which the critical root's
+    following is ambiguous, and follow again from the point before the
+    first new one, until no step is ambiguous for the root that ends
+    critical; a step of q̂/``MAX_TRACKING_STEPS`` or less is taken as it is.
+    Returns the ordered eigenvalues at q̂ (n,) and the critical column."""
+    q, values = np.asarray(q, dtype=float), np.asarray(values)
+    smallest = q[-1] / MAX_TRACKING_STEPS * (1 + 1e-9)
+    ordered, flags = follow(start, q[None], values[None], steps=True)
+    ordered, flags = ordered[0], flags[0]
+    while True:
+        column = int(_critical_index(ordered[-1:])[0])
+        width = np.diff(q, prepend=0.0)
+        bad = np.nonzero(flags[:, column] & (width > smallest))[0]
+        if not bad.size:
+            return ordered[-1], column
+        new = q[bad] - 0.5 * width[bad]
+        new_values = _eigenvalues(evaluate(row, new[None]))[0]
+        first = int(bad[0])  # the path is unchanged before it: resume after its two points
+        q = np.insert(q, bad, new)
+        values = np.insert(values, bad, new_values, axis=0)
+        ordered, flags = ordered[:first], flags[:first]
+        if first == 0:
+            origin = None
+        else:
+            before = (q[first - 2], ordered[first - 2]) if first >= 2 else (0.0, start.eigenvalues[0])
+            origin = Origin(q[first - 1 : first], ordered[first - 1][None], np.array([before[0]]), before[1][None])
+        tail, tail_flags = follow(start, q[None, first:], values[None, first:], origin=origin, steps=True)
+        ordered = np.concatenate([ordered, tail[0]])
+        flags = np.concatenate([flags, tail_flags[0]])
 
 
 def _subset(modes: InVacuoModes, rows) -> InVacuoModes:

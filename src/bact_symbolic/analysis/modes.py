@@ -110,28 +110,40 @@ def _numbering(values: np.ndarray, base: np.ndarray):
     return rank, distinct > 1
 
 
-def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, force: bool = False):
+def follow(
+    start: InVacuoModes,
+    path_q: np.ndarray,
+    path_values: np.ndarray,
+    force: bool = False,
+    origin: Origin | None = None,
+    steps: bool = False,
+):
     """Order the eigenvalues along a path so that column i continues the
     in-vacuo root i.
 
     ``path_q`` (k, T) increasing q̄ > 0, ``path_values`` (k, T, n) the
     eigenvalues there in any order. Each step is matched to a linear
-    prediction from the two before (q̄ = 0 is the first point). Returns the
+    prediction from the two points before (q̄ = 0 is the first point; with
+    ``origin``, the path resumes after its points instead). Returns the
     ordered eigenvalues at the last point (k, n) and, per row and root
     (k, n), whether some step was ambiguous for it: its match less than
     ``CLEAR_RATIO`` times nearer than a candidate held by a differently
     named root (its match, or a namesake's candidate where that is nearer),
     or it holds such a candidate of another root (``force``: never). A root
     whose flag is clear continues its in-vacuo root, whatever happened to
-    the others."""
+    the others. With ``steps``: both at every point, (k, T, n)."""
     codes = start.codes
-    k, steps, n = path_values.shape
+    k, count, n = path_values.shape
     rows, columns = np.arange(k)[:, None], np.arange(n)
     rival_codes = codes[:, None, :] != codes[:, :, None]  # (k, root, other root)
-    previous_q, previous = np.zeros(k), start.eigenvalues
-    before_q = before = None
+    if origin is None:
+        origin = Origin(np.zeros(k), start.eigenvalues, None, None)
+    previous_q, previous, before_q, before = origin.q, origin.values, origin.before_q, origin.before
     ambiguous = np.zeros((k, n), dtype=bool)
-    for t in range(steps):
+    if steps:
+        ordered_steps = np.empty(path_values.shape, dtype=complex)
+        ambiguous_steps = np.zeros(path_values.shape, dtype=bool)
+    for t in range(count):
         q = path_q[:, t]
         if before is None:
             predicted = previous
@@ -142,6 +154,7 @@ def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, for
         match = cost.argmin(axis=2)
         if (np.sort(match, axis=1) != columns).any():
             match = _assign(cost, match)
+        step = np.zeros((k, n), dtype=bool)
         if not force:
             # root i is ambiguous if a candidate held by a differently named root is not clearly
             # farther than the nearest one held by a root of its name (its own match or a
@@ -150,12 +163,29 @@ def follow(start: InVacuoModes, path_q: np.ndarray, path_values: np.ndarray, for
             held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
             kin = np.where(held, np.inf, cost).min(axis=2)
             close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
-            ambiguous |= close.any(axis=2)
+            step |= close.any(axis=2)
             row, _, candidate = np.nonzero(close)
-            ambiguous[row, owner[row, candidate]] = True  # the rival that holds the candidate
+            step[row, owner[row, candidate]] = True  # the rival that holds the candidate
+            ambiguous |= step
         before_q, before = previous_q, previous
         previous_q, previous = q, candidates[rows, match]
+        if steps:
+            ordered_steps[:, t], ambiguous_steps[:, t] = previous, step
+    if steps:
+        return ordered_steps, ambiguous_steps
     return previous, ambiguous
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where ``follow`` resumes: the last point's q̄ (k,) and ordered
+    eigenvalues (k, n), and the point before it (None: the last point is
+    the path's first, predicted as staying put)."""
+
+    q: np.ndarray
+    values: np.ndarray
+    before_q: np.ndarray | None
+    before: np.ndarray | None
 
 
 def _assign(cost: np.ndarray, match: np.ndarray) -> np.ndarray:
