@@ -1,5 +1,6 @@
-"""The flutter kernel for one row (``flutter_point``): the batched kernel's
-scan, then the root, the kind and the mode in plain Python numbers.
+"""The flutter kernel for one row (``flutter_point``, and the closed loop's
+``controller.loop_search``): the batched kernel's scan, then the root, the
+kind and the mode in plain Python numbers.
 
 After the scan only a few dozen numbers are left to handle (six margins,
 five sets of eigenvalues), where numpy's cost per call would dominate: the
@@ -7,6 +8,11 @@ polynomial zero, the checks of ``flutter_search`` step 3-4 and the
 tracking of step 5 are done here on Python floats, with the same rules.
 Anything out of the ordinary (a hump to refine, a failed check, an
 ambiguous tracking step) goes to the batched kernel, which handles it.
+
+The scan samples the block on the grid for the paper's 4 x 4 block, and
+interpolates the characteristic polynomial in q̄ (``flutter_search._scan``)
+for larger blocks with that form, where one evaluation per sample costs
+more than four for the whole grid.
 """
 
 from __future__ import annotations
@@ -16,8 +22,13 @@ import math
 import numpy as np
 
 from bact_symbolic.analysis import flutter_search as fs
-from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes
+from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes, follow
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
+
+#: Blocks up to this order are sampled on the grid; larger ones with the polynomial form are interpolated.
+SAMPLED_ORDER = 4
+#: Up to this order the roots are followed on Python numbers; above it with ``modes.follow``.
+LIST_ORDER = 6
 
 
 def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int, rtol: float, start: InVacuoModes):
@@ -25,6 +36,16 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
     speed = np.array([velocity_fps])
     evaluate = fs.block_evaluator(model, params, speed)
     grid = np.linspace(0.0, q_max_psf, points)
+    return solve(
+        evaluate, grid, rtol, start, lambda: fs.solve_rows(model, params, speed, q_max_psf, points, rtol, start)
+    )
+
+
+def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched) -> fs.RowsSolution:
+    """``flutter_search.solve`` for one row of any evaluator (``evaluate(rows, q)``,
+    its ``size`` the block's order), ``start`` its roots at q̄ = 0;
+    ``batched()`` gives the batched kernel's solution where this one defers to it."""
+    points = grid.size
     scan = _scan(evaluate, grid)
     first = int(scan.first[0])
     if first == 0:
@@ -33,14 +54,51 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
     if first == points and not humps:
         return _solution(math.nan, fs.NONE, complex(math.nan, math.nan), -1, start)
     found = None if humps or first == points else _regular(evaluate, scan, grid, first, rtol, start)
-    return found or fs.solve_rows(model, params, speed, q_max_psf, points, rtol, start)
+    return found or batched()
 
 
 _ROW = np.zeros(1, dtype=int)
 
 
 def _scan(evaluate, grid: np.ndarray) -> fs._Scan:
-    """``flutter_search._scan`` for one row (the same chunks and margins, less bookkeeping)."""
+    """``flutter_search._scan`` for one row (the same margins, less bookkeeping)."""
+    if evaluate.order and getattr(evaluate, "size", 0) > SAMPLED_ORDER and grid[0] == 0.0 and grid.size > 1:
+        scan = _interpolated_scan(evaluate, grid)
+        if scan is not None:
+            return scan
+    return _sampled_scan(evaluate, grid)
+
+
+def _interpolated_scan(evaluate, grid: np.ndarray) -> fs._Scan | None:
+    """The margins on the whole grid from the characteristic polynomial
+    interpolated in q̄ (``flutter_search._characteristic_polynomials`` for
+    one row); None if it fails the check node."""
+    degree, points = evaluate.order, grid.size
+    nodes, to_coefficients, check_row = fs._interpolation(degree)
+    q = float(grid[-1]) * nodes[None]
+    A = evaluate(_ROW, q)
+    first_matrices = A[:, 0]
+    scale = np.maximum(np.abs(first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+    with np.errstate(all="ignore"):
+        a = characteristic_coefficients(A[0], scale[0])
+        determinant = evaluate.mass_determinant(_ROW, q)[0]
+        values = np.empty((nodes.size, a.shape[-1] + 1))
+        values[:, 0] = 1.0
+        values[:, 1:] = a
+        values *= (determinant / determinant[0])[:, None]
+        coefficients = to_coefficients @ values[:-1]
+        error = np.abs(check_row @ coefficients - values[-1])
+        if not (np.all(error <= fs.CHECK_TOLERANCE * np.abs(values[:-1]).max(axis=0)) and np.isfinite(values).all()):
+            return None
+        on_grid = fs._grid_basis(degree, points) @ coefficients  # δ·(1, a₁ … aₙ)
+        stable, last, a_n = stability_margins(on_grid[:, 1:] / on_grid[:, :1])
+    first = int(np.argmin(stable)) if not stable.all() else points
+    margins = np.stack([last, a_n], axis=-1)[None]
+    return fs._Scan(np.array([first]), margins, np.array([points]), scale, first_matrices)
+
+
+def _sampled_scan(evaluate, grid: np.ndarray) -> fs._Scan:
+    """The block evaluated on the grid in chunks from q̄ = 0 up to the first unstable sample (and two more)."""
     points = grid.size
     margins = np.full((1, points, 2), np.nan)
     begin, size, first, done = 0, points // 4 + 1, points, points
@@ -89,8 +147,14 @@ def _regular(evaluate, scan, grid, first, rtol, start):
         return None
     if not abs(g - 0.5 * (g0 + g1)) <= fs.JUMP_RATIO * (g1 - g0):
         return _solution(float(x[3]), fs.SINGULARITY, complex(math.inf, 0.0), -1, start)
-    path = values[[0, 1, 3]].tolist()
-    ordered, ambiguous = _follow(start, x[[0, 1, 3]].tolist(), path)
+    if values.shape[-1] <= LIST_ORDER:
+        path = values[[0, 1, 3]].tolist()
+        ordered, ambiguous = _follow(start, x[[0, 1, 3]].tolist(), path)
+    else:  # many roots: numpy, and only the critical root's ambiguity counts
+        path = values[[0, 1, 3]]
+        followed, unclear = follow(start, x[None, [0, 1, 3]], path[None])
+        ordered = followed[0].tolist()
+        ambiguous = bool(unclear[0, _critical_index(ordered)])
     if ambiguous:
         rows, steps = np.zeros(1, dtype=int), [0, 1, 3]
         found, column = fs._critical(evaluate, start, rows, x[None, steps], values[None, steps])

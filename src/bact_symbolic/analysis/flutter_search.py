@@ -96,6 +96,7 @@ class BlockEvaluator:
                     self.block = block  # else not one coefficient set per row: evaluate through the model
         known = self.one if self.one is not None else self.block
         self.order = None if known is None else _degree_bound(known)
+        self.size = len(model.aeroelastic_states)
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         try:

@@ -1,7 +1,8 @@
-"""The closed-loop flutter kernel: the open loop's batched kernel
-(``flutter_search.solve``: the Hurwitz scan of the grid, the hump rule, the
-polynomial zero verified by eigenvalues, the following of the roots from
-q̄ = 0) on the state matrix M(q̄) of the loop's part.
+"""The closed-loop flutter kernel: the open loop's kernel (``flutter_one``,
+deferring to the batched ``flutter_search.solve`` where it does: the
+Hurwitz scan of the grid, the hump rule, the polynomial zero verified by
+eigenvalues, the following of the roots from q̄ = 0) on the state matrix
+M(q̄) of the loop's part.
 
 The kernel tests Re λ < 0. A ``LoopEvaluator`` hands it a matrix with the
 same stability as the loop:
@@ -39,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis import flutter_one
 from bact_symbolic.analysis import flutter_search as fs
 from bact_symbolic.analysis.modes import InVacuoModes
 
@@ -81,6 +83,8 @@ class LoopEvaluator:
         self.order = degree if self.dt == 0 else None
         self._mass_determinant = mass_determinant
         self.radius = math.exp(self.marginal * self.dt)
+        #: The loop's order N.
+        self.size = int(np.shape(matrix(np.zeros(1)))[-1])
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -136,7 +140,9 @@ def search(
     grid = np.linspace(0.0, q_max_psf, points)
     try:
         with np.errstate(all="ignore"):
-            solution = fs.solve(evaluator, 1, grid, rtol, modes)
+            solution = flutter_one.solve(
+                evaluator, grid, rtol, modes, lambda: fs.solve(evaluator, 1, grid, rtol, modes)
+            )
     except (Unsettled, np.linalg.LinAlgError):
         return None
     kind = int(solution.kind[0])
