@@ -287,3 +287,23 @@ def test_rows_that_fail_the_check_are_sampled(model):
     np.testing.assert_array_equal(scan.margins[::2], sampled.margins[::2])  # the same path: the same numbers
     assert (scan.done[1::2] != sampled.done[1::2]).all()  # the odd rows are interpolated (other chunks)
     _assert_same_margins(scan, sampled, range(6))
+
+
+def test_the_second_order_scan_gives_the_sampled_margins(model):
+    """For the paper's block the one-row kernel forms det(M s² − V s − K) from
+    the block's coefficients (quadratics in q̄) instead of evaluating the
+    block on the grid: its margins are the sampled scan's times a constant
+    positive factor (the sampled one's 1/scale powers), with the same first
+    unstable sample, at several speeds and for perturbed parameters."""
+    from bact_symbolic.analysis import flutter_one
+
+    grid = np.linspace(0.0, 1000.0, 201)
+    for velocity, params in ((400.0, model.parameter_vector(400.0)), (250.0, _perturbed_rows(model)[3])):
+        evaluate = flutter_search.block_evaluator(model, params[None], np.array([velocity]))
+        exact = flutter_one._second_order_scan(evaluate, grid)
+        sampled = flutter_one._sampled_scan(evaluate, grid)
+        assert exact is not None and exact.first[0] == sampled.first[0] < grid.size
+        done = int(sampled.done[0])
+        ratio = exact.margins[0, :done] / sampled.margins[0, :done]
+        np.testing.assert_allclose(ratio / ratio[0], 1.0, rtol=1e-9)
+        assert np.all(ratio > 0)

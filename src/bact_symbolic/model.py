@@ -278,8 +278,10 @@ class Model:
             speeds, vector = np.asarray(velocity_fps, dtype=float), np.asarray(parameter_vector, dtype=float)
             if speeds.size == 1 and vector.size == self._base.size:
                 speed = float(speeds.reshape(-1)[0])
-                if speed > 0 and math.isfinite(speed) and np.array_equal(vector.reshape(-1), self._vector(speed)):
-                    parameter_vector, velocity_fps = None, speed
+                if speed > 0 and math.isfinite(speed):
+                    own = self._vector(speed)  # read-only: a view of it holds its values
+                    if vector.base is own or vector is own or np.array_equal(vector.reshape(-1), own):
+                        parameter_vector, velocity_fps = None, speed
         if parameter_vector is None and _scalar(velocity_fps):
             key = (float(velocity_fps), float(velocity_fps))
             block = self._aeroelastic.get(key)

@@ -312,9 +312,12 @@ def _check_search(q_max_psf, points, rtol) -> float:
     q_max = _positive("q_max_psf", q_max_psf)
     if int(points) != points or points < 3:
         raise InputError(f"points must be an integer of at least 3, got {points!r}")
-    if not 4 * np.finfo(float).eps <= rtol < 1:
+    if not _SMALLEST_RTOL <= rtol < 1:
         raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
     return q_max
+
+
+_SMALLEST_RTOL = 4 * float(np.finfo(float).eps)
 
 
 def _rows(solution: flutter_search.RowsSolution, velocity: np.ndarray, q_max: float) -> FlutterRows:

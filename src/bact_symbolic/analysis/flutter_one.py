@@ -17,6 +17,7 @@ more than four for the whole grid.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -35,7 +36,7 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
     """``flutter_search.solve_rows`` for one row (params (1, P)), ``start`` its in-vacuo modes."""
     speed = np.array([velocity_fps])
     evaluate = fs.block_evaluator(model, params, speed)
-    grid = np.linspace(0.0, q_max_psf, points)
+    grid = _grid(q_max_psf, points)
     return solve(
         evaluate, grid, rtol, start, lambda: fs.solve_rows(model, params, speed, q_max_psf, points, rtol, start)
     )
@@ -62,11 +63,130 @@ _ROW = np.zeros(1, dtype=int)
 
 def _scan(evaluate, grid: np.ndarray) -> fs._Scan:
     """``flutter_search._scan`` for one row (the same margins, less bookkeeping)."""
+    if grid[0] == 0.0:
+        scan = _second_order_scan(evaluate, grid)
+        if scan is not None:
+            return scan
     if evaluate.order and getattr(evaluate, "size", 0) > SAMPLED_ORDER and grid[0] == 0.0 and grid.size > 1:
         scan = _interpolated_scan(evaluate, grid)
         if scan is not None:
             return scan
     return _sampled_scan(evaluate, grid)
+
+
+#: The explicit rows of a second-order block: the displacements' rates are the velocities.
+_KINEMATIC = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+
+
+def _second_order_scan(evaluate, grid: np.ndarray) -> fs._Scan | None:
+    """The margins on the whole grid for the paper's block (two coordinates,
+    states (velocities, displacements), the mass rows affine in q̄ and the
+    others kinematic): det(sI − A(q̄))·det M(q̄) = det(M(q̄)s² − V(q̄)s − K(q̄)),
+    with R = [V K] the mass rows' right side. Its coefficients are quadratics
+    in q̄, formed here from the block's coefficients in plain numbers, so the
+    grid needs no evaluation of the block. The margins are those of the
+    sampled scan up to a constant positive factor (its 1/scale powers), which
+    changes neither their signs, their zero nor the hump rule. None for any
+    other block."""
+    block = getattr(evaluate, "one", None)
+    if block is None or not _second_order(block):
+        return None
+    # each entry as (its value at q̄ = 0, its slope in q̄)
+    (m11, m12), (m21, m22) = _affine_entries(block[0], block[1])
+    (v11, v12, k11, k12), (v21, v22, k21, k22) = _affine_entries(block[2], block[3])
+
+    det, add, neg = _det2, _add2, _neg2
+    # det(M s² − V s − K) = det of [[e11, e12], [e21, e22]], e = m s² − v s − k, by powers of s:
+    # the mixed terms of (e11 e22 − e12 e21) are 2 x 2 determinants of one column from each matrix
+    coefficients = [
+        det(m11, m12, m21, m22),  # s⁴
+        neg(add(det(m11, v12, m21, v22), det(v11, m12, v21, m22))),  # s³
+        add(neg(det(m11, k12, m21, k22)), det(v11, v12, v21, v22), neg(det(k11, m12, k21, m22))),  # s²
+        add(det(v11, k12, v21, k22), det(k11, v12, k21, v22)),  # s¹
+        det(k11, k12, k21, k22),  # s⁰
+    ]
+    polynomial = np.array(coefficients)
+    with np.errstate(all="ignore"):
+        values = _powers(float(grid[-1]), grid.size) @ polynomial.T  # (points, 5)
+        stable, last, a_n = stability_margins(values[:, 1:] / values[:, :1])
+    points = grid.size
+    first = int(np.argmin(stable)) if not stable.all() else points
+    margins = np.empty((1, points, 2))
+    margins[0, :, 0], margins[0, :, 1] = last, a_n
+    return fs._Scan(np.array([first]), margins, np.array([points]), np.ones(1), None, polynomial)
+
+
+def _affine_entries(x0: np.ndarray, x1: np.ndarray) -> list[list[tuple[float, float]]]:
+    """The entries of x0 + q̄ x1 as (x0, x1) pairs of plain numbers, row by row."""
+    return [list(zip(r0, r1, strict=True)) for r0, r1 in zip(x0.tolist(), x1.tolist(), strict=True)]
+
+
+def _det2(a, b, c, d):
+    """a d − b c of entries affine in q̄ ((q⁰, q¹) each): (q⁰, q¹, q²)."""
+    return (
+        a[0] * d[0] - b[0] * c[0],
+        a[0] * d[1] + a[1] * d[0] - b[0] * c[1] - b[1] * c[0],
+        a[1] * d[1] - b[1] * c[1],
+    )
+
+
+def _add2(*terms):
+    return tuple(map(sum, zip(*terms, strict=True)))
+
+
+def _neg2(x):
+    return (-x[0], -x[1], -x[2])
+
+
+#: Blocks found to be second order: id of the block → the block (kept, so that the id stays its own).
+_SECOND_ORDER: dict[int, tuple] = {}
+
+
+def _second_order(block: tuple) -> bool:
+    """Whether the block (``aeroelastic_coefficients``, cached per model and
+    speed) has two coordinates, constant mass-row form and kinematic explicit rows."""
+    known = _SECOND_ORDER.get(id(block))
+    if known is not None and known[0] is block:
+        return known[1]
+    mass0, _, rows0, _, explicit0, explicit1 = block
+    verdict = (
+        mass0.shape == (2, 2)
+        and rows0.shape == (2, 4)
+        and not explicit1.any()
+        and np.array_equal(explicit0, _KINEMATIC)
+    )
+    if len(_SECOND_ORDER) >= 256:
+        _SECOND_ORDER.clear()
+    _SECOND_ORDER[id(block)] = (block, verdict)
+    return verdict
+
+
+_DEGREES = np.arange(3.0)
+
+
+def _companions(polynomial: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Companion matrices (m, 4, 4) of the second-order block's characteristic
+    polynomial at q̄ (m,): their eigenvalues are the block's (its roots)."""
+    values = (q[:, None] ** _DEGREES) @ polynomial.T  # (m, 5): s⁴ … s⁰
+    out = np.zeros((q.size, 4, 4))
+    out[:, 0, :] = -values[:, 1:] / values[:, :1]
+    out[:, 1:, :3] = np.eye(3)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _grid(q_max: float, points: int) -> np.ndarray:
+    """The scan grid linspace(0, q_max, points) (read-only: shared)."""
+    grid = np.linspace(0.0, q_max, points)
+    grid.setflags(write=False)
+    return grid
+
+
+@functools.lru_cache(maxsize=16)
+def _powers(q_max: float, points: int) -> np.ndarray:
+    """(1, q̄, q̄²) at the grid linspace(0, q_max, points), (points, 3)."""
+    q = _grid(q_max, points)
+    return np.stack([np.ones_like(q), q, q * q], axis=-1)
 
 
 def _interpolated_scan(evaluate, grid: np.ndarray) -> fs._Scan | None:
@@ -137,7 +257,7 @@ def _regular(evaluate, scan, grid, first, rtol, start):
     if estimate is None:
         return None
     x = estimate * np.array([1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2])
-    A = evaluate(_ROW, x[None, :])
+    A = evaluate(_ROW, x[None, :]) if scan.polynomial is None else _companions(scan.polynomial, x)[None]
     try:
         values = np.linalg.eigvals(A[0])
     except np.linalg.LinAlgError:  # non-finite entries: on a mass singularity
@@ -224,10 +344,14 @@ def _follow(start: InVacuoModes, path_q: list[float], path: list[list[complex]])
         held = [0] * n  # the code of the root that takes candidate j
         for i, j in enumerate(match):
             held[j] = codes[i]
-        for i in range(n):
-            limit, code, row = CLEAR_RATIO * cost[i][match[i]], codes[i], cost[i]
-            if any(row[j] < limit and held[j] != code for j in range(n)):
-                ambiguous = True
+        for i in range(n):  # plain loops: this runs on every flutter_point call
+            row, code = cost[i], codes[i]
+            limit = CLEAR_RATIO * row[match[i]]
+            for j in range(n):
+                if row[j] < limit and held[j] != code:
+                    ambiguous = True
+                    break
+            if ambiguous:
                 break
         before_q, before = previous_q, previous
         previous_q, previous = q, [candidates[j] for j in match]

@@ -94,9 +94,12 @@ class BlockEvaluator:
                 block = model.aeroelastic_block(velocity_fps, params)
                 if all(c.ndim == 3 and c.shape[0] == params.shape[0] for c in block):
                     self.block = block  # else not one coefficient set per row: evaluate through the model
-        known = self.one if self.one is not None else self.block
-        self.order = None if known is None else _degree_bound(known)
+        self._known = self.one if self.one is not None else self.block
         self.size = len(model.aeroelastic_states)
+
+    @functools.cached_property
+    def order(self) -> int | None:
+        return None if self._known is None else _degree_bound(self._known)
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         try:
@@ -214,6 +217,8 @@ class _Scan:
     done: np.ndarray  # (k,) samples evaluated
     scale: np.ndarray  # (k,) the scale of A at q̄ = 0
     first_matrices: np.ndarray  # (k, n, n) A at q̄ = 0
+    #: For the one-row second-order scan: the characteristic polynomial's coefficients (s⁴ … s⁰, each (q̄⁰, q̄¹, q̄²)).
+    polynomial: np.ndarray | None = None
 
 
 def _scan(evaluate: Evaluate, k: int, grid: np.ndarray) -> _Scan:
