@@ -36,7 +36,15 @@ ROWS = (
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=7, help="timed repetitions per measurement (median)")
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=7,
+        help=(
+            "timed repetitions per measurement (processes: the median of runs; kernels: "
+            "2 runs + 1 rounds alternating ours and the peer, each side's fastest)"
+        ),
+    )
     parser.add_argument("--discrepancy", action="store_true", help="add the discrepancy workflow rows (slow)")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench", help="folder for ratios.md/.csv")
     args = parser.parse_args(argv)

@@ -10,7 +10,7 @@ from bact_symbolic.analysis.flutter import flutter_point
 from bact_symbolic.analysis.frequency import frequency_response
 from bact_symbolic.analysis.turbulence import rms_response
 from table import Row
-from timing import per_call
+from timing import side_by_side
 
 Q_PSF, VELOCITY_FPS, REFERENCE_FPS = 125.0, 400.0, 400.0
 
@@ -21,8 +21,11 @@ def frequency_response_row(runs: int) -> list[Row]:
     model = bact_symbolic.load_model()
     f_hz = np.linspace(0.0, 12.0, 1000)
     system = model.state_space(Q_PSF, VELOCITY_FPS, REFERENCE_FPS)
-    ours = per_call(lambda: frequency_response(model, Q_PSF, VELOCITY_FPS, f_hz), repeat=runs)
-    peer = per_call(lambda: control.frequency_response(system, 2 * np.pi * f_hz), repeat=runs)
+    ours, peer = side_by_side(
+        lambda: frequency_response(model, Q_PSF, VELOCITY_FPS, f_hz),
+        lambda: control.frequency_response(system, 2 * np.pi * f_hz),
+        rounds=2 * runs + 1,
+    )
     note = "ours from (q̄, U): surface inputs × all outputs; the peer's StateSpace (all inputs) is built beforehand"
     return [Row("1000-frequency response, all channels", ours, peer, 0.05, "control.frequency_response", note)]
 
@@ -45,7 +48,10 @@ def turbulence_rms(runs: int) -> list[Row]:
     ours_values = rms_response(model, q, VELOCITY_FPS, REFERENCE_FPS)
     peer_values = lyapunov_rms(model, control, q)
     difference = max(abs(ours_values[name] / peer_values[i] - 1) for i, name in enumerate(model.sensor_names))
-    ours = per_call(lambda: rms_response(model, q, VELOCITY_FPS, REFERENCE_FPS), repeat=runs)
-    peer = per_call(lambda: lyapunov_rms(model, control, q), repeat=runs)
+    ours, peer = side_by_side(
+        lambda: rms_response(model, q, VELOCITY_FPS, REFERENCE_FPS),
+        lambda: lyapunov_rms(model, control, q),
+        rounds=2 * runs + 1,
+    )
     note = f"0.9 q̄_f = {q:.1f} psf, every accelerometer; largest relative difference {difference:.1e}"
     return [Row("turbulence RMS", ours, peer, 0.3, "control.lyap on the same system, build included", note)]

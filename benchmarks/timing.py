@@ -37,6 +37,29 @@ def per_call(function: Callable[[], object], repeat: int = 7, budget_s: float = 
     return best_of(function, repeat, max(1, int(budget_s / once)))
 
 
+def side_by_side(
+    ours: Callable[[], object], peer: Callable[[], object], rounds: int = 15, budget_s: float = 0.02
+) -> tuple[float, float]:
+    """Seconds per call of ``ours`` and ``peer``, measured in alternating
+    rounds (each as many calls as fit in about ``budget_s``), the fastest
+    round of each: a burst of the shared machine then slows both, or one
+    round, not one side's whole measurement."""
+    numbers = []
+    for function in (ours, peer):
+        function()  # warm-up (lazy imports)
+        start = time.perf_counter()
+        function()
+        numbers.append(max(1, int(budget_s / max(time.perf_counter() - start, 1e-7))))
+    best = [float("inf"), float("inf")]
+    for _ in range(rounds):
+        for side, (function, number) in enumerate(zip((ours, peer), numbers, strict=True)):
+            start = time.perf_counter()
+            for _ in range(number):
+                function()
+            best[side] = min(best[side], (time.perf_counter() - start) / number)
+    return best[0], best[1]
+
+
 def run_process(argv: Sequence[str], cwd: Path = ROOT) -> float:
     """Wall time (s) of one fresh process; fails loudly if it fails."""
     start = time.perf_counter()
