@@ -5,14 +5,18 @@ kind and the mode in plain Python numbers.
 After the scan only a few dozen numbers are left to handle (six margins,
 five sets of eigenvalues), where numpy's cost per call would dominate: the
 polynomial zero, the checks of ``flutter_search`` step 3-4 and the
-tracking of step 5 are done here on Python floats, with the same rules.
-Anything out of the ordinary (a hump to refine, a failed check, an
-ambiguous tracking step) goes to the batched kernel, which handles it.
+tracking of step 5 are done here on Python floats, with the same rules
+(the tracking's ambiguity test is stricter: any root's, not only the
+critical one's). Anything out of the ordinary (a hump to refine, a failed
+check, an ambiguous tracking step) goes to the batched kernel, which
+handles it.
 
-The scan samples the block on the grid for the paper's 4 x 4 block, and
-interpolates the characteristic polynomial in q̄ (``flutter_search._scan``)
-for larger blocks with that form, where one evaluation per sample costs
-more than four for the whole grid.
+The scan: for the paper's block, the characteristic polynomial's
+coefficients in closed form (quadratics in q̄, ``_second_order_scan``), and
+the verification's eigenvalues from its companion matrices; for larger
+blocks with the polynomial form, the polynomial interpolated in q̄
+(``flutter_search._characteristic_polynomials``: four evaluations for the
+whole grid); for any other block, the block sampled on the grid.
 """
 
 from __future__ import annotations
@@ -208,28 +212,18 @@ def _interpolated_scan(evaluate, grid: np.ndarray) -> fs._Scan | None:
     """The margins on the whole grid from the characteristic polynomial
     interpolated in q̄ (``flutter_search._characteristic_polynomials`` for
     one row); None if it fails the check node."""
-    degree, points = evaluate.order, grid.size
-    nodes, to_coefficients, check_row = fs._interpolation(degree)
-    q = float(grid[-1]) * nodes[None]
-    A = evaluate(_ROW, q)
-    first_matrices = A[:, 0]
-    scale = np.maximum(np.abs(first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
+    points = grid.size
+    scan = fs._Scan(np.full(1, points), None, np.full(1, points), None, None)
+    coefficients, ok = fs._characteristic_polynomials(evaluate, 1, float(grid[-1]), scan)
+    if not ok[0]:
+        return None
     with np.errstate(all="ignore"):
-        a = characteristic_coefficients(A[0], scale[0])
-        determinant = evaluate.mass_determinant(_ROW, q)[0]
-        values = np.empty((nodes.size, a.shape[-1] + 1))
-        values[:, 0] = 1.0
-        values[:, 1:] = a
-        values *= (determinant / determinant[0])[:, None]
-        coefficients = to_coefficients @ values[:-1]
-        error = np.abs(check_row @ coefficients - values[-1])
-        if not (np.all(error <= fs.CHECK_TOLERANCE * np.abs(values[:-1]).max(axis=0)) and np.isfinite(values).all()):
-            return None
-        on_grid = fs._grid_basis(degree, points) @ coefficients  # δ·(1, a₁ … aₙ)
+        on_grid = fs._grid_basis(evaluate.order, points) @ coefficients[0]  # δ·(1, a₁ … aₙ)
         stable, last, a_n = stability_margins(on_grid[:, 1:] / on_grid[:, :1])
     first = int(np.argmin(stable)) if not stable.all() else points
-    margins = np.stack([last, a_n], axis=-1)[None]
-    return fs._Scan(np.array([first]), margins, np.array([points]), scale, first_matrices)
+    margins = np.empty((1, points, 2))
+    margins[0, :, 0], margins[0, :, 1] = last, a_n
+    return fs._Scan(np.array([first]), margins, scan.done, scan.scale, scan.first_matrices)
 
 
 def _sampled_scan(evaluate, grid: np.ndarray) -> fs._Scan:
