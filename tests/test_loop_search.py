@@ -233,5 +233,5 @@ def test_the_unstable_root_is_named_through_a_close_approach():
     critical = int(np.argmax(tracked[-1][order].real + 1e-12 * np.sign(tracked[-1][order].imag)))
     assert names[found.column] == names[critical] == "b"
     coarse = found.q_psf * np.array([1 / 3, 2 / 3, 1.0])
-    ordered, _ = follow(modes, coarse[None], np.linalg.eigvals(matrix(coarse))[None], force=True)
+    ordered, _ = follow(modes, coarse[None], np.linalg.eigvals(matrix(coarse))[None])  # its flags aside
     assert names[int(np.argmax(ordered[0].real + 1e-12 * np.sign(ordered[0].imag)))] == "a"  # what it corrects

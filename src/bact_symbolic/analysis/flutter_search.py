@@ -27,8 +27,9 @@ Per row, on the grid q̄ = linspace(0, q_max, points):
    real part across the final bracket rather than a linear change; otherwise
    a complex critical root is flutter and a real one divergence.
 5. **Mode**: the eigenvalues at q̂/3, 2q̂/3 and q̂ are matched to the in-vacuo
-   modes by continuity (``modes.follow``), on a finer path only for the rows
-   where two differently named roots come close.
+   modes by continuity (``modes.follow``); where the critical root comes
+   close to a differently named one, the steps at which it does are halved
+   (only for those rows, only those steps).
 
 There is no Python loop over rows except in the rare refinements.
 """

@@ -114,7 +114,6 @@ def follow(
     start: InVacuoModes,
     path_q: np.ndarray,
     path_values: np.ndarray,
-    force: bool = False,
     origin: Origin | None = None,
     steps: bool = False,
 ):
@@ -129,7 +128,7 @@ def follow(
     (k, n), whether some step was ambiguous for it: its match less than
     ``CLEAR_RATIO`` times nearer than a candidate held by a differently
     named root (its match, or a namesake's candidate where that is nearer),
-    or it holds such a candidate of another root (``force``: never). A root
+    or it holds such a candidate of another root. A root
     whose flag is clear continues its in-vacuo root, whatever happened to
     the others. With ``steps``: both at every point, (k, T, n)."""
     codes = start.codes
@@ -154,19 +153,17 @@ def follow(
         match = cost.argmin(axis=2)
         if (np.sort(match, axis=1) != columns).any():
             match = _assign(cost, match)
-        step = np.zeros((k, n), dtype=bool)
-        if not force:
-            # root i is ambiguous if a candidate held by a differently named root is not clearly
-            # farther than the nearest one held by a root of its name (its own match or a
-            # namesake's: two roots named alike may meet and part without changing any name)
-            owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
-            held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
-            kin = np.where(held, np.inf, cost).min(axis=2)
-            close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
-            step |= close.any(axis=2)
-            row, _, candidate = np.nonzero(close)
-            step[row, owner[row, candidate]] = True  # the rival that holds the candidate
-            ambiguous |= step
+        # root i is ambiguous if a candidate held by a differently named root is not clearly
+        # farther than the nearest one held by a root of its name (its own match or a
+        # namesake's: two roots named alike may meet and part without changing any name)
+        owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
+        held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
+        kin = np.where(held, np.inf, cost).min(axis=2)
+        close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
+        step = close.any(axis=2)
+        row, _, candidate = np.nonzero(close)
+        step[row, owner[row, candidate]] = True  # the rival that holds the candidate
+        ambiguous |= step
         before_q, before = previous_q, previous
         previous_q, previous = q, candidates[rows, match]
         if steps:
