@@ -33,7 +33,7 @@ from bact_symbolic.analysis.stability import characteristic_coefficients, stabil
 #: Blocks up to this order are sampled on the grid; larger ones with the polynomial form are interpolated.
 SAMPLED_ORDER = 4
 #: Up to this order the roots are followed on Python numbers; above it with ``modes.follow``.
-LIST_ORDER = 6
+LIST_ORDER = 8
 
 
 def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int, rtol: float, start: InVacuoModes):

@@ -137,7 +137,7 @@ def search(
     stable at q̄ = 0, whose roots there are ``modes`` (``start_modes``); a
     Crossing with q̄ = NaN if there is none in range; None where the search
     on every sample must decide."""
-    grid = np.linspace(0.0, q_max_psf, points)
+    grid = flutter_one._grid(float(q_max_psf), int(points))
     try:
         with np.errstate(all="ignore"):
             solution = flutter_one.solve(
