@@ -112,8 +112,10 @@ def s_plane(z: np.ndarray, dt: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AffineLoop:
-    """The continuous loop's matrix M(q̄) (psf, (k,) → (k, N, N)), the degree
-    in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄)), and det(M₀ + q̄M₁) ((k,) → (k,))."""
+    """A continuous loop's matrix M(q̄) (psf, (k,) → (k, N, N)), and the factor
+    δ(q̄) ((k,) → (k,), named as the kernels' protocol names it) that makes
+    δ(q̄)·det(sI − M(q̄)) a polynomial in q̄ of degree ``degree``:
+    det(M₀ + q̄M₁), times det(I − D_c D(q̄)) with a controller feed-through."""
 
     matrix: Callable[[np.ndarray], np.ndarray]
     degree: int

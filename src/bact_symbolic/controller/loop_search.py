@@ -24,8 +24,10 @@ whose rows are affine in q̄: its coefficients in s are polynomials in q̄ of
 degree at most the number of rows that depend on q̄ (2 for the BACT loop:
 the mass rows of plunge and pitch). The scan interpolates them from that
 many evaluations plus one (and checks one more) and takes the Hurwitz
-margins at every grid sample from them: four eigenvalue problems for the
-whole grid. Other loops (digital, a feed-through) are evaluated at each
+margins at every grid sample from them: four evaluations of the loop for
+the whole grid. The same holds with a controller feed-through (the
+algebraic loop), with the factor det(M₀ + q̄M₁)·det(I − D_c D(q̄))
+(``LoopGrowth.feedthrough_loop``). Digital loops are evaluated at each
 sample the scan needs.
 
 ``search`` returns None for what the kernel does not settle (a jump of the
@@ -61,12 +63,12 @@ class Unsettled(Exception):
 
 
 class LoopEvaluator:
-    """``evaluate(rows, q)`` for ``flutter_search.solve``: the loop's test
+    """``evaluate(rows, q)`` for ``flutter_one.solve`` and ``flutter_search.solve``: the loop's test
     matrix (see the module docstring) at q̄ (psf, (1, m)), (1, m, N, N).
 
     ``matrix(q)`` gives M at q̄ (k,) as (k, N, N) (Φ when ``dt`` > 0);
     ``marginal`` (1/s) is the growth that still counts as stable; ``degree``
-    and ``mass_determinant(q)`` (the affine continuous loop) give the
+    and ``mass_determinant(q)`` (a continuous loop, ``AffineLoop``) give the
     interpolated scan."""
 
     def __init__(
