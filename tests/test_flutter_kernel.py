@@ -307,23 +307,3 @@ def test_the_second_order_scan_gives_the_sampled_margins(model):
         ratio = exact.margins[0, :done] / sampled.margins[0, :done]
         np.testing.assert_allclose(ratio / ratio[0], 1.0, rtol=1e-9)
         assert np.all(ratio > 0)
-
-
-def test_the_one_row_minimum_test_never_hides_a_hump_candidate():
-    """``flutter_one._has_minimum`` lets the one-row kernel skip the hump rule:
-    wherever it says no local minimum, ``_hump_candidates`` finds none either
-    (random margins with plateaus, NaN and every position of the first
-    unstable sample)."""
-    from bact_symbolic.analysis import flutter_one
-
-    rng = np.random.default_rng(11)
-    points = 12
-    for _ in range(400):
-        margins = np.round(rng.normal(size=(points, 2)), 1)  # ties: plateaus count as minima
-        margins[rng.random((points, 2)) < 0.05] = np.nan
-        first = int(rng.integers(0, points + 1))
-        scan = flutter_search._Scan(np.array([first]), margins[None], np.array([points]), np.ones(1), None)
-        if not flutter_one._has_minimum(margins, first, points):
-            assert flutter_search._hump_candidates(scan, points) == []
-        decreasing = np.linspace(5.0, -1.0, points)[:, None] * np.array([1.0, 2.0])  # no minimum anywhere
-        assert not flutter_one._has_minimum(decreasing, first, points)

@@ -55,7 +55,7 @@ def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched)
     first = int(scan.first[0])
     if first == 0:
         return _solution(0.0, fs.UNSTABLE, complex(math.nan, math.nan), -1, start)
-    humps = fs._hump_candidates(scan, points) if _has_minimum(scan.margins[0], first, points) else []
+    humps = fs._hump_candidates(scan, points)
     if first == points and not humps:
         return _solution(math.nan, fs.NONE, complex(math.nan, math.nan), -1, start)
     found = None if humps or first == points else _regular(evaluate, scan, grid, first, rtol, start)
@@ -63,21 +63,6 @@ def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched)
 
 
 _ROW = np.zeros(1, dtype=int)
-
-
-def _has_minimum(margins: np.ndarray, first: int, points: int) -> bool:
-    """Whether either margin has a local minimum among the samples that
-    ``flutter_search._hump_candidates`` examines (1 … min(first, points − 1) − 2):
-    without one it has nothing to find, and this test on plain numbers is cheaper."""
-    end = min(first - 1, points - 2)
-    if end <= 1:
-        return False
-    f = margins[: end + 1].tolist()
-    for c in range(1, end):
-        (d0, a0), (d1, a1), (d2, a2) = f[c - 1], f[c], f[c + 1]
-        if (d1 <= d0 and d1 <= d2) or (a1 <= a0 and a1 <= a2):
-            return True
-    return False
 
 
 def _scan(evaluate, grid: np.ndarray) -> fs._Scan:

@@ -417,14 +417,14 @@ class _Prepared:
         A, _, _, _, outside = growth.plant(np.float64(0.0))
         self.outside_block = A[np.ix_(outside, outside)].copy()
         own = float(growth.outside_growth(A, outside))
+        start = _eigvals(growth.loop_matrix(np.float64(0.0)))
         affine = growth.affine_loop() or growth.feedthrough_loop(self._matrix)
         if affine is not None:
             self.evaluator = loop_search.LoopEvaluator(
-                affine.matrix, 0.0, MARGINAL_GROWTH, affine.degree, affine.mass_determinant
+                affine.matrix, 0.0, MARGINAL_GROWTH, affine.degree, affine.mass_determinant, size=start.size
             )
         else:
-            self.evaluator = loop_search.LoopEvaluator(self._matrix, controller.dt, MARGINAL_GROWTH)
-        start = _eigvals(growth.loop_matrix(np.float64(0.0)))
+            self.evaluator = loop_search.LoopEvaluator(self._matrix, controller.dt, MARGINAL_GROWTH, size=start.size)
         rate = (s_plane(start, controller.dt) if controller.digital else start).real
         self.start = start if own < 0 and np.all(np.isfinite(start)) and rate.max() <= MARGINAL_GROWTH else None
         self._names: tuple[str, ...] | None = None

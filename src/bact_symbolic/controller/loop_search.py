@@ -69,7 +69,7 @@ class LoopEvaluator:
     ``matrix(q)`` gives M at q̄ (k,) as (k, N, N) (Φ when ``dt`` > 0);
     ``marginal`` (1/s) is the growth that still counts as stable; ``degree``
     and ``mass_determinant(q)`` (a continuous loop, ``AffineLoop``) give the
-    interpolated scan."""
+    interpolated scan; ``size`` is N."""
 
     def __init__(
         self,
@@ -78,6 +78,7 @@ class LoopEvaluator:
         marginal: float,
         degree: int | None = None,
         mass_determinant: Callable[[np.ndarray], np.ndarray] | None = None,
+        size: int | None = None,
     ) -> None:
         self.matrix = matrix
         self.dt = float(dt)
@@ -85,8 +86,8 @@ class LoopEvaluator:
         self.order = degree if self.dt == 0 else None
         self._mass_determinant = mass_determinant
         self.radius = math.exp(self.marginal * self.dt)
-        #: The loop's order N.
-        self.size = int(np.shape(matrix(np.zeros(1)))[-1])
+        #: The loop's order N (from one evaluation if not given).
+        self.size = int(size) if size is not None else int(np.shape(matrix(np.zeros(1)))[-1])
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
