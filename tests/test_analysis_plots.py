@@ -54,6 +54,41 @@ def test_writes_png_and_pdf_without_dates_or_versions(figures, tmp_path):
     assert png.read_bytes() == again[0].read_bytes() and pdf.read_bytes() == again[1].read_bytes()
 
 
+def _figure_of(x, y):
+    """A figure with each kind of artist the report uses, from data x, y."""
+    figure, (axes,) = plots._figure()
+    axes.plot(x, y, label="line (-)")
+    axes.plot([x[7]], [y[7]], "ko")
+    axes.fill_between(x, y, 0.5 * y, alpha=0.3)
+    axes.barh([1.0, 2.0], [y[3], y[5]])
+    axes.annotate("point", xy=(x[9], y[9]), xytext=(x[2], y[12]))
+    axes.text(x[4], y[20], "label")
+    return figure
+
+
+def test_last_bit_differences_do_not_change_the_pdf(tmp_path):
+    """Another CPU's BLAS can change a result's last bits; the saved figure must not change."""
+    x = np.linspace(0.0, 10.0, 41)  # multiples of 1/4: exact in nine digits
+    y = x * x / 8
+    wobble = 1 + 1e-11 * np.where(np.arange(41) % 2, 1.0, -1.0)
+    raw = []
+    for data in ((x, y), (x * wobble, y * wobble[::-1])):
+        buffer = tmp_path / f"raw{len(raw)}.pdf"
+        _figure_of(*data).savefig(buffer, metadata=plots.PDF_METADATA)  # matplotlib alone
+        raw.append(buffer.read_bytes())
+    assert raw[0] != raw[1], "the raw PDFs should show the perturbation (else this test shows nothing)"
+    first = plots.save(_figure_of(x, y), tmp_path / "first")[1].read_bytes()
+    second = plots.save(_figure_of(x * wobble, y * wobble[::-1]), tmp_path / "second")[1].read_bytes()
+    assert first == second
+
+
+def test_rounded_keeps_nine_significant_digits():
+    values = np.array([123456789.4, -0.000123456789123, 0.0, np.inf, np.nan, 1.0 + 4e-10])
+    out = plots.rounded(values)
+    assert out[0] == 123456789.0 and out[1] == -0.000123456789 and out[2] == 0.0
+    assert out[3] == np.inf and np.isnan(out[4]) and out[5] == 1.0
+
+
 SCRIPT = textwrap.dedent(
     """
     import hashlib, sys

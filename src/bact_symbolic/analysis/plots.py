@@ -5,6 +5,12 @@ Each ``*_plot`` draws a response object and writes ``<stem>.png`` and
 ``<stem>.pdf`` byte-reproducibly (no dates or software versions in the
 metadata, fixed dpi), for the report; it returns the two paths. matplotlib
 (Agg, no pyplot state) is imported only here.
+
+Byte-reproducible across machines too: the same computation can differ in
+its last bits on another CPU (BLAS and LAPACK pick their kernels per
+processor), and the PDF writes coordinates to ten decimals, so a figure's
+data and axis limits are rounded to ``STEADY_DIGITS`` significant digits
+before it is saved (``steady``): far below what a figure can show.
 """
 
 from __future__ import annotations
@@ -44,10 +50,67 @@ def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
+    steady(figure)
     with _style():
         figure.savefig(png, dpi=DPI, metadata=PNG_METADATA)
         figure.savefig(pdf, dpi=DPI, metadata=PDF_METADATA)
     return png, pdf
+
+
+#: Significant digits a figure's data and limits keep when saved (see the module docstring).
+STEADY_DIGITS = 9
+
+
+def rounded(values) -> np.ndarray:
+    """``values`` (array-like, float) to ``STEADY_DIGITS`` significant digits (zeros and non-finite kept)."""
+    a = np.array(values, dtype=float)
+    with np.errstate(all="ignore"):
+        magnitude = np.where(np.isfinite(a) & (a != 0), np.floor(np.log10(np.abs(a))), 0.0)
+        scale = 10.0 ** (STEADY_DIGITS - 1 - magnitude)
+        out = np.round(a * scale) / scale
+    return np.where(np.isfinite(out), out, a)
+
+
+def _rounded_like(values):
+    """``rounded`` that keeps a masked array's mask."""
+    if np.ma.isMaskedArray(values):
+        return np.ma.array(rounded(np.ma.getdata(values)), mask=np.ma.getmask(values))
+    return rounded(values)
+
+
+def steady(figure) -> None:
+    """Round the data of every line, collection, bar and text position of
+    ``figure`` and its axis limits to ``STEADY_DIGITS`` significant digits, in place."""
+    for axes in figure.axes:
+        for line in axes.lines:
+            x, y = line.get_data(orig=True)
+            line.set_data(_rounded_like(x), _rounded_like(y))
+        for collection in axes.collections:
+            offsets = collection.get_offsets()
+            if np.size(offsets):
+                collection.set_offsets(_rounded_like(offsets))
+            for path in collection.get_paths():
+                if not path.readonly:
+                    path.vertices = rounded(path.vertices)
+        for patch in axes.patches:
+            if hasattr(patch, "get_width") and hasattr(patch, "set_x"):  # rectangles (bars)
+                x, y, w, h = rounded([patch.get_x(), patch.get_y(), patch.get_width(), patch.get_height()])
+                patch.set_x(x), patch.set_y(y), patch.set_width(w), patch.set_height(h)
+        for text in axes.texts:
+            if hasattr(text, "xy"):  # an annotation's point
+                text.xy = tuple(rounded(text.xy)) if _numeric(text.xy) else text.xy
+            position = text.get_position()
+            if _numeric(position):
+                text.set_position(tuple(rounded(position)))
+        axes.set_xlim(*rounded(axes.get_xlim()))
+        axes.set_ylim(*rounded(axes.get_ylim()))
+
+
+def _numeric(pair) -> bool:
+    try:
+        return np.asarray(pair, dtype=float).shape == (2,)
+    except (TypeError, ValueError):
+        return False
 
 
 def _style():

@@ -1,5 +1,7 @@
 """Figures of the report, drawn with matplotlib (Agg, default style) and
-saved as PDF without timestamps, so that a re-run gives the same bytes.
+saved as PDF without timestamps and with their data rounded
+(``analysis.plots.steady``), so that a re-run gives the same bytes, on
+another processor too.
 
 The section schematic is drawn from the parameters: chord, shear center at
 mid-chord, the angle-of-attack reference point l, the accelerometer
@@ -15,6 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from bact_symbolic.analysis.plots import steady
 from bact_symbolic.model import Model
 
 #: Metadata of every figure PDF: no creation date, fixed creator.
@@ -52,6 +55,7 @@ def pdf_bytes(draw: Callable[[object], None], size_in: tuple[float, float]) -> b
         fig = plt.figure(figsize=size_in)
         try:
             draw(fig)
+            steady(fig)
             buffer = io.BytesIO()
             fig.savefig(buffer, format="pdf", metadata=PDF_METADATA)
         finally:
