@@ -302,6 +302,9 @@ def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
         text=True,
         start_new_session=True,
         cwd=tmp_path,
+        # as from a terminal: a shell's background job (`make test &`) starts with SIGINT
+        # ignored, and a process that starts so keeps ignoring it, as it should (nohup)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 60
