@@ -2,6 +2,7 @@
 in-process, on a LocalCluster, and on a scheduler with two workers started
 here as processes on 127.0.0.1 (the `dask` command of this environment)."""
 
+import contextlib
 import operator
 import subprocess
 import sys
@@ -160,3 +161,68 @@ def test_local_cluster_starts_when_the_dashboard_port_is_taken():
             assert where.map(operator.neg, [1, 2]) == [-1, -2]
     finally:
         holder.close()
+
+
+def _descendants(pid: int) -> list[int]:
+    found, todo = [], [pid]
+    while todo:
+        parent = todo.pop()
+        children = []  # of every thread: the cluster starts its processes from its own thread
+        for task in Path(f"/proc/{parent}/task").glob("*"):
+            with contextlib.suppress(OSError):
+                children += [int(c) for c in (task / "children").read_text().split()]
+        found += children
+        todo += children
+    return found
+
+
+def _workers(pid: int) -> list[int]:
+    """The descendants that are multiprocessing workers (a local cluster's)."""
+    found = []
+    for child in _descendants(pid):
+        with contextlib.suppress(OSError):
+            if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                found.append(child)
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc to find the worker processes")
+def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
+    """A real SIGINT to the process group (a Ctrl-C at a terminal) while the
+    workers compute: one line, exit 130, no traceback from any worker or from
+    the client, and no worker left."""
+    import os
+    import signal
+
+    uncertainty = tmp_path / "u.toml"
+    uncertainty.write_text('[parameters.K_theta]\ndistribution = "normal"\nstd = 150.0\n')
+    command = [sys.executable, "-m", "bact_symbolic", "montecarlo", "--uncertainty", str(uncertainty)]
+    process = subprocess.Popen(
+        [*command, "--samples", "2000000", "--seed", "1", "--workers", "2", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        cwd=tmp_path,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as from a terminal
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while len(_workers(process.pid)) < 2 and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.2)
+        started = _descendants(process.pid)  # the workers, and multiprocessing's resource tracker
+        assert len(_workers(process.pid)) >= 2, "the local cluster did not start"
+        time.sleep(3.0)  # the chunks are being solved
+        assert process.poll() is None, "finished before the interrupt"
+        os.killpg(process.pid, signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert (process.returncode, stderr, stdout) == (130, "bact: interrupted; nothing written\n", "")
+    deadline = time.monotonic() + 10  # the resource tracker exits once its pipe closes
+    while any(Path(f"/proc/{pid}").exists() for pid in started) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert [pid for pid in started if Path(f"/proc/{pid}").exists()] == []

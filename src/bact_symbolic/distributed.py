@@ -20,6 +20,9 @@ Dask (``dask[distributed]``) is imported only when a cluster is asked for.
 from __future__ import annotations
 
 import logging
+import signal
+import threading
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -61,13 +64,43 @@ class DaskCluster:
         self.description = description
 
     def map(self, function: Callable[[Any], Any], chunks: Sequence[Any]) -> list:
-        # pure=False: equal chunks are still separate tasks (no result sharing by hash)
-        futures = self.client.map(function, list(chunks), pure=False)
+        # pure=False: equal chunks are still separate tasks (no result sharing by hash).
+        # The chunks are the data: their size is the point, not a sign of misuse (Dask
+        # warns above 10 MiB that data could be loaded by the workers instead).
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Sending large graph", category=UserWarning)
+            futures = self.client.map(function, list(chunks), pure=False)
         return self.client.gather(futures)
 
     @property
     def workers(self) -> int:
         return len(self.client.scheduler_info().get("workers", {}))
+
+
+def _quiet() -> None:
+    """After a Ctrl-C: the client's cancelled tasks are not reported (asyncio
+    logs "Task exception was never retrieved" for each, up to the exit)."""
+    for name in ("asyncio", "distributed"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+@contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored while a local cluster starts its processes (main thread only).
+
+    A Ctrl-C at a terminal reaches the whole process group: each worker and
+    nanny would print a KeyboardInterrupt traceback. Processes started
+    while SIGINT is ignored keep it ignored (Python and asyncio install no
+    handler then); this process gets the ``KeyboardInterrupt`` and closes
+    the cluster, which stops them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextmanager
@@ -98,19 +131,26 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             ) from None
         try:
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
+        except KeyboardInterrupt:
+            _quiet()
+            raise
         finally:
             client.close()
         return
-    cluster = LocalCluster(
-        n_workers=int(workers),
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",  # the HTTP server on a free port: 8787 may be taken by another cluster
-        silence_logs=logging.ERROR,
-    )
+    with _interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
+        cluster = LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # the HTTP server on a free port: 8787 may be taken by another cluster
+            silence_logs=logging.ERROR,
+        )
     client = Client(cluster)
     try:
         yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
+    except KeyboardInterrupt:
+        _quiet()
+        raise
     finally:
         client.close()
         cluster.close()
