@@ -261,6 +261,27 @@ def test_a_manifest_cannot_point_at_code_outside_its_folder(tmp_path, capsys, mo
     assert not (tmp_path / "ran").exists()
 
 
+def test_a_model_folders_parameter_the_model_does_not_have_is_refused_by_line(tmp_path, capsys):
+    """A misspelt second entry beside the right one (K_hh beside K_h) would be silently ignored."""
+    import shutil
+
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    lines = (folder / "parameters.toml").read_text().splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("K_h "))
+    lines.insert(at + 1, 'K_hh = { value = 2700.0, unit = "lb/ft", source = "a typo" }')
+    (folder / "parameters.toml").write_text("\n".join(lines) + "\n")
+    assert cli.main(["flutter", "--model", str(folder)]) == 2
+    err = capsys.readouterr().err
+    expected = f"{folder / 'parameters.toml'} line {at + 2}: not a parameter of this model: 'K_hh' (did you mean K_h"
+    assert err.startswith("bact: error: " + expected) and len(err.splitlines()) == 1, err
+
+
 def test_a_closed_pipe_ends_quietly():
     """``bact ... | head``: exit 1, no traceback on stderr."""
     command = [sys.executable, "-m", "bact_symbolic", "frf", "--q-psf", "125", "--points", "100000", "--json"]

@@ -325,3 +325,29 @@ def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
     assert entries(tmp_path) == []
     time.sleep(0.2)
     assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
+
+
+def test_sigterm_removes_the_partial_output_and_exits_143(tmp_path):
+    """``kill`` (SIGTERM) while the output is being written: as a Ctrl-C, the
+    temporary folder is removed and the command says so in one line."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bact_symbolic", "derive", "--out", str(tmp_path / "model")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".model.*.partial")) and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.02)
+        assert list(tmp_path.glob(".model.*.partial")), "the temporary output folder did not appear"
+        process.send_signal(signal.SIGTERM)
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert (process.returncode, stderr, stdout) == (143, "bact: terminated; nothing written\n", "")
+    assert entries(tmp_path) == []

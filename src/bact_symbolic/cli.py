@@ -38,17 +38,19 @@ import argparse
 import errno
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
-from collections.abc import Callable, Sequence
-from contextlib import suppress
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
 from bact_symbolic import __version__, ranges
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, Terminated
 from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 
@@ -935,6 +937,29 @@ _OUTPUT_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBI
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bact``; returns the exit status (2 for bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    with _terminate_as_exception():
+        return _main(argv)
+
+
+@contextmanager
+def _terminate_as_exception() -> Iterator[None]:
+    """SIGTERM raises ``Terminated`` while ``bact`` runs (main thread, default
+    handler only; the previous handler is put back after)."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
+        yield
+        return
+
+    def terminate(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str]) -> int:
     assigned = ""
     try:
         model_dir = _model_dir_argument(argv)
@@ -982,3 +1007,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bact: interrupted; nothing written", file=sys.stderr)
         return 130
+    except Terminated:
+        print("bact: terminated; nothing written", file=sys.stderr)
+        return 143

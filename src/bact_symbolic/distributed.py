@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from bact_symbolic import ranges
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, Terminated
 
 #: Seconds to wait for an existing scheduler before giving up.
 CONNECT_TIMEOUT_S = 15
@@ -131,7 +131,7 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             ) from None
         try:
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Terminated):
             _quiet()
             raise
         finally:
@@ -148,7 +148,7 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
     client = Client(cluster)
     try:
         yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated):
         _quiet()
         raise
     finally:

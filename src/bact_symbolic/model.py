@@ -329,6 +329,21 @@ class Model:
         return self.module.equilibrium(self.parameter_vector(), q, theta_t, delta)
 
 
+def _check_folder_parameters(path: Path, parameters: Parameters, names) -> None:
+    """A model folder's parameter file holds that model's parameters only: a
+    name the model does not have (a typo beside the right name, an effect the
+    model was not derived with) would be ignored, so it is refused, by line."""
+    for name in parameters.values:
+        if name in names:
+            continue
+        message = str(unknown_name_error(name, names)).replace("unknown parameter", "not a parameter of this model:")
+        lines = path.read_text(encoding="utf-8").splitlines()
+        starts = (f"{name} ", f"{name}=")
+        line = next((i for i, text in enumerate(lines, 1) if text.lstrip().startswith(starts)), None)
+        where = f"{path} line {line}" if line is not None else str(path)
+        raise InputError(f"{where}: {message}")
+
+
 def load_model(
     overrides: Mapping[str, float] | None = None,
     parameter_file=None,
@@ -348,10 +363,13 @@ def load_model(
         folder = Path(model_dir)
         manifest = model_folder.read_manifest(folder)
         module = module or model_folder.load_module(folder, manifest)
-        parameter_file = parameter_file or folder / manifest.get("parameter_file", model_folder.PARAMETER_FILE)
+        own_file = folder / manifest.get("parameter_file", model_folder.PARAMETER_FILE)
+        parameter_file = parameter_file or own_file
     if module is None:
         from bact_symbolic.generated import bact_linear as module
     parameters = load_parameters(parameter_file)
+    if folder is not None and Path(parameter_file) == own_file:
+        _check_folder_parameters(own_file, parameters, module.PARAMETER_NAMES)
     if overrides:
         for name in overrides:
             if name not in module.PARAMETER_NAMES:

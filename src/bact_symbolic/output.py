@@ -246,11 +246,11 @@ def _move_into_place(temporary: Path, target: Path) -> None:
 
 @contextmanager
 def _no_interrupt() -> Iterator[None]:
-    """Hold SIGINT back for the two renames (main thread only), so Ctrl-C cannot split them."""
+    """Hold SIGINT and SIGTERM back for the two renames (main thread only), so a stop cannot split them."""
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield
     finally:
