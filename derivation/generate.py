@@ -42,6 +42,7 @@ from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-e
     PARAMETER_FILE,
     SYSTEM_FILE,
     module_from_source,
+    read_manifest,
 )
 from bact_symbolic.parameters import Parameters, dump_parameters, load_parameters
 from bact_symbolic.symbolic import state_space
@@ -501,17 +502,6 @@ def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
     return 0
 
 
-def _check_model_folder(folder: Path) -> None:
-    """InputError unless ``folder`` holds a derived model (its manifest): a
-    check against anything else would list every file as drift."""
-    if not folder.is_dir():
-        raise InputError(f"--out: {folder} is not a folder: there is no model to check (derive one with --out)")
-    if not (folder / "manifest.json").is_file():
-        raise InputError(
-            f"--out: {folder} holds no derived model (no manifest.json): `bact derive --out {folder}` writes one"
-        )
-
-
 def run(out: str | None = None, check: bool = False, system: str | None = None, force: bool = False) -> int:
     """Derive the shipped system into ``generated/`` (a checkout only), or a
     system file (default: the shipped one) into the model folder ``out``
@@ -525,8 +515,11 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         raise InputError("--system needs --out: generated/ holds the shipped system's model")
     if check:
         output_dir = Path(out) if out is not None else installed_output_dir()
-        if out is not None:
-            _check_model_folder(output_dir)
+        if out is not None:  # a model folder: against anything else every file would be drift
+            try:
+                read_manifest(output_dir)
+            except InputError as error:
+                raise InputError(f"--out: {error}") from None
         files = render_all() if out is None else render_system(system)
         remedy = "make derive" if checkout_root() is not None and out is None else f"bact derive --out {output_dir}"
         recorded, current = recorded_toolchain(output_dir), toolchain_versions()

@@ -162,7 +162,7 @@ def test_derive_check_of_a_folder_without_a_model_is_one_line(tmp_path):
     """Not a list of every file as drift: the folder is named and nothing is derived."""
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "x.txt").write_text("mine\n")
-    for folder, says in (("notes", "holds no derived model (no manifest.json)"), ("missing", "is not a folder")):
+    for folder, says in (("notes", "not a model folder (no manifest.json"), ("missing", "not a model folder (no such")):
         result = bact("derive", "--check", "--out", str(tmp_path / folder), check=False)
         assert result.returncode == 2 and result.stdout == ""
         assert result.stderr.startswith("bact: error: --out: ") and says in result.stderr

@@ -4,6 +4,7 @@ here as processes on 127.0.0.1 (the `dask` command of this environment)."""
 
 import contextlib
 import operator
+import signal
 import subprocess
 import sys
 import time
@@ -176,6 +177,14 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
+def _ignores_sigint(pid: int) -> bool:
+    """Whether the process ignores SIGINT now (/proc's SigIgn mask, bit SIGINT - 1)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigIgn:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGINT - 1) & 1)
+    return False
+
+
 def _workers(pid: int) -> list[int]:
     """The descendants that are multiprocessing workers (a local cluster's)."""
     found = []
@@ -193,7 +202,6 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
     workers compute: one line, exit 130, no traceback from any worker or from
     the client, and no worker left."""
     import os
-    import signal
 
     uncertainty = tmp_path / "u.toml"
     uncertainty.write_text('[parameters.K_theta]\ndistribution = "normal"\nstd = 150.0\n')
@@ -213,7 +221,9 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
             time.sleep(0.2)
         started = _descendants(process.pid)  # the workers, and multiprocessing's resource tracker
         assert len(_workers(process.pid)) >= 2, "the local cluster did not start"
-        time.sleep(3.0)  # the chunks are being solved
+        while _ignores_sigint(process.pid) and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.2)  # the cluster is still starting (SIGINT ignored meanwhile)
+        time.sleep(1.0)  # the chunks are being solved
         assert process.poll() is None, "finished before the interrupt"
         os.killpg(process.pid, signal.SIGINT)
         stdout, stderr = process.communicate(timeout=60)

@@ -2,6 +2,6 @@
 
 import sys
 
-from bact_symbolic.cli import main
+from bact_symbolic.cli import program
 
-sys.exit(main())
+sys.exit(program())

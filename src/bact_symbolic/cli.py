@@ -42,15 +42,15 @@ import signal
 import sys
 import threading
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager, suppress
+from collections.abc import Callable, Sequence
+from contextlib import suppress
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
 from bact_symbolic import __version__, ranges
-from bact_symbolic.errors import InputError, Terminated
+from bact_symbolic.errors import InputError, Terminated, raise_terminated
 from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 
@@ -935,28 +935,20 @@ _OUTPUT_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBI
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``bact``; returns the exit status (2 for bad input)."""
+    """Run ``bact``; returns the exit status (2 for bad input). Callable in a
+    program of one's own: it installs no signal handler (``program`` does)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    with _terminate_as_exception():
-        return _main(argv)
+    return _main(argv)
 
 
-@contextmanager
-def _terminate_as_exception() -> Iterator[None]:
-    """SIGTERM raises ``Terminated`` while ``bact`` runs (main thread, default
-    handler only; the previous handler is put back after)."""
+def program() -> int:
+    """The ``bact`` program (its console script and ``python -m bact_symbolic``):
+    ``main`` with SIGTERM raised as ``Terminated``, so that a ``kill`` cleans
+    up as a Ctrl-C does (main thread, where SIGTERM has its default action)."""
     if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
-        yield
-        return
-
-    def terminate(signum, frame):
-        raise Terminated()
-
-    previous = signal.signal(signal.SIGTERM, terminate)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        return main()
+    signal.signal(signal.SIGTERM, raise_terminated)
+    return main()
 
 
 def _main(argv: list[str]) -> int:
@@ -1004,9 +996,9 @@ def _main(argv: list[str]) -> int:
             return 2
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("bact: interrupted; nothing written", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("bact: terminated; nothing written", file=sys.stderr)
-        return 143
+    except (KeyboardInterrupt, Terminated) as stop:
+        what = "interrupted" if isinstance(stop, KeyboardInterrupt) else "terminated"
+        # an argument: the output that was put in place whole before the stop was raised
+        written = f"{stop.args[0]} was written whole" if stop.args else "nothing written"
+        print(f"bact: {what}; {written}", file=sys.stderr)
+        return 130 if isinstance(stop, KeyboardInterrupt) else 143

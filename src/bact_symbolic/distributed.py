@@ -20,15 +20,14 @@ Dask (``dask[distributed]``) is imported only when a cluster is asked for.
 from __future__ import annotations
 
 import logging
-import signal
-import threading
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
 from bact_symbolic import ranges
-from bact_symbolic.errors import InputError, Terminated
+from bact_symbolic.errors import InputError
+from bact_symbolic.workers import interrupts_ignored
 
 #: Seconds to wait for an existing scheduler before giving up.
 CONNECT_TIMEOUT_S = 15
@@ -77,30 +76,20 @@ class DaskCluster:
         return len(self.client.scheduler_info().get("workers", {}))
 
 
-def _quiet() -> None:
-    """After a Ctrl-C: the client's cancelled tasks are not reported (asyncio
-    logs "Task exception was never retrieved" for each, up to the exit)."""
-    for name in ("asyncio", "distributed"):
-        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
-
-
 @contextmanager
-def _interrupts_ignored() -> Iterator[None]:
-    """SIGINT ignored while a local cluster starts its processes (main thread only).
-
-    A Ctrl-C at a terminal reaches the whole process group: each worker and
-    nanny would print a KeyboardInterrupt traceback. Processes started
-    while SIGINT is ignored keep it ignored (Python and asyncio install no
-    handler then); this process gets the ``KeyboardInterrupt`` and closes
-    the cluster, which stops them."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _quiet() -> Iterator[None]:
+    """While a client is closed after an interrupt or an error: its cancelled
+    tasks are not reported (asyncio logs "Task exception was never
+    retrieved" for each); the levels are put back after."""
+    loggers = [logging.getLogger(name) for name in ("asyncio", "distributed")]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for logger, level in zip(loggers, levels, strict=True):
+            logger.setLevel(level)
 
 
 @contextmanager
@@ -131,13 +120,13 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             ) from None
         try:
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
-        except (KeyboardInterrupt, Terminated):
-            _quiet()
+        except BaseException:
+            with _quiet():
+                client.close()
             raise
-        finally:
-            client.close()
+        client.close()
         return
-    with _interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
+    with interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
         cluster = LocalCluster(
             n_workers=int(workers),
             threads_per_worker=1,
@@ -148,9 +137,10 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
     client = Client(cluster)
     try:
         yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
-    except (KeyboardInterrupt, Terminated):
-        _quiet()
+    except BaseException:
+        with _quiet():
+            client.close()
+            cluster.close()
         raise
-    finally:
-        client.close()
-        cluster.close()
+    client.close()
+    cluster.close()

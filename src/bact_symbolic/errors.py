@@ -6,6 +6,12 @@ class InputError(ValueError):
 
 
 class Terminated(BaseException):
-    """SIGTERM (``kill``, a job scheduler's stop) while ``bact`` runs: raised
-    like a Ctrl-C, so that temporary output and worker processes are removed
-    on the way out (exit 143)."""
+    """SIGTERM (``kill``, a job scheduler's stop) while the ``bact`` program
+    runs: raised like a Ctrl-C, so that temporary output and worker processes
+    are removed on the way out (exit 143). Its argument, if any, is an
+    output that was put in place whole before it was raised."""
+
+
+def raise_terminated(signum: int, frame: object) -> None:
+    """The SIGTERM handler of the ``bact`` program: raise ``Terminated``."""
+    raise Terminated()

@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, Terminated, raise_terminated
 
 #: The file that marks a folder as the output of a command; it holds the command.
 MARKER = ".bact-output"
@@ -97,7 +97,7 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
     try:
         write(temporary)
         temporary.chmod(FILE_MODE)
-        with _no_interrupt():
+        with _held_signals(path):
             temporary.replace(path)
     except BaseException:
         temporary.unlink(missing_ok=True)
@@ -183,7 +183,7 @@ def output_folder(
         written = sorted(path.name for path in temporary.iterdir())
         (temporary / MARKER).write_text("".join(f"{line}\n" for line in (command, *written)), encoding="utf-8")
         set_modes(temporary)
-        with _no_interrupt():
+        with _held_signals(target):
             _move_into_place(temporary, target)
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
@@ -245,13 +245,32 @@ def _move_into_place(temporary: Path, target: Path) -> None:
 
 
 @contextmanager
-def _no_interrupt() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back for the two renames (main thread only), so a stop cannot split them."""
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+def _held_signals(target: Path) -> Iterator[None]:
+    """SIGINT and SIGTERM held back while ``target`` is put in place (main
+    thread only), so that a stop cannot split the renames or leave the old
+    output aside. A signal that comes meanwhile is recorded and raised after,
+    as ``KeyboardInterrupt`` or ``Terminated`` with ``target`` as argument (the
+    output is in place); where the program had no such handler, it gets the
+    signal's own action then. (Blocking the signal would not do: another
+    thread, BLAS's, would take it.)"""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    received: list[int] = []
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, lambda signum, frame: received.append(signum)) for signum in held}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+    for signum in dict.fromkeys(received):
+        handler = previous[signum]
+        if handler is signal.default_int_handler:
+            raise KeyboardInterrupt(str(target))
+        if handler is raise_terminated:
+            raise Terminated(str(target))
+        if callable(handler):
+            handler(signum, None)
+        elif handler in (signal.SIG_DFL, None):
+            os.kill(os.getpid(), signum)

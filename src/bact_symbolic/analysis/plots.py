@@ -46,7 +46,8 @@ def _figure(rows: int = 1, sharex: bool = False):
 
 
 def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
-    """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically; return their paths."""
+    """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically (``steady``
+    rounds the figure's data and fixes its limits first, in place); return their paths."""
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
@@ -94,8 +95,8 @@ def steady(figure) -> None:
                     path.vertices = rounded(path.vertices)
         for patch in axes.patches:
             if hasattr(patch, "get_width") and hasattr(patch, "set_x"):  # rectangles (bars)
-                x, y, w, h = rounded([patch.get_x(), patch.get_y(), patch.get_width(), patch.get_height()])
-                patch.set_x(x), patch.set_y(y), patch.set_width(w), patch.set_height(h)
+                x, y, width, height = rounded([patch.get_x(), patch.get_y(), patch.get_width(), patch.get_height()])
+                patch.set_bounds(x, y, width, height)
         for text in axes.texts:
             if hasattr(text, "xy"):  # an annotation's point
                 text.xy = tuple(rounded(text.xy)) if _numeric(text.xy) else text.xy
