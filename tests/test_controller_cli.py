@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -93,6 +94,38 @@ def test_design_writes_the_readme_controller(tmp_path, paper_parameters, model):
     assert all("delta_te" in r["rms"] and "delta_te_dot" in r["rms"] for r in data["rms"])
     assert data["margins"]["loops"][0]["loop"] == "te_cmd" and data["closed_loop_flutter"]["closed_loop"]
     assert (tmp_path / "again.toml").exists()
+
+
+def test_design_out_replaces_only_its_own_earlier_file(tmp_path, capsys):
+    """A file that is not an earlier design is kept unless --force; a file of
+    the command's inputs (here the model folder's parameters) never is."""
+    import shutil
+
+    from bact_symbolic import cli
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    parameters = (folder / "parameters.toml").read_text()
+    (tmp_path / "notes.toml").write_text("mine = 1\n")
+    args = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei", "--surfaces", "te"]
+    refusals = [
+        (["--model", str(folder), "--out", str(folder / "parameters.toml"), "--force"], "one of the command's inputs"),
+        (["--out", str(tmp_path / "notes.toml")], "is not an earlier output of `bact design lqg`"),
+    ]
+    for more, says in refusals:
+        assert cli.main([*args, *more]) == 2
+        err = capsys.readouterr().err
+        assert says in err and len(err.splitlines()) == 1, err
+    assert (folder / "parameters.toml").read_text() == parameters
+    assert (tmp_path / "notes.toml").read_text() == "mine = 1\n"
+    for more in (["--out", str(tmp_path / "k.toml")], ["--out", str(tmp_path / "k.toml")]):  # again: its own file
+        assert cli.main([*args, *more]) == 0
+    assert cli.main([*args, "--out", str(tmp_path / "notes.toml"), "--force"]) == 0
+    assert (tmp_path / "notes.toml").read_text().startswith("# LQG flutter-suppression controller")
 
 
 def test_eig_frf_rms_with_controller(tmp_path, paper_parameters, model):

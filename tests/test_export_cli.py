@@ -29,6 +29,20 @@ def exported(tmp_path_factory):
     return scipy.io.loadmat(path)
 
 
+def test_mat_out_replaces_only_an_earlier_export(tmp_path, capsys):
+    args = ["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out"]
+    other = tmp_path / "theirs.mat"
+    scipy.io.savemat(other, {"x": np.ones(3)})
+    before = other.read_bytes()
+    assert cli.main([*args, str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "is not an earlier output of `bact export mat`" in err and len(err.splitlines()) == 1, err
+    assert other.read_bytes() == before
+    assert cli.main([*args, str(tmp_path / "ours.mat")]) == 0
+    assert cli.main([*args, str(tmp_path / "ours.mat")]) == 0  # its own earlier file
+    assert cli.main([*args, str(other), "--force"]) == 0 and "A" in scipy.io.loadmat(other)
+
+
 def test_mat_layout_is_that_of_ss_arrays(exported, model):
     n, m, p, k = len(model.state_names), len(model.input_names), len(model.output_names), len(Q_PSF)
     assert exported["A"].shape == (n, n, k) and exported["B"].shape == (n, m, k)

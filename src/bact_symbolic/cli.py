@@ -554,7 +554,7 @@ def _cmd_discrepancy(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _emit(args, result.to_json(), lambda: summary(result))
+    _emit(args, result.to_json(), lambda: summary(result, files=args.out is not None))
     return 0
 
 
@@ -568,7 +568,11 @@ def _cmd_sensitivity(args) -> int:
 
 def _cmd_export(args) -> int:
     if args.format == "mat":
-        from bact_symbolic.export.mat import write_mat
+        from bact_symbolic.export.mat import is_export, write_mat
+        from bact_symbolic.output import check_output_file
+
+        keep = command_inputs(args)
+        check_output_file(args.out, ".mat", command="bact export mat", earlier=is_export, force=args.force, keep=keep)
 
         if args.q_psf is None:
             raise InputError("--q-psf is required for `bact export mat`")
@@ -835,6 +839,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument("--surfaces", required=True, metavar="NAMES", help="surfaces it drives, comma-separated")
     p.add_argument("--out", required=True, metavar="FILE", help="controller file to write (.toml)")
     p.add_argument(
+        "--force", action="store_true", help="replace an existing --out that is not an earlier design's file"
+    )
+    p.add_argument(
         "--weights",
         default=None,
         metavar="NAME=VALUE,...",
@@ -886,7 +893,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "--velocity-fps", type=ranges.SPEED_FPS.argument(), default=None, metavar="FPS", help="mat: speed, fps"
     )
     p.add_argument(
-        "--force", action="store_true", help="matlab: replace a non-empty --out that is not an earlier export"
+        "--force",
+        action="store_true",
+        help="replace an existing --out (matlab: a non-empty folder; mat: a file) that is not an earlier export",
     )
 
     p = command("effects", _cmd_effects, "the effects bact discrepancy can name, with their parameters")

@@ -71,9 +71,22 @@ def _check_writable_parent(target: Path, out, option: str) -> None:
         raise InputError(f"{option} {out}: cannot write in {existing} ({error.strerror})") from None
 
 
-def check_output_file(out: str | os.PathLike | None, suffix: str, option: str = "--out") -> Path:
+def check_output_file(
+    out: str | os.PathLike | None,
+    suffix: str,
+    option: str = "--out",
+    command: str | None = None,
+    earlier: Callable[[Path], bool] | None = None,
+    force: bool = False,
+    keep: Sequence[Path] = (),
+) -> Path:
     """``out`` as an absolute path of a ``suffix`` file that can be created (or
-    replaced) and written; else InputError naming ``option``. Checked before any work."""
+    replaced) and written; else InputError naming ``option``. Checked before any work.
+
+    As for folders: a file that is one of the command's inputs, or lies in
+    one of its input folders (``keep``), is never replaced; an existing file
+    that ``earlier`` does not recognise as an earlier output of ``command`` is
+    replaced only with ``force`` (without ``command`` any file is replaced)."""
     if out is None or not str(out).strip():
         raise InputError(f"{option}: give a file name (got an empty one)")
     target = Path(out).expanduser().absolute()
@@ -82,9 +95,29 @@ def check_output_file(out: str | os.PathLike | None, suffix: str, option: str = 
     if target.suffix.lower() != suffix:
         raise InputError(f"{option} {out}: the file name must end in {suffix}")
     _check_writable_parent(target, out, option)
-    if target.exists() and not os.access(target, os.W_OK):
+    if not target.exists():
+        return target
+    resolved = target.resolve()
+    for path in keep:
+        kept = Path(path).expanduser().resolve()
+        if resolved == kept or kept in resolved.parents:
+            raise InputError(f"{option} {out}: refusing to replace one of the command's inputs ({path})")
+    if command is not None and not force and not (earlier is not None and _recognised(earlier, target)):
+        raise InputError(
+            f"{option} {out}: the file exists and is not an earlier output of `{command}`; "
+            "give a new name, or --force to replace it"
+        )
+    if not os.access(target, os.W_OK):
         raise InputError(f"{option} {out}: the file cannot be replaced (permissions)")
     return target
+
+
+def _recognised(earlier: Callable[[Path], bool], path: Path) -> bool:
+    """``earlier(path)``, False where the file cannot be read as one."""
+    try:
+        return bool(earlier(path))
+    except (OSError, ValueError):
+        return False
 
 
 def write_file(path: Path, write: Callable[[Path], None], option: str = "--out") -> Path:

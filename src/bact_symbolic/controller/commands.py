@@ -312,7 +312,10 @@ def margin_lines(result) -> list[str]:
         f"  all loops at once: disk margin {result.disk_margin:.4g} "
         f"(gains {low:.4g} .. {top} with phases +-{result.disk_phase_deg:.2f} deg)"
     )
-    lines.append(f"  (gain margins searched up to {result.gain_limit:g}; none: stable up to there)")
+    if result.stable:
+        lines.append(f"  (gain margins searched up to {result.gain_limit:g}; none: stable up to there)")
+    else:
+        lines.append("  (unstable as it is: these factors bound no stable range)")
     return lines
 
 
@@ -326,7 +329,10 @@ def design(args, model) -> int:
     q = args.q_psf
     velocity = args.velocity_fps
     weights = parse_weights(args.weights)
-    check_output_file(args.out, ".toml")  # the controller is written as TOML; checked before the design
+    # the controller is written as TOML; checked before the design
+    check_output_file(
+        args.out, ".toml", command="bact design lqg", earlier=_designed, force=args.force, keep=cli.command_inputs(args)
+    )
     out = Path(args.out)
     sensors = _list("--sensors", args.sensors)
     surfaces = _list("--surfaces", args.surfaces)
@@ -397,11 +403,24 @@ def _argv(args) -> list[str]:
     parts += [f"--sensors {args.sensors}", f"--surfaces {args.surfaces}"]
     if args.weights:
         parts.append(f"--weights {args.weights}")
+    if getattr(args, "model", None):  # the design model, when it is not the shipped one
+        parts.append(f"--model {args.model}")
+    parts += [f"--set {assignment}" for assignment in getattr(args, "set", None) or ()]
     return parts
 
 
+#: The first line of a designed controller file begins so (then the command's options).
+DESIGN_HEADER = "# LQG flutter-suppression controller written by `bact design lqg"
+
+
+def _designed(path: Path) -> bool:
+    """Whether the file is an earlier output of ``bact design lqg`` (its first line)."""
+    with open(path, encoding="utf-8") as file:
+        return file.readline().startswith(DESIGN_HEADER)
+
+
 def design_comments(result, command: str) -> list[str]:
-    """The header of a designed controller file."""
+    """The header of a designed controller file (``command`` begins with ``bact design lqg``)."""
     weights = ", ".join(f"{k} = {v:g}" for k, v in result.weights.as_dict().items())
     return [
         f"LQG flutter-suppression controller written by `{command}`.",

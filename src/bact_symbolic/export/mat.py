@@ -72,6 +72,12 @@ def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
     }
 
 
+def is_export(path: Path) -> bool:
+    """Whether the file is an earlier ``bact export mat`` (its variables)."""
+    names = {name for name, *_ in scipy.io.whosmat(path)}
+    return {"A", "state_names", "parameters"} <= names
+
+
 def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> MatExport:
     """Write the ``.mat`` file (all or nothing: a temporary file, then renamed)."""
     path = check_output_file(path, ".mat")
