@@ -152,3 +152,9 @@ def test_unstable_nominal_loop_has_no_margin(model, folder):
         "phase_margin_deg": 0.0,
         "disk_margin": 0.0,
     }
+    from bact_symbolic.controller.commands import margin_lines
+
+    lines = margin_lines(result)
+    assert lines[0].endswith(": the closed loop is UNSTABLE")
+    assert lines[-1] == "  (unstable as it is: these factors bound no stable range)"
+    assert not any("stable up to there" in line for line in lines)

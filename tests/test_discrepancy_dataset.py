@@ -124,7 +124,11 @@ def test_missing_velocity_without_default(tmp_path):
     folder = tmp_path / "frf"
     folder.mkdir()
     (folder / "frf.csv").write_text("q_psf,input,output,frequency_hz,magnitude,phase_deg\n60,te,lei,1.0,0.001,170\n")
-    with pytest.raises(DatasetError, match=r"frf\.csv, line 1, column velocity_fps: missing required column"):
+    with pytest.raises(
+        DatasetError,
+        match=r"frf\.csv, line 1, column velocity_fps: missing required column "
+        r"\(or give velocity_fps in dataset\.toml\)$",
+    ):
         load_dataset(folder)
 
 

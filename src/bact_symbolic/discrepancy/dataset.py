@@ -47,6 +47,8 @@ NOISE_KEYS = {
 }
 #: Top-level keys of dataset.toml (``noise`` is the table above).
 TOML_KEYS = ("name", "description", "mach", "velocity_fps", "noise")
+#: The columns dataset.toml may give for rows that lack them.
+DATASET_DEFAULTS = ("mach", "velocity_fps")
 #: The static file needs the deflection columns of this many of the model's
 #: first surfaces (the paper's Table 6 gives TE and US); the others may be absent (zero).
 REQUIRED_STATIC_SURFACES = 2
@@ -287,7 +289,8 @@ class _Table:
         self.defaults = dict(defaults)
         for column in required:
             if column not in seen and column not in self.defaults:
-                raise DatasetError(f"{self.name}, line {header_line}, column {column}: missing required column")
+                hint = f" (or give {column} in dataset.toml)" if column in DATASET_DEFAULTS else ""
+                raise DatasetError(f"{self.name}, line {header_line}, column {column}: missing required column{hint}")
         self.header = header
         self.rows: list[tuple[int, dict[str, str]]] = []
         for line, cells in rows:
@@ -410,7 +413,7 @@ def load_dataset(folder: str | Path, model=None) -> Dataset:
         model = load_model()
     names = Names.of(model)
     meta = read_toml(folder / "dataset.toml")
-    defaults = {k: meta[k] for k in ("mach", "velocity_fps") if k in meta}
+    defaults = {k: meta[k] for k in DATASET_DEFAULTS if k in meta}
     texts = {kind: read_text(folder / f"{kind}.csv") for kind in DATA_FILES}
     if all(text is None for text in texts.values()):
         raise DatasetError(f"{folder}: no frf.csv, static.csv, rms.csv or flutter.csv")

@@ -127,7 +127,8 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def summary(result) -> str:
+def summary(result, files: bool = True) -> str:
+    """The analysis as Markdown (``summary.md``); ``files``: end with what the output folder holds."""
     data = result.to_json()
     lines = [f"# Discrepancy analysis: {result.dataset.name}", ""]
     if result.dataset.description:
@@ -176,13 +177,13 @@ def summary(result) -> str:
         note = f"refused: {row['refused']}" if row.get("refused") else ""
         lines.append(f"| {row['effect']} | {variant} | {row['gap_after']:.3f} | {row['score']:.1f} | {note} |")
     lines += ["", "## Noise", ""] + [f"- {kind}: {how}" for kind, how in data["noise"].get("sources", {}).items()]
-    lines += [
-        "",
-        "Files: `model/` (the augmented model folder, generated from the derivation, with its fitted values in "
-        "`model/parameters.toml`: `bact frf --model model` analyses it), `result.json`, and the figures.",
-        "",
-    ]
-    return "\n".join(lines)
+    if files:
+        lines += [
+            "",
+            "Files: `model/` (the augmented model folder, generated from the derivation, with its fitted values in "
+            "`model/parameters.toml`: `bact frf --model model` analyses it), `result.json`, and the figures.",
+        ]
+    return "\n".join([*lines, ""])
 
 
 def write(result, out: Path, predictor) -> list[Path]:

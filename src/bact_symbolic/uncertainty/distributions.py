@@ -150,11 +150,13 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
     mean = values.get("mean", float(nominal[name]))
     if ("std" in values) == ("relative_std" in values):
         raise InputError(f"{where}: give exactly one of std and relative_std")
+    if kind == "lognormal" and mean == 0:
+        given = "mean = 0 is given" if "mean" in values else "the model's value is 0: give mean"
+        raise InputError(f"{where}: a lognormal needs a nonzero mean ({given})")
     std = values["std"] if "std" in values else values["relative_std"] * abs(mean)
     if not std > 0:
-        raise InputError(f"{where}: the standard deviation must be positive, got {std:g}")
-    if kind == "lognormal" and mean == 0:
-        raise InputError(f"{where}: a lognormal needs a nonzero mean (the model's value is 0: give mean)")
+        why = " (relative_std of a mean of 0: give std, or a nonzero mean)" if mean == 0 else ""
+        raise InputError(f"{where}: the standard deviation must be positive, got {std:g}{why}")
     return Distribution(name, kind, mean=mean, std=std)
 
 
