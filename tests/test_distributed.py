@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import interrupts
 import numpy as np
 import pytest
 
@@ -201,20 +202,10 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
     """A real SIGINT to the process group (a Ctrl-C at a terminal) while the
     workers compute: one line, exit 130, no traceback from any worker or from
     the client, and no worker left."""
-    import os
-
     uncertainty = tmp_path / "u.toml"
     uncertainty.write_text('[parameters.K_theta]\ndistribution = "normal"\nstd = 150.0\n')
-    command = [sys.executable, "-m", "bact_symbolic", "montecarlo", "--uncertainty", str(uncertainty)]
-    process = subprocess.Popen(
-        [*command, "--samples", "2000000", "--seed", "1", "--workers", "2", "--json"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        cwd=tmp_path,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as from a terminal
-    )
+    command = ["montecarlo", "--uncertainty", str(uncertainty), "--samples", "2000000", "--seed", "1"]
+    process = interrupts.start([*command, "--workers", "2", "--json"], cwd=tmp_path)
     try:
         deadline = time.monotonic() + 90
         while len(_workers(process.pid)) < 2 and time.monotonic() < deadline and process.poll() is None:
@@ -224,13 +215,9 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
         while _ignores_sigint(process.pid) and time.monotonic() < deadline and process.poll() is None:
             time.sleep(0.2)  # the cluster is still starting (SIGINT ignored meanwhile)
         time.sleep(1.0)  # the chunks are being solved
-        assert process.poll() is None, "finished before the interrupt"
-        os.killpg(process.pid, signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=60)
+        stdout, stderr = interrupts.interrupt(process, timeout=60)
     finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
+        interrupts.kill_if_running(process)
     assert (process.returncode, stderr, stdout) == (130, "bact: interrupted; nothing written\n", "")
     deadline = time.monotonic() + 10  # the resource tracker exits once its pipe closes
     while any(Path(f"/proc/{pid}").exists() for pid in started) and time.monotonic() < deadline:

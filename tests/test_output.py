@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import interrupts
 import pytest
 
 import bact_symbolic
@@ -301,17 +302,7 @@ def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
     """A real SIGINT to the process group (what Ctrl-C at a terminal sends) once
     the derivation workers are running and the fits are under way."""
     out = tmp_path / "out"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "bact_symbolic", "discrepancy", str(EXAMPLE), "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        cwd=tmp_path,
-        # as from a terminal: a shell's background job (`make test &`) starts with SIGINT
-        # ignored, and a process that starts so keeps ignoring it, as it should (nohup)
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
+    process = interrupts.start(["discrepancy", str(EXAMPLE), "--out", str(out)], cwd=tmp_path)
     try:
         deadline = time.monotonic() + 60
         while not _children(process.pid) and time.monotonic() < deadline and process.poll() is None:
@@ -319,13 +310,9 @@ def test_ctrl_c_stops_the_workers_writes_nothing_and_exits_130(tmp_path):
         workers = _children(process.pid)
         assert workers, "the derivation worker did not start"
         time.sleep(1.5)  # the fits are running, the derivations too
-        assert process.poll() is None, "finished before the interrupt"
-        os.killpg(process.pid, signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=30)
+        stdout, stderr = interrupts.interrupt(process, timeout=30)
     finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
+        interrupts.kill_if_running(process)
     assert process.returncode == 130
     assert stderr == "bact: interrupted; nothing written\n" and stdout == ""
     assert entries(tmp_path) == []

@@ -954,9 +954,8 @@ def program() -> int:
     """The ``bact`` program (its console script and ``python -m bact_symbolic``):
     ``main`` with SIGTERM raised as ``Terminated``, so that a ``kill`` cleans
     up as a Ctrl-C does (main thread, where SIGTERM has its default action)."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
-        return main()
-    signal.signal(signal.SIGTERM, raise_terminated)
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, raise_terminated)
     return main()
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import logging
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 from bact_symbolic import ranges
@@ -78,9 +78,7 @@ class DaskCluster:
 
 @contextmanager
 def _quiet() -> Iterator[None]:
-    """While a client is closed after an interrupt or an error: its cancelled
-    tasks are not reported (asyncio logs "Task exception was never
-    retrieved" for each); the levels are put back after."""
+    """Dask's loggers silent for a while, their levels put back after."""
     loggers = [logging.getLogger(name) for name in ("asyncio", "distributed")]
     levels = [logger.level for logger in loggers]
     for logger in loggers:
@@ -90,6 +88,21 @@ def _quiet() -> Iterator[None]:
     finally:
         for logger, level in zip(loggers, levels, strict=True):
             logger.setLevel(level)
+
+
+@contextmanager
+def _closed_after(*closing) -> Iterator[None]:
+    """Close each of ``closing`` (client, cluster) after the block. Left by
+    an interrupt or an error, quietly: the client's cancelled tasks are not
+    reported (asyncio logs "Task exception was never retrieved" for each)."""
+    stopped = True
+    try:
+        yield
+        stopped = False
+    finally:
+        with _quiet() if stopped else nullcontext():
+            for thing in closing:
+                thing.close()
 
 
 @contextmanager
@@ -118,13 +131,8 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             raise InputError(
                 f"--scheduler: {scheduler!r} is not a Dask scheduler address (tcp://HOST:PORT): {error}"
             ) from None
-        try:
+        with _closed_after(client):
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
-        except BaseException:
-            with _quiet():
-                client.close()
-            raise
-        client.close()
         return
     with interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
         cluster = LocalCluster(
@@ -135,12 +143,5 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             silence_logs=logging.ERROR,
         )
     client = Client(cluster)
-    try:
+    with _closed_after(client, cluster):
         yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
-    except BaseException:
-        with _quiet():
-            client.close()
-            cluster.close()
-        raise
-    client.close()
-    cluster.close()

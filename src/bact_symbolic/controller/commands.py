@@ -409,21 +409,21 @@ def _argv(args) -> list[str]:
     return parts
 
 
-#: The first line of a designed controller file begins so (then the command's options).
-DESIGN_HEADER = "# LQG flutter-suppression controller written by `bact design lqg"
+#: The first line of a designed controller file: this, the command, then "`.".
+DESIGN_TITLE = "LQG flutter-suppression controller written by `"
 
 
 def _designed(path: Path) -> bool:
     """Whether the file is an earlier output of ``bact design lqg`` (its first line)."""
     with open(path, encoding="utf-8") as file:
-        return file.readline().startswith(DESIGN_HEADER)
+        return file.readline().startswith(f"# {DESIGN_TITLE}bact design lqg")
 
 
 def design_comments(result, command: str) -> list[str]:
     """The header of a designed controller file (``command`` begins with ``bact design lqg``)."""
     weights = ", ".join(f"{k} = {v:g}" for k, v in result.weights.as_dict().items())
     return [
-        f"LQG flutter-suppression controller written by `{command}`.",
+        f"{DESIGN_TITLE}{command}`.",
         f"Designed at {result.q_psf:g} psf, {result.velocity_fps:g} fps; reads {', '.join(result.sensors)} (g),",
         f"drives {', '.join(result.controller.outputs)} (rad); u = K y exactly as written (no implied minus sign).",
         f"Weights: {weights}.",
