@@ -12,8 +12,10 @@ wherever A is, so a coarse scan of them brackets the first instability and
 a polynomial through the samples locates it, without one eigenvalue problem
 per sample.
 
-The polynomial comes from the Faddeev–LeVerrier recursion (n − 1 matrix
-products) up to order ``RECURSION_ORDER``, and from the eigenvalues above it
+The polynomial comes from the sums of principal minors for stacks of 4×4
+matrices (``quartic_coefficients``: fewer operations than matrix products
+there), from the Faddeev–LeVerrier recursion (n − 1 matrix products) up to
+order ``RECURSION_ORDER``, and from the eigenvalues above it
 (the recursion loses the last coefficients' digits there: 1e-8 relative on
 the 14-state closed loop of the shipped LQG example, against 1e-14 from the
 eigenvalues), on A divided by a positive ``scale`` per matrix (which leaves
@@ -34,6 +36,9 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
     n = A.shape[-1]
     if n > RECURSION_ORDER:
         return _from_eigenvalues(np.linalg.eigvals(A))
+    if n == 4 and A.size >= 16 * MINORS_FROM:
+        entries = np.moveaxis(A.reshape(-1, 4, 4), 0, -1)
+        return np.stack(quartic_coefficients(np.ascontiguousarray(entries)), axis=-1).reshape(A.shape[:-1])
     coefficients = np.empty(A.shape[:-1])
     if n <= SMALL_ORDER:  # fewest numpy calls
         identity = np.eye(n)
@@ -59,6 +64,47 @@ def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
 SMALL_ORDER = 8
 #: Above this order the coefficients come from the eigenvalues (see the module docstring).
 RECURSION_ORDER = 10
+#: From this many 4×4 matrices on, the coefficients come from the principal minors (fewer operations).
+MINORS_FROM = 64
+
+
+def quartic_coefficients(A: np.ndarray, sign: float = -1.0) -> list[np.ndarray]:
+    """a₁ … a₄ of det(xI − A) for 4×4 matrices given entry by entry, A (4, 4, ...):
+    sums of principal minors (the determinant by Laplace on rows 0, 1 and 2, 3).
+
+    With ``sign`` = +1 every term is added instead (permanents, not
+    determinants): for |A| these bound the sums of absolute terms, to which
+    the rounding errors of the coefficients are proportional."""
+    (a, b, c, d), (e, f, g, h), (i, j, k, m), (n, o, p, r) = A
+
+    def pair(w, x, y, z):  # w x − y z
+        return w * x + sign * (y * z)
+
+    # 2×2 minors of rows 0, 1 and of rows 2, 3, by their columns
+    top = {(0, 1): pair(a, f, b, e), (0, 2): pair(a, g, c, e), (0, 3): pair(a, h, d, e)}
+    top |= {(1, 2): pair(b, g, c, f), (1, 3): pair(b, h, d, f), (2, 3): pair(c, h, d, g)}
+    low = {(0, 1): pair(i, o, j, n), (0, 2): pair(i, p, k, n), (0, 3): pair(i, r, m, n)}
+    low |= {(1, 2): pair(j, p, k, o), (1, 3): pair(j, r, m, o), (2, 3): pair(k, r, m, p)}
+    determinant = (
+        top[0, 1] * low[2, 3]
+        + top[0, 3] * low[1, 2]
+        + top[1, 2] * low[0, 3]
+        + top[2, 3] * low[0, 1]
+        + sign * (top[0, 2] * low[1, 3] + top[1, 3] * low[0, 2])
+    )
+    minors2 = top[0, 1] + low[2, 3] + pair(a, k, c, i) + pair(a, r, d, n) + pair(f, k, g, j) + pair(f, r, h, o)
+    lower = low[2, 3]  # k r − m p
+    minors3 = (
+        (k + r) * top[0, 1]  # rows and columns 0, 1, 2 and 0, 1, 3: their first terms
+        + c * pair(e, j, f, i)
+        + d * pair(e, o, f, n)
+        + a * lower
+        + d * pair(i, p, k, n)
+        + f * lower
+        + h * pair(j, p, k, o)
+        + sign * (g * pair(a, j, b, i) + h * pair(a, o, b, n) + c * pair(i, r, m, n) + g * pair(j, r, m, o))
+    )
+    return [sign * (a + f + k + r), minors2, sign * minors3, determinant]
 
 
 def _from_eigenvalues(values: np.ndarray) -> np.ndarray:
