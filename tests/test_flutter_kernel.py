@@ -307,3 +307,23 @@ def test_the_second_order_scan_gives_the_sampled_margins(model):
         ratio = exact.margins[0, :done] / sampled.margins[0, :done]
         np.testing.assert_allclose(ratio / ratio[0], 1.0, rtol=1e-9)
         assert np.all(ratio > 0)
+
+
+def test_names_of_many_rows_are_each_rows_names(model):
+    """``InVacuoModes.names_at`` (all rows at once) against ``name`` row by row,
+    on 300 perturbed parameter vectors and an augmented block."""
+    from bact_symbolic.analysis.flutter_search import block_evaluator
+    from bact_symbolic.analysis.modes import in_vacuo_modes
+
+    rng = np.random.default_rng(12)
+    params = model.parameter_vector(400.0) * (1 + 0.3 * rng.uniform(-1, 1, (300, len(model.parameter_names))))
+    speeds = np.full(300, 400.0)
+    modes = in_vacuo_modes(
+        model, block_evaluator(model, params, speeds)(np.arange(300), np.zeros((300, 1)))[:, 0], params, speeds
+    )
+    columns = rng.integers(-1, 4, 300)
+    expected = tuple(modes.name(i, int(c)) if c >= 0 else "-" for i, c in enumerate(columns))
+    assert modes.names_at(columns) == expected
+    assert len(set(expected)) >= 3
+    one = modes.row(5)
+    assert one.names_at(columns[:7]) == tuple(one.name(0, int(c)) if c >= 0 else "-" for c in columns[:7])

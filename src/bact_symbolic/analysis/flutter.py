@@ -325,15 +325,12 @@ def _rows(solution: flutter_search.RowsSolution, velocity: np.ndarray, q_max: fl
     eigenvalue = solution.eigenvalue
     frequency = np.where(kind == flutter_search.FLUTTER, np.abs(eigenvalue.imag) / (2 * np.pi), np.nan)
     frequency[kind == flutter_search.DIVERGENCE] = 0.0
-    modes = solution.modes
-    single = modes.eigenvalues.shape[0] == 1
-    names = tuple(modes.name(0 if single else i, int(c)) if c >= 0 else "-" for i, c in enumerate(solution.column))
     return FlutterRows(
         velocity_fps=velocity,
         q_psf=solution.q_psf,
         frequency_hz=frequency,
-        kind=tuple(KINDS[int(c)] for c in kind),
-        mode=names,
+        kind=tuple(np.array(KINDS, dtype=object)[kind].tolist()),
+        mode=solution.modes.names_at(solution.column),
         eigenvalue=eigenvalue,
         q_max_psf=q_max,
     )

@@ -31,7 +31,10 @@ Per row, on the grid q̄ = linspace(0, q_max, points):
    close to a differently named one, the steps at which it does are halved
    (only for those rows, only those steps).
 
-There is no Python loop over rows except in the rare refinements.
+There is no Python loop over rows except in the rare refinements. The
+eigenvalues of stacks of 4×4 blocks (steps 3 and 5, and the in-vacuo
+modes) come from ``eigenvalues``: the quartic in closed form where that is
+as accurate as LAPACK, LAPACK elsewhere.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis.eigenvalues import eigenvalues
 from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow, in_vacuo_modes
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 
@@ -115,7 +119,10 @@ class BlockEvaluator:
     def mass_determinant(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
         mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
-        return np.linalg.det(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+        mass = mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1
+        if mass.shape[-1] == 2:  # one expression for the stack, where LAPACK takes one call per matrix
+            return mass[..., 0, 0] * mass[..., 1, 1] - mass[..., 0, 1] * mass[..., 1, 0]
+        return np.linalg.det(mass)
 
 
 def _degree_bound(block: tuple) -> int:
@@ -283,9 +290,15 @@ def _scan_polynomials(coefficients: np.ndarray, rows: np.ndarray, points: int, s
     basis = _grid_basis(coefficients.shape[1] - 1, points)
 
     def margins(active: np.ndarray, index: np.ndarray) -> np.ndarray:
-        values = basis[index] @ coefficients[active]  # d·(1, a₁ … aₙ), (r, m, n + 1)
+        # δ·(1, a₁ … aₙ) at the samples, (n + 1, r, m): each coefficient one contiguous block
+        if index.ndim == 1:  # the same samples for every row: one matrix product
+            per_coefficient = np.ascontiguousarray(np.moveaxis(coefficients[active], 2, 0))  # (n + 1, r, d + 1)
+            values = (per_coefficient.reshape(-1, basis.shape[1]) @ basis[index].T).reshape(-1, active.size, index.size)
+        else:
+            values = np.einsum("rmd,rdn->nrm", basis[index], coefficients[active])
         with np.errstate(all="ignore"):
-            return _store(scan, active, index, stability_margins(values[..., 1:] / values[..., :1]))
+            a = np.moveaxis(values[1:] / values[:1], 0, -1)  # (r, m, n)
+            return _store(scan, active, index, stability_margins(a))
 
     _scan_chunks(rows, points, scan, margins, points if rows.size == 1 else 64, grow_from=0)
 
@@ -315,7 +328,7 @@ def _scan_samples(evaluate: Evaluate, rows: np.ndarray, grid: np.ndarray, scan: 
     row's crossing)."""
 
     def margins(active: np.ndarray, index: np.ndarray) -> np.ndarray:
-        A = evaluate(active, grid[index])
+        A = evaluate(active, np.broadcast_to(grid[index], (active.size, index.shape[-1])))
         if scan.scale is None:  # every row is sampled: the scale comes from the first chunk (q̄ = 0 first)
             scan.first_matrices = A[:, 0]
             scan.scale = np.maximum(np.abs(scan.first_matrices).max(axis=(-2, -1)), np.finfo(float).tiny)
@@ -331,12 +344,13 @@ def _scan_chunks(rows, points: int, scan: _Scan, margins, size: int, grow_from: 
     """The scan of ``rows`` from q̄ = 0 up, ``size`` samples per chunk (doubling
     once a chunk ends at ``grow_from`` or later), each row until its first
     unstable sample and two more (for the polynomial around the bracket).
-    ``margins(rows, index)`` stores the margins at the samples ``index`` (r, m)
-    and returns their stability. The result does not depend on the chunks."""
+    ``margins(rows, index)`` stores the margins at the samples ``index``, (m,)
+    for every row or (r, m) one row each, and returns their stability (r, m).
+    The result does not depend on the chunks."""
     active, begin = rows, 0
     while active.size and begin < points:
         end = min(points, begin + max(3, size))
-        stable = margins(active, np.broadcast_to(np.arange(begin, end), (active.size, end - begin)))
+        stable = margins(active, np.arange(begin, end))
         scan.done[active] = end
         found = ~stable.all(axis=1)
         scan.first[active[found]] = begin + np.argmin(stable[found], axis=1)
@@ -355,7 +369,11 @@ def _scan_chunks(rows, points: int, scan: _Scan, margins, size: int, grow_from: 
 def _store(scan: _Scan, rows: np.ndarray, index: np.ndarray, result) -> np.ndarray:
     """``stability_margins``' (stable, Δₙ₋₁, aₙ) into ``scan.margins[rows, index]``; the stability."""
     stable, last, a_n = result
-    scan.margins[rows[:, None], index] = np.stack([last, a_n], axis=-1)
+    if index.ndim == 1:  # the same samples for every row: a slice of them
+        block = scan.margins[:, index[0] : index[-1] + 1]
+        block[rows, :, 0], block[rows, :, 1] = last, a_n
+    else:
+        scan.margins[rows[:, None], index] = np.stack([last, a_n], axis=-1)
     return stable
 
 
@@ -393,9 +411,11 @@ def _hump_candidates(scan: _Scan, points: int):
     unstable sample that could dip below zero, in order of q̄."""
     if points < 4:
         return []
-    f = scan.margins
+    # past the samples any row evaluated every margin is NaN (no candidate): one NaN column is kept
+    width = min(points, int(scan.done.max()) + 1)
+    f = scan.margins[:, :width]
     center, left, right, far = f[:, 1:-2], f[:, :-3], f[:, 2:-1], f[:, 3:]
-    before = (np.arange(2, points - 1) < scan.first[:, None])[:, :, None]
+    before = (np.arange(2, width - 1) < scan.first[:, None])[:, :, None]
     minimum = (center <= left) & (center <= right) & before
     if not minimum.any():
         return []
@@ -537,9 +557,9 @@ def _eigenvalues(A: np.ndarray) -> np.ndarray:
     singularity) gets +inf for all of them."""
     finite = np.all(np.isfinite(A), axis=(-2, -1))
     if np.all(finite):
-        return np.linalg.eigvals(A)
+        return eigenvalues(A)
     values = np.full(A.shape[:-1], complex(np.inf, 0.0))
-    values[finite] = np.linalg.eigvals(A[finite])
+    values[finite] = eigenvalues(A[finite])
     return values
 
 

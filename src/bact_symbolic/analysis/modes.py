@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis.eigenvalues import eigenpairs
 from bact_symbolic.errors import InputError
 
 #: Tracking is unambiguous when every root's nearest candidate is at least
@@ -49,6 +50,21 @@ class InVacuoModes:
     def names(self, row: int) -> tuple[str, ...]:
         return tuple(self.name(row, i) for i in range(self.eigenvalues.shape[-1]))
 
+    def names_at(self, columns: np.ndarray) -> tuple[str, ...]:
+        """The name of column ``columns[i]`` of row i (of row 0 for a batch of one), "-" for −1."""
+        columns = np.asarray(columns, dtype=int)
+        rows = np.zeros(columns.size, dtype=int) if self.base.shape[0] == 1 else np.arange(columns.size)
+        valid = columns >= 0
+        pick = np.where(valid, columns, 0)
+        n = self.eigenvalues.shape[-1]
+        code = np.where(valid, (self.base[rows, pick] * n + self.rank[rows, pick]) * 2 + self.numbered[rows, pick], -1)
+        unique, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+        words = np.array(
+            ["-" if u < 0 else self.name(int(rows[i]), int(pick[i])) for u, i in zip(unique, first, strict=True)],
+            dtype=object,
+        )
+        return tuple(words[inverse.reshape(-1)].tolist())
+
     def row(self, index: int) -> InVacuoModes:
         """The modes of one row, as a batch of one."""
         pick = slice(index, index + 1)
@@ -58,7 +74,7 @@ class InVacuoModes:
 def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.ndarray) -> InVacuoModes:
     """Name the eigenvalues of the aeroelastic blocks ``A0`` (k, n, n) at
     q̄ = 0, for parameter vectors ``params`` (k, P) and speeds (k,) fps."""
-    values, vectors = np.linalg.eig(A0)
+    values, vectors = eigenpairs(A0)
     states = tuple(model.aeroelastic_states)
     coordinates = tuple(model.coordinate_names)
     missing = [c for c in coordinates if c not in states]
@@ -134,7 +150,6 @@ def follow(
     codes = start.codes
     k, count, n = path_values.shape
     rows, columns = np.arange(k)[:, None], np.arange(n)
-    rival_codes = codes[:, None, :] != codes[:, :, None]  # (k, root, other root)
     if origin is None:
         origin = Origin(np.zeros(k), start.eigenvalues, None, None)
     previous_q, previous, before_q, before = origin.q, origin.values, origin.before_q, origin.before
@@ -157,7 +172,7 @@ def follow(
         # farther than the nearest one held by a root of its name (its own match or a
         # namesake's: two roots named alike may meet and part without changing any name)
         owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
-        held = rival_codes[rows[:, :, None], columns[:, None], owner[:, None, :]]
+        held = codes[rows, owner][:, None, :] != codes[:, :, None]  # candidate j is held by a rival of root i
         kin = np.where(held, np.inf, cost).min(axis=2)
         close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
         step = close.any(axis=2)
