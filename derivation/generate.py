@@ -165,6 +165,23 @@ def state_space_coefficients(d: Derivation) -> dict[str, sp.Matrix]:
     return parts
 
 
+def aeroelastic_block_coefficients(d: Derivation, parts: dict[str, sp.Matrix]) -> dict[str, sp.Matrix]:
+    """The entries of ``state_space_coefficients`` (``parts``) that the
+    aeroelastic block needs, as the generated ``aeroelastic_coefficients``
+    picks them: the mass block, the mass rows' and the explicit aeroelastic
+    rows' columns of the aeroelastic states."""
+    full = d.full
+    k = len(full.implicit_rows)
+    columns = [full.states.index(name) for name in d.assembly.aeroelastic_states]
+    explicit = [i - k for i in columns if i >= k]
+    picked = {"mass0": parts["mass0"], "mass1": parts["mass1"]}
+    for name in ("rows0", "rows1"):
+        picked[name] = parts[name].extract(list(range(k)), columns)
+    for name in ("explicit0", "explicit1"):
+        picked[name] = parts[name].extract(explicit, columns)
+    return picked
+
+
 def state_space_parts(d: Derivation) -> dict[str, sp.Matrix]:
     """The pieces the generated state-space functions evaluate (every target
     language): the mass block of E, F, G and the output matrices. The
@@ -204,7 +221,11 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         ("B_w", 3 * n_surfaces, 3 * n_surfaces + 2),
     ]
     full = d.full
-    coefficients_block = generate_block(state_space_coefficients(d), [params, *_conditions(d, "velocity_fps")])
+    coefficients = state_space_coefficients(d)
+    coefficients_block = generate_block(coefficients, [params, *_conditions(d, "velocity_fps")])
+    aeroelastic_block = generate_block(
+        aeroelastic_block_coefficients(d, coefficients), [params, *_conditions(d, "velocity_fps")]
+    )
     aeroelastic = d.assembly.aeroelastic_states
     system = d.system
     coordinates = d.signals.wing
@@ -252,6 +273,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         "eq22_block": eq22_block,
         "eq22_input_slices": eq22_input_slices,
         "coefficients_block": coefficients_block,
+        "aeroelastic_block": aeroelastic_block,
     }
 
 

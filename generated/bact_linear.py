@@ -1066,12 +1066,103 @@ def aeroelastic_coefficients(coefficients):
     )
 
 
+def aeroelastic_block_coefficients(params, velocity_fps):
+    """``aeroelastic_coefficients(state_space_coefficients(params, velocity_fps))``,
+    computing only the entries the aeroelastic block needs."""
+    params, (velocity_fps,), _, shape = _prepare(params, (velocity_fps,), ())
+    m = params[..., 0]
+    I_theta = params[..., 1]
+    s_htheta = params[..., 2]
+    K_h = params[..., 9]
+    K_theta = params[..., 10]
+    omega_h = params[..., 11]
+    omega_theta = params[..., 12]
+    zeta_h = params[..., 13]
+    zeta_theta = params[..., 14]
+    S = params[..., 16]
+    c = params[..., 17]
+    l_ref = params[..., 18]
+    C_Lalpha = params[..., 21]
+    C_Malpha = params[..., 22]
+    C_Lalphadot = params[..., 23]
+    C_Malphadot = params[..., 24]
+    C_Lq = params[..., 25]
+    C_Mq = params[..., 26]
+    # 15 common subexpressions; 49 operations (84 before elimination)
+    _tmp0 = (1 / 2) / velocity_fps**2
+    _tmp1 = S * c
+    _tmp2 = C_Lalphadot * _tmp1
+    _tmp3 = _tmp0 * _tmp2
+    _tmp4 = S * c**2
+    _tmp5 = C_Malphadot * _tmp4
+    _tmp6 = _tmp0 * _tmp5
+    _tmp7 = 2 * omega_h * zeta_h
+    _tmp8 = 2 * omega_theta * zeta_theta
+    _tmp9 = 1 / velocity_fps
+    _tmp10 = C_Lalpha * S
+    _tmp11 = _tmp10 * _tmp9
+    _tmp12 = (1 / 2) * _tmp9
+    _tmp13 = C_Malpha * _tmp1
+    _tmp14 = _tmp13 * _tmp9
+    mass0 = numpy.zeros(shape + (2, 2))
+    mass0[..., 0, 0] = m
+    mass0[..., 0, 1] = s_htheta
+    mass0[..., 1, 0] = s_htheta
+    mass0[..., 1, 1] = I_theta
+    mass1 = numpy.zeros(shape + (2, 2))
+    mass1[..., 0, 0] = _tmp3
+    mass1[..., 0, 1] = _tmp3 * l_ref
+    mass1[..., 1, 0] = -_tmp6
+    mass1[..., 1, 1] = -_tmp6 * l_ref
+    rows0 = numpy.zeros(shape + (2, 4))
+    rows0[..., 0, 0] = -_tmp7 * m
+    rows0[..., 0, 1] = -_tmp8 * s_htheta
+    rows0[..., 0, 2] = -K_h
+    rows0[..., 1, 0] = -_tmp7 * s_htheta
+    rows0[..., 1, 1] = -I_theta * _tmp8
+    rows0[..., 1, 3] = -K_theta
+    rows1 = numpy.zeros(shape + (2, 4))
+    rows1[..., 0, 0] = -_tmp11
+    rows1[..., 0, 1] = -C_Lq * _tmp1 * _tmp12 - _tmp11 * l_ref - _tmp12 * _tmp2
+    rows1[..., 0, 3] = -_tmp10
+    rows1[..., 1, 0] = _tmp14
+    rows1[..., 1, 1] = C_Mq * _tmp12 * _tmp4 + _tmp12 * _tmp5 + _tmp14 * l_ref
+    rows1[..., 1, 3] = _tmp13
+    explicit0 = numpy.zeros(shape + (2, 4))
+    explicit0[..., 0, 0] = 1
+    explicit0[..., 1, 1] = 1
+    explicit1 = numpy.zeros(shape + (2, 4))
+
+    return mass0, mass1, rows0, rows1, explicit0, explicit1
+
+
 def aeroelastic_from_coefficients(coefficients, q_psf):
     """The state matrix of ``AEROELASTIC_STATES`` at q_psf (psf) from ``aeroelastic_coefficients``."""
     mass0, mass1, rows0, rows1, explicit0, explicit1 = coefficients
     q = numpy.asarray(q_psf, dtype=float)[..., None, None]
-    top = numpy.linalg.solve(mass0 + q * mass1, rows0 + q * rows1)
+    top = _solve_mass(mass0 + q * mass1, rows0 + q * rows1)
     return _stacked(top, explicit0 + q * explicit1)
+
+
+def _solve_mass(mass, rows):
+    """mass⁻¹ rows for a stack of 2 × 2 mass blocks, by the adjugate: a few
+    numpy operations for the whole stack, where numpy.linalg.solve makes one
+    LAPACK call per block. An exactly singular block raises
+    numpy.linalg.LinAlgError, as numpy.linalg.solve does."""
+    a, b, c, d = (
+        mass[..., 0, 0, None],
+        mass[..., 0, 1, None],
+        mass[..., 1, 0, None],
+        mass[..., 1, 1, None],
+    )
+    determinant = a * d - b * c
+    if not numpy.all(determinant != 0):
+        raise numpy.linalg.LinAlgError("Singular matrix")
+    first, second = rows[..., 0, :], rows[..., 1, :]
+    return (
+        numpy.stack([d * first - b * second, a * second - c * first], axis=-2)
+        / determinant[..., None]
+    )
 
 
 def aeroelastic_matrix(params, q_psf, velocity_fps):

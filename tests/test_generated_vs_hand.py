@@ -79,3 +79,21 @@ def test_shape_errors(paper_parameters):
         bact_linear.state_space_matrices(np.ones(3), 100.0, 400.0)
     with pytest.raises(ValueError, match="delta must end"):
         bact_linear.equilibrium(vector(paper_parameters), 100.0, 0.0, np.zeros(2))
+
+
+@pytest.mark.parametrize("q_psf, velocity_fps", CONDITIONS)
+def test_aeroelastic_block(paper_parameters, q_psf, velocity_fps):
+    """The block's own coefficients (``aeroelastic_block_coefficients``, batched
+    over parameter sets) give the aeroelastic states' rows and columns of the
+    hand-coded A, and equal the entries picked from the complete model's."""
+    sets = list(parameter_sets(paper_parameters))
+    params = np.array([vector(values) for values in sets])
+    speeds = np.full(len(sets), velocity_fps)
+    own = bact_linear.aeroelastic_block_coefficients(params, speeds)
+    picked = bact_linear.aeroelastic_coefficients(bact_linear.state_space_coefficients(params, speeds))
+    for a, b in zip(own, picked, strict=True):
+        assert_close(a, b, "coefficients")
+    block = bact_linear.aeroelastic_from_coefficients(own, q_psf)
+    index = np.ix_(bact_linear._AEROELASTIC, bact_linear._AEROELASTIC)
+    for k, values in enumerate(sets):
+        assert_close(block[k], hand_reference.state_space(values, q_psf, velocity_fps)[0][index], "A block")

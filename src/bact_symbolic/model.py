@@ -291,7 +291,11 @@ class Model:
                 block = self.module.aeroelastic_coefficients(self.coefficients(velocity_fps))
                 self._aeroelastic[key] = block
             return block
-        return self.module.aeroelastic_coefficients(self.coefficients(velocity_fps, None, parameter_vector))
+        if parameter_vector is None or not hasattr(self.module, "aeroelastic_block_coefficients"):
+            return self.module.aeroelastic_coefficients(self.coefficients(velocity_fps, None, parameter_vector))
+        # the block's entries alone (modules generated before it have only the complete model's)
+        velocity = check_condition("velocity_fps", velocity_fps)
+        return self.module.aeroelastic_block_coefficients(parameter_vector, velocity)
 
     def state_space(self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None):
         """The complete linear model at one condition as ``control.StateSpace``,
