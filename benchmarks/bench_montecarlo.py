@@ -1,3 +1,4 @@
+# ruff: noqa: E402 (BLAS threads are limited before numpy is imported)
 """Benchmark of the Monte Carlo flutter solve (issue 13): batched rows
 against the single-point solve called in a loop.
 
@@ -6,8 +7,10 @@ against the single-point solve called in a loop.
 Samples: nine structural and aerodynamic parameters, each scaled by
 1 + 0.08 N(0, 1) (seed 1), at 400 fps, q in [0, 1000] psf, 201 scan points,
 rtol 1e-6. Prints the flutter solves per second of ``flutter_rows`` on one
-core (in-process, best of 3), of ``flutter_point(model.with_parameters(...))``
-in a loop over the first ``--loop`` samples, their ratio per sample, and
+core (in-process), of ``flutter_point(model.with_parameters(...))`` in a
+loop over the first ``--loop`` samples (BLAS on one thread; the two
+alternate for three rounds, each timed at its best), their ratio per
+sample, and
 that the two agree; with ``--workers`` also the whole ``run_montecarlo`` on
 a local Dask cluster.
 """
@@ -15,7 +18,11 @@ a local Dask cluster.
 from __future__ import annotations
 
 import argparse
+import os
 import time
+
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = "1"  # one core: BLAS must not thread the batched products (set before numpy loads)
 
 import numpy as np
 
@@ -40,21 +47,29 @@ def main() -> None:
     vectors = parameter_rows(model, samples, 400.0)
 
     flutter_rows(model, vectors[:50], 400.0)  # warm-up (imports)
-    batched, batched_cpu = [], []
-    for _ in range(3):
-        start, cpu = time.perf_counter(), time.process_time()
-        rows = flutter_rows(model, vectors, 400.0)
-        batched.append(time.perf_counter() - start)
-        batched_cpu.append(time.process_time() - cpu)
-    t_batched, c_batched = min(batched) / args.samples, min(batched_cpu) / args.samples
-
     loop = min(args.loop, args.samples)
-    start, cpu = time.perf_counter(), time.process_time()
-    single = [
-        flutter_point(model.with_parameters(**dict(zip(VARIED, samples.values[i], strict=True))), 400.0)
-        for i in range(loop)
-    ]
-    t_loop, c_loop = (time.perf_counter() - start) / loop, (time.process_time() - cpu) / loop
+    models = [model.with_parameters(**dict(zip(VARIED, samples.values[i], strict=True))) for i in range(2)]
+    [flutter_point(m, 400.0) for m in models]  # warm-up of the single-point path
+
+    def batched():
+        return flutter_rows(model, vectors, 400.0)
+
+    def looped():
+        return [
+            flutter_point(model.with_parameters(**dict(zip(VARIED, samples.values[i], strict=True))), 400.0)
+            for i in range(loop)
+        ]
+
+    # the two alternate, three rounds, each timed at its best: a shared machine's speed drifts
+    times, results = {batched: [], looped: []}, {}
+    for _ in range(3):
+        for run in (batched, looped):
+            start, cpu = time.perf_counter(), time.process_time()
+            results[run] = run()
+            times[run].append((time.perf_counter() - start, time.process_time() - cpu))
+    rows, single = results[batched], results[looped]
+    t_batched, c_batched = (min(column) / args.samples for column in zip(*times[batched], strict=True))
+    t_loop, c_loop = (min(column) / loop for column in zip(*times[looped], strict=True))
     difference = max(abs(p.q_psf / rows.q_psf[i] - 1) for i, p in enumerate(single) if p.kind == "flutter")
     same = all(p.kind == rows.kind[i] and p.mode == rows.mode[i] for i, p in enumerate(single))
 
