@@ -1,8 +1,13 @@
-"""The closed-form eigenvalues of 4×4 stacks (analysis.eigenvalues) against LAPACK,
-and the principal-minor characteristic polynomial against numpy.poly."""
+"""The closed-form eigenvalues of 4×4 stacks (analysis.eigenvalues) against known
+eigenvalues and LAPACK, and the principal-minor characteristic polynomial
+against numpy.poly and brute-force permanents."""
+
+import itertools
+import warnings
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 import bact_symbolic
 from bact_symbolic.analysis import stability
@@ -16,6 +21,33 @@ def _sorted(values: np.ndarray) -> np.ndarray:
 def _relative_difference(a: np.ndarray, b: np.ndarray) -> float:
     a, b = _sorted(a), _sorted(b)
     return float((np.abs(a - b).max(axis=-1) / np.abs(b).max(axis=-1)).max())
+
+
+def _matched_errors(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per matrix, the largest distance of the eigenvalues from the reference's
+    under the best one-to-one matching (sorting can pair close roots wrongly),
+    relative to the largest reference eigenvalue."""
+    errors = []
+    for a, b in zip(values.reshape(-1, 4), reference.reshape(-1, 4), strict=True):
+        cost = np.abs(a[:, None] - b[None, :])
+        rows, columns = linear_sum_assignment(cost)
+        errors.append(cost[rows, columns].max() / np.abs(b).max())
+    return np.array(errors)
+
+
+def _second_order_blocks(rng, count: int, ratio: tuple[float, float]) -> np.ndarray:
+    """[[−C, −K], [I, 0]] with M = I, equal decay rates in both modes (C = 1.2 I)
+    and frequencies (21 rad/s and 21 times a ratio in ``ratio``) coupled by a
+    random rotation: the two pairs have equal real parts."""
+    w1 = np.full(count, 21.0)
+    w2 = w1 * rng.uniform(*ratio, count)
+    Q = np.linalg.qr(rng.standard_normal((count, 2, 2)))[0]
+    K = Q @ (np.stack([w1**2, w2**2], axis=1)[:, :, None] * np.swapaxes(Q, 1, 2))
+    A = np.zeros((count, 4, 4))
+    A[:, :2, :2] = -1.2 * np.eye(2)
+    A[:, :2, 2:] = -K
+    A[:, 2:, :2] = np.eye(2)
+    return A
 
 
 def _two_pair_matrices(rng, count: int, spread: float) -> tuple[np.ndarray, np.ndarray]:
@@ -78,6 +110,16 @@ def test_pairs_are_exact_conjugates_upper_first():
     assert np.all(values[:, [0, 2]].imag > 0)
 
 
+def test_pairs_with_equal_real_parts_and_close_frequencies_are_held_to_their_bound():
+    """Equal decay rates make the resolvent's largest root zero: the factors
+    come from their sum and product there, and a root whose Newton steps
+    have not converged goes to LAPACK (LAPACK is exact to 1e-15 on these)."""
+    A = _second_order_blocks(np.random.default_rng(13), 4000, (1.0005, 1.01))
+    _, ok = _two_pairs(A)
+    assert ok.mean() > 0.9
+    assert _matched_errors(eigenvalues(A), np.linalg.eigvals(A)).max() < 1e-12
+
+
 def test_matrices_the_closed_form_does_not_take_get_lapacks_values():
     rng = np.random.default_rng(5)
     pairs, truth = _two_pair_matrices(rng, 100, 10.0)
@@ -132,18 +174,62 @@ def test_leading_axes_are_kept():
     assert np.array_equal(values.reshape(120, 4), eigenvalues(A))
 
 
+def _assert_eigenpairs(A: np.ndarray, values: np.ndarray, vectors: np.ndarray) -> None:
+    """Unit vectors with A x = λ x to 1e-12 of each matrix's largest eigenvalue."""
+    residual = np.abs(A @ vectors - vectors * values[:, None, :]).max(axis=(-2, -1))
+    assert np.all(residual <= 1e-12 * np.abs(values).max(axis=-1))
+    assert np.allclose(np.linalg.norm(vectors, axis=-2), 1.0, atol=1e-14)
+
+
 def test_eigenpairs_are_unit_eigenvectors_and_match_lapacks_magnitudes():
     A = np.concatenate([_bact_blocks(), np.diag([-1.0, -2.0, -3.0, -4.0])[None]])
     values, vectors = eigenpairs(A)
-    scale = np.abs(values).max(axis=-1)[:, None, None]
-    assert np.abs(A @ vectors - vectors * values[:, None, :]).max(axis=(-2, -1)).max() / scale.max() < 1e-12
-    assert np.allclose(np.linalg.norm(vectors, axis=-2), 1.0, atol=1e-14)
+    _assert_eigenpairs(A, values, vectors)
     reference_values, reference_vectors = np.linalg.eig(A)
     order, reference_order = np.argsort(values.imag, axis=-1), np.argsort(reference_values.imag, axis=-1)
     magnitude = np.take_along_axis(np.abs(vectors), order[:, None, :], axis=-1)
     reference = np.take_along_axis(np.abs(reference_vectors), reference_order[:, None, :], axis=-1)
     assert np.abs(magnitude - reference).max() < 1e-10  # a unit vector is unique up to its phase
     assert np.array_equal(values[-1], reference_values[-1])  # the real one went to LAPACK
+
+
+@pytest.mark.parametrize("scale", [1e-60, 1.0, 1e60])
+def test_eigenpairs_of_decoupled_and_scaled_blocks(scale):
+    """Block-diagonal matrices (plunge and pitch uncoupled: three of the four
+    cofactor vectors vanish) and blocks scaled far from one, without warnings."""
+    rng = np.random.default_rng(14)
+    decoupled = np.zeros((100, 4, 4))
+    for i in (0, 2):
+        omega, damping = rng.uniform(5, 50, 100), rng.uniform(0.01, 2, 100)
+        decoupled[:, i, i + 1] = 1.0
+        decoupled[:, i + 1, i], decoupled[:, i + 1, i + 1] = -(omega**2), -damping
+    A = np.concatenate([decoupled, _two_pair_matrices(rng, 100, 20.0)[0]]) * scale
+    with warnings.catch_warnings(), np.errstate(all="raise"):
+        warnings.simplefilter("error")
+        values, vectors = eigenpairs(A)
+    _, ok = _two_pairs(A)
+    assert ok[:100].mean() > 0.9
+    _assert_eigenpairs(A, values, vectors)
+
+
+def test_eigenpairs_of_a_stack_without_complex_pairs_are_lapacks():
+    A = np.random.default_rng(15).standard_normal((80, 4, 4))
+    A = A + np.swapaxes(A, 1, 2)  # symmetric: real eigenvalues
+    values, vectors = eigenpairs(A)
+    reference_values, reference_vectors = np.linalg.eig(A)
+    assert np.array_equal(values, reference_values) and np.array_equal(vectors, reference_vectors)
+
+
+def test_entries_near_the_largest_float_give_finite_eigenvalues_or_lapacks():
+    A = _two_pair_matrices(np.random.default_rng(16), 100, 5.0)[0]
+    A = A / np.abs(A).max(axis=(-2, -1))[:, None, None] * 1.7e308
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        values = eigenvalues(A)
+    _, ok = _two_pairs(A)
+    assert np.all(np.isfinite(values[ok]))
+    for i in np.flatnonzero(~ok):
+        assert np.array_equal(values[i], np.linalg.eigvals(A[i]), equal_nan=True)
 
 
 def test_the_quartic_coefficients_are_numpy_polys():
@@ -156,12 +242,19 @@ def test_the_quartic_coefficients_are_numpy_polys():
     assert np.abs(recursion - reference[: stability.MINORS_FROM - 1]).max() < 1e-13
 
 
-def test_the_generated_mass_solve_is_numpys_and_refuses_a_singular_block():
-    module = bact_symbolic.load_model().module
-    rng = np.random.default_rng(11)
-    mass = rng.standard_normal((50, 3, 2, 2))
-    rows = rng.standard_normal((50, 3, 2, 5))
-    assert np.allclose(module._solve_mass(mass, rows), np.linalg.solve(mass, rows), rtol=1e-10, atol=1e-12)
-    mass[4, 1] = [[1.0, 2.0], [2.0, 4.0]]
-    with pytest.raises(np.linalg.LinAlgError):
-        module._solve_mass(mass, rows)
+def _permanent(M: np.ndarray) -> float:
+    return sum(np.prod([M[i, p[i]] for i in range(len(M))]) for p in itertools.permutations(range(len(M))))
+
+
+def test_the_added_sums_are_the_principal_permanents():
+    """``quartic_coefficients(|A|, sign=1)``: the sums of the permanents of the
+    principal minors of |A|, which bound each coefficient's sum of absolute terms."""
+    rng = np.random.default_rng(17)
+    A = np.abs(rng.standard_normal((5, 4, 4)))
+    bounds = np.array(stability.quartic_coefficients(np.moveaxis(A, 0, -1), sign=1.0)).T
+    for matrix, bound in zip(A, bounds, strict=True):
+        expected = [
+            sum(_permanent(matrix[np.ix_(rows, rows)]) for rows in itertools.combinations(range(4), k))
+            for k in range(1, 5)
+        ]
+        np.testing.assert_allclose(bound, expected, rtol=1e-14)

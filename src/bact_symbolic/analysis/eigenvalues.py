@@ -12,15 +12,20 @@ form, polished by Newton steps):
     y⁴ + p y² + q y + r = (y² + √u y + α)(y² − √u y + β),
     u³ + 2p u² + (p² − 4r) u − q² = 0,  α, β = (p + u)/2 ∓ q/(2√u),
 
-with x = y − a₁/4. Where both quadratics have complex roots (two complex
-pairs, the usual pitch and plunge pair of a wing), each upper root takes
-Newton steps on the quartic, and the four roots are kept only if they
-reproduce the polynomial's coefficients and stay apart; the roots are then
-exact conjugate pairs, upper member first, like LAPACK's. Every other
-matrix (a real or nearly real root, roots that nearly meet, non-finite
-entries) goes to LAPACK, as do stacks of other orders and small stacks,
-where the closed form does not pay. ``eigenpairs`` adds the eigenvectors,
-as cofactors of A − λI.
+with x = y − a₁/4 (for small u, α and β are the roots of
+z² − (p + u) z + r instead, with β − α of the sign of q: no division by
+√u). Where both quadratics have complex roots (two complex pairs, the
+usual pitch and plunge pair of a wing), each upper root takes Newton steps
+on the quartic. The roots are kept where the last step has converged, they
+reproduce the polynomial's coefficients, they stay apart and off the real
+axis, and a first-order bound of their error from the coefficients'
+rounding (the same sums of principal minors with every term added, on |A|)
+is at most ``ACCURACY`` of the largest root; they are then exact conjugate
+pairs, upper member first, like LAPACK's. Every other matrix (a real or
+nearly real root, roots that nearly meet, an ill-conditioned one,
+non-finite entries) goes to LAPACK, as do stacks of other orders and small
+stacks, where the closed form does not pay. ``eigenpairs`` adds the
+eigenvectors, as cofactors of A − λI.
 """
 
 from __future__ import annotations
@@ -39,14 +44,18 @@ SEPARATION = 1e-5
 ACCURACY = 1e-12
 #: The coefficients' rounding error, relative to the sums of absolute terms (a few roundings per term).
 ROUNDING = 8 * np.finfo(float).eps
-#: Newton steps of each root on the quartic.
-NEWTON_STEPS = 2
+#: Newton steps of each root on the quartic; the last must be at most ``CONVERGED`` (roots of size one).
+NEWTON_STEPS = 3
+CONVERGED = 1e-13
+#: Below this u (roots of size one), α and β come from their sum and product, not from q/√u.
+SMALL_RESOLVENT = 1e-4
 
 
 def eigenvalues(A: np.ndarray) -> np.ndarray:
     """Eigenvalues (..., n) of real matrices A (..., n, n), in no particular order
-    (conjugate pairs adjacent, upper member first); matrices with non-finite
-    entries give LAPACK's error, as ``numpy.linalg.eigvals`` does."""
+    (conjugate pairs adjacent, upper member first); complex for stacks the
+    closed form takes. Matrices with non-finite entries give LAPACK's error,
+    as ``numpy.linalg.eigvals`` does."""
     A = np.asarray(A, dtype=float)
     count = int(np.prod(A.shape[:-2], dtype=int))
     if A.shape[-1] != 4 or A.shape[-2] != 4 or count < CLOSED_FORM_FROM:
@@ -60,9 +69,10 @@ def eigenvalues(A: np.ndarray) -> np.ndarray:
 
 def eigenpairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (k, n) and unit right eigenvectors (k, n, n), column j for
-    value j, of real matrices A (k, n, n), as ``numpy.linalg.eig`` gives them;
-    for a stack of 4×4 matrices with two separated complex pairs, the
-    eigenvectors are the cofactors of A − λI (its null vector, λ simple)."""
+    value j, of real matrices A (k, n, n), as ``numpy.linalg.eig`` gives them
+    up to each vector's phase; for a stack of 4×4 matrices with two separated
+    complex pairs, the eigenvectors are the cofactors of A − λI (its null
+    vector, λ simple)."""
     A = np.asarray(A, dtype=float)
     if A.ndim != 3 or A.shape[-2:] != (4, 4) or A.shape[0] < CLOSED_FORM_FROM:
         return np.linalg.eig(A)
@@ -81,30 +91,33 @@ def eigenpairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _null_vectors(A: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Unit null vectors (r, 4, m) of A − λI for A (r, 4, 4) and simple eigenvalues λ (r, m):
     of the four cofactor vectors (each the generalized cross product of
-    three rows), the longest."""
-    entries = np.ascontiguousarray(np.moveaxis(A, 0, -1))  # (4, 4, r)
-    found = []
-    for column in range(values.shape[1]):
-        value = values[:, column]
-        B = [[entries[i, j] - value if i == j else entries[i, j] for j in range(4)] for i in range(4)]
-        best = best_norm = None
-        for deleted in range(4):
-            u, v, w = (B[i] for i in range(4) if i != deleted)
-            minor = {(a, b): v[a] * w[b] - v[b] * w[a] for a in range(4) for b in range(a + 1, 4)}
-            x = [
-                u[1] * minor[2, 3] - u[2] * minor[1, 3] + u[3] * minor[1, 2],
-                u[2] * minor[0, 3] - u[0] * minor[2, 3] - u[3] * minor[0, 2],
-                u[0] * minor[1, 3] - u[1] * minor[0, 3] + u[3] * minor[0, 1],
-                u[1] * minor[0, 2] - u[0] * minor[1, 2] - u[2] * minor[0, 1],
-            ]
-            norm = sum(c.real * c.real + c.imag * c.imag for c in x)
-            if best is None:
-                best, best_norm = x, norm
-            else:
-                longer = norm > best_norm
-                best = [np.where(longer, c, b) for c, b in zip(x, best, strict=True)]
-                best_norm = np.where(longer, norm, best_norm)
-        found.append(np.stack(best, axis=-1) / np.sqrt(best_norm)[:, None])
+    three rows of (A − λI) over A's largest entry), the longest."""
+    with np.errstate(all="ignore"):
+        scale = np.abs(A).max(axis=(-2, -1))
+        scale = np.where(scale > 0, scale, 1.0)
+        entries = np.ascontiguousarray(np.moveaxis(A, 0, -1)) / scale  # (4, 4, r), entries of size one
+        found = []
+        for column in range(values.shape[1]):
+            value = values[:, column] / scale
+            B = [[entries[i, j] - value if i == j else entries[i, j] for j in range(4)] for i in range(4)]
+            best = best_length = None
+            for deleted in range(4):
+                u, v, w = (B[i] for i in range(4) if i != deleted)
+                minor = {(a, b): v[a] * w[b] - v[b] * w[a] for a in range(4) for b in range(a + 1, 4)}
+                x = [
+                    u[1] * minor[2, 3] - u[2] * minor[1, 3] + u[3] * minor[1, 2],
+                    u[2] * minor[0, 3] - u[0] * minor[2, 3] - u[3] * minor[0, 2],
+                    u[0] * minor[1, 3] - u[1] * minor[0, 3] + u[3] * minor[0, 1],
+                    u[1] * minor[0, 2] - u[0] * minor[1, 2] - u[2] * minor[0, 1],
+                ]
+                length = sum(c.real * c.real + c.imag * c.imag for c in x)  # squared
+                if best is None:
+                    best, best_length = x, length
+                else:
+                    longer = length > best_length
+                    best = [np.where(longer, c, b) for c, b in zip(x, best, strict=True)]
+                    best_length = np.where(longer, length, best_length)
+            found.append(np.stack(best, axis=-1) / np.sqrt(best_length)[:, None])
     return np.stack(found, axis=-1)
 
 
@@ -125,7 +138,6 @@ def _two_pairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.maximum(np.cbrt(np.abs(a[2])), np.sqrt(np.sqrt(np.abs(a[3])))),
         )
         size = np.where(np.isfinite(size) & (size > 0), size, 1.0)
-        scale = scale * size
         size2 = size * size  # (x**3 is pow(); products are faster)
         powers = (size, size2, size2 * size, size2 * size2)
         a1, a2, a3, a4 = (a[k] / powers[k] for k in range(4))
@@ -136,19 +148,20 @@ def _two_pairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = a2 - 6 * shift2
         q = a3 - 2 * a2 * shift + 8 * shift2 * shift
         r = a4 - a3 * shift + a2 * shift2 - 3 * shift2 * shift2
-        u = _largest_root(2 * p, p**2 - 4 * r, -(q**2))
+        u = _largest_root(2 * p, p * p - 4 * r, -(q * q))
         s = np.sqrt(u)
-        alpha = (p + u) / 2 - q / (2 * s)
-        beta = (p + u) / 2 + q / (2 * s)
+        mean = (p + u) / 2
+        half = np.where(u < SMALL_RESOLVENT, np.sign(q) * np.sqrt(np.maximum(mean * mean - r, 0.0)), q / (2 * s))
+        alpha, beta = mean - half, mean + half
         # the upper roots of y² ± s y + c: ∓s/2 + i √(c − s²/4), complex where c > s²/4
         first = (-shift - s / 2) + 1j * np.sqrt(alpha - u / 4)
         second = (-shift + s / 2) + 1j * np.sqrt(beta - u / 4)
         for _ in range(NEWTON_STEPS):
-            first = first - _newton_step(first, a1, a2, a3, a4)
-            second = second - _newton_step(second, a1, a2, a3, a4)
+            step_first, step_second = _newton_step(first, a1, a2, a3, a4), _newton_step(second, a1, a2, a3, a4)
+            first, second = first - step_first, second - step_second
         b1, c1 = -2 * first.real, first.real**2 + first.imag**2
         b2, c2 = -2 * second.real, second.real**2 + second.imag**2
-        error = np.max(
+        residual = np.max(
             [
                 np.abs(b1 + b2 - a1),
                 np.abs(c1 + c2 + b1 * b2 - a2),
@@ -162,18 +175,21 @@ def _two_pairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             _rounding(x, bounds) / (2 * x.imag * np.abs(x - y) * np.abs(x - y.conj()))
             for x, y in ((first, second), (second, first))
         ]
+        first, second = first * size * scale, second * size * scale  # (an overflow is not finite: refused)
         ok = (
             finite
+            & (np.maximum(np.abs(step_first), np.abs(step_second)) <= CONVERGED)
+            & (residual <= COEFFICIENT_TOLERANCE)
             & (np.maximum(*sensitivity) <= ACCURACY)
             & (u > 0)
             & (alpha > u / 4)
             & (beta > u / 4)
-            & (first.imag > SEPARATION)
-            & (second.imag > SEPARATION)
-            & (np.abs(first - second) > SEPARATION)
-            & (error <= COEFFICIENT_TOLERANCE)
+            & (first.imag > SEPARATION * size * scale)
+            & (second.imag > SEPARATION * size * scale)
+            & (np.abs(first - second) > SEPARATION * size * scale)
+            & np.isfinite(first)
+            & np.isfinite(second)
         )
-    first, second = first * scale, second * scale
     values = np.stack([first, first.conj(), second, second.conj()], axis=-1)
     values[~ok] = complex(np.nan, np.nan)
     return values, ok
@@ -202,7 +218,7 @@ def _largest_root(b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
     radius = np.sqrt(-P / 3)  # NaN where P > 0: one real root
     cosine = -Q / (2 * radius * radius * radius)
     u = np.where(np.abs(cosine) <= 1, 2 * radius * np.cos(np.arccos(cosine) / 3), np.nan) - shift
-    for _ in range(NEWTON_STEPS):
+    for _ in range(2):  # Newton steps on the cubic
         value = ((u + b) * u + c) * u + d
         slope = (3 * u + 2 * b) * u + c
         u = u - value / slope
