@@ -33,8 +33,8 @@ Per row, on the grid q̄ = linspace(0, q_max, points):
 
 There is no Python loop over rows except in the rare refinements. The
 eigenvalues of stacks of 4×4 blocks (steps 3 and 5, and the in-vacuo
-modes) come from ``eigenvalues``: the quartic in closed form where that is
-as accurate as LAPACK, LAPACK elsewhere.
+modes) come from ``eigenvalues``: the quartic in closed form where its
+error bound holds the roots to 1e-12 of the largest, LAPACK elsewhere.
 """
 
 from __future__ import annotations
@@ -369,7 +369,8 @@ def _scan_chunks(rows, points: int, scan: _Scan, margins, size: int, grow_from: 
 def _store(scan: _Scan, rows: np.ndarray, index: np.ndarray, result) -> np.ndarray:
     """``stability_margins``' (stable, Δₙ₋₁, aₙ) into ``scan.margins[rows, index]``; the stability."""
     stable, last, a_n = result
-    if index.ndim == 1:  # the same samples for every row: a slice of them
+    if index.ndim == 1:  # the same samples for every row: a slice of them (``_scan_chunks``' ranges)
+        assert index[-1] - index[0] + 1 == index.size, "a 1-D index is a contiguous range"
         block = scan.margins[:, index[0] : index[-1] + 1]
         block[rows, :, 0], block[rows, :, 1] = last, a_n
     else:

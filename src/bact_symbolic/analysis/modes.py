@@ -171,13 +171,13 @@ def follow(
         # root i is ambiguous if a candidate held by a differently named root is not clearly
         # farther than the nearest one held by a root of its name (its own match or a
         # namesake's: two roots named alike may meet and part without changing any name)
-        owner = np.argsort(match, axis=1)  # candidate j is held by root owner[j]
+        owner = np.empty_like(match)
+        owner[rows, match] = columns  # candidate j is held by root owner[j] (match is a permutation)
         held = codes[rows, owner][:, None, :] != codes[:, :, None]  # candidate j is held by a rival of root i
-        kin = np.where(held, np.inf, cost).min(axis=2)
+        kin = _last_axis(np.minimum, np.where(held, np.inf, cost))
         close = held & (cost < CLEAR_RATIO * kin[:, :, None])  # (k, root, candidate)
-        step = close.any(axis=2)
-        row, _, candidate = np.nonzero(close)
-        step[row, owner[row, candidate]] = True  # the rival that holds the candidate
+        # root i is flagged, and so is the rival that holds a candidate close to a root (candidate match[o] of o)
+        step = _last_axis(np.logical_or, close) | _last_axis(np.logical_or, np.swapaxes(close, 1, 2))[rows, match]
         ambiguous |= step
         before_q, before = previous_q, previous
         previous_q, previous = q, candidates[rows, match]
@@ -186,6 +186,17 @@ def follow(
     if steps:
         return ordered_steps, ambiguous_steps
     return previous, ambiguous
+
+
+def _last_axis(operation: np.ufunc, x: np.ndarray) -> np.ndarray:
+    """``operation.reduce(x, axis=-1)``, unrolled over a short last axis (numpy's
+    reduction is slow there: a loop of a few elements per row)."""
+    if x.shape[-1] > 8:
+        return operation.reduce(x, axis=-1)
+    result = x[..., 0]
+    for j in range(1, x.shape[-1]):
+        result = operation(result, x[..., j])
+    return result
 
 
 @dataclass(frozen=True)
