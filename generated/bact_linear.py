@@ -1148,7 +1148,9 @@ def _solve_mass(mass, rows):
     """mass⁻¹ rows for a stack of 2 × 2 mass blocks, by the adjugate: a few
     numpy operations for the whole stack, where numpy.linalg.solve makes one
     LAPACK call per block. An exactly singular block raises
-    numpy.linalg.LinAlgError, as numpy.linalg.solve does."""
+    numpy.linalg.LinAlgError, as numpy.linalg.solve does (so does one whose
+    entries are all below 1e-154, where the determinant underflows: far
+    from a wing's mass and inertia in slug and slug ft²)."""
     a, b, c, d = (
         mass[..., 0, 0, None],
         mass[..., 0, 1, None],

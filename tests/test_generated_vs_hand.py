@@ -97,3 +97,15 @@ def test_aeroelastic_block(paper_parameters, q_psf, velocity_fps):
     index = np.ix_(bact_linear._AEROELASTIC, bact_linear._AEROELASTIC)
     for k, values in enumerate(sets):
         assert_close(block[k], hand_reference.state_space(values, q_psf, velocity_fps)[0][index], "A block")
+
+
+@pytest.mark.parametrize("mass_shape, rows_shape", [((50, 3), (50, 3)), ((50, 1), (1, 3)), ((), (7,)), ((4,), ())])
+def test_the_mass_solve_is_numpys_and_refuses_a_singular_block(mass_shape, rows_shape):
+    """The generated 2 × 2 adjugate solve against numpy.linalg.solve, its leading axes broadcast alike."""
+    rng = np.random.default_rng(11)
+    mass = rng.standard_normal((*mass_shape, 2, 2))
+    rows = rng.standard_normal((*rows_shape, 2, 5))
+    np.testing.assert_allclose(bact_linear._solve_mass(mass, rows), np.linalg.solve(mass, rows), rtol=1e-10, atol=1e-12)
+    mass.reshape(-1, 2, 2)[-1] = [[1.0, 2.0], [2.0, 4.0]]
+    with pytest.raises(np.linalg.LinAlgError):
+        bact_linear._solve_mass(mass, rows)
