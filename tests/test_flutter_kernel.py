@@ -327,3 +327,21 @@ def test_names_of_many_rows_are_each_rows_names(model):
     assert len(set(expected)) >= 3
     one = modes.row(5)
     assert one.names_at(columns[:7]) == tuple(one.name(0, int(c)) if c >= 0 else "-" for c in columns[:7])
+
+
+def test_rows_solved_in_blocks_give_each_rows_result(model, monkeypatch):
+    """``flutter_rows`` over more rows than ``ROWS_PER_BLOCK``: the blocks'
+    results in row order, as the rows solved at once (to rounding)."""
+    from bact_symbolic.analysis import flutter
+
+    rng = np.random.default_rng(21)
+    params = model.parameter_vector(400.0) * (1 + 0.2 * rng.uniform(-1, 1, (250, len(model.parameter_names))))
+    params[::7, model.parameter_names.index("C_Malpha")] *= -2  # stable in range: "none"
+    speeds = rng.uniform(250.0, 500.0, 250)
+    whole = flutter_rows(model, params, speeds)
+    monkeypatch.setattr(flutter, "ROWS_PER_BLOCK", 100)
+    blocks = flutter_rows(model, params, speeds)
+    assert blocks.kind == whole.kind and blocks.mode == whole.mode and len(set(whole.kind)) >= 2
+    np.testing.assert_array_equal(blocks.velocity_fps, whole.velocity_fps)
+    np.testing.assert_allclose(blocks.q_psf, whole.q_psf, rtol=1e-12)
+    np.testing.assert_allclose(blocks.frequency_hz, whole.frequency_hz, rtol=1e-10)
