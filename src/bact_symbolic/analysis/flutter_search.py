@@ -412,8 +412,8 @@ def _hump_candidates(scan: _Scan, points: int):
     unstable sample that could dip below zero, in order of q̄."""
     if points < 4:
         return []
-    # past the samples any row evaluated every margin is NaN (no candidate): one NaN column is kept
-    width = min(points, int(scan.done.max()) + 1)
+    # a candidate's samples reach its row's first unstable one at most (``before`` below)
+    width = min(points, int(scan.first.max()) + 1)
     f = scan.margins[:, :width]
     center, left, right, far = f[:, 1:-2], f[:, :-3], f[:, 2:-1], f[:, 3:]
     before = (np.arange(2, width - 1) < scan.first[:, None])[:, :, None]

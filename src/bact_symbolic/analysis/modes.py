@@ -119,10 +119,11 @@ def _numbering(values: np.ndarray, base: np.ndarray):
     upper = values.imag > tolerance
     real = frequency <= tolerance
     below = frequency[:, None, :] < frequency[:, :, None] - tolerance[..., None]
-    rank = np.sum(same & upper[:, None, :] & below, axis=-1)
-    has_real = np.any(same & real[:, None, :], axis=-1)
+    same_upper = same & upper[:, None, :]
+    rank = _last_axis(np.add, (same_upper & below).astype(int))
+    has_real = _last_axis(np.logical_or, same & real[:, None, :])
     rank += has_real & ~real
-    distinct = np.sum(same & upper[:, None, :], axis=-1) + has_real
+    distinct = _last_axis(np.add, same_upper.astype(int)) + has_real
     return rank, distinct > 1
 
 
