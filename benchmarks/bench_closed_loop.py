@@ -7,7 +7,10 @@ cost), and the margins and LQG design.
 Controllers: the shipped LQG example (8 states, continuous), a first-order
 continuous one and a static gain (a feed-through: the algebraic loop), and
 a digital one (dt = 5 ms, 1 sample of delay).
-Each time is the median of repeated runs (``timing.best_of``).
+Each ratio comes from alternating rounds of the closed and the open loop,
+the fastest round of each (``timing.side_by_side``: the shared machine's
+drift moved it by a third otherwise); the other times are medians of
+repeated runs (``timing.best_of``).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.controller.flutter import closed_loop_flutter_point
 from bact_symbolic.controller.margins import margins
 from bact_symbolic.controller.report_section import EXAMPLE
-from timing import best_of
+from timing import best_of, side_by_side
 
 
 def main() -> None:
@@ -28,8 +31,11 @@ def main() -> None:
     digital = make_controller(["tei"], ["te_cmd"], [[0.9]], [[1.0]], [[-0.004]], [[-0.01]], dt=0.005, delay_samples=1)
     first_order = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
     static = make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]])
-    open_s = best_of(lambda: flutter_point(model, 400.0), repeat=7, number=5)
-    print(f"{'open-loop flutter point, 400 fps':58s} {1e3 * open_s:8.2f} ms")
+
+    def open_loop():
+        return flutter_point(model, 400.0)
+
+    print(f"{'open-loop flutter point, 400 fps':58s} {1e3 * best_of(open_loop, repeat=7, number=5):8.2f} ms")
     loops = (
         ("LQG, 8 states, continuous", lqg),
         ("first order, continuous", first_order),
@@ -37,7 +43,7 @@ def main() -> None:
         ("digital, dt 5 ms, 1-sample delay", digital),
     )
     for name, controller in loops:
-        closed_s = best_of(lambda c=controller: closed_loop_flutter_point(model, c, 400.0), repeat=7, number=5)
+        closed_s, open_s = side_by_side(lambda c=controller: closed_loop_flutter_point(model, c, 400.0), open_loop)
         point = closed_loop_flutter_point(model, controller, 400.0)
         print(
             f"{'closed-loop flutter point, ' + name:58s} {1e3 * closed_s:8.2f} ms  "
