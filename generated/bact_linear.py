@@ -1067,8 +1067,9 @@ def aeroelastic_coefficients(coefficients):
 
 
 def aeroelastic_block_coefficients(params, velocity_fps):
-    """``aeroelastic_coefficients(state_space_coefficients(params, velocity_fps))``,
-    computing only the entries the aeroelastic block needs."""
+    """``aeroelastic_coefficients(state_space_coefficients(params, velocity_fps))``
+    (to rounding: the expressions are shared differently), computing only the
+    entries the aeroelastic block needs."""
     params, (velocity_fps,), _, shape = _prepare(params, (velocity_fps,), ())
     m = params[..., 0]
     I_theta = params[..., 1]
@@ -1147,10 +1148,12 @@ def aeroelastic_from_coefficients(coefficients, q_psf):
 def _solve_mass(mass, rows):
     """mass⁻¹ rows for a stack of 2 × 2 mass blocks, by the adjugate: a few
     numpy operations for the whole stack, where numpy.linalg.solve makes one
-    LAPACK call per block. An exactly singular block raises
-    numpy.linalg.LinAlgError, as numpy.linalg.solve does (so does one whose
-    entries are all below 1e-154, where the determinant underflows: far
-    from a wing's mass and inertia in slug and slug ft²)."""
+    LAPACK call per block. A block whose determinant is zero raises
+    numpy.linalg.LinAlgError, as numpy.linalg.solve does for an exactly
+    singular one (the two may differ on blocks singular to rounding, and this
+    one refuses blocks whose entries are all below 1e-154, where the
+    determinant underflows: far from a wing's mass and inertia in slug and
+    slug ft²)."""
     a, b, c, d = (
         mass[..., 0, 0, None],
         mass[..., 0, 1, None],

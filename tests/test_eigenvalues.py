@@ -112,8 +112,8 @@ def test_pairs_are_exact_conjugates_upper_first():
 
 def test_pairs_with_equal_real_parts_and_close_frequencies_are_held_to_their_bound():
     """Equal decay rates make the resolvent's largest root zero: the factors
-    come from their sum and product there, and a root whose Newton steps
-    have not converged goes to LAPACK (LAPACK is exact to 1e-15 on these)."""
+    come from their sum and product there, and every root kept is within
+    1e-12 (LAPACK is exact to 1e-15 on these)."""
     A = _second_order_blocks(np.random.default_rng(13), 4000, (1.0005, 1.01))
     _, ok = _two_pairs(A)
     assert ok.mean() > 0.9

@@ -311,7 +311,8 @@ def test_the_second_order_scan_gives_the_sampled_margins(model):
 
 def test_names_of_many_rows_are_each_rows_names(model):
     """``InVacuoModes.names_at`` (all rows at once) against ``name`` row by row,
-    on 300 perturbed parameter vectors and an augmented block."""
+    on 300 perturbed parameter vectors, and on hand-built modes with numbered
+    names ("plunge 1", "plunge 2")."""
     from bact_symbolic.analysis.flutter_search import block_evaluator
     from bact_symbolic.analysis.modes import in_vacuo_modes
 
@@ -327,6 +328,15 @@ def test_names_of_many_rows_are_each_rows_names(model):
     assert len(set(expected)) >= 3
     one = modes.row(5)
     assert one.names_at(columns[:7]) == tuple(one.name(0, int(c)) if c >= 0 else "-" for c in columns[:7])
+    from bact_symbolic.analysis.modes import InVacuoModes
+
+    base = np.array([[0, 0, 0, 0], [0, 0, 1, 1], [1, 1, 0, 0]])
+    rank = np.array([[0, 0, 1, 1], [0, 0, 0, 0], [0, 0, 0, 0]])
+    numbered = np.array([[True] * 4, [False] * 4, [False] * 4])
+    built = InVacuoModes(np.zeros((3, 4), dtype=complex), base, rank, numbered, ("plunge", "pitch"))
+    picked = np.array([2, 0, 3])
+    assert built.names_at(picked) == ("plunge 2", "plunge", "plunge")
+    assert built.names_at(np.array([0, 2, -1])) == ("plunge 1", "pitch", "-")
 
 
 def test_rows_solved_in_blocks_give_each_rows_result(model, monkeypatch):
@@ -345,3 +355,66 @@ def test_rows_solved_in_blocks_give_each_rows_result(model, monkeypatch):
     np.testing.assert_array_equal(blocks.velocity_fps, whole.velocity_fps)
     np.testing.assert_allclose(blocks.q_psf, whole.q_psf, rtol=1e-12)
     np.testing.assert_allclose(blocks.frequency_hz, whole.frequency_hz, rtol=1e-10)
+
+
+def _follow_by_loops(start, path_q, path_values):
+    """``modes.follow``'s rule written out root by root (the reference): each
+    step matched to the linear prediction (Hungarian assignment), a root
+    flagged where a candidate held by a differently named root is less than
+    CLEAR_RATIO times farther than the nearest held by its own name, and so
+    is the rival holding that candidate."""
+    from scipy.optimize import linear_sum_assignment
+
+    from bact_symbolic.analysis.modes import CLEAR_RATIO
+
+    k, count, n = path_values.shape
+    ordered, flags = np.empty(path_values.shape, dtype=complex), np.zeros(path_values.shape, dtype=bool)
+    for r in range(k):
+        codes = start.codes[r]
+        before_q = before = None
+        previous_q, previous = 0.0, start.eigenvalues[r]
+        for t in range(count):
+            q = path_q[r, t]
+            predicted = (
+                previous
+                if before is None
+                else previous + (previous - before) * (q - previous_q) / (previous_q - before_q)
+            )
+            cost = np.abs(predicted[:, None] - path_values[r, t][None, :])
+            match = linear_sum_assignment(cost)[1]
+            owner = {int(match[i]): i for i in range(n)}
+            for i in range(n):
+                kin = min(cost[i, j] for j in range(n) if codes[owner[j]] == codes[i])
+                for j in range(n):
+                    if codes[owner[j]] != codes[i] and cost[i, j] < CLEAR_RATIO * kin:
+                        flags[r, t, i] = flags[r, t, owner[j]] = True
+            before_q, before = previous_q, previous
+            previous_q, previous = q, path_values[r, t][match]
+            ordered[r, t] = previous
+    return ordered, flags
+
+
+@pytest.mark.parametrize("k", [3, 400])
+def test_follow_orders_and_flags_as_its_rule_says(k):
+    """``follow`` (batched, shuffled candidates, namesakes among the roots)
+    against the rule written out with loops, on paths that pass close to each
+    other so that flags are raised; both the small and the unrolled reductions."""
+    from bact_symbolic.analysis.modes import InVacuoModes, follow
+
+    rng = np.random.default_rng(22)
+    n, count = 4, 6
+    start_values = rng.normal(size=(k, n)) + 1j * rng.normal(size=(k, n))
+    drift = 0.4 * (rng.normal(size=(k, 1, n)) + 1j * rng.normal(size=(k, 1, n)))
+    steps = np.arange(1, count + 1)[None, :, None]
+    true_values = start_values[:, None, :] + drift * steps + 0.05 * rng.normal(size=(k, count, n))
+    shuffled = np.take_along_axis(true_values, rng.permuted(np.tile(np.arange(n), (k, count, 1)), axis=2), axis=2)
+    base = np.tile(np.array([0, 0, 1, 2]), (k, 1))
+    start = InVacuoModes(
+        start_values, base, np.array([[0, 1, 0, 0]] * k), np.array([[True, True, False, False]] * k), ("a", "b", "c")
+    )
+    path_q = np.tile(np.arange(1.0, count + 1), (k, 1))
+    ordered, flags = follow(start, path_q, shuffled, steps=True)
+    expected_ordered, expected_flags = _follow_by_loops(start, path_q, shuffled)
+    np.testing.assert_array_equal(ordered, expected_ordered)
+    np.testing.assert_array_equal(flags, expected_flags)
+    assert flags.any() and not flags.all()

@@ -56,8 +56,7 @@ class InVacuoModes:
         rows = np.zeros(columns.size, dtype=int) if self.base.shape[0] == 1 else np.arange(columns.size)
         valid = columns >= 0
         pick = np.where(valid, columns, 0)
-        n = self.eigenvalues.shape[-1]
-        code = np.where(valid, (self.base[rows, pick] * n + self.rank[rows, pick]) * 2 + self.numbered[rows, pick], -1)
+        code = np.where(valid, self.codes[rows, pick] * 2 + self.numbered[rows, pick], -1)
         unique, first, inverse = np.unique(code, return_index=True, return_inverse=True)
         words = np.array(
             ["-" if u < 0 else self.name(int(rows[i]), int(pick[i])) for u, i in zip(unique, first, strict=True)],
@@ -192,7 +191,7 @@ def follow(
 def _last_axis(operation: np.ufunc, x: np.ndarray) -> np.ndarray:
     """``operation.reduce(x, axis=-1)``, unrolled over a short last axis (numpy's
     reduction is slow there: a loop of a few elements per row)."""
-    if x.shape[-1] > 8:
+    if x.shape[-1] > 8 or x.size < 1000:  # (a few calls cost more than one reduction on a small array)
         return operation.reduce(x, axis=-1)
     result = x[..., 0]
     for j in range(1, x.shape[-1]):
