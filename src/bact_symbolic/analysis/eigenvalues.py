@@ -45,7 +45,7 @@ ACCURACY = 1e-12
 #: The coefficients' rounding error, relative to the sums of absolute terms (a few roundings per term).
 ROUNDING = 8 * np.finfo(float).eps
 #: Newton steps of each root on the quartic; the last must be at most ``CONVERGED`` (roots of size one).
-NEWTON_STEPS = 3
+NEWTON_STEPS = 2
 CONVERGED = 1e-13
 #: Below this u (roots of size one), α and β come from their sum and product, not from q/√u.
 SMALL_RESOLVENT = 1e-4

@@ -377,7 +377,7 @@ def flutter_rows(
     """``flutter_point`` for k parameter vectors at once: ``parameter_vectors``
     (k, P) in ``model.parameter_names`` order (e.g. Monte Carlo samples), at
     one speed or one per row (fps). The search is batched over the rows (no
-    Python loop over them; ``ROWS_PER_BLOCK`` at a time); each row gets its
+    Python loop over them; at most ``ROWS_PER_BLOCK`` at a time); each row gets its
     own outcome, never dropped."""
     params = np.asarray(parameter_vectors, dtype=float)
     if params.ndim != 2 or params.shape[1] != len(model.parameter_names):
@@ -394,8 +394,9 @@ def flutter_rows(
         empty = np.zeros(0)
         return FlutterRows(velocity, empty, empty, (), (), empty.astype(complex), q_max)
     blocks = []
-    for start in range(0, params.shape[0], ROWS_PER_BLOCK):
-        rows = slice(start, start + ROWS_PER_BLOCK)
+    size = -(-params.shape[0] // -(-params.shape[0] // ROWS_PER_BLOCK))  # equal blocks of at most ROWS_PER_BLOCK
+    for start in range(0, params.shape[0], size):
+        rows = slice(start, start + size)
         solution = flutter_search.solve_rows(model, params[rows], velocity[rows], q_max, int(points), rtol)
         blocks.append(_rows(solution, velocity[rows], q_max))
     if len(blocks) == 1:
@@ -411,10 +412,11 @@ def flutter_rows(
     )
 
 
-#: ``flutter_rows`` solves this many rows at a time: the kernel's arrays (the
-#: margins on the grid, k × points × 2) stay small, and its speed per row is
-#: highest from about 2000 rows to 20,000 (100,000 at once ran at 60 %).
-ROWS_PER_BLOCK = 4096
+#: ``flutter_rows`` solves at most this many rows at a time, in blocks of equal
+#: size: the kernel's arrays (the margins on the grid, k × points × 2) stay
+#: small, and its speed per row is highest from about 2000 rows to 20,000
+#: (100,000 at once ran at 60 %).
+ROWS_PER_BLOCK = 8192
 
 
 def flutter_boundary(
