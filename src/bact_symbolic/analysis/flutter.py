@@ -141,6 +141,19 @@ class FlutterRows:
     def __len__(self) -> int:
         return len(self.kind)
 
+    @staticmethod
+    def concatenate(parts: Sequence[FlutterRows], q_max_psf: float) -> FlutterRows:
+        """The rows of ``parts`` one after the other (blocks or chunks of one search)."""
+        return FlutterRows(
+            velocity_fps=np.concatenate([p.velocity_fps for p in parts]),
+            q_psf=np.concatenate([p.q_psf for p in parts]),
+            frequency_hz=np.concatenate([p.frequency_hz for p in parts]),
+            kind=tuple(kind for p in parts for kind in p.kind),
+            mode=tuple(mode for p in parts for mode in p.mode),
+            eigenvalue=np.concatenate([p.eigenvalue for p in parts]),
+            q_max_psf=q_max_psf,
+        )
+
     def point(self, i: int) -> FlutterPoint:
         return FlutterPoint(
             float(self.velocity_fps[i]),
@@ -399,17 +412,7 @@ def flutter_rows(
         rows = slice(start, start + size)
         solution = flutter_search.solve_rows(model, params[rows], velocity[rows], q_max, int(points), rtol)
         blocks.append(_rows(solution, velocity[rows], q_max))
-    if len(blocks) == 1:
-        return blocks[0]
-    return FlutterRows(
-        velocity_fps=velocity,
-        q_psf=np.concatenate([b.q_psf for b in blocks]),
-        frequency_hz=np.concatenate([b.frequency_hz for b in blocks]),
-        kind=tuple(kind for b in blocks for kind in b.kind),
-        mode=tuple(mode for b in blocks for mode in b.mode),
-        eigenvalue=np.concatenate([b.eigenvalue for b in blocks]),
-        q_max_psf=q_max,
-    )
+    return blocks[0] if len(blocks) == 1 else FlutterRows.concatenate(blocks, q_max)
 
 
 #: ``flutter_rows`` solves at most this many rows at a time, in blocks of equal

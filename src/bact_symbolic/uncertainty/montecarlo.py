@@ -245,24 +245,12 @@ def run_montecarlo(
     ]
     run = executor or InProcess()
     parts = run.map(solve_chunk, chunks)
-    rows = _concatenate(parts, q_max)
+    rows = FlutterRows.concatenate(parts, q_max)
     if len(rows) != len(samples):
         raise RuntimeError(f"{len(rows)} results for {len(samples)} samples")  # never drop a row
     summary = summarize(rows, q_threshold_psf)
     settings = {"q_max_psf": q_max, "points": int(points), "rtol": float(rtol)}
     return MonteCarloResult(samples, velocity, rows, summary, run.description, settings)
-
-
-def _concatenate(parts: list[FlutterRows], q_max: float) -> FlutterRows:
-    return FlutterRows(
-        velocity_fps=np.concatenate([p.velocity_fps for p in parts]),
-        q_psf=np.concatenate([p.q_psf for p in parts]),
-        frequency_hz=np.concatenate([p.frequency_hz for p in parts]),
-        kind=tuple(k for p in parts for k in p.kind),
-        mode=tuple(m for p in parts for m in p.mode),
-        eigenvalue=np.concatenate([p.eigenvalue for p in parts]),
-        q_max_psf=q_max,
-    )
 
 
 def write_plots(result: MonteCarloResult, out: str | Path) -> list[Path]:
