@@ -274,8 +274,9 @@ class Model:
         aeroelastic block needs, affine in q̄ (``module.aeroelastic_from_coefficients``
         combines them at any q̄); for a given ``parameter_vector``, from the
         generated ``aeroelastic_block_coefficients`` (the same entries, to
-        rounding, without the rest of the model) where the module has it. Cached per speed for this model's own
-        parameter vector, also when it is passed explicitly (as the flutter kernels do)."""
+        rounding, without the rest of the model) where the module has it.
+        Cached per speed for this model's own parameter vector, also when it
+        is passed explicitly (as the flutter kernels do)."""
         if parameter_vector is not None:
             speeds, vector = np.asarray(velocity_fps, dtype=float), np.asarray(parameter_vector, dtype=float)
             if speeds.size == 1 and vector.size == self._base.size:
