@@ -394,15 +394,17 @@ def _follow_by_loops(start, path_q, path_values):
     return ordered, flags
 
 
+@pytest.mark.parametrize("count", [3, 6, 16])
 @pytest.mark.parametrize("k", [3, 400])
-def test_follow_orders_and_flags_as_its_rule_says(k):
+def test_follow_orders_and_flags_as_its_rule_says(k, count):
     """``follow`` (batched, shuffled candidates, namesakes among the roots)
     against the rule written out with loops, on paths that pass close to each
-    other so that flags are raised; both the small and the unrolled reductions."""
+    other so that flags are raised; both the small and the unrolled
+    reductions, on short and long paths."""
     from bact_symbolic.analysis.modes import InVacuoModes, follow
 
     rng = np.random.default_rng(22)
-    n, count = 4, 6
+    n = 4
     start_values = rng.normal(size=(k, n)) + 1j * rng.normal(size=(k, n))
     drift = 0.4 * (rng.normal(size=(k, 1, n)) + 1j * rng.normal(size=(k, 1, n)))
     steps = np.arange(1, count + 1)[None, :, None]
@@ -418,3 +420,46 @@ def test_follow_orders_and_flags_as_its_rule_says(k):
     np.testing.assert_array_equal(ordered, expected_ordered)
     np.testing.assert_array_equal(flags, expected_flags)
     assert flags.any() and not flags.all()
+
+
+@pytest.mark.parametrize("resume", [2, 5, 12])
+def test_follow_resumed_from_an_origin_continues_the_whole_path(resume):
+    """``follow`` from an ``Origin`` (the last two ordered points of a path)
+    on the rest of the path gives what following the whole path gave there."""
+    from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow
+
+    rng = np.random.default_rng(5)
+    k, n, count = 30, 6, 16
+    start_values = rng.normal(size=(k, n)) + 1j * rng.normal(size=(k, n))
+    drift = 0.3 * (rng.normal(size=(k, 1, n)) + 1j * rng.normal(size=(k, 1, n)))
+    true_values = start_values[:, None, :] + drift * np.arange(1, count + 1)[None, :, None]
+    true_values += 0.03 * rng.normal(size=true_values.shape)
+    shuffled = np.take_along_axis(true_values, rng.permuted(np.tile(np.arange(n), (k, count, 1)), axis=2), axis=2)
+    base = np.tile(np.arange(n) // 2, (k, 1))
+    start = InVacuoModes(start_values, base, np.zeros((k, n), dtype=int), np.zeros((k, n), dtype=bool), ("a", "b", "c"))
+    path_q = np.tile(np.cumsum(rng.uniform(0.5, 1.5, count)), (k, 1))
+    whole, whole_flags = follow(start, path_q, shuffled, steps=True)
+    origin = Origin(path_q[:, resume - 1], whole[:, resume - 1], path_q[:, resume - 2], whole[:, resume - 2])
+    tail, tail_flags = follow(start, path_q[:, resume:], shuffled[:, resume:], origin=origin, steps=True)
+    np.testing.assert_array_equal(tail, whole[:, resume:])
+    np.testing.assert_array_equal(tail_flags, whole_flags[:, resume:])
+
+
+@pytest.mark.parametrize("count", [2, 24])
+def test_follow_carries_crossing_roots_straight_through(count):
+    """Roots on straight lines that cross (the nearest candidate of the last
+    point changes hands there) come out on their own lines: the linear
+    prediction, not the nearest neighbour, decides. The truth is the lines."""
+    from bact_symbolic.analysis.modes import InVacuoModes, follow
+
+    t = np.linspace(1.0, 2.0, count) / 2.0  # q̄ from 0.5 to 1
+    lines = np.array([-1.0 + 0.5j, 1.0 + 0.5j, -1.0 - 0.5j, 1.0 - 0.5j]), np.array([4.0, -4.0, 4.0, -4.0])
+    start_values, slope = lines
+    true_values = start_values[None, :] + slope[None, :] * t[:, None]  # the pairs cross at t = 0.25
+    shuffled = true_values[:, ::-1][None]
+    start = InVacuoModes(start_values[None], np.array([[0, 1, 0, 1]]), np.zeros((1, 4), dtype=int),
+                         np.zeros((1, 4), dtype=bool), ("a", "b"))  # fmt: skip
+    path_q = np.concatenate([[0.05, 0.1], t])[None]
+    values = np.concatenate([(start_values + slope * path_q[0, :2, None])[:, ::-1][None], shuffled], axis=1)
+    ordered, _ = follow(start, path_q, values, steps=True)
+    np.testing.assert_allclose(ordered[0, 2:], true_values, atol=1e-12)

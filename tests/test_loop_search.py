@@ -235,3 +235,40 @@ def test_the_unstable_root_is_named_through_a_close_approach():
     coarse = found.q_psf * np.array([1 / 3, 2 / 3, 1.0])
     ordered, _ = follow(modes, coarse[None], np.linalg.eigvals(matrix(coarse))[None])  # its flags aside
     assert names[int(np.argmax(ordered[0].real + 1e-12 * np.sign(ordered[0].imag)))] == "a"  # what it corrects
+
+
+@pytest.mark.parametrize("name", ["static", "mimo"])
+def test_a_feedthrough_loop_from_the_coefficients_is_the_closed_plant(model, folder, name):
+    """With a controller feed-through the kernel's loop matrix comes from the
+    model's coefficients (the mass solve, the algebraic loop closed on the
+    loop part): it equals the loop part's rows and columns of the whole closed
+    loop (``close_loop``: every plant state, the algebraic loop solved by
+    ``close_arrays``) at q̄ from 0 to past flutter, batched."""
+    from bact_symbolic.controller.loop import close_loop
+
+    controller = load_controller(controllers.write(folder, name), model)
+    prepared = _prepared(model, controller, 400.0)
+    assert prepared.growth._coefficient_plant() is not None
+    q = np.array([0.0, 60.0, 150.0, 420.0, 900.0])
+    got = prepared.evaluator.matrix(q)
+    whole = close_loop(model, controller, q, 400.0).A
+    n = len(model.state_names)
+    index = np.concatenate([np.nonzero(prepared.growth.loop_part())[0], n + np.arange(controller.order)])
+    expected = whole[:, index[:, None], index]
+    size = np.abs(expected).max(axis=(1, 2), keepdims=True)
+    assert np.all(np.abs(got - expected) <= 1e-11 * size)
+
+
+def test_a_feedthrough_loop_without_the_coefficient_form_gives_the_same_point(model, folder, monkeypatch):
+    """Where the coefficient form does not hold, the loop's matrix comes from
+    the plant's matrices: the same closed-loop flutter point, to rounding."""
+    from bact_symbolic.controller import flutter
+
+    controller = load_controller(controllers.write(folder, "mimo"), model)
+    fast = closed_loop_flutter_point(model, controller, 350.0)
+    monkeypatch.setattr(flutter.LoopGrowth, "_coefficient_plant", lambda self: None)
+    flutter._PREPARED.clear()
+    slow = closed_loop_flutter_point(model, controller, 350.0)
+    flutter._PREPARED.clear()
+    assert (slow.kind, slow.mode) == (fast.kind, fast.mode)
+    assert abs(slow.q_psf / fast.q_psf - 1) < 1e-9 and abs(slow.frequency_hz / fast.frequency_hz - 1) < 1e-9

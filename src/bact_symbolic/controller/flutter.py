@@ -235,15 +235,20 @@ class LoopGrowth:
         return AffineLoop(matrix, int(degree), mass_determinant)
 
     def feedthrough_loop(self, matrix: Callable[[np.ndarray], np.ndarray]) -> AffineLoop | None:
-        """A continuous loop whose controller has a feed-through: its matrix
-        ``matrix`` (from the plant's matrices, the algebraic loop solved), the
-        degree bound and the factor δ(q̄) that make δ(q̄)·det(sI − M(q̄)) a
+        """A continuous loop whose controller has a feed-through: its matrix,
+        the degree bound and the factor δ(q̄) that make δ(q̄)·det(sI − M(q̄)) a
         polynomial in q̄ (``loop_search``). In the loop's pencil (states,
         commands and sensor signals as unknowns) only the mass rows and the
         explicit rows that move with q̄ depend on q̄; its leading coefficient in
         s is δ(q̄) = det(M₀ + q̄M₁)·det(I − D_c D(q̄)), D(q̄) the plant's
         feed-through from the driven inputs to the read outputs. The scan's
-        check node tests the form. None for a digital loop."""
+        check node tests the form.
+
+        The matrix is built from the model's coefficients where that form
+        holds (``_coefficient_plant``, checked against ``loop_matrix``): the
+        loop part's rows and columns of the plant are affine in q̄ plus the
+        mass block's solve, and the algebraic loop is closed on them. Else
+        ``matrix`` (from the plant's matrices). None for a digital loop."""
         if self.controller.digital:
             return None
         self.loop_part()
@@ -254,13 +259,75 @@ class LoopGrowth:
         inside = self._inside
         moving = np.count_nonzero(np.any(explicit1[inside[inside >= r] - r] != 0, axis=1))
         identity, Dc = np.eye(len(self.u_cols)), self.K.D
+        plant = self._coefficient_plant()
+        if plant is None:
+
+            def mass_determinant(q: np.ndarray) -> np.ndarray:
+                q = np.asarray(q, dtype=float)
+                D = self.plant(q)[3][..., self._y[:, None], self._u]
+                return np.linalg.det(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ D)
+
+            return AffineLoop(matrix, int(r + moving), mass_determinant)
+
+        last = {}  # the interpolation asks for M and δ at the same nodes: D(q̄) of the last M
+
+        def from_coefficients(q: np.ndarray) -> np.ndarray:
+            q = np.asarray(q, dtype=float)
+            parts = plant(q)
+            last.clear()
+            last[q.tobytes()] = parts[3]
+            return self.close_part(*parts)
 
         def mass_determinant(q: np.ndarray) -> np.ndarray:
             q = np.asarray(q, dtype=float)
-            D = self.plant(q)[3][..., self._y[:, None], self._u]
+            D = last.get(q.tobytes())
+            D = plant(q)[3] if D is None else D.reshape(*q.shape, *D.shape[-2:])
             return np.linalg.det(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ D)
 
-        return AffineLoop(matrix, int(r + moving), mass_determinant)
+        return AffineLoop(from_coefficients, int(r + moving), mass_determinant)
+
+    def _coefficient_plant(self) -> Callable | None:
+        """q̄ (psf, (k,)) → the loop part's (A, B_u, C_y, D_yu) from the model's
+        coefficients: [A B] and [C D] restricted to the loop's states, driven
+        inputs and read outputs are G₀ + q̄G₁ and H₀ + q̄H₁ plus the mass
+        block's solve T(q̄) = (M₀ + q̄M₁)⁻¹(R₀ + q̄R₁) in the implicit rows
+        (and through the output rates in [C D]). None where that form does not
+        hold (an implicit state outside the loop, a loop that drives the states
+        outside it, or a mismatch with the plant's matrices at two check q̄)."""
+        mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = self.model.coefficients(self.velocity)
+        r, n = mass0.shape[-1], len(self.model.state_names)
+        inside, outside, y = self._inside, self._outside_index, self._y
+        if not np.all(self.loop[:r]):
+            return None
+        columns = np.concatenate([inside, n + self._u])
+        explicit_outside = outside[outside >= r] - r
+        if np.any(explicit0[np.ix_(explicit_outside, columns)]) or np.any(explicit1[np.ix_(explicit_outside, columns)]):
+            return None
+        zeros = np.zeros((r, explicit0.shape[-1]))
+        AB0, AB1 = np.concatenate([zeros, explicit0]), np.concatenate([zeros, explicit1])
+        G0, G1 = AB0[np.ix_(inside, columns)], AB1[np.ix_(inside, columns)]
+        H0 = (outputs[y] + output_rates[y] @ AB0)[:, columns]
+        H1 = (output_rates[y] @ AB1)[:, columns]
+        through = output_rates[y, :r]
+        implicit = np.searchsorted(inside, np.arange(r))
+        R0, R1 = rows0[:, columns], rows1[:, columns]
+        n_in = inside.size
+
+        def plant(q: np.ndarray):
+            x = q[..., None, None]
+            T = np.linalg.solve(mass0 + x * mass1, R0 + x * R1)
+            G = G0 + x * G1
+            G[..., implicit, :] += T
+            H = H0 + x * H1 + through @ T
+            return G[..., :n_in], G[..., n_in:], H[..., :n_in], H[..., n_in:]
+
+        check = np.array([0.0, 0.37 * max(self.velocity, 1.0)])
+        A, B, C, D, _ = self.plant(check)
+        expected = self._restricted(A, B, C, D)
+        for got, want in zip(plant(check), expected, strict=True):
+            if not np.allclose(got, want, rtol=1e-10, atol=1e-12 * max(np.abs(want).max(), 1e-300)):
+                return None
+        return plant
 
     def loop_matrix(self, q, factors=None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
@@ -269,22 +336,42 @@ class LoopGrowth:
 
     def close(self, A, B, C, D, factors=None) -> np.ndarray:
         """The loop part's closed-loop state matrix from the plant's matrices (``factors`` on the commands)."""
+        return self.close_part(*self._restricted(A, B, C, D), factors)
+
+    def _restricted(self, A, B, C, D):
+        """The plant's matrices restricted to the loop's states, driven inputs and read outputs."""
         inside = self._inside
         A = A[..., inside[:, None], inside]
         B = B[..., inside[:, None], self._u]
         C = C[..., self._y[:, None], inside]
         D = D[..., self._y[:, None], self._u]
+        return A, B, C, D
+
+    def close_part(self, A, B, C, D, factors=None) -> np.ndarray:
+        """The loop part's closed-loop state matrix from the plant's restricted matrices (``_restricted``)."""
         if self.controller.digital:
             A, B = zoh(A, B, self.controller.dt, batched=True)
-        if factors is None and self._static_free:
+        if factors is None:
             K = self.K
             n, order = A.shape[-1], K.order
-            out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
-            out[..., :n, :n] = A
-            out[..., :n, n:] = B @ K.C
-            out[..., n:, :n] = K.B @ C
-            out[..., n:, n:] = K.A + K.B @ D @ K.C
-            return out
+            if self._static_free:
+                Vx, Vc, D_Vx = None, K.C, None
+            else:  # the algebraic loop: v = L⁻¹ (D_c C x + C_c x_c), L = I − D_c D
+                try:
+                    inverse = np.linalg.inv(np.eye(K.D.shape[0]) - K.D @ D)
+                except np.linalg.LinAlgError:
+                    inverse = None  # close_arrays refuses it, naming the controller
+                if inverse is not None:
+                    Vx, Vc = inverse @ (K.D @ C), inverse @ K.C
+                    D_Vx = D @ Vx
+            if self._static_free or inverse is not None:
+                out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
+                out[..., :n, :n] = A if Vx is None else A + B @ Vx
+                if order:
+                    out[..., :n, n:] = B @ Vc
+                    out[..., n:, :n] = K.B @ (C if D_Vx is None else C + D_Vx)
+                    out[..., n:, n:] = K.A + K.B @ D @ Vc
+                return out
         m = len(self.u_cols)
         Acl, *_ = close_arrays(A, B, C, D, self.K, list(range(m)), list(range(C.shape[-2])), factors, outputs=False)
         return Acl
