@@ -237,13 +237,15 @@ def test_the_unstable_root_is_named_through_a_close_approach():
     assert names[int(np.argmax(ordered[0].real + 1e-12 * np.sign(ordered[0].imag)))] == "a"  # what it corrects
 
 
-@pytest.mark.parametrize("name", ["static", "mimo"])
-def test_a_feedthrough_loop_from_the_coefficients_is_the_closed_plant(model, folder, name):
-    """With a controller feed-through the kernel's loop matrix comes from the
-    model's coefficients (the mass solve, the algebraic loop closed on the
-    loop part): it equals the loop part's rows and columns of the whole closed
-    loop (``close_loop``: every plant state, the algebraic loop solved by
-    ``close_arrays``) at q̄ from 0 to past flutter, batched."""
+@pytest.mark.parametrize("name", ["static", "mimo", "digital-delay", "digital-mimo", "digital-static-delay"])
+def test_a_loop_from_the_coefficients_is_the_closed_plant(model, folder, name):
+    """With a controller feed-through, or digital, the kernel's loop matrix
+    comes from the model's coefficients (the mass solve, the algebraic loop
+    closed on the loop part; the batched, balanced ZOH of that part): it
+    equals the loop part's rows and columns of the whole closed loop
+    (``close_loop``: every plant state, discretized by scipy's exponential
+    one matrix at a time, the algebraic loop solved by ``close_arrays``) at
+    q̄ from 0 to past flutter, batched."""
     from bact_symbolic.controller.loop import close_loop
 
     controller = load_controller(controllers.write(folder, name), model)
@@ -253,7 +255,8 @@ def test_a_feedthrough_loop_from_the_coefficients_is_the_closed_plant(model, fol
     got = prepared.evaluator.matrix(q)
     whole = close_loop(model, controller, q, 400.0).A
     n = len(model.state_names)
-    index = np.concatenate([np.nonzero(prepared.growth.loop_part())[0], n + np.arange(controller.order)])
+    extra = len(whole[0]) - n  # the controller's states and its delay's
+    index = np.concatenate([np.nonzero(prepared.growth.loop_part())[0], n + np.arange(extra)])
     expected = whole[:, index[:, None], index]
     size = np.abs(expected).max(axis=(1, 2), keepdims=True)
     assert np.all(np.abs(got - expected) <= 1e-11 * size)

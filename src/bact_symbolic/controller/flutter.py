@@ -185,21 +185,13 @@ class LoopGrowth:
         mass block's solve, the only part of the plant not affine in q̄) and
         the rest is linear in the plant's matrices. None where that form does
         not hold: a digital loop, a controller feed-through (the algebraic
-        loop), an implicit state outside the loop, or a loop that drives the
-        states outside it; and it is checked against ``loop_matrix``. With it
+        loop), or no ``_coefficient_form``; and it is checked against ``loop_matrix``. With it
         the degree in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄)) (``loop_search``)."""
-        if self.controller.digital or np.any(self.K.D):
+        if self.controller.digital or np.any(self.K.D) or not self._coefficient_form():
             return None
-        self.loop_part()
         mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = self.model.coefficients(self.velocity)
         r, n = mass0.shape[-1], len(self.model.state_names)
-        inside, outside = self._inside, self._outside_index
-        if not np.all(self.loop[:r]):
-            return None
-        columns = np.concatenate([inside, n + self._u])
-        explicit_outside = outside[outside >= r] - r
-        if np.any(explicit0[np.ix_(explicit_outside, columns)]) or np.any(explicit1[np.ix_(explicit_outside, columns)]):
-            return None
+        inside = self._inside
 
         def closure(AB: np.ndarray) -> np.ndarray:
             CD = outputs + output_rates @ AB
@@ -286,23 +278,40 @@ class LoopGrowth:
 
         return AffineLoop(from_coefficients, int(r + moving), mass_determinant)
 
+    def _coefficient_form(self) -> bool:
+        """Whether the loop part can be built from the model's coefficients
+        alone: every implicit state (the mass rows) is in the loop, and the
+        explicit rows of the states outside it neither depend on the loop's
+        states and driven inputs nor move with q̄ (the kernel tests the loop
+        part, and the states outside keep their q̄ = 0 eigenvalues)."""
+        self.loop_part()
+        mass0, _, _, _, explicit0, explicit1, _, _ = self.model.coefficients(self.velocity)
+        r, n = mass0.shape[-1], len(self.model.state_names)
+        if not np.all(self.loop[:r]):
+            return False
+        outside = self._outside_index
+        rows = outside[outside >= r] - r
+        columns = np.concatenate([self._inside, n + self._u])
+        return not (
+            np.any(explicit0[np.ix_(rows, columns)])
+            or np.any(explicit1[np.ix_(rows, columns)])
+            or np.any(explicit1[np.ix_(rows, outside)])
+        )
+
     def _coefficient_plant(self) -> Callable | None:
         """q̄ (psf, (k,)) → the loop part's (A, B_u, C_y, D_yu) from the model's
         coefficients: [A B] and [C D] restricted to the loop's states, driven
         inputs and read outputs are G₀ + q̄G₁ and H₀ + q̄H₁ plus the mass
         block's solve T(q̄) = (M₀ + q̄M₁)⁻¹(R₀ + q̄R₁) in the implicit rows
         (and through the output rates in [C D]). None where that form does not
-        hold (an implicit state outside the loop, a loop that drives the states
-        outside it, or a mismatch with the plant's matrices at two check q̄)."""
+        hold (``_coefficient_form``, or a mismatch with the plant's matrices at
+        two check q̄)."""
+        if not self._coefficient_form():
+            return None
         mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = self.model.coefficients(self.velocity)
         r, n = mass0.shape[-1], len(self.model.state_names)
-        inside, outside, y = self._inside, self._outside_index, self._y
-        if not np.all(self.loop[:r]):
-            return None
+        inside, y = self._inside, self._y
         columns = np.concatenate([inside, n + self._u])
-        explicit_outside = outside[outside >= r] - r
-        if np.any(explicit0[np.ix_(explicit_outside, columns)]) or np.any(explicit1[np.ix_(explicit_outside, columns)]):
-            return None
         zeros = np.zeros((r, explicit0.shape[-1]))
         AB0, AB1 = np.concatenate([zeros, explicit0]), np.concatenate([zeros, explicit1])
         G0, G1 = AB0[np.ix_(inside, columns)], AB1[np.ix_(inside, columns)]
@@ -510,8 +519,10 @@ class _Prepared:
             self.evaluator = loop_search.LoopEvaluator(
                 affine.matrix, 0.0, MARGINAL_GROWTH, affine.degree, affine.mass_determinant, size=start.size
             )
-        else:
-            self.evaluator = loop_search.LoopEvaluator(self._matrix, controller.dt, MARGINAL_GROWTH, size=start.size)
+        else:  # a digital loop: the plant's loop part from the coefficients where it can, then its ZOH
+            plant = growth._coefficient_plant() if controller.digital else None
+            matrix = self._matrix if plant is None else lambda q: growth.close_part(*plant(np.asarray(q, dtype=float)))
+            self.evaluator = loop_search.LoopEvaluator(matrix, controller.dt, MARGINAL_GROWTH, size=start.size)
         rate = (s_plane(start, controller.dt) if controller.digital else start).real
         self.start = start if own < 0 and np.all(np.isfinite(start)) and rate.max() <= MARGINAL_GROWTH else None
         self._names: tuple[str, ...] | None = None

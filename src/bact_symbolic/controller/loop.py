@@ -97,7 +97,8 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float, batched: bool = False) -> tuple
     Γ = ∫₀^dt e^{A s} ds B, batched over leading axes (the matrix exponential
     of [[A, B], [0, 0]] dt: ``scipy.linalg.expm`` per matrix, or ``expm``
     for the whole batch in one call with ``batched``, as the flutter search
-    does; the two agree to rounding, 3e-13 relative). Entries below rounding
+    does, on the batch balanced by one diagonal similarity of powers of two;
+    the two agree to rounding, 3e-13 relative). Entries below rounding
     (under eps times the largest) are set to zero first (the generated A
     holds some of 1e-24 where the exact value is zero)."""
     n, m = A.shape[-1], B.shape[-1]
@@ -109,7 +110,12 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float, batched: bool = False) -> tuple
     largest = np.abs(flat).max(axis=(-2, -1), keepdims=True)
     flat = np.where(np.abs(flat) < np.finfo(float).eps * largest, 0.0, flat)
     if batched:
-        E = expm(flat)
+        # a diagonal similarity by powers of two (exact) balances rows and columns: the actuator's
+        # stiffness and the command column make the 1-norm 60 times the balanced one, five squarings
+        from scipy.linalg import matrix_balance
+
+        _, (scale, _) = matrix_balance(np.abs(flat).max(axis=0), permute=False, separate=True)
+        E = expm(flat * (scale[None, :] / scale[:, None])) * (scale[:, None] / scale[None, :])
     else:
         from scipy.linalg import expm as scipy_expm
 
@@ -163,8 +169,11 @@ def expm(A: np.ndarray) -> np.ndarray:
     V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * identity
     E = np.linalg.solve(V - U, V + U)
     for step in range(int(squarings.max(initial=0))):
-        more = squarings > step
-        E[more] = E[more] @ E[more]
+        if squarings.min() > step:  # every matrix (no copies in and out)
+            E = E @ E
+        else:
+            more = squarings > step
+            E[more] = E[more] @ E[more]
     return E
 
 
