@@ -114,7 +114,10 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float, batched: bool = False) -> tuple
         # stiffness and the command column make the 1-norm 60 times the balanced one, five squarings
         from scipy.linalg import matrix_balance
 
-        _, (scale, _) = matrix_balance(np.abs(flat).max(axis=0), permute=False, separate=True)
+        size = np.abs(flat).max(axis=0)
+        scale = np.ones(n + m)
+        if np.all(np.isfinite(size)):  # (non-finite entries, on a mass singularity, stay non-finite)
+            _, (scale, _) = matrix_balance(size, permute=False, separate=True)
         E = expm(flat * (scale[None, :] / scale[:, None])) * (scale[:, None] / scale[None, :])
     else:
         from scipy.linalg import expm as scipy_expm
