@@ -314,21 +314,19 @@ class LoopGrowth:
         columns = np.concatenate([inside, n + self._u])
         zeros = np.zeros((r, explicit0.shape[-1]))
         AB0, AB1 = np.concatenate([zeros, explicit0]), np.concatenate([zeros, explicit1])
-        G0, G1 = AB0[np.ix_(inside, columns)], AB1[np.ix_(inside, columns)]
-        H0 = (outputs[y] + output_rates[y] @ AB0)[:, columns]
-        H1 = (output_rates[y] @ AB1)[:, columns]
-        through = output_rates[y, :r]
-        implicit = np.searchsorted(inside, np.arange(r))
-        R0, R1 = rows0[:, columns], rows1[:, columns]
+        # [A B; C D] of the loop part = Z0 + q̄ Z1 + S T(q̄): S puts T in the implicit rows and through the output rates
+        Z0 = np.concatenate([AB0[inside], outputs[y] + output_rates[y] @ AB0])[:, columns]
+        Z1 = np.concatenate([AB1[inside], output_rates[y] @ AB1])[:, columns]
         n_in = inside.size
+        S = np.zeros((n_in + y.size, r))
+        S[np.searchsorted(inside, np.arange(r)), np.arange(r)] = 1.0
+        S[n_in:] = output_rates[y, :r]
+        R0, R1 = rows0[:, columns], rows1[:, columns]
 
         def plant(q: np.ndarray):
             x = q[..., None, None]
-            T = np.linalg.solve(mass0 + x * mass1, R0 + x * R1)
-            G = G0 + x * G1
-            G[..., implicit, :] += T
-            H = H0 + x * H1 + through @ T
-            return G[..., :n_in], G[..., n_in:], H[..., :n_in], H[..., n_in:]
+            Z = Z0 + x * Z1 + S @ np.linalg.solve(mass0 + x * mass1, R0 + x * R1)
+            return Z[..., :n_in, :n_in], Z[..., :n_in, n_in:], Z[..., n_in:, :n_in], Z[..., n_in:, n_in:]
 
         check = np.array([0.0, 0.37 * max(self.velocity, 1.0)])
         A, B, C, D, _ = self.plant(check)
@@ -371,8 +369,10 @@ class LoopGrowth:
                 except np.linalg.LinAlgError:
                     inverse = None  # close_arrays refuses it, naming the controller
                 if inverse is not None:
-                    Vx, Vc = inverse @ (K.D @ C), inverse @ K.C
-                    D_Vx = D @ Vx
+                    Vx = inverse @ (K.D @ C)
+                    if not order:
+                        return A + B @ Vx
+                    Vc, D_Vx = inverse @ K.C, D @ Vx
             if self._static_free or inverse is not None:
                 out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
                 out[..., :n, :n] = A if Vx is None else A + B @ Vx
