@@ -70,8 +70,9 @@ class ClosedLoopFlutterPoint(FlutterPoint):
     """The first closed-loop instability at one speed (the fields of
     ``FlutterPoint``): ``eigenvalue`` is the unstable closed-loop pole as s
     (1/s, rad/s; ln(z)/dt when digital, ``z`` the pole itself), ``mode`` the
-    wing coordinate with the larger modal kinetic energy in its eigenvector.
-    q̄ = 0 when the loop is unstable already wind-off."""
+    open-loop pole it continues (a wing mode as the open-loop analysis names
+    it, "<surface> actuator", "controller" or "plant"; the loop closed at
+    q̄ = 0, then q̄ raised). q̄ = 0 when the loop is unstable already wind-off."""
 
     controller: str = ""
     sample_period_s: float = 0.0
