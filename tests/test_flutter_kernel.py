@@ -463,3 +463,30 @@ def test_follow_carries_crossing_roots_straight_through(count):
     values = np.concatenate([(start_values + slope * path_q[0, :2, None])[:, ::-1][None], shuffled], axis=1)
     ordered, _ = follow(start, path_q, values, steps=True)
     np.testing.assert_allclose(ordered[0, 2:], true_values, atol=1e-12)
+
+
+@pytest.mark.parametrize("k", [1, 300])
+def test_a_row_whose_structural_mass_is_singular_is_a_mass_singularity_at_zero(k):
+    """A sample with m I_θ = s_hθ² exactly (here 4 × 1 = 2²) has no
+    in-vacuo modes: that row is a mass singularity at q̄ = 0 with its pole at
+    infinity, and the other rows are what they are without it (the
+    closed-form eigenvalues at 300 rows, LAPACK at one). It used to make the
+    whole call raise while naming the in-vacuo modes."""
+    import bact_symbolic
+
+    model = bact_symbolic.load_model()
+    names = model.parameter_names
+    rng = np.random.default_rng(4)
+    rows = np.asarray(model.parameter_vector(400.0), dtype=float) * rng.normal(1.0, 0.02, (k, len(names)))
+    singular = rows.copy()
+    singular[k // 2, [names.index("m"), names.index("I_theta"), names.index("s_htheta")]] = 4.0, 1.0, 2.0
+    result = flutter_rows(model, singular, 400.0)
+    middle = k // 2
+    assert result.kind[middle] == "mass-singularity" and result.q_psf[middle] == 0.0
+    assert result.mode[middle] == "-" and np.isinf(result.eigenvalue[middle].real)
+    others = [i for i in range(k) if i != middle]
+    if others:
+        reference = flutter_rows(model, rows[others], 400.0)
+        assert tuple(result.kind[i] for i in others) == reference.kind
+        assert tuple(result.mode[i] for i in others) == reference.mode
+        np.testing.assert_allclose(result.q_psf[others], reference.q_psf, rtol=1e-12)

@@ -189,17 +189,26 @@ def solve(
     interpolated scan), on ``grid`` (q̄ = 0 first); ``start`` names the roots
     at q̄ = 0, or makes their names from the matrices there (k, n, n)."""
     scan = _scan(evaluate, k, grid)
+    # a mass block singular at q̄ = 0 (m I_θ = s_hθ², say) leaves the block non-finite there: its
+    # row is a mass singularity at q̄ = 0, and its roots are neither named nor followed
+    singular = ~np.all(np.isfinite(scan.first_matrices), axis=(-2, -1))
     if callable(start):
-        start = start(scan.first_matrices)
+        named = scan.first_matrices
+        if singular.any():
+            named = named.copy()
+            named[singular] = -np.eye(named.shape[-1])
+        start = start(named)
     q = np.full(k, np.nan)
     kind = np.full(k, NONE)
     eigenvalue = np.full(k, complex(np.nan, np.nan))
     column = np.full(k, -1)
-    unstable = scan.first == 0
+    unstable = (scan.first == 0) & ~singular
     if unstable.any():
         kind[unstable], q[unstable] = UNSTABLE, 0.0
+    if singular.any():
+        kind[singular], q[singular], eigenvalue[singular] = SINGULARITY, 0.0, complex(np.inf, 0.0)
     brackets = _brackets(evaluate, scan, grid, rtol)
-    rows = np.flatnonzero(~unstable & ~np.isnan(brackets.lo))
+    rows = np.flatnonzero(~unstable & ~singular & ~np.isnan(brackets.lo))
     if rows.size:
         final = _locate(evaluate, scan, grid, brackets, rows, rtol)
         q[rows], kind[rows] = final.q, final.kind
