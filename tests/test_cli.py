@@ -119,6 +119,8 @@ def test_rms_json(paper_parameters):
     assert "excluded" in data["feedthrough"] and "unit-intensity" in data["convention"]
     fraction = bact_json("rms", "--q-over-qf", "0.75")
     assert fraction["q_psf"] == pytest.approx(0.75 * fraction["q_flutter_psf"])
+    text = bact("rms", "--q-psf", "120", "--sensor", "teo").stdout
+    assert f"rms_g (--sensor teo): {data['rms_g']:.5g} g" in text.splitlines()
 
 
 def test_eig_json(paper_parameters):

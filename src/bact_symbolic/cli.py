@@ -344,6 +344,7 @@ def _cmd_rms(args) -> int:
         lines = [
             f"RMS acceleration in turbulence at {q:.6g} psf, {velocity:g} fps (Table 4 at {reference:g} fps):",
             *(f"  {name.upper()}: {value:.5g} g" for name, value in result.rms_g.items()),
+            f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g",
             f"method: {result.method}",
             f"convention: {CONVENTION}",
             f"filter: {READING}",

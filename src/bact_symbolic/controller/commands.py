@@ -196,6 +196,7 @@ def rms(args, model) -> int:
     def text() -> str:
         lines = [f"closed-loop RMS in turbulence with {controller.source} at {q:.6g} psf, {velocity:g} fps:"]
         lines += [f"  {line}" for line in rms_lines(result)]
+        lines.append(f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g")
         return "\n".join([*lines, f"method: {result.method}", f"convention: {CONVENTION}"])
 
     cli._emit(args, payload, text)
