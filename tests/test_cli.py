@@ -110,6 +110,17 @@ def test_frf_json(paper_parameters):
     assert data["unit"] == "g/deg"
 
 
+def test_frf_above_flutter_says_the_open_loop_is_unstable():
+    """Above open-loop flutter (151 psf at 400 fps) the response is that of an
+    unstable system: the JSON says so and the text ends with a note; below it, neither."""
+    above = bact("frf", "--q-psf", "200", "--input", "te", "--output", "tei").stdout.splitlines()
+    assert above[-1].startswith("note: the open loop is unstable here (a pole at Re s = ")
+    assert bact_json("frf", "--q-psf", "200", "--input", "te", "--output", "tei")["stable"] is False
+    below = bact("frf", "--q-psf", "100", "--input", "te", "--output", "tei").stdout
+    assert "note:" not in below
+    assert bact_json("frf", "--q-psf", "100", "--input", "te", "--output", "tei")["stable"] is True
+
+
 def test_rms_json(paper_parameters):
     data = bact_json("rms", "--q-psf", "120", "--sensor", "teo")
     A, B, C, _ = hand_reference.state_space(paper_parameters, 120.0, 400.0)

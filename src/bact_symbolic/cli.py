@@ -273,6 +273,7 @@ def _cmd_frf(args) -> int:
     response = frequency_response(model, q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
+    growth = float(np.linalg.eigvals(model.matrices(q, velocity).A).real.max())
     payload = {
         "input": args.input,
         "output": args.output,
@@ -280,6 +281,7 @@ def _cmd_frf(args) -> int:
         "velocity_fps": velocity,
         "mach": mach,
         "unit": unit,
+        "stable": growth < 0,
         "frequency_hz": f,
         "magnitude": magnitude,
         "phase_deg": phase,
@@ -289,6 +291,11 @@ def _cmd_frf(args) -> int:
         head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
         lines = [head, f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}"]
         lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
+        if growth >= 0:
+            lines.append(
+                f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
+                "of an unstable system, not a steady-state response a test can measure"
+            )
         return "\n".join(lines)
 
     _emit(args, payload, text)
