@@ -390,3 +390,19 @@ def test_a_stop_during_the_renames_comes_after_them_and_says_the_output_is_whole
     assert status == code
     assert capsys.readouterr().err == f"bact: {what}; {tmp_path / 'model'} was written whole\n"
     assert (tmp_path / "model" / "manifest.json").is_file() and entries(tmp_path) == ["model"]
+
+
+def test_a_symbolic_link_as_out_file_is_refused_and_both_stay(tmp_path):
+    """``--out FILE`` that is a symbolic link is refused, as a linked folder
+    is: the rename would have replaced the link with a regular file, leaving
+    the file it points to as it was. Neither the link nor its target changes."""
+    from bact_symbolic.output import check_output_file
+
+    target = tmp_path / "real.toml"
+    target.write_text("kept\n")
+    link = tmp_path / "link.toml"
+    link.symlink_to(target)
+    with pytest.raises(InputError, match=r"^--out .*link\.toml: is a symbolic link; give the file itself$"):
+        check_output_file(link, ".toml", force=True)
+    assert link.is_symlink() and target.read_text() == "kept\n"
+    assert check_output_file(target, ".toml", force=True) == target

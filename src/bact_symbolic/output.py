@@ -94,6 +94,8 @@ def check_output_file(
         raise InputError(f"{option} {out}: is a folder; give a file name ending in {suffix}")
     if target.suffix.lower() != suffix:
         raise InputError(f"{option} {out}: the file name must end in {suffix}")
+    if target.is_symlink():  # the rename would replace the link, not the file it points to
+        raise InputError(f"{option} {out}: is a symbolic link; give the file itself")
     _check_writable_parent(target, out, option)
     if not target.exists():
         return target
