@@ -218,6 +218,9 @@ def test_eigenpairs_of_a_stack_without_complex_pairs_are_lapacks():
     values, vectors = eigenpairs(A)
     reference_values, reference_vectors = np.linalg.eig(A)
     assert np.array_equal(values, reference_values) and np.array_equal(vectors, reference_vectors)
+    assert values.dtype == reference_values.dtype == np.float64  # real, as numpy gives them
+    only = eigenvalues(A)
+    assert only.dtype == np.float64 and np.array_equal(only, np.linalg.eigvals(A))
 
 
 def test_entries_near_the_largest_float_give_finite_eigenvalues_or_lapacks():

@@ -53,8 +53,9 @@ SMALL_RESOLVENT = 1e-4
 
 def eigenvalues(A: np.ndarray) -> np.ndarray:
     """Eigenvalues (..., n) of real matrices A (..., n, n), in no particular order
-    (conjugate pairs adjacent, upper member first); complex for stacks the
-    closed form takes. Matrices with non-finite entries give LAPACK's error,
+    (conjugate pairs adjacent, upper member first); complex where the closed
+    form takes a matrix (it takes only complex pairs), else LAPACK's (real
+    where every root is, as ``numpy.linalg.eigvals`` gives them). Matrices with non-finite entries give LAPACK's error,
     as ``numpy.linalg.eigvals`` does."""
     A = np.asarray(A, dtype=float)
     count = int(np.prod(A.shape[:-2], dtype=int))
@@ -62,6 +63,8 @@ def eigenvalues(A: np.ndarray) -> np.ndarray:
         return np.linalg.eigvals(A)
     flat = A.reshape(count, 4, 4)
     values, ok = _two_pairs(flat)
+    if not ok.any():  # LAPACK's for the whole stack, real where every root is
+        return np.linalg.eigvals(A)
     if not ok.all():
         values[~ok] = np.linalg.eigvals(flat[~ok])
     return values.reshape(*A.shape[:-1])
@@ -77,6 +80,8 @@ def eigenpairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if A.ndim != 3 or A.shape[-2:] != (4, 4) or A.shape[0] < CLOSED_FORM_FROM:
         return np.linalg.eig(A)
     values, ok = _two_pairs(A)
+    if not ok.any():
+        return np.linalg.eig(A)
     every = bool(ok.all())
     upper = _null_vectors(A if every else A[ok], values[:, ::2] if every else values[ok][:, ::2])  # (r, 4, 2)
     pairs = np.stack([upper[..., 0], upper[..., 0].conj(), upper[..., 1], upper[..., 1].conj()], axis=-1)
