@@ -63,7 +63,8 @@ def growth(p, q_psf, velocity_fps, K, factors=None) -> float:
     """Largest growth rate (1/s): max Re s, or max ln|z| / dt for a digital loop."""
     values = np.linalg.eigvals(closed_loop_matrix(p, q_psf, velocity_fps, K, factors))
     if K.dt > 0:
-        return float(np.log(np.abs(values)).max() / K.dt)
+        with np.errstate(divide="ignore"):  # a pole at z = 0 (a delay nothing feeds back into) decays at once
+            return float(np.log(np.abs(values)).max() / K.dt)
     return float(values.real.max())
 
 

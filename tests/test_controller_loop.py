@@ -73,6 +73,36 @@ def test_zero_controller_gives_the_open_loop_point(model, folder, tmp_path):
     assert point.mode == open_point.mode == "pitch"
 
 
+@pytest.mark.parametrize(
+    "matrices",
+    [
+        ([], [], [], [[0.01]], 0.0, 0),  # static
+        ([[-20.0]], [[1.0]], [[-0.2]], [[0.01]], 0.0, 0),  # first order with feed-through
+        ([[0.9]], [[1.0]], [[-0.004]], [[-0.01]], 0.005, 1),  # digital, one sample of delay
+    ],
+)
+def test_a_loop_that_does_not_reach_the_wing_flutters_as_the_open_loop(model, matrices, paper_parameters):
+    """The lower spoiler's command reaches only its own actuator (the model's
+    lower-spoiler aerodynamics do not move the wing): a loop from TEI to
+    ls_cmd leaves the wing outside it. Its flutter is the open loop's, in the
+    same mode, and the hand closure agrees; the root locus names the loop's
+    poles (actuator and controller). Such loops used to raise while naming."""
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.file import make_controller
+
+    A, B, C, D, dt, delay = matrices
+    K = make_controller(["tei"], ["ls_cmd"], A, B, C, D, dt=dt, delay_samples=delay)
+    point = closed_loop_flutter_point(model, K, 400.0)
+    open_point = flutter_point(model, 400.0)
+    assert point.kind == open_point.kind == "flutter"
+    assert abs(point.q_psf / open_point.q_psf - 1) < 2e-6 and point.mode == open_point.mode == "pitch"
+    assert abs(point.frequency_hz / open_point.frequency_hz - 1) < 1e-6
+    q_hand, f_hand = hand_closure.flutter(paper_parameters, 400.0, K)
+    assert abs(point.q_psf / q_hand - 1) < 2e-6 and abs(point.frequency_hz / f_hand - 1) < 1e-6
+    locus = closed_loop_root_locus(model, K, np.linspace(0.0, 200.0, 5))
+    assert locus.modes[:2] == ("ls actuator", "ls actuator") and set(locus.modes[2:]) <= {"controller"}
+
+
 @pytest.mark.parametrize("name", ["mimo", "digital-delay", "digital-mimo"])
 def test_closed_loop_eigenvalues_match_hand_closure(model, paper_parameters, folder, name):
     K = controller(model, folder, name)

@@ -177,6 +177,13 @@ def test_the_batched_exponential_matches_scipy():
     assert np.all(np.abs(expm(A) - expected) <= 1e-11 * size)
 
 
+def test_the_batched_zoh_of_an_empty_batch_is_empty():
+    from bact_symbolic.controller.loop import zoh
+
+    Phi, Gamma = zoh(np.zeros((0, 3, 3)), np.zeros((0, 3, 1)), 0.01, batched=True)
+    assert Phi.shape == (0, 3, 3) and Gamma.shape == (0, 3, 1)
+
+
 @pytest.mark.parametrize("name", ["static", "mimo", "lqg"])
 def test_continuous_loops_are_interpolated_exactly(model, folder, name):
     """A continuous loop's δ(q̄)·det(sI − M(q̄)) is quadratic in q̄, with a

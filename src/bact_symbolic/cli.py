@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import math
 import os
 import signal
 import sys
@@ -273,7 +274,9 @@ def _cmd_frf(args) -> int:
     response = frequency_response(model, q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
-    growth = float(np.linalg.eigvals(model.matrices(q, velocity).A).real.max())
+    A = model.matrices(q, velocity).A
+    # (a non-finite model is refused below, by its response)
+    growth = float(np.linalg.eigvals(A).real.max()) if np.all(np.isfinite(A)) else math.nan
     payload = {
         "input": args.input,
         "output": args.output,
@@ -281,7 +284,7 @@ def _cmd_frf(args) -> int:
         "velocity_fps": velocity,
         "mach": mach,
         "unit": unit,
-        "stable": growth < 0,
+        "stable": None if math.isnan(growth) else growth < 0,
         "frequency_hz": f,
         "magnitude": magnitude,
         "phase_deg": phase,

@@ -679,7 +679,7 @@ def _refined(evaluate, start: InVacuoModes, row: np.ndarray, q: np.ndarray, valu
     first new one, until no step is ambiguous for the root that ends
     critical; a step of q̂/``MAX_TRACKING_STEPS`` or less is taken as it is.
     Returns the ordered eigenvalues at q̂ (n,) and the critical column."""
-    q, values = np.asarray(q, dtype=float), np.asarray(values)
+    q, values = np.asarray(q, dtype=float), np.asarray(values, dtype=complex)  # (new points may be complex)
     smallest = q[-1] / MAX_TRACKING_STEPS * (1 + 1e-9)
     ordered, flags = follow(start, q[None], values[None], steps=True)
     ordered, flags = ordered[0], flags[0]

@@ -11,9 +11,12 @@ turbulence filter, the actuators of undriven surfaces) drive the loop but
 are not driven by it, so their eigenvalues are the plant's own; they are
 included as they are.
 
-``LoopGrowth`` builds the loop part's matrices, batched over q̄ (for a
-continuous loop without feed-through, from the model's coefficients as an
-affine term plus the mass block's low-rank solve: ``affine_loop``). The
+``LoopGrowth`` builds the loop part's matrices, batched over q̄, from the
+model's coefficients where the loop's form allows: for a continuous loop
+without feed-through as an affine term plus the mass block's low-rank solve
+(``affine_loop``); with a feed-through, or digital, from the loop part's
+plant matrices built the same way (``_coefficient_plant``), the algebraic
+loop solved and, when digital, discretized (else from ``Model.matrices``). The
 flutter point comes from the open loop's kernel on the loop's matrices
 (``loop_search``: Hurwitz scan of the grid, hump rule, verified polynomial
 zero, roots followed from q̄ = 0), and from the search on every sample
@@ -238,7 +241,7 @@ class LoopGrowth:
         check node tests the form.
 
         The matrix is built from the model's coefficients where that form
-        holds (``_coefficient_plant``, checked against ``loop_matrix``): the
+        holds (``_coefficient_plant``, checked against the plant's matrices): the
         loop part's rows and columns of the plant are affine in q̄ plus the
         mass block's solve, and the algebraic loop is closed on them. Else
         ``matrix`` (from the plant's matrices). None for a digital loop."""
@@ -300,7 +303,7 @@ class LoopGrowth:
         )
 
     def _coefficient_plant(self) -> Callable | None:
-        """q̄ (psf, (k,)) → the loop part's (A, B_u, C_y, D_yu) from the model's
+        """q̄ (psf, any shape) → the loop part's (A, B_u, C_y, D_yu) from the model's
         coefficients: [A B] and [C D] restricted to the loop's states, driven
         inputs and read outputs are G₀ + q̄G₁ and H₀ + q̄H₁ plus the mass
         block's solve T(q̄) = (M₀ + q̄M₁)⁻¹(R₀ + q̄R₁) in the implicit rows
@@ -644,12 +647,26 @@ def _critical_pole(
     if float(growth.outside_growth(A, outside)) > eigenvalue.real:  # a plant pole the loop does not reach
         index_out = np.nonzero(outside)[0]
         own = np.linalg.eigvals(A[np.ix_(index_out, index_out)])
-        eigenvalue, mode = complex(own[np.argmax(own.real)]), "plant"
+        eigenvalue, mode = complex(own[np.argmax(own.real)]), _outside_mode(growth, outside, q)
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
     frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
     kind = "divergence" if divergence else "flutter"
     z = complex(np.exp(eigenvalue * dt)) if dt > 0 else None
     return ClosedLoopFlutterPoint(growth.velocity, q, frequency_hz, kind, mode, eigenvalue, q_max, **common, z=z)
+
+
+def _outside_mode(growth: LoopGrowth, outside: np.ndarray, q: float) -> str:
+    """The name of an unstable plant pole outside the loop at q̄ (psf): the
+    open-loop flutter mode where the wing is outside the loop (the loop does
+    not move it, so its flutter is the open loop's), else "plant"."""
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    wing = [growth.model.state_names.index(name) for name in growth.model.aeroelastic_states]
+    if not np.all(outside[wing]):
+        return "plant"
+    point = flutter_point(growth.model, growth.velocity)
+    same = point.kind in ("flutter", "divergence") and abs(point.q_psf - q) <= 1e-5 * max(q, 1.0)
+    return point.mode if same else "plant"
 
 
 def closed_loop_flutter_boundary(
@@ -692,15 +709,20 @@ def closed_loop_eigenvalues(
 
 def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
     """Eigenvalues of the loop part with the controller disconnected, at
-    q̄ = 0, each named: the wing's modes as in the open-loop analysis, an
-    actuator's by its surface, the controller's "controller"."""
+    q̄ = 0, each named: the wing's modes as in the open-loop analysis (where
+    the loop reaches the wing), an actuator's by its surface, the
+    controller's "controller"; any other state of the loop part "plant"."""
     model, velocity = growth.model, growth.velocity
-    wing_values, wing_names = mode_names(model, velocity)
     A = model.matrices(0.0, velocity).A
     inside = [name for name, flag in zip(model.state_names, growth.loop_part(), strict=True) if flag]
-    values, names = list(wing_values), list(wing_names)
-    groups = {f"{s} actuator": states for s, states in surface_states(model).items()}
     wing = set(model.aeroelastic_states)
+    values, names = [], []
+    if wing <= set(inside):  # else the wing is outside the loop (a surface that does not move it)
+        wing_values, wing_names = mode_names(model, velocity)
+        values, names = list(wing_values), list(wing_names)
+    else:
+        wing = set()
+    groups = {f"{s} actuator": states for s, states in surface_states(model).items()}
     rest = [name for name in inside if name not in wing and not any(name in g for g in groups.values())]
     for label, states in [*groups.items(), ("plant", tuple(rest))]:
         index = [model.state_names.index(name) for name in states if name in inside]

@@ -114,9 +114,9 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float, batched: bool = False) -> tuple
         # stiffness and the command column make the 1-norm 60 times the balanced one, five squarings
         from scipy.linalg import matrix_balance
 
-        size = np.abs(flat).max(axis=0)
+        size = np.abs(flat).max(axis=0, initial=0.0)
         scale = np.ones(n + m)
-        if np.all(np.isfinite(size)):  # (non-finite entries, on a mass singularity, stay non-finite)
+        if flat.shape[0] and np.all(np.isfinite(size)):  # (non-finite entries, on a mass singularity, stay so)
             _, (scale, _) = matrix_balance(size, permute=False, separate=True)
         E = expm(flat * (scale[None, :] / scale[:, None])) * (scale[:, None] / scale[None, :])
     else:
