@@ -55,8 +55,9 @@ def eigenvalues(A: np.ndarray) -> np.ndarray:
     """Eigenvalues (..., n) of real matrices A (..., n, n), in no particular order
     (conjugate pairs adjacent, upper member first); complex where the closed
     form takes a matrix (it takes only complex pairs), else LAPACK's (real
-    where every root is, as ``numpy.linalg.eigvals`` gives them). Matrices with non-finite entries give LAPACK's error,
-    as ``numpy.linalg.eigvals`` does."""
+    where every root is, as ``numpy.linalg.eigvals`` gives them). Matrices
+    with non-finite entries give LAPACK's error, as ``numpy.linalg.eigvals``
+    does."""
     A = np.asarray(A, dtype=float)
     count = int(np.prod(A.shape[:-2], dtype=int))
     if A.shape[-1] != 4 or A.shape[-2] != 4 or count < CLOSED_FORM_FROM:

@@ -189,8 +189,9 @@ class LoopGrowth:
         mass block's solve, the only part of the plant not affine in q̄) and
         the rest is linear in the plant's matrices. None where that form does
         not hold: a digital loop, a controller feed-through (the algebraic
-        loop), or no ``_coefficient_form``; and it is checked against ``loop_matrix``. With it
-        the degree in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄)) (``loop_search``)."""
+        loop), or no ``_coefficient_form``; and it is checked against
+        ``loop_matrix``. With it the degree in q̄ of det(M₀ + q̄M₁)·det(sI − M(q̄))
+        (``loop_search``)."""
         if self.controller.digital or np.any(self.K.D) or not self._coefficient_form():
             return None
         mass0, mass1, rows0, rows1, explicit0, explicit1, outputs, output_rates = self.model.coefficients(self.velocity)
@@ -362,32 +363,32 @@ class LoopGrowth:
         """The loop part's closed-loop state matrix from the plant's restricted matrices (``_restricted``)."""
         if self.controller.digital:
             A, B = zoh(A, B, self.controller.dt, batched=True)
-        if factors is None:
-            K = self.K
-            n, order = A.shape[-1], K.order
-            if self._static_free:
-                Vx, Vc, D_Vx = None, K.C, None
-            else:  # the algebraic loop: v = L⁻¹ (D_c C x + C_c x_c), L = I − D_c D
-                try:
-                    inverse = np.linalg.inv(np.eye(K.D.shape[0]) - K.D @ D)
-                except np.linalg.LinAlgError:
-                    inverse = None  # close_arrays refuses it, naming the controller
-                if inverse is not None:
-                    Vx = inverse @ (K.D @ C)
-                    if not order:
-                        return A + B @ Vx
-                    Vc, D_Vx = inverse @ K.C, D @ Vx
-            if self._static_free or inverse is not None:
-                out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
-                out[..., :n, :n] = A if Vx is None else A + B @ Vx
-                if order:
-                    out[..., :n, n:] = B @ Vc
-                    out[..., n:, :n] = K.B @ (C if D_Vx is None else C + D_Vx)
-                    out[..., n:, n:] = K.A + K.B @ D @ Vc
-                return out
+        K = self.K
+        if factors is None and self._static_free:
+            return self._assembled(A, B, C, D, None, K.C)
+        if factors is None:  # the algebraic loop: v = L⁻¹ (D_c C x + C_c x_c), L = I − D_c D
+            try:
+                inverse = np.linalg.inv(np.eye(K.D.shape[0]) - K.D @ D)
+            except np.linalg.LinAlgError:
+                inverse = None  # close_arrays refuses it below, naming the controller
+            if inverse is not None:
+                Vx = inverse @ (K.D @ C)
+                return A + B @ Vx if not K.order else self._assembled(A, B, C, D, Vx, inverse @ K.C)
         m = len(self.u_cols)
         Acl, *_ = close_arrays(A, B, C, D, self.K, list(range(m)), list(range(C.shape[-2])), factors, outputs=False)
         return Acl
+
+    def _assembled(self, A, B, C, D, Vx, Vc) -> np.ndarray:
+        """[[A + B V_x, B V_c], [B_c (C + D V_x), A_c + B_c D V_c]]: the closed loop of
+        commands v = V_x x + V_c x_c (V_x None: zero, no controller feed-through)."""
+        K = self.K
+        n, order = A.shape[-1], K.order
+        out = np.empty((*np.broadcast_shapes(A.shape[:-2], C.shape[:-2]), n + order, n + order))
+        out[..., :n, :n] = A if Vx is None else A + B @ Vx
+        out[..., :n, n:] = B @ Vc
+        out[..., n:, :n] = K.B @ (C if Vx is None else C + D @ Vx)
+        out[..., n:, n:] = K.A + K.B @ D @ Vc
+        return out
 
     def eigenvalues(self, q, factors=None) -> np.ndarray:
         """Loop-part eigenvalues in the s-plane, (..., n_loop)."""
