@@ -11,9 +11,17 @@ Each ratio comes from alternating rounds of the closed and the open loop,
 the fastest round of each (``timing.side_by_side``: the shared machine's
 drift moved it by a third otherwise); the other times are medians of
 repeated runs (``timing.best_of``).
+
+Two ratios per loop: at a speed already prepared (the point's own search:
+what both analyses keep per model and speed, the open loop's in-vacuo
+modes, the closed loop's loop, its q̄ = 0 poles and their names, is
+reused), and at a new speed each call, as a flutter boundary sweeps them
+(that preparation included on both sides).
 """
 
 from __future__ import annotations
+
+import itertools
 
 import bact_symbolic
 from bact_symbolic.analysis.flutter import flutter_point
@@ -42,12 +50,26 @@ def main() -> None:
         ("static gain, continuous (feed-through)", static),
         ("digital, dt 5 ms, 1-sample delay", digital),
     )
+    fresh = itertools.count(1)
+
+    def new_speed() -> float:
+        return 400.0 + 1e-7 * next(fresh)  # a speed no cache has seen
+
     for name, controller in loops:
         closed_s, open_s = side_by_side(lambda c=controller: closed_loop_flutter_point(model, c, 400.0), open_loop)
         point = closed_loop_flutter_point(model, controller, 400.0)
         print(
             f"{'closed-loop flutter point, ' + name:58s} {1e3 * closed_s:8.2f} ms  "
             f"ratio {closed_s / open_s:5.2f} (requirement < 3); {point.kind} at {point.q_psf:.4f} psf"
+        )
+        new_closed_s, new_open_s = side_by_side(
+            lambda c=controller: closed_loop_flutter_point(model, c, new_speed()),
+            lambda: flutter_point(model, new_speed()),
+            rounds=7,
+        )
+        print(
+            f"{'  the same at a new speed each call':58s} {1e3 * new_closed_s:8.2f} ms  "
+            f"ratio {new_closed_s / new_open_s:5.2f} (open loop {1e3 * new_open_s:.2f} ms)"
         )
     margin_s = best_of(lambda: margins(model, lqg, 170.0, 400.0), repeat=5, number=1)
     print(f"{'margins of the LQG loop at 170 psf':58s} {1e3 * margin_s:8.2f} ms")
