@@ -142,6 +142,7 @@ class LoopGrowth:
         self.y_rows = [model.output_names.index(name) for name in controller.inputs]
         self.K = delayed(controller)
         self.loop = None  # the loop part of the plant's states, found on the first evaluation
+        self._at_zero = None  # the plant at q̄ = 0
         self._outside = (None, None)  # the last outside block and its largest real part
 
     def loop_part(self) -> np.ndarray:
@@ -157,7 +158,17 @@ class LoopGrowth:
         return (*inside, *controller_state_names(self.controller))
 
     def plant(self, q):
-        """The plant's (A, B, C, D) at q̄ (batched) and which states are outside the loop."""
+        """The plant's (A, B, C, D) at q̄ (batched) and which states are outside the loop
+        (at q̄ = 0, asked for several times while a search is prepared, evaluated once)."""
+        at_zero = np.ndim(q) == 0 and q == 0
+        if at_zero and self._at_zero is not None:
+            return self._at_zero
+        found = self._plant(q)
+        if at_zero:
+            self._at_zero = found
+        return found
+
+    def _plant(self, q):
         m = self.model.matrices(q, self.velocity)
         A, B, C, D = m.A, m.B, m.C, m.D
         if self.loop is None:
@@ -752,7 +763,7 @@ def _closing(growth: LoopGrowth, steps: int) -> tuple[np.ndarray, tuple[str, ...
 
     start, names = _open_loop_names(growth)
     factors = np.linspace(0.0, 1.0, steps)[:, None] * np.ones(len(growth.u_cols))
-    closing = growth.eigenvalues(np.zeros(steps), factors)
+    closing = growth.eigenvalues(np.float64(0.0), factors)  # one plant, the factors batched
     # the open loop's eigenvalues are the named blocks' (equal up to rounding)
     rows, columns = linear_sum_assignment(np.abs(start[:, None] - closing[0][None, :]))
     order = np.empty(len(names), dtype=int)
