@@ -119,10 +119,15 @@ class BlockEvaluator:
     def mass_determinant(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
         mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
-        mass = mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1
-        if mass.shape[-1] == 2:  # one expression for the stack, where LAPACK takes one call per matrix
-            return mass[..., 0, 0] * mass[..., 1, 1] - mass[..., 0, 1] * mass[..., 1, 0]
-        return np.linalg.det(mass)
+        return determinant(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+
+
+def determinant(M: np.ndarray) -> np.ndarray:
+    """det M for a stack (..., r, r): for 2×2 one expression for the whole stack,
+    where LAPACK takes one call per matrix."""
+    if M.shape[-1] == 2:
+        return M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
+    return np.linalg.det(M)
 
 
 def _degree_bound(block: tuple) -> int:

@@ -14,8 +14,9 @@ per sample.
 
 The polynomial comes from the sums of principal minors for stacks of
 ``MINORS_FROM`` or more 4×4 matrices (``quartic_coefficients``: fewer
-operations than matrix products there), from the Faddeev–LeVerrier recursion (n − 1 matrix products) up to
-order ``RECURSION_ORDER``, and from the eigenvalues above it
+operations than matrix products there), from the Faddeev–LeVerrier
+recursion (n − 1 matrix products) up to order ``RECURSION_ORDER``, and from
+the eigenvalues above it
 (the recursion loses the last coefficients' digits there: 1e-8 relative on
 the 14-state closed loop of the shipped LQG example, against 1e-14 from the
 eigenvalues), on A divided by a positive ``scale`` per matrix (which leaves

@@ -49,6 +49,7 @@ from bact_symbolic.analysis.flutter import (
     sweep,
     track_modes,
 )
+from bact_symbolic.analysis.flutter_search import determinant
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_signals
@@ -230,7 +231,7 @@ class LoopGrowth:
             return X0 + x * X1 + W @ (np.linalg.solve(mass0 + x * mass1, rows0 + x * rows1) @ P)
 
         def mass_determinant(q: np.ndarray) -> np.ndarray:
-            return np.linalg.det(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+            return determinant(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
 
         check = np.array([0.0, 0.37 * max(self.velocity, 1.0)])
         expected = self.loop_matrix(check)
@@ -269,30 +270,30 @@ class LoopGrowth:
         identity, Dc = np.eye(len(self.u_cols)), self.K.D
         plant = self._coefficient_plant()
         if plant is None:
+            loop_matrix = matrix
 
-            def mass_determinant(q: np.ndarray) -> np.ndarray:
+            def feedthrough(q: np.ndarray) -> np.ndarray:
+                return self.plant(q)[3][..., self._y[:, None], self._u]
+
+        else:
+            last = {}  # the interpolation asks for M and δ at the same nodes: D(q̄) of the last M
+
+            def loop_matrix(q: np.ndarray) -> np.ndarray:
                 q = np.asarray(q, dtype=float)
-                D = self.plant(q)[3][..., self._y[:, None], self._u]
-                return np.linalg.det(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ D)
+                parts = plant(q)
+                last.clear()
+                last[q.tobytes()] = parts[3]
+                return self.close_part(*parts)
 
-            return AffineLoop(matrix, int(r + moving), mass_determinant)
-
-        last = {}  # the interpolation asks for M and δ at the same nodes: D(q̄) of the last M
-
-        def from_coefficients(q: np.ndarray) -> np.ndarray:
-            q = np.asarray(q, dtype=float)
-            parts = plant(q)
-            last.clear()
-            last[q.tobytes()] = parts[3]
-            return self.close_part(*parts)
+            def feedthrough(q: np.ndarray) -> np.ndarray:
+                D = last.get(q.tobytes())
+                return plant(q)[3] if D is None else D.reshape(*q.shape, *D.shape[-2:])
 
         def mass_determinant(q: np.ndarray) -> np.ndarray:
             q = np.asarray(q, dtype=float)
-            D = last.get(q.tobytes())
-            D = plant(q)[3] if D is None else D.reshape(*q.shape, *D.shape[-2:])
-            return np.linalg.det(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ D)
+            return determinant(mass0 + q[..., None, None] * mass1) * np.linalg.det(identity - Dc @ feedthrough(q))
 
-        return AffineLoop(from_coefficients, int(r + moving), mass_determinant)
+        return AffineLoop(loop_matrix, int(r + moving), mass_determinant)
 
     def _coefficient_form(self) -> bool:
         """Whether the loop part can be built from the model's coefficients
