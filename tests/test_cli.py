@@ -256,3 +256,19 @@ IMPORTS = textwrap.dedent(
 def test_numeric_subcommands_do_not_import_heavy_packages(argv):
     result = subprocess.run([sys.executable, "-c", IMPORTS, *argv], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
+
+
+def test_flutter_on_a_singular_structural_mass_says_so(capsys):
+    """--set giving m I_θ = s_hθ² exactly: the flutter point is a mass
+    singularity at 0 psf, named as the structural mass's (not the apparent
+    mass's), open and closed loop, at exit 0 as for any other outcome."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    singular = ["--set", "m=4", "--set", "I_theta=1", "--set", "s_htheta=2"]
+    for extra in ([], ["--controller", str(EXAMPLE)]):
+        assert cli.main(["flutter", *singular, *extra]) == 0
+        out = capsys.readouterr().out
+        assert "mass matrix singular at 0 psf (the structural mass itself; model not valid)" in out, out
+        assert cli.main(["flutter", *singular, *extra, "--json"]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert (data["kind"], data["q_psf"]) == ("mass-singularity", 0.0)

@@ -490,3 +490,29 @@ def test_a_row_whose_structural_mass_is_singular_is_a_mass_singularity_at_zero(k
         assert tuple(result.kind[i] for i in others) == reference.kind
         assert tuple(result.mode[i] for i in others) == reference.mode
         np.testing.assert_allclose(result.q_psf[others], reference.q_psf, rtol=1e-12)
+
+
+def test_one_point_on_a_singular_structural_mass_is_a_mass_singularity_at_zero():
+    """``flutter_point`` and ``closed_loop_flutter_point`` on a model whose
+    structural mass is exactly singular (m I_θ = s_hθ² = 4) give what
+    ``flutter_rows`` gives for that row: a mass singularity at q̄ = 0. They
+    used to raise numpy's LinAlgError; a model whose mass is merely close to
+    singular is still solved."""
+    import bact_symbolic
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+
+    model = bact_symbolic.load_model().with_parameters(m=4.0, I_theta=1.0, s_htheta=2.0)
+    row = flutter_rows(model, np.asarray(model.parameter_vector(400.0), dtype=float)[None], 400.0)
+    assert row.kind == ("mass-singularity",) and row.q_psf[0] == 0.0
+    point = flutter_point(model, 400.0)
+    assert (point.kind, point.q_psf, point.mode) == ("mass-singularity", 0.0, "-") and np.isinf(point.eigenvalue.real)
+    controller = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
+    closed = closed_loop_flutter_point(model, controller, 400.0)
+    assert (closed.kind, closed.q_psf, closed.mode) == ("mass-singularity", 0.0, "-")
+    # nearly singular: solved, the apparent mass cancelling the little structural mass left just above 0
+    # (without a warning: the kind of the bracket's infinite middle is a jump)
+    near = bact_symbolic.load_model().with_parameters(m=4.0, I_theta=1.0 + 1e-9, s_htheta=2.0)
+    point = flutter_point(near, 400.0)
+    assert point.kind == "mass-singularity" and 0 < point.q_psf < 1e-3

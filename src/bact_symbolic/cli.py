@@ -166,7 +166,8 @@ def flutter_line(p, mach: float) -> str:
     if p.kind == "none":
         return f"{where}: stable up to {p.q_max_psf:g} psf"
     if p.kind == "mass-singularity":
-        return f"{where}: mass matrix singular at {p.q_psf:.6g} psf (apparent mass; model not valid)"
+        cause = "the structural mass itself" if p.q_psf == 0 else "apparent mass"
+        return f"{where}: mass matrix singular at {p.q_psf:.6g} psf ({cause}; model not valid)"
     return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
 
 

@@ -296,6 +296,14 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
+def structural_mass_singular(model: Model, velocity_fps: float) -> bool:
+    """Whether the mass block at q̄ = 0 (the structural mass) is exactly
+    singular (m I_θ = s_hθ², say): the model has no motion there, and its
+    flutter point is a mass singularity at q̄ = 0, as ``flutter_rows`` gives it."""
+    mass0 = model.coefficients(velocity_fps)[0]
+    return bool(flutter_search.determinant(mass0) == 0)
+
+
 def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
     """Lowest q̄ on the grid's range where det(M_s − M_a) changes sign, or None
     (the quasi-steady apparent mass cancels the structural mass: the model is
@@ -367,7 +375,12 @@ def flutter_point(
     vector and in-vacuo modes are computed once per model and speed."""
     velocity = _positive("velocity_fps", velocity_fps)
     q_max = _check_search(q_max_psf, points, rtol)
-    params, start = _prepared(model, velocity)
+    try:
+        params, start = _prepared(model, velocity)
+    except np.linalg.LinAlgError:
+        if not structural_mass_singular(model, velocity):
+            raise
+        return FlutterPoint(velocity, 0.0, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
     solution = flutter_one.solve_one(model, params, velocity, q_max, int(points), rtol, start)
     kind = int(solution.kind[0])
     if kind == flutter_search.UNSTABLE:

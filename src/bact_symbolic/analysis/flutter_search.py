@@ -582,12 +582,12 @@ def _kind(growth: np.ndarray, values: np.ndarray) -> np.ndarray:
     """From the growth at (q̂(1 − δ), q̂, q̂(1 + δ)) and the eigenvalues at q̂:
     a jump (not a linear change) is a singularity; else a real critical root
     is divergence, a complex one flutter."""
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # (infinite growth and eigenvalues on a mass singularity: a jump)
         bend = np.abs(growth[:, 1] - 0.5 * (growth[:, 0] + growth[:, 2]))
         linear = bend <= JUMP_RATIO * (growth[:, 2] - growth[:, 0])
-    scale = np.abs(values).max(axis=-1)
-    critical = values[np.arange(values.shape[0]), _critical_index(values, scale)]
-    real = np.abs(critical.imag) <= 1e-9 * scale
+        scale = np.abs(values).max(axis=-1)
+        critical = values[np.arange(values.shape[0]), _critical_index(values, scale)]
+        real = np.abs(critical.imag) <= 1e-9 * scale
     return np.where(linear, np.where(real, DIVERGENCE, FLUTTER), SINGULARITY)
 
 

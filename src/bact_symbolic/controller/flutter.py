@@ -46,6 +46,7 @@ from bact_symbolic.analysis.flutter import (
     first_crossing,
     mass_singularity,
     mode_names,
+    structural_mass_singular,
     sweep,
     track_modes,
 )
@@ -502,9 +503,16 @@ def closed_loop_flutter_point(
         raise InputError(f"points must be an integer of at least 3, got {points!r}")
     if not 4 * np.finfo(float).eps <= rtol < 1:
         raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
-    prepared = _prepared(model, controller, velocity)
-    singular = prepared.singularity(q_max, int(points), rtol)
     common = {"controller": controller.source, "sample_period_s": controller.dt}
+    try:
+        prepared = _prepared(model, controller, velocity)
+    except np.linalg.LinAlgError:
+        if not structural_mass_singular(model, velocity):
+            raise
+        return ClosedLoopFlutterPoint(
+            velocity, 0.0, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max, **common
+        )
+    singular = prepared.singularity(q_max, int(points), rtol)
     modes = prepared.modes() if singular is None else None
     if modes is not None:
         found = loop_search.search(prepared.evaluator, modes, q_max, int(points), rtol)
