@@ -310,9 +310,10 @@ def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: flo
     not valid there). A property of the plant, whatever closes the loop."""
     from bact_symbolic.analysis.solvers import brent_root
 
+    mass0, mass1 = model.coefficients(velocity_fps)[:2]  # M_s − M_a(q̄) = M₀ + q̄M₁
+
     def determinant(x):
-        e = model.second_order(x, velocity_fps)
-        return np.linalg.det(e["M_s"] - e["M_a"])
+        return flutter_search.determinant(mass0 + np.asarray(x, dtype=float)[..., None, None] * mass1)
 
     values = determinant(q)
     change = np.nonzero(np.sign(values[1:]) != np.sign(values[:-1]))[0]

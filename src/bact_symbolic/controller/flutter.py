@@ -734,7 +734,7 @@ def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
     the loop reaches the wing), an actuator's by its surface, the
     controller's "controller"; any other state of the loop part "plant"."""
     model, velocity = growth.model, growth.velocity
-    A = model.matrices(0.0, velocity).A
+    A = growth.plant(np.float64(0.0))[0]
     inside = [name for name, flag in zip(model.state_names, growth.loop_part(), strict=True) if flag]
     wing = set(model.aeroelastic_states)
     values, names = [], []
