@@ -406,3 +406,28 @@ def test_a_symbolic_link_as_out_file_is_refused_and_both_stay(tmp_path):
         check_output_file(link, ".toml", force=True)
     assert link.is_symlink() and target.read_text() == "kept\n"
     assert check_output_file(target, ".toml", force=True) == target
+
+
+def test_the_package_own_folders_are_never_replaced_even_without_model():
+    """The shipped model (generated/), its parameter file and the source are
+    inputs of every command, though no --model names them: an --out that is
+    or holds one of them is refused, with --force too, and so is a file in
+    them. (Checked on the checks themselves: on the code before, these
+    calls passed, and a command went on to delete the shipped model.)"""
+    from bact_symbolic.generated import bact_linear
+    from bact_symbolic.output import check_output_file, check_replaceable
+    from bact_symbolic.parameters import default_parameter_file
+
+    shipped_model = Path(bact_linear.__file__).parent
+    parameter_folder = default_parameter_file().parent
+    package = Path(bact_symbolic.__file__).parent
+    for folder in (shipped_model, package, package.parent, shipped_model.parent):
+        with pytest.raises(InputError, match="refusing to replace a folder that holds"):
+            check_replaceable(folder.absolute(), "bact plot vg", force=True)
+    for folder in (parameter_folder, shipped_model / "matlab"):  # folders in the package's
+        with pytest.raises(InputError, match="refusing to replace a folder of the package"):
+            check_replaceable(folder.absolute(), "bact plot vg", force=True)
+    example = package / "data" / "examples" / "controllers" / "lqg-te-170psf.toml"
+    with pytest.raises(InputError, match="refusing to replace one of the command's inputs"):
+        check_output_file(example, ".toml", command="bact design lqg", force=True)
+    assert example.is_file() and (shipped_model / "bact_linear.py").is_file()

@@ -100,7 +100,7 @@ def check_output_file(
     if not target.exists():
         return target
     resolved = target.resolve()
-    for path in keep:
+    for path in (*keep, *package_folders()):
         kept = Path(path).expanduser().resolve()
         if resolved == kept or kept in resolved.parents:
             raise InputError(f"{option} {out}: refusing to replace one of the command's inputs ({path})")
@@ -169,6 +169,9 @@ def check_replaceable(
     for path in _guarded(keep):
         if target == path or target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
+    for path in package_folders():
+        if path in target.parents:
+            raise InputError(f"{option} {target}: refusing to replace a folder of the package ({path})")
     try:
         entries = sorted(path.name for path in target.iterdir())
     except OSError as error:
@@ -191,12 +194,38 @@ def check_replaceable(
 
 
 def _guarded(keep: Sequence[Path]) -> list[Path]:
-    """Folders an output may never replace or hold: the current and home folders and ``keep``."""
-    guarded = [Path(p).absolute() for p in keep]
+    """Folders an output may never replace or hold: the current and home folders, the
+    package's own (``package_folders``; nor a folder in them) and ``keep``."""
+    guarded = [Path(p).absolute() for p in keep] + package_folders()
     for where in (Path.cwd, Path.home):
         with suppress(OSError, RuntimeError, KeyError):  # a removed current folder, no home
             guarded.append(where())
     return guarded
+
+
+#: The installed package's folders: its source, and the project's top-level folders
+#: that become its subpackages (``package-dir`` in pyproject.toml).
+_PACKAGES = (
+    "bact_symbolic",
+    "bact_symbolic.derivation",
+    "bact_symbolic.generated",
+    "bact_symbolic.templates",
+    "bact_symbolic.docs",
+)
+
+
+def package_folders() -> list[Path]:
+    """The folders the running package is read from (the shipped model and its
+    parameters among them): every command's input, whether or not ``--model``
+    names a model, so never replaced by an output, nor a file in them."""
+    import importlib.util
+
+    folders = []
+    for name in _PACKAGES:
+        with suppress(ImportError, ValueError):
+            spec = importlib.util.find_spec(name)
+            folders += [Path(path).absolute() for path in (spec.submodule_search_locations or ()) if spec]
+    return folders
 
 
 @contextmanager
