@@ -84,6 +84,7 @@ def test_weights_are_parsed_strictly():
         ("energy=nan", "--weights energy: 'nan' is not a number"),
         ("energy=1_0", "--weights energy: '1_0' is not a number"),
         ("sensor_noise=1e308", "--weights sensor_noise: 1e308 is outside the LQG weight range"),
+        ("control=10, control=20", "--weights: control is given twice"),
     ]:
         with pytest.raises(InputError, match=message):
             parse_weights(text)
@@ -96,3 +97,14 @@ def test_design_refuses_unknown_signals(model):
         design_lqg(model, 170.0, 400.0, ["tei"], ["flap"])
     with pytest.raises(InputError, match="given twice"):
         design_lqg(model, 170.0, 400.0, ["tei", "tei"], ["te"])
+
+
+def test_a_design_wind_off_is_made_as_any_other(model):
+    """q̄ = 0 is in the dynamic-pressure range: the wind-off design is made
+    (it used to be refused with a message naming no option); it is a
+    stabilizing controller there, as the closed loop's eigenvalues show."""
+    from bact_symbolic.controller.flutter import closed_loop_eigenvalues
+
+    result = design_lqg(model, 0.0, 400.0, ["tei", "teo"], ["te"])
+    assert result.q_psf == 0.0 and result.controller.A.shape == (8, 8)
+    assert closed_loop_eigenvalues(model, result.controller, 0.0, 400.0).stable

@@ -65,6 +65,8 @@ def parse_weights(text: str | None, base: LqgWeights | None = None) -> LqgWeight
         name = name.strip()
         if not sep or name not in known:
             raise InputError(f"--weights: expected NAME=VALUE with NAME one of {', '.join(known)}, got {item!r}")
+        if name in changes:
+            raise InputError(f"--weights: {name} is given twice")
         changes[name] = float(ranges.LQG_WEIGHT.check(value, f"--weights {name}"))
     return replace(weights, **changes)
 
@@ -114,7 +116,7 @@ def design_lqg(
     import control
 
     weights = weights or LqgWeights()
-    q = float(check_condition("q_psf", q_psf))
+    q = float(check_condition("q_psf", q_psf, allow_zero=True))
     velocity = float(check_condition("velocity_fps", velocity_fps))
     sensors = _names(sensors, model.output_names, "sensor")
     surfaces = _names(surfaces, model.surface_names, "surface")
