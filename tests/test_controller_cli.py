@@ -235,3 +235,38 @@ def test_closed_loop_commands_do_not_import_heavy_packages(command):
     argv = [*command, "--controller", EXAMPLE_FILE, "--json"]
     result = subprocess.run([sys.executable, "-c", IMPORTS, *argv], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
+
+
+def test_a_loop_that_is_not_well_posed_is_the_file_fault_not_the_option(tmp_path, model, capsys):
+    """A static gain D_c = 1/D_plant (tei from te_cmd at 170 psf) makes
+    I − D_c D singular: every command names the controller file, and none
+    blames --q-psf (rms did); an unstable loop still names --q-psf in rms."""
+    from bact_symbolic import cli
+
+    d = model.matrices(170.0, 400.0).D[model.output_names.index("tei"), model.input_names.index("te_cmd")]
+    path = tmp_path / "illposed.toml"
+    path.write_text(
+        f'[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\nD = [[{float(1 / d)!r}]]\n'
+    )
+    for command in (["rms"], ["eig"], ["frf", "--input", "us", "--output", "tei"]):
+        assert cli.main([*command, "--controller", str(path), "--q-psf", "170"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"bact: error: {path}: the loop is not well posed"), err
+    assert cli.main(["rms", "--controller", EXAMPLE_FILE, "--q-psf", "430"]) == 2
+    assert capsys.readouterr().err.startswith("bact: error: --q-psf: the closed loop with")
+
+
+def test_a_loop_unstable_wind_off_says_so(tmp_path, capsys):
+    """An unstable controller (A = 1000/s) makes the loop unstable at q̄ = 0:
+    the point is at 0 psf and the line says the loop is unstable wind-off,
+    not that something diverges "at 0 psf" as if q̄ had been raised to it."""
+    from bact_symbolic import cli
+
+    path = tmp_path / "unstable.toml"
+    path.write_text(
+        '[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = [[1e3]]\nB = [[1.0]]\nC = [[1.0]]\nD = [[0.0]]\n'
+    )
+    assert cli.main(["flutter", "--controller", str(path)]) == 0
+    assert "400 fps, Mach 0.77: unstable already at 0 psf (wind off): divergence, 0 Hz" in capsys.readouterr().out
+    assert cli.main(["flutter", "--controller", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["q_psf"] == 0.0

@@ -168,6 +168,8 @@ def flutter_line(p, mach: float) -> str:
     if p.kind == "mass-singularity":
         cause = "the structural mass itself" if p.q_psf == 0 else "apparent mass"
         return f"{where}: mass matrix singular at {p.q_psf:.6g} psf ({cause}; model not valid)"
+    if p.q_psf == 0:  # a closed loop the controller destabilizes wind-off
+        return f"{where}: unstable already at 0 psf (wind off): {p.kind}, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
     return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
 
 

@@ -157,7 +157,7 @@ def frf(args, model) -> int:
 def rms(args, model) -> int:
     """``bact rms --controller FILE``: closed-loop RMS of sensors, commands and surfaces in turbulence."""
     from bact_symbolic.analysis.turbulence import CONVENTION, READING
-    from bact_symbolic.controller.response import closed_loop_rms
+    from bact_symbolic.controller.response import UnstableLoop, closed_loop_rms
 
     cli = _cli()
     controller = controller_from(args, model)
@@ -174,7 +174,7 @@ def rms(args, model) -> int:
         q = args.q_psf
     try:
         result = closed_loop_rms(model, controller, q, velocity, reference)
-    except InputError as error:
+    except UnstableLoop as error:  # the condition's fault; a refused controller names its file itself
         option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
         raise InputError(f"{option}: {error}") from None
     payload = {
@@ -314,7 +314,12 @@ def margin_lines(result) -> list[str]:
         f"(gains {low:.4g} .. {top} with phases +-{result.disk_phase_deg:.2f} deg)"
     )
     if result.stable:
-        lines.append(f"  (gain margins searched up to {result.gain_limit:g}; none: stable up to there)")
+        if any(
+            None in (loop.gain_margin_lower, loop.gain_margin_upper, loop.phase_margin_deg) for loop in result.loops
+        ):
+            lines.append(
+                f"  (none: stable for every factor on that side, from 0 to {result.gain_limit:g}, or every phase lag)"
+            )
     else:
         lines.append("  (unstable as it is: these factors bound no stable range)")
     return lines
@@ -374,7 +379,12 @@ def design_lines(model, result, evaluation, out: Path) -> list[str]:
         "weights: " + ", ".join(f"{k}={v:g}" for k, v in result.weights.as_dict().items()),
         *margin_lines(evaluation.margins),
     ]
-    if point.kind in ("flutter", "divergence"):
+    if point.kind in ("flutter", "divergence") and point.q_psf == 0:
+        lines.append(
+            f"closed loop unstable already at 0 psf (wind off): {point.kind}, {point.frequency_hz:.4g} Hz "
+            f"({point.mode} mode)"
+        )
+    elif point.kind in ("flutter", "divergence"):
         lines.append(
             f"closed-loop {point.kind} at {point.q_psf:.6g} psf, {point.frequency_hz:.4g} Hz "
             f"({point.q_psf / q_f:.3g} of the open-loop {q_f:.5g} psf)"

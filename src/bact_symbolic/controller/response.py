@@ -132,6 +132,10 @@ def _outputs(loop: ClosedLoop, outputs) -> tuple[str, ...]:
     return chosen
 
 
+class UnstableLoop(InputError):
+    """The closed loop is unstable at the asked condition: it has no bounded response there."""
+
+
 def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> ClosedLoop:
     q = float(check_condition("q_psf", q_psf, allow_zero=True))
     velocity = float(check_condition("velocity_fps", velocity_fps))
@@ -139,7 +143,7 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     values = np.linalg.eigvals(loop.A)
     unstable = np.abs(values).max() >= 1 if loop.digital else values.real.max() >= 0
     if unstable:
-        raise InputError(
+        raise UnstableLoop(
             f"the closed loop with {controller.source} is unstable at {q:g} psf, {velocity:g} fps: "
             "its response is unbounded"
         )
