@@ -211,6 +211,9 @@ def test_range_messages_and_strict_numbers():
         with pytest.raises(ValueError):
             ranges.parse_number(bad)
     assert ranges.POINTS.check("1e3", "--points") == 1000
+    for fraction in ("2.5", "10.5", 2.5):  # the first reason, inside the range or not
+        with pytest.raises(InputError, match=rf"^--points: {fraction} is not a whole number$"):
+            ranges.POINTS.check(fraction, "--points")
     with pytest.raises(InputError, match="outside"):
         ranges.POINTS.check(10**400, "--points")
     with pytest.raises(InputError, match=r"^x: nan is outside"):

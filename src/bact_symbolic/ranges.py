@@ -126,13 +126,11 @@ class Range:
                 number = float(value)
             except OverflowError:  # an integer with hundreds of digits
                 number = math.inf
+        if self.integer and math.isfinite(number) and number != int(number):
+            raise ValueError(f"{text} is not a whole number")  # (whatever the range: the first reason)
         if not self.contains(number):
             raise ValueError(self.refusal(text))
-        if self.integer:
-            if number != int(number):
-                raise ValueError(f"{text} is not a whole number")
-            return int(number)
-        return number
+        return int(number) if self.integer else number
 
     def check(self, value, where: str) -> float | int:
         """``verify`` with InputError naming ``where`` (an option, or file, line and column)."""
