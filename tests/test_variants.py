@@ -158,7 +158,8 @@ def test_command_line_on_the_variant(variant_dir, paper):
     assert code == 2 and "unrecognized arguments: --delta-ls-deg" in err
     code, _, err = bact("frf", "--model", str(variant_dir), "--q-psf", "125")
     assert code == 2 and err.strip() == (
-        "bact: error: model parameter(s) without a value: d_mid (give them with --set NAME=VALUE)"
+        "bact: error: model parameter(s) without a value: d_mid "
+        "(give them with --set NAME=VALUE, or overrides= in Python)"
     )
     code, out, _ = bact("sensitivity", "--model", str(variant_dir), "--set", "d_mid=0", "--json")
     sensitivities = json.loads(out)["parameters"]

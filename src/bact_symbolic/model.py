@@ -83,7 +83,8 @@ class Model:
         missing = [n for n in names if n not in parameters and n not in TURBULENCE_NAMES]
         if missing:
             raise InputError(
-                f"model parameter(s) without a value: {', '.join(missing)} (give them with --set NAME=VALUE)"
+                f"model parameter(s) without a value: {', '.join(missing)} "
+                "(give them with --set NAME=VALUE, or overrides= in Python)"
             )
         self._base = np.array([parameters.values.get(n, math.nan) for n in names])
         self._row_columns = tuple((names.index(n), n) for n in TURBULENCE_NAMES if n in names and n not in parameters)
