@@ -243,3 +243,55 @@ def test_root_locus_and_vg_follow_the_modes(model, folder):
     point = closed_loop_flutter_point(model, K, 400.0)
     k = int(np.argmax(vg.damping_ratio[:, pitch] < 0))  # the pitch mode's damping changes sign there
     assert k > 0 and q[k - 1] <= point.q_psf <= q[k]
+
+
+@pytest.mark.parametrize("dt", [0.0, 0.005])
+@pytest.mark.parametrize("gain", [1e-3, 0.05])
+def test_an_integrator_does_not_take_the_flutter_pole(model, paper_parameters, dt, gain):
+    """An integrating controller on tei (A = 0, or z = 1 when digital) keeps a
+    closed-loop pole at s = 0: the accelerometer's zero at s = 0 cancels it.
+    That marginal pole is not the flutter pole: the pole that crosses is the
+    pitch pair, as in the hand closure, where the pole just past the crossing
+    (bisection on the largest real part above 1e-9 1/s) is the one with the
+    largest real part. It used to be reported as divergence, 0 Hz, the
+    controller's pole."""
+    from bact_symbolic.controller.file import make_controller
+
+    B = [[dt]] if dt else [[1.0]]
+    K = make_controller(["tei"], ["te_cmd"], [[1.0 if dt else 0.0]], B, [[gain]], [[0.0]], dt=dt)
+
+    def values(q):
+        v = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
+        return np.log(v.astype(complex)) / dt if dt else v
+
+    assert np.abs(values(100.0)).min() < 1e-9  # the marginal pole stays at s = 0
+    lo, hi = 100.0, 200.0
+    assert values(lo).real.max() < 1e-9 < values(hi).real.max()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if values(mid).real.max() > 1e-9 else (mid, hi)
+    past = values(hi * (1 + 1e-6))
+    critical = past[np.argmax(past.real)]
+    for rtol in (1e-6, 1e-10):  # (at the default the crossing pole was still left of the marginal one at q̂)
+        point = closed_loop_flutter_point(model, K, 400.0, rtol=rtol)
+        assert (point.kind, point.mode) == ("flutter", "pitch"), point
+        assert abs(point.q_psf / lo - 1) < 2 * rtol
+        assert abs(point.frequency_hz / (abs(critical.imag) / (2 * np.pi)) - 1) < 1e-6
+
+
+def test_a_marginal_loop_has_no_stationary_response_and_says_why(model):
+    """An exact integrator leaves a closed-loop pole at s = 0: stable to the
+    flutter analyses (growth within 1e-9 1/s), but the RMS and the response
+    are refused as marginally stable, not as "unstable"."""
+    from bact_symbolic.controller.file import make_controller
+
+    K = make_controller(["tei"], ["te_cmd"], [[0.0]], [[1.0]], [[1e-3]], [[0.0]])
+    assert closed_loop_eigenvalues(model, K, 100.0, 400.0).stable
+    for call in (
+        lambda: closed_loop_rms(model, K, 100.0, 400.0),
+        lambda: closed_loop_frequency_response(model, K, 100.0, 400.0, [1.0]),
+    ):
+        with pytest.raises(InputError, match="is marginally stable at 100 psf, 400 fps"):
+            call()
+    with pytest.raises(InputError, match="is unstable at 160 psf"):
+        closed_loop_rms(model, K, 160.0, 400.0)

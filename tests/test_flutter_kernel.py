@@ -516,3 +516,45 @@ def test_one_point_on_a_singular_structural_mass_is_a_mass_singularity_at_zero()
     near = bact_symbolic.load_model().with_parameters(m=4.0, I_theta=1.0 + 1e-9, s_htheta=2.0)
     point = flutter_point(near, 400.0)
     assert point.kind == "mass-singularity" and 0 < point.q_psf < 1e-3
+
+
+def test_an_undamped_structure_is_marginal_at_zero_not_unstable(paper_parameters):
+    """ζ_h = ζ_θ = 0 (the standard undamped-structure assumption): the
+    in-vacuo roots sit on the imaginary axis, their real parts rounding to
+    ±1e-15, which the strict test at q̄ = 0 called "already unstable". The
+    flutter point is where the hand-coded Eq 22 plant's largest real part
+    crosses zero (bisection on its eigenvalues), the same in flutter_point,
+    flutter_rows (an undamped row among damped ones) and the zero-gain
+    closed loop; a structure with negative damping is still unstable at 0."""
+    import bact_symbolic
+    import hand_reference
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.errors import InputError
+
+    undamped = dict(paper_parameters, zeta_h=0.0, zeta_theta=0.0)
+
+    def growth(q):
+        return np.linalg.eigvals(hand_reference.eq22(undamped, q, 400.0)["A"]).real.max()
+
+    lo, hi = 100.0, 200.0
+    assert growth(1.0) < 0 and growth(lo) < 0 < growth(hi)
+    for _ in range(60):
+        lo, hi = (lo, 0.5 * (lo + hi)) if growth(0.5 * (lo + hi)) > 0 else (0.5 * (lo + hi), hi)
+    model = bact_symbolic.load_model().with_parameters(zeta_h=0.0, zeta_theta=0.0)
+    point = flutter_point(model, 400.0)
+    assert point.kind == "flutter" and point.mode == "pitch"
+    assert point.q_psf == pytest.approx(lo, rel=1e-6)
+    base = np.asarray(bact_symbolic.load_model().parameter_vector(400.0), dtype=float)
+    names = model.parameter_names
+    rows = np.repeat(base[None], 5, axis=0)
+    rows[2, [names.index("zeta_h"), names.index("zeta_theta")]] = 0.0
+    result = flutter_rows(model, rows, 400.0)
+    reference = flutter_rows(model, base[None], 400.0)
+    assert result.q_psf[2] == pytest.approx(lo, rel=1e-6) and result.kind[2] == "flutter"
+    np.testing.assert_allclose(np.delete(result.q_psf, 2), reference.q_psf[0], rtol=1e-12)
+    zero_gain = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[0.0]], [[0.0]])
+    assert closed_loop_flutter_point(model, zero_gain, 400.0).q_psf == pytest.approx(lo, rel=1e-6)
+    with pytest.raises(InputError, match="already unstable"):
+        flutter_point(bact_symbolic.load_model().with_parameters(zeta_theta=-0.01), 400.0)

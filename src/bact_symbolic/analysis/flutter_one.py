@@ -54,6 +54,8 @@ def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched)
     scan = _scan(evaluate, grid)
     first = int(scan.first[0])
     if first == 0:
+        if fs.marginal_start(start, 1)[0]:
+            return batched()  # an undamped structure at q̄ = 0: searched on eigenvalues
         return _solution(0.0, fs.UNSTABLE, complex(math.nan, math.nan), -1, start)
     humps = fs._hump_candidates(scan, points)
     if first == points and not humps:
@@ -261,16 +263,19 @@ def _regular(evaluate, scan, grid, first, rtol, start):
         return None
     if not abs(g - 0.5 * (g0 + g1)) <= fs.JUMP_RATIO * (g1 - g0):
         return _solution(float(x[3]), fs.SINGULARITY, complex(math.inf, 0.0), -1, start)
+    # the path ends at the verified unstable point q̂(1 + rtol/2): there the root that crosses is the
+    # one with the largest real part, not a marginal root (a controller's integrator) it has not yet passed
+    steps = fs._PATH
     if values.shape[-1] <= LIST_ORDER:
-        path = values[[0, 1, 3]].tolist()
-        ordered, ambiguous = _follow(start, x[[0, 1, 3]].tolist(), path)
+        path = values[steps].tolist()
+        ordered, ambiguous = _follow(start, x[steps].tolist(), path)
     else:  # many roots: numpy, and only the critical root's ambiguity counts
-        path = values[[0, 1, 3]]
-        followed, unclear = follow(start, x[None, [0, 1, 3]], path[None])
+        path = values[steps]
+        followed, unclear = follow(start, x[None, steps], path[None])
         ordered = followed[0].tolist()
         ambiguous = bool(unclear[0, _critical_index(ordered)])
     if ambiguous:
-        rows, steps = np.zeros(1, dtype=int), [0, 1, 3]
+        rows = np.zeros(1, dtype=int)
         found, column = fs._critical(evaluate, start, rows, x[None, steps], values[None, steps])
         eigenvalue, column = complex(found[0]), int(column[0])
     else:

@@ -48,6 +48,7 @@ import numpy as np
 from bact_symbolic.analysis.eigenvalues import eigenvalues
 from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow, in_vacuo_modes
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
+from bact_symbolic.errors import InputError
 
 FLUTTER, DIVERGENCE, SINGULARITY, NONE, UNSTABLE = range(5)
 #: Kind names, indexed by the codes above.
@@ -58,6 +59,11 @@ WINDOW = 6
 JUMP_RATIO = 0.25
 #: Finest tracking path (steps from q̄ = 0 to the crossing) before the assignment is taken as it is.
 MAX_TRACKING_STEPS = 384
+#: Growth rates (1/s) up to this count as stable: an undamped structure
+#: (ζ = 0: in-vacuo roots on the imaginary axis, their real parts rounding,
+#: ±1e-15) is marginal at q̄ = 0, not unstable; so is a controller's exact
+#: integrator. It moves a crossing by 1e-9 over the growth's slope (about 1e-8 psf).
+MARGINAL_GROWTH = 1e-9
 
 Evaluate = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -208,12 +214,14 @@ def solve(
     eigenvalue = np.full(k, complex(np.nan, np.nan))
     column = np.full(k, -1)
     unstable = (scan.first == 0) & ~singular
+    marginal = unstable & marginal_start(start, k)
+    unstable &= ~marginal
     if unstable.any():
         kind[unstable], q[unstable] = UNSTABLE, 0.0
     if singular.any():
         kind[singular], q[singular], eigenvalue[singular] = SINGULARITY, 0.0, complex(np.inf, 0.0)
     brackets = _brackets(evaluate, scan, grid, rtol)
-    rows = np.flatnonzero(~unstable & ~singular & ~np.isnan(brackets.lo))
+    rows = np.flatnonzero(~unstable & ~singular & ~marginal & ~np.isnan(brackets.lo))
     if rows.size:
         final = _locate(evaluate, scan, grid, brackets, rows, rtol)
         q[rows], kind[rows] = final.q, final.kind
@@ -226,7 +234,48 @@ def solve(
             chosen = rows[regular]
             values, columns = _critical(evaluate, start, chosen, final.path_q[regular], final.path_values[regular])
             eigenvalue[chosen], column[chosen] = values, columns
+    if marginal.any():
+        _solve_marginal(evaluate, start, np.flatnonzero(marginal), grid, rtol, (q, kind, eigenvalue, column))
     return RowsSolution(q, kind, eigenvalue, column, start)
+
+
+def marginal_start(start: InVacuoModes, k: int) -> np.ndarray:
+    """Which of the k rows have no root at q̄ = 0 growing faster than
+    ``MARGINAL_GROWTH`` (k,): an undamped structure, which the scan's strict
+    test at q̄ = 0 calls unstable."""
+    growth = start.eigenvalues.real.max(axis=-1)
+    return np.broadcast_to(growth <= MARGINAL_GROWTH, (k,))
+
+
+def _solve_marginal(evaluate: Evaluate, start: InVacuoModes, rows: np.ndarray, grid, rtol: float, out) -> None:
+    """The rows marginal at q̄ = 0 (``marginal_start``), solved on eigenvalues
+    into ``out`` (q, kind, eigenvalue, column): the first q̄ at which the
+    largest real part exceeds ``MARGINAL_GROWTH`` (``flutter.first_crossing``:
+    scan, humps, Brent), its kind and mode as for the other rows."""
+    from bact_symbolic.analysis.flutter import first_crossing
+
+    q, kind, eigenvalue, column = out
+    for i in rows:
+        row = np.array([i])
+
+        def growth(x, row=row):
+            return _growth(evaluate, row, np.asarray(x, dtype=float)[None, :])[0] - MARGINAL_GROWTH
+
+        try:
+            crossing = first_crossing(growth, grid, rtol)
+        except InputError:  # (the q̄ = 0 matrix grows faster than the in-vacuo roots said: unstable)
+            q[i], kind[i] = 0.0, UNSTABLE
+            continue
+        if crossing is None:
+            continue  # stable up to the grid's end
+        x = crossing * np.array([[1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2]])
+        values = _eigenvalues(evaluate(row, x))
+        q[i], kind[i] = crossing, _kind(values.real.max(axis=-1)[:, 2:] - MARGINAL_GROWTH, values[:, 4])[0]
+        if kind[i] == SINGULARITY:
+            eigenvalue[i] = complex(np.inf, 0.0)
+        else:
+            values, columns = _critical(evaluate, start, row, x[:, _PATH], values[:, _PATH])
+            eigenvalue[i], column[i] = values[0], columns[0]
 
 
 # ---------------------------------------------------------------- 1. scan
@@ -474,7 +523,7 @@ def _refine_hump(evaluate: Evaluate, row: int, which: int, lo: float, hi: float,
 class _Located:
     q: np.ndarray
     kind: np.ndarray
-    path_q: np.ndarray  # (r, 3): q̂/3, 2q̂/3, q̂
+    path_q: np.ndarray  # (r, 3): q̂/3, 2q̂/3, q̂(1 + rtol/2) (``_PATH``)
     path_values: np.ndarray  # (r, 3, n) eigenvalues there
 
 
@@ -511,7 +560,7 @@ def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
             lo[bad[up]], g_lo[bad[up]] = x_bad[up, 4], growth_bad[up, 4]
             hi[bad[down]], g_hi[bad[down]] = x_bad[down, 2], growth_bad[down, 2]
         q[good] = x_ok[:, 3]
-        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 3])
+        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 4])
         path_q[good] = x_ok[:, _PATH]
         path_values[good] = values_ok[:, _PATH]
     slow = np.flatnonzero(np.isnan(q))
@@ -524,8 +573,10 @@ def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
     return _Located(q, kind, path_q, path_values)
 
 
-#: Columns of the verification points that make the tracking path: q̂/3, 2q̂/3, q̂.
-_PATH = [0, 1, 3]
+#: Columns of the verification points that make the tracking path: q̂/3, 2q̂/3 and q̂(1 + rtol/2),
+#: the first verified unstable point, where the critical root (the largest real part) is the one that
+#: crossed, not a marginal root (a controller's exact integrator) that it has not yet passed at q̂.
+_PATH = [0, 1, 4]
 
 
 def _polynomial_zero(scan: _Scan, grid: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -642,11 +693,12 @@ def _subdivide(evaluate, rows, lo, hi, g_lo, g_hi, rtol, grid) -> _Subdivided:
         # ill-conditioned block): this row is solved on eigenvalues alone
         lo[i], hi[i], g_lo[i], g_hi[i] = _eigenvalue_bracket(evaluate, rows[i], grid, rtol)
     mid = 0.5 * (lo + hi)
-    x = mid[:, None] * np.array([1 / 3, 2 / 3, 1.0])
+    # the path ends at the bracket's unstable end (see ``_PATH``); the growth at mid tests for a jump
+    x = np.concatenate([mid[:, None] * np.array([1 / 3, 2 / 3, 1.0]), hi[:, None]], axis=1)
     values = _eigenvalues(evaluate(rows, np.where(np.isfinite(x), x, 0.0)))
     growth = np.stack([g_lo, values[:, 2].real.max(axis=-1), g_hi], axis=1)
-    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 2]), NONE)
-    return _Subdivided(mid, kind, x, values)
+    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 3]), NONE)
+    return _Subdivided(mid, kind, x[:, [0, 1, 3]], values[:, [0, 1, 3]])
 
 
 def _eigenvalue_bracket(evaluate: Evaluate, row: int, grid: np.ndarray, rtol: float):

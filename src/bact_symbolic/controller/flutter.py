@@ -50,7 +50,7 @@ from bact_symbolic.analysis.flutter import (
     sweep,
     track_modes,
 )
-from bact_symbolic.analysis.flutter_search import determinant
+from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_signals
@@ -63,11 +63,6 @@ from bact_symbolic.controller.loop import (
 )
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
-
-#: Growth rates (1/s) up to this count as stable: a controller's exact
-#: integrator (s = 0, |z| = 1) is marginal, not flutter; it moves a crossing
-#: by 1e-9 over the growth's slope (about 1e-8 psf).
-MARGINAL_GROWTH = 1e-9
 
 
 @dataclass(frozen=True)
@@ -648,19 +643,23 @@ def _sampled_point(growth: LoopGrowth, grid: np.ndarray, singular, rtol: float, 
         return ClosedLoopFlutterPoint(
             velocity, math.nan, math.nan, "none", "-", complex(math.nan, math.nan), q_max, **common
         )
-    return _critical_pole(growth, scan, crossing, q_max, common)
+    return _critical_pole(growth, scan, crossing, q_max, common, rtol)
 
 
 def _critical_pole(
-    growth: LoopGrowth, scan: _FirstScan, q: float, q_max: float, common: dict
+    growth: LoopGrowth, scan: _FirstScan, q: float, q_max: float, common: dict, rtol: float
 ) -> ClosedLoopFlutterPoint:
     """The unstable pole at the crossing q̄: kind, frequency, and the
-    open-loop pole it continues (followed along the scan from q̄ = 0)."""
+    open-loop pole it continues (followed along the scan from q̄ = 0). The
+    pole is taken just past the crossing, at q̄(1 + 2 rtol), where it is
+    the unstable one: at q̄ itself (within rtol of the crossing) a marginal
+    pole (a controller's exact integrator) may still lie to its right."""
     dt = growth.controller.dt
     A, *_, outside = growth.plant(np.float64(q))
     closing, names = _closing(growth, CLOSING_STEPS)
     below = scan.grid < q
-    rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([q]))]
+    past = q * (1 + 2 * rtol) if q > 0 else q
+    rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([past]))]
     last = track_modes(np.concatenate(rows, axis=0))[-1]
     scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
     index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
