@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import CONVENTION, output_variance
@@ -141,11 +142,16 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     velocity = float(check_condition("velocity_fps", velocity_fps))
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
-    unstable = np.abs(values).max() >= 1 if loop.digital else values.real.max() >= 0
-    if unstable:
+    with np.errstate(divide="ignore"):  # (every pole at z = 0: growth -inf)
+        growth = np.log(np.abs(values).max()) / loop.dt if loop.digital else values.real.max()
+    where = f"the closed loop with {controller.source}"
+    if growth > MARGINAL_GROWTH:
+        raise UnstableLoop(f"{where} is unstable at {q:g} psf, {velocity:g} fps: its response is unbounded")
+    if growth >= 0 or (loop.digital and np.abs(values).max() >= 1):
+        # stable to the flutter analyses (within MARGINAL_GROWTH), but with no stationary response
         raise UnstableLoop(
-            f"the closed loop with {controller.source} is unstable at {q:g} psf, {velocity:g} fps: "
-            "its response is unbounded"
+            f"{where} is marginally stable at {q:g} psf, {velocity:g} fps (a pole on the stability boundary, "
+            "such as a controller's exact integrator): it has no stationary response"
         )
     return loop
 
