@@ -108,3 +108,17 @@ def test_a_design_wind_off_is_made_as_any_other(model):
     result = design_lqg(model, 0.0, 400.0, ["tei", "teo"], ["te"])
     assert result.q_psf == 0.0 and result.controller.A.shape == (8, 8)
     assert closed_loop_eigenvalues(model, result.controller, 0.0, 400.0).stable
+
+
+def test_a_surface_that_cannot_reach_the_unstable_mode_is_refused(model):
+    """Above open-loop flutter (170 psf) the flutter mode is unstable and the
+    lower spoiler does not move the wing (zero effectiveness): the Riccati
+    equation keeps the unstable pole, and the design is refused rather than
+    written as a controller that does not stabilize. Names may be given as
+    one comma-separated string, as on the command line."""
+    with pytest.raises(InputError, match=r"not stabilizable from the surfaces ls: the LQG design keeps a pole at 0\.3"):
+        design_lqg(model, 170.0, 400.0, ["tei"], ["ls"])
+    as_text = design_lqg(model, 170.0, 400.0, "tei, teo", "te")
+    as_lists = design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"])
+    assert as_text.sensors == ("tei", "teo") and as_text.surfaces == ("te",)
+    np.testing.assert_array_equal(as_text.controller.A, as_lists.controller.A)

@@ -60,3 +60,23 @@ def test_refused_files(tmp_path):
 def test_bad_conditions(q, U, match):
     with pytest.raises(InputError, match=match):
         load_model().matrices(q, U)
+
+
+def test_numpy_numbers_are_numbers_and_speeds_give_rows():
+    """numpy scalars and 0-d arrays are accepted as override values (a value
+    from np.arange is one); parameter_vector gives one row per speed whatever
+    the values (two speeds sharing a Table 4 column gave one vector)."""
+    import numpy as np
+
+    model = load_model()
+    reference = model.with_parameters(K_theta=3300.0).parameter_vector(400.0)
+    for value in (np.int64(3300), np.float32(3300), np.array(3300.0)):
+        np.testing.assert_array_equal(model.with_parameters(K_theta=value).parameter_vector(400.0), reference)
+        np.testing.assert_array_equal(load_model(overrides={"K_theta": value}).parameter_vector(400.0), reference)
+    with pytest.raises(InputError, match="must be a number"):
+        model.with_parameters(K_theta=np.array([3300.0]))
+    for speeds in ([400.0, 450.0], [100.0, 400.0]):
+        rows = model.parameter_vector(speeds)
+        assert rows.shape == (2, len(model.parameter_names))
+        np.testing.assert_array_equal(rows[1], model.parameter_vector(speeds[1]))
+    assert model.parameter_vector(np.full((2, 3), 400.0)).shape == (2, 3, len(model.parameter_names))

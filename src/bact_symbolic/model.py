@@ -211,6 +211,13 @@ class Model:
         """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
         the speed itself); an array of speeds gives one row per speed."""
+        vector = self._parameters_for(velocity_fps, reference_speed_fps)
+        shape = np.shape(velocity_fps if reference_speed_fps is None else reference_speed_fps)
+        return np.broadcast_to(vector, (*shape, self._base.size)).copy() if shape else vector
+
+    def _parameters_for(self, velocity_fps, reference_speed_fps=None) -> np.ndarray:
+        """``parameter_vector``, but one vector where every speed has the same
+        (it broadcasts against any shape of conditions, and is not copied)."""
         reference = np.asarray(velocity_fps if reference_speed_fps is None else reference_speed_fps, dtype=float)
         if reference.ndim == 0:
             return self._vector(float(reference))
@@ -248,7 +255,7 @@ class Model:
         velocity = check_condition("velocity_fps", velocity_fps)
         if reference_speed_fps is not None:
             check_condition("reference_speed_fps", reference_speed_fps)
-        params = self.parameter_vector(velocity, reference_speed_fps) if parameter_vector is None else parameter_vector
+        params = self._parameters_for(velocity, reference_speed_fps) if parameter_vector is None else parameter_vector
         return self.module.state_space_coefficients(params, velocity)
 
     def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
@@ -318,13 +325,13 @@ class Model:
         """The Eq 18 matrices (``EQ18_NAMES``)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
-        return self.module.second_order_matrices(self.parameter_vector(velocity), q, velocity)
+        return self.module.second_order_matrices(self._parameters_for(velocity), q, velocity)
 
     def first_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
         """The Eq 22 matrices: A and the inputs' B_ddot, B_dot, B_0, B_w."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
-        return self.module.first_order_matrices(self.parameter_vector(velocity), q, velocity)
+        return self.module.first_order_matrices(self._parameters_for(velocity), q, velocity)
 
     def equilibrium(self, q_psf, theta_t_rad, delta_rad=None) -> np.ndarray:
         """Eq 19: q_0 (``coordinate_names``, ft and rad) for turntable angle and

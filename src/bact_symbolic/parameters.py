@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 
@@ -113,7 +115,9 @@ class Parameters:
 
 
 def _finite(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]  # a 0-d array is its number
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
         raise ParameterError(f"{what} must be a number, got {value!r}")
     number = float(value)
     if not math.isfinite(number):

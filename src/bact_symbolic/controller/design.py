@@ -89,7 +89,7 @@ class LqgDesign:
 
 
 def _names(chosen, valid, what: str) -> tuple[str, ...]:
-    chosen = tuple(chosen)
+    chosen = tuple(name.strip() for name in chosen.split(",")) if isinstance(chosen, str) else tuple(chosen)
     if not chosen:
         raise InputError(f"no {what} given: choose from {', '.join(valid)}")
     for name in chosen:
@@ -147,6 +147,19 @@ def design_lqg(
     cross = G @ D_eta.T
     L_T, _, estimator_poles = control.lqr(A.T, C.T, noise, measurement, cross)
     L = L_T.T
+    # where the surfaces cannot move an unstable mode (or the sensors not see it) the Riccati
+    # equations keep it: the design would not stabilize the plant
+    checks = (
+        (regulator_poles, f"stabilizable from the surfaces {', '.join(surfaces)}"),
+        (estimator_poles, f"detectable with the sensors {', '.join(sensors)}"),
+    )
+    for poles, what in checks:
+        worst = complex(poles[np.argmax(np.real(poles))])
+        if worst.real >= 0:
+            raise InputError(
+                f"the plant at {q:g} psf, {velocity:g} fps is not {what}: the LQG design keeps a pole at "
+                f"{worst.real:.4g}{worst.imag:+.4g}j 1/s"
+            )
     Ac = A - B @ K - L @ C + L @ D @ K
     design = {
         "method": "lqg",
