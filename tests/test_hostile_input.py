@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bact_symbolic import cli, ranges
@@ -319,3 +320,68 @@ def test_toml_files_refuse_other_number_forms(tmp_path):
     path.write_text("[parameters.K_theta]\ndistribution = 'normal'\nstd = 1_50\n")
     with pytest.raises(InputError, match=r"u\.toml, line 3: '1_50' is not a number"):
         load_uncertainty(path, None)
+
+
+def test_the_python_api_names_a_bad_argument_in_one_line():
+    """Called from Python, a one-element list for a number, a string, None,
+    a fractional or huge point count or a bad rtol is an InputError naming
+    the argument, not numpy's TypeError (or a search that runs out of memory)."""
+    import bact_symbolic
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.controller.margins import margins
+
+    model = bact_symbolic.load_model()
+    K = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
+    cases = [
+        (lambda: flutter_point(model, [400.0]), r"^velocity_fps must be a single number, got an array of shape"),
+        (lambda: closed_loop_flutter_point(model, K, 400.0, q_max_psf=[500.0]), r"^q_max_psf must be a single"),
+        (lambda: margins(model, K, [170.0]), r"^q_psf must be a single number"),
+        (lambda: flutter_point(model, "400"), r"^velocity_fps must be a number, got '400'$"),
+        (lambda: flutter_point(model, 400.0, points=None), r"^points: None is not a number$"),
+        (lambda: flutter_point(model, 400.0, points=10**9), r"^points: 1000000000 is outside the point count range"),
+        (lambda: closed_loop_flutter_point(model, K, 400.0, points=2.5), r"^points: 2.5 is not a whole number$"),
+        (lambda: flutter_point(model, 400.0, rtol=None), r"^rtol must be a number, got None$"),
+        (lambda: closed_loop_flutter_point(model, K, 400.0, rtol="1e-6"), r"^rtol must be a number"),
+        (lambda: flutter_point(model, 400.0, rtol=2.0), r"^rtol must be in \[4 eps, 1\)"),
+        (lambda: model.matrices(True, 400.0), r"^q_psf must be a number, got True$"),
+    ]
+    for call, message in cases:
+        with pytest.raises(InputError, match=message):
+            call()
+    assert flutter_point(model, np.float64(400.0), points=np.int64(201), rtol=np.float64(1e-6)).kind == "flutter"
+
+
+def test_the_model_and_controller_api_refuse_what_they_cannot_use():
+    """Shapes that do not broadcast, a negative q̄ on the aeroelastic block, an
+    unknown parameter name, overrides that are not a mapping, something that
+    is not a controller, and LQG weights out of range: each an InputError
+    naming it (they were numpy's broadcast errors, silent values, a
+    tuple.index error, 'unknown parameter K' and AttributeErrors)."""
+    import bact_symbolic
+    from bact_symbolic.controller.design import LqgWeights, design_lqg
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.controller.margins import margins
+
+    model = bact_symbolic.load_model()
+    cases = [
+        (lambda: model.matrices([100.0, 125.0, 150.0], [300.0, 400.0]), r"q_psf \(3,\), velocity_fps \(2,\) do not"),
+        (lambda: model.matrices(125.0, [400.0, 300.0, 300.0], [100.0, 200.0]), "reference_speed_fps \\(2,\\) do not"),
+        (lambda: model.first_order([1.0, 2.0, 3.0], [300.0, 400.0]), "do not broadcast together"),
+        (lambda: model.aeroelastic_matrix(-1.0, 400.0), "^q_psf must be zero or positive, got -1.0$"),
+        (lambda: model.aeroelastic_matrix(math.nan, 400.0), "^q_psf must be finite"),
+        (lambda: model.value("K_thetaa"), r"^unknown parameter 'K_thetaa' \(did you mean K_theta"),
+        (lambda: bact_symbolic.load_model(overrides="K_theta=3000"), "^overrides must be a mapping"),
+        (lambda: bact_symbolic.load_model(overrides={1: 3.0}), "^unknown parameter 1$"),
+        (lambda: margins(model, None, 170.0), "^controller must be a Controller .*, got NoneType$"),
+        (lambda: closed_loop_flutter_point(model, "k.toml", 400.0), "^controller must be a Controller .*, got str$"),
+        (lambda: LqgWeights(control=0.0), "^LqgWeights control: 0 is outside the LQG weight range"),
+        (lambda: design_lqg(model, 170.0, 400.0, ["tei"], ["te"], {"gain": 1.0}), "^weights: unknown weight 'gain'"),
+    ]
+    for call, message in cases:
+        with pytest.raises(InputError, match=message):
+            call()
+    assert model.matrices([[100.0], [125.0]], [300.0, 400.0]).A.shape == (2, 2, 12, 12)
+    by_mapping = design_lqg(model, 170.0, 400.0, ["tei"], ["te"], {"control": 10.0})
+    assert by_mapping.weights == LqgWeights(control=10.0)

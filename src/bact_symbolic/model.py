@@ -31,7 +31,10 @@ def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: boo
     """``value`` as a float array, finite and positive (or ≥ 0, or of any sign);
     else InputError naming it."""
     try:
-        array = np.asarray(value, dtype=float)
+        array = np.asarray(value)
+        if array.dtype.kind not in "iuf":  # (numpy would read "400" as a number, and None as NaN)
+            raise TypeError
+        array = array.astype(float, copy=False)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, got {value!r}") from None
     if not np.all(np.isfinite(array)):
@@ -45,13 +48,32 @@ def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: boo
     return array
 
 
+def check_scalar(name: str, value, *, allow_zero: bool = False, any_sign: bool = False) -> float:
+    """``check_condition`` for one number (a Python or numpy number, or a 0-d
+    array): a float; InputError naming it for an array of several."""
+    array = check_condition(name, value, allow_zero=allow_zero, any_sign=any_sign)
+    if array.ndim:
+        raise InputError(f"{name} must be a single number, got an array of shape {array.shape}")
+    return float(array)
+
+
+def _check_broadcast(**arrays) -> None:
+    """InputError naming the arguments whose shapes do not broadcast together (None: not given)."""
+    shapes = {name: np.shape(value) for name, value in arrays.items() if value is not None}
+    try:
+        np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        given = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
+        raise InputError(f"the shapes of {given} do not broadcast together") from None
+
+
 def _scalar(value) -> bool:
     return type(value) is float or type(value) is int
 
 
 def unknown_name_error(name: str, known, what: str = "parameter") -> InputError:
     """InputError for an unknown name, with the closest known names."""
-    close = difflib.get_close_matches(name, list(known), n=3)
+    close = difflib.get_close_matches(name, list(known), n=3) if isinstance(name, str) else []
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
     return InputError(f"unknown {what} {name!r}{hint}")
 
@@ -192,6 +214,8 @@ class Model:
 
     def value(self, name: str, velocity_fps: float = 400.0) -> float:
         """A parameter's value (turbulence ones from the Table 4 row nearest the speed)."""
+        if name not in self.parameter_names:
+            raise unknown_name_error(name, self.parameter_names)
         vector = self.parameter_vector(velocity_fps)
         return float(vector[self.parameter_names.index(name)])
 
@@ -255,6 +279,7 @@ class Model:
         velocity = check_condition("velocity_fps", velocity_fps)
         if reference_speed_fps is not None:
             check_condition("reference_speed_fps", reference_speed_fps)
+            _check_broadcast(velocity_fps=velocity, reference_speed_fps=reference_speed_fps)
         params = self._parameters_for(velocity, reference_speed_fps) if parameter_vector is None else parameter_vector
         return self.module.state_space_coefficients(params, velocity)
 
@@ -266,6 +291,7 @@ class Model:
             q = float(q_psf)
         else:
             q = check_condition("q_psf", q_psf, allow_zero=True)
+            _check_broadcast(q_psf=q, velocity_fps=velocity_fps, reference_speed_fps=reference_speed_fps)
         coefficients = self.coefficients(velocity_fps, reference_speed_fps)
         A, B, C, D = self.module.state_space_from_coefficients(coefficients, q)
         return StateSpaceMatrices(A, B, C, D, self.state_names, self.input_names, self.output_names, self.output_units)
@@ -274,7 +300,11 @@ class Model:
         """The state matrix of the aeroelastic block (``aeroelastic_states``),
         batched over q̄ (psf), U (fps) and the leading axes of
         ``parameter_vector`` (default: this model's values at U)."""
-        q = float(q_psf) if _scalar(q_psf) else check_condition("q_psf", q_psf, allow_zero=True)
+        if _scalar(q_psf) and math.isfinite(q_psf) and q_psf >= 0:
+            q = float(q_psf)
+        else:
+            q = check_condition("q_psf", q_psf, allow_zero=True)
+            _check_broadcast(q_psf=q, velocity_fps=velocity_fps)
         return self.module.aeroelastic_from_coefficients(self.aeroelastic_block(velocity_fps, parameter_vector), q)
 
     def aeroelastic_block(self, velocity_fps, parameter_vector=None) -> tuple:
@@ -325,12 +355,14 @@ class Model:
         """The Eq 18 matrices (``EQ18_NAMES``)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
+        _check_broadcast(q_psf=q, velocity_fps=velocity)
         return self.module.second_order_matrices(self._parameters_for(velocity), q, velocity)
 
     def first_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
         """The Eq 22 matrices: A and the inputs' B_ddot, B_dot, B_0, B_w."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
+        _check_broadcast(q_psf=q, velocity_fps=velocity)
         return self.module.first_order_matrices(self._parameters_for(velocity), q, velocity)
 
     def equilibrium(self, q_psf, theta_t_rad, delta_rad=None) -> np.ndarray:
@@ -385,6 +417,8 @@ def load_model(
     parameters = load_parameters(parameter_file)
     if folder is not None and Path(parameter_file) == own_file:
         _check_folder_parameters(own_file, parameters, module.PARAMETER_NAMES)
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise InputError(f"overrides must be a mapping of parameter names to values, got {type(overrides).__name__}")
     if overrides:
         for name in overrides:
             if name not in module.PARAMETER_NAMES:

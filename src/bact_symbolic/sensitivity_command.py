@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import check_condition
+from bact_symbolic.model import check_condition, check_scalar
 
 if TYPE_CHECKING:  # the analysis loads on use: building the parser stays light
     from bact_symbolic.analysis.sensitivity import EquilibriumSensitivity, FlutterSensitivity
@@ -89,8 +89,8 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
         unknown = sorted(set(deltas) - set(model.surface_names))
         if unknown:
             raise InputError(f"--delta-{unknown[0]}-deg: the model has no surface {unknown[0]!r}")
-        q = float(check_condition("--q-psf", args.q_psf, allow_zero=True))
-        theta_t = float(check_condition("--theta-t-deg", args.theta_t_deg, any_sign=True))
+        q = check_scalar("--q-psf", args.q_psf, allow_zero=True)
+        theta_t = check_scalar("--theta-t-deg", args.theta_t_deg, any_sign=True)
         for name, value in deltas.items():
             check_condition(f"--delta-{name}-deg", value, any_sign=True)
         result = equilibrium_sensitivity(model, q, theta_t, deltas)
@@ -101,8 +101,8 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
     if misplaced:
         raise InputError(f"{misplaced[0]} applies only with --equilibrium")
     velocity = DEFAULT_VELOCITY_FPS if args.velocity_fps is None else args.velocity_fps
-    velocity = float(check_condition("--velocity-fps", velocity))
-    q_max = float(check_condition("--q-max-psf", 1000.0 if args.q_max_psf is None else args.q_max_psf))
+    velocity = check_scalar("--velocity-fps", velocity)
+    q_max = check_scalar("--q-max-psf", 1000.0 if args.q_max_psf is None else args.q_max_psf)
     try:
         result = flutter_sensitivity(model, velocity, q_max)
     except InputError as error:

@@ -25,10 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bact_symbolic import ranges
 from bact_symbolic.analysis import flutter_one, flutter_search, modal
 from bact_symbolic.analysis.modes import InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_condition, check_scalar
 
 #: Kinds of the first instability ("unstable": already at q̄ = 0, a sample's outcome only).
 KINDS = flutter_search.KIND_NAMES
@@ -240,7 +241,7 @@ def _check_q_grid(q_psf) -> np.ndarray:
 def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> VgData:
     """Damping ratio and frequency of each mode against q̄ (psf) at one speed (fps)."""
     q = _check_q_grid(q_psf)
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    velocity = check_scalar("velocity_fps", velocity_fps)
     values, names, start = _tracked(model, q, velocity, progress)
     keep = np.nonzero(start.imag >= 0)[0]
     keep = keep[np.argsort(np.abs(start[keep]))]
@@ -258,7 +259,7 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
 def root_locus_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> RootLocusData:
     """All aeroelastic eigenvalues (rad/s) against q̄ (psf) at one speed (fps), tracked by continuity."""
     q = _check_q_grid(q_psf)
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    velocity = check_scalar("velocity_fps", velocity_fps)
     values, names, _ = _tracked(model, q, velocity, progress)
     return RootLocusData(velocity_fps=velocity, q_psf=q, modes=names, eigenvalues=values)
 
@@ -327,16 +328,26 @@ def _positive(name: str, value) -> float:
     """A finite positive float (plain Python for one number: this is on every flutter_point call)."""
     if isinstance(value, float | int) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
         return float(value)
-    return float(check_condition(name, value))
+    return check_scalar(name, value)
 
 
 def _check_search(q_max_psf, points, rtol) -> float:
+    """The search settings checked (``check_search``); q_max (psf)."""
+    return check_search(q_max_psf, points, rtol)[0]
+
+
+def check_search(q_max_psf, points, rtol) -> tuple[float, int, float]:
+    """(q_max psf, points, rtol) of a flutter search, each checked: q_max
+    positive, points a whole number in the command line's range (``ranges.POINTS``),
+    rtol in [4 eps, 1); else InputError naming it."""
     q_max = _positive("q_max_psf", q_max_psf)
-    if int(points) != points or points < 3:
-        raise InputError(f"points must be an integer of at least 3, got {points!r}")
-    if not _SMALLEST_RTOL <= rtol < 1:
-        raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
-    return q_max
+    if not (type(points) is int and ranges.POINTS.contains(points)):
+        points = ranges.POINTS.check(points, "points")
+    if not (type(rtol) is float and _SMALLEST_RTOL <= rtol < 1):
+        rtol = check_scalar("rtol", rtol, any_sign=True)
+        if not _SMALLEST_RTOL <= rtol < 1:
+            raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
+    return q_max, points, rtol
 
 
 _SMALLEST_RTOL = 4 * float(np.finfo(float).eps)

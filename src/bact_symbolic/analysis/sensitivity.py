@@ -36,7 +36,7 @@ import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterPoint, flutter_point
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 #: The pitch coordinate θ of Eq 19 (the coordinate the static pitch is read from).
 PITCH_COORDINATE = "theta"
@@ -205,7 +205,7 @@ def flutter_sensitivity(
     The point comes from ``flutter.flutter_point`` (searched up to
     ``q_max_psf``); see ``sensitivity_at`` for the rest. InputError if there
     is no flutter or divergence point."""
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    velocity = check_scalar("velocity_fps", velocity_fps)
     return sensitivity_at(model, flutter_point(model, velocity, q_max_psf=q_max_psf), module)
 
 
@@ -259,13 +259,13 @@ def equilibrium_sensitivity(
     (deg, keyed by ``model.surface_names``; missing ones are 0) with respect
     to every parameter and to q̄."""
     generated = sensitivity_module(model, module)
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    theta_t = float(check_condition("theta_t_deg", theta_t_deg, any_sign=True))
+    q = check_scalar("q_psf", q_psf, allow_zero=True)
+    theta_t = check_scalar("theta_t_deg", theta_t_deg, any_sign=True)
     given = dict(delta_deg or {})
     unknown = sorted(set(given) - set(model.surface_names))
     if unknown:
         raise InputError(f"unknown surface(s) {', '.join(unknown)}; the model's are {', '.join(model.surface_names)}")
-    deltas = {name: float(check_condition(f"delta_{name}_deg", given.get(name, 0.0), any_sign=True))
+    deltas = {name: check_scalar(f"delta_{name}_deg", given.get(name, 0.0), any_sign=True)
               for name in model.surface_names}  # fmt: skip
     delta_rad = np.radians([deltas[name] for name in generated.SURFACE_NAMES])
     params = model.parameter_vector()

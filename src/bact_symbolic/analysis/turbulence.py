@@ -31,7 +31,7 @@ from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.reach import reachable_states
 from bact_symbolic.analysis.signals import checked_names
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 CONVENTION = (
     "eta is unit-intensity white noise, E[eta(t) eta(t+tau)] = delta(tau) (two-sided PSD 1 in rad/s); "
@@ -183,7 +183,7 @@ def _number(name: str, value, allow_zero: bool = False) -> float:
     plain = isinstance(value, float | int) and not isinstance(value, bool) and math.isfinite(value)
     if plain and (value > 0 or (allow_zero and value == 0)):
         return float(value)
-    return float(check_condition(name, value, allow_zero=allow_zero))
+    return check_scalar(name, value, allow_zero=allow_zero)
 
 
 def output_variance(A, B, C) -> np.ndarray:
@@ -327,7 +327,7 @@ def rms_response(
     else:
         if np.linalg.eigvals(reached[0]).real.max() >= 0:
             raise _unbounded(condition, reached[0])
-        cutoff = float(check_condition("bandwidth_hz", bandwidth_hz))
+        cutoff = check_scalar("bandwidth_hz", bandwidth_hz)
         f = _integration_grid(A, cutoff, 20001)
         G = evaluate(A, B, C, D, 2 * np.pi * f)[..., 0]
         variance = np.trapezoid(2 * np.abs(G) ** 2, f, axis=0)

@@ -35,7 +35,7 @@ from bact_symbolic import ranges
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller.file import Controller, command_inputs, make_controller
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,10 @@ class LqgWeights:
     control: float = 100.0
     input_noise: float = 1e-4
     sensor_noise: float = 1e-4
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # each in the --weights range: a zero or negative weight has no design
+            ranges.LQG_WEIGHT.check(getattr(self, f.name), f"LqgWeights {f.name}")
 
     def as_dict(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -116,8 +120,14 @@ def design_lqg(
     import control
 
     weights = weights or LqgWeights()
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    if not isinstance(weights, LqgWeights):  # a mapping of the weights' names
+        known = [f.name for f in fields(LqgWeights)]
+        unknown = [name for name in dict(weights) if name not in known]
+        if unknown:
+            raise InputError(f"weights: unknown weight {unknown[0]!r}: choose from {', '.join(known)}")
+        weights = LqgWeights(**dict(weights))
+    q = check_scalar("q_psf", q_psf, allow_zero=True)
+    velocity = check_scalar("velocity_fps", velocity_fps)
     sensors = _names(sensors, model.output_names, "sensor")
     surfaces = _names(surfaces, model.surface_names, "surface")
     commands = tuple(model.command_input(surface) for surface in surfaces)

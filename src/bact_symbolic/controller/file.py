@@ -317,8 +317,17 @@ def command_inputs(model) -> tuple[str, ...]:
     return tuple(name for name in model.input_names if name != model.noise_input)
 
 
+def check_controller(controller) -> None:
+    """InputError unless ``controller`` is a ``Controller`` (a file path, a dict or a
+    python-control system is not: ``load_controller`` and ``make_controller`` make one)."""
+    if not isinstance(controller, Controller):
+        made = "from load_controller or make_controller"
+        raise InputError(f"controller must be a Controller ({made}), got {type(controller).__name__}")
+
+
 def check_signals(controller: Controller, model) -> None:
     """The controller reads model outputs and drives model command inputs; else InputError naming the key."""
+    check_controller(controller)
     for key, names, valid, what in (
         ("inputs", controller.inputs, model.output_names, "plant output"),
         ("outputs", controller.outputs, command_inputs(model), "plant command input"),

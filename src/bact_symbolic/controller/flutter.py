@@ -43,6 +43,7 @@ from bact_symbolic.analysis.flutter import (
     RootLocusData,
     VgData,
     _check_q_grid,
+    check_search,
     first_crossing,
     mass_singularity,
     mode_names,
@@ -53,7 +54,7 @@ from bact_symbolic.analysis.flutter import (
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
-from bact_symbolic.controller.file import Controller, check_signals
+from bact_symbolic.controller.file import Controller, check_controller, check_signals
 from bact_symbolic.controller.loop import (
     close_arrays,
     controller_state_names,
@@ -61,8 +62,7 @@ from bact_symbolic.controller.loop import (
     surface_states,
     zoh,
 )
-from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ class LoopGrowth:
         check_signals(controller, model)
         self.model = model
         self.controller = controller
-        self.velocity = float(check_condition("velocity_fps", velocity_fps))
+        self.velocity = check_scalar("velocity_fps", velocity_fps)
         self.u_cols = [model.input_names.index(name) for name in controller.outputs]
         self.y_rows = [model.output_names.index(name) for name in controller.inputs]
         self.K = delayed(controller)
@@ -492,12 +492,9 @@ def closed_loop_flutter_point(
     may be missed); ``loop_search`` finds it, and what that does not settle
     is searched on every grid sample (Brent).
     The apparent-mass singularity is reported as in the open loop."""
-    velocity = float(check_condition("velocity_fps", velocity_fps))
-    q_max = float(check_condition("q_max_psf", q_max_psf))
-    if int(points) != points or points < 3:
-        raise InputError(f"points must be an integer of at least 3, got {points!r}")
-    if not 4 * np.finfo(float).eps <= rtol < 1:
-        raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
+    velocity = check_scalar("velocity_fps", velocity_fps)
+    q_max, points, rtol = check_search(q_max_psf, points, rtol)
+    check_controller(controller)
     common = {"controller": controller.source, "sample_period_s": controller.dt}
     try:
         prepared = _prepared(model, controller, velocity)
@@ -606,6 +603,7 @@ def _prepared(model: Model, controller: Controller, velocity: float) -> _Prepare
 
 def _fingerprint(controller: Controller) -> tuple:
     """The controller's contents (its arrays by value: an array changed in place is a new controller)."""
+    check_controller(controller)
     arrays = tuple((array.shape, array.tobytes()) for array in (controller.A, controller.B, controller.C, controller.D))
     return (controller.inputs, controller.outputs, controller.dt, controller.delay_samples, controller.source, arrays)
 
@@ -714,8 +712,8 @@ def closed_loop_eigenvalues(
     """Every eigenvalue of the closed loop (plant, controller, delay states) at one condition."""
     from bact_symbolic.controller.loop import close_loop
 
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    q = check_scalar("q_psf", q_psf, allow_zero=True)
+    velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity)
     values = _eigvals(loop.A)
     z = values if loop.digital else None

@@ -46,7 +46,7 @@ from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane
 from bact_symbolic.controller.loop import close_loop
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 #: The largest gain factor searched (60 dB).
 GAIN_LIMIT = 1000.0
@@ -153,9 +153,9 @@ def margins(
 ) -> Margins:
     """Loop-at-a-time gain, phase and disk margins at each plant input the
     controller drives, and the multivariable disk margin, at q̄ (psf), U (fps)."""
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    velocity = float(check_condition("velocity_fps", velocity_fps))
-    limit = float(check_condition("gain_limit", gain_limit))
+    q = check_scalar("q_psf", q_psf, allow_zero=True)
+    velocity = check_scalar("velocity_fps", velocity_fps)
+    limit = check_scalar("gain_limit", gain_limit)
     if limit <= 1:
         raise InputError(f"gain_limit must be above 1, got {limit:g}")
     growth = LoopGrowth(model, controller, velocity)

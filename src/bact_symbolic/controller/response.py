@@ -33,7 +33,7 @@ from bact_symbolic.analysis.turbulence import CONVENTION, output_variance
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 
 #: Per degree of command: unit → (unit of the response, factor on the response in the model's unit per rad).
 
@@ -138,8 +138,8 @@ class UnstableLoop(InputError):
 
 
 def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> ClosedLoop:
-    q = float(check_condition("q_psf", q_psf, allow_zero=True))
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    q = check_scalar("q_psf", q_psf, allow_zero=True)
+    velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
     with np.errstate(divide="ignore"):  # (every pole at z = 0: growth -inf)
@@ -167,7 +167,7 @@ def closed_loop_rms(
     surfaces' deflections in rad, rates in rad/s, pitch rad, plunge ft) in turbulence
     at q̄ (psf), U (fps), filter at ``reference_speed_fps`` (see the module
     docstring for continuous and digital loops)."""
-    reference = float(check_condition("reference_speed_fps", reference_speed_fps))
+    reference = check_scalar("reference_speed_fps", reference_speed_fps)
     loop = _stable_loop(model, controller, q_psf, velocity_fps, reference)
     noise = loop.inputs.index(model.noise_input)
     if loop.digital:

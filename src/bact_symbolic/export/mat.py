@@ -24,7 +24,7 @@ import numpy as np
 import scipy.io
 
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_condition, check_scalar
 from bact_symbolic.output import check_output_file, write_file
 
 
@@ -52,7 +52,7 @@ def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
     q = np.atleast_1d(check_condition("q_psf", q_psf, allow_zero=True)).astype(float)
     if q.ndim != 1:
         raise InputError(f"q_psf must be a list of dynamic pressures, got shape {q.shape}")
-    velocity = float(check_condition("velocity_fps", velocity_fps))
+    velocity = check_scalar("velocity_fps", velocity_fps)
     m = model.matrices(q, velocity)
     vector = model.parameter_vector(velocity)
     units = getattr(model.module, "PARAMETER_UNITS", {})

@@ -28,7 +28,7 @@ import numpy as np
 from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
 from bact_symbolic.distributed import InProcess
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition
+from bact_symbolic.model import Model, check_scalar
 from bact_symbolic.uncertainty.distributions import Samples
 
 #: Rows per task (fixed, so that the chunks do not depend on the executor).
@@ -232,10 +232,10 @@ def run_montecarlo(
     """The flutter point of every sample at one speed (fps), in row order, and
     their statistics. ``executor``: ``distributed.executor(...)``'s object
     (default in-process)."""
-    velocity = float(check_condition("velocity_fps", velocity_fps))
-    q_max = float(check_condition("q_max_psf", q_max_psf))
+    velocity = check_scalar("velocity_fps", velocity_fps)
+    q_max = check_scalar("q_max_psf", q_max_psf)
     if q_threshold_psf is not None:
-        q_threshold_psf = float(check_condition("q_psf", q_threshold_psf))
+        q_threshold_psf = check_scalar("q_psf", q_threshold_psf)
     base, columns = _base_and_columns(model, samples, velocity)
     reference = ModelRef.of(model)
     _MODELS[reference] = model  # in-process chunks use this very model
