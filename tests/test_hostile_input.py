@@ -360,11 +360,14 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
     naming it (they were numpy's broadcast errors, silent values, a
     tuple.index error, 'unknown parameter K' and AttributeErrors)."""
     import bact_symbolic
+    from bact_symbolic.analysis.flutter import flutter_boundary
     from bact_symbolic.controller.design import LqgWeights, design_lqg
+    from bact_symbolic.controller.file import make_controller
     from bact_symbolic.controller.flutter import closed_loop_flutter_point
     from bact_symbolic.controller.margins import margins
 
     model = bact_symbolic.load_model()
+    K = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
     cases = [
         (lambda: model.matrices([100.0, 125.0, 150.0], [300.0, 400.0]), r"q_psf \(3,\), velocity_fps \(2,\) do not"),
         (lambda: model.matrices(125.0, [400.0, 300.0, 300.0], [100.0, 200.0]), "reference_speed_fps \\(2,\\) do not"),
@@ -378,6 +381,8 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
         (lambda: closed_loop_flutter_point(model, "k.toml", 400.0), "^controller must be a Controller .*, got str$"),
         (lambda: LqgWeights(control=0.0), "^LqgWeights control: 0 is outside the LQG weight range"),
         (lambda: design_lqg(model, 170.0, 400.0, ["tei"], ["te"], {"gain": 1.0}), "^weights: unknown weight 'gain'"),
+        (lambda: margins(model, K, 170.0, rtol=2.0), r"^rtol must be in \[4 eps, 0.01\), got 2.0$"),
+        (lambda: flutter_boundary(model, [[300.0, 400.0], [500.0, 600.0]]), r"^velocities_fps must be a 1-D sequence"),
     ]
     for call, message in cases:
         with pytest.raises(InputError, match=message):

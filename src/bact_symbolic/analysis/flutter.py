@@ -467,7 +467,10 @@ def flutter_boundary(
 
 def sweep(point: Callable[[float], FlutterPoint], velocities_fps, progress: bool, label: str) -> FlutterBoundary:
     """``point(v)`` at each speed (fps), as a boundary; ``progress`` shows a bar ``label`` on stderr."""
-    velocities = check_condition("velocities_fps", velocities_fps).reshape(-1)
+    velocities = check_condition("velocities_fps", velocities_fps)
+    if velocities.ndim > 1:
+        raise InputError(f"velocities_fps must be a 1-D sequence of speeds, got shape {velocities.shape}")
+    velocities = velocities.reshape(-1)
     if velocities.size == 0:
         raise InputError("velocities_fps must hold at least one speed")
     iterator = velocities

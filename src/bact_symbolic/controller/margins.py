@@ -156,6 +156,9 @@ def margins(
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     velocity = check_scalar("velocity_fps", velocity_fps)
     limit = check_scalar("gain_limit", gain_limit)
+    rtol = check_scalar("rtol", rtol)
+    if not 4 * np.finfo(float).eps <= rtol < 0.01:  # (the margins are searched to this relative tolerance)
+        raise InputError(f"rtol must be in [4 eps, 0.01), got {rtol!r}")
     if limit <= 1:
         raise InputError(f"gain_limit must be above 1, got {limit:g}")
     growth = LoopGrowth(model, controller, velocity)
