@@ -390,3 +390,51 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
     assert model.matrices([[100.0], [125.0]], [300.0, 400.0]).A.shape == (2, 2, 12, 12)
     by_mapping = design_lqg(model, 170.0, 400.0, ["tei"], ["te"], {"control": 10.0})
     assert by_mapping.weights == LqgWeights(control=10.0)
+
+
+def test_user_files_refuse_in_one_line_what_tomllib_and_numpy_let_through(tmp_path, capsys):
+    """TOML numbers with an underscore after the point or in the exponent, or
+    beyond a float's range (they raised OverflowError), a distribution that is
+    a list (TypeError), a pipe given as a samples file (it blocked); a
+    byte-order mark is read as the dataset files read it."""
+    import os
+
+    controller = '[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\nD = [[{d}]]\n'
+    normal = '[parameters.K_theta]\ndistribution = "normal"\n'
+    files = {
+        "u_list.toml": ('[parameters.K_theta]\ndistribution = ["normal"]\nstd = 150\n', "distribution must be one of"),
+        "u_big.toml": (normal + "std = 1" + "0" * 400 + "\n", "line 3: 1000"),
+        "u_us.toml": (normal + "std = 1.5_0\n", "line 3: '1.5_0' is not a number"),
+        "k_big.toml": (controller.format(d="1" + "0" * 400), "line 7: 10000000000000000000... is beyond the range"),
+        "k_us.toml": (controller.format(d="-2e-0_2"), "line 7: '-2e-0_2' is not a number"),
+    }
+    for name, (text, message) in files.items():
+        (tmp_path / name).write_text(text)
+        argv = ["montecarlo", "--uncertainty", str(tmp_path / name), "--samples", "3"]
+        if name.startswith("k_"):
+            argv = ["flutter", "--controller", str(tmp_path / name)]
+        assert cli.main(argv) == 2, name
+        err = capsys.readouterr().err
+        assert len(err.splitlines()) == 1 and message in err, (name, err)
+    os.mkfifo(tmp_path / "pipe.csv")
+    assert cli.main(["montecarlo", "--samples-file", str(tmp_path / "pipe.csv")]) == 2
+    assert capsys.readouterr().err == f"bact: error: {tmp_path / 'pipe.csv'}: not a regular file\n"
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbfK_theta\n3000\n3100\n")
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + controller.format(d="-0.02").encode())
+    assert cli.main(["montecarlo", "--samples-file", str(tmp_path / "bom.csv"), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["samples"]) == 2
+    assert cli.main(["flutter", "--controller", str(tmp_path / "bom.toml")]) == 0
+
+
+def test_every_bit_of_a_seed_counts():
+    """Seeds past 2**32 give their own samples (only 32 bits were used: 0 and
+    2**32 drew the same), seeds past 2**53 are kept exactly (a float rounded
+    them), and 2**63 - 1, the range's end, is accepted."""
+    from bact_symbolic.uncertainty.distributions import Distribution, sample_parameters
+
+    normal = (Distribution("K_theta", "normal", mean=3000.0, std=150.0),)
+    zero, wrapped = (sample_parameters(normal, 50, seed).values for seed in (0, 2**32))
+    assert not np.array_equal(zero, wrapped)
+    assert ranges.SEED.check("9007199254740993", "--seed") == 9007199254740993
+    assert ranges.SEED.check(str(2**63 - 1), "--seed") == 2**63 - 1
+    assert sample_parameters(normal, 3, 2**63 - 1).values.shape == (3, 1)

@@ -22,6 +22,7 @@ import argparse
 import functools
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -42,30 +43,41 @@ def parse_number(text: str) -> float:
 
 #: TOML's number forms beyond plain decimal and scientific: hexadecimal, octal,
 #: binary, digits grouped by underscores (``0x10``, ``0o17``, ``0b1``, ``3_000``).
-_TOML_OTHER_NUMBER = re.compile(
-    r"(?<![\w.])[+-]?(?:0[xob][0-9A-Fa-f_]+|[0-9][0-9]*_[0-9_]*(?:\.[0-9_]*)?(?:[eE][+-]?[0-9_]+)?)(?![\w.])"
+_TOML_NUMBER_TOKEN = re.compile(
+    r"(?<![\w.])[+-]?(?:0[xob][0-9A-Fa-f_]+|[0-9][0-9_]*(?:\.[0-9_]*)?(?:[eE][+-]?[0-9_]+)?)(?![\w.])"
 )
 _TOML_STRING = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'')
+
+
+def _toml_numbers(text: str) -> Iterator[tuple[int, str]]:
+    """(line, token) of every number in TOML ``text``, strings and comments left out."""
+    blanked = _TOML_STRING.sub(lambda match: "\n" * match.group().count("\n") + '""', text)
+    for number, line in enumerate(blanked.split("\n"), start=1):  # (TOML's lines end at \n only)
+        for found in _TOML_NUMBER_TOKEN.finditer(line.split("#", 1)[0]):
+            yield number, found.group()
+
+
+def _other_form(token: str) -> bool:
+    """Hexadecimal, octal, binary, or digits with an underscore anywhere (``3_80``, ``0.7_7``)."""
+    return "_" in token or token.lstrip("+-")[:2] in ("0x", "0o", "0b")
 
 
 def toml_number_form(text: str) -> tuple[int, str] | None:
     """(line, token) of the first number in TOML ``text`` written in a form other
     than plain decimal or scientific (``0x1``, ``3_80``), or None; strings and
     comments are not looked at. Files are read with ``tomllib`` after this check."""
-    blanked = _TOML_STRING.sub(lambda match: "\n" * match.group().count("\n") + '""', text)
-    for number, line in enumerate(blanked.splitlines(), start=1):
-        found = _TOML_OTHER_NUMBER.search(line.split("#", 1)[0])
-        if found:
-            return number, found.group()
-    return None
+    return next(((line, token) for line, token in _toml_numbers(text) if _other_form(token)), None)
 
 
 def check_toml_numbers(text: str, where: str, error: type[InputError] = InputError) -> None:
-    """``error`` naming ``where`` and the line if ``text`` holds a number in another form (``toml_number_form``)."""
-    found = toml_number_form(text)
-    if found is not None:
-        line, token = found
-        raise error(f"{where}, line {line}: {token!r} is not a number (plain decimal or scientific notation)")
+    """``error`` naming ``where`` and the line if ``text`` holds a number in another form
+    (``toml_number_form``) or one beyond a float's range (an integer of 400 digits)."""
+    for line, token in _toml_numbers(text):
+        if _other_form(token):
+            raise error(f"{where}, line {line}: {token!r} is not a number (plain decimal or scientific notation)")
+        if math.isinf(float(token)):
+            shown = token if len(token) <= 24 else token[:20] + "..."
+            raise error(f"{where}, line {line}: {shown} is beyond the range of a number")
 
 
 def _number_text(value: float) -> str:
@@ -111,21 +123,26 @@ class Range:
 
     def refusal(self, text: str) -> str:
         """Why a number is refused: the number as given and the range."""
-        return f"{text} is outside the {self.quantity} range {self}"
+        shown = text if len(text) <= 24 else text[:20] + "..."  # (an integer of 400 digits)
+        return f"{shown} is outside the {self.quantity} range {self}"
 
     def verify(self, value) -> float | int:
         """``value`` (a number, or its text read strictly) if it lies in the range; else ValueError saying why."""
         if isinstance(value, str):
             text = value.strip()
             number = parse_number(text)
+            if self.integer and re.fullmatch(r"[+-]?[0-9]+", text):
+                number = int(text)  # exactly: a float keeps 53 bits (a seed of 2**63 - 1)
         elif isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
             raise ValueError(f"{value!r} is not a number")
         else:
             text = _number_text(value)
             try:
-                number = float(value)
+                number = int(value) if self.integer and isinstance(value, int | np.integer) else float(value)
             except OverflowError:  # an integer with hundreds of digits
                 number = math.inf
+        if isinstance(number, int) and not -1e308 < number < 1e308:
+            number = math.inf if number > 0 else -math.inf  # (beyond a float: outside every range)
         if self.integer and math.isfinite(number) and number != int(number):
             raise ValueError(f"{text} is not a whole number")  # (whatever the range: the first reason)
         if not self.contains(number):

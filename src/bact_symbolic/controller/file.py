@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic import ranges
+from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 
 REQUIRED_KEYS = ("inputs", "outputs", "A", "B", "C", "D")
@@ -227,12 +227,10 @@ def load_controller(path: str | Path, model=None) -> Controller:
 
 
 def _load_toml(path: Path) -> Controller:
+    text = textfile.read_text(path)  # (a BOM dropped; the file exists: load_controller checked)
+    ranges.check_toml_numbers(text, str(path))
     try:
-        text = path.read_text(encoding="utf-8")
-        ranges.check_toml_numbers(text, str(path))
         data = tomllib.loads(text)
-    except UnicodeDecodeError as error:
-        raise InputError(f"{path}: not UTF-8 text ({error.reason})") from None
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"{path}: not valid TOML: {error}") from None
     unknown = [key for key in data if key not in ("controller", *INFORMATION_TABLES)]

@@ -17,12 +17,9 @@ from __future__ import annotations
 
 import csv
 import difflib
-import errno
 import io
 import math
-import os
 import re
-import stat
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,14 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic import ranges
+from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 from bact_symbolic.ranges import Range
 
 #: The data files, in the order they are read.
 DATA_FILES = ("frf", "static", "rms", "flutter")
 #: A dataset file may be at most this large.
-MAX_FILE_BYTES = 64 * 1024 * 1024
+MAX_FILE_BYTES = textfile.MAX_FILE_BYTES
 #: ``[noise]`` keys of dataset.toml: meaning and range.
 NOISE_KEYS = {
     "static_pitch_deg": ("standard deviation of a static pitch reading, deg", ranges.NOISE_DEG),
@@ -210,40 +207,10 @@ def _closest(word: str, choices: Sequence[str]) -> str:
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 
-def _line_of(data: bytes, position: int) -> int:
-    """The line (from 1) holding byte ``position``; line breaks as the CSV reader counts them."""
-    return len(re.split(rb"\r\n|\r|\n", data[:position]))
-
-
 def read_text(path: Path) -> str | None:
-    """The text of a dataset file, or None if there is none; anything but a
-    readable UTF-8 regular file of at most ``MAX_FILE_BYTES`` is refused."""
-    name = path.name
-    if not os.path.lexists(path):
-        return None
-    try:
-        info = path.stat()
-    except OSError as error:
-        if error.errno == errno.ELOOP:
-            raise DatasetError(f"{name}: a symbolic link that loops, not a file") from None
-        if error.errno == errno.ENOENT:
-            raise DatasetError(f"{name}: a symbolic link to nothing, not a file") from None
-        raise DatasetError(f"{name}: cannot be read ({error.strerror})") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise DatasetError(f"{name}: a folder, not a file")
-    if not stat.S_ISREG(info.st_mode):
-        raise DatasetError(f"{name}: not a regular file")
-    if info.st_size > MAX_FILE_BYTES:
-        raise DatasetError(f"{name}: {info.st_size} bytes, more than the {MAX_FILE_BYTES} a dataset file may have")
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise DatasetError(f"{name}: cannot be read ({error.strerror})") from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        line = _line_of(data, error.start)
-        raise DatasetError(f"{name}, line {line}: not UTF-8 text (byte 0x{data[error.start]:02x})") from None
+    """The text of a dataset file, or None if there is none (``textfile.read_text``,
+    named by the file's name)."""
+    return textfile.read_text(path, path.name, DatasetError, MAX_FILE_BYTES)
 
 
 def _records(name: str, text: str) -> list[tuple[int, list[str]]]:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import csv
 import difflib
 import math
+import re
 import tomllib
 import zlib
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic import ranges
+from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 
 KINDS = {
@@ -61,7 +62,7 @@ class Distribution:
 
     def sample(self, count: int, seed: int) -> np.ndarray:
         """``count`` draws, reproducible from ``seed``."""
-        rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(self.parameter.encode())])
+        rng = np.random.default_rng([int(seed), zlib.crc32(self.parameter.encode())])  # (every bit of the seed)
         if self.kind == "normal":
             return rng.normal(self.mean, self.std, count)
         if self.kind == "uniform":
@@ -95,17 +96,21 @@ def unknown_parameter(name: str, known: tuple[str, ...]) -> str:
     return f"unknown parameter {name!r}; {hint}"
 
 
+def _read(path: Path) -> str:
+    """The file's text (``textfile.read_text``: a UTF-8 regular file of bounded size)."""
+    text = textfile.read_text(path)
+    if text is None:
+        raise InputError(f"{path}: no such file")
+    return text
+
+
 def load_uncertainty(path: str | Path, model) -> tuple[Distribution, ...]:
     """The distributions of an uncertainty TOML file, checked against the model's parameter names."""
     path = Path(path)
+    text = _read(path)
+    ranges.check_toml_numbers(text, str(path))
     try:
-        text = path.read_text(encoding="utf-8")
-        ranges.check_toml_numbers(text, str(path))
         document = tomllib.loads(text)
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"{path}: not valid TOML: {error}") from None
     extra = sorted(set(document) - {"parameters"})
@@ -126,7 +131,7 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
     if not isinstance(table, dict):
         raise InputError(f"{where}: must be a table with 'distribution' and its values")
     kind = table.get("distribution")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise InputError(f"{where}: distribution must be one of {', '.join(KINDS)}, got {kind!r}")
     allowed = KINDS[kind]
     extra = sorted(set(table) - {"distribution", *allowed})
@@ -175,13 +180,9 @@ def load_samples_csv(path: str | Path, model) -> Samples:
 
     Blank lines and lines starting with ``#`` are skipped; every cell must be a finite number."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    lines = [(number, line) for number, line in enumerate(text.splitlines(), start=1)]
+    text = _read(path)
+    # lines as the CSV reader counts them (\r\n, \r or \n; not str.splitlines' form feeds)
+    lines = [(number, line) for number, line in enumerate(re.split(r"\r\n|\r|\n", text), start=1)]
     lines = [(number, line) for number, line in lines if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{path}: empty file: expected a header of parameter names and one row per sample")
