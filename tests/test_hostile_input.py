@@ -438,3 +438,19 @@ def test_every_bit_of_a_seed_counts():
     assert ranges.SEED.check("9007199254740993", "--seed") == 9007199254740993
     assert ranges.SEED.check(str(2**63 - 1), "--seed") == 2**63 - 1
     assert sample_parameters(normal, 3, 2**63 - 1).values.shape == (3, 1)
+
+
+def test_running_out_of_memory_is_one_line(monkeypatch, capsys, tmp_path):
+    """A request the machine cannot hold (numpy's _ArrayMemoryError is a
+    MemoryError) ends in one line and exit 1, not a traceback."""
+    from bact_symbolic.uncertainty import distributions
+
+    def too_big(*args, **kwargs):
+        raise MemoryError("Unable to allocate 46.5 GiB")
+
+    monkeypatch.setattr(distributions, "sample_parameters", too_big)
+    uncertainty = tmp_path / "uncertainty.toml"
+    uncertainty.write_text('[parameters.K_theta]\ndistribution = "normal"\nstd = 150\n')
+    code = cli.main(["montecarlo", "--uncertainty", str(uncertainty), "--samples", "100000000"])
+    assert code == 1
+    assert capsys.readouterr().err == "bact: error: out of memory: ask for less (fewer --samples, points or speeds)\n"
