@@ -106,3 +106,44 @@ def test_odd_but_valid_frf_runs_to_the_end_quietly(tmp_path, name, frf):
     )  # fmt: skip
     assert result.returncode == 0 and result.stderr == "", result.stderr
     assert (tmp_path / "out" / "summary.md").is_file() and (tmp_path / "out" / "residual_map.png").is_file()
+
+
+def test_a_parameter_the_data_do_not_see_is_not_determined():
+    """By hand: residuals r = J x with J = [[2, 0], [0, 0], [0, 0]] see x₀ (σ = 1/2)
+    and not x₁: its σ is infinite, where the pseudo-inverse gave 0 ("± 0"); with
+    fewer residuals than parameters the directions the data cannot see are
+    undetermined too, and a determined combination keeps its finite σ."""
+    import math
+
+    from bact_symbolic.discrepancy.fit import covariance
+
+    sigma, _ = covariance(np.array([[2.0, 0.0], [0.0, 0.0], [0.0, 0.0]]), chi_square=0.0, n=3)
+    assert sigma[0] == pytest.approx(0.5) and math.isinf(sigma[1])
+    sigma, _ = covariance(np.array([[1.0, 1.0, 0.0]]), chi_square=0.0, n=1)
+    assert np.all(np.isinf(sigma))  # x₀ and x₁ are seen only as their sum, x₂ not at all
+    sigma, _ = covariance(np.array([[1.0, 0.0], [0.0, 3.0]]), chi_square=0.0, n=2)
+    np.testing.assert_allclose(sigma, [1.0, 1.0 / 3.0])
+
+
+def test_an_effect_with_more_parameters_than_data_is_refused(tmp_path):
+    """One flutter point (2 residuals): an 8-parameter structural mode fits it
+    exactly and used to be named with every parameter "± 0"; it is refused as
+    undecidable, and what is named has fewer parameters than residuals."""
+    import json
+
+    folder = tmp_path / "one-point"
+    folder.mkdir()
+    (folder / "dataset.toml").write_text('name = "one point"\nmach = 0.77\n')
+    (folder / "flutter.csv").write_text("mach,velocity_fps,q_psf,frequency_hz\n0.77,400,1999,999\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "discrepancy", str(folder), "--json"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    ranking = {row["effect"]: row for row in data["ranking"]}
+    assert "the data cannot decide" in (ranking["structural_mode"].get("refused") or "")
+    assert ranking["structural_mode"]["uncertainties"]["frequency_hz"] is None  # not determined, not 0
+    for effect in data["effects"]:
+        fitted = [name for name, value in effect["uncertainties"].items() if value is not None]
+        assert len(fitted) < 2 and "± 0 " not in effect["description"], effect

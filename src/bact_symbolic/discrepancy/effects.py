@@ -111,6 +111,8 @@ def _pm(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, sca
     """``value ± σ`` in text (3 significant digits)."""
     sigma = sigmas.get(name, math.nan)
     text = _g(scale * values[name])
+    if math.isinf(sigma):
+        return f"{text} (not determined by the data)"
     return f"{text} ± {_g(scale * sigma)}" if math.isfinite(sigma) else text
 
 
@@ -120,6 +122,8 @@ def _pm_tex(values: Mapping[str, float], sigmas: Mapping[str, float], name: str,
 
     sigma = sigmas.get(name, math.nan)
     text = number_tex(scale * values[name], 3)
+    if math.isinf(sigma):
+        return f"{text}\\ (\\text{{not determined by the data}})"
     return f"{text} \\pm {number_tex(scale * sigma, 2)}" if math.isfinite(sigma) else text
 
 

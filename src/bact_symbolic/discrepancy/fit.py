@@ -338,11 +338,21 @@ def _informed(vector, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, whic
 def covariance(jacobian: np.ndarray, chi_square: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """One-sigma parameter uncertainties and their correlation matrix from the
     Jacobian of the normalized residuals, inflated by the reduced χ² when the
-    fit is worse than noise."""
+    fit is worse than noise. A parameter that moves along a direction the
+    residuals do not see (a zero singular value of the Jacobian: fewer
+    residuals than parameters, or no effect on them) is not determined by
+    the data: its σ is infinite (a pseudo-inverse gave it 0, "± 0")."""
     k = jacobian.shape[1]
     scale = max(1.0, chi_square / max(n - k, 1))
-    matrix = np.linalg.pinv(jacobian.T @ jacobian) * scale
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
+    tol = max(jacobian.shape) * np.finfo(float).eps * (singular.max() if singular.size else 0.0)
+    rank = int(np.count_nonzero(singular > tol))
+    basis = vt[:rank]
+    matrix = (basis.T / singular[:rank] ** 2) @ basis * scale
+    unseen = np.eye(k) - basis.T @ basis  # the projector on the directions the residuals do not see
+    undetermined = np.linalg.norm(unseen, axis=0) > 1e-8
     sigma = np.sqrt(np.clip(np.diag(matrix), 0.0, None))
+    sigma[undetermined] = math.inf
     with np.errstate(divide="ignore", invalid="ignore"):
         correlation = matrix / np.outer(sigma, sigma)
     return sigma, np.clip(np.nan_to_num(correlation, nan=0.0), -1.0, 1.0)

@@ -13,6 +13,7 @@ criterion of ``selection`` most, while one does.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -120,7 +121,7 @@ class Result:
                 {
                     "effect": c.effect_id,
                     "parameters": {**c.labels, **effect.values},
-                    "uncertainties": effect.sigmas,
+                    "uncertainties": _finite_or_none(effect.sigmas),
                     "description": effect.describe(self.baseline.model),
                     "evidence": step.chosen.evidence,
                     "gap_after": step.fit.gaps.total,
@@ -152,7 +153,7 @@ class Result:
                 "bic": fit.bic,
                 "evidence": trial.evidence,
                 "parameters": {**c.labels, **effect.values},
-                "uncertainties": effect.sigmas,
+                "uncertainties": _finite_or_none(effect.sigmas),
                 "seconds": fit.seconds,
             }
             if trial.refused:
@@ -366,6 +367,8 @@ class _Selection:
             effect = fit.effects[-1]
             change = Change.between(self.frequency_hz, current, fit, patterns)
             refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
+            if refused is None and fit.n_parameters >= fit.n_residuals:
+                refused = f"{fit.n_parameters} parameters fitted to {fit.n_residuals} residuals: the data cannot decide"
             trials.append(Trial(fit, self.criterion.evidence(current, fit, tried), refused))
         return trials
 
@@ -441,3 +444,8 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")
     return written
+
+
+def _finite_or_none(values: dict[str, float]) -> dict[str, float | None]:
+    """Uncertainties for JSON: None where a parameter is not determined by the data (σ infinite) or not fitted."""
+    return {name: value if math.isfinite(value) else None for name, value in values.items()}
