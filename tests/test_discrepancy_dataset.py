@@ -1,6 +1,7 @@
 """Loading measured datasets: conventions, and refusals that name file, line and column."""
 
 import os
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -438,3 +439,45 @@ def test_static_deflections_follow_the_model_surfaces(tmp_path):
     (folder / "static.csv").write_text("mach,q_psf,theta_t_deg,delta_te_deg,pitch_deg\n0.77,120,1.4,2,2.0\n")
     with pytest.raises(DatasetError, match=r"static\.csv, line 1, column delta_us_deg: missing required column"):
         load_dataset(folder)
+
+
+@pytest.mark.parametrize(
+    "file, old, new, message",
+    [
+        (
+            "static.csv",
+            "delta_ls_deg",
+            "delta_LS_deg",
+            "column 6: unknown column 'delta_LS_deg' (did you mean delta_ls",
+        ),
+        (
+            "frf.csv",
+            "velocity_fps",
+            "velocity_fsp",
+            "column 2: unknown column 'velocity_fsp' (did you mean velocity_fps",
+        ),
+        ("frf.csv", "coherence", "coherense", "column 8: unknown column 'coherense' (did you mean coherence"),
+    ],
+)
+def test_a_near_miss_of_a_column_is_refused_not_ignored(tmp_path, file, old, new, message):
+    """Extra columns are ignored, but one whose name is nearly a column of the
+    format would have been ignored while its values were replaced by the
+    default (an LS deflection read as 0, a speed by dataset.toml's)."""
+    folder = _copy(tmp_path)
+    _edit(folder, file, old, new)
+    with pytest.raises(DatasetError, match="^" + re.escape(f"{file}, line 1, {message}")):
+        load_dataset(folder)
+
+
+def test_a_nul_anywhere_is_refused_and_empty_field_lines_are_skipped(tmp_path):
+    """A NUL character, even in an ignored column, is refused with its line
+    (the csv module reads it as a character); a line of empty fields only is
+    skipped like a blank one, as the format says."""
+    folder = tmp_path / "static"
+    folder.mkdir()
+    header = "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,delta_ls_deg,pitch_deg,note\n"
+    (folder / "static.csv").write_text(header + "0.65,112,1.6,0,0,0,2.1,ok\n,,,,,,,\n0.65,115,1.6,0,0,0,2.0,o\x00k\n")
+    with pytest.raises(DatasetError, match=r"^static\.csv, line 4: contains a NUL character$"):
+        load_dataset(folder)
+    (folder / "static.csv").write_text(header + "0.65,112,1.6,0,0,0,2.1,ok\n,,,,,,,\n0.65,115,1.6,0,0,0,2.0,ok\n")
+    assert list(load_dataset(folder).static.q_psf) == [112.0, 115.0]

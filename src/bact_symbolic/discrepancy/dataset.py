@@ -46,6 +46,10 @@ NOISE_KEYS = {
 TOML_KEYS = ("name", "description", "mach", "velocity_fps", "noise")
 #: The columns dataset.toml may give for rows that lack them.
 DATASET_DEFAULTS = ("mach", "velocity_fps")
+#: Columns a file may have beyond its required ones and defaults.
+OPTIONAL_COLUMNS = ("coherence",)
+#: A static deflection column, of any surface (the model's or another's).
+SURFACE_COLUMN = re.compile(r"delta_[a-z][a-z0-9]*_deg")
 #: The static file needs the deflection columns of this many of the model's
 #: first surfaces (the paper's Table 6 gives TE and US); the others may be absent (zero).
 REQUIRED_STATIC_SURFACES = 2
@@ -224,13 +228,10 @@ def _records(name: str, text: str) -> list[tuple[int, list[str]]]:
         except StopIteration:
             return records
         except csv.Error as error:
-            if "end of data" in str(error):
-                reason = "a quoted field is not closed"
-            elif "NUL" in str(error):
-                reason = "contains a NUL character"
-            else:
-                reason = f"not valid CSV ({error})"
+            reason = "a quoted field is not closed" if "end of data" in str(error) else f"not valid CSV ({error})"
             raise DatasetError(f"{name}, line {start}: {reason}") from None
+        if any("\x00" in cell for cell in cells):  # (this Python's csv module reads a NUL as a character)
+            raise DatasetError(f"{name}, line {start}: contains a NUL character")
         records.append((start, cells))
         start = reader.line_num + 1
 
@@ -254,6 +255,18 @@ class _Table:
                 raise DatasetError(f"{self.name}, line {header_line}, column {column}: column given twice")
             seen.add(column)
         self.defaults = dict(defaults)
+        known = (*required, *OPTIONAL_COLUMNS, *self.defaults)
+        for number, column in enumerate(header, start=1):
+            # extra columns are ignored, but not a near-miss of a known one; a surface's deflection
+            # (delta_le_deg) is a well-formed column of a surface this model does not have
+            if column not in known and not SURFACE_COLUMN.fullmatch(column):
+                near = [k for k in known if k.lower() == column.lower() and k not in seen]
+                near = near or difflib.get_close_matches(column, [k for k in known if k not in seen], n=1, cutoff=0.85)
+                if near:
+                    raise DatasetError(
+                        f"{self.name}, line {header_line}, column {number}: unknown column {column!r} "
+                        f"(did you mean {near[0]}? column names are exact and lower case)"
+                    )
         for column in required:
             if column not in seen and column not in self.defaults:
                 hint = f" (or give {column} in dataset.toml)" if column in DATASET_DEFAULTS else ""
