@@ -295,3 +295,22 @@ def test_a_marginal_loop_has_no_stationary_response_and_says_why(model):
             call()
     with pytest.raises(InputError, match="is unstable at 160 psf"):
         closed_loop_rms(model, K, 160.0, 400.0)
+
+
+@pytest.mark.parametrize("dt, a", [(0.0, 0.0), (0.01, 1.0)])
+def test_an_integrator_outside_the_wing_loop_does_not_take_the_flutter_pole(model, dt, a):
+    """A PI controller on the lower spoiler (which does not move the wing):
+    its integrator's pole stays at s = 0, the wing flutters as in the open
+    loop. At the crossing itself the wing's pole is still just left of the
+    integrator's, so both the loop's and the plant's own poles are taken just
+    past it; the plant's were taken at the crossing, and the point was
+    "divergence, 0 Hz, controller"."""
+    from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.controller.file import make_controller
+
+    K = make_controller(["tei"], ["ls_cmd"], [[a]], [[1.0]], [[0.1]], [[0.1]], dt=dt)
+    point = closed_loop_flutter_point(model, K, 400.0)
+    open_point = flutter_point(model, 400.0)
+    assert (point.kind, point.mode) == ("flutter", "pitch"), point
+    assert abs(point.q_psf / open_point.q_psf - 1) < 2e-6
+    assert abs(point.frequency_hz / open_point.frequency_hz - 1) < 1e-6

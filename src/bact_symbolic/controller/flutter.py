@@ -653,10 +653,10 @@ def _critical_pole(
     the unstable one: at q̄ itself (within rtol of the crossing) a marginal
     pole (a controller's exact integrator) may still lie to its right."""
     dt = growth.controller.dt
-    A, *_, outside = growth.plant(np.float64(q))
+    past = q * (1 + 2 * rtol) if q > 0 else q
+    A, *_, outside = growth.plant(np.float64(past))  # (the plant's own poles just past the crossing too)
     closing, names = _closing(growth, CLOSING_STEPS)
     below = scan.grid < q
-    past = q * (1 + 2 * rtol) if q > 0 else q
     rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([past]))]
     last = track_modes(np.concatenate(rows, axis=0))[-1]
     scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
