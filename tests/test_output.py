@@ -424,8 +424,8 @@ def test_the_package_own_folders_are_never_replaced_even_without_model():
     for folder in (shipped_model, package, package.parent, shipped_model.parent):
         with pytest.raises(InputError, match="refusing to replace a folder that holds"):
             check_replaceable(folder.absolute(), "bact plot vg", force=True)
-    for folder in (parameter_folder, shipped_model / "matlab"):  # folders in the package's
-        with pytest.raises(InputError, match="refusing to replace a folder of the package"):
+    for folder in (parameter_folder, shipped_model / "matlab", shipped_model / "new-output"):  # in the package's
+        with pytest.raises(InputError, match="refusing to write into a folder of the package"):
             check_replaceable(folder.absolute(), "bact plot vg", force=True)
     example = package / "data" / "examples" / "controllers" / "lqg-te-170psf.toml"
     with pytest.raises(InputError, match="refusing to replace one of the command's inputs"):

@@ -164,14 +164,14 @@ def check_replaceable(
 ) -> None:
     """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless
     ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
-    if not target.is_dir():
-        return
     for path in _guarded(keep):
         if target == path or target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
-    for path in package_folders():
+    for path in package_folders():  # (a new folder there too: a second run could not replace it)
         if path in target.parents:
-            raise InputError(f"{option} {target}: refusing to replace a folder of the package ({path})")
+            raise InputError(f"{option} {target}: refusing to write into a folder of the package ({path})")
+    if not target.is_dir():
+        return
     try:
         entries = sorted(path.name for path in target.iterdir())
     except OSError as error:
