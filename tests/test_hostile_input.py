@@ -360,7 +360,9 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
     naming it (they were numpy's broadcast errors, silent values, a
     tuple.index error, 'unknown parameter K' and AttributeErrors)."""
     import bact_symbolic
-    from bact_symbolic.analysis.flutter import flutter_boundary
+    from bact_symbolic.analysis.equilibrium import static_equilibrium
+    from bact_symbolic.analysis.flutter import flutter_boundary, flutter_rows
+    from bact_symbolic.analysis.sensitivity import equilibrium_sensitivity
     from bact_symbolic.controller.design import LqgWeights, design_lqg
     from bact_symbolic.controller.file import make_controller
     from bact_symbolic.controller.flutter import closed_loop_flutter_point
@@ -368,6 +370,7 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
 
     model = bact_symbolic.load_model()
     K = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
+    vector = np.asarray(model.parameter_vector(400.0), dtype=float)
     cases = [
         (lambda: model.matrices([100.0, 125.0, 150.0], [300.0, 400.0]), r"q_psf \(3,\), velocity_fps \(2,\) do not"),
         (lambda: model.matrices(125.0, [400.0, 300.0, 300.0], [100.0, 200.0]), "reference_speed_fps \\(2,\\) do not"),
@@ -382,6 +385,12 @@ def test_the_model_and_controller_api_refuse_what_they_cannot_use():
         (lambda: LqgWeights(control=0.0), "^LqgWeights control: 0 is outside the LQG weight range"),
         (lambda: design_lqg(model, 170.0, 400.0, ["tei"], ["te"], {"gain": 1.0}), "^weights: unknown weight 'gain'"),
         (lambda: margins(model, K, 170.0, rtol=2.0), r"^rtol must be in \[4 eps, 0.01\), got 2.0$"),
+        (lambda: model.matrices(100.0, []), "^velocity_fps must hold at least one speed"),
+        (lambda: static_equilibrium(model, 100.0, 4.5, [1.0]), "^deflections_deg must map surface names to deg"),
+        (lambda: static_equilibrium(model, [100.0, 120.0], [4.5, 0.0, 1.0]), r"q_psf \(2,\), theta_t_deg \(3,\)"),
+        (lambda: equilibrium_sensitivity(model, 120.0, 4.5, [1.0, 0.0, 0.0]), "^delta_deg must map surface names"),
+        (lambda: flutter_rows(model, [["a"] * len(model.parameter_names)]), "^parameter_vectors must hold numbers"),
+        (lambda: flutter_rows(model, [vector, vector], [300.0, 400.0, 500.0]), r"one per row \(2\), got shape \(3,\)$"),
         (lambda: flutter_boundary(model, [[300.0, 400.0], [500.0, 600.0]]), r"^velocities_fps must be a 1-D sequence"),
     ]
     for call, message in cases:

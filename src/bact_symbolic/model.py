@@ -277,6 +277,8 @@ class Model:
                 raise InputError(f"{name} must be positive and finite, got {velocity_fps!r}, {reference_speed_fps!r}")
             return self._scalar_coefficients(velocity, reference)
         velocity = check_condition("velocity_fps", velocity_fps)
+        if velocity.size == 0:
+            raise InputError("velocity_fps must hold at least one speed, got an empty array")
         if reference_speed_fps is not None:
             check_condition("reference_speed_fps", reference_speed_fps)
             _check_broadcast(velocity_fps=velocity, reference_speed_fps=reference_speed_fps)

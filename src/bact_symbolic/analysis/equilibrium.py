@@ -58,6 +58,21 @@ def _out(value: np.ndarray) -> float | np.ndarray:
     return float(value) if np.ndim(value) == 0 else value
 
 
+def deflections_by_surface(model: Model, deflections, argument: str) -> dict:
+    """The surface deflections (deg) given by surface name, checked: a mapping of the model's surface names."""
+    if deflections is None:
+        return {}
+    if not isinstance(deflections, Mapping):
+        raise InputError(
+            f"{argument} must map surface names to deg (e.g. {{'{model.surface_names[0]}': 5.0}}), "
+            f"got {type(deflections).__name__}"
+        )
+    for name in deflections:
+        if name not in model.surface_names:
+            raise InputError(f"unknown surface {name!r}: choose from {', '.join(model.surface_names)}")
+    return dict(deflections)
+
+
 def static_equilibrium(
     model: Model,
     q_psf,
@@ -72,12 +87,13 @@ def static_equilibrium(
     q = check_condition("q_psf", q_psf, allow_zero=True)
     mach_value = check_condition("mach", mach)
     theta_t = check_condition("theta_t_deg", theta_t_deg, any_sign=True)
-    given = dict(deflections_deg or {})
-    for name in given:
-        if name not in model.surface_names:
-            raise InputError(f"unknown surface {name!r}: choose from {', '.join(model.surface_names)}")
+    given = deflections_by_surface(model, deflections_deg, "deflections_deg")
     deltas = [check_condition(f"delta_{name}_deg", given.get(name, 0.0), any_sign=True) for name in model.surface_names]
-    shape = np.broadcast_shapes(q.shape, theta_t.shape, mach_value.shape, *(d.shape for d in deltas))
+    try:
+        shape = np.broadcast_shapes(q.shape, theta_t.shape, mach_value.shape, *(d.shape for d in deltas))
+    except ValueError:
+        shapes = ", ".join(f"{n} {a.shape}" for n, a in (("q_psf", q), ("theta_t_deg", theta_t), ("mach", mach_value)))
+        raise InputError(f"the shapes of {shapes} and the deflections do not broadcast together") from None
     q, theta_t, mach_value, *deltas = (np.broadcast_to(a, shape) for a in (q, theta_t, mach_value, *deltas))
     delta_rad = np.radians(np.stack(deltas, axis=-1))
     q0 = np.moveaxis(model.equilibrium(q, np.radians(theta_t), delta_rad), -1, 0)

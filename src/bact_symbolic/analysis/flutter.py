@@ -417,7 +417,10 @@ def flutter_rows(
     one speed or one per row (fps). The search is batched over the rows (no
     Python loop over them; at most ``ROWS_PER_BLOCK`` at a time); each row gets its
     own outcome, never dropped."""
-    params = np.asarray(parameter_vectors, dtype=float)
+    params = np.asarray(parameter_vectors)
+    if params.dtype.kind not in "iuf":
+        raise InputError(f"parameter_vectors must hold numbers, got an array of {params.dtype}")
+    params = params.astype(float, copy=False)
     if params.ndim != 2 or params.shape[1] != len(model.parameter_names):
         raise InputError(
             f"parameter_vectors must be (k, {len(model.parameter_names)}) in model.parameter_names order, "
@@ -426,7 +429,10 @@ def flutter_rows(
     if not np.all(np.isfinite(params)):
         bad = int(np.nonzero(~np.all(np.isfinite(params), axis=1))[0][0])
         raise InputError(f"parameter_vectors row {bad} is not finite")
-    velocity = np.broadcast_to(check_condition("velocity_fps", velocity_fps), params.shape[:1]).astype(float)
+    speeds = check_condition("velocity_fps", velocity_fps)
+    if speeds.ndim > 1 or speeds.size not in (1, params.shape[0]):
+        raise InputError(f"velocity_fps must be one speed or one per row ({params.shape[0]}), got shape {speeds.shape}")
+    velocity = np.broadcast_to(speeds.reshape(-1) if speeds.ndim else speeds, params.shape[:1]).astype(float)
     q_max = _check_search(q_max_psf, points, rtol)
     if params.shape[0] == 0:
         empty = np.zeros(0)

@@ -261,6 +261,8 @@ def equilibrium_sensitivity(
     generated = sensitivity_module(model, module)
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     theta_t = check_scalar("theta_t_deg", theta_t_deg, any_sign=True)
+    if delta_deg is not None and not isinstance(delta_deg, Mapping):
+        raise InputError(f"delta_deg must map surface names to deg, got {type(delta_deg).__name__}")
     given = dict(delta_deg or {})
     unknown = sorted(set(given) - set(model.surface_names))
     if unknown:
