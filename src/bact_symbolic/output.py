@@ -22,6 +22,7 @@ Every ``--out DIR`` of the command line goes through ``output_folder``:
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import signal
@@ -214,10 +215,8 @@ _PACKAGES = (
 )
 
 
-def package_folders() -> list[Path]:
-    """The folders the running package is read from (the shipped model and its
-    parameters among them): every command's input, whether or not ``--model``
-    names a model, so never replaced by an output, nor a file in them."""
+@functools.cache
+def _package_folders() -> tuple[Path, ...]:
     import importlib.util
 
     folders = []
@@ -225,7 +224,14 @@ def package_folders() -> list[Path]:
         with suppress(ImportError, ValueError):
             spec = importlib.util.find_spec(name)
             folders += [Path(path).absolute() for path in (spec.submodule_search_locations or ()) if spec]
-    return folders
+    return tuple(folders)
+
+
+def package_folders() -> list[Path]:
+    """The folders the running package is read from (the shipped model and its
+    parameters among them): every command's input, whether or not ``--model``
+    names a model, so never replaced by an output, nor a file in them."""
+    return list(_package_folders())
 
 
 @contextmanager

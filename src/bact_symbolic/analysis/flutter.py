@@ -331,11 +331,6 @@ def _positive(name: str, value) -> float:
     return check_scalar(name, value)
 
 
-def _check_search(q_max_psf, points, rtol) -> float:
-    """The search settings checked (``check_search``); q_max (psf)."""
-    return check_search(q_max_psf, points, rtol)[0]
-
-
 def check_search(q_max_psf, points, rtol) -> tuple[float, int, float]:
     """(q_max psf, points, rtol) of a flutter search, each checked: q_max
     positive, points a whole number in the command line's range (``ranges.POINTS``),
@@ -343,14 +338,15 @@ def check_search(q_max_psf, points, rtol) -> tuple[float, int, float]:
     q_max = _positive("q_max_psf", q_max_psf)
     if not (type(points) is int and ranges.POINTS.contains(points)):
         points = ranges.POINTS.check(points, "points")
-    if not (type(rtol) is float and _SMALLEST_RTOL <= rtol < 1):
+    if not (type(rtol) is float and SMALLEST_RTOL <= rtol < 1):
         rtol = check_scalar("rtol", rtol, any_sign=True)
-        if not _SMALLEST_RTOL <= rtol < 1:
+        if not SMALLEST_RTOL <= rtol < 1:
             raise InputError(f"rtol must be in [4 eps, 1), got {rtol!r}")
     return q_max, points, rtol
 
 
-_SMALLEST_RTOL = 4 * float(np.finfo(float).eps)
+#: The finest relative tolerance a search may ask for.
+SMALLEST_RTOL = 4 * float(np.finfo(float).eps)
 
 
 def _rows(solution: flutter_search.RowsSolution, velocity: np.ndarray, q_max: float) -> FlutterRows:
@@ -386,7 +382,7 @@ def flutter_point(
     mode is followed from q̄ = 0 by continuity to name it. The parameter
     vector and in-vacuo modes are computed once per model and speed."""
     velocity = _positive("velocity_fps", velocity_fps)
-    q_max = _check_search(q_max_psf, points, rtol)
+    q_max = check_search(q_max_psf, points, rtol)[0]
     try:
         params, start = _prepared(model, velocity)
     except np.linalg.LinAlgError:
@@ -433,7 +429,7 @@ def flutter_rows(
     if speeds.ndim > 1 or speeds.size not in (1, params.shape[0]):
         raise InputError(f"velocity_fps must be one speed or one per row ({params.shape[0]}), got shape {speeds.shape}")
     velocity = np.broadcast_to(speeds.reshape(-1) if speeds.ndim else speeds, params.shape[:1]).astype(float)
-    q_max = _check_search(q_max_psf, points, rtol)
+    q_max = check_search(q_max_psf, points, rtol)[0]
     if params.shape[0] == 0:
         empty = np.zeros(0)
         return FlutterRows(velocity, empty, empty, (), (), empty.astype(complex), q_max)

@@ -34,6 +34,7 @@ from types import ModuleType
 
 import numpy as np
 
+from bact_symbolic.analysis.equilibrium import deflections_by_surface
 from bact_symbolic.analysis.flutter import FlutterPoint, flutter_point
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
@@ -261,12 +262,7 @@ def equilibrium_sensitivity(
     generated = sensitivity_module(model, module)
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     theta_t = check_scalar("theta_t_deg", theta_t_deg, any_sign=True)
-    if delta_deg is not None and not isinstance(delta_deg, Mapping):
-        raise InputError(f"delta_deg must map surface names to deg, got {type(delta_deg).__name__}")
-    given = dict(delta_deg or {})
-    unknown = sorted(set(given) - set(model.surface_names))
-    if unknown:
-        raise InputError(f"unknown surface(s) {', '.join(unknown)}; the model's are {', '.join(model.surface_names)}")
+    given = deflections_by_surface(model, delta_deg, "delta_deg")
     deltas = {name: check_scalar(f"delta_{name}_deg", given.get(name, 0.0), any_sign=True)
               for name in model.surface_names}  # fmt: skip
     delta_rad = np.radians([deltas[name] for name in generated.SURFACE_NAMES])

@@ -603,7 +603,6 @@ def _prepared(model: Model, controller: Controller, velocity: float) -> _Prepare
 
 def _fingerprint(controller: Controller) -> tuple:
     """The controller's contents (its arrays by value: an array changed in place is a new controller)."""
-    check_controller(controller)
     arrays = tuple((array.shape, array.tobytes()) for array in (controller.A, controller.B, controller.C, controller.D))
     return (controller.inputs, controller.outputs, controller.dt, controller.delay_samples, controller.source, arrays)
 

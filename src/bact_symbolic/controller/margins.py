@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bact_symbolic.analysis.flutter import first_crossing
+from bact_symbolic.analysis.flutter import SMALLEST_RTOL, first_crossing
 from bact_symbolic.analysis.frequency import evaluate_at
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane
@@ -157,7 +157,7 @@ def margins(
     velocity = check_scalar("velocity_fps", velocity_fps)
     limit = check_scalar("gain_limit", gain_limit)
     rtol = check_scalar("rtol", rtol)
-    if not 4 * np.finfo(float).eps <= rtol < 0.01:  # (the margins are searched to this relative tolerance)
+    if not SMALLEST_RTOL <= rtol < 0.01:  # (the margins are searched to this relative tolerance)
         raise InputError(f"rtol must be in [4 eps, 0.01), got {rtol!r}")
     if limit <= 1:
         raise InputError(f"gain_limit must be above 1, got {limit:g}")

@@ -147,7 +147,7 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     where = f"the closed loop with {controller.source}"
     if growth > MARGINAL_GROWTH:
         raise UnstableLoop(f"{where} is unstable at {q:g} psf, {velocity:g} fps: its response is unbounded")
-    if growth >= 0 or (loop.digital and np.abs(values).max() >= 1):
+    if growth >= 0:  # (digital: ln|z| >= 0, that is |z| >= 1)
         # stable to the flutter analyses (within MARGINAL_GROWTH), but with no stationary response
         raise UnstableLoop(
             f"{where} is marginally stable at {q:g} psf, {velocity:g} fps (a pole on the stability boundary, "
