@@ -76,8 +76,12 @@ def check_toml_numbers(text: str, where: str, error: type[InputError] = InputErr
         if _other_form(token):
             raise error(f"{where}, line {line}: {token!r} is not a number (plain decimal or scientific notation)")
         if math.isinf(float(token)):
-            shown = token if len(token) <= 24 else token[:20] + "..."
-            raise error(f"{where}, line {line}: {shown} is beyond the range of a number")
+            raise error(f"{where}, line {line}: {_shortened(token)} is beyond the range of a number")
+
+
+def _shortened(text: str) -> str:
+    """A number's text cut for a message (an integer of 400 digits)."""
+    return text if len(text) <= 24 else text[:20] + "..."
 
 
 def _number_text(value: float) -> str:
@@ -123,8 +127,7 @@ class Range:
 
     def refusal(self, text: str) -> str:
         """Why a number is refused: the number as given and the range."""
-        shown = text if len(text) <= 24 else text[:20] + "..."  # (an integer of 400 digits)
-        return f"{shown} is outside the {self.quantity} range {self}"
+        return f"{_shortened(text)} is outside the {self.quantity} range {self}"
 
     def verify(self, value) -> float | int:
         """``value`` (a number, or its text read strictly) if it lies in the range; else ValueError saying why."""

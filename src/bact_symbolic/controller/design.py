@@ -57,12 +57,16 @@ class LqgWeights:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+#: The weights' names, in their order.
+WEIGHT_NAMES = tuple(f.name for f in fields(LqgWeights))
+
+
 def parse_weights(text: str | None, base: LqgWeights | None = None) -> LqgWeights:
     """``NAME=VALUE,...`` (names of ``LqgWeights``) over ``base`` (default the defaults)."""
     weights = base or LqgWeights()
     if not text:
         return weights
-    known = [f.name for f in fields(LqgWeights)]
+    known = WEIGHT_NAMES
     changes = {}
     for item in text.split(","):
         name, sep, value = item.partition("=")
@@ -121,10 +125,9 @@ def design_lqg(
 
     weights = weights or LqgWeights()
     if not isinstance(weights, LqgWeights):  # a mapping of the weights' names
-        known = [f.name for f in fields(LqgWeights)]
-        unknown = [name for name in dict(weights) if name not in known]
+        unknown = [name for name in dict(weights) if name not in WEIGHT_NAMES]
         if unknown:
-            raise InputError(f"weights: unknown weight {unknown[0]!r}: choose from {', '.join(known)}")
+            raise InputError(f"weights: unknown weight {unknown[0]!r}: choose from {', '.join(WEIGHT_NAMES)}")
         weights = LqgWeights(**dict(weights))
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     velocity = check_scalar("velocity_fps", velocity_fps)
