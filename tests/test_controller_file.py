@@ -177,5 +177,23 @@ def test_other_files_are_refused(model, tmp_path):
     with pytest.raises(InputError, match=r"must end in \.toml or \.mat"):
         load_controller(tmp_path / "k.json", model)
     (tmp_path / "k.mat").write_bytes(b"not a mat file")
-    with pytest.raises(InputError, match=r"not a readable MATLAB \.mat file"):
+    with pytest.raises(InputError, match=r"not a readable v5-v7 MAT-file \(.*\); save it with save\('-v7', \.\.\.\)"):
         load_controller(tmp_path / "k.mat", model)
+
+
+@pytest.mark.parametrize(
+    ("head", "kind"),
+    [
+        # MATLAB v7.3: a 512-byte MAT header, then HDF5
+        (b"MATLAB 7.3 MAT-file, Platform: GLNXA64".ljust(512, b" ") + b"\x89HDF\r\n\x1a\n", "an HDF5 file"),
+        (b"\x89HDF\r\n\x1a\n" + bytes(600), "an HDF5 file (MATLAB v7.3, or Octave's -hdf5)"),  # Octave's -hdf5
+        (b"# Created by Octave 8.4.0\n# name: controller\n# type: scalar struct\n", "an Octave text file"),
+    ],
+)
+def test_mat_formats_bact_does_not_read_are_named(model, tmp_path, head, kind):
+    """Not scipy's hint (h5py) nor 'Unknown mat file type, version 0, 0': what the file is, and how to save it."""
+    (tmp_path / "k.mat").write_bytes(head)
+    with pytest.raises(InputError) as error:
+        load_controller(tmp_path / "k.mat", model)
+    message = str(error.value)
+    assert kind in message and "which bact does not read: save it as a v7 MAT-file" in message, message

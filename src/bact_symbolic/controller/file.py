@@ -268,13 +268,36 @@ def _from_fields(fields: Mapping[str, object], source: str, section: str, design
     )
 
 
+#: HDF5's signature: at the start of a file, or at 512 after a MATLAB v7.3 header.
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _unreadable_kind(path: Path) -> str | None:
+    """What a ``.mat`` file is when it is a format bact does not read (MATLAB
+    v7.3 / HDF5, Octave's text format), from its first bytes; None otherwise."""
+    try:
+        with open(path, "rb") as file:
+            head = file.read(520)
+    except OSError as error:
+        raise InputError(f"{path}: cannot be read ({error.strerror or error})") from None
+    if head.startswith(_HDF5_SIGNATURE) or head[512:520] == _HDF5_SIGNATURE or head.startswith(b"MATLAB 7.3"):
+        return "an HDF5 file (MATLAB v7.3, or Octave's -hdf5)"
+    if head.startswith(b"# Created by Octave"):
+        return "an Octave text file"
+    return None
+
+
 def _load_mat(path: Path) -> Controller:
     from scipy.io import loadmat
 
+    kind = _unreadable_kind(path)
+    if kind is not None:
+        raise InputError(f"{path}: {kind}, which bact does not read: save it as a v7 MAT-file (save('-v7', ...))")
     try:
         data = loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as error:  # scipy raises several types for a file it cannot read
-        raise InputError(f"{path}: not a readable MATLAB .mat file ({' '.join(str(error).split())})") from None
+        reason = " ".join(str(error).split())
+        raise InputError(f"{path}: not a readable v5-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
     fields = {key: value for key, value in data.items() if not key.startswith("__")}
     section = ""
     struct = fields.get("controller")
