@@ -106,6 +106,11 @@ def test_mat_json(tmp_path, capsys):
         (["matlab", "--q-psf", "100"], "--q-psf belongs to `bact export mat`"),
         (["matlab", "--velocity-fps", "400"], "--velocity-fps belongs to `bact export mat`"),
         (["fortran"], "invalid choice: 'fortran'"),
+        # values that leave the model no finite answer: an error, no file (the turbulence filter's 1/gamma_p)
+        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "gamma_p=0"], "--set gamma_p=0: the model has"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "g=0"], "--set g=0: the model has no finite"),
+        # the exported functions take V_ref from Table 4's reference speeds
+        (["matlab", "--set", "V_ref=300"], "--set V_ref: the MATLAB functions take V_ref from the turbulence"),
     ],
 )
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv, message):

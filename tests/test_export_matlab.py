@@ -206,6 +206,51 @@ def octave_results(tmp_path_factory, model):
         catch err
             messages{{end + 1}} = err.message;
         end
+        % a misspelt field, a Table 4 value given as a scalar, a misspelt column: refused, not ignored
+        misspelt = {{{{'Ktheta', 3300}}, {{'alpha_t', 0.2}}, {{'V_ref', 300}}}};
+        for i = 1:numel(misspelt)
+            p = bact_parameters();
+            p.(misspelt{{i}}{{1}}) = misspelt{{i}}{{2}};
+            try
+                bact_state_space(100, 400, p);
+                messages{{end + 1}} = 'no error';
+            catch err
+                messages{{end + 1}} = err.message;
+            end
+        end
+        p = bact_parameters();
+        p.turbulence.alpha = p.turbulence.alpha_t;
+        try
+            bact_second_order(100, 400, p);
+            messages{{end + 1}} = 'no error';
+        catch err
+            messages{{end + 1}} = err.message;
+        end
+        % no finite answer (the turbulence filter's 1/gamma_p; an overflowing area), a singular mass
+        p = bact_parameters();
+        p.turbulence.gamma_p(:) = 0;
+        try
+            bact_state_space([100, 125], 400, p);
+            messages{{end + 1}} = 'no error';
+        catch err
+            messages{{end + 1}} = err.message;
+        end
+        p = bact_parameters();
+        p.S = 1e307;
+        try
+            bact_second_order(100, 400, p);
+            messages{{end + 1}} = 'no error';
+        catch err
+            messages{{end + 1}} = err.message;
+        end
+        p = bact_parameters();
+        p.m = p.s_htheta^2 / p.I_theta;
+        try
+            bact_state_space(0, 400, p);
+            messages{{end + 1}} = 'no error';
+        catch err
+            messages{{end + 1}} = err.message;
+        end
         try
             {readme_example()}
             readme = 'ok';
@@ -360,7 +405,7 @@ def test_readme_example_runs(octave_results):
 
 def test_bad_input_gets_a_clear_error(octave_results):
     messages = octave_results[0]["messages"]
-    assert len(messages) == 8 and "no error" not in messages
+    assert len(messages) == 15 and "no error" not in messages
     assert "q_psf must be finite and zero or positive" in messages[0]
     assert "velocity_fps must be finite and positive" in messages[1]
     assert "q_psf has 3 conditions and velocity_fps 2" in messages[2]
@@ -368,6 +413,14 @@ def test_bad_input_gets_a_clear_error(octave_results):
     assert messages[5].startswith("bact_second_order: params lacks the field(s) K_h")
     assert "params.zeta_h must be a finite real number" in messages[6]
     assert "the fields of params.turbulence must have one length" in messages[7]
+    assert messages[8] == "bact_state_space: params has the field(s) Ktheta, which the model does not read"
+    table = "(the Table 4 values are columns of params.turbulence, one per reference speed)"
+    assert messages[9].endswith(f"params has the field(s) alpha_t, which the model does not read {table}")
+    assert messages[10].endswith(f"params has the field(s) V_ref, which the model does not read {table}")
+    assert messages[11] == "bact_second_order: params.turbulence has the field(s) alpha, which the model does not read"
+    assert messages[12].startswith("bact_state_space: A(") and "is not finite" in messages[12]
+    assert messages[13].startswith("bact_second_order: ") and "is not finite" in messages[13]
+    assert messages[14].startswith("bact_state_space: the mass matrix is singular at q_psf = 0")
 
 
 # ---------------------------------------------------------------- the files themselves
@@ -464,7 +517,10 @@ def test_augmented_derivation_runs_in_octave(case, tmp_path, model):
     specs, extra, changed = AUGMENTED[case]
     d = derive(augmentations=tuple(spec(name, **options) for name, options in specs), nonlinear=False)
     folder = tmp_path / "matlab"
-    generate.write_files(render_matlab(d, parameter_values(d, model.parameters, extra)), folder)
+    files = render_matlab(d, parameter_values(d, model.parameters, extra))
+    # the augmentations' descriptions (Padé, ξ) in ASCII: older MATLAB reads .m files in the system encoding
+    assert all(text.isascii() for text in files.values())
+    generate.write_files(files, folder)
     module = generate.module_from_source(generate.render_linear(d), f"bact_linear_{case}")
     python = Model(generate.known_values(d).replace(**extra), module)
     q, velocity = np.array([0.0, 60.0, 120.0, 150.0]), np.array([150.0, 250.0, 380.0, 400.0])
@@ -503,3 +559,43 @@ def test_augmented_derivation_runs_in_octave(case, tmp_path, model):
     assert names["states"] == list(module.STATE_NAMES) and len(names["state_units"]) == len(module.STATE_NAMES)
     assert names["coordinates"] == list(module.COORDINATE_NAMES)
     assert all(results["defaults"][name] == value for name, value in extra.items())
+
+
+def test_descriptions_are_spelled_in_ascii():
+    from bact_symbolic.export.matlab import ascii_text
+
+    assert ascii_text("Padé of order 2, per unit ξ") == "Pade of order 2, per unit xi"
+    assert ascii_text("ẋ_i = −b_i x_i; θ̇, Θ, ∂Q/∂α, 2π f_ξ, Tables 1–5, ft²") == (
+        "x_dot_i = -b_i x_i; theta_dot, Theta, dQ/dalpha, 2pi f_xi, Tables 1-5, ft^2"
+    )
+    assert ascii_text("∫") == "<integral>" and ascii_text("plain") == "plain"
+
+
+def test_a_table_4_value_set_on_the_export_holds_at_every_speed(tmp_path, capsys):
+    """``bact export matlab --set alpha_t=...`` fills every column of
+    params.turbulence, as the override does in Python at any speed."""
+    from bact_symbolic import cli, load_model
+
+    folder = tmp_path / "matlab"
+    overrides = {"alpha_t": 0.2, "L_t": 3.0}
+    sets = [arg for name, value in overrides.items() for arg in ("--set", f"{name}={value}")]
+    assert cli.main(["export", "matlab", "--out", str(folder), *sets]) == 0, capsys.readouterr().err
+    q, velocity = np.array([100.0, 100.0, 140.0]), np.array([300.0, 400.0, 500.0])
+    scipy.io.savemat(tmp_path / "conditions.mat", {"q": q, "velocity": velocity})
+    run_octave(
+        f"""
+        addpath('{folder}');
+        data = load('conditions.mat');
+        out = struct();
+        [out.A, out.B, out.C, out.D] = bact_state_space(data.q, data.velocity);
+        save('-v7', 'results.mat', 'out');
+        """,
+        tmp_path,
+    )
+    results = scipy.io.loadmat(tmp_path / "results.mat", simplify_cells=True)
+    expected = load_model(overrides=overrides).matrices(q, velocity)
+    default = load_model().matrices(q, velocity)
+    for matrix in "ABCD":
+        reference = getattr(expected, matrix)
+        assert_matches(_condition(results["out"][matrix], reference.shape), reference, matrix)
+    assert not np.allclose(expected.B, default.B), "the overrides change the turbulence input"

@@ -45,6 +45,7 @@ function [A, B, C, D] = bact_state_space(q_psf, velocity_fps, params)
         [A(:, :, index), B(:, :, index), C(:, :, index), D(:, :, index)] = ...
             matrices(values, q_psf(index), velocity_fps(index));
     end
+    check_finite({A, B, C, D}, {'A', 'B', 'C', 'D'});
 end
 
 function [A, B, C, D] = matrices(params, q_psf, velocity_fps)
@@ -223,6 +224,10 @@ function [A, B, C, D] = matrices(params, q_psf, velocity_fps)
     C_dot(4, 2) = -d_teo.*tmp44;
     D_u = zeros(6, 4);
 
+    if all(isfinite(mass(:))) && rcond(mass) < eps
+        error('bact:input', ['bact_state_space: the mass matrix is singular at q_psf = %g: ' ...
+            'the parameters give the model no solution at this condition'], q_psf);
+    end
     solution = mass \ [F(1:2, :), G(1:2, :)];
     A = F;
     B = G;
@@ -313,6 +318,7 @@ function check_parameters(params)
         'd_teo'
     };
     check_fields(params, required, 'params', true);
+    check_known(params, [required; {'turbulence'}], 'params');
     if ~isfield(params, 'turbulence')
         error('bact:input', 'bact_state_space: params lacks the field turbulence (start from bact_parameters())');
     end
@@ -324,6 +330,7 @@ function check_parameters(params)
         'L_t'
     };
     check_fields(params.turbulence, columns, 'params.turbulence', false);
+    check_known(params.turbulence, columns, 'params.turbulence');
     count = numel(params.turbulence.reference_speed_fps);
     for index = 1:numel(columns)
         if numel(params.turbulence.(columns{index})) ~= count
@@ -332,6 +339,35 @@ function check_parameters(params)
     end
     if any(params.turbulence.reference_speed_fps(:) <= 0)
         error('bact:input', 'bact_state_space: params.turbulence.reference_speed_fps must be positive');
+    end
+end
+
+function check_known(value, names, what)
+%CHECK_KNOWN  value has no field beyond names (a misspelt parameter would be ignored).
+    if ~isstruct(value)
+        return;  % (check_fields says so)
+    end
+    unknown = setdiff(fieldnames(value), names);
+    if isempty(unknown)
+        return;
+    end
+    hint = '';
+    if strcmp(what, 'params') && any(ismember(unknown, {'V_ref', 'reference_speed_fps', 'alpha_t', 'beta_p', 'gamma_p', 'L_t'}))
+        hint = ' (the Table 4 values are columns of params.turbulence, one per reference speed)';
+    end
+    error('bact:input', 'bact_state_space: %s has the field(s) %s, which the model does not read%s', ...
+        what, strjoin(reshape(unknown, 1, []), ', '), hint);
+end
+
+function check_finite(values, names)
+%CHECK_FINITE  Each result finite: parameters that give the model no finite answer are an error.
+    for index = 1:numel(values)
+        bad = find(~isfinite(values{index}), 1);
+        if ~isempty(bad)
+            [row, column, condition] = ind2sub(size(values{index}), bad);
+            error('bact:input', ['bact_state_space: %s(%d, %d, %d) is not finite: the parameters give ' ...
+                'the model no finite answer at this condition'], names{index}, row, column, condition);
+        end
     end
 end
 

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.io
 
 from bact_symbolic.errors import InputError
+from bact_symbolic.finite import require_finite
 from bact_symbolic.model import Model, check_condition, check_scalar
 from bact_symbolic.output import check_output_file, write_file
 
@@ -82,6 +83,8 @@ def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> Mat
     """Write the ``.mat`` file (all or nothing: a temporary file, then renamed)."""
     path = check_output_file(path, ".mat")
     contents = mat_contents(model, q_psf, velocity_fps)
+    # a NaN or infinite matrix is an error, never written (as every command's result)
+    require_finite({name: contents[name] for name in ("A", "B", "C", "D", "parameters")})
 
     def save(temporary: Path) -> None:
         options = {"appendmat": False, "oned_as": "column", "do_compression": True, "long_field_names": True}

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import re
 import textwrap
+import unicodedata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,12 +129,23 @@ def parameter_values(
     rows = parameters.turbulence
     table = None
     if SPEED_PARAMETER in declared:
+        if SPEED_PARAMETER in values:
+            raise InputError(
+                f"--set {SPEED_PARAMETER}: the MATLAB functions take {SPEED_PARAMETER} from the turbulence table's"
+                " reference speeds; it cannot be fixed in an export"
+            )
+        # a Table 4 entry given as one value (--set alpha_t=...) holds at every speed: every column takes it
+        fixed = {n: float(values.pop(n)) for n in TURBULENCE_COLUMNS if n in values}
         table = SpeedTable(
             name="turbulence",
             source="Table 4",
             speed_parameter=SPEED_PARAMETER,
             reference_speeds_fps=tuple(row.reference_speed_fps for row in rows),
-            columns={n: tuple(getattr(row, n) for row in rows) for n in TURBULENCE_COLUMNS if n in declared},
+            columns={
+                n: (fixed[n],) * len(rows) if n in fixed else tuple(getattr(row, n) for row in rows)
+                for n in TURBULENCE_COLUMNS
+                if n in declared
+            },
         )
     return ParameterValues({name: float(v) for name, v in values.items() if name in declared}, table)
 
@@ -357,9 +369,40 @@ def render_matlab(d: Derivation, values: ParameterValues, versions: str | None =
     context = matlab_context(d, values, versions or generate.toolchain_versions())
     environment = code_environment()
     return {
-        filename: environment.get_template(template).render(template=template, **context)
+        filename: ascii_text(environment.get_template(template).render(template=template, **context))
         for filename, template in TEMPLATES.items()
     }
+
+
+#: Spellings of the non-ASCII characters of descriptions and units (MATLAB
+#: before R2020a reads a .m file in the system's encoding).
+_ASCII = {"–": "-", "—": "-", "−": "-", "²": "^2", "³": "^3", "·": "*", "×": "x", "→": "->", "≤": "<=",
+          "≥": ">=", "°": " deg", "∂": "d", "Σ": "sum", "∞": "inf", "≈": "~", "’": "'", "‘": "'", "“": '"',
+          "”": '"', "µ": "mu"}  # fmt: skip
+_DOTS = {"\u0307": "_dot", "\u0308": "_ddot"}
+
+
+def ascii_text(text: str) -> str:
+    """``text`` in ASCII: accents dropped (Padé → Pade), dots spelled (ẋ →
+    x_dot), Greek letters by name (ξ → xi), a few symbols spelled out, any
+    other character by its Unicode name."""
+    if text.isascii():
+        return text
+    out = []
+    spelled = "".join(_ASCII.get(character, character) for character in text)  # (before NFKD reads ² as 2)
+    for character in unicodedata.normalize("NFKD", spelled):
+        if character.isascii():
+            out.append(character)
+        elif unicodedata.combining(character):
+            out.append(_DOTS.get(character, ""))  # accents dropped (e acute → e); dots spelled (x dot → x_dot)
+        else:
+            name = unicodedata.name(character, "")
+            if name.startswith("GREEK"):
+                letter = name.split()[-1].lower()
+                out.append(letter.capitalize() if "CAPITAL" in name else letter)
+            else:
+                out.append(f"<{name.lower() or f'U+{ord(character):04X}'}>")
+    return "".join(out)
 
 
 def write_matlab(files: Mapping[str, str], out: Path) -> list[Path]:
