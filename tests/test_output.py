@@ -431,3 +431,23 @@ def test_the_package_own_folders_are_never_replaced_even_without_model():
     with pytest.raises(InputError, match="refusing to replace one of the command's inputs"):
         check_output_file(example, ".toml", command="bact design lqg", force=True)
     assert example.is_file() and (shipped_model / "bact_linear.py").is_file()
+
+
+def test_dotdot_in_out_names_the_real_folder(tmp_path):
+    """``--out sib/../out``: the earlier output is replaced (not lost aside), and a
+    folder that holds an input is still refused, with --force too."""
+    (tmp_path / "sib").mkdir()
+    target = tmp_path / "out"
+    with output_folder(target, "bact test") as folder:
+        (folder / "a.txt").write_text("a")
+    with output_folder(tmp_path / "sib" / ".." / "out", "bact test") as folder:
+        (folder / "b.txt").write_text("b")
+    assert entries(target) == [MARKER, "b.txt"]
+    assert entries(tmp_path) == ["out", "sib"]  # nothing left aside
+    (target / "input.toml").write_text("x")
+    with (
+        pytest.raises(InputError, match="holds"),
+        output_folder(tmp_path / "sib" / ".." / "out", "bact test", force=True, keep=[target / "input.toml"]),
+    ):
+        pass
+    assert (target / "input.toml").exists()

@@ -40,11 +40,21 @@ FILE_MODE = 0o644
 FOLDER_MODE = 0o755
 
 
+def _normalized(out: str | os.PathLike) -> Path:
+    """``out`` absolute, with its folders resolved (``..``, ``.`` and links above the
+    last component), the last component kept as given (a link there is refused by the
+    callers): the renames beside it and the checks against inputs then see the real place."""
+    raw = Path(out).expanduser().absolute()
+    if raw.name in ("", "..", "."):
+        return raw.resolve()
+    return raw.parent.resolve() / raw.name
+
+
 def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> Path:
     """``out`` as an absolute path that can be created and written; else InputError naming ``option``."""
     if out is None or not str(out).strip():
         raise InputError(f"{option}: give a folder name (got an empty one)")
-    target = Path(out).expanduser().absolute()
+    target = _normalized(out)
     if target.is_symlink():
         raise InputError(f"{option} {out}: is a symbolic link; give the folder itself")
     if target.exists() and not target.is_dir():
@@ -90,7 +100,7 @@ def check_output_file(
     replaced only with ``force`` (without ``command`` any file is replaced)."""
     if out is None or not str(out).strip():
         raise InputError(f"{option}: give a file name (got an empty one)")
-    target = Path(out).expanduser().absolute()
+    target = _normalized(out)
     if str(out).endswith(("/", os.sep)) or target.is_dir():
         raise InputError(f"{option} {out}: is a folder; give a file name ending in {suffix}")
     if target.suffix.lower() != suffix:
@@ -168,7 +178,8 @@ def check_replaceable(
     for path in _guarded(keep):
         if target == path or target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
-    for path in package_folders():  # (a new folder there too: a second run could not replace it)
+    for path in {*package_folders(), *(folder.resolve() for folder in package_folders())}:
+        # (a new folder there too: a second run could not replace it)
         if path in target.parents:
             raise InputError(f"{option} {target}: refusing to write into a folder of the package ({path})")
     if not target.is_dir():
@@ -201,7 +212,7 @@ def _guarded(keep: Sequence[Path]) -> list[Path]:
     for where in (Path.cwd, Path.home):
         with suppress(OSError, RuntimeError, KeyError):  # a removed current folder, no home
             guarded.append(where())
-    return guarded
+    return list(dict.fromkeys([*guarded, *(path.resolve() for path in guarded)]))  # as given and resolved
 
 
 #: The installed package's folders: its source, and the project's top-level folders
