@@ -314,3 +314,26 @@ def test_an_integrator_outside_the_wing_loop_does_not_take_the_flutter_pole(mode
     assert (point.kind, point.mode) == ("flutter", "pitch"), point
     assert abs(point.q_psf / open_point.q_psf - 1) < 2e-6
     assert abs(point.frequency_hz / open_point.frequency_hz - 1) < 1e-6
+
+
+def test_a_divergence_the_controller_takes_no_part_in_is_the_wings(model, paper_parameters):
+    """The shipped LQG loop is stable until the wing's static divergence,
+    q_D = K_θ/(S c C_Mα) (Eq 18's stiffness K_s − K_a singular). Its
+    accelerometers read nothing at s = 0, so the hand closure's null vector
+    there has no controller part: the pole is named after the wing mode with
+    the larger kinetic energy M_ii |x_i|², not "controller" (the closing and
+    q̄ continuations meet real controller roots on the real axis)."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    K = load_controller(EXAMPLE, model)
+    p = paper_parameters
+    point = closed_loop_flutter_point(model, K, 400.0, rtol=1e-10)
+    q_divergence = p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"])
+    assert point.kind == "divergence" and abs(point.q_psf / q_divergence - 1) < 1e-8, point
+    values, vectors = np.linalg.eig(hand_closure.closed_loop_matrix(p, q_divergence, 400.0, K))
+    vector = vectors[:, np.argmin(np.abs(values))]
+    plant_states = hand_reference.state_space(p, q_divergence, 400.0)[0].shape[0]
+    assert np.abs(vector[plant_states:]).max() < 1e-9 * np.abs(vector).max()
+    # hand state order: h', θ', h, θ, ...
+    energy = {"plunge": p["m"] * abs(vector[2]) ** 2, "pitch": p["I_theta"] * abs(vector[3]) ** 2}
+    assert point.mode == max(energy, key=energy.get), (point, energy)

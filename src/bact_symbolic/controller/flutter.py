@@ -619,7 +619,8 @@ def _pole(prepared: _Prepared, found: loop_search.Crossing, q_max: float, common
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
     frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
     kind = "divergence" if divergence else "flutter"
-    mode = prepared.names()[found.column]
+    matrix = prepared.evaluator.matrix(np.array([found.q_psf]))[0]  # (the kernel's own form: cheap)
+    mode = _participation_name(prepared.growth, found.q_psf, eigenvalue, prepared.names()[found.column], matrix)
     z = complex(found.mu if found.mu.imag >= 0 else found.mu.conjugate()) if dt > 0 else None
     return ClosedLoopFlutterPoint(
         prepared.velocity, found.q_psf, frequency_hz, kind, mode, eigenvalue, q_max, **common, z=z
@@ -660,7 +661,8 @@ def _critical_pole(
     last = track_modes(np.concatenate(rows, axis=0))[-1]
     scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
     index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
-    eigenvalue, mode = complex(last[index]), names[index]
+    eigenvalue = complex(last[index])
+    mode = _participation_name(growth, past, eigenvalue, names[index])
     if float(growth.outside_growth(A, outside)) > eigenvalue.real:  # a plant pole the loop does not reach
         index_out = np.nonzero(outside)[0]
         own = np.linalg.eigvals(A[np.ix_(index_out, index_out)])
@@ -684,6 +686,70 @@ def _outside_mode(growth: LoopGrowth, outside: np.ndarray, q: float) -> str:
     point = flutter_point(growth.model, growth.velocity)
     same = point.kind in ("flutter", "divergence") and abs(point.q_psf - q) <= 1e-5 * max(q, 1.0)
     return point.mode if same else "plant"
+
+
+def _participation_name(
+    growth: LoopGrowth, q: float, eigenvalue: complex, continued: str, matrix: np.ndarray | None = None
+) -> str:
+    """The critical pole's name checked against its participation factors
+    |x_s y_s| (normalized over the loop's states; the rule of ``modes`` at
+    q̄ = 0) in the loop part at q̄ (psf): the continued name where the
+    controller's states take part by half or more exactly when the name is
+    "controller". Otherwise the continuation crossed an ambiguous meeting of
+    roots (two real roots that join on the real axis and split again) and the
+    participation decides: "controller", or the plant pole named as an
+    in-vacuo mode is (the coordinate with the largest kinetic energy
+    M_ii |x_i|² where the coordinates take half part or more), else by the
+    actuator or state that takes the largest part. ``matrix``: the loop
+    part's matrix at q̄ if known."""
+    dt = growth.controller.dt
+    if matrix is None:
+        matrix = growth.loop_matrix(np.float64(q))
+    target = complex(np.exp(eigenvalue * dt)) if dt > 0 else eigenvalue
+    right, left = _eigenvectors(matrix, target)
+    share = np.abs(right * left)
+    total = share.sum()
+    if not np.isfinite(total) or total == 0:
+        return continued
+    plant_states = int(growth.loop_part().sum())
+    controller = float(share[plant_states:].sum() / total)
+    if (controller >= 0.5) == (continued == "controller"):
+        return continued
+    if controller >= 0.5:
+        return "controller"
+    share = share / total
+    states, model = growth.states, growth.model
+    index = {name: i for i, name in enumerate(states[:plant_states])}
+    coordinates = [c for c in model.coordinate_names if c in index and f"{c}_dot" in index]
+    coordinate_share = sum(share[index[c]] + share[index[f"{c}_dot"]] for c in coordinates)
+    if coordinates and coordinate_share >= 0.5:
+        mass = np.diagonal(model.second_order(0.0, growth.velocity)["M_s"])
+        order = list(model.coordinate_names)
+        energy = [mass[order.index(c)] * abs(right[index[c]]) ** 2 for c in coordinates]
+        chosen = coordinates[int(np.argmax(energy))]
+        return model.coordinate_labels.get(chosen, chosen)
+    groups = {f"{surface} actuator": states_ for surface, states_ in surface_states(model).items()}
+    grouped = {name for states_ in groups.values() for name in states_} | {
+        n for c in coordinates for n in (c, f"{c}_dot")
+    }
+    parts = {label: sum(share[index[n]] for n in names if n in index) for label, names in groups.items()}
+    parts |= {name: share[i] for name, i in index.items() if name not in grouped}
+    return max(parts, key=parts.get)
+
+
+def _eigenvectors(matrix: np.ndarray, value: complex) -> tuple[np.ndarray, np.ndarray]:
+    """The right and left eigenvectors (n,) of ``matrix`` for its eigenvalue
+    nearest ``value``: one step of inverse iteration each, shifted off
+    ``value`` by 1e-10 of its size (``value`` within rtol of the eigenvalue
+    still amplifies its eigenvector over the others by the eigenvalues' gap
+    over rtol); NaN where the shifted matrix is singular."""
+    n = matrix.shape[-1]
+    shifted = matrix - (value + 1e-10 * max(abs(value), 1.0) * (1 + 1j)) * np.eye(n)
+    try:
+        right, left = np.linalg.solve(np.stack([shifted, shifted.conj().T]), np.ones((2, n, 1), dtype=complex))
+    except np.linalg.LinAlgError:
+        return np.full(n, np.nan, dtype=complex), np.full(n, np.nan, dtype=complex)
+    return right[:, 0], left[:, 0]
 
 
 def closed_loop_flutter_boundary(
