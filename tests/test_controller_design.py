@@ -122,3 +122,22 @@ def test_a_surface_that_cannot_reach_the_unstable_mode_is_refused(model):
     as_lists = design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"])
     assert as_text.sensors == ("tei", "teo") and as_text.surfaces == ("te",)
     np.testing.assert_array_equal(as_text.controller.A, as_lists.controller.A)
+
+
+@pytest.mark.slow
+def test_design_on_a_model_with_an_uncoupled_mode_is_the_paper_models(model, design):
+    """A structural mode at its neutral values (no shape: it does not couple)
+    leaves the design model and the weights as the paper model's (its
+    coordinate is not reached; the energy weight used to look it up)."""
+    from bact_symbolic.derivation import bact, generate
+    from bact_symbolic.derivation.augmentations import spec
+    from bact_symbolic.model import Model
+
+    derivation = bact.derive(augmentations=(spec("structural_mode"),), nonlinear=False)
+    module = generate.module_from_source(generate.render_linear(derivation), "with_mode")
+    augmented = Model(generate.known_values(derivation), module)
+    other = design_lqg(augmented, 170.0, 400.0, ["tei", "teo"], ["te"])
+    assert other.states == design.states
+    for key in "ABCD":
+        ours = getattr(design.controller, key)
+        np.testing.assert_allclose(getattr(other.controller, key), ours, rtol=1e-8, atol=1e-10 * np.abs(ours).max())

@@ -337,3 +337,27 @@ def test_a_divergence_the_controller_takes_no_part_in_is_the_wings(model, paper_
     # hand state order: h', θ', h, θ, ...
     energy = {"plunge": p["m"] * abs(vector[2]) ** 2, "pitch": p["I_theta"] * abs(vector[3]) ** 2}
     assert point.mode == max(energy, key=energy.get), (point, energy)
+
+
+@pytest.mark.parametrize("name", ["first-order", "example"])
+def test_a_surface_that_reaches_the_wing_only_through_the_airloads_is_in_the_loop(model, paper_parameters, name):
+    """Without inertial coupling (s_hδ = s_θδ = 0) the TE command moves the
+    wing only through the airloads, nothing at q̄ = 0: the loop is the same
+    and the hand closure's flutter point is found (the loop used to be taken
+    at q̄ = 0 without the wing: a wrong point, or numpy's broadcast error)."""
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    uncoupled = {"s_hdelta_te": 0.0, "s_thetadelta_te": 0.0}
+    if name == "example":
+        K = load_controller(EXAMPLE, model)
+    else:
+        K = make_controller(["tei"], ["te_cmd"], [[-10.0]], [[1.0]], [[0.05]], [[0.0]])
+    p = paper_parameters | uncoupled
+    point = closed_loop_flutter_point(model.with_parameters(**uncoupled), K, 400.0, rtol=1e-10)
+    q_hand, f_hand = hand_closure.flutter(p, 400.0, K, q_max=500.0)
+    assert abs(point.q_psf / q_hand - 1) < 1e-6 and abs(point.frequency_hz - f_hand) <= 1e-6 * max(f_hand, 1), (
+        point,
+        q_hand,
+        f_hand,
+    )

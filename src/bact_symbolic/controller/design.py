@@ -198,8 +198,12 @@ def _energy_weight(model: Model, states: tuple[str, ...], q: float, velocity: fl
     M, K = second["M_s"], second["K_s"]
     Q = np.zeros((len(states), len(states)))
     coordinates = model.coordinate_names
-    for i, a in enumerate(coordinates):
-        for j, b in enumerate(coordinates):
+    # a coordinate the design model leaves out (not reached by the loop: an uncoupled mode) adds no energy
+    kept = [i for i, a in enumerate(coordinates) if a in states and f"{a}_dot" in states]
+    for i in kept:
+        a = coordinates[i]
+        for j in kept:
+            b = coordinates[j]
             Q[states.index(f"{a}_dot"), states.index(f"{b}_dot")] = M[i, j]
             Q[states.index(a), states.index(b)] = K[i, j]
     return Q

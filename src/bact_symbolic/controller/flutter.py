@@ -169,7 +169,10 @@ class LoopGrowth:
         m = self.model.matrices(q, self.velocity)
         A, B, C, D = m.A, m.B, m.C, m.D
         if self.loop is None:
-            self.loop = reached_mask(A, B, self.u_cols)
+            # the states the commands reach at any q̄, not only at this one: a surface without
+            # inertial coupling reaches the wing only through the airloads (their entries at 1 psf)
+            airloads = self.model.matrices(np.float64(1.0), self.velocity)
+            self.loop = reached_mask(A, B, self.u_cols) | reached_mask(airloads.A, airloads.B, self.u_cols)
             self._index()
         if self._outside_index.size:
             driven = np.any(A[..., self._outside_index[:, None], self._inside]) or np.any(
@@ -549,6 +552,8 @@ class _Prepared:
     def _matrix(self, q: np.ndarray) -> np.ndarray:
         """The loop part's matrix at q̄ (k,); ``Unsettled`` when the plant's states outside the loop move with q̄."""
         A, B, C, D, outside = self.growth.plant(q)
+        if outside.sum() ** 2 != self.outside_block.size:
+            raise loop_search.Unsettled  # the loop grew (checked, not assumed): the sampled search
         if outside.any() and not np.all(A[..., outside[:, None] & outside[None, :]] == self.outside_block.reshape(-1)):
             raise loop_search.Unsettled  # the sampled search handles a moving outside block
         return self.growth.close(A, B, C, D)
