@@ -83,8 +83,18 @@ def mode_is_refused_or_not_fitted(result: dict) -> None:
 def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
     effect = case.partition(":")[0]
     truth, folder = dataset_for(case, tmp_path)
-    result = run(folder).to_json()
+    out = tmp_path / "out" if effect == "structural_mode" else None
+    result = run(folder, out=out).to_json()
     assert result["effect"] == effect, [(r["effect"], r["score"]) for r in result["ranking"][:4]]
+    if out is not None:
+        # the model folder's parameters carry the units of its manifest (the fitted mode's were "-")
+        import tomllib
+
+        listed = tomllib.loads((out / "model" / "parameters.toml").read_text())["parameters"]
+        manifest = json.loads((out / "model" / "manifest.json").read_text())["parameters"]
+        units = {p["name"]: p["unit"] for p in manifest}
+        assert {name: entry["unit"] for name, entry in listed.items()} == {name: units[name] for name in listed}
+        assert listed["mode_frequency_hz"]["unit"] == "Hz"
     check_parameters(effect, result["parameters"], truth.notes)
     assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert [e["effect"] for e in result["effects"]] == [effect]

@@ -431,7 +431,12 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     parameters = replace(parameters, sources={**parameters.sources, **dict.fromkeys(fitted, source)})
     files = dict(derived.files)
     title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
-    declared = [p["name"] for p in json.loads(derived.files[MANIFEST_NAME])["parameters"]]
+    manifest = json.loads(derived.files[MANIFEST_NAME])["parameters"]
+    declared = [p["name"] for p in manifest]
+    # an augmentation's parameters reach the fitted model as overrides, without units: the manifest has them
+    parameters = replace(
+        parameters, units={**parameters.units, **{p["name"]: p["unit"] for p in manifest if p.get("unit")}}
+    )
     names = [name for name in declared if name in parameters]
     files[PARAMETER_FILE] = dump_parameters(parameters, title, names)
     folder = out / "model"
