@@ -141,3 +141,41 @@ def test_design_on_a_model_with_an_uncoupled_mode_is_the_paper_models(model, des
     for key in "ABCD":
         ours = getattr(design.controller, key)
         np.testing.assert_allclose(getattr(other.controller, key), ours, rtol=1e-8, atol=1e-10 * np.abs(ours).max())
+
+
+def test_a_stiff_estimator_is_written_in_balanced_coordinates():
+    """Entries beyond the controller file's ±1e8 (a short command delay's Padé
+    states reach 1e9 in the plant) are brought within it by a diagonal
+    similarity: the same transfer function C (sI − A)⁻¹ B at every s."""
+    from bact_symbolic.controller.design import _within_file_range
+
+    rng = np.random.default_rng(3)
+    n = 6
+    A = rng.normal(size=(n, n))
+    A[4:, 4:] = [[0.0, 1.0], [-1.2e9, -6e4]]  # a second-order Padé block at tau = 1e-4 s
+    L, K = rng.normal(size=(n, 2)), rng.normal(size=(1, n))
+    Ab, Lb, Kb, scale = _within_file_range(A, L, K)
+    assert max(np.abs(m).max() for m in (Ab, Lb, Kb)) <= 1e8
+    assert np.all(np.log2(scale) == np.round(np.log2(scale)))  # powers of two: exact
+    for s in (0.3j, 2.0 + 30j, 1e4j):
+        expected = K @ np.linalg.solve(s * np.eye(n) - A, L)
+        np.testing.assert_allclose(Kb @ np.linalg.solve(s * np.eye(n) - Ab, Lb), expected, rtol=1e-9)
+    same = _within_file_range(A[:4, :4], L[:4], K[:, :4])  # in range: as it is
+    assert np.all(same[0] == A[:4, :4]) and np.all(same[3] == 1)
+
+
+@pytest.mark.slow
+def test_design_on_a_model_with_a_command_delay(model):
+    """The time_delay augmentation (Padé states of 1e9 at its neutral 0.1 ms) designs a
+    controller the file format holds, which stabilizes the loop at its design point."""
+    from bact_symbolic.controller.flutter import closed_loop_eigenvalues
+    from bact_symbolic.derivation import bact, generate
+    from bact_symbolic.derivation.augmentations import spec
+    from bact_symbolic.model import Model
+
+    derivation = bact.derive(augmentations=(spec("time_delay", order=2),), nonlinear=False)
+    module = generate.module_from_source(generate.render_linear(derivation), "with_delay")
+    delayed = Model(generate.known_values(derivation), module)
+    result = design_lqg(delayed, 170.0, 400.0, ["tei", "teo"], ["te"])
+    assert closed_loop_eigenvalues(delayed, result.controller, 170.0, 400.0).stable
+    assert any(" / " in state for state in result.controller.design["states"])  # the scaled states say so

@@ -174,6 +174,7 @@ def design_lqg(
                 f"{worst.real:.4g}{worst.imag:+.4g}j 1/s"
             )
     Ac = A - B @ K - L @ C + L @ D @ K
+    Ac, L, K, scale = _within_file_range(Ac, L, K)
     design = {
         "method": "lqg",
         "generator": "bact design lqg",
@@ -182,10 +183,29 @@ def design_lqg(
         "sensors": list(sensors),
         "surfaces": list(surfaces),
         "weights": weights.as_dict(),
-        "states": [f"estimate of {name}" for name in states],
+        "states": [
+            f"estimate of {name}" + ("" if k == 1 else f" / {k:g}") for name, k in zip(states, scale, strict=True)
+        ],
     }
     controller = make_controller(sensors, commands, Ac, L, -K, np.zeros((len(u), len(y))), source=source, design=design)
     return LqgDesign(controller, q, velocity, sensors, surfaces, weights, states, regulator_poles, estimator_poles)
+
+
+def _within_file_range(Ac: np.ndarray, L: np.ndarray, K: np.ndarray):
+    """The controller (A_c, L, K) as it is where its entries fit the controller
+    file's range; otherwise in the coordinates of a diagonal similarity by
+    powers of two that balances A_c (``scipy.linalg.matrix_balance``: the same
+    transfer function, state i the estimate divided by ``scale[i]``). Stiff
+    plant states (a short command delay's Padé states: entries of 1e9) give
+    an estimator beyond the range otherwise. Returns (A_c, L, K, scale)."""
+    import scipy.linalg
+
+    limit = ranges.CONTROLLER_ENTRY.high
+    scale = np.ones(Ac.shape[0])
+    if max(np.abs(m).max(initial=0.0) for m in (Ac, L, K)) <= limit:
+        return Ac, L, K, scale
+    _, (scale, _) = scipy.linalg.matrix_balance(Ac, permute=False, separate=True)
+    return Ac * scale[None, :] / scale[:, None], L / scale[:, None], K * scale[None, :], scale
 
 
 def _symmetric(matrix: np.ndarray) -> np.ndarray:
