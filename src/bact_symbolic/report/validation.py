@@ -95,7 +95,7 @@ def validation_context(model: Model) -> dict:
         item["label"] = {"delta_us": r"\delta_{\mathrm{US}}", "delta_te": r"\delta_{\mathrm{TE}}"}.get(
             name, r"\theta_T"
         )
-        item["rows"] = f"{inc.baseline + 1}--{inc.changed + 1}"
+        item["rows"] = f"row {inc.baseline + 1} $-$ row {inc.changed + 1}"  # (the paper's sign: baseline − changed)
         item |= {
             "experiment": _fixed(inc.experiment_deg, 1),
             "paper": _fixed(inc.model_deg, 2),
