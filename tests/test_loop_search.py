@@ -162,6 +162,29 @@ def test_the_kernel_agrees_with_the_search_on_every_sample(model, folder):
     assert tried >= len(loops) and settled >= 0.75 * tried, (settled, tried)
 
 
+def test_noisy_margins_of_a_high_order_loop_go_to_the_sampled_search(model, paper_parameters):
+    """A random stable 8-state MIMO controller: the loop's degree-20
+    characteristic polynomial has noisy Hurwitz margins (29 humps to refine,
+    each about 20 evaluations: 1 s for one point). Past ``MAX_HUMPS`` the
+    kernel leaves the point to the search on every sample, which gives the
+    hand closure's flutter point."""
+    import hand_closure
+
+    rng = np.random.default_rng(1)
+    n = 8
+    A = rng.normal(size=(n, n)) / np.sqrt(n) - 2.0 * np.eye(n)
+    K = make_controller(["tei", "teo"], ["te_cmd", "us_cmd"], A, 0.1 * rng.normal(size=(n, 2)),
+                        0.001 * rng.normal(size=(2, n)), np.zeros((2, 2)))  # fmt: skip
+    prepared = _prepared(model, K, 400.0)
+    assert prepared.modes() is not None
+    assert loop_search.search(prepared.evaluator, prepared.modes(), 1000.0, 201, 1e-6) is None  # deferred
+    point = closed_loop_flutter_point(model, K, 400.0, rtol=1e-10)
+    q_hand, f_hand = hand_closure.flutter(paper_parameters, 400.0, K)
+    assert (
+        point.kind == "flutter" and abs(point.q_psf / q_hand - 1) < 1e-6 and abs(point.frequency_hz / f_hand - 1) < 1e-6
+    )
+
+
 def test_the_batched_exponential_matches_scipy():
     """``loop.expm`` (one call for a batch, each matrix scaled by its own
     power of two) against ``scipy.linalg.expm`` per matrix, from norms that

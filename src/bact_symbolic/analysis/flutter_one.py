@@ -58,6 +58,7 @@ def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched)
             return batched()  # an undamped structure at q̄ = 0: searched on eigenvalues
         return _solution(0.0, fs.UNSTABLE, complex(math.nan, math.nan), -1, start)
     humps = fs._hump_candidates(scan, points)
+    fs.check_humps(evaluate, humps)
     if first == points and not humps:
         return _solution(math.nan, fs.NONE, complex(math.nan, math.nan), -1, start)
     found = None if humps or first == points else _regular(evaluate, scan, grid, first, rtol, start)

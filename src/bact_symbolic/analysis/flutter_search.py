@@ -65,6 +65,12 @@ MAX_TRACKING_STEPS = 384
 #: integrator. It moves a crossing by 1e-9 over the growth's slope (about 1e-8 psf).
 MARGINAL_GROWTH = 1e-9
 
+
+class TooManyHumps(Exception):
+    """The scan found more humps to refine than the evaluator's ``max_humps``
+    (noisy Hurwitz margins of a high-order block): its caller has a cheaper search."""
+
+
 Evaluate = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -461,13 +467,22 @@ def _brackets(evaluate: Evaluate, scan: _Scan, grid: np.ndarray, rtol: float) ->
     lo[inside], hi[inside] = grid[scan.first[inside] - 1], grid[scan.first[inside]]
     fast[inside] = True
     hump = np.full(k, points)  # sample of the first hump that crosses
-    for row, j, which in _hump_candidates(scan, points):
+    candidates = _hump_candidates(scan, points)
+    check_humps(evaluate, candidates)
+    for row, j, which in candidates:
         if j > hump[row]:
             continue  # an earlier hump already crossed
         crossing = _refine_hump(evaluate, row, which, grid[j - 1], grid[j + 1], scan.scale[row], rtol)
         if crossing is not None and (hump[row] == points or crossing[1] < hi[row]):
             lo[row], hi[row], fast[row], hump[row] = crossing[0], crossing[1], False, j
     return _Brackets(lo, hi, fast)
+
+
+def check_humps(evaluate: Evaluate, candidates: list) -> None:
+    """``TooManyHumps`` where the evaluator bounds the humps to refine (``max_humps``) and there are more."""
+    limit = getattr(evaluate, "max_humps", None)
+    if limit is not None and len(candidates) > limit:
+        raise TooManyHumps(f"{len(candidates)} humps to refine")
 
 
 def _hump_candidates(scan: _Scan, points: int):

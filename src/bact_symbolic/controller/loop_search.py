@@ -62,6 +62,10 @@ class Unsettled(Exception):
     """The evaluator cannot form the loop's test matrix (the caller searches every sample)."""
 
 
+#: The humps a loop's kernel search refines before it leaves the point to the sampled search.
+MAX_HUMPS = 2
+
+
 class LoopEvaluator:
     """``evaluate(rows, q)`` for ``flutter_one.solve`` and ``flutter_search.solve``: the loop's test
     matrix (see the module docstring) at q̄ (psf, (1, m)), (1, m, N, N).
@@ -82,6 +86,10 @@ class LoopEvaluator:
     ) -> None:
         self.matrix = matrix
         self.dt = float(dt)
+        #: More humps than this go to the sampled search (``flutter_search.TooManyHumps``): the Hurwitz
+        #: margins of a high-order loop can be noisy, and each hump's refinement costs about 20
+        #: evaluations (a random 8-state MIMO controller: 29 humps, 1 s, where the sampled search takes 10 ms).
+        self.max_humps = MAX_HUMPS
         self.marginal = float(marginal)
         self.order = degree if self.dt == 0 else None
         self._mass_determinant = mass_determinant
@@ -146,7 +154,7 @@ def search(
             solution = flutter_one.solve(
                 evaluator, grid, rtol, modes, lambda: fs.solve(evaluator, 1, grid, rtol, modes)
             )
-    except (Unsettled, np.linalg.LinAlgError):
+    except (Unsettled, fs.TooManyHumps, np.linalg.LinAlgError):
         return None
     kind = int(solution.kind[0])
     if kind == fs.NONE:
