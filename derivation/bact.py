@@ -20,7 +20,8 @@ positive trailing edge down, x aft of the shear center, lift positive up.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
@@ -216,6 +217,54 @@ def declare(system: System) -> Declarations:
         conditions=declare_conditions(),
         signals=declare_signals(system, coordinates),
     )
+
+
+def command_input(surface: str) -> sp.Symbol:
+    """The command input of a surface (rad), a model input."""
+    return sp.Symbol(f"{surface}_cmd", real=True)
+
+
+def declared_names(system: System) -> list[str]:
+    """Every name ``system``'s declarations give a symbol: parameters, body
+    parameters, conditions, signals with their rates and accelerations, and
+    command inputs (a name given twice appears twice; a parameter declared twice
+    raises ValueError)."""
+    d = declare(system)
+    names = [*d.parameters.entries, *d.body_parameters.entries, *d.conditions.entries]
+    names += [s.name for signal in d.signals.all for s in (signal.value, signal.rate, signal.acceleration)]
+    return names + [command_input(j).name for j in system.surface_names]
+
+
+def name_clash(system: System) -> str | None:
+    """Which parts of ``system`` give a symbol the same name (``[surfaces.c] and
+    [surfaces.dot] both give the name 'delta_c_dot'``: the rate of one, the command
+    of the other), or None when every name is unique. A part is a surface or sensor
+    table or an augmentation; the names it gives are those the system loses without it."""
+
+    def without(kind: str, name: str) -> System:
+        key = "id" if kind == "augmentations" else "name"
+        return replace(system, **{kind: tuple(i for i in getattr(system, kind) if getattr(i, key) != name)})
+
+    parts = [(f"[surfaces.{s.name}]", without("surfaces", s.name)) for s in system.surfaces]
+    parts += [(f"[sensors.{s.name}]", without("sensors", s.name)) for s in system.sensors]
+    parts += [(f"[augmentations] {a.id}", without("augmentations", a.id)) for a in system.augmentations]
+    try:
+        names = Counter(declared_names(system))
+    except ValueError as error:  # a parameter declared twice: the parts whose removal avoids it
+        involved = []
+        for part, rest in parts:
+            try:
+                declared_names(rest)
+                involved.append(part)
+            except ValueError:
+                pass
+        return f"{' and '.join(involved) or 'the derivation'}: {error}"
+    clash = next((name for name, count in names.items() if count > 1), None)
+    if clash is None:
+        return None
+    given = [part for part, rest in parts if declared_names(rest).count(clash) < names[clash]]
+    given += ["the derivation"] * (names[clash] - len(given))
+    return f"{' and '.join(given)} both give the name {clash!r}"
 
 
 # --------------------------------------------------------------------------- structure (Eqs 2–11)
@@ -494,7 +543,7 @@ def actuator_stage(d: Declarations) -> Actuators:
     p, sig = d.parameters, d.signals
     s_lap = sp.Symbol("s")
     surfaces = d.system.surface_names
-    commands = tuple(sp.Symbol(f"{j}_cmd", real=True) for j in surfaces)
+    commands = tuple(command_input(j) for j in surfaces)
     filters_found = [f for a in d.augmentations if (f := a.command_filter(d, s_lap)) is not None]
     if len(filters_found) > 1:
         raise ValueError("more than one augmentation filters the command paths")

@@ -195,7 +195,13 @@ def parse_system(text: str, where: str = "system file") -> System:
     if shared:
         raise SystemFileError(f"{where}: {', '.join(sorted(shared))} names both a surface and a sensor")
     augmentations = _augmentations(_table(data.get("augmentations", {}), where, "[augmentations]"), where)
-    return System(name, title, surfaces, sensors, augmentations, text)
+    system = System(name, title, surfaces, sensors, augmentations, text)
+    from bact_symbolic.derivation.bact import name_clash
+
+    clash = name_clash(system)
+    if clash:
+        raise SystemFileError(f"{where}: {clash} (rename one)")
+    return system
 
 
 def _known(table: Mapping, keys: tuple[str, ...], where: str, prefix: str) -> None:
