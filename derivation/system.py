@@ -248,7 +248,10 @@ def _values(table: Mapping, stems: tuple[str, ...], where: str, what: str) -> tu
     for stem, value in values.items():
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise SystemFileError(f"{where}: {what} values.{stem} must be a finite number, got {value!r}")
-        checked.append((stem, float(value)))
+        try:
+            checked.append((stem, float(ranges.PARAMETER.verify(value))))
+        except ValueError as error:  # the range --set enforces
+            raise SystemFileError(f"{where}: {what} values.{stem}: {error}") from None
     return tuple(checked)
 
 

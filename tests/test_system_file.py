@@ -13,7 +13,7 @@ import pytest
 
 from bact_symbolic import cli
 from bact_symbolic.derivation import augmentations, bact
-from bact_symbolic.derivation.system import load_system, parse_system
+from bact_symbolic.derivation.system import SystemFileError, load_system, parse_system
 
 
 def derive(tmp_path, text: str) -> int:
@@ -60,3 +60,18 @@ def test_a_name_the_derivation_declares_itself_is_named():
     theta = replace(load_system().surfaces[0], name="theta")
     system = replace(parse_system("[surfaces.te]\n[sensors.a]\n"), surfaces=(theta,))
     assert bact.name_clash(system) == "[surfaces.theta]: symbol 'zeta_theta' declared twice"
+
+
+@pytest.mark.parametrize("value", ["2e6", "-1.5e6", "1000001"])
+def test_a_value_outside_the_set_range_is_refused(tmp_path, capsys, value):
+    assert derive(tmp_path, f"[surfaces.te]\n[sensors.a]\nvalues = {{ d = {value} }}\n") == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and f"{tmp_path / 'system.toml'}: [sensors.a] values.d: " in err
+    assert "outside the parameter value range -1e+06 to 1e+06" in err
+
+
+def test_values_at_the_ends_of_the_range_are_kept():
+    system = parse_system("[surfaces.te]\nvalues = { k = -1e6 }\n[sensors.a]\nvalues = { d = 1e6 }\n")
+    assert system.parameter_values() == {"k_te": -1e6, "d_a": 1e6}
+    with pytest.raises(SystemFileError, match=r"^f\.toml: \[surfaces\.te\] values\.omega: 3e\+06 is outside"):
+        parse_system("[surfaces.te]\nvalues = { omega = 3e6 }\n[sensors.a]\n", "f.toml")
