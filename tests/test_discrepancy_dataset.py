@@ -434,8 +434,19 @@ def test_static_deflections_follow_the_model_surfaces(tmp_path):
     assert s.delta_le_deg[0] == 4.0 and s.delta_ls_deg[0] == 0.0 and s.deflection_deg("us")[0] == -3.0
     with pytest.raises(AttributeError):
         _ = s.delta_xx_deg
-    paper = load_dataset(folder).static  # the paper's model ignores the extra column
-    assert paper.surfaces == ("te", "us", "ls") and paper.deflections_deg.shape == (1, 3)
+    with pytest.raises(DatasetError) as refused:  # the paper's model has no le: 4 deg is no condition of it
+        load_dataset(folder)
+    assert str(refused.value) == (
+        "static.csv, line 2, column delta_le_deg: 4 deg deflects a surface the model does not have "
+        "(its surfaces: te, us, ls); the model can only be compared where it is 0"
+    )
+    (folder / "static.csv").write_text(
+        "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,delta_le_deg,pitch_deg\n"
+        "0.77,120,1.4,2,-3,0.0,2.0\n0.77,120,1.4,0,0,,2.1\n"
+    )
+    paper = load_dataset(folder).static  # at zero (or empty) the paper's model ignores the extra column
+    assert paper.surfaces == ("te", "us", "ls") and paper.deflections_deg.shape == (2, 3)
+    np.testing.assert_array_equal(paper.deflections_deg, [[2.0, -3.0, 0.0], [0.0, 0.0, 0.0]])
     (folder / "static.csv").write_text("mach,q_psf,theta_t_deg,delta_te_deg,pitch_deg\n0.77,120,1.4,2,2.0\n")
     with pytest.raises(DatasetError, match=r"static\.csv, line 1, column delta_us_deg: missing required column"):
         load_dataset(folder)

@@ -462,12 +462,20 @@ def _load_static(table, names: Names) -> StaticData:
     columns = [f"delta_{surface}_deg" for surface in surfaces]
     required = ("mach", "q_psf", "theta_t_deg", *columns[:REQUIRED_STATIC_SURFACES], "pitch_deg")
     static = table("static", required, dict.fromkeys(columns[REQUIRED_STATIC_SURFACES:], 0.0))
+    absent = [column for column in static.header if SURFACE_COLUMN.fullmatch(column) and column not in columns]
     mach, q, theta_t, deflections, pitch = [], [], [], [], []
     for line, row in static.rows:
         mach.append(static.number(line, row, "mach", ranges.MACH))
         q.append(static.number(line, row, "q_psf", ranges.Q_PSF))
         theta_t.append(static.number(line, row, "theta_t_deg", ranges.ANGLE_DEG))
         deflections.append([static.number(line, row, column, ranges.ANGLE_DEG) for column in columns])
+        for column in absent:  # a surface the model lacks: only undeflected is the row a condition of the model
+            if row[column] and static.number(line, row, column, ranges.ANGLE_DEG) != 0.0:
+                raise DatasetError(
+                    f"{static.name}, line {line}, column {column}: {row[column]} deg deflects a surface the model "
+                    f"does not have (its surfaces: {', '.join(surfaces)}); the model can only be compared where "
+                    "it is 0"
+                )
         pitch.append(static.number(line, row, "pitch_deg", ranges.ANGLE_DEG))
     return StaticData(
         mach=np.array(mach),
