@@ -21,12 +21,14 @@ import numpy as np
 import pytest
 
 import bact_symbolic
+import hand_reference
 from bact_symbolic.analysis.equilibrium import static_equilibrium
 from bact_symbolic.analysis.flutter import flutter_point
 from bact_symbolic.analysis.frequency import frequency_response
 from bact_symbolic.analysis.turbulence import rms_response
 from bact_symbolic.derivation import generate
 from bact_symbolic.derivation.system import default_system_file
+from bact_symbolic.discrepancy.localize import modal_band
 from bact_symbolic.errors import InputError
 from synthetic import Truth
 
@@ -217,6 +219,39 @@ def test_mode_augmented_model_shows_its_mode(augmented_dirs):
     peak = f[np.argmax(ratio)]
     assert abs(peak - 11.0) < 0.3 and ratio.max() > 3.0
     assert np.all(np.abs(ratio[f < 7.0] - 1) < 0.3)
+
+
+@pytest.mark.parametrize("q_psf, velocity_fps", [(0.0, 400.0), (125.0, 400.0), (150.0, 300.0)])
+def test_a_neutral_mode_is_none_of_the_modes_the_data_see(augmented_dirs, paper, paper_parameters, q_psf, velocity_fps):
+    """At its neutral values the further mode (30 Hz) couples to nothing and
+    no output sees it: the band of the model's own modes is that of the
+    paper's pitch and plunge (the hand Eq 22), as for the shipped model; it
+    was 3.3-30 Hz, and the discrepancy workflow refused a real mode inside it."""
+    hand = np.linalg.eigvals(hand_reference.eq22(paper_parameters, q_psf, velocity_fps)["A"])
+    hand_hz = np.sort(np.abs(hand[hand.imag > 0].imag)) / (2 * math.pi)
+    mode = bact_symbolic.load_model(model_dir=augmented_dirs[0])
+    assert "xi" in mode.aeroelastic_states
+    for model in (mode, paper):
+        assert modal_band(model, q_psf, velocity_fps) == pytest.approx((hand_hz[0], hand_hz[-1]), rel=1e-9)
+    # with a mode shape the outputs see the mode: it is one of the model's own
+    seen = mode.with_parameters(mode_phi_h_inboard=0.3)
+    assert modal_band(seen, q_psf, velocity_fps)[1] == pytest.approx(30.0, rel=0.01)
+
+
+@pytest.mark.slow
+def test_the_neutral_mode_variant_finds_a_hidden_mode(augmented_dirs, tmp_path):
+    """The discrepancy workflow on data with a hidden structural mode
+    (tests/synthetic.py) names and fits it on the neutral-mode variant as on
+    the paper's model."""
+    from test_discrepancy_workflow import check_parameters, dataset_for
+
+    from bact_symbolic.discrepancy.workflow import run
+
+    truth, folder = dataset_for("structural_mode", tmp_path)
+    result = run(folder, model=bact_symbolic.load_model(model_dir=augmented_dirs[0])).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["structural_mode"], result["ranking"][:3]
+    check_parameters("structural_mode", result["parameters"], truth.notes)
+    assert result["gap_after"] <= 0.2 * result["gap_before"]
 
 
 def test_lag_augmented_flutter_agrees_with_hand_det_zero(augmented_dirs, paper):

@@ -192,9 +192,21 @@ def _weighted_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> tuple[flo
     return float(coefficients[1]), float(coefficients[0]), float(math.sqrt(covariance[1, 1]))
 
 
+#: A mode whose outputs are below this fraction of the most visible mode's is seen by no output.
+UNSEEN = 1e-8
+
+
 def modal_band(model: Model, q_psf: float, velocity_fps: float) -> tuple[float, float]:
-    """The lowest and highest damped frequencies (Hz) of the model's aeroelastic modes."""
-    f = damped_frequencies_hz(np.linalg.eigvals(model.aeroelastic_matrix(float(q_psf), float(velocity_fps))))
+    """The lowest and highest damped frequencies (Hz) of the model's aeroelastic
+    modes that the outputs see: a mode whose eigenvector the outputs (the
+    accelerometers, pitch and plunge) do not see, such as a further structural
+    mode at its neutral values (no coupling, no mode shape), is none of the
+    modes a dataset can measure."""
+    q, velocity = float(q_psf), float(velocity_fps)
+    values, vectors = np.linalg.eig(model.aeroelastic_matrix(q, velocity))
+    states = [model.state_names.index(name) for name in model.aeroelastic_states]
+    seen = np.linalg.norm(model.matrices(q, velocity).C[:, states] @ vectors, axis=0)  # (unit eigenvectors)
+    f = damped_frequencies_hz(values[seen > UNSEEN * seen.max(initial=0.0)])
     if f.size == 0:
         return (1.0, 10.0)
     return (float(f[0]), float(f[-1]))
@@ -334,7 +346,8 @@ def _phase_slope(channels, prediction, noise, phase_gap, findings, hints) -> Non
 
 
 def mode_edges(model: Model, q_psf: float, velocity_fps: float) -> tuple[float, float]:
-    """The band (Hz) around the model's own modes at a condition: 0.7 × the lowest to 1.3 × the highest."""
+    """The band (Hz) around the model's own modes at a condition (those the outputs see, ``modal_band``):
+    0.7 × the lowest to 1.3 × the highest."""
     low, high = modal_band(model, q_psf, velocity_fps)
     return (0.7 * low, 1.3 * high)
 
