@@ -75,6 +75,24 @@ def test_divergence_at_low_speed_is_closed_form(model, paper_parameters):
     np.testing.assert_allclose(found.q_psf, expected, rtol=2e-6)
 
 
+def test_vg_draws_the_root_that_diverges(model, paper_parameters):
+    """Past flutter the plunge pair meets on the real axis (about 415 psf at
+    400 fps) and one root diverges at q = K_theta / (S c C_Malpha): the V-g
+    draws both real branches (it kept the upper member at q = 0 only, which
+    became the stable one), the diverging one crossing zero damping there."""
+    p = paper_parameters
+    expected = p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"])
+    q = np.linspace(0.0, 500.0, 201)
+    vg = vg_data(model, q, 400.0)
+    assert vg.modes.count("plunge") == 2 and vg.modes.count("pitch") == 1
+    k = int(np.searchsorted(q, expected))
+    crossing = np.nonzero((vg.damping_ratio[k - 1] > 0) & (vg.damping_ratio[k] < 0))[0]
+    assert crossing.size == 1 and vg.modes[crossing[0]] == "plunge"
+    before, after = vg.eigenvalues[k - 1, crossing[0]], vg.eigenvalues[k, crossing[0]]
+    q_zero = q[k - 1] + (q[k] - q[k - 1]) * before.real / (before.real - after.real)
+    assert abs(q_zero - expected) < 0.1, (q_zero, expected)
+
+
 def test_mass_singularity_at_very_low_speed(model, paper_parameters):
     """At 10 fps the apparent mass (C_Lalphadot, ∝ q/U²) cancels the structural
     mass first: det(M_s - M_a(q)) = 0, a quadratic in q, from the hand model."""

@@ -245,6 +245,33 @@ def test_root_locus_and_vg_follow_the_modes(model, folder):
     assert k > 0 and q[k - 1] <= point.q_psf <= q[k]
 
 
+def test_closed_loop_vg_shows_real_roots_and_the_root_that_diverges(model, paper_parameters):
+    """The shipped LQG loop diverges at q_D = K_θ/(S c C_Mα) on a root that is
+    real at q̄ = 0 (one of the controller's real pair, which turns complex in
+    between): the V-g draws it, its damping crossing zero at q_D, and every
+    pole of the loop part in the closed upper half-plane at every q̄ (the V-g
+    used to keep only the poles complex at q̄ = 0)."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    K = load_controller(EXAMPLE, model)
+    p = paper_parameters
+    q_divergence = p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"])  # 426.4 psf
+    q = np.linspace(0.0, 500.0, 201)
+    vg = closed_loop_vg_data(model, K, q, 400.0)
+    locus = closed_loop_root_locus(model, K, q, 400.0)
+    for row in range(0, q.size, 10):
+        upper = locus.eigenvalues[row][locus.eigenvalues[row].imag >= 0]
+        for value in upper:
+            assert np.min(np.abs(vg.eigenvalues[row] - value)) < 1e-9 * max(abs(value), 1.0), (q[row], value)
+    k = int(np.searchsorted(q, q_divergence))  # q[k - 1] < q_D < q[k]
+    crossing = np.nonzero((vg.damping_ratio[k - 1] > 0) & (vg.damping_ratio[k] < 0))[0]
+    assert crossing.size == 1, vg.damping_ratio[k - 1 : k + 1]
+    before, after = vg.eigenvalues[k - 1, crossing[0]], vg.eigenvalues[k, crossing[0]]
+    assert before.imag == after.imag == 0  # a real root
+    q_zero = q[k - 1] + (q[k] - q[k - 1]) * before.real / (before.real - after.real)  # Re λ = 0, linearly
+    assert abs(q_zero - q_divergence) < 0.1, (q_zero, q_divergence)
+
+
 @pytest.mark.parametrize("dt", [0.0, 0.005])
 @pytest.mark.parametrize("gain", [1e-3, 0.05])
 def test_an_integrator_does_not_take_the_flutter_pole(model, paper_parameters, dt, gain):

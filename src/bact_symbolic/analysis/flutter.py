@@ -242,13 +242,24 @@ def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = F
     """Damping ratio and frequency of each mode against q̄ (psf) at one speed (fps)."""
     q = _check_q_grid(q_psf)
     velocity = check_scalar("velocity_fps", velocity_fps)
-    values, names, start = _tracked(model, q, velocity, progress)
-    keep = np.nonzero(start.imag >= 0)[0]
-    keep = keep[np.argsort(np.abs(start[keep]))]
+    values, names, _ = _tracked(model, q, velocity, progress)
+    return tracked_vg_data(velocity, q, values, names)
+
+
+def tracked_vg_data(velocity_fps: float, q_psf: np.ndarray, values: np.ndarray, names: Sequence[str]) -> VgData:
+    """The V-g data of eigenvalues (rad/s) tracked over the q̄ grid (psf),
+    (n_q, n), named per column: every column but the lower member of a pair
+    that is complex over the whole range (its partner shows it). So a real
+    root is drawn (ζ = ±1, 0 Hz), a pair that turns complex within the range
+    by its upper member, and where a pair splits on the real axis both real
+    roots: the one that diverges too. Ordered by |λ| at the first q̄."""
+    lower = values.imag < -1e-9 * np.abs(values)
+    keep = np.nonzero(~lower.all(axis=0))[0]
+    keep = keep[np.argsort(np.abs(values[0, keep]), kind="stable")]
     eig = values[:, keep]
     return VgData(
-        velocity_fps=velocity,
-        q_psf=q,
+        velocity_fps=velocity_fps,
+        q_psf=q_psf,
         modes=tuple(names[i] for i in keep),
         eigenvalues=eig,
         frequency_hz=modal.frequency_hz(eig),

@@ -50,6 +50,7 @@ from bact_symbolic.analysis.flutter import (
     structural_mass_singular,
     sweep,
     track_modes,
+    tracked_vg_data,
 )
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.reach import reached_mask
@@ -876,19 +877,10 @@ def closed_loop_root_locus(
 def closed_loop_vg_data(
     model: Model, controller: Controller, q_psf, velocity_fps: float = 400.0, progress: bool = False
 ) -> VgData:
-    """Damping ratio and frequency of the closed-loop oscillatory modes (those
-    complex at q̄ = 0, the upper member of each pair) against q̄ (psf)."""
+    """Damping ratio and frequency of the closed-loop poles of the loop part
+    against q̄ (psf), as the open-loop V-g has them (``tracked_vg_data``):
+    real roots too, a pair by its upper member wherever it is complex."""
     q = _check_q_grid(q_psf)
     growth = LoopGrowth(model, controller, velocity_fps)
     values, names = _tracked_closed_loop(growth, q, progress)
-    keep = np.nonzero(values[0].imag > 0)[0]
-    keep = keep[np.argsort(np.abs(values[0][keep]))]
-    eig = values[:, keep]
-    return VgData(
-        velocity_fps=growth.velocity,
-        q_psf=q,
-        modes=tuple(names[i] for i in keep),
-        eigenvalues=eig,
-        frequency_hz=np.abs(eig.imag) / (2 * np.pi),
-        damping_ratio=-eig.real / np.abs(eig),
-    )
+    return tracked_vg_data(growth.velocity, q, values, names)
