@@ -124,3 +124,69 @@ def test_byte_identical_across_processes(tmp_path):
     assert outputs[0] == outputs[1]
     assert len(outputs[0].splitlines()) == 8
     assert hashlib.sha256(b"").hexdigest() not in outputs[0]
+
+
+def _legend(axis) -> list[str]:
+    return [t.get_text() for t in axis.get_legend().get_texts()]
+
+
+def test_a_flutter_point_beyond_the_plotted_range_is_not_marked(model):
+    """The open-loop flutter point (151 psf in the paper) is starred on a
+    root locus to 200 psf, not on one to 100 psf (it was, at 151.2 psf)."""
+    flutter = flutter_point(model)
+    for q_max, starred in ((100.0, False), (200.0, True)):
+        data = root_locus_data(model, np.linspace(0.0, q_max, 101))
+        (axis,) = plots.root_locus_figure(data, flutter).axes
+        assert any(label.startswith("flutter at 151.") for label in _legend(axis)) is starred, _legend(axis)
+        assert any(line.get_marker() == "*" for line in axis.lines) is starred
+
+
+def test_vg_legend_one_entry_and_colour_per_name_and_no_mode_mode():
+    """Columns of one name share a colour and a legend entry ("controller
+    mode" was listed twice in two colours); a name ending in "mode" gets no
+    second one ("structural mode mode"); a closed-loop V-g says so."""
+    from bact_symbolic.analysis.flutter import VgData
+
+    q = np.linspace(0.0, 10.0, 3)
+    values = np.array([[-1 + 20j, -2 + 30j, -3 + 40j, -4 + 0j]] * 3)
+    vg = VgData(400.0, q, ("structural mode", "controller", "pitch", "controller"), values, values.imag, values.real)
+    figure = plots.vg_figure(vg, closed_loop=True)
+    damping, frequency = figure.axes
+    for axis in (damping, frequency):
+        assert _legend(axis) == ["structural mode", "controller mode", "pitch mode"]
+        colours = [line.get_color() for line in axis.lines if np.size(line.get_xdata()) == q.size]
+        assert colours[1] == colours[3] and len({colours[0], colours[1], colours[2]}) == 3
+    assert damping.get_title() == "Closed-loop V-g / V-f at 400 fps"
+    assert plots.vg_figure(vg).axes[0].get_title() == "V-g / V-f at 400 fps"
+
+
+def test_closed_loop_root_locus_marks_only_points_in_range_and_poles_off_axis(model):
+    """The report's closed-loop root locus (to 1.3 q_f) starred the closed-loop
+    divergence at 426.4 psf, outside its range, and listed the TE actuator's
+    poles (|Im s| ≈ 137 rad/s, beyond the view of twice the pitch frequency)
+    as if drawn; its title did not say closed loop."""
+    from bact_symbolic.controller import plots as loop_plots
+    from bact_symbolic.controller.file import load_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point, closed_loop_root_locus
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    K = load_controller(EXAMPLE, model)
+    open_point, closed_point = flutter_point(model), closed_loop_flutter_point(model, K, 400.0)
+    for q_max, starred in ((200.0, False), (500.0, True)):
+        q = np.linspace(0.0, q_max, 101)
+        figure = loop_plots.root_locus_comparison_figure(
+            root_locus_data(model, q), closed_loop_root_locus(model, K, q, 400.0), open_point, closed_point
+        )
+        (axis,) = figure.axes
+        labels = _legend(axis)
+        assert any(label.startswith("closed-loop divergence at 426.4") for label in labels) is starred, labels
+        assert any(label.startswith("open-loop flutter at 151.") for label in labels)
+        assert "closed: te actuator (off axis)" in labels and "closed: pitch" in labels
+        (left, right), (bottom, top) = axis.get_xlim(), axis.get_ylim()
+        for label in (line for line in axis.lines if line.get_label().startswith("closed: ")):
+            group = [line for line in axis.lines if line.get_color() == label.get_color()]  # one colour per name
+            x = np.concatenate([np.atleast_1d(line.get_xdata()) for line in group])
+            y = np.concatenate([np.atleast_1d(line.get_ydata()) for line in group])
+            inside = np.any((x >= left) & (x <= right) & (y >= bottom) & (y <= top))
+            assert bool(inside) != label.get_label().endswith("(off axis)"), label.get_label()
+        assert axis.get_title().startswith("Closed-loop root locus")

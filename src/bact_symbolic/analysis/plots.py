@@ -120,15 +120,37 @@ def _style():
     return matplotlib.rc_context(STYLE)
 
 
-def vg_figure(vg: VgData, flutter: FlutterPoint | None = None):
-    """V-g (damping ratio) and V-f (frequency) against q̄, one curve per mode."""
+def mode_label(name: str) -> str:
+    """A mode's legend label: "<name> mode", or the name alone where it already ends in "mode"."""
+    return name if name.split()[-1:] == ["mode"] else f"{name} mode"
+
+
+def marked(point: FlutterPoint | None, q_psf: np.ndarray, kinds: tuple[str, ...] | None = None) -> bool:
+    """Whether a figure over the q̄ grid ``q_psf`` (psf) marks ``point``: one
+    (of ``kinds``, if given) at a finite q̄ within the grid's range."""
+    return (
+        point is not None
+        and (kinds is None or point.kind in kinds)
+        and bool(np.isfinite(point.q_psf))
+        and float(q_psf[0]) <= point.q_psf <= float(q_psf[-1])
+    )
+
+
+def vg_figure(vg: VgData, flutter: FlutterPoint | None = None, closed_loop: bool = False):
+    """V-g (damping ratio) and V-f (frequency) against q̄, one curve per
+    column and one colour (and legend entry) per mode name; ``closed_loop``
+    says so in the title."""
     with _style():
         figure, (damping, frequency) = _figure(2, sharex=True)
+        colours: dict[str, str] = {}
         for k, name in enumerate(vg.modes):
-            damping.plot(vg.q_psf, vg.damping_ratio[:, k], label=f"{name} mode")
-            frequency.plot(vg.q_psf, vg.frequency_hz[:, k], label=f"{name} mode")
+            colour = colours.get(name)
+            label = None if colour else mode_label(name)
+            (line,) = damping.plot(vg.q_psf, vg.damping_ratio[:, k], color=colour, label=label)
+            frequency.plot(vg.q_psf, vg.frequency_hz[:, k], color=line.get_color(), label=label)
+            colours[name] = line.get_color()
         damping.axhline(0.0, color="black", linewidth=0.8)
-        if flutter is not None and np.isfinite(flutter.q_psf) and flutter.q_psf <= vg.q_psf[-1]:
+        if marked(flutter, vg.q_psf):
             label = f"{flutter.kind}: {flutter.q_psf:.1f} psf, {flutter.frequency_hz:.2f} Hz"
             for axis in (damping, frequency):
                 axis.axvline(flutter.q_psf, color="gray", linestyle="--", linewidth=0.8)
@@ -136,15 +158,17 @@ def vg_figure(vg: VgData, flutter: FlutterPoint | None = None):
         damping.set_ylabel(r"damping ratio $\zeta$ (–)")
         frequency.set_ylabel("frequency (Hz)")
         frequency.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
-        damping.set_title(f"V-g / V-f at {vg.velocity_fps:g} fps")
+        damping.set_title(f"{'Closed-loop ' if closed_loop else ''}V-g / V-f at {vg.velocity_fps:g} fps")
         damping.legend()
         frequency.legend()
     return figure
 
 
-def vg_plot(vg: VgData, path_stem: str | Path, flutter: FlutterPoint | None = None) -> tuple[Path, Path]:
+def vg_plot(
+    vg: VgData, path_stem: str | Path, flutter: FlutterPoint | None = None, closed_loop: bool = False
+) -> tuple[Path, Path]:
     """Write the V-g/V-f diagram to ``<stem>.png`` and ``<stem>.pdf``."""
-    return save(vg_figure(vg, flutter), path_stem)
+    return save(vg_figure(vg, flutter, closed_loop), path_stem)
 
 
 def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
@@ -155,11 +179,11 @@ def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
         for k, name in enumerate(data.modes):
             values = data.eigenvalues[:, k]
             colour = colours.get(name)
-            (line,) = axis.plot(values.real, values.imag, color=colour, label=None if colour else f"{name} mode")
+            (line,) = axis.plot(values.real, values.imag, color=colour, label=None if colour else mode_label(name))
             colours[name] = line.get_color()
             axis.plot(values.real[0], values.imag[0], "x", color=line.get_color())
             axis.plot(values.real[-1], values.imag[-1], "o", color=line.get_color(), markersize=4)
-        if flutter is not None and flutter.kind in ("flutter", "divergence"):
+        if marked(flutter, data.q_psf, ("flutter", "divergence")):
             axis.plot(
                 [0.0, 0.0],
                 [flutter.eigenvalue.imag, -flutter.eigenvalue.imag],
@@ -181,8 +205,17 @@ def root_locus_plot(data: RootLocusData, path_stem: str | Path, flutter: Flutter
     return save(root_locus_figure(data, flutter), path_stem)
 
 
-def bode_figure(response: FrequencyResponse, f_max_hz: float | None = 12.0):
-    """Magnitude (per degree of command) and phase (deg) on a linear frequency axis."""
+def bode_figure(
+    response: FrequencyResponse,
+    f_max_hz: float | None = 12.0,
+    f_min_hz: float = 0.0,
+    closed_loop: bool = False,
+    unstable_plant: bool = False,
+):
+    """Magnitude (per degree of command) and phase (deg) on a linear frequency
+    axis from ``f_min_hz`` to ``f_max_hz`` (Hz; None: the data's own range);
+    the title says "closed-loop" and "(unstable plant)" where asked (G(jω) of
+    an unstable plant is no response a test can measure)."""
     magnitude, phase = response.magnitude, response.phase_deg
     with _style():
         figure, (top, bottom) = _figure(2, sharex=True)
@@ -195,18 +228,27 @@ def bode_figure(response: FrequencyResponse, f_max_hz: float | None = 12.0):
         top.set_ylabel(f"magnitude ({', '.join(units)})")
         bottom.set_ylabel("phase (deg)")
         bottom.set_xlabel("frequency (Hz)")
-        top.set_title(f"Frequency response at {response.q_psf:g} psf, {response.velocity_fps:g} fps")
+        title = f"{'Closed-loop frequency' if closed_loop else 'Frequency'} response"
+        title += f" at {response.q_psf:g} psf, {response.velocity_fps:g} fps"
+        top.set_title(title + (" (unstable plant)" if unstable_plant else ""))
         if f_max_hz is not None:
-            bottom.set_xlim(0.0, f_max_hz)
+            bottom.set_xlim(f_min_hz, f_max_hz)
         top.set_ylim(bottom=0.0)
         top.legend()
         bottom.legend()
     return figure
 
 
-def bode_plot(response: FrequencyResponse, path_stem: str | Path, f_max_hz: float | None = 12.0):
-    """Write the Bode plot (paper style, 0–``f_max_hz`` Hz linear) to ``<stem>.png`` and ``<stem>.pdf``."""
-    return save(bode_figure(response, f_max_hz), path_stem)
+def bode_plot(
+    response: FrequencyResponse,
+    path_stem: str | Path,
+    f_max_hz: float | None = 12.0,
+    f_min_hz: float = 0.0,
+    closed_loop: bool = False,
+    unstable_plant: bool = False,
+):
+    """Write the Bode plot (paper style, ``f_min_hz``–``f_max_hz`` Hz linear) to ``<stem>.png`` and ``<stem>.pdf``."""
+    return save(bode_figure(response, f_max_hz, f_min_hz, closed_loop, unstable_plant), path_stem)
 
 
 def psd_figure(psd: TurbulencePsd):

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterBoundary, FlutterPoint, RootLocusData
-from bact_symbolic.analysis.plots import STYLE
+from bact_symbolic.analysis.plots import STYLE, marked
 from bact_symbolic.controller.margins import Margins
 
 
@@ -41,7 +41,17 @@ def root_locus_comparison_figure(
     colour per open-loop pole it continues) against q̄, in the s-plane; the
     view spans the wing's modes (imaginary parts up to ``imaginary_max``
     rad/s, default twice the largest open-loop one, real parts down to half
-    that)."""
+    that): a closed-loop pole entirely outside it is marked "off axis" in the
+    legend. A flutter point is starred where its q̄ is within the plotted range."""
+    top = imaginary_max or 2 * float(np.abs(opened.eigenvalues.imag).max())
+    shown = np.concatenate([opened.eigenvalues.ravel(), closed.eigenvalues.ravel()])
+    shown = shown[(np.abs(shown.imag) <= top) & (shown.real >= -top / 2)]
+    left = min(float(shown.real.min()), -0.1 * top) * 1.1
+    right = max(float(shown.real.max()), 0.0) + 0.1 * top
+
+    def in_view(values: np.ndarray) -> bool:
+        return bool(np.any((values.real >= left) & (values.real <= right) & (np.abs(values.imag) <= top)))
+
     with _style():
         figure, (axis,) = _figure()
         for k in range(opened.eigenvalues.shape[1]):
@@ -51,30 +61,33 @@ def root_locus_comparison_figure(
         for k, name in enumerate(closed.modes):
             values = closed.eigenvalues[:, k]
             colour = colours.get(name)
-            (line,) = axis.plot(values.real, values.imag, color=colour, label=None if colour else f"closed: {name}")
+            if colour:
+                label = None
+            else:
+                group = closed.eigenvalues[:, [i for i, n in enumerate(closed.modes) if n == name]]
+                label = f"closed: {name}" + ("" if in_view(group) else " (off axis)")
+            (line,) = axis.plot(values.real, values.imag, color=colour, label=label)
             colours[name] = line.get_color()
             axis.plot(values.real[0], values.imag[0], "x", color=line.get_color())
             axis.plot(values.real[-1], values.imag[-1], "o", color=line.get_color(), markersize=4)
-        for point, marker, label in ((open_point, "k*", "open-loop"), (closed_point, "r*", "closed-loop")):
-            if point is not None and point.kind in ("flutter", "divergence"):
+        for point, data, marker, label in (
+            (open_point, opened, "k*", "open-loop"),
+            (closed_point, closed, "r*", "closed-loop"),
+        ):
+            if marked(point, data.q_psf, ("flutter", "divergence")):
                 axis.plot(
                     [point.eigenvalue.real] * 2,
                     [point.eigenvalue.imag, -point.eigenvalue.imag],
                     marker,
                     label=f"{label} {point.kind} at {point.q_psf:.1f} psf",
                 )
-        top = imaginary_max or 2 * float(np.abs(opened.eigenvalues.imag).max())
-        shown = np.concatenate([opened.eigenvalues.ravel(), closed.eigenvalues.ravel()])
-        shown = shown[(np.abs(shown.imag) <= top) & (shown.real >= -top / 2)]
-        left = min(float(shown.real.min()), -0.1 * top) * 1.1
-        right = max(float(shown.real.max()), 0.0) + 0.1 * top
         axis.set_xlim(left, right)
         axis.set_ylim(-top, top)
         axis.axvline(0.0, color="black", linewidth=0.8)
         axis.set_xlabel("real part (1/s)")
         axis.set_ylabel("imaginary part (rad/s)")
         axis.set_title(
-            f"Root locus with and without the controller, $\\bar q$ = {closed.q_psf[0]:g} (x) to "
+            f"Closed-loop root locus (grey: open loop), $\\bar q$ = {closed.q_psf[0]:g} (x) to "
             f"{closed.q_psf[-1]:g} psf (o), {closed.velocity_fps:g} fps"
         )
         axis.legend(loc="lower left")
