@@ -162,6 +162,36 @@ def test_plot_writes_png_and_pdf(tmp_path):
     assert (tmp_path / "vg" / "vg.png").read_bytes().startswith(b"\x89PNG") and (tmp_path / "vg" / "vg.pdf").exists()
 
 
+def test_plot_figures_honour_their_options(tmp_path, monkeypatch, capsys):
+    """bode from --f-min-hz (the axis started at 0), psd over --f-min-hz to
+    --f-max-hz (it drew 0-40 Hz whatever was asked), and a bode above the
+    open-loop flutter point (151 psf in the paper) says "unstable plant" in
+    its title and prints frf's note; below it neither."""
+    from pathlib import Path
+
+    from bact_symbolic.analysis import plots
+
+    saved = {}
+    original = plots.save
+
+    def save(figure, stem):
+        saved[Path(stem).name] = figure
+        return original(figure, stem)
+
+    monkeypatch.setattr(plots, "save", save)
+    unstable = "note: the open loop is unstable here (a pole at Re s = "
+    assert cli.main(["plot", "bode", "--f-min-hz", "2", "--q-psf", "160", "--out", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1].startswith(unstable), out
+    top, bottom = saved["bode"].axes
+    assert bottom.get_xlim() == (2.0, 12.0) and top.get_title().endswith("at 160 psf, 400 fps (unstable plant)")
+    assert cli.main(["plot", "bode", "--q-psf", "140", "--out", str(tmp_path / "c"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["notes"] == []
+    assert saved["bode"].axes[0].get_title().endswith("at 140 psf, 400 fps")
+    assert cli.main(["plot", "psd", "--f-min-hz", "1", "--f-max-hz", "100", "--out", str(tmp_path / "p")]) == 0
+    assert saved["psd"].axes[0].get_xlim() == (1.0, 100.0)
+
+
 @pytest.mark.slow
 def test_plot_all_and_derive(tmp_path):
     data = bact_json("plot", "all", "--out", str(tmp_path / "figures"))
@@ -211,6 +241,13 @@ ERRORS = [
     (["plot", "vg"], "--out"),
     (["plot", "--out", "x", "--kind", "nyquist"], "--kind"),
     (["plot", "psd", "--out", "x", "--sensor", "tip"], "--sensor"),
+    (["plot", "vg", "--out", "x", "--input", "us"], "--input applies to plot bode, not to plot vg"),
+    (["plot", "vg", "--out", "x", "--f-max-hz", "30"], "--f-max-hz applies to plot bode and psd, not to plot vg"),
+    (["plot", "rootlocus", "--out", "x", "--q-psf", "120"], "--q-psf applies to plot bode and psd"),
+    (["plot", "bode", "--out", "x", "--q-max-psf", "300"], "--q-max-psf applies to plot vg and rootlocus"),
+    (["plot", "bode", "--out", "x", "--sensor", "lei"], "--sensor applies to plot psd, not to plot bode"),
+    (["plot", "psd", "--out", "x", "--output", "tei"], "--output applies to plot bode, not to plot psd"),
+    (["plot", "psd", "--out", "x", "--reference-speed-fps", "300", "--f-min-hz", "50"], "--f-min-hz must be below"),
     (["bogus"], "command"),
     ([], "command"),
 ]

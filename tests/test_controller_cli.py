@@ -155,6 +155,30 @@ def test_plot_with_controller(tmp_path):
     )
 
 
+def test_plot_all_refuses_an_unstable_bode_condition_before_any_figure(tmp_path, monkeypatch, capsys):
+    """The mimo loop is unstable at 170 psf (its frf is refused there): plot
+    all --controller says --q-psf before computing the V-g and root locus (it
+    computed both, then failed without naming the option)."""
+    from bact_symbolic import cli
+    from bact_symbolic.controller import flutter
+
+    path = controllers.write(tmp_path, "mimo")
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("a figure was computed before the bode condition was checked")
+
+    for name in ("closed_loop_flutter_point", "closed_loop_vg_data", "closed_loop_root_locus"):
+        monkeypatch.setattr(flutter, name, forbidden)
+    for more, says in (
+        (["--q-psf", "170"], "--q-psf: the closed loop with"),
+        (["--sensor", "lei"], "--sensor applies to plot psd, not to plot all with --controller"),
+    ):
+        assert cli.main(["plot", "all", "--controller", str(path), *more, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("bact: error: ") and says in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "x").exists()
+
+
 GOOD = controllers.CONTROLLERS["mimo"]
 BAD_FILES = {
     "missing": (GOOD.replace("D = [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]]\n", ""), "missing key controller.D"),

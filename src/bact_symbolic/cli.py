@@ -89,10 +89,30 @@ class _Parser(argparse.ArgumentParser):
 
 def _frequency_range(args) -> np.ndarray:
     """The frequencies of --f-min-hz, --f-max-hz and --points (each in its range already)."""
-    f_min, f_max = args.f_min_hz, args.f_max_hz
+    return _frequencies(args.f_min_hz, args.f_max_hz, args.points)
+
+
+def _frequencies(f_min: float, f_max: float, points: int) -> np.ndarray:
+    """``points`` frequencies (Hz) from ``f_min`` to ``f_max``, those of --f-min-hz and --f-max-hz."""
     if f_min >= f_max:
         raise InputError(f"--f-min-hz must be below --f-max-hz, got {f_min:g} >= {f_max:g}")
-    return np.linspace(f_min, f_max, args.points)
+    return np.linspace(f_min, f_max, points)
+
+
+def _open_loop_growth(model, q_psf: float, velocity_fps: float) -> float:
+    """The largest real part (1/s) of the plant's eigenvalues at q̄ (psf), U (fps); NaN for a non-finite model."""
+    A = model.matrices(q_psf, velocity_fps).A
+    return float(np.linalg.eigvals(A).real.max()) if np.all(np.isfinite(A)) else math.nan
+
+
+def _unstable_note(growth: float) -> str | None:
+    """The note that a frequency response is of an unstable plant (``growth``, 1/s, at least 0), else None."""
+    if not growth >= 0:
+        return None
+    return (
+        f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
+        "of an unstable system, not a steady-state response a test can measure"
+    )
 
 
 def _velocities(args) -> np.ndarray:
@@ -277,9 +297,7 @@ def _cmd_frf(args) -> int:
     response = frequency_response(model, q, velocity, f, args.input, args.output)
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
-    A = model.matrices(q, velocity).A
-    # (a non-finite model is refused below, by its response)
-    growth = float(np.linalg.eigvals(A).real.max()) if np.all(np.isfinite(A)) else math.nan
+    growth = _open_loop_growth(model, q, velocity)  # (a non-finite model is refused below, by its response)
     payload = {
         "input": args.input,
         "output": args.output,
@@ -297,12 +315,8 @@ def _cmd_frf(args) -> int:
         head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
         lines = [head, f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}"]
         lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
-        if growth >= 0:
-            lines.append(
-                f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
-                "of an unstable system, not a steady-state response a test can measure"
-            )
-        return "\n".join(lines)
+        note = _unstable_note(growth)
+        return "\n".join([*lines, note] if note else lines)
 
     _emit(args, payload, text)
     return 0
@@ -419,6 +433,35 @@ def _cmd_validate(args) -> int:
     return 1 if failed else 0
 
 
+#: Options of ``bact plot`` that only some kinds use: destination → (option, the kinds that use it).
+PLOT_OPTIONS = {
+    "q_psf": ("--q-psf", ("bode", "psd")),
+    "q_max_psf": ("--q-max-psf", ("vg", "rootlocus")),
+    "input": ("--input", ("bode",)),
+    "output": ("--output", ("bode",)),
+    "sensor": ("--sensor", ("psd",)),
+    "reference_speed_fps": ("--reference-speed-fps", ("psd",)),
+    "f_min_hz": ("--f-min-hz", ("bode", "psd")),
+    "f_max_hz": ("--f-max-hz", ("bode", "psd")),
+}
+#: ``bact plot`` defaults: q̄ range of vg and rootlocus (psf), samples per kind, highest frequency per kind (Hz).
+PLOT_Q_MAX_PSF = 200.0
+PLOT_POINTS = {"vg": 401, "rootlocus": 401, "bode": 1201, "psd": 4001}
+PLOT_F_MAX_HZ = {"bode": 12.0, "psd": 40.0}
+
+
+def _plot_frequencies(args, kind: str) -> np.ndarray:
+    """The frequencies (Hz) of plot ``kind`` (bode or psd): --f-min-hz (default 0) to --f-max-hz (default per kind)."""
+    f_min = 0.0 if args.f_min_hz is None else args.f_min_hz
+    f_max = PLOT_F_MAX_HZ[kind] if args.f_max_hz is None else args.f_max_hz
+    return _frequencies(f_min, f_max, PLOT_POINTS[kind] if args.points is None else args.points)
+
+
+def _plot_points(args, kind: str) -> int:
+    """--points, or the default of plot ``kind``."""
+    return PLOT_POINTS[kind] if args.points is None else args.points
+
+
 def _cmd_plot(args) -> int:
     from bact_symbolic.output import final_path, output_folder
 
@@ -427,22 +470,29 @@ def _cmd_plot(args) -> int:
         raise InputError("which plot: give one of " + ", ".join(PLOT_KINDS) + " (or --kind)")
     if args.kind_option and args.kind and args.kind_option != args.kind:
         raise InputError(f"--kind {args.kind_option} contradicts the positional kind {args.kind}")
-    if kind in ("bode", "all"):
-        args.points = 1201 if args.points is None else args.points
-        _frequency_range(args)  # checked before any work
     kinds = ("vg", "rootlocus", "bode", "psd") if kind == "all" else (kind,)
+    if args.controller and kind == "all":
+        kinds = ("vg", "rootlocus", "bode")
+    for dest, (option, users) in PLOT_OPTIONS.items():  # an option the figures do not use is refused
+        if getattr(args, dest) is not None and not set(users) & set(kinds):
+            shown = f"plot {kind}" + (" with --controller" if kind == "all" else "")
+            raise InputError(f"{option} applies to plot {' and '.join(users)}, not to {shown}")
+    args.q_max_psf = PLOT_Q_MAX_PSF if args.q_max_psf is None else args.q_max_psf
+    args.reference_speed_fps = 400.0 if args.reference_speed_fps is None else args.reference_speed_fps
+    for name in ("bode", "psd"):
+        if name in kinds:
+            _plot_frequencies(args, name)  # checked before any work
     model = _model(args)
-    if args.controller:
-        kinds = ("vg", "rootlocus", "bode") if kind == "all" else kinds
     with output_folder(args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args)) as out:
-        files = _plots(args, model, kinds, out)
+        files, notes = _plots(args, model, kinds, out)
         shown = [final_path(path, out, args.out) for path in files]
-    _emit(args, {"kind": list(kinds), "files": [str(path) for path in shown]}, lambda: "\n".join(map(str, shown)))
+    payload = {"kind": list(kinds), "files": [str(path) for path in shown], "notes": notes}
+    _emit(args, payload, lambda: "\n".join([*map(str, shown), *notes]))
     return 0
 
 
-def _plots(args, model, kinds, out: Path) -> list[Path]:
-    """The figures of ``kinds`` (PNG and PDF) written into ``out``."""
+def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
+    """The figures of ``kinds`` (PNG and PDF) written into ``out``, and notes on them."""
     from bact_symbolic.analysis import paper, plots
     from bact_symbolic.analysis.flutter import flutter_point, root_locus_data, vg_data
 
@@ -456,9 +506,10 @@ def _plots(args, model, kinds, out: Path) -> list[Path]:
         raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
     figures = paper.FREQUENCY_RESPONSE
     files: list[Path] = []
+    notes: list[str] = []
     for name in kinds:
         if name in ("vg", "rootlocus"):
-            grid = np.linspace(0.0, args.q_max_psf, 401 if args.points is None else args.points)
+            grid = np.linspace(0.0, args.q_max_psf, _plot_points(args, name))
             if name == "vg":
                 data = vg_data(model, grid, velocity, progress=_progress(args))
                 files += plots.vg_plot(data, out / "vg", flutter)
@@ -470,20 +521,25 @@ def _plots(args, model, kinds, out: Path) -> list[Path]:
 
             default_inputs = tuple(j for j in figures.inputs if j in model.surface_names) or model.surface_names[:1]
             inputs = (args.input,) if args.input else default_inputs
-            f = _frequency_range(args)
+            f = _plot_frequencies(args, name)
             output = args.output or _preferred(model.sensor_names, figures.output)
-            response = frequency_response(model, figures.q_psf if q is None else q, velocity, f, inputs, output)
+            q_bode = figures.q_psf if q is None else q
+            response = frequency_response(model, q_bode, velocity, f, inputs, output)
+            note = _unstable_note(_open_loop_growth(model, q_bode, velocity))
+            notes += [note] if note else []
             stem = "bode" if args.input is None and args.output is None else f"bode_{output}_{'_'.join(inputs)}"
-            files += plots.bode_plot(response, out / stem, f_max_hz=float(f[-1]))
+            files += plots.bode_plot(
+                response, out / stem, f_max_hz=float(f[-1]), f_min_hz=float(f[0]), unstable_plant=bool(note)
+            )
         else:
             from bact_symbolic.analysis.turbulence import turbulence_psd
 
-            f = np.linspace(0.0, 40.0, 4001 if args.points is None else args.points)
+            f = _plot_frequencies(args, name)
             sensor = args.sensor or _preferred(model.sensor_names, paper.TABLE7_SENSOR)
             q_psd = 0.9 * flutter.q_psf if q is None else q
             psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
             files += plots.psd_plot(psd, out / ("psd" if args.sensor is None else f"psd_{sensor}"))
-    return files
+    return files, notes
 
 
 def _cmd_montecarlo(args) -> int:
@@ -810,9 +866,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "--q-max-psf",
         type=ranges.Q_PSF.positive.argument(),
-        default=200.0,
+        default=None,
         metavar="PSF",
-        help="vg/rootlocus: q range (default 200)",
+        help="vg, rootlocus: q range (default 200)",
     )
     p.add_argument("--input", choices=surfaces, default=None, help="bode: one surface (default: the paper's Figs 6-7)")
     p.add_argument("--output", choices=outputs, default=None, help=f"bode: output (default {default_output})")
@@ -820,13 +876,19 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "--reference-speed-fps",
         type=ranges.SPEED_FPS.argument(),
-        default=400.0,
+        default=None,
         metavar="FPS",
         help="psd: turbulence reference speed (default 400)",
     )
-    p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="bode: lowest frequency (default 0)")
     p.add_argument(
-        "--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="bode: highest frequency (default 12)"
+        "--f-min-hz", type=frequency, default=None, metavar="HZ", help="bode, psd: lowest frequency (default 0)"
+    )
+    p.add_argument(
+        "--f-max-hz",
+        type=frequency,
+        default=None,
+        metavar="HZ",
+        help="bode, psd: highest frequency (default: bode 12, psd 40)",
     )
     p.add_argument(
         "--points", type=ranges.POINTS.argument(), default=None, help="samples (vg 401, bode 1201, psd 4001)"

@@ -228,8 +228,11 @@ def _open_loop_flutter_q(model, velocity: float, option: str) -> float:
 # ---------------------------------------------------------------- plot
 
 
-def plot(args, model, kinds, out: Path) -> list[Path]:
-    """``bact plot vg|rootlocus|bode --controller FILE``: the closed-loop figures; returns the files."""
+def plot(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
+    """``bact plot vg|rootlocus|bode --controller FILE``: the closed-loop
+    figures; returns the files and notes on them (none). The closed-loop
+    response of bode is computed first: a loop unstable at --q-psf is refused
+    before the other figures' work."""
     from bact_symbolic.analysis import plots
     from bact_symbolic.controller import plots as loop_plots
     from bact_symbolic.controller.flutter import (
@@ -243,16 +246,15 @@ def plot(args, model, kinds, out: Path) -> list[Path]:
     velocity = args.velocity_fps
     if "psd" in kinds:
         raise InputError("plot psd is the open-loop turbulence PSD: with --controller use vg, rootlocus or bode")
+    response = _closed_loop_bode(args, model, controller) if "bode" in kinds else None
     files = []
     flutter = closed_loop_flutter_point(model, controller, velocity)
     for name in kinds:
         if name in ("vg", "rootlocus"):
-            q_max = args.q_max_psf
-            points = 401 if args.points is None else args.points
-            grid = np.linspace(0.0, q_max, points)
+            grid = np.linspace(0.0, args.q_max_psf, cli._plot_points(args, name))
             if name == "vg":
                 data = closed_loop_vg_data(model, controller, grid, velocity, progress=cli._progress(args))
-                files += plots.vg_plot(data, out / "vg-closed-loop", flutter)
+                files += plots.vg_plot(data, out / "vg-closed-loop", flutter, closed_loop=True)
             else:
                 from bact_symbolic.analysis.flutter import flutter_point, root_locus_data
 
@@ -263,18 +265,30 @@ def plot(args, model, kinds, out: Path) -> list[Path]:
                 )
                 files += plots.save(figure, out / "rootlocus-closed-loop")
         else:
-            from bact_symbolic.analysis import paper
-            from bact_symbolic.controller.response import closed_loop_frequency_response, default_inputs
+            f = response.frequency_hz
+            files += plots.bode_plot(
+                response, out / "bode-closed-loop", f_max_hz=float(f[-1]), f_min_hz=float(f[0]), closed_loop=True
+            )
+    return files, []
 
-            figures = paper.FREQUENCY_RESPONSE
-            q = figures.q_psf if args.q_psf is None else args.q_psf
-            inputs = (args.input,) if args.input else default_inputs(model, controller)
-            args.points = 1201 if args.points is None else args.points
-            f = cli._frequency_range(args)
-            output = args.output or cli._preferred(model.sensor_names, figures.output)
-            response = closed_loop_frequency_response(model, controller, q, velocity, f, inputs, output)
-            files += plots.bode_plot(response, out / "bode-closed-loop", f_max_hz=float(f[-1]))
-    return files
+
+def _closed_loop_bode(args, model, controller):
+    """The closed-loop frequency response of ``bact plot bode --controller``;
+    a loop unstable at --q-psf (or its default) is refused naming the option."""
+    from bact_symbolic.analysis import paper
+    from bact_symbolic.controller.response import UnstableLoop, closed_loop_frequency_response, default_inputs
+
+    cli = _cli()
+    figures = paper.FREQUENCY_RESPONSE
+    q = figures.q_psf if args.q_psf is None else args.q_psf
+    inputs = (args.input,) if args.input else default_inputs(model, controller)
+    f = cli._plot_frequencies(args, "bode")
+    output = args.output or cli._preferred(model.sensor_names, figures.output)
+    try:
+        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output)
+    except UnstableLoop as error:
+        option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
+        raise InputError(f"{option}: {error}") from None
 
 
 # ---------------------------------------------------------------- margins, design
