@@ -201,7 +201,7 @@ BAD_FILES = {
         (["eig", "--q-psf", "120", "--states", "wing", "--controller", "{good}"], "--states wing"),
         (["rms", "--q-psf", "120", "--bandwidth-hz", "50", "--controller", "{good}"], "--bandwidth-hz"),
         (["rms", "--q-psf", "170", "--controller", "{good}"], "--q-psf: the closed loop with"),
-        (["frf", "--q-psf", "170", "--controller", "{good}"], "unstable at 170 psf"),
+        (["frf", "--q-psf", "170", "--controller", "{good}"], "--q-psf: the closed loop with"),
         (["plot", "psd", "--out", "x", "--controller", "{good}"], "plot psd"),
         (["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.txt"], "--out"),
         (["design", "lqg", "--q-psf", "170", "--sensors", "tex", "--surfaces", "te", "--out", "x.toml"], "'tex'"),

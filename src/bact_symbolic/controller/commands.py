@@ -116,7 +116,7 @@ def eig(args, model) -> int:
 
 def frf(args, model) -> int:
     """``bact frf --controller FILE``: the closed-loop response from a surface command to an output."""
-    from bact_symbolic.controller.response import closed_loop_frequency_response
+    from bact_symbolic.controller.response import UnstableLoop, closed_loop_frequency_response
 
     cli = _cli()
     controller = controller_from(args, model)
@@ -124,7 +124,10 @@ def frf(args, model) -> int:
     velocity = args.velocity_fps
     mach = args.mach
     f = cli._frequency_range(args)
-    response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output)
+    try:
+        response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output)
+    except UnstableLoop as error:  # the condition's fault, as for rms
+        raise InputError(f"--q-psf: {error}") from None
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
     driven = model.command_input(args.input) in controller.outputs
