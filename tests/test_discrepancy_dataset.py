@@ -450,6 +450,16 @@ def test_static_deflections_follow_the_model_surfaces(tmp_path):
     (folder / "static.csv").write_text("mach,q_psf,theta_t_deg,delta_te_deg,pitch_deg\n0.77,120,1.4,2,2.0\n")
     with pytest.raises(DatasetError, match=r"static\.csv, line 1, column delta_us_deg: missing required column"):
         load_dataset(folder)
+    # a deflection column in capitals is no column of any surface: refused, not ignored as an extra
+    (folder / "static.csv").write_text(
+        "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,delta_LE_deg,pitch_deg\n0.77,120,1.4,2,-3,4,2.0\n"
+    )
+    with pytest.raises(DatasetError) as refused:
+        load_dataset(folder)
+    assert str(refused.value) == (
+        "static.csv, line 1, column 6: unknown column 'delta_LE_deg' "
+        "(did you mean delta_le_deg? column names are exact and lower case)"
+    )
 
 
 @pytest.mark.parametrize(

@@ -259,6 +259,11 @@ class _Table:
         for number, column in enumerate(header, start=1):
             # extra columns are ignored, but not a near-miss of a known one; a surface's deflection
             # (delta_le_deg) is a well-formed column of a surface this model does not have
+            if column not in known and column != column.lower() and SURFACE_COLUMN.fullmatch(column.lower()):
+                raise DatasetError(  # (delta_US_deg: a deflection column in capitals would be ignored)
+                    f"{self.name}, line {header_line}, column {number}: unknown column {column!r} "
+                    f"(did you mean {column.lower()}? column names are exact and lower case)"
+                )
             if column not in known and not SURFACE_COLUMN.fullmatch(column):
                 near = [k for k in known if k.lower() == column.lower() and k not in seen]
                 near = near or difflib.get_close_matches(column, [k for k in known if k not in seen], n=1, cutoff=0.85)
