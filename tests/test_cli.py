@@ -231,6 +231,7 @@ ERRORS = [
     (["frf", "--q-psf", "125", "--output", "yaw"], "--output"),
     (["frf", "--q-psf", "125", "--f-min-hz", "5", "--f-max-hz", "5"], "--f-min-hz"),
     (["frf", "--q-psf", "125", "--f-min-hz", "8", "--f-max-hz", "2"], "--f-min-hz"),
+    (["plot", "all", "--f-min-hz", "15", "--out", "x"], "--f-max-hz (default 12 for bode), got 15"),
     (["frf", "--q-psf", "125", "--points", "1"], "--points"),
     (["rms"], "--q-psf"),
     (["rms", "--q-psf", "120", "--sensor", "pitch"], "--sensor"),

@@ -388,3 +388,23 @@ def test_a_surface_that_reaches_the_wing_only_through_the_airloads_is_in_the_loo
         q_hand,
         f_hand,
     )
+
+
+def test_the_eigenvectors_that_name_a_pole_are_its_own():
+    """Inverse iteration from a generic start, checked by its residual: a
+    structured matrix whose eigenvector is orthogonal to a vector of ones
+    ((1, -1) of [[-1, 2], [2, -1]]) still gets it, and a random one every
+    eigenvector (against numpy's), right and left."""
+    from bact_symbolic.controller.flutter import _eigenvectors
+
+    right, left = _eigenvectors(np.array([[-1.0, 2.0], [2.0, -1.0]]), -3.0)
+    np.testing.assert_allclose(right / right[0], [1.0, -1.0], atol=1e-9)
+    np.testing.assert_allclose(left / left[0], [1.0, -1.0], atol=1e-9)
+    A = np.random.default_rng(2).normal(size=(9, 9))
+    values, vectors = np.linalg.eig(A)
+    lefts = np.linalg.inv(vectors).conj().T  # columns: left eigenvectors
+    for k in range(9):
+        right, left = _eigenvectors(A, values[k] * (1 + 1e-7))
+        for mine, reference in ((right, vectors[:, k]), (left, lefts[:, k])):
+            cosine = abs(np.vdot(reference, mine)) / (np.linalg.norm(reference) * np.linalg.norm(mine))
+            assert cosine > 1 - 1e-9, (k, cosine)

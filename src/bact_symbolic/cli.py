@@ -454,7 +454,9 @@ def _plot_frequencies(args, kind: str) -> np.ndarray:
     """The frequencies (Hz) of plot ``kind`` (bode or psd): --f-min-hz (default 0) to --f-max-hz (default per kind)."""
     f_min = 0.0 if args.f_min_hz is None else args.f_min_hz
     f_max = PLOT_F_MAX_HZ[kind] if args.f_max_hz is None else args.f_max_hz
-    return _frequencies(f_min, f_max, PLOT_POINTS[kind] if args.points is None else args.points)
+    if args.f_max_hz is None and f_min >= f_max:  # (plot all: one --f-min-hz, each kind's own default top)
+        raise InputError(f"--f-min-hz must be below --f-max-hz (default {f_max:g} for {kind}), got {f_min:g}")
+    return _frequencies(f_min, f_max, _plot_points(args, kind))
 
 
 def _plot_points(args, kind: str) -> int:

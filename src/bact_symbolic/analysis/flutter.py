@@ -253,7 +253,8 @@ def tracked_vg_data(velocity_fps: float, q_psf: np.ndarray, values: np.ndarray, 
     root is drawn (ζ = ±1, 0 Hz), a pair that turns complex within the range
     by its upper member, and where a pair splits on the real axis both real
     roots: the one that diverges too. Ordered by |λ| at the first q̄."""
-    lower = values.imag < -1e-9 * np.abs(values)
+    # (a row at a mass singularity, non-finite, decides nothing)
+    lower = (values.imag < -1e-9 * np.abs(values)) | ~np.isfinite(values)
     keep = np.nonzero(~lower.all(axis=0))[0]
     keep = keep[np.argsort(np.abs(values[0, keep]), kind="stable")]
     eig = values[:, keep]

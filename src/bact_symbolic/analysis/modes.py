@@ -79,33 +79,42 @@ def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.n
     missing = [c for c in coordinates if c not in states]
     if missing:
         raise InputError(f"the aeroelastic block has no state for coordinate(s) {', '.join(missing)}")
-    group = [next((i for i, c in enumerate(coordinates) if s in (c, f"{c}_dot")), -1) for s in states]
-    extras = [i for i, g in enumerate(group) if g < 0]
     mass = model.module.second_order_matrices(params, 0.0, velocity_fps)["M_s"]
     mass = np.broadcast_to(mass, (values.shape[0], len(coordinates), len(coordinates)))
-    displacement = [states.index(c) for c in coordinates]
-    energy = np.diagonal(mass, axis1=-2, axis2=-1)[..., None] * np.abs(vectors[:, displacement, :]) ** 2
-    base = np.argmax(energy, axis=1)
-    if extras:
-        base = _extra_state_names(vectors, group, extras, base, len(coordinates))
+    base, extras = participation_base(vectors, states, coordinates, np.diagonal(mass, axis1=-2, axis2=-1))
     rank, numbered = _numbering(values, base)
     words = model.coordinate_labels
-    labels = tuple(words.get(c, c) for c in coordinates) + tuple(states[i] for i in extras)
+    labels = tuple(words.get(c, c) for c in coordinates) + extras
     return InVacuoModes(values, base, rank, numbered, labels)
 
 
-def _extra_state_names(vectors, group, extras, base, n_coordinates):
-    """Modes in which the coordinates take less than half part are named after
-    the extra state with the largest participation factor |x_s y_s|."""
-    try:
-        left = np.linalg.inv(vectors)  # rows: left eigenvectors, normalized to yᵀx = 1
-    except np.linalg.LinAlgError:
-        left = np.linalg.pinv(vectors)
-    participation = np.abs(vectors * np.swapaxes(left, -1, -2))  # (k, state, mode)
+def participation_base(vectors, states, coordinates, mass_diagonal, left=None) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The naming rule, for modes given by their right eigenvectors ``vectors``
+    (k, n, m) over ``states`` (n names): where the coordinates' displacement
+    and rate states take half part or more (participation factors |x_s y_s|,
+    summed, over their sum), the coordinate with the largest kinetic energy
+    M_ii |x_i|² (``mass_diagonal`` (k, c)); else the extra state (any other)
+    with the largest participation. Returns the index of each mode's name
+    (k, m) among the coordinates, then the extra states, and those states'
+    names. ``left``: the left eigenvectors as columns (k, n, m), else from
+    the inverse of ``vectors`` (normalized to yᵀx = 1)."""
+    group = [next((i for i, c in enumerate(coordinates) if s in (c, f"{c}_dot")), -1) for s in states]
+    extras = [i for i, g in enumerate(group) if g < 0]
+    displacement = [states.index(c) for c in coordinates]
+    energy = np.asarray(mass_diagonal)[..., None] * np.abs(vectors[:, displacement, :]) ** 2
+    base = np.argmax(energy, axis=1)
+    if not extras:
+        return base, ()
+    if left is None:
+        try:
+            left = np.swapaxes(np.linalg.inv(vectors), -1, -2)  # rows of the inverse: left eigenvectors
+        except np.linalg.LinAlgError:
+            left = np.swapaxes(np.linalg.pinv(vectors), -1, -2)
+    participation = np.abs(vectors * left)  # (k, state, mode)
     participation /= participation.sum(axis=1, keepdims=True)
     coordinate_share = participation[:, [i for i, g in enumerate(group) if g >= 0], :].sum(axis=1)
-    extra = np.argmax(participation[:, extras, :], axis=1) + n_coordinates
-    return np.where(coordinate_share >= 0.5, base, extra)
+    extra = np.argmax(participation[:, extras, :], axis=1) + len(coordinates)
+    return np.where(coordinate_share >= 0.5, base, extra), tuple(states[i] for i in extras)
 
 
 def _numbering(values: np.ndarray, base: np.ndarray):

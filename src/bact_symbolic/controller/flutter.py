@@ -53,6 +53,7 @@ from bact_symbolic.analysis.flutter import (
     tracked_vg_data,
 )
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
+from bact_symbolic.analysis.modes import participation_base
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
@@ -625,7 +626,10 @@ def _pole(prepared: _Prepared, found: loop_search.Crossing, q_max: float, common
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
     frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
     kind = "divergence" if divergence else "flutter"
-    matrix = prepared.evaluator.matrix(np.array([found.q_psf]))[0]  # (the kernel's own form: cheap)
+    try:
+        matrix = prepared.evaluator.matrix(np.array([found.q_psf]))[0]  # (the kernel's own form: cheap)
+    except (loop_search.Unsettled, np.linalg.LinAlgError):
+        matrix = None  # (the loop's own matrix then)
     mode = _participation_name(prepared.growth, found.q_psf, eigenvalue, prepared.names()[found.column], matrix)
     z = complex(found.mu if found.mu.imag >= 0 else found.mu.conjugate()) if dt > 0 else None
     return ClosedLoopFlutterPoint(
@@ -698,16 +702,15 @@ def _participation_name(
     growth: LoopGrowth, q: float, eigenvalue: complex, continued: str, matrix: np.ndarray | None = None
 ) -> str:
     """The critical pole's name checked against its participation factors
-    |x_s y_s| (normalized over the loop's states; the rule of ``modes`` at
-    q̄ = 0) in the loop part at q̄ (psf): the continued name where the
-    controller's states take part by half or more exactly when the name is
+    |x_s y_s| in the loop part at q̄ (psf): the continued name where the
+    controller's states take half part or more exactly when the name is
     "controller". Otherwise the continuation crossed an ambiguous meeting of
     roots (two real roots that join on the real axis and split again) and the
-    participation decides: "controller", or the plant pole named as an
-    in-vacuo mode is (the coordinate with the largest kinetic energy
-    M_ii |x_i|² where the coordinates take half part or more), else by the
-    actuator or state that takes the largest part. ``matrix``: the loop
-    part's matrix at q̄ if known."""
+    participation decides: "controller", or the plant pole named by the
+    in-vacuo rule (``modes.participation_base``) over the plant's states, an
+    extra state taking the name the legends give it (its actuator's, a wing
+    state's own, else "plant"). ``matrix``: the loop part's matrix at q̄ if
+    known."""
     dt = growth.controller.dt
     if matrix is None:
         matrix = growth.loop_matrix(np.float64(q))
@@ -723,39 +726,55 @@ def _participation_name(
         return continued
     if controller >= 0.5:
         return "controller"
-    share = share / total
-    states, model = growth.states, growth.model
-    index = {name: i for i, name in enumerate(states[:plant_states])}
-    coordinates = [c for c in model.coordinate_names if c in index and f"{c}_dot" in index]
-    coordinate_share = sum(share[index[c]] + share[index[f"{c}_dot"]] for c in coordinates)
-    if coordinates and coordinate_share >= 0.5:
-        mass = np.diagonal(model.second_order(0.0, growth.velocity)["M_s"])
-        order = list(model.coordinate_names)
-        energy = [mass[order.index(c)] * abs(right[index[c]]) ** 2 for c in coordinates]
-        chosen = coordinates[int(np.argmax(energy))]
-        return model.coordinate_labels.get(chosen, chosen)
-    groups = {f"{surface} actuator": states_ for surface, states_ in surface_states(model).items()}
-    grouped = {name for states_ in groups.values() for name in states_} | {
-        n for c in coordinates for n in (c, f"{c}_dot")
-    }
-    parts = {label: sum(share[index[n]] for n in names if n in index) for label, names in groups.items()}
-    parts |= {name: share[i] for name, i in index.items() if name not in grouped}
-    return max(parts, key=parts.get)
+    model = growth.model
+    states = growth.states[:plant_states]
+    coordinates = [c for c in model.coordinate_names if c in states and f"{c}_dot" in states]
+    every = list(model.coordinate_names)
+    mass = np.diagonal(model.second_order(0.0, growth.velocity)["M_s"])[[every.index(c) for c in coordinates]]
+    part = (slice(None, plant_states), None)
+    base, extras = participation_base(right[part][None], states, coordinates, mass[None], left[part][None])
+    chosen = int(base[0, 0])
+    if chosen < len(coordinates):
+        return model.coordinate_labels.get(coordinates[chosen], coordinates[chosen])
+    state = extras[chosen - len(coordinates)]
+    actuator = next((f"{s} actuator" for s, pair in surface_states(model).items() if state in pair), None)
+    return actuator or (state if state in model.aeroelastic_states else "plant")
+
+
+def _start(n: int) -> np.ndarray:
+    """A generic start for inverse iteration (n,): unit-modulus entries in irrational
+    turns of each other, so that no eigenvector of a structured matrix is orthogonal
+    to it (a vector of ones is to (1, -1))."""
+    return np.exp(2j * np.pi * 0.6180339887498949 * np.arange(n) ** 2)
 
 
 def _eigenvectors(matrix: np.ndarray, value: complex) -> tuple[np.ndarray, np.ndarray]:
     """The right and left eigenvectors (n,) of ``matrix`` for its eigenvalue
-    nearest ``value``: one step of inverse iteration each, shifted off
-    ``value`` by 1e-10 of its size (``value`` within rtol of the eigenvalue
-    still amplifies its eigenvector over the others by the eigenvalues' gap
-    over rtol); NaN where the shifted matrix is singular."""
+    nearest ``value`` (within rtol of it): one step of inverse iteration
+    each, shifted off ``value`` by 1e-10 of its size, from a generic start;
+    checked by their residuals, and from ``scipy.linalg.eig`` where a check
+    fails (the start nearly orthogonal to the eigenvector, or a singular shift)."""
     n = matrix.shape[-1]
     shifted = matrix - (value + 1e-10 * max(abs(value), 1.0) * (1 + 1j)) * np.eye(n)
+    start = _start(n)[None, :, None]
+    tolerance = 1e-5 * (np.linalg.norm(matrix) + abs(value))
     try:
-        right, left = np.linalg.solve(np.stack([shifted, shifted.conj().T]), np.ones((2, n, 1), dtype=complex))
+        right, left = np.linalg.solve(np.stack([shifted, shifted.conj().T]), np.concatenate([start, start]))[..., 0]
     except np.linalg.LinAlgError:
-        return np.full(n, np.nan, dtype=complex), np.full(n, np.nan, dtype=complex)
-    return right[:, 0], left[:, 0]
+        right = left = None
+    if right is not None:
+        right, left = right / np.linalg.norm(right), left / np.linalg.norm(left)
+        residuals = (
+            np.linalg.norm(matrix @ right - value * right),
+            np.linalg.norm(left.conj() @ matrix - value * left.conj()),
+        )
+        if max(residuals) <= tolerance:
+            return right, left
+    import scipy.linalg
+
+    values, lefts, rights = scipy.linalg.eig(matrix, left=True, right=True)
+    k = int(np.argmin(np.abs(values - value)))
+    return rights[:, k], lefts[:, k]
 
 
 def closed_loop_flutter_boundary(
