@@ -402,7 +402,7 @@ def test_the_eigenvectors_that_name_a_pole_are_its_own():
     np.testing.assert_allclose(left / left[0], [1.0, -1.0], atol=1e-9)
     A = np.random.default_rng(2).normal(size=(9, 9))
     values, vectors = np.linalg.eig(A)
-    lefts = np.linalg.inv(vectors).conj().T  # columns: left eigenvectors
+    lefts = np.linalg.inv(vectors).T  # columns: left eigenvectors, yᵀA = λyᵀ
     for k in range(9):
         right, left = _eigenvectors(A, values[k] * (1 + 1e-7))
         for mine, reference in ((right, vectors[:, k]), (left, lefts[:, k])):

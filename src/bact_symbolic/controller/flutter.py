@@ -29,6 +29,7 @@ analysis keeps its in-vacuo modes.
 
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 from collections.abc import Callable, Sequence
@@ -626,10 +627,13 @@ def _pole(prepared: _Prepared, found: loop_search.Crossing, q_max: float, common
     divergence = abs(eigenvalue.imag) <= 1e-9 * scale
     frequency_hz = 0.0 if divergence else abs(eigenvalue.imag) / (2 * np.pi)
     kind = "divergence" if divergence else "flutter"
-    try:
-        matrix = prepared.evaluator.matrix(np.array([found.q_psf]))[0]  # (the kernel's own form: cheap)
-    except (loop_search.Unsettled, np.linalg.LinAlgError):
-        matrix = None  # (the loop's own matrix then)
+
+    def matrix() -> np.ndarray:  # the loop part's matrix at the crossing: the kernel's last evaluation
+        try:
+            return prepared.evaluator.matrix_at(found.q_psf)
+        except (loop_search.Unsettled, np.linalg.LinAlgError):
+            return prepared.growth.loop_matrix(np.float64(found.q_psf))
+
     mode = _participation_name(prepared.growth, found.q_psf, eigenvalue, prepared.names()[found.column], matrix)
     z = complex(found.mu if found.mu.imag >= 0 else found.mu.conjugate()) if dt > 0 else None
     return ClosedLoopFlutterPoint(
@@ -699,7 +703,7 @@ def _outside_mode(growth: LoopGrowth, outside: np.ndarray, q: float) -> str:
 
 
 def _participation_name(
-    growth: LoopGrowth, q: float, eigenvalue: complex, continued: str, matrix: np.ndarray | None = None
+    growth: LoopGrowth, q: float, eigenvalue: complex, continued: str, matrix: Callable[[], np.ndarray] | None = None
 ) -> str:
     """The critical pole's name checked against its participation factors
     |x_s y_s| in the loop part at q̄ (psf): the continued name where the
@@ -709,18 +713,19 @@ def _participation_name(
     participation decides: "controller", or the plant pole named by the
     in-vacuo rule (``modes.participation_base``) over the plant's states, an
     extra state taking the name the legends give it (its actuator's, a wing
-    state's own, else "plant"). ``matrix``: the loop part's matrix at q̄ if
-    known."""
+    state's own, else "plant"). ``matrix()``: the loop part's matrix at q̄,
+    where there is a cheaper way to it than ``loop_matrix``."""
+    plant_states = int(growth.loop_part().sum())
+    if growth.K.order == 0:
+        return continued  # a static gain has no states: no pole is the controller's, and the check is void
     dt = growth.controller.dt
-    if matrix is None:
-        matrix = growth.loop_matrix(np.float64(q))
+    matrix = growth.loop_matrix(np.float64(q)) if matrix is None else matrix()
     target = complex(np.exp(eigenvalue * dt)) if dt > 0 else eigenvalue
     right, left = _eigenvectors(matrix, target)
     share = np.abs(right * left)
     total = share.sum()
     if not np.isfinite(total) or total == 0:
         return continued
-    plant_states = int(growth.loop_part().sum())
     controller = float(share[plant_states:].sum() / total)
     if (controller >= 0.5) == (continued == "controller"):
         return continued
@@ -741,40 +746,36 @@ def _participation_name(
     return actuator or (state if state in model.aeroelastic_states else "plant")
 
 
+@functools.cache
 def _start(n: int) -> np.ndarray:
-    """A generic start for inverse iteration (n,): unit-modulus entries in irrational
-    turns of each other, so that no eigenvector of a structured matrix is orthogonal
-    to it (a vector of ones is to (1, -1))."""
-    return np.exp(2j * np.pi * 0.6180339887498949 * np.arange(n) ** 2)
+    """A generic start for inverse iteration, (2, n, 1) (for the right and the left
+    problem): unit-modulus entries in irrational turns of each other, so that no
+    eigenvector of a structured matrix is orthogonal to it (a vector of ones is to (1, -1))."""
+    start = np.exp(2j * np.pi * 0.6180339887498949 * np.arange(n) ** 2)
+    return np.ascontiguousarray(np.broadcast_to(start[:, None], (2, n, 1)))
 
 
 def _eigenvectors(matrix: np.ndarray, value: complex) -> tuple[np.ndarray, np.ndarray]:
-    """The right and left eigenvectors (n,) of ``matrix`` for its eigenvalue
-    nearest ``value`` (within rtol of it): one step of inverse iteration
-    each, shifted off ``value`` by 1e-10 of its size, from a generic start;
-    checked by their residuals, and from ``scipy.linalg.eig`` where a check
-    fails (the start nearly orthogonal to the eigenvector, or a singular shift)."""
+    """The right eigenvector x and the left one y (yᵀA = λyᵀ), (n,) each, of
+    ``matrix`` for its eigenvalue λ nearest ``value`` (within rtol of it):
+    one step of inverse iteration each, shifted off ``value`` by 1e-10 of its
+    size, from a generic start b. The step checks itself: the residual of
+    x/‖x‖∞ is (A − μ)x/‖x‖∞ = b/‖x‖∞, of size 1/‖x‖∞; where it is not below
+    1e-5 of A's size (the start nearly orthogonal to the eigenvector, or a
+    singular shift) they come from ``scipy.linalg.eig``."""
     n = matrix.shape[-1]
     shifted = matrix - (value + 1e-10 * max(abs(value), 1.0) * (1 + 1j)) * np.eye(n)
-    start = _start(n)[None, :, None]
-    tolerance = 1e-5 * (np.linalg.norm(matrix) + abs(value))
     try:
-        right, left = np.linalg.solve(np.stack([shifted, shifted.conj().T]), np.concatenate([start, start]))[..., 0]
+        vectors = np.linalg.solve(np.stack([shifted, shifted.T]), _start(n))[..., 0]
     except np.linalg.LinAlgError:
-        right = left = None
-    if right is not None:
-        right, left = right / np.linalg.norm(right), left / np.linalg.norm(left)
-        residuals = (
-            np.linalg.norm(matrix @ right - value * right),
-            np.linalg.norm(left.conj() @ matrix - value * left.conj()),
-        )
-        if max(residuals) <= tolerance:
-            return right, left
+        vectors = None
+    if vectors is not None and np.abs(vectors).max(axis=1).min() * 1e-5 * (np.abs(matrix).max() * n + abs(value)) >= 1:
+        return vectors[0], vectors[1]
     import scipy.linalg
 
     values, lefts, rights = scipy.linalg.eig(matrix, left=True, right=True)
     k = int(np.argmin(np.abs(values - value)))
-    return rights[:, k], lefts[:, k]
+    return rights[:, k], lefts[:, k].conj()
 
 
 def closed_loop_flutter_boundary(

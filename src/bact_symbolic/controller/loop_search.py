@@ -96,11 +96,22 @@ class LoopEvaluator:
         self.radius = math.exp(self.marginal * self.dt)
         #: The loop's order N (from one evaluation if not given).
         self.size = int(size) if size is not None else int(np.shape(matrix(np.zeros(1)))[-1])
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # the latest call's q̄ (k,) and M (k, N, N)
 
     def __call__(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         M = self.matrix(q.reshape(-1))
+        self._last = (q.reshape(-1), M)
         return self.test_matrix(M).reshape(*q.shape, *M.shape[-2:])
+
+    def matrix_at(self, q: float) -> np.ndarray:
+        """M at q̄ (psf), (N, N): from the latest call where it evaluated that q̄ (the search's
+        last evaluation is at its crossing), else evaluated."""
+        if self._last is not None:
+            found = np.flatnonzero(self._last[0] == q)
+            if found.size:
+                return self._last[1][found[0]]
+        return self.matrix(np.array([q]))[0]
 
     def test_matrix(self, M: np.ndarray) -> np.ndarray:
         """The test matrix of loop matrices M (..., N, N)."""
