@@ -173,83 +173,48 @@ def octave_results(tmp_path_factory, model):
         mat_difference = max(abs(exported.A(:) - A(:))) / max(abs(A(:)));
         names = bact_signal_names();
         [defaults, units] = bact_parameters();
-        messages = {{}};
+        % calls that must be refused, each in one line; an anonymous function keeps the p it was made with
+        calls = {{}};
         bad = {{{{-1, 400}}, {{100, 0}}, {{[1, 2, 3], [400, 300]}}, {{NaN, 400}}, {{'100', 400}}}};
         for i = 1:numel(bad)
-            try
-                bact_state_space(bad{{i}}{{:}});
-                messages{{end + 1}} = 'no error';
-            catch err
-                messages{{end + 1}} = err.message;
-            end
+            calls{{end + 1}} = @() bact_state_space(bad{{i}}{{:}});
         end
         p = rmfield(bact_parameters(), 'K_h');
-        try
-            bact_second_order(100, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
+        calls{{end + 1}} = @() bact_second_order(100, 400, p);
         p = bact_parameters();
         p.zeta_h = [1, 2];
-        try
-            bact_state_space(100, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
+        calls{{end + 1}} = @() bact_state_space(100, 400, p);
         p = bact_parameters();
         p.turbulence.alpha_t = p.turbulence.alpha_t(1:2);
-        try
-            bact_state_space(100, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
+        calls{{end + 1}} = @() bact_state_space(100, 400, p);
         % a misspelt field, a Table 4 value given as a scalar, a misspelt column: refused, not ignored
         misspelt = {{{{'Ktheta', 3300}}, {{'alpha_t', 0.2}}, {{'V_ref', 300}}}};
         for i = 1:numel(misspelt)
             p = bact_parameters();
             p.(misspelt{{i}}{{1}}) = misspelt{{i}}{{2}};
+            calls{{end + 1}} = @() bact_state_space(100, 400, p);
+        end
+        p = bact_parameters();
+        p.turbulence.alpha = p.turbulence.alpha_t;
+        calls{{end + 1}} = @() bact_second_order(100, 400, p);
+        % no finite answer (the turbulence filter's 1/gamma_p; an overflowing area), a singular mass
+        p = bact_parameters();
+        p.turbulence.gamma_p(:) = 0;
+        calls{{end + 1}} = @() bact_state_space([100, 125], 400, p);
+        p = bact_parameters();
+        p.S = 1e307;
+        calls{{end + 1}} = @() bact_second_order(100, 400, p);
+        p = bact_parameters();
+        p.m = p.s_htheta^2 / p.I_theta;
+        calls{{end + 1}} = @() bact_state_space(0, 400, p);
+        messages = {{}};
+        for i = 1:numel(calls)
             try
-                bact_state_space(100, 400, p);
+                calls{{i}}();
                 messages{{end + 1}} = 'no error';
             catch err
                 messages{{end + 1}} = err.message;
             end
-        end
-        p = bact_parameters();
-        p.turbulence.alpha = p.turbulence.alpha_t;
-        try
-            bact_second_order(100, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
-        % no finite answer (the turbulence filter's 1/gamma_p; an overflowing area), a singular mass
-        p = bact_parameters();
-        p.turbulence.gamma_p(:) = 0;
-        try
-            bact_state_space([100, 125], 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
-        p = bact_parameters();
-        p.S = 1e307;
-        try
-            bact_second_order(100, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
-        end
-        p = bact_parameters();
-        p.m = p.s_htheta^2 / p.I_theta;
-        try
-            bact_state_space(0, 400, p);
-            messages{{end + 1}} = 'no error';
-        catch err
-            messages{{end + 1}} = err.message;
         end
         try
             {readme_example()}
