@@ -408,3 +408,15 @@ def test_the_eigenvectors_that_name_a_pole_are_its_own():
         for mine, reference in ((right, vectors[:, k]), (left, lefts[:, k])):
             cosine = abs(np.vdot(reference, mine)) / (np.linalg.norm(reference) * np.linalg.norm(mine))
             assert cosine > 1 - 1e-9, (k, cosine)
+
+
+def test_the_naming_rule_without_the_wing_names_extra_states():
+    """A loop part that does not reach the wing has no coordinate: each mode
+    is named after the state that takes the largest part (here a diagonal
+    matrix: each mode its own state)."""
+    from bact_symbolic.analysis.modes import participation_base
+
+    vectors = np.eye(3)[None]
+    base, extras = participation_base(vectors, ("delta_te", "delta_te_dot", "controller_1"), [], np.zeros((1, 0)))
+    assert extras == ("delta_te", "delta_te_dot", "controller_1")
+    assert base.tolist() == [[0, 1, 2]]

@@ -102,7 +102,8 @@ def participation_base(vectors, states, coordinates, mass_diagonal, left=None) -
     extras = [i for i, g in enumerate(group) if g < 0]
     displacement = [states.index(c) for c in coordinates]
     energy = np.asarray(mass_diagonal)[..., None] * np.abs(vectors[:, displacement, :]) ** 2
-    base = np.argmax(energy, axis=1)
+    # (no coordinate among the states, as in a loop that does not reach the wing: every mode is an extra state's)
+    base = np.argmax(energy, axis=1) if coordinates else np.zeros(vectors.shape[::2], dtype=int)
     if not extras:
         return base, ()
     if left is None:
