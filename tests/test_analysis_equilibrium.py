@@ -96,3 +96,30 @@ def test_bad_input(model, kwargs, match):
     arguments = {"q_psf": 120.0, "theta_t_deg": 1.0} | kwargs
     with pytest.raises(InputError, match=match):
         static_equilibrium(model, **arguments)
+
+
+def test_no_equilibrium_at_or_past_static_divergence(model, paper_parameters, capsys):
+    """Eq 19 inverts K_s − K_a, singular at the static divergence q_D =
+    K_θ/(S c C_Mα) (by hand from Tables 1-2): past it there is no stable
+    equilibrium, and just below it the small-angle answer runs away (51,809
+    deg at 426.4 psf was printed); both are refused, naming the option on
+    the command line, and the --set values where they moved q_D."""
+    from bact_symbolic import cli
+    from bact_symbolic.analysis.equilibrium import NoStaticEquilibrium
+    from bact_symbolic.analysis.sensitivity import equilibrium_sensitivity
+
+    p = paper_parameters
+    q_d = p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"])
+    assert abs(static_equilibrium(model, 0.9 * q_d, 4.5).pitch_deg) < 90  # well below: an answer
+    for q in (q_d * (1 + 1e-6), 1.2 * q_d, q_d * (1 - 1e-6)):
+        with pytest.raises(NoStaticEquilibrium):
+            static_equilibrium(model, q, 4.5)
+        with pytest.raises(NoStaticEquilibrium):
+            equilibrium_sensitivity(model, q, 4.5)
+    with pytest.raises(NoStaticEquilibrium):  # batched: any condition past it
+        static_equilibrium(model, [100.0, 1.2 * q_d], 4.5)
+    assert cli.main(["equilibrium", "--q-psf", "500", "--theta-t-deg", "4.5"]) == 2
+    assert capsys.readouterr().err.startswith("bact: error: --q-psf: 500 psf is at or past the static divergence")
+    stiffness = f"K_theta={0.9 * 120.0 * p['S'] * p['c'] * p['C_Malpha']:.6g}"  # q_D = 108 psf
+    assert cli.main(["equilibrium", "--q-psf", "120", "--theta-t-deg", "4.5", "--set", stiffness]) == 2
+    assert capsys.readouterr().err.startswith(f"bact: error: --q-psf with --set {stiffness}: 120 psf is at or past")

@@ -246,17 +246,16 @@ def _cmd_flutter(args) -> int:
 
 
 def _cmd_equilibrium(args) -> int:
-    from bact_symbolic.analysis.equilibrium import static_equilibrium
+    from bact_symbolic.analysis.equilibrium import NoStaticEquilibrium, static_equilibrium
 
     model = _model(args)
     deflections = {j: getattr(args, f"delta_{j}_deg") for j in model.surface_names}
-    result = static_equilibrium(
-        model,
-        q_psf=args.q_psf,
-        theta_t_deg=args.theta_t_deg,
-        deflections_deg=deflections,
-        mach=args.mach,
-    )
+    try:
+        result = static_equilibrium(
+            model, q_psf=args.q_psf, theta_t_deg=args.theta_t_deg, deflections_deg=deflections, mach=args.mach
+        )
+    except NoStaticEquilibrium as error:
+        raise error.for_option("--q-psf", " ".join(args.set or ())) from None
     payload = result.as_dict()
     words = model.surface_abbreviations
 

@@ -76,6 +76,7 @@ def _given_deltas(args: argparse.Namespace) -> dict[str, float]:
 
 def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]]:
     """The JSON payload and the text of ``bact sensitivity`` for ``model``."""
+    from bact_symbolic.analysis.equilibrium import NoStaticEquilibrium
     from bact_symbolic.analysis.sensitivity import equilibrium_sensitivity, flutter_sensitivity
 
     deltas = _given_deltas(args)
@@ -93,7 +94,10 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
         theta_t = check_scalar("--theta-t-deg", args.theta_t_deg, any_sign=True)
         for name, value in deltas.items():
             check_condition(f"--delta-{name}-deg", value, any_sign=True)
-        result = equilibrium_sensitivity(model, q, theta_t, deltas)
+        try:
+            result = equilibrium_sensitivity(model, q, theta_t, deltas)
+        except NoStaticEquilibrium as error:
+            raise error.for_option("--q-psf", " ".join(args.set or ())) from None
         return result.as_dict(), lambda: equilibrium_table(result)
     misplaced = [option for option, value in (("--q-psf", args.q_psf), ("--theta-t-deg", args.theta_t_deg))
                  if value is not None]  # fmt: skip

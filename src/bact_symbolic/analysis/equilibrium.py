@@ -73,6 +73,48 @@ def deflections_by_surface(model: Model, deflections, argument: str) -> dict:
     return dict(deflections)
 
 
+class NoStaticEquilibrium(InputError):
+    """At or past static divergence, or so close below it that the pitch leaves the small-angle range."""
+
+    def for_option(self, option: str, assigned: str = "") -> InputError:
+        """The same refusal naming the command-line option (and the ``--set`` values, which may be its cause)."""
+        cause = f" with --set {assigned}" if assigned else ""
+        return InputError(f"{option}{cause}: {str(self).removeprefix('q_psf: ')}")
+
+
+#: A speed at which to evaluate Eq 18's stiffness, fps: K_s − K_a does not depend on it (the speed
+#: enters through the aerodynamic damping only).
+_ANY_SPEED_FPS = 400.0
+
+
+def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
+    """``NoStaticEquilibrium`` where Eq 19's balance means nothing: the
+    stiffness K_s − K_a it inverts has an eigenvalue with real part ≤ 0 at q̄
+    (psf; at or past static divergence: no stable equilibrium), or the pitch
+    (deg) is beyond ±90 deg (close below divergence, where the linear answer
+    grows without bound)."""
+    from bact_symbolic import ranges
+
+    q = np.asarray(q_psf, dtype=float)
+    second = model.second_order(q.reshape(-1), _ANY_SPEED_FPS)
+    growth = np.linalg.eigvals(second["K_s"] - second["K_a"]).real.min(axis=-1)
+    if np.any(growth <= 0):
+        where = float(q.reshape(-1)[np.argmax(growth <= 0)])
+        raise NoStaticEquilibrium(
+            f"q_psf: {where:g} psf is at or past the static divergence of the wing (its stiffness K_s - K_a "
+            "has an eigenvalue of real part <= 0): there is no stable static equilibrium"
+        )
+    pitch = np.asarray(pitch_deg, dtype=float)
+    beyond = np.abs(pitch) > ranges.ANGLE_DEG.high
+    if np.any(beyond):
+        index = np.unravel_index(np.argmax(beyond), pitch.shape) if pitch.ndim else ()
+        where = float(np.broadcast_to(q, pitch.shape)[index])
+        raise NoStaticEquilibrium(
+            f"q_psf: the pitch at {where:g} psf comes out {float(pitch[index]):.4g} deg, beyond the "
+            f"+-{ranges.ANGLE_DEG.high:g} deg of the small-angle model (close below static divergence)"
+        )
+
+
 def static_equilibrium(
     model: Model,
     q_psf,
@@ -99,6 +141,7 @@ def static_equilibrium(
     q0 = np.moveaxis(model.equilibrium(q, np.radians(theta_t), delta_rad), -1, 0)
     coordinates = dict(zip(model.coordinate_names, q0, strict=True))
     theta0_deg = np.degrees(coordinates["theta"])
+    check_static_balance(model, q, theta_t + theta0_deg)
     return Equilibrium(
         mach=_out(mach_value),
         q_psf=_out(q),

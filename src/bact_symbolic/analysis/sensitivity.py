@@ -34,7 +34,7 @@ from types import ModuleType
 
 import numpy as np
 
-from bact_symbolic.analysis.equilibrium import deflections_by_surface
+from bact_symbolic.analysis.equilibrium import check_static_balance, deflections_by_surface
 from bact_symbolic.analysis.flutter import FlutterPoint, flutter_point
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
@@ -269,6 +269,7 @@ def equilibrium_sensitivity(
     params = model.parameter_vector()
     q0, dq0_dp, dq0_dq = generated.equilibrium_sensitivities(params, q, math.radians(theta_t), delta_rad)
     pitch = list(generated.COORDINATE_NAMES).index(PITCH_COORDINATE)
+    check_static_balance(model, q, theta_t + math.degrees(float(q0[pitch])))
     units = tuple(generated.PARAMETER_UNITS[name] for name in generated.PARAMETER_NAMES)
     return EquilibriumSensitivity(
         q_psf=q, theta_t_deg=theta_t, delta_deg=deltas, pitch_deg=theta_t + math.degrees(float(q0[pitch])),
