@@ -136,7 +136,10 @@ def test_samples_csv_round_trip_and_errors(model, tmp_path):
         "K_theta\n3_000\n": r"line 2, column 1 \(K_theta\): '3_000' is not a number",
         "K_theta\n\uff13\uff10\n": r"line 2, column 1 \(K_theta\): '\uff13\uff10' is not a number",
         "K_theta\n1e308\n": "1e308 is outside the parameter value range",
-        'K_theta\n"3000\n': "not valid CSV",
+        'K_theta\n"3000\n': "line 2: not valid CSV",
+        # a quoted field that runs onto the next line: refused by line, not a crash of the line count
+        'K_theta,m\n"3000\n",6\n3000,6\n': "line 2: not valid CSV",
+        '"K_\ntheta"\n3000\n': "line 1: not valid CSV",
         "K_theta\nnan\n": "line 2, column 1",
         "K_theta,m\n1\n": "line 2: 1 values for 2 columns",
         "K_theta\n": "no sample rows",

@@ -186,10 +186,12 @@ def load_samples_csv(path: str | Path, model) -> Samples:
     lines = [(number, line) for number, line in lines if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{path}: empty file: expected a header of parameter names and one row per sample")
-    try:
-        rows = list(csv.reader((line for _, line in lines), strict=True))
-    except csv.Error as error:
-        raise InputError(f"{path}: not valid CSV: {error}") from None
+    rows = []
+    for number, line in lines:  # one record per line: a quoted field may not run past its line
+        try:
+            rows.extend(csv.reader([line], strict=True))
+        except csv.Error as error:
+            raise InputError(f"{path}: line {number}: not valid CSV: {error}") from None
     header_line, header = lines[0][0], [cell.strip() for cell in rows[0]]
     known = tuple(model.parameter_names)
     for column, name in enumerate(header, start=1):
