@@ -125,6 +125,54 @@ def test_unreachable_scheduler_is_one_line(monkeypatch):
         pass
 
 
+def test_a_listener_that_is_no_scheduler_is_one_line(monkeypatch):
+    """A port that accepts connections and never answers (a web server, a forward):
+    Dask's own timeout bounds the connection, not the wait for the handshake."""
+    import socket
+    import threading
+
+    monkeypatch.setattr("bact_symbolic.distributed.CONNECT_TIMEOUT_S", 2)
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    held = []
+    threading.Thread(target=lambda: held.append(listener.accept()), daemon=True).start()
+    start = time.monotonic()
+    address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+    try:
+        with pytest.raises(InputError, match="answered as a Dask scheduler in 4 s"), executor(address):
+            pass
+    finally:
+        for connection, _ in held:
+            connection.close()
+        listener.close()
+    assert time.monotonic() - start < 20
+
+
+def test_a_scheduler_without_workers_is_one_line(monkeypatch, tmp_path):
+    monkeypatch.setattr("bact_symbolic.distributed.WORKERS_TIMEOUT_S", 2)
+    scheduler_file = tmp_path / "scheduler.json"
+    command = [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"]
+    process = subprocess.Popen(
+        [*command, "--scheduler-file", str(scheduler_file)], cwd=tmp_path, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not scheduler_file.exists():
+            assert time.monotonic() < deadline and process.poll() is None, "the scheduler did not start"
+            time.sleep(0.2)
+        import json
+
+        address = json.loads(scheduler_file.read_text())["address"]
+        refused = r"has no workers \(none joined in 2 s\): start some with `dask worker"
+        with pytest.raises(InputError, match=refused), executor(scheduler=address):
+            pass
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+
+
 @pytest.mark.slow
 def test_discrepancy_fits_on_a_local_cluster_give_the_in_process_result():
     """`bact discrepancy --workers 2`: each round's fits as Dask tasks, the same effects and values."""

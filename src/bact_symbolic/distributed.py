@@ -29,8 +29,10 @@ from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 from bact_symbolic.workers import interrupts_ignored
 
-#: Seconds to wait for an existing scheduler before giving up.
+#: Seconds to wait for an existing scheduler before giving up (as long again for its answer).
 CONNECT_TIMEOUT_S = 15
+#: Seconds to wait for a worker to join a scheduler that has none.
+WORKERS_TIMEOUT_S = 60
 
 
 def add_arguments(parser) -> None:
@@ -105,6 +107,35 @@ def _closed_after(*closing) -> Iterator[None]:
                 thing.close()
 
 
+def _connected(Client, scheduler: str):
+    """A Dask ``Client`` of the scheduler at ``scheduler``, within ``CONNECT_TIMEOUT_S``
+    and as long again for the handshake: the Client's own timeout bounds the TCP
+    connection, not the wait for an answer from whatever accepted it (a web server, a
+    port forward), where it waits forever. The attempt runs in a daemon thread that
+    is left behind when it does not return in time."""
+    import threading
+
+    outcome: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            outcome["client"] = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except BaseException as error:  # (raised again in the caller's thread)
+            outcome["error"] = error
+
+    attempt = threading.Thread(target=connect, name="bact-dask-connect", daemon=True)
+    attempt.start()
+    attempt.join(2 * CONNECT_TIMEOUT_S)
+    if attempt.is_alive():
+        raise InputError(
+            f"--scheduler: nothing at {scheduler} answered as a Dask scheduler in {2 * CONNECT_TIMEOUT_S} s "
+            "(the port accepts connections: is it another service?)"
+        )
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["client"]
+
+
 @contextmanager
 def executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[InProcess | DaskCluster]:
     """An executor for ``map``: the Dask scheduler at ``scheduler`` (an
@@ -124,7 +155,7 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
         raise InputError(f"a Dask cluster needs dask[distributed]: {error}") from None
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            client = _connected(Client, scheduler)
         except (OSError, TimeoutError) as error:
             raise InputError(f"--scheduler: cannot reach the Dask scheduler at {scheduler}: {error}") from None
         except (ValueError, TypeError) as error:  # not an address: no scheme, no port, an unknown scheme
@@ -132,6 +163,13 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
                 f"--scheduler: {scheduler!r} is not a Dask scheduler address (tcp://HOST:PORT): {error}"
             ) from None
         with _closed_after(client):
+            try:  # (a scheduler without workers would hold the tasks, silently, for ever)
+                client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+            except TimeoutError:
+                raise InputError(
+                    f"--scheduler: the Dask scheduler at {scheduler} has no workers (none joined in "
+                    f"{WORKERS_TIMEOUT_S} s): start some with `dask worker {scheduler}`"
+                ) from None
             yield DaskCluster(client, f"Dask scheduler {scheduler}")
         return
     with interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
