@@ -266,3 +266,16 @@ def test_model_reference_rebuilds_the_model_on_a_worker(model):
     direct = flutter_rows(model, chunk.parameter_vectors, 400.0)
     np.testing.assert_array_equal(rebuilt.q_psf, direct.q_psf)
     assert rebuilt.mode == direct.mode
+
+
+def test_a_default_mean_is_the_value_at_the_speed(model, tmp_path):
+    """A Table 4 entry without a mean is centred on the column the run's speed
+    takes (the 300 fps column at 300 fps, typed from the paper), not 400 fps's."""
+    import paper_tables
+    from bact_symbolic.uncertainty.distributions import load_uncertainty
+
+    path = tmp_path / "u.toml"
+    path.write_text('[parameters.L_t]\ndistribution = "normal"\nrelative_std = 0.01\n')
+    for speed in (300.0, 400.0):
+        (law,) = load_uncertainty(path, model, speed)
+        assert f"mean {paper_tables.with_turbulence(speed)['L_t']:g}" in law.describe(), law.describe()

@@ -75,7 +75,7 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
     if args.uncertainty is not None:
         if args.samples is None:
             raise InputError("--uncertainty needs --samples N")
-        laws = distributions.load_uncertainty(args.uncertainty, model)
+        laws = distributions.load_uncertainty(args.uncertainty, model, args.velocity_fps)
         seed = 0 if args.seed is None else args.seed
         samples = distributions.sample_parameters(laws, args.samples, seed)
         samples = distributions.Samples(samples.parameters, samples.values, str(args.uncertainty))

@@ -104,8 +104,9 @@ def _read(path: Path) -> str:
     return text
 
 
-def load_uncertainty(path: str | Path, model) -> tuple[Distribution, ...]:
-    """The distributions of an uncertainty TOML file, checked against the model's parameter names."""
+def load_uncertainty(path: str | Path, model, velocity_fps: float | None = None) -> tuple[Distribution, ...]:
+    """The distributions of an uncertainty TOML file, checked against the model's parameter names;
+    a mean not given is the parameter's value at ``velocity_fps`` (the Table 4 column nearest it)."""
     path = Path(path)
     text = _read(path)
     ranges.check_toml_numbers(text, str(path))
@@ -120,7 +121,8 @@ def load_uncertainty(path: str | Path, model) -> tuple[Distribution, ...]:
     if not isinstance(tables, dict) or not tables:
         raise InputError(f"{path}: no [parameters.NAME] table")
     known = tuple(model.parameter_names)
-    nominal = dict(zip(known, np.asarray(model.parameter_vector(), dtype=float), strict=True))
+    vector = model.parameter_vector() if velocity_fps is None else model.parameter_vector(velocity_fps)
+    nominal = dict(zip(known, np.asarray(vector, dtype=float), strict=True))
     return tuple(_distribution(path, name, table, known, nominal) for name, table in tables.items())
 
 
