@@ -272,7 +272,6 @@ def test_a_default_mean_is_the_value_at_the_speed(model, tmp_path):
     """A Table 4 entry without a mean is centred on the column the run's speed
     takes (the 300 fps column at 300 fps, typed from the paper), not 400 fps's."""
     import paper_tables
-    from bact_symbolic.uncertainty.distributions import load_uncertainty
 
     path = tmp_path / "u.toml"
     path.write_text('[parameters.L_t]\ndistribution = "normal"\nrelative_std = 0.01\n')
