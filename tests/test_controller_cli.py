@@ -294,3 +294,11 @@ def test_a_loop_unstable_wind_off_says_so(tmp_path, capsys):
     assert "400 fps, Mach 0.77: unstable already at 0 psf (wind off): divergence, 0 Hz" in capsys.readouterr().out
     assert cli.main(["flutter", "--controller", str(path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["q_psf"] == 0.0
+
+
+def test_digital_eig_header_says_how_s_is_read(tmp_path):
+    import controllers
+
+    path = controllers.write(tmp_path, "digital-delay")
+    header = bact("eig", "--q-psf", "100", "--controller", str(path)).stdout.splitlines()[0]
+    assert header.endswith("(1/s, rad/s; s = ln(z)/dt, dt 0.005 s):"), header

@@ -463,3 +463,12 @@ def test_running_out_of_memory_is_one_line(monkeypatch, capsys, tmp_path):
     code = cli.main(["montecarlo", "--uncertainty", str(uncertainty), "--samples", "100000000"])
     assert code == 1
     assert capsys.readouterr().err == "bact: error: out of memory: ask for less (fewer --samples, points or speeds)\n"
+
+
+def test_a_bad_speed_names_only_its_own_value(model):
+    with pytest.raises(InputError) as refused:
+        model.state_space(q_psf=125.0, velocity_fps=0.0)
+    assert str(refused.value) == "velocity_fps must be positive and finite, got 0.0"
+    with pytest.raises(InputError) as refused:
+        model.matrices(125.0, 400.0, reference_speed_fps=-1.0)
+    assert str(refused.value) == "reference_speed_fps must be positive and finite, got -1.0"

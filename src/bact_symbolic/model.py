@@ -273,8 +273,9 @@ class Model:
             velocity = float(velocity_fps)
             reference = velocity if reference_speed_fps is None else float(reference_speed_fps)
             if not (math.isfinite(velocity) and velocity > 0 and math.isfinite(reference) and reference > 0):
-                name = "velocity_fps" if not (math.isfinite(velocity) and velocity > 0) else "reference_speed_fps"
-                raise InputError(f"{name} must be positive and finite, got {velocity_fps!r}, {reference_speed_fps!r}")
+                bad = not (math.isfinite(velocity) and velocity > 0)
+                name, value = ("velocity_fps", velocity_fps) if bad else ("reference_speed_fps", reference_speed_fps)
+                raise InputError(f"{name} must be positive and finite, got {value!r}")
             return self._scalar_coefficients(velocity, reference)
         velocity = check_condition("velocity_fps", velocity_fps)
         if velocity.size == 0:

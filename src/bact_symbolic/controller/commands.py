@@ -99,7 +99,7 @@ def eig(args, model) -> int:
     def text() -> str:
         lines = [f"closed-loop eigenvalues with {controller.source} at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
         if controller.digital:
-            lines[0] = lines[0][:-1] + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
+            lines[0] = lines[0].removesuffix("):") + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
         lines += [
             f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}"
             for v, zi in zip(values, damping, strict=True)
