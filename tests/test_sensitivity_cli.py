@@ -65,6 +65,9 @@ def test_equilibrium_json_and_text(model):
     [
         (("--velocity-fps", "-3"), "--velocity-fps: -3 is outside the speed range 1 to 3000 fps"),
         (("--q-max-psf", "100"), "no flutter point at 400 fps up to 100 psf (none); try another --velocity-fps"),
+        # hints by what the search found: a larger --q-max-psf helps neither; --set named where it is the cause
+        (("--velocity-fps", "20"), "(mass-singularity); the mass matrix is singular there: try another --velocity-fps"),
+        (("--set", "zeta_theta=-0.01"), "--set zeta_theta=-0.01: already unstable at the start of the range"),
         (("--q-psf", "3"), "--q-psf applies only with --equilibrium"),
         (("--delta-te-deg", "3"), "--delta-te-deg applies only with --equilibrium"),
         (("--equilibrium", "--theta-t-deg", "3"), "--q-psf is required with --equilibrium"),

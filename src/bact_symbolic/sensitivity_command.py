@@ -77,7 +77,7 @@ def _given_deltas(args: argparse.Namespace) -> dict[str, float]:
 def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]]:
     """The JSON payload and the text of ``bact sensitivity`` for ``model``."""
     from bact_symbolic.analysis.equilibrium import NoStaticEquilibrium
-    from bact_symbolic.analysis.sensitivity import equilibrium_sensitivity, flutter_sensitivity
+    from bact_symbolic.analysis.sensitivity import NoFlutterPoint, equilibrium_sensitivity, flutter_sensitivity
 
     deltas = _given_deltas(args)
     if args.equilibrium:
@@ -109,8 +109,18 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
     q_max = check_scalar("--q-max-psf", 1000.0 if args.q_max_psf is None else args.q_max_psf)
     try:
         result = flutter_sensitivity(model, velocity, q_max)
-    except InputError as error:
-        raise InputError(f"{error}; try another --velocity-fps or a larger --q-max-psf") from None
+    except NoFlutterPoint as error:
+        hints = {  # what could change the outcome
+            "none": "try another --velocity-fps or a larger --q-max-psf",
+            "unstable": "the model is unstable wind-off: no q moves that",
+            "mass-singularity": "the mass matrix is singular there: try another --velocity-fps",
+        }
+        sets = " ".join(args.set or ())
+        cause = f" (with --set {sets})" if sets and error.kind != "none" else ""
+        raise InputError(f"{error}{cause}; {hints.get(error.kind, hints['none'])}") from None
+    except InputError as error:  # (unstable wind-off: the search says so itself; --set values may be why)
+        sets = " ".join(args.set or ())
+        raise (InputError(f"--set {sets}: {error}") if sets else error) from None
     return result.as_dict(), lambda: flutter_table(result)
 
 

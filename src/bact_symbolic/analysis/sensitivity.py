@@ -210,6 +210,15 @@ def flutter_sensitivity(
     return sensitivity_at(model, flutter_point(model, velocity, q_max_psf=q_max_psf), module)
 
 
+class NoFlutterPoint(InputError):
+    """The flutter search found no point to differentiate: ``kind`` is what it found
+    ("none" in range, "unstable" at q̄ = 0, "mass-singularity")."""
+
+    def __init__(self, message: str, kind: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
 def sensitivity_at(model: Model, point: FlutterPoint, module: ModuleType | None = None) -> FlutterSensitivity:
     """The sensitivities at a flutter or divergence point found before
     (``flutter.flutter_point``). The point is first polished by Newton steps
@@ -218,7 +227,9 @@ def sensitivity_at(model: Model, point: FlutterPoint, module: ModuleType | None 
     point's, in the upper half-plane."""
     generated = sensitivity_module(model, module)
     if point.kind not in ("flutter", "divergence"):
-        raise InputError(f"no flutter point at {point.velocity_fps:g} fps up to {point.q_max_psf:g} psf ({point.kind})")
+        raise NoFlutterPoint(
+            f"no flutter point at {point.velocity_fps:g} fps up to {point.q_max_psf:g} psf ({point.kind})", point.kind
+        )
     velocity = point.velocity_fps
     params = model.parameter_vector(velocity)
     block = _aeroelastic_index(model)
