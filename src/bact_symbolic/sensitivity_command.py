@@ -80,6 +80,7 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
     from bact_symbolic.analysis.sensitivity import NoFlutterPoint, equilibrium_sensitivity, flutter_sensitivity
 
     deltas = _given_deltas(args)
+    sets = " ".join(args.set or ())
     if args.equilibrium:
         if args.velocity_fps is not None or args.q_max_psf is not None:
             option = "--velocity-fps" if args.velocity_fps is not None else "--q-max-psf"
@@ -97,7 +98,7 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
         try:
             result = equilibrium_sensitivity(model, q, theta_t, deltas)
         except NoStaticEquilibrium as error:
-            raise error.for_option("--q-psf", " ".join(args.set or ())) from None
+            raise error.for_option("--q-psf", sets) from None
         return result.as_dict(), lambda: equilibrium_table(result)
     misplaced = [option for option, value in (("--q-psf", args.q_psf), ("--theta-t-deg", args.theta_t_deg))
                  if value is not None]  # fmt: skip
@@ -109,17 +110,14 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
     q_max = check_scalar("--q-max-psf", 1000.0 if args.q_max_psf is None else args.q_max_psf)
     try:
         result = flutter_sensitivity(model, velocity, q_max)
-    except NoFlutterPoint as error:
-        hints = {  # what could change the outcome
-            "none": "try another --velocity-fps or a larger --q-max-psf",
-            "unstable": "the model is unstable wind-off: no q moves that",
-            "mass-singularity": "the mass matrix is singular there: try another --velocity-fps",
-        }
-        sets = " ".join(args.set or ())
+    except NoFlutterPoint as error:  # what could change the outcome
+        if error.kind == "mass-singularity":
+            hint = "the mass matrix is singular there: try another --velocity-fps"
+        else:
+            hint = "try another --velocity-fps or a larger --q-max-psf"
         cause = f" (with --set {sets})" if sets and error.kind != "none" else ""
-        raise InputError(f"{error}{cause}; {hints.get(error.kind, hints['none'])}") from None
+        raise InputError(f"{error}{cause}; {hint}") from None
     except InputError as error:  # (unstable wind-off: the search says so itself; --set values may be why)
-        sets = " ".join(args.set or ())
         raise (InputError(f"--set {sets}: {error}") if sets else error) from None
     return result.as_dict(), lambda: flutter_table(result)
 
