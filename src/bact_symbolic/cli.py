@@ -92,10 +92,12 @@ def _frequency_range(args) -> np.ndarray:
     return _frequencies(args.f_min_hz, args.f_max_hz, args.points)
 
 
-def _frequencies(f_min: float, f_max: float, points: int) -> np.ndarray:
-    """``points`` frequencies (Hz) from ``f_min`` to ``f_max``, those of --f-min-hz and --f-max-hz."""
+def _frequencies(f_min: float, f_max: float, points: int, default_for: str | None = None) -> np.ndarray:
+    """``points`` frequencies (Hz) from ``f_min`` to ``f_max``, those of --f-min-hz and --f-max-hz
+    (``default_for``: the plot kind whose default ``f_max`` is, where --f-max-hz was not given)."""
     if f_min >= f_max:
-        raise InputError(f"--f-min-hz must be below --f-max-hz, got {f_min:g} >= {f_max:g}")
+        top = "--f-max-hz" if default_for is None else f"--f-max-hz (default {f_max:g} for {default_for})"
+        raise InputError(f"--f-min-hz must be below {top}, got {f_min:g} >= {f_max:g}")
     return np.linspace(f_min, f_max, points)
 
 
@@ -453,9 +455,8 @@ def _plot_frequencies(args, kind: str) -> np.ndarray:
     """The frequencies (Hz) of plot ``kind`` (bode or psd): --f-min-hz (default 0) to --f-max-hz (default per kind)."""
     f_min = 0.0 if args.f_min_hz is None else args.f_min_hz
     f_max = PLOT_F_MAX_HZ[kind] if args.f_max_hz is None else args.f_max_hz
-    if args.f_max_hz is None and f_min >= f_max:  # (plot all: one --f-min-hz, each kind's own default top)
-        raise InputError(f"--f-min-hz must be below --f-max-hz (default {f_max:g} for {kind}), got {f_min:g}")
-    return _frequencies(f_min, f_max, _plot_points(args, kind))
+    # (plot all: one --f-min-hz against each kind's own default top)
+    return _frequencies(f_min, f_max, _plot_points(args, kind), kind if args.f_max_hz is None else None)
 
 
 def _plot_points(args, kind: str) -> int:
