@@ -261,3 +261,34 @@ def test_the_added_sums_are_the_principal_permanents():
             for k in range(1, 5)
         ]
         np.testing.assert_allclose(bound, expected, rtol=1e-14)
+
+
+def test_root_matching_does_not_import_scipy_optimize():
+    """Roots are matched by the nearest columns, else ``solvers.assignment`` (the Hungarian method;
+    tests/test_solvers.py checks it against every permutation) unless scipy.optimize is loaded
+    already: importing it for linear_sum_assignment cost a closed-loop command 0.5-0.8 s. Here
+    against scipy's on random costs (same assignment), with ties (same least cost), and no
+    scipy.optimize import for the shipped loop's flutter point, whose roots collide."""
+    import subprocess
+    import sys
+
+    from bact_symbolic.analysis.solvers import assignment  # (modes.assignment takes scipy's once it is loaded)
+
+    rng = np.random.default_rng(12)
+    for n in [*range(1, 25), *range(2, 9)]:
+        cost = rng.uniform(size=(n, n))
+        assert np.array_equal(assignment(cost), linear_sum_assignment(cost)[1])
+        tied = np.round(3 * cost)  # few values: many optimal assignments
+        ours, theirs = assignment(tied), linear_sum_assignment(tied)[1]
+        assert sorted(ours.tolist()) == list(range(n))
+        assert tied[np.arange(n), ours].sum() == tied[np.arange(n), theirs].sum()
+    script = (
+        "import sys, bact_symbolic\n"
+        "from bact_symbolic.controller.file import load_controller\n"
+        "from bact_symbolic.controller.flutter import closed_loop_flutter_point\n"
+        "from bact_symbolic.controller.report_section import EXAMPLE\n"
+        "m = bact_symbolic.load_model()\n"
+        "closed_loop_flutter_point(m, load_controller(EXAMPLE, m), 400.0)\n"
+        "print('scipy.optimize' in sys.modules)\n"
+    )
+    assert subprocess.run([sys.executable, "-c", script], capture_output=True, text=True).stdout.strip() == "False"

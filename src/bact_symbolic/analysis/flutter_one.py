@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from bact_symbolic.analysis import flutter_search as fs
-from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes, follow
+from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes, assignment, follow
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 
 #: Blocks up to this order are sampled on the grid; larger ones with the polynomial form are interpolated.
@@ -338,9 +338,7 @@ def _follow(start: InVacuoModes, path_q: list[float], path: list[list[complex]])
         cost = [[abs(p - c) for c in candidates] for p in predicted]
         match = [row.index(min(row)) for row in cost]
         if len(set(match)) < n:
-            from scipy.optimize import linear_sum_assignment
-
-            match = linear_sum_assignment(np.array(cost))[1].tolist()
+            match = assignment(np.array(cost)).tolist()
         held = [0] * n  # the code of the root that takes candidate j
         for i, j in enumerate(match):
             held[j] = codes[i]

@@ -14,10 +14,12 @@ Everything is batched over rows: k parameter vectors and speeds at once.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis import solvers
 from bact_symbolic.analysis.eigenvalues import eigenpairs
 from bact_symbolic.errors import InputError
 
@@ -223,12 +225,10 @@ class Origin:
 
 def _assign(cost: np.ndarray, match: np.ndarray) -> np.ndarray:
     """The Hungarian assignment for the rows whose nearest candidates are not distinct."""
-    from scipy.optimize import linear_sum_assignment
-
     n = cost.shape[-1]
     match = match.copy()
     for r in np.nonzero(np.any(np.sort(match, axis=1) != np.arange(n), axis=1))[0]:
-        match[r] = linear_sum_assignment(cost[r])[1]
+        match[r] = assignment(cost[r])
     return match
 
 
@@ -239,8 +239,6 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
     Row k+1 is matched to a linear prediction from rows k−1, k (the previous
     row alone at the start) by the Hungarian algorithm on the distance, so the
     order LAPACK happens to return and mode crossings do not switch modes."""
-    from scipy.optimize import linear_sum_assignment
-
     values = np.array(eigenvalues, dtype=complex)
     if values.ndim != 2:
         raise InputError(f"eigenvalues must be (n_steps, n), got shape {values.shape}")
@@ -249,13 +247,23 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
-    n = values.shape[1]
     for k in steps:
         predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
         cost = np.abs(predicted[:, None] - values[k][None, :])
-        columns = cost.argmin(axis=1)
-        # each root's nearest candidate distinct: that is the optimal assignment already
-        if len(set(columns.tolist())) != n:  # (a set of a few ints: a tenth of np.unique's cost)
-            _, columns = linear_sum_assignment(cost)
-        values[k] = values[k][columns]
+        values[k] = values[k][assignment(cost)]
     return values
+
+
+def assignment(cost: np.ndarray) -> np.ndarray:
+    """The column each row of the square ``cost`` takes in the least-cost one-to-one
+    match: each row's nearest column where those are distinct (no match costs less:
+    every row is at its least), else the Hungarian method: scipy's
+    ``linear_sum_assignment`` where scipy.optimize is loaded already, else
+    ``solvers.assignment`` (importing it costs a command 0.5-0.8 s; its C
+    solver then takes 2 µs where ours takes 0.2 ms for 14 roots)."""
+    columns = cost.argmin(axis=1)
+    if len(set(columns.tolist())) == columns.size:  # (a set of a few ints: a tenth of np.unique's cost)
+        return columns
+    if "scipy.optimize" in sys.modules:
+        return sys.modules["scipy.optimize"].linear_sum_assignment(cost)[1]
+    return solvers.assignment(cost)

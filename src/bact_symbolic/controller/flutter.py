@@ -54,7 +54,7 @@ from bact_symbolic.analysis.flutter import (
     tracked_vg_data,
 )
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
-from bact_symbolic.analysis.modes import participation_base
+from bact_symbolic.analysis.modes import assignment, participation_base
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
@@ -572,17 +572,12 @@ class _Prepared:
     def names(self) -> tuple[str, ...]:
         """The name of each q̄ = 0 eigenvalue (``start`` order): the open-loop pole it continues."""
         if self._names is None:
-            from scipy.optimize import linear_sum_assignment
-
             closing, names = _closing(self.growth, CLOSING_STEPS)
             values = self.start
             if self.growth.controller.digital:
                 values = s_plane(values, self.growth.controller.dt)
-            rows, columns = linear_sum_assignment(np.abs(values[:, None] - closing[-1][None, :]))
-            ordered = [""] * values.size
-            for row, column in zip(rows, columns, strict=True):
-                ordered[row] = names[column]
-            self._names = tuple(ordered)
+            columns = assignment(np.abs(values[:, None] - closing[-1][None, :]))
+            self._names = tuple(names[column] for column in columns.tolist())
         return self._names
 
     def singularity(self, q_max: float, points: int, rtol: float) -> float | None:
@@ -856,15 +851,11 @@ def _closing(growth: LoopGrowth, steps: int) -> tuple[np.ndarray, tuple[str, ...
     """The loop part's eigenvalues at q̄ = 0 as the loop factor rises from 0
     (loop open) to 1 (closed), tracked, (steps, n); and each column's name,
     that of the open-loop pole it starts from."""
-    from scipy.optimize import linear_sum_assignment
-
     start, names = _open_loop_names(growth)
     factors = np.linspace(0.0, 1.0, steps)[:, None] * np.ones(len(growth.u_cols))
     closing = growth.eigenvalues(np.float64(0.0), factors)  # one plant, the factors batched
     # the open loop's eigenvalues are the named blocks' (equal up to rounding)
-    rows, columns = linear_sum_assignment(np.abs(start[:, None] - closing[0][None, :]))
-    order = np.empty(len(names), dtype=int)
-    order[rows] = columns
+    order = assignment(np.abs(start[:, None] - closing[0][None, :]))
     return track_modes(closing[:, order]), tuple(names)
 
 
