@@ -193,14 +193,18 @@ def _prepared(model: Model, velocity_fps: float) -> tuple[np.ndarray, InVacuoMod
     speeds = _PREPARED.setdefault(model, {})
     entry = speeds.get(velocity_fps)
     if entry is None:
-        params = np.asarray(model.parameter_vector(velocity_fps), dtype=float)[None, :]
-        speed = np.array([velocity_fps])
-        A0 = model.aeroelastic_matrix(np.zeros((1, 1)), speed[:, None], params[:, None, :])[:, 0]
-        entry = (params, in_vacuo_modes(model, A0, params, speed))
+        entry = _preparation(model, np.array([velocity_fps]))
         if len(speeds) >= _PREPARED_SPEEDS:
             speeds.pop(next(iter(speeds)))
         speeds[velocity_fps] = entry
     return entry
+
+
+def _preparation(model: Model, speeds: np.ndarray) -> tuple[np.ndarray, InVacuoModes]:
+    """The parameter vectors (k, P) at the speeds (fps, (k,)) and the in-vacuo modes there (one batch)."""
+    params = np.stack([np.asarray(model.parameter_vector(float(v)), dtype=float) for v in speeds])
+    A0 = model.aeroelastic_matrix(np.zeros((speeds.size, 1)), speeds[:, None], params[:, None, :])[:, 0]
+    return params, in_vacuo_modes(model, A0, params, speeds)
 
 
 def mode_names(model: Model, velocity_fps: float) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -395,8 +399,13 @@ def flutter_point(
     vector and in-vacuo modes are computed once per model and speed."""
     velocity = _positive("velocity_fps", velocity_fps)
     q_max = check_search(q_max_psf, points, rtol)[0]
+    return _point(model, velocity, q_max, points, rtol)
+
+
+def _point(model: Model, velocity: float, q_max: float, points: int, rtol: float, prepared=None) -> FlutterPoint:
+    """``flutter_point`` on checked arguments; ``prepared``: the speed's (params, start) where the caller has them."""
     try:
-        params, start = _prepared(model, velocity)
+        params, start = _prepared(model, velocity) if prepared is None else prepared
     except np.linalg.LinAlgError:
         if not structural_mass_singular(model, velocity):
             raise
@@ -471,12 +480,32 @@ def flutter_boundary(
 ) -> FlutterBoundary:
     """``flutter_point`` at each speed (fps); ``progress`` shows a bar on stderr.
 
-    One speed after the other, each with ``flutter_point``'s one-row kernel
-    (a boundary point is the same number as the single point); for many
-    parameter sets at once see ``flutter_rows``."""
-    return sweep(
-        lambda v: flutter_point(model, v, q_max_psf, points, rtol), velocities_fps, progress, "flutter boundary"
-    )
+    Every speed's preparation (parameter vector, q̄ = 0 block, in-vacuo
+    modes) in one batch, then one speed after the other with
+    ``flutter_point``'s one-row kernel (a boundary point is the same number
+    as the single point); for many parameter sets at once see ``flutter_rows``."""
+    q_max = check_search(q_max_psf, points, rtol)[0]
+    velocities = check_condition("velocities_fps", velocities_fps)
+    prepared = {}
+    if velocities.ndim == 1 and velocities.size > 1 and np.all(np.isfinite(velocities) & (velocities > 0)):
+        prepared = _prepared_speeds(model, velocities)
+
+    def point(v: float) -> FlutterPoint:
+        return _point(model, _positive("velocity_fps", v), q_max, points, rtol, prepared.get(v))
+
+    return sweep(point, velocities_fps, progress, "flutter boundary")
+
+
+def _prepared_speeds(model: Model, velocities: np.ndarray) -> dict:
+    """``_prepared`` for many speeds at once (the parameter vectors, one batched
+    q̄ = 0 block and one batched naming of the in-vacuo modes), by speed; {} where
+    the batch fails (a singular mass: each speed is then prepared on its own)."""
+    speeds = np.unique(velocities.astype(float))
+    try:
+        params, start = _preparation(model, speeds)
+    except (np.linalg.LinAlgError, InputError):
+        return {}
+    return {float(v): (params[i : i + 1], start.row(i)) for i, v in enumerate(speeds.tolist())}
 
 
 def sweep(point: Callable[[float], FlutterPoint], velocities_fps, progress: bool, label: str) -> FlutterBoundary:
