@@ -1,6 +1,7 @@
 """Benchmark of the closed loop (issue 11): the closed-loop flutter point at
 one speed against the open-loop one (the requirement: less than 3 times its
-cost), and the margins and LQG design.
+cost), and the margins (of the LQG loop, a two-loop controller and a
+60-state one) and LQG design.
 
     .venv/bin/python benchmarks/bench_closed_loop.py
 
@@ -22,6 +23,8 @@ reused), and at a new speed each call, as a flutter boundary sweeps them
 from __future__ import annotations
 
 import itertools
+
+import numpy as np
 
 import bact_symbolic
 from bact_symbolic.analysis.flutter import flutter_point
@@ -73,8 +76,29 @@ def main() -> None:
         )
     margin_s = best_of(lambda: margins(model, lqg, 170.0, 400.0), repeat=5, number=1)
     print(f"{'margins of the LQG loop at 170 psf':58s} {1e3 * margin_s:8.2f} ms")
+    two_loops = make_controller(
+        ["tei", "teo", "pitch"],
+        ["te_cmd", "us_cmd"],
+        [[-8.0, 3.0], [-3.0, -8.0]],
+        [[1.0, -0.5, 2.0], [0.3, 1.0, -1.0]],
+        [[-0.04, 0.01], [0.02, 0.03]],
+        [[-0.01, 0.004, 0.05], [0.002, -0.003, 0.0]],
+    )
+    margin_s = best_of(lambda: margins(model, two_loops, 140.0, 400.0), repeat=5, number=1)
+    print(f"{'margins of a two-loop controller at 140 psf':58s} {1e3 * margin_s:8.2f} ms")
+    margin_s = best_of(lambda: margins(model, high_order(60), 120.0, 400.0), repeat=3, number=1)
+    print(f"{'margins of a 60-state controller at 120 psf':58s} {1e3 * margin_s:8.2f} ms")
     design_s = best_of(lambda: design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"]), repeat=5, number=1)
     print(f"{'LQG design at 170 psf, 400 fps':58s} {1e3 * design_s:8.2f} ms")
+
+
+def high_order(order: int):
+    """A stable random controller of that order, from the flap's two accelerometers to its command."""
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((order, order))
+    A -= (np.abs(np.linalg.eigvals(A)).max() + 30.0) * np.eye(order)
+    B, C = rng.standard_normal((order, 2)), 0.02 * rng.standard_normal((1, order))
+    return make_controller(["tei", "teo"], ["te_cmd"], A, B, C, [[-0.002, 0.001]])
 
 
 if __name__ == "__main__":

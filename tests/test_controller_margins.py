@@ -10,7 +10,7 @@ from scipy.signal import cont2discrete
 import controllers
 import hand_closure
 import hand_reference
-from bact_symbolic.controller.file import load_controller
+from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.controller.margins import GAIN_LIMIT, disk_gains, disk_phase_deg, margins, mu_upper_bound
 from bact_symbolic.controller.report_section import EXAMPLE
 
@@ -43,13 +43,49 @@ def factors(K, j, value):
 
 @pytest.mark.parametrize("name, q", CASES)
 def test_margins_are_where_the_hand_loop_goes_unstable(model, paper_parameters, folder, name, q):
-    K = controller(model, folder, name)
+    check_against_the_hand_loop(model, paper_parameters, controller(model, folder, name), q)
+
+
+def random_controller(seed: int, order: int, digital: bool):
+    """A stable random controller on the flap and the upper spoiler from two sensors,
+    with a feed-through (and a sample of delay when digital)."""
+    rng = np.random.default_rng(seed)
+    if digital:
+        A = 0.85 * np.eye(order) + 0.05 * rng.normal(size=(order, order))
+    else:
+        A = rng.normal(size=(order, order)) * 4 - 25 * np.eye(order)
+    B = rng.normal(size=(order, 2))
+    C = 0.03 * rng.normal(size=(2, order)) / np.sqrt(order)
+    D = 0.004 * rng.normal(size=(2, 2))
+    return make_controller(
+        ["tei", "teo"], ["te_cmd", "us_cmd"], A, B, C, D, dt=0.005 if digital else 0.0, delay_samples=int(digital)
+    )
+
+
+@pytest.mark.parametrize(
+    "seed, order, digital, q",
+    # (the digital ones above open-loop flutter, 151.2 psf: a lower margin, and phase margins in both loops)
+    [(1, 20, False, 120.0), (7, 12, True, 160.0), (7, 12, True, 120.0), (8, 12, True, 120.0)],
+)
+def test_margins_of_random_mimo_controllers_are_where_the_hand_loop_goes_unstable(
+    model, paper_parameters, seed, order, digital, q
+):
+    """Controllers of higher order than the shipped ones, two loops, feed-through, digital with delay."""
+    check_against_the_hand_loop(model, paper_parameters, random_controller(seed, order, digital), q)
+
+
+def check_against_the_hand_loop(model, paper_parameters, K, q):
+    """Each reported margin: the hand loop scaled by it ±1 % is stable inside and unstable outside;
+    each margin reported as none: the hand loop is stable over the factor's range."""
     result = margins(model, K, q, 400.0)
     assert result.stable and hand_closure.stable(paper_parameters, q, 400.0, K)
     assert [loop.loop for loop in result.loops] == list(K.outputs)
 
     def stable(j, value):
         return hand_closure.stable(paper_parameters, q, 400.0, K, factors(K, j, value))
+
+    def half_stable(j, phase_deg, half):
+        return half_growth(paper_parameters, q, K, j, phase_deg, half) < 0
 
     for j, loop in enumerate(result.loops):
         if loop.gain_margin_upper is None:
@@ -60,17 +96,18 @@ def test_margins_are_where_the_hand_loop_goes_unstable(model, paper_parameters, 
             assert all(stable(j, k) for k in np.linspace(0.0, 1.0, 30))
         else:
             assert stable(j, 1.01 * loop.gain_margin_lower) and not stable(j, 0.99 * loop.gain_margin_lower)
-        if loop.phase_margin_deg is None:
-            assert all(stable(j, np.exp(-1j * np.radians(phi))) for phi in np.linspace(0.0, 180.0, 37))
-        else:
-            phi = np.radians(loop.phase_margin_deg)
-            assert stable(j, np.exp(-0.99j * phi)) and not stable(j, np.exp(-1.01j * phi))
-            assert not stable(j, np.exp(+1.01j * phi))  # a lead of the same size, too
+        for half, margin in ((1, loop.phase_margin_deg), (-1, loop.phase_lead_margin_deg)):
+            # a lag of φ: the poles of Im s ≥ 0 of the loop with e^{-jφ}; a lead: those of Im s ≤ 0
+            if margin is None:
+                assert all(half_stable(j, phi, half) for phi in np.linspace(0.0, 180.0, 37))
+            else:
+                assert half_stable(j, 0.99 * margin, half) and not half_stable(j, 1.01 * margin, half)
         # the disk's guarantees are within the loop's real margins
         low, high = disk_gains(loop.disk_margin)
         assert loop.gain_margin_upper is None or loop.gain_margin_upper >= high * (1 - 1e-6)
         assert loop.gain_margin_lower is None or loop.gain_margin_lower <= low * (1 + 1e-6)
-        assert loop.phase_margin_deg is None or loop.phase_margin_deg >= disk_phase_deg(loop.disk_margin) - 1e-6
+        for phase in (loop.phase_margin_deg, loop.phase_lead_margin_deg):
+            assert phase is None or phase >= disk_phase_deg(loop.disk_margin) - 1e-6
     assert result.disk_margin <= min(loop.disk_margin for loop in result.loops) * (1 + 1e-9)
 
 
@@ -79,6 +116,17 @@ def test_open_loop_unstable_case_has_a_lower_gain_margin(model, folder):
     result = margins(model, controller(model, folder, "example"), 170.0, 400.0)
     assert 0.0 < result.loops[0].gain_margin_lower < 1.0
     assert margins(model, controller(model, folder, "example"), 100.0, 400.0).loops[0].gain_margin_lower is None
+
+
+def half_growth(p, q, K, j, phase_deg, half):
+    """The largest growth rate of the hand loop's poles with Im s ≥ 0 (``half`` 1) or ≤ 0 (-1)
+    with e^{-jφ} on loop j (s = ln(z)/dt when digital)."""
+    matrix = hand_closure.closed_loop_matrix(p, q, 400.0, K, factors(K, j, np.exp(-1j * np.radians(phase_deg))))
+    poles = np.linalg.eigvals(matrix)
+    if K.dt > 0:
+        with np.errstate(divide="ignore"):
+            poles = np.log(poles.astype(complex)) / K.dt
+    return poles.real[half * poles.imag >= 0].max()
 
 
 def _hand_sensitivity(p, q, K, omega):
@@ -141,6 +189,20 @@ def test_mu_bound_is_exact_where_mu_is_known():
         assert abs(mu_upper_bound(diagonal) / np.abs(np.diag(diagonal)).max() - 1) < 1e-9
 
 
+def test_mu_bound_of_two_loops_is_the_best_diagonal_scaling():
+    """Two loops: the bound (in closed form) against σ̄ of diag(1, d) M diag(1, 1/d) minimized over a dense grid of d."""
+    rng = np.random.default_rng(8)
+    M = rng.normal(size=(40, 2, 2)) + 1j * rng.normal(size=(40, 2, 2))
+    M[:5, 1, 0] = 0.0  # triangular: the best scaling drives the off-diagonal entry out
+    d = np.exp(np.linspace(-12.0, 12.0, 24001))
+    scaled = np.empty((d.size, 2, 2), dtype=complex)
+    for X, bound in zip(M, mu_upper_bound(M), strict=True):
+        scaled[:, 0, 0], scaled[:, 0, 1], scaled[:, 1, 0], scaled[:, 1, 1] = X[0, 0], X[0, 1] / d, X[1, 0] * d, X[1, 1]
+        best = np.linalg.svd(scaled, compute_uv=False)[:, 0].min()
+        assert bound <= best * (1 + 1e-12)  # never above a scaling that exists
+        assert bound >= best * (1 - 1e-5)  # and as low as the grid's best
+
+
 def test_unstable_nominal_loop_has_no_margin(model, folder):
     K = controller(model, folder, "static")
     result = margins(model, K, 170.0, 400.0)  # its closed-loop flutter is 158.2 psf
@@ -158,3 +220,94 @@ def test_unstable_nominal_loop_has_no_margin(model, folder):
     assert lines[0].endswith(": the closed loop is UNSTABLE")
     assert lines[-1] == "  (unstable as it is: these factors bound no stable range)"
     assert not any("stable up to there" in line for line in lines)
+
+
+@pytest.mark.parametrize("name, q", [("example", 170.0), ("mimo", 140.0), ("digital-mimo", 155.0)])
+def test_predicted_crossings_put_a_hand_loop_pole_on_the_boundary(model, paper_parameters, folder, name, q):
+    """Where the sensitivity predicts a crossing (a real factor, or a phase lag, on one loop), the
+    hand closed loop with that factor has a pole on the stability boundary (Re s = 0, |z| = 1);
+    except the factor at which a continuous loop's algebraic loop is singular (S_jj(∞) real: its
+    poles pass through infinity there)."""
+    from bact_symbolic.controller.flutter import LoopGrowth
+    from bact_symbolic.controller.margins import _FactorGrowth, _input_sensitivity
+
+    K = controller(model, folder, name)
+    S = _input_sensitivity(model, K, q, 400.0, _FactorGrowth(LoopGrowth(model, K, 400.0), q))
+    checked = 0
+    for j in range(len(K.outputs)):
+        gains, (lags, leads) = S.crossings(j)
+        if K.dt == 0 and S.D[j, j] != 1:  # (S_jj(∞) = 1 without a feed-through: no such factor)
+            gains = gains[~np.isclose(gains, (S.D[j, j] / (S.D[j, j] - 1)).real, rtol=1e-12)]
+        for value in [
+            *gains[(gains > 1e-3) & (gains < GAIN_LIMIT)],
+            *np.exp(-1j * np.radians(lags)),
+            *np.exp(1j * np.radians(leads)),
+        ]:
+            poles = np.linalg.eigvals(
+                hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K, factors(K, j, value))
+            )
+            distance = np.abs(np.abs(poles) - 1) if K.dt > 0 else np.abs(poles.real) / np.maximum(np.abs(poles), 1.0)
+            assert distance.min() < 1e-6, (j, value)
+            checked += 1
+    assert checked >= 1
+
+
+@pytest.mark.parametrize("name, q", [("lead", 60.0), ("example", 170.0), ("digital-delay", 160.0)])
+def test_phase_margins_are_the_lag_and_the_lead_at_the_hand_crossovers(model, paper_parameters, folder, name, q):
+    """The hand loop's return ratio L = 1 - 1/S at its crossovers |L(jω)| = 1 (ω ≥ 0): a lag φ
+    destabilizes where arg L = φ, a lead where arg L = -φ; the margins are the smallest of each
+    up to 180 deg. The "lead" loop (a static gain on TEI) has a crossover needing only 32 deg of
+    lead and none that a lag up to 180 deg reaches."""
+    from scipy.optimize import brentq
+
+    if name == "lead":
+        K = make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.1]])
+    else:
+        K = controller(model, folder, name)
+    loop = margins(model, K, q, 400.0).loops[0]
+    top = np.pi / K.dt if K.digital else 2000.0
+    omega = np.concatenate([np.linspace(0.0, 60.0, 60001), np.linspace(60.0, top, 4001)[1:]])
+
+    def excess(w):  # |L| - 1
+        return np.abs(1.0 - 1.0 / _hand_sensitivity(paper_parameters, q, K, np.atleast_1d(w))) - 1.0
+
+    values = excess(omega)
+    lags, leads = [], []
+    for k in np.nonzero(np.sign(values[:-1]) != np.sign(values[1:]))[0]:
+        w = brentq(lambda x: excess(x)[0], omega[k], omega[k + 1], xtol=1e-13)
+        angle = np.degrees(np.angle(1.0 - 1.0 / _hand_sensitivity(paper_parameters, q, K, np.array([w]))[0]))
+        (lags if angle >= 0 else leads).append(abs(angle))
+    assert lags or leads
+    for reported, hand in ((loop.phase_margin_deg, lags), (loop.phase_lead_margin_deg, leads)):
+        if not hand:
+            assert reported is None
+        else:
+            assert reported == pytest.approx(min(hand), rel=1e-5)
+    if name == "lead":
+        assert loop.phase_margin_deg is None and loop.phase_lead_margin_deg == pytest.approx(32.15, abs=0.01)
+
+
+@pytest.mark.parametrize(
+    "name, upper, lead",
+    [("narrow-gain-window", (17.2, 17.5), None), ("narrow-lead-window", None, (53.0, 53.8))],
+)
+def test_a_narrow_instability_window_is_the_margin(model, paper_parameters, name, upper, lead):
+    """A lightly damped controller mode can make the loop unstable in a window about 1 % of the
+    gain wide (or half a degree of lead) below the margin it would have otherwise: the margin is
+    that window's start, where a dense scan of the hand loop (every 0.1 % of gain, 0.05 deg of
+    phase) first finds it unstable; the predictions missed it, with two zeros of S_jj between
+    two frequency samples, and reported 87.1 and 88.3 deg."""
+    from pathlib import Path
+
+    K = load_controller(Path(__file__).parent / "data" / "controllers" / f"{name}.toml", model)
+    loop = margins(model, K, 170.0, 400.0).loops[0]
+    if upper is not None:
+        gains = np.geomspace(1.0, 2 * upper[1], 1 + int(np.log(2 * upper[1]) / np.log(1.001)))
+        first = next(g for g in gains if not hand_closure.stable(paper_parameters, 170.0, 400.0, K, factors(K, 0, g)))
+        assert upper[0] < first < upper[1]
+        assert loop.gain_margin_upper == pytest.approx(first, rel=2e-3)
+    if lead is not None:
+        phases = np.arange(0.0, 90.0, 0.05)
+        first = next(phi for phi in phases if half_growth(paper_parameters, 170.0, K, 0, phi, -1) >= 0)
+        assert lead[0] < first < lead[1]
+        assert loop.phase_lead_margin_deg == pytest.approx(first, abs=0.06)

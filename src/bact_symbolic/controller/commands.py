@@ -318,11 +318,15 @@ def margin_lines(result) -> list[str]:
 
     head = f"margins at {result.q_psf:g} psf, {result.velocity_fps:g} fps with {result.controller}"
     lines = [head + ("" if result.stable else ": the closed loop is UNSTABLE")]
+
+    def phase(x):
+        return "none" if x is None else f"{x:.2f} deg"
+
     for loop in result.loops:
-        phase = "none" if loop.phase_margin_deg is None else f"{loop.phase_margin_deg:.2f} deg"
         lines.append(
             f"  {loop.loop}: gain {factor(loop.gain_margin_lower)} .. {factor(loop.gain_margin_upper)}, "
-            f"phase {phase}, disk {loop.disk_margin:.4g}"
+            f"phase lag {phase(loop.phase_margin_deg)} (lead {phase(loop.phase_lead_margin_deg)}), "
+            f"disk {loop.disk_margin:.4g}"
         )
     low, high = result.disk_gain_range
     top = "inf" if not math.isfinite(high) else f"{high:.4g}"
@@ -332,10 +336,12 @@ def margin_lines(result) -> list[str]:
     )
     if result.stable:
         if any(
-            None in (loop.gain_margin_lower, loop.gain_margin_upper, loop.phase_margin_deg) for loop in result.loops
+            None in (loop.gain_margin_lower, loop.gain_margin_upper, loop.phase_margin_deg, loop.phase_lead_margin_deg)
+            for loop in result.loops
         ):
             lines.append(
-                f"  (none: stable for every factor on that side, from 0 to {result.gain_limit:g}, or every phase lag)"
+                f"  (none: stable for every factor on that side, from 0 to {result.gain_limit:g}, "
+                "or every phase lag or lead up to 180 deg)"
             )
     else:
         lines.append("  (unstable as it is: these factors bound no stable range)")

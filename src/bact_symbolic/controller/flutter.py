@@ -454,6 +454,21 @@ def _eigvals(matrices: np.ndarray) -> np.ndarray:
 SCAN_CHUNK = 40
 
 
+def scan_until_unstable(evaluate: Callable, grid: np.ndarray, chunk: int = SCAN_CHUNK) -> tuple:
+    """``evaluate(part)`` → (growth, *extras) on chunks of ``grid`` from its start until a
+    chunk holds a positive growth: (grid, growth, *extras) cut after the first positive
+    sample (the whole grid if none is), for ``first_crossing``, which looks no further."""
+    parts = []
+    for start in range(0, grid.size, chunk):
+        parts.append(evaluate(grid[start : start + chunk]))
+        if np.any(parts[-1][0] > 0):
+            break
+    columns = [np.concatenate(column) for column in zip(*parts, strict=True)]
+    positive = np.nonzero(columns[0] > 0)[0]
+    end = int(positive[0]) + 1 if positive.size else grid.size
+    return (grid[:end], *(column[:end] for column in columns))
+
+
 class _FirstScan:
     """The scan of ``first_crossing``, evaluated in chunks from the start of
     the grid up to its first positive sample: ``grid`` is the scan grid cut
@@ -462,19 +477,9 @@ class _FirstScan:
 
     def __init__(self, growth: LoopGrowth, grid: np.ndarray) -> None:
         self.growth = growth
-        parts, eigenvalues = [], []
-        for start in range(0, grid.size, SCAN_CHUNK):
-            values, eig = growth.evaluate(grid[start : start + SCAN_CHUNK])
-            parts.append(values)
-            eigenvalues.append(eig)
-            if np.any(values > 0):
-                break
-        values = np.concatenate(parts)
-        positive = np.nonzero(values > 0)[0]
-        end = int(positive[0]) + 1 if positive.size else grid.size
-        self.grid, self.values = grid[:end], values[:end]
+        self.grid, self.values, eigenvalues = scan_until_unstable(growth.evaluate, grid)
         #: The loop part's eigenvalues on ``grid`` (for following the modes).
-        self.eigenvalues = np.concatenate(eigenvalues)[:end]
+        self.eigenvalues = eigenvalues
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
         if q is self.grid:

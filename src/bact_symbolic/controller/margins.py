@@ -11,10 +11,16 @@ loops closed) varies:
   unstable (None if it stays stable up to ``GAIN_LIMIT``);
 - ``gain_margin_lower``: the largest real f < 1, down to 0 (the loop open),
   at which it is unstable (None if it stays stable);
-- ``phase_margin_deg``: the smallest phase lag φ, f = e^{-jφ}, at which it is
-  unstable (None if none up to 180 deg); the closed loop is then complex,
-  and its eigenvalues decide as well (lag and lead are alike: their systems
-  are complex conjugates);
+- ``phase_margin_deg``: the smallest phase lag φ (a lag of φ at every
+  positive frequency) at which it is unstable (None if none up to 180 deg),
+  and ``phase_lead_margin_deg`` the smallest lead. The loop with the
+  constant factor e^{-jφ} is complex; at positive frequencies (Im s > 0) it
+  lags by φ, at negative ones it leads. Its poles cannot cross the real
+  axis in the right half-plane for 0 < φ < 180 deg (a real pole s > 0 needs
+  e^{-jφ} L_j(s) = 1 with L_j(s) real), so a pole of Im s ≥ 0 turns unstable
+  only through a lag crossing at s = jω, ω ≥ 0: the lag margin is where the
+  largest growth rate of those poles crosses zero, and the lead margin where
+  that of the poles of Im s ≤ 0 does (digital: of ln(z)/dt);
 - ``disk_margin``: the balanced (skew 0) disk margin α of that loop, the
   largest α for which every f in the disk {(2 + αδ)/(2 - αδ): |δ| < 1}
   keeps it stable, α = 1/‖S_jj - 1/2‖∞ with S = (I - K P)⁻¹ at the plant
@@ -29,7 +35,18 @@ z = e^{jω dt} up to the Nyquist frequency for a digital loop.
 
 Every crossing is found by ``analysis.flutter.first_crossing`` on the
 largest growth rate, so the loop just inside the reported factor is stable
-and just outside it is not.
+and just outside it is not. Where to look comes from the frequency
+response: with factor f on loop j the closed loop has a pole at s = jω
+exactly where f L_j(jω) = 1, L_j = 1 − 1/S_jj the loop's return ratio with
+the others closed. So a real f crosses where S_jj(jω) is real (f =
+S_jj/(S_jj − 1)), and a phase where Re S_jj(jω) = 1/2 (|L_j| = 1: at ω ≥ 0
+a lag φ = arg L_j, or a lead φ = −arg L_j), both found on the
+sensitivity's frequency grid (``_frequency_grid``, clustered
+around the lightly damped poles of the loop and of loop j opened). Each
+factor's range is sampled around those predicted crossings and, as a net
+for what the grid may miss, at ``NET_POINTS`` samples (``PHASE_NET_POINTS``
+for the phase), from its start up to the first unstable sample; the
+eigenvalues decide.
 """
 
 from __future__ import annotations
@@ -42,16 +59,26 @@ import numpy as np
 
 from bact_symbolic.analysis.flutter import SMALLEST_RTOL, first_crossing
 from bact_symbolic.analysis.frequency import evaluate_at
+from bact_symbolic.analysis.reach import reached_mask
+from bact_symbolic.analysis.solvers import bounded_minimum
 from bact_symbolic.controller.file import Controller
-from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane
+from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane, scan_until_unstable
 from bact_symbolic.controller.loop import close_loop
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
 #: The largest gain factor searched (60 dB).
 GAIN_LIMIT = 1000.0
-#: Samples of each factor's scan before Brent (log-spaced for the upper gain).
-SCAN_POINTS = 241
+#: Samples of each gain factor's range besides the predicted crossings (log-spaced for the upper gain).
+NET_POINTS = 33
+#: Samples of the phase lag's range, 0 to 180 deg, besides the predicted crossings (every 10 deg).
+PHASE_NET_POINTS = 19
+#: Relative offsets at which each predicted crossing is sampled (the prediction is refined to about 1e-9).
+CLUSTER = np.array([-1e-2, -1e-3, -1e-5, 0.0, 1e-5, 1e-3, 1e-2])
+#: Samples evaluated at a time while the range is scanned for its first unstable one.
+SCAN_CHUNK = 12
+#: The sensitivity is evaluated from the closed loop's eigenvectors where their condition number is below this.
+MODAL_CONDITION = 1e6
 
 
 @dataclass(frozen=True)
@@ -63,8 +90,10 @@ class LoopMargins:
     gain_margin_lower: float | None
     phase_margin_deg: float | None
     disk_margin: float
+    phase_lead_margin_deg: float | None = None
 
     def as_dict(self) -> dict:
+        """The issue's keys (the lead margin is in ``Margins.as_dict``)."""
         return {
             "loop": self.loop,
             "gain_margin_upper": self.gain_margin_upper,
@@ -105,6 +134,7 @@ class Margins:
             "controller": self.controller,
             "stable": self.stable,
             "loops": [loop.as_dict() for loop in self.loops],
+            "phase_lead_margins_deg": {loop.loop: loop.phase_lead_margin_deg for loop in self.loops},
             "disk_margin": self.disk_margin,
             "disk_gain_range": [low, high if math.isfinite(high) else None],
             "disk_phase_deg": self.disk_phase_deg,
@@ -133,14 +163,40 @@ class _FactorGrowth:
         self.plant = (A, B, C, D)
         self.outside = float(growth.outside_growth(A, outside))
 
-    def __call__(self, loop: int, factors: np.ndarray) -> np.ndarray:
+    def __call__(self, loop: int, factors: np.ndarray, half: int = 0) -> np.ndarray:
+        """The growth rate (1/s, minus the marginal one) with ``factors`` on that loop;
+        ``half`` +1 (-1): of the poles with Im s ≥ 0 (≤ 0) only, the lag's (lead's) of a
+        complex factor e^{-jφ} (module docstring)."""
         f = np.ones((factors.size, len(self.growth.u_cols)), dtype=np.result_type(factors, float))
         f[:, loop] = factors.reshape(-1)
         matrices = self.growth.close(*self.plant, factors=f)
         values = np.linalg.eigvals(matrices)
         if self.growth.controller.digital:
             values = s_plane(values, self.growth.controller.dt)
-        return np.maximum(values.real.max(axis=-1), self.outside) - MARGINAL_GROWTH
+        rates = values.real if not half else np.where(half * values.imag >= 0, values.real, -np.inf)
+        return np.maximum(rates.max(axis=-1), self.outside) - MARGINAL_GROWTH
+
+    def opened(self, loop: int) -> np.ndarray:
+        """The closed loop's eigenvalues (s-plane) with that loop open (factor 0), the others closed."""
+        f = np.ones((1, len(self.growth.u_cols)))
+        f[0, loop] = 0.0
+        values = np.linalg.eigvals(self.growth.close(*self.plant, factors=f))[0]
+        return s_plane(values, self.growth.controller.dt) if self.growth.controller.digital else values
+
+
+def _around(net: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """A factor's samples: the net and, within its range, each predicted crossing's cluster, sorted."""
+    low, high = float(net[0]), float(net[-1])
+    centres = centres[(centres >= low) & (centres <= high)]  # (NaN and other ranges' crossings dropped)
+    cluster = (centres[:, None] * (1 + CLUSTER)).ravel()
+    return np.unique(np.clip(np.concatenate([net, cluster]), low, high))
+
+
+def _first_crossing(growth, grid: np.ndarray, rtol: float) -> float | None:
+    """``first_crossing`` on ``grid``, whose samples are evaluated a chunk at a
+    time from its start up to the first unstable one (it looks no further)."""
+    scanned, known = scan_until_unstable(lambda part: (np.asarray(growth(part), dtype=float),), grid, SCAN_CHUNK)
+    return first_crossing(lambda x: known if x is scanned else growth(x), scanned, rtol)
 
 
 def margins(
@@ -165,19 +221,28 @@ def margins(
     factor_growth = _FactorGrowth(growth, q)
     stable = bool(factor_growth(0, np.ones(1))[0] <= 0)
     if not stable:
-        loops = tuple(LoopMargins(name, 1.0, 1.0, 0.0, 0.0) for name in controller.outputs)
+        loops = tuple(LoopMargins(name, 1.0, 1.0, 0.0, 0.0, 0.0) for name in controller.outputs)
         return Margins(q, velocity, controller.source, False, loops, 0.0, limit)
-    S = _input_sensitivity(model, controller, q, velocity)
+    S = _input_sensitivity(model, controller, q, velocity, factor_growth)
     loops = []
     for j, name in enumerate(controller.outputs):
 
         def along(x, j=j):
             return factor_growth(j, np.asarray(x))
 
-        upper = first_crossing(along, np.geomspace(1.0, limit, SCAN_POINTS), rtol)
-        lower = first_crossing(lambda t, j=j: along(1.0 - np.asarray(t)), np.linspace(0.0, 1.0, SCAN_POINTS), rtol)
-        phase = first_crossing(
-            lambda phi, j=j: along(np.exp(-1j * np.radians(np.asarray(phi)))), np.linspace(0.0, 180.0, 181), rtol
+        gains, phases = S.crossings(j)
+        upper = _first_crossing(along, _around(np.geomspace(1.0, limit, NET_POINTS), gains), rtol)
+        lower = _first_crossing(
+            lambda t, j=j: along(1.0 - np.asarray(t)), _around(np.linspace(0.0, 1.0, NET_POINTS), 1.0 - gains), rtol
+        )
+        lags, leads = phases
+        phase, lead = (
+            _first_crossing(
+                lambda phi, j=j, half=half: factor_growth(j, np.exp(-1j * np.radians(np.asarray(phi))), half),
+                _around(np.linspace(0.0, 180.0, PHASE_NET_POINTS), predicted),
+                rtol,
+            )
+            for half, predicted in ((1, lags), (-1, leads))
         )
         disk = 1.0 / S.peak(lambda M, j=j: np.abs(M[..., j, j] - 0.5))
         loops.append(
@@ -187,6 +252,7 @@ def margins(
                 gain_margin_lower=None if lower is None else 1.0 - lower,
                 phase_margin_deg=phase,
                 disk_margin=disk,
+                phase_lead_margin_deg=lead,
             )
         )
     identity = np.eye(len(controller.outputs))
@@ -202,19 +268,60 @@ class _Sensitivity:
     closed loop (the response of the total command to a command added at the
     plant input), and the peak of a function of it over frequency."""
 
-    def __init__(self, A, B, C, D, dt: float) -> None:
+    def __init__(self, A, B, C, D, dt: float, factor_growth: _FactorGrowth) -> None:
         self.A, self.B, self.C, self.D, self.dt = A, B, C, D, dt
-        self.grid = _frequency_grid(A, dt)
+        self.factor_growth = factor_growth
+        poles, vectors = np.linalg.eig(A)
+        #: S = Σ_k (C v_k)(w_kᵀ B)/(s − λ_k) + D from A's eigenvectors once, where they are well
+        #: conditioned (the peak's refinement asks for one frequency at a time); else ``evaluate_at``
+        self._modal = None
+        try:
+            inverse = np.linalg.inv(vectors)
+        except np.linalg.LinAlgError:  # (a defective A: evaluate_at solves it)
+            inverse = None
+        # the 1-norm condition number, from the inverse the sum needs anyway (an SVD costs more)
+        if inverse is not None and np.linalg.norm(vectors, 1) * np.linalg.norm(inverse, 1) < MODAL_CONDITION:
+            self._modal = (poles, C @ vectors, inverse @ B)
+        self.grid = _frequency_grid(poles, dt)
         self.values = self(self.grid)
 
     def __call__(self, omega: np.ndarray) -> np.ndarray:
         points = np.exp(1j * omega * self.dt) if self.dt > 0 else 1j * omega
-        return evaluate_at(self.A, self.B, self.C, self.D, points)
+        if self._modal is None:
+            return evaluate_at(self.A, self.B, self.C, self.D, points)
+        poles, left, right = self._modal
+        return np.einsum("ik,fk,kj->fij", left, 1.0 / (points[:, None] - poles), right) + self.D
+
+    def crossings(self, loop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The loop's predicted crossings (module docstring): the real factors
+        f at which the closed loop with f on that loop has a pole on the
+        stability boundary, and the phase lags and leads φ (deg, 0 to 180) at
+        which a lag (lead) of φ does. From S_jj on the grid, with clusters added around the lightly
+        damped poles of the loop opened (where its return ratio moves fast);
+        each zero refined between its two samples by false position."""
+        extra = _clusters(self.factor_growth.opened(loop), self.grid[-1])
+        # (the clusters clip at 0 and meet the grid: each frequency once, or equal neighbours make false minima)
+        omega, first = np.unique(np.concatenate([self.grid, extra]), return_index=True)
+        S = np.concatenate([self.values[:, loop, loop], self(extra)[:, loop, loop]])[first]
+
+        def S_at(w: np.ndarray) -> np.ndarray:
+            return self(w)[:, loop, loop]
+
+        # real factors: where S_jj is real; at ω = 0 and at the top of a digital grid (z = ±1) it is;
+        # at s → ∞ its value is the feed-through
+        ends = [S[0], S[-1] if self.dt > 0 else self.D[loop, loop]]
+        real = np.concatenate([ends, _zeros(omega, S, S_at, lambda x: x.imag)])
+        with np.errstate(all="ignore"):
+            gains = (real / (real - 1)).real
+            ratio = 1 - 1 / _zeros(omega, S, S_at, lambda x: x.real - 0.5)
+        gains = gains[np.isfinite(gains)]
+        # at ω ≥ 0 a lag φ meets e^{-jφ} L_j = 1 where arg L_j = φ; a lead where arg L_j = -φ
+        angles = np.degrees(np.angle(ratio[np.isfinite(ratio)]))
+        return gains, (angles[angles >= 0], -angles[angles <= 0])
 
     def peak(self, measure) -> float:
-        """sup over ω of ``measure(S(ω))``: the grid's largest values refined by bounded maximization."""
-        from scipy.optimize import minimize_scalar
-
+        """sup over ω of ``measure(S(ω))``: the grid's largest values refined by bounded maximization
+        (``solvers.bounded_minimum``, scipy's bounded method step for step, without importing scipy.optimize)."""
         values = np.asarray(measure(self.values), dtype=float)
         best = float(values.max())
         top = np.argsort(values)[::-1][:3]
@@ -222,38 +329,91 @@ class _Sensitivity:
             low, high = self.grid[max(k - 1, 0)], self.grid[min(k + 1, self.grid.size - 1)]
             if high <= low:
                 continue
-            result = minimize_scalar(
-                lambda w: -float(measure(self(np.array([w])))[0]),
-                bounds=(low, high),
-                method="bounded",
-                options={"xatol": 1e-9 * max(high, 1.0)},
+            result = bounded_minimum(
+                lambda w: -float(measure(self(np.array([w])))[0]), low, high, xatol=1e-9 * max(high, 1.0)
             )
             best = max(best, -float(result.fun))
         return best
 
 
-def _input_sensitivity(model: Model, controller: Controller, q: float, velocity: float) -> _Sensitivity:
+def _zeros(omega: np.ndarray, S: np.ndarray, S_at, part) -> np.ndarray:
+    """S_jj where the real function ``part(S_jj)`` of ω changes sign between
+    two samples (or is zero at one), and where it has two zeros between two
+    samples (a local minimum of its magnitude on the grid that, minimized
+    between its neighbours, changes sign); each zero refined by three rounds
+    of false position (batched: ``S_at`` evaluates S_jj at ω)."""
+    h = part(S)
+    k = np.nonzero((np.sign(h[:-1]) != np.sign(h[1:])) & np.isfinite(h[:-1]) & np.isfinite(h[1:]))[0]
+    lo, hi, h_lo, h_hi = omega[k], omega[k + 1], h[k], h[k + 1]
+    # a pair of zeros between two samples (a narrow loop of the Nyquist curve, finer than the grid)
+    # leaves no sign change: where |h| has a local minimum without one, minimize h's magnitude on
+    # its side (golden section, batched) and, where it changes sign there, bracket both zeros
+    a = np.abs(h)
+    inner = np.arange(1, h.size - 1)
+    m = inner[
+        (a[inner] < a[inner - 1])
+        & (a[inner] <= a[inner + 1])
+        & np.isfinite(a[inner - 1])
+        & np.isfinite(a[inner + 1])
+        & (np.sign(h[inner - 1]) == np.sign(h[inner]))
+        & (np.sign(h[inner + 1]) == np.sign(h[inner]))
+    ]
+    if m.size:
+        side = np.sign(h[m])
+        left, right = _golden_section(lambda w: side * part(S_at(w)), omega[m - 1], omega[m + 1], 40)
+        x = (left + right) / 2
+        h_x = part(S_at(x))
+        pair = np.sign(h_x) == -side
+        if np.any(pair):
+            m, x, h_x = m[pair], x[pair], h_x[pair]
+            lo = np.concatenate([lo, omega[m - 1], x])
+            hi = np.concatenate([hi, x, omega[m + 1]])
+            h_lo = np.concatenate([h_lo, h[m - 1], h_x])
+            h_hi = np.concatenate([h_hi, h_x, h[m + 1]])
+    values = S[k]  # (empty where there is no zero; else the rounds below replace it)
+    for _ in range(3):
+        with np.errstate(all="ignore"):
+            x = np.where(h_hi != h_lo, lo + (hi - lo) * h_lo / (h_lo - h_hi), lo)
+        x = np.clip(np.where(np.isfinite(x), x, lo), lo, hi)
+        values = S_at(x) if x.size else values
+        h_x = part(values)
+        left = np.sign(h_x) == np.sign(h_lo)
+        lo, h_lo = np.where(left, x, lo), np.where(left, h_x, h_lo)
+        hi, h_hi = np.where(left, hi, x), np.where(left, h_hi, h_x)
+    return values
+
+
+def _input_sensitivity(
+    model: Model, controller: Controller, q: float, velocity: float, factor_growth: _FactorGrowth
+) -> _Sensitivity:
     loop = close_loop(model, controller, q, velocity)
     columns = [loop.inputs.index(name) for name in controller.outputs]
     rows = [loop.outputs.index(name) for name in controller.outputs]  # the total command at each input
-    return _Sensitivity(loop.A, loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)], loop.dt)
+    B, C, D = loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)]
+    reached = reached_mask(loop.A, B)  # (the turbulence filter is not: its double pole is defective)
+    return _Sensitivity(loop.A[np.ix_(reached, reached)], B[reached], C[:, reached], D, loop.dt, factor_growth)
 
 
-def _frequency_grid(A: np.ndarray, dt: float) -> np.ndarray:
-    """ω (rad/s): logarithmic over the closed loop's poles, plus clusters
-    around each lightly damped one; [0, π/dt] for a digital loop."""
-    values = np.linalg.eigvals(A)
+def _frequency_grid(poles: np.ndarray, dt: float) -> np.ndarray:
+    """ω (rad/s): logarithmic over the closed loop's ``poles`` (its
+    eigenvalues), plus clusters around each lightly damped one; [0, π/dt]
+    for a digital loop."""
     if dt > 0:
-        values = s_plane(values, dt)
+        poles = s_plane(poles, dt)
         top = np.pi / dt
     else:
-        top = 10 * max(float(np.abs(values).max()), 1.0)
-    parts = [np.array([0.0]), np.geomspace(1e-3, top, 2000)]
-    for pole in values:
+        top = 10 * max(float(np.abs(poles).max()), 1.0)
+    return np.unique(np.concatenate([np.array([0.0]), np.geomspace(1e-3, top, 2000), _clusters(poles, top)]))
+
+
+def _clusters(poles: np.ndarray, top: float) -> np.ndarray:
+    """ω (rad/s) around each lightly damped pole (s-plane) below ``top``: 201 points over ±20 times its damping."""
+    parts = [np.zeros(0)]
+    for pole in poles:
         w0, width = abs(pole.imag), max(abs(pole.real), 1e-9)
         if 0 < w0 < top and width < w0:
             parts.append(np.clip(w0 + width * np.linspace(-20, 20, 201), 0.0, top))
-    return np.unique(np.concatenate(parts))
+    return np.concatenate(parts)
 
 
 # ---------------------------------------------------------------- μ for diagonal complex perturbations
@@ -262,31 +422,46 @@ def _frequency_grid(A: np.ndarray, dt: float) -> np.ndarray:
 def mu_upper_bound(M: np.ndarray, rounds: int = 4, iterations: int = 40) -> np.ndarray:
     """inf over positive diagonal D of σ̄(D M D⁻¹), batched over leading axes:
     an upper bound of μ for diagonal complex perturbations (equal to μ for
-    up to three). log σ̄(e^X M e^-X) is convex in the diagonal X; it is
-    minimized one coordinate at a time by golden-section search, from
-    Osborne's balancing of |M|."""
+    up to three). For two loops in closed form: D = diag(1, d) leaves det M
+    and the diagonal as they are and makes the squared Frobenius norm
+    |m₁₁|² + |m₂₂|² + |m₁₂|²/d² + |m₂₁|²d², least at d² = |m₁₂/m₂₁|, and σ̄² =
+    (F + √(F² − 4|det M|²))/2 grows with it. For more, log σ̄(e^X M e^-X) is
+    convex in the diagonal X; it is minimized one coordinate at a time by
+    golden-section search, from Osborne's balancing of |M|."""
     M = np.asarray(M, dtype=complex)
     m = M.shape[-1]
     if m == 1:
         return np.abs(M[..., 0, 0])
+    if m == 2:
+        a, b, c, e = M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1]
+        frobenius = np.abs(a) ** 2 + np.abs(e) ** 2 + 2 * np.abs(b * c)
+        determinant = np.abs(a * e - b * c) ** 2
+        return np.sqrt((frobenius + np.sqrt(np.maximum(frobenius**2 - 4 * determinant, 0.0))) / 2)
     x = _osborne(np.abs(M))
-    golden = (math.sqrt(5) - 1) / 2
 
     def value(x):
         scaled = np.exp(x)[..., :, None] * M * np.exp(-x)[..., None, :]
-        return np.linalg.norm(scaled, ord=2, axis=(-2, -1))
+        gram = np.swapaxes(scaled.conj(), -1, -2) @ scaled  # σ̄² is its largest eigenvalue
+        return np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[..., -1], 0.0))
 
     for _ in range(rounds):
         for i in range(1, m):  # the first scale stays 1 (only ratios matter)
-            low, high = x[..., i] - 6.0, x[..., i] + 6.0
-            for _ in range(iterations):
-                a = high - golden * (high - low)
-                b = low + golden * (high - low)
-                fa, fb = value(_with(x, i, a)), value(_with(x, i, b))
-                high = np.where(fa < fb, b, high)
-                low = np.where(fa < fb, low, a)
+            low, high = _golden_section(
+                lambda c, i=i, x=x: value(_with(x, i, c)), x[..., i] - 6.0, x[..., i] + 6.0, iterations
+            )
             x = _with(x, i, (low + high) / 2)
     return np.minimum(value(x), value(np.zeros_like(x)))
+
+
+def _golden_section(f, low: np.ndarray, high: np.ndarray, iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    """Golden-section search for minima of ``f`` (batched: arrays in, arrays out) on [low, high]
+    elementwise; the bracket after ``iterations`` steps."""
+    golden = (math.sqrt(5) - 1) / 2
+    for _ in range(iterations):
+        a, b = high - golden * (high - low), low + golden * (high - low)
+        fa, fb = f(a), f(b)
+        low, high = np.where(fa < fb, low, a), np.where(fa < fb, b, high)
+    return low, high
 
 
 def _with(x: np.ndarray, i: int, column: np.ndarray) -> np.ndarray:
