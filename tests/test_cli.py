@@ -310,3 +310,28 @@ def test_flutter_on_a_singular_structural_mass_says_so(capsys):
         assert cli.main(["flutter", *singular, *extra, "--json"]) == 0
         data = json.loads(capsys.readouterr().out)
         assert (data["kind"], data["q_psf"]) == ("mass-singularity", 0.0)
+
+
+def test_rms_takes_the_turbulence_column_of_its_speed_and_reports_it():
+    """At 200 fps the turbulence is Table 4's 200 fps column, as for the model everywhere else (it
+    was the 400 fps one); --reference-speed-fps 350 takes the 300 fps column and says 300, not 350."""
+    import paper_tables
+
+    for velocity, reference, column in (("200", None, 200.0), ("400", "350", 300.0)):
+        A, B, C, _ = hand_reference.state_space(paper_tables.with_turbulence(column), 100.0, float(velocity))
+        P = solve_continuous_lyapunov(A, -np.outer(B[:, 3], B[:, 3]))
+        extra = () if reference is None else ("--reference-speed-fps", reference)
+        data = bact_json("rms", "--q-psf", "100", "--velocity-fps", velocity, "--sensor", "tei", *extra)
+        assert data["rms_g"] == pytest.approx(np.sqrt(C[2] @ P @ C[2]), rel=1e-8)
+        assert data["reference_speed_fps"] == column
+
+
+def test_a_one_speed_range_and_psd_conditions_are_refused_by_option(tmp_path):
+    """--velocity-range-fps 200 600 1 gave 200 fps alone, dropping STOP; plot psd at 0 psf drew an
+    empty log plot with warnings, and above flutter did not name --q-psf."""
+    result = bact("flutter", "--velocity-range-fps", "200", "600", "1", check=False)
+    assert result.returncode == 2 and result.stderr.startswith("bact: error: --velocity-range-fps COUNT: 1 speed")
+    for q, words in (("0", "no airloads"), ("160", "not below flutter")):
+        result = bact("plot", "--kind", "psd", "--q-psf", q, "--out", str(tmp_path / q), check=False)
+        assert result.returncode == 2 and result.stderr.startswith("bact: error: --q-psf: ") and words in result.stderr
+        assert "Warning" not in result.stderr and not (tmp_path / q).exists()

@@ -359,7 +359,7 @@ def _cmd_rms(args) -> int:
         "q_psf": q,
         "q_flutter_psf": q_flutter,
         "velocity_fps": velocity,
-        "reference_speed_fps": reference,
+        "reference_speed_fps": result.reference_speed_fps,
         "mach": mach,
         "all_sensors_rms_g": result.rms_g,
         "method": result.method,
@@ -370,7 +370,8 @@ def _cmd_rms(args) -> int:
 
     def text() -> str:
         lines = [
-            f"RMS acceleration in turbulence at {q:.6g} psf, {velocity:g} fps (Table 4 at {reference:g} fps):",
+            f"RMS acceleration in turbulence at {q:.6g} psf, {velocity:g} fps "
+            f"(Table 4 at {result.reference_speed_fps:g} fps):",
             *(f"  {name.upper()}: {value:.5g} g" for name, value in result.rms_g.items()),
             f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g",
             f"method: {result.method}",
@@ -480,7 +481,6 @@ def _cmd_plot(args) -> int:
             shown = f"plot {kind}" + (" with --controller" if kind == "all" else "")
             raise InputError(f"{option} applies to plot {' and '.join(users)}, not to {shown}")
     args.q_max_psf = PLOT_Q_MAX_PSF if args.q_max_psf is None else args.q_max_psf
-    args.reference_speed_fps = 400.0 if args.reference_speed_fps is None else args.reference_speed_fps
     for name in ("bode", "psd"):
         if name in kinds:
             _plot_frequencies(args, name)  # checked before any work
@@ -826,9 +826,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument(
         "--reference-speed-fps",
         type=ranges.SPEED_FPS.argument(),
-        default=400.0,
+        default=None,
         metavar="FPS",
-        help="turbulence reference speed: nearest Table 4 column (default 400)",
+        help="turbulence: the Table 4 column nearest this speed (default: nearest --velocity-fps)",
     )
     p.add_argument(
         "--sensor", choices=sensors, default=default_sensor, help=f"accelerometer for rms_g (default {default_sensor})"
@@ -880,7 +880,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         type=ranges.SPEED_FPS.argument(),
         default=None,
         metavar="FPS",
-        help="psd: turbulence reference speed (default 400)",
+        help="psd: the turbulence's Table 4 column nearest this speed (default: nearest --velocity-fps)",
     )
     p.add_argument(
         "--f-min-hz", type=frequency, default=None, metavar="HZ", help="bode, psd: lowest frequency (default 0)"

@@ -32,6 +32,7 @@ from bact_symbolic.analysis.reach import reachable_states
 from bact_symbolic.analysis.signals import checked_names
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
+from bact_symbolic.parameters import REFERENCE_SPEED
 
 CONVENTION = (
     "eta is unit-intensity white noise, E[eta(t) eta(t+tau)] = delta(tau) (two-sided PSD 1 in rad/s); "
@@ -50,7 +51,8 @@ FEEDTHROUGH_NOTE = (
 
 @dataclass(frozen=True)
 class TurbulenceRms:
-    """RMS accelerations (g) per sensor at one condition; indexable by sensor name."""
+    """RMS accelerations (g) per sensor at one condition; indexable by sensor name.
+    ``reference_speed_fps``: that of the Table 4 column the filter took."""
 
     rms_g: dict[str, float]
     q_psf: float
@@ -289,18 +291,21 @@ def rms_response(
     model: Model,
     q_psf: float,
     velocity_fps: float = 400.0,
-    reference_speed_fps: float = 400.0,
+    reference_speed_fps: float | None = None,
     sensors: str | Iterable[str] | None = None,
     bandwidth_hz: float | None = None,
 ) -> TurbulenceRms:
     """RMS acceleration (g) of each accelerometer in turbulence at q̄ (psf)
-    and U (fps), filter at ``reference_speed_fps``.
+    and U (fps), the filter's Table 4 column nearest ``reference_speed_fps``
+    (default U; ``reference_speed_fps`` of the result is that column's).
 
     Default: Lyapunov equation of the strictly proper part (feed-through
     excluded; see the module docstring). With ``bandwidth_hz`` the complete
     one-sided PSD, feed-through included, is integrated numerically up to that
     cutoff (Hz)."""
     block = None
+    if reference_speed_fps is None:
+        reference_speed_fps = velocity_fps
     if bandwidth_hz is None:  # the noise block at this speed (the common case: no 12-state matrices)
         condition = tuple(
             _number(name, value, allow_zero=name == "q_psf")
@@ -333,7 +338,15 @@ def rms_response(
         variance = np.trapezoid(2 * np.abs(G) ** 2, f, axis=0)
         method = f"PSD integral to {cutoff:g} Hz, w_g_dot feed-through included"
     rms = {name: float(np.sqrt(v)) for name, v in zip(chosen, variance, strict=True)}
-    return TurbulenceRms(rms_g=rms, q_psf=q, velocity_fps=velocity, reference_speed_fps=reference, method=method)
+    column = column_speed_fps(model, velocity, reference)
+    return TurbulenceRms(rms_g=rms, q_psf=q, velocity_fps=velocity, reference_speed_fps=column, method=method)
+
+
+def column_speed_fps(model: Model, velocity_fps: float, reference_speed_fps: float) -> float:
+    """The reference speed V_ref (fps) of the Table 4 column the filter takes for ``reference_speed_fps``
+    (the nearest; 300 for 350), or its ``--set`` value."""
+    names = model.module.PARAMETER_NAMES
+    return float(model.parameter_vector(velocity_fps, reference_speed_fps)[names.index(REFERENCE_SPEED)])
 
 
 def turbulence_psd(
@@ -341,12 +354,14 @@ def turbulence_psd(
     q_psf: float,
     velocity_fps: float = 400.0,
     frequency_hz=None,
-    reference_speed_fps: float = 400.0,
+    reference_speed_fps: float | None = None,
     sensors: str | Iterable[str] | None = None,
 ) -> TurbulencePsd:
     """One-sided PSD (g²/Hz) of the accelerometers in turbulence at q̄ (psf),
-    U (fps), at ``frequency_hz`` (default 0–40 Hz, 4001 points)."""
+    U (fps), at ``frequency_hz`` (default 0–40 Hz, 4001 points); the filter's
+    Table 4 column nearest ``reference_speed_fps`` (default U)."""
     f = np.linspace(0.0, 40.0, 4001) if frequency_hz is None else check_frequencies(frequency_hz)
+    reference_speed_fps = velocity_fps if reference_speed_fps is None else reference_speed_fps
     (A, B, C, D), reached, chosen, condition = _noise_system(model, q_psf, velocity_fps, reference_speed_fps, sensors)
     q, velocity, reference = condition
     if np.linalg.eigvals(reached[0]).real.max() >= 0:
@@ -360,5 +375,5 @@ def turbulence_psd(
         psd_with_feedthrough_g2_per_hz=2 * np.abs(complete) ** 2,
         q_psf=q,
         velocity_fps=velocity,
-        reference_speed_fps=reference,
+        reference_speed_fps=column_speed_fps(model, velocity, reference),
     )

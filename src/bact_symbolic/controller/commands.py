@@ -186,7 +186,7 @@ def rms(args, model) -> int:
         "q_psf": q,
         "q_flutter_open_loop_psf": q_flutter,
         "velocity_fps": velocity,
-        "reference_speed_fps": reference,
+        "reference_speed_fps": result.reference_speed_fps,
         "mach": mach,
         "controller": controller.source,
         "rms": result.rms,
@@ -197,7 +197,10 @@ def rms(args, model) -> int:
     }
 
     def text() -> str:
-        lines = [f"closed-loop RMS in turbulence with {controller.source} at {q:.6g} psf, {velocity:g} fps:"]
+        lines = [
+            f"closed-loop RMS in turbulence with {controller.source} at {q:.6g} psf, {velocity:g} fps "
+            f"(Table 4 at {result.reference_speed_fps:g} fps):"
+        ]
         lines += [f"  {line}" for line in rms_lines(result)]
         lines.append(f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g")
         return "\n".join([*lines, f"method: {result.method}", f"convention: {CONVENTION}"])

@@ -29,7 +29,7 @@ import numpy as np
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at
 from bact_symbolic.analysis.signals import per_degree
-from bact_symbolic.analysis.turbulence import CONVENTION, output_variance
+from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
 from bact_symbolic.errors import InputError
@@ -161,13 +161,15 @@ def closed_loop_rms(
     controller: Controller,
     q_psf: float,
     velocity_fps: float = 400.0,
-    reference_speed_fps: float = 400.0,
+    reference_speed_fps: float | None = None,
 ) -> ClosedLoopRms:
     """RMS of every closed-loop output (sensors in g, commands and the driven
     surfaces' deflections in rad, rates in rad/s, pitch rad, plunge ft) in turbulence
-    at q̄ (psf), U (fps), filter at ``reference_speed_fps`` (see the module
-    docstring for continuous and digital loops)."""
-    reference = check_scalar("reference_speed_fps", reference_speed_fps)
+    at q̄ (psf), U (fps), the filter's Table 4 column nearest ``reference_speed_fps``
+    (default U; see the module docstring for continuous and digital loops)."""
+    reference = check_scalar(
+        "reference_speed_fps", velocity_fps if reference_speed_fps is None else reference_speed_fps
+    )
     loop = _stable_loop(model, controller, q_psf, velocity_fps, reference)
     noise = loop.inputs.index(model.noise_input)
     if loop.digital:
@@ -202,7 +204,7 @@ def closed_loop_rms(
         units=dict(loop.output_units),
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
-        reference_speed_fps=reference,
+        reference_speed_fps=column_speed_fps(model, float(velocity_fps), reference),
         controller=controller.source,
         method=method,
     )
