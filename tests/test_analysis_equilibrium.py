@@ -123,3 +123,21 @@ def test_no_equilibrium_at_or_past_static_divergence(model, paper_parameters, ca
     stiffness = f"K_theta={0.9 * 120.0 * p['S'] * p['c'] * p['C_Malpha']:.6g}"  # q_D = 108 psf
     assert cli.main(["equilibrium", "--q-psf", "120", "--theta-t-deg", "4.5", "--set", stiffness]) == 2
     assert capsys.readouterr().err.startswith(f"bact: error: --q-psf with --set {stiffness}: 120 psf is at or past")
+
+
+def test_a_pitch_beyond_the_small_angle_range_names_its_cause(model, paper_parameters, capsys):
+    """At 200 psf the airloads amplify the elastic pitch only 1/(1 - q/q_D) = 1.9 times (q_D by hand
+    from Tables 1-2): a 60 deg turntable angle is what puts the pitch past 90 deg, and the refusal
+    names the angles, not static divergence and --q-psf (it did); close below q_D it names --q-psf."""
+    from bact_symbolic import cli
+
+    p = paper_parameters
+    q_d = p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"])
+    assert 1 - 200.0 / q_d > 0.5
+    assert cli.main(["equilibrium", "--q-psf", "200", "--theta-t-deg", "60"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: --theta-t-deg and --delta-*-deg: the pitch at 200 psf comes out 11")
+    assert "from the turntable angle and deflections" in err and "close below" not in err
+    assert cli.main(["equilibrium", "--q-psf", f"{q_d * (1 - 1e-6):.10g}", "--theta-t-deg", "4.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: --q-psf: the pitch at") and "close below static divergence" in err

@@ -267,3 +267,46 @@ def test_fits_run_in_other_processes_alike():
         for name, value in a["parameters"].items():
             assert b["parameters"][name] == (value if isinstance(value, str) else pytest.approx(value, rel=1e-9))
     assert there["gap_after"] == pytest.approx(here["gap_after"], rel=1e-9)
+
+
+def test_flutter_rows_alone_that_several_effects_explain_name_none(tmp_path):
+    """Two flutter points (four residuals, 1 % noise) of a wing whose C_Mα is 0.9 of the paper's:
+    for this draw of the noise the one-lag unsteady aerodynamics and the structural damping explain
+    them about as well (evidence 0.3 apart, "not worth more than a bare mention"): the workflow
+    names none and says which it cannot tell apart (it named the one a little ahead)."""
+    from bact_symbolic.discrepancy.workflow import AMBIGUOUS_EVIDENCE
+
+    paper = bact_symbolic.load_model().parameters.scalars()
+    truth = make_truth("none", paper, np.random.default_rng(3))
+    truth.p["C_Malpha"] *= 0.9
+    rng = np.random.default_rng(2)
+    rows = ["mach,velocity_fps,q_psf,frequency_hz"]
+    for velocity in (400.0, 300.0):
+        q_f, f_f = truth.flutter(velocity)
+        rows.append(f"0.77,{velocity:g},{q_f * (1 + 0.01 * rng.normal()):.4f},{f_f * (1 + 0.01 * rng.normal()):.5f}")
+    folder = tmp_path / "flutter-only"
+    folder.mkdir()
+    (folder / "flutter.csv").write_text("\n".join(rows) + "\n")
+    (folder / "dataset.toml").write_text('name = "flutter-only"\nmach = 0.77\n')
+    result = run(folder).to_json()
+    assert result["effect"] == "none" and result["effects"] == []
+    tied = result["selection"]["ambiguous"]
+    assert len(tied) >= 2 and tied[0]["evidence"] - tied[-1]["evidence"] <= AMBIGUOUS_EVIDENCE
+    assert result["description"].startswith("The data cannot tell apart ")
+
+
+def test_a_static_row_past_divergence_has_no_model_pitch(tmp_path):
+    """A static row at 500 psf, past the wing's static divergence q_D = K_θ/(S c C_Mα) = 426 psf (by
+    hand from Tables 1-2): the model has no stable equilibrium there, and the findings say so (it was
+    compared with the unstable linear solution, -8.75 deg, as bact equilibrium refuses to give)."""
+    import shutil
+
+    p = bact_symbolic.load_model().parameters
+    assert p["K_theta"] / (p["S"] * p["c"] * p["C_Malpha"]) < 500.0
+    folder = tmp_path / "past-divergence"
+    shutil.copytree(PAPER_TABLE6, folder)
+    with (folder / "static.csv").open("a") as file:
+        file.write("0.77,500,1.5,0,0,0,2\n")
+    result = run(folder).to_json()
+    static = next(w for w in result["where"] if w["kind"] == "static" and "gap" in w)
+    assert "no stable static equilibrium at 500 psf" in static["finding"] and "nan" not in static["finding"]

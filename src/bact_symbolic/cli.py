@@ -257,7 +257,7 @@ def _cmd_equilibrium(args) -> int:
             model, q_psf=args.q_psf, theta_t_deg=args.theta_t_deg, deflections_deg=deflections, mach=args.mach
         )
     except NoStaticEquilibrium as error:
-        raise error.for_option("--q-psf", " ".join(args.set or ())) from None
+        raise error.for_option("--q-psf", " ".join(args.set or ()), "--theta-t-deg and --delta-*-deg") from None
     payload = result.as_dict()
     words = model.surface_abbreviations
 

@@ -74,17 +74,37 @@ def deflections_by_surface(model: Model, deflections, argument: str) -> dict:
 
 
 class NoStaticEquilibrium(InputError):
-    """At or past static divergence, or so close below it that the pitch leaves the small-angle range."""
+    """At or past static divergence, or a pitch beyond the small-angle range; ``angles``: from the
+    turntable angle and deflections asked for, not from q̄ close below divergence."""
 
-    def for_option(self, option: str, assigned: str = "") -> InputError:
-        """The same refusal naming the command-line option (and the ``--set`` values, which may be its cause)."""
+    def __init__(self, message: str, angles: bool = False) -> None:
+        super().__init__(message)
+        self.angles = angles
+
+    def for_option(self, option: str, assigned: str = "", angles_option: str = "") -> InputError:
+        """The same refusal naming the command-line option (``angles_option`` where the angles are the
+        cause), and the ``--set`` values, which may be its cause."""
         cause = f" with --set {assigned}" if assigned else ""
-        return InputError(f"{option}{cause}: {str(self).removeprefix('q_psf: ')}")
+        named = angles_option if self.angles and angles_option else option
+        return InputError(f"{named}{cause}: {str(self).removeprefix('q_psf: ')}")
+
+
+#: Below this fraction of the structural stiffness left by the airloads (K_s − K_a against K_s), the
+#: pitch is said to come from q̄ close below static divergence (amplified over 4 times).
+NEAR_DIVERGENCE = 0.25
 
 
 #: A speed at which to evaluate Eq 18's stiffness, fps: K_s − K_a does not depend on it (the speed
 #: enters through the aerodynamic damping only).
 _ANY_SPEED_FPS = 400.0
+
+
+def statically_stable(model: Model, q_psf) -> np.ndarray:
+    """Whether the wing has a stable static equilibrium at each q̄ (psf, any shape): the stiffness
+    K_s − K_a Eq 19 inverts has every eigenvalue of positive real part (below static divergence)."""
+    q = np.asarray(q_psf, dtype=float)
+    second = model.second_order(q.reshape(-1), _ANY_SPEED_FPS)
+    return (np.linalg.eigvals(second["K_s"] - second["K_a"]).real.min(axis=-1) > 0).reshape(q.shape)
 
 
 def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
@@ -96,10 +116,9 @@ def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
     from bact_symbolic import ranges
 
     q = np.asarray(q_psf, dtype=float)
-    second = model.second_order(q.reshape(-1), _ANY_SPEED_FPS)
-    growth = np.linalg.eigvals(second["K_s"] - second["K_a"]).real.min(axis=-1)
-    if np.any(growth <= 0):
-        where = float(q.reshape(-1)[np.argmax(growth <= 0)])
+    stable = statically_stable(model, q.reshape(-1))
+    if not np.all(stable):
+        where = float(q.reshape(-1)[np.argmin(stable)])
         raise NoStaticEquilibrium(
             f"q_psf: {where:g} psf is at or past the static divergence of the wing (its stiffness K_s - K_a "
             "has an eigenvalue of real part <= 0): there is no stable static equilibrium"
@@ -109,9 +128,18 @@ def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
     if np.any(beyond):
         index = np.unravel_index(np.argmax(beyond), pitch.shape) if pitch.ndim else ()
         where = float(np.broadcast_to(q, pitch.shape)[index])
+        at = model.second_order(where, _ANY_SPEED_FPS)
+        left = float(np.linalg.eigvals(np.linalg.solve(at["K_s"], at["K_s"] - at["K_a"])).real.min())
+        near = left < NEAR_DIVERGENCE
+        cause = (
+            f"close below static divergence: the airloads leave {left:.2g} of the stiffness"
+            if near
+            else f"from the turntable angle and deflections: the airloads leave {left:.2g} of the stiffness"
+        )
         raise NoStaticEquilibrium(
             f"q_psf: the pitch at {where:g} psf comes out {float(pitch[index]):.4g} deg, beyond the "
-            f"+-{ranges.ANGLE_DEG.high:g} deg of the small-angle model (close below static divergence)"
+            f"+-{ranges.ANGLE_DEG.high:g} deg of the small-angle model ({cause})",
+            angles=not near,
         )
 
 

@@ -455,12 +455,21 @@ def _by_condition(channels, r, per_channel, findings) -> None:
 def _static(dataset, prediction, r, gap, findings, model) -> None:
     s = dataset.static
     error = r.static_deg
-    worst = int(np.argmax(np.abs(error)))
-    text = (
-        f"static pitch: gap {gap:.2f}; RMS error {math.sqrt(np.mean(error**2)):.3g} deg, largest "
-        f"{error[worst]:+.3g} deg (model − measured) at {s.q_psf[worst]:g} psf, θ_T {s.theta_t_deg[worst]:g} deg"
-    )
-    findings.append(KindGap("static", text, gap))
+    found = np.isfinite(error)
+    parts = [f"static pitch: gap {gap:.2f}"]
+    if found.any():
+        worst = int(np.argmax(np.where(found, np.abs(error), -1.0)))
+        parts.append(
+            f"RMS error {math.sqrt(np.mean(error[found] ** 2)):.3g} deg, largest {error[worst]:+.3g} deg "
+            f"(model − measured) at {s.q_psf[worst]:g} psf, θ_T {s.theta_t_deg[worst]:g} deg"
+        )
+    if not found.all():
+        where = ", ".join(f"{q:g}" for q in sorted(set(s.q_psf[~found].tolist())))
+        parts.append(
+            f"the model has no stable static equilibrium at {where} psf (at or past its static divergence): "
+            "no pitch there"
+        )
+    findings.append(KindGap("static", "; ".join(parts), gap))
     # Increments between rows that differ in one setting only (at most 3 %
     # apart in q̄), as the paper compares them: from the row with the setting
     # at zero (or the lower turntable angle) to the other.
@@ -470,7 +479,7 @@ def _static(dataset, prediction, r, gap, findings, model) -> None:
         if abs(s.mach[i] - s.mach[j]) > 1e-9 or abs(s.q_psf[i] - s.q_psf[j]) > 0.03 * max(s.q_psf[i], 1e-9):
             continue
         differ = np.nonzero(np.abs(settings[i] - settings[j]) > 1e-9)[0]
-        if differ.size != 1:
+        if differ.size != 1 or not (found[i] and found[j]):
             continue
         k = int(differ[0])
         base, other = (i, j) if abs(settings[i, k]) <= abs(settings[j, k]) else (j, i)

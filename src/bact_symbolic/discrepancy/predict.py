@@ -125,12 +125,16 @@ class Predictor:
         return tuple(np.split(self.frf_points(model), self.offsets[1:-1]))
 
     def static(self, model: Model) -> np.ndarray:
-        """Pitch θ_T + θ_0 (deg) for each static row (Eq 19, gravity included)."""
+        """Pitch θ_T + θ_0 (deg) for each static row (Eq 19, gravity included); NaN where
+        the model has no stable static equilibrium (at or past its static divergence)."""
+        from bact_symbolic.analysis.equilibrium import statically_stable
+
         s = self.dataset.static
         theta_t = np.radians(s.theta_t_deg)
         delta = np.radians(static_deflections_deg(s, model.surface_names))
         q0 = model.equilibrium(s.q_psf, theta_t, delta)
-        return s.theta_t_deg + np.degrees(q0[..., model.coordinate_names.index("theta")])
+        pitch = s.theta_t_deg + np.degrees(q0[..., model.coordinate_names.index("theta")])
+        return np.where(statically_stable(model, s.q_psf), pitch, math.nan)
 
     def rms(self, model: Model) -> np.ndarray:
         """RMS acceleration (g) per row; turbulence at the Table 4 speed nearest

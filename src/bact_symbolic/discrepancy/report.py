@@ -133,7 +133,8 @@ def summary(result, files: bool = True) -> str:
     lines = [f"# Discrepancy analysis: {result.dataset.name}", ""]
     if result.dataset.description:
         lines += [result.dataset.description, ""]
-    named = ", ".join(f"`{e['effect']}`" for e in data["effects"]) or f"`{data['effect']}`"
+    # each step's effect with its variant (two variants of one effect are two effects)
+    named = ", ".join(f"`{step['effect']}`" for step in data["selection"]["steps"]) or f"`{data['effect']}`"
     lines += [f"**Effect{'s' if len(data['effects']) > 1 else ''}:** {named}. {data['description']}", ""]
     lines += ["| gap (noise units) | before | after |", "|---|---|---|"]
     for kind in data["gaps_before"]:

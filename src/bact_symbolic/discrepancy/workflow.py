@@ -24,7 +24,7 @@ import numpy as np
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
 from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
 from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
-from bact_symbolic.discrepancy.gap import Noise, estimate_noise
+from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Noise, estimate_noise
 from bact_symbolic.discrepancy.localize import Localization, localize, misfit_pattern
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.discrepancy.selection import Change, Criterion, Step, Trial
@@ -57,6 +57,14 @@ class Correlation:
     correlation: float
 
 
+#: Candidates whose evidence (the extended BIC's improvement, ``selection.Criterion``, about
+#: 2 ln of the Bayes factor) is within this of the best one's are not told apart by the data: on
+#: Kass and Raftery's (1995) scale a difference below 2 is "not worth more than a bare mention"
+#: (flutter rows alone, four numbers, are often so). The step then names none of them; a lead
+#: of 2 or more ("positive" evidence) names the best.
+AMBIGUOUS_EVIDENCE = 2.0
+
+
 @dataclass(frozen=True)
 class Result:
     """Everything the workflow found; ``to_json`` gives the command's output."""
@@ -72,6 +80,9 @@ class Result:
     criterion: Criterion
     seconds: float
     skipped: tuple[Skipped, ...] = ()
+    #: The candidates of the round that ended the selection whose evidence is within
+    #: ``AMBIGUOUS_EVIDENCE`` of the best one's (empty: it did not end so), best first.
+    ambiguous: tuple[Trial, ...] = ()
 
     @property
     def selected(self) -> tuple[Fit, ...]:
@@ -87,6 +98,15 @@ class Result:
         return self.steps[0].chosen.added.candidate.effect_id if self.steps else "none"
 
     def description(self) -> str:
+        tied = ""
+        if self.ambiguous:
+            keys = ", ".join(t.added.candidate.key for t in self.ambiguous)
+            tied = (
+                f"The data cannot tell apart {keys}: their evidence is within {AMBIGUOUS_EVIDENCE:g} of each "
+                "other, so none of them is named (data of other kinds would decide)."
+            )
+        if not self.steps and tied:
+            return tied
         if not self.steps:
             total = self.baseline.gaps.total
             if not self.criterion.open(self.baseline):
@@ -98,7 +118,7 @@ class Result:
                 f"No effect of the catalog explains the gap (normalized gap {total:.2f}) clearly enough to be "
                 "named; see the findings."
             )
-        return " ".join(e.describe(self.baseline.model) for e in self.final.effects)
+        return " ".join([*(e.describe(self.baseline.model) for e in self.final.effects), *([tied] if tied else [])])
 
     def correlations(self) -> list[Correlation]:
         """Correlations between the parameters of different effects in the final fit."""
@@ -191,6 +211,7 @@ class Result:
                     for s in self.steps
                 ],
                 "best_not_named": self._best_not_named(),
+                "ambiguous": [{"effect": t.added.candidate.key, "evidence": t.evidence} for t in self.ambiguous],
                 "not_fitted": [
                     {"effect": s.candidate.key, "step": s.step + 1, "reason": s.reason} for s in self.skipped
                 ],
@@ -268,12 +289,18 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
         factory.prefetch(names)
     trials = selection.round(baseline, [[c] for c in catalog])
     steps: list[Step] = []
+    ambiguous: tuple[Trial, ...] = ()
     current, round_trials, rounds = baseline, trials, [trials]
     while len(steps) < MAX_EFFECTS and selection.criterion.open(current):
         supported = [t for t in round_trials if t.evidence > 0 and t.refused is None]
         if not supported:
             break
         chosen = max(supported, key=lambda t: t.evidence)
+        rivals = [t for t in supported if t.added.candidate.key != chosen.added.candidate.key]
+        rivals = [t for t in rivals if t.evidence >= chosen.evidence - AMBIGUOUS_EVIDENCE]
+        if rivals:  # the data cannot tell these apart: none is named
+            ambiguous = (chosen, *sorted(rivals, key=lambda t: -t.evidence))
+            break
         refused = tuple(t for t in round_trials if t.evidence > 0 and t.refused is not None)
         steps.append(Step(chosen, len(round_trials), refused))
         current = chosen.fit
@@ -286,7 +313,7 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
         rounds.append(round_trials)
     return Result(dataset, fitter.problem.noise, baseline, tuple(t.fit for t in trials), tuple(trials),
                   tuple(steps), tuple(tuple(r) for r in rounds), where, selection.criterion,
-                  time.perf_counter() - start, tuple(selection.skipped))  # fmt: skip
+                  time.perf_counter() - start, tuple(selection.skipped), ambiguous)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -367,6 +394,8 @@ class _Selection:
             effect = fit.effects[-1]
             change = Change.between(self.frequency_hz, current, fit, patterns)
             refused = effect.candidate.effect.implausible(effect.values, self.scope, change)
+            if refused is None:
+                refused = _contradicts(current, fit)
             if refused is None and fit.n_parameters >= fit.n_residuals:
                 refused = f"{fit.n_parameters} parameters fitted to {fit.n_residuals} residuals: the data cannot decide"
             trials.append(Trial(fit, self.criterion.evidence(current, fit, tried), refused))
@@ -385,6 +414,22 @@ class _Selection:
         ]
         unfitted = [s.candidate for s in self.skipped if s.step == 0]
         return [c for c in dict.fromkeys(supported + unfitted) if c.key not in used]
+
+
+def _contradicts(current: Fit, fit: Fit) -> str | None:
+    """Why a fit cannot be what the data show because it explains some data
+    kinds by contradicting others (None: it does not): a kind whose gap grows
+    by more than the noise estimate resolves, or a total gap that grows. The
+    fit minimizes χ² over every residual, where the kind with the most points
+    (frequency responses) outweighs the others; the gap weighs each kind once."""
+    before, after = current.gaps.by_kind(), fit.gaps.by_kind()
+    worse = [k for k in after if after[k] - before.get(k, 0.0) > RESOLVED_GAP]
+    if worse:
+        said = ", ".join(f"{k} {before.get(k, 0.0):.2f} -> {after[k]:.2f}" for k in worse)
+        return f"it contradicts the {', '.join(worse)} data (gap {said} noise units)"
+    if fit.gaps.total > current.gaps.total:
+        return f"it raises the total gap from {current.gaps.total:.2f} to {fit.gaps.total:.2f} noise units"
+    return None
 
 
 def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
