@@ -3,6 +3,7 @@ the tolerances the project holds itself to."""
 
 import math
 
+import numpy as np
 import pytest
 
 from bact_symbolic.analysis import paper
@@ -70,3 +71,33 @@ def test_table_text(rows):
     assert lines[0].split()[:4] == ["quantity", "experiment", "paper", "ours"]
     assert sum("Table 6 pitch" in line for line in lines) == 6
     assert "notes:" in text
+
+
+def test_a_model_without_a_flutter_point_is_still_validated(paper_parameters):
+    """A stiff pitch spring (K_θ = 10⁵ lb ft/rad) moves flutter beyond 1000 psf (the hand model stays
+    stable on a scan up to there): the table is still made, its flutter and Table 7 rows empty, saying why."""
+    import hand_reference
+    from bact_symbolic import load_model
+
+    stiff = dict(paper_parameters, K_theta=1e5)
+    for q in np.linspace(0.0, 1000.0, 201):
+        assert np.linalg.eigvals(hand_reference.state_space(stiff, q, 400.0)[0]).real.max() < 0
+    rows = {row.key: row for row in validation_rows(load_model({"K_theta": 1e5}))}
+    assert rows["flutter.q_psf"].ours is None and "no flutter point up to 1000 psf" in rows["flutter.q_psf"].note
+    assert rows["flutter.frequency_hz"].ours is None
+    table7 = [row for key, row in rows.items() if key.startswith("table7")]
+    assert table7 and all(row.ours is None and "no flutter point" in row.note for row in table7)
+    assert rows["table6.row1"].ours is not None  # the rest is computed as usual
+    assert "nan" not in format_table(list(rows.values())).lower()
+
+
+def test_a_model_without_a_static_equilibrium_is_still_validated():
+    """K_θ = 1 lb ft/rad puts every Table 6 condition past static divergence (q_D = K_θ/(S c C_Mα) is
+    about 0.14 psf): the Table 6 rows say so, and the rest of the table is made (it was refused,
+    naming a q_psf option validate does not have)."""
+    from bact_symbolic import load_model
+
+    rows = {row.key: row for row in validation_rows(load_model({"K_theta": 1.0}))}
+    table6 = [row for key, row in rows.items() if key.startswith("table6.row")]
+    assert table6 and all(row.ours is None and row.note.startswith("no static equilibrium: ") for row in table6)
+    assert rows["flutter.q_psf"].ours is not None

@@ -5,7 +5,7 @@ frequency-response peaks. The paper's values live in ``analysis.paper``."""
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -43,7 +43,7 @@ class ValidationRow:
 
 
 def _row(key, group, quantity, paper_value, ours, unit, **extra) -> ValidationRow:
-    ours = None if ours is None else float(ours)
+    ours = None if ours is None or not math.isfinite(ours) else float(ours)
     difference = None if paper_value is None or ours is None else ours - paper_value
     return ValidationRow(key, group, quantity, paper_value, ours, difference, unit, **extra)
 
@@ -62,6 +62,13 @@ def flutter_rows(model: Model) -> list[ValidationRow]:
     point = flutter_point(model, target.velocity_fps)
     where = f"{target.velocity_fps:g} fps, Mach {target.mach:g}"
     note = f"{point.kind} of the {point.mode} mode; ISAC {target.isac_q_psf[0]:g}-{target.isac_q_psf[1]:g} psf"
+    if point.kind not in ("flutter", "divergence"):  # none up to q_max, or a mass singularity: no number
+        note = (
+            f"no flutter point: {point.kind} at {point.q_psf:g} psf"
+            if point.kind == "mass-singularity"
+            else f"no flutter point up to {point.q_max_psf:g} psf"
+        )
+        point = replace(point, q_psf=math.nan, frequency_hz=math.nan)
     tolerance = paper.FLUTTER_RELATIVE_TOLERANCE
     return [
         _row(
@@ -108,7 +115,15 @@ def table6_pitch(model: Model) -> np.ndarray:
 
 
 def table6_rows(model: Model) -> list[ValidationRow]:
-    pitch = table6_pitch(model)
+    from bact_symbolic.analysis.equilibrium import NoStaticEquilibrium
+
+    try:
+        pitch, refused = table6_pitch(model), ""
+    except NoStaticEquilibrium as error:  # (a --set past static divergence: the rows say so, the rest is made)
+        pitch, refused = (
+            np.full(len(paper.TABLE6), np.nan),
+            "no static equilibrium: " + str(error).removeprefix("q_psf: "),
+        )
     result = []
     for i, (r, ours) in enumerate(zip(paper.TABLE6, pitch, strict=True)):
         condition = (
@@ -117,7 +132,7 @@ def table6_rows(model: Model) -> list[ValidationRow]:
         )
         note = "model has no Mach dependence (Mach 0.77 data)" if r.mach != paper.MACH else ""
         if not np.isfinite(ours):
-            ours, note = None, _lacking(model, [s for s, v in r.deflections_deg.items() if v])
+            ours, note = None, refused or _lacking(model, [s for s, v in r.deflections_deg.items() if v])
         result.append(
             _row(
                 f"table6.row{i + 1}",
@@ -156,27 +171,35 @@ def table7_rows(model: Model) -> list[ValidationRow]:
     lacking = _lacking(model, outputs=[paper.TABLE7_SENSOR])
     if lacking:
         return [_row("table7", "table7", "Table 7 RMS", None, None, "g", note=lacking)]
-    q_flutter = flutter_point(model, paper.TABLE7_VELOCITY_FPS).q_psf
+    point = flutter_point(model, paper.TABLE7_VELOCITY_FPS)
+    computed = point.kind in ("flutter", "divergence")
     values = []
     result = []
     for row in paper.TABLE7:
-        q = row.q_over_qf * q_flutter
-        rms = rms_response(
-            model, q, paper.TABLE7_VELOCITY_FPS, paper.TABLE7_REFERENCE_SPEED_FPS, sensors=paper.TABLE7_SENSOR
-        )[paper.TABLE7_SENSOR]
-        values.append(rms)
+        label, rms = f"Table 7 RMS TEI at {row.q_over_qf:.2f} q_f", None
+        note = f"not computed: no flutter point at {paper.TABLE7_VELOCITY_FPS:g} fps ({point.kind})"
+        if computed:
+            q = row.q_over_qf * point.q_psf
+            rms = rms_response(
+                model, q, paper.TABLE7_VELOCITY_FPS, paper.TABLE7_REFERENCE_SPEED_FPS, sensors=paper.TABLE7_SENSOR
+            )[paper.TABLE7_SENSOR]
+            values.append(rms)
+            label += f" ({q:.1f} psf, {paper.TABLE7_VELOCITY_FPS:g} fps)"
+            note = "known exception: no reading of Eq 24 reproduces both rows; not tuned. " + TABLE7_METHOD
         result.append(
             _row(
                 f"table7.q{round(row.q_over_qf * 100)}",
                 "table7",
-                f"Table 7 RMS TEI at {row.q_over_qf:.2f} q_f ({q:.1f} psf, {paper.TABLE7_VELOCITY_FPS:g} fps)",
+                label,
                 row.model_g,
                 rms,
                 "g",
                 experiment=row.experiment_g,
-                note="known exception: no reading of Eq 24 reproduces both rows; not tuned. " + TABLE7_METHOD,
+                note=note,
             )
         )
+    if not computed:
+        return result
     experiment_ratio = paper.TABLE7[1].experiment_g / paper.TABLE7[0].experiment_g
     result.append(
         _row(
@@ -201,11 +224,18 @@ def frequency_response_rows(model: Model) -> list[ValidationRow]:
     from bact_symbolic.analysis.frequency import response_peaks
 
     t = paper.FREQUENCY_RESPONSE
-    lacking = _lacking(model, t.inputs, [t.output])
+    lacking = _lacking(model, outputs=[t.output])
     if lacking:
         return [_row("frf", "frf", "frequency-response peaks (Figs 6-7)", None, None, "Hz", note=lacking)]
     result = []
     for surface in t.inputs:
+        lacking = _lacking(model, [surface])
+        if lacking:  # (a model without this surface: the others' peaks are still computed)
+            name = f"frf.{surface}.peak_frequency_hz"
+            result.append(
+                _row(name, "frf", f"{t.output.upper()}/{surface.upper()} peak", None, None, "Hz", note=lacking)
+            )
+            continue
         peaks = response_peaks(model, t.q_psf, t.velocity_fps, surface, t.output, 0.0, t.f_max_hz)
         near = _nearest_peak(peaks, t.peak_frequency_hz)
         largest = max(peaks, key=lambda p: p.magnitude)
