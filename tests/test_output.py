@@ -257,7 +257,7 @@ def test_derive_check_names_a_toolchain_that_differs(monkeypatch, tmp_path, caps
     (tmp_path / MANIFEST_NAME).write_text(f'{{"format": "{MANIFEST_FORMAT}"}}\n')
     (tmp_path / PARAMETER_FILE).write_text("")
     (tmp_path / SYSTEM_FILE).write_text("")
-    monkeypatch.setattr(generate, "render_all", lambda: {"bact_linear.py": "derived\n"})
+    monkeypatch.setattr(generate, "render_system", lambda system: {"bact_linear.py": "derived\n"})
     monkeypatch.setattr(generate, "toolchain_versions", lambda: "SymPy 9, Jinja2 9, ruff 9")
     assert generate.recorded_toolchain(tmp_path) == "SymPy 0.1, Jinja2 0.2, ruff 0.3"
     assert generate.run(str(tmp_path), check=True) == 1
@@ -265,7 +265,7 @@ def test_derive_check_names_a_toolchain_that_differs(monkeypatch, tmp_path, caps
     assert (
         "toolchain differs" in err and "SymPy 0.1, Jinja2 0.2, ruff 0.3" in err and "SymPy 9, Jinja2 9, ruff 9" in err
     )
-    assert f"bact derive --out {tmp_path}" in err
+    assert f"bact derive --system SYSTEM.toml --out {tmp_path}" in err  # (its own system, not the shipped one)
 
 
 def test_generated_files_are_0644_whatever_the_umask(tmp_path):
@@ -451,3 +451,41 @@ def test_dotdot_in_out_names_the_real_folder(tmp_path):
     ):
         pass
     assert (target / "input.toml").exists()
+
+
+def test_a_new_out_file_in_an_input_or_package_folder_is_refused(tmp_path):
+    """A new file inside a command's input folder or the package was written, and the same command
+    then refused to run again (the file had become one of its inputs): it is refused the first time."""
+    from bact_symbolic.output import check_output_file
+
+    package = Path(bact_symbolic.__file__).parent
+    model = tmp_path / "my-model"
+    model.mkdir()
+    for out, keep in ((package / "data" / "new.toml", ()), (model / "new.toml", (model,))):
+        with pytest.raises(InputError, match=r"refusing to write into one of the command's inputs"):
+            check_output_file(out, ".toml", command="bact design lqg", keep=keep, force=True)
+        assert not out.exists()
+
+
+def test_an_out_file_that_is_a_fifo_is_refused_without_blocking(tmp_path):
+    """Recognising an earlier output reads the file: a FIFO would block for ever."""
+    from bact_symbolic.output import check_output_file
+
+    fifo = tmp_path / "f.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match=r"^--out .*f\.toml: exists and is not a regular file$"):
+        check_output_file(fifo, ".toml", command="bact design lqg", earlier=lambda path: path.read_text() == "")
+
+
+def test_an_existing_file_that_is_not_a_mat_file_is_named_not_a_traceback(tmp_path):
+    """scipy's MatReadError (neither OSError nor ValueError) escaped the check of an earlier output."""
+    (tmp_path / "e.mat").write_text("x")
+    result = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "export", "mat", "--q-psf", "100", "--out", str(tmp_path / "e.mat")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "the file exists and is not an earlier output of `bact export mat`" in result.stderr
+    assert (tmp_path / "e.mat").read_text() == "x"

@@ -108,13 +108,16 @@ def check_output_file(
     if target.is_symlink():  # the rename would replace the link, not the file it points to
         raise InputError(f"{option} {out}: is a symbolic link; give the file itself")
     _check_writable_parent(target, out, option)
-    if not target.exists():
-        return target
     resolved = target.resolve()
-    for path in (*keep, *package_folders()):
+    for path in (*keep, *package_folders()):  # (a new file there too: a second run could not replace it)
         kept = Path(path).expanduser().resolve()
         if resolved == kept or kept in resolved.parents:
-            raise InputError(f"{option} {out}: refusing to replace one of the command's inputs ({path})")
+            verb = "replace" if target.exists() else "write into"
+            raise InputError(f"{option} {out}: refusing to {verb} one of the command's inputs ({path})")
+    if not target.exists():
+        return target
+    if not target.is_file():  # a FIFO or a device: reading it to recognise it would block
+        raise InputError(f"{option} {out}: exists and is not a regular file")
     if command is not None and not force and not (earlier is not None and _recognised(earlier, target)):
         raise InputError(
             f"{option} {out}: the file exists and is not an earlier output of `{command}`; "
@@ -129,7 +132,7 @@ def _recognised(earlier: Callable[[Path], bool], path: Path) -> bool:
     """``earlier(path)``, False where the file cannot be read as one."""
     try:
         return bool(earlier(path))
-    except (OSError, ValueError):
+    except Exception:  # any reader's refusal (scipy's MatReadError is neither OSError nor ValueError)
         return False
 
 
