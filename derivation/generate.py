@@ -278,9 +278,18 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
 
 
 def _title(d: Derivation) -> str:
+    model = "Linear BACT model" if d.system.name == "bact" else f"Linear model of the system {d.system.name}"
     if not d.augmented:
-        return "Linear BACT model, generated from the symbolic derivation (Waszak, AIAA 96-3437)."
-    return f"Linear BACT model augmented with {d.label}, generated from the derivation."
+        return f"{model}, generated from the symbolic derivation (Waszak, AIAA 96-3437)."
+    return f"{model} augmented with {d.label}, generated from the derivation."
+
+
+#: The number of rigid bodies in words, for the nonlinear module's docstring.
+_COUNT_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
+
+
+def _count_words(n: int) -> str:
+    return _COUNT_WORDS[n] if n < len(_COUNT_WORDS) else str(n)
 
 
 def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
@@ -300,6 +309,9 @@ def nonlinear_context(d: Derivation, versions: str, template: str) -> dict:
         "parameter_units": units,
         "coordinate_names": [s.name for s in d.signals.wing],
         "q_description": ", ".join(s.name for s in d.signals.wing),
+        "q_units": ", ".join(COORDINATE_UNITS.get(s.name, "-") for s in d.signals.wing),
+        "bodies": _count_words(1 + len(d.system.surface_names)),
+        "system_name": d.system.name,
         "surface_names": list(d.system.surface_names),
         "gust_names": [d.signals.gust.value.name, d.signals.gust.rate.name],
         "residual_block": block,
@@ -542,8 +554,15 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
                 read_manifest(output_dir)
             except InputError as error:
                 raise InputError(f"--out: {error}") from None
+            if system is None:  # the folder's own system, not the shipped one
+                system = str(output_dir / SYSTEM_FILE)
         files = render_all() if out is None else render_system(system)
-        remedy = "make derive" if checkout_root() is not None and out is None else f"bact derive --out {output_dir}"
+        if out is None:
+            remedy = "make derive" if checkout_root() is not None else "bact derive --out DIR"
+        elif Path(system).resolve().parent == output_dir.resolve():  # --out never replaces the folder of its input
+            remedy = f"cp {system} SYSTEM.toml && bact derive --system SYSTEM.toml --out {output_dir}"
+        else:
+            remedy = f"bact derive --system {system} --out {output_dir}"
         recorded, current = recorded_toolchain(output_dir), toolchain_versions()
         if recorded is not None and recorded != current:
             print(

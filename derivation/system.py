@@ -159,7 +159,7 @@ def load_system(path: str | Path | None = None) -> System:
     if not path.is_file():
         raise SystemFileError(f"{path}: no such system file" if not path.exists() else f"{path}: not a file")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark, as the other input files allow)
     except UnicodeDecodeError as error:
         raise SystemFileError(f"{path}: not UTF-8 text ({error.reason} at byte {error.start})") from None
     except OSError as error:
@@ -228,6 +228,10 @@ def _text(table: Mapping, key: str, where: str, what: str, default: str | None =
     value = table[key]
     if not isinstance(value, str) or not value.strip():
         raise SystemFileError(f"{where}: {what} {key} must be a non-empty string, got {value!r}")
+    if any(ord(ch) < 32 or ord(ch) == 127 for ch in value):  # it is written into comments of generated code
+        raise SystemFileError(
+            f"{where}: {what} {key} must be one line of text without control characters, got {value!r}"
+        )
     return value
 
 

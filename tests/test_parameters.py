@@ -80,3 +80,19 @@ def test_numpy_numbers_are_numbers_and_speeds_give_rows():
         assert rows.shape == (2, len(model.parameter_names))
         np.testing.assert_array_equal(rows[1], model.parameter_vector(speeds[1]))
     assert model.parameter_vector(np.full((2, 3), 400.0)).shape == (2, 3, len(model.parameter_names))
+
+
+def test_a_parameter_file_value_is_held_to_the_set_range(tmp_path):
+    """A model folder's parameters.toml took m = 1e300, which --set refuses (the flutter search then
+    named the static divergence a mass singularity): the file is refused, naming the entry."""
+    good = default_parameter_file().read_text()
+    bad = tmp_path / "parameters.toml"
+    bad.write_text(good.replace("m = { value = 6.08", "m = { value = 1e300"))
+    with pytest.raises(ParameterError, match=r"parameters\.toml: \[[a-z_]+\] m: 1e\+300 is outside the parameter"):
+        load_parameters(bad)
+
+
+def test_a_parameter_file_may_start_with_a_byte_order_mark(tmp_path):
+    marked = tmp_path / "parameters.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + default_parameter_file().read_bytes())
+    assert load_parameters(marked).values == load_parameters().values

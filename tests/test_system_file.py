@@ -75,3 +75,91 @@ def test_values_at_the_ends_of_the_range_are_kept():
     assert system.parameter_values() == {"k_te": -1e6, "d_a": 1e6}
     with pytest.raises(SystemFileError, match=r"^f\.toml: \[surfaces\.te\] values\.omega: 3e\+06 is outside"):
         parse_system("[surfaces.te]\nvalues = { omega = 3e6 }\n[sensors.a]\n", "f.toml")
+
+
+def test_text_with_a_line_break_is_refused(tmp_path, capsys):
+    """A label is written into comments of the generated MATLAB code: a line
+    break there would end the comment and run the rest as code."""
+    text = '[surfaces.te]\nabbreviation = "T\\nE = 1; error(\\"x\\")"\n[sensors.a]\n'
+    assert derive(tmp_path, text) == 2
+    err = capsys.readouterr().err
+    assert "[surfaces.te] abbreviation must be one line of text" in err and err.count("\n") == 1
+    assert not (tmp_path / "model").exists()
+
+
+def test_a_title_with_backslashes_and_quotes_derives_and_imports(tmp_path, capsys):
+    import importlib.util
+    import warnings
+
+    text = "[system]\nname = 'q\"x'\ntitle = 'Wing \"\"\" \\N{x} \\u12 \\ y'\n"
+    text += "[surfaces.te]\n[sensors.a]\nvalues = { d = 0.1 }\n"
+    assert derive(tmp_path, text) == 0
+    spec = importlib.util.spec_from_file_location("titled", tmp_path / "model" / "bact_linear.py")
+    module = importlib.util.module_from_spec(spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec.loader.exec_module(module)
+    assert module.SYSTEM_NAME == 'q"x'
+    assert 'System q"x: Wing """ \\N{x} \\u12 \\ y.' in module.__doc__
+
+
+def test_check_of_a_model_folder_uses_its_own_system(tmp_path, capsys):
+    """`bact derive --check --out DIR` compares DIR with the system it was
+    derived from, and a drift names a remedy that derives that system again."""
+    text = "[surfaces.flap]\n[sensors.a]\nvalues = { d = 0.1 }\n"
+    assert derive(tmp_path, text) == 0
+    model = tmp_path / "model"
+    assert cli.main(["derive", "--check", "--out", str(model)]) == 0
+    with (model / "parameters.toml").open("a") as file:
+        file.write("# edited\n")
+    capsys.readouterr()
+    assert cli.main(["derive", "--check", "--out", str(model)]) == 1
+    err = capsys.readouterr().err
+    assert f"--system SYSTEM.toml --out {model}" in err and f"cp {model / 'system.toml'} SYSTEM.toml" in err
+
+
+def test_a_system_file_may_start_with_a_byte_order_mark(tmp_path):
+    """As controller, uncertainty and dataset files may (it was 'Invalid statement at line 1, column 1')."""
+    from bact_symbolic.derivation.system import default_system_file
+
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + default_system_file().read_bytes())
+    assert load_system(marked) == load_system()
+
+
+def test_validate_on_a_model_without_a_spoiler_keeps_the_flap_rows(tmp_path, capsys, paper_parameters):
+    """A te-only system lacks the upper spoiler of Figs 6-7: its TE peak rows are still computed (all
+    the frequency-response rows were dropped), the US rows say what is missing. The TE→TEI peak at
+    125 psf, 400 fps is the hand model's (tests/hand_reference.py on a 0.001 Hz grid)."""
+    import numpy as np
+
+    import hand_reference
+
+    A, B, C, D = hand_reference.state_space(paper_parameters, 125.0, 400.0)
+    f = np.arange(0.5, 12.0, 0.001)
+    te, tei = hand_reference.SURFACES.index("te"), hand_reference.SENSORS.index("tei")
+    response = [C[tei] @ np.linalg.solve(2j * np.pi * x * np.eye(A.shape[0]) - A, B[:, te]) + D[tei, te] for x in f]
+    magnitude = np.abs(response)
+    inner = np.arange(1, f.size - 1)
+    peaks = f[inner[(magnitude[inner] > magnitude[inner - 1]) & (magnitude[inner] >= magnitude[inner + 1])]]
+    assert derive(tmp_path, "[surfaces.te]\n[sensors.tei]\n") == 0
+    capsys.readouterr()
+    cli.main(["validate", "--model", str(tmp_path / "model"), "--json"])
+    rows = {row["key"]: row for row in json.loads(capsys.readouterr().out)["rows"]}
+    near = peaks[np.argmin(np.abs(peaks - 3.5))]  # the paper's "peak near 3.5 hertz"
+    assert rows["frf.te.peak_frequency_hz"]["ours"] == pytest.approx(near, abs=0.002)
+    assert rows["frf.te.largest_peak_frequency_hz"]["ours"] == pytest.approx(f[np.argmax(magnitude)], abs=0.002)
+    assert rows["frf.us.peak_frequency_hz"]["ours"] is None and "no us" in rows["frf.us.peak_frequency_hz"]["note"]
+
+
+def test_generated_modules_of_another_system_describe_it(tmp_path, capsys):
+    """A one-surface system with a structural mode: its modules name the system (not "BACT"), count
+    two rigid bodies (not four), give the mode's coordinate a unit, and say how to generate again."""
+    text = "[system]\nname = 'solo'\ntitle = 'One flap'\n[surfaces.flap]\n[sensors.a]\nvalues = { d = 0.1 }\n"
+    text += "[augmentations.structural_mode]\n"
+    assert derive(tmp_path, text) == 0
+    linear = (tmp_path / "model" / "bact_linear.py").read_text()
+    nonlinear = (tmp_path / "model" / "bact_nonlinear.py").read_text()
+    assert '"""Linear model of the system solo augmented with' in linear and "BACT model" not in linear
+    assert "of the two\nrigid bodies" in nonlinear and "(h, theta, xi) (ft, rad, ft)" in nonlinear
+    assert "`bact derive --system FILE --out DIR`" in linear.splitlines()[3]

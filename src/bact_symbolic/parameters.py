@@ -134,7 +134,7 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
     ``overrides`` (name → value)."""
     path = Path(path) if path is not None else default_parameter_file()
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark, as the other input files allow)
         ranges.check_toml_numbers(text, str(path), ParameterError)
         data = tomllib.loads(text)
     except FileNotFoundError:
@@ -155,6 +155,10 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
             if name in entries:
                 raise ParameterError(f"{path}: parameter {name} given twice")
             value = _finite(entry["value"], f"{path}: [{section}] {name}")
+            try:  # the range --set, samples and uncertainty files hold a value to
+                ranges.PARAMETER.verify(value)
+            except ValueError as error:
+                raise ParameterError(f"{path}: [{section}] {name}: {error}") from None
             entries[name] = (value, str(entry.get("unit", "-")), str(entry.get("source", "")))
     turbulence = _turbulence_rows(data.get("turbulence"), path)
     units = data["turbulence"].get("units", {})

@@ -196,6 +196,8 @@ def code_environment() -> jinja2.Environment:
         autoescape=False,
     )
     environment.filters["py"] = repr
+    # text inside a """docstring""": backslashes and quotes kept literally
+    environment.filters["docstring"] = lambda text: str(text).replace("\\", "\\\\").replace('"', '\\"')
     return environment
 
 
