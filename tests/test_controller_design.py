@@ -179,3 +179,16 @@ def test_design_on_a_model_with_a_command_delay(model):
     result = design_lqg(delayed, 170.0, 400.0, ["tei", "teo"], ["te"])
     assert closed_loop_eigenvalues(delayed, result.controller, 170.0, 400.0).stable
     assert any(" / " in state for state in result.controller.design["states"])  # the scaled states say so
+
+
+def test_a_design_beyond_the_file_range_is_named_by_its_weights(tmp_path, capsys):
+    """A control weight of 1e-12 (in the --weights range) gives gains beyond the controller file's
+    range: the refusal names the design and its weights (it named the output file, not yet written)."""
+    from bact_symbolic import cli
+
+    out = tmp_path / "lqg.toml"
+    arguments = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei,teo"]
+    assert cli.main([*arguments, "--surfaces", "te", "--out", str(out), "--weights", "control=1e-12"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: the LQG design at 170 psf, 400 fps with the weights energy=1, control=1e-12")
+    assert "choose other --weights" in err and str(out) not in err and not out.exists()

@@ -175,6 +175,14 @@ def design_lqg(
             )
     Ac = A - B @ K - L @ C + L @ D @ K
     Ac, L, K, scale = _within_file_range(Ac, L, K)
+    largest = max(np.abs(m).max(initial=0.0) for m in (Ac, L, K))
+    if not largest <= ranges.CONTROLLER_ENTRY.high:  # (named by the design, not by the file it would be written to)
+        raise InputError(
+            f"the LQG design at {q:g} psf, {velocity:g} fps with the weights "
+            f"{', '.join(f'{k}={v:g}' for k, v in weights.as_dict().items())} gives a controller "
+            f"entry of {largest:.4g}, beyond the controller file's {ranges.CONTROLLER_ENTRY.high:g} even balanced: "
+            "choose other --weights"
+        )
     design = {
         "method": "lqg",
         "generator": "bact design lqg",
