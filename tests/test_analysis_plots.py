@@ -190,3 +190,34 @@ def test_closed_loop_root_locus_marks_only_points_in_range_and_poles_off_axis(mo
             inside = np.any((x >= left) & (x <= right) & (y >= bottom) & (y <= top))
             assert bool(inside) != label.get_label().endswith("(off axis)"), label.get_label()
         assert axis.get_title().startswith("Closed-loop root locus")
+
+
+def test_vg_marks_a_mass_singularity_without_a_frequency(model, paper_parameters):
+    """At 20 fps the apparent mass cancels the structural mass below 400 psf (det(M_s - M_a) of the
+    hand model changes sign there): the V-g marks it by its q̄ alone ("nan Hz" was in the legend)."""
+    from scipy.optimize import brentq
+
+    import hand_reference
+
+    def determinant(q):
+        m = hand_reference.eq18(paper_parameters, q, 20.0)
+        return np.linalg.det(m["M_s"] - m["M_a"])
+
+    singular = brentq(determinant, 1.0, 400.0)
+    flutter = flutter_point(model, 20.0, q_max_psf=400.0)
+    assert flutter.kind == "mass-singularity" and flutter.q_psf == pytest.approx(singular, rel=1e-6)
+    figure = plots.vg_figure(vg_data(model, np.linspace(0.0, 400.0, 81), 20.0), flutter)
+    labels = [label for axis in figure.axes if axis.get_legend() for label in _legend(axis)]
+    assert f"mass-singularity: {singular:.1f} psf" in labels
+    assert not any("nan" in label for label in labels)
+
+
+def test_figures_of_a_model_unstable_wind_off_are_drawn(tmp_path):
+    """A negative plunge damping makes the model unstable at q̄ = 0 (no flutter point to mark):
+    bode, vg and root locus are drawn all the same, as frf computes its response."""
+    for kind in ("bode", "vg", "rootlocus"):
+        out = tmp_path / kind
+        command = [sys.executable, "-m", "bact_symbolic", "plot", "--kind", kind, "--set", "zeta_h=-0.01"]
+        result = subprocess.run([*command, "--out", str(out)], capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr
+        assert (out / f"{kind}.png").is_file()

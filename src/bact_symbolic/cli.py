@@ -123,7 +123,12 @@ def _velocities(args) -> np.ndarray:
         start, stop, count = args.velocity_range_fps
         start = ranges.SPEED_FPS.check(start, "--velocity-range-fps START")
         stop = ranges.SPEED_FPS.check(stop, "--velocity-range-fps STOP")
-        return np.linspace(start, stop, ranges.SPEED_COUNT.check(count, "--velocity-range-fps COUNT"))
+        count = ranges.SPEED_COUNT.check(count, "--velocity-range-fps COUNT")
+        if count < 2 and stop != start:  # (one speed would silently drop STOP)
+            raise InputError(
+                f"--velocity-range-fps COUNT: {count} speed from {start:g} to {stop:g} fps; give 2 or more"
+            )
+        return np.linspace(start, stop, count)
     ranges.SPEED_COUNT.check(len(args.velocity_fps), "--velocity-fps (number of speeds)")
     return np.array(args.velocity_fps)
 
@@ -503,8 +508,11 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
 
         return commands.plot(args, model, kinds, out)
     velocity, q = args.velocity_fps, args.q_psf
-    flutter = flutter_point(model, velocity)
-    if "psd" in kinds and q is None and flutter.kind != "flutter":
+    try:  # a marker on vg and rootlocus, and psd's default q: bode needs none
+        flutter = flutter_point(model, velocity) if set(kinds) - {"bode"} else None
+    except InputError:  # e.g. unstable wind-off: the figures are drawn without a flutter marker
+        flutter = None
+    if "psd" in kinds and q is None and (flutter is None or flutter.kind != "flutter"):
         raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
     figures = paper.FREQUENCY_RESPONSE
     files: list[Path] = []
@@ -539,7 +547,12 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             f = _plot_frequencies(args, name)
             sensor = args.sensor or _preferred(model.sensor_names, paper.TABLE7_SENSOR)
             q_psd = 0.9 * flutter.q_psf if q is None else q
-            psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
+            if q_psd == 0:
+                raise InputError("--q-psf: at 0 psf there are no airloads: the response to turbulence is zero")
+            try:
+                psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
+            except InputError as error:
+                raise InputError(f"{'--q-psf' if q is not None else 'psd'}: {error}") from None
             files += plots.psd_plot(psd, out / ("psd" if args.sensor is None else f"psd_{sensor}"))
     return files, notes
 

@@ -151,10 +151,18 @@ def vg_figure(vg: VgData, flutter: FlutterPoint | None = None, closed_loop: bool
             colours[name] = line.get_color()
         damping.axhline(0.0, color="black", linewidth=0.8)
         if marked(flutter, vg.q_psf):
-            label = f"{flutter.kind}: {flutter.q_psf:.1f} psf, {flutter.frequency_hz:.2f} Hz"
+            label = f"{flutter.kind}: {flutter.q_psf:.1f} psf"
             for axis in (damping, frequency):
-                axis.axvline(flutter.q_psf, color="gray", linestyle="--", linewidth=0.8)
-            frequency.plot([flutter.q_psf], [flutter.frequency_hz], "ko", label=label)
+                axis.axvline(
+                    flutter.q_psf,
+                    color="gray",
+                    linestyle="--",
+                    linewidth=0.8,
+                    label=None if np.isfinite(flutter.frequency_hz) or axis is damping else label,
+                )
+            if np.isfinite(flutter.frequency_hz):
+                label += f", {flutter.frequency_hz:.2f} Hz"
+                frequency.plot([flutter.q_psf], [flutter.frequency_hz], "ko", label=label)
         damping.set_ylabel(r"damping ratio $\zeta$ (–)")
         frequency.set_ylabel("frequency (Hz)")
         frequency.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
