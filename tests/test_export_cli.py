@@ -109,8 +109,10 @@ def test_mat_json(tmp_path, capsys):
         # values that leave the model no finite answer: an error, no file (the turbulence filter's 1/gamma_p)
         (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "gamma_p=0"], "--set gamma_p=0: the model has"),
         (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "g=0"], "--set g=0: the model has no finite"),
-        # the exported functions take V_ref from Table 4's reference speeds
-        (["matlab", "--set", "V_ref=300"], "--set V_ref: the MATLAB functions take V_ref from the turbulence"),
+        # V_ref is the chosen Table 4 column's reference speed (the exported functions take it from the table)
+        (["matlab", "--set", "V_ref=300"], "--set V_ref=300: V_ref is the reference speed of the Table 4 column"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "V_ref=100"], "--set V_ref=100: V_ref is"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "K_thetaa=1"], "--set K_thetaa=1: unknown"),
     ],
 )
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv, message):

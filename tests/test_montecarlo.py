@@ -132,6 +132,7 @@ def test_samples_csv_round_trip_and_errors(model, tmp_path):
     cases = {
         "K_thetaa,C_Malpha\n1,2\n": r"line 1, column 1: unknown parameter 'K_thetaa'; closest: K_theta",
         "K_theta,K_theta\n1,2\n": "given twice",
+        "K_theta,V_ref\n1,2\n": r"line 1, column 2: V_ref is the reference speed of the Table 4 column",
         "K_theta\n1\nabc\n": r"line 3, column 1 \(K_theta\): 'abc' is not a number",
         "K_theta\n3_000\n": r"line 2, column 1 \(K_theta\): '3_000' is not a number",
         "K_theta\n\uff13\uff10\n": r"line 2, column 1 \(K_theta\): '\uff13\uff10' is not a number",
@@ -190,6 +191,7 @@ def test_uncertainty_file_and_sampling(model, tmp_path):
         ("[parameters.C_L0]\ndistribution='normal'\nrelative_std=0.1\n", "relative_std of a mean of 0"),
         ("[parameters.K_theta\n", "not valid TOML"),
         ("title = 'x'\n", "unknown top-level"),
+        ("[parameters.V_ref]\ndistribution='normal'\nstd=1\n", r"\[parameters.V_ref\]: V_ref is the reference"),
     ],
 )
 def test_uncertainty_file_errors(model, tmp_path, text, match):

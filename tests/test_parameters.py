@@ -36,6 +36,14 @@ def test_unknown_override_suggests():
         load_model().with_parameters(zeta_hh=0.1)
 
 
+def test_the_reference_speed_cannot_be_set():
+    """V_ref is the Table 4 column's own: set alone, the filter would mix one column's
+    values with another speed while the output said "Table 4 at V_ref" (found by review)."""
+    for make in (lambda: load_model(overrides={"V_ref": 100.0}), lambda: load_model().with_parameters(V_ref=100.0)):
+        with pytest.raises(InputError, match="V_ref is the reference speed of the Table 4 column"):
+            make()
+
+
 def test_non_finite_override():
     with pytest.raises(ParameterError, match="K_h must be finite"):
         load_parameters(overrides={"K_h": float("nan")})

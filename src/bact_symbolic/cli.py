@@ -159,9 +159,16 @@ def _model_module(model_dir: str | None) -> ModuleType:
 def _model(args):
     """The model of ``--model`` (default: the shipped one) with the ``--set`` values."""
     from bact_symbolic import load_model
+    from bact_symbolic.model import check_override_names
 
-    overrides = dict(_assignment(text) for text in args.set or ())
-    return load_model(overrides=overrides, model_dir=args.model, module=args.module)
+    given = {text: _assignment(text) for text in args.set or ()}
+    names = (args.module or _model_module(args.model)).PARAMETER_NAMES
+    for text, (name, value) in given.items():
+        try:
+            check_override_names({name: value}, names)
+        except InputError as error:
+            raise InputError(f"--set {text.strip()}: {error}") from None
+    return load_model(overrides=dict(given.values()), model_dir=args.model, module=args.module)
 
 
 def command_inputs(args, *more) -> list[Path]:

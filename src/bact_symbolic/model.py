@@ -21,7 +21,14 @@ from types import ModuleType
 import numpy as np
 
 from bact_symbolic.errors import InputError
-from bact_symbolic.parameters import REFERENCE_SPEED, TURBULENCE_COLUMNS, TURBULENCE_NAMES, Parameters, load_parameters
+from bact_symbolic.parameters import (
+    REFERENCE_SPEED,
+    REFERENCE_SPEED_FIXED,
+    TURBULENCE_COLUMNS,
+    TURBULENCE_NAMES,
+    Parameters,
+    load_parameters,
+)
 
 #: Cached coefficient sets per model (distinct speeds); a cache this size holds a whole flutter boundary.
 _COEFFICIENT_CACHE = 256
@@ -75,7 +82,19 @@ def unknown_name_error(name: str, known, what: str = "parameter") -> InputError:
     """InputError for an unknown name, with the closest known names."""
     close = difflib.get_close_matches(name, list(known), n=3) if isinstance(name, str) else []
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
+    if not close and isinstance(name, str) and known:  # (none alike: what there is, as the README promises)
+        hint = f" (the model's are {', '.join(list(known)[:6])}{', ...' if len(known) > 6 else ''})"
     return InputError(f"unknown {what} {name!r}{hint}")
+
+
+def check_override_names(overrides, known) -> None:
+    """Every name of ``overrides`` a parameter of the model, and none the reference
+    speed, which is the chosen Table 4 column's (InputError otherwise)."""
+    for name in overrides:
+        if name not in known:
+            raise unknown_name_error(name, known)
+        if name == REFERENCE_SPEED:  # (set alone it would mix one column's filter with another speed)
+            raise InputError(REFERENCE_SPEED_FIXED)
 
 
 @dataclass(frozen=True)
@@ -206,10 +225,7 @@ class Model:
 
     def with_parameters(self, **overrides: float) -> Model:
         """The same model with some parameters replaced (names checked against the model's)."""
-        known = self.parameter_names
-        for name in overrides:
-            if name not in known:
-                raise unknown_name_error(name, known)
+        check_override_names(overrides, self.parameter_names)
         return Model(self.parameters.replace(**overrides), self.module, self.folder)
 
     def value(self, name: str, velocity_fps: float = 400.0) -> float:
@@ -423,9 +439,7 @@ def load_model(
     if overrides is not None and not isinstance(overrides, Mapping):
         raise InputError(f"overrides must be a mapping of parameter names to values, got {type(overrides).__name__}")
     if overrides:
-        for name in overrides:
-            if name not in module.PARAMETER_NAMES:
-                raise unknown_name_error(name, module.PARAMETER_NAMES)
+        check_override_names(overrides, module.PARAMETER_NAMES)
         parameters = parameters.replace(**overrides)
     return Model(parameters, module, folder)
 

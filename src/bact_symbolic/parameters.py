@@ -27,6 +27,11 @@ TURBULENCE_COLUMNS = ("alpha_t", "beta_p", "gamma_p", "L_t")
 #: The parameter that carries the reference speed of the turbulence row used.
 REFERENCE_SPEED = "V_ref"
 TURBULENCE_NAMES = (*TURBULENCE_COLUMNS, REFERENCE_SPEED)
+#: Why ``V_ref`` is never set by hand (``--set``, the API, uncertainty and samples files).
+REFERENCE_SPEED_FIXED = (
+    f"{REFERENCE_SPEED} is the reference speed of the Table 4 column the turbulence takes (the column nearest "
+    "the flow speed, or --reference-speed-fps): it cannot be set"
+)
 
 
 class ParameterError(InputError):

@@ -40,6 +40,7 @@ import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
+from bact_symbolic.parameters import REFERENCE_SPEED, REFERENCE_SPEED_FIXED
 
 KINDS = {
     "normal": ("mean", "std", "relative_std"),
@@ -130,6 +131,8 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
     where = f"{path}: [parameters.{name}]"
     if name not in known:
         raise InputError(f"{where}: {unknown_parameter(name, known)}")
+    if name == REFERENCE_SPEED:
+        raise InputError(f"{where}: {REFERENCE_SPEED_FIXED}")
     if not isinstance(table, dict):
         raise InputError(f"{where}: must be a table with 'distribution' and its values")
     kind = table.get("distribution")
@@ -199,6 +202,8 @@ def load_samples_csv(path: str | Path, model) -> Samples:
     for column, name in enumerate(header, start=1):
         if name not in known:
             raise InputError(f"{path}: line {header_line}, column {column}: {unknown_parameter(name, known)}")
+        if name == REFERENCE_SPEED:
+            raise InputError(f"{path}: line {header_line}, column {column}: {REFERENCE_SPEED_FIXED}")
         if header.index(name) != column - 1:
             raise InputError(f"{path}: line {header_line}, column {column}: parameter {name!r} given twice")
     if len(rows) < 2:
