@@ -11,6 +11,7 @@ from bact_symbolic.analysis.flutter import (
     first_crossing,
     flutter_boundary,
     flutter_point,
+    flutter_rows,
     root_locus_data,
     track_modes,
     vg_data,
@@ -106,6 +107,27 @@ def test_mass_singularity_at_very_low_speed(model, paper_parameters):
     found = flutter_point(model, U)
     assert found.kind == "mass-singularity"
     np.testing.assert_allclose(found.q_psf, expected, rtol=1e-6)
+
+
+def test_a_tight_rtol_tells_flutter_from_a_mass_singularity(model):
+    """A sample (light wing, stiff pitch) that flutters at 41.6 psf with det(M_s - M_a)
+    about 4.6 all along: at rtol 1e-12 and below its bracket's growth change fell under the
+    eigenvalues' rounding and it was called a mass singularity (found by review); a real
+    mass singularity (10 fps) stays one at such an rtol."""
+    light = model.with_parameters(K_theta=5006.431175382512, zeta_theta=0.025143536572751937, m=1.6523669269679446)
+    reference = flutter_point(light, 400.0)
+    assert reference.kind == "flutter"
+    for rtol in (1e-12, 1e-14):
+        for found in (
+            flutter_point(light, 400.0, rtol=rtol),
+            flutter_rows(light, light.parameter_vector(400.0)[None, :], 400.0, rtol=rtol).point(0),
+        ):
+            assert found.kind == "flutter", (rtol, found)
+            np.testing.assert_allclose(found.q_psf, reference.q_psf, rtol=1e-6)
+            np.testing.assert_allclose(found.frequency_hz, reference.frequency_hz, rtol=1e-6)
+    singular = flutter_point(model, 10.0, rtol=1e-14)
+    assert singular.kind == "mass-singularity"
+    np.testing.assert_allclose(singular.q_psf, flutter_point(model, 10.0).q_psf, rtol=1e-6)
 
 
 def test_stable_up_to_the_search_limit(model):

@@ -57,6 +57,20 @@ KIND_NAMES = ("flutter", "divergence", "mass-singularity", "none", "unstable")
 WINDOW = 6
 #: A jump of the growth across the final bracket larger than this fraction of the change is a singularity.
 JUMP_RATIO = 0.25
+#: ... and larger than this fraction of the largest |eigenvalue|: the eigenvalues' own rounding
+#: (about 1e-13 of it) is no jump where a tight rtol makes the change itself that small; a
+#: singularity's jump is of the order of the eigenvalues themselves.
+JUMP_NOISE = 1e-10
+
+
+def jump(bend, change, scale):
+    """Whether the growth's departure ``bend`` from linear across a bracket over which it
+    changes by ``change`` is a jump (a singularity), eigenvalues of magnitude up to ``scale``."""
+    with np.errstate(all="ignore"):
+        noise = JUMP_NOISE * np.where(np.isfinite(scale), scale, 0.0)
+        return ~(bend <= JUMP_RATIO * change + noise)
+
+
 #: Finest tracking path (steps from q̄ = 0 to the crossing) before the assignment is taken as it is.
 MAX_TRACKING_STEPS = 384
 #: Growth rates (1/s) up to this count as stable: an undamped structure
@@ -650,8 +664,8 @@ def _kind(growth: np.ndarray, values: np.ndarray) -> np.ndarray:
     is divergence, a complex one flutter."""
     with np.errstate(all="ignore"):  # (infinite growth and eigenvalues on a mass singularity: a jump)
         bend = np.abs(growth[:, 1] - 0.5 * (growth[:, 0] + growth[:, 2]))
-        linear = bend <= JUMP_RATIO * (growth[:, 2] - growth[:, 0])
         scale = np.abs(values).max(axis=-1)
+        linear = ~jump(bend, growth[:, 2] - growth[:, 0], scale)
         critical = values[np.arange(values.shape[0]), _critical_index(values, scale)]
         real = np.abs(critical.imag) <= 1e-9 * scale
     return np.where(linear, np.where(real, DIVERGENCE, FLUTTER), SINGULARITY)
