@@ -99,6 +99,26 @@ def test_every_outcome_is_a_row_in_order(model):
     assert summary["q_psf"]["rows"] == 2 and summary["probability_q_below"] == 0.75  # 2 flutter + 1 unstable of 4
 
 
+def test_the_cdf_figure_counts_what_the_probability_counts(model):
+    """The CDF's value just below the threshold is ``probability_q_below``: a sample unstable
+    wind-off counts at 0 (the curve left it out: 0.26 drawn against 0.42 in the legend, found
+    by review), a singular mass at its q̄."""
+    from bact_symbolic.uncertainty.plots import cdf_figure
+
+    names = ("K_theta", "zeta_theta")
+    nominal = [model.parameters["K_theta"], model.parameters["zeta_theta"]]
+    values = np.array([nominal, [20 * nominal[0], nominal[1]], [nominal[0], -0.05], nominal])
+    result = run_montecarlo(model, Samples(names, values, "test"), 400.0, q_max_psf=200.0, q_threshold_psf=160.0)
+    curve = cdf_figure(result).axes[0].lines[0]
+    q, p = np.asarray(curve.get_xdata()), np.asarray(curve.get_ydata())
+    below = p[q < 160.0].max()  # a post step: the value held up to the next sample
+    assert below == result.summary.probability_q_below == 0.75 and q[0] == 0.0
+    singular = run_montecarlo(model, random_samples(model, 3, seed=8, spread=0.02), 10.0)
+    curve = cdf_figure(singular).axes[0].lines[0]
+    np.testing.assert_array_equal(curve.get_xdata(), np.sort(singular.rows.q_psf))
+    assert curve.get_ydata()[-1] == 1.0
+
+
 def test_mass_singularity_rows(model):
     samples = random_samples(model, 3, seed=8, spread=0.02)
     result = run_montecarlo(model, samples, 10.0)

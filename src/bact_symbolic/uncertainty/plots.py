@@ -27,18 +27,22 @@ def histogram_figure(result):
         bottom.set_xlabel("flutter frequency $f_f$ (Hz)")
         bottom.set_ylabel("samples")
         counts = ", ".join(f"{n} {k}" for k, n in result.summary.counts.items() if n)
-        top.set_title(f"Monte Carlo at {result.velocity_fps:g} fps: {len(result.samples)} samples ({counts})")
+        top.set_title(f"Monte Carlo at {result.velocity_fps:g} fps: {len(result.samples)} samples\n({counts})")
     return figure
 
 
 def cdf_figure(result):
-    """Empirical CDF of q_f over all samples (those without an instability in range never reach 1)."""
-    found, _ = _found(result)
-    q = np.sort(result.rows.q_psf[found])
+    """Empirical CDF over all samples of the first limit of the model: q_f (flutter or
+    divergence), 0 for a sample unstable wind-off and the q̄ of a singular mass, as
+    ``probability_q_below`` counts them (samples stable in range never reach 1)."""
+    kind = np.array(result.rows.kind)
+    limited = _found(result)[0] | (kind == "mass-singularity")
+    q = np.sort(np.concatenate([result.rows.q_psf[limited], np.zeros(np.count_nonzero(kind == "unstable"))]))
     n = len(result.samples)
     with _style():
         figure, (axis,) = _figure()
-        axis.step(q, np.arange(1, q.size + 1) / n, where="post", label=r"P($\bar q_f \leq \bar q$)")
+        label = r"P($\bar q_f \leq \bar q$) (unstable wind-off at 0, singular mass at its $\bar q$)"
+        axis.step(q, np.arange(1, q.size + 1) / n, where="post", label=label)
         threshold = result.summary.q_threshold_psf
         if threshold is not None:
             label = f"P(q_f < {threshold:g} psf) = {result.summary.probability_q_below:.4g}"
