@@ -82,6 +82,28 @@ def test_an_earlier_output_of_the_same_command_is_replaced_whole(tmp_path):
     assert entries(target) == [MARKER, "fresh.txt"] and entries(tmp_path) == ["out"]
 
 
+def test_an_earlier_output_is_replaced_where_its_folder_cannot_be_renamed(tmp_path, monkeypatch):
+    """On overlayfs (a container's image layer) a folder of a lower layer cannot be renamed
+    (EXDEV): the old output is removed and the new one put in place, not a traceback (found by
+    review on an overlay mount)."""
+    import errno
+
+    target = tmp_path / "out"
+    with output_folder(target, "bact test") as folder:
+        (folder / "stale.txt").write_text("from the first run")
+    rename = Path.rename
+
+    def overlay_rename(self, to):
+        if self == target:
+            raise OSError(errno.EXDEV, "Invalid cross-device link", str(self))
+        return rename(self, to)
+
+    monkeypatch.setattr(Path, "rename", overlay_rename)
+    with output_folder(target, "bact test") as folder:
+        (folder / "fresh.txt").write_text("from the second run")
+    assert entries(target) == [MARKER, "fresh.txt"] and entries(tmp_path) == ["out"]
+
+
 def test_a_foreign_folder_is_refused_unless_forced(tmp_path):
     target = tmp_path / "mine"
     target.mkdir()

@@ -22,6 +22,7 @@ Every ``--out DIR`` of the command line goes through ``output_folder``:
 
 from __future__ import annotations
 
+import errno
 import functools
 import os
 import shutil
@@ -319,7 +320,16 @@ def _move_into_place(temporary: Path, target: Path) -> None:
         return
     aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
     aside.rmdir()
-    target.rename(aside)
+    try:
+        target.rename(aside)
+    except OSError as error:
+        if error.errno != errno.EXDEV or not target.is_dir():
+            raise
+        # overlayfs without redirect_dir (a container's image layer) renames no folder it did not
+        # create itself: the old output is removed instead, the new one complete beside it
+        shutil.rmtree(target)
+        temporary.rename(target)
+        return
     try:
         temporary.rename(target)
     except BaseException:
