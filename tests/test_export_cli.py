@@ -43,6 +43,46 @@ def test_mat_out_replaces_only_an_earlier_export(tmp_path, capsys):
     assert cli.main([*args, str(other), "--force"]) == 0 and "A" in scipy.io.loadmat(other)
 
 
+def test_a_users_mat_file_with_the_same_variables_is_not_taken_for_an_export(tmp_path, capsys):
+    """Only the file's ``generator`` variable marks an earlier export: a user's file holding
+    ``A``, ``state_names`` and ``parameters`` beside results of their own was replaced
+    without --force (found by review)."""
+    theirs = tmp_path / "mywork.mat"
+    scipy.io.savemat(theirs, {"A": np.eye(2), "state_names": ["x"], "parameters": {"m": 1.0}, "my_results": 7.0})
+    before = theirs.read_bytes()
+    args = ["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(theirs)]
+    assert cli.main(args) == 2
+    assert "is not an earlier output of `bact export mat`" in capsys.readouterr().err
+    assert theirs.read_bytes() == before
+    ours = tmp_path / "ours.mat"
+    assert cli.main([*args[:-1], str(ours)]) == 0
+    assert str(scipy.io.loadmat(ours)["generator"][0]) == "bact export mat"
+
+
+def test_a_name_too_long_for_matlab_is_one_line_and_nothing_written(tmp_path, capsys):
+    """A sensor name of 70 characters makes d_<name> longer than MATLAB's 63: both exports
+    name it (each was a traceback: CodegenError, and savemat's ValueError)."""
+    long = "b" * 70
+    system = tmp_path / "long.toml"
+    system.write_text(
+        '[system]\nname = "longsensor"\ntitle = "a sensor with a long name"\n\n'
+        "[surfaces.te]\nlabel = 'flap'\nabbreviation = 'TE'\nlatex = 'TE'\n\n"
+        f"[sensors.{long}]\nlabel = 'long'\nabbreviation = 'L'\nlatex = 'L'\nside = 'inboard'\n"
+        "values = { d = 0.5 }\n"
+    )
+    model = tmp_path / "model"
+    assert cli.main(["derive", "--system", str(system), "--out", str(model)]) == 0
+    capsys.readouterr()
+    for argv, out in (
+        (["matlab"], tmp_path / "matlab"),
+        (["mat", "--q-psf", "100", "--velocity-fps", "400"], tmp_path / "long.mat"),
+    ):
+        assert cli.main(["export", *argv, "--model", str(model), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"bact: error: --model {model}: parameter 'd_{long}'") and err.count("\n") == 1, err
+        assert not out.exists()
+
+
 def test_mat_layout_is_that_of_ss_arrays(exported, model):
     n, m, p, k = len(model.state_names), len(model.input_names), len(model.output_names), len(Q_PSF)
     assert exported["A"].shape == (n, n, k) and exported["B"].shape == (n, m, k)

@@ -80,14 +80,16 @@ PARSE_STRICT = """
 
 
 def readme_example() -> str:
-    """The README's MATLAB example without the Control System Toolbox lines
-    (``ss`` and ``sys``: Octave has no such toolbox here), on one line."""
+    """The README's MATLAB example, on one line, as Octave runs it: with the control
+    package (Debian's octave-control, which .ci/run installs) loaded for the ``ss``
+    lines, and without the lines the README marks "MATLAB only"."""
     text = (Path(generate.__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     block = text.split("```matlab\n", 1)[1].split("```", 1)[0]
-    lines = [line.split("%", 1)[0].strip() for line in block.splitlines()]
-    kept = [line for line in lines if line and "ss(" not in line and not line.startswith("sys.")]
+    lines = [line.split("%", 1) for line in block.splitlines()]
+    kept = [code.strip() for code, *comment in lines if code.strip() and "MATLAB only" not in "".join(comment)]
     assert kept[0] == "addpath('generated/matlab')", kept[0]
-    return " ".join(f"{line};" if not line.endswith(";") else line for line in kept[1:])
+    assert any(line.startswith("sys = ss(") for line in kept), kept
+    return " ".join(f"{line};" if not line.endswith(";") else line for line in ["pkg load control", *kept[1:]])
 
 
 def random_cases(model: Model) -> list[tuple[float, float, Model]]:

@@ -16,7 +16,7 @@ function names = bact_signal_names()
 %       sys.StateName = names.states;
 %       sys.InputName = names.inputs;
 %       sys.OutputName = names.outputs;
-%       sys.OutputUnit = names.output_units;
+%       sys.OutputUnit = names.output_units;   % MATLAB only (not in Octave's control package)
 %
 %   See also BACT_STATE_SPACE, BACT_SECOND_ORDER.
 

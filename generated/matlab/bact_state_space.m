@@ -9,7 +9,8 @@ function [A, B, C, D] = bact_state_space(q_psf, velocity_fps, params)
 %
 %   Q_PSF and VELOCITY_FPS hold K conditions (a scalar serves all of them):
 %   A is 12-by-12-by-K, B 12-by-4-by-K, C 6-by-12-by-K and D
-%   6-by-4-by-K, the layout of an ss array: SS(A, B, C, D).
+%   6-by-4-by-K, the layout of an ss array in MATLAB: SS(A, B, C, D)
+%   (Octave's control package has no ss arrays: SS(A(:, :, I), ...) for each I).
 %   The turbulence filter uses the column of PARAMS.turbulence (Table 4) whose
 %   reference speed is nearest VELOCITY_FPS (on a tie the lower speed).
 %

@@ -660,7 +660,7 @@ def _cmd_sensitivity(args) -> int:
 
 def _cmd_export(args) -> int:
     if args.format == "mat":
-        from bact_symbolic.export.mat import is_export, write_mat
+        from bact_symbolic.export.mat import check_field_names, is_export, write_mat
         from bact_symbolic.output import check_output_file
 
         keep = command_inputs(args)
@@ -672,13 +672,19 @@ def _cmd_export(args) -> int:
         if args.velocity_fps is None:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
-        result = write_mat(_model(args), q, velocity, args.out)
+        model = _model(args)
+        try:
+            check_field_names(model)
+        except InputError as error:
+            raise InputError(f"{'--model ' + args.model if args.model else 'the model'}: {error}") from None
+        result = write_mat(model, q, velocity, args.out)
         files = [result.path]
         payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
     else:
         from bact_symbolic.derivation.bact import derive
         from bact_symbolic.derivation.system import load_system
         from bact_symbolic.export.matlab import export_matlab, parameter_values
+        from bact_symbolic.symbolic.codegen import CodegenError
 
         for option, value in (("--q-psf", args.q_psf), ("--velocity-fps", args.velocity_fps)):
             if value is not None:
@@ -689,7 +695,10 @@ def _cmd_export(args) -> int:
         with output_folder(args.out, "bact export matlab", force=args.force, keep=command_inputs(args)) as folder:
             # the model's own system file (its augmentations included) derives it again
             derivation = derive(load_system(model.system_file), nonlinear=False)
-            written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)
+            try:
+                written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)
+            except CodegenError as error:  # a name of the model's own that MATLAB cannot take
+                raise InputError(f"{'--model ' + args.model if args.model else 'the model'}: {error}") from None
             files = [final_path(path, folder, args.out) for path in written]
         payload = {"format": "matlab", "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))

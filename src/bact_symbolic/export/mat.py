@@ -40,6 +40,12 @@ class MatExport:
     outputs: int
 
 
+#: The variable that marks a file as this command's output, and its value.
+GENERATOR_VARIABLE, GENERATOR = "generator", "bact export mat"
+#: MATLAB's namelengthmax: the longest variable or field name.
+MATLAB_NAME_LENGTH = 63
+
+
 def _cell(names) -> np.ndarray:
     """A column cell array of strings for savemat."""
     cell = np.empty((len(names), 1), dtype=object)
@@ -48,16 +54,29 @@ def _cell(names) -> np.ndarray:
     return cell
 
 
+def check_field_names(model: Model) -> None:
+    """Every parameter name fits a MATLAB field name (the ``parameters`` struct's; savemat
+    would fail on a longer one mid-write): InputError naming the first that does not."""
+    long = next((name for name in model.parameter_names if len(name) > MATLAB_NAME_LENGTH), None)
+    if long is not None:
+        raise InputError(
+            f"parameter {long!r} has {len(long)} characters: a MATLAB field name holds at most "
+            f"{MATLAB_NAME_LENGTH} (shorten the name in the model's system file)"
+        )
+
+
 def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
     """The variables of the ``.mat`` file (name → value for ``savemat``)."""
     q = np.atleast_1d(check_condition("q_psf", q_psf, allow_zero=True)).astype(float)
     if q.ndim != 1:
         raise InputError(f"q_psf must be a list of dynamic pressures, got shape {q.shape}")
     velocity = check_scalar("velocity_fps", velocity_fps)
+    check_field_names(model)
     m = model.matrices(q, velocity)
     vector = model.parameter_vector(velocity)
     units = getattr(model.module, "PARAMETER_UNITS", {})
     return {
+        GENERATOR_VARIABLE: GENERATOR,
         "A": np.moveaxis(m.A, 0, -1),
         "B": np.moveaxis(m.B, 0, -1),
         "C": np.moveaxis(m.C, 0, -1),
@@ -74,9 +93,12 @@ def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
 
 
 def is_export(path: Path) -> bool:
-    """Whether the file is an earlier ``bact export mat`` (its variables)."""
-    names = {name for name, *_ in scipy.io.whosmat(path)}
-    return {"A", "state_names", "parameters"} <= names
+    """Whether the file is an earlier ``bact export mat``: its ``generator`` variable says so
+    (a user's file that merely holds an ``A`` and ``parameters`` is not one)."""
+    if GENERATOR_VARIABLE not in {name for name, *_ in scipy.io.whosmat(path)}:
+        return False
+    value = scipy.io.loadmat(path, variable_names=[GENERATOR_VARIABLE])[GENERATOR_VARIABLE]
+    return value.dtype.kind == "U" and value.size == 1 and str(value.reshape(-1)[0]) == GENERATOR
 
 
 def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> MatExport:
