@@ -221,6 +221,19 @@ def test_uncertainty_file_errors(model, tmp_path, text, match):
         load_uncertainty(path, model)
 
 
+def test_a_draw_outside_the_parameter_range_is_refused(model, tmp_path):
+    """The same value a samples file refuses in a cell (±1e6) is refused as a draw (a normal
+    law of mean 9e5, std 9e5 ran with half its draws beyond it, found by review)."""
+    path = tmp_path / "wide.toml"
+    path.write_text("[parameters.K_theta]\ndistribution='normal'\nmean=9e5\nstd=9e5\n")
+    laws = load_uncertainty(path, model)
+    with pytest.raises(InputError, match=r"^u: \[parameters.K_theta\]: draw \d+ of 20: .* is outside the parameter"):
+        sample_parameters(laws, 20, 0, "u")
+    narrow = tmp_path / "narrow.toml"
+    narrow.write_text("[parameters.K_theta]\ndistribution='normal'\nmean=3000\nstd=300\n")
+    assert sample_parameters(load_uncertainty(narrow, model), 20, 0).values.shape == (20, 1)
+
+
 # ------------------------------------------------------------------ command line
 
 

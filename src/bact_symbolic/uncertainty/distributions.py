@@ -170,13 +170,24 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
     return Distribution(name, kind, mean=mean, std=std)
 
 
-def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed: int) -> Samples:
-    """``count`` samples of every distribution (seeded per parameter)."""
+def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "") -> Samples:
+    """``count`` samples of every distribution (seeded per parameter); a draw outside the
+    parameter value range (that of --set and of a samples file's cells) is refused, naming
+    ``source``'s table."""
     if int(count) != count or count < 1:
         raise InputError(f"--samples must be a positive integer, got {count!r}")
     if int(seed) != seed or seed < 0:
         raise InputError(f"--seed must be a non-negative integer, got {seed!r}")
     values = np.stack([d.sample(int(count), int(seed)) for d in distributions], axis=1)
+    inside = (values >= ranges.PARAMETER.low) & (values <= ranges.PARAMETER.high)  # (a closed range; NaN is outside)
+    for column, law in enumerate(distributions):
+        outside = np.nonzero(~inside[:, column])[0]
+        if outside.size:
+            row = int(outside[0])
+            raise InputError(
+                f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
+                f"{ranges.PARAMETER.refusal(f'{values[row, column]:.6g}')}; give a narrower distribution"
+            )
     return Samples(tuple(d.parameter for d in distributions), values, "distributions")
 
 
