@@ -47,6 +47,29 @@ def test_closed_loop_flutter_matches_hand_closure(model, paper_parameters, folde
         assert abs(q_hand / 151.2357 - 1) > 0.005
 
 
+@pytest.mark.parametrize("dt", [1e-5, 1e-6])
+def test_a_digital_loop_with_a_short_sample_period_finds_its_hump(model, paper_parameters, dt):
+    """A band-pass loop from TEO destabilizes the plunge mode in a hump from about 65 to
+    78 psf (growth below 7e-4 1/s). Discretized at dt = 1e-6, the kernel's growth threshold
+    applied to the Cayley plane, where eigenvalues are (s - sigma) dt/2, made it 2e-3 1/s:
+    the hump was missed and flutter reported at 207 psf (3 % late at dt = 1e-5; found by
+    review). The hand closure's crossing to 1e-6, and near the continuous loop's."""
+    from scipy.signal import cont2discrete
+
+    from bact_symbolic.controller.file import make_controller
+
+    A = np.array([[0.0, 1.0, 0.0], [-676.0, -26.0, 0.0], [0.0, 0.0, -60.0]])
+    B, C = np.array([[0.0], [1.0], [60.0]]), np.array([[0.0, -4.7542691592, -0.03961890966]])
+    continuous = make_controller(["teo"], ["te_cmd"], A, B, C, [[0.0]])
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), dt, method="zoh")
+    K = make_controller(["teo"], ["te_cmd"], Ad, Bd, Cd, Dd, dt=dt, delay_samples=1)
+    point = closed_loop_flutter_point(model, K, 400.0, rtol=1e-10)
+    q_hand, f_hand = hand_closure.flutter(paper_parameters, 400.0, K, q_max=120.0, step=0.5)
+    assert point.kind == "flutter" and point.mode == "plunge", point
+    assert abs(point.q_psf / q_hand - 1) < 1e-6 and abs(point.frequency_hz / f_hand - 1) < 1e-6, (point, q_hand)
+    assert abs(point.q_psf / closed_loop_flutter_point(model, continuous, 400.0).q_psf - 1) < 0.05
+
+
 def test_default_tolerance_and_boundary(model, paper_parameters, folder):
     """The default search (rtol 1e-6) brackets the hand root; the boundary gives each speed's point."""
     K = controller(model, folder, "mimo")

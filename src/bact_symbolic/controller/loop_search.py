@@ -9,9 +9,13 @@ same stability as the loop:
 
 - continuous: M(q̄) − σI, σ the growth rate that still counts as stable (a
   controller's exact integrator is marginal, not flutter);
-- digital: the Cayley transform (Φ/ρ − I)(Φ/ρ + I)⁻¹ of the transition
-  matrix Φ(q̄), ρ = e^{σ dt}; its eigenvalues (z/ρ − 1)/(z/ρ + 1) are in the
-  open left half-plane exactly when |z| < ρ, and real exactly when z is.
+- digital: the Cayley transform (2/dt)(Φ/ρ − I)(Φ/ρ + I)⁻¹ of the transition
+  matrix Φ(q̄), ρ = e^{σ dt}; its eigenvalues (2/dt)(z/ρ − 1)/(z/ρ + 1) are in
+  the open left half-plane exactly when |z| < ρ, and real exactly when z is.
+  The factor 2/dt (Tustin's) makes them s − σ to first order in dt: the
+  kernel's own growth threshold (``flutter_search.MARGINAL_GROWTH``, 1/s) is
+  then one in 1/s, not one of (s − σ)dt/2 (2e-3 1/s at dt = 1e-6, which hid
+  an unstable hump).
 
 For a continuous loop without feed-through, M(q̄) = X₀ + q̄X₁ + W T(q̄) P
 with T(q̄) = (M₀ + q̄M₁)⁻¹(R₀ + q̄R₁) (``LoopGrowth.affine_loop``). Then
@@ -119,8 +123,8 @@ class LoopEvaluator:
         if self.dt == 0:
             return M - self.marginal * identity
         scaled = M / self.radius
-        try:
-            return np.linalg.solve(scaled + identity, scaled - identity)  # both are functions of Φ: they commute
+        try:  # (both are functions of Φ: they commute)
+            return (2.0 / self.dt) * np.linalg.solve(scaled + identity, scaled - identity)
         except np.linalg.LinAlgError:  # a pole at z = -ρ
             raise Unsettled from None
 
@@ -129,8 +133,9 @@ class LoopEvaluator:
         c = np.asarray(c, dtype=complex)
         if self.dt == 0:
             return c + self.marginal
+        half = 0.5 * self.dt * c
         with np.errstate(all="ignore"):
-            return self.radius * (1 + c) / (1 - c)
+            return self.radius * (1 + half) / (1 - half)
 
     def mass_determinant(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         return self._mass_determinant(np.asarray(q, dtype=float))
