@@ -139,7 +139,7 @@ def test_files_links_and_protected_folders_are_refused(tmp_path, monkeypatch):
     with guarded, output_folder(data, "t", force=True, keep=[data / "frf.csv"]):
         pass
     monkeypatch.chdir(data)
-    with pytest.raises(InputError, match="refusing to replace a folder that holds"), output_folder(".", "t", True):
+    with pytest.raises(InputError, match=r"refusing to replace the current folder \("), output_folder(".", "t", True):
         pass
     assert (data / "frf.csv").read_text() == "x"
 
@@ -225,7 +225,7 @@ def test_discrepancy_out_is_checked_before_any_work(tmp_path, monkeypatch, capsy
         str(tmp_path / "busy"): "not an earlier output of `bact discrepancy`",
         str(tmp_path / "file"): "exists and is not a folder",
         str(tmp_path / "file" / "sub"): "is not a folder",
-        str(PAPER_TABLE6): "refusing to replace a folder that holds",
+        str(PAPER_TABLE6): "refusing to replace one of the command's inputs",
     }
     for out, message in cases.items():
         force = ["--force"] if out == str(PAPER_TABLE6) else []
@@ -444,7 +444,7 @@ def test_the_package_own_folders_are_never_replaced_even_without_model():
     parameter_folder = default_parameter_file().parent
     package = Path(bact_symbolic.__file__).parent
     for folder in (shipped_model, package, package.parent, shipped_model.parent):
-        with pytest.raises(InputError, match="refusing to replace a folder that holds"):
+        with pytest.raises(InputError, match=r"refusing to replace (a folder that holds|a folder of the package)"):
             check_replaceable(folder.absolute(), "bact plot vg", force=True)
     for folder in (parameter_folder, shipped_model / "matlab", shipped_model / "new-output"):  # in the package's
         with pytest.raises(InputError, match="refusing to write into a folder of the package"):
@@ -487,6 +487,21 @@ def test_a_new_out_file_in_an_input_or_package_folder_is_refused(tmp_path):
         with pytest.raises(InputError, match=r"refusing to write into one of the command's inputs"):
             check_output_file(out, ".toml", command="bact design lqg", keep=keep, force=True)
         assert not out.exists()
+
+
+def test_an_out_folder_inside_an_input_folder_is_refused(tmp_path, capsys):
+    """As a new file there is: ``export matlab --model M --out M/sub`` wrote into the model
+    folder it read, where ``export mat --out M/x.mat`` was refused (found by review)."""
+    model = tmp_path / "model"
+    assert cli.main(["derive", "--out", str(model)]) == 0
+    capsys.readouterr()
+    before = entries(model)
+    for argv in (["export", "matlab"], ["plot", "vg"]):
+        out = model / "sub"
+        assert cli.main([*argv, "--model", str(model), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"refusing to write into one of the command's inputs ({model})" in err and err.count("\n") == 1, err
+    assert entries(model) == before
 
 
 def test_an_out_file_that_is_a_fifo_is_refused_without_blocking(tmp_path):

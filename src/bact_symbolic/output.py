@@ -179,9 +179,16 @@ def check_replaceable(
 ) -> None:
     """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless
     ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
+    inputs = [Path(p).absolute() for p in keep]
+    inputs += [p.resolve() for p in inputs]
     for path in _guarded(keep):
-        if target == path or target in path.parents:
+        if target == path:
+            raise InputError(f"{option} {target}: refusing to replace {_guarded_kind(path, inputs)} ({path})")
+        if target in path.parents:
             raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
+    for path in inputs:  # (a new folder there too, as a new file: a second run could not replace it)
+        if path in target.parents:
+            raise InputError(f"{option} {target}: refusing to write into one of the command's inputs ({path})")
     for path in {*package_folders(), *(folder.resolve() for folder in package_folders())}:
         # (a new folder there too: a second run could not replace it)
         if path in target.parents:
@@ -207,6 +214,17 @@ def check_replaceable(
         f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
         "give an empty or new folder, or --force to replace it whole"
     )
+
+
+def _guarded_kind(path: Path, inputs: Sequence[Path]) -> str:
+    """What a guarded folder is, in words (for the refusal to replace it)."""
+    if path in inputs:
+        return "one of the command's inputs"
+    for where, words in ((Path.cwd, "the current folder"), (Path.home, "the home folder")):
+        with suppress(OSError, RuntimeError, KeyError):
+            if path in (where(), where().resolve()):
+                return words
+    return "a folder of the package"
 
 
 def _guarded(keep: Sequence[Path]) -> list[Path]:
