@@ -125,6 +125,13 @@ def test_unreachable_scheduler_is_one_line(monkeypatch):
         pass
 
 
+@pytest.mark.parametrize("port", [0, 70000])
+def test_a_port_outside_the_range_is_refused_at_once(port):
+    """Not tried for the whole connection timeout (16 s before: found by review)."""
+    with pytest.raises(InputError, match=f"port {port} is outside 1 to 65535"), executor(f"tcp://127.0.0.1:{port}"):
+        pass
+
+
 def test_a_listener_that_is_no_scheduler_is_one_line(monkeypatch):
     """A port that accepts connections and never answers (a web server, a forward):
     Dask's own timeout bounds the connection, not the wait for the handshake."""

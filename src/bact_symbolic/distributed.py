@@ -20,6 +20,7 @@ Dask (``dask[distributed]``) is imported only when a cluster is asked for.
 from __future__ import annotations
 
 import logging
+import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, nullcontext
@@ -154,6 +155,9 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
     except ImportError as error:  # pragma: no cover - a dependency of the package
         raise InputError(f"a Dask cluster needs dask[distributed]: {error}") from None
     if scheduler is not None:
+        port = re.fullmatch(r".*:([0-9]+)/?", scheduler.strip())
+        if port is not None and not 1 <= int(port[1]) <= 65535:  # (Dask would try it for the whole timeout)
+            raise InputError(f"--scheduler: {scheduler!r}: port {int(port[1])} is outside 1 to 65535")
         try:
             client = _connected(Client, scheduler)
         except (OSError, TimeoutError) as error:
