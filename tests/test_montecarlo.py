@@ -18,7 +18,7 @@ from bact_symbolic.uncertainty.distributions import (
     load_uncertainty,
     sample_parameters,
 )
-from bact_symbolic.uncertainty.montecarlo import parameter_rows, run_montecarlo, summarize
+from bact_symbolic.uncertainty.montecarlo import Statistics, parameter_rows, run_montecarlo, summarize
 
 VARIED = ("K_theta", "K_h", "I_theta", "m", "zeta_theta", "C_Malpha", "C_Lalpha", "C_Mq", "C_Malphadot")
 
@@ -138,6 +138,9 @@ def test_summary_statistics(model):
     assert s.probability_q_below == np.count_nonzero(q < 150.0) / 40
     with pytest.raises(InputError, match="above --q-max-psf"):
         summarize(result.rows, 2000.0)
+    # one row has a mean and no sample standard deviation (it was reported as 0)
+    one = Statistics.of(np.array([151.2]))
+    assert (one.rows, one.mean, one.std) == (1, 151.2, None)
 
 
 # ------------------------------------------------------------------- input files

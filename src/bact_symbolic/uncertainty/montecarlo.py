@@ -124,8 +124,9 @@ def _base_and_columns(model: Model, samples: Samples, velocity_fps: float) -> tu
 
 @dataclass(frozen=True)
 class Statistics:
-    """Mean, standard deviation (ddof 1) and percentiles (linear
-    interpolation) of one quantity over ``rows`` samples; None without rows."""
+    """Mean, standard deviation (ddof 1: None with fewer than two rows) and
+    percentiles (linear interpolation) of one quantity over ``rows`` samples;
+    None without rows."""
 
     rows: int
     mean: float | None
@@ -137,7 +138,7 @@ class Statistics:
         values = np.asarray(values, dtype=float)
         if values.size == 0:
             return cls(0, None, None, {str(p): None for p in PERCENTILES})
-        std = float(np.std(values, ddof=1)) if values.size > 1 else 0.0
+        std = float(np.std(values, ddof=1)) if values.size > 1 else None  # (one sample tells no spread)
         points = np.percentile(values, PERCENTILES)
         table = {str(p): float(v) for p, v in zip(PERCENTILES, points, strict=True)}
         return cls(int(values.size), float(np.mean(values)), std, table)
