@@ -209,6 +209,9 @@ def octave_results(tmp_path_factory, model):
         p = bact_parameters();
         p.m = p.s_htheta^2 / p.I_theta;
         calls{{end + 1}} = @() bact_state_space(0, 400, p);
+        calls{{end + 1}} = @() bact_state_space();
+        calls{{end + 1}} = @() bact_state_space(125);
+        calls{{end + 1}} = @() bact_second_order(125, true);
         messages = {{}};
         for i = 1:numel(calls)
             try
@@ -372,11 +375,12 @@ def test_readme_example_runs(octave_results):
 
 def test_bad_input_gets_a_clear_error(octave_results):
     messages = octave_results[0]["messages"]
-    assert len(messages) == 15 and "no error" not in messages
+    assert len(messages) == 18 and "no error" not in messages
     assert "q_psf must be finite and zero or positive" in messages[0]
     assert "velocity_fps must be finite and positive" in messages[1]
     assert "q_psf has 3 conditions and velocity_fps 2" in messages[2]
-    assert "q_psf must be finite" in messages[3] and "q_psf must be finite" in messages[4]
+    assert "q_psf must be finite" in messages[3]
+    assert messages[4] == "bact_state_space: q_psf must be numbers (psf), got a char"
     assert messages[5].startswith("bact_second_order: params lacks the field(s) K_h")
     assert "params.zeta_h must be a finite real number" in messages[6]
     assert "the fields of params.turbulence must have one length" in messages[7]
@@ -388,6 +392,13 @@ def test_bad_input_gets_a_clear_error(octave_results):
     assert messages[12].startswith("bact_state_space: A(") and "is not finite" in messages[12]
     assert messages[13].startswith("bact_second_order: ") and "is not finite" in messages[13]
     assert messages[14].startswith("bact_state_space: the mass matrix is singular at q_psf = 0")
+    # too few arguments name the function (narginchk's "not enough input arguments" did not)
+    assert (
+        messages[15]
+        == messages[16]
+        == ("bact_state_space: give Q_PSF and VELOCITY_FPS, and PARAMS if not the defaults (help bact_state_space)")
+    )
+    assert messages[17] == "bact_second_order: velocity_fps must be numbers (fps), got a logical"
 
 
 # ---------------------------------------------------------------- the files themselves

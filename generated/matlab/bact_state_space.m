@@ -29,7 +29,9 @@ function [A, B, C, D] = bact_state_space(q_psf, velocity_fps, params)
 % Do not edit by hand: change the derivation or the template and generate
 % again (`make derive` for generated/matlab, else `bact export matlab`).
 
-    narginchk(2, 3);
+    if nargin < 2 || nargin > 3
+        error('bact:input', 'bact_state_space: give Q_PSF and VELOCITY_FPS, and PARAMS if not the defaults (help bact_state_space)');
+    end
     if nargin < 3
         params = bact_parameters();
     end
@@ -240,11 +242,16 @@ end
 
 function [q_psf, velocity_fps] = check_conditions(q_psf, velocity_fps)
 %CHECK_CONDITIONS  Both conditions as columns of equal length (a scalar is repeated).
-    if ~isnumeric(q_psf) || ~isreal(q_psf) || isempty(q_psf) || ~all(isfinite(q_psf(:))) || any(q_psf(:) < 0)
+    if ~isnumeric(q_psf)
+        error('bact:input', 'bact_state_space: q_psf must be numbers (psf), got a %s', class(q_psf));
+    end
+    if ~isreal(q_psf) || isempty(q_psf) || ~all(isfinite(q_psf(:))) || any(q_psf(:) < 0)
         error('bact:input', 'bact_state_space: q_psf must be finite and zero or positive (psf)');
     end
-    if ~isnumeric(velocity_fps) || ~isreal(velocity_fps) || isempty(velocity_fps) ...
-            || ~all(isfinite(velocity_fps(:))) || any(velocity_fps(:) <= 0)
+    if ~isnumeric(velocity_fps)
+        error('bact:input', 'bact_state_space: velocity_fps must be numbers (fps), got a %s', class(velocity_fps));
+    end
+    if ~isreal(velocity_fps) || isempty(velocity_fps) || ~all(isfinite(velocity_fps(:))) || any(velocity_fps(:) <= 0)
         error('bact:input', 'bact_state_space: velocity_fps must be finite and positive (fps)');
     end
     q_psf = double(q_psf(:));
