@@ -91,7 +91,12 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
             model, samples, args.velocity_fps, args.q_max_psf, args.points, q_threshold_psf=args.q_psf, executor=where
         )
     files = [final_path(f, out, args.out) for f in write_plots(result, out)] if out is not None else []
-    payload = result.to_json() | settings | {"files": [str(f) for f in files]}
+    written = {"files": [str(f) for f in files]}
+    if getattr(args, "json", False):
+        payload = result.to_json() | settings | written
+    else:  # what the text prints (checked finite as every result is), not a dict per sample
+        summary = result.summary.as_dict()
+        payload = {"velocity_fps": result.velocity_fps, "count": len(result.samples), "summary": summary} | written
     return payload, lambda: text(result, files)
 
 
