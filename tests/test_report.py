@@ -72,7 +72,8 @@ def test_every_printed_symbol_has_a_name():
 
 def test_escape_tex():
     assert escape_tex("50% of a_b & {c} #1 $") == r"50\% of a\_b \& \{c\} \#1 \$"
-    assert escape_tex("θ_T − 1") == r"$\theta$\_T - 1"
+    assert escape_tex("θ_T − 1") == r"$\theta_T$ - 1"  # the turntable angle as one symbol
+    assert escape_tex("θ and a_b") == r"$\theta$ and a\_b"
     with pytest.raises(ReportError):
         escape_tex("ᚠ")
 

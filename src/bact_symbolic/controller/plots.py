@@ -116,7 +116,7 @@ def boundary_figure(opened: FlutterBoundary, closed, label: str = "closed loop")
 
 
 def margins_figure(results: Sequence[Margins], q_flutter_psf: float | None = None):
-    """Gain margins (dB), phase margin (deg) and disk margins against q̄ (psf)."""
+    """Gain margins (dB), phase margins (lag and lead, deg) and disk margins against q̄ (psf)."""
     q = np.array([r.q_psf for r in results])
     with _style():
         figure, (gain, phase, disk) = _figure(3, sharex=True)
@@ -130,7 +130,8 @@ def margins_figure(results: Sequence[Margins], q_flutter_psf: float | None = Non
             with np.errstate(divide="ignore"):
                 (line,) = gain.plot(q, 20 * np.log10(upper), label=f"{name}: upper")
                 gain.plot(q, 20 * np.log10(lower), "--", color=line.get_color(), label=f"{name}: lower")
-            phase.plot(q, column("phase_margin_deg"), color=line.get_color(), label=name)
+            phase.plot(q, column("phase_margin_deg"), color=line.get_color(), label=f"{name}: lag")
+            phase.plot(q, column("phase_lead_margin_deg"), "--", color=line.get_color(), label=f"{name}: lead")
             disk.plot(q, column("disk_margin"), color=line.get_color(), label=f"{name} alone")
         disk.plot(q, [r.disk_margin for r in results], "k:", label="all loops at once")
         gain.axhline(0.0, color="black", linewidth=0.8)

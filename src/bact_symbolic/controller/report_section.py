@@ -95,6 +95,7 @@ def _context(inputs: Inputs) -> Mapping[str, object]:
                 "lower": _factor(loop.gain_margin_lower),
                 "upper": _factor(loop.gain_margin_upper),
                 "phase": _factor(loop.phase_margin_deg),
+                "lead": _factor(loop.phase_lead_margin_deg),
                 "disk": number_tex(loop.disk_margin, 3),
             }
         )

@@ -105,7 +105,7 @@ def static_plot(result, predictor, folder: Path) -> list[Path]:
     shown = [k for k in range(deflections.shape[1]) if np.any(deflections[:, k] != 0)]
     words = [model.surface_abbreviations[model.surface_names[k]] for k in shown]
     labels = [
-        f"{q:g} psf\nθT {t:g}\n" + " ".join(f"{w} {d[k]:g}" for w, k in zip(words, shown, strict=True))
+        f"{q:g} psf\n$\\theta_T$ {t:g}\n" + " ".join(f"{w} {d[k]:g}" for w, k in zip(words, shown, strict=True))
         for q, t, d in zip(s.q_psf, s.theta_t_deg, deflections, strict=True)
     ]
     with _style():
@@ -114,10 +114,10 @@ def static_plot(result, predictor, folder: Path) -> list[Path]:
         ax.plot(rows, s.pitch_deg - base, "s", color="tab:blue", label="paper's model")
         ax.plot(rows, s.pitch_deg - augmented, "o", color="tab:red", label="augmented")
         ax.axhline(0, color="0.3", lw=0.8)
-        ax.set_xticks(rows, labels, fontsize=6)
+        ax.set_xticks(rows, labels, fontsize=8)
         ax.set_ylabel("measured − model pitch (deg)")
         ax.legend(loc="best")
-        ax.set_title(f"{result.dataset.name}: static pitch (θ_T + θ)")
+        ax.set_title(f"{result.dataset.name}: static pitch ($\\theta_T + \\theta$)")
         return list(save(figure, folder / "static"))
 
 

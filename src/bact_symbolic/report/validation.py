@@ -136,8 +136,13 @@ def validation_figures(model: Model) -> dict[str, bytes]:
         plots.vg_plot(flutter.vg_data(model, q, velocity), folder / "vg", flutter=point)
         plots.root_locus_plot(flutter.root_locus_data(model, q, velocity), folder / "root-locus", flutter=point)
         for surface in target.inputs:
+            # the grid and the peaks the table gives (on the grid alone a sharp peak drew 4 % low)
+            peaks = frequency.response_peaks(
+                model, target.q_psf, target.velocity_fps, surface, target.output, 0.0, target.f_max_hz
+            )
+            grid = np.union1d(FREQUENCY_HZ, [p.frequency_hz for p in peaks if p.frequency_hz >= FREQUENCY_HZ[0]])
             response = frequency.frequency_response(
-                model, target.q_psf, target.velocity_fps, FREQUENCY_HZ, inputs=surface, outputs=target.output
+                model, target.q_psf, target.velocity_fps, grid, inputs=surface, outputs=target.output
             )
             plots.bode_plot(response, folder / f"bode-{target.output}-{surface}", f_max_hz=target.f_max_hz)
         q_table7 = paper.TABLE7[1].q_over_qf * point.q_psf
