@@ -243,6 +243,12 @@ def test_discrepancy_writes_its_folder_whole(tmp_path, capsys):
     for path in out.rglob("*"):
         assert stat.S_IMODE(path.stat().st_mode) == (0o755 if path.is_dir() else 0o644), path
     assert entries(tmp_path) == ["result"]
+    # its model is one for --model, not a derive output: --check says so (it failed with a
+    # 473-line diff and a remedy that would have replaced the fit; found by review)
+    capsys.readouterr()
+    assert cli.main(["derive", "--check", "--out", str(out / "model")]) == 2
+    err = capsys.readouterr().err
+    assert "the model of a `bact discrepancy` output" in err and err.count("\n") == 1, err
 
 
 def test_a_refused_dataset_writes_nothing(tmp_path, capsys):
