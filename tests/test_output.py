@@ -510,6 +510,32 @@ def test_an_out_folder_inside_an_input_folder_is_refused(tmp_path, capsys):
     assert entries(model) == before
 
 
+def test_a_refused_out_makes_no_probe_inside_the_input(tmp_path, monkeypatch):
+    """The guards come before the write probe (a .bact-probe folder was made and removed in
+    the input folder before the refusal; found by review, with strace)."""
+    import tempfile
+
+    from bact_symbolic import output
+    from bact_symbolic.output import check_output_file
+
+    model = tmp_path / "model"
+    model.mkdir()
+    probed = []
+    real = tempfile.mkdtemp
+
+    def mkdtemp(*args, **kwargs):
+        probed.append(Path(kwargs.get("dir", "")))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(output.tempfile, "mkdtemp", mkdtemp)
+    refused = pytest.raises(InputError, match="refusing to write into one of the command's inputs")
+    with refused, output_folder(model / "figs", "bact plot vg", keep=[model]):
+        pass
+    with pytest.raises(InputError, match="refusing to write into one of the command's inputs"):
+        check_output_file(model / "x.mat", ".mat", keep=[model])
+    assert probed == [] and entries(model) == []
+
+
 def test_an_out_file_that_is_a_fifo_is_refused_without_blocking(tmp_path):
     """Recognising an earlier output reads the file: a FIFO would block for ever."""
     from bact_symbolic.output import check_output_file

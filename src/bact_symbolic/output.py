@@ -108,13 +108,13 @@ def check_output_file(
         raise InputError(f"{option} {out}: the file name must end in {suffix}")
     if target.is_symlink():  # the rename would replace the link, not the file it points to
         raise InputError(f"{option} {out}: is a symbolic link; give the file itself")
-    _check_writable_parent(target, out, option)
     resolved = target.resolve()
     for path in (*keep, *package_folders()):  # (a new file there too: a second run could not replace it)
         kept = Path(path).expanduser().resolve()
         if resolved == kept or kept in resolved.parents:
             verb = "replace" if target.exists() else "write into"
             raise InputError(f"{option} {out}: refusing to {verb} one of the command's inputs ({path})")
+    _check_writable_parent(target, out, option)  # (after the guards: not even a probe inside an input)
     if not target.exists():
         return target
     if not target.is_file():  # a FIFO or a device: reading it to recognise it would block
@@ -184,20 +184,7 @@ def check_replaceable(
 ) -> None:
     """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless
     ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
-    inputs = [Path(p).absolute() for p in keep]
-    inputs += [p.resolve() for p in inputs]
-    for path in _guarded(keep):
-        if target == path:
-            raise InputError(f"{option} {target}: refusing to replace {_guarded_kind(path, inputs)} ({path})")
-        if target in path.parents:
-            raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
-    for path in inputs:  # (a new folder there too, as a new file: a second run could not replace it)
-        if path in target.parents:
-            raise InputError(f"{option} {target}: refusing to write into one of the command's inputs ({path})")
-    for path in {*package_folders(), *(folder.resolve() for folder in package_folders())}:
-        # (a new folder there too: a second run could not replace it)
-        if path in target.parents:
-            raise InputError(f"{option} {target}: refusing to write into a folder of the package ({path})")
+    _check_guards(target, option, keep)
     if not target.is_dir():
         return
     try:
@@ -219,6 +206,25 @@ def check_replaceable(
         f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
         "give an empty or new folder, or --force to replace it whole"
     )
+
+
+def _check_guards(target: Path, option: str, keep: Sequence[Path]) -> None:
+    """Refuse a ``target`` folder that is or holds a guarded folder (``_guarded``), or lies
+    in an input folder of ``keep`` or a folder of the package."""
+    inputs = [Path(p).absolute() for p in keep]
+    inputs += [p.resolve() for p in inputs]
+    for path in _guarded(keep):
+        if target == path:
+            raise InputError(f"{option} {target}: refusing to replace {_guarded_kind(path, inputs)} ({path})")
+        if target in path.parents:
+            raise InputError(f"{option} {target}: refusing to replace a folder that holds {path}")
+    for path in inputs:  # (a new folder there too, as a new file: a second run could not replace it)
+        if path in target.parents:
+            raise InputError(f"{option} {target}: refusing to write into one of the command's inputs ({path})")
+    for path in {*package_folders(), *(folder.resolve() for folder in package_folders())}:
+        # (a new folder there too: a second run could not replace it)
+        if path in target.parents:
+            raise InputError(f"{option} {target}: refusing to write into a folder of the package ({path})")
 
 
 def _guarded_kind(path: Path, inputs: Sequence[Path]) -> str:
@@ -282,6 +288,8 @@ def output_folder(
 ) -> Iterator[Path]:
     """Check ``out`` now; yield a temporary folder to write into; on success
     put it in place of ``out`` whole, else remove it (see the module docstring)."""
+    if out is not None and str(out).strip():  # the guards first: not even a probe inside an input
+        _check_guards(_normalized(out), option, keep)
     target = check_output_path(out, option)
     check_replaceable(target, command, force, option, keep)
     created = _make_parents(target.parent, option)
