@@ -125,10 +125,14 @@ def test_unreachable_scheduler_is_one_line(monkeypatch):
         pass
 
 
-@pytest.mark.parametrize("port", [0, 70000])
-def test_a_port_outside_the_range_is_refused_at_once(port):
-    """Not tried for the whole connection timeout (16 s before: found by review)."""
-    with pytest.raises(InputError, match=f"port {port} is outside 1 to 65535"), executor(f"tcp://127.0.0.1:{port}"):
+@pytest.mark.parametrize(
+    ("port", "message"),
+    [("0", "port 0 is outside 1 to 65535"), ("70000", "port 70000 is outside"), ("8786x", "port '8786x' is not a num")],
+)
+def test_a_port_outside_the_range_is_refused_at_once(port, message):
+    """Not tried for the whole connection timeout (16 s before), nor named by int()'s message
+    (found by review)."""
+    with pytest.raises(InputError, match=message), executor(f"tcp://127.0.0.1:{port}"):
         pass
 
 

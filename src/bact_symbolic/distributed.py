@@ -155,7 +155,9 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
     except ImportError as error:  # pragma: no cover - a dependency of the package
         raise InputError(f"a Dask cluster needs dask[distributed]: {error}") from None
     if scheduler is not None:
-        port = re.fullmatch(r".*:([0-9]+)/?", scheduler.strip())
+        port = re.fullmatch(r".*[^:/]:([^:/\]]*)/?", scheduler.strip())  # (the text after the host's colon)
+        if port is not None and not port[1].isdigit():  # (Dask's own message is int()'s)
+            raise InputError(f"--scheduler: {scheduler!r}: port {port[1]!r} is not a number (tcp://HOST:PORT)")
         if port is not None and not 1 <= int(port[1]) <= 65535:  # (Dask would try it for the whole timeout)
             raise InputError(f"--scheduler: {scheduler!r}: port {int(port[1])} is outside 1 to 65535")
         try:
