@@ -886,7 +886,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     command("validate", _cmd_validate, "the paper's validation numbers next to ours")
 
     p = command("plot", _cmd_plot, "write a figure as PNG and PDF to --out")
-    p.add_argument("kind", nargs="?", choices=PLOT_KINDS, help="which plot")
+    p.add_argument(
+        "kind", nargs="?", choices=PLOT_KINDS, help="which plot (all: every kind; with --controller, all but psd)"
+    )
     p.add_argument("--kind", dest="kind_option", choices=PLOT_KINDS, help="which plot (instead of the positional)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (written whole, or not at all)")
     p.add_argument(
@@ -922,7 +924,10 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         help="bode, psd: highest frequency (default: bode 12, psd 40)",
     )
     p.add_argument(
-        "--points", type=ranges.POINTS.argument(), default=None, help="samples (vg 401, bode 1201, psd 4001)"
+        "--points",
+        type=ranges.POINTS.argument(),
+        default=None,
+        help="samples (default: " + ", ".join(f"{kind} {n}" for kind, n in PLOT_POINTS.items()) + ")",
     )
     controller(p)
 
@@ -995,9 +1000,19 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "mat: A, B, C, D at the conditions, names and parameters into the .mat file --out",
     )
     p.add_argument("--out", required=True, metavar="PATH", help="output folder (matlab) or .mat file (mat)")
-    p.add_argument("--q-psf", nargs="+", default=None, metavar="LIST", help="mat: dynamic pressures, psf (100,125,150)")
     p.add_argument(
-        "--velocity-fps", type=ranges.SPEED_FPS.argument(), default=None, metavar="FPS", help="mat: speed, fps"
+        "--q-psf",
+        nargs="+",
+        default=None,
+        metavar="LIST",
+        help="mat (required): dynamic pressures, psf, e.g. 100,125,150",
+    )
+    p.add_argument(
+        "--velocity-fps",
+        type=ranges.SPEED_FPS.argument(),
+        default=None,
+        metavar="FPS",
+        help="mat (required): speed, fps",
     )
     p.add_argument(
         "--force",
