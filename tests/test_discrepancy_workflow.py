@@ -77,6 +77,22 @@ def mode_is_refused_or_not_fitted(result: dict) -> None:
 
 
 @pytest.mark.slow
+def test_a_long_delay_is_fitted_without_the_pade_bias(tmp_path):
+    """30 ms (2 pi f tau = 2.8 at the data's 15 Hz): a [2/2] Padé is 7 deg off in phase there,
+    which biased the fit by tens of its sigma and, at 40 ms, brought three false effects
+    (found by a blind review); the [4/4] is 0.1 deg off. The exact delay is in the data."""
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(30)
+    truth = make_truth("time_delay", paper, rng)
+    truth.delay_s = truth.notes["delay_s"] = 0.030
+    folder = write_dataset(tmp_path / "delay30ms", truth, rng, q_values=(60.0, 120.0), points=60)
+    result = run(folder).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["time_delay"], result["effects"]
+    fitted, sigma = result["parameters"]["delay_s"], result["uncertainties"]["delay_s"]
+    assert abs(fitted - 0.030) <= 3 * sigma and abs(fitted / 0.030 - 1) < 0.005, (fitted, sigma)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "case", [e for e in TOLERANCE if e != "none"] + ["stability_derivatives:C_Malpha", "stability_derivatives:C_Lalpha"]
 )

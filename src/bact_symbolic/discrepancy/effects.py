@@ -302,10 +302,10 @@ class ControlRateDerivatives(Effect):
 class TimeDelay(Effect):
     id = "time_delay"
     description = "Every surface command reaches its actuator late by a pure delay."
-    changes_tex = r"a [2/2] Pad\'e delay $e^{-s\tau}$ in every command path, as extra states"
+    changes_tex = r"a [4/4] Pad\'e delay $e^{-s\tau}$ in every command path, as extra states"
     fitted = (Parameter("delay_s", "s", "the delay", 1e-5, 0.05),)
     # neutral τ is small, not zero (the Padé states need τ > 0): only its own fits carry it
-    augmentation = Augmentation("time_delay", (("order", 2),), exact_neutral=False)
+    augmentation = Augmentation("time_delay", (("order", 4),), exact_neutral=False)
     informed_by = frozenset({"frf"})
 
     def targets(self, model, variant):
