@@ -147,3 +147,16 @@ def test_an_effect_with_more_parameters_than_data_is_refused(tmp_path):
     for effect in data["effects"]:
         fitted = [name for name, value in effect["uncertainties"].items() if value is not None]
         assert len(fitted) < 2 and "± 0 " not in effect["description"], effect
+
+
+def test_noise_of_channels_too_short_to_estimate_is_said_to_be_assumed(tmp_path, model):
+    """Three points per channel give no second differences to estimate from: the fixed
+    0.05 and 3 deg are used, and the noise source says so (it said 'estimated from the
+    data'; found by review)."""
+    folder = tmp_path / "short"
+    folder.mkdir()
+    rows = [f"125,400,te,tei,{f},{0.1 + 0.01 * k},{-10.0 * k}" for k, f in enumerate((1.0, 4.0, 8.0))]
+    frf = "q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg\n" + "\n".join(rows) + "\n"
+    (folder / "frf.csv").write_text(frf)
+    noise = estimate_noise(load_dataset(folder, model))
+    assert "1 of 1 channels too short to tell: 0.05 and 3 deg assumed" in noise.sources["frf"], noise.sources

@@ -82,6 +82,7 @@ class Noise:
 
 def estimate_noise(dataset: Dataset) -> Noise:
     log_magnitude, phase = [], []
+    assumed = 0  # channels too short for the estimate, given 0.05 and 3 deg
     for channel in dataset.channels:
         ln_mag = np.log(channel.magnitude)
         unwrapped = np.unwrap(np.radians(channel.phase_deg))
@@ -96,6 +97,7 @@ def estimate_noise(dataset: Dataset) -> Noise:
         sigma_phase = max(robust_spread(np.diff(unwrapped, 2) / combined), FLOOR_PHASE_RAD)
         if not math.isfinite(sigma_mag) or not math.isfinite(sigma_phase):
             sigma_mag, sigma_phase = 0.05, math.radians(3.0)  # too few points to tell
+            assumed += 1
         log_magnitude.append(sigma_mag * scale)
         phase.append(sigma_phase * scale)
     stated = dataset.noise
@@ -107,6 +109,8 @@ def estimate_noise(dataset: Dataset) -> Noise:
         how += (
             ", scaled point by point by coherence)" if any(c.coherence is not None for c in dataset.channels) else ")"
         )
+        if assumed:  # (the estimate needs second differences of a channel's points: five or more)
+            how += f"; {assumed} of {len(dataset.channels)} channels too short to tell: 0.05 and 3 deg assumed"
         sources["frf"] = f"median σ {sigma_mag:.3g} in ln|G|, {sigma_phase:.3g} deg in phase: {how}"
     present = {
         "static_pitch_deg": dataset.static is not None,
