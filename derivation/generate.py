@@ -541,7 +541,7 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
     system file (default: the shipped one) into the model folder ``out``
     (written whole, see ``bact_symbolic.output``); with ``check``, compare
     instead. InputError for an ``out`` that cannot be written."""
-    from bact_symbolic.output import output_folder, written_by
+    from bact_symbolic.output import marked_command, output_folder
 
     if out is not None and not out.strip():
         raise InputError("--out: give a folder name (got an empty one)")
@@ -554,7 +554,7 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
                 read_manifest(output_dir)
             except InputError as error:
                 raise InputError(f"--out: {error}") from None
-            if written_by(output_dir) is None and written_by(output_dir.resolve().parent) == "bact discrepancy":
+            if marked_command(output_dir) is None and marked_command(output_dir.resolve().parent) == "bact discrepancy":
                 raise InputError(
                     f"--out {output_dir}: the model of a `bact discrepancy` output, with the fit's parameters "
                     "and no nonlinear module: --check compares a folder `bact derive` wrote"

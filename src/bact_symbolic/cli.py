@@ -171,6 +171,11 @@ def _model(args):
     return load_model(overrides=dict(given.values()), model_dir=args.model, module=args.module)
 
 
+def _model_named(args) -> str:
+    """The model of a command, as an error names it: ``--model DIR``, or the shipped one."""
+    return f"--model {args.model}" if args.model else "the model"
+
+
 def command_inputs(args, *more) -> list[Path]:
     """The files and folders a command reads (``--model``, ``--controller`` and ``more``):
     an ``--out`` that holds one of them is never replaced, not even with ``--force``."""
@@ -676,7 +681,7 @@ def _cmd_export(args) -> int:
         try:
             check_field_names(model)
         except InputError as error:
-            raise InputError(f"{'--model ' + args.model if args.model else 'the model'}: {error}") from None
+            raise InputError(f"{_model_named(args)}: {error}") from None
         result = write_mat(model, q, velocity, args.out)
         files = [result.path]
         payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
@@ -698,7 +703,7 @@ def _cmd_export(args) -> int:
             try:
                 written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)
             except CodegenError as error:  # a name of the model's own that MATLAB cannot take
-                raise InputError(f"{'--model ' + args.model if args.model else 'the model'}: {error}") from None
+                raise InputError(f"{_model_named(args)}: {error}") from None
             files = [final_path(path, folder, args.out) for path in written]
         payload = {"format": "matlab", "files": [str(path) for path in files]}
     _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))

@@ -163,11 +163,6 @@ def marked_command(folder: Path) -> str | None:
     return _marker(folder)[0]
 
 
-def written_by(folder: Path) -> str | None:
-    """The command whose output ``folder`` is (its marker), or None."""
-    return _marker(Path(folder))[0]
-
-
 def _marker(folder: Path) -> tuple[str | None, list[str]]:
     """The command that wrote ``folder`` and the entries it wrote there (the marker's other lines)."""
     try:
