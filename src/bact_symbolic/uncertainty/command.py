@@ -78,7 +78,6 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
         laws = distributions.load_uncertainty(args.uncertainty, model, args.velocity_fps)
         seed = 0 if args.seed is None else args.seed
         samples = distributions.sample_parameters(laws, args.samples, seed, str(args.uncertainty))
-        samples = distributions.Samples(samples.parameters, samples.values, str(args.uncertainty))
         settings = {"seed": seed, "distributions": [law.describe() for law in laws]}
     else:
         if args.samples is not None:

@@ -171,9 +171,9 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
 
 
 def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "") -> Samples:
-    """``count`` samples of every distribution (seeded per parameter); a draw outside the
-    parameter value range (that of --set and of a samples file's cells) is refused, naming
-    ``source``'s table."""
+    """``count`` samples of every distribution (seeded per parameter), from ``source`` (the
+    uncertainty file); a draw outside the parameter value range (that of --set and of a
+    samples file's cells) is refused, naming the source's table."""
     if int(count) != count or count < 1:
         raise InputError(f"--samples must be a positive integer, got {count!r}")
     if int(seed) != seed or seed < 0:
@@ -188,7 +188,7 @@ def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed:
                 f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
                 f"{ranges.PARAMETER.refusal(f'{values[row, column]:.6g}')}; give a narrower distribution"
             )
-    return Samples(tuple(d.parameter for d in distributions), values, "distributions")
+    return Samples(tuple(d.parameter for d in distributions), values, source or "distributions")
 
 
 def load_samples_csv(path: str | Path, model) -> Samples:
