@@ -187,3 +187,23 @@ def test_mode_without_frequency_responses_is_not_refused(model):
     scope = Scope(frozenset({"flutter"}), (), (), (), None)
     assert REGISTRY["structural_mode"].implausible({"frequency_hz": 12.0}, scope, change(None)) is None
     assert math.isfinite(REGISTRY["structural_mode"].BAND_MARGIN)
+
+
+def test_a_fit_on_the_bound_of_its_range_says_so():
+    """A factor pinned at its lower bound 0.1 (static pitch written in radians, in a blind
+    review, fitted C_Malpha x 0.1 and read as a result) is said to be on the bound, in the
+    text and in the report's LaTeX; one inside the range is not."""
+    import bact_symbolic
+    from bact_symbolic.discrepancy.effects import Candidate
+    from bact_symbolic.discrepancy.fit import EffectFit, Estimate
+
+    model = bact_symbolic.load_model()
+    candidate = Candidate("stability_derivatives", (("coefficient", "C_Malpha"),), ("factor",))
+    pinned = EffectFit(candidate, (Estimate("factor", "-", 0.1, 1.95),))
+    inside = EffectFit(candidate, (Estimate("factor", "-", 0.925, 0.043),))
+    assert pinned.at_bounds(model) == ["factor"] and inside.at_bounds(model) == []
+    assert pinned.describe(model).endswith(
+        "(factor at the bound of the fitted range: the data ask for more than this effect gives.)"
+    )
+    assert r"\texttt{factor} at the bound" in pinned.describe_tex(model)
+    assert "bound" not in inside.describe(model)

@@ -39,6 +39,8 @@ from bact_symbolic.parameters import Parameters
 UNINFORMED = 1e-6
 #: Two starts whose χ² agree to this relative tolerance found the same minimum.
 SAME_MINIMUM = 1e-6
+#: A fitted value this close to a bound (a fraction of the range's width) is on it.
+AT_BOUND = 1e-4
 
 
 # ---------------------------------------------------------------- results
@@ -70,10 +72,32 @@ class EffectFit:
         return {e.name: e.sigma for e in self.estimates}
 
     def describe(self, model: Model) -> str:
-        return self.candidate.effect.text(model, self.candidate.labels, self.values, self.sigmas)
+        return self.candidate.effect.text(model, self.candidate.labels, self.values, self.sigmas) + self._bounds(
+            model, str
+        )
 
     def describe_tex(self, model: Model) -> str:
-        return self.candidate.effect.tex(model, self.candidate.labels, self.values, self.sigmas)
+        text = self.candidate.effect.tex(model, self.candidate.labels, self.values, self.sigmas)
+        return text + self._bounds(model, lambda name: r"\texttt{" + name.replace("_", r"\_") + "}")
+
+    def at_bounds(self, model: Model) -> list[str]:
+        """The fitted parameters that ended on a bound of their range (within 1e-4 of its width):
+        the data asked for more than the effect gives there (a unit mistake, another effect)."""
+        ranges = {p.name: (p.lower, p.upper) for p in self.candidate.effect.parameters(model)}
+        out = []
+        for e in self.estimates:
+            if e.name in ranges:
+                low, high = ranges[e.name]
+                if min(abs(e.value - low), abs(high - e.value)) <= AT_BOUND * (high - low):
+                    out.append(e.name)
+        return out
+
+    def _bounds(self, model: Model, name) -> str:
+        pinned = self.at_bounds(model)
+        if not pinned:
+            return ""
+        listed = ", ".join(name(p) for p in pinned)
+        return f" ({listed} at the bound of the fitted range: the data ask for more than this effect gives.)"
 
 
 @dataclass(frozen=True)
