@@ -15,7 +15,8 @@ Hooks, by stage (``d`` is the stage's ``Declarations``):
 - ``section_motion(d)``: downward motion and nose-up rotation it adds at the aerodynamic section;
 - ``pressure_modes(d, x, x_p, virtual)``: virtual displacements (δξ, shape φ(x)) for the pressure's work;
 - ``control_factors(d)``: factors on the control derivatives, by (coefficient, surface);
-- ``command_filter(d, s)``: a transfer function in every command path, with the stem of its state names;
+- ``command_filter(d, s)``: a transfer function in every command path, the stem of its state names and
+  the time scale it is realized in (None: none);
 - ``lags(d, alpha, speed)``: lag states of the circulatory forces;
 - ``sensor_motion(d, sensor)``: downward acceleration it adds at an accelerometer.
 """
@@ -92,7 +93,7 @@ class Augmentation:
     def control_factors(self, d) -> dict[tuple[str, str], sp.Expr]:
         return {}
 
-    def command_filter(self, d, s: sp.Symbol) -> tuple[sp.Expr, str] | None:
+    def command_filter(self, d, s: sp.Symbol) -> tuple[sp.Expr, str, sp.Expr | None] | None:
         return None
 
     def lags(self, d, alpha: sp.Expr, speed: sp.Symbol) -> LagTerms | None:
@@ -219,7 +220,12 @@ class TimeDelay(Augmentation):
         return {"delay_s": 1e-4}  # τ → 0; at τ = 0 the Padé states would be singular
 
     def command_filter(self, d, s):
-        return pade_delay(s, d.parameters["delay_s"], self.options["order"]), "delay"
+        # realized in t/T, T = τ/r with r the geometric mean of the denominator's roots in sτ,
+        # ((2n)!/n!)^(1/n): the companion form in s had entries up to τ^-n (3.7e9 at order 2 and
+        # τ = 1e-4 s, 2e30 at order 6), which wrecked Lyapunov solves and margins; now O(r/τ)
+        n, delay = self.options["order"], d.parameters["delay_s"]
+        r = (sp.factorial(2 * n) / sp.factorial(n)) ** sp.Rational(1, n)
+        return pade_delay(s, delay, n), "delay", delay / r
 
 
 class CirculatoryLags(Augmentation):

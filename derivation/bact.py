@@ -547,7 +547,7 @@ def actuator_stage(d: Declarations) -> Actuators:
     filters_found = [f for a in d.augmentations if (f := a.command_filter(d, s_lap)) is not None]
     if len(filters_found) > 1:
         raise ValueError("more than one augmentation filters the command paths")
-    filter_tf, stem = filters_found[0] if filters_found else (None, "")
+    filter_tf, stem, time_scale = filters_found[0] if filters_found else (None, "", None)
     transfer_functions, realizations, filters, explicit, command_path = {}, {}, {}, [], {}
     for j, delta, command in zip(surfaces, sig.surfaces, commands, strict=True):
         k, zeta, omega = p[f"k_{j}"], p[f"zeta_{j}"], p[f"omega_{j}"]
@@ -560,7 +560,7 @@ def actuator_stage(d: Declarations) -> Actuators:
         if filter_tf is not None:
             order = sp.Poly(sp.fraction(sp.together(filter_tf))[1], s_lap).degree()
             filters[j] = state_space.realize(
-                filter_tf, s_lap, command, [f"{stem}_{j}_{i}" for i in range(1, order + 1)]
+                filter_tf, s_lap, command, [f"{stem}_{j}_{i}" for i in range(1, order + 1)], time_scale
             )
             explicit += list(zip(filters[j].states, filters[j].derivatives, strict=True))
             command_path[actuator_input] = filters[j].output

@@ -82,6 +82,29 @@ def test_delay_is_the_pade_approximant(base, delay_s):
     assert_same(response(model), exact, 1e-4)
 
 
+@pytest.mark.parametrize("order", [2, 6])
+def test_a_short_delay_leaves_the_closed_loop_as_it_was(base, order):
+    """A 0.1 ms delay (the neutral value) moves the shipped LQG loop's turbulence RMS by
+    under 0.2 % and its upper gain margin (a crossover near 100 rad/s) by under 10 %: the
+    companion form in s had entries up to τ^-order (3.7e9 at order 2, 2e30 at order 6), and
+    the Lyapunov solve gave 0 g at order 2 and 3.7e15 g at order 6, the margins a singular
+    matrix (found by review). Realized in t/T, T = τ/((2n)!/n!)^(1/n), they are O(1/T)."""
+    from bact_symbolic.controller.file import load_controller
+    from bact_symbolic.controller.margins import margins
+    from bact_symbolic.controller.report_section import EXAMPLE
+    from bact_symbolic.controller.response import closed_loop_rms
+
+    delayed = augmented(spec("time_delay", order=order)).with_parameters(delay_s=1e-4)
+    for model in (base, delayed):
+        controller = load_controller(EXAMPLE, model)
+        rms = closed_loop_rms(model, controller, 136.0, 400.0)["tei"]
+        upper = margins(model, controller, 170.0, 400.0).loops[0].gain_margin_upper
+        if model is base:
+            reference = rms, upper
+    assert abs(rms / reference[0] - 1) < 2e-3 and abs(upper / reference[1] - 1) < 0.1, (rms, upper, reference)
+    assert np.abs(delayed.matrices(0.0, 400.0).A).max() < 1e7  # (1.2e6 at order 6)
+
+
 def test_circulatory_lag_against_hand_model(base):
     """C(s̄) = 1 − A s̄/(s̄ + b) on the circulatory forces, s̄ = s c/(2U): the
     hand model of tests/synthetic.py with that C."""

@@ -34,15 +34,30 @@ class Realization:
 
 
 def realize(
-    transfer_function: sp.Expr, s: sp.Symbol, input_symbol: sp.Symbol, state_names: Sequence[str]
+    transfer_function: sp.Expr,
+    s: sp.Symbol,
+    input_symbol: sp.Symbol,
+    state_names: Sequence[str],
+    time_scale: sp.Expr | None = None,
 ) -> Realization:
     """Realize a proper rational transfer function y/u = N(s)/D(s).
 
     With a constant numerator the states are the output and its derivatives
     (y, ẏ, …), so that an actuator's states are the surface angle and rate.
     Otherwise the controllable canonical form is used, with a feedthrough
-    d = N_n/D_n when N and D have the same degree.
+    d = N_n/D_n when N and D have the same degree. With a ``time_scale`` T
+    the form is that of N/D in σ = sT (its derivatives in t/T, each state
+    equation divided by T): a function of sT, such as a Padé delay, then has
+    entries of order 1/T rather than up to T^-n.
     """
+    if time_scale is not None:
+        sigma = sp.Dummy("sigma")
+        scaled = realize(transfer_function.subs(s, sigma / time_scale), sigma, input_symbol, state_names)
+        derivatives = tuple(sp.expand(v / time_scale) for v in scaled.derivatives)
+        rate, acceleration = scaled.output_rate, scaled.output_acceleration
+        rate = None if rate is None else sp.expand(rate / time_scale)
+        acceleration = None if acceleration is None else sp.expand(acceleration / time_scale**2)
+        return Realization(scaled.states, derivatives, scaled.output, rate, acceleration)
     numerator, denominator = sp.fraction(sp.together(transfer_function))
     den = sp.Poly(sp.expand(denominator), s)
     num = sp.Poly(sp.expand(numerator), s)
