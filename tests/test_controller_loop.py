@@ -443,3 +443,23 @@ def test_the_naming_rule_without_the_wing_names_extra_states():
     base, extras = participation_base(vectors, ("delta_te", "delta_te_dot", "controller_1"), [], np.zeros((1, 0)))
     assert extras == ("delta_te", "delta_te_dot", "controller_1")
     assert base.tolist() == [[0, 1, 2]]
+
+
+def test_a_variance_below_zero_beyond_rounding_is_no_rms(model, folder, monkeypatch):
+    """A failed Lyapunov solve (-0.0019 where the others are 1e-3: an ill-scaled loop, found by
+    review) was shown as 0 g; it is NaN now, which every command reports as a fault. Rounding
+    below zero (1e-20) is still 0."""
+    import bact_symbolic.controller.response as response
+
+    K = controller(model, folder, "mimo")
+    honest = response.output_variance
+
+    def failed(A, B, C):
+        variance = honest(A, B, C)
+        variance[0], variance[1] = -0.0019, -1e-20 * abs(variance).max()
+        return variance
+
+    monkeypatch.setattr(response, "output_variance", failed)
+    rms = closed_loop_rms(model, K, 120.0, 400.0)
+    first, second = rms.rms[next(iter(rms.rms))], list(rms.rms.values())[1]
+    assert np.isnan(first) and second == 0.0, rms.rms

@@ -21,6 +21,7 @@ feed-through (an anti-aliasing filter), by the discrete Lyapunov equation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -194,8 +195,10 @@ def closed_loop_rms(
         if model.command_input(surface) not in controller.outputs
         for name in states
     }
+    # a variance below zero by rounding is zero; by more, the solve failed (NaN: reported as a fault)
+    floor = -1e-9 * float(np.max(np.abs(variance), initial=0.0))
     rms = {
-        name: float(np.sqrt(max(v, 0.0)))
+        name: float(np.sqrt(max(v, 0.0))) if v >= floor else math.nan
         for name, v in zip(loop.outputs, variance, strict=True)
         if name not in undriven
     }
