@@ -148,3 +148,18 @@ def test_structural_mode_against_hand_model(base):
             for i, name in enumerate(("te", "us")):
                 by_hand.setdefault((name, sensor), []).append(-(s**2) * down[i] / p["g"] * math.pi / 180)
     assert_same(response(model), {k: np.array(v) for k, v in by_hand.items()}, 1e-10)
+
+
+def test_an_undamped_uncoupled_mode_leaves_the_flutter_point(base):
+    """A further mode with zero damping and its neutral (zero) shapes keeps its roots on the
+    imaginary axis at every q̄: the largest growth then has a kink where the wing's flutter
+    root crosses, which the jump test took for a mass singularity at 151.2357 psf (found by
+    review). The answer is the paper model's flutter point."""
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    undamped = augmented(spec("structural_mode")).with_parameters(mode_damping_ratio=0.0)
+    for velocity in (300.0, 400.0):
+        found, paper = flutter_point(undamped, velocity), flutter_point(base, velocity)
+        assert found.kind == "flutter" and found.mode == paper.mode, found
+        np.testing.assert_allclose(found.q_psf, paper.q_psf, rtol=1e-6)
+        np.testing.assert_allclose(found.frequency_hz, paper.frequency_hz, rtol=1e-6)

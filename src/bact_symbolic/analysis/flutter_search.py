@@ -57,10 +57,12 @@ KIND_NAMES = ("flutter", "divergence", "mass-singularity", "none", "unstable")
 WINDOW = 6
 #: A jump of the growth across the final bracket larger than this fraction of the change is a singularity.
 JUMP_RATIO = 0.25
-#: ... and larger than this fraction of the largest |eigenvalue|: the eigenvalues' own rounding
-#: (about 1e-13 of it) is no jump where a tight rtol makes the change itself that small; a
-#: singularity's jump is of the order of the eigenvalues themselves.
-JUMP_NOISE = 1e-10
+#: ... and larger than this fraction of the largest |eigenvalue|. A singularity's jump is of the
+#: order of the eigenvalues themselves (they pass through infinity); a departure this small is
+#: not one: the eigenvalues' rounding (about 1e-13 of it, where a tight rtol makes the change
+#: itself that small), or the kink where the crossing root overtakes a marginal one (an
+#: undamped mode the wing does not couple to, whose roots stay on the axis).
+JUMP_NOISE = 1e-4
 
 
 def jump(bend, change, scale):
