@@ -166,8 +166,10 @@ def test_a_stiff_estimator_is_written_in_balanced_coordinates():
 
 @pytest.mark.slow
 def test_design_on_a_model_with_a_command_delay(model):
-    """The time_delay augmentation (Padé states of 1e9 at its neutral 0.1 ms) designs a
-    controller the file format holds, which stabilizes the loop at its design point."""
+    """The time_delay augmentation (at its neutral 0.1 ms, Padé poles near 3e4 1/s) designs
+    a controller the file format holds, which stabilizes the loop at its design point. (With
+    the Padé realized in s its states had entries of 1e9, and the design balanced them; in
+    t/T they need no balancing.)"""
     from bact_symbolic.controller.flutter import closed_loop_eigenvalues
     from bact_symbolic.derivation import bact, generate
     from bact_symbolic.derivation.augmentations import spec
@@ -178,7 +180,7 @@ def test_design_on_a_model_with_a_command_delay(model):
     delayed = Model(generate.known_values(derivation), module)
     result = design_lqg(delayed, 170.0, 400.0, ["tei", "teo"], ["te"])
     assert closed_loop_eigenvalues(delayed, result.controller, 170.0, 400.0).stable
-    assert any(" / " in state for state in result.controller.design["states"])  # the scaled states say so
+    assert result.controller.A.shape[0] > 8  # the delay's states are in the design model
 
 
 def test_a_design_beyond_the_file_range_is_named_by_its_weights(tmp_path, capsys):
