@@ -144,8 +144,8 @@ def test_design_on_a_model_with_an_uncoupled_mode_is_the_paper_models(model, des
 
 
 def test_a_stiff_estimator_is_written_in_balanced_coordinates():
-    """Entries beyond the controller file's ±1e8 (a short command delay's Padé
-    states reach 1e9 in the plant) are brought within it by a diagonal
+    """Entries beyond the controller file's ±1e8 (stiff plant states: a Padé delay
+    realized in s reached 1e9) are brought within it by a diagonal
     similarity: the same transfer function C (sI − A)⁻¹ B at every s."""
     from bact_symbolic.controller.design import _within_file_range
 

@@ -204,8 +204,8 @@ def _within_file_range(Ac: np.ndarray, L: np.ndarray, K: np.ndarray):
     file's range; otherwise in the coordinates of a diagonal similarity by
     powers of two that balances A_c (``scipy.linalg.matrix_balance``: the same
     transfer function, state i the estimate divided by ``scale[i]``). Stiff
-    plant states (a short command delay's Padé states: entries of 1e9) give
-    an estimator beyond the range otherwise. Returns (A_c, L, K, scale)."""
+    plant states (a model of the user's with poles decades apart, entries of
+    1e9) give an estimator beyond the range otherwise. Returns (A_c, L, K, scale)."""
     import scipy.linalg
 
     limit = ranges.CONTROLLER_ENTRY.high
