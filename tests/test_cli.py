@@ -115,10 +115,12 @@ def test_frf_above_flutter_says_the_open_loop_is_unstable():
     unstable system: the JSON says so and the text ends with a note; below it, neither."""
     above = bact("frf", "--q-psf", "200", "--input", "te", "--output", "tei").stdout.splitlines()
     assert above[-1].startswith("note: the open loop is unstable here (a pole at Re s = ")
-    assert bact_json("frf", "--q-psf", "200", "--input", "te", "--output", "tei")["stable"] is False
+    above_json = bact_json("frf", "--q-psf", "200", "--input", "te", "--output", "tei")
+    assert above_json["stable"] is False and above_json["note"] == above[-1].removeprefix("note: ")
     below = bact("frf", "--q-psf", "100", "--input", "te", "--output", "tei").stdout
     assert "note:" not in below
-    assert bact_json("frf", "--q-psf", "100", "--input", "te", "--output", "tei")["stable"] is True
+    below_json = bact_json("frf", "--q-psf", "100", "--input", "te", "--output", "tei")
+    assert below_json["stable"] is True and "note" not in below_json
 
 
 def test_rms_json(paper_parameters):

@@ -328,6 +328,8 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
+    if _unstable_note(growth):  # (the text's note, for a JSON reader too)
+        payload["note"] = _unstable_note(growth).removeprefix("note: ")
 
     def text() -> str:
         head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
