@@ -328,14 +328,14 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
-    if _unstable_note(growth):  # (the text's note, for a JSON reader too)
-        payload["note"] = _unstable_note(growth).removeprefix("note: ")
+    note = _unstable_note(growth)
+    if note:  # (the text's note, for a JSON reader too)
+        payload["note"] = note.removeprefix("note: ")
 
     def text() -> str:
         head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
         lines = [head, f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}"]
         lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
-        note = _unstable_note(growth)
         return "\n".join([*lines, note] if note else lines)
 
     _emit(args, payload, text)
@@ -667,7 +667,7 @@ def _cmd_sensitivity(args) -> int:
 
 def _cmd_export(args) -> int:
     if args.format == "mat":
-        from bact_symbolic.export.mat import check_field_names, is_export, write_mat
+        from bact_symbolic.export.mat import MatlabNameError, is_export, write_mat
         from bact_symbolic.output import check_output_file
 
         keep = command_inputs(args)
@@ -679,12 +679,10 @@ def _cmd_export(args) -> int:
         if args.velocity_fps is None:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
-        model = _model(args)
         try:
-            check_field_names(model)
-        except InputError as error:
+            result = write_mat(_model(args), q, velocity, args.out)
+        except MatlabNameError as error:
             raise InputError(f"{_model_named(args)}: {error}") from None
-        result = write_mat(model, q, velocity, args.out)
         files = [result.path]
         payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
     else:

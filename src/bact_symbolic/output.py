@@ -180,6 +180,11 @@ def check_replaceable(
     """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless
     ``force``), and any that holds the current folder, the home folder or a path of ``keep``."""
     _check_guards(target, option, keep)
+    _check_contents(target, command, force, option)
+
+
+def _check_contents(target: Path, command: str, force: bool, option: str) -> None:
+    """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless ``force``)."""
     if not target.is_dir():
         return
     try:
@@ -286,7 +291,7 @@ def output_folder(
     if out is not None and str(out).strip():  # the guards first: not even a probe inside an input
         _check_guards(_normalized(out), option, keep)
     target = check_output_path(out, option)
-    check_replaceable(target, command, force, option, keep)
+    _check_contents(target, command, force, option)
     created = _make_parents(target.parent, option)
     temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
     try:

@@ -54,12 +54,16 @@ def _cell(names) -> np.ndarray:
     return cell
 
 
+class MatlabNameError(InputError):
+    """A name of the model that MATLAB cannot take (the command line adds which model)."""
+
+
 def check_field_names(model: Model) -> None:
     """Every parameter name fits a MATLAB field name (the ``parameters`` struct's; savemat
-    would fail on a longer one mid-write): InputError naming the first that does not."""
+    would fail on a longer one mid-write): MatlabNameError naming the first that does not."""
     long = next((name for name in model.parameter_names if len(name) > MATLAB_NAME_LENGTH), None)
     if long is not None:
-        raise InputError(
+        raise MatlabNameError(
             f"parameter {long!r} has {len(long)} characters: a MATLAB field name holds at most "
             f"{MATLAB_NAME_LENGTH} (shorten the name in the model's system file)"
         )

@@ -88,9 +88,9 @@ _UNICODE_TEXT = {
 def escape_tex(value: object) -> str:
     """Escape text for LaTeX: the ten special characters, and the few
     non-ASCII characters our data files use (to math or ASCII)."""
-    text = str(value).replace("θ_T", "θT")  # (the turntable angle in text: one symbol, typeset θ_T below)
-    text = _TEX_SPECIALS_RE.sub(lambda m: _TEX_SPECIALS[m.group()], text)
-    text = text.replace("θT", r"$\theta_T$")
+    # the turntable angle θ_T is one symbol: the parts around it escaped, it typeset as math
+    parts = (_TEX_SPECIALS_RE.sub(lambda m: _TEX_SPECIALS[m.group()], part) for part in str(value).split("θ_T"))
+    text = r"$\theta_T$".join(parts)
     for char, replacement in _UNICODE_TEXT.items():
         if not char.isascii():
             text = text.replace(char, replacement)
