@@ -63,6 +63,32 @@ def test_assignment_is_the_cheapest_permutation(n):
         assert cost[range(n), columns].sum() == pytest.approx(cost[range(n), best].sum(), rel=1e-12)
 
 
+@pytest.mark.parametrize("n", [3, 6, 14])
+def test_assignment_from_a_warm_start_is_the_cheapest(n):
+    """Near-diagonal costs where a few rows share their nearest column (the
+    warm start matches the others at once and augments only these): the
+    least total cost still, against every permutation (n ≤ 6) or scipy's."""
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(10 + n)
+    for _ in range(30):
+        cost = rng.random((n, n)) + 2.0 * (1 - np.eye(n))
+        clash = rng.choice(n, size=min(3, n), replace=False)
+        cost[clash, clash[0]] = 0.01 * rng.random(clash.size)  # these rows all want clash[0]
+        columns = assignment(cost)
+        assert sorted(columns) == list(range(n))
+        best = cost[linear_sum_assignment(cost)].sum()
+        assert cost[range(n), columns].sum() == pytest.approx(best, rel=1e-12)
+
+
+def test_assignment_with_infinite_costs_ends():
+    """A root at a mass singularity is +inf away from every candidate: the
+    assignment still ends (it looped forever) and matches the finite ones."""
+    inf = np.inf
+    assert list(assignment(np.array([[1.0, inf], [inf, inf]]))) == [0, 1]
+    assert list(assignment(np.array([[inf, inf, inf], [0.2, 0.1, 5.0], [0.1, 0.3, 5.0]]))) == [2, 1, 0]
+
+
 def test_assignment_of_crossing_roots():
     # two roots predicted at 1 and 2 land at 2.1 and 0.9: the nearest-candidate
     # rule alone would send both to one of them

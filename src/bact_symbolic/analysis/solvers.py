@@ -153,15 +153,33 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     """The column assigned to each row in a minimum-cost perfect matching of
     a square ``cost`` matrix (the Hungarian algorithm, O(n³): shortest
     augmenting paths with potentials, on Python floats, which for the few
-    roots it matches is 4-8 times faster than numpy's per-step calls)."""
+    roots it matches is 4-8 times faster than numpy's per-step calls).
+
+    It starts from each row's least cost as its potential and the rows whose
+    nearest column no earlier row took matched to it (the edges are tight,
+    the potentials feasible: a valid start), so only the rows left over are
+    augmented: along a root path, one or two of a dozen."""
     a = np.asarray(cost, dtype=float)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise InputError(f"cost must be a square matrix, got shape {a.shape}")
     n = a.shape[0]
+    finite = np.isfinite(a)
+    if not finite.all():  # (an infinite or NaN cost, as of a root at a mass singularity: dearer than any finite one)
+        ceiling = float(np.abs(a[finite]).max(initial=0.0))
+        a = np.where(finite, a, 2.0 * ceiling + 1.0)
     rows = a.tolist()
     u, v = [0.0] * (n + 1), [0.0] * (n + 1)  # row and column potentials (1-based, 0 a virtual row)
     row_of, previous = [0] * (n + 1), [0] * (n + 1)  # the row matched to each column (0: none)
-    for i in range(1, n + 1):
+    left = []
+    for i, costs in enumerate(rows, start=1):
+        least = min(costs)
+        u[i] = least
+        j = costs.index(least) + 1
+        if row_of[j] == 0:
+            row_of[j] = i
+        else:
+            left.append(i)
+    for i in left:
         row_of[0], column = i, 0
         slack, used = [math.inf] * (n + 1), [False] * (n + 1)
         while True:
