@@ -754,23 +754,25 @@ def _critical(evaluate, start: InVacuoModes, rows, path_q, path_values):
     column it continues. Where the path is ambiguous for the critical root
     (``modes.follow``), that row's path is refined (``_refined``)."""
     sub = _subset(start, rows)
-    ordered, unclear = follow(sub, path_q, path_values)
+    ordered_steps, step_flags = follow(sub, path_q, path_values, steps=True)
+    ordered, unclear = ordered_steps[:, -1], np.any(step_flags, axis=1)
     column = _critical_index(ordered)
     for i in np.nonzero(unclear[np.arange(rows.size), column])[0]:  # only the critical root's name matters
-        ordered[i], column[i] = _refined(evaluate, _subset(sub, [i]), rows[i : i + 1], path_q[i], path_values[i])
+        ordered[i], column[i] = _refined(
+            evaluate, _subset(sub, [i]), rows[i : i + 1], path_q[i], path_values[i], ordered_steps[i], step_flags[i]
+        )
     return ordered[np.arange(rows.size), column], column
 
 
-def _refined(evaluate, start: InVacuoModes, row: np.ndarray, q: np.ndarray, values: np.ndarray):
+def _refined(evaluate, start: InVacuoModes, row: np.ndarray, q, values, ordered: np.ndarray, flags: np.ndarray):
     """Halve each step of one row's path at which the critical root's
     following is ambiguous, and follow again from the point before the
     first new one, until no step is ambiguous for the root that ends
     critical; a step of q̂/``MAX_TRACKING_STEPS`` or less is taken as it is.
+    ``ordered`` and ``flags`` are ``follow``'s steps along the path as given.
     Returns the ordered eigenvalues at q̂ (n,) and the critical column."""
     q, values = np.asarray(q, dtype=float), np.asarray(values, dtype=complex)  # (new points may be complex)
     smallest = q[-1] / MAX_TRACKING_STEPS * (1 + 1e-9)
-    ordered, flags = follow(start, q[None], values[None], steps=True)
-    ordered, flags = ordered[0], flags[0]
     while True:
         column = int(_critical_index(ordered[-1:])[0])
         width = np.diff(q, prepend=0.0)
