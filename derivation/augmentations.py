@@ -149,9 +149,9 @@ class StructuralMode(Augmentation):
 
     def declare(self, system: System) -> SymbolTable:
         a = SymbolTable()
-        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency")
+        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency", positive=True)
         a.declare("mode_damping_ratio", r"\zeta_{\xi}", "-", "further structural mode: damping ratio")
-        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass")
+        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass", positive=True)
         a.declare(
             "mode_phi_h", r"\phi_{h}", "ft/ft", "aerodynamic mode shape: downward motion of the shear center per unit ξ"
         )
@@ -213,7 +213,7 @@ class TimeDelay(Augmentation):
 
     def declare(self, system: System) -> SymbolTable:
         a = SymbolTable()
-        a.declare("delay_s", r"\tau", "s", "pure delay in every command path")
+        a.declare("delay_s", r"\tau", "s", "pure delay in every command path", positive=True)
         return a
 
     def neutral(self, system: System) -> dict[str, float]:
@@ -245,7 +245,8 @@ class CirculatoryLags(Augmentation):
         a = SymbolTable()
         for i in range(1, self.options["count"] + 1):
             a.declare(f"lag_amplitude_{i}", rf"A_{{{i}}}", "-", f"circulatory lag {i}: amplitude")
-            a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", f"circulatory lag {i}: reduced pole (on the semichord)")
+            pole = f"circulatory lag {i}: reduced pole (on the semichord)"
+            a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", pole, positive=True)
         return a
 
     def neutral(self, system: System) -> dict[str, float]:

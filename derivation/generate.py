@@ -240,6 +240,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         "parameter_names": [s.name for s in d.parameters.symbols],
         "parameter_units": [(e.name, e.unit) for e in d.parameters.entries.values()],
         "parameter_descriptions": [(e.name, e.description) for e in d.parameters.entries.values()],
+        "positive_parameters": [e.name for e in d.parameters.entries.values() if e.positive],
         "coordinate_names": [s.name for s in coordinates],
         "coordinate_labels": [(s.name, s.label) for s in coordinates],
         "coordinate_units": [(s.name, COORDINATE_UNITS.get(s.name, "-")) for s in coordinates],
@@ -426,7 +427,13 @@ def manifest(d: Derivation, versions: str, values: Parameters) -> dict:
         "inputs": [{"name": n, "unit": "-" if n == str(d.turbulence.noise) else "rad"} for n in full.inputs],
         "outputs": [{"name": n, "unit": sensors.units[n]} for n in full.outputs],
         "parameters": [
-            {"name": e.name, "unit": e.unit, "description": e.description, "value_known": e.name in known}
+            {
+                "name": e.name,
+                "unit": e.unit,
+                "description": e.description,
+                "value_known": e.name in known,
+                "positive": e.positive,
+            }
             for e in d.parameters.entries.values()
         ],
     }

@@ -207,6 +207,8 @@ PARAMETER_DESCRIPTIONS = {
     "d_tei": "TEI accelerometer, aft of the shear center",
     "d_teo": "TEO accelerometer, aft of the shear center",
 }
+#: Parameters whose values must be > 0 (a Padé delay, a mode's frequency and mass, a lag's pole).
+POSITIVE_PARAMETERS = ()
 COORDINATE_NAMES = ("h", "theta")
 COORDINATE_LABELS = {
     "h": "plunge",

@@ -12,6 +12,7 @@ import pytest
 import bact_symbolic
 from bact_symbolic.derivation import bact, generate
 from bact_symbolic.derivation.augmentations import spec
+from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model
 from synthetic import SENSORS, SURFACES, Truth
 
@@ -57,6 +58,19 @@ def test_neutral_values_give_the_paper_model(base):
     assert_same(response(model), response(base), 1e-12)
     q0 = model.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0]))
     np.testing.assert_allclose(q0[:2], base.equilibrium(120.0, 0.03, np.array([0.1, -0.05, 0.0])), rtol=1e-12)
+
+
+def test_the_delay_must_be_positive(base):
+    """τ = 0 makes the Padé states singular (realized in t/T, T ∝ τ) and τ < 0
+    puts their poles in the right half-plane: the module declares delay_s
+    positive and the model refuses such a value."""
+    model = augmented(spec("time_delay", order=2))
+    assert model.positive_parameters == ("delay_s",)
+    assert base.positive_parameters == ()
+    for value in (0.0, -1e-3):
+        with pytest.raises(InputError, match=f"^parameter delay_s must be positive, got {value:g}$"):
+            model.with_parameters(delay_s=value)
+    assert model.with_parameters(delay_s=0.02).parameters["delay_s"] == 0.02
 
 
 def test_effectiveness_factor_scales_the_derivative(base):

@@ -237,6 +237,20 @@ def test_a_draw_outside_the_parameter_range_is_refused(model, tmp_path):
     assert sample_parameters(load_uncertainty(narrow, model), 20, 0).values.shape == (20, 1)
 
 
+def test_a_draw_not_positive_for_a_positive_parameter_is_refused(model, tmp_path):
+    """A parameter the model declares positive (an augmentation's delay, lag pole, mode
+    frequency or mass) gets no draw ≤ 0: the first is named, as a cell of a samples file is."""
+    path = tmp_path / "wide.toml"
+    path.write_text("[parameters.K_theta]\ndistribution='normal'\nmean=1\nstd=1\n")
+    laws = load_uncertainty(path, model)
+    draws = laws[0].sample(50, 0)
+    first = int(np.argmax(draws <= 0)) + 1
+    assert np.any(draws <= 0) and np.all(draws[: first - 1] > 0)
+    with pytest.raises(InputError, match=rf"^u: \[parameters.K_theta\]: draw {first} of 50: K_theta must be positive"):
+        sample_parameters(laws, 50, 0, "u", positive=("K_theta",))
+    assert sample_parameters(laws, 50, 0, "u").values.shape == (50, 1)  # (K_theta itself is not declared positive)
+
+
 # ------------------------------------------------------------------ command line
 
 

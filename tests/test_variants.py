@@ -13,6 +13,8 @@ models (tests/synthetic.py).
 
 import json
 import math
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -270,6 +272,52 @@ def test_lag_augmented_flutter_agrees_with_hand_det_zero(augmented_dirs, paper):
     assert ours.frequency_hz == pytest.approx(f_hand, rel=1e-5)
     # and the lag moves flutter: the paper's model flutters elsewhere
     assert abs(ours.q_psf - flutter_point(paper, 400.0).q_psf) > 1.0
+
+
+def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
+    """A lag pole of 0 makes the lag an integrator whose root sits at 0 for
+    every q̄ (flutter called it divergence at 150 psf, of the lag), a mode of
+    no mass or a negative frequency is none: such values are refused where
+    they enter, --set, the API, the folder's parameter file, samples."""
+    from bact_symbolic.uncertainty.distributions import Samples, load_samples_csv
+    from bact_symbolic.uncertainty.montecarlo import run_montecarlo
+
+    mode_dir, lag_dir = augmented_dirs
+    command = [sys.executable, "-m", "bact_symbolic", "flutter", "--model", str(lag_dir)]
+    for value in ("0", "-0.1"):
+        done = subprocess.run([*command, "--set", f"lag_pole_1={value}"], capture_output=True, text=True)
+        assert done.returncode == 2 and done.stdout == ""
+        expected = f"bact: error: --set lag_pole_1={value}: parameter lag_pole_1 must be positive, got {value}\n"
+        assert done.stderr == expected
+    assert subprocess.run([*command, "--set", "lag_pole_1=0.2"], capture_output=True).returncode == 0
+    lag = bact_symbolic.load_model(model_dir=lag_dir)
+    with pytest.raises(InputError, match=r"^parameter lag_pole_1 must be positive, got 0$"):
+        lag.with_parameters(lag_pole_1=0.0)
+    mode = bact_symbolic.load_model(model_dir=mode_dir)
+    assert set(mode.positive_parameters) == {"mode_frequency_hz", "mode_mass"}
+    for name in ("mode_mass", "mode_frequency_hz"):
+        with pytest.raises(InputError, match=f"^parameter {name} must be positive, got -1$"):
+            bact_symbolic.load_model(model_dir=mode_dir, overrides={name: -1.0})
+    assert mode.with_parameters(mode_damping_ratio=-0.01).positive_parameters  # (a damping ratio may be negative)
+    # the folder's own file, by line
+    edited = tmp_path / "lag"
+    shutil.copytree(lag_dir, edited)
+    parameters = edited / "parameters.toml"
+    lines = parameters.read_text(encoding="utf-8").splitlines()
+    line = next(i for i, text in enumerate(lines, 1) if text.startswith("lag_pole_1 "))
+    lines[line - 1] = 'lag_pole_1 = { value = 0.0, unit = "-", source = "edited" }'
+    parameters.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    refusal = f"^{re.escape(str(parameters))} line {line}: parameter lag_pole_1 must be positive, got 0$"
+    with pytest.raises(InputError, match=refusal):
+        bact_symbolic.load_model(model_dir=edited)
+    # samples: a file's cell, by line and column, and samples made in Python, by row
+    csv_file = tmp_path / "samples.csv"
+    csv_file.write_text("lag_amplitude_1,lag_pole_1\n0.1,0.2\n0.1,-0.05\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"line 3, column 2 \(lag_pole_1\): lag_pole_1 must be positive, got -0.05$"):
+        load_samples_csv(csv_file, lag)
+    samples = Samples(("lag_pole_1",), np.array([[0.2], [0.0]]), "mine")
+    with pytest.raises(InputError, match=r"^mine: sample 2: lag_pole_1 must be positive, got 0$"):
+        run_montecarlo(lag, samples)
 
 
 @pytest.mark.slow

@@ -159,13 +159,14 @@ def _model_module(model_dir: str | None) -> ModuleType:
 def _model(args):
     """The model of ``--model`` (default: the shipped one) with the ``--set`` values."""
     from bact_symbolic import load_model
-    from bact_symbolic.model import check_override_names
+    from bact_symbolic.model import check_override_names, check_positive_values, positive_parameters
 
     given = {text: _assignment(text) for text in args.set or ()}
-    names = (args.module or _model_module(args.model)).PARAMETER_NAMES
+    module = args.module or _model_module(args.model)
     for text, (name, value) in given.items():
         try:
-            check_override_names({name: value}, names)
+            check_override_names({name: value}, module.PARAMETER_NAMES)
+            check_positive_values({name: value}, positive_parameters(module))
         except InputError as error:
             raise InputError(f"--set {text.strip()}: {error}") from None
     return load_model(overrides=dict(given.values()), model_dir=args.model, module=args.module)

@@ -27,6 +27,7 @@ from bact_symbolic.parameters import (
     TURBULENCE_COLUMNS,
     TURBULENCE_NAMES,
     Parameters,
+    default_parameter_file,
     load_parameters,
 )
 
@@ -95,6 +96,25 @@ def check_override_names(overrides, known) -> None:
             raise unknown_name_error(name, known)
         if name == REFERENCE_SPEED:  # (set alone it would mix one column's filter with another speed)
             raise InputError(REFERENCE_SPEED_FIXED)
+
+
+def positive_parameters(module: ModuleType) -> tuple[str, ...]:
+    """The parameters of a generated module whose values must be > 0 (none in a
+    module generated before they were declared)."""
+    return tuple(getattr(module, "POSITIVE_PARAMETERS", ()))
+
+
+def not_positive(name: str, value: float) -> str:
+    """What is wrong with a value of a parameter that must be > 0."""
+    return f"{name} must be positive, got {value:.6g}"
+
+
+def check_positive_values(values: Mapping[str, float], positive, where: str = "") -> None:
+    """InputError (prefixed with ``where``) for the first value in ``values`` of a
+    parameter of ``positive`` that is not > 0."""
+    for name in positive:
+        if name in values and not values[name] > 0:
+            raise InputError(f"{where + ': ' if where else ''}parameter {not_positive(name, values[name])}")
 
 
 @dataclass(frozen=True)
@@ -205,6 +225,11 @@ class Model:
         return dict(self.module.PARAMETER_DESCRIPTIONS)
 
     @property
+    def positive_parameters(self) -> tuple[str, ...]:
+        """The parameters whose values must be > 0 (the augmentations' delay, mode frequency and mass, lag poles)."""
+        return positive_parameters(self.module)
+
+    @property
     def aeroelastic_states(self) -> tuple[str, ...]:
         """The states whose dynamics change with q̄: the wing's and any coupled
         to it (the others drive them but are not driven by them)."""
@@ -226,7 +251,9 @@ class Model:
     def with_parameters(self, **overrides: float) -> Model:
         """The same model with some parameters replaced (names checked against the model's)."""
         check_override_names(overrides, self.parameter_names)
-        return Model(self.parameters.replace(**overrides), self.module, self.folder)
+        parameters = self.parameters.replace(**overrides)
+        check_positive_values(parameters.values, self.positive_parameters)
+        return Model(parameters, self.module, self.folder)
 
     def value(self, name: str, velocity_fps: float = 400.0) -> float:
         """A parameter's value (turbulence ones from the Table 4 row nearest the speed)."""
@@ -403,11 +430,22 @@ def _check_folder_parameters(path: Path, parameters: Parameters, names) -> None:
         if name in names:
             continue
         message = str(unknown_name_error(name, names)).replace("unknown parameter", "not a parameter of this model:")
-        lines = path.read_text(encoding="utf-8").splitlines()
-        starts = (f"{name} ", f"{name}=")
-        line = next((i for i, text in enumerate(lines, 1) if text.lstrip().startswith(starts)), None)
-        where = f"{path} line {line}" if line is not None else str(path)
-        raise InputError(f"{where}: {message}")
+        raise InputError(f"{_entry_place(path, name)}: {message}")
+
+
+def _check_file_values(path: Path, parameters: Parameters, positive) -> None:
+    """Every value of the parameter file a positive parameter must have is > 0 (refused by line)."""
+    for name in positive:
+        if name in parameters.values and not parameters[name] > 0:
+            raise InputError(f"{_entry_place(path, name)}: parameter {not_positive(name, parameters[name])}")
+
+
+def _entry_place(path: Path, name: str) -> str:
+    """``path line N`` of the line that gives the parameter ``name`` (``path`` if none does)."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    starts = (f"{name} ", f"{name}=")
+    line = next((i for i, text in enumerate(lines, 1) if text.lstrip().startswith(starts)), None)
+    return f"{path} line {line}" if line is not None else str(path)
 
 
 def load_model(
@@ -438,9 +476,12 @@ def load_model(
         _check_folder_parameters(own_file, parameters, module.PARAMETER_NAMES)
     if overrides is not None and not isinstance(overrides, Mapping):
         raise InputError(f"overrides must be a mapping of parameter names to values, got {type(overrides).__name__}")
+    positive = positive_parameters(module)
+    _check_file_values(Path(parameter_file or default_parameter_file()), parameters, positive)
     if overrides:
         check_override_names(overrides, module.PARAMETER_NAMES)
         parameters = parameters.replace(**overrides)
+        check_positive_values(parameters.values, positive)
     return Model(parameters, module, folder)
 
 

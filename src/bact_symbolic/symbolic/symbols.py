@@ -17,6 +17,7 @@ class Declared:
     latex: str
     unit: str
     description: str
+    positive: bool = False  # its value must be > 0 (a checked domain, not a SymPy assumption)
 
     @property
     def name(self) -> str:
@@ -33,13 +34,18 @@ class SymbolTable:
 
     entries: dict[str, Declared] = field(default_factory=dict)
 
-    def declare(self, name: str, latex: str, unit: str = "-", description: str = "", **assumptions) -> sp.Symbol:
+    def declare(
+        self, name: str, latex: str, unit: str = "-", description: str = "", positive: bool = False, **assumptions
+    ) -> sp.Symbol:
+        """A new real symbol; ``positive``: every value given for it must be > 0
+        (checked where values enter; the symbol carries no SymPy assumption, so
+        the equations are the same either way)."""
         if name in self.entries:
             raise ValueError(f"symbol {name!r} declared twice")
         if not name.isidentifier():
             raise ValueError(f"symbol name {name!r} is not a Python identifier")
         symbol = sp.Symbol(name, real=True, **assumptions)
-        self.entries[name] = Declared(symbol, latex, unit, description)
+        self.entries[name] = Declared(symbol, latex, unit, description, positive)
         return symbol
 
     def __getitem__(self, name: str) -> sp.Symbol:

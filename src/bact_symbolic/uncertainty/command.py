@@ -77,7 +77,9 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
             raise InputError("--uncertainty needs --samples N")
         laws = distributions.load_uncertainty(args.uncertainty, model, args.velocity_fps)
         seed = 0 if args.seed is None else args.seed
-        samples = distributions.sample_parameters(laws, args.samples, seed, str(args.uncertainty))
+        samples = distributions.sample_parameters(
+            laws, args.samples, seed, str(args.uncertainty), model.positive_parameters
+        )
         settings = {"seed": seed, "distributions": [law.describe() for law in laws]}
     else:
         if args.samples is not None:

@@ -40,6 +40,7 @@ import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
+from bact_symbolic.model import not_positive
 from bact_symbolic.parameters import REFERENCE_SPEED, REFERENCE_SPEED_FIXED
 
 KINDS = {
@@ -170,10 +171,13 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
     return Distribution(name, kind, mean=mean, std=std)
 
 
-def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "") -> Samples:
+def sample_parameters(
+    distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "", positive=()
+) -> Samples:
     """``count`` samples of every distribution (seeded per parameter), from ``source`` (the
     uncertainty file); a draw outside the parameter value range (that of --set and of a
-    samples file's cells) is refused, naming the source's table."""
+    samples file's cells), or not > 0 for a parameter of ``positive`` (the model's
+    ``positive_parameters``), is refused, naming the source's table."""
     if int(count) != count or count < 1:
         raise InputError(f"--samples must be a positive integer, got {count!r}")
     if int(seed) != seed or seed < 0:
@@ -187,6 +191,12 @@ def sample_parameters(distributions: tuple[Distribution, ...], count: int, seed:
             raise InputError(
                 f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
                 f"{ranges.PARAMETER.refusal(f'{values[row, column]:.6g}')}; give a narrower distribution"
+            )
+        if law.parameter in positive and not np.all(values[:, column] > 0):
+            row = int(np.argmax(~(values[:, column] > 0)))
+            raise InputError(
+                f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
+                f"{not_positive(law.parameter, values[row, column])}; give a narrower distribution, or a lognormal"
             )
     return Samples(tuple(d.parameter for d in distributions), values, source or "distributions")
 
@@ -224,7 +234,8 @@ def load_samples_csv(path: str | Path, model) -> Samples:
         if len(row) != len(header):
             raise InputError(f"{path}: line {number}: {len(row)} values for {len(header)} columns")
         for column, cell in enumerate(row):
-            values[r, column] = ranges.PARAMETER.check(
-                cell, f"{path}: line {number}, column {column + 1} ({header[column]})"
-            )
+            where = f"{path}: line {number}, column {column + 1} ({header[column]})"
+            values[r, column] = ranges.PARAMETER.check(cell, where)
+            if header[column] in model.positive_parameters and not values[r, column] > 0:
+                raise InputError(f"{where}: {not_positive(header[column], values[r, column])}")
     return Samples(tuple(header), values, str(path))

@@ -28,7 +28,7 @@ import numpy as np
 from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
 from bact_symbolic.distributed import InProcess
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_scalar
+from bact_symbolic.model import Model, check_scalar, not_positive
 from bact_symbolic.uncertainty.distributions import Samples
 
 #: Rows per task (fixed, so that the chunks do not depend on the executor).
@@ -117,6 +117,12 @@ def parameter_rows(model: Model, samples: Samples, velocity_fps: float) -> np.nd
 
 
 def _base_and_columns(model: Model, samples: Samples, velocity_fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The model's parameter vector at the speed and the samples' columns in it
+    (a sample not > 0 for a parameter that must be is refused, by row)."""
+    for column, name in enumerate(samples.parameters):
+        if name in model.positive_parameters and not np.all(samples.values[:, column] > 0):
+            row = int(np.argmax(~(samples.values[:, column] > 0)))
+            raise InputError(f"{samples.source}: sample {row + 1}: {not_positive(name, samples.values[row, column])}")
     names = tuple(model.parameter_names)
     base = np.asarray(model.parameter_vector(velocity_fps), dtype=float)
     return base, np.array([names.index(name) for name in samples.parameters], dtype=int)
