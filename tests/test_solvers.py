@@ -87,6 +87,10 @@ def test_assignment_with_infinite_costs_ends():
     inf = np.inf
     assert list(assignment(np.array([[1.0, inf], [inf, inf]]))) == [0, 1]
     assert list(assignment(np.array([[inf, inf, inf], [0.2, 0.1, 5.0], [0.1, 0.3, 5.0]]))) == [2, 1, 0]
+    # costs near the float maximum (the potentials' sums overflowed to inf: it looped forever too)
+    assert sorted(assignment(np.array([[inf, 1e308], [inf, 1e308]]))) == [0, 1]
+    assert list(assignment(np.array([[-1e308, 1e308], [1e308, -1e308]]))) == [0, 1]
+    assert list(assignment(np.array([[1e308, -1e308], [-1e308, 1e308]]))) == [1, 0]
 
 
 def test_assignment_of_crossing_roots():

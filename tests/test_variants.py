@@ -279,7 +279,7 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     every q̄ (flutter called it divergence at 150 psf, of the lag), a mode of
     no mass or a negative frequency is none: such values are refused where
     they enter, --set, the API, the folder's parameter file, samples."""
-    from bact_symbolic.uncertainty.distributions import Samples, load_samples_csv
+    from bact_symbolic.uncertainty.distributions import Samples, load_samples_csv, load_uncertainty
     from bact_symbolic.uncertainty.montecarlo import run_montecarlo
 
     mode_dir, lag_dir = augmented_dirs
@@ -293,6 +293,8 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     lag = bact_symbolic.load_model(model_dir=lag_dir)
     with pytest.raises(InputError, match=r"^parameter lag_pole_1 must be positive, got 0$"):
         lag.with_parameters(lag_pole_1=0.0)
+    with pytest.raises(InputError, match=r"^parameter lag_pole_1 must be positive, got -1$"):
+        bact_symbolic.Model(lag.parameters.replace(lag_pole_1=-1.0), lag.module)
     mode = bact_symbolic.load_model(model_dir=mode_dir)
     assert set(mode.positive_parameters) == {"mode_frequency_hz", "mode_mass"}
     for name in ("mode_mass", "mode_frequency_hz"):
@@ -310,6 +312,8 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     refusal = f"^{re.escape(str(parameters))} line {line}: parameter lag_pole_1 must be positive, got 0$"
     with pytest.raises(InputError, match=refusal):
         bact_symbolic.load_model(model_dir=edited)
+    # (a value an override replaces is not used, so not refused)
+    assert bact_symbolic.load_model(model_dir=edited, overrides={"lag_pole_1": 0.3}).parameters["lag_pole_1"] == 0.3
     # samples: a file's cell, by line and column, and samples made in Python, by row
     csv_file = tmp_path / "samples.csv"
     csv_file.write_text("lag_amplitude_1,lag_pole_1\n0.1,0.2\n0.1,-0.05\n", encoding="utf-8")
@@ -318,6 +322,20 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     samples = Samples(("lag_pole_1",), np.array([[0.2], [0.0]]), "mine")
     with pytest.raises(InputError, match=r"^mine: sample 2: lag_pole_1 must be positive, got 0$"):
         run_montecarlo(lag, samples)
+    # an uncertainty law that can only give some draws ≤ 0 is refused when read, not by its seed's luck
+    laws = {
+        "distribution='uniform'\nlow=-0.05\nhigh=0.3": "low: lag_pole_1 must be positive, got -0.05",
+        "distribution='uniform'\nlow=0\nhigh=0.3": "low: lag_pole_1 must be positive, got 0",
+        "distribution='lognormal'\nmean=-0.1\nstd=0.01": "mean: lag_pole_1 must be positive, got -0.1",
+        "distribution='normal'\nmean=0\nstd=0.01": "mean: lag_pole_1 must be positive, got 0",
+    }
+    for law, refusal in laws.items():
+        path = tmp_path / "law.toml"
+        path.write_text(f"[parameters.lag_pole_1]\n{law}\n", encoding="utf-8")
+        with pytest.raises(InputError, match=rf"^{re.escape(str(path))}: \[parameters.lag_pole_1\]: {refusal}$"):
+            load_uncertainty(path, lag)
+    path.write_text("[parameters.lag_pole_1]\ndistribution='uniform'\nlow=0.01\nhigh=0.3\n", encoding="utf-8")
+    assert load_uncertainty(path, lag)[0].low == 0.01
 
 
 @pytest.mark.slow

@@ -147,6 +147,7 @@ class Model:
                 f"model parameter(s) without a value: {', '.join(missing)} "
                 "(give them with --set NAME=VALUE, or overrides= in Python)"
             )
+        check_positive_values(parameters.values, positive_parameters(module))
         self._base = np.array([parameters.values.get(n, math.nan) for n in names])
         self._row_columns = tuple((names.index(n), n) for n in TURBULENCE_NAMES if n in names and n not in parameters)
         self._vectors: dict[float, np.ndarray] = {}
@@ -251,9 +252,7 @@ class Model:
     def with_parameters(self, **overrides: float) -> Model:
         """The same model with some parameters replaced (names checked against the model's)."""
         check_override_names(overrides, self.parameter_names)
-        parameters = self.parameters.replace(**overrides)
-        check_positive_values(parameters.values, self.positive_parameters)
-        return Model(parameters, self.module, self.folder)
+        return Model(self.parameters.replace(**overrides), self.module, self.folder)
 
     def value(self, name: str, velocity_fps: float = 400.0) -> float:
         """A parameter's value (turbulence ones from the Table 4 row nearest the speed)."""
@@ -476,12 +475,12 @@ def load_model(
         _check_folder_parameters(own_file, parameters, module.PARAMETER_NAMES)
     if overrides is not None and not isinstance(overrides, Mapping):
         raise InputError(f"overrides must be a mapping of parameter names to values, got {type(overrides).__name__}")
-    positive = positive_parameters(module)
+    # a file's value an override replaces is not used; the model checks the values it takes
+    positive = [name for name in positive_parameters(module) if name not in (overrides or {})]
     _check_file_values(Path(parameter_file or default_parameter_file()), parameters, positive)
     if overrides:
         check_override_names(overrides, module.PARAMETER_NAMES)
         parameters = parameters.replace(**overrides)
-        check_positive_values(parameters.values, positive)
     return Model(parameters, module, folder)
 
 

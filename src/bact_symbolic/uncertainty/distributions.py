@@ -125,10 +125,11 @@ def load_uncertainty(path: str | Path, model, velocity_fps: float | None = None)
     known = tuple(model.parameter_names)
     vector = model.parameter_vector() if velocity_fps is None else model.parameter_vector(velocity_fps)
     nominal = dict(zip(known, np.asarray(vector, dtype=float), strict=True))
-    return tuple(_distribution(path, name, table, known, nominal) for name, table in tables.items())
+    positive = model.positive_parameters
+    return tuple(_distribution(path, name, table, known, nominal, positive) for name, table in tables.items())
 
 
-def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
+def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> Distribution:
     where = f"{path}: [parameters.{name}]"
     if name not in known:
         raise InputError(f"{where}: {unknown_parameter(name, known)}")
@@ -157,8 +158,12 @@ def _distribution(path: Path, name: str, table, known, nominal) -> Distribution:
             raise InputError(f"{where}: uniform needs {' and '.join(missing)}")
         if not values["low"] < values["high"]:
             raise InputError(f"{where}: need low < high, got {values['low']:g} >= {values['high']:g}")
+        if name in positive and not values["low"] > 0:
+            raise InputError(f"{where}: low: {not_positive(name, values['low'])}")
         return Distribution(name, kind, low=values["low"], high=values["high"])
     mean = values.get("mean", float(nominal[name]))
+    if name in positive and not mean > 0:
+        raise InputError(f"{where}: mean: {not_positive(name, mean)}")
     if ("std" in values) == ("relative_std" in values):
         raise InputError(f"{where}: give exactly one of std and relative_std")
     if kind == "lognormal" and mean == 0:
@@ -196,7 +201,7 @@ def sample_parameters(
             row = int(np.argmax(~(values[:, column] > 0)))
             raise InputError(
                 f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
-                f"{not_positive(law.parameter, values[row, column])}; give a narrower distribution, or a lognormal"
+                f"{not_positive(law.parameter, values[row, column])}; give a narrower normal, or a lognormal"
             )
     return Samples(tuple(d.parameter for d in distributions), values, source or "distributions")
 
