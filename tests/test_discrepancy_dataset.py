@@ -490,6 +490,43 @@ def test_a_near_miss_of_a_column_is_refused_not_ignored(tmp_path, file, old, new
         load_dataset(folder)
 
 
+@pytest.mark.parametrize(
+    "file, old, new, column, meant, instead",
+    [
+        ("static.csv", "delta_ls_deg", "delta_ls", 6, "delta_ls_deg", "it is taken as 0.0"),
+        ("static.csv", "delta_ls_deg", "ls_deg", 6, "delta_ls_deg", "it is taken as 0.0"),
+        ("static.csv", "delta_ls_deg", "delta ls deg", 6, "delta_ls_deg", "it is taken as 0.0"),
+        ("static.csv", "delta_ls_deg", "delta_ls_rad", 6, "delta_ls_deg", "it is taken as 0.0"),
+        ("static.csv", "mach", "mach_number", 1, "mach", "dataset.toml's mach = 0.77 is used"),
+        ("flutter.csv", "velocity_fps", "speed_fps", 2, "velocity_fps", "dataset.toml's velocity_fps = 380.0 is used"),
+        ("frf.csv", "velocity_fps", "velocity", 2, "velocity_fps", "dataset.toml's velocity_fps = 380.0 is used"),
+        ("frf.csv", "coherence", "coh", 8, "coherence", "none is used"),
+    ],
+)
+def test_a_column_that_names_an_absent_one_is_refused(tmp_path, file, old, new, column, meant, instead):
+    """Too far from the column meant to be a near-miss, but naming what it is (a
+    word in common, not a unit): ignored, its values would have been replaced by
+    the stand-in (LS read as undeflected, a 200 fps row taken at dataset.toml's
+    speed), and an effect named for the difference (found by review)."""
+    folder = _copy(tmp_path)
+    _edit(folder, file, old, new)
+    with pytest.raises(DatasetError) as refused:
+        load_dataset(folder)
+    assert str(refused.value) == (
+        f"{file}, line 1, column {column}: unknown column {new!r} where there is no {meant} column ({instead}): "
+        f"name it {meant} if it is that, or give it another name"
+    )
+
+
+def test_extra_columns_of_other_things_are_still_ignored(tmp_path):
+    folder = _copy(tmp_path)
+    _edit(folder, "static.csv", "pitch_deg\n", "pitch_deg,pitch_deg_std,run_id,delta_te_cmd,note\n")
+    path = folder / "static.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], *(line + ",0.01,7,0.5,ok" for line in lines[1:] if line)]) + "\n")
+    assert load_dataset(folder).static.pitch_deg.size == len(lines) - 1
+
+
 def test_a_nul_anywhere_is_refused_and_empty_field_lines_are_skipped(tmp_path):
     """A NUL character, even in an ignored column, is refused with its line
     (the csv module reads it as a character); a line of empty fields only is

@@ -53,6 +53,10 @@ SURFACE_COLUMN = re.compile(r"delta_[a-z][a-z0-9]*_deg")
 #: The static file needs the deflection columns of this many of the model's
 #: first surfaces (the paper's Table 6 gives TE and US); the others may be absent (zero).
 REQUIRED_STATIC_SURFACES = 2
+#: Words of a column name that say nothing of which column it is (units, and the
+#: word every deflection column has), and words that name the same thing.
+_GENERIC_WORDS = frozenset({"deg", "rad", "fps", "psf", "hz", "g", "s", "ft", "delta"})
+_SAME_WORD = {"speed": "velocity", "vel": "velocity"}
 #: Longest dataset name, characters.
 MAX_NAME_LENGTH = 200
 
@@ -236,6 +240,19 @@ def _records(name: str, text: str) -> list[tuple[int, list[str]]]:
         start = reader.line_num + 1
 
 
+def _words(column: str) -> set[str]:
+    """The words of a column name that say which column it is (``_GENERIC_WORDS`` left out)."""
+    words = {_SAME_WORD.get(word, word) for word in re.split(r"[^a-z0-9]+", column.lower()) if word}
+    return words - _GENERIC_WORDS
+
+
+def _alike(words: set[str], others: set[str]) -> bool:
+    """A word of one is a word of the other, or (three letters or more) begins one (``coh``, coherence)."""
+    return any(
+        a == b or (min(len(a), len(b)) >= 3 and (a.startswith(b) or b.startswith(a))) for a in words for b in others
+    )
+
+
 class _Table:
     """Rows of one CSV file with checked access to typed cells. ``defaults``
     (from dataset.toml) stand in for an absent column or an empty cell."""
@@ -272,6 +289,7 @@ class _Table:
                         f"{self.name}, line {header_line}, column {number}: unknown column {column!r} "
                         f"(did you mean {near[0]}? column names are exact and lower case)"
                     )
+        self._check_stand_ins(header, header_line, known)
         for column in required:
             if column not in seen and column not in self.defaults:
                 hint = f" (or give {column} in dataset.toml)" if column in DATASET_DEFAULTS else ""
@@ -284,6 +302,28 @@ class _Table:
             self.rows.append((line, {h: c.strip() for h, c in zip(header, cells, strict=True)}))
         if not self.rows:
             raise DatasetError(f"{self.name}, line {header_line + 1}: the file has a header but no data")
+
+    def _check_stand_ins(self, header: list[str], header_line: int, known) -> None:
+        """An extra column is ignored, but not one that names what an absent column
+        stands for (``delta_ls``, ``ls_deg`` beside no ``delta_ls_deg``: LS would be
+        taken as undeflected; ``speed_fps`` beside no ``velocity_fps``: dataset.toml's
+        speed would be used): it shares a word, not a unit, with that column (``_alike``)."""
+        absent = [k for k in (*self.defaults, *OPTIONAL_COLUMNS) if k not in header]
+        for number, column in enumerate(header, start=1):
+            if column in known or SURFACE_COLUMN.fullmatch(column):
+                continue
+            for meant in absent:
+                if _alike(_words(column), _words(meant)):
+                    if meant in DATASET_DEFAULTS:
+                        instead = f"dataset.toml's {meant} = {self.defaults[meant]!r} is used"
+                    elif meant in self.defaults:
+                        instead = f"it is taken as {self.defaults[meant]!r}"
+                    else:
+                        instead = "none is used"
+                    raise DatasetError(
+                        f"{self.name}, line {header_line}, column {number}: unknown column {column!r} where there is "
+                        f"no {meant} column ({instead}): name it {meant} if it is that, or give it another name"
+                    )
 
     def has(self, column: str) -> bool:
         return column in self.header or column in self.defaults
