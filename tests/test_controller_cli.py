@@ -302,3 +302,15 @@ def test_digital_eig_header_says_how_s_is_read(tmp_path):
     path = controllers.write(tmp_path, "digital-delay")
     header = bact("eig", "--q-psf", "100", "--controller", str(path)).stdout.splitlines()[0]
     assert header.endswith("(1/s, rad/s; s = ln(z)/dt, dt 0.005 s):"), header
+
+
+def test_a_designed_file_with_a_line_break_in_an_option_reads_back(tmp_path):
+    """An option's value is taken stripped ("tei,teo\\n" is tei, teo) but was written raw into the
+    header comment: the line broke and the file was no TOML (found by review). The header now
+    writes the break as its escape, quoted as a shell takes it again."""
+    out = tmp_path / "k.toml"
+    bact("design", "lqg", "--q-psf", "170", "--sensors", "tei,teo\n", "--surfaces", "te", "--set", "K_theta=3000\n",
+         "--out", str(out))  # fmt: skip
+    header = out.read_text().splitlines()[0]
+    assert header.startswith("# LQG") and "--sensors 'tei,teo\\n'" in header and "--set 'K_theta=3000\\n'" in header
+    assert bact("flutter", "--controller", str(out)).stdout.startswith("closed loop with ")

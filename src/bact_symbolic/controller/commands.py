@@ -11,6 +11,7 @@ line's.
 from __future__ import annotations
 
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -371,7 +372,7 @@ def design(args, model) -> int:
     result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))
     evaluation = evaluate_design(model, result)
     command = " ".join(["bact design lqg", *_argv(args)])
-    write_controller(result.controller, out, comments=design_comments(result, command))
+    write_controller(result.controller, out, comments=design_comments(result, command), option="--out")
     q_f = evaluation.q_flutter_open_loop_psf
     payload = {
         "out": str(out),
@@ -436,13 +437,15 @@ def _list(option: str, text: str) -> tuple[str, ...]:
 
 
 def _argv(args) -> list[str]:
+    """The design's options as a shell would take them again (values quoted where they need it)."""
+    quote = shlex.quote
     parts = [f"--q-psf {args.q_psf:g}", f"--velocity-fps {args.velocity_fps:g}"]
-    parts += [f"--sensors {args.sensors}", f"--surfaces {args.surfaces}"]
+    parts += [f"--sensors {quote(args.sensors)}", f"--surfaces {quote(args.surfaces)}"]
     if args.weights:
-        parts.append(f"--weights {args.weights}")
+        parts.append(f"--weights {quote(args.weights)}")
     if getattr(args, "model", None):  # the design model, when it is not the shipped one
-        parts.append(f"--model {args.model}")
-    parts += [f"--set {assignment}" for assignment in getattr(args, "set", None) or ()]
+        parts.append(f"--model {quote(str(args.model))}")
+    parts += [f"--set {quote(assignment)}" for assignment in getattr(args, "set", None) or ()]
     return parts
 
 

@@ -364,9 +364,15 @@ def check_signals(controller: Controller, model) -> None:
 # ---------------------------------------------------------------- writing
 
 
+def _comment_text(text: str) -> str:
+    """``text`` as a TOML comment may hold it: a control character other than a tab
+    (a line break in an option's value) written as its escape, ``\\n``."""
+    return "".join(c if c == "\t" or " " <= c != "\x7f" else repr(c)[1:-1] for c in text)
+
+
 def controller_toml(controller: Controller, comments: Sequence[str] = ()) -> str:
     """The controller as TOML text (floats written to round-trip exactly)."""
-    lines = [f"# {line}" if line else "#" for line in comments]
+    lines = [f"# {_comment_text(line)}" if line else "#" for line in comments]
     lines += ["[controller]", f"inputs = {_toml_value(list(controller.inputs))}"]
     lines += [f"outputs = {_toml_value(list(controller.outputs))}"]
     if controller.digital:
@@ -406,10 +412,13 @@ def _toml_value(value) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-def write_controller(controller: Controller, path: str | Path, comments: Sequence[str] = ()) -> Path:
-    """Write the controller as TOML to ``path`` atomically (nothing half-written)."""
+def write_controller(
+    controller: Controller, path: str | Path, comments: Sequence[str] = (), option: str = "path"
+) -> Path:
+    """Write the controller as TOML to ``path`` atomically (nothing half-written),
+    replacing one that is there; errors name ``option`` (the CLI's ``--out``)."""
     from bact_symbolic.output import check_output_file, write_file
 
-    path = check_output_file(path, ".toml", option=str(path))
+    path = check_output_file(path, ".toml", option=option)
     text = controller_toml(controller, comments)
-    return write_file(path, lambda temporary: temporary.write_text(text, encoding="utf-8"), option=str(path))
+    return write_file(path, lambda temporary: temporary.write_text(text, encoding="utf-8"), option=option)
