@@ -197,3 +197,20 @@ def test_mat_formats_bact_does_not_read_are_named(model, tmp_path, head, kind):
         load_controller(tmp_path / "k.mat", model)
     message = str(error.value)
     assert kind in message and "which bact does not read: save it as a v7 MAT-file" in message, message
+
+
+def test_python_control_timebases_and_python_paths(model, tmp_path):
+    """python-control gives a static gain dt = None (unspecified: continuous here) and a
+    discrete system of unknown period dt = True (refused: no period); the Python API's
+    file errors name the path once (it was 'k.txt k.txt: ...', found by review)."""
+    import control
+
+    static = control.ss([], [], [], [[-0.02]])
+    assert static.dt is None
+    K = make_controller(["tei"], ["te_cmd"], static.A, static.B, static.C, static.D, dt=static.dt)
+    assert K.dt == 0.0
+    with pytest.raises(InputError, match=r"^controller: key controller\.dt: a digital controller needs its sample"):
+        make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]], dt=True)
+    with pytest.raises(InputError) as refused:
+        write_controller(K, tmp_path / "k.txt")
+    assert str(refused.value) == f"path {tmp_path / 'k.txt'}: the file name must end in .toml"

@@ -104,3 +104,13 @@ def test_a_parameter_file_may_start_with_a_byte_order_mark(tmp_path):
     marked = tmp_path / "parameters.toml"
     marked.write_bytes(b"\xef\xbb\xbf" + default_parameter_file().read_bytes())
     assert load_parameters(marked).values == load_parameters().values
+
+
+@pytest.mark.parametrize("speed", [float("nan"), -400.0, 0.0, None, "400", [300.0, float("nan")]])
+def test_a_speed_that_is_no_speed_is_refused_by_parameter_vector(speed):
+    """It took NaN, 0, a negative speed or None as the 100 fps Table 4 column (found by review)."""
+    model = load_model()
+    with pytest.raises(InputError, match=r"^velocity_fps must be"):
+        model.parameter_vector(speed)
+    with pytest.raises(InputError, match=r"^velocity_fps must be"):
+        model.value("alpha_t", speed)

@@ -25,7 +25,7 @@ import pytest
 import bact_symbolic
 import hand_reference
 from bact_symbolic.analysis.equilibrium import static_equilibrium
-from bact_symbolic.analysis.flutter import flutter_point
+from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
 from bact_symbolic.analysis.frequency import frequency_response
 from bact_symbolic.analysis.turbulence import rms_response
 from bact_symbolic.derivation import generate
@@ -319,6 +319,10 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     csv_file.write_text("lag_amplitude_1,lag_pole_1\n0.1,0.2\n0.1,-0.05\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"line 3, column 2 \(lag_pole_1\): lag_pole_1 must be positive, got -0.05$"):
         load_samples_csv(csv_file, lag)
+    vectors = np.tile(lag.parameter_vector(400.0), (3, 1))
+    vectors[1, lag.parameter_names.index("lag_pole_1")] = -0.5
+    with pytest.raises(InputError, match=r"^parameter_vectors row 1: lag_pole_1 must be positive, got -0.5$"):
+        flutter_rows(lag, vectors)
     samples = Samples(("lag_pole_1",), np.array([[0.2], [0.0]]), "mine")
     with pytest.raises(InputError, match=r"^mine: sample 2: lag_pole_1 must be positive, got 0$"):
         run_montecarlo(lag, samples)

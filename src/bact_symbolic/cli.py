@@ -681,7 +681,7 @@ def _cmd_export(args) -> int:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
         try:
-            result = write_mat(_model(args), q, velocity, args.out)
+            result = write_mat(_model(args), q, velocity, args.out, option="--out")
         except MatlabNameError as error:
             raise InputError(f"{_model_named(args)}: {error}") from None
         files = [result.path]

@@ -276,7 +276,11 @@ class Model:
     def parameter_vector(self, velocity_fps=400.0, reference_speed_fps=None) -> np.ndarray:
         """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
-        the speed itself); an array of speeds gives one row per speed."""
+        the speed itself); an array of speeds gives one row per speed. A speed
+        that is not a positive finite number is refused (InputError naming it)."""
+        check_condition("velocity_fps", velocity_fps)
+        if reference_speed_fps is not None:
+            check_condition("reference_speed_fps", reference_speed_fps)
         vector = self._parameters_for(velocity_fps, reference_speed_fps)
         shape = np.shape(velocity_fps if reference_speed_fps is None else reference_speed_fps)
         return np.broadcast_to(vector, (*shape, self._base.size)).copy() if shape else vector

@@ -29,7 +29,7 @@ from bact_symbolic import ranges
 from bact_symbolic.analysis import flutter_one, flutter_search, modal
 from bact_symbolic.analysis.modes import InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_condition, check_scalar
+from bact_symbolic.model import Model, check_condition, check_scalar, not_positive
 
 #: Kinds of the first instability ("unstable": already at q̄ = 0, a sample's outcome only).
 KINDS = flutter_search.KIND_NAMES
@@ -446,6 +446,11 @@ def flutter_rows(
     if not np.all(np.isfinite(params)):
         bad = int(np.nonzero(~np.all(np.isfinite(params), axis=1))[0][0])
         raise InputError(f"parameter_vectors row {bad} is not finite")
+    for name in model.positive_parameters:
+        column = params[:, model.parameter_names.index(name)]
+        if not np.all(column > 0):
+            bad = int(np.argmax(~(column > 0)))
+            raise InputError(f"parameter_vectors row {bad}: {not_positive(name, column[bad])}")
     speeds = check_condition("velocity_fps", velocity_fps)
     if speeds.ndim > 1 or speeds.size not in (1, params.shape[0]):
         raise InputError(f"velocity_fps must be one speed or one per row ({params.shape[0]}), got shape {speeds.shape}")

@@ -119,6 +119,10 @@ def make_controller(
         if matrix.size and np.abs(matrix).max() > ranges.CONTROLLER_ENTRY.high:
             i, j = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
             ranges.CONTROLLER_ENTRY.check(float(matrix[i, j]), f"{where(key)}: entry ({i + 1}, {j + 1})")
+    if dt is None:  # (python-control's unspecified timebase, as of a static gain: continuous)
+        dt = 0.0
+    if dt is True:  # (python-control's discrete system of unspecified sample period)
+        raise InputError(f"{where('dt')}: a digital controller needs its sample period in s, got True")
     dt = _number(dt, where("dt"))
     if dt < 0:
         raise InputError(f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}")

@@ -105,9 +105,10 @@ def is_export(path: Path) -> bool:
     return value.dtype.kind == "U" and value.size == 1 and str(value.reshape(-1)[0]) == GENERATOR
 
 
-def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> MatExport:
-    """Write the ``.mat`` file (all or nothing: a temporary file, then renamed)."""
-    path = check_output_file(path, ".mat")
+def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path, option: str = "path") -> MatExport:
+    """Write the ``.mat`` file (all or nothing: a temporary file, then renamed),
+    replacing one that is there; errors name ``option`` (the CLI's ``--out``)."""
+    path = check_output_file(path, ".mat", option=option)
     contents = mat_contents(model, q_psf, velocity_fps)
     # a NaN or infinite matrix is an error, never written (as every command's result)
     require_finite({name: contents[name] for name in ("A", "B", "C", "D", "parameters")})
@@ -116,6 +117,6 @@ def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path) -> Mat
         options = {"appendmat": False, "oned_as": "column", "do_compression": True, "long_field_names": True}
         scipy.io.savemat(temporary, contents, **options)
 
-    write_file(path, save)
+    write_file(path, save, option=option)
     A = contents["A"]
     return MatExport(path, A.shape[2], A.shape[0], contents["B"].shape[1], contents["C"].shape[0])
