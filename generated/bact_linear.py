@@ -207,8 +207,8 @@ PARAMETER_DESCRIPTIONS = {
     "d_tei": "TEI accelerometer, aft of the shear center",
     "d_teo": "TEO accelerometer, aft of the shear center",
 }
-#: Parameters whose values must be > 0 (a Padé delay, a mode's frequency and mass, a lag's pole).
-POSITIVE_PARAMETERS = ()
+#: Parameters whose values must be > 0 (declared so in the derivation; checked wherever values enter).
+POSITIVE_PARAMETERS = ("gamma_p", "L_t")
 COORDINATE_NAMES = ("h", "theta")
 COORDINATE_LABELS = {
     "h": "plunge",

@@ -146,8 +146,8 @@ def test_mat_json(tmp_path, capsys):
         (["matlab", "--q-psf", "100"], "--q-psf belongs to `bact export mat`"),
         (["matlab", "--velocity-fps", "400"], "--velocity-fps belongs to `bact export mat`"),
         (["fortran"], "invalid choice: 'fortran'"),
-        # values that leave the model no finite answer: an error, no file (the turbulence filter's 1/gamma_p)
-        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "gamma_p=0"], "--set gamma_p=0: the model has"),
+        # values that leave the model no finite answer, or that it refuses: an error, no file
+        (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "gamma_p=0"], "--set gamma_p=0: parameter gamma"),
         (["mat", "--q-psf", "100", "--velocity-fps", "400", "--set", "g=0"], "--set g=0: the model has no finite"),
         # V_ref is the chosen Table 4 column's reference speed (the exported functions take it from the table)
         (["matlab", "--set", "V_ref=300"], "--set V_ref=300: V_ref is the reference speed of the Table 4 column"),

@@ -75,8 +75,10 @@ REFUSED = [
     (["flutter", "--set", "m"], "--set expects NAME=VALUE"),
     # in range, but the model has no finite answer with them: the input's fault, exit 2
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
-    (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: the model has no finite answer"),
-    (["frf", "--q-psf", "125", "--set", "m=7", "--set", "L_t=0"], "--set m=7 L_t=0: the model has no finite answer"),
+    (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),
+    # the turbulence filter's length scale and pole parameter must be positive (declared so)
+    (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: parameter gamma_p must be positive, got 0"),
+    (["rms", "--q-psf", "136", "--set", "L_t=-1"], "--set L_t=-1: parameter L_t must be positive, got -1"),
     # values an analysis cannot work with at all (a zero gain, a zero speed ratio): one line, not a traceback
     (["validate", "--set", "alpha_t=0"], "--set alpha_t=0: the model has no answer with these values"),
     (["validate", "--set", "g=0"], "--set g=0: the model has no answer with these values"),

@@ -1,5 +1,7 @@
 """Tables 1-5 from TOML: values, overrides checked against the model's names, refused files."""
 
+import re
+
 import pytest
 
 from bact_symbolic import load_model, load_parameters
@@ -114,3 +116,28 @@ def test_a_speed_that_is_no_speed_is_refused_by_parameter_vector(speed):
         model.parameter_vector(speed)
     with pytest.raises(InputError, match=r"^velocity_fps must be"):
         model.value("alpha_t", speed)
+
+
+def test_the_turbulence_table_is_refused_where_it_is_ambiguous_or_degenerate(tmp_path):
+    """Two columns at one reference speed (the first was taken silently), a key the table
+    does not hold (a parameter written after it lands there), and a length scale or pole
+    parameter <= 0 (the filter has no finite answer, or is unstable and was blamed on
+    --q-psf and flutter), found by review: refused, naming the file."""
+    text = default_parameter_file().read_text(encoding="utf-8")
+    cases = {
+        ("reference_speed_fps = [100.0, 200.0, 300.0, 400.0]", "reference_speed_fps = [100.0, 400.0, 300.0, 400.0]"):
+            "[turbulence] reference_speed_fps 400 is given twice (which column is it?)",
+        ('source = "Table 4"', 'source = "Table 4"\nK_thetaa = 1.0'): "[turbulence] unknown key 'K_thetaa'",
+        ("L_t = [3.261,", "L_t = [0.0,"): "[turbulence] column at 100 fps: L_t must be positive, got 0",
+        ("gamma_p = [0.546, 0.464,", "gamma_p = [0.546, -0.5,"):
+            "[turbulence] column at 200 fps: gamma_p must be positive, got -0.5",
+    }  # fmt: skip
+    for (old, new), refusal in cases.items():
+        assert old in text
+        path = tmp_path / "p.toml"
+        path.write_text(text.replace(old, new), encoding="utf-8")
+        with pytest.raises(InputError, match="^" + re.escape(f"{path}: {refusal}")):
+            load_model(parameter_file=path)
+    model = load_model()
+    with pytest.raises(InputError, match=r"^parameter L_t must be positive, got -1$"):
+        model.with_parameters(L_t=-1.0)

@@ -117,6 +117,15 @@ def check_positive_values(values: Mapping[str, float], positive, where: str = ""
             raise InputError(f"{where + ': ' if where else ''}parameter {not_positive(name, values[name])}")
 
 
+def check_positive_turbulence(parameters: Parameters, positive, where: str = "") -> None:
+    """The same for the Table 4 columns among ``positive``, in every row."""
+    for name in (n for n in positive if n in TURBULENCE_COLUMNS):
+        for row in parameters.turbulence:
+            if not getattr(row, name) > 0:
+                column = f"[turbulence] column at {row.reference_speed_fps:g} fps"
+                raise InputError(f"{where + ': ' if where else ''}{column}: {not_positive(name, getattr(row, name))}")
+
+
 @dataclass(frozen=True)
 class StateSpaceMatrices:
     """x' = A x + B u, y = C x + D u, with batch axes leading."""
@@ -148,6 +157,7 @@ class Model:
                 "(give them with --set NAME=VALUE, or overrides= in Python)"
             )
         check_positive_values(parameters.values, positive_parameters(module))
+        check_positive_turbulence(parameters, positive_parameters(module))
         self._base = np.array([parameters.values.get(n, math.nan) for n in names])
         self._row_columns = tuple((names.index(n), n) for n in TURBULENCE_NAMES if n in names and n not in parameters)
         self._vectors: dict[float, np.ndarray] = {}
@@ -441,6 +451,7 @@ def _check_file_values(path: Path, parameters: Parameters, positive) -> None:
     for name in positive:
         if name in parameters.values and not parameters[name] > 0:
             raise InputError(f"{_entry_place(path, name)}: parameter {not_positive(name, parameters[name])}")
+    check_positive_turbulence(parameters, positive, str(path))
 
 
 def _entry_place(path: Path, name: str) -> str:

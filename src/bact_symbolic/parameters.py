@@ -175,6 +175,12 @@ def _turbulence_rows(table: object, path: Path) -> tuple[TurbulenceRow, ...]:
     if not isinstance(table, dict):
         raise ParameterError(f"{path}: missing section [turbulence]")
     columns = ("reference_speed_fps", *TURBULENCE_COLUMNS)
+    unknown = sorted(set(table) - {*columns, "units", "source"})
+    if unknown:
+        raise ParameterError(
+            f"{path}: [turbulence] unknown key {unknown[0]!r} (it holds {', '.join(columns)}, units and source; "
+            "a parameter written after the table lands in it: put it above)"
+        )
     lists = {}
     for name in columns:
         column = table.get(name)
@@ -187,6 +193,10 @@ def _turbulence_rows(table: object, path: Path) -> tuple[TurbulenceRow, ...]:
     rows = tuple(TurbulenceRow(*values) for values in zip(*(lists[n] for n in columns), strict=True))
     if any(row.reference_speed_fps <= 0 for row in rows):
         raise ParameterError(f"{path}: [turbulence] reference_speed_fps must be positive")
+    speeds = [row.reference_speed_fps for row in rows]
+    if len(set(speeds)) != len(speeds):
+        twice = next(speed for speed in speeds if speeds.count(speed) > 1)
+        raise ParameterError(f"{path}: [turbulence] reference_speed_fps {twice:g} is given twice (which column is it?)")
     return rows
 
 
