@@ -314,3 +314,18 @@ def test_a_designed_file_with_a_line_break_in_an_option_reads_back(tmp_path):
     header = out.read_text().splitlines()[0]
     assert header.startswith("# LQG") and "--sensors 'tei,teo\\n'" in header and "--set 'K_theta=3000\\n'" in header
     assert bact("flutter", "--controller", str(out)).stdout.startswith("closed loop with ")
+
+
+def test_a_digital_loop_above_nyquist_names_the_option(tmp_path):
+    """The refusal named an internal argument, frequency_hz (found by review)."""
+    controller = tmp_path / "d.toml"
+    controller.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\n'
+                          "D = [[-0.01]]\ndt = 0.1\n")  # fmt: skip
+    refusals = {
+        ("frf", "--q-psf", "100", "--f-max-hz", "8"): "--f-max-hz: a digital loop's response ends at the Nyquist",
+        ("plot", "bode", "--out", str(tmp_path / "p")): "--f-max-hz (default 12 for bode): a digital loop's response",
+    }
+    for args, refusal in refusals.items():
+        done = bact(*args, "--controller", str(controller), check=False)
+        assert done.returncode == 2 and done.stderr.startswith(f"bact: error: {refusal}"), done.stderr
+    assert not (tmp_path / "p").exists()

@@ -126,7 +126,8 @@ def frf(args, model) -> int:
     mach = args.mach
     f = cli._frequency_range(args)
     try:
-        response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output)
+        top = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
+        response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output, top)
     except UnstableLoop as error:  # the condition's fault, as for rms
         raise InputError(f"--q-psf: {error}") from None
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
@@ -291,8 +292,9 @@ def _closed_loop_bode(args, model, controller):
     inputs = (args.input,) if args.input else default_inputs(model, controller)
     f = cli._plot_frequencies(args, "bode")
     output = args.output or cli._preferred(model.sensor_names, figures.output)
+    top = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g} for bode)"
     try:
-        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output)
+        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output, top)
     except UnstableLoop as error:
         option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
         raise InputError(f"{option}: {error}") from None

@@ -91,18 +91,20 @@ def closed_loop_frequency_response(
     frequency_hz,
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
+    top_option: str = "frequency_hz",
 ) -> FrequencyResponse:
     """Closed-loop frequency response at q̄ (psf), U (fps) from surface
     commands (default: those the controller does not drive) to closed-loop
     outputs (default: the plant's), per degree of command, at
-    ``frequency_hz`` (Hz). The loop must be stable."""
+    ``frequency_hz`` (Hz). The loop must be stable; a digital loop's ends at
+    the Nyquist frequency (a higher one is refused naming ``top_option``)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = default_inputs(model, controller) if inputs is None else _surface_inputs(model, inputs)
     loop = _stable_loop(model, controller, q_psf, velocity_fps)
     chosen_outputs = tuple(model.output_names) if outputs is None else _outputs(loop, outputs)
     if loop.digital and f.max() > 0.5 / loop.dt:
         raise InputError(
-            f"frequency_hz: a digital loop's response ends at the Nyquist frequency {0.5 / loop.dt:g} Hz, "
+            f"{top_option}: a digital loop's response ends at the Nyquist frequency {0.5 / loop.dt:g} Hz, "
             f"got {f.max():g} Hz"
         )
     columns = [loop.inputs.index(name) for name in chosen_inputs]
