@@ -76,6 +76,9 @@ REFUSED = [
     # in range, but the model has no finite answer with them: the input's fault, exit 2
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),
+    # the model with these values has no answer at the condition: the refusal says which values (found by review)
+    (["flutter", "--set", "m=0"], "already unstable at the start of the range, q = 0 psf (at 400 fps); with --set m=0"),
+    (["rms", "--q-over-qf", "0.9", "--set", "K_theta=0"], "turbulence is unbounded; with --set K_theta=0"),
     # the turbulence filter's length scale and pole parameter must be positive (declared so)
     (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: parameter gamma_p must be positive, got 0"),
     (["rms", "--q-psf", "136", "--set", "L_t=-1"], "--set L_t=-1: parameter L_t must be positive, got -1"),

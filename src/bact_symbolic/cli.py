@@ -51,7 +51,7 @@ from types import ModuleType
 import numpy as np
 
 from bact_symbolic import __version__, ranges
-from bact_symbolic.errors import InputError, Terminated, raise_terminated
+from bact_symbolic.errors import InputError, ModelAnswerError, Terminated, raise_terminated
 from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 
@@ -372,7 +372,7 @@ def _cmd_rms(args) -> int:
         result = rms_response(model, q, velocity, reference, bandwidth_hz=bandwidth)
     except InputError as error:
         option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
-        raise InputError(f"{option}: {error}") from None
+        raise type(error)(f"{option}: {error}") from None
     payload = {
         "sensor": args.sensor,
         "rms_g": result[args.sensor],
@@ -1101,7 +1101,8 @@ def _main(argv: list[str]) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             return int(args.handler(args) or 0)
     except (UsageError, InputError) as error:
-        print(f"bact: error: {_one_line(error)}", file=sys.stderr)
+        with_set = f"; with --set {assigned}" if isinstance(error, ModelAnswerError) and assigned else ""
+        print(f"bact: error: {_one_line(error)}{with_set}", file=sys.stderr)
         return 2
     except np.linalg.LinAlgError as error:
         # in-range inputs at which a matrix of the model is singular (e.g. the apparent

@@ -5,6 +5,12 @@ class InputError(ValueError):
     """Bad input from a user: the command line reports it in one line, exit 2."""
 
 
+class ModelAnswerError(InputError):
+    """The model, with the values it has, has no answer at the condition asked
+    (unstable from q̄ = 0, not below flutter there, no flutter point to scale by):
+    where ``--set`` values are in play the command line says so."""
+
+
 class Terminated(BaseException):
     """SIGTERM (``kill``, a job scheduler's stop) while the ``bact`` program
     runs: raised like a Ctrl-C, so that temporary output and worker processes

@@ -28,7 +28,7 @@ import numpy as np
 from bact_symbolic import ranges
 from bact_symbolic.analysis import flutter_one, flutter_search, modal
 from bact_symbolic.analysis.modes import InVacuoModes, in_vacuo_modes, track_modes
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.model import Model, check_condition, check_scalar, not_positive
 
 #: Kinds of the first instability ("unstable": already at q̄ = 0, a sample's outcome only).
@@ -298,7 +298,7 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
         return float(np.asarray(growth(np.array([x])))[0])
 
     if values[0] > 0:
-        raise InputError(f"already unstable at the start of the range, q = {q[0]:g} psf")
+        raise ModelAnswerError(f"already unstable at the start of the range, q = {q[0]:g} psf")
     positive = np.nonzero(values > 0)[0]
     end = int(positive[0]) if positive.size else q.size - 1
     bracket = (float(q[end - 1]), float(q[end])) if positive.size else None
@@ -413,7 +413,7 @@ def _point(model: Model, velocity: float, q_max: float, points: int, rtol: float
     solution = flutter_one.solve_one(model, params, velocity, q_max, int(points), rtol, start)
     kind = int(solution.kind[0])
     if kind == flutter_search.UNSTABLE:
-        raise InputError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
+        raise ModelAnswerError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
     eigenvalue, column = complex(solution.eigenvalue[0]), int(solution.column[0])
     frequency = {flutter_search.FLUTTER: abs(eigenvalue.imag) / (2 * math.pi), flutter_search.DIVERGENCE: 0.0}
     mode = start.name(0, column) if column >= 0 else "-"

@@ -30,7 +30,7 @@ from bact_symbolic.analysis.frequency import check_frequencies, evaluate
 from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.reach import reachable_states
 from bact_symbolic.analysis.signals import checked_names
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.model import Model, check_scalar
 from bact_symbolic.parameters import REFERENCE_SPEED
 
@@ -174,7 +174,7 @@ def _noise_block(model: Model, velocity: float, reference: float, sensors: tuple
 def _unbounded(condition, A_reached: np.ndarray) -> InputError:
     q, velocity, _ = condition
     growth = np.linalg.eigvals(A_reached).real.max()
-    return InputError(
+    return ModelAnswerError(
         f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
         "the response to turbulence is unbounded"
     )

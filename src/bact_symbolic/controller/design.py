@@ -34,7 +34,7 @@ import numpy as np
 from bact_symbolic import ranges
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller.file import Controller, command_inputs, make_controller
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.model import Model, check_scalar
 
 
@@ -264,7 +264,9 @@ def evaluate_design(model: Model, design: LqgDesign) -> DesignEvaluation:
     controller, velocity = design.controller, design.velocity_fps
     opened = flutter_point(model, velocity)
     if opened.kind in ("none", "mass-singularity"):
-        raise InputError(f"no open-loop flutter point at {velocity:g} fps ({opened.kind}): no q_f to scale the RMS")
+        raise ModelAnswerError(
+            f"no open-loop flutter point at {velocity:g} fps ({opened.kind}): no q_f to scale the RMS"
+        )
     rms = {}
     for fraction in RMS_FRACTIONS:
         try:
