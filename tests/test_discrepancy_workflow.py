@@ -113,6 +113,7 @@ def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
         assert listed["mode_frequency_hz"]["unit"] == "Hz"
     check_parameters(effect, result["parameters"], truth.notes)
     assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
+    assert "normalized gap of" not in result["description"]  # (it removed most of the gap: no caveat)
     assert [e["effect"] for e in result["effects"]] == [effect]
     if effect != "structural_mode":
         mode_is_refused_or_not_fitted(result)
@@ -205,6 +206,12 @@ def test_paper_static_data_name_te_moment_effectiveness_and_c_malpha():
     assert 0.88 <= named["stability_derivatives"]["factor"] <= 0.97
     assert result["gap_after"] <= 0.65 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert "C_Mα" in result["description"] and "C_Mδ" in result["description"]
+    # the gap the two leave (2.9 noise units) is still resolved: the summary says they may only stand in
+    assert result["gap_resolved"] is False and result["gap_after"] >= 0.3
+    assert (
+        "These effects leave a normalized gap of 2.93 (of 5.31; a model that explains the data leaves less than"
+        in (result["description"])
+    )
     (correlation,) = result["correlations"]
     assert {correlation["first"].split("[")[0], correlation["second"].split("[")[0]} == set(named)
     findings = [f["finding"] for f in result["where"]]

@@ -63,6 +63,11 @@ class Correlation:
 #: (flutter rows alone, four numbers, are often so). The step then names none of them; a lead
 #: of 2 or more ("positive" evidence) names the best.
 AMBIGUOUS_EVIDENCE = 2.0
+#: Effects named that leave this share of the total gap or more, where the noise still
+#: resolves it, are said to leave most of it: what is missing may be outside the catalog
+#: (a pitch spring 10 % stiff left 83 % as four unrelated effects; the tests' hidden catalog
+#: effects, named, leave at most 20 %).
+MOSTLY_LEFT = 0.5
 
 
 @dataclass(frozen=True)
@@ -118,7 +123,23 @@ class Result:
                 f"No effect of the catalog explains the gap (normalized gap {total:.2f}) clearly enough to be "
                 "named; see the findings."
             )
-        return " ".join([*(e.describe(self.baseline.model) for e in self.final.effects), *([tied] if tied else [])])
+        named = [e.describe(self.baseline.model) for e in self.final.effects]
+        left = self.final.gaps.total >= MOSTLY_LEFT * self.baseline.gaps.total and not self.gap_resolved
+        return " ".join([*named, *([self._gap_left()] if left else []), *([tied] if tied else [])])
+
+    @property
+    def gap_resolved(self) -> bool:
+        """Whether the model with the effects named agrees with the data within their noise."""
+        return not self.criterion.open(self.final)
+
+    def _gap_left(self) -> str:
+        """What the effects named leave (``MOSTLY_LEFT`` or more of a gap the noise resolves)."""
+        after, before, resolved = self.final.gaps.total, self.baseline.gaps.total, self.criterion.resolved_gap
+        return (
+            f"{'These effects leave' if len(self.steps) > 1 else 'This effect leaves'} a normalized gap of "
+            f"{after:.2f} (of {before:.2f}; a model that explains the data leaves less than {resolved:g}): what "
+            "is missing may not be in the catalog, and what is named may only stand in for it."
+        )
 
     def correlations(self) -> list[Correlation]:
         """Correlations between the parameters of different effects in the final fit."""
@@ -198,6 +219,7 @@ class Result:
             "uncertainties": effects[0]["uncertainties"] if effects else {},
             "gap_before": self.baseline.gaps.total,
             "gap_after": self.final.gaps.total,
+            "gap_resolved": self.gap_resolved,
             "gaps_before": self.baseline.gaps.to_json(),
             "gaps_after": self.final.gaps.to_json(),
             "where": self.localization.to_json(),
