@@ -539,3 +539,17 @@ def test_a_nul_anywhere_is_refused_and_empty_field_lines_are_skipped(tmp_path):
         load_dataset(folder)
     (folder / "static.csv").write_text(header + "0.65,112,1.6,0,0,0,2.1,ok\n,,,,,,,\n0.65,115,1.6,0,0,0,2.0,ok\n")
     assert list(load_dataset(folder).static.q_psf) == [112.0, 115.0]
+
+
+def test_two_columns_with_no_name_are_named_by_number(tmp_path):
+    """A header ending in ',,' was refused as 'column : column given twice' (found by review);
+    one empty name (a trailing comma, as spreadsheets write) is an ignored extra column."""
+    folder = _copy(tmp_path)
+    path = folder / "flutter.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0] + ",", *(line + "," for line in lines[1:] if line)]) + "\n")
+    assert load_dataset(folder).flutter is not None
+    path.write_text("\n".join([lines[0] + ",,", *(line + ",," for line in lines[1:] if line)]) + "\n")
+    with pytest.raises(DatasetError) as refused:
+        load_dataset(folder)
+    assert str(refused.value) == "flutter.csv, line 1, column 6: a second column with no name"

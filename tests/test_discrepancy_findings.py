@@ -160,3 +160,13 @@ def test_noise_of_channels_too_short_to_estimate_is_said_to_be_assumed(tmp_path,
     (folder / "frf.csv").write_text(frf)
     noise = estimate_noise(load_dataset(folder, model))
     assert "1 of 1 channels too short to tell: 0.05 and 3 deg assumed" in noise.sources["frf"], noise.sources
+
+
+def test_a_model_phase_is_drawn_beside_the_measured_one():
+    """Each curve unwraps from its own first point: a fitted model was drawn 360° above the
+    measured points it fits (found by review). It is shifted by whole turns to sit beside them."""
+    from bact_symbolic.discrepancy.report import _beside
+
+    measured = np.linspace(-10.0, -250.0, 60)
+    for turns in (-2, -1, 1, 3):
+        np.testing.assert_allclose(_beside(measured + 360 * turns + 4.0, measured), measured + 4.0)

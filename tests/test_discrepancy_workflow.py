@@ -132,10 +132,13 @@ def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
 @pytest.mark.slow
 def test_no_effect_answers_none(tmp_path):
     _, folder = dataset_for("none", tmp_path)
-    result = run(folder).to_json()
+    result = run(folder, out=tmp_path / "out").to_json()
     assert result["effect"] == "none"
     assert result["effects"] == []
     assert result["gap_before"] < 0.3
+    # its model folder is the paper's model, and says that nothing was fitted (it said "fitted", found by review)
+    parameters = (tmp_path / "out" / "model" / "parameters.toml").read_text(encoding="utf-8")
+    assert "named no effect" in parameters.splitlines()[0] and "fitted by" not in parameters
 
 
 @pytest.mark.slow

@@ -267,7 +267,9 @@ class _Table:
         (header_line, header_cells), rows = records[0], records[1:]
         header = [cell.strip() for cell in header_cells]
         seen = set()
-        for column in header:
+        for number, column in enumerate(header, start=1):
+            if column in seen and not column:
+                raise DatasetError(f"{self.name}, line {header_line}, column {number}: a second column with no name")
             if column in seen:
                 raise DatasetError(f"{self.name}, line {header_line}, column {column}: column given twice")
             seen.add(column)

@@ -48,10 +48,10 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
                 magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label="paper's model")
                 magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
                 measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
-                offset = 360 * np.round((np.degrees(np.angle(base[i][0])) - measured_phase[0]) / 360)
-                phase.plot(c.frequency_hz, measured_phase + offset, ".", ms=2, color="0.4")
+                phase.plot(c.frequency_hz, measured_phase, ".", ms=2, color="0.4")
                 for response, style, color in ((base[i], "-", "tab:blue"), (augmented[i], "--", "tab:red")):
-                    phase.plot(c.frequency_hz, np.degrees(np.unwrap(np.angle(response))), style, lw=1, color=color)
+                    phase.plot(c.frequency_hz, _beside(np.degrees(np.unwrap(np.angle(response))), measured_phase),
+                               style, lw=1, color=color)  # fmt: skip
                 unit = per_degree(model.output_units[c.output])[0]
                 magnitude.set_title(f"{words[c.input]} → {c.output.upper()}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
@@ -64,6 +64,13 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
             figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
             written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
     return written
+
+
+def _beside(phase_deg: np.ndarray, measured_deg: np.ndarray) -> np.ndarray:
+    """A model's unwrapped phase (deg) shifted by the whole turns that put it nearest the
+    measured one (each curve unwraps from its own first point: a fit drawn 360° away
+    looked far off, found by review)."""
+    return phase_deg + 360 * np.round(np.median(measured_deg - phase_deg) / 360)
 
 
 def residual_map(result, folder: Path) -> list[Path]:

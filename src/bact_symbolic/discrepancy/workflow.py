@@ -497,7 +497,10 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     parameters = final.model.parameters
     parameters = replace(parameters, sources={**parameters.sources, **dict.fromkeys(fitted, source)})
     files = dict(derived.files)
-    title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
+    if final.effects:
+        title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
+    else:  # (no effect named: nothing was fitted, found by review)
+        title = f"Parameter values of the model (Tables 1-5: bact discrepancy named no effect in {result.dataset.name})"
     manifest = json.loads(derived.files[MANIFEST_NAME])["parameters"]
     declared = [p["name"] for p in manifest]
     # an augmentation's parameters reach the fitted model as overrides, without units: the manifest has them
