@@ -275,6 +275,23 @@ def test_cli_json_and_plots(tmp_path, capsys):
     assert again["samples"] == payload["samples"]  # deterministic with --seed
 
 
+def test_a_set_value_a_samples_file_replaces_is_refused(tmp_path, capsys):
+    """The file's K_theta replaced the --set one in every row, silently (found by review); an
+    uncertainty file's law takes the --set value as its default mean, so there both are used."""
+    samples = tmp_path / "s.csv"
+    samples.write_text("K_theta\n3000\n3100\n")
+    assert main(["montecarlo", "--samples-file", str(samples), "--set", "K_theta=2000"]) == 2
+    assert capsys.readouterr().err == (
+        f"bact: error: --set K_theta=2000: {samples} gives K_theta in every row: set it in one place\n"
+    )
+    assert main(["montecarlo", "--samples-file", str(samples), "--set", "K_h=2000", "--json"]) == 0
+    law = tmp_path / "u.toml"
+    law.write_text("[parameters.K_theta]\ndistribution = 'normal'\nrelative_std = 0.05\n")
+    capsys.readouterr()
+    assert main(["montecarlo", "--uncertainty", str(law), "--samples", "3", "--set", "K_theta=2000", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["distributions"] == ["K_theta: normal, mean 2000, std 100"]
+
+
 @pytest.mark.parametrize(
     "argv, match",
     [
