@@ -282,3 +282,19 @@ def test_ctrl_c_on_a_local_cluster_is_one_line_and_stops_the_workers(tmp_path):
     while any(Path(f"/proc/{pid}").exists() for pid in started) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert [pid for pid in started if Path(f"/proc/{pid}").exists()] == []
+
+
+def test_a_bad_dataset_is_refused_before_a_scheduler_is_tried(tmp_path, capsys, monkeypatch):
+    """The discrepancy tried an unreachable scheduler for its whole timeout before it read
+    the dataset (found by review); montecarlo already checked its samples first."""
+    from bact_symbolic.cli import main
+
+    def never(*args, **kwargs):
+        raise AssertionError("the scheduler was tried before the dataset was checked")
+
+    monkeypatch.setattr("bact_symbolic.distributed.executor", never)
+    (tmp_path / "static.csv").write_text(
+        "mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,pitch_deg\n0.77,120,1.4,0,0,nan\n"
+    )
+    assert main(["discrepancy", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert capsys.readouterr().err.startswith("bact: error: static.csv, line 2, column pitch_deg: 'nan' is not")

@@ -477,3 +477,19 @@ def test_a_bad_speed_names_only_its_own_value(model):
     with pytest.raises(InputError) as refused:
         model.matrices(125.0, 400.0, reference_speed_fps=-1.0)
     assert str(refused.value) == "reference_speed_fps must be positive and finite, got -1.0"
+
+
+def test_an_empty_folder_name_and_a_model_on_a_command_without_one(capsys):
+    """An empty name was read as the current folder ('.: not a model folder'); a --model on a
+    command that takes none (derive, effects) was loaded, its code run, before the parse
+    refused it (found by review)."""
+    from bact_symbolic.cli import main
+
+    refusals = {
+        ("flutter", "--model", ""): "bact: error: argument --model: give a folder name (got an empty one)\n",
+        ("discrepancy", ""): "bact: error: the dataset folder's name is empty: give a folder\n",
+        ("effects", "--model", "/nonexistent"): "bact: error: unrecognized arguments: --model /nonexistent\n",
+    }
+    for argv, refusal in refusals.items():
+        assert main(list(argv)) == 2
+        assert capsys.readouterr().err == refusal

@@ -641,16 +641,18 @@ def _cmd_discrepancy(args) -> int:
             bar.set_postfix_str(message, refresh=False)
             bar.update(1)
 
+    from bact_symbolic.discrepancy.dataset import load_dataset
     from bact_symbolic.distributed import InProcess, executor
 
     writing = contextlib.nullcontext(None)
     if args.out is not None:
         inputs = command_inputs(args, args.dataset)
         writing = output_folder(args.out, "bact discrepancy", force=args.force, keep=inputs)
+    dataset = load_dataset(args.dataset, model)  # (checked before a cluster is started or reached)
     try:
         with executor(args.scheduler, args.workers) as cluster, writing as out:
             mapper = map if isinstance(cluster, InProcess) else cluster.map  # the fits of each round
-            result = run(args.dataset, out=out, model=model, progress=progress, mapper=mapper)
+            result = run(dataset, out=out, model=model, progress=progress, mapper=mapper)
     finally:
         if bar is not None:
             bar.close()
@@ -1060,10 +1062,17 @@ def _one_line(message: str) -> str:
 
 
 def _model_dir_argument(argv: Sequence[str]) -> str | None:
-    """The ``--model DIR`` of a command line, before the full parse (its names shape the parser)."""
+    """The ``--model DIR`` of a command line, before the full parse (its names shape the parser);
+    None for a command that takes no model (the full parse refuses its --model), and an
+    empty name refused (it would be read as the current folder)."""
     pre = _Parser(add_help=False)
+    pre.add_argument("command", nargs="?")
     pre.add_argument("--model", default=None)
     known, _ = pre.parse_known_args(list(argv))
+    if known.command not in MODEL_COMMANDS or known.model is None:
+        return None
+    if not known.model.strip():
+        raise UsageError("argument --model: give a folder name (got an empty one)")
     return known.model
 
 

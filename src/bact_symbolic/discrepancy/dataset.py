@@ -427,6 +427,8 @@ def read_toml(path: Path) -> dict:
 def load_dataset(folder: str | Path, model=None) -> Dataset:
     """Read and check a measured dataset folder. Surface, output and sensor
     names are those of ``model`` (default: the paper's, ``load_model()``)."""
+    if not str(folder).strip():  # (Path("") is the current folder)
+        raise DatasetError("the dataset folder's name is empty: give a folder")
     folder = Path(folder)
     try:
         is_folder = folder.is_dir()

@@ -244,14 +244,15 @@ class Result:
 
 
 def run(
-    dataset_dir: str | Path,
+    dataset_dir: str | Path | Dataset,
     out: str | Path | None = None,
     model: Model | None = None,
     progress: Callable[..., None] | None = None,
     workers: int = 1,
     mapper: Mapper = map,
 ) -> Result:
-    """Run the workflow on a dataset folder; write into the folder ``out``
+    """Run the workflow on a dataset folder (or a ``Dataset`` loaded from one for
+    this model); write into the folder ``out``
     only if given (``bact discrepancy --out`` gives a temporary folder that
     ``bact_symbolic.output`` checks first and puts in place at the end).
     ``workers`` processes derive the augmented models while fits run (0:
@@ -267,7 +268,7 @@ def run(
 
     start = time.perf_counter()
     say = _Progress(progress)
-    dataset = load_dataset(dataset_dir, model)
+    dataset = dataset_dir if isinstance(dataset_dir, Dataset) else load_dataset(dataset_dir, model)
     base = model or load_model()
     noise = estimate_noise(dataset)
     # Small matrices: threaded BLAS only contends for the cores the
