@@ -312,6 +312,8 @@ def test_a_closed_pipe_ends_quietly():
         ("s = '''\n0x1\n'''\nv = +1_000.5", (4, "+1_000.5")),
         ('name = "3_000 0x1"  # 1_0', None),  # strings and comments are not numbers
         ("lag_amplitude_1 = 0.3\n[surfaces.te_2]\nx = -1.5e-3", None),  # keys with digits
+        ("[design]\n1_000 = 5\nnote = { 0x1 = 2 }", None),  # bare keys of digits are names (found by review)
+        ("[design]\n1_000 = 0x5", (2, "0x5")),
     ],
 )
 def test_toml_numbers_other_than_plain_decimal_are_found(text, found):

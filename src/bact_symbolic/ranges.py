@@ -46,15 +46,19 @@ def parse_number(text: str) -> float:
 _TOML_NUMBER_TOKEN = re.compile(
     r"(?<![\w.])[+-]?(?:0[xob][0-9A-Fa-f_]+|[0-9][0-9_]*(?:\.[0-9_]*)?(?:[eE][+-]?[0-9_]+)?)(?![\w.])"
 )
+_KEY_FOLLOWS = re.compile(r"\s*=(?!=)")  # (after a token: it is a key, not a value)
 _TOML_STRING = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'')
 
 
 def _toml_numbers(text: str) -> Iterator[tuple[int, str]]:
-    """(line, token) of every number in TOML ``text``, strings and comments left out."""
+    """(line, token) of every number in TOML ``text``, strings, comments and keys
+    (a bare key of digits, ``1_000 = 5``, is a name) left out."""
     blanked = _TOML_STRING.sub(lambda match: "\n" * match.group().count("\n") + '""', text)
     for number, line in enumerate(blanked.split("\n"), start=1):  # (TOML's lines end at \n only)
-        for found in _TOML_NUMBER_TOKEN.finditer(line.split("#", 1)[0]):
-            yield number, found.group()
+        content = line.split("#", 1)[0]
+        for found in _TOML_NUMBER_TOKEN.finditer(content):
+            if not _KEY_FOLLOWS.match(content, found.end()):
+                yield number, found.group()
 
 
 def _other_form(token: str) -> bool:
