@@ -155,6 +155,7 @@ def test_bad_toml_is_refused_naming_file_and_key(model, tmp_path, change, messag
         ({"inputs": np.array(["tei", "nope", "pitch"], dtype=object)}, "key inputs: unknown plant output 'nope'"),
         ({"dt": -1.0}, "key dt: must be zero"),
         ({"D": None}, "missing key D"),
+        ({"dt": np.inf}, "key dt: must be finite, got inf"),  # (not np.float64(inf), found by review)
     ],
 )
 def test_bad_mat_is_refused_naming_file_and_key(model, tmp_path, fields, message):

@@ -138,7 +138,10 @@ def make_controller(
 
 
 def _show(value, limit: int = 60) -> str:
-    """``repr(value)`` on one line, cut to ``limit`` characters."""
+    """``repr(value)`` on one line, cut to ``limit`` characters; a numpy number or
+    array (from a .mat file) as the plain value or list it holds (not ``np.float64(inf)``)."""
+    if isinstance(value, np.generic | np.ndarray):
+        value = value.tolist()
     text = " ".join(repr(value).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
