@@ -141,3 +141,19 @@ def test_the_turbulence_table_is_refused_where_it_is_ambiguous_or_degenerate(tmp
     model = load_model()
     with pytest.raises(InputError, match=r"^parameter L_t must be positive, got -1$"):
         model.with_parameters(L_t=-1.0)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ((100.0, 0.05, [0.1, 0.2]), "delta_rad must end in an axis of 3 surface angles (te, us, ls), got shape (2,)"),
+        ((100.0, 0.05, 0.1), "delta_rad must end in an axis of 3 surface angles (te, us, ls), got shape ()"),
+        ((100.0, "a"), "theta_t_rad must be a number, got 'a'"),
+        ((100.0, float("nan")), "theta_t_rad must be finite, got nan"),
+    ],
+)
+def test_equilibrium_arguments_are_checked_by_name(args, message):
+    """A bare ValueError from the generated module, or numpy's, before (found by review)."""
+    with pytest.raises(InputError) as refused:
+        load_model().equilibrium(*args)
+    assert str(refused.value) == message

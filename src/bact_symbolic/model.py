@@ -428,10 +428,14 @@ class Model:
         """Eq 19: q_0 (``coordinate_names``, ft and rad) for turntable angle and
         surface angles in rad (last axis in ``surface_names`` order; default all zero)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
-        theta_t = np.asarray(theta_t_rad, dtype=float)
-        delta = np.zeros(len(self.surface_names)) if delta_rad is None else np.asarray(delta_rad, dtype=float)
-        if not (np.all(np.isfinite(theta_t)) and np.all(np.isfinite(delta))):
-            raise InputError("theta_t and the surface angles must be finite")
+        theta_t = check_condition("theta_t_rad", theta_t_rad, any_sign=True)
+        surfaces = len(self.surface_names)
+        delta = np.zeros(surfaces) if delta_rad is None else check_condition("delta_rad", delta_rad, any_sign=True)
+        if delta.ndim == 0 or delta.shape[-1] != surfaces:
+            raise InputError(
+                f"delta_rad must end in an axis of {surfaces} surface angles ({', '.join(self.surface_names)}), "
+                f"got shape {delta.shape}"
+            )
         return self.module.equilibrium(self.parameter_vector(), q, theta_t, delta)
 
 
