@@ -501,6 +501,15 @@ def test_a_near_miss_of_a_column_is_refused_not_ignored(tmp_path, file, old, new
         ("flutter.csv", "velocity_fps", "speed_fps", 2, "velocity_fps", "dataset.toml's velocity_fps = 380.0 is used"),
         ("frf.csv", "velocity_fps", "velocity", 2, "velocity_fps", "dataset.toml's velocity_fps = 380.0 is used"),
         ("frf.csv", "coherence", "coh", 8, "coherence", "none is used"),
+        (
+            "flutter.csv",
+            "velocity_fps",
+            "true_airspeed_fps",
+            2,
+            "velocity_fps",
+            "dataset.toml's velocity_fps = 380.0 is used",
+        ),  # noqa: E501
+        ("static.csv", "delta_ls_deg", "delta_ls_deg_meas", 6, "delta_ls_deg", "it is taken as 0.0"),
     ],
 )
 def test_a_column_that_names_an_absent_one_is_refused(tmp_path, file, old, new, column, meant, instead):
@@ -516,6 +525,26 @@ def test_a_column_that_names_an_absent_one_is_refused(tmp_path, file, old, new, 
         f"{file}, line 1, column {column}: unknown column {new!r} where there is no {meant} column ({instead}): "
         f"name it {meant} if it is that, or give it another name"
     )
+
+
+@pytest.mark.parametrize(
+    "file, old, new",
+    [
+        ("flutter.csv", "velocity_fps", "fan_speed_rpm"),
+        ("flutter.csv", "velocity_fps", "speed_of_sound_fps"),
+        ("flutter.csv", "velocity_fps", "vel_gain"),
+        ("static.csv", "mach", "machine_id"),
+        ("static.csv", "delta_ls_deg", "ls_hydraulic_psi"),
+        ("frf.csv", "coherence", "coh_avg_count"),
+    ],
+)
+def test_a_column_with_a_word_of_its_own_is_another_quantity(tmp_path, file, old, new):
+    """A test log's fan speed, speed of sound or machine id share a word with an absent
+    column but are other quantities: ignored, as extra columns are (a first rule refused
+    them, found by review); the stand-in (dataset.toml's speed and Mach, LS at 0) is used."""
+    folder = _copy(tmp_path)
+    _edit(folder, file, old, new)
+    assert load_dataset(folder) is not None
 
 
 def test_extra_columns_of_other_things_are_still_ignored(tmp_path):

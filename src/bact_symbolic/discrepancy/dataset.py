@@ -55,8 +55,11 @@ SURFACE_COLUMN = re.compile(r"delta_[a-z][a-z0-9]*_deg")
 REQUIRED_STATIC_SURFACES = 2
 #: Words of a column name that say nothing of which column it is (units, and the
 #: word every deflection column has), and words that name the same thing.
-_GENERIC_WORDS = frozenset({"deg", "rad", "fps", "psf", "hz", "g", "s", "ft", "delta"})
-_SAME_WORD = {"speed": "velocity", "vel": "velocity"}
+#: Words that qualify a quantity without changing which it is are left out too.
+_GENERIC_WORDS = frozenset(
+    {"deg", "rad", "fps", "psf", "hz", "g", "s", "ft", "delta", "number", "meas", "measured", "true", "actual"}
+)
+_SAME_WORD = {"speed": "velocity", "vel": "velocity", "airspeed": "velocity", "coh": "coherence"}
 #: Longest dataset name, characters.
 MAX_NAME_LENGTH = 200
 
@@ -247,10 +250,9 @@ def _words(column: str) -> set[str]:
 
 
 def _alike(words: set[str], others: set[str]) -> bool:
-    """A word of one is a word of the other, or (three letters or more) begins one (``coh``, coherence)."""
-    return any(
-        a == b or (min(len(a), len(b)) >= 3 and (a.startswith(b) or b.startswith(a))) for a in words for b in others
-    )
+    """Every word of one is a word of the other (``delta_ls`` of ``delta_ls_deg``, ``speed_fps``
+    of ``velocity_fps``), not merely one in common (``fan_speed_rpm`` is another quantity)."""
+    return bool(words) and words <= others
 
 
 class _Table:
@@ -309,7 +311,8 @@ class _Table:
         """An extra column is ignored, but not one that names what an absent column
         stands for (``delta_ls``, ``ls_deg`` beside no ``delta_ls_deg``: LS would be
         taken as undeflected; ``speed_fps`` beside no ``velocity_fps``: dataset.toml's
-        speed would be used): it shares a word, not a unit, with that column (``_alike``)."""
+        speed would be used): its words, units and qualifiers left out, are that
+        column's (``_alike``)."""
         absent = [k for k in (*self.defaults, *OPTIONAL_COLUMNS) if k not in header]
         for number, column in enumerate(header, start=1):
             if column in known or SURFACE_COLUMN.fullmatch(column):
