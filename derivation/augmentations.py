@@ -149,9 +149,9 @@ class StructuralMode(Augmentation):
 
     def declare(self, system: System) -> SymbolTable:
         a = SymbolTable()
-        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency", positive=True)
+        a.declare("mode_frequency_hz", r"f_{\xi}", "Hz", "further structural mode: frequency", must_be_positive=True)
         a.declare("mode_damping_ratio", r"\zeta_{\xi}", "-", "further structural mode: damping ratio")
-        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass", positive=True)
+        a.declare("mode_mass", r"\mu_{\xi}", "slug", "further structural mode: modal mass", must_be_positive=True)
         a.declare(
             "mode_phi_h", r"\phi_{h}", "ft/ft", "aerodynamic mode shape: downward motion of the shear center per unit ξ"
         )
@@ -213,7 +213,7 @@ class TimeDelay(Augmentation):
 
     def declare(self, system: System) -> SymbolTable:
         a = SymbolTable()
-        a.declare("delay_s", r"\tau", "s", "pure delay in every command path", positive=True)
+        a.declare("delay_s", r"\tau", "s", "pure delay in every command path", must_be_positive=True)
         return a
 
     def neutral(self, system: System) -> dict[str, float]:
@@ -246,7 +246,7 @@ class CirculatoryLags(Augmentation):
         for i in range(1, self.options["count"] + 1):
             a.declare(f"lag_amplitude_{i}", rf"A_{{{i}}}", "-", f"circulatory lag {i}: amplitude")
             pole = f"circulatory lag {i}: reduced pole (on the semichord)"
-            a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", pole, positive=True)
+            a.declare(f"lag_pole_{i}", rf"b_{{{i}}}", "-", pole, must_be_positive=True)
         return a
 
     def neutral(self, system: System) -> dict[str, float]:

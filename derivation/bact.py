@@ -101,8 +101,8 @@ def declare_parameters(system: System) -> SymbolTable:
         p.declare(f"omega_{s.name}", rf"\omega_{{{s.latex}}}", "rad/s", f"{s.abbreviation} actuator frequency")
     p.declare("alpha_t", r"\alpha_{t}", "fps", "turbulence gain")
     p.declare("beta_p", r"\beta_{p}", "-", "turbulence zero parameter")
-    p.declare("gamma_p", r"\gamma_{p}", "-", "turbulence pole parameter", positive=True)  # (a stable filter)
-    p.declare("L_t", "L_{t}", "ft", "turbulence length scale", positive=True)
+    p.declare("gamma_p", r"\gamma_{p}", "-", "turbulence pole parameter", must_be_positive=True)
+    p.declare("L_t", "L_{t}", "ft", "turbulence length scale", must_be_positive=True)
     p.declare("V_ref", "V", "fps", "turbulence reference speed")
     for sensor in system.sensors:
         p.declare(

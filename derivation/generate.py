@@ -240,7 +240,7 @@ def linear_context(d: Derivation, versions: str, template: str) -> dict:
         "parameter_names": [s.name for s in d.parameters.symbols],
         "parameter_units": [(e.name, e.unit) for e in d.parameters.entries.values()],
         "parameter_descriptions": [(e.name, e.description) for e in d.parameters.entries.values()],
-        "positive_parameters": [e.name for e in d.parameters.entries.values() if e.positive],
+        "positive_parameters": [e.name for e in d.parameters.entries.values() if e.must_be_positive],
         "coordinate_names": [s.name for s in coordinates],
         "coordinate_labels": [(s.name, s.label) for s in coordinates],
         "coordinate_units": [(s.name, COORDINATE_UNITS.get(s.name, "-")) for s in coordinates],
@@ -432,7 +432,7 @@ def manifest(d: Derivation, versions: str, values: Parameters) -> dict:
                 "unit": e.unit,
                 "description": e.description,
                 "value_known": e.name in known,
-                "positive": e.positive,
+                "positive": e.must_be_positive,
             }
             for e in d.parameters.entries.values()
         ],

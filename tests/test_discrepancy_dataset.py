@@ -508,7 +508,7 @@ def test_a_near_miss_of_a_column_is_refused_not_ignored(tmp_path, file, old, new
             2,
             "velocity_fps",
             "dataset.toml's velocity_fps = 380.0 is used",
-        ),  # noqa: E501
+        ),
         ("static.csv", "delta_ls_deg", "delta_ls_deg_meas", 6, "delta_ls_deg", "it is taken as 0.0"),
     ],
 )

@@ -141,6 +141,9 @@ def test_the_turbulence_table_is_refused_where_it_is_ambiguous_or_degenerate(tmp
     model = load_model()
     with pytest.raises(InputError, match=r"^parameter L_t must be positive, got -1$"):
         model.with_parameters(L_t=-1.0)
+    # a column's value an override replaces is not used, so not refused (it was, found by review)
+    path.write_text(text.replace("L_t = [3.261,", "L_t = [0.0,"), encoding="utf-8")
+    assert load_model(parameter_file=path, overrides={"L_t": 5.0}).value("L_t", 100.0) == 5.0
 
 
 @pytest.mark.parametrize(
@@ -150,10 +153,11 @@ def test_the_turbulence_table_is_refused_where_it_is_ambiguous_or_degenerate(tmp
         ((100.0, 0.05, 0.1), "delta_rad must end in an axis of 3 surface angles (te, us, ls), got shape ()"),
         ((100.0, "a"), "theta_t_rad must be a number, got 'a'"),
         ((100.0, float("nan")), "theta_t_rad must be finite, got nan"),
+        (([100.0, 110.0, 120.0], [0.05, 0.1]), "the shapes of q_psf (3,), theta_t_rad (2,), delta_rad () do not"),
     ],
 )
 def test_equilibrium_arguments_are_checked_by_name(args, message):
     """A bare ValueError from the generated module, or numpy's, before (found by review)."""
     with pytest.raises(InputError) as refused:
         load_model().equilibrium(*args)
-    assert str(refused.value) == message
+    assert str(refused.value).startswith(message)

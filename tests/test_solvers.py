@@ -87,6 +87,19 @@ def test_assignment_with_infinite_costs_ends():
     inf = np.inf
     assert list(assignment(np.array([[1.0, inf], [inf, inf]]))) == [0, 1]
     assert list(assignment(np.array([[inf, inf, inf], [0.2, 0.1, 5.0], [0.1, 0.3, 5.0]]))) == [2, 1, 0]
+    # scattered infinite costs: a matching with fewer of them is the cheaper, as scipy's (found by review)
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(2, 7))
+        cost = 10 * rng.random((n, n))
+        cost[rng.random((n, n)) < 0.4] = inf
+        try:
+            best = cost[linear_sum_assignment(cost)].sum()
+        except ValueError:  # (no finite matching)
+            continue
+        assert cost[range(n), assignment(cost)].sum() == pytest.approx(best, rel=1e-12)
     # costs near the float maximum (the potentials' sums overflowed to inf: it looped forever too)
     assert sorted(assignment(np.array([[inf, 1e308], [inf, 1e308]]))) == [0, 1]
     assert list(assignment(np.array([[-1e308, 1e308], [1e308, -1e308]]))) == [0, 1]

@@ -300,7 +300,8 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     for name in ("mode_mass", "mode_frequency_hz"):
         with pytest.raises(InputError, match=f"^parameter {name} must be positive, got -1$"):
             bact_symbolic.load_model(model_dir=mode_dir, overrides={name: -1.0})
-    assert mode.with_parameters(mode_damping_ratio=-0.01).positive_parameters  # (a damping ratio may be negative)
+    damped = mode.with_parameters(mode_damping_ratio=-0.01)  # (a damping ratio may be negative: not declared positive)
+    assert damped.parameters["mode_damping_ratio"] == -0.01 and "mode_damping_ratio" not in damped.positive_parameters
     # the folder's own file, by line
     edited = tmp_path / "lag"
     shutil.copytree(lag_dir, edited)

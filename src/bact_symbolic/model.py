@@ -109,6 +109,12 @@ def not_positive(name: str, value: float) -> str:
     return f"{name} must be positive, got {value:.6g}"
 
 
+def first_not_positive(values: np.ndarray) -> int | None:
+    """The index of the first of ``values`` (1-D) that is not > 0 (NaN included), or None."""
+    bad = ~(np.asarray(values) > 0)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
 def check_positive_values(values: Mapping[str, float], positive, where: str = "") -> None:
     """InputError (prefixed with ``where``) for the first value in ``values`` of a
     parameter of ``positive`` that is not > 0."""
@@ -118,8 +124,9 @@ def check_positive_values(values: Mapping[str, float], positive, where: str = ""
 
 
 def check_positive_turbulence(parameters: Parameters, positive, where: str = "") -> None:
-    """The same for the Table 4 columns among ``positive``, in every row."""
-    for name in (n for n in positive if n in TURBULENCE_COLUMNS):
+    """The same for the Table 4 columns among ``positive``, in every row (a name an
+    override gives is not taken from the rows)."""
+    for name in (n for n in positive if n in TURBULENCE_COLUMNS and n not in parameters.values):
         for row in parameters.turbulence:
             if not getattr(row, name) > 0:
                 column = f"[turbulence] column at {row.reference_speed_fps:g} fps"
@@ -237,7 +244,8 @@ class Model:
 
     @property
     def positive_parameters(self) -> tuple[str, ...]:
-        """The parameters whose values must be > 0 (the augmentations' delay, mode frequency and mass, lag poles)."""
+        """The parameters whose values must be > 0 (the turbulence's L_t and gamma_p; an augmentation's
+        delay, mode frequency and mass, lag poles)."""
         return positive_parameters(self.module)
 
     @property
@@ -436,6 +444,7 @@ class Model:
                 f"delta_rad must end in an axis of {surfaces} surface angles ({', '.join(self.surface_names)}), "
                 f"got shape {delta.shape}"
             )
+        _check_broadcast(q_psf=q, theta_t_rad=theta_t, delta_rad=np.empty(delta.shape[:-1]))  # (its batch axes)
         return self.module.equilibrium(self.parameter_vector(), q, theta_t, delta)
 
 

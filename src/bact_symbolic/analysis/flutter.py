@@ -29,7 +29,7 @@ from bact_symbolic import ranges
 from bact_symbolic.analysis import flutter_one, flutter_search, modal
 from bact_symbolic.analysis.modes import InVacuoModes, in_vacuo_modes, track_modes
 from bact_symbolic.errors import InputError, ModelAnswerError
-from bact_symbolic.model import Model, check_condition, check_scalar, not_positive
+from bact_symbolic.model import Model, check_condition, check_scalar, first_not_positive, not_positive
 
 #: Kinds of the first instability ("unstable": already at q̄ = 0, a sample's outcome only).
 KINDS = flutter_search.KIND_NAMES
@@ -448,8 +448,8 @@ def flutter_rows(
         raise InputError(f"parameter_vectors row {bad} is not finite")
     for name in model.positive_parameters:
         column = params[:, model.parameter_names.index(name)]
-        if not np.all(column > 0):
-            bad = int(np.argmax(~(column > 0)))
+        bad = first_not_positive(column)
+        if bad is not None:
             raise InputError(f"parameter_vectors row {bad}: {not_positive(name, column[bad])}")
     speeds = check_condition("velocity_fps", velocity_fps)
     if speeds.ndim > 1 or speeds.size not in (1, params.shape[0]):

@@ -165,10 +165,12 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     n = a.shape[0]
     finite = np.isfinite(a)
     ceiling = float(np.abs(a[finite]).max(initial=0.0))
-    if ceiling > 1e300:  # (scaled: the potentials' sums would overflow to inf, and the search loop forever)
+    if ceiling > 1e290:  # (scaled: the potentials' sums would overflow to inf, and the search loop forever)
         a, ceiling = a / ceiling, 1.0
-    if not finite.all():  # (an infinite or NaN cost, as of a root at a mass singularity: dearer than any finite one)
-        a = np.where(finite, a, 2.0 * ceiling + 1.0)
+    if not finite.all():
+        # an infinite or NaN cost (a root at a mass singularity) stands in as dearer than any n
+        # finite ones together: a matching with fewer of them is always the cheaper
+        a = np.where(finite, a, (2 * n + 1) * ceiling + 1.0)
     rows = a.tolist()
     u, v = [0.0] * (n + 1), [0.0] * (n + 1)  # row and column potentials (1-based, 0 a virtual row)
     row_of, previous = [0] * (n + 1), [0] * (n + 1)  # the row matched to each column (0: none)

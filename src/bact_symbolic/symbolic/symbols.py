@@ -17,7 +17,7 @@ class Declared:
     latex: str
     unit: str
     description: str
-    positive: bool = False  # its value must be > 0 (a checked domain, not a SymPy assumption)
+    must_be_positive: bool = False  # its value must be > 0 (a checked domain, not a SymPy assumption)
 
     @property
     def name(self) -> str:
@@ -35,9 +35,15 @@ class SymbolTable:
     entries: dict[str, Declared] = field(default_factory=dict)
 
     def declare(
-        self, name: str, latex: str, unit: str = "-", description: str = "", positive: bool = False, **assumptions
+        self,
+        name: str,
+        latex: str,
+        unit: str = "-",
+        description: str = "",
+        must_be_positive: bool = False,
+        **assumptions,
     ) -> sp.Symbol:
-        """A new real symbol; ``positive``: every value given for it must be > 0
+        """A new real symbol; ``must_be_positive``: every value given for it must be > 0
         (checked where values enter; the symbol carries no SymPy assumption, so
         the equations are the same either way)."""
         if name in self.entries:
@@ -45,7 +51,7 @@ class SymbolTable:
         if not name.isidentifier():
             raise ValueError(f"symbol name {name!r} is not a Python identifier")
         symbol = sp.Symbol(name, real=True, **assumptions)
-        self.entries[name] = Declared(symbol, latex, unit, description, positive)
+        self.entries[name] = Declared(symbol, latex, unit, description, must_be_positive)
         return symbol
 
     def __getitem__(self, name: str) -> sp.Symbol:

@@ -40,7 +40,7 @@ import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import not_positive
+from bact_symbolic.model import first_not_positive, not_positive
 from bact_symbolic.parameters import REFERENCE_SPEED, REFERENCE_SPEED_FIXED
 
 KINDS = {
@@ -197,8 +197,8 @@ def sample_parameters(
                 f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
                 f"{ranges.PARAMETER.refusal(f'{values[row, column]:.6g}')}; give a narrower distribution"
             )
-        if law.parameter in positive and not np.all(values[:, column] > 0):
-            row = int(np.argmax(~(values[:, column] > 0)))
+        row = first_not_positive(values[:, column]) if law.parameter in positive else None
+        if row is not None:
             raise InputError(
                 f"{source + ': ' if source else ''}[parameters.{law.parameter}]: draw {row + 1} of {count}: "
                 f"{not_positive(law.parameter, values[row, column])}; give a narrower normal, or a lognormal"

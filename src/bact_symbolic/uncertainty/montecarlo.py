@@ -28,7 +28,7 @@ import numpy as np
 from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
 from bact_symbolic.distributed import InProcess
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import Model, check_scalar, not_positive
+from bact_symbolic.model import Model, check_scalar, first_not_positive, not_positive
 from bact_symbolic.uncertainty.distributions import Samples
 
 #: Rows per task (fixed, so that the chunks do not depend on the executor).
@@ -120,8 +120,8 @@ def _base_and_columns(model: Model, samples: Samples, velocity_fps: float) -> tu
     """The model's parameter vector at the speed and the samples' columns in it
     (a sample not > 0 for a parameter that must be is refused, by row)."""
     for column, name in enumerate(samples.parameters):
-        if name in model.positive_parameters and not np.all(samples.values[:, column] > 0):
-            row = int(np.argmax(~(samples.values[:, column] > 0)))
+        row = first_not_positive(samples.values[:, column]) if name in model.positive_parameters else None
+        if row is not None:
             raise InputError(f"{samples.source}: sample {row + 1}: {not_positive(name, samples.values[row, column])}")
     names = tuple(model.parameter_names)
     base = np.asarray(model.parameter_vector(velocity_fps), dtype=float)
