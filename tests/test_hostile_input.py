@@ -79,6 +79,9 @@ REFUSED = [
     # the model with these values has no answer at the condition: the refusal says which values (found by review)
     (["flutter", "--set", "m=0"], "already unstable at the start of the range, q = 0 psf (at 400 fps); with --set m=0"),
     (["rms", "--q-over-qf", "0.9", "--set", "K_theta=0"], "turbulence is unbounded; with --set K_theta=0"),
+    (["rms", "--q-over-qf", "0.9", "--set", "K_theta=300000"], "there is none (none); with --set K_theta=300000"),
+    (["plot", "psd", "--set", "K_theta=20000", "--out", "p"], "(no flutter point up to 1000 psf at 400 fps for"),
+    (["plot", "psd", "--q-psf", "100", "--set", "zeta_theta=-0.5", "--out", "p"], "unbounded; with --set zeta_theta"),
     # the turbulence filter's length scale and pole parameter must be positive (declared so)
     (["rms", "--q-psf", "100", "--set", "gamma_p=0"], "--set gamma_p=0: parameter gamma_p must be positive, got 0"),
     (["rms", "--q-psf", "136", "--set", "L_t=-1"], "--set L_t=-1: parameter L_t must be positive, got -1"),

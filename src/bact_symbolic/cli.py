@@ -362,7 +362,9 @@ def _cmd_rms(args) -> int:
         fraction = args.q_over_qf
         point = flutter_point(model, velocity)
         if point.kind in ("none", "mass-singularity"):
-            raise InputError(f"--q-over-qf needs a flutter point; at {velocity:g} fps there is none ({point.kind})")
+            raise ModelAnswerError(
+                f"--q-over-qf needs a flutter point; at {velocity:g} fps there is none ({point.kind})"
+            )
         q_flutter = point.q_psf
         q = fraction * q_flutter
     else:
@@ -528,7 +530,10 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
     except InputError:  # e.g. unstable wind-off: the figures are drawn without a flutter marker
         flutter = None
     if "psd" in kinds and q is None and (flutter is None or flutter.kind != "flutter"):
-        raise InputError(f"psd: give --q-psf (no flutter point at {velocity:g} fps for the 0.9 q_f default)")
+        searched = f" up to {flutter.q_max_psf:g} psf" if flutter is not None else ""
+        raise ModelAnswerError(
+            f"psd: give --q-psf (no flutter point{searched} at {velocity:g} fps for the 0.9 q_f default)"
+        )
     figures = paper.FREQUENCY_RESPONSE
     files: list[Path] = []
     notes: list[str] = []
@@ -567,7 +572,7 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             try:
                 psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
             except InputError as error:
-                raise InputError(f"{'--q-psf' if q is not None else 'psd'}: {error}") from None
+                raise type(error)(f"{'--q-psf' if q is not None else 'psd'}: {error}") from None
             files += plots.psd_plot(psd, out / ("psd" if args.sensor is None else f"psd_{sensor}"))
     return files, notes
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.controller.file import Controller, load_controller
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 
 
 def _cli():
@@ -126,10 +126,12 @@ def frf(args, model) -> int:
     mach = args.mach
     f = cli._frequency_range(args)
     try:
-        top = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
-        response = closed_loop_frequency_response(model, controller, q, velocity, f, args.input, args.output, top)
+        f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
+        response = closed_loop_frequency_response(
+            model, controller, q, velocity, f, args.input, args.output, f_max_option
+        )
     except UnstableLoop as error:  # the condition's fault, as for rms
-        raise InputError(f"--q-psf: {error}") from None
+        raise ModelAnswerError(f"--q-psf: {error}") from None
     magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
     unit = response.units[args.output]
     driven = model.command_input(args.input) in controller.outputs
@@ -181,7 +183,7 @@ def rms(args, model) -> int:
         result = closed_loop_rms(model, controller, q, velocity, reference)
     except UnstableLoop as error:  # the condition's fault; a refused controller names its file itself
         option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
-        raise InputError(f"{option}: {error}") from None
+        raise ModelAnswerError(f"{option}: {error}") from None
     payload = {
         "sensor": args.sensor,
         "rms_g": result[args.sensor],
@@ -292,12 +294,12 @@ def _closed_loop_bode(args, model, controller):
     inputs = (args.input,) if args.input else default_inputs(model, controller)
     f = cli._plot_frequencies(args, "bode")
     output = args.output or cli._preferred(model.sensor_names, figures.output)
-    top = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g} for bode)"
+    f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g} for bode)"
     try:
-        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output, top)
+        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output, f_max_option)
     except UnstableLoop as error:
         option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
-        raise InputError(f"{option}: {error}") from None
+        raise ModelAnswerError(f"{option}: {error}") from None
 
 
 # ---------------------------------------------------------------- margins, design
