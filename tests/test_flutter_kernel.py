@@ -18,6 +18,7 @@ class Synthetic:
     aeroelastic block A(q̄) given by a function of q̄ (one parameter, unused)."""
 
     parameter_names = ("unused",)
+    positive_parameters = ()  # (none must be > 0: flutter_rows checks the model's)
 
     def __init__(self, block, states, coordinates, mass):
         self._block = block
