@@ -115,8 +115,26 @@ def test_the_cdf_figure_counts_what_the_probability_counts(model):
     assert below == result.summary.probability_q_below == 0.75 and q[0] == 0.0
     singular = run_montecarlo(model, random_samples(model, 3, seed=8, spread=0.02), 10.0)
     curve = cdf_figure(singular).axes[0].lines[0]
-    np.testing.assert_array_equal(curve.get_xdata(), np.sort(singular.rows.q_psf))
-    assert curve.get_ydata()[-1] == 1.0
+    # the samples, between a start at 0 and an end held at the last value (so one sample is a step)
+    np.testing.assert_array_equal(curve.get_xdata()[1:-1], np.sort(singular.rows.q_psf))
+    np.testing.assert_array_equal(curve.get_ydata(), [0.0, 1 / 3, 2 / 3, 1.0, 1.0])
+
+
+def test_figures_with_nothing_to_count_say_so(model):
+    """No sample unstable in range drew empty axes with made-up ranges, one sample a bar
+    spread over ±0.5 psf (found by review): the panels say there is nothing, one value is one bar."""
+    from bact_symbolic.uncertainty.plots import cdf_figure, histogram_figure
+
+    stiff = np.array([[20 * model.parameters["K_theta"]]])
+    none = run_montecarlo(model, Samples(("K_theta",), np.repeat(stiff, 3, axis=0), "test"), 400.0, q_max_psf=100.0)
+    texts = [t.get_text() for axis in histogram_figure(none).axes for t in axis.texts]
+    assert texts == ["no sample became unstable up to 100 psf", "no sample fluttered up to 100 psf"]
+    assert [t.get_text() for t in cdf_figure(none).axes[0].texts] == ["no sample became unstable up to 100 psf"]
+    one = run_montecarlo(model, Samples(("K_theta",), np.array([[model.parameters["K_theta"]]]), "test"), 400.0)
+    top = histogram_figure(one).axes[0]
+    (bar,) = top.patches
+    assert bar.get_height() == 1 and bar.get_width() < 1e-2 * one.rows.q_psf[0]
+    assert "1 sample\n" in top.get_title()
 
 
 def test_mass_singularity_rows(model):

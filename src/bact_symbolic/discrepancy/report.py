@@ -47,11 +47,14 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
                 magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
                 magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label="paper's model")
                 magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
-                measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
+                # every curve on the paper model's branch (noise-free, from the principal value at the
+                # first frequency): the data unwrapped from a first point near ±180 deg moved a panel a turn
+                base_phase = np.degrees(np.unwrap(np.angle(base[i])))
+                measured_phase = _beside(np.degrees(np.unwrap(np.radians(c.phase_deg))), base_phase)
                 phase.plot(c.frequency_hz, measured_phase, ".", ms=2, color="0.4")
-                for response, style, color in ((base[i], "-", "tab:blue"), (augmented[i], "--", "tab:red")):
-                    phase.plot(c.frequency_hz, _beside(np.degrees(np.unwrap(np.angle(response))), measured_phase),
-                               style, lw=1, color=color)  # fmt: skip
+                phase.plot(c.frequency_hz, base_phase, "-", lw=1, color="tab:blue")
+                augmented_phase = _beside(np.degrees(np.unwrap(np.angle(augmented[i]))), measured_phase)
+                phase.plot(c.frequency_hz, augmented_phase, "--", lw=1, color="tab:red")
                 unit = per_degree(model.output_units[c.output])[0]
                 magnitude.set_title(f"{words[c.input]} → {c.output.upper()}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
@@ -66,11 +69,11 @@ def frf_overlays(result, predictor, folder: Path) -> list[Path]:
     return written
 
 
-def _beside(phase_deg: np.ndarray, measured_deg: np.ndarray) -> np.ndarray:
-    """A model's unwrapped phase (deg) shifted by the whole turns that put it nearest the
-    measured one (each curve unwraps from its own first point: a fit drawn 360° away
+def _beside(phase_deg: np.ndarray, reference_deg: np.ndarray) -> np.ndarray:
+    """An unwrapped phase (deg) shifted by the whole turns that put it nearest ``reference_deg``
+    (each curve unwraps from its own first point: a fit drawn 360° from the data it fits
     looked far off, found by review)."""
-    return phase_deg + 360 * np.round(np.median(measured_deg - phase_deg) / 360)
+    return phase_deg + 360 * np.round(np.median(reference_deg - phase_deg) / 360)
 
 
 def residual_map(result, folder: Path) -> list[Path]:

@@ -108,7 +108,8 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
 
 def text(result, files) -> str:
     s = result.summary
-    lines = [f"Monte Carlo flutter at {result.velocity_fps:g} fps: {len(result.samples)} samples ({result.executor})"]
+    count = f"{len(result.samples)} sample{'s' if len(result.samples) != 1 else ''}"
+    lines = [f"Monte Carlo flutter at {result.velocity_fps:g} fps: {count} ({result.executor})"]
     lines.append("  outcomes: " + ", ".join(f"{n} {kind}" for kind, n in s.counts.items() if n))
     for label, stats, unit in (("q_f", s.q_psf, "psf"), ("f_f", s.frequency_hz, "Hz")):
         if stats.rows:

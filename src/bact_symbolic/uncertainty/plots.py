@@ -16,19 +16,39 @@ def _found(result):
 
 
 def histogram_figure(result):
-    """Histograms of q_f (flutter and divergence rows) and f_f (flutter rows)."""
+    """Histograms of q_f (flutter and divergence rows) and f_f (flutter rows); a panel
+    with nothing to count says so, and samples all at one value are one bar there."""
     found, flutter = _found(result)
+    q_max = result.rows.q_max_psf
     with _style():
         figure, (top, bottom) = _figure(2)
-        top.hist(result.rows.q_psf[found], bins="auto", color="tab:blue")
+        _histogram(top, result.rows.q_psf[found], "tab:blue", f"no sample became unstable up to {q_max:g} psf")
         top.set_xlabel(r"first instability $\bar q_f$ (psf)")
-        top.set_ylabel("samples")
-        bottom.hist(result.rows.frequency_hz[flutter], bins="auto", color="tab:orange")
+        _histogram(bottom, result.rows.frequency_hz[flutter], "tab:orange", f"no sample fluttered up to {q_max:g} psf")
         bottom.set_xlabel("flutter frequency $f_f$ (Hz)")
-        bottom.set_ylabel("samples")
         counts = ", ".join(f"{n} {k}" for k, n in result.summary.counts.items() if n)
-        top.set_title(f"Monte Carlo at {result.velocity_fps:g} fps: {len(result.samples)} samples\n({counts})")
+        top.set_title(f"Monte Carlo at {result.velocity_fps:g} fps: {_samples(len(result.samples))}\n({counts})")
     return figure
+
+
+def _histogram(axis, values: np.ndarray, color: str, nothing: str) -> None:
+    """A histogram of ``values`` on ``axis``; ``nothing`` written there if there are none."""
+    axis.set_ylabel("samples")
+    if values.size == 0:
+        axis.text(0.5, 0.5, nothing, transform=axis.transAxes, ha="center", va="center")
+        axis.set_xticks([])
+        axis.set_yticks([])
+        return
+    if np.ptp(values) == 0:  # (one value: one bar, not a spread of ±0.5 around it)
+        width = 1e-3 * max(abs(float(values[0])), 1.0)
+        axis.bar(values[:1], [values.size], width=width, color=color)
+        axis.set_xlim(values[0] - 50 * width, values[0] + 50 * width)
+        return
+    axis.hist(values, bins="auto", color=color)
+
+
+def _samples(count: int) -> str:
+    return f"{count} sample{'s' if count != 1 else ''}"
 
 
 def cdf_figure(result):
@@ -39,10 +59,18 @@ def cdf_figure(result):
     limited = _found(result)[0] | (kind == "mass-singularity")
     q = np.sort(np.concatenate([result.rows.q_psf[limited], np.zeros(np.count_nonzero(kind == "unstable"))]))
     n = len(result.samples)
+    q_max = result.rows.q_max_psf
     with _style():
         figure, (axis,) = _figure()
         label = r"P($\bar q_f \leq \bar q$) (unstable wind-off at 0, singular mass at its $\bar q$)"
-        axis.step(q, np.arange(1, q.size + 1) / n, where="post", label=label)
+        if q.size:  # (from a little before the first to a little after the last: one sample is a visible step)
+            pad = 0.05 * (float(np.ptp(q)) or max(float(q[-1]), 1.0))
+            x = np.concatenate([[max(float(q[0]) - pad, 0.0)], q, [float(q[-1]) + pad]])
+            axis.step(x, np.concatenate([[0.0], np.arange(1, q.size + 1) / n, [q.size / n]]), where="post", label=label)
+        else:
+            axis.text(0.5, 0.5, f"no sample became unstable up to {q_max:g} psf", transform=axis.transAxes,
+                      ha="center", va="center")  # fmt: skip
+            axis.set_xlim(0.0, q_max)
         threshold = result.summary.q_threshold_psf
         if threshold is not None:
             label = f"P(q_f < {threshold:g} psf) = {result.summary.probability_q_below:.4g}"
@@ -50,8 +78,9 @@ def cdf_figure(result):
         axis.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
         axis.set_ylabel("cumulative probability")
         axis.set_ylim(0.0, 1.0)
-        axis.set_title(f"Empirical CDF of the first instability, {n} samples, {result.velocity_fps:g} fps")
-        axis.legend()
+        axis.set_title(f"Empirical CDF of the first instability, {_samples(n)}, {result.velocity_fps:g} fps")
+        if axis.get_legend_handles_labels()[0]:
+            axis.legend()
     return figure
 
 
