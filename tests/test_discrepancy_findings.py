@@ -170,3 +170,11 @@ def test_a_model_phase_is_drawn_beside_the_measured_one():
     measured = np.linspace(-10.0, -250.0, 60)
     for turns in (-2, -1, 1, 3):
         np.testing.assert_allclose(_beside(measured + 360 * turns + 4.0, measured), measured + 4.0)
+
+
+def test_a_rise_of_the_gap_is_written_with_the_digits_that_show_it():
+    """A candidate refused for raising the gap by 3e-9 read 'from 2.18 to 2.18' (found by review)."""
+    from bact_symbolic.discrepancy.workflow import _distinct
+
+    assert _distinct(2.1834254807, 2.1834254833) == ("2.183425481", "2.183425483")
+    assert _distinct(2.1, 3.4) == ("2.10", "3.40")

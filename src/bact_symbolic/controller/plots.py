@@ -90,7 +90,7 @@ def root_locus_comparison_figure(
             f"Closed-loop root locus (grey: open loop), $\\bar q$ = {closed.q_psf[0]:g} (x) to "
             f"{closed.q_psf[-1]:g} psf (o), {closed.velocity_fps:g} fps"
         )
-        axis.legend(loc="lower left")
+        axis.legend(loc="best")  # (fixed at lower left it hid a plunge branch, found by review)
     return figure
 
 

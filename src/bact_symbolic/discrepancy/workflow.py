@@ -451,8 +451,19 @@ def _contradicts(current: Fit, fit: Fit) -> str | None:
         said = ", ".join(f"{k} {before.get(k, 0.0):.2f} -> {after[k]:.2f}" for k in worse)
         return f"it contradicts the {', '.join(worse)} data (gap {said} noise units)"
     if fit.gaps.total > current.gaps.total:
-        return f"it raises the total gap from {current.gaps.total:.2f} to {fit.gaps.total:.2f} noise units"
+        before_text, after_text = _distinct(current.gaps.total, fit.gaps.total)
+        return f"it raises the total gap from {before_text} to {after_text} noise units"
     return None
+
+
+def _distinct(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` to two decimals, or to as many more as tell them apart (a rise of
+    3e-9 read 'from 2.18 to 2.18', found by review)."""
+    for decimals in range(2, 13):
+        texts = f"{a:.{decimals}f}", f"{b:.{decimals}f}"
+        if texts[0] != texts[1]:
+            return texts
+    return f"{a:.17g}", f"{b:.17g}"
 
 
 def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
