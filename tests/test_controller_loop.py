@@ -463,3 +463,22 @@ def test_a_variance_below_zero_beyond_rounding_is_no_rms(model, folder, monkeypa
     rms = closed_loop_rms(model, K, 120.0, 400.0)
     first, second = rms.rms[next(iter(rms.rms))], list(rms.rms.values())[1]
     assert np.isnan(first) and second == 0.0, rms.rms
+
+
+def test_the_boundary_figure_marks_divergence_apart_from_flutter(model):
+    """The shipped LQG loop's first instability is the wing's static divergence up to 450 fps and
+    flutter above: drawn as one 'flutter' line it read as flutter suppressed to 426 psf (found by
+    review). Divergence points are open diamonds, labelled so."""
+    from bact_symbolic.analysis.flutter import flutter_boundary
+    from bact_symbolic.controller.flutter import closed_loop_flutter_boundary
+    from bact_symbolic.controller.plots import boundary_figure
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    speeds = [400.0, 550.0]
+    closed = closed_loop_flutter_boundary(model, load_controller(EXAMPLE, model), speeds)
+    assert closed.kind == ("divergence", "flutter")
+    axis = boundary_figure(flutter_boundary(model, speeds), closed, "LQG").axes[0]
+    marked = {line.get_label(): line for line in axis.lines if not line.get_label().startswith("_")}
+    assert set(marked) == {"open loop: flutter", "LQG: flutter", "LQG: divergence"}
+    assert list(marked["LQG: divergence"].get_xdata()) == [400.0] and marked["LQG: divergence"].get_marker() == "D"
+    assert "first instability" in axis.get_ylabel()

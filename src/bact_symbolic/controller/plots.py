@@ -95,21 +95,30 @@ def root_locus_comparison_figure(
 
 
 def boundary_figure(opened: FlutterBoundary, closed, label: str = "closed loop"):
-    """Flutter q̄ (psf) against speed (fps) with and without the controller;
-    a speed at which the closed loop stays stable over the searched range is
-    drawn at the range's end with an upward arrow."""
+    """The first instability's q̄ (psf) against speed (fps) with and without the
+    controller, flutter and static divergence marked apart (a flat line of
+    divergence read as flutter suppressed to it, found by review); a speed at
+    which the closed loop stays stable over the searched range is drawn at the
+    range's end with an upward arrow."""
     with _style():
         figure, (axis,) = _figure()
-        axis.plot(opened.velocity_fps, opened.q_psf, "o-", color="0.4", label="open loop")
-        q = np.asarray(closed.q_psf, dtype=float)
-        stable = ~np.isfinite(q)
-        axis.plot(closed.velocity_fps[~stable], q[~stable], "s-", label=label)
+        for boundary, name, marker, color in ((opened, "open loop", "o", "0.4"), (closed, label, "s", "tab:blue")):
+            q = np.asarray(boundary.q_psf, dtype=float)
+            kind = np.array(boundary.kind)
+            found = np.isfinite(q)
+            axis.plot(boundary.velocity_fps[found], q[found], "-", color=color)
+            for what, style, face in (("flutter", marker, color), ("divergence", "D", "none")):
+                shown = kind == what
+                if shown.any():
+                    axis.plot(boundary.velocity_fps[shown], q[shown], style, color=color, markerfacecolor=face,
+                              linestyle="none", label=f"{name}: {what}")  # fmt: skip
+        stable = ~np.isfinite(np.asarray(closed.q_psf, dtype=float))
         if stable.any():
             top = np.array([p.q_max_psf for p in closed.points])[stable]
             axis.plot(closed.velocity_fps[stable], top, "^", label=f"{label}: stable up to here")
         axis.set_xlabel("speed U (fps)")
-        axis.set_ylabel(r"flutter dynamic pressure $\bar q_f$ (psf)")
-        axis.set_title("Flutter boundary with and without the controller")
+        axis.set_ylabel(r"first instability $\bar q$ (psf)")
+        axis.set_title("Flutter and divergence boundary with and without the controller")
         axis.set_ylim(bottom=0.0)
         axis.legend()
     return figure
