@@ -221,3 +221,25 @@ def test_figures_of_a_model_unstable_wind_off_are_drawn(tmp_path):
         result = subprocess.run([*command, "--out", str(out)], capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, result.stderr
         assert (out / f"{kind}.png").is_file()
+
+
+def test_a_mode_has_one_colour_in_the_v_g_and_the_root_locus():
+    """The two figures' data order their modes differently; colours followed that order, so
+    a mode changed colour between them on a model with a further mode and a lag (found by
+    review). They are taken by name now."""
+    from bact_symbolic.derivation import bact, generate
+    from bact_symbolic.derivation.augmentations import spec
+    from bact_symbolic.model import Model
+
+    augmentations = (spec("structural_mode"), spec("circulatory_lags", count=1))
+    derivation = bact.derive(augmentations=augmentations, nonlinear=False)
+    module = generate.module_from_source(generate.render_linear(derivation), "augmented")
+    values = {"mode_frequency_hz": 6.0, "mode_phi_h": 0.3, "mode_phi_theta": 0.5, "lag_amplitude_1": 0.3}
+    model = Model(generate.known_values(derivation), module).with_parameters(lag_pole_1=0.2, **values)
+    grid = np.linspace(0.0, 250.0, 26)
+    colours = {}
+    for figure in (plots.vg_figure(vg_data(model, grid, 400.0)), plots.root_locus_figure(root_locus_data(model, grid))):
+        for line in figure.axes[0].lines:
+            if line.get_label().endswith("mode"):
+                assert colours.setdefault(line.get_label(), line.get_color()) == line.get_color(), line.get_label()
+    assert len(colours) == 4, colours

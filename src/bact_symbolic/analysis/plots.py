@@ -37,6 +37,10 @@ STYLE = {
 }
 
 
+#: matplotlib's default colour cycle, named (modes take them by name: ``mode_colours``).
+MODE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+
+
 def _figure(rows: int = 1, sharex: bool = False):
     from matplotlib.figure import Figure
 
@@ -125,6 +129,12 @@ def mode_label(name: str) -> str:
     return name if name.split()[-1:] == ["mode"] else f"{name} mode"
 
 
+def mode_colours(names) -> dict[str, str]:
+    """One colour per mode name, the same in every figure of a model (by name, not by the
+    column order of each figure's data: the V-g and the root locus differed, found by review)."""
+    return {name: MODE_COLOURS[i % len(MODE_COLOURS)] for i, name in enumerate(sorted(set(names)))}
+
+
 def marked(point: FlutterPoint | None, q_psf: np.ndarray, kinds: tuple[str, ...] | None = None) -> bool:
     """Whether a figure over the q̄ grid ``q_psf`` (psf) marks ``point``: one
     (of ``kinds``, if given) at a finite q̄ within the grid's range."""
@@ -142,13 +152,12 @@ def vg_figure(vg: VgData, flutter: FlutterPoint | None = None, closed_loop: bool
     says so in the title."""
     with _style():
         figure, (damping, frequency) = _figure(2, sharex=True)
-        colours: dict[str, str] = {}
+        colours, labelled = mode_colours(vg.modes), set()
         for k, name in enumerate(vg.modes):
-            colour = colours.get(name)
-            label = None if colour else mode_label(name)
-            (line,) = damping.plot(vg.q_psf, vg.damping_ratio[:, k], color=colour, label=label)
-            frequency.plot(vg.q_psf, vg.frequency_hz[:, k], color=line.get_color(), label=label)
-            colours[name] = line.get_color()
+            label = None if name in labelled else mode_label(name)
+            labelled.add(name)
+            damping.plot(vg.q_psf, vg.damping_ratio[:, k], color=colours[name], label=label)
+            frequency.plot(vg.q_psf, vg.frequency_hz[:, k], color=colours[name], label=label)
         damping.axhline(0.0, color="black", linewidth=0.8)
         if marked(flutter, vg.q_psf):
             label = f"{flutter.kind}: {flutter.q_psf:.1f} psf"
@@ -183,14 +192,14 @@ def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
     """Wing eigenvalues in the complex plane as q̄ rises; markers at the first and last q̄."""
     with _style():
         figure, (axis,) = _figure()
-        colours = {}
+        colours, labelled = mode_colours(data.modes), set()
         for k, name in enumerate(data.modes):
             values = data.eigenvalues[:, k]
-            colour = colours.get(name)
-            (line,) = axis.plot(values.real, values.imag, color=colour, label=None if colour else mode_label(name))
-            colours[name] = line.get_color()
-            axis.plot(values.real[0], values.imag[0], "x", color=line.get_color())
-            axis.plot(values.real[-1], values.imag[-1], "o", color=line.get_color(), markersize=4)
+            label = None if name in labelled else mode_label(name)
+            labelled.add(name)
+            axis.plot(values.real, values.imag, color=colours[name], label=label)
+            axis.plot(values.real[0], values.imag[0], "x", color=colours[name])
+            axis.plot(values.real[-1], values.imag[-1], "o", color=colours[name], markersize=4)
         if marked(flutter, data.q_psf, ("flutter", "divergence")):
             axis.plot(
                 [0.0, 0.0],

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterBoundary, FlutterPoint, RootLocusData
-from bact_symbolic.analysis.plots import STYLE, marked
+from bact_symbolic.analysis.plots import STYLE, marked, mode_colours
 from bact_symbolic.controller.margins import Margins
 
 
@@ -57,19 +57,17 @@ def root_locus_comparison_figure(
         for k in range(opened.eigenvalues.shape[1]):
             values = opened.eigenvalues[:, k]
             axis.plot(values.real, values.imag, color="0.6", linewidth=1.0, label="open loop" if k == 0 else None)
-        colours = {}
+        colours, labelled = mode_colours(closed.modes), set()
         for k, name in enumerate(closed.modes):
             values = closed.eigenvalues[:, k]
-            colour = colours.get(name)
-            if colour:
-                label = None
-            else:
+            label = None
+            if name not in labelled:
                 group = closed.eigenvalues[:, [i for i, n in enumerate(closed.modes) if n == name]]
                 label = f"closed: {name}" + ("" if in_view(group) else " (off axis)")
-            (line,) = axis.plot(values.real, values.imag, color=colour, label=label)
-            colours[name] = line.get_color()
-            axis.plot(values.real[0], values.imag[0], "x", color=line.get_color())
-            axis.plot(values.real[-1], values.imag[-1], "o", color=line.get_color(), markersize=4)
+            labelled.add(name)
+            axis.plot(values.real, values.imag, color=colours[name], label=label)
+            axis.plot(values.real[0], values.imag[0], "x", color=colours[name])
+            axis.plot(values.real[-1], values.imag[-1], "o", color=colours[name], markersize=4)
         for point, data, marker, label in (
             (open_point, opened, "k*", "open-loop"),
             (closed_point, closed, "r*", "closed-loop"),
