@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
-from bact_symbolic import ranges
+from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 
 #: Keys of a surface table, and the parameter stems its optional ``values`` may set.
@@ -156,14 +156,9 @@ def default_system_file() -> Path:
 def load_system(path: str | Path | None = None) -> System:
     """Read and check a system file (default: the shipped ``bact-system.toml``)."""
     path = Path(path) if path is not None else default_system_file()
-    if not path.is_file():
-        raise SystemFileError(f"{path}: no such system file" if not path.exists() else f"{path}: not a file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark, as the other input files allow)
-    except UnicodeDecodeError as error:
-        raise SystemFileError(f"{path}: not UTF-8 text ({error.reason} at byte {error.start})") from None
-    except OSError as error:
-        raise SystemFileError(f"{path}: cannot be read ({error.strerror})") from None
+    text = textfile.read_text(path, error=SystemFileError)  # (a non-UTF-8 byte named by line, as in every input)
+    if text is None:
+        raise SystemFileError(f"{path}: no such system file")
     return parse_system(text, str(path))
 
 

@@ -161,3 +161,18 @@ def test_equilibrium_arguments_are_checked_by_name(args, message):
     with pytest.raises(InputError) as refused:
         load_model().equilibrium(*args)
     assert str(refused.value).startswith(message)
+
+
+def test_a_parameter_or_system_file_not_utf8_is_named_by_line(tmp_path):
+    """Both gave the byte offset ('position 4597', 'at byte 18'), where every other input names the
+    line (found by review); both read through textfile.read_text now."""
+    from bact_symbolic.derivation.system import SystemFileError, load_system
+
+    path = tmp_path / "f.toml"
+    path.write_bytes(default_parameter_file().read_bytes().replace(b"Table", b"T\xe9ble", 1))
+    line = default_parameter_file().read_bytes().split(b"Table", 1)[0].count(b"\n") + 1
+    with pytest.raises(ParameterError, match=rf"^{re.escape(str(path))}, line {line}: not UTF-8 text \(byte 0xe9\)$"):
+        load_parameters(path)
+    path.write_bytes(b'[system]\nname = "x"\n# caf\xe9\n')
+    with pytest.raises(SystemFileError, match=rf"^{re.escape(str(path))}, line 3: not UTF-8 text \(byte 0xe9\)$"):
+        load_system(path)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic import ranges
+from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 
 TURBULENCE_COLUMNS = ("alpha_t", "beta_p", "gamma_p", "L_t")
@@ -138,14 +138,12 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
     """Read a parameter file (default: the package's Tables 1–5) and apply
     ``overrides`` (name → value)."""
     path = Path(path) if path is not None else default_parameter_file()
+    text = textfile.read_text(path, error=ParameterError)  # (a non-UTF-8 byte named by line, as in every input)
+    if text is None:
+        raise ParameterError(f"{path}: no such parameter file")
     try:
-        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark, as the other input files allow)
         ranges.check_toml_numbers(text, str(path), ParameterError)
         data = tomllib.loads(text)
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: no such parameter file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ParameterError(f"{path}: cannot be read ({error})") from None
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{path}: {error}") from None
     entries: dict[str, tuple[float, str, str]] = {}
