@@ -178,3 +178,18 @@ def test_a_rise_of_the_gap_is_written_with_the_digits_that_show_it():
 
     assert _distinct(2.1834254807, 2.1834254833) == ("2.183425481", "2.183425483")
     assert _distinct(2.1, 3.4) == ("2.10", "3.40")
+
+
+def test_an_effect_whose_values_sit_within_their_uncertainty_of_neutral_is_not_determined():
+    """A lag fitted at A = 0.138 ± 10.5, b = 0.005 ± 1.43 (neutral 0 and 0.1), named from an
+    unstable row's stand-in, read as a finding (found by review): it is marked undetermined."""
+    from bact_symbolic.discrepancy.effects import Candidate
+    from bact_symbolic.discrepancy.fit import EffectFit, Estimate
+
+    candidate = Candidate("unsteady_aerodynamics", (), ("lag_amplitude", "lag_pole"))
+    loose = (Estimate("lag_amplitude", "-", 0.138, 10.5), Estimate("lag_pole", "-", 0.005, 1.43))
+    assert not EffectFit(candidate, loose, (0.0, 0.1)).determined
+    tight = (Estimate("lag_amplitude", "-", 0.138, 0.01), Estimate("lag_pole", "-", 0.005, 1.43))
+    assert EffectFit(candidate, tight, (0.0, 0.1)).determined
+    nan = (Estimate("lag_amplitude", "-", 0.138, float("nan")), Estimate("lag_pole", "-", 0.005, float("nan")))
+    assert not EffectFit(candidate, nan, (0.0, 0.1)).determined  # (no uncertainty: nothing shown determined)

@@ -62,6 +62,17 @@ class EffectFit:
 
     candidate: Candidate
     estimates: tuple[Estimate, ...]
+    #: The fitted parameters' values without the effect (``Effect.neutral``), in ``estimates``' order.
+    neutral: tuple[float, ...] = ()
+
+    @property
+    def determined(self) -> bool:
+        """Whether the data determine the effect: some fitted value lies more than one
+        standard deviation from its value without the effect (an effect fitted at
+        0.138 ± 10.5 from a neutral 0 is not, found by review)."""
+        if len(self.neutral) != len(self.estimates):
+            return True
+        return any(abs(e.value - n) > e.sigma for e, n in zip(self.estimates, self.neutral, strict=True))
 
     @property
     def values(self) -> dict[str, float]:
@@ -72,13 +83,21 @@ class EffectFit:
         return {e.name: e.sigma for e in self.estimates}
 
     def describe(self, model: Model) -> str:
-        return self.candidate.effect.text(model, self.candidate.labels, self.values, self.sigmas) + self._bounds(
-            model, str
-        )
+        text = self.candidate.effect.text(model, self.candidate.labels, self.values, self.sigmas)
+        return text + self._bounds(model, str) + self._undetermined()
 
     def describe_tex(self, model: Model) -> str:
         text = self.candidate.effect.tex(model, self.candidate.labels, self.values, self.sigmas)
-        return text + self._bounds(model, lambda name: r"\texttt{" + name.replace("_", r"\_") + "}")
+        pinned = self._bounds(model, lambda name: r"\texttt{" + name.replace("_", r"\_") + "}")
+        return text + pinned + self._undetermined()
+
+    def _undetermined(self) -> str:
+        if self.determined:
+            return ""
+        return (
+            " (The data do not determine it: each fitted value is within one standard deviation of its value "
+            "without the effect.)"
+        )
 
     def at_bounds(self, model: Model) -> list[str]:
         """The fitted parameters that ended on a bound of their range (within 1e-4 of its width):
@@ -536,7 +555,7 @@ class Fitter:
                 Estimate(p.name, p.unit, float(outcome.x[k + i]), float(outcome.sigma[k + i]))
                 for i, p in enumerate(parameters[k : k + n])
             )
-            effects.append(EffectFit(c, estimates))
+            effects.append(EffectFit(c, estimates, tuple(float(v) for v in c.effect.neutral(model, c.labels))))
             k += n
         fitted = model.with_parameters(**overrides(task.candidates, model, outcome.x))
         return Fit(tuple(effects), fitted, outcome.residuals, outcome.chi_square, outcome.n_residuals,

@@ -164,6 +164,7 @@ class Result:
                     "parameters": {**c.labels, **effect.values},
                     "uncertainties": _finite_or_none(effect.sigmas),
                     "description": effect.describe(self.baseline.model),
+                    "determined": effect.determined,
                     "evidence": step.chosen.evidence,
                     "gap_after": step.fit.gaps.total,
                     "gaps_after": step.fit.gaps.to_json(),
