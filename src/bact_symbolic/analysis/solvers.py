@@ -163,11 +163,13 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise InputError(f"cost must be a square matrix, got shape {a.shape}")
     n = a.shape[0]
-    finite = np.isfinite(a)
-    ceiling = float(np.abs(a[finite]).max(initial=0.0))
+    ceiling = float(np.abs(a).max(initial=0.0))  # (one reduction where every cost is finite, as along a path)
+    finite = None if math.isfinite(ceiling) else np.isfinite(a)
+    if finite is not None:
+        ceiling = float(np.abs(a[finite]).max(initial=0.0))
     if ceiling > 1e290:  # (scaled: the potentials' sums would overflow to inf, and the search loop forever)
         a, ceiling = a / ceiling, 1.0
-    if not finite.all():
+    if finite is not None:
         # an infinite or NaN cost (a root at a mass singularity) stands in as dearer than any n
         # finite ones together: a matching with fewer of them is always the cheaper
         a = np.where(finite, a, (2 * n + 1) * ceiling + 1.0)
