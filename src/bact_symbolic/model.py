@@ -163,8 +163,9 @@ class Model:
                 f"model parameter(s) without a value: {', '.join(missing)} "
                 "(give them with --set NAME=VALUE, or overrides= in Python)"
             )
-        check_positive_values(parameters.values, positive_parameters(module))
-        check_positive_turbulence(parameters, positive_parameters(module))
+        positive = positive_parameters(module)
+        check_positive_values(parameters.values, positive)
+        check_positive_turbulence(parameters, positive)
         self._base = np.array([parameters.values.get(n, math.nan) for n in names])
         self._row_columns = tuple((names.index(n), n) for n in TURBULENCE_NAMES if n in names and n not in parameters)
         self._vectors: dict[float, np.ndarray] = {}
