@@ -243,3 +243,24 @@ def test_a_mode_has_one_colour_in_the_v_g_and_the_root_locus():
             if line.get_label().endswith("mode"):
                 assert colours.setdefault(line.get_label(), line.get_color()) == line.get_color(), line.get_label()
     assert len(colours) == 4, colours
+
+
+def test_figures_say_the_model_options_their_titles_do_not(tmp_path, monkeypatch):
+    """``bact plot`` with --set writes the overrides above each figure (two runs with
+    different values would otherwise look alike); without them nothing is added."""
+    from bact_symbolic import cli
+
+    heads = []
+    save = plots.save
+
+    def recording(figure, stem):
+        paths = save(figure, stem)
+        heads.append(figure.get_suptitle())
+        return paths
+
+    monkeypatch.setattr(plots, "save", recording)
+    command = ["plot", "vg", "--points", "21", "--set", "K_theta=2800", "--set", "zeta_h = 0.02"]
+    assert cli.main([*command, "--out", str(tmp_path / "set")]) == 0
+    assert heads == ["made with --set K_theta=2800 --set 'zeta_h = 0.02'"]
+    assert cli.main(["plot", "vg", "--points", "21", "--out", str(tmp_path / "plain")]) == 0
+    assert heads[1:] == [""]

@@ -39,6 +39,7 @@ import errno
 import json
 import math
 import os
+import shlex
 import signal
 import sys
 import threading
@@ -170,6 +171,13 @@ def _model(args):
         except InputError as error:
             raise InputError(f"--set {text.strip()}: {error}") from None
     return load_model(overrides=dict(given.values()), model_dir=args.model, module=args.module)
+
+
+def figures_made_with(args) -> str | None:
+    """The options a figure's title does not show (``--model`` and each ``--set``),
+    as the command line gave them, for ``plots.footnote``; None without them."""
+    words = (["--model", args.model] if args.model else []) + [w for text in args.set or () for w in ("--set", text)]
+    return "made with " + shlex.join(words) if words else None
 
 
 def _model_named(args) -> str:
@@ -488,6 +496,7 @@ def _plot_points(args, kind: str) -> int:
 
 
 def _cmd_plot(args) -> int:
+    from bact_symbolic.analysis import plots
     from bact_symbolic.output import final_path, output_folder
 
     kind = args.kind_option or args.kind
@@ -508,7 +517,8 @@ def _cmd_plot(args) -> int:
             _plot_frequencies(args, name)  # checked before any work
     model = _model(args)
     with output_folder(args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args)) as out:
-        files, notes = _plots(args, model, kinds, out)
+        with plots.footnote(figures_made_with(args)):
+            files, notes = _plots(args, model, kinds, out)
         shown = [final_path(path, out, args.out) for path in files]
     payload = {"kind": list(kinds), "files": [str(path) for path in shown], "notes": notes}
     _emit(args, payload, lambda: "\n".join([*map(str, shown), *notes]))
@@ -578,9 +588,11 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
 
 
 def _cmd_montecarlo(args) -> int:
+    from bact_symbolic.analysis import plots
     from bact_symbolic.uncertainty import command
 
-    payload, text = command.run(args, _model(args))
+    with plots.footnote(figures_made_with(args)):
+        payload, text = command.run(args, _model(args))
     _emit(args, payload, text)
     return 0
 

@@ -15,7 +15,8 @@ before it is saved (``steady``): far below what a figure can show.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -49,12 +50,30 @@ def _figure(rows: int = 1, sharex: bool = False):
     return figure, axes
 
 
+#: The line ``save`` writes at the head of each figure within ``footnote`` (None: none).
+_FOOTNOTE: list[str | None] = [None]
+
+
+@contextlib.contextmanager
+def footnote(text: str | None) -> Iterator[None]:
+    """Within it, ``save`` writes ``text`` in small grey type above each figure:
+    what the figures were made with that their titles do not say (the command
+    line's ``--model`` and ``--set``). None or empty: nothing is added."""
+    _FOOTNOTE.append(text or None)
+    try:
+        yield
+    finally:
+        _FOOTNOTE.pop()
+
+
 def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically (``steady``
     rounds the figure's data and fixes its limits first, in place); return their paths."""
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
+    if _FOOTNOTE[-1]:
+        figure.suptitle(_FOOTNOTE[-1], fontsize=7, color="0.35")
     steady(figure)
     with _style():
         figure.savefig(png, dpi=DPI, metadata=PNG_METADATA)
