@@ -40,7 +40,9 @@ from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-e
     MANIFEST_FORMAT,
     MANIFEST_NAME,
     PARAMETER_FILE,
+    RECORD_KEY,
     SYSTEM_FILE,
+    content_digest,
     module_from_source,
     read_manifest,
 )
@@ -471,8 +473,11 @@ def render_model_folder(
     for name, (template, context) in (extra_python or {}).items():
         unformatted[name] = render_template(template, **context)
     files = format_python_files(unformatted)
-    files[MANIFEST_NAME] = json.dumps(manifest(d, versions, values), indent=2, ensure_ascii=False) + "\n"
     files[SYSTEM_FILE] = d.system.text or d.system.to_toml()
+    contents = manifest(d, versions, values)
+    # what the folder's readers check a file against before they use it (parameters.toml may be edited)
+    contents[RECORD_KEY] = {name: content_digest(files[name].encode("utf-8")) for name in (*python, SYSTEM_FILE)}
+    files[MANIFEST_NAME] = json.dumps(contents, indent=2, ensure_ascii=False) + "\n"
     files[PARAMETER_FILE] = dump_parameters(values, f"Parameter values of the model derived from {d.system.name}")
     return files
 

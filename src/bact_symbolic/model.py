@@ -257,10 +257,11 @@ class Model:
 
     @property
     def system_file(self) -> Path:
-        """The system file this model was derived from (in its model folder)."""
+        """The system file this model was derived from (in its model folder),
+        refused if it changed since its modules were derived from it."""
         from bact_symbolic import model_folder
 
-        return (self.folder or model_folder.default_model_dir()) / model_folder.SYSTEM_FILE
+        return model_folder.system_file(self.folder or model_folder.default_model_dir())
 
     @property
     def title(self) -> str:
@@ -495,7 +496,7 @@ def load_model(
         folder = Path(model_dir)
         manifest = model_folder.read_manifest(folder)
         module = module or model_folder.load_module(folder, manifest)
-        own_file = folder / manifest.get("parameter_file", model_folder.PARAMETER_FILE)
+        own_file = folder / manifest["parameter_file"]
         parameter_file = parameter_file or own_file
     if module is None:
         from bact_symbolic.generated import bact_linear as module

@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import json
 import re
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -57,14 +58,58 @@ def read_manifest(folder: str | Path) -> dict:
     for kind, name in modules.items():  # the folder's own files only: a manifest must not point elsewhere
         if not isinstance(name, str) or not MODULE_NAME.fullmatch(name):
             raise InputError(f"{path}: modules.{kind} must be a file name in the folder (name.py), got {name!r}")
-    for name in (modules.get("linear", LINEAR_MODULE), PARAMETER_FILE, SYSTEM_FILE):
+    parameter_file = manifest.setdefault("parameter_file", PARAMETER_FILE)
+    if not isinstance(parameter_file, str) or not PARAMETER_FILE_NAME.fullmatch(parameter_file):
+        raise InputError(
+            f"{path}: parameter_file must be a file name in the folder (name.toml), got {parameter_file!r}"
+        )
+    record = manifest.get(RECORD_KEY, {})
+    if not isinstance(record, dict) or not all(isinstance(v, str) for v in record.values()):
+        raise InputError(f"{path}: {RECORD_KEY} must be a table of file names and digests")
+    for name in (modules.get("linear", LINEAR_MODULE), parameter_file, SYSTEM_FILE):
         if not (folder / name).is_file():
             raise InputError(f"{folder}: incomplete model folder (no {name})")
     return manifest
 
 
+#: The manifest's table of the digests of the files ``bact derive`` wrote (all but the
+#: editable parameters.toml), name → SHA-256; a folder of an earlier version has none.
+RECORD_KEY = "sha256"
+
+
+def content_digest(data: bytes) -> str:
+    """The digest a manifest records of a file's bytes (SHA-256, hex)."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def check_recorded(folder: str | Path, manifest: dict, name: str, data: bytes) -> None:
+    """Refuse a file of the folder whose bytes ``data`` differ from the manifest's
+    record of it: edited, or copied from another model, since `bact derive` wrote it."""
+    recorded = manifest.get(RECORD_KEY, {}).get(name)
+    if recorded is not None and recorded != content_digest(data):
+        raise InputError(
+            f"{Path(folder) / name}: changed since `bact derive` wrote this model folder (it no longer matches "
+            f"the manifest's record); derive the folder again from its system file instead of editing it"
+        )
+
+
+def system_file(folder: str | Path) -> Path:
+    """The folder's system file, checked against the manifest's record (a model folder's
+    system file is what its modules were derived from; `bact export matlab` derives it again)."""
+    manifest = read_manifest(folder)
+    path = Path(folder) / SYSTEM_FILE
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise InputError(f"{path}: cannot be read ({error.strerror})") from None
+    check_recorded(folder, manifest, SYSTEM_FILE, data)
+    return path
+
+
 #: A module file name a manifest may give: a plain name in the folder, no path.
 MODULE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.py")
+#: The parameter file name a manifest may give: a plain name in the folder, no path.
+PARAMETER_FILE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.toml")
 
 
 #: What each kind of generated module must define.
@@ -94,13 +139,18 @@ def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "l
     if filename is None or not (folder / filename).is_file():
         raise InputError(f"{folder}: this model folder has no {kind} module; derive it again with `bact derive`")
     path = folder / filename
-    digest = hashlib.sha256(str(path).encode() + path.read_bytes()).hexdigest()[:12]
+    data = path.read_bytes()
+    check_recorded(folder, manifest, filename, data)
+    digest = hashlib.sha256(str(path).encode() + data).hexdigest()[:12]
     spec = importlib.util.spec_from_file_location(f"bact_model_{kind}_{digest}", path)
     module = importlib.util.module_from_spec(spec)
-    try:
+    writes_bytecode, sys.dont_write_bytecode = sys.dont_write_bytecode, True  # (reading a folder writes nothing
+    try:  # into it: a __pycache__ there made `bact derive --out` refuse to replace the folder)
         spec.loader.exec_module(module)
     except Exception as error:  # a broken or foreign file: say so in one line
         raise InputError(f"{path}: cannot be loaded as a generated model ({type(error).__name__}: {error})") from None
+    finally:
+        sys.dont_write_bytecode = writes_bytecode
     for name in REQUIRED[kind]:
         if not hasattr(module, name):
             raise InputError(f"{path}: not a generated {kind} module (no {name}); regenerate it with `bact derive`")

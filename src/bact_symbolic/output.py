@@ -195,7 +195,8 @@ def _check_contents(target: Path, command: str, force: bool, option: str) -> Non
         return
     marked, written = _marker(target)
     if marked == command:
-        added = [name for name in entries if name != MARKER and name not in written]
+        # (__pycache__: what Python writes beside modules it imports, as an earlier version did from a model folder)
+        added = [name for name in entries if name not in (MARKER, "__pycache__") and name not in written]
         if not written or not added:
             return
         raise InputError(

@@ -1,0 +1,80 @@
+"""A model folder is read only as `bact derive` wrote it: the manifest records
+the digest of each file it wrote but the editable parameters.toml, and a file
+that differs (edited, or copied from another model) is refused by name; the
+manifest's file names stay inside the folder; reading writes nothing there."""
+
+import json
+import shutil
+import sys
+
+import pytest
+
+import bact_symbolic
+from bact_symbolic import cli, model_folder
+from bact_symbolic.errors import InputError
+
+FILES = ("manifest.json", "system.toml", "parameters.toml", "bact_linear.py", "bact_sensitivity.py")
+FILES += ("bact_nonlinear.py",)
+
+
+@pytest.fixture
+def folder(tmp_path):
+    """A copy of the shipped model's folder."""
+    shipped = model_folder.default_model_dir()
+    for name in FILES:
+        shutil.copy(shipped / name, tmp_path / name)
+    return tmp_path
+
+
+def edit(path, old: str, new: str) -> None:
+    text = path.read_text(encoding="utf-8")
+    assert old in text
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+
+
+def test_the_copy_reads_as_the_shipped_model(folder):
+    assert bact_symbolic.load_model(model_dir=folder).state_names == bact_symbolic.load_model().state_names
+
+
+def test_an_edited_module_is_refused(folder):
+    """Found by review: 1.1 K_theta written into bact_linear.py gave flutter at 176.8 psf, exit 0."""
+    edit(folder / "bact_linear.py", "K_theta = params[..., ", "K_theta = 1.1 * params[..., ")
+    with pytest.raises(InputError, match=r"bact_linear\.py: changed since `bact derive` wrote this model folder"):
+        bact_symbolic.load_model(model_dir=folder)
+
+
+def test_a_parameter_file_may_be_edited(folder):
+    edit(folder / "parameters.toml", "K_theta = { value = 3000.0", "K_theta = { value = 3300.0")
+    assert bact_symbolic.load_model(model_dir=folder).parameters["K_theta"] == 3300.0
+
+
+def test_an_edited_system_file_is_refused_where_it_is_derived_again(folder, tmp_path_factory, capsys):
+    """Found by review: a system file edited after `bact derive` (its lower spoiler removed) was
+    exported to MATLAB as that other system, while every analysis used the folder's modules."""
+    edit(folder / "system.toml", "[surfaces.ls]", "[surfaces.lx]")
+    model = bact_symbolic.load_model(model_dir=folder)  # the analyses use the modules, which are intact
+    with pytest.raises(InputError, match=r"system\.toml: changed since `bact derive`"):
+        _ = model.system_file
+    out = tmp_path_factory.mktemp("export") / "m"
+    assert cli.main(["export", "matlab", "--model", str(folder), "--out", str(out)]) == 2
+    assert "system.toml: changed since `bact derive`" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["../parameters.toml", "/etc/passwd.toml", ["x"], "params.py"])
+def test_the_parameter_file_is_a_file_of_the_folder(folder, value):
+    """Found by review: "../other.toml" was read silently, and a list gave a TypeError traceback."""
+    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    manifest["parameter_file"] = value
+    (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    with pytest.raises(InputError, match="parameter_file must be a file name in the folder"):
+        bact_symbolic.load_model(model_dir=folder)
+
+
+def test_reading_a_folder_writes_no_bytecode_into_it(folder, monkeypatch):
+    """Found by review: with bytecode writing on (the default outside this machine's
+    environment), --model left a __pycache__ that made `bact derive --out` refuse the folder."""
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)
+    bact_symbolic.load_model(model_dir=folder)
+    assert not (folder / "__pycache__").exists()
+    assert sys.dont_write_bytecode is False
