@@ -212,6 +212,16 @@ def octave_results(tmp_path_factory, model):
         calls{{end + 1}} = @() bact_state_space();
         calls{{end + 1}} = @() bact_state_space(125);
         calls{{end + 1}} = @() bact_second_order(125, true);
+        p = bact_parameters();
+        p.S = 1e307;
+        calls{{end + 1}} = @() bact_state_space(100, 400, p);
+        p = bact_parameters();
+        p.turbulence.L_t(2) = -p.turbulence.L_t(2);
+        calls{{end + 1}} = @() bact_state_space(100, 400, p);
+        % an integer-typed value is taken as the double it holds (integer arithmetic would round)
+        p = bact_parameters();
+        p.K_theta = int32(p.K_theta);
+        integer_difference = max(abs(reshape(bact_state_space(125, 400, p) - bact_state_space(125, 400), [], 1)));
         messages = {{}};
         for i = 1:numel(calls)
             try
@@ -228,7 +238,7 @@ def octave_results(tmp_path_factory, model):
             readme = err.message;
         end
         save('-v7', 'results.mat', 'parsed', 'cases', 'batch', 'eigenvalues', 'mat_difference', 'names', ...
-            'defaults', 'units', 'messages', 'readme');
+            'defaults', 'units', 'messages', 'readme', 'integer_difference');
         """,
         work,
     )
@@ -375,7 +385,7 @@ def test_readme_example_runs(octave_results):
 
 def test_bad_input_gets_a_clear_error(octave_results):
     messages = octave_results[0]["messages"]
-    assert len(messages) == 18 and "no error" not in messages
+    assert len(messages) == 20 and "no error" not in messages
     assert "q_psf must be finite and zero or positive" in messages[0]
     assert "velocity_fps must be finite and positive" in messages[1]
     assert "q_psf has 3 conditions and velocity_fps 2" in messages[2]
@@ -389,7 +399,10 @@ def test_bad_input_gets_a_clear_error(octave_results):
     assert messages[9].endswith(f"params has the field(s) alpha_t, which the model does not read {table}")
     assert messages[10].endswith(f"params has the field(s) V_ref, which the model does not read {table}")
     assert messages[11] == "bact_second_order: params.turbulence has the field(s) alpha, which the model does not read"
-    assert messages[12].startswith("bact_state_space: A(") and "is not finite" in messages[12]
+    # a parameter the model declares positive is refused by name (as the Python model refuses it)
+    assert messages[12] == "bact_state_space: params.turbulence.gamma_p must be positive"
+    assert messages[19] == "bact_state_space: params.turbulence.L_t must be positive"
+    assert messages[18].startswith("bact_state_space: A(") and "is not finite" in messages[18]
     assert messages[13].startswith("bact_second_order: ") and "is not finite" in messages[13]
     assert messages[14].startswith("bact_state_space: the mass matrix is singular at q_psf = 0")
     # too few arguments name the function (narginchk's "not enough input arguments" did not)
@@ -399,6 +412,12 @@ def test_bad_input_gets_a_clear_error(octave_results):
         == ("bact_state_space: give Q_PSF and VELOCITY_FPS, and PARAMS if not the defaults (help bact_state_space)")
     )
     assert messages[17] == "bact_second_order: velocity_fps must be numbers (fps), got a logical"
+
+
+def test_an_integer_typed_parameter_is_its_double(octave_results):
+    """int32(3000) for K_theta gives the matrices of 3000.0 (found by review: Octave's integer
+    arithmetic rounded the intermediate results, and A(2, 4) moved by 0.14)."""
+    assert octave_results[0]["integer_difference"] == 0.0
 
 
 # ---------------------------------------------------------------- the files themselves

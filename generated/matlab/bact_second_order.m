@@ -31,7 +31,7 @@ function M = bact_second_order(q_psf, velocity_fps, params)
     if nargin < 3
         params = bact_parameters();
     end
-    check_parameters(params);
+    params = check_parameters(params);
     [q_psf, velocity_fps] = check_conditions(q_psf, velocity_fps);
     count = numel(q_psf);
 
@@ -233,8 +233,10 @@ function [q_psf, velocity_fps] = check_conditions(q_psf, velocity_fps)
     end
 end
 
-function check_parameters(params)
-%CHECK_PARAMETERS  Every parameter a finite real number, and the turbulence table.
+function params = check_parameters(params)
+%CHECK_PARAMETERS  Every parameter a finite real number, and the turbulence table;
+%   those the model declares positive above zero; every value as a double
+%   (integer arithmetic would round the model's intermediate results).
     if ~isstruct(params) || ~isscalar(params)
         error('bact:input', 'bact_second_order: params must be a struct as bact_parameters() returns it');
     end
@@ -314,6 +316,18 @@ function check_parameters(params)
     end
     if any(params.turbulence.reference_speed_fps(:) <= 0)
         error('bact:input', 'bact_second_order: params.turbulence.reference_speed_fps must be positive');
+    end
+    for index = 1:numel(columns)
+        params.turbulence.(columns{index}) = double(params.turbulence.(columns{index}));
+    end
+    for index = 1:numel(required)
+        params.(required{index}) = double(params.(required{index}));
+    end
+    if any(params.turbulence.gamma_p(:) <= 0)
+        error('bact:input', 'bact_second_order: params.turbulence.gamma_p must be positive');
+    end
+    if any(params.turbulence.L_t(:) <= 0)
+        error('bact:input', 'bact_second_order: params.turbulence.L_t must be positive');
     end
 end
 

@@ -311,6 +311,18 @@ def _parameter_lines(d: Derivation, values: ParameterValues) -> tuple[list[Param
     return scalars, columns
 
 
+def _positive_fields(d: Derivation, values: ParameterValues) -> list[str]:
+    """The fields of the parameter struct the model declares positive (``SymbolTable.declare``):
+    a scalar by name, a column of the speed table as ``table.name``."""
+    table = values.table
+    columns = set() if table is None else set(table.columns)
+    return [
+        f"{table.name}.{name}" if name in columns else name
+        for name, entry in d.parameters.entries.items()
+        if entry.must_be_positive and (name in columns or name in values.scalars)
+    ]
+
+
 def matlab_context(d: Derivation, values: ParameterValues, versions: str) -> dict:
     """The template context shared by the MATLAB files of a derivation."""
     check_values(list(d.parameters.entries), values)
@@ -331,6 +343,7 @@ def matlab_context(d: Derivation, values: ParameterValues, versions: str) -> dic
         "heading": title[0].upper() + title[1:],
         "scalars": scalars,
         "required": [line.name for line in scalars],
+        "positive": _positive_fields(d, values),
         "table": values.table,
         "table_columns": columns,
         "state_space_block": state_space_block,
