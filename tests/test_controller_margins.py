@@ -311,3 +311,17 @@ def test_a_narrow_instability_window_is_the_margin(model, paper_parameters, name
         first = next(phi for phi in phases if half_growth(paper_parameters, 170.0, K, 0, phi, -1) >= 0)
         assert lead[0] < first < lead[1]
         assert loop.phase_lead_margin_deg == pytest.approx(first, abs=0.06)
+
+
+@pytest.mark.parametrize("q", [25.0, 70.0, 95.0, 120.0, 135.0])
+def test_a_feedthrough_gain_margin_is_where_the_algebraic_loop_breaks(model, paper_parameters, q):
+    """K(s) = 0.3 s/(s + 3000) + … from tei to te_cmd: D_c D_plant > 0, so the upper gain
+    margin is the factor 1/(D_c D_plant) at which I − f D_c D_plant is singular and a pole
+    passes through infinity (found by review: the search sampled that factor exactly and
+    refused the sound loop as not well posed, at 8 of 30 q̄). Reference: the hand plant's D."""
+    K = make_controller(["tei"], ["te_cmd"], [[-3000.0]], [[1.0]], [[-900.0]], [[0.3]])
+    D = hand_reference.state_space(paper_parameters, q, 400.0)[3]
+    d_plant = D[hand_reference.SENSORS.index("tei"), hand_reference.SURFACES.index("te")]
+    result = margins(model, K, q, 400.0)
+    assert result.stable
+    assert abs(result.loops[0].gain_margin_upper * 0.3 * d_plant - 1) < 1e-5, (result, d_plant)

@@ -41,6 +41,10 @@ from bact_symbolic.errors import InputError
 from bact_symbolic.model import StateSpaceMatrices
 
 
+class IllPosedLoop(InputError):
+    """I - D_c D_plant is singular: the algebraic loop through the feed-throughs has no solution."""
+
+
 @dataclass(frozen=True)
 class ClosedLoop:
     """A closed loop, batched over leading axes: x' = A x + B r, z = C x + D r,
@@ -214,7 +218,7 @@ def close_arrays(A, B, C, D, controller: Controller, u_cols, y_rows, factors=Non
     try:
         M = np.linalg.inv(loop)
     except np.linalg.LinAlgError:
-        raise InputError(
+        raise IllPosedLoop(
             f"{controller.source}: the loop is not well posed: I - D_c D_plant is singular "
             "(the algebraic loop through the feed-throughs has no solution)"
         ) from None

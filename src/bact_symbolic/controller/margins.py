@@ -63,7 +63,7 @@ from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.analysis.solvers import bounded_minimum
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane, scan_until_unstable
-from bact_symbolic.controller.loop import close_loop
+from bact_symbolic.controller.loop import IllPosedLoop, close_loop
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
@@ -169,7 +169,14 @@ class _FactorGrowth:
         complex factor e^{-jφ} (module docstring)."""
         f = np.ones((factors.size, len(self.growth.u_cols)), dtype=np.result_type(factors, float))
         f[:, loop] = factors.reshape(-1)
-        matrices = self.growth.close(*self.plant, factors=f)
+        try:
+            matrices = self.growth.close(*self.plant, factors=f)
+        except IllPosedLoop:
+            if factors.size == 1:
+                # a factor at which I - D_c D_plant is singular: a pole passes through infinity there
+                # (found by review: the search sampled 1/(D_c D_plant) exactly and refused a sound loop)
+                return np.full(1, np.inf)
+            return np.concatenate([self(loop, factor, half) for factor in factors.reshape(-1, 1)])
         values = np.linalg.eigvals(matrices)
         if self.growth.controller.digital:
             values = s_plane(values, self.growth.controller.dt)
@@ -219,6 +226,7 @@ def margins(
         raise InputError(f"gain_limit must be above 1, got {limit:g}")
     growth = LoopGrowth(model, controller, velocity)
     factor_growth = _FactorGrowth(growth, q)
+    growth.close(*factor_growth.plant)  # a loop not well posed as it is is refused (IllPosedLoop)
     stable = bool(factor_growth(0, np.ones(1))[0] <= 0)
     if not stable:
         loops = tuple(LoopMargins(name, 1.0, 1.0, 0.0, 0.0, 0.0) for name in controller.outputs)
