@@ -12,7 +12,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov, solve_discrete_lyapuno
 import controllers
 import hand_closure
 import hand_reference
-from bact_symbolic.controller.file import load_controller
+from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.controller.flutter import (
     closed_loop_eigenvalues,
     closed_loop_flutter_boundary,
@@ -482,3 +482,28 @@ def test_the_boundary_figure_marks_divergence_apart_from_flutter(model):
     assert set(marked) == {"open loop: flutter", "LQG: flutter", "LQG: divergence"}
     assert list(marked["LQG: divergence"].get_xdata()) == [400.0] and marked["LQG: divergence"].get_marker() == "D"
     assert "first instability" in axis.get_ylabel()
+
+
+def _singular_at(paper_parameters, sensor: str, q: float) -> float:
+    """D_c that makes I − D_c D_plant singular at q̄ (psf), 400 fps, from the hand plant's D (sensor, te_cmd)."""
+    D = hand_reference.state_space(paper_parameters, q, 400.0)[3]
+    return 1.0 / D[hand_reference.SENSORS.index(sensor), hand_reference.SURFACES.index("te")]
+
+
+@pytest.mark.parametrize("points", [201, 77])
+def test_a_loop_not_well_posed_at_one_grid_sample_is_searched_past_it(model, paper_parameters, points):
+    """Found by review: a feed-through with D_c D_plant = 1 exactly at 100 psf, a grid sample
+    of the default grid. A washout D_c s/(s + 3000) from lei: the loop is stable below 100 psf
+    and a real pole returns from infinity above it; it was reported as flutter at 4.55 Hz with a
+    stable pole. A static gain from tei, unstable wind off (hand closure): it was refused as not
+    well posed. Neither may depend on whether 100 psf is on the grid."""
+    d_c = _singular_at(paper_parameters, "lei", 100.0)
+    washout = make_controller(["lei"], ["te_cmd"], [[-3000.0]], [[1.0]], [[-3000.0 * d_c]], [[d_c]])
+    point = closed_loop_flutter_point(model, washout, 400.0, points=points)
+    assert point.kind == "divergence" and abs(point.q_psf / 100.0 - 1) < 1e-5, point
+    assert point.eigenvalue.real > 0, point
+    static = make_controller(["tei"], ["te_cmd"], [], [], [], [[_singular_at(paper_parameters, "tei", 100.0)]])
+    wind_off = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, 0.0, 400.0, static))
+    assert wind_off.real.max() > 0
+    point = closed_loop_flutter_point(model, static, 400.0, points=points)
+    assert point.q_psf == 0.0 and point.eigenvalue.real > 0, point

@@ -59,6 +59,7 @@ from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
 from bact_symbolic.controller.loop import (
+    IllPosedLoop,
     close_arrays,
     controller_state_names,
     delayed,
@@ -427,9 +428,19 @@ class LoopGrowth:
         return np.full(A.shape[:-2], growth)
 
     def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄."""
+        """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄;
+        at a q̄ where the loop is not well posed (I − D_c D(q̄) singular: a pole passes through
+        infinity) every eigenvalue is +inf, unstable, as on a mass singularity."""
         A, B, C, D, outside = self.plant(q)
-        values = _eigvals(self.close(A, B, C, D))
+        try:
+            values = _eigvals(self.close(A, B, C, D))
+        except IllPosedLoop:
+            if np.ndim(q) == 0 or np.size(q) == 1:
+                n = int(self.loop_part().sum()) + self.K.order
+                values = np.full((*np.shape(A)[:-2], n), complex(np.inf, 0.0))
+            else:
+                parts = [self.evaluate(np.asarray(q).reshape(-1)[k : k + 1])[1] for k in range(np.size(q))]
+                values = np.concatenate(parts).reshape(*np.shape(q), -1)
         if self.controller.digital:
             values = s_plane(values, self.controller.dt)
         growth = np.maximum(values.real.max(axis=-1), self.outside_growth(A, outside))

@@ -49,6 +49,7 @@ import numpy as np
 from bact_symbolic.analysis import flutter_one
 from bact_symbolic.analysis import flutter_search as fs
 from bact_symbolic.analysis.modes import InVacuoModes
+from bact_symbolic.controller.loop import IllPosedLoop
 
 
 @dataclass(frozen=True)
@@ -170,12 +171,16 @@ def search(
             solution = flutter_one.solve(
                 evaluator, grid, rtol, modes, lambda: fs.solve(evaluator, 1, grid, rtol, modes)
             )
-    except (Unsettled, fs.TooManyHumps, np.linalg.LinAlgError):
+    except (Unsettled, fs.TooManyHumps, np.linalg.LinAlgError, IllPosedLoop):
         return None
     kind = int(solution.kind[0])
     if kind == fs.NONE:
         return Crossing(math.nan, complex(math.nan, math.nan), -1)
     if kind not in (fs.FLUTTER, fs.DIVERGENCE):
         return None  # a jump (a pole through z = -ρ) or unstable at q̄ = 0: not this kernel's case
+    if not solution.eigenvalue[0].real > 0:
+        # the root named is not unstable just past the crossing: near a q̄ where the loop is not well
+        # posed a root passes through infinity, which the kernel does not follow (found by review)
+        return None
     mu = complex(evaluator.to_loop(solution.eigenvalue)[0])
     return Crossing(float(solution.q_psf[0]), mu, int(solution.column[0]))
