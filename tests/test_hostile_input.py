@@ -498,3 +498,28 @@ def test_an_empty_folder_name_and_a_model_on_a_command_without_one(capsys):
     for argv, refusal in refusals.items():
         assert main(list(argv)) == 2
         assert capsys.readouterr().err == refusal
+
+
+def test_a_name_too_long_for_the_file_system_is_refused_in_one_line(tmp_path, capsys):
+    """Found by review: a 300-byte folder name gave an OSError traceback (Errno 36) in derive,
+    and a 250-byte one too, from the temporary folder's longer name beside it."""
+    long = "x" * 300
+    for argv in (
+        ["derive", "--system", str(cli_system_file()), "--out", str(tmp_path / "a" / long)],
+        ["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(tmp_path / f"{long}.mat")],
+        ["plot", "vg", "--out", str(tmp_path / long / "figures")],
+        ["flutter", "--model", str(tmp_path / long)],
+    ):
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("bact: error: ") and err.count("\n") == 1 and long in err, err
+    assert sorted(tmp_path.iterdir()) == []
+    fits = tmp_path / ("y" * 250)
+    assert cli.main(["plot", "vg", "--points", "11", "--out", str(fits)]) == 0
+    assert (fits / "vg.png").is_file()
+
+
+def cli_system_file() -> Path:
+    from bact_symbolic.derivation.system import default_system_file
+
+    return default_system_file()

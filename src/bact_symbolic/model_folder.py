@@ -37,7 +37,13 @@ def default_model_dir() -> Path:
 
 def read_manifest(folder: str | Path) -> dict:
     """The manifest of a model folder; a folder that is not a model is refused in one line."""
-    folder = Path(folder)
+    try:
+        return _read_manifest(Path(folder))
+    except OSError as error:  # (a name too long, a loop of links: in one line too)
+        raise InputError(f"{folder}: not a readable model folder ({error.strerror or error})") from None
+
+
+def _read_manifest(folder: Path) -> dict:
     if not folder.is_dir():
         raise InputError(
             f"{folder}: not a model folder (no such folder)" if not folder.exists() else f"{folder}: not a folder"

@@ -55,7 +55,34 @@ def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> P
     """``out`` as an absolute path that can be created and written; else InputError naming ``option``."""
     if out is None or not str(out).strip():
         raise InputError(f"{option}: give a folder name (got an empty one)")
+    with path_errors(option, out):
+        return _check_output_path(out, option)
+
+
+@contextmanager
+def path_errors(option: str, out) -> Iterator[None]:
+    """An OSError of a path's checks (a name too long, a loop of links) as an InputError naming ``option``."""
+    try:
+        yield
+    except OSError as error:
+        raise InputError(f"{option} {out}: {error.strerror or error}") from None
+
+
+#: The longest file name (bytes) most file systems take, and how much of it the temporary
+#: names beside an output keep (".NAME.XXXXXXXX.partial" must fit as well).
+NAME_MAX = 255
+_AFFIX_NAME = 64
+
+
+def _check_name(target: Path, out, option: str) -> None:
+    size = len(os.fsencode(target.name))
+    if size > NAME_MAX:
+        raise InputError(f"{option} {out}: the name has {size} bytes; a file or folder name holds at most {NAME_MAX}")
+
+
+def _check_output_path(out, option: str) -> Path:
     target = _normalized(out)
+    _check_name(target, out, option)
     if target.is_symlink():
         raise InputError(f"{option} {out}: is a symbolic link; give the folder itself")
     if target.exists() and not target.is_dir():
@@ -101,7 +128,13 @@ def check_output_file(
     replaced only with ``force`` (without ``command`` any file is replaced)."""
     if out is None or not str(out).strip():
         raise InputError(f"{option}: give a file name (got an empty one)")
+    with path_errors(option, out):
+        return _check_output_file(out, suffix, option, command, earlier, force, keep)
+
+
+def _check_output_file(out, suffix: str, option: str, command, earlier, force: bool, keep: Sequence[Path]) -> Path:
     target = _normalized(out)
+    _check_name(target, out, option)
     if str(out).endswith(("/", os.sep)) or target.is_dir():
         raise InputError(f"{option} {out}: is a folder; give a file name ending in {suffix}")
     if target.suffix.lower() != suffix:
@@ -141,7 +174,7 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
     """``write(temporary)`` into a temporary file beside ``path`` (its folders
     created), mode 0644, then renamed onto ``path``: the file is whole or absent."""
     created = _make_parents(path.parent, option)
-    handle, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    handle, name = tempfile.mkstemp(prefix=f".{path.name[:_AFFIX_NAME]}.", suffix=".partial", dir=path.parent)
     os.close(handle)
     temporary = Path(name)
     try:
@@ -293,8 +326,9 @@ def output_folder(
         _check_guards(_normalized(out), option, keep)
     target = check_output_path(out, option)
     _check_contents(target, command, force, option)
-    created = _make_parents(target.parent, option)
-    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    with path_errors(option, out):
+        created = _make_parents(target.parent, option)
+    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name[:_AFFIX_NAME]}.", suffix=".partial", dir=target.parent))
     try:
         yield temporary
         written = sorted(path.name for path in temporary.iterdir())
@@ -350,7 +384,7 @@ def _move_into_place(temporary: Path, target: Path) -> None:
     if not target.exists():
         temporary.rename(target)
         return
-    aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
+    aside = Path(tempfile.mkdtemp(prefix=f".{target.name[:_AFFIX_NAME]}.", suffix=".old", dir=target.parent))
     aside.rmdir()
     try:
         target.rename(aside)
