@@ -78,3 +78,23 @@ def test_reading_a_folder_writes_no_bytecode_into_it(folder, monkeypatch):
     bact_symbolic.load_model(model_dir=folder)
     assert not (folder / "__pycache__").exists()
     assert sys.dont_write_bytecode is False
+
+
+@pytest.mark.parametrize(("name", "command"), [("equilibrium", "equilibrium"), ("INPUT_REACH", "rms")])
+def test_a_module_of_another_version_is_refused_by_the_name_it_lacks(folder, name, command, capsys):
+    """Found by review: a module without ``equilibrium`` (or ``INPUT_REACH``), as an earlier
+    generator's would be, gave an AttributeError traceback in the command that reads it."""
+    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    del manifest[model_folder.RECORD_KEY]  # (a folder of an earlier version has no digests either)
+    (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    edit(
+        folder / "bact_linear.py",
+        f"\n{'def ' if name.islower() else ''}{name}",
+        f"\n{'def ' if name.islower() else ''}_{name}",
+    )
+    argv = [command, "--model", str(folder), "--q-psf", "100"] + (
+        ["--theta-t-deg", "1"] if command == "equilibrium" else []
+    )
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"not a generated linear module of this version (no {name})" in err and err.count("\n") == 1, err

@@ -118,12 +118,23 @@ MODULE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.py")
 PARAMETER_FILE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.toml")
 
 
-#: What each kind of generated module must define.
+#: What each kind of generated module must define: every name the analyses read without a
+#: fallback (a module of an earlier generator that lacks one is refused, not met by an AttributeError).
 REQUIRED = {
-    "linear": ("PARAMETER_NAMES", "STATE_NAMES", "INPUT_NAMES", "OUTPUT_NAMES", "state_space_matrices"),
-    "sensitivity": ("PARAMETER_NAMES", "STATE_NAMES", "state_matrix_sensitivities"),
+    "linear": (
+        "PARAMETER_NAMES", "PARAMETER_UNITS", "PARAMETER_DESCRIPTIONS", "STATE_NAMES", "INPUT_NAMES",
+        "OUTPUT_NAMES", "OUTPUT_UNITS", "NOISE_INPUT", "COMMAND_INPUTS", "COORDINATE_NAMES", "COORDINATE_LABELS",
+        "COORDINATE_UNITS", "SURFACE_NAMES", "SURFACE_LABELS", "SURFACE_ABBREVIATIONS", "SENSOR_NAMES",
+        "SENSOR_LABELS", "SENSOR_ABBREVIATIONS", "SENSOR_SIDES", "AEROELASTIC_STATES", "INPUT_REACH",
+        "state_space_matrices", "state_space_coefficients", "state_space_from_coefficients",
+        "second_order_matrices", "first_order_matrices", "aeroelastic_coefficients", "equilibrium",
+    ),
+    "sensitivity": (
+        "PARAMETER_NAMES", "STATE_NAMES", "COORDINATE_NAMES", "SURFACE_NAMES", "state_matrix_sensitivities",
+        "equilibrium_sensitivities",
+    ),
     "nonlinear": ("PARAMETER_NAMES", "residual"),
-}
+}  # fmt: skip
 
 
 def module_from_source(source: str, name: str) -> ModuleType:
@@ -159,5 +170,7 @@ def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "l
         sys.dont_write_bytecode = writes_bytecode
     for name in REQUIRED[kind]:
         if not hasattr(module, name):
-            raise InputError(f"{path}: not a generated {kind} module (no {name}); regenerate it with `bact derive`")
+            raise InputError(
+                f"{path}: not a generated {kind} module of this version (no {name}); derive it again with `bact derive`"
+            )
     return module
