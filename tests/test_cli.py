@@ -337,3 +337,24 @@ def test_a_one_speed_range_and_psd_conditions_are_refused_by_option(tmp_path):
         result = bact("plot", "--kind", "psd", "--q-psf", q, "--out", str(tmp_path / q), check=False)
         assert result.returncode == 2 and result.stderr.startswith("bact: error: --q-psf: ") and words in result.stderr
         assert "Warning" not in result.stderr and not (tmp_path / q).exists()
+
+
+def test_eig_frf_and_rms_past_the_apparent_mass_singularity_say_the_model_is_not_valid(paper_parameters, capsys):
+    """Found by review: at 5 fps det(M_s − M_a) = 0 at 13.11 psf (``flutter`` says "model not
+    valid"), yet eig printed a root at +55 1/s past it, frf called the plant unstable, and rms
+    blamed flutter. Reference: the singular q̄ of the hand mass matrix (Eq 18), by bisection."""
+    from scipy.optimize import brentq
+
+    def determinant(q):
+        e = hand_reference.eq18(paper_parameters, q, 5.0)
+        return np.linalg.det(e["M_s"] - e["M_a"])
+
+    singular = brentq(determinant, 1.0, 20.0, xtol=1e-12)
+    for q, past in ((0.9 * singular, False), (1.5 * singular, True)):
+        for command in (["eig"], ["frf", "--points", "3"]):
+            assert cli.main([*command, "--q-psf", repr(q), "--velocity-fps", "5", "--json"]) == 0
+            note = json.loads(capsys.readouterr().out).get("note", "")
+            assert ("not valid" in note and f"{singular:.6g} psf" in note) == past, (command, q, note)
+    assert cli.main(["rms", "--q-psf", repr(1.5 * singular), "--velocity-fps", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "apparent-mass singularity" in err and f"{singular:.6g} psf" in err and err.count("\n") == 1, err

@@ -118,6 +118,27 @@ def _unstable_note(growth: float) -> str | None:
     )
 
 
+def _apparent_mass(model, q_psf: float, velocity_fps: float) -> float | None:
+    """The q̄ (psf) of the apparent-mass singularity at this speed if ``q_psf`` lies at
+    or past it (det(M_s − M_a) changes sign on [0, q̄(1 + 1e-6)]), else None."""
+    from bact_symbolic.analysis.flutter import mass_singularity
+
+    if not q_psf > 0:
+        return None
+    return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
+
+
+def _apparent_mass_note(model, q_psf: float, velocity_fps: float) -> str | None:
+    """The note that the model is not valid at q̄ (psf), U (fps): at or past its apparent-mass singularity."""
+    singular = _apparent_mass(model, q_psf, velocity_fps)
+    if singular is None:
+        return None
+    return (
+        f"note: the model is not valid here: at {velocity_fps:g} fps its mass matrix M_s - M_a is singular at "
+        f"{singular:.6g} psf (the quasi-steady apparent mass cancels the structural mass), as bact flutter reports"
+    )
+
+
 def _velocities(args) -> np.ndarray:
     """The speeds of --velocity-fps (one or several) or --velocity-range-fps START STOP COUNT."""
     if args.velocity_range_fps is not None:
@@ -337,7 +358,7 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
-    note = _unstable_note(growth)
+    note = _apparent_mass_note(model, q, velocity) or _unstable_note(growth)
     if note:  # (the text's note, for a JSON reader too)
         payload["note"] = note.removeprefix("note: ")
 
@@ -378,6 +399,12 @@ def _cmd_rms(args) -> int:
     else:
         q = args.q_psf
     bandwidth = args.bandwidth_hz
+    singular = _apparent_mass(model, q, velocity)
+    if singular is not None:
+        raise ModelAnswerError(
+            f"{'--q-psf' if args.q_over_qf is None else '--q-over-qf'}: {q:.6g} psf is at or past the apparent-mass "
+            f"singularity at {velocity:g} fps ({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
+        )
     try:
         result = rms_response(model, q, velocity, reference, bandwidth_hz=bandwidth)
     except InputError as error:
@@ -441,6 +468,9 @@ def _cmd_eig(args) -> int:
         "damping_ratio": damping,
         "stable": bool(np.all(values.real < 0)),
     }
+    note = _apparent_mass_note(model, q, velocity)
+    if note:
+        payload["note"] = note.removeprefix("note: ")
 
     def text() -> str:
         which = "aeroelastic block" if args.states == "wing" else f"{len(model.state_names)} states"
@@ -449,7 +479,7 @@ def _cmd_eig(args) -> int:
             f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(fi):8.4f} Hz   zeta {zi:8.5f}"
             for v, fi, zi in zip(values, frequency, damping, strict=True)
         ]
-        return "\n".join(lines)
+        return "\n".join([*lines, note] if note else lines)
 
     _emit(args, payload, text)
     return 0
