@@ -54,7 +54,7 @@ REFUSED = [
     (["frf", "--q-psf", "0x10"], "--q-psf: '0x10' is not a number"),
     (["frf", "--q-psf", "1" * 400], "is outside the dynamic pressure range"),
     (["rms", "--q-over-qf", "6"], "--q-over-qf: 6 is outside the fraction of the flutter dynamic pressure range"),
-    (["rms", "--q-over-qf", "1"], "--q-over-qf: 151.236 psf at 400 fps is not below flutter"),
+    (["rms", "--q-over-qf", "1"], "--q-over-qf: 151.236 psf at 400 fps is at flutter or too near it to bound"),
     (["rms", "--q-over-qf", "1e308"], "--q-over-qf: 1e308 is outside"),
     (["rms", "--q-psf", "100", "--reference-speed-fps", "0"], "--reference-speed-fps: 0 is outside the speed range"),
     (["plot", "vg", "--out", "x", "--points", "1e9"], "--points: 1e9 is outside"),

@@ -174,9 +174,15 @@ def _noise_block(model: Model, velocity: float, reference: float, sensors: tuple
 def _unbounded(condition, A_reached: np.ndarray) -> InputError:
     q, velocity, _ = condition
     growth = np.linalg.eigvals(A_reached).real.max()
+    if growth >= 0:
+        return ModelAnswerError(
+            f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
+            "the response to turbulence is unbounded"
+        )
+    # (the eigenvalues' rounding puts the root left of the axis, Lyapunov's test finds no bounded solution)
     return ModelAnswerError(
-        f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
-        "the response to turbulence is unbounded"
+        f"{q:g} psf at {velocity:g} fps is at flutter or too near it to bound the response (largest real part "
+        f"{growth:.3g} 1/s, within rounding of zero: the Lyapunov solution is not positive definite)"
     )
 
 
