@@ -210,3 +210,22 @@ def test_export_matlab_writes_the_committed_functions(tmp_path, capsys):
     assert sorted(written) == sorted(str(out / p.name) for p in committed.glob("*.m"))
     for path in committed.glob("*.m"):
         assert (out / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def test_a_singular_mass_at_one_condition_is_refused_naming_it(tmp_path, paper_parameters, capsys):
+    """Found by review: at the apparent-mass singularity (40 fps) the .mat was written with
+    |A| = 1e20 where bact_state_space.m refuses (rcond < eps); with two conditions the error
+    did not say which. Reference: the singular q̄ of the hand mass matrix (Eq 18)."""
+    from scipy.optimize import brentq
+
+    def determinant(q):
+        e = hand_reference.eq18(paper_parameters, q, 40.0)
+        return np.linalg.det(e["M_s"] - e["M_a"])
+
+    singular = brentq(determinant, 100.0, 1500.0, xtol=1e-13, rtol=1e-15)
+    out = tmp_path / "sing.mat"
+    argv = ["export", "mat", "--q-psf", f"100,{singular!r}", "--velocity-fps", "40", "--out", str(out)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"the mass matrix is singular at q_psf = {singular:g}, 40 fps" in err and err.count("\n") == 1, err
+    assert not out.exists() and list(tmp_path.iterdir()) == []

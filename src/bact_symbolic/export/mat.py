@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.finite import require_finite
 from bact_symbolic.model import Model, check_condition, check_scalar
 from bact_symbolic.output import check_output_file, write_file
@@ -69,6 +69,22 @@ def check_field_names(model: Model) -> None:
         )
 
 
+def check_mass(model: Model, q: np.ndarray, velocity: float) -> None:
+    """The mass block M₀ + q̄M₁ of the descriptor form well conditioned at each q̄ (psf), as the
+    exported MATLAB functions require (reciprocal condition ≥ eps): else ModelAnswerError naming
+    the first q̄ (found by review: the .mat held |A| = 1e20 where bact_state_space.m refused)."""
+    mass0, mass1 = model.coefficients(velocity)[:2]
+    with np.errstate(all="ignore"):
+        reciprocal = 1.0 / np.linalg.cond(mass0 + q[:, None, None] * mass1, 1)
+    bad = np.nonzero(~(reciprocal >= np.finfo(float).eps))[0]
+    if bad.size:
+        k = int(bad[0])
+        raise ModelAnswerError(
+            f"the mass matrix is singular at q_psf = {q[k]:g}, {velocity:g} fps (reciprocal condition "
+            f"{reciprocal[k]:.2g}): the model has no solution there; leave that q̄ out"
+        )
+
+
 def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
     """The variables of the ``.mat`` file (name → value for ``savemat``)."""
     q = np.atleast_1d(check_condition("q_psf", q_psf, allow_zero=True)).astype(float)
@@ -76,6 +92,7 @@ def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
         raise InputError(f"q_psf must be a list of dynamic pressures, got shape {q.shape}")
     velocity = check_scalar("velocity_fps", velocity_fps)
     check_field_names(model)
+    check_mass(model, q, velocity)
     m = model.matrices(q, velocity)
     vector = model.parameter_vector(velocity)
     units = getattr(model.module, "PARAMETER_UNITS", {})
