@@ -98,3 +98,11 @@ def test_a_module_of_another_version_is_refused_by_the_name_it_lacks(folder, nam
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert f"not a generated linear module of this version (no {name})" in err and err.count("\n") == 1, err
+
+
+def test_a_unit_the_model_does_not_take_is_refused_by_line(folder):
+    """Found by review: K_theta's unit edited to "ft lb/deg" was ignored (3000 taken as ft lb/rad)."""
+    edit(folder / "parameters.toml", 'unit = "ft lb/rad"', 'unit = "ft lb/deg"')
+    line = next(i for i, t in enumerate((folder / "parameters.toml").read_text().splitlines(), 1) if "ft lb/deg" in t)
+    with pytest.raises(InputError, match=rf"parameters\.toml line {line}: unit 'ft lb/deg', but the model takes"):
+        bact_symbolic.load_model(model_dir=folder)

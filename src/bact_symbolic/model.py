@@ -461,6 +461,26 @@ def _check_folder_parameters(path: Path, parameters: Parameters, names) -> None:
         raise InputError(f"{_entry_place(path, name)}: {message}")
 
 
+def _check_file_units(path: Path, parameters: Parameters, module: ModuleType) -> None:
+    """Each unit the parameter file gives is the model's unit of that parameter (a value
+    is read as a number in the model's unit; found by review: 3000 in "ft lb/deg" was
+    taken as ft lb/rad), refused by line; "" and "-" both mean dimensionless."""
+    model_units = getattr(module, "PARAMETER_UNITS", {})
+
+    def same(a: str, b: str) -> bool:
+        return (a.strip() or "-") == (b.strip() or "-")
+
+    given = [(name, unit, name) for name, unit in parameters.units.items()]
+    given += [(name, unit, f"[turbulence] units.{name}") for name, unit in parameters.turbulence_units.items()]
+    for name, unit, where in given:
+        expected = model_units.get(name)
+        if expected is not None and not same(unit, expected):
+            place = _entry_place(path, name) if where == name else f"{path} {where}"
+            raise InputError(
+                f"{place}: unit {unit!r}, but the model takes {name} in {expected!r}; give it in {expected}"
+            )
+
+
 def _check_file_values(path: Path, parameters: Parameters, positive) -> None:
     """Every value of the parameter file a positive parameter must have is > 0 (refused by line)."""
     for name in positive:
@@ -503,6 +523,7 @@ def load_model(
     parameters = load_parameters(parameter_file)
     if folder is not None and Path(parameter_file) == own_file:
         _check_folder_parameters(own_file, parameters, module.PARAMETER_NAMES)
+    _check_file_units(Path(parameter_file or default_parameter_file()), parameters, module)
     if overrides is not None and not isinstance(overrides, Mapping):
         raise InputError(f"overrides must be a mapping of parameter names to values, got {type(overrides).__name__}")
     # a file's value an override replaces is not used; the model checks the values it takes
