@@ -229,3 +229,11 @@ def test_a_singular_mass_at_one_condition_is_refused_naming_it(tmp_path, paper_p
     err = capsys.readouterr().err
     assert f"the mass matrix is singular at q_psf = {singular:g}, 40 fps" in err and err.count("\n") == 1, err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_both_exports_print_their_output_as_given(tmp_path, monkeypatch, capsys):
+    """Found by review: export mat printed an absolute path where export matlab printed --out as given."""
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", "rel.mat"]) == 0
+    assert capsys.readouterr().out == "wrote rel.mat\n"
+    assert (tmp_path / "rel.mat").is_file()

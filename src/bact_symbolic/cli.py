@@ -730,11 +730,11 @@ def _cmd_export(args) -> int:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
         try:
-            result = write_mat(_model(args), q, velocity, args.out, option="--out")
+            write_mat(_model(args), q, velocity, args.out, option="--out")
         except MatlabNameError as error:
             raise InputError(f"{_model_named(args)}: {error}") from None
-        files = [result.path]
-        payload = {"format": "mat", "files": [str(result.path)], "q_psf": q, "velocity_fps": velocity}
+        files = [Path(args.out)]  # (as given, as export matlab and every other command print their outputs)
+        payload = {"format": "mat", "files": [args.out], "q_psf": q, "velocity_fps": velocity}
     else:
         from bact_symbolic.derivation.bact import derive
         from bact_symbolic.derivation.system import load_system
