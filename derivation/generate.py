@@ -522,8 +522,9 @@ def write_files(files: Mapping[str, str], output_dir: Path) -> list[Path]:
     return written
 
 
-def drift(files: dict[str, str], output_dir: Path) -> str:
-    """A unified diff between ``files`` and what ``output_dir`` holds ('' if none)."""
+def drift(files: dict[str, str], output_dir: Path, held: str = "committed") -> str:
+    """A unified diff between ``files`` and what ``output_dir`` holds ('' if none), the
+    folder's side labelled ``held``."""
     chunks = []
     for name, source in files.items():
         path = output_dir / name
@@ -532,7 +533,7 @@ def drift(files: dict[str, str], output_dir: Path) -> str:
             chunks.extend(
                 difflib.unified_diff(
                     current.splitlines(keepends=True), source.splitlines(keepends=True),
-                    fromfile=f"committed/{name}", tofile=f"derived/{name}",
+                    fromfile=f"{held}/{name}", tofile=f"derived/{name}",
                 )
             )  # fmt: skip
     return "".join(chunks)
@@ -587,7 +588,11 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
                 "(the pins are in requirements-lock.txt)",
                 file=sys.stderr,
             )
-        return report_drift(drift(files, output_dir), output_dir, "generated code", remedy)
+        if out is None:
+            return report_drift(drift(files, output_dir), output_dir, "generated code", remedy)
+        # a model folder's parameters.toml may be edited (its values are the user's): not compared
+        del files[PARAMETER_FILE]
+        return report_drift(drift(files, output_dir, held="folder"), output_dir, "generated code", remedy)
     if out is None:
         output_dir = default_output_dir()
         written = write_files(render_all(), output_dir)

@@ -110,12 +110,17 @@ def test_check_of_a_model_folder_uses_its_own_system(tmp_path, capsys):
     assert derive(tmp_path, text) == 0
     model = tmp_path / "model"
     assert cli.main(["derive", "--check", "--out", str(model)]) == 0
+    # its parameters.toml may be edited (found by review: an edit was drift, and the remedy overwrote it)
     with (model / "parameters.toml").open("a") as file:
+        file.write("# edited\n")
+    assert cli.main(["derive", "--check", "--out", str(model)]) == 0
+    with (model / "bact_linear.py").open("a") as file:
         file.write("# edited\n")
     capsys.readouterr()
     assert cli.main(["derive", "--check", "--out", str(model)]) == 1
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert f"--system SYSTEM.toml --out {model}" in err and f"cp {model / 'system.toml'} SYSTEM.toml" in err
+    assert "--- folder/bact_linear.py" in out and "+++ derived/bact_linear.py" in out
 
 
 def test_a_system_file_may_start_with_a_byte_order_mark(tmp_path):
