@@ -294,3 +294,24 @@ def test_bad_input(model, kwargs, match):
 def test_vg_grid_must_increase(model):
     with pytest.raises(InputError, match="increasing"):
         vg_data(model, [0.0, 50.0, 20.0])
+
+
+@pytest.mark.parametrize("relative", [0.0, 1e-15])
+def test_a_structural_mass_singular_to_working_precision_is_a_mass_singularity(model, paper_parameters, relative):
+    """s_hθ = √(m I_θ)(1 − δ): δ = 0 makes M_s singular, δ = 1e-15 singular to working precision
+    (found by review: its roots at ±3e9 1/s were reported as "already unstable at q = 0")."""
+    from bact_symbolic import load_model
+
+    p = paper_parameters
+    coupling = np.sqrt(p["m"] * p["I_theta"]) * (1 - relative)
+    M_s = hand_reference.eq18({**p, "s_htheta": coupling}, 0.0, 400.0)["M_s"]
+    assert abs(np.linalg.det(M_s)) < 1e-12 * np.prod(np.linalg.norm(M_s, axis=1))
+    model = load_model(overrides={"s_htheta": float(coupling)})
+    point = flutter_point(model, 400.0)
+    assert (point.kind, point.q_psf) == ("mass-singularity", 0.0), point
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+
+    controller = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
+    closed = closed_loop_flutter_point(model, controller, 400.0)
+    assert (closed.kind, closed.q_psf) == ("mass-singularity", 0.0), closed

@@ -313,12 +313,20 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
+#: A mass block whose determinant is at most this fraction of Hadamard's bound (the product of
+#: its rows' norms) is singular to working precision.
+SINGULAR_MASS = 1e-12
+
+
 def structural_mass_singular(model: Model, velocity_fps: float) -> bool:
-    """Whether the mass block at q̄ = 0 (the structural mass) is exactly
-    singular (m I_θ = s_hθ², say): the model has no motion there, and its
-    flutter point is a mass singularity at q̄ = 0, as ``flutter_rows`` gives it."""
-    mass0 = model.coefficients(velocity_fps)[0]
-    return bool(flutter_search.determinant(mass0) == 0)
+    """Whether the mass block at q̄ = 0 (the structural mass) is singular to
+    working precision (m I_θ = s_hθ², say, or within 1e-12 of it): the model
+    has no motion there, and its flutter point is a mass singularity at q̄ = 0,
+    as ``flutter_rows`` gives it (found by review: a mass singular to 1e-16
+    gave roots at ±3e9 1/s and "unstable at q = 0")."""
+    mass = model.coefficients(velocity_fps)[0]
+    bound = float(np.prod(np.linalg.norm(mass, axis=-1)))
+    return bool(abs(flutter_search.determinant(mass)) <= SINGULAR_MASS * bound)
 
 
 def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
@@ -412,6 +420,12 @@ def _point(model: Model, velocity: float, q_max: float, points: int, rtol: float
         return FlutterPoint(velocity, 0.0, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
     solution = flutter_one.solve_one(model, params, velocity, q_max, int(points), rtol, start)
     kind = int(solution.kind[0])
+    # unstable from q̄ = 0, or a crossing at 0 in rounding: a structural mass singular to working
+    # precision, solved in rounding only (found by review: roots at ±3e9 1/s, "unstable at q = 0")
+    if (kind == flutter_search.UNSTABLE or solution.q_psf[0] <= 1e-9 * q_max) and structural_mass_singular(
+        model, velocity
+    ):
+        return FlutterPoint(velocity, 0.0, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
     if kind == flutter_search.UNSTABLE:
         raise ModelAnswerError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
     eigenvalue, column = complex(solution.eigenvalue[0]), int(solution.column[0])

@@ -547,6 +547,8 @@ class _Prepared:
     property)."""
 
     def __init__(self, model: Model, controller: Controller, velocity: float) -> None:
+        if structural_mass_singular(model, velocity):  # (solvable in rounding, as no motion is)
+            raise np.linalg.LinAlgError("the structural mass is singular to working precision")
         self.growth = growth = LoopGrowth(model, controller, velocity)
         self.model, self.velocity = model, velocity
         A, _, _, _, outside = growth.plant(np.float64(0.0))
