@@ -106,3 +106,12 @@ def test_a_unit_the_model_does_not_take_is_refused_by_line(folder):
     line = next(i for i, t in enumerate((folder / "parameters.toml").read_text().splitlines(), 1) if "ft lb/deg" in t)
     with pytest.raises(InputError, match=rf"parameters\.toml line {line}: unit 'ft lb/deg', but the model takes"):
         bact_symbolic.load_model(model_dir=folder)
+
+
+def test_a_checkout_with_crlf_line_ends_reads_as_written(folder):
+    """A folder checked out with CRLF line ends (git on Windows may) is the same content."""
+    for name in ("bact_linear.py", "system.toml"):
+        path = folder / name
+        path.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
+    model = bact_symbolic.load_model(model_dir=folder)
+    assert model.system_file == folder / "system.toml"

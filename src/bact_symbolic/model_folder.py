@@ -84,8 +84,9 @@ RECORD_KEY = "sha256"
 
 
 def content_digest(data: bytes) -> str:
-    """The digest a manifest records of a file's bytes (SHA-256, hex)."""
-    return hashlib.sha256(data).hexdigest()
+    """The digest a manifest records of a file's bytes (SHA-256, hex), its line ends read as
+    LF (a checkout that writes CRLF, as git on Windows may, leaves the content as it was)."""
+    return hashlib.sha256(data.replace(b"\r\n", b"\n")).hexdigest()
 
 
 def check_recorded(folder: str | Path, manifest: dict, name: str, data: bytes) -> None:

@@ -547,7 +547,7 @@ class _Prepared:
     property)."""
 
     def __init__(self, model: Model, controller: Controller, velocity: float) -> None:
-        if structural_mass_singular(model, velocity):  # (solvable in rounding, as no motion is)
+        if structural_mass_singular(model, velocity):  # (to working precision: a mass singularity at q̄ = 0)
             raise np.linalg.LinAlgError("the structural mass is singular to working precision")
         self.growth = growth = LoopGrowth(model, controller, velocity)
         self.model, self.velocity = model, velocity
