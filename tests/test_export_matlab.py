@@ -596,3 +596,7 @@ def test_a_table_4_value_set_on_the_export_holds_at_every_speed(tmp_path, capsys
         reference = getattr(expected, matrix)
         assert_matches(_condition(results["out"][matrix], reference.shape), reference, matrix)
     assert not np.allclose(expected.B, default.B), "the overrides change the turbulence input"
+    # the folder says where its values come from (found by review: nothing recorded the --set values)
+    text = (folder / "bact_parameters.m").read_text()
+    assert "% The values: the model's, with --set alpha_t=0.2 --set L_t=3.0.\n" in text
+    assert "The values:" not in (MATLAB_DIR / "bact_parameters.m").read_text()

@@ -751,7 +751,11 @@ def _cmd_export(args) -> int:
             # the model's own system file (its augmentations included) derives it again
             derivation = derive(load_system(model.system_file), nonlinear=False)
             try:
-                written = export_matlab(derivation, parameter_values(derivation, model.parameters), folder)
+                values = parameter_values(derivation, model.parameters)
+                note = (
+                    "the model's, with " + shlex.join(w for t in args.set for w in ("--set", t)) if args.set else None
+                )
+                written = export_matlab(derivation, values, folder, values_note=note)
             except CodegenError as error:  # a name of the model's own that MATLAB cannot take
                 raise InputError(f"{_model_named(args)}: {error}") from None
             files = [final_path(path, folder, args.out) for path in written]

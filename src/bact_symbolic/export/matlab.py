@@ -323,8 +323,9 @@ def _positive_fields(d: Derivation, values: ParameterValues) -> list[str]:
     ]
 
 
-def matlab_context(d: Derivation, values: ParameterValues, versions: str) -> dict:
-    """The template context shared by the MATLAB files of a derivation."""
+def matlab_context(d: Derivation, values: ParameterValues, versions: str, values_note: str | None = None) -> dict:
+    """The template context shared by the MATLAB files of a derivation; ``values_note``
+    says where the values come from when not from the model's own file (``--set``)."""
     check_values(list(d.parameters.entries), values)
     params = Argument("params", tuple(d.parameters.symbols))
     conditions = [Argument(name, (d.conditions[name],), vector=False) for name in ("q_psf", "velocity_fps")]
@@ -344,6 +345,7 @@ def matlab_context(d: Derivation, values: ParameterValues, versions: str) -> dic
         "scalars": scalars,
         "required": [line.name for line in scalars],
         "positive": _positive_fields(d, values),
+        "values_note": ascii_text(values_note) if values_note else None,
         "table": values.table,
         "table_columns": columns,
         "state_space_block": state_space_block,
@@ -377,9 +379,12 @@ def matlab_context(d: Derivation, values: ParameterValues, versions: str) -> dic
     }
 
 
-def render_matlab(d: Derivation, values: ParameterValues, versions: str | None = None) -> dict[str, str]:
-    """File name → MATLAB source, for the linear model of ``d`` with ``values``."""
-    context = matlab_context(d, values, versions or generate.toolchain_versions())
+def render_matlab(
+    d: Derivation, values: ParameterValues, versions: str | None = None, values_note: str | None = None
+) -> dict[str, str]:
+    """File name → MATLAB source, for the linear model of ``d`` with ``values`` (``values_note``:
+    where they come from, written in bact_parameters.m, e.g. the command line's --set)."""
+    context = matlab_context(d, values, versions or generate.toolchain_versions(), values_note)
     environment = code_environment()
     return {
         filename: ascii_text(environment.get_template(template).render(template=template, **context))
@@ -425,8 +430,8 @@ def write_matlab(files: Mapping[str, str], out: Path) -> list[Path]:
     return generate.write_files(dict(files), out)
 
 
-def export_matlab(d: Derivation, values: ParameterValues, out: Path) -> list[Path]:
+def export_matlab(d: Derivation, values: ParameterValues, out: Path, values_note: str | None = None) -> list[Path]:
     """Render the MATLAB functions of ``d`` with ``values`` and write them into ``out``."""
     if out.exists() and not out.is_dir():
         raise InputError(f"--out must be a folder, got the file {out}")
-    return write_matlab(render_matlab(d, values), out)
+    return write_matlab(render_matlab(d, values, values_note=values_note), out)
