@@ -325,3 +325,7 @@ def test_a_feedthrough_gain_margin_is_where_the_algebraic_loop_breaks(model, pap
     result = margins(model, K, q, 400.0)
     assert result.stable
     assert abs(result.loops[0].gain_margin_upper * 0.3 * d_plant - 1) < 1e-5, (result, d_plant)
+    # a disk margin guarantees its whole gain range: it cannot pass that gain margin (it did, found
+    # by review: the peak of |S - 1/2| is at s → ∞, beyond every frequency the search sampled)
+    for alpha in (result.loops[0].disk_margin, result.disk_margin):
+        assert disk_gains(alpha)[1] <= 1 / (0.3 * d_plant) * (1 + 1e-9), (alpha, disk_gains(alpha))

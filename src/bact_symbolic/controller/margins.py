@@ -329,9 +329,13 @@ class _Sensitivity:
 
     def peak(self, measure) -> float:
         """sup over ω of ``measure(S(ω))``: the grid's largest values refined by bounded maximization
-        (``solvers.bounded_minimum``, scipy's bounded method step for step, without importing scipy.optimize)."""
+        (``solvers.bounded_minimum``, scipy's bounded method step for step, without importing scipy.optimize),
+        and for a continuous loop the limit s → ∞, where S is its feed-through (found by review: with
+        D_c D_plant > 0 the peak is there, a pole through infinity, and the disk passed the gain margin)."""
         values = np.asarray(measure(self.values), dtype=float)
         best = float(values.max())
+        if self.dt == 0:
+            best = max(best, float(np.asarray(measure(self.D[None]), dtype=float)[0]))
         top = np.argsort(values)[::-1][:3]
         for k in top:
             low, high = self.grid[max(k - 1, 0)], self.grid[min(k + 1, self.grid.size - 1)]
