@@ -115,3 +115,19 @@ def test_a_checkout_with_crlf_line_ends_reads_as_written(folder):
         path.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
     model = bact_symbolic.load_model(model_dir=folder)
     assert model.system_file == folder / "system.toml"
+
+
+@pytest.mark.parametrize("unit", ["ft*lb/rad", "lb ft/rad", "ft-lb/rad", "ft lb / rad", "FT LB/RAD", "lbf ft/rad"])
+def test_a_unit_spelled_another_way_is_the_same_unit(folder, unit):
+    """Found by review of the unit check: spellings of ft lb/rad a user might write were refused."""
+    edit(folder / "parameters.toml", 'unit = "ft lb/rad"', f'unit = "{unit}"')
+    assert bact_symbolic.load_model(model_dir=folder).parameters["K_theta"] == 3000.0
+
+
+def test_an_entry_without_a_unit_is_in_the_model_unit(folder):
+    """Found by review: a line with no unit key was refused as "unit '-'", a unit nobody wrote."""
+    text = (folder / "parameters.toml").read_text(encoding="utf-8")
+    line = next(t for t in text.splitlines() if t.startswith("K_theta = "))
+    edit(folder / "parameters.toml", line, 'K_theta = { value = 3300.0, source = "edited" }')
+    model = bact_symbolic.load_model(model_dir=folder)
+    assert model.parameters["K_theta"] == 3300.0 and model.parameters.entry("K_theta")[1] == "-"

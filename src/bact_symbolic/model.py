@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -461,20 +462,42 @@ def _check_folder_parameters(path: Path, parameters: Parameters, names) -> None:
         raise InputError(f"{_entry_place(path, name)}: {message}")
 
 
+#: Spellings of one unit (lower case): each word on the left is read as the right.
+_UNIT_WORDS = {"fps": "ft/s", "lbf": "lb", "sec": "s", "feet": "ft", "foot": "ft", "radian": "rad", "radians": "rad"}
+
+
+def canonical_unit(unit: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A unit as (numerator words, denominator words), sorted, what cancels removed:
+    "ft lb/rad", "lb*ft / rad", "ft-lb/rad" and "FT·LB/RAD" are one unit; "-", "" and
+    "deg/deg" are dimensionless. Only spelling is read: "1/s" and "rad/s" differ."""
+    text = unit.strip().lower()
+    if text in ("", "-"):
+        return ((), ())
+    for mark in ("·", "*", "^1"):
+        text = text.replace(mark, " ")
+    text = re.sub(r"(?<=[a-z])-(?=[a-z])", " ", text)  # (ft-lb; not s^-1)
+    text = " ".join(_UNIT_WORDS.get(word, word) for word in text.replace("/", " / ").split())
+    top, *bottoms = text.split("/")
+    numerator = [w for w in top.split() if w != "1"]
+    denominator = [w for part in bottoms for w in part.split()]
+    for word in list(numerator):
+        if word in denominator:
+            numerator.remove(word)
+            denominator.remove(word)
+    return tuple(sorted(numerator)), tuple(sorted(denominator))
+
+
 def _check_file_units(path: Path, parameters: Parameters, module: ModuleType) -> None:
-    """Each unit the parameter file gives is the model's unit of that parameter (a value
-    is read as a number in the model's unit; found by review: 3000 in "ft lb/deg" was
-    taken as ft lb/rad), refused by line; "" and "-" both mean dimensionless."""
+    """Each unit the parameter file gives is the model's unit of that parameter, as
+    ``canonical_unit`` reads them (a value is read as a number in the model's unit; found
+    by review: 3000 in "ft lb/deg" was taken as ft lb/rad), refused by line; an entry
+    without a unit is in the model's."""
     model_units = getattr(module, "PARAMETER_UNITS", {})
-
-    def same(a: str, b: str) -> bool:
-        return (a.strip() or "-") == (b.strip() or "-")
-
     given = [(name, unit, name) for name, unit in parameters.units.items()]
     given += [(name, unit, f"[turbulence] units.{name}") for name, unit in parameters.turbulence_units.items()]
     for name, unit, where in given:
         expected = model_units.get(name)
-        if expected is not None and not same(unit, expected):
+        if expected is not None and unit.strip() and canonical_unit(unit) != canonical_unit(expected):
             place = _entry_place(path, name) if where == name else f"{path} {where}"
             raise InputError(
                 f"{place}: unit {unit!r}, but the model takes {name} in {expected!r}; give it in {expected}"

@@ -97,7 +97,7 @@ class Parameters:
 
     def entry(self, name: str) -> tuple[float, str, str]:
         """(value, unit, source) of a scalar parameter."""
-        return self.values[name], self.units.get(name, "-"), self.sources.get(name, "")
+        return self.values[name], self.units.get(name) or "-", self.sources.get(name, "")
 
     def replace(self, source: str = "override", **overrides: float) -> Parameters:
         """A copy with some values replaced or added (and marked as overridden);
@@ -162,7 +162,8 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
                 ranges.PARAMETER.verify(value)
             except ValueError as error:
                 raise ParameterError(f"{path}: [{section}] {name}: {error}") from None
-            entries[name] = (value, str(entry.get("unit", "-")), str(entry.get("source", "")))
+            # (no unit given: "", the model's unit; a file that names one is checked against the model's)
+            entries[name] = (value, str(entry.get("unit", "")), str(entry.get("source", "")))
     turbulence = _turbulence_rows(data.get("turbulence"), path)
     units = data["turbulence"].get("units", {})
     parameters = Parameters.from_entries(entries, turbulence, units if isinstance(units, dict) else {})

@@ -46,7 +46,7 @@ def parameter_tables(d: Derivation, model: Model) -> list[dict]:
                     "symbol": entry.latex,
                     "meaning": escape_tex(entry.description),
                     "value": number_tex(values[name]),
-                    "unit": unit_tex(params.units.get(name, entry.unit)),
+                    "unit": unit_tex(params.units.get(name) or entry.unit),
                     "source": escape_tex(params.sources.get(name, "")),
                     "overridden": name in params.overridden,
                     "name": escape_tex(name),
@@ -65,7 +65,7 @@ def turbulence_table(d: Derivation, model: Model) -> dict:
             {
                 "symbol": d.parameters.entries[name].latex,
                 "meaning": escape_tex(d.parameters.entries[name].description),
-                "unit": unit_tex(model.parameters.units.get(name, d.parameters.entries[name].unit)),
+                "unit": unit_tex(model.parameters.units.get(name) or d.parameters.entries[name].unit),
                 "cells": [number_tex(getattr(r, name)) for r in rows],
             }
             for name in TURBULENCE_COLUMNS
