@@ -523,3 +523,23 @@ def cli_system_file() -> Path:
     from bact_symbolic.derivation.system import default_system_file
 
     return default_system_file()
+
+
+def test_a_long_multibyte_name_and_a_loop_of_links_are_handled(tmp_path, capsys):
+    """Found by review: a 240-byte name of 4-byte characters overflowed the temporary name
+    beside it (its first 64 characters are 256 bytes), an OSError traceback leaving an empty
+    parent folder; a loop of symbolic links above --out gave a RuntimeError traceback."""
+    name = "\N{GRINNING FACE}" * 60
+    out = tmp_path / "long" / f"{name}.mat"
+    assert cli.main(["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(out)]) == 0
+    assert out.is_file()
+    capsys.readouterr()
+    (tmp_path / "loop1").symlink_to(tmp_path / "loop2")
+    (tmp_path / "loop2").symlink_to(tmp_path / "loop1")
+    for argv in (
+        ["plot", "vg", "--out", str(tmp_path / "loop1" / "x")],
+        ["derive", "--out", str(tmp_path / "loop1" / "x")],
+    ):
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("bact: error: --out ") and err.count("\n") == 1, err

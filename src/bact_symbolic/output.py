@@ -66,12 +66,21 @@ def path_errors(option: str, out) -> Iterator[None]:
         yield
     except OSError as error:
         raise InputError(f"{option} {out}: {error.strerror or error}") from None
+    except RuntimeError as error:  # (Path.resolve on a loop of symbolic links, Python 3.11)
+        raise InputError(f"{option} {out}: {error}") from None
 
 
 #: The longest file name (bytes) most file systems take, and how much of it the temporary
 #: names beside an output keep (".NAME.XXXXXXXX.partial" must fit as well).
 NAME_MAX = 255
 _AFFIX_NAME = 64
+
+
+def _affix(name: str) -> str:
+    """The part of an output's name its temporary names beside it keep: at most ``_AFFIX_NAME`` bytes."""
+    while len(os.fsencode(name)) > _AFFIX_NAME:
+        name = name[:-1]
+    return name
 
 
 def _check_name(target: Path, out, option: str) -> None:
@@ -174,7 +183,11 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
     """``write(temporary)`` into a temporary file beside ``path`` (its folders
     created), mode 0644, then renamed onto ``path``: the file is whole or absent."""
     created = _make_parents(path.parent, option)
-    handle, name = tempfile.mkstemp(prefix=f".{path.name[:_AFFIX_NAME]}.", suffix=".partial", dir=path.parent)
+    try:
+        handle, name = tempfile.mkstemp(prefix=f".{_affix(path.name)}.", suffix=".partial", dir=path.parent)
+    except OSError as error:
+        _remove_created(created)
+        raise InputError(f"{option} {path}: {error.strerror or error}") from None
     os.close(handle)
     temporary = Path(name)
     try:
@@ -184,9 +197,7 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
             temporary.replace(path)
     except BaseException:
         temporary.unlink(missing_ok=True)
-        for folder in reversed(created):
-            with suppress(OSError):
-                folder.rmdir()
+        _remove_created(created)
         raise
     return path
 
@@ -323,12 +334,17 @@ def output_folder(
     """Check ``out`` now; yield a temporary folder to write into; on success
     put it in place of ``out`` whole, else remove it (see the module docstring)."""
     if out is not None and str(out).strip():  # the guards first: not even a probe inside an input
-        _check_guards(_normalized(out), option, keep)
+        with path_errors(option, out):
+            _check_guards(_normalized(out), option, keep)
     target = check_output_path(out, option)
     _check_contents(target, command, force, option)
     with path_errors(option, out):
         created = _make_parents(target.parent, option)
-    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name[:_AFFIX_NAME]}.", suffix=".partial", dir=target.parent))
+        try:
+            temporary = Path(tempfile.mkdtemp(prefix=f".{_affix(target.name)}.", suffix=".partial", dir=target.parent))
+        except OSError:
+            _remove_created(created)
+            raise
     try:
         yield temporary
         written = sorted(path.name for path in temporary.iterdir())
@@ -338,10 +354,15 @@ def output_folder(
             _move_into_place(temporary, target)
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
-        for folder in reversed(created):
-            with suppress(OSError):
-                folder.rmdir()
+        _remove_created(created)
         raise
+
+
+def _remove_created(created: Sequence[Path]) -> None:
+    """Remove the folders ``_make_parents`` created (innermost first), as far as they are empty."""
+    for folder in reversed(created):
+        with suppress(OSError):
+            folder.rmdir()
 
 
 def final_path(path: Path, temporary: Path, out: str | os.PathLike) -> Path:
@@ -384,7 +405,7 @@ def _move_into_place(temporary: Path, target: Path) -> None:
     if not target.exists():
         temporary.rename(target)
         return
-    aside = Path(tempfile.mkdtemp(prefix=f".{target.name[:_AFFIX_NAME]}.", suffix=".old", dir=target.parent))
+    aside = Path(tempfile.mkdtemp(prefix=f".{_affix(target.name)}.", suffix=".old", dir=target.parent))
     aside.rmdir()
     try:
         target.rename(aside)
