@@ -539,11 +539,12 @@ def drift(files: dict[str, str], output_dir: Path, held: str = "committed") -> s
     return "".join(chunks)
 
 
-def report_drift(diff: str, output_dir: Path, what: str, remedy: str) -> int:
-    """Print a drift check's outcome: the diff and a one-line remedy (status 1), or "up to date" (0)."""
+def report_drift(diff: str, output_dir: Path, what: str, remedy: str, caution: str = "") -> int:
+    """Print a drift check's outcome: the diff and a one-line remedy (status 1; ``caution``
+    after it), or "up to date" (0)."""
     if diff:
         sys.stdout.write(diff)
-        print(f"\n{what} in {output_dir} is out of date: run `{remedy}`", file=sys.stderr)
+        print(f"\n{what} in {output_dir} is out of date: run `{remedy}`{caution}", file=sys.stderr)
         return 1
     print(f"{output_dir}: up to date")
     return 0
@@ -591,8 +592,10 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         if out is None:
             return report_drift(drift(files, output_dir), output_dir, "generated code", remedy)
         # a model folder's parameters.toml may be edited (its values are the user's): not compared
-        del files[PARAMETER_FILE]
-        return report_drift(drift(files, output_dir, held="folder"), output_dir, "generated code", remedy)
+        files.pop(PARAMETER_FILE, None)
+        # (found by review: the remedy silently replaced an edited parameters.toml)
+        caution = f" (it writes {PARAMETER_FILE} anew: copy it aside first to keep values edited there)"
+        return report_drift(drift(files, output_dir, held="folder"), output_dir, "generated code", remedy, caution)
     if out is None:
         output_dir = default_output_dir()
         written = write_files(render_all(), output_dir)

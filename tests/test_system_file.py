@@ -121,6 +121,7 @@ def test_check_of_a_model_folder_uses_its_own_system(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert f"--system SYSTEM.toml --out {model}" in err and f"cp {model / 'system.toml'} SYSTEM.toml" in err
     assert "--- folder/bact_linear.py" in out and "+++ derived/bact_linear.py" in out
+    assert "it writes parameters.toml anew: copy it aside first" in err  # (the remedy replaces the edit)
 
 
 def test_a_system_file_may_start_with_a_byte_order_mark(tmp_path):
