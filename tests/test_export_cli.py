@@ -227,7 +227,7 @@ def test_a_singular_mass_at_one_condition_is_refused_naming_it(tmp_path, paper_p
     argv = ["export", "mat", "--q-psf", f"100,{singular!r}", "--velocity-fps", "40", "--out", str(out)]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
-    assert f"the mass matrix is singular at q_psf = {singular:g}, 40 fps" in err and err.count("\n") == 1, err
+    assert f"--q-psf: the mass matrix is singular at q_psf = {singular:g}, 40 fps" in err and err.count("\n") == 1, err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 

@@ -733,6 +733,8 @@ def _cmd_export(args) -> int:
             write_mat(_model(args), q, velocity, args.out, option="--out")
         except MatlabNameError as error:
             raise InputError(f"{_model_named(args)}: {error}") from None
+        except ModelAnswerError as error:  # (a condition without a solution: the option that gave it)
+            raise ModelAnswerError(f"--q-psf: {error}") from None
         files = [Path(args.out)]  # (as given, as export matlab and every other command print their outputs)
         payload = {"format": "mat", "files": [args.out], "q_psf": q, "velocity_fps": velocity}
     else:

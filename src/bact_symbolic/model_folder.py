@@ -128,7 +128,8 @@ REQUIRED = {
         "COORDINATE_UNITS", "SURFACE_NAMES", "SURFACE_LABELS", "SURFACE_ABBREVIATIONS", "SENSOR_NAMES",
         "SENSOR_LABELS", "SENSOR_ABBREVIATIONS", "SENSOR_SIDES", "AEROELASTIC_STATES", "INPUT_REACH",
         "state_space_matrices", "state_space_coefficients", "state_space_from_coefficients",
-        "second_order_matrices", "first_order_matrices", "aeroelastic_coefficients", "equilibrium",
+        "second_order_matrices", "first_order_matrices", "aeroelastic_coefficients", "aeroelastic_from_coefficients",
+        "equilibrium",
     ),
     "sensitivity": (
         "PARAMETER_NAMES", "STATE_NAMES", "COORDINATE_NAMES", "SURFACE_NAMES", "state_matrix_sensitivities",
