@@ -603,8 +603,8 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         keep = [Path(system)] if system is not None else []  # never replace the folder that holds the system file
         with output_folder(out, "bact derive", force=force, keep=keep) as folder:
             write_files(render_system(system), folder)
-            target = Path(out).expanduser().absolute()
-            written = [target / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]
+            # (--out as given, as every other command prints its outputs)
+            written = [Path(out) / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -169,3 +169,11 @@ def test_generated_modules_of_another_system_describe_it(tmp_path, capsys):
     assert '"""Linear model of the system solo augmented with' in linear and "BACT model" not in linear
     assert "of the two\nrigid bodies" in nonlinear and "(h, theta, xi) (ft, rad, ft)" in nonlinear
     assert "`bact derive --system FILE --out DIR`" in linear.splitlines()[3]
+
+
+def test_derive_prints_its_out_as_given(tmp_path, monkeypatch, capsys):
+    """As export and plot print theirs (found by review: derive printed absolute paths)."""
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["derive", "--out", "given"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and all(line.startswith("wrote given/") for line in lines), lines
