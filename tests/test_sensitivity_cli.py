@@ -99,3 +99,25 @@ def test_loads_no_heavy_modules():
         """
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_equilibrium_sensitivities_at_a_pitch_of_zero(capsys):
+    """θ_T = 0 without coupling or C_M0: the pitch is 0, the normalized column 0/0. It is null in
+    the JSON, as its convention says, and the derivatives are given (found by review: the NaN
+    refused the whole result, blaming --set). Reference: a central difference of the pitch."""
+    import math
+
+    from bact_symbolic import cli, load_model
+
+    argv = ["sensitivity", "--equilibrium", "--q-psf", "100", "--theta-t-deg", "0", "--set", "s_htheta=0", "--json"]
+    assert cli.main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["pitch_deg"] == 0.0 and result["parameters"]["C_M0"]["normalized"] is None
+
+    def pitch(c_m0: float) -> float:
+        model = load_model(overrides={"s_htheta": 0.0, "C_M0": c_m0})  # pitch = θ_T + θ_0, θ_T = 0
+        return math.degrees(float(model.equilibrium(100.0, 0.0)[model.coordinate_names.index("theta")]))
+
+    step = 1e-4
+    central = (pitch(step) - pitch(-step)) / (2 * step)
+    assert abs(result["parameters"]["C_M0"]["dpitch_deg"] / central - 1) < 1e-6, (result["parameters"]["C_M0"], central)

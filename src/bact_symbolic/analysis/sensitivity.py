@@ -144,7 +144,11 @@ class EquilibriumSensitivity:
             "pitch_deg": self.pitch_deg,
             "dpitch_deg_dq_psf": self.dpitch_deg_dq_psf,
             "parameters": {
-                name: {"dpitch_deg": float(self.dpitch_deg[k]) + 0.0, "normalized": float(normalized[k]) + 0.0}
+                name: {
+                    "dpitch_deg": float(self.dpitch_deg[k]) + 0.0,
+                    # (null at a pitch of 0, as the convention says: found by review, its NaN refused the result)
+                    "normalized": None if math.isnan(normalized[k]) else float(normalized[k]) + 0.0,
+                }
                 for k, name in enumerate(self.parameter_names)
             },
             "parameter_values": dict(zip(self.parameter_names, self.parameter_values.tolist(), strict=True)),
