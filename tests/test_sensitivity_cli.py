@@ -121,3 +121,16 @@ def test_equilibrium_sensitivities_at_a_pitch_of_zero(capsys):
     step = 1e-4
     central = (pitch(step) - pitch(-step)) / (2 * step)
     assert abs(result["parameters"]["C_M0"]["dpitch_deg"] / central - 1) < 1e-6, (result["parameters"]["C_M0"], central)
+
+
+def test_a_divergence_depends_on_the_four_parameters_of_its_formula_only(capsys):
+    """With K_h = 10000 the first instability is the static divergence q_D = K_θ/(S c C_Mα)
+    (hand derivation, Eq 19): the table ranks exactly those four, normalized ±1; the others
+    are listed as without effect (found by review: their rounding, 1e-14 to 1e-31, was ranked)."""
+    from bact_symbolic import cli
+
+    assert cli.main(["sensitivity", "--set", "K_h=10000"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    ranked = [line.split()[0] for line in lines[4:] if line.startswith("  ")]
+    assert sorted(ranked) == ["C_Malpha", "K_theta", "S", "c"], lines
+    assert all(abs(abs(float(line.split()[-1])) - 1) < 1e-4 for line in lines[4:8]), lines

@@ -128,6 +128,23 @@ def _row(name: str, value: float, unit: str, columns: tuple[float, ...], normali
     return f"  {name:<18}{value:>11.5g}  {unit:<11}{numbers}{shown:>12}"
 
 
+#: A parameter whose relative change moves q_f and f_f by less than this relative amount has no
+#: effect: the derivatives' rounding (found by review: at a divergence, parameters it does not
+#: depend on were ranked with dq_f/dp of 1e-14 to 1e-31 and normalized +0.0000).
+NO_EFFECT = 1e-12
+
+
+def _no_effect(result: FlutterSensitivity, k: int) -> bool:
+    dq, df, value = float(result.dq_psf[k]), float(result.dfrequency_hz[k]), float(result.parameter_values[k])
+    if dq == 0 and df == 0:
+        return True
+    if value == 0:  # (no scale for the parameter: only exact zeros are none)
+        return False
+    return abs(value * dq) <= NO_EFFECT * abs(result.q_psf) and abs(value * df) <= NO_EFFECT * max(
+        abs(result.frequency_hz), 1.0
+    )
+
+
 def flutter_table(result: FlutterSensitivity) -> str:
     """The flutter point and the parameters ranked by |normalized|; those
     without effect on the flutter point listed at the end."""
@@ -144,7 +161,7 @@ def flutter_table(result: FlutterSensitivity) -> str:
     none = []
     for k in result.ranked():
         name = result.parameter_names[k]
-        if result.dq_psf[k] == 0 and result.dfrequency_hz[k] == 0:
+        if _no_effect(result, k):
             none.append(name)
             continue
         columns = (float(result.dq_psf[k]), float(result.dfrequency_hz[k]))
