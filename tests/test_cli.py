@@ -358,3 +358,12 @@ def test_eig_frf_and_rms_past_the_apparent_mass_singularity_say_the_model_is_not
     assert cli.main(["rms", "--q-psf", repr(1.5 * singular), "--velocity-fps", "5"]) == 2
     err = capsys.readouterr().err
     assert "apparent-mass singularity" in err and f"{singular:.6g} psf" in err and err.count("\n") == 1, err
+
+
+def test_a_mode_named_structural_mode_is_not_called_structural_mode_mode():
+    """Found by review: the flutter line of an augmented model said "(structural mode mode)"."""
+    from bact_symbolic.analysis.flutter import FlutterPoint
+
+    for mode, shown in (("structural mode", "(structural mode)"), ("pitch", "(pitch mode)")):
+        point = FlutterPoint(400.0, 4.59, 3.0, "flutter", mode, complex(0.0, 18.8), 1000.0)
+        assert cli.flutter_line(point, 0.77).endswith(f"3 Hz {shown}"), cli.flutter_line(point, 0.77)

@@ -231,6 +231,8 @@ def _emit(args, payload: dict, text: Callable[[], str]) -> None:
 
 def flutter_line(p, mach: float) -> str:
     """One flutter point (open or closed loop) as a line of text."""
+    from bact_symbolic.analysis.modes import mode_label
+
     where = f"{p.velocity_fps:g} fps, Mach {mach:g}"
     if p.kind == "none":
         return f"{where}: stable up to {p.q_max_psf:g} psf"
@@ -238,8 +240,10 @@ def flutter_line(p, mach: float) -> str:
         cause = "the structural mass itself" if p.q_psf == 0 else "apparent mass"
         return f"{where}: mass matrix singular at {p.q_psf:.6g} psf ({cause}; model not valid)"
     if p.q_psf == 0:  # a closed loop the controller destabilizes wind-off
-        return f"{where}: unstable already at 0 psf (wind off): {p.kind}, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
-    return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({p.mode} mode)"
+        return (
+            f"{where}: unstable already at 0 psf (wind off): {p.kind}, {p.frequency_hz:.5g} Hz ({mode_label(p.mode)})"
+        )
+    return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({mode_label(p.mode)})"
 
 
 def search_arguments(p) -> None:

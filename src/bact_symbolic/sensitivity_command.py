@@ -148,11 +148,12 @@ def _no_effect(result: FlutterSensitivity, k: int) -> bool:
 def flutter_table(result: FlutterSensitivity) -> str:
     """The flutter point and the parameters ranked by |normalized|; those
     without effect on the flutter point listed at the end."""
+    from bact_symbolic.analysis.modes import mode_label
     from bact_symbolic.analysis.sensitivity import NORMALIZED_CONVENTION
 
     head = (
         f"{result.kind} at {result.velocity_fps:g} fps: q_f = {result.q_psf:.6g} psf, "
-        f"f_f = {result.frequency_hz:.5g} Hz ({result.mode} mode)"
+        f"f_f = {result.frequency_hz:.5g} Hz ({mode_label(result.mode)})"
     )
     lines = [head, "exact sensitivities, ranked by |normalized| = |(p/q_f) dq_f/dp|:"]
     lines.append(f"  {'parameter':<18}{'value':>11}  {'unit':<11}{'dq_f/dp':>14}{'df_f/dp':>14}{'normalized':>12}")

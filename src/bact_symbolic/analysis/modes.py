@@ -72,6 +72,12 @@ class InVacuoModes:
         return InVacuoModes(self.eigenvalues[pick], self.base[pick], self.rank[pick], self.numbered[pick], self.labels)
 
 
+def mode_label(name: str) -> str:
+    """A mode's label in text and legends: "<name> mode", or the name alone where it already
+    ends in "mode" (a structural mode's name is "structural mode": not "structural mode mode")."""
+    return name if name.split()[-1:] == ["mode"] else f"{name} mode"
+
+
 def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.ndarray) -> InVacuoModes:
     """Name the eigenvalues of the aeroelastic blocks ``A0`` (k, n, n) at
     q̄ = 0, for parameter vectors ``params`` (k, P) and speeds (k,) fps."""

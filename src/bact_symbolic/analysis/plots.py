@@ -23,6 +23,7 @@ import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterPoint, RootLocusData, VgData
 from bact_symbolic.analysis.frequency import FrequencyResponse
+from bact_symbolic.analysis.modes import mode_label
 from bact_symbolic.analysis.sensitivity import FlutterSensitivity
 from bact_symbolic.analysis.turbulence import TurbulencePsd
 
@@ -141,11 +142,6 @@ def _style():
     import matplotlib
 
     return matplotlib.rc_context(STYLE)
-
-
-def mode_label(name: str) -> str:
-    """A mode's legend label: "<name> mode", or the name alone where it already ends in "mode"."""
-    return name if name.split()[-1:] == ["mode"] else f"{name} mode"
 
 
 def mode_colours(names) -> dict[str, str]:

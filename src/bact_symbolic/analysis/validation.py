@@ -57,11 +57,12 @@ def _lacking(model: Model, surfaces=(), outputs=()) -> str:
 
 def flutter_rows(model: Model) -> list[ValidationRow]:
     from bact_symbolic.analysis.flutter import flutter_point
+    from bact_symbolic.analysis.modes import mode_label
 
     target = paper.FLUTTER
     point = flutter_point(model, target.velocity_fps)
     where = f"{target.velocity_fps:g} fps, Mach {target.mach:g}"
-    note = f"{point.kind} of the {point.mode} mode; ISAC {target.isac_q_psf[0]:g}-{target.isac_q_psf[1]:g} psf"
+    note = f"{point.kind} of the {mode_label(point.mode)}; ISAC {target.isac_q_psf[0]:g}-{target.isac_q_psf[1]:g} psf"
     if point.kind not in ("flutter", "divergence"):  # none up to q_max, or a mass singularity: no number
         note = (
             f"no flutter point: {point.kind} at {point.q_psf:g} psf"

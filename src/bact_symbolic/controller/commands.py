@@ -401,6 +401,7 @@ def design(args, model) -> int:
 
 def design_lines(model, result, evaluation, out: Path) -> list[str]:
     """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter, RMS."""
+    from bact_symbolic.analysis.modes import mode_label
     from bact_symbolic.controller.loop import surface_states
 
     controller, point, q_f = result.controller, evaluation.flutter, evaluation.q_flutter_open_loop_psf
@@ -413,7 +414,7 @@ def design_lines(model, result, evaluation, out: Path) -> list[str]:
     if point.kind in ("flutter", "divergence") and point.q_psf == 0:
         lines.append(
             f"closed loop unstable already at 0 psf (wind off): {point.kind}, {point.frequency_hz:.4g} Hz "
-            f"({point.mode} mode)"
+            f"({mode_label(point.mode)})"
         )
     elif point.kind in ("flutter", "divergence"):
         lines.append(
