@@ -622,10 +622,14 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
 
 
 def _cmd_montecarlo(args) -> int:
-    from bact_symbolic.analysis import plots
+    from contextlib import nullcontext
+
     from bact_symbolic.uncertainty import command
 
-    with plots.footnote(figures_made_with(args)):
+    made_with = figures_made_with(args) if args.out is not None else None  # (figures only with --out)
+    if made_with:
+        from bact_symbolic.analysis import plots
+    with plots.footnote(made_with) if made_with else nullcontext():
         payload, text = command.run(args, _model(args))
     _emit(args, payload, text)
     return 0
