@@ -13,7 +13,7 @@ import pytest
 
 from bact_symbolic import load_model
 from bact_symbolic.discrepancy.dataset import load_dataset
-from bact_symbolic.discrepancy.gap import Comparison, estimate_noise
+from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Comparison, estimate_noise
 from bact_symbolic.discrepancy.localize import localize
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.finite import require_finite
@@ -193,3 +193,70 @@ def test_an_effect_whose_values_sit_within_their_uncertainty_of_neutral_is_not_d
     assert EffectFit(candidate, tight, (0.0, 0.1)).determined
     nan = (Estimate("lag_amplitude", "-", 0.138, float("nan")), Estimate("lag_pole", "-", 0.005, float("nan")))
     assert not EffectFit(candidate, nan, (0.0, 0.1)).determined  # (no uncertainty: nothing shown determined)
+
+
+def _noisy_dataset(folder: Path, effect: str, points: int, coherence_follows: bool = False, seed: int = 7) -> Path:
+    """The hand-coded truth (tests/synthetic.py) with ``effect`` hidden, written with white noise:
+    ln|G| + N(0, 0.02·s), phase + N(0, 1.5°·s), s = 1, or with ``coherence_follows`` the coherence
+    scale sqrt((1 − γ)/γ)/median of a γ drawn in [0.8, 0.99]."""
+    from synthetic import Truth, _inject, write_dataset
+
+    rng = np.random.default_rng(seed)
+    truth = Truth(dict(load_model().parameters.scalars()), effect)
+    if effect != "none":
+        _inject(truth, effect, rng)
+    write_dataset(folder, truth, rng, q_values=(60.0, 120.0), points=points, flutter=False)
+    if coherence_follows:  # rewrite the noise so that it grows where the coherence is low
+        lines = (folder / "frf.csv").read_text().splitlines()
+        head, rows = lines[0], [row.split(",") for row in lines[1:]]
+        gamma = rng.uniform(0.8, 0.99, len(rows))
+        spread = np.sqrt((1 - gamma) / gamma)
+        scale = spread / np.median(spread)
+        out = [head]
+        for row, g, s in zip(rows, gamma, scale, strict=True):
+            q, u, inp, outp, f = float(row[0]), float(row[1]), row[2], row[3], float(row[4])
+            exact = truth.frf(q, u, np.array([f]))[(inp, outp)][0]
+            magnitude = abs(exact) * np.exp(rng.normal(0.0, 0.02 * s))
+            phase = np.degrees(np.angle(exact)) + rng.normal(0.0, 1.5 * s)
+            out.append(f"{row[0]},{row[1]},{inp},{outp},{f:.6f},{magnitude:.8g},{phase:.4f},{g:.4f}")
+        (folder / "frf.csv").write_text("\n".join(out) + "\n")
+    return folder
+
+
+def _median_sigmas(noise) -> tuple[float, float]:
+    return float(np.median(np.concatenate(noise.log_magnitude))), float(
+        np.degrees(np.median(np.concatenate(noise.phase_rad)))
+    )
+
+
+@pytest.mark.parametrize("points", [8, 60])
+def test_the_noise_estimate_is_the_noise_the_data_were_made_with(tmp_path, model, points):
+    """White noise of 0.02 in ln|G| and 1.5 deg (the generator's, an independent reference),
+    coherence drawn apart from it: the estimate from the data less the paper model's response
+    is within three of its sampling deviations of both (1.39/√N relative from N second
+    differences, by simulation of white noise), and the coherence is not used (found by review: from the data alone
+    the response's curvature raised it 7-10 % on 200 frequencies and 5-30 fold on 5-8, and the
+    coherence scaling, which these data do not follow, inflated the residuals of a correct model)."""
+    from bact_symbolic.discrepancy.predict import Predictor
+
+    dataset = load_dataset(_noisy_dataset(tmp_path / "clean", "none", points), model)
+    noise = estimate_noise(dataset, Predictor(dataset).frf(model))
+    magnitude, phase = _median_sigmas(noise)
+    bound = 3 * 1.39 / np.sqrt(sum(c.frequency_hz.size - 2 for c in dataset.channels))
+    assert abs(magnitude / 0.02 - 1) < bound and abs(phase / 1.5 - 1) < bound, (bound, noise.sources["frf"])
+    assert "coherence not used" in noise.sources["frf"] and "one for all channels" in noise.sources["frf"]
+    # the paper's model agrees with these data: no gap the workflow would count (at 8 points the
+    # estimate's own sampling error, 14 %, leaves a little; at 60, none to speak of)
+    residuals = Comparison(dataset, noise).residuals(Predictor(dataset).predict(model))
+    assert residuals.gaps().total < (0.1 if points >= 60 else RESOLVED_GAP), residuals.gaps()
+
+
+def test_noise_that_follows_the_coherence_is_scaled_by_it(tmp_path, model):
+    """Noise made to grow where the coherence is low, sqrt((1 − γ)/γ): the scaling is taken."""
+    from bact_symbolic.discrepancy.predict import Predictor
+
+    dataset = load_dataset(_noisy_dataset(tmp_path / "coh", "none", 60, coherence_follows=True), model)
+    noise = estimate_noise(dataset, Predictor(dataset).frf(model))
+    assert "scaled point by point by coherence" in noise.sources["frf"], noise.sources["frf"]
+    residuals = Comparison(dataset, noise).residuals(Predictor(dataset).predict(model))
+    assert residuals.gaps().total < 0.1, residuals.gaps()

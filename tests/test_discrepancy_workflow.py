@@ -337,3 +337,18 @@ def test_a_static_row_past_divergence_has_no_model_pitch(tmp_path):
     result = run(folder).to_json()
     static = next(w for w in result["where"] if w["kind"] == "static" and "gap" in w)
     assert "no stable static equilibrium at 500 psf" in static["finding"] and "nan" not in static["finding"]
+
+
+@pytest.mark.slow
+def test_a_delay_on_channels_of_eight_frequencies_is_named(tmp_path):
+    """Found by review: with 5-8 frequencies per channel the noise estimate took the response's
+    own curvature for noise (0.4 in ln|G| for a true 0.02) and a 5 ms delay went unnamed ("no
+    effect is missing"). The generator's hidden delay is the reference."""
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(zlib.crc32(b"sparse-delay"))
+    truth = make_truth("time_delay", paper, rng)
+    folder = write_dataset(tmp_path / "sparse", truth, rng, q_values=(60.0, 95.0, 120.0), points=8)
+    result = run(folder).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["time_delay"], result["description"]
+    fitted, sigma = result["parameters"]["delay_s"], result["uncertainties"]["delay_s"]
+    assert abs(fitted - truth.delay_s) < max(3 * sigma, 1e-5), (fitted, sigma, truth.delay_s)

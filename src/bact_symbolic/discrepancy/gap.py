@@ -14,11 +14,17 @@ Residuals, each divided by its noise standard deviation σ:
 - RMS: ln(rms_model/rms_meas);
 - flutter: relative differences of q̄ and frequency.
 
-σ of a frequency response is estimated from the data alone, without any
-model: the robust spread (median absolute deviation) of second differences
-along frequency of ln|G| and of the unwrapped phase, which a smooth response
-does not have; coherence, when given, scales it point by point. Other kinds
-use stated noise from dataset.toml ``[noise]`` or the defaults below.
+σ of a frequency response is estimated from the data: the robust spread
+(median absolute deviation) of second differences along frequency of ln|G|
+and of the unwrapped phase, of the data less the paper model's response (the
+response's own curvature is not noise: found by review, it raised the
+estimate 7-10 % on 200 frequencies and 5-30 fold on 5-8, so that weak effects
+went unnamed). One estimate serves every channel, but a channel whose own
+differs from it by more than its sampling spread allows; a channel of fewer
+than ``SHORT_CHANNEL`` frequencies is too short to tell. Coherence, when
+given, scales σ point by point where the data's scatter follows it
+(``_follows_coherence``). Other kinds use stated noise from dataset.toml
+``[noise]`` or the defaults below.
 
 The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): the
 misfit in excess of noise, in units of the noise, beyond the two-sigma band
@@ -31,6 +37,7 @@ points.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,10 +57,10 @@ FLOOR_LOG_MAGNITUDE = 1e-3
 FLOOR_PHASE_RAD = math.radians(0.05)
 #: Residual standing in for a prediction the model cannot make (unstable).
 MISSING = 30.0
-#: The least total gap (noise units) the noise estimate resolves: a correct
-#: model shows a gap of 0.19 on the benchmark's 9600-point no-effect dataset
-#: (its noise does not scale with coherence as the estimate assumes), so a
-#: misfit below this is no evidence of a missing effect.
+#: The least total gap (noise units) the noise estimate resolves: a misfit below
+#: this is no evidence of a missing effect (a correct model shows 0.04 on the
+#: tests' no-effect dataset, 0 on two blind ones of 4800 points; it showed 0.19
+#: before the estimate took the model's curvature and the coherence's fit out).
 RESOLVED_GAP = 0.3
 
 
@@ -80,37 +87,45 @@ class Noise:
     sources: dict[str, str]
 
 
-def estimate_noise(dataset: Dataset) -> Noise:
-    log_magnitude, phase = [], []
-    assumed = 0  # channels too short for the estimate, given 0.05 and 3 deg
-    for channel in dataset.channels:
+def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = None) -> Noise:
+    """The noise of each data kind (see the module docstring); ``reference``: the paper
+    model's response on each channel (complex), whose curvature is taken out of the data's."""
+    channels = dataset.channels
+    subtracted = reference is not None and all(np.all(np.isfinite(r)) and np.all(r != 0) for r in reference)
+    series = []
+    for k, channel in enumerate(channels):
         ln_mag = np.log(channel.magnitude)
         unwrapped = np.unwrap(np.radians(channel.phase_deg))
-        scale = np.ones_like(ln_mag)
-        if channel.coherence is not None:
-            coherence = np.clip(channel.coherence, 1e-3, 1 - 1e-6)
-            spread = np.sqrt((1 - coherence) / coherence)
-            scale = np.clip(spread / np.median(spread), 0.5, 2.0)
-        # a second difference mixes three points: divide by their combined scale
-        combined = np.sqrt((scale[:-2] ** 2 + 4 * scale[1:-1] ** 2 + scale[2:] ** 2) / 6.0)
-        sigma_mag = max(robust_spread(np.diff(ln_mag, 2) / combined), FLOOR_LOG_MAGNITUDE)
-        sigma_phase = max(robust_spread(np.diff(unwrapped, 2) / combined), FLOOR_PHASE_RAD)
-        if not math.isfinite(sigma_mag) or not math.isfinite(sigma_phase):
-            sigma_mag, sigma_phase = 0.05, math.radians(3.0)  # too few points to tell
-            assumed += 1
-        log_magnitude.append(sigma_mag * scale)
-        phase.append(sigma_phase * scale)
+        if subtracted:
+            ln_mag = ln_mag - np.log(np.abs(reference[k]))
+            unwrapped = np.unwrap(wrap(unwrapped - np.angle(reference[k])))
+        series.append((ln_mag, unwrapped))
+    given = any(channel.coherence is not None for channel in channels)
+    scales = [_coherence_scale(channel) for channel in channels]
+    followed = given and _follows_coherence(series, scales)
+    if not followed:
+        scales = [np.ones(channel.frequency_hz.size) for channel in channels]
+    sigmas, pooled = _channel_sigmas(series, scales)
+    log_magnitude = [sigma[0] * scale for sigma, scale in zip(sigmas, scales, strict=True)]
+    phase = [sigma[1] * scale for sigma, scale in zip(sigmas, scales, strict=True)]
     stated = dataset.noise
     sources = {}
     if dataset.channels:
         sigma_mag = float(np.median(np.concatenate(log_magnitude)))
         sigma_phase = math.degrees(float(np.median(np.concatenate(phase))))
-        how = "estimated from the data (MAD of second differences along frequency"
-        how += (
-            ", scaled point by point by coherence)" if any(c.coherence is not None for c in dataset.channels) else ")"
-        )
-        if assumed:  # (the estimate needs second differences of a channel's points: five or more)
-            how += f"; {assumed} of {len(dataset.channels)} channels too short to tell: 0.05 and 3 deg assumed"
+        how = "estimated from the data" + (" less the paper model's response" if subtracted else "")
+        how += " (MAD of second differences along frequency"
+        how += ", scaled point by point by coherence" if followed else ""
+        how += "; coherence not used: the scatter does not follow it" if given and not followed else ""
+        how += ")"
+        short = sum(1 for channel in channels if channel.frequency_hz.size < SHORT_CHANNEL)
+        if pooled is None:  # (every channel short, or too few points in all)
+            how += f"; {len(channels)} of {len(channels)} channels too short to tell: 0.05 and 3 deg assumed"
+        else:
+            own = sum(1 for sigma in sigmas if sigma is not pooled) - short
+            how += f", one for all channels{f' but {own} of their own' if own else ''}"
+            if short:
+                how += f"; {short} of {len(channels)} channels too short to tell: 0.05 and 3 deg assumed"
         sources["frf"] = f"median σ {sigma_mag:.3g} in ln|G|, {sigma_phase:.3g} deg in phase: {how}"
     present = {
         "static_pitch_deg": dataset.static is not None,
@@ -130,6 +145,103 @@ def estimate_noise(dataset: Dataset) -> Noise:
         if present[key]:
             sources[key] = f"{values[key]:.3g}: {source}"
     return Noise(tuple(log_magnitude), tuple(phase), sources=sources, **values)
+
+
+def _coherence_scale(channel) -> np.ndarray:
+    """The noise's relative size at each point from the channel's coherence γ: sqrt((1 − γ)/γ)
+    over its median, within [0.5, 2] (ones without a coherence column)."""
+    if channel.coherence is None:
+        return np.ones(channel.frequency_hz.size)
+    coherence = np.clip(channel.coherence, 1e-3, 1 - 1e-6)
+    spread = np.sqrt((1 - coherence) / coherence)
+    return np.clip(spread / np.median(spread), 0.5, 2.0)
+
+
+def _combined(scale: np.ndarray) -> np.ndarray:
+    """The scale of a second difference, which mixes three points (weights 1, −2, 1)."""
+    return np.sqrt((scale[:-2] ** 2 + 4 * scale[1:-1] ** 2 + scale[2:] ** 2) / 6.0)
+
+
+#: A channel of fewer frequencies is too short to tell its noise (its second differences, a few
+#: points far apart, see the missing effect's own curvature): 0.05 and 3 deg are assumed for it
+#: (found by review: with 5-6 points an estimate that small named effects that are not there).
+SHORT_CHANNEL = 8
+#: The pooled second differences a choice needs; the spread of the coherence scale between
+#: its lowest and highest thirds below which both readings of it agree.
+LEAST_POOLED = 30
+COHERENCE_TEST_SPREAD = 1.1
+#: The relative standard deviation of ``robust_spread`` from n second differences of white
+#: noise is about MAD_SPREAD/√n (1.39: 0.099 at n = 198, by simulation); a channel whose own
+#: estimate differs from the pooled one by more than SEPARATE such deviations has its own.
+MAD_SPREAD = 1.39
+SEPARATE = 3.0
+
+
+def _follows_coherence(series, scales) -> bool:
+    """Whether the residuals' scatter grows with the coherence scale, as the scaling assumes,
+    rather than staying constant (synthetic data's noise often does not depend on the coherence
+    column). Each channel's second differences over its own spread, pooled: the reading
+    (constant, or scaled) whose spread differs less between the lowest and the highest third of
+    the scale is taken. Too few points, or a scale that hardly varies: the coherence is taken."""
+    pooled, combined = [], []
+    for (ln_mag, unwrapped), scale in zip(series, scales, strict=True):
+        for values in (ln_mag, unwrapped):
+            d = np.diff(values, 2)
+            spread = robust_spread(d)
+            if math.isfinite(spread) and spread > 0:
+                pooled.append(d / spread)
+                combined.append(_combined(scale))
+    if sum(d.size for d in pooled) < 2 * LEAST_POOLED:
+        return True
+    d, c = np.concatenate(pooled), np.concatenate(combined)
+    low, high = c <= np.quantile(c, 1 / 3), c >= np.quantile(c, 2 / 3)
+    if np.median(c[high]) < COHERENCE_TEST_SPREAD * np.median(c[low]):
+        return True
+
+    def imbalance(x: np.ndarray) -> float:
+        return abs(math.log(robust_spread(x[high]) / robust_spread(x[low])))
+
+    return imbalance(d / c) < imbalance(d)
+
+
+def _channel_sigmas(series, scales) -> tuple[list[tuple[float, float]], tuple[float, float] | None]:
+    """Each channel's (σ ln|G|, σ phase rad), and the pooled pair they share (None: too few
+    points, 0.05 and 3 deg assumed). One estimate from every channel's second differences
+    together, where a channel's own agrees with it within SEPARATE of its sampling spread: a
+    channel's own from 60 points scatters by 18 %, and its error inflates that channel's mean z²
+    (found by review: a correct model showed a gap of 0.36 on 60-point channels). A channel whose
+    own differs more (noisier data) keeps its own."""
+    parts = [[], []]
+    own = []
+    for (ln_mag, unwrapped), scale in zip(series, scales, strict=True):
+        if ln_mag.size < SHORT_CHANNEL:
+            own.append(None)  # (too short to tell)
+            continue
+        combined = _combined(scale)
+        pair = []
+        for kind, values in enumerate((ln_mag, unwrapped)):
+            d = np.diff(values, 2) / combined
+            parts[kind].append(d)
+            pair.append((robust_spread(d), d.size))
+        own.append(pair)
+    floors = (FLOOR_LOG_MAGNITUDE, FLOOR_PHASE_RAD)
+    assumed = (0.05, math.radians(3.0))
+    if sum(d.size for d in parts[0]) < LEAST_POOLED:
+        return [assumed] * len(series), None
+    pooled = tuple(max(robust_spread(np.concatenate(parts[kind])), floors[kind]) for kind in (0, 1))
+    sigmas = []
+    for pair in own:
+        if pair is None:
+            sigmas.append(assumed)
+            continue
+        separate = any(
+            n >= 3
+            and math.isfinite(sigma)
+            and abs(math.log(max(sigma, floors[kind]) / pooled[kind])) > SEPARATE * MAD_SPREAD / math.sqrt(n)
+            for kind, (sigma, n) in enumerate(pair)
+        )
+        sigmas.append(tuple(max(sigma, floors[kind]) for kind, (sigma, _) in enumerate(pair)) if separate else pooled)
+    return sigmas, pooled
 
 
 def wrap(angle_rad: np.ndarray) -> np.ndarray:

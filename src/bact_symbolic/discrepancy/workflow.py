@@ -271,7 +271,7 @@ def run(
     say = _Progress(progress)
     dataset = dataset_dir if isinstance(dataset_dir, Dataset) else load_dataset(dataset_dir, model)
     base = model or load_model()
-    noise = estimate_noise(dataset)
+    noise = estimate_noise(dataset, Predictor(dataset).frf(base) if dataset.channels else None)
     # Small matrices: threaded BLAS only contends for the cores the
     # derivation workers need (measured: 41 s → 23 s on 2 cores).
     with worker_pool(workers) as executor, threadpool_limits(limits=1):
