@@ -218,7 +218,10 @@ def test_uncertainty_file_and_sampling(model, tmp_path):
     "text, match",
     [
         ("[parameters.K_thetaa]\ndistribution='normal'\nstd=1\n", "unknown parameter 'K_thetaa'; closest: K_theta"),
-        ("[parameters.K_theta]\ndistribution='gauss'\nstd=1\n", "distribution must be one of"),
+        ("[parameters.K_theta]\ndistribution='gauss'\nstd=1\n", 'distribution must be one of .*, got "gauss"'),
+        # as the file shows them, not Python's reprs "got None" and "datetime.date(...)" (found by review)
+        ("[parameters.K_theta]\nstd=1\n", "no distribution: give distribution = one of normal, uniform, lognormal"),
+        ("[parameters.K_theta]\ndistribution='normal'\nstd=1979-05-27\n", "std must be a finite number, got the date"),
         ("[parameters.K_theta]\ndistribution='normal'\n", "exactly one of std and relative_std"),
         ("[parameters.K_theta]\ndistribution='normal'\nstd=-1\n", "must be positive"),
         ("[parameters.K_theta]\ndistribution='lognormal'\nrelative_std=1e300\n", r"relative_std: 1e\+300 is outside"),

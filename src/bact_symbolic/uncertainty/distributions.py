@@ -129,6 +129,23 @@ def load_uncertainty(path: str | Path, model, velocity_fps: float | None = None)
     return tuple(_distribution(path, name, table, known, nominal, positive) for name, table in tables.items())
 
 
+def _as_written(value) -> str:
+    """A TOML value as a file would show it, for an error (not Python's repr: found by review,
+    a date read "datetime.date(1979, 5, 27)"): a string quoted, a date or time as written,
+    a table or array by its kind."""
+    if isinstance(value, str):
+        return '"' + value.replace('"', '\\"') + '"'
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if hasattr(value, "isoformat"):
+        return f"the date/time {value.isoformat()}"
+    return str(value)
+
+
 def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> Distribution:
     where = f"{path}: [parameters.{name}]"
     if name not in known:
@@ -138,8 +155,10 @@ def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> 
     if not isinstance(table, dict):
         raise InputError(f"{where}: must be a table with 'distribution' and its values")
     kind = table.get("distribution")
+    if kind is None:
+        raise InputError(f"{where}: no distribution: give distribution = one of {', '.join(KINDS)}")
     if not isinstance(kind, str) or kind not in KINDS:
-        raise InputError(f"{where}: distribution must be one of {', '.join(KINDS)}, got {kind!r}")
+        raise InputError(f"{where}: distribution must be one of {', '.join(KINDS)}, got {_as_written(kind)}")
     allowed = KINDS[kind]
     extra = sorted(set(table) - {"distribution", *allowed})
     if extra:
@@ -149,7 +168,7 @@ def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> 
         if key in table:
             value = table[key]
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise InputError(f"{where}: {key} must be a finite number, got {value!r}")
+                raise InputError(f"{where}: {key} must be a finite number, got {_as_written(value)}")
             limit = ranges.NOISE_RELATIVE if key == "relative_std" else ranges.PARAMETER
             values[key] = float(limit.check(value, f"{where}: {key}"))
     if kind == "uniform":
