@@ -113,6 +113,9 @@ def test_the_cdf_figure_counts_what_the_probability_counts(model):
     q, p = np.asarray(curve.get_xdata()), np.asarray(curve.get_ydata())
     below = p[q < 160.0].max()  # a post step: the value held up to the next sample
     assert below == result.summary.probability_q_below == 0.75 and q[0] == 0.0
+    # not drawn past --q-max-psf, where nothing was searched (found by review: flat 5 % of the range beyond it)
+    near = run_montecarlo(model, Samples(names, values[[0, 2]], "test"), 400.0, q_max_psf=155.0)
+    assert np.asarray(cdf_figure(near).axes[0].lines[0].get_xdata()).max() <= 155.0
     singular = run_montecarlo(model, random_samples(model, 3, seed=8, spread=0.02), 10.0)
     curve = cdf_figure(singular).axes[0].lines[0]
     # the samples, between a start at 0 and an end held at the last value (so one sample is a step)

@@ -65,7 +65,8 @@ def cdf_figure(result):
         label = r"P($\bar q_f \leq \bar q$) (unstable wind-off at 0, singular mass at its $\bar q$)"
         if q.size:  # (from a little before the first to a little after the last: one sample is a visible step)
             pad = 0.05 * (float(np.ptp(q)) or max(float(q[-1]), 1.0))
-            x = np.concatenate([[max(float(q[0]) - pad, 0.0)], q, [float(q[-1]) + pad]])
+            # (not past q_max: nothing was searched there; found by review, the curve ran flat beyond it)
+            x = np.concatenate([[max(float(q[0]) - pad, 0.0)], q, [min(float(q[-1]) + pad, q_max)]])
             axis.step(x, np.concatenate([[0.0], np.arange(1, q.size + 1) / n, [q.size / n]]), where="post", label=label)
         else:
             axis.text(0.5, 0.5, f"no sample became unstable up to {q_max:g} psf", transform=axis.transAxes,
