@@ -315,3 +315,17 @@ def test_a_structural_mass_singular_to_working_precision_is_a_mass_singularity(m
     controller = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[-0.2]], [[0.0]])
     closed = closed_loop_flutter_point(model, controller, 400.0)
     assert (closed.kind, closed.q_psf) == ("mass-singularity", 0.0), closed
+
+
+def test_a_row_whose_structural_mass_is_singular_to_working_precision_is_a_mass_singularity(model, paper_parameters):
+    """flutter_rows (Monte Carlo) gives a row with s_hθ = √(m I_θ)(1 − 1e-15) what flutter_point
+    gives: a mass singularity at q̄ = 0 (it was "unstable"); the nominal row beside it is untouched."""
+    from bact_symbolic.analysis.flutter import flutter_rows
+
+    p = paper_parameters
+    nominal = np.asarray(model.parameter_vector(400.0), dtype=float)
+    near = nominal.copy()
+    near[model.parameter_names.index("s_htheta")] = np.sqrt(p["m"] * p["I_theta"]) * (1 - 1e-15)
+    rows = flutter_rows(model, np.stack([nominal, near]), 400.0)
+    assert rows.kind == ("flutter", "mass-singularity") and rows.q_psf[1] == 0.0, rows
+    assert rows.q_psf[0] == pytest.approx(flutter_point(model, 400.0).q_psf, rel=1e-9)

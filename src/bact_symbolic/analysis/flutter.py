@@ -478,8 +478,23 @@ def flutter_rows(
     for start in range(0, params.shape[0], size):
         rows = slice(start, start + size)
         solution = flutter_search.solve_rows(model, params[rows], velocity[rows], q_max, int(points), rtol)
+        _singular_structures(model, params[rows], velocity[rows], solution, q_max)
         blocks.append(_rows(solution, velocity[rows], q_max))
     return blocks[0] if len(blocks) == 1 else FlutterRows.concatenate(blocks, q_max)
+
+
+def _singular_structures(model: Model, params: np.ndarray, velocity: np.ndarray, solution, q_max: float) -> None:
+    """Rows unstable from q̄ = 0 (or crossing at 0 in rounding) whose structural mass is singular
+    to working precision are mass singularities at q̄ = 0, as ``flutter_point`` gives them (in place)."""
+    suspect = np.flatnonzero((solution.kind == flutter_search.UNSTABLE) | (solution.q_psf <= 1e-9 * q_max))
+    if not suspect.size:
+        return
+    mass = np.asarray(model.module.second_order_matrices(params[suspect], 0.0, velocity[suspect])["M_s"], dtype=float)
+    mass = np.broadcast_to(mass, (suspect.size, *mass.shape[-2:]))
+    bound = np.prod(np.linalg.norm(mass, axis=-1), axis=-1)
+    rows = suspect[np.abs(np.linalg.det(mass)) <= SINGULAR_MASS * bound]
+    solution.kind[rows], solution.q_psf[rows] = flutter_search.SINGULARITY, 0.0
+    solution.eigenvalue[rows], solution.column[rows] = complex(np.inf, 0.0), -1
 
 
 #: ``flutter_rows`` solves at most this many rows at a time, in blocks of equal
