@@ -313,9 +313,8 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
-#: A mass block whose determinant is at most this fraction of Hadamard's bound (the product of
-#: its rows' norms) is singular to working precision.
-SINGULAR_MASS = 1e-12
+#: A mass block whose determinant is at most this fraction of Hadamard's bound is singular to working precision.
+SINGULAR_MASS = flutter_search.SINGULAR_MASS
 
 
 def structural_mass_singular(model: Model, velocity_fps: float) -> bool:

@@ -260,9 +260,10 @@ def _regular(evaluate, scan, grid, first, rtol, start):
     except np.linalg.LinAlgError:  # non-finite entries: on a mass singularity
         values = fs._eigenvalues(A)[0]
     g0, g, g1 = values.real.max(axis=1).tolist()[2:]
-    if not g0 <= 0 < g1:
+    if not g0 <= fs.stable_growth(evaluate) < g1:
         return None
-    if fs.jump(abs(g - 0.5 * (g0 + g1)), g1 - g0, float(np.abs(values[3]).max())):
+    flips = bool(fs.mass_flips(evaluate, _ROW, x[2:3], x[4:5])[0])
+    if flips or fs.jump(abs(g - 0.5 * (g0 + g1)), g1 - g0, float(np.abs(values[3]).max())):
         return _solution(float(x[3]), fs.SINGULARITY, complex(math.inf, 0.0), -1, start)
     # the path ends at the verified unstable point q̂(1 + rtol/2): there the root that crosses is the
     # one with the largest real part, not a marginal root (a controller's integrator) it has not yet passed

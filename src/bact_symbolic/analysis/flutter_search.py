@@ -19,9 +19,11 @@ Per row, on the grid q̄ = linspace(0, q_max, points):
    function goes negative there (touching zero is not crossing).
 3. **Root**: a polynomial through the six samples around the bracket gives
    the zero q̂, and one batched evaluation at q̂(1 − rtol/2), q̂, q̂(1 + rtol/2)
-   verifies it with eigenvalues: the largest real part must be ≤ 0 at the
-   first point and > 0 at the last. Rows that fail, and hump crossings, are
-   refined by batched subdivision of the bracket on the largest real part.
+   verifies it with eigenvalues: the largest real part must be at most
+   ``stable_growth`` at the first point and above it at the last (an
+   undamped root, on the axis in rounding, does not pass). Rows that fail,
+   and hump crossings, are refined by batched subdivision of the bracket on
+   the largest real part.
 4. **Kind**: a mass singularity (a root through infinity, where the
    apparent mass cancels the structural mass) shows as a jump of the largest
    real part across the final bracket rather than a linear change; otherwise
@@ -80,6 +82,13 @@ MAX_TRACKING_STEPS = 384
 #: ±1e-15) is marginal at q̄ = 0, not unstable; so is a controller's exact
 #: integrator. It moves a crossing by 1e-9 over the growth's slope (about 1e-8 psf).
 MARGINAL_GROWTH = 1e-9
+
+
+def stable_growth(evaluate) -> float:
+    """The largest real part (1/s) of ``evaluate``'s matrices that still counts as
+    stable: ``MARGINAL_GROWTH``, or the evaluator's own ``stable_growth`` (0 for the
+    closed loop's, whose matrices are shifted by the margin already)."""
+    return getattr(evaluate, "stable_growth", MARGINAL_GROWTH)
 
 
 class TooManyHumps(Exception):
@@ -146,8 +155,15 @@ class BlockEvaluator:
 
     def mass_determinant(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
+        return determinant(self._mass(rows, q))
+
+    def mass_bound(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Hadamard's bound on |det(M₀ + q̄ M₁)| (r, m): the product of its rows' norms."""
+        return np.prod(np.linalg.norm(self._mass(rows, q), axis=-1), axis=-1)
+
+    def _mass(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
-        return determinant(mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1)
+        return mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1
 
 
 def determinant(M: np.ndarray) -> np.ndarray:
@@ -272,7 +288,7 @@ def marginal_start(start: InVacuoModes, k: int) -> np.ndarray:
 def _solve_marginal(evaluate: Evaluate, start: InVacuoModes, rows: np.ndarray, grid, rtol: float, out) -> None:
     """The rows marginal at q̄ = 0 (``marginal_start``), solved on eigenvalues
     into ``out`` (q, kind, eigenvalue, column): the first q̄ at which the
-    largest real part exceeds ``MARGINAL_GROWTH`` (``flutter.first_crossing``:
+    largest real part exceeds ``stable_growth`` (``flutter.first_crossing``:
     scan, humps, Brent), its kind and mode as for the other rows."""
     from bact_symbolic.analysis.flutter import first_crossing
 
@@ -281,7 +297,7 @@ def _solve_marginal(evaluate: Evaluate, start: InVacuoModes, rows: np.ndarray, g
         row = np.array([i])
 
         def growth(x, row=row):
-            return _growth(evaluate, row, np.asarray(x, dtype=float)[None, :])[0] - MARGINAL_GROWTH
+            return _growth(evaluate, row, np.asarray(x, dtype=float)[None, :])[0]
 
         try:
             crossing = first_crossing(growth, grid, rtol)
@@ -292,7 +308,9 @@ def _solve_marginal(evaluate: Evaluate, start: InVacuoModes, rows: np.ndarray, g
             continue  # stable up to the grid's end
         x = crossing * np.array([[1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2]])
         values = _eigenvalues(evaluate(row, x))
-        q[i], kind[i] = crossing, _kind(values.real.max(axis=-1)[:, 2:] - MARGINAL_GROWTH, values[:, 4])[0]
+        growth_x = values.real.max(axis=-1)[:, 2:] - stable_growth(evaluate)
+        flips = mass_flips(evaluate, row, x[:, 2], x[:, 4])
+        q[i], kind[i] = crossing, _kind(growth_x, values[:, 4], flips)[0]
         if kind[i] == SINGULARITY:
             eigenvalue[i] = complex(np.inf, 0.0)
         else:
@@ -576,7 +594,7 @@ def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
     if tried.size:
         x = estimate[tried, None] * np.array([1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2])
         values = _eigenvalues(evaluate(rows[tried], x))
-        growth = values.real.max(axis=-1)
+        growth = values.real.max(axis=-1) - stable_growth(evaluate)
         ok = (growth[:, 2] <= 0) & (growth[:, 4] > 0)
         path_values = np.full((r, 3, values.shape[-1]), complex(np.nan, np.nan))
         good = tried[ok]
@@ -591,7 +609,7 @@ def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
             lo[bad[up]], g_lo[bad[up]] = x_bad[up, 4], growth_bad[up, 4]
             hi[bad[down]], g_hi[bad[down]] = x_bad[down, 2], growth_bad[down, 2]
         q[good] = x_ok[:, 3]
-        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 4])
+        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 4], mass_flips(evaluate, rows[good], x_ok[:, 2], x_ok[:, 4]))
         path_q[good] = x_ok[:, _PATH]
         path_values[good] = values_ok[:, _PATH]
     slow = np.flatnonzero(np.isnan(q))
@@ -660,17 +678,45 @@ def _eigenvalues(A: np.ndarray) -> np.ndarray:
     return values
 
 
-def _kind(growth: np.ndarray, values: np.ndarray) -> np.ndarray:
+#: A mass block whose determinant is at most this fraction of Hadamard's bound (the product of
+#: its rows' norms) is singular to working precision.
+SINGULAR_MASS = 1e-12
+
+
+def mass_flips(evaluate, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether det M(q̄) of the block's mass rows changes sign between the bracket
+    ends lo and hi (psf, (r,)), or is zero to working precision at one of them
+    (``SINGULAR_MASS``, where the evaluator gives ``mass_bound``): a root passes
+    through infinity there, a mass singularity, whatever the rounded eigenvalues
+    near it show (found by review: with a structural mass singular to 4e-9 the
+    apparent mass cancels it at 1.8e-5 psf, where M is singular to working precision
+    over a relative 1e-6 of q̄; the growth across the final bracket looked linear
+    against roots of 4e9 1/s, and the point was "divergence"). False where the
+    evaluator does not give det M (no ``order``)."""
+    if getattr(evaluate, "order", None) is None:
+        return np.zeros(np.shape(lo), dtype=bool)
+    q = np.stack([lo, hi], axis=-1)
+    with np.errstate(all="ignore"):
+        ends = evaluate.mass_determinant(rows, q)
+        flips = ends[:, 0] * ends[:, 1] <= 0
+        bound = getattr(evaluate, "mass_bound", None)
+        if bound is not None:
+            flips |= np.abs(ends).min(axis=1) <= SINGULAR_MASS * bound(rows, q).max(axis=1)
+    return flips
+
+
+def _kind(growth: np.ndarray, values: np.ndarray, flips=False) -> np.ndarray:
     """From the growth at (q̂(1 − δ), q̂, q̂(1 + δ)) and the eigenvalues at q̂:
-    a jump (not a linear change) is a singularity; else a real critical root
-    is divergence, a complex one flutter."""
+    a jump (not a linear change), or a mass determinant that ``flips`` across
+    the bracket, is a singularity; else a real critical root is divergence, a
+    complex one flutter."""
     with np.errstate(all="ignore"):  # (infinite growth and eigenvalues on a mass singularity: a jump)
         bend = np.abs(growth[:, 1] - 0.5 * (growth[:, 0] + growth[:, 2]))
         scale = np.abs(values).max(axis=-1)
         linear = ~jump(bend, growth[:, 2] - growth[:, 0], scale)
         critical = values[np.arange(values.shape[0]), _critical_index(values, scale)]
         real = np.abs(critical.imag) <= 1e-9 * scale
-    return np.where(linear, np.where(real, DIVERGENCE, FLUTTER), SINGULARITY)
+    return np.where(linear & ~flips, np.where(real, DIVERGENCE, FLUTTER), SINGULARITY)
 
 
 def _critical_index(values: np.ndarray, scale=None) -> np.ndarray:
@@ -689,7 +735,8 @@ class _Subdivided:
 
 
 def _growth(evaluate: Evaluate, rows: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return _eigenvalues(evaluate(rows, x)).real.max(axis=-1)
+    """The largest real part (1/s) less ``stable_growth``: > 0 is unstable."""
+    return _eigenvalues(evaluate(rows, x)).real.max(axis=-1) - stable_growth(evaluate)
 
 
 def _subdivide(evaluate, rows, lo, hi, g_lo, g_hi, rtol, grid) -> _Subdivided:
@@ -727,8 +774,9 @@ def _subdivide(evaluate, rows, lo, hi, g_lo, g_hi, rtol, grid) -> _Subdivided:
     # the path ends at the bracket's unstable end (see ``_PATH``); the growth at mid tests for a jump
     x = np.concatenate([mid[:, None] * np.array([1 / 3, 2 / 3, 1.0]), hi[:, None]], axis=1)
     values = _eigenvalues(evaluate(rows, np.where(np.isfinite(x), x, 0.0)))
-    growth = np.stack([g_lo, values[:, 2].real.max(axis=-1), g_hi], axis=1)
-    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 3]), NONE)
+    growth = np.stack([g_lo, values[:, 2].real.max(axis=-1) - stable_growth(evaluate), g_hi], axis=1)
+    flips = mass_flips(evaluate, rows, np.where(np.isfinite(lo), lo, 0.0), np.where(np.isfinite(hi), hi, 0.0))
+    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 3], flips), NONE)
     return _Subdivided(mid, kind, x[:, [0, 1, 3]], values[:, [0, 1, 3]])
 
 

@@ -96,6 +96,8 @@ class LoopEvaluator:
         #: evaluations (a random 8-state MIMO controller: 29 humps, 1 s, where the sampled search takes 10 ms).
         self.max_humps = MAX_HUMPS
         self.marginal = float(marginal)
+        #: The matrices are shifted by ``marginal`` already: the kernel counts Re λ ≤ 0 as stable.
+        self.stable_growth = 0.0
         self.order = degree if self.dt == 0 else None
         self._mass_determinant = mass_determinant
         self.radius = math.exp(self.marginal * self.dt)
