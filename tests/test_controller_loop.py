@@ -329,13 +329,16 @@ def test_an_integrator_does_not_take_the_flutter_pole(model, paper_parameters, d
         assert abs(point.frequency_hz / (abs(critical.imag) / (2 * np.pi)) - 1) < 1e-6
 
 
-def test_a_marginal_loop_has_no_stationary_response_and_says_why(model):
+@pytest.mark.parametrize("pole", [0.0, -1e-12])
+def test_a_marginal_loop_has_no_stationary_response_and_says_why(model, pole):
     """An exact integrator leaves a closed-loop pole at s = 0: stable to the
     flutter analyses (growth within 1e-9 1/s), but the RMS and the response
-    are refused as marginally stable, not as "unstable"."""
+    are refused as marginally stable, not as "unstable". So is a pole that
+    close to the axis on the left (the integrator's own came out at -1e-17 on
+    one machine, and the RMS was computed)."""
     from bact_symbolic.controller.file import make_controller
 
-    K = make_controller(["tei"], ["te_cmd"], [[0.0]], [[1.0]], [[1e-3]], [[0.0]])
+    K = make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[1e-3]], [[0.0]])
     assert closed_loop_eigenvalues(model, K, 100.0, 400.0).stable
     for call in (
         lambda: closed_loop_rms(model, K, 100.0, 400.0),

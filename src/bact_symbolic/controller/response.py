@@ -150,8 +150,10 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     where = f"the closed loop with {controller.source}"
     if growth > MARGINAL_GROWTH:
         raise UnstableLoop(f"{where} is unstable at {q:g} psf, {velocity:g} fps: its response is unbounded")
-    if growth >= 0:  # (digital: ln|z| >= 0, that is |z| >= 1)
-        # stable to the flutter analyses (within MARGINAL_GROWTH), but with no stationary response
+    if growth >= -MARGINAL_GROWTH:  # (digital: ln|z| in 1/s, as Re s)
+        # stable to the flutter analyses (within MARGINAL_GROWTH), but with no stationary response; a
+        # pole on the axis is computed within rounding of it, on either side (an exact integrator's
+        # came out at -1e-17 1/s on one machine and passed for stable)
         raise UnstableLoop(
             f"{where} is marginally stable at {q:g} psf, {velocity:g} fps (a pole on the stability boundary, "
             "such as a controller's exact integrator): it has no stationary response"
