@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import check_frequencies, evaluate
 from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.reach import reachable_states
@@ -174,15 +175,18 @@ def _noise_block(model: Model, velocity: float, reference: float, sensors: tuple
 def _unbounded(condition, A_reached: np.ndarray) -> InputError:
     q, velocity, _ = condition
     growth = np.linalg.eigvals(A_reached).real.max()
-    if growth >= 0:
+    # (a root on the axis, at flutter itself, rounds to either side of it: +2e-15 1/s on one machine)
+    if growth > MARGINAL_GROWTH:
         return ModelAnswerError(
             f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
             "the response to turbulence is unbounded"
         )
-    # (the eigenvalues' rounding puts the root left of the axis, Lyapunov's test finds no bounded solution)
+    # (within the marginal band, on either side of the axis: Lyapunov's test finds no bounded solution; a
+    # zero pitch stiffness leaves its root at +9e-10 1/s at 0.9 of the flutter q̄ found with that band)
     return ModelAnswerError(
         f"{q:g} psf at {velocity:g} fps is at flutter or too near it to bound the response (largest real part "
-        f"{growth:.3g} 1/s, within rounding of zero: the Lyapunov solution is not positive definite)"
+        f"{growth:.3g} 1/s, within the {MARGINAL_GROWTH:g} 1/s of zero that counts as marginal: the Lyapunov "
+        "solution is not positive definite)"
     )
 
 
