@@ -262,8 +262,8 @@ def _regular(evaluate, scan, grid, first, rtol, start):
     g0, g, g1 = values.real.max(axis=1).tolist()[2:]
     if not g0 <= fs.stable_growth(evaluate) < g1:
         return None
-    flips = bool(fs.mass_flips(evaluate, _ROW, x[2:3], x[4:5])[0])
-    if flips or fs.jump(abs(g - 0.5 * (g0 + g1)), g1 - g0, float(np.abs(values[3]).max())):
+    bend, scale = abs(g - 0.5 * (g0 + g1)), float(np.abs(values[3]).max())
+    if _mass_flips(evaluate, float(x[2]), float(x[4])) or fs.jump(bend, g1 - g0, scale):
         return _solution(float(x[3]), fs.SINGULARITY, complex(math.inf, 0.0), -1, start)
     # the path ends at the verified unstable point q̂(1 + rtol/2): there the root that crosses is the
     # one with the largest real part, not a marginal root (a controller's integrator) it has not yet passed
@@ -286,6 +286,23 @@ def _regular(evaluate, scan, grid, first, rtol, start):
     scale = max(abs(v) for v in path[-1])
     kind = fs.DIVERGENCE if abs(eigenvalue.imag) <= 1e-9 * scale else fs.FLUTTER
     return _solution(float(x[3]), kind, eigenvalue, column, start)
+
+
+def _mass_flips(evaluate, lo: float, hi: float) -> bool:
+    """``flutter_search.mass_flips`` for one row; for a 2 x 2 mass on Python floats."""
+    block = getattr(evaluate, "one", None)
+    if block is None or block[0].shape != (2, 2):
+        return bool(fs.mass_flips(evaluate, _ROW, np.array([lo]), np.array([hi]))[0])
+    (a0, b0), (c0, d0) = block[0].tolist()
+    (a1, b1), (c1, d1) = block[1].tolist()
+    ends = []
+    for q in (lo, hi):
+        a, b, c, d = a0 + q * a1, b0 + q * b1, c0 + q * c1, d0 + q * d1
+        determinant = a * d - b * c
+        if abs(determinant) <= fs.SINGULAR_MASS * math.hypot(a, b) * math.hypot(c, d):
+            return True
+        ends.append(determinant)
+    return ends[0] * ends[1] <= 0
 
 
 def _polynomial_zero(margins: np.ndarray, grid: np.ndarray, first: int) -> float | None:
