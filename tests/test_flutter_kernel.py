@@ -83,6 +83,17 @@ def test_traps_between_samples(hump, expected):
     np.testing.assert_allclose(found.frequency_hz, 3.0 / (2 * np.pi), rtol=1e-12)
 
 
+def test_a_root_within_the_marginal_growth_is_not_taken_for_the_crossing():
+    """A root whose growth crosses 0 at q = 45 but stays below MARGINAL_GROWTH
+    (1e-9 1/s) up to q = 145 is marginal there, as at q = 0 and in the closed
+    loop: the first instability is the one at 80. The verification of the
+    scan's zero used to test > 0 and took 45 (found on a new machine, where
+    an undamped mode's roots rounded to +1e-14 1/s and were called flutter)."""
+    found = solve(pair_with_real_part(lambda q: np.maximum(1e-11 * (q - 45.0), _late(q))))
+    assert found.kind == "flutter" and found.mode == "plunge"
+    np.testing.assert_allclose(found.q_psf, 80.0, rtol=1e-8)
+
+
 def test_stable_in_range_is_none():
     found = solve(pair_with_real_part(lambda q: -1.0 - q))
     assert found.kind == "none" and np.isnan(found.q_psf) and found.mode == "-"
