@@ -160,3 +160,20 @@ def test_unstable_condition_is_refused(model, q_flutter):
 def test_bad_input(model, kwargs, match):
     with pytest.raises(InputError, match=match):
         rms_response(model, **({"q_psf": 100.0} | kwargs))
+
+
+def test_a_root_within_the_marginal_band_has_no_rms(model):
+    """An undamped structure at 1e-7 psf: the wing's roots at -3.3e-10 1/s, within
+    the 1e-9 1/s that the flutter analyses count as marginal (and the closed loop's
+    RMS refuses), so the RMS is refused as at flutter, by each method; at 1e-6 psf
+    (-3.3e-9 1/s) it is computed. The Lyapunov test alone accepted the band (and at
+    flutter itself accepted or refused it by the machine's rounding)."""
+    undamped = model.with_parameters(zeta_h=0.0, zeta_theta=0.0)
+    for call in (
+        lambda: rms_response(undamped, 1e-7, 400.0, 400.0),
+        lambda: rms_response(undamped, 1e-7, 400.0, 400.0, bandwidth_hz=50.0),
+        lambda: turbulence_psd(undamped, 1e-7, 400.0, [1.0]),
+    ):
+        with pytest.raises(InputError, match=r"at flutter or too near it .* counts as marginal"):
+            call()
+    assert np.all(np.isfinite(list(rms_response(undamped, 1e-6, 400.0, 400.0).rms_g.values())))

@@ -78,7 +78,7 @@ REFUSED = [
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),
     # the model with these values has no answer at the condition: the refusal says which values (found by review)
     (["flutter", "--set", "m=0"], "already unstable at the start of the range, q = 0 psf (at 400 fps); with --set m=0"),
-    (["rms", "--q-over-qf", "0.9", "--set", "K_theta=0"], "is not positive definite); with --set K_theta=0"),
+    (["rms", "--q-over-qf", "0.9", "--set", "K_theta=0"], "it has no stationary response); with --set K_theta=0"),
     (["rms", "--q-over-qf", "0.9", "--set", "K_theta=300000"], "there is none (none); with --set K_theta=300000"),
     (["plot", "psd", "--set", "K_theta=20000", "--out", "p"], "(no flutter point up to 1000 psf at 400 fps for"),
     (["plot", "psd", "--q-psf", "100", "--set", "zeta_theta=-0.5", "--out", "p"], "unbounded; with --set zeta_theta"),

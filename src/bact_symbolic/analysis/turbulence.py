@@ -181,12 +181,12 @@ def _unbounded(condition, A_reached: np.ndarray) -> InputError:
             f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
             "the response to turbulence is unbounded"
         )
-    # (within the marginal band, on either side of the axis: Lyapunov's test finds no bounded solution; a
-    # zero pitch stiffness leaves its root at +9e-10 1/s at 0.9 of the flutter q̄ found with that band)
+    # (within the marginal band, on either side of the axis; a zero pitch stiffness leaves its
+    # root at +9e-10 1/s at 0.9 of the flutter q̄ found with that band)
     return ModelAnswerError(
         f"{q:g} psf at {velocity:g} fps is at flutter or too near it to bound the response (largest real part "
-        f"{growth:.3g} 1/s, within the {MARGINAL_GROWTH:g} 1/s of zero that counts as marginal: the Lyapunov "
-        "solution is not positive definite)"
+        f"{growth:.3g} 1/s, within the {MARGINAL_GROWTH:g} 1/s of zero that counts as marginal: "
+        "it has no stationary response)"
     )
 
 
@@ -216,15 +216,21 @@ def _reached_system(A, B, C):
 
 
 def _variance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, bool]:
-    """diag(C P Cᵀ) of the (reduced) system and whether A is stable. Stability
-    by Lyapunov's theorem, from the same factorization: A is stable if and only
-    if the solution of A X + X Aᵀ + I = 0 is positive definite."""
+    """diag(C P Cᵀ) of the (reduced) system and whether A is stable by more than
+    the marginal band (every root left of −``MARGINAL_GROWTH``). Stability by
+    Lyapunov's theorem, from the same factorization: A is stable if and only
+    if the solution of A X + X Aᵀ + I = 0 is positive definite. A root σ + iω
+    with left eigenvector w gives w*Xw = |w|²/(2|σ|), so trace X ≥ 1/(2|σ|):
+    only where the trace reaches 1/(2 MARGINAL_GROWTH) can a root lie in the
+    band, and there the eigenvalues decide (found by review: in the band, at
+    flutter itself, X was positive definite or not by rounding, and the RMS
+    printed 1e5-1e6 g on some machines)."""
     n = A.shape[0]
     if n > 16:
         from scipy.linalg import solve_continuous_lyapunov
 
         P = solve_continuous_lyapunov(A, -B @ B.T)
-        return ((C @ P) * C).sum(axis=1), bool(np.all(np.linalg.eigvals(A).real < 0))
+        return ((C @ P) * C).sum(axis=1), bool(np.all(np.linalg.eigvals(A).real < -MARGINAL_GROWTH))
     form = _symmetric_lyapunov(n)
     m = form.unknowns
     rhs = form.rhs.copy()
@@ -238,7 +244,10 @@ def _variance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, 
         return np.full(C.shape[0], np.nan), False
     P, X = solution[form.unpack, 0], solution[form.unpack, 1]
     _, info = _lapack("potrf")(X)
-    return ((C @ P) * C).sum(axis=1), info == 0
+    stable = info == 0
+    if stable and not X.trace() < 0.5 / MARGINAL_GROWTH:
+        stable = bool(np.all(np.linalg.eigvals(A).real < -MARGINAL_GROWTH))
+    return ((C @ P) * C).sum(axis=1), stable
 
 
 @functools.cache
@@ -340,7 +349,7 @@ def rms_response(
             raise _unbounded(condition, reached[0])
         method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
     else:
-        if np.linalg.eigvals(reached[0]).real.max() >= 0:
+        if np.linalg.eigvals(reached[0]).real.max() >= -MARGINAL_GROWTH:
             raise _unbounded(condition, reached[0])
         cutoff = check_scalar("bandwidth_hz", bandwidth_hz)
         f = _integration_grid(A, cutoff, 20001)
@@ -374,7 +383,7 @@ def turbulence_psd(
     reference_speed_fps = velocity_fps if reference_speed_fps is None else reference_speed_fps
     (A, B, C, D), reached, chosen, condition = _noise_system(model, q_psf, velocity_fps, reference_speed_fps, sensors)
     q, velocity, reference = condition
-    if np.linalg.eigvals(reached[0]).real.max() >= 0:
+    if np.linalg.eigvals(reached[0]).real.max() >= -MARGINAL_GROWTH:
         raise _unbounded(condition, reached[0])
     strictly_proper = evaluate(A, B, C, None, 2 * np.pi * f)[..., 0]
     complete = strictly_proper + D[:, 0]
