@@ -260,3 +260,20 @@ def test_noise_that_follows_the_coherence_is_scaled_by_it(tmp_path, model):
     assert "scaled point by point by coherence" in noise.sources["frf"], noise.sources["frf"]
     residuals = Comparison(dataset, noise).residuals(Predictor(dataset).predict(model))
     assert residuals.gaps().total < 0.1, residuals.gaps()
+
+
+def test_a_marginal_structure_has_the_flutter_point_of_the_flutter_analysis(tmp_path, model):
+    """A structure with a trace of negative damping (roots at +3e-12 1/s in still
+    air, within the 1e-9 1/s that counts as marginal) flutters where
+    ``flutter_point`` says; the prediction's own crossing used to test > 0 and
+    found the model 'unstable already at q = 0' (no prediction: NaN)."""
+    from bact_symbolic.analysis.flutter import flutter_point
+
+    marginal = model.with_parameters(zeta_h=-1e-13, zeta_theta=-1e-13)
+    folder = tmp_path / "flutter"
+    folder.mkdir()
+    (folder / "flutter.csv").write_text("mach,velocity_fps,q_psf,frequency_hz\n0.77,400,150,4.2\n")
+    q_psf, frequency_hz = Predictor(load_dataset(folder, marginal)).flutter(marginal)
+    expected = flutter_point(marginal, 400.0)
+    np.testing.assert_allclose(q_psf[0], expected.q_psf, rtol=1e-5)
+    np.testing.assert_allclose(frequency_hz[0], expected.frequency_hz, rtol=1e-5)

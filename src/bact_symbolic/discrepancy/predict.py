@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bact_symbolic.analysis.flutter import first_crossing, growth_rate
+from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import evaluate
 from bact_symbolic.analysis.modal import frequency_hz
 from bact_symbolic.analysis.reach import reachable_states
@@ -143,7 +144,7 @@ class Predictor:
         values = np.full(len(r), math.nan)
         for q, velocity in sorted(set(zip(r.q_psf, r.velocity_fps, strict=True))):
             m = model.matrices(q, velocity)
-            if np.linalg.eigvals(m.A).real.max() >= 0:
+            if np.linalg.eigvals(m.A).real.max() >= -MARGINAL_GROWTH:  # (marginal: no stationary RMS)
                 continue
             column = m.inputs.index(model.noise_input)
             rows = [i for i in range(len(r)) if (r.q_psf[i], r.velocity_fps[i]) == (q, velocity)]
@@ -162,7 +163,9 @@ class Predictor:
         for i, (velocity, q_measured) in enumerate(zip(f.velocity_fps.tolist(), f.q_psf.tolist(), strict=True)):
             grid = np.linspace(0.0, FLUTTER_RANGE * q_measured, FLUTTER_POINTS)
             try:
-                crossing = first_crossing(lambda q, u=velocity: growth_rate(model, q, u), grid, FLUTTER_RTOL)
+                crossing = first_crossing(
+                    lambda q, u=velocity: growth_rate(model, q, u) - MARGINAL_GROWTH, grid, FLUTTER_RTOL
+                )
             except InputError:  # unstable already at q̄ = 0
                 crossing = None
             if crossing is None:
