@@ -108,9 +108,16 @@ def _open_loop_growth(model, q_psf: float, velocity_fps: float) -> float:
     return float(np.linalg.eigvals(A).real.max()) if np.all(np.isfinite(A)) else math.nan
 
 
+def _marginal() -> float:
+    """The growth rate (1/s) up to which a root counts as stable (the flutter analyses' ``MARGINAL_GROWTH``)."""
+    from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
+
+    return MARGINAL_GROWTH
+
+
 def _unstable_note(growth: float) -> str | None:
-    """The note that a frequency response is of an unstable plant (``growth``, 1/s, at least 0), else None."""
-    if not growth >= 0:
+    """The note that a frequency response is of an unstable plant (``growth``, 1/s, past the marginal band), or None."""
+    if not growth > _marginal():  # (a marginal root rounds to either side of the axis)
         return None
     return (
         f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
@@ -357,7 +364,7 @@ def _cmd_frf(args) -> int:
         "velocity_fps": velocity,
         "mach": mach,
         "unit": unit,
-        "stable": None if math.isnan(growth) else growth < 0,
+        "stable": None if math.isnan(growth) else growth < _marginal(),
         "frequency_hz": f,
         "magnitude": magnitude,
         "phase_deg": phase,
@@ -470,7 +477,7 @@ def _cmd_eig(args) -> int:
         "eigenvalues": [[v.real, v.imag] for v in values],
         "frequency_hz": frequency,
         "damping_ratio": damping,
-        "stable": bool(np.all(values.real < 0)),
+        "stable": bool(np.all(values.real < _marginal())),
     }
     note = _apparent_mass_note(model, q, velocity)
     if note:
