@@ -528,6 +528,11 @@ def test_one_point_on_a_singular_structural_mass_is_a_mass_singularity_at_zero()
     near = bact_symbolic.load_model().with_parameters(m=4.0, I_theta=1.0 + 1e-9, s_htheta=2.0)
     point = flutter_point(near, 400.0)
     assert point.kind == "mass-singularity" and 0 < point.q_psf < 1e-3
+    # the closed loop too, with a controller that does not move it (found by review: its search met a
+    # q̄ whose mass solve is singular in working precision, and numpy's LinAlgError escaped)
+    silent = make_controller(["tei"], ["te_cmd"], [[-20.0]], [[1.0]], [[0.0]], [[0.0]])
+    closed = closed_loop_flutter_point(near, silent, 400.0)
+    assert closed.kind == "mass-singularity" and closed.q_psf == pytest.approx(point.q_psf, rel=1e-5)
 
 
 def test_an_undamped_structure_is_marginal_at_zero_not_unstable(paper_parameters):

@@ -430,17 +430,22 @@ class LoopGrowth:
     def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
         """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄;
         at a q̄ where the loop is not well posed (I − D_c D(q̄) singular: a pole passes through
-        infinity) every eigenvalue is +inf, unstable, as on a mass singularity."""
-        A, B, C, D, outside = self.plant(q)
+        infinity), or exactly on a mass singularity (the plant's mass solve fails), every
+        eigenvalue is +inf, unstable."""
         try:
-            values = _eigvals(self.close(A, B, C, D))
-        except IllPosedLoop:
+            A, B, C, D, outside = self.plant(q)
+            closed = self.close(A, B, C, D)
+        except (IllPosedLoop, np.linalg.LinAlgError):
+            # (found by review: Brent's search of a loop past a near-singular structural mass met a
+            # q̄ whose mass solve is singular in working precision, and the LinAlgError escaped)
             if np.ndim(q) == 0 or np.size(q) == 1:
                 n = int(self.loop_part().sum()) + self.K.order
-                values = np.full((*np.shape(A)[:-2], n), complex(np.inf, 0.0))
-            else:
-                parts = [self.evaluate(np.asarray(q).reshape(-1)[k : k + 1])[1] for k in range(np.size(q))]
-                values = np.concatenate(parts).reshape(*np.shape(q), -1)
+                values = np.full((*np.shape(q), n), complex(np.inf, 0.0))
+                return np.full(np.shape(q), np.inf), values
+            parts = [self.evaluate(np.asarray(q).reshape(-1)[k : k + 1]) for k in range(np.size(q))]
+            growth = np.concatenate([part[0] for part in parts]).reshape(np.shape(q))
+            return growth, np.concatenate([part[1] for part in parts]).reshape(*np.shape(q), -1)
+        values = _eigvals(closed)
         if self.controller.digital:
             values = s_plane(values, self.controller.dt)
         growth = np.maximum(values.real.max(axis=-1), self.outside_growth(A, outside))
