@@ -123,18 +123,20 @@ def test_frf_above_flutter_says_the_open_loop_is_unstable():
     assert below_json["stable"] is True and "note" not in below_json
 
 
-def test_a_marginal_root_is_neither_unstable_nor_a_note():
+def test_a_marginal_root_is_marginal_not_unstable():
     """A trace of negative structural damping puts the still-air roots at
     +3e-12 1/s, within the 1e-9 1/s that the flutter analyses (and the
     closed loop's ``stable``) count as marginal: eig and frf call the plant
-    stable and frf adds no 'unstable' note (they tested the sign of the
-    largest real part, which for an undamped structure is a matter of rounding)."""
+    stable, and frf notes a marginally stable plant, not an unstable one
+    (they tested the sign of the largest real part, which for an undamped
+    structure is a matter of rounding). The closed loop's response refuses
+    such a loop; the open loop's is given with the note, as above flutter."""
     marginal = ("--q-psf", "0", "--set", "zeta_h=-1e-13", "--set", "zeta_theta=-1e-13")
     eig = bact_json("eig", *marginal)
     assert 0 < max(re for re, _ in eig["eigenvalues"]) < 1e-9 and eig["stable"] is True
     frf = bact_json("frf", *marginal)
-    assert frf["stable"] is True and "note" not in frf
-    assert "note:" not in bact("frf", *marginal).stdout
+    assert frf["stable"] is True and frf["note"].startswith("the open loop is marginally stable here")
+    assert bact("frf", *marginal).stdout.splitlines()[-1] == "note: " + frf["note"]
 
 
 def test_rms_json(paper_parameters):

@@ -115,14 +115,22 @@ def _marginal() -> float:
     return MARGINAL_GROWTH
 
 
-def _unstable_note(growth: float) -> str | None:
-    """The note that a frequency response is of an unstable plant (``growth``, 1/s, past the marginal band), or None."""
-    if not growth > _marginal():  # (a marginal root rounds to either side of the axis)
-        return None
-    return (
-        f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
-        "of an unstable system, not a steady-state response a test can measure"
-    )
+def _plant_note(growth: float) -> str | None:
+    """The note that a frequency response is of an unstable plant (``growth``, 1/s, past the
+    marginal band) or of a marginally stable one (within it, on either side of the axis: a
+    marginal root rounds to either), else None."""
+    if growth > _marginal():
+        return (
+            f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
+            "of an unstable system, not a steady-state response a test can measure"
+        )
+    if growth >= -_marginal():  # (the closed loop's response refuses such a loop: no stationary response)
+        return (
+            f"note: the open loop is marginally stable here (a pole at Re s = {growth:.4g} 1/s, within "
+            f"{_marginal():g} 1/s of the axis): this is G(j omega) of a system whose response to a sine "
+            "does not settle, not a steady-state response a test can measure"
+        )
+    return None
 
 
 def _apparent_mass(model, q_psf: float, velocity_fps: float) -> float | None:
@@ -369,7 +377,7 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
-    note = _apparent_mass_note(model, q, velocity) or _unstable_note(growth)
+    note = _apparent_mass_note(model, q, velocity) or _plant_note(growth)
     if note:  # (the text's note, for a JSON reader too)
         payload["note"] = note.removeprefix("note: ")
 
@@ -606,11 +614,13 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             output = args.output or _preferred(model.sensor_names, figures.output)
             q_bode = figures.q_psf if q is None else q
             response = frequency_response(model, q_bode, velocity, f, inputs, output)
-            note = _unstable_note(_open_loop_growth(model, q_bode, velocity))
+            growth = _open_loop_growth(model, q_bode, velocity)
+            note = _plant_note(growth)
             notes += [note] if note else []
             stem = "bode" if args.input is None and args.output is None else f"bode_{output}_{'_'.join(inputs)}"
+            unstable = bool(growth > _marginal())
             files += plots.bode_plot(
-                response, out / stem, f_max_hz=float(f[-1]), f_min_hz=float(f[0]), unstable_plant=bool(note)
+                response, out / stem, f_max_hz=float(f[-1]), f_min_hz=float(f[0]), unstable_plant=unstable
             )
         else:
             from bact_symbolic.analysis.turbulence import turbulence_psd
