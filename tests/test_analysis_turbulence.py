@@ -177,3 +177,15 @@ def test_a_root_within_the_marginal_band_has_no_rms(model):
         with pytest.raises(InputError, match=r"at flutter or too near it .* counts as marginal"):
             call()
     assert np.all(np.isfinite(list(rms_response(undamped, 1e-6, 400.0, 400.0).rms_g.values())))
+
+
+def test_a_stable_root_whose_lyapunov_solution_fails_is_not_called_marginal():
+    """Stable by the eigenvalues (-2e-9 1/s, outside the band) but refused by the
+    Lyapunov test in working precision (a non-normal A, found by review): the message
+    says so instead of calling the root marginal."""
+    from bact_symbolic.analysis.turbulence import _unbounded
+
+    message = str(_unbounded((1.0, 400.0, 400.0), np.diag([-2e-9, -1.0])))
+    assert "too near flutter to bound the response in working precision" in message
+    assert "marginal" not in message
+    assert "counts as marginal" in str(_unbounded((1.0, 400.0, 400.0), np.diag([-2e-10, -1.0])))

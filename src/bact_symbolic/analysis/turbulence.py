@@ -181,12 +181,19 @@ def _unbounded(condition, A_reached: np.ndarray) -> InputError:
             f"{q:g} psf at {velocity:g} fps is not below flutter (largest real part {growth:.3g} 1/s): "
             "the response to turbulence is unbounded"
         )
-    # (within the marginal band, on either side of the axis; a zero pitch stiffness leaves its
-    # root at +9e-10 1/s at 0.9 of the flutter q̄ found with that band)
+    if growth >= -MARGINAL_GROWTH:
+        # (within the marginal band, on either side of the axis; a zero pitch stiffness leaves its
+        # root at +9e-10 1/s at 0.9 of the flutter q̄ found with that band)
+        return ModelAnswerError(
+            f"{q:g} psf at {velocity:g} fps is at flutter or too near it to bound the response (largest real "
+            f"part {growth:.3g} 1/s, within the {MARGINAL_GROWTH:g} 1/s of zero that counts as marginal: "
+            "it has no stationary response)"
+        )
+    # (stable by the eigenvalues, but a Lyapunov solution too ill-conditioned to be positive definite
+    # in working precision: found by review on a non-normal A, not on the BACT model)
     return ModelAnswerError(
-        f"{q:g} psf at {velocity:g} fps is at flutter or too near it to bound the response (largest real part "
-        f"{growth:.3g} 1/s, within the {MARGINAL_GROWTH:g} 1/s of zero that counts as marginal: "
-        "it has no stationary response)"
+        f"{q:g} psf at {velocity:g} fps is too near flutter to bound the response in working precision "
+        f"(largest real part {growth:.3g} 1/s: the Lyapunov solution is not positive definite)"
     )
 
 
