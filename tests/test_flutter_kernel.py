@@ -575,3 +575,30 @@ def test_an_undamped_structure_is_marginal_at_zero_not_unstable(paper_parameters
     assert closed_loop_flutter_point(model, zero_gain, 400.0).q_psf == pytest.approx(lo, rel=1e-6)
     with pytest.raises(InputError, match="already unstable"):
         flutter_point(bact_symbolic.load_model().with_parameters(zeta_theta=-0.01), 400.0)
+
+
+def test_a_mass_determinant_that_changes_sign_or_vanishes_across_the_bracket_makes_a_singularity():
+    """``mass_flips`` (the kind's check on det M over the final bracket), for one row and
+    many, and in plain numbers (``flutter_one``): True across the apparent-mass singularity
+    of a structural mass singular to 4e-9 (1.82e-5 psf) and where det M is zero to working
+    precision at an end; False across ordinary flutter. With it ``_kind`` says singularity
+    whatever the growth looks like."""
+    import bact_symbolic
+    from bact_symbolic.analysis import flutter_one
+    from bact_symbolic.analysis.flutter import mass_singularity
+
+    near = bact_symbolic.load_model().with_parameters(m=4.0, I_theta=1.0 + 1e-9, s_htheta=2.0)
+    q_s = mass_singularity(near, np.linspace(0.0, 1.0, 11), 400.0, 1e-9)
+    params = np.asarray(near.parameter_vector(400.0), dtype=float)
+    one = flutter_search.block_evaluator(near, params[None], np.array([400.0]))
+    many = flutter_search.block_evaluator(near, np.repeat(params[None], 3, axis=0), np.full(3, 400.0))
+    lo, hi = np.array([0.5 * q_s, 150.0, 0.0]), np.array([2.0 * q_s, 152.0, q_s])
+    expected = [True, False, True]  # across it; ordinary flutter; det M in rounding of 0 at q_s
+    assert flutter_search.mass_flips(many, np.arange(3), lo, hi).tolist() == expected
+    for k in range(3):
+        assert flutter_search.mass_flips(one, np.zeros(1, dtype=int), lo[k : k + 1], hi[k : k + 1])[0] == expected[k]
+        assert flutter_one._mass_flips(one, float(lo[k]), float(hi[k])) == expected[k]
+    linear = np.array([[-1.0, 0.0, 1.0]])
+    pair = np.array([[2.0 + 10j, 2.0 - 10j]])
+    assert flutter_search._kind(linear, pair, np.array([True]))[0] == flutter_search.SINGULARITY
+    assert flutter_search._kind(linear, pair, np.array([False]))[0] == flutter_search.FLUTTER
