@@ -600,5 +600,6 @@ def test_a_mass_determinant_that_changes_sign_or_vanishes_across_the_bracket_mak
         assert flutter_one._mass_flips(one, float(lo[k]), float(hi[k])) == expected[k]
     linear = np.array([[-1.0, 0.0, 1.0]])
     pair = np.array([[2.0 + 10j, 2.0 - 10j]])
-    assert flutter_search._kind(linear, pair, np.array([True]))[0] == flutter_search.SINGULARITY
-    assert flutter_search._kind(linear, pair, np.array([False]))[0] == flutter_search.FLUTTER
+    row = np.zeros(1, dtype=int)
+    assert flutter_search._kind(linear, pair, one, row, lo[:1], hi[:1])[0] == flutter_search.SINGULARITY
+    assert flutter_search._kind(linear, pair, one, row, lo[1:2], hi[1:2])[0] == flutter_search.FLUTTER

@@ -313,19 +313,13 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
-#: A mass block whose determinant is at most this fraction of Hadamard's bound is singular to working precision.
-SINGULAR_MASS = flutter_search.SINGULAR_MASS
-
-
 def structural_mass_singular(model: Model, velocity_fps: float) -> bool:
     """Whether the mass block at q̄ = 0 (the structural mass) is singular to
     working precision (m I_θ = s_hθ², say, or within 1e-12 of it): the model
     has no motion there, and its flutter point is a mass singularity at q̄ = 0,
     as ``flutter_rows`` gives it (found by review: a mass singular to 1e-16
     gave roots at ±3e9 1/s and "unstable at q = 0")."""
-    mass = model.coefficients(velocity_fps)[0]
-    bound = float(np.prod(np.linalg.norm(mass, axis=-1)))
-    return bool(abs(flutter_search.determinant(mass)) <= SINGULAR_MASS * bound)
+    return bool(flutter_search.singular_mass(model.coefficients(velocity_fps)[0]))
 
 
 def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
@@ -489,9 +483,7 @@ def _singular_structures(model: Model, params: np.ndarray, velocity: np.ndarray,
     if not suspect.size:
         return
     mass = np.asarray(model.module.second_order_matrices(params[suspect], 0.0, velocity[suspect])["M_s"], dtype=float)
-    mass = np.broadcast_to(mass, (suspect.size, *mass.shape[-2:]))
-    bound = np.prod(np.linalg.norm(mass, axis=-1), axis=-1)
-    rows = suspect[np.abs(np.linalg.det(mass)) <= SINGULAR_MASS * bound]
+    rows = suspect[np.broadcast_to(flutter_search.singular_mass(mass), suspect.shape)]
     solution.kind[rows], solution.q_psf[rows] = flutter_search.SINGULARITY, 0.0
     solution.eigenvalue[rows], solution.column[rows] = complex(np.inf, 0.0), -1
 

@@ -290,10 +290,10 @@ def _regular(evaluate, scan, grid, first, rtol, start):
 
 def _mass_flips(evaluate, lo: float, hi: float) -> bool:
     """``flutter_search.mass_flips`` for one row; for a 2 x 2 mass on Python floats, and
-    without numpy's overheads where the evaluator gives no ``mass_bound`` (the closed loop's)."""
+    without numpy's overheads where the evaluator gives no ``mass_singular`` (the closed loop's)."""
     block = getattr(evaluate, "one", None)
     if block is None or block[0].shape != (2, 2):
-        if getattr(evaluate, "order", None) is None or hasattr(evaluate, "mass_bound"):
+        if getattr(evaluate, "order", None) is None or hasattr(evaluate, "mass_singular"):
             return bool(fs.mass_flips(evaluate, _ROW, np.array([lo]), np.array([hi]))[0])
         with np.errstate(all="ignore"):
             low, high = np.asarray(evaluate.mass_determinant(_ROW, np.array([lo, hi]))).reshape(-1).tolist()

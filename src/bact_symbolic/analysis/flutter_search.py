@@ -157,13 +157,24 @@ class BlockEvaluator:
         """det(M₀ + q̄ M₁) (r, m) of the block's mass rows (``order`` not None only)."""
         return determinant(self._mass(rows, q))
 
-    def mass_bound(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Hadamard's bound on |det(M₀ + q̄ M₁)| (r, m): the product of its rows' norms."""
-        return np.prod(np.linalg.norm(self._mass(rows, q), axis=-1), axis=-1)
+    def mass_singular(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Whether M₀ + q̄ M₁ is singular to working precision (r, m): ``singular_mass``."""
+        return singular_mass(self._mass(rows, q))
 
     def _mass(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         mass0, mass1 = self.one[:2] if self.one is not None else (c[rows, None] for c in self.block[:2])
         return mass0 + np.asarray(q, dtype=float)[..., None, None] * mass1
+
+
+#: A mass block whose determinant is at most this fraction of Hadamard's bound (the product of
+#: its rows' norms) is singular to working precision.
+SINGULAR_MASS = 1e-12
+
+
+def singular_mass(M: np.ndarray) -> np.ndarray:
+    """Whether each mass block of a stack (..., r, r) is singular to working precision:
+    |det M| at most ``SINGULAR_MASS`` of Hadamard's bound."""
+    return np.abs(determinant(M)) <= SINGULAR_MASS * np.prod(np.linalg.norm(M, axis=-1), axis=-1)
 
 
 def determinant(M: np.ndarray) -> np.ndarray:
@@ -309,8 +320,7 @@ def _solve_marginal(evaluate: Evaluate, start: InVacuoModes, rows: np.ndarray, g
         x = crossing * np.array([[1 / 3, 2 / 3, 1 - rtol / 2, 1.0, 1 + rtol / 2]])
         values = _eigenvalues(evaluate(row, x))
         growth_x = values.real.max(axis=-1)[:, 2:] - stable_growth(evaluate)
-        flips = mass_flips(evaluate, row, x[:, 2], x[:, 4])
-        q[i], kind[i] = crossing, _kind(growth_x, values[:, 4], flips)[0]
+        q[i], kind[i] = crossing, _kind(growth_x, values[:, 4], evaluate, row, x[:, 2], x[:, 4])[0]
         if kind[i] == SINGULARITY:
             eigenvalue[i] = complex(np.inf, 0.0)
         else:
@@ -609,7 +619,7 @@ def _locate(evaluate, scan, grid, brackets, rows, rtol) -> _Located:
             lo[bad[up]], g_lo[bad[up]] = x_bad[up, 4], growth_bad[up, 4]
             hi[bad[down]], g_hi[bad[down]] = x_bad[down, 2], growth_bad[down, 2]
         q[good] = x_ok[:, 3]
-        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 4], mass_flips(evaluate, rows[good], x_ok[:, 2], x_ok[:, 4]))
+        kind[good] = _kind(growth_ok[:, 2:], values_ok[:, 4], evaluate, rows[good], x_ok[:, 2], x_ok[:, 4])
         path_q[good] = x_ok[:, _PATH]
         path_values[good] = values_ok[:, _PATH]
     slow = np.flatnonzero(np.isnan(q))
@@ -678,15 +688,10 @@ def _eigenvalues(A: np.ndarray) -> np.ndarray:
     return values
 
 
-#: A mass block whose determinant is at most this fraction of Hadamard's bound (the product of
-#: its rows' norms) is singular to working precision.
-SINGULAR_MASS = 1e-12
-
-
 def mass_flips(evaluate, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Whether det M(q̄) of the block's mass rows changes sign between the bracket
-    ends lo and hi (psf, (r,)), or is zero to working precision at one of them
-    (``SINGULAR_MASS``, where the evaluator gives ``mass_bound``): a root passes
+    ends lo and hi (psf, (r,)), or is singular to working precision at one of them
+    (``singular_mass``, where the evaluator gives ``mass_singular``): a root passes
     through infinity there, a mass singularity, whatever the rounded eigenvalues
     near it show (found by review: with a structural mass singular to 4e-9 the
     apparent mass cancels it at 1.8e-5 psf, where M is singular to working precision
@@ -699,17 +704,18 @@ def mass_flips(evaluate, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np
     with np.errstate(all="ignore"):
         ends = evaluate.mass_determinant(rows, q)
         flips = ends[:, 0] * ends[:, 1] <= 0
-        bound = getattr(evaluate, "mass_bound", None)
-        if bound is not None:
-            flips |= np.abs(ends).min(axis=1) <= SINGULAR_MASS * bound(rows, q).max(axis=1)
+        singular = getattr(evaluate, "mass_singular", None)
+        if singular is not None:
+            flips |= singular(rows, q).any(axis=1)
     return flips
 
 
-def _kind(growth: np.ndarray, values: np.ndarray, flips=False) -> np.ndarray:
-    """From the growth at (q̂(1 − δ), q̂, q̂(1 + δ)) and the eigenvalues at q̂:
-    a jump (not a linear change), or a mass determinant that ``flips`` across
-    the bracket, is a singularity; else a real critical root is divergence, a
-    complex one flutter."""
+def _kind(growth: np.ndarray, values: np.ndarray, evaluate, rows: np.ndarray, lo, hi) -> np.ndarray:
+    """From the growth at (q̂(1 − δ), q̂, q̂(1 + δ)) and the eigenvalues at q̂ of
+    ``rows``: a jump (not a linear change), or a mass determinant that flips
+    across the bracket [lo, hi] (``mass_flips``), is a singularity; else a real
+    critical root is divergence, a complex one flutter."""
+    flips = mass_flips(evaluate, rows, lo, hi)
     with np.errstate(all="ignore"):  # (infinite growth and eigenvalues on a mass singularity: a jump)
         bend = np.abs(growth[:, 1] - 0.5 * (growth[:, 0] + growth[:, 2]))
         scale = np.abs(values).max(axis=-1)
@@ -775,8 +781,7 @@ def _subdivide(evaluate, rows, lo, hi, g_lo, g_hi, rtol, grid) -> _Subdivided:
     x = np.concatenate([mid[:, None] * np.array([1 / 3, 2 / 3, 1.0]), hi[:, None]], axis=1)
     values = _eigenvalues(evaluate(rows, np.where(np.isfinite(x), x, 0.0)))
     growth = np.stack([g_lo, values[:, 2].real.max(axis=-1) - stable_growth(evaluate), g_hi], axis=1)
-    flips = mass_flips(evaluate, rows, np.where(np.isfinite(lo), lo, 0.0), np.where(np.isfinite(hi), hi, 0.0))
-    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 3], flips), NONE)
+    kind = np.where(np.isfinite(mid), _kind(growth, values[:, 3], evaluate, rows, lo, hi), NONE)
     return _Subdivided(mid, kind, x[:, [0, 1, 3]], values[:, [0, 1, 3]])
 
 
