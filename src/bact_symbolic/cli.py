@@ -209,11 +209,17 @@ def _model(args):
     return load_model(overrides=dict(given.values()), model_dir=args.model, module=args.module)
 
 
+def _set_words(args) -> str:
+    """The command line's ``--set`` options as it gave them (shell-quoted), "" without them."""
+    return shlex.join(word for text in args.set or () for word in ("--set", text))
+
+
 def figures_made_with(args) -> str | None:
     """The options a figure's title does not show (``--model`` and each ``--set``),
     as the command line gave them, for ``plots.footnote``; None without them."""
-    words = (["--model", args.model] if args.model else []) + [w for text in args.set or () for w in ("--set", text)]
-    return "made with " + shlex.join(words) if words else None
+    parts = [shlex.join(["--model", args.model])] if args.model else []
+    parts += [_set_words(args)] if args.set else []
+    return "made with " + " ".join(parts) if parts else None
 
 
 def _model_named(args) -> str:
@@ -779,9 +785,7 @@ def _cmd_export(args) -> int:
             derivation = derive(load_system(model.system_file), nonlinear=False)
             try:
                 values = parameter_values(derivation, model.parameters)
-                note = (
-                    "the model's, with " + shlex.join(w for t in args.set for w in ("--set", t)) if args.set else None
-                )
+                note = "the model's, with " + _set_words(args) if args.set else None
                 written = export_matlab(derivation, values, folder, values_note=note)
             except CodegenError as error:  # a name of the model's own that MATLAB cannot take
                 raise InputError(f"{_model_named(args)}: {error}") from None
