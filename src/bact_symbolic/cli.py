@@ -170,8 +170,8 @@ def _velocities(args) -> np.ndarray:
     return np.array(args.velocity_fps)
 
 
-def _assignment(text: str) -> tuple[str, float]:
-    """``NAME=VALUE`` of ``--set``."""
+def set_assignment(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` of ``--set``, checked (public: the montecarlo command parses its own --set with it)."""
     name, sign, value = text.partition("=")
     name = name.strip()
     if not sign or not name:
@@ -198,7 +198,7 @@ def _model(args):
     from bact_symbolic import load_model
     from bact_symbolic.model import check_override_names, check_positive_values, positive_parameters
 
-    given = {text: _assignment(text) for text in args.set or ()}
+    given = {text: set_assignment(text) for text in args.set or ()}
     module = args.module or _model_module(args.model)
     for text, (name, value) in given.items():
         try:

@@ -87,10 +87,10 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
         if args.seed is not None:
             raise InputError("--seed goes with --uncertainty; a --samples-file has its own rows")
         samples = distributions.load_samples_csv(args.samples_file, model)
-        from bact_symbolic.cli import _assignment
+        from bact_symbolic.cli import set_assignment
 
         for assignment in getattr(args, "set", None) or ():  # (the file's value replaces it in every row)
-            name, _ = _assignment(assignment)
+            name, _ = set_assignment(assignment)
             if name in samples.parameters:
                 given = assignment.strip()
                 raise InputError(f"--set {given}: {samples.source} gives {name} in every row: set it in one place")
