@@ -376,6 +376,50 @@ def test_eig_frf_and_rms_past_the_apparent_mass_singularity_say_the_model_is_not
     assert "apparent-mass singularity" in err and f"{singular:.6g} psf" in err and err.count("\n") == 1, err
 
 
+def test_the_closed_loop_commands_past_the_apparent_mass_singularity_say_the_model_is_not_valid(
+    paper_parameters, capsys
+):
+    """Found by review: with --controller, eig gave no note past the singularity, and frf, rms and
+    margins blamed the loop ("unstable ... unbounded", "unstable as it is"); the plant is not valid
+    there. Reference: the singular q̄ of the hand mass matrix (Eq 18) at 5 fps, by bisection."""
+    from scipy.optimize import brentq
+
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    def determinant(q):
+        e = hand_reference.eq18(paper_parameters, q, 5.0)
+        return np.linalg.det(e["M_s"] - e["M_a"])
+
+    singular = brentq(determinant, 1.0, 20.0, xtol=1e-12)
+    loop = ["--controller", str(EXAMPLE), "--velocity-fps", "5"]
+    for q, past in ((0.9 * singular, False), (1.5 * singular, True)):
+        assert cli.main(["eig", "--q-psf", repr(q), *loop, "--json"]) == 0
+        note = json.loads(capsys.readouterr().out).get("note", "")
+        assert ("not valid" in note and f"{singular:.6g} psf" in note) == past, (q, note)
+    for command in (["frf", "--points", "3"], ["rms"], ["margins"]):
+        assert cli.main([*command, "--q-psf", repr(1.5 * singular), *loop]) == 2
+        err = capsys.readouterr().err
+        assert "apparent-mass singularity" in err and f"{singular:.6g} psf" in err and err.count("\n") == 1, err
+
+
+def test_a_singular_structural_mass_is_named_as_such_not_as_cancelled_by_the_apparent_mass(capsys):
+    """Found by review: with I_theta = s_htheta = 0 the structural mass is singular by hand
+    (det M_s = m I_theta - s_htheta^2 = 0), and flutter says so, but eig's note said the apparent
+    mass cancels the structural mass, and rms called 125 psf past an apparent-mass singularity."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    singular = ["--q-psf", "125", "--set", "I_theta=0", "--set", "s_htheta=0"]
+    for extra in ([], ["--controller", str(EXAMPLE)]):
+        assert cli.main(["eig", *singular, *extra, "--json"]) == 0
+        note = json.loads(capsys.readouterr().out)["note"]
+        assert "structural mass M_s itself is singular" in note and "apparent" not in note, note
+        for command in (["rms"], ["frf", "--points", "3"] if extra else ["rms", "--sensor", "lei"]):
+            assert cli.main([*command, *singular, *extra]) == 2
+            err = capsys.readouterr().err
+            assert "structural mass M_s itself is singular" in err and "apparent" not in err, err
+            assert err.count("\n") == 1, err
+
+
 def test_a_mode_named_structural_mode_is_not_called_structural_mode_mode():
     """Found by review: the flutter line of an augmented model said "(structural mode mode)"."""
     from bact_symbolic.analysis.flutter import FlutterPoint

@@ -134,24 +134,48 @@ def _plant_note(growth: float) -> str | None:
 
 
 def _apparent_mass(model, q_psf: float, velocity_fps: float) -> float | None:
-    """The q̄ (psf) of the apparent-mass singularity at this speed if ``q_psf`` lies at
-    or past it (det(M_s − M_a) changes sign on [0, q̄(1 + 1e-6)]), else None."""
-    from bact_symbolic.analysis.flutter import mass_singularity
+    """The q̄ (psf) of the mass singularity at this speed if ``q_psf`` lies at or past
+    it, else None: 0 where the structural mass itself is singular (to working precision,
+    as ``flutter_point`` has it), else where the apparent mass cancels it
+    (det(M_s − M_a) changes sign on [0, q̄(1 + 1e-6)])."""
+    from bact_symbolic.analysis.flutter import mass_singularity, structural_mass_singular
 
+    if structural_mass_singular(model, velocity_fps):
+        return 0.0
     if not q_psf > 0:
         return None
     return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
 
 
 def _apparent_mass_note(model, q_psf: float, velocity_fps: float) -> str | None:
-    """The note that the model is not valid at q̄ (psf), U (fps): at or past its apparent-mass singularity."""
+    """The note that the model is not valid at q̄ (psf), U (fps): at or past its mass singularity."""
     singular = _apparent_mass(model, q_psf, velocity_fps)
     if singular is None:
         return None
+    if singular == 0:  # (found by review: a singular M_s was said to be cancelled by the apparent mass)
+        return (
+            f"note: the model is not valid here: at {velocity_fps:g} fps its structural mass M_s itself is "
+            "singular, as bact flutter reports (a mass singularity at 0 psf)"
+        )
     return (
         f"note: the model is not valid here: at {velocity_fps:g} fps its mass matrix M_s - M_a is singular at "
         f"{singular:.6g} psf (the quasi-steady apparent mass cancels the structural mass), as bact flutter reports"
     )
+
+
+def refuse_past_mass_singularity(model, q_psf: float, velocity_fps: float, option: str) -> None:
+    """ModelAnswerError naming ``option`` where q̄ (psf) is at or past the model's mass singularity at U (fps)."""
+    singular = _apparent_mass(model, q_psf, velocity_fps)
+    if singular == 0:
+        raise ModelAnswerError(
+            f"{option}: the model is not valid at {velocity_fps:g} fps: its structural mass M_s itself is "
+            "singular (bact flutter reports a mass singularity at 0 psf)"
+        )
+    if singular is not None:
+        raise ModelAnswerError(
+            f"{option}: {q_psf:.6g} psf is at or past the apparent-mass singularity at {velocity_fps:g} fps "
+            f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
+        )
 
 
 def _velocities(args) -> np.ndarray:
@@ -424,12 +448,7 @@ def _cmd_rms(args) -> int:
     else:
         q = args.q_psf
     bandwidth = args.bandwidth_hz
-    singular = _apparent_mass(model, q, velocity)
-    if singular is not None:
-        raise ModelAnswerError(
-            f"{'--q-psf' if args.q_over_qf is None else '--q-over-qf'}: {q:.6g} psf is at or past the apparent-mass "
-            f"singularity at {velocity:g} fps ({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
-        )
+    refuse_past_mass_singularity(model, q, velocity, "--q-psf" if args.q_over_qf is None else "--q-over-qf")
     try:
         result = rms_response(model, q, velocity, reference, bandwidth_hz=bandwidth)
     except InputError as error:

@@ -96,6 +96,9 @@ def eig(args, model) -> int:
         "damping_ratio": damping,
         "stable": result.stable,
     }
+    note = cli._apparent_mass_note(model, q, velocity)
+    if note:
+        payload["note"] = note.removeprefix("note: ")
 
     def text() -> str:
         lines = [f"closed-loop eigenvalues with {controller.source} at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
@@ -106,7 +109,7 @@ def eig(args, model) -> int:
             for v, zi in zip(values, damping, strict=True)
         ]
         lines.append("stable" if result.stable else "UNSTABLE")
-        return "\n".join(lines)
+        return "\n".join([*lines, note] if note else lines)
 
     cli._emit(args, payload, text)
     return 0
@@ -125,6 +128,7 @@ def frf(args, model) -> int:
     velocity = args.velocity_fps
     mach = args.mach
     f = cli._frequency_range(args)
+    cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
     try:
         f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
         response = closed_loop_frequency_response(
@@ -179,10 +183,11 @@ def rms(args, model) -> int:
         q = args.q_over_qf * q_flutter
     else:
         q = args.q_psf
+    option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
+    cli.refuse_past_mass_singularity(model, q, velocity, option)  # (the plant's fault, not the loop's)
     try:
         result = closed_loop_rms(model, controller, q, velocity, reference)
     except UnstableLoop as error:  # the condition's fault; a refused controller names its file itself
-        option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
         raise ModelAnswerError(f"{option}: {error}") from None
     payload = {
         "sensor": args.sensor,
@@ -295,10 +300,11 @@ def _closed_loop_bode(args, model, controller):
     f = cli._plot_frequencies(args, "bode")
     output = args.output or cli._preferred(model.sensor_names, figures.output)
     f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g} for bode)"
+    option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
+    cli.refuse_past_mass_singularity(model, q, args.velocity_fps, option)  # (the plant's fault, not the loop's)
     try:
         return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output, f_max_option)
     except UnstableLoop as error:
-        option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
         raise ModelAnswerError(f"{option}: {error}") from None
 
 
@@ -313,6 +319,7 @@ def margins(args, model) -> int:
     controller = controller_from(args, model)
     q = args.q_psf
     velocity = args.velocity_fps
+    cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
     result = compute(model, controller, q, velocity)
     cli._emit(args, result.as_dict(), lambda: "\n".join(margin_lines(result)))
     return 0
