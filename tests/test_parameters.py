@@ -102,6 +102,22 @@ def test_a_parameter_file_value_is_held_to_the_set_range(tmp_path):
         load_parameters(bad)
 
 
+def test_a_parameter_file_value_may_be_a_plain_number_in_the_models_unit(tmp_path):
+    """Found by a README walk-through: "a value is a number in the model's unit", yet
+    ``K_theta = 3300`` was refused as not a table; a plain number is the value, without a unit.
+    A string or a boolean is still refused by name."""
+    good = default_parameter_file().read_text()
+    line = next(line for line in good.splitlines() if line.startswith("K_theta = {"))
+    plain = tmp_path / "parameters.toml"
+    plain.write_text(good.replace(line, "K_theta = 3300"))
+    assert load_parameters(plain).values == load_parameters(overrides={"K_theta": 3300.0}).values
+    assert load_parameters(plain).units.get("K_theta", "") == ""  # (no unit given: the model's)
+    for bad in ('"3300"', "true"):
+        plain.write_text(good.replace(line, f"K_theta = {bad}"))
+        with pytest.raises(ParameterError, match=r"K_theta must be a number or a table with a 'value'"):
+            load_parameters(plain)
+
+
 def test_a_parameter_file_may_start_with_a_byte_order_mark(tmp_path):
     marked = tmp_path / "parameters.toml"
     marked.write_bytes(b"\xef\xbb\xbf" + default_parameter_file().read_bytes())

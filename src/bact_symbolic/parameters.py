@@ -153,8 +153,10 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
         if not isinstance(table, dict):
             raise ParameterError(f"{path}: {section} must be a table of parameters")
         for name, entry in table.items():
+            if isinstance(entry, int | float) and not isinstance(entry, bool):
+                entry = {"value": entry}  # a plain number: the value in the model's unit
             if not isinstance(entry, dict) or "value" not in entry:
-                raise ParameterError(f"{path}: [{section}] {name} must be a table with a 'value'")
+                raise ParameterError(f"{path}: [{section}] {name} must be a number or a table with a 'value'")
             if name in entries:
                 raise ParameterError(f"{path}: parameter {name} given twice")
             value = _finite(entry["value"], f"{path}: [{section}] {name}")
