@@ -110,6 +110,25 @@ def test_frf_json(paper_parameters):
     assert data["unit"] == "g/deg"
 
 
+def test_frf_gives_no_phase_where_the_response_is_zero(paper_parameters):
+    """Found by review: an accelerometer's response is zero at 0 Hz (a static deflection has
+    no acceleration), yet frf printed a phase there: the nearest frequency's, 3 Hz away on a
+    5-point grid. It is null in JSON and "-" in the text; elsewhere the hand response's phase."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    A, B, C, D = hand_reference.state_space(paper_parameters, 125.0, 400.0)
+    f = np.linspace(0.0, 12.0, 5)
+    hand = np.array([(C @ np.linalg.solve(2j * np.pi * fi * np.eye(12) - A, B) + D)[2, 0] for fi in f])
+    assert abs(hand[0]) < 1e-12 * np.abs(hand).max()  # the hand response's zero at 0 Hz
+    data = bact_json("frf", "--q-psf", "125", "--points", "5")
+    assert data["phase_deg"][0] is None and None not in data["phase_deg"][1:]
+    wrapped = (np.array(data["phase_deg"][1:]) - np.degrees(np.angle(hand[1:])) + 180) % 360 - 180
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-7)
+    for extra in ([], ["--controller", str(EXAMPLE)]):
+        rows = bact("frf", "--q-psf", "125", "--points", "5", *extra).stdout.splitlines()[2:]
+        assert rows[0].split()[-1] == "-" and all(row.split()[-1] != "-" for row in rows[1:]), rows
+
+
 def test_frf_above_flutter_says_the_open_loop_is_unstable():
     """Above open-loop flutter (151 psf at 400 fps) the response is that of an
     unstable system: the JSON says so and the text ends with a note; below it, neither."""
@@ -269,6 +288,9 @@ ERRORS = [
     (["plot", "psd", "--out", "x", "--reference-speed-fps", "300", "--f-min-hz", "50"], "--f-min-hz must be below"),
     (["bogus"], "command"),
     ([], "command"),
+    # a prefix of an option is not that option (found by review: --velocity-fp ran at 400 fps)
+    (["flutter", "--velocity-fp", "500"], "unrecognized arguments: --velocity-fp 500"),
+    (["frf", "--q-psf", "125", "--out", "teo"], "unrecognized arguments: --out teo"),
 ]
 
 

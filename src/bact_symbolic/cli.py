@@ -81,6 +81,12 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        # an option is spelt out: a prefix is refused, not taken for the option it starts
+        # (found by review: --q ran as --q-psf, --velocity-fp as --velocity-fps)
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):
         raise UsageError(message)
 
@@ -392,7 +398,7 @@ def _cmd_frf(args) -> int:
     f = _frequency_range(args)
     model = _model(args)
     response = frequency_response(model, q, velocity, f, args.input, args.output)
-    magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
+    magnitude, phase = response_columns(response)
     unit = response.units[args.output]
     growth = _open_loop_growth(model, q, velocity)  # (a non-finite model is refused below, by its response)
     payload = {
@@ -413,12 +419,30 @@ def _cmd_frf(args) -> int:
 
     def text() -> str:
         head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
-        lines = [head, f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}"]
-        lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
+        lines = [head, *response_table(f, magnitude, phase, unit)]
         return "\n".join([*lines, note] if note else lines)
 
     _emit(args, payload, text)
     return 0
+
+
+def response_columns(response) -> tuple[np.ndarray, list[float | None]]:
+    """A one-channel response's magnitude and phase (deg), the phase None where it is not
+    defined (a zero of the response to working precision: an accelerometer at 0 Hz)."""
+    from bact_symbolic.analysis.frequency import phase_defined
+
+    # (found by review: the phase at such a zero was the nearest frequency's, 3 Hz away on a coarse grid)
+    defined = phase_defined(response.response[:, 0, 0])
+    phase = [float(p) if ok else None for p, ok in zip(response.phase_deg[:, 0, 0], defined, strict=True)]
+    return response.magnitude[:, 0, 0], phase
+
+
+def response_table(f: np.ndarray, magnitude: np.ndarray, phase: list[float | None], unit: str) -> list[str]:
+    """The frf table's lines: frequency (Hz), magnitude, phase (deg; "-" where it is not defined)."""
+    lines = [f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}"]
+    for fi, mi, pi in zip(f, magnitude, phase, strict=True):
+        lines.append(f"{fi:12.4f}  {mi:18.6g}  {'-' if pi is None else f'{pi:.2f}':>10}")
+    return lines
 
 
 def _cmd_rms(args) -> int:
@@ -473,7 +497,7 @@ def _cmd_rms(args) -> int:
         lines = [
             f"RMS acceleration in turbulence at {q:.6g} psf, {velocity:g} fps "
             f"(Table 4 at {result.reference_speed_fps:g} fps):",
-            *(f"  {name.upper()}: {value:.5g} g" for name, value in result.rms_g.items()),
+            *(f"  {name}: {value:.5g} g" for name, value in result.rms_g.items()),
             f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g",
             f"method: {result.method}",
             f"convention: {CONVENTION}",

@@ -309,11 +309,18 @@ class FrequencyResponse:
         return unwrapped_phase_deg(self.response)
 
 
+def phase_defined(response: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Where the phase of a response is defined: its magnitude above 1e-12 of its
+    largest along ``axis`` (not at a zero to working precision, such as an
+    accelerometer's at 0 Hz, where the computed value is rounding)."""
+    magnitude = np.abs(np.asarray(response, dtype=complex))
+    return magnitude > 1e-12 * magnitude.max(axis=axis, keepdims=True)
+
+
 def unwrapped_phase_deg(response: np.ndarray, axis: int = 0) -> np.ndarray:
     """Unwrapped phase (deg) along ``axis``, zeros bridged by their nearest defined neighbour."""
     values = np.moveaxis(np.asarray(response, dtype=complex), axis, 0)
-    magnitude = np.abs(values)
-    defined = magnitude > 1e-12 * magnitude.max(axis=0, keepdims=True)
+    defined = phase_defined(values)
     index = np.arange(values.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1))
     # nearest defined sample: the next one after, else the last one before
     after = np.where(defined, index, values.shape[0])

@@ -136,7 +136,7 @@ def frf(args, model) -> int:
         )
     except UnstableLoop as error:  # the condition's fault, as for rms
         raise ModelAnswerError(f"--q-psf: {error}") from None
-    magnitude, phase = response.magnitude[:, 0, 0], response.phase_deg[:, 0, 0]
+    magnitude, phase = cli.response_columns(response)
     unit = response.units[args.output]
     driven = model.command_input(args.input) in controller.outputs
     payload = {
@@ -156,10 +156,7 @@ def frf(args, model) -> int:
     def text() -> str:
         extra = " (added to the controller's command)" if driven else ""
         head = f"closed loop with {controller.source}: {args.output.upper()} due to {args.input.upper()} command{extra}"
-        lines = [f"{head} at {q:g} psf, {velocity:g} fps"]
-        lines.append(f"{'frequency_hz':>12}  {'magnitude (' + unit + ')':>18}  {'phase_deg':>10}")
-        lines += [f"{fi:12.4f}  {mi:18.6g}  {pi:10.2f}" for fi, mi, pi in zip(f, magnitude, phase, strict=True)]
-        return "\n".join(lines)
+        return "\n".join([f"{head} at {q:g} psf, {velocity:g} fps", *cli.response_table(f, magnitude, phase, unit)])
 
     cli._emit(args, payload, text)
     return 0
