@@ -139,7 +139,7 @@ def _plant_note(growth: float) -> str | None:
     return None
 
 
-def _apparent_mass(model, q_psf: float, velocity_fps: float) -> float | None:
+def _mass_singularity_at(model, q_psf: float, velocity_fps: float) -> float | None:
     """The q̄ (psf) of the mass singularity at this speed if ``q_psf`` lies at or past
     it, else None: 0 where the structural mass itself is singular (to working precision,
     as ``flutter_point`` has it), else where the apparent mass cancels it
@@ -153,9 +153,9 @@ def _apparent_mass(model, q_psf: float, velocity_fps: float) -> float | None:
     return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
 
 
-def _apparent_mass_note(model, q_psf: float, velocity_fps: float) -> str | None:
+def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | None:
     """The note that the model is not valid at q̄ (psf), U (fps): at or past its mass singularity."""
-    singular = _apparent_mass(model, q_psf, velocity_fps)
+    singular = _mass_singularity_at(model, q_psf, velocity_fps)
     if singular is None:
         return None
     if singular == 0:  # (found by review: a singular M_s was said to be cancelled by the apparent mass)
@@ -171,7 +171,7 @@ def _apparent_mass_note(model, q_psf: float, velocity_fps: float) -> str | None:
 
 def refuse_past_mass_singularity(model, q_psf: float, velocity_fps: float, option: str) -> None:
     """ModelAnswerError naming ``option`` where q̄ (psf) is at or past the model's mass singularity at U (fps)."""
-    singular = _apparent_mass(model, q_psf, velocity_fps)
+    singular = _mass_singularity_at(model, q_psf, velocity_fps)
     if singular == 0:
         raise ModelAnswerError(
             f"{option}: the model is not valid at {velocity_fps:g} fps: its structural mass M_s itself is "
@@ -413,7 +413,7 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
-    note = _apparent_mass_note(model, q, velocity) or _plant_note(growth)
+    note = _mass_singularity_note(model, q, velocity) or _plant_note(growth)
     if note:  # (the text's note, for a JSON reader too)
         payload["note"] = note.removeprefix("note: ")
 
@@ -536,7 +536,7 @@ def _cmd_eig(args) -> int:
         "damping_ratio": damping,
         "stable": bool(np.all(values.real < _marginal())),
     }
-    note = _apparent_mass_note(model, q, velocity)
+    note = _mass_singularity_note(model, q, velocity)
     if note:
         payload["note"] = note.removeprefix("note: ")
 

@@ -96,7 +96,7 @@ def eig(args, model) -> int:
         "damping_ratio": damping,
         "stable": result.stable,
     }
-    note = cli._apparent_mass_note(model, q, velocity)
+    note = cli._mass_singularity_note(model, q, velocity)
     if note:
         payload["note"] = note.removeprefix("note: ")
 
