@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_condition
@@ -58,7 +59,7 @@ def _out(value: np.ndarray) -> float | np.ndarray:
     return float(value) if np.ndim(value) == 0 else value
 
 
-def deflections_by_surface(model: Model, deflections, argument: str) -> dict:
+def deflections_by_surface(model: Model, deflections: Mapping[str, object] | None, argument: str) -> dict:
     """The surface deflections (deg) given by surface name, checked: a mapping of the model's surface names."""
     if deflections is None:
         return {}
@@ -99,7 +100,7 @@ NEAR_DIVERGENCE = 0.25
 _ANY_SPEED_FPS = 400.0
 
 
-def statically_stable(model: Model, q_psf) -> np.ndarray:
+def statically_stable(model: Model, q_psf: ArrayLike) -> np.ndarray:
     """Whether the wing has a stable static equilibrium at each q̄ (psf, any shape): the stiffness
     K_s − K_a Eq 19 inverts has every eigenvalue of positive real part (below static divergence)."""
     q = np.asarray(q_psf, dtype=float)
@@ -107,7 +108,7 @@ def statically_stable(model: Model, q_psf) -> np.ndarray:
     return (np.linalg.eigvals(second["K_s"] - second["K_a"]).real.min(axis=-1) > 0).reshape(q.shape)
 
 
-def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
+def check_static_balance(model: Model, q_psf: ArrayLike, pitch_deg: ArrayLike) -> None:
     """``NoStaticEquilibrium`` where Eq 19's balance means nothing: the
     stiffness K_s − K_a it inverts has an eigenvalue with real part ≤ 0 at q̄
     (psf; at or past static divergence: no stable equilibrium), or the pitch
@@ -145,10 +146,10 @@ def check_static_balance(model: Model, q_psf, pitch_deg) -> None:
 
 def static_equilibrium(
     model: Model,
-    q_psf,
-    theta_t_deg,
+    q_psf: ArrayLike,
+    theta_t_deg: ArrayLike,
     deflections_deg: Mapping[str, object] | None = None,
-    mach=0.77,
+    mach: ArrayLike = 0.77,
 ) -> Equilibrium:
     """Eq 19 with gravity: pitch θ_T + θ_0 (deg) and plunge h_0 (ft, down)
     at q̄ (psf, ≥ 0), turntable angle (deg) and surface positions (deg, by

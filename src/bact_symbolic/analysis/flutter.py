@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic import ranges
 from bact_symbolic.analysis import flutter_one, flutter_search, modal
@@ -171,12 +172,12 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def wing_matrix(model: Model, q_psf, velocity_fps) -> np.ndarray:
+def wing_matrix(model: Model, q_psf: ArrayLike, velocity_fps: ArrayLike) -> np.ndarray:
     """The aeroelastic block's state matrix, batched over q̄ (psf) and U (fps)."""
     return model.aeroelastic_matrix(q_psf, velocity_fps)
 
 
-def growth_rate(model: Model, q_psf, velocity_fps) -> np.ndarray:
+def growth_rate(model: Model, q_psf: ArrayLike, velocity_fps: ArrayLike) -> np.ndarray:
     """Largest real part of the aeroelastic eigenvalues (1/s), batched over q̄."""
     return np.linalg.eigvals(wing_matrix(model, q_psf, velocity_fps)).real.max(axis=-1)
 
@@ -242,7 +243,9 @@ def _check_q_grid(q_psf) -> np.ndarray:
     return q
 
 
-def vg_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> VgData:
+def vg_data(
+    model: Model, q_psf: Sequence[float] | np.ndarray, velocity_fps: float = 400.0, progress: bool = False
+) -> VgData:
     """Damping ratio and frequency of each mode against q̄ (psf) at one speed (fps)."""
     q = _check_q_grid(q_psf)
     velocity = check_scalar("velocity_fps", velocity_fps)
@@ -272,7 +275,9 @@ def tracked_vg_data(velocity_fps: float, q_psf: np.ndarray, values: np.ndarray, 
     )
 
 
-def root_locus_data(model: Model, q_psf, velocity_fps: float = 400.0, progress: bool = False) -> RootLocusData:
+def root_locus_data(
+    model: Model, q_psf: Sequence[float] | np.ndarray, velocity_fps: float = 400.0, progress: bool = False
+) -> RootLocusData:
     """All aeroelastic eigenvalues (rad/s) against q̄ (psf) at one speed (fps), tracked by continuity."""
     q = _check_q_grid(q_psf)
     velocity = check_scalar("velocity_fps", velocity_fps)
@@ -348,7 +353,7 @@ def _positive(name: str, value) -> float:
     return check_scalar(name, value)
 
 
-def check_search(q_max_psf, points, rtol) -> tuple[float, int, float]:
+def check_search(q_max_psf: float, points: int, rtol: float) -> tuple[float, int, float]:
     """(q_max psf, points, rtol) of a flutter search, each checked: q_max
     positive, points a whole number in the command line's range (``ranges.POINTS``),
     rtol in [4 eps, 1); else InputError naming it."""
@@ -430,8 +435,8 @@ def _point(model: Model, velocity: float, q_max: float, points: int, rtol: float
 
 def flutter_rows(
     model: Model,
-    parameter_vectors,
-    velocity_fps=400.0,
+    parameter_vectors: ArrayLike,
+    velocity_fps: ArrayLike = 400.0,
     q_max_psf: float = 1000.0,
     points: int = 201,
     rtol: float = 1e-6,
@@ -533,7 +538,9 @@ def _prepared_speeds(model: Model, velocities: np.ndarray) -> dict:
     return {float(v): (params[i : i + 1], start.row(i)) for i, v in enumerate(speeds.tolist())}
 
 
-def sweep(point: Callable[[float], FlutterPoint], velocities_fps, progress: bool, label: str) -> FlutterBoundary:
+def sweep(
+    point: Callable[[float], FlutterPoint], velocities_fps: Sequence[float] | np.ndarray, progress: bool, label: str
+) -> FlutterBoundary:
     """``point(v)`` at each speed (fps), as a boundary; ``progress`` shows a bar ``label`` on stderr."""
     velocities = check_condition("velocities_fps", velocities_fps)
     if velocities.ndim > 1:

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,13 +32,24 @@ from bact_symbolic.analysis import flutter_search as fs
 from bact_symbolic.analysis.modes import CLEAR_RATIO, InVacuoModes, assignment, follow
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
+
 #: Blocks up to this order are sampled on the grid; larger ones with the polynomial form are interpolated.
 SAMPLED_ORDER = 4
 #: Up to this order the roots are followed on Python numbers; above it with ``modes.follow``.
 LIST_ORDER = 8
 
 
-def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int, rtol: float, start: InVacuoModes):
+def solve_one(
+    model: Model,
+    params: np.ndarray,
+    velocity_fps: float,
+    q_max_psf: float,
+    points: int,
+    rtol: float,
+    start: InVacuoModes,
+) -> fs.RowsSolution:
     """``flutter_search.solve_rows`` for one row (params (1, P)), ``start`` its in-vacuo modes."""
     speed = np.array([velocity_fps])
     evaluate = fs.block_evaluator(model, params, speed)
@@ -46,7 +59,13 @@ def solve_one(model, params, velocity_fps: float, q_max_psf: float, points: int,
     )
 
 
-def solve(evaluate, grid: np.ndarray, rtol: float, start: InVacuoModes, batched) -> fs.RowsSolution:
+def solve(
+    evaluate: fs.Evaluate,
+    grid: np.ndarray,
+    rtol: float,
+    start: InVacuoModes,
+    batched: Callable[[], fs.RowsSolution],
+) -> fs.RowsSolution:
     """``flutter_search.solve`` for one row of any evaluator (``evaluate(rows, q)``,
     its ``size`` the block's order), ``start`` its roots at q̄ = 0;
     ``batched()`` gives the batched kernel's solution where this one defers to it."""

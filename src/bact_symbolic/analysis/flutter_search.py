@@ -44,13 +44,18 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.eigenvalues import eigenvalues
 from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow, in_vacuo_modes
 from bact_symbolic.analysis.stability import characteristic_coefficients, stability_margins
 from bact_symbolic.errors import InputError
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 FLUTTER, DIVERGENCE, SINGULARITY, NONE, UNSTABLE = range(5)
 #: Kind names, indexed by the codes above.
@@ -67,7 +72,7 @@ JUMP_RATIO = 0.25
 JUMP_NOISE = 1e-4
 
 
-def jump(bend, change, scale):
+def jump(bend: ArrayLike, change: ArrayLike, scale: ArrayLike) -> np.ndarray | np.bool_:
     """Whether the growth's departure ``bend`` from linear across a bracket over which it
     changes by ``change`` is a jump (a singularity), eigenvalues of magnitude up to ``scale``."""
     with np.errstate(all="ignore"):
@@ -84,7 +89,7 @@ MAX_TRACKING_STEPS = 384
 MARGINAL_GROWTH = 1e-9
 
 
-def stable_growth(evaluate) -> float:
+def stable_growth(evaluate: Evaluate) -> float:
     """The largest real part (1/s) of ``evaluate``'s matrices that still counts as
     stable: ``MARGINAL_GROWTH``, or the evaluator's own ``stable_growth`` (0 for the
     closed loop's, whose matrices are shifted by the margin already)."""
@@ -195,7 +200,7 @@ def _degree_bound(block: tuple) -> int:
     return int(mass0.shape[-1] + np.count_nonzero(moving))
 
 
-def block_evaluator(model, params: np.ndarray, velocity_fps: np.ndarray) -> BlockEvaluator:
+def block_evaluator(model: Model, params: np.ndarray, velocity_fps: np.ndarray) -> BlockEvaluator:
     """The aeroelastic block of ``params`` (k, P) at ``velocity_fps`` (k,) as a function of (rows, q̄)."""
     return BlockEvaluator(model, params, velocity_fps)
 
@@ -218,7 +223,7 @@ def _one_by_one(model, q, speed, vector):
 
 
 def solve_rows(
-    model,
+    model: Model,
     params: np.ndarray,
     velocity_fps: np.ndarray,
     q_max_psf: float,
@@ -688,7 +693,7 @@ def _eigenvalues(A: np.ndarray) -> np.ndarray:
     return values
 
 
-def mass_flips(evaluate, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def mass_flips(evaluate: Evaluate, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Whether det M(q̄) of the block's mass rows changes sign between the bracket
     ends lo and hi (psf, (r,)), or is singular to working precision at one of them
     (``singular_mass``, where the evaluator gives ``mass_singular``): a root passes

@@ -17,6 +17,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.signals import checked_names, per_degree, surface_names
 from bact_symbolic.errors import InputError
@@ -29,7 +30,9 @@ METHODS = ("blocks", "schur", "solve")
 _EIGENVECTOR_CONDITION = 1e8
 
 
-def evaluate(A, B, C, D, omega_rad_s, method: str = "blocks") -> np.ndarray:
+def evaluate(
+    A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike | None, omega_rad_s: ArrayLike, method: str = "blocks"
+) -> np.ndarray:
     """C (jωI − A)⁻¹ B + D at each ω (rad/s): complex (..., n_f, n_out, n_in).
 
     A (..., n, n), B (..., n, m), C (..., p, n), D (..., p, m) or None; their
@@ -52,7 +55,9 @@ def evaluate(A, B, C, D, omega_rad_s, method: str = "blocks") -> np.ndarray:
     return evaluate_at(A, B, C, D, 1j * omega, method)
 
 
-def evaluate_at(A, B, C, D, points, method: str = "blocks") -> np.ndarray:
+def evaluate_at(
+    A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike | None, points: ArrayLike, method: str = "blocks"
+) -> np.ndarray:
     """C (sI − A)⁻¹ B + D at complex ``points`` s: the Laplace variable, or z
     for a discrete-time system (z = e^{jωdt} on the unit circle). Shapes and
     methods as in ``evaluate``, which is this at s = jω."""
@@ -332,7 +337,7 @@ def unwrapped_phase_deg(response: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(np.degrees(np.unwrap(filled, axis=0)), 0, axis)
 
 
-def check_frequencies(frequency_hz) -> np.ndarray:
+def check_frequencies(frequency_hz: ArrayLike) -> np.ndarray:
     """A 1-D array of finite frequencies ≥ 0 (Hz); else InputError."""
     f = check_condition("frequency_hz", frequency_hz, allow_zero=True)
     f = np.atleast_1d(f)
@@ -345,7 +350,7 @@ def frequency_response(
     model: Model,
     q_psf: float,
     velocity_fps: float,
-    frequency_hz,
+    frequency_hz: ArrayLike,
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
 ) -> FrequencyResponse:

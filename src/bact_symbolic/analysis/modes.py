@@ -15,13 +15,19 @@ Everything is batched over rows: k parameter vectors and speeds at once.
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis import solvers
 from bact_symbolic.analysis.eigenvalues import eigenpairs
 from bact_symbolic.errors import InputError
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 #: Tracking is unambiguous when every root's nearest candidate is at least
 #: this many times nearer than any candidate held by a differently named root.
@@ -78,7 +84,7 @@ def mode_label(name: str) -> str:
     return name if name.split()[-1:] == ["mode"] else f"{name} mode"
 
 
-def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.ndarray) -> InVacuoModes:
+def in_vacuo_modes(model: Model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.ndarray) -> InVacuoModes:
     """Name the eigenvalues of the aeroelastic blocks ``A0`` (k, n, n) at
     q̄ = 0, for parameter vectors ``params`` (k, P) and speeds (k,) fps."""
     values, vectors = eigenpairs(A0)
@@ -96,7 +102,13 @@ def in_vacuo_modes(model, A0: np.ndarray, params: np.ndarray, velocity_fps: np.n
     return InVacuoModes(values, base, rank, numbered, labels)
 
 
-def participation_base(vectors, states, coordinates, mass_diagonal, left=None) -> tuple[np.ndarray, tuple[str, ...]]:
+def participation_base(
+    vectors: np.ndarray,
+    states: Sequence[str],
+    coordinates: Sequence[str],
+    mass_diagonal: ArrayLike,
+    left: np.ndarray | None = None,
+) -> tuple[np.ndarray, tuple[str, ...]]:
     """The naming rule, for modes given by their right eigenvectors ``vectors``
     (k, n, m) over ``states`` (n names): where the coordinates' displacement
     and rate states take half part or more (participation factors |x_s y_s|,
@@ -150,7 +162,7 @@ def follow(
     path_values: np.ndarray,
     origin: Origin | None = None,
     steps: bool = False,
-):
+) -> tuple[np.ndarray, np.ndarray]:
     """Order the eigenvalues along a path so that column i continues the
     in-vacuo root i.
 

@@ -16,16 +16,21 @@ before it is saved (``steady``): far below what a figure can show.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter import FlutterPoint, RootLocusData, VgData
 from bact_symbolic.analysis.frequency import FrequencyResponse
 from bact_symbolic.analysis.modes import mode_label
 from bact_symbolic.analysis.sensitivity import FlutterSensitivity
 from bact_symbolic.analysis.turbulence import TurbulencePsd
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 DPI = 150
 PDF_METADATA = {"CreationDate": None, "Creator": None, "Producer": None}
@@ -67,7 +72,7 @@ def footnote(text: str | None) -> Iterator[None]:
         _FOOTNOTE.pop()
 
 
-def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
+def save(figure: Figure, path_stem: str | Path) -> tuple[Path, Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically (``steady``
     rounds the figure's data and fixes its limits first, in place); return their paths."""
     stem = Path(path_stem)
@@ -86,7 +91,7 @@ def save(figure, path_stem: str | Path) -> tuple[Path, Path]:
 STEADY_DIGITS = 9
 
 
-def rounded(values) -> np.ndarray:
+def rounded(values: ArrayLike) -> np.ndarray:
     """``values`` (array-like, float) to ``STEADY_DIGITS`` significant digits (zeros and non-finite kept)."""
     a = np.array(values, dtype=float)
     with np.errstate(all="ignore"):
@@ -103,7 +108,7 @@ def _rounded_like(values):
     return rounded(values)
 
 
-def steady(figure) -> None:
+def steady(figure: Figure) -> None:
     """Round the data of every line, collection, bar and text position of
     ``figure`` and its axis limits to ``STEADY_DIGITS`` significant digits, in place."""
     for axes in figure.axes:
@@ -144,7 +149,7 @@ def _style():
     return matplotlib.rc_context(STYLE)
 
 
-def mode_colours(names) -> dict[str, str]:
+def mode_colours(names: Iterable[str]) -> dict[str, str]:
     """One colour per mode name, the same in every figure of a model (by name, not by the
     column order of each figure's data: the V-g and the root locus differed, found by review)."""
     return {name: MODE_COLOURS[i % len(MODE_COLOURS)] for i, name in enumerate(sorted(set(names)))}
@@ -161,7 +166,7 @@ def marked(point: FlutterPoint | None, q_psf: np.ndarray, kinds: tuple[str, ...]
     )
 
 
-def vg_figure(vg: VgData, flutter: FlutterPoint | None = None, closed_loop: bool = False):
+def vg_figure(vg: VgData, flutter: FlutterPoint | None = None, closed_loop: bool = False) -> Figure:
     """V-g (damping ratio) and V-f (frequency) against q̄, one curve per
     column and one colour (and legend entry) per mode name; ``closed_loop``
     says so in the title."""
@@ -203,7 +208,7 @@ def vg_plot(
     return save(vg_figure(vg, flutter, closed_loop), path_stem)
 
 
-def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
+def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None) -> Figure:
     """Wing eigenvalues in the complex plane as q̄ rises; markers at the first and last q̄."""
     with _style():
         figure, (axis,) = _figure()
@@ -232,7 +237,9 @@ def root_locus_figure(data: RootLocusData, flutter: FlutterPoint | None = None):
     return figure
 
 
-def root_locus_plot(data: RootLocusData, path_stem: str | Path, flutter: FlutterPoint | None = None):
+def root_locus_plot(
+    data: RootLocusData, path_stem: str | Path, flutter: FlutterPoint | None = None
+) -> tuple[Path, Path]:
     """Write the root locus against q̄ to ``<stem>.png`` and ``<stem>.pdf``."""
     return save(root_locus_figure(data, flutter), path_stem)
 
@@ -243,7 +250,7 @@ def bode_figure(
     f_min_hz: float = 0.0,
     closed_loop: bool = False,
     unstable_plant: bool = False,
-):
+) -> Figure:
     """Magnitude (per degree of command) and phase (deg) on a linear frequency
     axis from ``f_min_hz`` to ``f_max_hz`` (Hz; None: the data's own range);
     the title says "closed-loop" and "(unstable plant)" where asked (G(jω) of
@@ -278,12 +285,12 @@ def bode_plot(
     f_min_hz: float = 0.0,
     closed_loop: bool = False,
     unstable_plant: bool = False,
-):
+) -> tuple[Path, Path]:
     """Write the Bode plot (paper style, ``f_min_hz``–``f_max_hz`` Hz linear) to ``<stem>.png`` and ``<stem>.pdf``."""
     return save(bode_figure(response, f_max_hz, f_min_hz, closed_loop, unstable_plant), path_stem)
 
 
-def psd_figure(psd: TurbulencePsd):
+def psd_figure(psd: TurbulencePsd) -> Figure:
     """One-sided PSD (g²/Hz) of each sensor: strictly proper part and with the ẇ_g feed-through."""
     with _style():
         figure, (axis,) = _figure()
@@ -316,7 +323,7 @@ def psd_plot(psd: TurbulencePsd, path_stem: str | Path) -> tuple[Path, Path]:
     return save(psd_figure(psd), path_stem)
 
 
-def sensitivity_figure(result: FlutterSensitivity, count: int = 10, labels: Mapping[str, str] | None = None):
+def sensitivity_figure(result: FlutterSensitivity, count: int = 10, labels: Mapping[str, str] | None = None) -> Figure:
     """Horizontal bars of the ``count`` largest normalized flutter
     sensitivities (p/q_f) dq_f/dp, largest on top; ``labels`` maps parameter
     names to axis labels (mathtext allowed; default: the names)."""

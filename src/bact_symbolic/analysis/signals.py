@@ -6,8 +6,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from bact_symbolic.errors import InputError
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 #: An output unit → (its unit per degree of command, the factor from per rad to per degree).
 #: Angles are shown in degrees per degree; others per degree of command.
@@ -20,7 +24,7 @@ def per_degree(unit: str) -> tuple[str, float]:
     return _PER_DEGREE.get(unit, (f"{unit}/deg", math.pi / 180))
 
 
-def surface_names(model, names: str | Iterable[str] | None) -> tuple[str, ...]:
+def surface_names(model: Model, names: str | Iterable[str] | None) -> tuple[str, ...]:
     """Short surface names of ``model`` (default: all); ``te_cmd``-style input names are accepted too."""
     known = model.surface_names
     if names is None:

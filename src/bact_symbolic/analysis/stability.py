@@ -26,9 +26,10 @@ every sign unchanged and keeps the coefficients near one).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
-def characteristic_coefficients(A: np.ndarray, scale=None) -> np.ndarray:
+def characteristic_coefficients(A: np.ndarray, scale: ArrayLike | None = None) -> np.ndarray:
     """a₁ … aₙ of det(sI − A/scale), (..., n), for A (..., n, n) and a
     positive ``scale`` broadcasting with the leading axes (default 1)."""
     A = np.asarray(A, dtype=float)

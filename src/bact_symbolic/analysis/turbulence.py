@@ -25,6 +25,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import check_frequencies, evaluate
@@ -205,7 +206,7 @@ def _number(name: str, value, allow_zero: bool = False) -> float:
     return check_scalar(name, value, allow_zero=allow_zero)
 
 
-def output_variance(A, B, C) -> np.ndarray:
+def output_variance(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> np.ndarray:
     """Variance of each output of x' = A x + B η, y = C x, η unit-intensity
     white noise: diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 (A stable).
 
@@ -379,7 +380,7 @@ def turbulence_psd(
     model: Model,
     q_psf: float,
     velocity_fps: float = 400.0,
-    frequency_hz=None,
+    frequency_hz: ArrayLike | None = None,
     reference_speed_fps: float | None = None,
     sensors: str | Iterable[str] | None = None,
 ) -> TurbulencePsd:
