@@ -12,12 +12,22 @@ from __future__ import annotations
 
 import math
 import shlex
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.controller.file import Controller, load_controller
 from bact_symbolic.errors import InputError, ModelAnswerError
+
+if TYPE_CHECKING:
+    import argparse
+
+    from bact_symbolic.controller.design import DesignEvaluation, LqgDesign
+    from bact_symbolic.controller.margins import Margins
+    from bact_symbolic.controller.response import ClosedLoopRms
+    from bact_symbolic.model import Model
 
 
 def _cli():
@@ -26,7 +36,7 @@ def _cli():
     return cli
 
 
-def controller_from(args, model) -> Controller:
+def controller_from(args: argparse.Namespace, model: Model) -> Controller:
     """The ``--controller`` file, checked against the model."""
     return load_controller(args.controller, model)
 
@@ -34,7 +44,7 @@ def controller_from(args, model) -> Controller:
 # ---------------------------------------------------------------- flutter, eig
 
 
-def flutter(args, model) -> int:
+def flutter(args: argparse.Namespace, model: Model) -> int:
     """``bact flutter --controller FILE``: the closed-loop flutter point (boundary over speed)."""
     from bact_symbolic.controller.flutter import closed_loop_flutter_boundary
 
@@ -67,7 +77,7 @@ def _digital_note(controller: Controller) -> str:
     return f" (digital, dt {controller.dt:g} s, delay {controller.delay_samples} samples)"
 
 
-def eig(args, model) -> int:
+def eig(args: argparse.Namespace, model: Model) -> int:
     """``bact eig --controller FILE``: every closed-loop eigenvalue."""
     from bact_symbolic.controller.flutter import closed_loop_eigenvalues
 
@@ -118,7 +128,7 @@ def eig(args, model) -> int:
 # ---------------------------------------------------------------- frf, rms
 
 
-def frf(args, model) -> int:
+def frf(args: argparse.Namespace, model: Model) -> int:
     """``bact frf --controller FILE``: the closed-loop response from a surface command to an output."""
     from bact_symbolic.controller.response import UnstableLoop, closed_loop_frequency_response
 
@@ -162,7 +172,7 @@ def frf(args, model) -> int:
     return 0
 
 
-def rms(args, model) -> int:
+def rms(args: argparse.Namespace, model: Model) -> int:
     """``bact rms --controller FILE``: closed-loop RMS of sensors, commands and surfaces in turbulence."""
     from bact_symbolic.analysis.turbulence import CONVENTION, READING
     from bact_symbolic.controller.response import UnstableLoop, closed_loop_rms
@@ -215,7 +225,7 @@ def rms(args, model) -> int:
     return 0
 
 
-def rms_lines(result) -> list[str]:
+def rms_lines(result: ClosedLoopRms) -> list[str]:
     """One line per output: its RMS in its unit (and deg, deg/s for angles)."""
     lines = []
     for name, value in result.rms.items():
@@ -240,7 +250,7 @@ def _open_loop_flutter_q(model, velocity: float, option: str) -> float:
 # ---------------------------------------------------------------- plot
 
 
-def plot(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
+def plot(args: argparse.Namespace, model: Model, kinds: Sequence[str], out: Path) -> tuple[list[Path], list[str]]:
     """``bact plot vg|rootlocus|bode --controller FILE``: the closed-loop
     figures; returns the files and notes on them (none). The closed-loop
     response of bode is computed first: a loop unstable at --q-psf is refused
@@ -308,7 +318,7 @@ def _closed_loop_bode(args, model, controller):
 # ---------------------------------------------------------------- margins, design
 
 
-def margins(args, model) -> int:
+def margins(args: argparse.Namespace, model: Model) -> int:
     """``bact margins --controller FILE --q-psf Q``: loop-at-a-time and multivariable margins."""
     from bact_symbolic.controller.margins import margins as compute
 
@@ -322,7 +332,7 @@ def margins(args, model) -> int:
     return 0
 
 
-def margin_lines(result) -> list[str]:
+def margin_lines(result: Margins) -> list[str]:
     """The margins as text."""
 
     def factor(x):
@@ -360,7 +370,7 @@ def margin_lines(result) -> list[str]:
     return lines
 
 
-def design(args, model) -> int:
+def design(args: argparse.Namespace, model: Model) -> int:
     """``bact design lqg``: design, write the controller file, print its evaluation."""
     from bact_symbolic.controller.design import design_lqg, evaluate_design, parse_weights
     from bact_symbolic.controller.file import write_controller
@@ -403,7 +413,7 @@ def design(args, model) -> int:
     return 0
 
 
-def design_lines(model, result, evaluation, out: Path) -> list[str]:
+def design_lines(model: Model, result: LqgDesign, evaluation: DesignEvaluation, out: Path) -> list[str]:
     """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter, RMS."""
     from bact_symbolic.analysis.modes import mode_label
     from bact_symbolic.controller.loop import surface_states
@@ -468,7 +478,7 @@ def _designed(path: Path) -> bool:
         return file.readline().startswith(f"# {DESIGN_TITLE}bact design lqg")
 
 
-def design_comments(result, command: str) -> list[str]:
+def design_comments(result: LqgDesign, command: str) -> list[str]:
     """The header of a designed controller file (``command`` begins with ``bact design lqg``)."""
     weights = ", ".join(f"{k} = {v:g}" for k, v in result.weights.as_dict().items())
     return [

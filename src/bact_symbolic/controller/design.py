@@ -27,6 +27,7 @@ surface keeps the loop stable from 0 to beyond 1.3 q_f (the requirement is
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -112,8 +113,8 @@ def design_lqg(
     model: Model,
     q_psf: float,
     velocity_fps: float,
-    sensors,
-    surfaces,
+    sensors: str | Iterable[str],
+    surfaces: str | Iterable[str],
     weights: LqgWeights | None = None,
     reference_speed_fps: float | None = None,
     source: str = "lqg design",

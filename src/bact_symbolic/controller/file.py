@@ -27,11 +27,15 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 REQUIRED_KEYS = ("inputs", "outputs", "A", "B", "C", "D")
 OPTIONAL_KEYS = ("dt", "delay_samples")
@@ -76,14 +80,14 @@ class Controller:
 
 
 def make_controller(
-    inputs,
-    outputs,
-    A,
-    B,
-    C,
-    D,
-    dt=0.0,
-    delay_samples=0,
+    inputs: Sequence[str] | np.ndarray,
+    outputs: Sequence[str] | np.ndarray,
+    A: Sequence[Sequence[float]] | np.ndarray,
+    B: Sequence[Sequence[float]] | np.ndarray,
+    C: Sequence[Sequence[float]] | np.ndarray,
+    D: Sequence[Sequence[float]] | np.ndarray,
+    dt: float | np.ndarray | None = 0.0,
+    delay_samples: int | np.ndarray = 0,
     source: str = "controller",
     section: str = "controller.",
     design: Mapping[str, object] | None = None,
@@ -212,7 +216,7 @@ def _number(value, where: str) -> float:
 # ---------------------------------------------------------------- reading
 
 
-def load_controller(path: str | Path, model=None) -> Controller:
+def load_controller(path: str | Path, model: Model | None = None) -> Controller:
     """Read a controller from a ``.toml`` or ``.mat`` file; with ``model``,
     check its signal names against the model's (``check_signals``)."""
     path = Path(path)
@@ -340,12 +344,12 @@ def _mat_strings(value, where: str) -> list[str]:
 # ---------------------------------------------------------------- checks against a model
 
 
-def command_inputs(model) -> tuple[str, ...]:
+def command_inputs(model: Model) -> tuple[str, ...]:
     """The plant inputs a controller may drive: every model input but the turbulence."""
     return tuple(name for name in model.input_names if name != model.noise_input)
 
 
-def check_controller(controller) -> None:
+def check_controller(controller: object) -> None:
     """InputError unless ``controller`` is a ``Controller`` (a file path, a dict or a
     python-control system is not: ``load_controller`` and ``make_controller`` make one)."""
     if not isinstance(controller, Controller):
@@ -353,7 +357,7 @@ def check_controller(controller) -> None:
         raise InputError(f"controller must be a Controller ({made}), got {type(controller).__name__}")
 
 
-def check_signals(controller: Controller, model) -> None:
+def check_signals(controller: Controller, model: Model) -> None:
     """The controller reads model outputs and drives model command inputs; else InputError naming the key."""
     check_controller(controller)
     for key, names, valid, what in (

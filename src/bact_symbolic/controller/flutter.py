@@ -36,6 +36,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter import (
     TRACKING_STEPS,
@@ -158,7 +159,7 @@ class LoopGrowth:
         inside = (name for name, flag in zip(self.model.state_names, self.loop_part(), strict=True) if flag)
         return (*inside, *controller_state_names(self.controller))
 
-    def plant(self, q):
+    def plant(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The plant's (A, B, C, D) at q̄ (batched) and which states are outside the loop
         (at q̄ = 0, asked for several times while a search is prepared, evaluated once)."""
         at_zero = np.ndim(q) == 0 and q == 0
@@ -356,12 +357,14 @@ class LoopGrowth:
                 return None
         return plant
 
-    def loop_matrix(self, q, factors=None) -> np.ndarray:
+    def loop_matrix(self, q: ArrayLike, factors: ArrayLike | None = None) -> np.ndarray:
         """State matrix of the loop part (continuous, or the transition matrix when digital)."""
         A, B, C, D, _ = self.plant(q)
         return self.close(A, B, C, D, factors)
 
-    def close(self, A, B, C, D, factors=None) -> np.ndarray:
+    def close(
+        self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, factors: ArrayLike | None = None
+    ) -> np.ndarray:
         """The loop part's closed-loop state matrix from the plant's matrices (``factors`` on the commands)."""
         return self.close_part(*self._restricted(A, B, C, D), factors)
 
@@ -374,7 +377,9 @@ class LoopGrowth:
         D = D[..., self._y[:, None], self._u]
         return A, B, C, D
 
-    def close_part(self, A, B, C, D, factors=None) -> np.ndarray:
+    def close_part(
+        self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, factors: ArrayLike | None = None
+    ) -> np.ndarray:
         """The loop part's closed-loop state matrix from the plant's restricted matrices (``_restricted``)."""
         if self.controller.digital:
             A, B = zoh(A, B, self.controller.dt, batched=True)
@@ -405,7 +410,7 @@ class LoopGrowth:
         out[..., n:, n:] = K.A + K.B @ D @ Vc
         return out
 
-    def eigenvalues(self, q, factors=None) -> np.ndarray:
+    def eigenvalues(self, q: ArrayLike, factors: ArrayLike | None = None) -> np.ndarray:
         """Loop-part eigenvalues in the s-plane, (..., n_loop)."""
         values = _eigvals(self.loop_matrix(q, factors))
         return s_plane(values, self.controller.dt) if self.controller.digital else values
@@ -427,7 +432,7 @@ class LoopGrowth:
                 return _eigvals(block).real.max(axis=-1)
         return np.full(A.shape[:-2], growth)
 
-    def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """The growth rate (1/s, minus ``MARGINAL_GROWTH``) and the loop part's s-plane eigenvalues at q̄;
         at a q̄ where the loop is not well posed (I − D_c D(q̄) singular: a pole passes through
         infinity), or exactly on a mass singularity (the plant's mass solve fails), every
@@ -897,7 +902,11 @@ def _tracked_closed_loop(growth: LoopGrowth, q: np.ndarray, progress: bool = Fal
 
 
 def closed_loop_root_locus(
-    model: Model, controller: Controller, q_psf, velocity_fps: float = 400.0, progress: bool = False
+    model: Model,
+    controller: Controller,
+    q_psf: Sequence[float] | np.ndarray,
+    velocity_fps: float = 400.0,
+    progress: bool = False,
 ) -> RootLocusData:
     """Closed-loop eigenvalues of the loop part (s-plane) against q̄ (psf) at
     one speed (fps), tracked by continuity; each column is named after the
@@ -909,7 +918,11 @@ def closed_loop_root_locus(
 
 
 def closed_loop_vg_data(
-    model: Model, controller: Controller, q_psf, velocity_fps: float = 400.0, progress: bool = False
+    model: Model,
+    controller: Controller,
+    q_psf: Sequence[float] | np.ndarray,
+    velocity_fps: float = 400.0,
+    progress: bool = False,
 ) -> VgData:
     """Damping ratio and frequency of the closed-loop poles of the loop part
     against q̄ (psf), as the open-loop V-g has them (``tracked_vg_data``):

@@ -35,10 +35,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.controller.file import Controller, check_signals
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import StateSpaceMatrices
+from bact_symbolic.model import Model, StateSpaceMatrices
 
 
 class IllPosedLoop(InputError):
@@ -196,7 +197,17 @@ def loop_indices(plant: StateSpaceMatrices, controller: Controller) -> tuple[lis
     return [plant.inputs.index(n) for n in controller.outputs], [plant.outputs.index(n) for n in controller.inputs]
 
 
-def close_arrays(A, B, C, D, controller: Controller, u_cols, y_rows, factors=None, outputs: bool = True):
+def close_arrays(
+    A: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray,
+    controller: Controller,
+    u_cols: Sequence[int],
+    y_rows: Sequence[int],
+    factors: ArrayLike | None = None,
+    outputs: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     """The closed-loop matrices of plant arrays (already discretized for a
     digital loop) and a controller without delay (see the module docstring).
 
@@ -257,7 +268,7 @@ def assemble(blocks: Sequence[Sequence[np.ndarray]]) -> np.ndarray:
     return out
 
 
-def surface_states(model) -> dict[str, tuple[str, str]]:
+def surface_states(model: Model) -> dict[str, tuple[str, str]]:
     """Surface → (deflection state, rate state) of the actuator model (rad, rad/s)."""
     found = {}
     for surface in model.surface_names:
@@ -268,12 +279,12 @@ def surface_states(model) -> dict[str, tuple[str, str]]:
 
 
 def close_loop(
-    model,
+    model: Model,
     controller: Controller,
-    q_psf,
-    velocity_fps,
-    reference_speed_fps=None,
-    factors=None,
+    q_psf: ArrayLike,
+    velocity_fps: ArrayLike,
+    reference_speed_fps: float | None = None,
+    factors: ArrayLike | None = None,
 ) -> ClosedLoop:
     """The closed loop at q̄ (psf) and U (fps), batched like ``model.matrices``,
     with every plant state (see the module docstring)."""
@@ -286,7 +297,7 @@ def close_plant(
     plant: StateSpaceMatrices,
     controller: Controller,
     surfaces: dict[str, tuple[str, str]] | None = None,
-    factors=None,
+    factors: ArrayLike | None = None,
 ) -> ClosedLoop:
     """``close_loop`` on given plant matrices; ``surfaces`` names the surface
     states to add as outputs (``surface_states``)."""

@@ -6,12 +6,16 @@ without it, and the margins against q̄."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.analysis.flutter import FlutterBoundary, FlutterPoint, RootLocusData
 from bact_symbolic.analysis.plots import STYLE, marked, mode_colours
 from bact_symbolic.controller.margins import Margins
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def _figure(rows: int = 1, sharex: bool = False):
@@ -36,7 +40,7 @@ def root_locus_comparison_figure(
     open_point: FlutterPoint | None = None,
     closed_point: FlutterPoint | None = None,
     imaginary_max: float | None = None,
-):
+) -> Figure:
     """The wing's open-loop root locus (grey) and the closed loop's (one
     colour per open-loop pole it continues) against q̄, in the s-plane; the
     view spans the wing's modes (imaginary parts up to ``imaginary_max``
@@ -92,7 +96,7 @@ def root_locus_comparison_figure(
     return figure
 
 
-def boundary_figure(opened: FlutterBoundary, closed, label: str = "closed loop"):
+def boundary_figure(opened: FlutterBoundary, closed: FlutterBoundary, label: str = "closed loop") -> Figure:
     """The first instability's q̄ (psf) against speed (fps) with and without the
     controller, flutter and static divergence marked apart (a flat line of
     divergence read as flutter suppressed to it, found by review); a speed at
@@ -122,7 +126,7 @@ def boundary_figure(opened: FlutterBoundary, closed, label: str = "closed loop")
     return figure
 
 
-def margins_figure(results: Sequence[Margins], q_flutter_psf: float | None = None):
+def margins_figure(results: Sequence[Margins], q_flutter_psf: float | None = None) -> Figure:
     """Gain margins (dB), phase margins (lag and lead, deg) and disk margins against q̄ (psf)."""
     q = np.array([r.q_psf for r in results])
     with _style():

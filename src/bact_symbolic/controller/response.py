@@ -26,6 +26,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at
@@ -88,7 +89,7 @@ def closed_loop_frequency_response(
     controller: Controller,
     q_psf: float,
     velocity_fps: float,
-    frequency_hz,
+    frequency_hz: ArrayLike,
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
     top_option: str = "frequency_hz",
