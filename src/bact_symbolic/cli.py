@@ -48,6 +48,7 @@ from collections.abc import Callable, Sequence
 from contextlib import suppress
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -55,6 +56,11 @@ from bact_symbolic import __version__, ranges
 from bact_symbolic.errors import InputError, ModelAnswerError, Terminated, raise_terminated
 from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
+
+if TYPE_CHECKING:
+    from bact_symbolic.analysis.flutter import FlutterPoint
+    from bact_symbolic.analysis.frequency import FrequencyResponse
+    from bact_symbolic.model import Model
 
 PLOT_KINDS = ("vg", "rootlocus", "bode", "psd", "all")
 MACH_NOTE = "aerodynamic data are for Mach 0.77 only; the model has no Mach dependence (Mach is reported, not used)"
@@ -169,7 +175,7 @@ def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | No
     )
 
 
-def refuse_past_mass_singularity(model, q_psf: float, velocity_fps: float, option: str) -> None:
+def refuse_past_mass_singularity(model: Model, q_psf: float, velocity_fps: float, option: str) -> None:
     """ModelAnswerError naming ``option`` where q̄ (psf) is at or past the model's mass singularity at U (fps)."""
     singular = _mass_singularity_at(model, q_psf, velocity_fps)
     if singular == 0:
@@ -244,7 +250,7 @@ def _set_words(args) -> str:
     return shlex.join(word for text in args.set or () for word in ("--set", text))
 
 
-def figures_made_with(args) -> str | None:
+def figures_made_with(args: argparse.Namespace) -> str | None:
     """The options a figure's title does not show (``--model`` and each ``--set``),
     as the command line gave them, for ``plots.footnote``; None without them."""
     parts = [shlex.join(["--model", args.model])] if args.model else []
@@ -257,7 +263,7 @@ def _model_named(args) -> str:
     return f"--model {args.model}" if args.model else "the model"
 
 
-def command_inputs(args, *more) -> list[Path]:
+def command_inputs(args: argparse.Namespace, *more: str | Path | None) -> list[Path]:
     """The files and folders a command reads (``--model``, ``--controller`` and ``more``):
     an ``--out`` that holds one of them is never replaced, not even with ``--force``."""
     given = [getattr(args, name, None) for name in ("model", "controller")] + list(more)
@@ -280,7 +286,7 @@ def _emit(args, payload: dict, text: Callable[[], str]) -> None:
         print(text())
 
 
-def flutter_line(p, mach: float) -> str:
+def flutter_line(p: FlutterPoint, mach: float) -> str:
     """One flutter point (open or closed loop) as a line of text."""
     from bact_symbolic.analysis.modes import mode_label
 
@@ -297,7 +303,7 @@ def flutter_line(p, mach: float) -> str:
     return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({mode_label(p.mode)})"
 
 
-def search_arguments(p) -> None:
+def search_arguments(p: argparse.ArgumentParser) -> None:
     """The flutter search's options: ``--q-max-psf`` and ``--points``."""
     p.add_argument(
         "--q-max-psf",
@@ -426,7 +432,7 @@ def _cmd_frf(args) -> int:
     return 0
 
 
-def response_columns(response) -> tuple[np.ndarray, list[float | None]]:
+def response_columns(response: FrequencyResponse) -> tuple[np.ndarray, list[float | None]]:
     """A one-channel response's magnitude and phase (deg), the phase None where it is not
     defined (a zero of the response to working precision: an accelerometer at 0 Hz)."""
     from bact_symbolic.analysis.frequency import phase_defined
