@@ -24,12 +24,16 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
 from bact_symbolic.ranges import Range
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 #: The data files, in the order they are read.
 DATA_FILES = ("frf", "static", "rms", "flutter")
@@ -205,7 +209,7 @@ class Names:
     sensors: tuple[str, ...]
 
     @classmethod
-    def of(cls, model) -> Names:
+    def of(cls, model: Model) -> Names:
         return cls(tuple(model.surface_names), tuple(model.output_names), tuple(model.sensor_names))
 
 
@@ -427,7 +431,7 @@ def read_toml(path: Path) -> dict:
 # ---------------------------------------------------------------- the dataset
 
 
-def load_dataset(folder: str | Path, model=None) -> Dataset:
+def load_dataset(folder: str | Path, model: Model | None = None) -> Dataset:
     """Read and check a measured dataset folder. Surface, output and sensor
     names are those of ``model`` (default: the paper's, ``load_model()``)."""
     if not str(folder).strip():  # (Path("") is the current folder)

@@ -18,11 +18,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 from bact_symbolic.discrepancy.dataset import Dataset
-from bact_symbolic.discrepancy.localize import Hints, mode_edges
+from bact_symbolic.discrepancy.localize import Hints, MisfitPattern, mode_edges
 from bact_symbolic.model import Model
+
+if TYPE_CHECKING:
+    from bact_symbolic.discrepancy.selection import Change
 
 
 @dataclass(frozen=True)
@@ -179,21 +182,25 @@ class Effect:
             out[targets[p.name]] = value * base.parameters[targets[p.name]] if p.scales else value
         return out
 
-    def text(self, model: Model, variant: Mapping[str, str], values, sigmas) -> str:
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         """One sentence: what the fit found, with uncertainties."""
         raise NotImplementedError
 
-    def tex(self, model: Model, variant: Mapping[str, str], values, sigmas) -> str:
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         """The same sentence in LaTeX."""
         raise NotImplementedError
 
-    def unsupported(self, scope: Scope, patterns) -> str | None:
+    def unsupported(self, scope: Scope, patterns: tuple[MisfitPattern | None, MisfitPattern | None]) -> str | None:
         """Why fitting this effect on top of a fit is pointless (None: fit it):
         ``patterns`` (``localize.misfit_pattern`` of magnitude and phase, and of
         magnitude alone) is that fit's misfit along frequency."""
         return None
 
-    def implausible(self, values: Mapping[str, float], scope: Scope, change) -> str | None:
+    def implausible(self, values: Mapping[str, float], scope: Scope, change: Change) -> str | None:
         """Why a fit of this effect cannot be what the data show (None: nothing
         against it); ``change`` (``selection.Change``) says where along
         frequency the fit it extends misfits and where this fit improved on it."""
@@ -205,16 +212,20 @@ class NoEffect(Effect):
     description = "The paper's model as it is: nothing is missing."
     changes_tex = "the paper's model"
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         return []
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {}
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return "The paper's model."
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return "The paper's model."
 
 
@@ -230,29 +241,33 @@ class ControlEffectiveness(Effect):
     augmentation = Augmentation("control_effectiveness")
     COEFFICIENTS: ClassVar[dict[str, tuple[str, str]]] = {"C_L": ("lift", "L"), "C_M": ("pitching-moment", "M")}
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         surfaces = [j for j in model.surface_names if j in scope.frf_inputs or j in scope.static_surfaces]
         return [{"surface": j, "coefficient": c} for j in surfaces for c in self.COEFFICIENTS]
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         letter = self.COEFFICIENTS[variant["coefficient"]][1]
         return {"factor": f"factor_C{letter}_{variant['surface']}"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         return (*super().starts(model, variant, scope), (3.0,))
 
     def _paper(self, model, variant) -> float:
         letter = self.COEFFICIENTS[variant["coefficient"]][1]
         return model.parameters[f"C_{letter}delta_{variant['surface']}"]
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         word = self.COEFFICIENTS[variant["coefficient"]][0]
         return (
             f"The {model.surface_labels[variant['surface']]}'s {word} effectiveness {variant['coefficient']}δ is "
             f"{_pm(values, sigmas, 'factor')} times the paper's value {self._paper(model, variant):g} per rad."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         word = self.COEFFICIENTS[variant["coefficient"]][0]
         letter = self.COEFFICIENTS[variant["coefficient"]][1]
         return (
@@ -273,25 +288,29 @@ class ControlRateDerivatives(Effect):
     )
     informed_by = frozenset({"frf"})
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         return [{"surface": j} for j in scope.frf_inputs]
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         j = variant["surface"]
         return {"C_L_rate": f"C_Ldeltadot_{j}", "C_M_rate": f"C_Mdeltadot_{j}"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         # the neutral start can stall in a flat valley (measured: one of six starts)
         return (*super().starts(model, variant, scope), (-1.0, -0.5), (1.0, 0.5))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"The {model.surface_labels[variant['surface']]} has rate derivatives C_Lδ̇ = "
             f"{_pm(values, sigmas, 'C_L_rate')} and C_Mδ̇ = {_pm(values, sigmas, 'C_M_rate')} per rad "
             "(the paper assumed zero)."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"The {model.surface_labels[variant['surface']]} has rate derivatives "
             f"$C_{{L_{{\\dot\\delta}}}} = {_pm_tex(values, sigmas, 'C_L_rate')}$ and "
@@ -308,20 +327,24 @@ class TimeDelay(Effect):
     augmentation = Augmentation("time_delay", (("order", 4),), exact_neutral=False)
     informed_by = frozenset({"frf"})
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {"delay_s": "delay_s"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         hint = min(max(scope.hints.delay_s or 0.003, 2e-4), 0.04)
         return ((hint,), (0.002,), (0.01,))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"Every surface command reaches its actuator {_pm(values, sigmas, 'delay_s', 1000.0)} ms late "
             "(a pure delay, as from digital control or computation)."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"Every surface command reaches its actuator ${_pm_tex(values, sigmas, 'delay_s', 1000.0)}$~ms late "
             "(a pure delay, as from digital control or computation)."
@@ -353,7 +376,7 @@ class StructuralMode(Effect):
     def sides(model: Model) -> tuple[str, ...]:
         return tuple(dict.fromkeys(model.module.SENSOR_SIDES[s] for s in model.sensor_names))
 
-    def parameters(self, model):
+    def parameters(self, model: Model) -> tuple[Parameter, ...]:
         shapes = []
         for side in self.sides(model):
             shapes.append(Parameter(f"phi_h_{side}_ft", "ft/ft", f"shape at the {side} sensors: plunge", -3.0, 3.0))
@@ -362,7 +385,7 @@ class StructuralMode(Effect):
             )
         return (*self.fitted, *shapes)
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         out = {
             "frequency_hz": "mode_frequency_hz",
             "damping_ratio": "mode_damping_ratio",
@@ -374,7 +397,7 @@ class StructuralMode(Effect):
             out[f"phi_theta_{side}_rad_per_ft"] = f"mode_phi_theta_{side}"
         return out
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         """At the misfit's frequency (the hint), then at a few others where a
         fit could be plausible: in or near the band, away from the model's own modes."""
         f0 = scope.hints.mode_frequency_hz or 10.0
@@ -386,21 +409,25 @@ class StructuralMode(Effect):
             others = [f for f in others if not scope.modes_hz[0] <= f <= scope.modes_hz[1]]
         return tuple((f, 0.02, *shapes) for f in (f0, *others))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"A further structural mode at {_pm(values, sigmas, 'frequency_hz')} Hz (damping ratio "
             f"{_pm(values, sigmas, 'damping_ratio')}) couples with pitch and plunge through the aerodynamic "
             "forces and shows in the accelerometers."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"A further structural mode at ${_pm_tex(values, sigmas, 'frequency_hz')}$~Hz (damping ratio "
             f"${_pm_tex(values, sigmas, 'damping_ratio')}$) couples with pitch and plunge through the aerodynamic "
             "forces and shows in the accelerometers."
         )
 
-    def unsupported(self, scope, patterns):
+    def unsupported(self, scope: Scope, patterns: tuple[MisfitPattern | None, MisfitPattern | None]) -> str | None:
         """A further mode explains a misfit localized away from the model's
         own modes, or, for a mode near the top of the band, one growing
         toward it in magnitude (a delay's grows in phase alone); with no such
@@ -414,7 +441,7 @@ class StructuralMode(Effect):
             return "the misfit growing toward the top of the band is in phase, not in magnitude as a mode's would be"
         return None
 
-    def implausible(self, values, scope, change):
+    def implausible(self, values: Mapping[str, float], scope: Scope, change: Change) -> str | None:
         """A fitted mode is what the data show only if the misfit it extends
         has a mode's pattern (``unsupported``), it sits in or near the measured
         band, away from the model's own modes (there it would stand for a
@@ -461,20 +488,24 @@ class UnsteadyAerodynamics(Effect):
     augmentation = Augmentation("circulatory_lags", (("count", 1),))
     informed_by = DYNAMIC
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {"lag_amplitude": "lag_amplitude_1", "lag_pole": "lag_pole_1"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         return ((0.3, 0.1), (0.5, 0.3))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"The circulatory lift lags the motion: C(k) ≈ 1 − A ik/(ik + b) with A = "
             f"{_pm(values, sigmas, 'lag_amplitude')} and b = {_pm(values, sigmas, 'lag_pole')} (k on the semichord) "
             "instead of quasi-steady aerodynamics."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             r"The circulatory lift lags the motion: $C(k) \approx 1 - A\,ik/(ik + b)$ with "
             f"$A = {_pm_tex(values, sigmas, 'lag_amplitude')}$ and $b = {_pm_tex(values, sigmas, 'lag_pole')}$ "
@@ -488,28 +519,32 @@ class StructuralDamping(Effect):
     changes_tex = "Eq (11) with other damping ratios"
     informed_by = DYNAMIC
 
-    def parameters(self, model):
+    def parameters(self, model: Model) -> tuple[Parameter, ...]:
         return tuple(
             Parameter(f"zeta_{c}", "-", f"damping ratio of {model.coordinate_labels.get(c, c)}", 0.0, 0.3)
             for c in model.coordinate_names
             if f"zeta_{c}" in model.parameter_names
         )
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {p.name: p.name for p in self.parameters(model)}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         neutral = self.neutral(model, variant)
         return (neutral, (0.02,) * len(neutral))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         paper = ", ".join(f"{model.parameters[p.name]:g}" for p in self.parameters(model))
         found = " and ".join(
             f"ζ_{p.name.removeprefix('zeta_')} = {_pm(values, sigmas, p.name)}" for p in self.parameters(model)
         )
         return f"The structural damping ratios are {found}, not Table 1's {paper}."
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         paper = ", ".join(f"${model.parameters[p.name]:g}$" for p in self.parameters(model))
         found = " and ".join(
             f"$\\zeta_{{{_symbol_tex(p.name.removeprefix('zeta_'))}}} = {_pm_tex(values, sigmas, p.name)}$"
@@ -530,14 +565,14 @@ class ActuatorDynamics(Effect):
     )
     informed_by = frozenset({"frf"})
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         return [{"surface": j} for j in scope.frf_inputs]
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         j = variant["surface"]
         return {"gain": f"k_{j}", "frequency_rad_s": f"omega_{j}", "damping_ratio": f"zeta_{j}"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         k, omega, zeta = self.neutral(model, variant)
         return ((k, omega, zeta), (k, 0.7 * omega, 1.3 * zeta), (k, 1.4 * omega, 0.8 * zeta))
 
@@ -546,14 +581,18 @@ class ActuatorDynamics(Effect):
         p = model.parameters
         return f"{p[f'k_{j}']:g}, {p[f'omega_{j}']:g} rad/s, {p[f'zeta_{j}']:g}"
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"The {model.surface_labels[variant['surface']]} actuator has gain {_pm(values, sigmas, 'gain')}, "
             f"frequency {_pm(values, sigmas, 'frequency_rad_s')} rad/s and damping ratio "
             f"{_pm(values, sigmas, 'damping_ratio')} (Table 3: {self._paper(model, variant)})."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         return (
             f"The {model.surface_labels[variant['surface']]} actuator has gain ${_pm_tex(values, sigmas, 'gain')}$, "
             f"frequency ${_pm_tex(values, sigmas, 'frequency_rad_s')}$~rad/s and damping ratio "
@@ -569,24 +608,28 @@ class SensorLocation(Effect):
     fitted = (Parameter("d_ft", "ft", "station aft of the shear center", -2.0, 2.0),)
     informed_by = frozenset({"frf", "rms"})
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         return [{"sensor": s} for s in scope.sensors]
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {"d_ft": f"d_{variant['sensor']}"}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         (d,) = self.neutral(model, variant)
         return ((d,), (d - 0.3,), (d + 0.3,))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         sensor = variant["sensor"]
         return (
             f"The {sensor.upper()} accelerometer sits {_pm(values, sigmas, 'd_ft')} ft aft of the shear center, "
             f"not {model.parameters[f'd_{sensor}']:g} ft as Table 5 says."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         sensor = variant["sensor"]
         return (
             f"The {sensor.upper()} accelerometer sits ${_pm_tex(values, sigmas, 'd_ft')}$~ft aft of the shear "
@@ -616,26 +659,30 @@ class StabilityDerivatives(Effect):
     fitted = (Parameter("factor", "-", "the derivative over the paper's value", 0.1, 10.0, scales=True),)
     COEFFICIENTS = STABILITY_DERIVATIVES
 
-    def variants(self, model, scope):
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         if not scope.kinds & self.informed_by:
             return []
         known = model.parameter_names
         return [{"coefficient": c} for c in self.COEFFICIENTS if c in known and model.parameters[c] != 0]
 
-    def targets(self, model, variant):
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
         return {"factor": variant["coefficient"]}
 
-    def starts(self, model, variant, scope):
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         return ((1.0,), (0.7,), (1.4,))
 
-    def text(self, model, variant, values, sigmas):
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         c = variant["coefficient"]
         return (
             f"The stability derivative {self.COEFFICIENTS[c][0]} is {_pm(values, sigmas, 'factor')} times the "
             f"paper's value {model.parameters[c]:g} per rad."
         )
 
-    def tex(self, model, variant, values, sigmas):
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
         c = variant["coefficient"]
         return (
             f"The stability derivative ${self.COEFFICIENTS[c][1]}$ is ${_pm_tex(values, sigmas, 'factor')}$ times "

@@ -29,7 +29,7 @@ from types import ModuleType
 import numpy as np
 
 from bact_symbolic.discrepancy.dataset import Dataset
-from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Parameter
+from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Parameter, Scope
 from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Comparison, Gaps, Noise, Residuals
 from bact_symbolic.discrepancy.predict import Prediction, Predictor
 from bact_symbolic.model import Model
@@ -566,7 +566,7 @@ class Fitter:
 def starting_points(
     candidates: Sequence[Candidate],
     model: Model,
-    scope,
+    scope: Scope,
     current: Mapping[str, tuple[float, ...]] | None = None,
     warm: Mapping[str, tuple[float, ...]] | None = None,
 ) -> list[tuple[float, ...]]:

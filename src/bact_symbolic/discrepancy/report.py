@@ -7,12 +7,16 @@ from __future__ import annotations
 import math
 import textwrap
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.analysis.plots import _style, save
 from bact_symbolic.analysis.signals import per_degree
-from bact_symbolic.discrepancy.predict import static_deflections_deg
+from bact_symbolic.discrepancy.predict import Predictor, static_deflections_deg
+
+if TYPE_CHECKING:
+    from bact_symbolic.discrepancy.workflow import Result
 
 
 def _figure(rows: int, cols: int, width: float, height: float):
@@ -22,7 +26,7 @@ def _figure(rows: int, cols: int, width: float, height: float):
     return figure, figure.subplots(rows, cols, squeeze=False)
 
 
-def frf_overlays(result, predictor, folder: Path) -> list[Path]:
+def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Path]:
     """One figure per condition: magnitude and phase of every channel."""
     dataset = result.dataset
     base = predictor.frf(result.baseline.model)
@@ -76,7 +80,7 @@ def _beside(phase_deg: np.ndarray, reference_deg: np.ndarray) -> np.ndarray:
     return phase_deg + 360 * np.round(np.median(reference_deg - phase_deg) / 360)
 
 
-def residual_map(result, folder: Path) -> list[Path]:
+def residual_map(result: Result, folder: Path) -> list[Path]:
     """Normalized residual |z| (magnitude and phase combined) over frequency
     and channel, before and after adding the effect(s)."""
     dataset = result.dataset
@@ -105,7 +109,7 @@ def residual_map(result, folder: Path) -> list[Path]:
         return list(save(figure, folder / "residual_map"))
 
 
-def static_plot(result, predictor, folder: Path) -> list[Path]:
+def static_plot(result: Result, predictor: Predictor, folder: Path) -> list[Path]:
     s = result.dataset.static
     base = predictor.static(result.baseline.model)
     augmented = predictor.static(result.final.model)
@@ -137,7 +141,7 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def summary(result, files: bool = True) -> str:
+def summary(result: Result, files: bool = True) -> str:
     """The analysis as Markdown (``summary.md``); ``files``: end with what the output folder holds."""
     data = result.to_json()
     lines = [f"# Discrepancy analysis: {result.dataset.name}", ""]
@@ -197,7 +201,7 @@ def summary(result, files: bool = True) -> str:
     return "\n".join([*lines, ""])
 
 
-def write(result, out: Path, predictor) -> list[Path]:
+def write(result: Result, out: Path, predictor: Predictor) -> list[Path]:
     written: list[Path] = []
     if result.dataset.channels:
         written += frf_overlays(result, predictor, out)

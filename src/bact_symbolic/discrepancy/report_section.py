@@ -9,12 +9,16 @@ import functools
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bact_symbolic.discrepancy.effects import REGISTRY
 from bact_symbolic.discrepancy.gap import RESOLVED_GAP
 from bact_symbolic.discrepancy.localize import StaticIncrement
 from bact_symbolic.report.build import Inputs, Section
 from bact_symbolic.report.latex import escape_tex, number_tex
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 PAPER_DATASET = Path(__file__).resolve().parents[1] / "data" / "examples" / "paper-table6"
 
@@ -28,7 +32,7 @@ def _result():
     return run(PAPER_DATASET, workers=0)
 
 
-def catalog_rows(model) -> list[dict]:
+def catalog_rows(model: Model) -> list[dict]:
     """One row per registered effect: id, what it changes, what is fitted (LaTeX)."""
     rows = []
     for effect in REGISTRY.values():

@@ -57,7 +57,13 @@ class Change:
     magnitude_pattern: MisfitPattern | None
 
     @classmethod
-    def between(cls, frequency_hz: np.ndarray, before: Fit, after: Fit, patterns) -> Change:
+    def between(
+        cls,
+        frequency_hz: np.ndarray,
+        before: Fit,
+        after: Fit,
+        patterns: tuple[MisfitPattern | None, MisfitPattern | None],
+    ) -> Change:
         rb, ra = before.residuals, after.residuals
         drop = (rb.magnitude_z**2 + rb.phase_z**2) - (ra.magnitude_z**2 + ra.phase_z**2)
         return cls(frequency_hz, drop, *patterns)
