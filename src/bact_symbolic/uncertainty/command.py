@@ -8,15 +8,22 @@ bact montecarlo --samples-file CSV ...
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 from bact_symbolic.output import final_path
 
+if TYPE_CHECKING:
+    import argparse
 
-def add_arguments(p) -> None:
+    from bact_symbolic.model import Model
+    from bact_symbolic.uncertainty.montecarlo import MonteCarloResult
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--samples-file", metavar="CSV", help="one sample per row, columns named after parameters")
     source.add_argument("--uncertainty", metavar="TOML", help="a distribution per parameter (docs/uncertainty-file.md)")
@@ -50,7 +57,7 @@ def add_arguments(p) -> None:
     executor_arguments(p)
 
 
-def run(args, model) -> tuple[dict, Callable[[], str]]:
+def run(args: argparse.Namespace, model: Model) -> tuple[dict, Callable[[], str]]:
     """Check the options, run, write the plots; returns the JSON payload and a text maker."""
     from bact_symbolic.output import output_folder
 
@@ -108,7 +115,7 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
     return payload, lambda: text(result, files)
 
 
-def text(result, files) -> str:
+def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
     s = result.summary
     count = f"{len(result.samples)} sample{'s' if len(result.samples) != 1 else ''}"
     lines = [f"Monte Carlo flutter at {result.velocity_fps:g} fps: {count} ({result.executor})"]

@@ -33,6 +33,7 @@ import math
 import re
 import tomllib
 import zlib
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,7 +41,7 @@ import numpy as np
 
 from bact_symbolic import ranges, textfile
 from bact_symbolic.errors import InputError
-from bact_symbolic.model import first_not_positive, not_positive
+from bact_symbolic.model import Model, first_not_positive, not_positive
 from bact_symbolic.parameters import REFERENCE_SPEED, REFERENCE_SPEED_FIXED
 
 KINDS = {
@@ -106,7 +107,7 @@ def _read(path: Path) -> str:
     return text
 
 
-def load_uncertainty(path: str | Path, model, velocity_fps: float | None = None) -> tuple[Distribution, ...]:
+def load_uncertainty(path: str | Path, model: Model, velocity_fps: float | None = None) -> tuple[Distribution, ...]:
     """The distributions of an uncertainty TOML file, checked against the model's parameter names;
     a mean not given is the parameter's value at ``velocity_fps`` (the Table 4 column nearest it)."""
     path = Path(path)
@@ -196,7 +197,7 @@ def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> 
 
 
 def sample_parameters(
-    distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "", positive=()
+    distributions: tuple[Distribution, ...], count: int, seed: int, source: str = "", positive: Collection[str] = ()
 ) -> Samples:
     """``count`` samples of every distribution (seeded per parameter), from ``source`` (the
     uncertainty file); a draw outside the parameter value range (that of --set and of a
@@ -225,7 +226,7 @@ def sample_parameters(
     return Samples(tuple(d.parameter for d in distributions), values, source or "distributions")
 
 
-def load_samples_csv(path: str | Path, model) -> Samples:
+def load_samples_csv(path: str | Path, model: Model) -> Samples:
     """Rows of a CSV file whose header names parameters (``model.parameter_names``).
 
     Blank lines and lines starting with ``#`` are skipped; every cell must be a finite number."""

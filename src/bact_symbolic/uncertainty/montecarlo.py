@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
-from bact_symbolic.distributed import InProcess
+from bact_symbolic.distributed import DaskCluster, InProcess
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar, first_not_positive, not_positive
 from bact_symbolic.uncertainty.distributions import Samples
@@ -233,7 +233,7 @@ def run_montecarlo(
     points: int = 201,
     rtol: float = 1e-6,
     q_threshold_psf: float | None = None,
-    executor=None,
+    executor: InProcess | DaskCluster | None = None,
     chunk_rows: int = CHUNK_ROWS,
 ) -> MonteCarloResult:
     """The flutter point of every sample at one speed (fps), in row order, and

@@ -4,10 +4,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.analysis.plots import _figure, _style, save
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from bact_symbolic.uncertainty.montecarlo import MonteCarloResult
 
 
 def _found(result):
@@ -15,7 +21,7 @@ def _found(result):
     return (kind == "flutter") | (kind == "divergence"), kind == "flutter"
 
 
-def histogram_figure(result):
+def histogram_figure(result: MonteCarloResult) -> Figure:
     """Histograms of q_f (flutter and divergence rows) and f_f (flutter rows); a panel
     with nothing to count says so, and samples all at one value are one bar there."""
     found, flutter = _found(result)
@@ -51,7 +57,7 @@ def _samples(count: int) -> str:
     return f"{count} sample{'s' if count != 1 else ''}"
 
 
-def cdf_figure(result):
+def cdf_figure(result: MonteCarloResult) -> Figure:
     """Empirical CDF over all samples of the first limit of the model: q_f (flutter or
     divergence), 0 for a sample unstable wind-off and the q̄ of a singular mass, as
     ``probability_q_below`` counts them (samples stable in range never reach 1)."""
@@ -85,9 +91,9 @@ def cdf_figure(result):
     return figure
 
 
-def histogram_plot(result, path_stem: str | Path) -> tuple[Path, Path]:
+def histogram_plot(result: MonteCarloResult, path_stem: str | Path) -> tuple[Path, Path]:
     return save(histogram_figure(result), path_stem)
 
 
-def cdf_plot(result, path_stem: str | Path) -> tuple[Path, Path]:
+def cdf_plot(result: MonteCarloResult, path_stem: str | Path) -> tuple[Path, Path]:
     return save(cdf_figure(result), path_stem)
