@@ -96,7 +96,7 @@ def typesetter(d: Derivation) -> Typesetter:
     return Typesetter(latex_names(d), function_names(d))
 
 
-def plain(d: Derivation, expr):
+def plain(d: Derivation, expr: sp.Expr | sp.MatrixBase) -> sp.Expr | sp.MatrixBase:
     """Time functions h(t), ḣ(t), … replaced by the plain symbols h, ḣ, …"""
     return to_plain(expr, d.signals.all)
 

@@ -214,7 +214,7 @@ class Typesetter:
     def __init__(self, names: Mapping[str, str], functions: Mapping[str, str] | None = None) -> None:
         self.printer = ReportPrinter(names, functions)
 
-    def latex(self, expr) -> str:
+    def latex(self, expr: sp.Basic | sp.MatrixBase | float) -> str:
         return self.printer.doprint(sp.sympify(expr))
 
     def pieces(

@@ -246,11 +246,11 @@ def _read(path: Path) -> str:
         return file.read()
 
 
-def render_template(template_name: str, **context) -> str:
+def render_template(template_name: str, **context: object) -> str:
     """Render a Python template, unformatted."""
     return code_environment().get_template(template_name).render(**context)
 
 
-def render_python(template_name: str, filename: str, **context) -> str:
+def render_python(template_name: str, filename: str, **context: object) -> str:
     """Render a Python template and format the result."""
     return format_python(render_template(template_name, **context), filename)

@@ -98,7 +98,7 @@ class LumpedParameters:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_basis", _Basis.of(list(self.definitions.values()), self.body_symbols))
 
-    def rewrite(self, expr):
+    def rewrite(self, expr: sp.Expr | sp.MatrixBase) -> sp.Expr | sp.MatrixBase:
         """Express ``expr`` (a scalar or a matrix) in the lumped parameters."""
         if isinstance(expr, sp.MatrixBase):
             return expr.applyfunc(self._rewrite_scalar)

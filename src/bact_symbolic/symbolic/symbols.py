@@ -41,7 +41,7 @@ class SymbolTable:
         unit: str = "-",
         description: str = "",
         must_be_positive: bool = False,
-        **assumptions,
+        **assumptions: bool,
     ) -> sp.Symbol:
         """A new real symbol; ``must_be_positive``: every value given for it must be > 0
         (checked where values enter; the symbol carries no SymPy assumption, so
