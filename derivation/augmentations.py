@@ -24,14 +24,17 @@ Hooks, by stage (``d`` is the stage's ``Declarations``):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import sympy as sp
 
-from bact_symbolic.derivation.system import AugmentationSpec, System
+from bact_symbolic.derivation.system import AugmentationSpec, Sensor, System
 from bact_symbolic.symbolic import energies
 from bact_symbolic.symbolic.kinematics import Signal, signal
 from bact_symbolic.symbolic.symbols import SymbolTable
+
+if TYPE_CHECKING:
+    from bact_symbolic.derivation.bact import Declarations
 
 
 @dataclass(frozen=True)
@@ -81,25 +84,27 @@ class Augmentation:
     def coordinates(self) -> tuple[Signal, ...]:
         return ()
 
-    def structure(self, d) -> StructuralTerms:
+    def structure(self, d: Declarations) -> StructuralTerms:
         return StructuralTerms()
 
-    def section_motion(self, d) -> tuple[sp.Expr, sp.Expr]:
+    def section_motion(self, d: Declarations) -> tuple[sp.Expr, sp.Expr]:
         return sp.Integer(0), sp.Integer(0)
 
-    def pressure_modes(self, d, x: sp.Symbol, x_p: sp.Symbol, virtual: dict[str, sp.Symbol]) -> list:
+    def pressure_modes(
+        self, d: Declarations, x: sp.Symbol, x_p: sp.Symbol, virtual: dict[str, sp.Symbol]
+    ) -> list[tuple[sp.Symbol, sp.Expr]]:
         return []
 
-    def control_factors(self, d) -> dict[tuple[str, str], sp.Expr]:
+    def control_factors(self, d: Declarations) -> dict[tuple[str, str], sp.Expr]:
         return {}
 
-    def command_filter(self, d, s: sp.Symbol) -> tuple[sp.Expr, str, sp.Expr | None] | None:
+    def command_filter(self, d: Declarations, s: sp.Symbol) -> tuple[sp.Expr, str, sp.Expr | None] | None:
         return None
 
-    def lags(self, d, alpha: sp.Expr, speed: sp.Symbol) -> LagTerms | None:
+    def lags(self, d: Declarations, alpha: sp.Expr, speed: sp.Symbol) -> LagTerms | None:
         return None
 
-    def sensor_motion(self, d, sensor) -> sp.Expr:
+    def sensor_motion(self, d: Declarations, sensor: Sensor) -> sp.Expr:
         return sp.Integer(0)
 
 
@@ -123,7 +128,7 @@ class ControlEffectiveness(Augmentation):
     def neutral(self, system: System) -> dict[str, float]:
         return {f"factor_C{c}_{s.name}": 1.0 for s in system.surfaces for c in "LM"}
 
-    def control_factors(self, d) -> dict[tuple[str, str], sp.Expr]:
+    def control_factors(self, d: Declarations) -> dict[tuple[str, str], sp.Expr]:
         p = d.parameters
         factors = {}
         for j in d.system.surface_names:
@@ -175,7 +180,7 @@ class StructuralMode(Augmentation):
     def coordinates(self) -> tuple[Signal, ...]:
         return (self.mode,)
 
-    def structure(self, d) -> StructuralTerms:
+    def structure(self, d: Declarations) -> StructuralTerms:
         # A normal mode: modal mass μ, stiffness μ (2π f_ξ)², no inertial
         # coupling to the rigid-body coordinates (orthogonality).
         p = d.parameters
@@ -186,15 +191,17 @@ class StructuralMode(Augmentation):
             modal_damping=(2 * p["mode_damping_ratio"] * 2 * sp.pi * p["mode_frequency_hz"],),
         )
 
-    def section_motion(self, d) -> tuple[sp.Expr, sp.Expr]:
+    def section_motion(self, d: Declarations) -> tuple[sp.Expr, sp.Expr]:
         p = d.parameters
         return p["mode_phi_h"] * self.mode.function, p["mode_phi_theta"] * self.mode.function
 
-    def pressure_modes(self, d, x, x_p, virtual):
+    def pressure_modes(
+        self, d: Declarations, x: sp.Symbol, x_p: sp.Symbol, virtual: dict[str, sp.Symbol]
+    ) -> list[tuple[sp.Symbol, sp.Expr]]:
         p = d.parameters
         return [(virtual[self.mode.name], p["mode_phi_h"] + p["mode_phi_theta"] * (x - x_p))]
 
-    def sensor_motion(self, d, sensor) -> sp.Expr:
+    def sensor_motion(self, d: Declarations, sensor: Sensor) -> sp.Expr:
         p = d.parameters
         shape = p[f"mode_phi_h_{sensor.side}"] + p[f"mode_phi_theta_{sensor.side}"] * p[f"d_{sensor.name}"]
         return shape * self.mode.acceleration
@@ -219,7 +226,7 @@ class TimeDelay(Augmentation):
     def neutral(self, system: System) -> dict[str, float]:
         return {"delay_s": 1e-4}  # τ → 0; at τ = 0 the Padé states would be singular
 
-    def command_filter(self, d, s):
+    def command_filter(self, d: Declarations, s: sp.Symbol) -> tuple[sp.Expr, str, sp.Expr | None] | None:
         # realized in t/T, T = τ/r with r the geometric mean of the denominator's roots in sτ,
         # ((2n)!/n!)^(1/n): the companion form in s had entries up to τ^-n (3.7e9 at order 2 and
         # τ = 1e-4 s, 2e30 at order 6), which wrecked Lyapunov solves and margins; now O(r/τ)
@@ -255,7 +262,7 @@ class CirculatoryLags(Augmentation):
             f"lag_pole_{i}": 0.1 for i in range(1, count + 1)
         }
 
-    def lags(self, d, alpha, speed) -> LagTerms:
+    def lags(self, d: Declarations, alpha: sp.Expr, speed: sp.Symbol) -> LagTerms:
         # The α part of the forces, ∂Q/∂α = Q_θT of Eq 18, sees C(s̄) α̃ instead
         # of α̃, with states ẋ_i = −λ_i x_i + α̃, λ_i = b_i 2U/c:
         # C α̃ − α̃ = Σ A_i (λ_i x_i − α̃).
