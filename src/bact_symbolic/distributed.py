@@ -24,11 +24,14 @@ import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, nullcontext
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bact_symbolic import ranges
 from bact_symbolic.errors import InputError
 from bact_symbolic.workers import interrupts_ignored
+
+if TYPE_CHECKING:
+    import argparse
 
 #: Seconds to wait for an existing scheduler before giving up (as long again for its answer).
 CONNECT_TIMEOUT_S = 15
@@ -36,7 +39,7 @@ CONNECT_TIMEOUT_S = 15
 WORKERS_TIMEOUT_S = 60
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command-line options of ``executor``: ``--scheduler ADDRESS`` or ``--workers N``."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://...)")

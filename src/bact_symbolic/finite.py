@@ -15,8 +15,11 @@ speed that stays stable), not NaN.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TypeVar
 
 import numpy as np
+
+_T = TypeVar("_T")
 
 
 class ResultError(RuntimeError):
@@ -27,7 +30,7 @@ class ResultError(RuntimeError):
         self.field = field
 
 
-def first_non_finite(value, path: str = "result") -> str | None:
+def first_non_finite(value: object, path: str = "result") -> str | None:
     """The path (``result.points[2].q_psf``) of the first NaN or infinity in ``value``, or None."""
     if isinstance(value, Mapping):
         for key, item in value.items():
@@ -51,7 +54,7 @@ def first_non_finite(value, path: str = "result") -> str | None:
     return None
 
 
-def require_finite(payload, what: str = "result"):
+def require_finite(payload: _T, what: str = "result") -> _T:
     """``payload`` unchanged if every number in it is finite; else ResultError naming the field."""
     found = first_non_finite(payload, what)
     if found is not None:

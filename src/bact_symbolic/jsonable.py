@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 
-def jsonable(value):
+def jsonable(value: object) -> Any:
     """numpy scalars and arrays → Python; NaN and infinities → None (JSON has neither)."""
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}

@@ -14,10 +14,11 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,11 +33,15 @@ from bact_symbolic.parameters import (
     load_parameters,
 )
 
+if TYPE_CHECKING:
+    import control
+    from numpy.typing import ArrayLike
+
 #: Cached coefficient sets per model (distinct speeds); a cache this size holds a whole flutter boundary.
 _COEFFICIENT_CACHE = 256
 
 
-def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: bool = False) -> np.ndarray:
+def check_condition(name: str, value: ArrayLike, *, allow_zero: bool = False, any_sign: bool = False) -> np.ndarray:
     """``value`` as a float array, finite and positive (or ≥ 0, or of any sign);
     else InputError naming it."""
     try:
@@ -57,7 +62,7 @@ def check_condition(name: str, value, *, allow_zero: bool = False, any_sign: boo
     return array
 
 
-def check_scalar(name: str, value, *, allow_zero: bool = False, any_sign: bool = False) -> float:
+def check_scalar(name: str, value: ArrayLike, *, allow_zero: bool = False, any_sign: bool = False) -> float:
     """``check_condition`` for one number (a Python or numpy number, or a 0-d
     array): a float; InputError naming it for an array of several."""
     array = check_condition(name, value, allow_zero=allow_zero, any_sign=any_sign)
@@ -80,7 +85,7 @@ def _scalar(value) -> bool:
     return type(value) is float or type(value) is int
 
 
-def unknown_name_error(name: str, known, what: str = "parameter") -> InputError:
+def unknown_name_error(name: str, known: Collection[str], what: str = "parameter") -> InputError:
     """InputError for an unknown name, with the closest known names."""
     close = difflib.get_close_matches(name, list(known), n=3) if isinstance(name, str) else []
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
@@ -89,7 +94,7 @@ def unknown_name_error(name: str, known, what: str = "parameter") -> InputError:
     return InputError(f"unknown {what} {name!r}{hint}")
 
 
-def check_override_names(overrides, known) -> None:
+def check_override_names(overrides: Iterable[str], known: Collection[str]) -> None:
     """Every name of ``overrides`` a parameter of the model, and none the reference
     speed, which is the chosen Table 4 column's (InputError otherwise)."""
     for name in overrides:
@@ -116,7 +121,7 @@ def first_not_positive(values: np.ndarray) -> int | None:
     return int(np.argmax(bad)) if bad.any() else None
 
 
-def check_positive_values(values: Mapping[str, float], positive, where: str = "") -> None:
+def check_positive_values(values: Mapping[str, float], positive: Iterable[str], where: str = "") -> None:
     """InputError (prefixed with ``where``) for the first value in ``values`` of a
     parameter of ``positive`` that is not > 0."""
     for name in positive:
@@ -124,7 +129,7 @@ def check_positive_values(values: Mapping[str, float], positive, where: str = ""
             raise InputError(f"{where + ': ' if where else ''}parameter {not_positive(name, values[name])}")
 
 
-def check_positive_turbulence(parameters: Parameters, positive, where: str = "") -> None:
+def check_positive_turbulence(parameters: Parameters, positive: Iterable[str], where: str = "") -> None:
     """The same for the Table 4 columns among ``positive``, in every row (a name an
     override gives is not taken from the rows)."""
     for name in (n for n in positive if n in TURBULENCE_COLUMNS and n not in parameters.values):
@@ -294,7 +299,9 @@ class Model:
             self._vectors[reference_fps] = vector
         return vector
 
-    def parameter_vector(self, velocity_fps=400.0, reference_speed_fps=None) -> np.ndarray:
+    def parameter_vector(
+        self, velocity_fps: ArrayLike = 400.0, reference_speed_fps: ArrayLike | None = None
+    ) -> np.ndarray:
         """Values in ``module.PARAMETER_NAMES`` order. The turbulence entries
         come from the Table 4 column nearest ``reference_speed_fps`` (default:
         the speed itself); an array of speeds gives one row per speed. A speed
@@ -329,7 +336,12 @@ class Model:
             self._coefficients[key] = coefficients
         return coefficients
 
-    def coefficients(self, velocity_fps, reference_speed_fps=None, parameter_vector=None) -> tuple:
+    def coefficients(
+        self,
+        velocity_fps: ArrayLike,
+        reference_speed_fps: ArrayLike | None = None,
+        parameter_vector: ArrayLike | None = None,
+    ) -> tuple:
         """``state_space_coefficients`` at speed(s) U (fps): the complete model
         affine in q̄ (cached per speed for this model's own parameters)."""
         if (
@@ -353,7 +365,9 @@ class Model:
         params = self._parameters_for(velocity, reference_speed_fps) if parameter_vector is None else parameter_vector
         return self.module.state_space_coefficients(params, velocity)
 
-    def matrices(self, q_psf, velocity_fps, reference_speed_fps=None) -> StateSpaceMatrices:
+    def matrices(
+        self, q_psf: ArrayLike, velocity_fps: ArrayLike, reference_speed_fps: ArrayLike | None = None
+    ) -> StateSpaceMatrices:
         """State-space matrices at one condition or a batch (arrays broadcast)."""
         if _scalar(q_psf):
             if not (math.isfinite(q_psf) and q_psf >= 0):
@@ -366,7 +380,9 @@ class Model:
         A, B, C, D = self.module.state_space_from_coefficients(coefficients, q)
         return StateSpaceMatrices(A, B, C, D, self.state_names, self.input_names, self.output_names, self.output_units)
 
-    def aeroelastic_matrix(self, q_psf, velocity_fps, parameter_vector=None) -> np.ndarray:
+    def aeroelastic_matrix(
+        self, q_psf: ArrayLike, velocity_fps: ArrayLike, parameter_vector: ArrayLike | None = None
+    ) -> np.ndarray:
         """The state matrix of the aeroelastic block (``aeroelastic_states``),
         batched over q̄ (psf), U (fps) and the leading axes of
         ``parameter_vector`` (default: this model's values at U)."""
@@ -377,7 +393,7 @@ class Model:
             _check_broadcast(q_psf=q, velocity_fps=velocity_fps)
         return self.module.aeroelastic_from_coefficients(self.aeroelastic_block(velocity_fps, parameter_vector), q)
 
-    def aeroelastic_block(self, velocity_fps, parameter_vector=None) -> tuple:
+    def aeroelastic_block(self, velocity_fps: ArrayLike, parameter_vector: ArrayLike | None = None) -> tuple:
         """The generated ``aeroelastic_coefficients`` at U (fps): what the
         aeroelastic block needs, affine in q̄ (``module.aeroelastic_from_coefficients``
         combines them at any q̄); for a given ``parameter_vector``, from the
@@ -408,7 +424,9 @@ class Model:
         velocity = check_condition("velocity_fps", velocity_fps)
         return self.module.aeroelastic_block_coefficients(parameter_vector, velocity)
 
-    def state_space(self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None):
+    def state_space(
+        self, q_psf: float, velocity_fps: float, reference_speed_fps: float | None = None
+    ) -> control.StateSpace:
         """The complete linear model at one condition as ``control.StateSpace``,
         with the model's state, input and output names."""
         import control
@@ -421,21 +439,21 @@ class Model:
             name=f"bact_q{float(q_psf):g}_U{float(velocity_fps):g}".replace(".", "p"),
         )  # fmt: skip
 
-    def second_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
+    def second_order(self, q_psf: ArrayLike, velocity_fps: ArrayLike) -> dict[str, np.ndarray]:
         """The Eq 18 matrices (``EQ18_NAMES``)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
         _check_broadcast(q_psf=q, velocity_fps=velocity)
         return self.module.second_order_matrices(self._parameters_for(velocity), q, velocity)
 
-    def first_order(self, q_psf, velocity_fps) -> dict[str, np.ndarray]:
+    def first_order(self, q_psf: ArrayLike, velocity_fps: ArrayLike) -> dict[str, np.ndarray]:
         """The Eq 22 matrices: A and the inputs' B_ddot, B_dot, B_0, B_w."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
         velocity = check_condition("velocity_fps", velocity_fps)
         _check_broadcast(q_psf=q, velocity_fps=velocity)
         return self.module.first_order_matrices(self._parameters_for(velocity), q, velocity)
 
-    def equilibrium(self, q_psf, theta_t_rad, delta_rad=None) -> np.ndarray:
+    def equilibrium(self, q_psf: ArrayLike, theta_t_rad: ArrayLike, delta_rad: ArrayLike | None = None) -> np.ndarray:
         """Eq 19: q_0 (``coordinate_names``, ft and rad) for turntable angle and
         surface angles in rad (last axis in ``surface_names`` order; default all zero)."""
         q = check_condition("q_psf", q_psf, allow_zero=True)
@@ -522,7 +540,7 @@ def _entry_place(path: Path, name: str) -> str:
 
 def load_model(
     overrides: Mapping[str, float] | None = None,
-    parameter_file=None,
+    parameter_file: str | Path | None = None,
     module: ModuleType | None = None,
     model_dir: str | Path | None = None,
 ) -> Model:

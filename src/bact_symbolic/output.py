@@ -60,7 +60,7 @@ def check_output_path(out: str | os.PathLike | None, option: str = "--out") -> P
 
 
 @contextmanager
-def path_errors(option: str, out) -> Iterator[None]:
+def path_errors(option: str, out: str | os.PathLike) -> Iterator[None]:
     """An OSError of a path's checks (a name too long, a loop of links) as an InputError naming ``option``."""
     try:
         yield

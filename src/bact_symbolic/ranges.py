@@ -22,12 +22,16 @@ import argparse
 import functools
 import math
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.errors import InputError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 #: Plain decimal or scientific notation: ``12``, ``-0.5``, ``.5``, ``3.``, ``1.2e-3``.
 NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
@@ -133,7 +137,7 @@ class Range:
         """Why a number is refused: the number as given and the range."""
         return f"{_shortened(text)} is outside the {self.quantity} range {self}"
 
-    def verify(self, value) -> float | int:
+    def verify(self, value: object) -> float | int:
         """``value`` (a number, or its text read strictly) if it lies in the range; else ValueError saying why."""
         if isinstance(value, str):
             text = value.strip()
@@ -156,21 +160,21 @@ class Range:
             raise ValueError(self.refusal(text))
         return int(number) if self.integer else number
 
-    def check(self, value, where: str) -> float | int:
+    def check(self, value: object, where: str) -> float | int:
         """``verify`` with InputError naming ``where`` (an option, or file, line and column)."""
         try:
             return self.verify(value)
         except ValueError as error:
             raise InputError(f"{where}: {error}") from None
 
-    def check_array(self, values, where: str) -> np.ndarray:
+    def check_array(self, values: ArrayLike, where: str) -> np.ndarray:
         """Every entry of ``values`` in the range; else InputError naming ``where`` and the first outlier."""
         array = np.asarray(values, dtype=float)
         for value in array.reshape(-1):
             self.check(float(value), where)
         return array
 
-    def argument(self):
+    def argument(self) -> Callable[[str], float | int]:
         """An argparse ``type``: the option's text read strictly and checked here; argparse
         reports a refusal as ``argument OPTION: <number> is outside the ... range ...``."""
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.io
@@ -27,6 +28,9 @@ from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.finite import require_finite
 from bact_symbolic.model import Model, check_condition, check_scalar
 from bact_symbolic.output import check_output_file, write_file
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -85,7 +89,7 @@ def check_mass(model: Model, q: np.ndarray, velocity: float) -> None:
         )
 
 
-def mat_contents(model: Model, q_psf, velocity_fps: float) -> dict[str, object]:
+def mat_contents(model: Model, q_psf: ArrayLike, velocity_fps: float) -> dict[str, object]:
     """The variables of the ``.mat`` file (name → value for ``savemat``)."""
     q = np.atleast_1d(check_condition("q_psf", q_psf, allow_zero=True)).astype(float)
     if q.ndim != 1:
@@ -122,7 +126,7 @@ def is_export(path: Path) -> bool:
     return value.dtype.kind == "U" and value.size == 1 and str(value.reshape(-1)[0]) == GENERATOR
 
 
-def write_mat(model: Model, q_psf, velocity_fps: float, path: str | Path, option: str = "path") -> MatExport:
+def write_mat(model: Model, q_psf: ArrayLike, velocity_fps: float, path: str | Path, option: str = "path") -> MatExport:
     """Write the ``.mat`` file (all or nothing: a temporary file, then renamed),
     replacing one that is there; errors name ``option`` (the CLI's ``--out``)."""
     path = check_output_file(path, ".mat", option=option)
