@@ -116,6 +116,9 @@ def test_a_parameter_file_value_may_be_a_plain_number_in_the_models_unit(tmp_pat
         plain.write_text(good.replace(line, f"K_theta = {bad}"))
         with pytest.raises(ParameterError, match=r"K_theta must be a number or a table with a 'value'"):
             load_parameters(plain)
+    plain.write_text("K_theta = 3300\n" + good.replace(line, ""))  # above every table: not a parameter
+    with pytest.raises(ParameterError, match=r"K_theta is outside every table: a parameter goes in a table such as"):
+        load_parameters(plain)
 
 
 def test_a_parameter_file_may_start_with_a_byte_order_mark(tmp_path):

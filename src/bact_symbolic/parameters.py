@@ -151,7 +151,10 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
         if section == "turbulence":
             continue
         if not isinstance(table, dict):
-            raise ParameterError(f"{path}: {section} must be a table of parameters")
+            # (found by review: a plain number above the first table read as a table's name)
+            raise ParameterError(
+                f"{path}: {section} is outside every table: a parameter goes in a table such as [parameters]"
+            )
         for name, entry in table.items():
             if isinstance(entry, int | float) and not isinstance(entry, bool):
                 entry = {"value": entry}  # a plain number: the value in the model's unit
