@@ -611,7 +611,9 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog="python -m bact_symbolic.derivation", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--system", default=None, help="system file (default: derivation/bact-system.toml)")
     parser.add_argument("--out", default=None, help="model folder to write (default: generated/ of a source checkout)")
     parser.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")

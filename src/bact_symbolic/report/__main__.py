@@ -13,6 +13,7 @@ from bact_symbolic.report.latex import ReportError
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
+        allow_abbrev=False,
         prog="python -m bact_symbolic.report",
         description="Write the derivation report's LaTeX and figures (and with --pdf, its PDF).",
     )
