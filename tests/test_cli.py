@@ -127,6 +127,10 @@ def test_frf_gives_no_phase_where_the_response_is_zero(paper_parameters):
     for extra in ([], ["--controller", str(EXAMPLE)]):
         rows = bact("frf", "--q-psf", "125", "--points", "5", *extra).stdout.splitlines()[2:]
         assert rows[0].split()[-1] == "-" and all(row.split()[-1] != "-" for row in rows[1:]), rows
+        # whatever the grid (found by review: below the resonance, 1e-12 of the grid's largest let it through)
+        for top in ("0.05", "0.1", "1e-3"):
+            data = bact_json("frf", "--q-psf", "125", "--f-max-hz", top, "--points", "3", *extra)
+            assert data["phase_deg"][0] is None and None not in data["phase_deg"][1:], (top, extra, data["phase_deg"])
 
 
 def test_frf_above_flutter_says_the_open_loop_is_unstable():
@@ -399,7 +403,7 @@ def test_eig_frf_and_rms_past_the_apparent_mass_singularity_say_the_model_is_not
 
 
 def test_the_closed_loop_commands_past_the_apparent_mass_singularity_say_the_model_is_not_valid(
-    paper_parameters, capsys
+    paper_parameters, capsys, tmp_path
 ):
     """Found by review: with --controller, eig gave no note past the singularity, and frf, rms and
     margins blamed the loop ("unstable ... unbounded", "unstable as it is"); the plant is not valid
@@ -422,6 +426,14 @@ def test_the_closed_loop_commands_past_the_apparent_mass_singularity_say_the_mod
         assert cli.main([*command, "--q-psf", repr(1.5 * singular), *loop]) == 2
         err = capsys.readouterr().err
         assert "apparent-mass singularity" in err and f"{singular:.6g} psf" in err and err.count("\n") == 1, err
+    # open loop: the figures too (found by review: bode blamed an unstable plant, psd "not below flutter")
+    where = ["--q-psf", repr(1.5 * singular), "--velocity-fps", "5"]
+    assert cli.main(["plot", "psd", *where, "--out", str(tmp_path / "psd")]) == 2
+    err = capsys.readouterr().err
+    assert "apparent-mass singularity" in err and err.count("\n") == 1 and not (tmp_path / "psd").exists(), err
+    assert cli.main(["plot", "bode", *where, "--out", str(tmp_path / "bode")]) == 0
+    out = capsys.readouterr().out
+    assert "not valid" in out and f"{singular:.6g} psf" in out and "unstable" not in out, out
 
 
 def test_a_singular_structural_mass_is_named_as_such_not_as_cancelled_by_the_apparent_mass(capsys):
@@ -440,6 +452,11 @@ def test_a_singular_structural_mass_is_named_as_such_not_as_cancelled_by_the_app
             err = capsys.readouterr().err
             assert "structural mass M_s itself is singular" in err and "apparent" not in err, err
             assert err.count("\n") == 1, err
+        # at 0 psf there is no model at all: refused as such (found by review: "no solution (Singular matrix)")
+        for command in (["eig"], ["frf", "--points", "3"]):
+            assert cli.main([*command, *singular, *extra, "--q-psf", "0"]) == 2
+            err = capsys.readouterr().err
+            assert "structural mass M_s itself is singular" in err and err.count("\n") == 1, err
 
 
 def test_a_mode_named_structural_mode_is_not_called_structural_mode_mode():

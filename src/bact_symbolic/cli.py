@@ -160,18 +160,23 @@ def _mass_singularity_at(model, q_psf: float, velocity_fps: float) -> float | No
 
 
 def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | None:
-    """The note that the model is not valid at q̄ (psf), U (fps): at or past its mass singularity."""
+    """The note that the model is not valid at q̄ (psf), U (fps): at or past its mass
+    singularity. At 0 psf a singular structural mass leaves no model at all: refused
+    (ModelAnswerError naming --q-psf), before the matrices' solve fails."""
     singular = _mass_singularity_at(model, q_psf, velocity_fps)
     if singular is None:
         return None
     if singular == 0:  # (found by review: a singular M_s was said to be cancelled by the apparent mass)
+        if q_psf == 0:
+            refuse_past_mass_singularity(model, q_psf, velocity_fps, "--q-psf")
         return (
             f"note: the model is not valid here: at {velocity_fps:g} fps its structural mass M_s itself is "
-            "singular, as bact flutter reports (a mass singularity at 0 psf)"
+            "singular (bact flutter reports a mass singularity at 0 psf)"
         )
+    # (not "as bact flutter reports": found by review, flutter may come first)
     return (
         f"note: the model is not valid here: at {velocity_fps:g} fps its mass matrix M_s - M_a is singular at "
-        f"{singular:.6g} psf (the quasi-steady apparent mass cancels the structural mass), as bact flutter reports"
+        f"{singular:.6g} psf (the quasi-steady apparent mass cancels the structural mass)"
     )
 
 
@@ -403,7 +408,8 @@ def _cmd_frf(args) -> int:
     mach = args.mach
     f = _frequency_range(args)
     model = _model(args)
-    response = frequency_response(model, q, velocity, f, args.input, args.output)
+    invalid = _mass_singularity_note(model, q, velocity)
+    response = frequency_response(model, q, velocity, f, args.input, args.output, rounding=True)
     magnitude, phase = response_columns(response)
     unit = response.units[args.output]
     growth = _open_loop_growth(model, q, velocity)  # (a non-finite model is refused below, by its response)
@@ -419,7 +425,7 @@ def _cmd_frf(args) -> int:
         "magnitude": magnitude,
         "phase_deg": phase,
     }
-    note = _mass_singularity_note(model, q, velocity) or _plant_note(growth)
+    note = invalid or _plant_note(growth)
     if note:  # (the text's note, for a JSON reader too)
         payload["note"] = note.removeprefix("note: ")
 
@@ -435,10 +441,8 @@ def _cmd_frf(args) -> int:
 def response_columns(response: FrequencyResponse) -> tuple[np.ndarray, list[float | None]]:
     """A one-channel response's magnitude and phase (deg), the phase None where it is not
     defined (a zero of the response to working precision: an accelerometer at 0 Hz)."""
-    from bact_symbolic.analysis.frequency import phase_defined
-
     # (found by review: the phase at such a zero was the nearest frequency's, 3 Hz away on a coarse grid)
-    defined = phase_defined(response.response[:, 0, 0])
+    defined = response.phase_defined[:, 0, 0]
     phase = [float(p) if ok else None for p, ok in zip(response.phase_deg[:, 0, 0], defined, strict=True)]
     return response.magnitude[:, 0, 0], phase
 
@@ -526,6 +530,7 @@ def _cmd_eig(args) -> int:
     q = args.q_psf
     velocity = args.velocity_fps
     mach = args.mach
+    note = _mass_singularity_note(model, q, velocity)
     A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
     values = np.linalg.eigvals(A)
     values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
@@ -542,7 +547,6 @@ def _cmd_eig(args) -> int:
         "damping_ratio": damping,
         "stable": bool(np.all(values.real < _marginal())),
     }
-    note = _mass_singularity_note(model, q, velocity)
     if note:
         payload["note"] = note.removeprefix("note: ")
 
@@ -668,12 +672,14 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             f = _plot_frequencies(args, name)
             output = args.output or _preferred(model.sensor_names, figures.output)
             q_bode = figures.q_psf if q is None else q
-            response = frequency_response(model, q_bode, velocity, f, inputs, output)
+            # (found by review: past a mass singularity the figure blamed an unstable plant, as frf did)
+            invalid = _mass_singularity_note(model, q_bode, velocity)
+            response = frequency_response(model, q_bode, velocity, f, inputs, output, rounding=True)
             growth = _open_loop_growth(model, q_bode, velocity)
-            note = _plant_note(growth)
+            note = invalid or _plant_note(growth)
             notes += [note] if note else []
             stem = "bode" if args.input is None and args.output is None else f"bode_{output}_{'_'.join(inputs)}"
-            unstable = bool(growth > _marginal())
+            unstable = bool(growth > _marginal()) and invalid is None
             files += plots.bode_plot(
                 response, out / stem, f_max_hz=float(f[-1]), f_min_hz=float(f[0]), unstable_plant=unstable
             )
@@ -685,6 +691,7 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             q_psd = 0.9 * flutter.q_psf if q is None else q
             if q_psd == 0:
                 raise InputError("--q-psf: at 0 psf there are no airloads: the response to turbulence is zero")
+            refuse_past_mass_singularity(model, q_psd, velocity, "--q-psf" if q is not None else "psd")
             try:
                 psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
             except InputError as error:

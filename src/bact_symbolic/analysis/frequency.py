@@ -285,12 +285,44 @@ def _evaluate_solve(A, B, C, D, s):
     return result
 
 
+def rounding_floor(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, points: ArrayLike) -> np.ndarray:
+    """The size of the rounding in C (sI − A)⁻¹ B + D at each complex point s, real
+    (n_f, p, m): 16 n eps (|C| |X| + |D|), X = (sI − A)⁻¹ B, n the states (16 times
+    the rounding bound n eps of the sums that form each entry). A response not above
+    it is zero to working precision: its terms cancel, and the computed value is
+    their rounding (an accelerometer at 0 Hz: a static deflection has no acceleration).
+    A (n, n) and the others of one system; a singular sI − A gives inf there."""
+    A, B, C, D = (np.asarray(x) for x in (A, B, C, D))
+    n, m = A.shape[-1], B.shape[-1]
+    s = np.asarray(points, dtype=complex).reshape(-1)
+    floor = np.empty((s.size, C.shape[-2], m))
+    chunk = max(1, _CHUNK_ELEMENTS // (n * (n + m)))
+    for start in range(0, s.size, chunk):
+        w = s[start : start + chunk]
+        resolvent = w[:, None, None] * np.eye(n) - A
+        try:
+            X = np.linalg.solve(resolvent, np.broadcast_to(B, (w.size, n, m)))
+        except np.linalg.LinAlgError:  # (one point on a pole: each on its own)
+            X = np.stack([_solved_or_inf(r, B) for r in resolvent])
+        floor[start : start + chunk] = np.abs(C) @ np.abs(X) + np.abs(D)
+    return 16 * n * np.finfo(float).eps * floor
+
+
+def _solved_or_inf(resolvent: np.ndarray, B: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(resolvent, B)
+    except np.linalg.LinAlgError:
+        return np.full(B.shape, np.inf)
+
+
 @dataclass(frozen=True)
 class FrequencyResponse:
     """Response per degree of command at one condition.
 
     ``response`` is complex (n_f, n_outputs, n_inputs); ``units`` gives each
-    output's unit per degree (g/deg, deg/deg, ft/deg)."""
+    output's unit per degree (g/deg, deg/deg, ft/deg); ``rounding`` (where
+    asked for: ``rounding_floor`` in the same units, else None) the size of
+    each entry's rounding."""
 
     frequency_hz: np.ndarray
     response: np.ndarray
@@ -299,6 +331,7 @@ class FrequencyResponse:
     units: dict[str, str]
     q_psf: float
     velocity_fps: float
+    rounding: np.ndarray | None = None
 
     @property
     def magnitude(self) -> np.ndarray:
@@ -309,23 +342,33 @@ class FrequencyResponse:
     def phase_deg(self) -> np.ndarray:
         """Phase in deg, unwrapped along frequency. Where the response is zero
         (an accelerometer at 0 Hz, a channel without effect) the phase is
-        undefined and takes the value of the nearest frequency where it is
-        defined (0 for a channel that is zero everywhere)."""
-        return unwrapped_phase_deg(self.response)
+        undefined (``phase_defined``) and takes the value of the nearest
+        frequency where it is defined (0 for a channel that is zero everywhere)."""
+        return unwrapped_phase_deg(self.response, rounding=self.rounding)
+
+    @property
+    def phase_defined(self) -> np.ndarray:
+        """Where the phase is defined (boolean, as ``response``): see ``phase_defined``."""
+        return phase_defined(self.response, rounding=self.rounding)
 
 
-def phase_defined(response: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Where the phase of a response is defined: its magnitude above 1e-12 of its
-    largest along ``axis`` (not at a zero to working precision, such as an
-    accelerometer's at 0 Hz, where the computed value is rounding)."""
+def phase_defined(response: np.ndarray, axis: int = 0, rounding: np.ndarray | None = None) -> np.ndarray:
+    """Where the phase of a response is defined: the response above its rounding
+    (``rounding_floor``, where given: not a zero to working precision, such as an
+    accelerometer's at 0 Hz, whatever the grid), else above 1e-12 of its largest
+    magnitude along ``axis``."""
     magnitude = np.abs(np.asarray(response, dtype=complex))
+    if rounding is not None:
+        # (found by review: 1e-12 of the largest on a grid below the resonance, 0 to 0.05 Hz, let
+        # the rounding at 0 Hz through as a phase)
+        return magnitude > rounding
     return magnitude > 1e-12 * magnitude.max(axis=axis, keepdims=True)
 
 
-def unwrapped_phase_deg(response: np.ndarray, axis: int = 0) -> np.ndarray:
+def unwrapped_phase_deg(response: np.ndarray, axis: int = 0, rounding: np.ndarray | None = None) -> np.ndarray:
     """Unwrapped phase (deg) along ``axis``, zeros bridged by their nearest defined neighbour."""
     values = np.moveaxis(np.asarray(response, dtype=complex), axis, 0)
-    defined = phase_defined(values)
+    defined = np.moveaxis(phase_defined(response, axis, rounding), axis, 0)
     index = np.arange(values.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1))
     # nearest defined sample: the next one after, else the last one before
     after = np.where(defined, index, values.shape[0])
@@ -353,10 +396,12 @@ def frequency_response(
     frequency_hz: ArrayLike,
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
+    rounding: bool = False,
 ) -> FrequencyResponse:
     """Frequency response at q̄ (psf) and U (fps) from surface commands
     (the model's surface names; default all) to outputs (default all), per
-    degree of command, at ``frequency_hz`` (Hz)."""
+    degree of command, at ``frequency_hz`` (Hz); with ``rounding``, the size
+    of each entry's rounding too (``rounding_floor``: one more solve a frequency)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = surface_names(model, inputs)
     chosen_outputs = checked_names(outputs, model.output_names, "output")
@@ -365,17 +410,19 @@ def frequency_response(
         raise InputError("frequency_response takes one condition (scalar q_psf and velocity_fps)")
     columns = [m.inputs.index(model.command_input(name)) for name in chosen_inputs]
     rows = [m.outputs.index(name) for name in chosen_outputs]
-    G = evaluate(m.A, m.B[:, columns], m.C[rows], m.D[np.ix_(rows, columns)], 2 * np.pi * f)
+    system = (m.A, m.B[:, columns], m.C[rows], m.D[np.ix_(rows, columns)])
+    G = evaluate(*system, 2 * np.pi * f)
     units = {name: per_degree(m.output_units[name]) for name in chosen_outputs}
-    G = G * np.array([units[name][1] for name in chosen_outputs])[:, None]
+    factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
     return FrequencyResponse(
         frequency_hz=f,
-        response=G,
+        response=G * factors,
         inputs=chosen_inputs,
         outputs=chosen_outputs,
         units={name: unit for name, (unit, _) in units.items()},
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
+        rounding=rounding_floor(*system, 2j * np.pi * f) * factors if rounding else None,
     )
 
 

@@ -88,6 +88,7 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     q = args.q_psf
     velocity = args.velocity_fps
     mach = args.mach
+    note = cli._mass_singularity_note(model, q, velocity)
     result = closed_loop_eigenvalues(model, controller, q, velocity)
     values = result.s
     magnitude = np.abs(values)
@@ -106,7 +107,6 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         "damping_ratio": damping,
         "stable": result.stable,
     }
-    note = cli._mass_singularity_note(model, q, velocity)
     if note:
         payload["note"] = note.removeprefix("note: ")
 
@@ -142,7 +142,7 @@ def frf(args: argparse.Namespace, model: Model) -> int:
     try:
         f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
         response = closed_loop_frequency_response(
-            model, controller, q, velocity, f, args.input, args.output, f_max_option
+            model, controller, q, velocity, f, args.input, args.output, f_max_option, rounding=True
         )
     except UnstableLoop as error:  # the condition's fault, as for rms
         raise ModelAnswerError(f"--q-psf: {error}") from None
@@ -310,7 +310,9 @@ def _closed_loop_bode(args, model, controller):
     option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
     cli.refuse_past_mass_singularity(model, q, args.velocity_fps, option)  # (the plant's fault, not the loop's)
     try:
-        return closed_loop_frequency_response(model, controller, q, args.velocity_fps, f, inputs, output, f_max_option)
+        return closed_loop_frequency_response(
+            model, controller, q, args.velocity_fps, f, inputs, output, f_max_option, rounding=True
+        )
     except UnstableLoop as error:
         raise ModelAnswerError(f"{option}: {error}") from None
 

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
-from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at
+from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at, rounding_floor
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
@@ -93,12 +93,14 @@ def closed_loop_frequency_response(
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
     top_option: str = "frequency_hz",
+    rounding: bool = False,
 ) -> FrequencyResponse:
     """Closed-loop frequency response at q̄ (psf), U (fps) from surface
     commands (default: those the controller does not drive) to closed-loop
     outputs (default: the plant's), per degree of command, at
     ``frequency_hz`` (Hz). The loop must be stable; a digital loop's ends at
-    the Nyquist frequency (a higher one is refused naming ``top_option``)."""
+    the Nyquist frequency (a higher one is refused naming ``top_option``); with
+    ``rounding``, the size of each entry's rounding too (``rounding_floor``)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = default_inputs(model, controller) if inputs is None else _surface_inputs(model, inputs)
     loop = _stable_loop(model, controller, q_psf, velocity_fps)
@@ -112,18 +114,20 @@ def closed_loop_frequency_response(
     rows = [loop.outputs.index(name) for name in chosen_outputs]
     omega = 2 * np.pi * f
     points = np.exp(1j * omega * loop.dt) if loop.digital else 1j * omega
-    G = evaluate_at(loop.A, loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)], points)
+    system = (loop.A, loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)])
+    G = evaluate_at(*system, points)
     units = {name: per_degree(loop.output_units[name]) for name in chosen_outputs}
-    G = G * np.array([units[name][1] for name in chosen_outputs])[:, None]
+    factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
     units = {name: unit for name, (unit, _) in units.items()}
     return FrequencyResponse(
         frequency_hz=f,
-        response=G,
+        response=G * factors,
         inputs=tuple(_surface_of(model, name) for name in chosen_inputs),
         outputs=chosen_outputs,
         units=units,
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
+        rounding=rounding_floor(*system, points) * factors if rounding else None,
     )
 
 
