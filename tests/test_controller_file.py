@@ -9,6 +9,13 @@ import controllers
 from bact_symbolic.controller.file import load_controller, make_controller, write_controller
 from bact_symbolic.errors import InputError
 
+
+def sparse_zeros(shape: tuple[int, int]):
+    from scipy.sparse import csc_matrix
+
+    return csc_matrix(np.zeros(shape))
+
+
 GOOD = controllers.CONTROLLERS["mimo"]
 
 
@@ -156,6 +163,12 @@ def test_bad_toml_is_refused_naming_file_and_key(model, tmp_path, change, messag
         ({"dt": -1.0}, "key dt: must be zero"),
         ({"D": None}, "missing key D"),
         ({"dt": np.inf}, "key dt: must be finite, got inf"),  # (not np.float64(inf), found by review)
+        # found by a MATLAB user's review: what MATLAB gives, said in MATLAB's terms
+        ({"dt": -1.0}, "(MATLAB's Ts = -1, a sample period left unspecified: give it)"),
+        ({"inputs": np.array(["tei,teo", "pitch"], dtype=object)}, "key inputs: 'tei,teo' is not one signal name"),
+        ({"dt": np.array([[np.array([[0.005]])]], dtype=object)}, "key dt: must be one number, got a cell array"),
+        ({"C": np.ones((2, 2)) * (1 + 1j)}, "key C: must hold real numbers, got complex ones"),
+        ({"D": sparse_zeros((2, 3))}, "key D: a sparse matrix: save it full (full(D))"),
     ],
 )
 def test_bad_mat_is_refused_naming_file_and_key(model, tmp_path, fields, message):
@@ -169,6 +182,20 @@ def test_bad_mat_is_refused_naming_file_and_key(model, tmp_path, fields, message
     with pytest.raises(InputError) as error:
         load_controller(tmp_path / "bad.mat", model)
     assert str(tmp_path / "bad.mat") in str(error.value) and message in str(error.value), str(error.value)
+
+
+def test_a_mat_struct_takes_every_field(model, tmp_path):
+    """Found by a MATLAB user's review: the digital matrices in the struct and dt = 0.005 beside
+    it as a variable read as a continuous controller; such a variable is refused, others ignored."""
+    struct = {
+        "inputs": np.array(["tei"], dtype=object), "outputs": np.array(["te_cmd"], dtype=object),
+        "A": np.array([[0.9]]), "B": np.array([[1.0]]), "C": np.array([[-0.004]]), "D": np.array([[-0.01]]),
+    }  # fmt: skip
+    savemat(tmp_path / "beside.mat", {"controller": struct, "dt": 0.005, "delay_samples": 1})
+    with pytest.raises(InputError, match=r"variable dt beside the struct controller: give every field in the str"):
+        load_controller(tmp_path / "beside.mat", model)
+    savemat(tmp_path / "notes.mat", {"controller": struct | {"dt": 0.005}, "notes": "designed at 170 psf"})
+    assert load_controller(tmp_path / "notes.mat", model).dt == 0.005
 
 
 def test_other_files_are_refused(model, tmp_path):
@@ -189,6 +216,7 @@ def test_other_files_are_refused(model, tmp_path):
         (b"MATLAB 7.3 MAT-file, Platform: GLNXA64".ljust(512, b" ") + b"\x89HDF\r\n\x1a\n", "an HDF5 file"),
         (b"\x89HDF\r\n\x1a\n" + bytes(600), "an HDF5 file (MATLAB v7.3, or Octave's -hdf5)"),  # Octave's -hdf5
         (b"# Created by Octave 8.4.0\n# name: controller\n# type: scalar struct\n", "an Octave text file"),
+        (b"\x1f\x8b\x08\x00" + bytes(200), "a gzip-compressed file (Octave's -zip)"),  # (scipy said "Mat 4 mopt")
     ],
 )
 def test_mat_formats_bact_does_not_read_are_named(model, tmp_path, head, kind):

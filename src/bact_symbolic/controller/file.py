@@ -129,7 +129,10 @@ def make_controller(
         raise InputError(f"{where('dt')}: a digital controller needs its sample period in s, got True")
     dt = _number(dt, where("dt"))
     if dt < 0:
-        raise InputError(f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}")
+        unspecified = " (MATLAB's Ts = -1, a sample period left unspecified: give it)" if dt == -1 else ""
+        raise InputError(
+            f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}{unspecified}"
+        )
     if dt > 0:
         ranges.SAMPLE_PERIOD_S.check(dt, f"{where('dt')} (0 for a continuous controller)")
     delay = _number(delay_samples, where("delay_samples"))
@@ -159,6 +162,11 @@ def _names(value, where: str) -> tuple[str, ...]:
     for name in names:
         if not isinstance(name, str) or not name:
             raise InputError(f"{where}: signal names must be non-empty strings, got {_show(name)}")
+        if "," in name:  # (found by review: a .mat's 'tei,teo' was refused as a wrong size of B)
+            raise InputError(
+                f"{where}: {name!r} is not one signal name: give each name on its own "
+                "(TOML [\"tei\", \"teo\"], MATLAB {'tei', 'teo'})"
+            )
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:
         raise InputError(f"{where}: {', '.join(repeated)} given more than once")
@@ -173,6 +181,10 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
     """A 2-D finite float array from a list of rows (or an array); an empty
     value takes ``empty_shape`` where given (a static gain's B and C)."""
     if isinstance(value, np.ndarray):
+        if value.dtype.kind == "c":
+            raise InputError(f"{where}: must hold real numbers, got complex ones")
+        if value.dtype.kind == "O":
+            raise InputError(f"{where}: must be a numeric matrix, got a cell array")
         if value.dtype.kind not in "iuf":
             raise InputError(f"{where}: must hold numbers, got an array of {value.dtype}")
         array = np.array(value, dtype=float)
@@ -203,6 +215,8 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
 
 def _number(value, where: str) -> float:
     if isinstance(value, np.ndarray):
+        if value.dtype.kind == "O":
+            raise InputError(f"{where}: must be one number, got a cell array")
         if value.size != 1 or value.dtype.kind not in "iuf":
             raise InputError(f"{where}: must be one number, got {_show(value)}")
         value = value.reshape(-1)[0]
@@ -295,6 +309,8 @@ def _unreadable_kind(path: Path) -> str | None:
         return "an HDF5 file (MATLAB v7.3, or Octave's -hdf5)"
     if head.startswith(b"# Created by Octave"):
         return "an Octave text file"
+    if head.startswith(b"\x1f\x8b"):
+        return "a gzip-compressed file (Octave's -zip)"
     return None
 
 
@@ -315,12 +331,21 @@ def _load_mat(path: Path) -> Controller:
     if isinstance(struct, np.ndarray) and struct.dtype.names:
         if struct.size != 1:
             raise InputError(f"{path}: variable controller must be one struct, got {struct.size}")
+        beside = [key for key in fields if key in (*REQUIRED_KEYS, *OPTIONAL_KEYS)]
+        if beside:  # (found by review: a dt beside the struct was ignored, and the loop read as continuous)
+            raise InputError(
+                f"{path}: variable {beside[0]} beside the struct controller: give every field in the struct "
+                f"(controller.{beside[0]}) or none"
+            )
         record = struct.reshape(-1)[0]
         fields = {name: record[name] for name in struct.dtype.names}
         section = "controller."
     for key in ("inputs", "outputs"):
         if key in fields:
             fields[key] = _mat_strings(fields[key], f"{path}: key {section}{key}")
+    for key, value in fields.items():
+        if hasattr(value, "toarray") and not isinstance(value, np.ndarray):  # (scipy's sparse matrices)
+            raise InputError(f"{path}: key {section}{key}: a sparse matrix: save it full (full({key}))")
     return _from_fields(fields, str(path), section)
 
 
