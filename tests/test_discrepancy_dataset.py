@@ -121,6 +121,16 @@ def test_empty_and_header_only_files(tmp_path):
         load_dataset(folder)
 
 
+def test_a_comment_line_is_refused_as_a_comment(tmp_path):
+    """Found by review: a first line "# TDT run log" was taken as the header, and refused as
+    missing the column q_psf; it is said to be a comment, which a data file does not have."""
+    folder = tmp_path / "flutter"
+    folder.mkdir()
+    (folder / "flutter.csv").write_text("# TDT run log, entry 3\nvelocity_fps,q_psf,frequency_hz\n400,150,4.1\n")
+    with pytest.raises(DatasetError, match=r"flutter\.csv, line 1: '# TDT run log' is a comment: a data file has none"):
+        load_dataset(folder)
+
+
 def test_missing_velocity_without_default(tmp_path):
     folder = tmp_path / "frf"
     folder.mkdir()

@@ -207,3 +207,20 @@ def test_a_fit_on_the_bound_of_its_range_says_so():
     )
     assert r"\texttt{factor} at the bound" in pinned.describe_tex(model)
     assert "bound" not in inside.describe(model)
+
+
+@pytest.mark.parametrize(
+    "value, sigma, text",
+    [
+        (12.031, 0.0486, "12.031 ± 0.049"),  # (it read "12 ± 0.0486": found by review)
+        (0.5199, 0.00123, "0.5199 ± 0.0012"),
+        (1.0595, 0.00071, "1.05950 ± 0.00071"),  # (it read "1.06 ± 0.00071", the value hidden)
+        (1234.0, 56.0, "1234 ± 56"),
+        (123456.0, 5600.0, "1.235e+05 ± 5.6e+03"),
+        (-0.25, 0.5, "-0.25 ± 0.50"),
+    ],
+)
+def test_a_fitted_value_is_shown_to_the_place_of_its_sigma(value, sigma, text):
+    from bact_symbolic.discrepancy.effects import value_with_sigma
+
+    assert value_with_sigma(value, sigma) == text

@@ -196,6 +196,24 @@ def test_example_from_a_separate_implementation():
     assert any("delay of" in finding["finding"] for finding in result["where"])
 
 
+@pytest.mark.slow
+def test_a_starting_model_that_is_not_the_papers_is_not_called_so(tmp_path):
+    """Found by review: a refit from a fitted model's folder was "the paper's model" in the
+    summary and the figures, and its parameters.toml said "Tables 1-5". A --set value (here
+    Table 1's own K_theta) makes the start another model, named "starting model"."""
+    from bact_symbolic.discrepancy import report
+
+    start = bact_symbolic.load_model(overrides={"K_theta": 3000.0})
+    assert report.baseline_label(bact_symbolic.load_model()) == "paper's model"
+    assert report.baseline_label(start) == "starting model"
+    result = run(PAPER_TABLE6, out=tmp_path / "out", model=start, workers=0)
+    summary = (tmp_path / "out" / "summary.md").read_text(encoding="utf-8")
+    assert "## Where the starting model and the data disagree" in summary and "paper's model" not in summary
+    title = (tmp_path / "out" / "model" / "parameters.toml").read_text(encoding="utf-8").splitlines()[0]
+    assert "the starting model's" in title and "Tables 1-5" not in title, title
+    assert result.selected  # (the same effects as from the paper's model: the same values)
+
+
 def test_paper_static_data_name_te_moment_effectiveness_and_c_malpha():
     """Table 6, experimental column: the TE pitch increment is about five
     times the model's and the θ_T increment 7 % below it; the workflow names

@@ -272,6 +272,11 @@ class _Table:
             raise DatasetError(f"{self.name}, line 1: the file has no header")
         (header_line, header_cells), rows = records[0], records[1:]
         header = [cell.strip() for cell in header_cells]
+        if header[0].startswith("#"):  # (found by review: a comment was refused as a header missing its columns)
+            raise DatasetError(
+                f"{self.name}, line {header_line}: {header[0][:40]!r} is a comment: a data file has none "
+                "(its first line is the header row; a note can go in a column of its own: extra columns are ignored)"
+            )
         seen = set()
         for number, column in enumerate(header, start=1):
             if column in seen and not column:

@@ -110,13 +110,25 @@ def _g(value: float) -> str:
     return f"{value:.3g}"
 
 
+def value_with_sigma(value: float, sigma: float) -> str:
+    """``value ± σ``: σ to 2 significant digits and the value to the same decimal place
+    (12.031 ± 0.049, not 12 ± 0.0486: found by review, a value printed more coarsely than
+    its σ read as the value hidden); 3 significant digits where that would be unreadable."""
+    if not (math.isfinite(sigma) and sigma > 0 and math.isfinite(value)):
+        return f"{_g(value)} ± {_g(sigma)}"
+    decimals = 1 - math.floor(math.log10(sigma))
+    if decimals < 0 or decimals > 8 or abs(value) >= 1e6:
+        return f"{value:.4g} ± {sigma:.2g}"
+    return f"{value:.{decimals}f} ± {sigma:.{decimals}f}"
+
+
 def _pm(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, scale: float = 1.0) -> str:
-    """``value ± σ`` in text (3 significant digits)."""
+    """``value ± σ`` in text (``value_with_sigma``)."""
     sigma = sigmas.get(name, math.nan)
     text = _g(scale * values[name])
     if math.isinf(sigma):
         return f"{text} (not determined by the data)"
-    return f"{text} ± {_g(scale * sigma)}" if math.isfinite(sigma) else text
+    return value_with_sigma(scale * values[name], scale * sigma) if math.isfinite(sigma) else text
 
 
 def _pm_tex(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, scale: float = 1.0) -> str:

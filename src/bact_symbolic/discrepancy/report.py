@@ -14,9 +14,11 @@ import numpy as np
 from bact_symbolic.analysis.plots import _style, save
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.discrepancy.predict import Predictor, static_deflections_deg
+from bact_symbolic.discrepancy.workflow import is_paper_model
 
 if TYPE_CHECKING:
     from bact_symbolic.discrepancy.workflow import Result
+    from bact_symbolic.model import Model
 
 
 def _figure(rows: int, cols: int, width: float, height: float):
@@ -26,6 +28,13 @@ def _figure(rows: int, cols: int, width: float, height: float):
     return figure, figure.subplots(rows, cols, squeeze=False)
 
 
+def baseline_label(model: Model) -> str:
+    """What the fits start from, as the figures and the summary name it: "paper's model",
+    else "starting model" (found by review: a refit of a fitted model's folder was called the
+    paper's model)."""
+    return "paper's model" if is_paper_model(model) else "starting model"
+
+
 def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Path]:
     """One figure per condition: magnitude and phase of every channel."""
     dataset = result.dataset
@@ -33,8 +42,9 @@ def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Pat
     augmented = predictor.frf(result.final.model)
     written = []
     conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
-    label = result.final.key if result.selected else "paper's model"
     model = result.baseline.model
+    start = baseline_label(model)
+    label = result.final.key if result.selected else start
     words = model.surface_abbreviations
     for q, velocity in conditions:
         members = [i for i, c in enumerate(dataset.channels) if (c.q_psf, c.velocity_fps) == (q, velocity)]
@@ -43,13 +53,15 @@ def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Pat
         with _style():
             figure, axes = _figure(2 * len(outputs), len(inputs), 3.4 * len(inputs), 1.6 * 2 * len(outputs))
             legend = None  # the first axes with data: a grid cell without a channel has nothing to label
+            used = set()
             for i in members:
                 c = dataset.channels[i]
                 row, col = 2 * outputs.index(c.output), inputs.index(c.input)
+                used.add((row, col))
                 magnitude, phase = axes[row, col], axes[row + 1, col]
                 legend = legend or magnitude
                 magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
-                magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label="paper's model")
+                magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label=start)
                 magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
                 # every curve on the paper model's branch (noise-free, from the principal value at the
                 # first frequency): the data unwrapped from a first point near ±180 deg moved a panel a turn
@@ -64,10 +76,16 @@ def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Pat
                 magnitude.set_ylabel(f"|G| ({unit})")
                 phase.set_ylabel("phase (deg)")
                 phase.set_xlabel("frequency (Hz)")
-            # below the grid, not inside one small axes: a long effect label would squeeze the layout to nothing
+            for row in range(0, 2 * len(outputs), 2):  # (found by review: an empty pair of axes, 0-1 ticks)
+                for col in range(len(inputs)):
+                    if (row, col) not in used:
+                        axes[row, col].set_visible(False)
+                        axes[row + 1, col].set_visible(False)
+            # below the grid, not inside one small axes: a long effect label would squeeze the layout to nothing;
+            # one column of labels where the figure is one column wide (found by review: cut at the right)
             handles, labels = legend.get_legend_handles_labels()
             labels = [textwrap.fill(text, 50) for text in labels]
-            figure.legend(handles, labels, loc="outside lower center", ncols=3)
+            figure.legend(handles, labels, loc="outside lower center", ncols=min(3, len(inputs)))
             figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
             written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
     return written
@@ -92,7 +110,10 @@ def residual_map(result: Result, folder: Path) -> list[Path]:
         # at least 3.2 in: with few channels a shorter figure leaves the axes no room (constrained layout)
         figure, axes = _figure(1, 2, 10.0, max(0.25 * len(channels) + 1.8, 3.2))
         image = None
-        for ax, fit, title in ((axes[0, 0], result.baseline, "paper's model"), (axes[0, 1], result.final, "augmented")):
+        for ax, fit, title in (
+            (axes[0, 0], result.baseline, baseline_label(result.baseline.model)),
+            (axes[0, 1], result.final, "augmented"),
+        ):
             values = np.full((len(channels), grid.size), np.nan)
             for k, (c, zm, zp) in enumerate(
                 zip(channels, fit.residuals.frf_magnitude, fit.residuals.frf_phase, strict=True)
@@ -125,11 +146,12 @@ def static_plot(result: Result, predictor: Predictor, folder: Path) -> list[Path
     with _style():
         figure, axes = _figure(1, 1, 7.0, 3.6)
         ax = axes[0, 0]
-        ax.plot(rows, s.pitch_deg - base, "s", color="tab:blue", label="paper's model")
-        ax.plot(rows, s.pitch_deg - augmented, "o", color="tab:red", label="augmented")
+        # model − measured, as the findings give it (found by review: the figure had the opposite sign)
+        ax.plot(rows, base - s.pitch_deg, "s", color="tab:blue", label=baseline_label(model))
+        ax.plot(rows, augmented - s.pitch_deg, "o", color="tab:red", label="augmented")
         ax.axhline(0, color="0.3", lw=0.8)
         ax.set_xticks(rows, labels, fontsize=8)
-        ax.set_ylabel("measured − model pitch (deg)")
+        ax.set_ylabel("model − measured pitch (deg)")
         ax.legend(loc="best")
         ax.set_title(f"{result.dataset.name}: static pitch ($\\theta_T + \\theta$)")
         return list(save(figure, folder / "static"))
@@ -139,6 +161,15 @@ def _fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}" if math.isfinite(value) else "–"
     return str(value)
+
+
+def _with_sigma(value, sigma) -> str:
+    """A fitted value and its σ (``effects.value_with_sigma``), "–" for what is not a number."""
+    if isinstance(value, float) and isinstance(sigma, float) and math.isfinite(value) and math.isfinite(sigma):
+        from bact_symbolic.discrepancy.effects import value_with_sigma
+
+        return value_with_sigma(value, sigma)
+    return f"{_fmt(value)} ± {_fmt(sigma)}"
 
 
 def summary(result: Result, files: bool = True) -> str:
@@ -166,7 +197,8 @@ def summary(result: Result, files: bool = True) -> str:
     for k, effect in enumerate(data["effects"], start=1):
         parameters = ", ".join(
             f"{name} = {_fmt(value)}"
-            + (f" ± {_fmt(effect['uncertainties'][name])}" if name in effect["uncertainties"] else "")
+            if name not in effect["uncertainties"]
+            else f"{name} = {_with_sigma(value, effect['uncertainties'][name])}"
             for name, value in effect["parameters"].items()
         )
         lines.append(
@@ -176,7 +208,7 @@ def summary(result: Result, files: bool = True) -> str:
     if data["correlations"]:
         lines += ["", "Correlation between the fitted parameters of the effects chosen together:", ""]
         lines += [f"- {c['first']} and {c['second']}: {c['correlation']:+.2f}" for c in data["correlations"]]
-    lines += ["", "## Where the paper's model and the data disagree", ""]
+    lines += ["", f"## Where the {baseline_label(result.baseline.model)} and the data disagree", ""]
     lines += [f"- {finding['finding']}" for finding in data["where"]]
     lines += [
         "",

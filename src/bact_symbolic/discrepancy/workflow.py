@@ -48,6 +48,11 @@ def derive_model(system_text: str, augmentations: tuple[Augmentation, ...]) -> D
     return DerivedModel(generate.render_model_folder(d), neutral)
 
 
+def is_paper_model(model: Model) -> bool:
+    """Whether the fits start from the shipped model with Tables 1–5 (not a --model folder, no --set)."""
+    return model.folder is None and not model.parameters.overridden
+
+
 @dataclass(frozen=True)
 class Correlation:
     """The correlation of two fitted parameters of different effects chosen together."""
@@ -510,10 +515,12 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     parameters = final.model.parameters
     parameters = replace(parameters, sources={**parameters.sources, **dict.fromkeys(fitted, source)})
     files = dict(derived.files)
+    # (found by review: a refit of a fitted model's folder said "Tables 1-5")
+    start = "Tables 1-5" if is_paper_model(result.baseline.model) else "the starting model's"
     if final.effects:
-        title = f"Parameter values of the model {result.dataset.name} calls for (Tables 1-5, {source})"
+        title = f"Parameter values of the model {result.dataset.name} calls for ({start}, {source})"
     else:  # (no effect named: nothing was fitted, found by review)
-        title = f"Parameter values of the model (Tables 1-5: bact discrepancy named no effect in {result.dataset.name})"
+        title = f"Parameter values of the model ({start}: bact discrepancy named no effect in {result.dataset.name})"
     manifest = json.loads(derived.files[MANIFEST_NAME])["parameters"]
     declared = [p["name"] for p in manifest]
     # an augmentation's parameters reach the fitted model as overrides, without units: the manifest has them
