@@ -196,6 +196,25 @@ def test_example_from_a_separate_implementation():
     assert any("delay of" in finding["finding"] for finding in result["where"])
 
 
+def test_the_figures_draw_each_model_as_a_curve_through_its_predictions():
+    """Found by review: the models were drawn at the measured frequencies alone, and on a
+    0.5 Hz grid a curve dipped between two peaks. The figure's curve (``frequency_response``
+    on a fine grid) holds the channel's own frequencies, and there it is the prediction the
+    fit compares with the data (``Predictor``, one batched solve: another path)."""
+    from bact_symbolic.discrepancy import report
+    from bact_symbolic.discrepancy.dataset import load_dataset
+    from bact_symbolic.discrepancy.predict import Predictor
+
+    dataset = load_dataset(EXAMPLE)
+    model = bact_symbolic.load_model()
+    predicted = Predictor(dataset).frf(model)
+    for channel, prediction in zip(dataset.channels, predicted, strict=True):
+        grid = report._curve_grid(channel.frequency_hz)
+        assert grid.size >= report.CURVE_POINTS and np.all(np.isin(channel.frequency_hz, grid))
+        curve = report._curve(model, channel, grid)
+        np.testing.assert_allclose(curve[np.isin(grid, channel.frequency_hz)], prediction, rtol=1e-10)
+
+
 @pytest.mark.slow
 def test_a_starting_model_that_is_not_the_papers_is_not_called_so(tmp_path):
     """Found by review: a refit from a fitted model's folder was "the paper's model" in the

@@ -17,6 +17,7 @@ from bact_symbolic.discrepancy.predict import Predictor, static_deflections_deg
 from bact_symbolic.discrepancy.workflow import is_paper_model
 
 if TYPE_CHECKING:
+    from bact_symbolic.discrepancy.dataset import Channel
     from bact_symbolic.discrepancy.workflow import Result
     from bact_symbolic.model import Model
 
@@ -35,11 +36,9 @@ def baseline_label(model: Model) -> str:
     return "paper's model" if is_paper_model(model) else "starting model"
 
 
-def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Path]:
+def frf_overlays(result: Result, folder: Path) -> list[Path]:
     """One figure per condition: magnitude and phase of every channel."""
     dataset = result.dataset
-    base = predictor.frf(result.baseline.model)
-    augmented = predictor.frf(result.final.model)
     written = []
     conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
     model = result.baseline.model
@@ -60,17 +59,24 @@ def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Pat
                 used.add((row, col))
                 magnitude, phase = axes[row, col], axes[row + 1, col]
                 legend = legend or magnitude
+                # the models as curves, on the measured frequencies and a fine grid between them (found by
+                # review: drawn on a 0.5 Hz grid alone, a curve dipped between two peaks where the model does not)
+                f = _curve_grid(c.frequency_hz)
+                base_curve = _curve(result.baseline.model, c, f)
+                augmented_curve = _curve(result.final.model, c, f)
                 magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
-                magnitude.semilogy(c.frequency_hz, np.abs(base[i]), "-", lw=1, color="tab:blue", label=start)
-                magnitude.semilogy(c.frequency_hz, np.abs(augmented[i]), "--", lw=1, color="tab:red", label=label)
+                magnitude.semilogy(f, np.abs(base_curve), "-", lw=1, color="tab:blue", label=start)
+                magnitude.semilogy(f, np.abs(augmented_curve), "--", lw=1, color="tab:red", label=label)
                 # every curve on the paper model's branch (noise-free, from the principal value at the
                 # first frequency): the data unwrapped from a first point near ±180 deg moved a panel a turn
-                base_phase = np.degrees(np.unwrap(np.angle(base[i])))
-                measured_phase = _beside(np.degrees(np.unwrap(np.radians(c.phase_deg))), base_phase)
+                base_phase = np.degrees(np.unwrap(np.angle(base_curve)))
+                measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
+                measured_phase = _beside(measured_phase, np.interp(c.frequency_hz, f, base_phase))
                 phase.plot(c.frequency_hz, measured_phase, ".", ms=2, color="0.4")
-                phase.plot(c.frequency_hz, base_phase, "-", lw=1, color="tab:blue")
-                augmented_phase = _beside(np.degrees(np.unwrap(np.angle(augmented[i]))), measured_phase)
-                phase.plot(c.frequency_hz, augmented_phase, "--", lw=1, color="tab:red")
+                phase.plot(f, base_phase, "-", lw=1, color="tab:blue")
+                augmented_phase = np.degrees(np.unwrap(np.angle(augmented_curve)))
+                augmented_phase = _beside(augmented_phase, np.interp(f, c.frequency_hz, measured_phase))
+                phase.plot(f, augmented_phase, "--", lw=1, color="tab:red")
                 unit = per_degree(model.output_units[c.output])[0]
                 magnitude.set_title(f"{words[c.input]} → {c.output.upper()}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
@@ -89,6 +95,26 @@ def frf_overlays(result: Result, predictor: Predictor, folder: Path) -> list[Pat
             figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
             written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
     return written
+
+
+#: Points of a model's curve in an FRF figure, evenly spaced over the channel's range (besides its own).
+CURVE_POINTS = 400
+
+
+def _curve_grid(frequency_hz: np.ndarray) -> np.ndarray:
+    """A channel's frequencies (Hz) and ``CURVE_POINTS`` more, evenly spaced over their range, sorted."""
+    return np.union1d(frequency_hz, np.linspace(frequency_hz.min(), frequency_hz.max(), CURVE_POINTS))
+
+
+def _curve(model: Model, channel: Channel, frequency_hz: np.ndarray) -> np.ndarray:
+    """The model's complex response per degree of command for the channel's condition, input and
+    output at ``frequency_hz`` (as ``Predictor.frf`` has it at the channel's own frequencies)."""
+    from bact_symbolic.analysis.frequency import frequency_response
+
+    response = frequency_response(
+        model, channel.q_psf, channel.velocity_fps, frequency_hz, channel.input, channel.output
+    )
+    return response.response[:, 0, 0]
 
 
 def _beside(phase_deg: np.ndarray, reference_deg: np.ndarray) -> np.ndarray:
@@ -236,7 +262,7 @@ def summary(result: Result, files: bool = True) -> str:
 def write(result: Result, out: Path, predictor: Predictor) -> list[Path]:
     written: list[Path] = []
     if result.dataset.channels:
-        written += frf_overlays(result, predictor, out)
+        written += frf_overlays(result, out)
         written += residual_map(result, out)
     if result.dataset.static is not None:
         written += static_plot(result, predictor, out)
