@@ -269,7 +269,9 @@ def test_command_line_json_and_outputs(tmp_path):
     for key in ("effect", "description", "parameters", "gap_before", "gap_after", "where", "ranking", "effects"):
         assert key in result
     assert all({"effect", "gap_after", "score"} <= set(row) for row in result["ranking"])
-    subprocess.run([*command, "--out", str(out)], check=True, capture_output=True)
+    written = subprocess.run([*command, "--out", str(out)], check=True, capture_output=True, text=True)
+    # --json is result.json (found by review: its seconds counted the writing of the outputs too)
+    assert json.loads(written.stdout) == json.loads((out / "result.json").read_text(encoding="utf-8"))
     expected = ("summary.md", "result.json", "static.png", "static.pdf", "model/bact_linear.py")
     expected += ("model/parameters.toml", "model/manifest.json", "model/system.toml")
     for name in expected:

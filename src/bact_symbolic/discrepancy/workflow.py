@@ -282,10 +282,10 @@ def run(
     with worker_pool(workers) as executor, threadpool_limits(limits=1):
         factory = ModelFactory(base, derive_model, executor)
         fitter = Fitter(dataset, noise, factory, mapper)
-        result = analyse(fitter, say, start)
+        result = analyse(fitter, say, start)  # (its seconds: the analysis, as result.json and --json both give it)
         if out is not None:
             write_outputs(result, Path(out), factory, fitter.predictor)
-        return replace(result, seconds=time.perf_counter() - start)
+        return result
 
 
 class _Progress:
