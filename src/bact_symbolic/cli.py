@@ -168,7 +168,7 @@ def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | No
         return None
     if singular == 0:  # (found by review: a singular M_s was said to be cancelled by the apparent mass)
         if q_psf == 0:
-            refuse_past_mass_singularity(model, q_psf, velocity_fps, "--q-psf")
+            raise _mass_refusal(singular, q_psf, velocity_fps, "--q-psf")
         return (
             f"note: the model is not valid here: at {velocity_fps:g} fps its structural mass M_s itself is "
             "singular (bact flutter reports a mass singularity at 0 psf)"
@@ -183,16 +183,21 @@ def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | No
 def refuse_past_mass_singularity(model: Model, q_psf: float, velocity_fps: float, option: str) -> None:
     """ModelAnswerError naming ``option`` where q̄ (psf) is at or past the model's mass singularity at U (fps)."""
     singular = _mass_singularity_at(model, q_psf, velocity_fps)
+    if singular is not None:
+        raise _mass_refusal(singular, q_psf, velocity_fps, option)
+
+
+def _mass_refusal(singular: float, q_psf: float, velocity_fps: float, option: str) -> ModelAnswerError:
+    """The refusal of q̄ (psf) at or past the mass singularity ``singular`` (psf; 0: the structural mass)."""
     if singular == 0:
-        raise ModelAnswerError(
+        return ModelAnswerError(
             f"{option}: the model is not valid at {velocity_fps:g} fps: its structural mass M_s itself is "
             "singular (bact flutter reports a mass singularity at 0 psf)"
         )
-    if singular is not None:
-        raise ModelAnswerError(
-            f"{option}: {q_psf:.6g} psf is at or past the apparent-mass singularity at {velocity_fps:g} fps "
-            f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
-        )
+    return ModelAnswerError(
+        f"{option}: {q_psf:.6g} psf is at or past the apparent-mass singularity at {velocity_fps:g} fps "
+        f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
+    )
 
 
 def _velocities(args) -> np.ndarray:

@@ -13,6 +13,7 @@ import numpy as np
 
 from bact_symbolic.analysis.plots import _style, save
 from bact_symbolic.analysis.signals import per_degree
+from bact_symbolic.discrepancy.effects import value_with_sigma
 from bact_symbolic.discrepancy.predict import Predictor, static_deflections_deg
 from bact_symbolic.discrepancy.workflow import is_paper_model
 
@@ -192,8 +193,6 @@ def _fmt(value) -> str:
 def _with_sigma(value, sigma) -> str:
     """A fitted value and its σ (``effects.value_with_sigma``), "–" for what is not a number."""
     if isinstance(value, float) and isinstance(sigma, float) and math.isfinite(value) and math.isfinite(sigma):
-        from bact_symbolic.discrepancy.effects import value_with_sigma
-
         return value_with_sigma(value, sigma)
     return f"{_fmt(value)} ± {_fmt(sigma)}"
 
