@@ -12,12 +12,15 @@ loop over the first ``--loop`` samples (BLAS on one thread; the two
 alternate for three rounds, each timed at its best), their ratio per
 sample, and
 that the two agree; with ``--workers`` also the whole ``run_montecarlo`` on
-a local Dask cluster.
+a local Dask cluster. Then the closed-loop rows (``--controller``: one
+search per row) over the first ``--closed`` samples, with the shipped LQG
+example and a static gain.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 
@@ -39,6 +42,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=5000)
     parser.add_argument("--loop", type=int, default=200)
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--closed", type=int, default=200)
     args = parser.parse_args()
     model = bact_symbolic.load_model()
     rng = np.random.default_rng(1)
@@ -91,6 +95,26 @@ def main() -> None:
             run_montecarlo(model, samples, 400.0, executor=where)
             seconds = time.perf_counter() - start
         print(f"  run_montecarlo on {args.workers} local Dask worker(s): {args.samples / seconds:10.0f} solves/s")
+    closed_loop(model, Samples(VARIED, samples.values[: args.closed], "bench"))
+
+
+def closed_loop(model, samples: Samples) -> None:
+    """Closed-loop rows per second (best of three runs), one core."""
+    from bact_symbolic.controller.file import load_controller, make_controller
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    loops = (
+        ("shipped LQG example (8 states)", load_controller(EXAMPLE, model)),
+        ("static gain tei -> te_cmd", make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]])),
+    )
+    for name, controller in loops:
+        best = math.inf
+        for _ in range(3):
+            start = time.perf_counter()
+            result = run_montecarlo(model, samples, 400.0, controller=controller)
+            best = min(best, time.perf_counter() - start)
+        kinds = {kind: result.rows.kind.count(kind) for kind in sorted(set(result.rows.kind))}
+        print(f"  closed loop, {name}: {len(samples) / best:8.0f} solves/s ({len(samples)} rows, {kinds})")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ import interrupts
 import numpy as np
 import pytest
 
+from bact_symbolic.controller.file import make_controller
 from bact_symbolic.distributed import executor
 from bact_symbolic.errors import InputError
 from bact_symbolic.uncertainty.distributions import Samples
@@ -68,6 +69,12 @@ def test_local_cluster_gives_the_in_process_result(model, in_process):
         assert where.workers == 2
         assert where.map(operator.neg, list(range(7))) == [-i for i in range(7)]
         assert_identical(run(model, samples(model), where), in_process)
+        # a closed-loop run (the controller travels with each chunk)
+        K = make_controller(["tei", "teo"], ["te_cmd"], [[-20.0]], [[1.0, -1.0]], [[-0.2]], [[0.0, 0.01]])
+        few = samples(model, count=9)
+        closed = run_montecarlo(model, few, 400.0, q_max_psf=300.0, executor=where, chunk_rows=4, controller=K)
+    assert_identical(closed, run_montecarlo(model, few, 400.0, q_max_psf=300.0, chunk_rows=4, controller=K))
+    assert closed.controller == K.source and "flutter" in closed.rows.kind
 
 
 @pytest.mark.slow

@@ -4,13 +4,17 @@ row, the input files, the statistics and the command line."""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import controllers
+import hand_closure
 import hand_reference
 from bact_symbolic.analysis.flutter import flutter_point, flutter_rows
 from bact_symbolic.cli import main
+from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.errors import InputError
 from bact_symbolic.uncertainty.distributions import (
     Samples,
@@ -20,6 +24,7 @@ from bact_symbolic.uncertainty.distributions import (
 )
 from bact_symbolic.uncertainty.montecarlo import Statistics, parameter_rows, run_montecarlo, summarize
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "bact_symbolic" / "data" / "examples"
 VARIED = ("K_theta", "K_h", "I_theta", "m", "zeta_theta", "C_Malpha", "C_Lalpha", "C_Mq", "C_Malphadot")
 
 
@@ -371,3 +376,90 @@ def test_a_default_mean_is_the_value_at_the_speed(model, tmp_path):
     for speed in (300.0, 400.0):
         (law,) = load_uncertainty(path, model, speed)
         assert f"mean {paper_tables.with_turbulence(speed)['L_t']:g}" in law.describe(), law.describe()
+
+
+# ------------------------------------------------------------------ closed loop (--controller)
+
+
+@pytest.mark.parametrize("name", ["mimo", "digital-delay"])
+def test_closed_loop_rows_match_the_hand_closure(model, paper_parameters, tmp_path, name):
+    """Each row's closed-loop flutter point against the hand closure of the hand-coded plant
+    with that row's parameters (tests/hand_closure.py: a scan and Brent on its eigenvalues)."""
+    K = load_controller(controllers.write(tmp_path, name), model)
+    samples = random_samples(model, 3, seed=21, spread=0.05)
+    result = run_montecarlo(model, samples, 400.0, rtol=1e-10, controller=K)
+    assert result.controller == K.source and result.to_json()["controller"] == K.source
+    for row in range(len(samples)):
+        q, f = hand_closure.flutter(hand_parameters(paper_parameters, samples, row), 400.0, K)
+        assert result.rows.kind[row] == "flutter"
+        np.testing.assert_allclose(result.rows.q_psf[row], q, rtol=1e-6)
+        np.testing.assert_allclose(result.rows.frequency_hz[row], f, rtol=1e-6)
+    # and the loop moves them: the open-loop rows are elsewhere (a dropped controller would pass otherwise)
+    open_loop = run_montecarlo(model, samples, 400.0)
+    assert np.all(np.abs(result.rows.q_psf / open_loop.rows.q_psf - 1) > 0.005)
+
+
+def test_a_zero_controller_gives_the_open_loop_rows_and_outcomes(model):
+    """u = 0·y: the closed loop is the plant, so every row (flutter, none in range, unstable
+    wind-off) is the open loop's, found by another kernel; the probability counts them alike."""
+    names = ("K_theta", "zeta_theta")
+    nominal = [model.parameters["K_theta"], model.parameters["zeta_theta"]]
+    values = np.array([nominal, [20 * nominal[0], nominal[1]], [nominal[0], -0.05], [0.9 * nominal[0], nominal[1]]])
+    data = Samples(names, values, "test")
+    K = make_controller(["tei"], ["te_cmd"], [], [], [], [[0.0]])
+    closed = run_montecarlo(model, data, 400.0, q_max_psf=200.0, q_threshold_psf=160.0, controller=K)
+    opened = run_montecarlo(model, data, 400.0, q_max_psf=200.0, q_threshold_psf=160.0)
+    assert closed.rows.kind == opened.rows.kind == ("flutter", "none", "unstable", "flutter")
+    np.testing.assert_allclose(closed.rows.q_psf, opened.rows.q_psf, rtol=1e-6)
+    np.testing.assert_allclose(closed.rows.frequency_hz, opened.rows.frequency_hz, rtol=1e-6)
+    assert closed.summary.probability_q_below == opened.summary.probability_q_below == 0.75
+    singular = Samples(("I_theta", "s_htheta"), np.array([[0.0, 0.0]]), "test")  # the structural mass wind-off
+    assert run_montecarlo(model, singular, 400.0, controller=K).rows.kind == ("mass-singularity",)
+
+
+def test_closed_loop_chunks_do_not_change_the_rows(model, tmp_path):
+    K = load_controller(controllers.write(tmp_path, "digital-mimo"), model)
+    samples = random_samples(model, 7, seed=5)
+    whole = run_montecarlo(model, samples, 400.0, controller=K, chunk_rows=7)
+    split = run_montecarlo(model, samples, 400.0, controller=K, chunk_rows=3)
+    assert whole.rows.kind == split.rows.kind and whole.rows.mode == split.rows.mode
+    np.testing.assert_array_equal(whole.rows.q_psf, split.rows.q_psf)
+
+
+def test_cli_closed_loop(tmp_path, capsys):
+    samples = tmp_path / "s.csv"
+    samples.write_text("K_theta,C_Malpha\n3000,1.49\n2900,1.55\n")
+    K = controllers.write(tmp_path, "static")
+    argv = ["montecarlo", "--samples-file", str(samples), "--controller", str(K)]
+    assert main([*argv, "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["controller"] == str(K) and [s["kind"] for s in payload["samples"]] == ["flutter", "flutter"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.startswith(f"Monte Carlo flutter at 400 fps, closed loop with {K}: 2 samples")
+    assert main([*argv[:-1], str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bact: error: ") and "missing.toml" in err and len(err.strip().splitlines()) == 1
+    bad = tmp_path / "bad.toml"
+    bad.write_text(controllers.CONTROLLERS["static"].replace('"tei"', '"tie"'))
+    assert main([*argv[:-1], str(bad)]) == 2
+    assert "tie" in capsys.readouterr().err
+
+
+def test_the_shipped_examples_wind_off_outcomes_are_the_hand_closures(model, paper_parameters):
+    """The example uncertainty file with the shipped LQG loop: the loop removes most of the
+    pitch mode's structural damping wind-off, so samples with less of it are unstable at
+    q̄ = 0. Each row's wind-off stability is the hand closure's, and the rows that are
+    stable there have their first instability above where the hand closure is still stable."""
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    laws = load_uncertainty(EXAMPLES / "uncertainty" / "stiffness-and-aero.toml", model, 400.0)
+    samples = sample_parameters(laws, 40, 0, "example", model.positive_parameters)
+    K = load_controller(EXAMPLE, model)
+    result = run_montecarlo(model, samples, 400.0, controller=K)
+    assert {"unstable", "divergence"} <= set(result.rows.kind)
+    for row in range(len(samples)):
+        p = hand_parameters(paper_parameters, samples, row)
+        assert (result.rows.kind[row] == "unstable") == (not hand_closure.stable(p, 0.0, 400.0, K)), row
+        if result.rows.kind[row] != "unstable":
+            q = result.rows.q_psf[row]
+            assert hand_closure.stable(p, 0.999 * q, 400.0, K) and not hand_closure.stable(p, 1.001 * q, 400.0, K)

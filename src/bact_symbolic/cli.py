@@ -21,7 +21,7 @@ Every analysis takes ``--model DIR`` (a model folder: ``bact derive --out``,
 or ``bact discrepancy --out``'s ``model/``) and ``--set NAME=VALUE``
 (repeatable: any parameter of the model). Names — surfaces, sensors,
 outputs, the per-surface ``--delta-<surface>-deg`` options — come from the
-model. ``flutter``, ``eig``, ``frf``, ``rms`` and ``plot`` take
+model. ``flutter``, ``eig``, ``frf``, ``rms``, ``plot`` and ``montecarlo`` take
 ``--controller FILE`` (close the loop). Every subcommand takes ``--json`` (results on stdout). Bad input gives
 one line on stderr, ``bact: error: ...``, and exit status 2: every number is
 read strictly and checked against its physical range (``ranges``) before
@@ -1082,7 +1082,11 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     )
     controller(p)
 
-    p = command("montecarlo", _cmd_montecarlo, "flutter under parameter uncertainty: one flutter point per sample")
+    p = command(
+        "montecarlo",
+        _cmd_montecarlo,
+        "flutter under parameter uncertainty: one flutter point per sample (closed loop with --controller)",
+    )
     from bact_symbolic.uncertainty.command import add_arguments as montecarlo_arguments
 
     montecarlo_arguments(p)

@@ -2,7 +2,7 @@
 
 bact montecarlo --uncertainty FILE.toml --samples N [--seed S] [--velocity-fps V] [--q-psf Q] [--out DIR]
 bact montecarlo --samples-file CSV ...
-... [--scheduler ADDRESS | --workers N] [--json]
+... [--controller FILE] [--scheduler ADDRESS | --workers N] [--json]
 """
 
 from __future__ import annotations
@@ -50,6 +50,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from bact_symbolic.cli import search_arguments
 
     search_arguments(p)
+    p.add_argument(
+        "--controller",
+        default=None,
+        metavar="FILE",
+        help="the closed loop's flutter point per sample, with this controller (.toml or .mat; u = K y as written)",
+    )
     p.add_argument("--out", default=None, metavar="DIR", help="write histogram and CDF plots (PNG, PDF) here")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out that is not an earlier one")
     from bact_symbolic.distributed import add_arguments as executor_arguments
@@ -79,6 +85,11 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
     from bact_symbolic.uncertainty.montecarlo import run_montecarlo, write_plots
 
     settings = {}
+    controller = None
+    if args.controller is not None:  # (read before the samples are drawn: a bad file costs nothing)
+        from bact_symbolic.controller.commands import controller_from
+
+        controller = controller_from(args, model)
     if args.uncertainty is not None:
         if args.samples is None:
             raise InputError("--uncertainty needs --samples N")
@@ -103,7 +114,14 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
                 raise InputError(f"--set {given}: {samples.source} gives {name} in every row: set it in one place")
     with executor(args.scheduler, args.workers) as where:
         result = run_montecarlo(
-            model, samples, args.velocity_fps, args.q_max_psf, args.points, q_threshold_psf=args.q_psf, executor=where
+            model,
+            samples,
+            args.velocity_fps,
+            args.q_max_psf,
+            args.points,
+            q_threshold_psf=args.q_psf,
+            executor=where,
+            controller=controller,
         )
     files = [final_path(f, out, args.out) for f in write_plots(result, out)] if out is not None else []
     written = {"files": [str(f) for f in files]}
@@ -112,13 +130,14 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
     else:  # what the text prints (checked finite as every result is), not a dict per sample
         summary = result.summary.as_dict()
         payload = {"velocity_fps": result.velocity_fps, "count": len(result.samples), "summary": summary} | written
+        payload["controller"] = result.controller
     return payload, lambda: text(result, files)
 
 
 def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
     s = result.summary
     count = f"{len(result.samples)} sample{'s' if len(result.samples) != 1 else ''}"
-    lines = [f"Monte Carlo flutter at {result.velocity_fps:g} fps: {count} ({result.executor})"]
+    lines = [f"{result.title}: {count} ({result.executor})"]
     lines.append("  outcomes: " + ", ".join(f"{n} {kind}" for kind, n in s.counts.items() if n))
     for label, stats, unit in (("q_f", s.q_psf, "psf"), ("f_f", s.frequency_hz, "Hz")):
         if stats.rows:

@@ -6,6 +6,12 @@ the chunks run in-process or on a Dask cluster (``distributed``). The
 samples are drawn once, here; the chunks and their order do not depend on
 where they run, so the results are identical whichever way is used.
 
+With a controller (``--controller``) each row's point is the closed loop's
+(``controller.flutter.closed_loop_flutter_point``, the row's parameters
+set on the model): one search per row, in a Python loop, as there is no
+batched closed-loop kernel; the chunks are smaller (``CLOSED_LOOP_CHUNK_ROWS``)
+to spread that slower work over the workers.
+
 Statistics: q_f over the rows with an instability in range (flutter or
 divergence), f_f over the flutter rows; the probability that q_f falls
 below a threshold counts, over all rows, the flutter and divergence rows
@@ -25,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bact_symbolic.analysis.flutter import KINDS, FlutterRows, flutter_rows
+from bact_symbolic.analysis.flutter import KINDS, FlutterPoint, FlutterRows, flutter_rows
+from bact_symbolic.controller.file import Controller, check_signals
 from bact_symbolic.distributed import DaskCluster, InProcess
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar, first_not_positive, not_positive
@@ -33,6 +40,8 @@ from bact_symbolic.uncertainty.distributions import Samples
 
 #: Rows per task (fixed, so that the chunks do not depend on the executor).
 CHUNK_ROWS = 1000
+#: Rows per task of a closed-loop run (one search per row: milliseconds each).
+CLOSED_LOOP_CHUNK_ROWS = 100
 PERCENTILES = (1, 5, 50, 95, 99)
 
 
@@ -93,6 +102,7 @@ class Chunk:
     q_max_psf: float
     points: int
     rtol: float
+    controller: Controller | None = None  # close the loop with it
 
     @property
     def parameter_vectors(self) -> np.ndarray:
@@ -104,7 +114,45 @@ class Chunk:
 def solve_chunk(chunk: Chunk) -> FlutterRows:
     """The flutter point of every row of one chunk (runs where the executor puts it)."""
     model = chunk.model.load()
+    if chunk.controller is not None:
+        return _closed_loop_rows(model, chunk)
     return flutter_rows(model, chunk.parameter_vectors, chunk.velocity_fps, chunk.q_max_psf, chunk.points, chunk.rtol)
+
+
+def _unstable(point: FlutterPoint) -> FlutterPoint:
+    """A closed-loop point at q̄ = 0 as the open-loop rows give an outcome "unstable"."""
+    return FlutterPoint(
+        point.velocity_fps, 0.0, math.nan, "unstable", "-", complex(math.nan, math.nan), point.q_max_psf
+    )
+
+
+def _closed_loop_rows(model: Model, chunk: Chunk) -> FlutterRows:
+    """The closed-loop flutter point of every row of a chunk: the model with
+    the row's full parameter vector (the reference speed aside: it follows
+    the Table 4 column, as in the vector), one search per row."""
+    from bact_symbolic.controller.flutter import closed_loop_flutter_point
+    from bact_symbolic.parameters import REFERENCE_SPEED
+
+    names = model.parameter_names
+    columns = [k for k, name in enumerate(names) if name != REFERENCE_SPEED]
+    points = []
+    for vector in chunk.parameter_vectors:
+        row = model.with_parameters(**{names[k]: float(vector[k]) for k in columns})
+        point = closed_loop_flutter_point(
+            row, chunk.controller, chunk.velocity_fps, chunk.q_max_psf, chunk.points, chunk.rtol
+        )
+        points.append(point)
+    # a loop unstable wind-off is a point at q̄ = 0 there; here the open-loop rows' outcome "unstable"
+    points = [_unstable(p) if p.q_psf == 0 and p.kind in ("flutter", "divergence") else p for p in points]
+    return FlutterRows(
+        velocity_fps=np.array([p.velocity_fps for p in points]),
+        q_psf=np.array([p.q_psf for p in points]),
+        frequency_hz=np.array([p.frequency_hz for p in points]),
+        kind=tuple(p.kind for p in points),
+        mode=tuple(p.mode for p in points),
+        eigenvalue=np.array([p.eigenvalue for p in points], dtype=complex),
+        q_max_psf=chunk.q_max_psf,
+    )
 
 
 def parameter_rows(model: Model, samples: Samples, velocity_fps: float) -> np.ndarray:
@@ -201,6 +249,13 @@ class MonteCarloResult:
     summary: Summary
     executor: str
     settings: dict = field(default_factory=dict)
+    controller: str | None = None  # the controller file of a closed-loop run
+
+    @property
+    def title(self) -> str:
+        """What was solved, for the text and the figures."""
+        loop = f", closed loop with {self.controller}" if self.controller is not None else ""
+        return f"Monte Carlo flutter at {self.velocity_fps:g} fps{loop}"
 
     def to_json(self) -> dict:
         samples = [
@@ -215,6 +270,7 @@ class MonteCarloResult:
             "parameters": list(self.samples.parameters),
             "source": self.samples.source,
             "executor": self.executor,
+            "controller": self.controller,
             **self.settings,
             "samples": samples,
             "summary": self.summary.as_dict(),
@@ -234,20 +290,36 @@ def run_montecarlo(
     rtol: float = 1e-6,
     q_threshold_psf: float | None = None,
     executor: InProcess | DaskCluster | None = None,
-    chunk_rows: int = CHUNK_ROWS,
+    chunk_rows: int | None = None,
+    controller: Controller | None = None,
 ) -> MonteCarloResult:
     """The flutter point of every sample at one speed (fps), in row order, and
-    their statistics. ``executor``: ``distributed.executor(...)``'s object
-    (default in-process)."""
+    their statistics; with ``controller``, the closed loop's. ``executor``:
+    ``distributed.executor(...)``'s object (default in-process); ``chunk_rows``
+    default ``CHUNK_ROWS`` (``CLOSED_LOOP_CHUNK_ROWS`` with a controller)."""
     velocity = check_scalar("velocity_fps", velocity_fps)
     q_max = check_scalar("q_max_psf", q_max_psf)
     if q_threshold_psf is not None:
         q_threshold_psf = check_scalar("q_psf", q_threshold_psf)
     base, columns = _base_and_columns(model, samples, velocity)
+    if controller is not None:
+        check_signals(controller, model)
+    if chunk_rows is None:
+        chunk_rows = CHUNK_ROWS if controller is None else CLOSED_LOOP_CHUNK_ROWS
     reference = ModelRef.of(model)
     _MODELS[reference] = model  # in-process chunks use this very model
     chunks = [
-        Chunk(reference, base, columns, samples.values[start : start + chunk_rows], velocity, q_max, int(points), rtol)
+        Chunk(
+            reference,
+            base,
+            columns,
+            samples.values[start : start + chunk_rows],
+            velocity,
+            q_max,
+            int(points),
+            rtol,
+            controller,
+        )
         for start in range(0, len(samples), chunk_rows)
     ]
     run = executor or InProcess()
@@ -257,7 +329,8 @@ def run_montecarlo(
         raise RuntimeError(f"{len(rows)} results for {len(samples)} samples")  # never drop a row
     summary = summarize(rows, q_threshold_psf)
     settings = {"q_max_psf": q_max, "points": int(points), "rtol": float(rtol)}
-    return MonteCarloResult(samples, velocity, rows, summary, run.description, settings)
+    source = None if controller is None else controller.source
+    return MonteCarloResult(samples, velocity, rows, summary, run.description, settings, source)
 
 
 def write_plots(result: MonteCarloResult, out: str | Path) -> list[Path]:

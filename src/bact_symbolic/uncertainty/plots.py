@@ -33,8 +33,15 @@ def histogram_figure(result: MonteCarloResult) -> Figure:
         _histogram(bottom, result.rows.frequency_hz[flutter], "tab:orange", f"no sample fluttered up to {q_max:g} psf")
         bottom.set_xlabel("flutter frequency $f_f$ (Hz)")
         counts = ", ".join(f"{n} {k}" for k, n in result.summary.counts.items() if n)
-        top.set_title(f"Monte Carlo at {result.velocity_fps:g} fps: {_samples(len(result.samples))}\n({counts})")
+        top.set_title(
+            f"{_loop(result)}Monte Carlo at {result.velocity_fps:g} fps: {_samples(len(result.samples))}\n({counts})"
+        )
     return figure
+
+
+def _loop(result: MonteCarloResult) -> str:
+    """ "Closed-loop (with FILE) " for a run with a controller, else nothing."""
+    return "" if result.controller is None else f"Closed-loop (with {Path(result.controller).name}) "
 
 
 def _histogram(axis, values: np.ndarray, color: str, nothing: str) -> None:
@@ -85,7 +92,8 @@ def cdf_figure(result: MonteCarloResult) -> Figure:
         axis.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
         axis.set_ylabel("cumulative probability")
         axis.set_ylim(0.0, 1.0)
-        axis.set_title(f"Empirical CDF of the first instability, {_samples(n)}, {result.velocity_fps:g} fps")
+        loop = _loop(result).lower()
+        axis.set_title(f"Empirical CDF of the {loop}first instability, {_samples(n)}, {result.velocity_fps:g} fps")
         if axis.get_legend_handles_labels()[0]:
             axis.legend()
     return figure
