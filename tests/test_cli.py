@@ -295,6 +295,11 @@ ERRORS = [
     # a prefix of an option is not that option (found by review: --velocity-fp ran at 400 fps)
     (["flutter", "--velocity-fp", "500"], "unrecognized arguments: --velocity-fp 500"),
     (["frf", "--q-psf", "125", "--out", "teo"], "unrecognized arguments: --out teo"),
+    # a misspelt option is named, not what it leaves missing (found by review: "arguments are required")
+    (["--vers"], "unrecognized arguments: --vers"),
+    (["montecarlo", "--uncertain", "u.toml", "--samples", "3"], "unrecognized arguments: --uncertain u.toml"),
+    (["margins", "--q-psf", "100", "--contrller", "k.toml"], "unrecognized arguments: --contrller k.toml"),
+    (["montecarlo", "u.toml"], "one of the arguments --samples-file --uncertainty is required"),
 ]
 
 

@@ -96,6 +96,35 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         raise UsageError(message)
 
+    def parse_known_args(self, args=None, namespace=None):
+        """argparse's, but an option it does not know is named before the arguments it then
+        finds missing: ``bact --vers`` or ``montecarlo --uncertain X`` said only that a
+        command, or one of --samples-file and --uncertainty, is required (found by review)."""
+        try:
+            return super().parse_known_args(args, namespace)
+        except UsageError as missing:
+            if not str(missing).startswith(("the following arguments are required", "one of the arguments")):
+                raise
+            unknown = self._unknown_options(args)
+            if unknown:
+                raise UsageError(f"unrecognized arguments: {' '.join(unknown)}") from None
+            raise
+
+    def _unknown_options(self, args) -> list[str]:
+        """What this parser leaves over when nothing is required, if an option ('-…') is among it."""
+        required = [(action, action.required) for action in self._actions]
+        groups = [(group, group.required) for group in self._mutually_exclusive_groups]
+        try:
+            for item, _ in required + groups:
+                item.required = False
+            _, extras = super().parse_known_args(args, None)
+        except UsageError:
+            return []
+        finally:
+            for item, flag in required + groups:
+                item.required = flag
+        return extras if any(arg.startswith("-") for arg in extras) else []
+
 
 # ---------------------------------------------------------------- checks
 
