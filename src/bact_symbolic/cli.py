@@ -565,9 +565,7 @@ def _cmd_eig(args) -> int:
     velocity = args.velocity_fps
     mach = args.mach
     note = _mass_singularity_note(model, q, velocity)
-    A = model.aeroelastic_matrix(q, velocity) if args.states == "wing" else model.matrices(q, velocity).A
-    values = np.linalg.eigvals(A)
-    values = values[np.lexsort((values.real, values.imag, np.abs(values.imag)))]
+    values, modes = _named_eigenvalues(model, q, velocity, args.states == "wing", valid=note is None)
     frequency = np.sign(values.imag) * modal.frequency_hz(values)  # signed: one per member of a pair
     damping = modal.damping_ratio(values)
     payload = {
@@ -577,6 +575,7 @@ def _cmd_eig(args) -> int:
         "states": args.states,
         "state_names": list(model.aeroelastic_states if args.states == "wing" else model.state_names),
         "eigenvalues": [[v.real, v.imag] for v in values],
+        "modes": list(modes),
         "frequency_hz": frequency,
         "damping_ratio": damping,
         "stable": bool(np.all(values.real < _marginal())),
@@ -588,13 +587,35 @@ def _cmd_eig(args) -> int:
         which = "aeroelastic block" if args.states == "wing" else f"{len(model.state_names)} states"
         lines = [f"eigenvalues ({which}) at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
         lines += [
-            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(fi):8.4f} Hz   zeta {zi:8.5f}"
-            for v, fi, zi in zip(values, frequency, damping, strict=True)
+            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(fi):8.4f} Hz   zeta {zi:8.5f}   {mode}"
+            for v, fi, zi, mode in zip(values, frequency, damping, modes, strict=True)
         ]
         return "\n".join([*lines, note] if note else lines)
 
     _emit(args, payload, text)
     return 0
+
+
+def _named_eigenvalues(model, q_psf: float, velocity_fps: float, wing: bool, valid: bool):
+    """Every eigenvalue of the plant (``wing``: of its aeroelastic block) at q̄ (psf), U (fps), each
+    named by its block (``analysis.named_eigenvalues``): the wing's by mode as the flutter analysis
+    follows them from q̄ = 0, where the model is ``valid`` up to q̄ (else "wing")."""
+    from bact_symbolic.analysis import named_eigenvalues as named
+    from bact_symbolic.analysis.flutter import wing_mode_names
+
+    states = model.aeroelastic_states if wing else model.state_names
+    A = model.aeroelastic_matrix(q_psf, velocity_fps) if wing else model.matrices(q_psf, velocity_fps).A
+    block = np.array([states.index(name) for name in model.aeroelastic_states])
+    label = named.model_labeller(model, states)
+    wing_label = lambda part: "wing" if set(part) <= set(block) else label(part)  # noqa: E731
+
+    def modes(values):
+        if not valid:
+            return ["wing"] * values.size
+        reference, names = wing_mode_names(model, q_psf, velocity_fps)
+        return named.matched_names(values, reference, names)
+
+    return named.named_eigenvalues(A, states, wing_label, block, modes)
 
 
 def _cmd_validate(args) -> int:

@@ -214,6 +214,15 @@ def mode_names(model: Model, velocity_fps: float) -> tuple[np.ndarray, tuple[str
     return start.eigenvalues[0], start.names(0)
 
 
+def wing_mode_names(model: Model, q_psf: float, velocity_fps: float) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The eigenvalues of the aeroelastic block at q̄ (psf) and the name of the in-vacuo mode each
+    continues, followed from q̄ = 0 as the V-g and root-locus diagrams follow them."""
+    if q_psf == 0:
+        return mode_names(model, velocity_fps)
+    values, names, _ = _tracked(model, np.array([float(q_psf)]), float(velocity_fps))
+    return values[0], names
+
+
 #: Tracking runs on at least this many steps from q̄ = 0, whatever grid is asked for.
 TRACKING_STEPS = 400
 

@@ -1,0 +1,141 @@
+"""Every eigenvalue of a state matrix at one condition, each named by the
+part of the model it belongs to (``bact eig``).
+
+A state matrix is block triangular in its strongly connected components
+(the states that reach each other through its nonzero entries): the wing
+drives nothing back into the actuators, the command delays or the
+turbulence filter, which drive it. Its eigenvalues are so exactly those of
+the diagonal blocks, and each block names its own:
+
+- the block the caller names (the aeroelastic block, or a closed loop's
+  loop part), by the names the caller gives each of its eigenvalues (the
+  modes as the flutter analysis follows them from q̄ = 0);
+- a surface's actuator states, "<surface> actuator";
+- the states only the turbulence input reaches, "turbulence filter";
+- any other block, by the stems of its state names ("delay_te" for
+  ``delay_te_1``, ``delay_te_2``).
+
+A 2 × 2 block whose discriminant ((a − d)/2)² + bc lies within the rounding
+of its terms has a double real root, and is given as one (the turbulence
+filter's double pole at −U/L_t, which LAPACK returns as a pair ±2e-6j apart,
+its rounding).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from bact_symbolic.analysis.modes import assignment
+
+#: The discriminant of a 2 × 2 block is zero where it is within this many roundings of its terms.
+DOUBLE_ROOT_ROUNDINGS = 8
+
+
+def components(A: np.ndarray) -> list[np.ndarray]:
+    """The strongly connected components of A's nonzero pattern (index arrays, in state order)."""
+    n = A.shape[0]
+    reach = (A != 0) | np.eye(n, dtype=bool)
+    while True:  # transitive closure by squaring: log2(n) boolean products
+        grown = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
+        if np.array_equal(grown, reach):
+            break
+        reach = grown
+    both = reach & reach.T
+    seen = np.zeros(n, dtype=bool)
+    found = []
+    for i in range(n):
+        if not seen[i]:
+            members = np.flatnonzero(both[i])
+            seen[members] = True
+            found.append(members)
+    return found
+
+
+def block_eigenvalues(block: np.ndarray) -> np.ndarray:
+    """The eigenvalues of a square block; a 2 × 2 one with a double real root to working precision gets it twice."""
+    if block.shape == (2, 2) and np.all(np.isfinite(block)):
+        (a, b), (c, d) = block
+        half = 0.5 * (a - d)
+        discriminant = half * half + b * c
+        if abs(discriminant) <= DOUBLE_ROOT_ROUNDINGS * np.finfo(float).eps * (half * half + abs(b * c)):
+            mean = 0.5 * (a + d)
+            return np.array([mean, mean], dtype=complex)
+    return np.linalg.eigvals(block).astype(complex)
+
+
+def stem_label(states: Sequence[str]) -> str:
+    """A block's name from its states' names, each without a trailing ``_<number>``, once each."""
+    stems = dict.fromkeys(re.sub(r"_\d+$", "", name) for name in states)
+    return ", ".join(stems)
+
+
+def named_eigenvalues(
+    A: np.ndarray,
+    state_names: Sequence[str],
+    label: Callable[[np.ndarray], str],
+    named_block: np.ndarray | None = None,
+    names: Callable[[np.ndarray], Sequence[str]] | None = None,
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The eigenvalues of A (n × n) and a name for each, by its block (see the
+    module docstring), sorted by frequency (|Im|), then name, then Im.
+    ``label(indices)`` names a component; ``named_block`` (indices) is the
+    block named eigenvalue by eigenvalue: ``names(values)`` gives the names of
+    its eigenvalues (the components that meet it, merged). Where those
+    components hold other states too, or ``names`` fails, the block is one
+    component named by ``label``."""
+    values, labels = [], []
+    parts = components(A)
+    if named_block is not None and names is not None:
+        meets = [part for part in parts if np.isin(part, named_block).any()]
+        merged = np.sort(np.concatenate(meets)) if meets else np.zeros(0, dtype=int)
+        if np.array_equal(merged, np.sort(named_block)):
+            block = block_eigenvalues(A[np.ix_(merged, merged)])
+            try:
+                given = list(names(block))
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+                given = None
+            if given is not None and len(given) == block.size:
+                values += list(block)
+                labels += given
+                parts = [part for part in parts if not np.isin(part, named_block).any()]
+    for part in parts:
+        block = block_eigenvalues(A[np.ix_(part, part)])
+        values += list(block)
+        labels += [label(part)] * block.size
+    values = np.array(values, dtype=complex)
+    rank = {name: k for k, name in enumerate(sorted(set(labels)))}
+    order = np.lexsort((values.real, values.imag, [rank[name] for name in labels], np.abs(values.imag)))
+    return values[order], tuple(labels[k] for k in order)
+
+
+def matched_names(values: np.ndarray, reference: np.ndarray, reference_names: Sequence[str]) -> list[str]:
+    """The names of ``reference`` (the same eigenvalues computed another way) given to the nearest of ``values``."""
+    if values.size != reference.size:
+        raise ValueError("the two sets of eigenvalues differ in size")
+    order = assignment(np.abs(values[:, None] - reference[None, :]))  # order[i]: the reference matched to value i
+    return [reference_names[k] for k in order]
+
+
+def model_labeller(model, state_names: Sequence[str]) -> Callable[[np.ndarray], str]:
+    """``label`` for a model's components: its actuators, its turbulence filter, else the state stems."""
+    from bact_symbolic.controller.loop import surface_states
+
+    actuators = {frozenset(pair): f"{surface} actuator" for surface, pair in surface_states(model).items()}
+    noise = model.noise_input
+    reach = getattr(model.module, "INPUT_REACH", {})
+    # states reached from the turbulence input and from no command (in model.state_names numbering)
+    only_noise = set(reach.get(noise, ())) - {k for name, ks in reach.items() if name != noise for k in ks}
+    turbulence = {model.state_names[k] for k in only_noise}
+
+    def label(part: np.ndarray) -> str:
+        states = [state_names[k] for k in part]
+        if frozenset(states) in actuators:
+            return actuators[frozenset(states)]
+        if turbulence and set(states) <= turbulence:
+            return "turbulence filter"
+        return stem_label(states)
+
+    return label
