@@ -13,6 +13,7 @@ import pytest
 
 import controllers
 import hand_closure
+import hand_reference
 from bact_symbolic.controller.file import load_controller
 from bact_symbolic.controller.report_section import EXAMPLE
 
@@ -278,6 +279,25 @@ def test_a_loop_that_is_not_well_posed_is_the_file_fault_not_the_option(tmp_path
         assert err.startswith(f"bact: error: {path}: the loop is not well posed"), err
     assert cli.main(["rms", "--controller", EXAMPLE_FILE, "--q-psf", "430"]) == 2
     assert capsys.readouterr().err.startswith("bact: error: --q-psf: the closed loop with")
+
+
+def test_a_loop_singular_to_working_precision_is_not_well_posed(tmp_path, paper_parameters, capsys):
+    """D_c = 1/D from the hand plant's D (tei from te_cmd at 125 psf) leaves 1 − D_c D at 1e-16,
+    not exactly 0: eig gave a pole at −1.7e18 and called the loop unstable (found by review).
+    Every command at that condition refuses it, as for an exactly singular one."""
+    from bact_symbolic import cli
+
+    D = hand_reference.state_space(paper_parameters, 125.0, 400.0)[3]
+    path = tmp_path / "near.toml"
+    gain = float(1 / D[2, 0])  # hand outputs lei, leo, tei, ...; inputs te_cmd, ...
+    path.write_text(f'[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\nD = [[{gain!r}]]\n')
+    for command in (["rms"], ["eig"], ["frf", "--input", "us", "--output", "tei"], ["margins"]):
+        assert cli.main([*command, "--controller", str(path), "--q-psf", "125"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"bact: error: {path}: the loop is not well posed"), err
+    # a gain 1e-6 away is well posed: its poles are finite, and eig gives them
+    path.write_text(path.read_text().replace(repr(gain), repr(gain * (1 + 1e-6))))
+    assert cli.main(["eig", "--controller", str(path), "--q-psf", "125"]) == 0
 
 
 def test_a_loop_unstable_wind_off_says_so(tmp_path, capsys):

@@ -224,3 +224,17 @@ def test_a_fitted_value_is_shown_to_the_place_of_its_sigma(value, sigma, text):
     from bact_symbolic.discrepancy.effects import value_with_sigma
 
     assert value_with_sigma(value, sigma) == text
+
+
+@pytest.mark.parametrize(
+    "value, sigma, tex",
+    [
+        (5.96, 2.4, r"6.0 \pm 2.4"),  # (the report read "5.96 \pm 2.4" where the text says 6.0: found by review)
+        (1.0595, 0.00071, r"1.05950 \pm 0.00071"),
+        (123456.0, 5600.0, r"1.235\times 10^{5} \pm 5.6\times 10^{3}"),
+    ],
+)
+def test_the_report_shows_a_fitted_value_to_the_place_of_its_sigma_as_the_text_does(value, sigma, tex):
+    from bact_symbolic.discrepancy.effects import _pm_tex
+
+    assert _pm_tex({"factor": value}, {"factor": sigma}, "factor") == tex

@@ -41,6 +41,10 @@ from bact_symbolic.controller.file import Controller, check_signals
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, StateSpaceMatrices
 
+#: I − D_c D is singular where its inverse is this many roundings (times its order) of its entries' size from infinite.
+WELL_POSED_ROUNDINGS = 16
+EPS = float(np.finfo(float).eps)
+
 
 class IllPosedLoop(InputError):
     """I - D_c D_plant is singular: the algebraic loop through the feed-throughs has no solution."""
@@ -225,13 +229,21 @@ def close_arrays(
     Dyu = D[..., y_rows, :][..., :, u_cols]
     f = np.ones(mc) if factors is None else np.asarray(factors)
     F = f[..., :, None]  # F @ X == diag(f) X
-    loop = np.eye(mc) - F * (Dc @ Dyu)
+    product = F * (Dc @ Dyu)
+    loop = np.eye(mc) - product
     try:
         M = np.linalg.inv(loop)
     except np.linalg.LinAlgError:
+        M = None
+    # singular to working precision too: ‖L⁻¹‖ (1 + ‖F D_c D‖) past the rounding of L's entries (found by
+    # review: a gain of 1/D at a condition made 1 − D_c D 1e-16, and eig gave a pole at −1.7e18)
+    if M is None or np.any(
+        np.abs(M).max(axis=(-2, -1)) * (1.0 + np.abs(product).max(axis=(-2, -1))) * WELL_POSED_ROUNDINGS * mc * EPS
+        >= 1.0
+    ):
         raise IllPosedLoop(
-            f"{controller.source}: the loop is not well posed: I - D_c D_plant is singular "
-            "(the algebraic loop through the feed-throughs has no solution)"
+            f"{controller.source}: the loop is not well posed: I - D_c D_plant is singular to working "
+            "precision (the algebraic loop through the feed-throughs has no solution)"
         ) from None
     # v = Vx x + Vc x_c (+ Vr r)
     MF = M * np.swapaxes(F, -1, -2)  # M diag(f)

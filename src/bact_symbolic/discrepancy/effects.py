@@ -114,12 +114,17 @@ def value_with_sigma(value: float, sigma: float) -> str:
     """``value ± σ``: σ to 2 significant digits and the value to the same decimal place
     (12.031 ± 0.049, not 12 ± 0.0486: found by review, a value printed more coarsely than
     its σ read as the value hidden); 3 significant digits where that would be unreadable."""
+    return " ± ".join(_with_sigma(value, sigma))
+
+
+def _with_sigma(value: float, sigma: float) -> tuple[str, str]:
+    """The two numbers of ``value_with_sigma``, as text (Python's, exponents as ``e``)."""
     if not (math.isfinite(sigma) and sigma > 0 and math.isfinite(value)):
-        return f"{_g(value)} ± {_g(sigma)}"
+        return _g(value), _g(sigma)
     decimals = 1 - math.floor(math.log10(sigma))
     if decimals < 0 or decimals > 8 or abs(value) >= 1e6:
-        return f"{value:.4g} ± {sigma:.2g}"
-    return f"{value:.{decimals}f} ± {sigma:.{decimals}f}"
+        return f"{value:.4g}", f"{sigma:.2g}"
+    return f"{value:.{decimals}f}", f"{sigma:.{decimals}f}"
 
 
 def _pm(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, scale: float = 1.0) -> str:
@@ -132,14 +137,25 @@ def _pm(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, sca
 
 
 def _pm_tex(values: Mapping[str, float], sigmas: Mapping[str, float], name: str, scale: float = 1.0) -> str:
-    """``value \\pm σ`` in LaTeX math."""
+    """``value \\pm σ`` in LaTeX math, to the places ``value_with_sigma`` gives (as the text does)."""
     from bact_symbolic.report.latex import number_tex
 
     sigma = sigmas.get(name, math.nan)
     text = number_tex(scale * values[name], 3)
     if math.isinf(sigma):
         return f"{text}\\ (\\text{{not determined by the data}})"
-    return f"{text} \\pm {number_tex(scale * sigma, 2)}" if math.isfinite(sigma) else text
+    if not math.isfinite(sigma):
+        return text
+    value_text, sigma_text = (_exponent_tex(part) for part in _with_sigma(scale * values[name], scale * sigma))
+    return f"{value_text} \\pm {sigma_text}"
+
+
+def _exponent_tex(text: str) -> str:
+    """A number's text with its exponent (``1.2e-05``) as ×10^n in LaTeX math."""
+    if "e" not in text:
+        return text
+    mantissa, exponent = text.split("e")
+    return rf"{mantissa}\times 10^{{{int(exponent)}}}"
 
 
 def _symbol_tex(name: str) -> str:
