@@ -151,8 +151,17 @@ def _style():
 
 def mode_colours(names: Iterable[str]) -> dict[str, str]:
     """One colour per mode name, the same in every figure of a model (by name, not by the
-    column order of each figure's data: the V-g and the root locus differed, found by review)."""
-    return {name: MODE_COLOURS[i % len(MODE_COLOURS)] for i, name in enumerate(sorted(set(names)))}
+    column order of each figure's data: the V-g and the root locus differed, found by review):
+    the wing's modes first, so that a closed loop's figure, which adds the actuator and
+    controller poles, colours them as the open loop's does (plunge was orange in one and
+    green in the other, found by review)."""
+    ordered = sorted(set(names), key=lambda name: (not is_wing_mode(name), name))
+    return {name: MODE_COLOURS[i % len(MODE_COLOURS)] for i, name in enumerate(ordered)}
+
+
+def is_wing_mode(name: str) -> bool:
+    """Whether a branch's name is a wing mode's (not a closed loop's actuator, controller or other plant pole)."""
+    return not (name in ("controller", "plant") or name.endswith(" actuator"))
 
 
 def marked(point: FlutterPoint | None, q_psf: np.ndarray, kinds: tuple[str, ...] | None = None) -> bool:

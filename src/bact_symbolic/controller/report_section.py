@@ -15,16 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
+from bact_symbolic.controller.plots import ZOOM_Q_OVER_QF
 from bact_symbolic.report.build import Inputs, Section
 from bact_symbolic.report.latex import number_tex
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "controllers" / "lqg-te-170psf.toml"
-#: Speeds of the boundary figure (fps) and the q̄/q_f of the margins.
-BOUNDARY_SPEEDS_FPS = tuple(float(v) for v in np.linspace(200.0, 600.0, 9))
-MARGIN_FRACTIONS = tuple(float(x) for x in np.linspace(0.5, 1.3, 9))
 #: The robustness range of the README's design, as fractions of the open-loop q_f, and its check grid.
 ROBUST_RANGE = (0.5, 1.3)
 ROBUST_POINTS = 801
+#: Speeds of the boundary figure (fps) and the q̄/q_f of the margins' table, over the robustness range.
+BOUNDARY_SPEEDS_FPS = tuple(float(v) for v in np.linspace(200.0, 600.0, 9))
+MARGIN_FRACTIONS = tuple(float(x) for x in np.linspace(*ROBUST_RANGE, 9))
+#: The q̄/q_f of the margins figure: the table's and three more between each two of them.
+MARGIN_CURVE_FRACTIONS = tuple(float(x) for x in np.linspace(*ROBUST_RANGE, 33))
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,7 @@ class Evaluation:
     open_boundary: object
     closed_boundary: object
     margins: tuple
+    margin_curve: tuple  # the margins on the figure's finer grid
     robust_growth: float
     rms: dict
     open_rms: object
@@ -65,6 +69,7 @@ def _evaluate(model) -> Evaluation:
         open_boundary=flutter_boundary(model, BOUNDARY_SPEEDS_FPS),
         closed_boundary=closed_loop_flutter_boundary(model, controller, BOUNDARY_SPEEDS_FPS),
         margins=tuple(margins_over_q(model, controller, [x * q_f for x in MARGIN_FRACTIONS], velocity)),
+        margin_curve=tuple(margins_over_q(model, controller, [x * q_f for x in MARGIN_CURVE_FRACTIONS], velocity)),
         robust_growth=float(LoopGrowth(model, controller, velocity)(grid).max()),
         rms={x: closed_loop_rms(model, controller, x * q_f, velocity) for x in (0.9, 1.2)},
         open_rms=rms_response(model, 0.9 * q_f, velocity),
@@ -135,6 +140,9 @@ def _context(inputs: Inputs) -> Mapping[str, object]:
         "range_low": number_tex(ROBUST_RANGE[0], 2),
         "range_high": number_tex(ROBUST_RANGE[1], 2),
         "robust_points": ROBUST_POINTS,
+        "margin_curve_points": len(MARGIN_CURVE_FRACTIONS),
+        "margin_table_points": len(MARGIN_FRACTIONS),
+        "zoom_q_over_qf": number_tex(ZOOM_Q_OVER_QF, 3),
         "robust_growth": number_tex(e.robust_growth, 3),
         "margins": rows,
         "rms": rms_rows,
@@ -152,13 +160,15 @@ def _figures(inputs: Inputs) -> Mapping[str, bytes]:
 
     e = _evaluate(inputs.model)
     q_f = e.open_point.q_psf
-    grid = np.linspace(0.0, ROBUST_RANGE[1] * q_f, 201)
+    # up to the closed loop's own instability (within 3 q_f), which the robustness range stops short of
+    reach = e.closed_point.q_psf if math.isfinite(e.closed_point.q_psf) else 0.0
+    grid = np.linspace(0.0, max(ROBUST_RANGE[1] * q_f, min(1.05 * reach, 3.0 * q_f)), 401)
     opened = root_locus_data(inputs.model, grid, e.velocity_fps)
     closed = closed_loop_root_locus(inputs.model, e.controller, grid, e.velocity_fps)
     figures = {
         "control-boundary": loop_plots.boundary_figure(e.open_boundary, e.closed_boundary, "with the LQG controller"),
         "control-root-locus": loop_plots.root_locus_comparison_figure(opened, closed, e.open_point, e.closed_point),
-        "control-margins": loop_plots.margins_figure(e.margins, q_f),
+        "control-margins": loop_plots.margins_figure(e.margin_curve, q_f),
     }
     files = {}
     with tempfile.TemporaryDirectory() as folder:

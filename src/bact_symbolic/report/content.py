@@ -572,8 +572,9 @@ def components_context(d: Derivation, ts: Typesetter) -> dict:
         actuators.append((f"eq23:{j}", lhs, ts.transfer_function(d.actuators.transfer_functions[j], s_lap)))
         r = d.actuators.realizations[j]
         _expect(r.states == (delta.value, delta.rate), f"{j} actuator states are δ and its rate")
-        for state, derivative, rate in zip(r.states, r.derivatives, (delta.rate, delta.acceleration), strict=True):
-            act_items.append((f"act:{j}:{state.name}", ts.latex(rate), derivative))
+        for state, derivative in zip(r.states, r.derivatives, strict=True):
+            # d/dt of each state: "δ̇ = δ̇" read as a tautology where the rate state is written as δ̇ (review)
+            act_items.append((f"act:{j}:{state.name}", rf"\frac{{d}}{{dt}}{ts.latex(state)}", derivative))
     turbulence = d.turbulence.realization
     turb_items = [
         (f"turb:{state.name}", _accent("dot", names[state.name]), derivative)
