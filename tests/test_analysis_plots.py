@@ -177,7 +177,7 @@ def test_closed_loop_root_locus_marks_only_points_in_range_and_poles_off_axis(mo
         figure = loop_plots.root_locus_comparison_figure(
             root_locus_data(model, q), closed_loop_root_locus(model, K, q, 400.0), open_point, closed_point
         )
-        (axis,) = figure.axes
+        axis, zoom = figure.axes
         labels = _legend(axis)
         assert any(label.startswith("closed-loop divergence at 426.4") for label in labels) is starred, labels
         assert any(label.startswith("open-loop flutter at 151.") for label in labels)
@@ -190,6 +190,12 @@ def test_closed_loop_root_locus_marks_only_points_in_range_and_poles_off_axis(mo
             inside = np.any((x >= left) & (x <= right) & (y >= bottom) & (y <= top))
             assert bool(inside) != label.get_label().endswith("(off axis)"), label.get_label()
         assert axis.get_title().startswith("Closed-loop root locus")
+        # the lower panel zooms on the open loop's branches up to 1.3 q_f, in the upper half plane
+        # (found by review: the loop's far poles left the wing's branches a few millimetres)
+        near = root_locus_data(model, q).eigenvalues[q <= 1.3 * open_point.q_psf]
+        (zoom_left, zoom_right), (zoom_bottom, zoom_top) = zoom.get_xlim(), zoom.get_ylim()
+        assert zoom_left <= near.real.min() and near.real.max() <= zoom_right and zoom_bottom == 0.0
+        assert zoom_top >= near.imag.max() and zoom_right - zoom_left < 0.5 * (right - left)
 
 
 def test_vg_marks_a_mass_singularity_without_a_frequency(model, paper_parameters):
