@@ -329,3 +329,26 @@ def test_a_feedthrough_gain_margin_is_where_the_algebraic_loop_breaks(model, pap
     # by review: the peak of |S - 1/2| is at s → ∞, beyond every frequency the search sampled)
     for alpha in (result.loops[0].disk_margin, result.disk_margin):
         assert disk_gains(alpha)[1] <= 1 / (0.3 * d_plant) * (1 + 1e-9), (alpha, disk_gains(alpha))
+
+
+@pytest.mark.parametrize(
+    "gain, C, D",
+    [(-0.1, [[-0.1]], [[0.0]]), (0.5, [[0.5]], [[0.0]]), (None, [[0.0]], [[-0.6]])],
+    ids=["velocity feedback -0.1", "velocity feedback 0.5", "integrator feeding nothing back"],
+)
+def test_a_closed_loop_pole_the_loop_signal_does_not_see_leaves_the_disk_margin_alone(
+    model, paper_parameters, gain, C, D
+):
+    """An integrator of TEI (velocity feedback: the accelerometer's double zero at s = 0 cancels
+    its pole) gave a disk margin of 0.18 where the hand sensitivity's is 1.98, and one whose output
+    feeds nothing back a NaN (found by review): the closed-loop pole at s = 0 has no residue in S,
+    and its computed one, rounding, was divided by s − λ at ω = 0. Reference: the hand sensitivity
+    on a grid from 1e-4 rad/s (at 0 the hand controller's response is singular)."""
+    K = make_controller(["tei"], ["te_cmd"], [[0.0]], [[1.0]], C, D)
+    q = 120.0 if gain is not None else 170.0
+    result = margins(model, K, q, 400.0)
+    alpha = result.loops[0].disk_margin
+    omega = np.concatenate([np.geomspace(1e-4, 60.0, 6001), np.linspace(60.0, 2000.0, 4001)])
+    hand = 1.0 / np.abs(_hand_sensitivity(paper_parameters, q, K, omega) - 0.5).max()
+    assert np.isfinite(alpha) and hand * (1 - 5e-3) <= alpha <= hand * (1 + 1e-9), (alpha, hand)
+    assert result.disk_margin == pytest.approx(alpha, rel=1e-9)  # one loop: the same

@@ -67,6 +67,7 @@ from bact_symbolic.controller.loop import IllPosedLoop, close_loop
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
+EPS = float(np.finfo(float).eps)
 #: The largest gain factor searched (60 dB).
 GAIN_LIMIT = 1000.0
 #: Samples of each gain factor's range besides the predicted crossings (log-spaced for the upper gain).
@@ -79,6 +80,8 @@ CLUSTER = np.array([-1e-2, -1e-3, -1e-5, 0.0, 1e-5, 1e-3, 1e-2])
 SCAN_CHUNK = 12
 #: The sensitivity is evaluated from the closed loop's eigenvectors where their condition number is below this.
 MODAL_CONDITION = 1e6
+#: A mode whose residue in S is within this many roundings of the modal sum's is one S does not have.
+RESIDUE_ROUNDINGS = 64
 
 
 @dataclass(frozen=True)
@@ -288,8 +291,17 @@ class _Sensitivity:
         except np.linalg.LinAlgError:  # (a defective A: evaluate_at solves it)
             inverse = None
         # the 1-norm condition number, from the inverse the sum needs anyway (an SVD costs more)
-        if inverse is not None and np.linalg.norm(vectors, 1) * np.linalg.norm(inverse, 1) < MODAL_CONDITION:
-            self._modal = (poles, C @ vectors, inverse @ B)
+        condition = np.linalg.norm(vectors, 1) * np.linalg.norm(inverse, 1) if inverse is not None else np.inf
+        if condition < MODAL_CONDITION:
+            left, right = C @ vectors, inverse @ B
+            # a closed-loop pole the loop signal does not see (an integrator of an accelerometer, whose
+            # double zero at s = 0 cancels it; a controller state that feeds nothing back) has no residue
+            # in S; its computed one is rounding, which divided by s − λ at ω = 0 made the disk margin
+            # 0.18 for 1.98, or NaN (found by review): such modes are left out of the sum
+            residue = np.abs(left).max(axis=0) * np.abs(right).max(axis=1)
+            rounding = RESIDUE_ROUNDINGS * EPS * condition * np.abs(C).max() * np.abs(B).max()
+            seen = residue > rounding
+            self._modal = (poles[seen], left[:, seen], right[seen])
         self.grid = _frequency_grid(poles, dt)
         self.values = self(self.grid)
 
