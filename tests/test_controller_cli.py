@@ -349,3 +349,15 @@ def test_a_digital_loop_above_nyquist_names_the_option(tmp_path):
         done = bact(*args, "--controller", str(controller), check=False)
         assert done.returncode == 2 and done.stderr.startswith(f"bact: error: {refusal}"), done.stderr
     assert not (tmp_path / "p").exists()
+
+
+def test_a_digital_loops_response_says_what_it_is(tmp_path, capsys):
+    """Only the code said that a digital loop's frf is the sampled system's (found by review)."""
+    from bact_symbolic import cli
+
+    path = controllers.write(tmp_path, "digital-delay")
+    argv = ["frf", "--controller", str(path), "--q-psf", "140", "--input", "us", "--output", "tei", "--points", "3"]
+    assert cli.main([*argv, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["sample_period_s"] == 0.005
+    assert cli.main(argv) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("note: a digital loop's response is that of the sampled")

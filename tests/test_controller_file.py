@@ -205,7 +205,7 @@ def test_other_files_are_refused(model, tmp_path):
     with pytest.raises(InputError, match=r"must end in \.toml or \.mat"):
         load_controller(tmp_path / "k.json", model)
     (tmp_path / "k.mat").write_bytes(b"not a mat file")
-    with pytest.raises(InputError, match=r"not a readable v5-v7 MAT-file \(.*\); save it with save\('-v7', \.\.\.\)"):
+    with pytest.raises(InputError, match=r"not a readable v4-v7 MAT-file \(.*\); save it with save\('-v7', \.\.\.\)"):
         load_controller(tmp_path / "k.mat", model)
 
 

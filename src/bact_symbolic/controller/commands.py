@@ -71,6 +71,13 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
     return 0
 
 
+#: What the response of a digital loop is (``frf --controller`` with ``dt > 0``).
+DIGITAL_RESPONSE = (
+    "a digital loop's response is that of the sampled system, dt {dt:g} s: the command held over each "
+    "sample, the output read at the samples, at z = exp(j omega dt), up to the Nyquist frequency"
+)
+
+
 def _digital_note(controller: Controller) -> str:
     if not controller.digital:
         return ""
@@ -157,6 +164,7 @@ def frf(args: argparse.Namespace, model: Model) -> int:
         "mach": mach,
         "unit": unit,
         "controller": controller.source,
+        "sample_period_s": controller.dt if controller.digital else None,
         "input_driven_by_controller": driven,
         "frequency_hz": f,
         "magnitude": magnitude,
@@ -166,7 +174,10 @@ def frf(args: argparse.Namespace, model: Model) -> int:
     def text() -> str:
         extra = " (added to the controller's command)" if driven else ""
         head = f"closed loop with {controller.source}: {args.output.upper()} due to {args.input.upper()} command{extra}"
-        return "\n".join([f"{head} at {q:g} psf, {velocity:g} fps", *cli.response_table(f, magnitude, phase, unit)])
+        lines = [f"{head} at {q:g} psf, {velocity:g} fps", *cli.response_table(f, magnitude, phase, unit)]
+        if controller.digital:  # (found by review: only the code said what a digital loop's response is)
+            lines.append(f"note: {DIGITAL_RESPONSE.format(dt=controller.dt)}")
+        return "\n".join(lines)
 
     cli._emit(args, payload, text)
     return 0

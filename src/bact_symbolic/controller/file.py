@@ -324,7 +324,7 @@ def _load_mat(path: Path) -> Controller:
         data = loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as error:  # scipy raises several types for a file it cannot read
         reason = " ".join(str(error).split())
-        raise InputError(f"{path}: not a readable v5-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
+        raise InputError(f"{path}: not a readable v4-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
     fields = {key: value for key, value in data.items() if not key.startswith("__")}
     section = ""
     struct = fields.get("controller")
