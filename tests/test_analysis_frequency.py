@@ -4,6 +4,7 @@ model, the static equilibrium at 0 Hz, and the paper's peak near 3.5 Hz."""
 import numpy as np
 import pytest
 
+import hand_closure
 import hand_reference
 from bact_symbolic.analysis import paper
 from bact_symbolic.analysis.equilibrium import static_equilibrium
@@ -183,3 +184,20 @@ def test_bad_input(model, kwargs, match):
     arguments = {"q_psf": 125.0, "velocity_fps": 400.0, "frequency_hz": FREQUENCY_HZ} | kwargs
     with pytest.raises(InputError, match=match):
         frequency_response(model, **arguments)
+
+
+@pytest.mark.parametrize("f_max", [60.0, 100.0, 400.0])
+def test_the_followed_phase_does_not_depend_on_the_grid(model, paper_parameters, f_max):
+    """TEI due to TE on 3 frequencies up to 60 Hz gave a phase a turn from its value on 4001
+    (found by review: unwrapped on the asked grid, a turn between two samples is no turn).
+    Reference: the hand model's response unwrapped on 400,001 frequencies."""
+    A, B, C, D = hand_reference.state_space(paper_parameters, 125.0, 400.0)
+    u, y = hand_closure.INPUTS.index("te_cmd"), hand_closure.OUTPUTS.index("tei")
+    fine = np.linspace(0.0, f_max, 400_001)
+    s = 2j * np.pi * fine[1:]
+    poles, V = np.linalg.eig(A)  # (the hand response in modal form: 400,001 solves otherwise)
+    left, right = C[y] @ V, np.linalg.solve(V, B[:, u])
+    H = (left * right / (s[:, None] - poles)).sum(axis=1) + D[y, u]
+    hand = np.degrees(np.unwrap(np.angle(H)))  # (0 Hz left out: an accelerometer's zero there)
+    coarse = frequency_response(model, 125.0, 400.0, [0.0, f_max / 2, f_max], "te", "tei", True, True)
+    np.testing.assert_allclose(coarse.phase_deg[1:, 0, 0], hand[[199_999, 399_999]], atol=1e-6)

@@ -443,7 +443,7 @@ def _cmd_frf(args) -> int:
     f = _frequency_range(args)
     model = _model(args)
     invalid = _mass_singularity_note(model, q, velocity)
-    response = frequency_response(model, q, velocity, f, args.input, args.output, rounding=True)
+    response = frequency_response(model, q, velocity, f, args.input, args.output, rounding=True, follow_phase=True)
     magnitude, phase = response_columns(response)
     unit = response.units[args.output]
     growth = _open_loop_growth(model, q, velocity)  # (a non-finite model is refused below, by its response)
@@ -729,7 +729,7 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
             q_bode = figures.q_psf if q is None else q
             # (found by review: past a mass singularity the figure blamed an unstable plant, as frf did)
             invalid = _mass_singularity_note(model, q_bode, velocity)
-            response = frequency_response(model, q_bode, velocity, f, inputs, output, rounding=True)
+            response = frequency_response(model, q_bode, velocity, f, inputs, output, rounding=True, follow_phase=True)
             growth = _open_loop_growth(model, q_bode, velocity)
             note = invalid or _plant_note(growth)
             notes += [note] if note else []

@@ -13,7 +13,7 @@ eigenvectors, vectorized over all frequencies.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -332,6 +332,7 @@ class FrequencyResponse:
     q_psf: float
     velocity_fps: float
     rounding: np.ndarray | None = None
+    followed_phase: np.ndarray | None = None  # (deg) where asked for: ``followed_phase_deg``
 
     @property
     def magnitude(self) -> np.ndarray:
@@ -340,10 +341,14 @@ class FrequencyResponse:
 
     @property
     def phase_deg(self) -> np.ndarray:
-        """Phase in deg, unwrapped along frequency. Where the response is zero
-        (an accelerometer at 0 Hz, a channel without effect) the phase is
-        undefined (``phase_defined``) and takes the value of the nearest
-        frequency where it is defined (0 for a channel that is zero everywhere)."""
+        """Phase in deg, unwrapped along frequency (followed between the
+        frequencies where it was asked for: ``followed_phase_deg``; else
+        unwrapped on the grid as it is). Where the response is zero (an
+        accelerometer at 0 Hz, a channel without effect) the phase is undefined
+        (``phase_defined``) and takes the value of the nearest frequency where
+        it is defined (0 for a channel that is zero everywhere)."""
+        if self.followed_phase is not None:
+            return self.followed_phase
         return unwrapped_phase_deg(self.response, rounding=self.rounding)
 
     @property
@@ -365,10 +370,15 @@ def phase_defined(response: np.ndarray, axis: int = 0, rounding: np.ndarray | No
     return magnitude > 1e-12 * magnitude.max(axis=axis, keepdims=True)
 
 
-def unwrapped_phase_deg(response: np.ndarray, axis: int = 0, rounding: np.ndarray | None = None) -> np.ndarray:
-    """Unwrapped phase (deg) along ``axis``, zeros bridged by their nearest defined neighbour."""
+def unwrapped_phase_deg(
+    response: np.ndarray, axis: int = 0, rounding: np.ndarray | None = None, defined: np.ndarray | None = None
+) -> np.ndarray:
+    """Unwrapped phase (deg) along ``axis``, zeros bridged by their nearest defined neighbour
+    (``defined``: where the phase is, default ``phase_defined``)."""
     values = np.moveaxis(np.asarray(response, dtype=complex), axis, 0)
-    defined = np.moveaxis(phase_defined(response, axis, rounding), axis, 0)
+    if defined is None:
+        defined = phase_defined(response, axis, rounding)
+    defined = np.moveaxis(defined, axis, 0)
     index = np.arange(values.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1))
     # nearest defined sample: the next one after, else the last one before
     after = np.where(defined, index, values.shape[0])
@@ -378,6 +388,64 @@ def unwrapped_phase_deg(response: np.ndarray, axis: int = 0, rounding: np.ndarra
     angle = np.angle(values)
     filled = np.where(source >= 0, np.take_along_axis(angle, np.clip(source, 0, None), axis=0), 0.0)
     return np.moveaxis(np.degrees(np.unwrap(filled, axis=0)), 0, axis)
+
+
+#: The phase is followed between frequencies where the response turns by at most this (rad); wider turns are halved.
+PHASE_STEP_RAD = np.pi / 4
+#: Halvings of one interval at most (a zero on the axis turns the phase by 180 deg at once: no halving follows it).
+PHASE_HALVINGS = 40
+#: The phase is followed on this many frequencies across the asked range besides the asked ones: a whole turn
+#: between two neighbours looks like none, so the neighbours must be near enough for one feature at a time.
+PHASE_BASE_POINTS = 2049
+
+
+def followed_phase_deg(
+    frequency_hz: np.ndarray,
+    response: np.ndarray,
+    defined: np.ndarray,
+    respond: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """The phase (deg) of ``response`` (n_f, ...) at ``frequency_hz`` (Hz),
+    continuous in frequency from its principal value at the lowest
+    frequency, followed on the asked frequencies and ``PHASE_BASE_POINTS``
+    more across their range (``respond(f)``, (k,) Hz → (k, ...), gives the
+    response there): where it turns by more than ``PHASE_STEP_RAD`` between
+    two neighbouring frequencies (both defined), at their midpoint as well,
+    and so on. The phase at a frequency so does not depend on the grid it is
+    asked on (found by review: with 3 points from 0 to 60 Hz, TEI due to TE
+    at 60 Hz came out a turn from its value on 4001), unless two features
+    turning it the same way lie within one base step. Undefined points
+    (``defined`` False) as ``unwrapped_phase_deg``."""
+    given = np.argsort(np.asarray(frequency_hz, dtype=float), kind="stable")  # (followed in increasing order)
+    f = np.asarray(frequency_hz, dtype=float)[given]
+    values = np.asarray(response, dtype=complex)[given]
+    defined = np.asarray(defined, dtype=bool)[given]
+    asked = np.ones(f.size, dtype=bool)
+    if f.size > 1 and f[-1] > f[0]:
+        base = np.linspace(f[0], f[-1], PHASE_BASE_POINTS)[1:-1]
+        extra = np.asarray(respond(base), dtype=complex)
+        order = np.argsort(np.concatenate([f, base]), kind="stable")
+        f = np.concatenate([f, base])[order]
+        values = np.concatenate([values, extra])[order]
+        defined = np.concatenate([defined, np.abs(extra) > 0])[order]
+        asked = np.concatenate([asked, np.zeros(base.size, dtype=bool)])[order]
+    for _ in range(PHASE_HALVINGS):
+        if f.size < 2:
+            break
+        turn = np.abs(np.angle(values[1:] * np.conj(values[:-1])))
+        wide = ((turn > PHASE_STEP_RAD) & defined[1:] & defined[:-1]).reshape(f.size - 1, -1).any(axis=1)
+        if not wide.any():
+            break
+        middle = 0.5 * (f[:-1] + f[1:])[wide]
+        extra = np.asarray(respond(middle), dtype=complex)
+        order = np.argsort(np.concatenate([f, middle]), kind="stable")
+        f = np.concatenate([f, middle])[order]
+        values = np.concatenate([values, extra])[order]
+        defined = np.concatenate([defined, np.abs(extra) > 0])[order]
+        asked = np.concatenate([asked, np.zeros(middle.size, dtype=bool)])[order]
+    phase = np.empty(values[asked].shape)
+    phase[given] = unwrapped_phase_deg(values, defined=defined)[asked]
+    return phase
 
 
 def check_frequencies(frequency_hz: ArrayLike) -> np.ndarray:
@@ -397,11 +465,14 @@ def frequency_response(
     inputs: str | Iterable[str] | None = None,
     outputs: str | Iterable[str] | None = None,
     rounding: bool = False,
+    follow_phase: bool = False,
 ) -> FrequencyResponse:
     """Frequency response at q̄ (psf) and U (fps) from surface commands
     (the model's surface names; default all) to outputs (default all), per
     degree of command, at ``frequency_hz`` (Hz); with ``rounding``, the size
-    of each entry's rounding too (``rounding_floor``: one more solve a frequency)."""
+    of each entry's rounding too (``rounding_floor``: one more solve a frequency);
+    with ``follow_phase``, the phase followed between the frequencies
+    (``followed_phase_deg``: more solves where it turns fast)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = surface_names(model, inputs)
     chosen_outputs = checked_names(outputs, model.output_names, "output")
@@ -414,6 +485,16 @@ def frequency_response(
     G = evaluate(*system, 2 * np.pi * f)
     units = {name: per_degree(m.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
+    floor = rounding_floor(*system, 2j * np.pi * f) * factors if rounding else None
+    followed = None
+    if follow_phase:
+        response = G * factors
+        followed = followed_phase_deg(
+            f,
+            response,
+            phase_defined(response, rounding=floor),
+            lambda more: evaluate(*system, 2 * np.pi * more) * factors,
+        )
     return FrequencyResponse(
         frequency_hz=f,
         response=G * factors,
@@ -422,7 +503,8 @@ def frequency_response(
         units={name: unit for name, (unit, _) in units.items()},
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
-        rounding=rounding_floor(*system, 2j * np.pi * f) * factors if rounding else None,
+        rounding=floor,
+        followed_phase=followed,
     )
 
 

@@ -149,7 +149,7 @@ def frf(args: argparse.Namespace, model: Model) -> int:
     try:
         f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
         response = closed_loop_frequency_response(
-            model, controller, q, velocity, f, args.input, args.output, f_max_option, rounding=True
+            model, controller, q, velocity, f, args.input, args.output, f_max_option, rounding=True, follow_phase=True
         )
     except UnstableLoop as error:  # the condition's fault, as for rms
         raise ModelAnswerError(f"--q-psf: {error}") from None
@@ -322,7 +322,7 @@ def _closed_loop_bode(args, model, controller):
     cli.refuse_past_mass_singularity(model, q, args.velocity_fps, option)  # (the plant's fault, not the loop's)
     try:
         return closed_loop_frequency_response(
-            model, controller, q, args.velocity_fps, f, inputs, output, f_max_option, rounding=True
+            model, controller, q, args.velocity_fps, f, inputs, output, f_max_option, rounding=True, follow_phase=True
         )
     except UnstableLoop as error:
         raise ModelAnswerError(f"{option}: {error}") from None

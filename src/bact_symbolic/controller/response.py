@@ -29,7 +29,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
-from bact_symbolic.analysis.frequency import FrequencyResponse, check_frequencies, evaluate_at, rounding_floor
+from bact_symbolic.analysis.frequency import (
+    FrequencyResponse,
+    check_frequencies,
+    evaluate_at,
+    followed_phase_deg,
+    phase_defined,
+    rounding_floor,
+)
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
@@ -94,13 +101,15 @@ def closed_loop_frequency_response(
     outputs: str | Iterable[str] | None = None,
     top_option: str = "frequency_hz",
     rounding: bool = False,
+    follow_phase: bool = False,
 ) -> FrequencyResponse:
     """Closed-loop frequency response at q̄ (psf), U (fps) from surface
     commands (default: those the controller does not drive) to closed-loop
     outputs (default: the plant's), per degree of command, at
     ``frequency_hz`` (Hz). The loop must be stable; a digital loop's ends at
     the Nyquist frequency (a higher one is refused naming ``top_option``); with
-    ``rounding``, the size of each entry's rounding too (``rounding_floor``)."""
+    ``rounding``, the size of each entry's rounding too (``rounding_floor``);
+    with ``follow_phase``, the phase followed between the frequencies (``followed_phase_deg``)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = default_inputs(model, controller) if inputs is None else _surface_inputs(model, inputs)
     loop = _stable_loop(model, controller, q_psf, velocity_fps)
@@ -119,6 +128,15 @@ def closed_loop_frequency_response(
     units = {name: per_degree(loop.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
     units = {name: unit for name, (unit, _) in units.items()}
+    floor = rounding_floor(*system, points) * factors if rounding else None
+    followed = None
+    if follow_phase:
+
+        def respond(more: np.ndarray) -> np.ndarray:
+            at = np.exp(2j * np.pi * more * loop.dt) if loop.digital else 2j * np.pi * more
+            return evaluate_at(*system, at) * factors
+
+        followed = followed_phase_deg(f, G * factors, phase_defined(G * factors, rounding=floor), respond)
     return FrequencyResponse(
         frequency_hz=f,
         response=G * factors,
@@ -127,7 +145,8 @@ def closed_loop_frequency_response(
         units=units,
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
-        rounding=rounding_floor(*system, points) * factors if rounding else None,
+        rounding=floor,
+        followed_phase=followed,
     )
 
 
