@@ -42,6 +42,7 @@ from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-e
     PARAMETER_FILE,
     RECORD_KEY,
     SYSTEM_FILE,
+    WRITTEN_PARAMETERS_KEY,
     content_digest,
     module_from_source,
     read_manifest,
@@ -477,9 +478,29 @@ def render_model_folder(
     contents = manifest(d, versions, values)
     # what the folder's readers check a file against before they use it (parameters.toml may be edited)
     contents[RECORD_KEY] = {name: content_digest(files[name].encode("utf-8")) for name in (*python, SYSTEM_FILE)}
-    files[MANIFEST_NAME] = json.dumps(contents, indent=2, ensure_ascii=False) + "\n"
     files[PARAMETER_FILE] = dump_parameters(values, f"Parameter values of the model derived from {d.system.name}")
+    # and what parameters.toml was when written: a derive into the folder again keeps the user's edits (below)
+    contents[WRITTEN_PARAMETERS_KEY] = content_digest(files[PARAMETER_FILE].encode("utf-8"))
+    files[MANIFEST_NAME] = json.dumps(contents, indent=2, ensure_ascii=False) + "\n"
     return files
+
+
+def edited_parameters(folder: Path, new_text: str) -> bool:
+    """Whether the model folder's parameters.toml was edited since ``bact derive`` wrote it
+    (against the manifest's digest of it; for a folder of an earlier version without one,
+    whether it differs from ``new_text``, what this derive writes). False without one."""
+    path = folder / PARAMETER_FILE
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return False
+    try:
+        recorded = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8")).get(WRITTEN_PARAMETERS_KEY)
+    except (OSError, ValueError, AttributeError):
+        recorded = None
+    if recorded is None:
+        return content_digest(data) != content_digest(new_text.encode("utf-8"))
+    return content_digest(data) != recorded
 
 
 def render_all(d: Derivation | None = None) -> dict[str, str]:
@@ -601,8 +622,15 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         written = write_files(render_all(), output_dir)
     else:
         keep = [Path(system)] if system is not None else []  # never replace the folder that holds the system file
+        files = render_system(system)
+        if not force and edited_parameters(Path(out), files[PARAMETER_FILE]):
+            # (found by review: deriving again silently put K_theta back from an edited 3300 to 3000)
+            raise InputError(
+                f"--out {out}: its {PARAMETER_FILE} was edited since `bact derive` wrote it, and deriving again "
+                "writes it anew: copy it aside first (or give --force to replace it)"
+            )
         with output_folder(out, "bact derive", force=force, keep=keep) as folder:
-            write_files(render_system(system), folder)
+            write_files(files, folder)
             # (--out as given, as every other command prints its outputs)
             written = [Path(out) / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]
     for path in written:

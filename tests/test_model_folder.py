@@ -43,18 +43,32 @@ def test_an_edited_module_is_refused(folder):
         bact_symbolic.load_model(model_dir=folder)
 
 
+@pytest.mark.parametrize("name", ["bact_nonlinear.py", "bact_sensitivity.py"])
+def test_every_recorded_module_is_checked_when_the_model_loads(folder, name, capsys):
+    """Found by review: an edited bact_nonlinear.py was refused by no command, bact_sensitivity.py
+    only by sensitivity, though the README says a file that no longer matches is refused."""
+    (folder / name).write_text((folder / name).read_text(encoding="utf-8") + "# edited\n", encoding="utf-8")
+    assert cli.main(["eig", "--model", str(folder), "--q-psf", "100"]) == 2
+    assert f"{name}: changed since `bact derive`" in capsys.readouterr().err
+    (folder / name).unlink()
+    assert cli.main(["eig", "--model", str(folder), "--q-psf", "100"]) == 2
+    assert f"incomplete model folder (no {name}" in capsys.readouterr().err
+
+
 def test_a_parameter_file_may_be_edited(folder):
     edit(folder / "parameters.toml", "K_theta = { value = 3000.0", "K_theta = { value = 3300.0")
     assert bact_symbolic.load_model(model_dir=folder).parameters["K_theta"] == 3300.0
 
 
-def test_an_edited_system_file_is_refused_where_it_is_derived_again(folder, tmp_path_factory, capsys):
+def test_an_edited_system_file_is_refused(folder, tmp_path_factory, capsys):
     """Found by review: a system file edited after `bact derive` (its lower spoiler removed) was
-    exported to MATLAB as that other system, while every analysis used the folder's modules."""
+    exported to MATLAB as that other system, while every analysis used the folder's modules;
+    then the analyses accepted it, unchanged by the edit, and only the export refused it."""
     edit(folder / "system.toml", "[surfaces.ls]", "[surfaces.lx]")
-    model = bact_symbolic.load_model(model_dir=folder)  # the analyses use the modules, which are intact
     with pytest.raises(InputError, match=r"system\.toml: changed since `bact derive`"):
-        _ = model.system_file
+        bact_symbolic.load_model(model_dir=folder)
+    assert cli.main(["flutter", "--model", str(folder)]) == 2
+    assert "system.toml: changed since `bact derive`" in capsys.readouterr().err
     out = tmp_path_factory.mktemp("export") / "m"
     assert cli.main(["export", "matlab", "--model", str(folder), "--out", str(out)]) == 2
     assert "system.toml: changed since `bact derive`" in capsys.readouterr().err
@@ -131,3 +145,20 @@ def test_an_entry_without_a_unit_is_in_the_model_unit(folder):
     edit(folder / "parameters.toml", line, 'K_theta = { value = 3300.0, source = "edited" }')
     model = bact_symbolic.load_model(model_dir=folder)
     assert model.parameters["K_theta"] == 3300.0 and model.parameters.entry("K_theta")[1] == "-"
+
+
+@pytest.mark.slow
+def test_deriving_again_keeps_an_edited_parameter_file(tmp_path, capsys):
+    """Found by review: `bact derive` into its own folder again put K_theta back from an edited
+    3300 to 3000 without a word (flutter from 176.8 back to 151.2 psf). It refuses now, and
+    --force replaces it; a folder whose parameter file is as written is derived again freely."""
+    out = tmp_path / "m"
+    assert cli.main(["derive", "--out", str(out)]) == 0
+    assert cli.main(["derive", "--out", str(out)]) == 0  # (as written: replaced)
+    edit(out / "parameters.toml", "K_theta = { value = 3000.0", "K_theta = { value = 3300.0")
+    capsys.readouterr()
+    assert cli.main(["derive", "--out", str(out)]) == 2
+    assert "parameters.toml was edited since `bact derive` wrote it" in capsys.readouterr().err
+    assert bact_symbolic.load_model(model_dir=out).parameters["K_theta"] == 3300.0
+    assert cli.main(["derive", "--out", str(out), "--force"]) == 0
+    assert bact_symbolic.load_model(model_dir=out).parameters["K_theta"] == 3000.0

@@ -81,6 +81,9 @@ def _read_manifest(folder: Path) -> dict:
 #: The manifest's table of the digests of the files ``bact derive`` wrote (all but the
 #: editable parameters.toml), name → SHA-256; a folder of an earlier version has none.
 RECORD_KEY = "sha256"
+#: The manifest's digest of parameters.toml as ``bact derive`` wrote it (the file may be edited afterwards:
+#: a derive into the folder again refuses to replace an edited one without --force).
+WRITTEN_PARAMETERS_KEY = "parameters_sha256_as_written"
 
 
 def content_digest(data: bytes) -> str:
@@ -98,6 +101,24 @@ def check_recorded(folder: str | Path, manifest: dict, name: str, data: bytes) -
             f"{Path(folder) / name}: changed since `bact derive` wrote this model folder (it no longer matches "
             f"the manifest's record); derive the folder again from its system file instead of editing it"
         )
+
+
+def check_others(folder: Path, manifest: dict, checked: str) -> None:
+    """Every file the manifest records but ``checked``, against its record: a model is loaded
+    from its linear module, and an edited system file or other module was refused only by the
+    commands that read it (``export matlab``, ``sensitivity``; the nonlinear module by none: found
+    by review), though the README says the folder's files are checked."""
+    for name in manifest.get(RECORD_KEY, {}):
+        if name == checked:
+            continue
+        path = folder / name
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise InputError(f"{folder}: incomplete model folder (no {name}, which the manifest records)") from None
+        except OSError as error:
+            raise InputError(f"{path}: cannot be read ({error.strerror})") from None
+        check_recorded(folder, manifest, name, data)
 
 
 def system_file(folder: str | Path) -> Path:
@@ -160,6 +181,8 @@ def load_module(folder: str | Path, manifest: dict | None = None, kind: str = "l
     path = folder / filename
     data = path.read_bytes()
     check_recorded(folder, manifest, filename, data)
+    if kind == "linear":  # every model load: the folder's other recorded files too
+        check_others(folder, manifest, filename)
     digest = hashlib.sha256(str(path).encode() + data).hexdigest()[:12]
     spec = importlib.util.spec_from_file_location(f"bact_model_{kind}_{digest}", path)
     module = importlib.util.module_from_spec(spec)

@@ -500,7 +500,7 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     """Into folder ``out``: the augmented model folder (``model/``, re-derived,
     with its fitted parameters), plots, ``summary.md`` and ``result.json``."""
     from bact_symbolic.discrepancy import report
-    from bact_symbolic.model_folder import MANIFEST_NAME, PARAMETER_FILE
+    from bact_symbolic.model_folder import MANIFEST_NAME, PARAMETER_FILE, WRITTEN_PARAMETERS_KEY, content_digest
     from bact_symbolic.parameters import dump_parameters
 
     out.mkdir(parents=True, exist_ok=True)
@@ -529,6 +529,9 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     )
     names = [name for name in declared if name in parameters]
     files[PARAMETER_FILE] = dump_parameters(parameters, title, names)
+    whole = json.loads(derived.files[MANIFEST_NAME])  # (its parameters.toml as written: this one)
+    whole[WRITTEN_PARAMETERS_KEY] = content_digest(files[PARAMETER_FILE].encode("utf-8"))
+    files[MANIFEST_NAME] = json.dumps(whole, indent=2, ensure_ascii=False) + "\n"
     folder = out / "model"
     folder.mkdir(parents=True, exist_ok=True)
     written = []
