@@ -98,7 +98,13 @@ def declare_parameters(system: System) -> SymbolTable:
     for s in system.surfaces:
         p.declare(f"k_{s.name}", rf"k_{{{s.latex}}}", "deg/deg", f"{s.abbreviation} actuator gain")
         p.declare(f"zeta_{s.name}", rf"\zeta_{{{s.latex}}}", "-", f"{s.abbreviation} actuator damping ratio")
-        p.declare(f"omega_{s.name}", rf"\omega_{{{s.latex}}}", "rad/s", f"{s.abbreviation} actuator frequency")
+        p.declare(
+            f"omega_{s.name}",
+            rf"\omega_{{{s.latex}}}",
+            "rad/s",
+            f"{s.abbreviation} actuator frequency",
+            must_be_positive=True,
+        )
     p.declare("alpha_t", r"\alpha_{t}", "fps", "turbulence gain")
     p.declare("beta_p", r"\beta_{p}", "-", "turbulence zero parameter")
     p.declare("gamma_p", r"\gamma_{p}", "-", "turbulence pole parameter", must_be_positive=True)

@@ -208,7 +208,7 @@ PARAMETER_DESCRIPTIONS = {
     "d_teo": "TEO accelerometer, aft of the shear center",
 }
 #: Parameters whose values must be > 0 (declared so in the derivation; checked wherever values enter).
-POSITIVE_PARAMETERS = ("gamma_p", "L_t")
+POSITIVE_PARAMETERS = ("omega_te", "omega_us", "omega_ls", "gamma_p", "L_t")
 COORDINATE_NAMES = ("h", "theta")
 COORDINATE_LABELS = {
     "h": "plunge",

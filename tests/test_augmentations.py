@@ -65,8 +65,9 @@ def test_the_delay_must_be_positive(base):
     puts their poles in the right half-plane: the module declares delay_s
     positive and the model refuses such a value."""
     model = augmented(spec("time_delay", order=2))
-    assert model.positive_parameters == ("gamma_p", "L_t", "delay_s")
-    assert base.positive_parameters == ("gamma_p", "L_t")  # (the turbulence filter's pole and length scale)
+    actuators = ("omega_te", "omega_us", "omega_ls")  # (the actuators' frequencies: found by review, ω < 0 taken)
+    assert model.positive_parameters == (*actuators, "gamma_p", "L_t", "delay_s")
+    assert base.positive_parameters == (*actuators, "gamma_p", "L_t")  # (and the turbulence filter's pole and scale)
     for value in (0.0, -1e-3):
         with pytest.raises(InputError, match=f"^parameter delay_s must be positive, got {value:g}$"):
             model.with_parameters(delay_s=value)

@@ -50,9 +50,8 @@ def test_every_recorded_module_is_checked_when_the_model_loads(folder, name, cap
     (folder / name).write_text((folder / name).read_text(encoding="utf-8") + "# edited\n", encoding="utf-8")
     assert cli.main(["eig", "--model", str(folder), "--q-psf", "100"]) == 2
     assert f"{name}: changed since `bact derive`" in capsys.readouterr().err
-    (folder / name).unlink()
-    assert cli.main(["eig", "--model", str(folder), "--q-psf", "100"]) == 2
-    assert f"incomplete model folder (no {name}" in capsys.readouterr().err
+    (folder / name).unlink()  # (absent: only the commands that need it say so)
+    assert cli.main(["eig", "--model", str(folder), "--q-psf", "100"]) == 0
 
 
 def test_a_parameter_file_may_be_edited(folder):

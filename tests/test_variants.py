@@ -296,7 +296,9 @@ def test_a_lag_pole_or_mode_must_be_positive(augmented_dirs, tmp_path):
     with pytest.raises(InputError, match=r"^parameter lag_pole_1 must be positive, got -1$"):
         bact_symbolic.Model(lag.parameters.replace(lag_pole_1=-1.0), lag.module)
     mode = bact_symbolic.load_model(model_dir=mode_dir)
-    assert set(mode.positive_parameters) == {"gamma_p", "L_t", "mode_frequency_hz", "mode_mass"}
+    assert set(mode.positive_parameters) == {
+        *("omega_te", "omega_us", "omega_ls", "gamma_p", "L_t", "mode_frequency_hz", "mode_mass")
+    }
     for name in ("mode_mass", "mode_frequency_hz"):
         with pytest.raises(InputError, match=f"^parameter {name} must be positive, got -1$"):
             bact_symbolic.load_model(model_dir=mode_dir, overrides={name: -1.0})

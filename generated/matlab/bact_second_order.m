@@ -323,6 +323,15 @@ function params = check_parameters(params)
     for index = 1:numel(required)
         params.(required{index}) = double(params.(required{index}));
     end
+    if any(params.omega_te(:) <= 0)
+        error('bact:input', 'bact_second_order: params.omega_te must be positive');
+    end
+    if any(params.omega_us(:) <= 0)
+        error('bact:input', 'bact_second_order: params.omega_us must be positive');
+    end
+    if any(params.omega_ls(:) <= 0)
+        error('bact:input', 'bact_second_order: params.omega_ls must be positive');
+    end
     if any(params.turbulence.gamma_p(:) <= 0)
         error('bact:input', 'bact_second_order: params.turbulence.gamma_p must be positive');
     end

@@ -356,6 +356,15 @@ function params = check_parameters(params)
     for index = 1:numel(required)
         params.(required{index}) = double(params.(required{index}));
     end
+    if any(params.omega_te(:) <= 0)
+        error('bact:input', 'bact_state_space: params.omega_te must be positive');
+    end
+    if any(params.omega_us(:) <= 0)
+        error('bact:input', 'bact_state_space: params.omega_us must be positive');
+    end
+    if any(params.omega_ls(:) <= 0)
+        error('bact:input', 'bact_state_space: params.omega_ls must be positive');
+    end
     if any(params.turbulence.gamma_p(:) <= 0)
         error('bact:input', 'bact_state_space: params.turbulence.gamma_p must be positive');
     end

@@ -104,7 +104,7 @@ def check_recorded(folder: str | Path, manifest: dict, name: str, data: bytes) -
 
 
 def check_others(folder: Path, manifest: dict, checked: str) -> None:
-    """Every file the manifest records but ``checked``, against its record: a model is loaded
+    """Every file the manifest records but ``checked``, where present, against its record: a model is loaded
     from its linear module, and an edited system file or other module was refused only by the
     commands that read it (``export matlab``, ``sensitivity``; the nonlinear module by none: found
     by review), though the README says the folder's files are checked."""
@@ -115,7 +115,7 @@ def check_others(folder: Path, manifest: dict, checked: str) -> None:
         try:
             data = path.read_bytes()
         except FileNotFoundError:
-            raise InputError(f"{folder}: incomplete model folder (no {name}, which the manifest records)") from None
+            continue  # (a command that needs it says so: ``load_module``)
         except OSError as error:
             raise InputError(f"{path}: cannot be read ({error.strerror})") from None
         check_recorded(folder, manifest, name, data)
