@@ -33,7 +33,7 @@ SENSOR_VALUE_STEMS = ("d",)
 SYSTEM_KEYS = ("name", "title")
 TOP_LEVEL = ("system", "surfaces", "sensors", "augmentations")
 #: Names the derivation uses for other signals: no surface or sensor may take them.
-RESERVED = ("pitch", "plunge", "eta", "h", "theta", "wing")
+RESERVED = ("pitch", "plunge", "eta", "h", "theta", "xi", "wing")  # (xi: the structural mode's coordinate)
 NAME = re.compile(r"[a-z][a-z0-9]*")
 
 

@@ -177,3 +177,12 @@ def test_derive_prints_its_out_as_given(tmp_path, monkeypatch, capsys):
     assert cli.main(["derive", "--out", "given"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines and all(line.startswith("wrote given/") for line in lines), lines
+
+
+def test_a_sensor_may_not_take_the_structural_modes_name(tmp_path, capsys):
+    """Found by review: a sensor "xi" beside the structural mode gave an output xi (g) beside the
+    coordinate and state xi (ft); xi is reserved as h and theta are."""
+    assert derive(tmp_path, "[surfaces.te]\n[sensors.xi]\n[augmentations]\nstructural_mode = {}\n") == 2
+    err = capsys.readouterr().err
+    assert "[sensors.xi] 'xi' is reserved" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "model").exists()
