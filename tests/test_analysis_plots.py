@@ -270,3 +270,15 @@ def test_figures_say_the_model_options_their_titles_do_not(tmp_path, monkeypatch
     assert heads == ["made with --set K_theta=2800 --set 'zeta_h = 0.02'"]
     assert cli.main(["plot", "vg", "--points", "21", "--out", str(tmp_path / "plain")]) == 0
     assert heads[1:] == [""]
+
+
+def test_a_long_footnote_is_wrapped_to_the_figure(model, tmp_path):
+    """Found by review: a "made with --set ..." line of eight options ran off both sides of the figure."""
+    words = " ".join(f"--set PARAMETER_{k}=1.2345" for k in range(12))
+    with plots.footnote(f"made with {words}"):
+        figure = plots.vg_figure(vg_data(model, np.linspace(0.0, 200.0, 21)))
+        plots.save(figure, tmp_path / "vg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    box = figure._suptitle.get_window_extent(FigureCanvasAgg(figure).get_renderer())
+    assert box.x0 >= 0 and box.x1 <= figure.bbox.width and "\n" in figure._suptitle.get_text()

@@ -60,6 +60,10 @@ def _figure(rows: int = 1, sharex: bool = False):
 _FOOTNOTE: list[str | None] = [None]
 
 
+#: The footnote's type size (points); a character of it is about 0.6 of that wide.
+FOOTNOTE_POINTS = 7
+
+
 @contextlib.contextmanager
 def footnote(text: str | None) -> Iterator[None]:
     """Within it, ``save`` writes ``text`` in small grey type above each figure:
@@ -79,7 +83,12 @@ def save(figure: Figure, path_stem: str | Path) -> tuple[Path, Path]:
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
     if _FOOTNOTE[-1]:
-        figure.suptitle(_FOOTNOTE[-1], fontsize=7, color="0.35")
+        # wrapped to the figure's width (found by review: a long --set line ran off both sides)
+        import textwrap
+
+        columns = max(int(figure.get_figwidth() * 72 / (FOOTNOTE_POINTS * 0.6)), 20)
+        text = textwrap.fill(_FOOTNOTE[-1], columns, break_long_words=True, break_on_hyphens=False)
+        figure.suptitle(text, fontsize=FOOTNOTE_POINTS, color="0.35")
     steady(figure)
     with _style():
         figure.savefig(png, dpi=DPI, metadata=PNG_METADATA)
