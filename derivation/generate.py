@@ -635,7 +635,23 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
             written = [Path(out) / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]
     for path in written:
         print(f"wrote {path}")
+    if out is not None:
+        missing = _missing_values(Path(out))
+        if missing:  # (found by review: said only by the first command to load the folder)
+            print(f"note: {missing}; or write them into {Path(out) / PARAMETER_FILE}", file=sys.stderr)
     return 0
+
+
+def _missing_values(folder: Path) -> str | None:
+    """What loading the model folder says of parameters no one gives a value (None if it loads)."""
+    from bact_symbolic.model import load_model
+
+    try:
+        load_model(model_dir=folder)
+    except InputError as error:
+        text = str(error)
+        return text if "without a value" in text else None
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -186,3 +186,14 @@ def test_a_sensor_may_not_take_the_structural_modes_name(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "[sensors.xi] 'xi' is reserved" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "model").exists()
+
+
+def test_derive_names_the_parameters_no_one_gives(tmp_path, capsys):
+    """Found by review: a sensor without a station derived silently; only the first command to
+    load the folder said that d_mid has no value."""
+    assert derive(tmp_path, "[surfaces.te]\n[sensors.lei]\n[sensors.mid]\n") == 0
+    err = capsys.readouterr().err
+    assert err.startswith("note: model parameter(s) without a value: d_mid") and "parameters.toml" in err
+    (tmp_path / "again").mkdir()
+    assert derive(tmp_path / "again", "[surfaces.te]\n[sensors.lei]\n") == 0
+    assert capsys.readouterr().err == ""
