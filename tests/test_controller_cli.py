@@ -186,6 +186,7 @@ BAD_FILES = {
     "unknown": (GOOD.replace('"pitch"', '"yaw"'), "key controller.inputs: unknown plant output 'yaw'"),
     "shape": (GOOD.replace("[0.3, 1.0, -1.0]", "[0.3, 1.0]"), "key controller.B: rows of different lengths"),
     "negative-dt": (GOOD + "dt = -0.005\n", "key controller.dt: must be zero"),
+    "boolean-delay": (GOOD + "dt = 0.005\ndelay_samples = true\n", "key controller.delay_samples"),
 }
 
 
@@ -225,6 +226,9 @@ BAD_FILES = {
         ),
         (["design", "lqg", "--q-psf", "-170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "--q-psf"),
         (["design", "pid", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "pid"),
+        # (found by review: "tei," was taken as "tei", and delay_samples = true was "got True")
+        (["design", "lqg", "--q-psf", "170", "--sensors", "tei,", "--surfaces", "te", "--out", "x.toml"], "empty name"),
+        (["eig", "--q-psf", "120", "--controller", "{boolean-delay}"], "got true (a boolean)"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, argv, message):

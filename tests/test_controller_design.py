@@ -85,6 +85,7 @@ def test_weights_are_parsed_strictly():
         ("energy=1_0", "--weights energy: '1_0' is not a number"),
         ("sensor_noise=1e308", "--weights sensor_noise: 1e308 is outside the LQG weight range"),
         ("control=10, control=20", "--weights: control is given twice"),
+        ("", "--weights: give NAME=VALUE pairs"),  # (it ran with the defaults: found by review)
     ]:
         with pytest.raises(InputError, match=message):
             parse_weights(text)

@@ -462,9 +462,11 @@ def design_lines(model: Model, result: LqgDesign, evaluation: DesignEvaluation, 
 
 
 def _list(option: str, text: str) -> tuple[str, ...]:
-    names = tuple(part.strip() for part in text.split(",") if part.strip())
-    if not names:
+    names = tuple(part.strip() for part in text.split(","))
+    if not any(names):
         raise InputError(f"{option}: give a comma-separated list of names")
+    if not all(names):  # (found by review: "tei," was taken as "tei")
+        raise InputError(f"{option}: an empty name in {text!r} (a comma too many?)")
     return names
 
 

@@ -65,8 +65,10 @@ WEIGHT_NAMES = tuple(f.name for f in fields(LqgWeights))
 def parse_weights(text: str | None, base: LqgWeights | None = None) -> LqgWeights:
     """``NAME=VALUE,...`` (names of ``LqgWeights``) over ``base`` (default the defaults)."""
     weights = base or LqgWeights()
-    if not text:
+    if text is None:
         return weights
+    if not text.strip():  # (found by review: --weights "" ran with the defaults, as if not given)
+        raise InputError(f"--weights: give NAME=VALUE pairs, NAME one of {', '.join(WEIGHT_NAMES)}")
     known = WEIGHT_NAMES
     changes = {}
     for item in text.split(","):

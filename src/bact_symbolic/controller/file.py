@@ -149,6 +149,8 @@ def _show(value, limit: int = 60) -> str:
     array (from a .mat file) as the plain value or list it holds (not ``np.float64(inf)``)."""
     if isinstance(value, np.generic | np.ndarray):
         value = value.tolist()
+    if isinstance(value, bool):  # as the file spells it (found by review: "got True" for TOML's true)
+        return "true (a boolean)" if value else "false (a boolean)"
     text = " ".join(repr(value).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
