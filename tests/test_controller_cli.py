@@ -145,6 +145,7 @@ def test_eig_frf_rms_with_controller(tmp_path, paper_parameters, model):
     assert abs(rms["q_flutter_open_loop_psf"] / 151.2357 - 1) < 1e-5
     assert {"tei", "te_cmd", "delta_te", "delta_te_dot", "delta_us"} <= set(rms["rms"])
     assert rms["units"]["delta_te_dot"] == "rad/s" and rms["rms_g"] == rms["rms"]["tei"]
+    assert set(rms["units"]) == set(rms["rms"])  # (it listed surfaces it gave no RMS of: found by review)
 
 
 @pytest.mark.slow

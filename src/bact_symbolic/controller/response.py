@@ -232,7 +232,7 @@ def closed_loop_rms(
     }
     return ClosedLoopRms(
         rms=rms,
-        units=dict(loop.output_units),
+        units={name: unit for name, unit in loop.output_units.items() if name in rms},  # (of those given: review)
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
         reference_speed_fps=column_speed_fps(model, float(velocity_fps), reference),
