@@ -300,6 +300,11 @@ ERRORS = [
     (["montecarlo", "--uncertain", "u.toml", "--samples", "3"], "unrecognized arguments: --uncertain u.toml"),
     (["margins", "--q-psf", "100", "--contrller", "k.toml"], "unrecognized arguments: --contrller k.toml"),
     (["montecarlo", "u.toml"], "one of the arguments --samples-file --uncertainty is required"),
+    # a surface the model lacks: its surfaces named (found by review: only "unrecognized arguments")
+    (
+        ["equilibrium", "--q-psf", "100", "--theta-t-deg", "1", "--delta-xx-deg", "3"],
+        "(this model's surfaces are te, us, ls: --delta-te-deg, --delta-us-deg, --delta-ls-deg)",
+    ),
 ]
 
 

@@ -39,6 +39,7 @@ import errno
 import json
 import math
 import os
+import re
 import shlex
 import signal
 import sys
@@ -93,7 +94,16 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 
+    #: The model's surfaces, for the hint on a ``--delta-<surface>-deg`` of another model (set by ``build_parser``).
+    surfaces: tuple[str, ...] = ()
+
     def error(self, message: str):
+        if message.startswith("unrecognized arguments") and self.surfaces:
+            # (found by review: --delta-us-deg on a model without the upper spoiler said no more)
+            unknown = [word for word in message.split()[2:] if re.fullmatch(r"--delta-\w+-deg", word)]
+            if unknown:
+                options = ", ".join(f"--delta-{surface}-deg" for surface in self.surfaces)
+                message += f" (this model's surfaces are {', '.join(self.surfaces)}: {options})"
         raise UsageError(message)
 
     def parse_known_args(self, args=None, namespace=None):
@@ -938,6 +948,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     surfaces, sensors, outputs = tuple(module.SURFACE_NAMES), tuple(module.SENSOR_NAMES), tuple(module.OUTPUT_NAMES)
     words = module.SURFACE_ABBREVIATIONS
     parser = _Parser(prog="bact", description="The BACT wind-tunnel model (Waszak, AIAA 96-3437): derive and analyse.")
+    parser.surfaces = surfaces
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="command", parser_class=_Parser)
 
