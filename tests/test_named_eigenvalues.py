@@ -93,3 +93,24 @@ def test_a_double_root_is_one_only_within_rounding():
 )
 def test_a_block_without_a_name_is_named_by_its_states(states, label):
     assert stem_label(states) == label
+
+
+@pytest.mark.parametrize("name", ["digital-delay", "static"])
+def test_closed_loop_eigenvalues_are_named_by_block_and_by_the_pole_they_continue(paper_parameters, tmp_path, name):
+    """The loop part's poles by the open-loop pole each continues, the rest by block: the
+    undriven spoilers' actuators and the turbulence filter, whose poles are the hand model's
+    (Eq 23 and Eq 24); a digital loop's ZOH leaves rounding where the blocks' zeros are, which
+    must not join them (it named every pole by the list of all the loop's states)."""
+    import controllers
+
+    path = controllers.write(tmp_path, name)
+    values, modes = eig_json("--q-psf", "100", "--controller", str(path))
+    by_name = {m: values[[x == m for x in modes]] for m in set(modes)}
+    assert {"plunge", "pitch", "us actuator", "ls actuator", "turbulence filter"} <= set(by_name), set(by_name)
+    assert ("controller" in by_name) == (name != "static") and len(by_name) <= 7
+    pole = -400.0 / (paper_parameters["gamma_p"] * paper_parameters["L_t"])
+    np.testing.assert_allclose(by_name["turbulence filter"], [pole, pole], rtol=1e-9)
+    for surface in ("us", "ls"):
+        omega, zeta = paper_parameters[f"omega_{surface}"], paper_parameters[f"zeta_{surface}"]
+        roots = np.roots([1.0, 2 * zeta * omega, omega**2])
+        np.testing.assert_allclose(np.sort_complex(by_name[f"{surface} actuator"]), np.sort_complex(roots), rtol=1e-9)

@@ -34,10 +34,17 @@ from bact_symbolic.analysis.modes import assignment
 DOUBLE_ROOT_ROUNDINGS = 8
 
 
+#: Entries within this many roundings of A's largest are no coupling (a digital loop's ZOH, e^{A dt} by
+#: scaling and squaring, leaves such entries where A's block-triangular form has zeros).
+COUPLING_ROUNDINGS = 16
+
+
 def components(A: np.ndarray) -> list[np.ndarray]:
-    """The strongly connected components of A's nonzero pattern (index arrays, in state order)."""
+    """The strongly connected components of A's pattern of entries above rounding
+    (``COUPLING_ROUNDINGS``; index arrays, in state order)."""
     n = A.shape[0]
-    reach = (A != 0) | np.eye(n, dtype=bool)
+    size = float(np.abs(A).max(initial=0.0))
+    reach = (np.abs(A) > COUPLING_ROUNDINGS * np.finfo(float).eps * size) | np.eye(n, dtype=bool)
     while True:  # transitive closure by squaring: log2(n) boolean products
         grown = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
         if np.array_equal(grown, reach):
@@ -113,10 +120,16 @@ def named_eigenvalues(
 
 def matched_names(values: np.ndarray, reference: np.ndarray, reference_names: Sequence[str]) -> list[str]:
     """The names of ``reference`` (the same eigenvalues computed another way) given to the nearest of ``values``."""
+    return [reference_names[k] for k in matched(values, reference)]
+
+
+def matched(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """For each of ``values``, the index of the one of ``reference`` (the same eigenvalues computed
+    another way) it is matched to, one to one, by distance."""
+    values, reference = np.asarray(values), np.asarray(reference)
     if values.size != reference.size:
         raise ValueError("the two sets of eigenvalues differ in size")
-    order = assignment(np.abs(values[:, None] - reference[None, :]))  # order[i]: the reference matched to value i
-    return [reference_names[k] for k in order]
+    return assignment(np.abs(values[:, None] - reference[None, :]))
 
 
 def model_labeller(model, state_names: Sequence[str]) -> Callable[[np.ndarray], str]:

@@ -86,7 +86,9 @@ def _digital_note(controller: Controller) -> str:
 
 def eig(args: argparse.Namespace, model: Model) -> int:
     """``bact eig --controller FILE``: every closed-loop eigenvalue."""
-    from bact_symbolic.controller.flutter import closed_loop_eigenvalues
+    from dataclasses import replace
+
+    from bact_symbolic.controller.flutter import closed_loop_eigenvalues, closed_loop_mode_names, s_plane
 
     cli = _cli()
     if args.states != "full":
@@ -97,6 +99,16 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     mach = args.mach
     note = cli._mass_singularity_note(model, q, velocity)
     result = closed_loop_eigenvalues(model, controller, q, velocity)
+    modes = ("-",) * result.s.size  # (past the mass singularity the names mean nothing: note only)
+    if not note:  # each eigenvalue as its block's, with its name
+        blocks, modes = closed_loop_mode_names(
+            model, controller, q, velocity, result.z if controller.digital else result.s
+        )
+        result = (
+            replace(result, s=s_plane(blocks, controller.dt), z=blocks)
+            if controller.digital
+            else replace(result, s=blocks)
+        )
     values = result.s
     magnitude = np.abs(values)
     finite = np.isfinite(magnitude) & (magnitude > 0)
@@ -109,6 +121,7 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         "controller": controller.source,
         "sample_period_s": controller.dt if controller.digital else None,
         "eigenvalues": [[v.real, v.imag] for v in values],
+        "modes": list(modes),
         "z": None if result.z is None else [[v.real, v.imag] for v in result.z],
         "frequency_hz": values.imag / (2 * np.pi),
         "damping_ratio": damping,
@@ -122,8 +135,8 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         if controller.digital:
             lines[0] = lines[0].removesuffix("):") + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
         lines += [
-            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}"
-            for v, zi in zip(values, damping, strict=True)
+            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}   {mode}"
+            for v, zi, mode in zip(values, damping, modes, strict=True)
         ]
         lines.append("stable" if result.stable else "UNSTABLE")
         return "\n".join([*lines, note] if note else lines)

@@ -820,6 +820,34 @@ def closed_loop_flutter_boundary(
     )
 
 
+def closed_loop_mode_names(
+    model: Model, controller: Controller, q_psf: float, velocity_fps: float, values: np.ndarray
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``values``, the closed loop's eigenvalues at q̄ (psf), U (fps) (s, or z when digital, as
+    ``closed_loop_eigenvalues`` gives them), each as its block's eigenvalue and with a name:
+    those of the loop part by the open-loop pole each continues (as the V-g and root-locus
+    legends name them), the others by their block (``analysis.named_eigenvalues``: an
+    undriven actuator, the turbulence filter, whose double pole the whole matrix splits by
+    rounding)."""
+    from bact_symbolic.analysis import named_eigenvalues as named
+    from bact_symbolic.controller.loop import close_loop
+
+    growth = LoopGrowth(model, controller, velocity_fps)
+    loop = close_loop(model, controller, q_psf, velocity_fps)
+    n = len(model.state_names)
+    block = np.concatenate([np.flatnonzero(growth.loop_part()), n + np.arange(growth.K.order)])
+    label = named.model_labeller(model, loop.states)
+
+    def loop_names(block_values: np.ndarray) -> list[str]:
+        tracked, names = _tracked_closed_loop(growth, np.array([float(q_psf)]))
+        plane = s_plane(block_values, loop.dt) if loop.digital else block_values
+        return named.matched_names(plane, tracked[0], names)
+
+    found, names = named.named_eigenvalues(loop.A, loop.states, label, block, loop_names)
+    order = named.matched(values, found)
+    return found[order], tuple(names[k] for k in order)
+
+
 def closed_loop_eigenvalues(
     model: Model, controller: Controller, q_psf: float, velocity_fps: float
 ) -> ClosedLoopEigenvalues:
