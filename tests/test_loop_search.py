@@ -300,8 +300,8 @@ def test_a_feedthrough_loop_without_the_coefficient_form_gives_the_same_point(mo
     controller = load_controller(controllers.write(folder, "mimo"), model)
     fast = closed_loop_flutter_point(model, controller, 350.0)
     monkeypatch.setattr(flutter.LoopGrowth, "_coefficient_plant", lambda self: None)
-    flutter._PREPARED.clear()
+    model.cache(flutter.PREPARED).clear()
     slow = closed_loop_flutter_point(model, controller, 350.0)
-    flutter._PREPARED.clear()
+    model.cache(flutter.PREPARED).clear()
     assert (slow.kind, slow.mode) == (fast.kind, fast.mode)
     assert abs(slow.q_psf / fast.q_psf - 1) < 1e-9 and abs(slow.frequency_hz / fast.frequency_hz - 1) < 1e-9

@@ -463,3 +463,18 @@ def test_the_shipped_examples_wind_off_outcomes_are_the_hand_closures(model, pap
         if result.rows.kind[row] != "unstable":
             q = result.rows.q_psf[row]
             assert hand_closure.stable(p, 0.999 * q, 400.0, K) and not hand_closure.stable(p, 1.001 * q, 400.0, K)
+
+
+def test_a_closed_loop_run_keeps_no_rows_model(model):
+    """Found by review: each row's model stayed alive in a weak-keyed cache whose values held it
+    (38 MB a thousand rows); the analyses keep their caches on the model, which then dies."""
+    import gc
+
+    from bact_symbolic.model import Model
+
+    K = make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]])
+    gc.collect()
+    before = sum(isinstance(o, Model) for o in gc.get_objects())
+    run_montecarlo(model, random_samples(model, 20, seed=3), 400.0, controller=K)
+    gc.collect()
+    assert sum(isinstance(o, Model) for o in gc.get_objects()) <= before

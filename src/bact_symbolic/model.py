@@ -177,6 +177,7 @@ class Model:
         self._vectors: dict[float, np.ndarray] = {}
         self._coefficients: dict[tuple[float, float], tuple] = {}
         self._aeroelastic: dict[tuple[float, float], tuple] = {}
+        self._caches: dict[str, dict] = {}
 
     # ---------------------------------------------------------------- names (all from the generated module)
 
@@ -274,6 +275,13 @@ class Model:
         return (self.module.__doc__ or "").strip().splitlines()[0] if self.module.__doc__ else "generated model"
 
     # ---------------------------------------------------------------- parameters
+
+    def cache(self, analysis: str) -> dict:
+        """The dict in which ``analysis`` (a name) keeps what it computes for this model: it
+        dies with the model, also where what it holds refers back to the model (found by
+        review: a weak-keyed cache whose values held their model freed none, 38 MB a
+        thousand rows of a closed-loop Monte Carlo)."""
+        return self._caches.setdefault(analysis, {})
 
     def with_parameters(self, **overrides: float) -> Model:
         """The same model with some parameters replaced (names checked against the model's)."""

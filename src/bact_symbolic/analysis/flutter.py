@@ -19,7 +19,6 @@ verified by eigenvalues, tracking only where roots come close.
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -184,14 +183,13 @@ def growth_rate(model: Model, q_psf: ArrayLike, velocity_fps: ArrayLike) -> np.n
 
 # ------------------------------------------------------- cached per model and speed
 
-#: Model → {speed: (parameter vector, in-vacuo modes)}; entries die with the model.
-_PREPARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: The model's cache (``Model.cache``) of {speed: (parameter vector, in-vacuo modes)}, the latest few.
 _PREPARED_SPEEDS = 256
 
 
 def _prepared(model: Model, velocity_fps: float) -> tuple[np.ndarray, InVacuoModes]:
     """The parameter vector at one speed and the in-vacuo modes there, computed once per model and speed."""
-    speeds = _PREPARED.setdefault(model, {})
+    speeds = model.cache("flutter: prepared speeds")
     entry = speeds.get(velocity_fps)
     if entry is None:
         entry = _preparation(model, np.array([velocity_fps]))

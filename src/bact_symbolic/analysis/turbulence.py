@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import functools
 import math
-import weakref
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -141,14 +140,15 @@ class _NoiseBlock:
         return AB[:, :-1], AB[:, -1:], C[:, :-1]
 
 
-#: Noise blocks per model: (speed, reference speed, sensors) → _NoiseBlock (None: the form does not hold).
-_NOISE_BLOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: The model's cache (``Model.cache``) of noise blocks: (speed, reference speed, sensors) → _NoiseBlock
+#: (None: the form does not hold).
+NOISE_BLOCKS = "turbulence: noise blocks"
 
 
 def _noise_block(model: Model, velocity: float, reference: float, sensors: tuple[str, ...]) -> _NoiseBlock | None:
     """The model's noise block (cached per model, speeds and sensors), None
     where the generated coefficients are not of that form."""
-    blocks = _NOISE_BLOCKS.setdefault(model, {})
+    blocks = model.cache(NOISE_BLOCKS)
     key = (velocity, reference, sensors)
     if key in blocks:
         return blocks[key]

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import functools
 import math
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -615,13 +614,14 @@ class _Prepared:
         return self._singular[key]
 
 
-#: Searches prepared per model: (controller's contents, speed) → _Prepared, the latest few.
-_PREPARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: The model's cache (``Model.cache``) of prepared searches: (controller's contents, speed) → _Prepared,
+#: the latest few.
+PREPARED = "closed-loop flutter: prepared searches"
 _PREPARED_LOOPS = 8
 
 
 def _prepared(model: Model, controller: Controller, velocity: float) -> _Prepared:
-    loops = _PREPARED.setdefault(model, {})
+    loops = model.cache(PREPARED)
     key = (_fingerprint(controller), velocity)
     entry = loops.get(key)
     if entry is None:
