@@ -287,14 +287,17 @@ def test_a_loop_that_is_not_well_posed_is_the_file_fault_not_the_option(tmp_path
 
 
 def test_a_loop_singular_to_working_precision_is_not_well_posed(tmp_path, paper_parameters, capsys):
-    """D_c = 1/D from the hand plant's D (tei from te_cmd at 125 psf) leaves 1 − D_c D at 1e-16,
-    not exactly 0: eig gave a pole at −1.7e18 and called the loop unstable (found by review).
+    """D_c = (1 + 4e-16)/D from the hand plant's D (tei from te_cmd at 125 psf) leaves 1 − D_c D at
+    −4e-16, not exactly 0: eig gave a pole at −1.7e18 and called the loop unstable, and margins
+    called it unstable as it is (found by review).
     Every command at that condition refuses it, as for an exactly singular one."""
     from bact_symbolic import cli
 
     D = hand_reference.state_space(paper_parameters, 125.0, 400.0)[3]
     path = tmp_path / "near.toml"
-    gain = float(1 / D[2, 0])  # hand outputs lei, leo, tei, ...; inputs te_cmd, ...
+    gain = float(1 / D[2, 0] * (1 + 4e-16))  # hand outputs lei, leo, tei, ...; inputs te_cmd, ...
+    # not exactly singular (1/D alone is: that case is refused by the inverse, found by review)
+    assert 0 < abs(1 - gain * D[2, 0]) < 1e-15
     path.write_text(f'[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\nD = [[{gain!r}]]\n')
     for command in (["rms"], ["eig"], ["frf", "--input", "us", "--output", "tei"], ["margins"]):
         assert cli.main([*command, "--controller", str(path), "--q-psf", "125"]) == 2

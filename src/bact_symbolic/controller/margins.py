@@ -229,7 +229,9 @@ def margins(
         raise InputError(f"gain_limit must be above 1, got {limit:g}")
     growth = LoopGrowth(model, controller, velocity)
     factor_growth = _FactorGrowth(growth, q)
-    growth.close(*factor_growth.plant)  # a loop not well posed as it is is refused (IllPosedLoop)
+    # a loop not well posed as it is is refused (IllPosedLoop), also where singular to working precision only:
+    # unit factors take close_arrays' test (found by review: the fast path's inverse took 1 - D_c D = -4e-16)
+    growth.close(*factor_growth.plant, np.ones(len(controller.outputs)))
     stable = bool(factor_growth(0, np.ones(1))[0] <= 0)
     if not stable:
         loops = tuple(LoopMargins(name, 1.0, 1.0, 0.0, 0.0, 0.0) for name in controller.outputs)
