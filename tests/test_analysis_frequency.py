@@ -201,3 +201,20 @@ def test_the_followed_phase_does_not_depend_on_the_grid(model, paper_parameters,
     hand = np.degrees(np.unwrap(np.angle(H)))  # (0 Hz left out: an accelerometer's zero there)
     coarse = frequency_response(model, 125.0, 400.0, [0.0, f_max / 2, f_max], "te", "tei", True, True)
     np.testing.assert_allclose(coarse.phase_deg[1:, 0, 0], hand[[199_999, 399_999]], atol=1e-6)
+
+
+def test_following_the_phase_of_rounding_alone_ends():
+    """Found by review: on a response of rounding alone (1e-20, random phase), the added points
+    counted as defined and turned at every halving: 1.5 M evaluations, then a MemoryError."""
+    from bact_symbolic.analysis.frequency import PHASE_MOST_POINTS, followed_phase_deg
+
+    rng = np.random.default_rng(0)
+    calls = []
+
+    def respond(f):
+        calls.append(f.size)
+        return 1e-20 * np.exp(2j * np.pi * rng.uniform(size=(f.size, 1, 1)))
+
+    f = np.linspace(0.0, 10.0, 11)
+    phase = followed_phase_deg(f, respond(f), np.ones((11, 1, 1), dtype=bool), respond)
+    assert phase.shape == (11, 1, 1) and np.all(np.isfinite(phase)) and sum(calls) < 2 * PHASE_MOST_POINTS

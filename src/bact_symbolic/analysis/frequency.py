@@ -397,6 +397,9 @@ PHASE_HALVINGS = 40
 #: The phase is followed on this many frequencies across the asked range besides the asked ones: a whole turn
 #: between two neighbours looks like none, so the neighbours must be near enough for one feature at a time.
 PHASE_BASE_POINTS = 2049
+#: The phase is followed on at most about this many frequencies in all (found by review: a response of
+#: rounding alone turned by more than 45 deg between most neighbours at every halving, 1.5 M of them).
+PHASE_MOST_POINTS = 65536
 
 
 def followed_phase_deg(
@@ -421,28 +424,29 @@ def followed_phase_deg(
     values = np.asarray(response, dtype=complex)[given]
     defined = np.asarray(defined, dtype=bool)[given]
     asked = np.ones(f.size, dtype=bool)
-    if f.size > 1 and f[-1] > f[0]:
-        base = np.linspace(f[0], f[-1], PHASE_BASE_POINTS)[1:-1]
-        extra = np.asarray(respond(base), dtype=complex)
-        order = np.argsort(np.concatenate([f, base]), kind="stable")
-        f = np.concatenate([f, base])[order]
+    floor = None  # an added point's phase is defined above 1e-12 of the channel's largest asked magnitude
+
+    def merge(more: np.ndarray) -> None:
+        nonlocal f, values, defined, asked, floor
+        extra = np.asarray(respond(more), dtype=complex)
+        if floor is None:
+            floor = 1e-12 * np.abs(np.concatenate([values, extra])).max(axis=0)
+        order = np.argsort(np.concatenate([f, more]), kind="stable")
+        f = np.concatenate([f, more])[order]
         values = np.concatenate([values, extra])[order]
-        defined = np.concatenate([defined, np.abs(extra) > 0])[order]
-        asked = np.concatenate([asked, np.zeros(base.size, dtype=bool)])[order]
+        defined = np.concatenate([defined, np.abs(extra) > floor])[order]
+        asked = np.concatenate([asked, np.zeros(more.size, dtype=bool)])[order]
+
+    if f.size > 1 and f[-1] > f[0]:
+        merge(np.linspace(f[0], f[-1], PHASE_BASE_POINTS)[1:-1])
     for _ in range(PHASE_HALVINGS):
-        if f.size < 2:
+        if f.size < 2 or f.size > PHASE_MOST_POINTS:  # (a response of rounding alone turns at random everywhere)
             break
         turn = np.abs(np.angle(values[1:] * np.conj(values[:-1])))
         wide = ((turn > PHASE_STEP_RAD) & defined[1:] & defined[:-1]).reshape(f.size - 1, -1).any(axis=1)
         if not wide.any():
             break
-        middle = 0.5 * (f[:-1] + f[1:])[wide]
-        extra = np.asarray(respond(middle), dtype=complex)
-        order = np.argsort(np.concatenate([f, middle]), kind="stable")
-        f = np.concatenate([f, middle])[order]
-        values = np.concatenate([values, extra])[order]
-        defined = np.concatenate([defined, np.abs(extra) > 0])[order]
-        asked = np.concatenate([asked, np.zeros(middle.size, dtype=bool)])[order]
+        merge(0.5 * (f[:-1] + f[1:])[wide])
     phase = np.empty(values[asked].shape)
     phase[given] = unwrapped_phase_deg(values, defined=defined)[asked]
     return phase
