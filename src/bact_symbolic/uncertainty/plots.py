@@ -92,7 +92,7 @@ def cdf_figure(result: MonteCarloResult) -> Figure:
         axis.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
         axis.set_ylabel("cumulative probability")
         axis.set_ylim(0.0, 1.0)
-        loop = _loop(result).lower()
+        loop = "" if result.controller is None else f"closed-loop (with {Path(result.controller).name}) "
         axis.set_title(f"Empirical CDF of the {loop}first instability, {_samples(n)}, {result.velocity_fps:g} fps")
         if axis.get_legend_handles_labels()[0]:
             axis.legend()
