@@ -485,22 +485,25 @@ def render_model_folder(
     return files
 
 
-def edited_parameters(folder: Path, new_text: str) -> bool:
-    """Whether the model folder's parameters.toml was edited since ``bact derive`` wrote it
-    (against the manifest's digest of it; for a folder of an earlier version without one,
-    whether it differs from ``new_text``, what this derive writes). False without one."""
+def edited_parameters(folder: Path, new_text: str) -> str | None:
+    """How the model folder's parameters.toml differs from what ``bact derive`` wrote there:
+    edited since (against the manifest's digest of it), or, in a folder of an earlier version
+    without one, different from ``new_text``, what this derive writes; None if it does not
+    (or there is none)."""
     path = folder / PARAMETER_FILE
     try:
         data = path.read_bytes()
     except OSError:
-        return False
+        return None
     try:
         recorded = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8")).get(WRITTEN_PARAMETERS_KEY)
     except (OSError, ValueError, AttributeError):
         recorded = None
     if recorded is None:
-        return content_digest(data) != content_digest(new_text.encode("utf-8"))
-    return content_digest(data) != recorded
+        if content_digest(data) == content_digest(new_text.encode("utf-8")):
+            return None
+        return "holds values other than those this derive writes (edited, or written by an earlier version)"
+    return "was edited since `bact derive` wrote it" if content_digest(data) != recorded else None
 
 
 def render_all(d: Derivation | None = None) -> dict[str, str]:
@@ -623,11 +626,11 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
     else:
         keep = [Path(system)] if system is not None else []  # never replace the folder that holds the system file
         files = render_system(system)
-        if not force and edited_parameters(Path(out), files[PARAMETER_FILE]):
-            # (found by review: deriving again silently put K_theta back from an edited 3300 to 3000)
+        edited = None if force else edited_parameters(Path(out), files[PARAMETER_FILE])
+        if edited:  # (found by review: deriving again silently put K_theta back from an edited 3300 to 3000)
             raise InputError(
-                f"--out {out}: its {PARAMETER_FILE} was edited since `bact derive` wrote it, and deriving again "
-                "writes it anew: copy it aside first (or give --force to replace it)"
+                f"--out {out}: its {PARAMETER_FILE} {edited}, and deriving again writes it anew: "
+                "copy it aside first (or give --force to replace it)"
             )
         with output_folder(out, "bact derive", force=force, keep=keep) as folder:
             write_files(files, folder)

@@ -69,6 +69,8 @@ def root_locus_comparison_figure(
         rows = opened.q_psf <= ZOOM_Q_OVER_QF * open_point.q_psf
     near = opened.eigenvalues[rows].ravel()
     near = near[np.isfinite(near)]
+    if not near.size or not np.any(near.imag):  # (no oscillatory branch to zoom on: the upper panel's view)
+        near = np.array([complex(left, top / 1.25), complex(right, 0.0)])
     zoom_top = 1.25 * float(np.abs(near.imag).max())
     low, high = min(float(near.real.min()), 0.0), max(float(near.real.max()), 0.0)
     span = max(high - low, 1e-3)

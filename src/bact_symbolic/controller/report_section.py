@@ -25,9 +25,10 @@ ROBUST_RANGE = (0.5, 1.3)
 ROBUST_POINTS = 801
 #: Speeds of the boundary figure (fps) and the q̄/q_f of the margins' table, over the robustness range.
 BOUNDARY_SPEEDS_FPS = tuple(float(v) for v in np.linspace(200.0, 600.0, 9))
-MARGIN_FRACTIONS = tuple(float(x) for x in np.linspace(*ROBUST_RANGE, 9))
-#: The q̄/q_f of the margins figure: the table's and three more between each two of them.
+#: The q̄/q_f of the margins figure, and every ``MARGIN_TABLE_EVERY``-th of them the table's.
 MARGIN_CURVE_FRACTIONS = tuple(float(x) for x in np.linspace(*ROBUST_RANGE, 33))
+MARGIN_TABLE_EVERY = 4
+MARGIN_FRACTIONS = MARGIN_CURVE_FRACTIONS[::MARGIN_TABLE_EVERY]
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,7 @@ def _evaluate(model) -> Evaluation:
     open_point = flutter_point(model, velocity)
     q_f = open_point.q_psf
     grid = np.linspace(ROBUST_RANGE[0] * q_f, ROBUST_RANGE[1] * q_f, ROBUST_POINTS)
+    curve = tuple(margins_over_q(model, controller, [x * q_f for x in MARGIN_CURVE_FRACTIONS], velocity))
     return Evaluation(
         controller=controller,
         velocity_fps=velocity,
@@ -68,8 +70,8 @@ def _evaluate(model) -> Evaluation:
         closed_point=closed_loop_flutter_point(model, controller, velocity),
         open_boundary=flutter_boundary(model, BOUNDARY_SPEEDS_FPS),
         closed_boundary=closed_loop_flutter_boundary(model, controller, BOUNDARY_SPEEDS_FPS),
-        margins=tuple(margins_over_q(model, controller, [x * q_f for x in MARGIN_FRACTIONS], velocity)),
-        margin_curve=tuple(margins_over_q(model, controller, [x * q_f for x in MARGIN_CURVE_FRACTIONS], velocity)),
+        margins=curve[::MARGIN_TABLE_EVERY],
+        margin_curve=curve,
         robust_growth=float(LoopGrowth(model, controller, velocity)(grid).max()),
         rms={x: closed_loop_rms(model, controller, x * q_f, velocity) for x in (0.9, 1.2)},
         open_rms=rms_response(model, 0.9 * q_f, velocity),
