@@ -352,3 +352,15 @@ def test_a_closed_loop_pole_the_loop_signal_does_not_see_leaves_the_disk_margin_
     hand = 1.0 / np.abs(_hand_sensitivity(paper_parameters, q, K, omega) - 0.5).max()
     assert np.isfinite(alpha) and hand * (1 - 5e-3) <= alpha <= hand * (1 + 1e-9), (alpha, hand)
     assert result.disk_margin == pytest.approx(alpha, rel=1e-9)  # one loop: the same
+
+
+def test_a_digital_integrators_hidden_pole_at_z_1_leaves_the_disk_margin_alone(model, paper_parameters):
+    """A digital integrator of TEI: its pole stays at z = 1, hidden as in continuous time, but its
+    eigenvectors keep the modal sum (which leaves such modes out) from being used, and S solved at
+    z = 1 came out -0.75 for 0.995: the disk margin 0.80 for 0.85 (found by review). Reference: the
+    hand sensitivity from 1e-4 rad/s to the Nyquist frequency."""
+    K = make_controller(["tei"], ["te_cmd"], [[1.0]], [[0.005]], [[-3.0]], [[0.0]], dt=0.005)
+    alpha = margins(model, K, 170.0, 400.0).loops[0].disk_margin
+    omega = np.concatenate([np.geomspace(1e-4, 60.0, 6001), np.linspace(60.0, np.pi / 0.005, 4001)])
+    hand = 1.0 / np.abs(_hand_sensitivity(paper_parameters, 170.0, K, omega) - 0.5).max()
+    assert hand * (1 - 5e-3) <= alpha <= hand * (1 + 1e-9), (alpha, hand)

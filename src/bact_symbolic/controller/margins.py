@@ -304,7 +304,7 @@ class _Sensitivity:
             rounding = RESIDUE_ROUNDINGS * EPS * condition * np.abs(C).max() * np.abs(B).max()
             seen = residue > rounding
             self._modal = (poles[seen], left[:, seen], right[seen])
-        self.grid = _frequency_grid(poles, dt)
+        self.grid = _off_poles(_frequency_grid(poles, dt), poles, dt)
         self.values = self(self.grid)
 
     def __call__(self, omega: np.ndarray) -> np.ndarray:
@@ -418,6 +418,21 @@ def _input_sensitivity(
     B, C, D = loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)]
     reached = reached_mask(loop.A, B)  # (the turbulence filter is not: its double pole is defective)
     return _Sensitivity(loop.A[np.ix_(reached, reached)], B[reached], C[:, reached], D, loop.dt, factor_growth)
+
+
+#: A frequency whose point (s = jω, z = e^{jω dt}) lies this close (relative) to a closed-loop pole is left out.
+ON_A_POLE = 1e-9
+
+
+def _off_poles(omega: np.ndarray, poles: np.ndarray, dt: float) -> np.ndarray:
+    """The frequencies (rad/s) whose point is not on a closed-loop pole: in a stable loop only a pole
+    the loop signal does not see lies on the boundary (an integrator's at s = 0, z = 1, whose zero
+    cancels it), and S, finite there, evaluated at it is rounding (found by review: a digital
+    integrator's S(z = 1) came out −0.75 for 0.995, and the disk margin 0.80 for 0.85, where the
+    ill-conditioned eigenvectors keep the modal sum, which leaves such modes out, from being used)."""
+    points = np.exp(1j * omega * dt) if dt > 0 else 1j * omega
+    distance = np.abs(points[:, None] - poles[None, :]).min(axis=1, initial=np.inf)
+    return omega[distance > ON_A_POLE * np.maximum(np.abs(points), 1.0)]
 
 
 def _frequency_grid(poles: np.ndarray, dt: float) -> np.ndarray:
