@@ -290,7 +290,9 @@ def test_cli_json_and_plots(tmp_path, capsys):
     argv = ["montecarlo", "--uncertainty", str(path), "--samples", "30", "--seed", "1", "--q-psf", "150"]
     assert main([*argv, "--json", "--out", str(out)]) == 0
     payload = json.loads(capsys.readouterr().out)
-    assert len(payload["samples"]) == 30 and set(payload["samples"][0]) == {"q_psf", "frequency_hz", "mode", "kind"}
+    assert len(payload["samples"]) == 30
+    assert set(payload["samples"][0]) == {"q_psf", "frequency_hz", "mode", "kind", "values"}
+    assert [s["values"]["K_theta"] for s in payload["samples"]] == _drawn(path, 30, 1)
     assert set(payload["summary"]["q_psf"]["percentiles"]) == {"1", "5", "50", "95", "99"}
     assert 0 <= payload["summary"]["probability_q_below"] <= 1 and payload["seed"] == 1
     assert sorted(p.name for p in out.iterdir() if p.name != ".bact-output") == [
@@ -478,3 +480,12 @@ def test_a_closed_loop_run_keeps_no_rows_model(model):
     run_montecarlo(model, random_samples(model, 20, seed=3), 400.0, controller=K)
     gc.collect()
     assert sum(isinstance(o, Model) for o in gc.get_objects()) <= before
+
+
+def _drawn(path, count, seed):
+    """The K_theta draws of an uncertainty file, as the package's sampler gives them."""
+    import bact_symbolic
+
+    model = bact_symbolic.load_model()
+    laws = load_uncertainty(path, model, 400.0)
+    return sample_parameters(laws, count, seed, str(path), model.positive_parameters).values[:, 0].tolist()

@@ -143,7 +143,8 @@ def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
         if stats.rows:
             p = stats.percentiles
             lines.append(
-                f"  {label}: mean {stats.mean:.6g} {unit}, std {'-' if stats.std is None else f'{stats.std:.4g}'}, "
+                f"  {label} ({stats.rows} {'flutter' if label == 'f_f' else 'flutter and divergence'} rows): "
+                f"mean {stats.mean:.6g} {unit}, std {'-' if stats.std is None else f'{stats.std:.4g}'}, "
                 f"percentiles 1/5/50/95/99: {p['1']:.5g} / {p['5']:.5g} / {p['50']:.5g} / {p['95']:.5g} / {p['99']:.5g}"
             )
     if s.q_threshold_psf is not None:

@@ -258,10 +258,23 @@ class MonteCarloResult:
         return f"Monte Carlo flutter at {self.velocity_fps:g} fps{loop}"
 
     def to_json(self) -> dict:
+        # each sample with its values (found by review: which draws were the unstable ones could not be told)
+        names = self.samples.parameters
         samples = [
-            {"q_psf": _finite(q), "frequency_hz": _finite(f), "mode": mode, "kind": kind}
-            for q, f, mode, kind in zip(
-                self.rows.q_psf.tolist(), self.rows.frequency_hz.tolist(), self.rows.mode, self.rows.kind, strict=True
+            {
+                "q_psf": _finite(q),
+                "frequency_hz": _finite(f),
+                "mode": mode,
+                "kind": kind,
+                "values": dict(zip(names, v, strict=True)),
+            }
+            for q, f, mode, kind, v in zip(
+                self.rows.q_psf.tolist(),
+                self.rows.frequency_hz.tolist(),
+                self.rows.mode,
+                self.rows.kind,
+                self.samples.values.tolist(),
+                strict=True,
             )
         ]
         return {

@@ -34,14 +34,14 @@ def histogram_figure(result: MonteCarloResult) -> Figure:
         bottom.set_xlabel("flutter frequency $f_f$ (Hz)")
         counts = ", ".join(f"{n} {k}" for k, n in result.summary.counts.items() if n)
         top.set_title(
-            f"{_loop(result)}Monte Carlo at {result.velocity_fps:g} fps: {_samples(len(result.samples))}\n({counts})"
+            f"Monte Carlo at {result.velocity_fps:g} fps: {_samples(len(result.samples))}{_loop(result)}\n({counts})"
         )
     return figure
 
 
 def _loop(result: MonteCarloResult) -> str:
-    """ "Closed-loop (with FILE) " for a run with a controller, else nothing."""
-    return "" if result.controller is None else f"Closed-loop (with {Path(result.controller).name}) "
+    """ ", closed loop with FILE" for a run with a controller, else nothing."""
+    return "" if result.controller is None else f", closed loop with {Path(result.controller).name}"
 
 
 def _histogram(axis, values: np.ndarray, color: str, nothing: str) -> None:
@@ -92,8 +92,10 @@ def cdf_figure(result: MonteCarloResult) -> Figure:
         axis.set_xlabel(r"dynamic pressure $\bar q$ (psf)")
         axis.set_ylabel("cumulative probability")
         axis.set_ylim(0.0, 1.0)
-        loop = "" if result.controller is None else f"closed-loop (with {Path(result.controller).name}) "
-        axis.set_title(f"Empirical CDF of the {loop}first instability, {_samples(n)}, {result.velocity_fps:g} fps")
+        title = f"Empirical CDF of the first instability, {_samples(n)}, {result.velocity_fps:g} fps"
+        if result.controller is not None:  # (on one line it ran off both sides: found by review)
+            title += f"\nclosed loop with {Path(result.controller).name}"
+        axis.set_title(title)
         if axis.get_legend_handles_labels()[0]:
             axis.legend()
     return figure
