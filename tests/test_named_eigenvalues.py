@@ -115,25 +115,3 @@ def test_closed_loop_eigenvalues_are_named_by_block_and_by_the_pole_they_continu
         roots = np.roots([1.0, 2 * zeta * omega, omega**2])
         np.testing.assert_allclose(np.sort_complex(by_name[f"{surface} actuator"]), np.sort_complex(roots), rtol=1e-9)
 
-
-def test_eig_names_the_critical_pole_as_the_flutter_point_does(model):
-    """Found by review: a sample of the example uncertainty file flutters at 421.3 psf, 1.66 Hz,
-    "plunge" by the participation rule, while eig named that pole "controller", its continuation."""
-    from bact_symbolic.controller.file import load_controller
-    from bact_symbolic.controller.flutter import (
-        closed_loop_eigenvalues,
-        closed_loop_flutter_point,
-        closed_loop_mode_names,
-    )
-    from bact_symbolic.controller.report_section import EXAMPLE
-
-    row = model.with_parameters(
-        K_theta=3047.1723420479834, K_h=2375.89489114984, zeta_theta=0.001085579287298339,
-        C_Lalpha=4.5740764269980625, C_Malpha=1.408342990890671,
-    )  # fmt: skip
-    K = load_controller(EXAMPLE, model)
-    point = closed_loop_flutter_point(row, K, 400.0)
-    assert point.kind == "flutter" and abs(point.frequency_hz - 1.662) < 1e-3
-    q = 0.9999 * point.q_psf
-    values, names = closed_loop_mode_names(row, K, q, 400.0, closed_loop_eigenvalues(row, K, q, 400.0).s)
-    assert names[int(np.argmax(values.real))] == point.mode

@@ -100,7 +100,9 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         if message.startswith("unrecognized arguments") and self.surfaces:
             # (found by review: --delta-us-deg on a model without the upper spoiler said no more)
-            unknown = [word for word in message.split()[2:] if re.fullmatch(r"--delta-\w+-deg", word)]
+            # only for a surface the model lacks (not for a command without these options: review)
+            named = (re.fullmatch(r"--delta-(\w+)-deg(=.*)?", word) for word in message.split()[2:])
+            unknown = [match for match in named if match and match.group(1) not in self.surfaces]
             if unknown:
                 options = ", ".join(f"--delta-{surface}-deg" for surface in self.surfaces)
                 message += f" (this model's surfaces are {', '.join(self.surfaces)}: {options})"

@@ -278,9 +278,8 @@ class Model:
 
     def cache(self, analysis: str) -> dict:
         """The dict in which ``analysis`` (a name) keeps what it computes for this model: it
-        dies with the model, also where what it holds refers back to the model (found by
-        review: a weak-keyed cache whose values held their model freed none, 38 MB a
-        thousand rows of a closed-loop Monte Carlo)."""
+        dies with the model, also where what it holds refers back to the model (a weak-keyed
+        cache whose values hold their model frees none)."""
         return self._caches.setdefault(analysis, {})
 
     def with_parameters(self, **overrides: float) -> Model:

@@ -184,12 +184,13 @@ def growth_rate(model: Model, q_psf: ArrayLike, velocity_fps: ArrayLike) -> np.n
 # ------------------------------------------------------- cached per model and speed
 
 #: The model's cache (``Model.cache``) of {speed: (parameter vector, in-vacuo modes)}, the latest few.
+PREPARED = "flutter: prepared speeds"
 _PREPARED_SPEEDS = 256
 
 
 def _prepared(model: Model, velocity_fps: float) -> tuple[np.ndarray, InVacuoModes]:
     """The parameter vector at one speed and the in-vacuo modes there, computed once per model and speed."""
-    speeds = model.cache("flutter: prepared speeds")
+    speeds = model.cache(PREPARED)
     entry = speeds.get(velocity_fps)
     if entry is None:
         entry = _preparation(model, np.array([velocity_fps]))

@@ -397,7 +397,7 @@ PHASE_HALVINGS = 40
 #: The phase is followed on this many frequencies across the asked range besides the asked ones: a whole turn
 #: between two neighbours looks like none, so the neighbours must be near enough for one feature at a time.
 PHASE_BASE_POINTS = 2049
-#: The phase is followed on at most about this many frequencies in all (found by review: a response of
+#: The phase is followed on at most this many frequencies in all (found by review: a response of
 #: rounding alone turned by more than 45 deg between most neighbours at every halving, 1.5 M of them).
 PHASE_MOST_POINTS = 65536
 
@@ -440,12 +440,12 @@ def followed_phase_deg(
     if f.size > 1 and f[-1] > f[0]:
         merge(np.linspace(f[0], f[-1], PHASE_BASE_POINTS)[1:-1])
     for _ in range(PHASE_HALVINGS):
-        if f.size < 2 or f.size > PHASE_MOST_POINTS:  # (a response of rounding alone turns at random everywhere)
+        if f.size < 2:
             break
         turn = np.abs(np.angle(values[1:] * np.conj(values[:-1])))
         wide = ((turn > PHASE_STEP_RAD) & defined[1:] & defined[:-1]).reshape(f.size - 1, -1).any(axis=1)
-        if not wide.any():
-            break
+        if not wide.any() or f.size + np.count_nonzero(wide) > PHASE_MOST_POINTS:
+            break  # (a response of rounding alone turns at random everywhere)
         merge(0.5 * (f[:-1] + f[1:])[wide])
     phase = np.empty(values[asked].shape)
     phase[given] = unwrapped_phase_deg(values, defined=defined)[asked]

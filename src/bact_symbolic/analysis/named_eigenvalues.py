@@ -34,8 +34,9 @@ from bact_symbolic.analysis.modes import assignment
 DOUBLE_ROOT_ROUNDINGS = 8
 
 
-#: Entries within this many roundings of A's largest are no coupling (a digital loop's ZOH, e^{A dt} by
-#: scaling and squaring, leaves such entries where A's block-triangular form has zeros).
+#: Entries within this many roundings of the largest of their row and column are no coupling (a digital
+#: loop's ZOH, e^{A dt} by scaling and squaring, leaves such entries where A's block-triangular form has
+#: zeros; against the whole matrix's largest, one large entry anywhere split unrelated blocks: review).
 COUPLING_ROUNDINGS = 16
 
 
@@ -43,8 +44,9 @@ def components(A: np.ndarray) -> list[np.ndarray]:
     """The strongly connected components of A's pattern of entries above rounding
     (``COUPLING_ROUNDINGS``; index arrays, in state order)."""
     n = A.shape[0]
-    size = float(np.abs(A).max(initial=0.0))
-    reach = (np.abs(A) > COUPLING_ROUNDINGS * np.finfo(float).eps * size) | np.eye(n, dtype=bool)
+    magnitude = np.abs(A)
+    scale = np.maximum(magnitude.max(axis=1, initial=0.0)[:, None], magnitude.max(axis=0, initial=0.0)[None, :])
+    reach = (magnitude > COUPLING_ROUNDINGS * np.finfo(float).eps * scale) | np.eye(n, dtype=bool)
     while True:  # transitive closure by squaring: log2(n) boolean products
         grown = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
         if np.array_equal(grown, reach):

@@ -826,8 +826,8 @@ def closed_loop_mode_names(
     """``values``, the closed loop's eigenvalues at q̄ (psf), U (fps) (s, or z when digital, as
     ``closed_loop_eigenvalues`` gives them), each as its block's eigenvalue and with a name:
     those of the loop part by the open-loop pole each continues (as the V-g and root-locus
-    legends name them), checked against its participation factors as the flutter point's
-    name is (``_participation_name``), the others by their block (``analysis.named_eigenvalues``: an
+    legends name them; the flutter point's name may differ where its participation factors
+    overrule the continuation, ``_participation_name``), the others by their block (``analysis.named_eigenvalues``: an
     undriven actuator, the turbulence filter, whose double pole the whole matrix splits by
     rounding)."""
     from bact_symbolic.analysis import named_eigenvalues as named
@@ -842,14 +842,7 @@ def closed_loop_mode_names(
     def loop_names(block_values: np.ndarray) -> list[str]:
         tracked, names = _tracked_closed_loop(growth, np.array([float(q_psf)]))
         plane = s_plane(block_values, loop.dt) if loop.digital else block_values
-        continued = named.matched_names(plane, tracked[0], names)
-        # checked against the participation factors as the flutter point's name is (found by review: a
-        # pole flutter called "plunge", eig "controller")
-        matrix = growth.loop_matrix(np.float64(q_psf))
-        return [
-            _participation_name(growth, float(q_psf), complex(value), name, lambda: matrix)
-            for value, name in zip(plane, continued, strict=True)
-        ]
+        return named.matched_names(plane, tracked[0], names)
 
     found, names = named.named_eigenvalues(loop.A, loop.states, label, block, loop_names)
     order = named.matched(values, found)

@@ -304,6 +304,7 @@ class _Sensitivity:
             rounding = RESIDUE_ROUNDINGS * EPS * condition * np.abs(C).max() * np.abs(B).max()
             seen = residue > rounding
             self._modal = (poles[seen], left[:, seen], right[seen])
+        self.poles = poles
         self.grid = _off_poles(_frequency_grid(poles, dt), poles, dt)
         self.values = self(self.grid)
 
@@ -321,7 +322,7 @@ class _Sensitivity:
         which a lag (lead) of φ does. From S_jj on the grid, with clusters added around the lightly
         damped poles of the loop opened (where its return ratio moves fast);
         each zero refined between its two samples by false position."""
-        extra = _clusters(self.factor_growth.opened(loop), self.grid[-1])
+        extra = _off_poles(_clusters(self.factor_growth.opened(loop), self.grid[-1]), self.poles, self.dt)
         # (the clusters clip at 0 and meet the grid: each frequency once, or equal neighbours make false minima)
         omega, first = np.unique(np.concatenate([self.grid, extra]), return_index=True)
         S = np.concatenate([self.values[:, loop, loop], self(extra)[:, loop, loop]])[first]
@@ -420,8 +421,9 @@ def _input_sensitivity(
     return _Sensitivity(loop.A[np.ix_(reached, reached)], B[reached], C[:, reached], D, loop.dt, factor_growth)
 
 
-#: A frequency whose point (s = jω, z = e^{jω dt}) lies this close (relative) to a closed-loop pole is left out.
-ON_A_POLE = 1e-9
+#: A frequency whose point (s = jω, z = e^{jω dt}) lies within this (relative) of a closed-loop pole, rounding,
+#: is left out (a lightly damped pole near the axis, well above rounding, keeps its peak: found by review).
+ON_A_POLE = 1e3 * EPS
 
 
 def _off_poles(omega: np.ndarray, poles: np.ndarray, dt: float) -> np.ndarray:

@@ -139,11 +139,14 @@ def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
     count = f"{len(result.samples)} sample{'s' if len(result.samples) != 1 else ''}"
     lines = [f"{result.title}: {count} ({result.executor})"]
     lines.append("  outcomes: " + ", ".join(f"{n} {kind}" for kind, n in s.counts.items() if n))
-    for label, stats, unit in (("q_f", s.q_psf, "psf"), ("f_f", s.frequency_hz, "Hz")):
+    for label, stats, unit, over in (
+        ("q_f", s.q_psf, "psf", "flutter and divergence"),
+        ("f_f", s.frequency_hz, "Hz", "flutter"),
+    ):
         if stats.rows:
             p = stats.percentiles
             lines.append(
-                f"  {label} ({stats.rows} {'flutter' if label == 'f_f' else 'flutter and divergence'} rows): "
+                f"  {label} ({stats.rows} {over} rows): "
                 f"mean {stats.mean:.6g} {unit}, std {'-' if stats.std is None else f'{stats.std:.4g}'}, "
                 f"percentiles 1/5/50/95/99: {p['1']:.5g} / {p['5']:.5g} / {p['50']:.5g} / {p['95']:.5g} / {p['99']:.5g}"
             )
