@@ -625,14 +625,14 @@ def run(out: str | None = None, check: bool = False, system: str | None = None, 
         written = write_files(render_all(), output_dir)
     else:
         keep = [Path(system)] if system is not None else []  # never replace the folder that holds the system file
-        files = render_system(system)
-        edited = None if force else edited_parameters(Path(out), files[PARAMETER_FILE])
-        if edited:  # (found by review: deriving again silently put K_theta back from an edited 3300 to 3000)
-            raise InputError(
-                f"--out {out}: its {PARAMETER_FILE} {edited}, and deriving again writes it anew: "
-                "copy it aside first (or give --force to replace it)"
-            )
-        with output_folder(out, "bact derive", force=force, keep=keep) as folder:
+        with output_folder(out, "bact derive", force=force, keep=keep) as folder:  # (its refusals before any work)
+            files = render_system(system)
+            edited = None if force else edited_parameters(Path(out), files[PARAMETER_FILE])
+            if edited:  # (found by review: deriving again silently put K_theta back from an edited 3300 to 3000)
+                raise InputError(
+                    f"--out {out}: its {PARAMETER_FILE} {edited}, and deriving again writes it anew: "
+                    "copy it aside first (or give --force to replace it)"
+                )
             write_files(files, folder)
             # (--out as given, as every other command prints its outputs)
             written = [Path(out) / path.relative_to(folder) for path in sorted(folder.rglob("*")) if path.is_file()]

@@ -26,6 +26,10 @@ class Synthetic:
         self.coordinate_names = coordinates
         self.coordinate_labels = {"h": "plunge", "theta": "pitch"}
         self.module = SimpleNamespace(second_order_matrices=lambda params, q, U: {"M_s": np.asarray(mass)})
+        self._caches = {}
+
+    def cache(self, analysis):
+        return self._caches.setdefault(analysis, {})
 
     def parameter_vector(self, velocity_fps=400.0):
         return np.zeros(1)

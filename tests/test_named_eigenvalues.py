@@ -114,4 +114,3 @@ def test_closed_loop_eigenvalues_are_named_by_block_and_by_the_pole_they_continu
         omega, zeta = paper_parameters[f"omega_{surface}"], paper_parameters[f"zeta_{surface}"]
         roots = np.roots([1.0, 2 * zeta * omega, omega**2])
         np.testing.assert_allclose(np.sort_complex(by_name[f"{surface} actuator"]), np.sort_complex(roots), rtol=1e-9)
-

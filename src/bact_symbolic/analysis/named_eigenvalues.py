@@ -25,10 +25,14 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bact_symbolic.analysis.modes import assignment
+
+if TYPE_CHECKING:
+    from bact_symbolic.model import Model
 
 #: The discriminant of a 2 × 2 block is zero where it is within this many roundings of its terms.
 DOUBLE_ROOT_ROUNDINGS = 8
@@ -134,7 +138,7 @@ def matched(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return assignment(np.abs(values[:, None] - reference[None, :]))
 
 
-def model_labeller(model, state_names: Sequence[str]) -> Callable[[np.ndarray], str]:
+def model_labeller(model: Model, state_names: Sequence[str]) -> Callable[[np.ndarray], str]:
     """``label`` for a model's components: its actuators, its turbulence filter, else the state stems."""
     from bact_symbolic.controller.loop import surface_states
 
