@@ -619,7 +619,9 @@ def _named_eigenvalues(model, q_psf: float, velocity_fps: float, wing: bool, val
     A = model.aeroelastic_matrix(q_psf, velocity_fps) if wing else model.matrices(q_psf, velocity_fps).A
     block = np.array([states.index(name) for name in model.aeroelastic_states])
     label = named.model_labeller(model, states)
-    wing_label = lambda part: "wing" if set(part) <= set(block) else label(part)  # noqa: E731
+
+    def wing_label(part: np.ndarray) -> str:  # (the wing's block where its modes cannot be named)
+        return "wing" if set(part) <= set(block) else label(part)
 
     def modes(values):
         if not valid:

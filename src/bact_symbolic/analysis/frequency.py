@@ -489,10 +489,10 @@ def frequency_response(
     G = evaluate(*system, 2 * np.pi * f)
     units = {name: per_degree(m.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
+    response = G * factors
     floor = rounding_floor(*system, 2j * np.pi * f) * factors if rounding else None
     followed = None
     if follow_phase:
-        response = G * factors
         followed = followed_phase_deg(
             f,
             response,
@@ -501,7 +501,7 @@ def frequency_response(
         )
     return FrequencyResponse(
         frequency_hz=f,
-        response=G * factors,
+        response=response,
         inputs=chosen_inputs,
         outputs=chosen_outputs,
         units={name: unit for name, (unit, _) in units.items()},

@@ -17,7 +17,7 @@ the diagonal blocks, and each block names its own:
 
 A 2 × 2 block whose discriminant ((a − d)/2)² + bc lies within the rounding
 of its terms has a double real root, and is given as one (the turbulence
-filter's double pole at −U/L_t, which LAPACK returns as a pair ±2e-6j apart,
+filter's double pole at −U/(γ_p L_t), which LAPACK returns as a pair ±2e-6j apart,
 its rounding).
 """
 

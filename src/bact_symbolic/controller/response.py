@@ -128,6 +128,7 @@ def closed_loop_frequency_response(
     units = {name: per_degree(loop.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
     units = {name: unit for name, (unit, _) in units.items()}
+    response = G * factors
     floor = rounding_floor(*system, points) * factors if rounding else None
     followed = None
     if follow_phase:
@@ -136,10 +137,10 @@ def closed_loop_frequency_response(
             at = np.exp(2j * np.pi * more * loop.dt) if loop.digital else 2j * np.pi * more
             return evaluate_at(*system, at) * factors
 
-        followed = followed_phase_deg(f, G * factors, phase_defined(G * factors, rounding=floor), respond)
+        followed = followed_phase_deg(f, response, phase_defined(response, rounding=floor), respond)
     return FrequencyResponse(
         frequency_hz=f,
-        response=G * factors,
+        response=response,
         inputs=tuple(_surface_of(model, name) for name in chosen_inputs),
         outputs=chosen_outputs,
         units=units,
