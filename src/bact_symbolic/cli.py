@@ -577,7 +577,9 @@ def _cmd_eig(args) -> int:
     velocity = args.velocity_fps
     mach = args.mach
     note = _mass_singularity_note(model, q, velocity)
-    values, modes = _named_eigenvalues(model, q, velocity, args.states == "wing", valid=note is None)
+    from bact_symbolic.analysis.named_eigenvalues import plant_eigenvalues
+
+    values, modes = plant_eigenvalues(model, q, velocity, args.states == "wing", valid=note is None)
     frequency = np.sign(values.imag) * modal.frequency_hz(values)  # signed: one per member of a pair
     damping = modal.damping_ratio(values)
     payload = {
@@ -606,30 +608,6 @@ def _cmd_eig(args) -> int:
 
     _emit(args, payload, text)
     return 0
-
-
-def _named_eigenvalues(model, q_psf: float, velocity_fps: float, wing: bool, valid: bool):
-    """Every eigenvalue of the plant (``wing``: of its aeroelastic block) at q̄ (psf), U (fps), each
-    named by its block (``analysis.named_eigenvalues``): the wing's by mode as the flutter analysis
-    follows them from q̄ = 0, where the model is ``valid`` up to q̄ (else "wing")."""
-    from bact_symbolic.analysis import named_eigenvalues as named
-    from bact_symbolic.analysis.flutter import wing_mode_names
-
-    states = model.aeroelastic_states if wing else model.state_names
-    A = model.aeroelastic_matrix(q_psf, velocity_fps) if wing else model.matrices(q_psf, velocity_fps).A
-    block = np.array([states.index(name) for name in model.aeroelastic_states])
-    label = named.model_labeller(model, states)
-
-    def wing_label(part: np.ndarray) -> str:  # (the wing's block where its modes cannot be named)
-        return "wing" if set(part) <= set(block) else label(part)
-
-    def modes(values):
-        if not valid:
-            return ["wing"] * values.size
-        reference, names = wing_mode_names(model, q_psf, velocity_fps)
-        return named.matched_names(values, reference, names)
-
-    return named.named_eigenvalues(A, states, wing_label, block, modes)
 
 
 def _cmd_validate(args) -> int:

@@ -158,3 +158,29 @@ def model_labeller(model: Model, state_names: Sequence[str]) -> Callable[[np.nda
         return stem_label(states)
 
     return label
+
+
+def plant_eigenvalues(
+    model: Model, q_psf: float, velocity_fps: float, wing: bool = False, valid: bool = True
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Every eigenvalue of the plant (``wing``: of its aeroelastic block) at q̄ (psf), U (fps),
+    each named by its block (``named_eigenvalues``): the wing's by mode as the flutter analysis
+    follows them from q̄ = 0, where the model is ``valid`` up to q̄ (else "wing": past a mass
+    singularity the modes have no names)."""
+    from bact_symbolic.analysis.flutter import wing_mode_names
+
+    states = model.aeroelastic_states if wing else model.state_names
+    A = model.aeroelastic_matrix(q_psf, velocity_fps) if wing else model.matrices(q_psf, velocity_fps).A
+    block = np.array([states.index(name) for name in model.aeroelastic_states])
+    label = model_labeller(model, states)
+
+    def wing_label(part: np.ndarray) -> str:  # (the wing's block where its modes cannot be named)
+        return "wing" if set(part) <= set(block) else label(part)
+
+    def modes(values: np.ndarray) -> list[str]:
+        if not valid:
+            return ["wing"] * values.size
+        reference, names = wing_mode_names(model, q_psf, velocity_fps)
+        return matched_names(values, reference, names)
+
+    return named_eigenvalues(A, states, wing_label, block, modes)

@@ -86,9 +86,7 @@ def _digital_note(controller: Controller) -> str:
 
 def eig(args: argparse.Namespace, model: Model) -> int:
     """``bact eig --controller FILE``: every closed-loop eigenvalue."""
-    from dataclasses import replace
-
-    from bact_symbolic.controller.flutter import closed_loop_eigenvalues, closed_loop_mode_names, s_plane
+    from bact_symbolic.controller.flutter import closed_loop_eigenvalues
 
     cli = _cli()
     if args.states != "full":
@@ -98,17 +96,9 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     velocity = args.velocity_fps
     mach = args.mach
     note = cli._mass_singularity_note(model, q, velocity)
-    result = closed_loop_eigenvalues(model, controller, q, velocity)
-    modes = ("-",) * result.s.size  # (past the mass singularity the names mean nothing: note only)
-    if not note:  # each eigenvalue as its block's, with its name
-        blocks, modes = closed_loop_mode_names(
-            model, controller, q, velocity, result.z if controller.digital else result.s
-        )
-        result = (
-            replace(result, s=s_plane(blocks, controller.dt), z=blocks)
-            if controller.digital
-            else replace(result, s=blocks)
-        )
+    # each eigenvalue as its block's, with its name (past the mass singularity names mean nothing: note only)
+    result = closed_loop_eigenvalues(model, controller, q, velocity, names=not note)
+    modes = result.modes or ("-",) * result.s.size
     values = result.s
     magnitude = np.abs(values)
     finite = np.isfinite(magnitude) & (magnitude > 0)

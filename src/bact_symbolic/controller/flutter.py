@@ -99,6 +99,7 @@ class ClosedLoopEigenvalues:
     s: np.ndarray
     z: np.ndarray | None
     sample_period_s: float
+    modes: tuple[str, ...] | None = None  # (where asked for: each eigenvalue's name, as ``s``)
 
     @property
     def stable(self) -> bool:
@@ -820,49 +821,49 @@ def closed_loop_flutter_boundary(
     )
 
 
-def closed_loop_mode_names(
-    model: Model, controller: Controller, q_psf: float, velocity_fps: float, values: np.ndarray
+def _named_blocks(
+    model: Model, controller: Controller, q_psf: float, velocity_fps: float, loop
 ) -> tuple[np.ndarray, tuple[str, ...]]:
-    """``values``, the closed loop's eigenvalues at q̄ (psf), U (fps) (s, or z when digital, as
-    ``closed_loop_eigenvalues`` gives them), each as its block's eigenvalue and with a name:
-    those of the loop part by the open-loop pole each continues (as the V-g and root-locus
-    legends name them; the flutter point's name may differ where its participation factors
-    overrule the continuation, ``_participation_name``), the others by their block (``analysis.named_eigenvalues``: an
-    undriven actuator, the turbulence filter, whose double pole the whole matrix splits by
-    rounding)."""
+    """The closed loop's eigenvalues (s, or z when digital), each as its block's eigenvalue and
+    with a name: those of the loop part by the open-loop pole each continues (as the V-g and
+    root-locus legends name them; the flutter point's name may differ where its participation
+    factors overrule the continuation, ``_participation_name``), the others by their block
+    (``analysis.named_eigenvalues``: an undriven actuator, the turbulence filter, whose double
+    pole the whole matrix splits by rounding). ``loop``: ``close_loop`` at that condition."""
     from bact_symbolic.analysis import named_eigenvalues as named
-    from bact_symbolic.controller.loop import close_loop
 
     growth = LoopGrowth(model, controller, velocity_fps)
-    loop = close_loop(model, controller, q_psf, velocity_fps)
     n = len(model.state_names)
     block = np.concatenate([np.flatnonzero(growth.loop_part()), n + np.arange(growth.K.order)])
-    label = named.model_labeller(model, loop.states)
 
     def loop_names(block_values: np.ndarray) -> list[str]:
         tracked, names = _tracked_closed_loop(growth, np.array([float(q_psf)]))
         plane = s_plane(block_values, loop.dt) if loop.digital else block_values
         return named.matched_names(plane, tracked[0], names)
 
-    found, names = named.named_eigenvalues(loop.A, loop.states, label, block, loop_names)
-    order = named.matched(values, found)
-    return found[order], tuple(names[k] for k in order)
+    return named.named_eigenvalues(loop.A, loop.states, named.model_labeller(model, loop.states), block, loop_names)
 
 
 def closed_loop_eigenvalues(
-    model: Model, controller: Controller, q_psf: float, velocity_fps: float
+    model: Model, controller: Controller, q_psf: float, velocity_fps: float, names: bool = False
 ) -> ClosedLoopEigenvalues:
-    """Every eigenvalue of the closed loop (plant, controller, delay states) at one condition."""
+    """Every eigenvalue of the closed loop (plant, controller, delay states) at one condition;
+    with ``names``, each as its block's eigenvalue and named (``modes``: ``_named_blocks``)."""
     from bact_symbolic.controller.loop import close_loop
 
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity)
-    values = _eigvals(loop.A)
+    modes = None
+    if names:
+        values, modes = _named_blocks(model, controller, q, velocity, loop)
+    else:
+        values = _eigvals(loop.A)
     z = values if loop.digital else None
     s = s_plane(values, loop.dt) if loop.digital else values
     order = np.lexsort((s.real, s.imag, np.abs(s.imag)))
-    return ClosedLoopEigenvalues(q, velocity, s[order], None if z is None else z[order], loop.dt)
+    named_modes = None if modes is None else tuple(modes[k] for k in order)
+    return ClosedLoopEigenvalues(q, velocity, s[order], None if z is None else z[order], loop.dt, named_modes)
 
 
 # ---------------------------------------------------------------- V-g and root locus
