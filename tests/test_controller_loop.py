@@ -7,7 +7,7 @@ closed-loop frequency response and turbulence RMS."""
 import numpy as np
 import pytest
 from scipy.integrate import quad_vec
-from scipy.linalg import expm, solve_continuous_lyapunov, solve_discrete_lyapunov
+from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov, solve_discrete_lyapunov
 
 import controllers
 import hand_closure
@@ -158,25 +158,35 @@ def test_frequency_response_matches_hand_closure(model, paper_parameters, folder
     q, U = 130.0, 400.0
     f = np.array([0.5, 3.0, 4.2, 7.0])
     response = closed_loop_frequency_response(model, K, q, U, f, inputs, ["tei", "delta_te"])
-    A, B, C, D = hand_reference.state_space(paper_parameters, q, U)
+    expected = np.radians(1.0) * _hand_response(paper_parameters, K, q, U, f, inputs)  # per degree
+    expected[:, 1] *= 180 / np.pi  # deg/deg
+    assert np.all(np.abs(expected) > 1e-6)
+    np.testing.assert_allclose(response.response, expected, rtol=1e-9)
+    assert response.units == {"tei": "g/deg", "delta_te": "deg/deg"}
+
+
+def _hand_response(p, K, q, U, f, inputs):
+    """TEI (g/rad) and the TE deflection (rad/rad) of the hand closed loop at f (Hz), (f, 2, inputs),
+    from the commands of the surfaces ``inputs`` added at the plant inputs: the plant's and the
+    controller's transfer functions at s = 2πjf, or at z = e^{2πjf dt} with the plant held (ZOH) and
+    the controller's delay z^-d when digital."""
+    A, B, C, D = hand_closure.plant(p, q, U, K.dt)
     u = [hand_closure.INPUTS.index(n) for n in K.outputs]
     y = [hand_closure.OUTPUTS.index(n) for n in K.inputs]
     columns = [hand_closure.INPUTS.index(f"{n}_cmd") for n in inputs]
-    for k, fk in enumerate(f):
-        s = 2j * np.pi * fk
-        X = np.linalg.solve(s * np.eye(12) - A, B)  # states / plant inputs
+    out = []
+    for fk in f:
+        x = np.exp(2j * np.pi * fk * K.dt) if K.dt > 0 else 2j * np.pi * fk
+        X = np.linalg.solve(x * np.eye(12) - A, B)  # states / plant inputs
         P = C @ X + D  # plant outputs / plant inputs
-        Kc = K.D if K.order == 0 else K.C @ np.linalg.solve(s * np.eye(K.order) - K.A, K.B) + K.D
+        Kc = K.D if K.order == 0 else K.C @ np.linalg.solve(x * np.eye(K.order) - K.A, K.B) + K.D
+        Kc = Kc * x ** -float(K.delay_samples)
         # u_all = r + E v, v = Kc P[y] u_all  ->  u_all = (I - E Kc P[y])^-1 r
         E = np.zeros((4, len(u)))
         E[u, range(len(u))] = 1.0
         total = np.linalg.solve(np.eye(4) - E @ Kc @ P[y], np.eye(4))
-        tei, delta_te = (P @ total)[2], (X @ total)[4]
-        for j, column in enumerate(columns):
-            expected = np.radians(1.0) * np.array([tei[column], delta_te[column] * 180 / np.pi])
-            assert np.all(np.abs(expected) > 1e-6)
-            np.testing.assert_allclose(response.response[k, :, j], expected, rtol=1e-9)
-    assert response.units == {"tei": "g/deg", "delta_te": "deg/deg"}
+        out.append([(P @ total)[2, columns], (X @ total)[4, columns]])
+    return np.array(out)
 
 
 def test_rms_matches_hand_lyapunov(model, paper_parameters, folder):
@@ -329,25 +339,89 @@ def test_an_integrator_does_not_take_the_flutter_pole(model, paper_parameters, d
         assert abs(point.frequency_hz / (abs(critical.imag) / (2 * np.pi)) - 1) < 1e-6
 
 
-@pytest.mark.parametrize("pole", [0.0, -1e-12])
-def test_a_marginal_loop_has_no_stationary_response_and_says_why(model, pole):
-    """An exact integrator leaves a closed-loop pole at s = 0: stable to the
-    flutter analyses (growth within 1e-9 1/s), but the RMS and the response
-    are refused as marginally stable, not as "unstable". So is a pole that
-    close to the axis on the left (the integrator's own came out at -1e-17 on
-    one machine, and the RMS was computed)."""
-    from bact_symbolic.controller.file import make_controller
+@pytest.mark.parametrize("pole, dt, delay", [(0.0, 0.0, 0), (-1e-12, 0.0, 0), (1.0, 0.01, 0), (1.0, 0.01, 1)])
+def test_a_hidden_integrator_leaves_the_response_of_the_other_modes(model, paper_parameters, pole, dt, delay):
+    """An exact integrator of an accelerometer leaves a closed-loop pole on the
+    stability boundary (s = 0, z = 1; a leak of 1e-12 1/s is within the
+    marginal band too) that no command drives: the accelerometer's double zero
+    at s = 0 cancels it. The response from the commands is that of the other
+    modes: the hand closure's transfer functions at s = jω (z = e^{jω dt});
+    at 0 Hz, where the controller's transfer function has its pole, their
+    limit (from 1e-6 and 2e-6 Hz, Richardson). Sampled, the accelerometer's
+    zero at z = 1 is simple: the loop still acts at 0 Hz."""
+    K = make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[1e-3]], [[0.0]], dt=dt, delay_samples=delay)
+    assert closed_loop_eigenvalues(model, K, 100.0, 400.0).stable
+    f = np.array([0.0, 0.5, 3.0, 4.2, 7.0])  # (at 0 Hz: the pole itself, where TEI reads nothing)
+    response = closed_loop_frequency_response(model, K, 100.0, 400.0, f, ["te", "us"], ["tei", "delta_te"])
+    expected = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, f[1:], ["te", "us"])
+    expected[:, 1] *= 180 / np.pi
+    np.testing.assert_allclose(response.response[1:], expected, rtol=1e-8)
+    near = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, [1e-6, 2e-6], ["te", "us"])
+    near[:, 1] *= 180 / np.pi
+    np.testing.assert_allclose(response.response[0], 2 * near[0] - near[1], rtol=1e-8, atol=1e-12)
 
+
+@pytest.mark.parametrize("pole", [0.0, -1e-12])
+def test_a_hidden_integrator_leaves_the_rms_of_the_other_modes(model, paper_parameters, pole):
+    """The RMS with the integrator of TEI: the limit of the hand closure's
+    Lyapunov solution as the integrator leaks less. A leak a < 0 lets the
+    turbulence drive the integrator's mode by a part of order a, so its
+    variance moves linearly in a: the limit from a = -1e-4 and -2e-4
+    (Richardson). The hand Lyapunov equation is solved balanced (a diagonal
+    scaling of the states, ``scipy.linalg.matrix_balance``): unbalanced, the
+    small surface variances came out scattered by 3e-7 from one a to the next."""
     K = make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[1e-3]], [[0.0]])
+    result = closed_loop_rms(model, K, 100.0, 400.0, 400.0)
+    A, B, C, D = hand_reference.state_space(paper_parameters, 100.0, 400.0)
+    u, y = [hand_closure.INPUTS.index("te_cmd")], [hand_closure.OUTPUTS.index("tei")]
+
+    def hand_variance(leak: float) -> np.ndarray:
+        leaky = make_controller(["tei"], ["te_cmd"], [[leak]], [[1.0]], [[1e-3]], [[0.0]])
+        Acl = hand_closure.closed_loop_matrix(paper_parameters, 100.0, 400.0, leaky)
+        Bn = _noise_input(A, B, C, D, leaky, u, y)
+        balanced, scaling = matrix_balance(Acl, permute=False)
+        t = np.diagonal(scaling)
+        P = solve_continuous_lyapunov(balanced, -(Bn / t[:, None]) @ (Bn / t[:, None]).T) * np.outer(t, t)
+        return np.array([P[4, 4], P[5, 5]])
+
+    limit = 2 * hand_variance(-1e-4) - hand_variance(-2e-4)
+    np.testing.assert_allclose([result["delta_te"], result["delta_te_dot"]], np.sqrt(limit), rtol=1e-9)
+
+
+def test_a_marginal_pole_the_response_sees_is_refused(model, paper_parameters):
+    """An integrator of pitch that drives the lower spoiler, which does not move
+    the wing: its pole stays at s = 0, driven by the turbulence and the commands
+    through the pitch, and seen by the spoiler. The RMS (a random walk of the
+    spoiler) and the response of the spoiler are refused as marginally stable;
+    the response of TEI, which does not see that pole, is the open loop's (the
+    hand plant's)."""
+    K = make_controller(["pitch"], ["ls_cmd"], [[0.0]], [[1.0]], [[0.1]], [[0.0]])
     assert closed_loop_eigenvalues(model, K, 100.0, 400.0).stable
     for call in (
         lambda: closed_loop_rms(model, K, 100.0, 400.0),
-        lambda: closed_loop_frequency_response(model, K, 100.0, 400.0, [1.0]),
+        lambda: closed_loop_frequency_response(model, K, 100.0, 400.0, [1.0], ["te"], ["tei", "delta_ls"]),
     ):
-        with pytest.raises(InputError, match="is marginally stable at 100 psf, 400 fps"):
+        with pytest.raises(InputError, match=r"is marginally stable at 100 psf, 400 fps .* the response sees"):
             call()
+    f = np.array([0.5, 3.0])
+    response = closed_loop_frequency_response(model, K, 100.0, 400.0, f, ["te"], ["tei"])
+    A, B, C, D = hand_reference.state_space(paper_parameters, 100.0, 400.0)
+    te = hand_closure.INPUTS.index("te_cmd")
+    for k, fk in enumerate(f):
+        tei = C[2] @ np.linalg.solve(2j * np.pi * fk * np.eye(12) - A, B[:, te]) + D[2, te]
+        np.testing.assert_allclose(response.response[k, 0, 0], np.radians(1.0) * tei, rtol=1e-9)
     with pytest.raises(InputError, match="is unstable at 160 psf"):
         closed_loop_rms(model, K, 160.0, 400.0)
+
+
+def test_a_digital_integrator_of_an_accelerometer_random_walks_in_turbulence(model):
+    """Sampled, the accelerometer's double zero hides the integrator from the
+    held commands (its response is computed above) but not from the turbulence:
+    the samples of the acceleration alias the turbulence's higher frequencies
+    onto 0 Hz, so their sum walks. The RMS is refused as marginally stable."""
+    K = make_controller(["tei"], ["te_cmd"], [[1.0]], [[1.0]], [[1e-3]], [[0.0]], dt=0.01)
+    with pytest.raises(InputError, match="is marginally stable at 100 psf, 400 fps"):
+        closed_loop_rms(model, K, 100.0, 400.0)
 
 
 @pytest.mark.parametrize("dt, a", [(0.0, 0.0), (0.01, 1.0)])

@@ -177,7 +177,7 @@ def _plant_note(growth: float) -> str | None:
             f"note: the open loop is unstable here (a pole at Re s = {growth:.4g} 1/s): this is G(j omega) "
             "of an unstable system, not a steady-state response a test can measure"
         )
-    if growth >= -_marginal():  # (the closed loop's response refuses such a loop: no stationary response)
+    if growth >= -_marginal():  # (the closed loop's response refuses such a loop where it sees that pole)
         return (
             f"note: the open loop is marginally stable here (a pole at Re s = {growth:.4g} 1/s, within "
             f"{_marginal():g} 1/s of the axis): this is G(j omega) of a system whose response to a sine "

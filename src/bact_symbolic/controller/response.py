@@ -17,12 +17,20 @@ from the RMS, as open-loop; the controller still reads it); digital loops
 at the sampling instants, with the turbulence's exact discrete covariance
 over a sample (Van Loan) and sensors sampled without the white
 feed-through (an anti-aliasing filter), by the discrete Lyapunov equation.
+
+A loop with a pole on the stability boundary (within the flutter analyses'
+marginal band: a controller's exact integrator) has a stationary response
+only where that pole is hidden from it: not driven by the inputs asked for
+(an integrator of an accelerometer, whose double zero at s = 0 cancels it)
+or not seen by the outputs (an integrator that feeds nothing back). Then the
+response is that of the loop's other modes (``_without_hidden_marginal``);
+else it is refused as marginally stable.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +52,7 @@ from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
-#: Per degree of command: unit → (unit of the response, factor on the response in the model's unit per rad).
+EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -112,7 +120,7 @@ def closed_loop_frequency_response(
     with ``follow_phase``, the phase followed between the frequencies (``followed_phase_deg``)."""
     f = check_frequencies(frequency_hz)
     chosen_inputs = default_inputs(model, controller) if inputs is None else _surface_inputs(model, inputs)
-    loop = _stable_loop(model, controller, q_psf, velocity_fps)
+    loop, marginal = _stable_loop(model, controller, q_psf, velocity_fps)
     chosen_outputs = tuple(model.output_names) if outputs is None else _outputs(loop, outputs)
     if loop.digital and f.max() > 0.5 / loop.dt:
         raise InputError(
@@ -123,7 +131,8 @@ def closed_loop_frequency_response(
     rows = [loop.outputs.index(name) for name in chosen_outputs]
     omega = 2 * np.pi * f
     points = np.exp(1j * omega * loop.dt) if loop.digital else 1j * omega
-    system = (loop.A, loop.B[:, columns], loop.C[rows], loop.D[np.ix_(rows, columns)])
+    seen = _seen_system(loop, loop.B[:, columns], loop.C[rows], marginal)
+    system = (*seen, loop.D[np.ix_(rows, columns)])
     G = evaluate_at(*system, points)
     units = {name: per_degree(loop.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
@@ -165,7 +174,10 @@ class UnstableLoop(InputError):
     """The closed loop is unstable at the asked condition: it has no bounded response there."""
 
 
-def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> ClosedLoop:
+def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> tuple[ClosedLoop, str | None]:
+    """The closed loop at the condition, refused if unstable; and, where it is marginally stable (a pole
+    within the flutter analyses' marginal band of the boundary), the refusal to give if that pole
+    is not hidden from the response asked for (``_seen_system``), else None."""
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
@@ -175,15 +187,83 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     where = f"the closed loop with {controller.source}"
     if growth > MARGINAL_GROWTH:
         raise UnstableLoop(f"{where} is unstable at {q:g} psf, {velocity:g} fps: its response is unbounded")
-    if growth >= -MARGINAL_GROWTH:  # (digital: ln|z| in 1/s, as Re s)
-        # stable to the flutter analyses (within MARGINAL_GROWTH), but with no stationary response; a
-        # pole on the axis is computed within rounding of it, on either side (an exact integrator's
-        # came out at -1e-17 1/s on one machine and passed for stable)
-        raise UnstableLoop(
-            f"{where} is marginally stable at {q:g} psf, {velocity:g} fps (a pole on the stability boundary, "
-            "such as a controller's exact integrator): it has no stationary response"
-        )
-    return loop
+    if growth < -MARGINAL_GROWTH:
+        return loop, None
+    # stable to the flutter analyses (within MARGINAL_GROWTH), but a pole on the axis, computed within
+    # rounding of it on either side (an exact integrator's came out at -1e-17 1/s on one machine)
+    return loop, (
+        f"{where} is marginally stable at {q:g} psf, {velocity:g} fps (a pole on the stability boundary that "
+        "the response sees, such as a controller's exact integrator): it has no stationary response"
+    )
+
+
+def _seen_system(
+    loop: ClosedLoop, B: np.ndarray, C: np.ndarray, marginal: str | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) of the loop's response from the inputs ``B`` to the outputs ``C``: the loop's
+    own where it is strictly stable (``marginal`` None), else with its marginal modes moved off the
+    boundary where they are hidden from that response (``_without_hidden_marginal``); else
+    ``marginal`` is raised."""
+    if marginal is None:
+        return loop.A, B, C
+    if loop.digital:
+
+        def is_stable(value: complex) -> bool:
+            return math.log(max(abs(value), 1e-300)) / loop.dt < -MARGINAL_GROWTH
+
+    else:
+
+        def is_stable(value: complex) -> bool:
+            return value.real < -MARGINAL_GROWTH
+
+    moved = _without_hidden_marginal(loop.A, B, C, is_stable, 0.0 if loop.digital else None)
+    if moved is None:
+        raise UnstableLoop(marginal)
+    return moved, B, C
+
+
+#: A marginal mode is hidden where its residue is within this many roundings of zero.
+HIDDEN_ROUNDINGS = 64
+#: Marginal modes whose eigenvectors are this ill-conditioned (a Jordan block: a double integrator) are not moved.
+HIDDEN_CONDITION = 1e8
+
+
+def _without_hidden_marginal(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, is_stable: Callable[[complex], bool], target: float | None
+) -> np.ndarray | None:
+    """A with its marginal modes (the eigenvalues ``is_stable`` rejects) moved to ``target`` (a
+    z-plane pole; None: s = -max|λ|), where none of them takes part in the response from B to C;
+    None where one does.
+
+    A mode λ_k with unit right and left eigenvectors x_k, w_k has the residue
+    (C x_k)(w_kᴴ B)/(w_kᴴ x_k) in C(sI − A)⁻¹B. Where every marginal mode's is zero (to rounding:
+    the eigenvectors are computed to about eps ‖A‖ over the gap to the other eigenvalues), the
+    response is that of the other modes, and so is the output covariance in white noise through B,
+    which the response determines. A + (μI − A)Π, Π the marginal modes' spectral projector, has
+    those modes at μ and every other mode as A has it, in A's own coordinates (so the outputs keep
+    the accuracy of a stable loop's)."""
+    from scipy.linalg import eig
+
+    values, left, right = eig(A, left=True, right=True)
+    stable = np.array([is_stable(v) for v in values])
+    if stable.all():
+        return A
+    if not stable.any():
+        return None
+    X, W = right[:, ~stable], left[:, ~stable]
+    overlap = W.conj().T @ X
+    if not np.linalg.cond(overlap) < HIDDEN_CONDITION:
+        return None
+    condition = 1.0 / np.abs(np.diagonal(overlap))  # each marginal eigenvalue's condition number
+    gap = float(np.abs(values[stable][:, None] - values[~stable][None, :]).min())
+    size = float(np.abs(A).max())
+    rounding = HIDDEN_ROUNDINGS * EPS * size / max(gap, EPS * size) * np.linalg.norm(C) * np.linalg.norm(B)
+    residue = np.linalg.norm(C @ X, axis=0) * np.linalg.norm(W.conj().T @ B, axis=1) * condition
+    if np.any(residue > rounding * condition):
+        return None
+    projector = X @ np.linalg.solve(overlap, W.conj().T)
+    mu = -float(np.abs(values).max()) if target is None else target
+    return A + ((mu * np.eye(A.shape[0]) - A) @ projector).real
 
 
 def closed_loop_rms(
@@ -200,22 +280,25 @@ def closed_loop_rms(
     reference = check_scalar(
         "reference_speed_fps", velocity_fps if reference_speed_fps is None else reference_speed_fps
     )
-    loop = _stable_loop(model, controller, q_psf, velocity_fps, reference)
+    loop, marginal = _stable_loop(model, controller, q_psf, velocity_fps, reference)
     noise = loop.inputs.index(model.noise_input)
     if loop.digital:
         from scipy.linalg import solve_discrete_lyapunov
 
         plant = model.matrices(q_psf, velocity_fps, reference)
         n = plant.A.shape[-1]
-        covariance = np.zeros(loop.A.shape)
-        covariance[:n, :n] = noise_covariance(plant.A, plant.B[:, [noise]], loop.dt)
-        P = solve_discrete_lyapunov(loop.A, covariance)
-        variance = np.einsum("ij,jk,ik->i", loop.C, P, loop.C)
+        # the covariance over a sample as L Lᵀ: the drive of the states, for ``_seen_system``
+        w, V = np.linalg.eigh(noise_covariance(plant.A, plant.B[:, [noise]], loop.dt))
+        drive = np.zeros((loop.A.shape[0], n))
+        drive[:n] = V * np.sqrt(np.maximum(w, 0.0))
+        A, L, C = _seen_system(loop, drive, loop.C, marginal)
+        P = solve_discrete_lyapunov(A, L @ L.T)
+        variance = np.einsum("ij,jk,ik->i", C, P, C)
         method = (
             f"discrete lyapunov at the samples (dt {loop.dt:g} s), sensors sampled without the w_g_dot feed-through"
         )
     else:
-        variance = output_variance(loop.A, loop.B[:, [noise]], loop.C)
+        variance = output_variance(*_seen_system(loop, loop.B[:, [noise]], loop.C, marginal))
         method = "lyapunov, strictly proper part (w_g_dot feed-through excluded)"
     # the motion of a surface the controller does not drive is zero: not listed
     undriven = {
