@@ -369,3 +369,23 @@ def test_a_digital_loops_response_says_what_it_is(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["sample_period_s"] == 0.005
     assert cli.main(argv) == 0
     assert capsys.readouterr().out.splitlines()[-1].startswith("note: a digital loop's response is that of the sampled")
+
+
+def test_eig_says_a_pole_on_the_boundary_is_marginal_and_frf_rms_give_its_hidden_response(tmp_path):
+    """An exact integrator of TEI: its pole stays at s = 0 (the accelerometer reads nothing
+    there), within the marginal band. eig calls the loop stable and counts that pole; frf
+    and rms give the response of the other modes (it is hidden from every command); a
+    leaking integrator has no such pole."""
+    lines = ['inputs = ["tei"]', 'outputs = ["te_cmd"]', "B = [[1.0]]", "C = [[-0.01]]", "D = [[0.0]]"]
+    for name, pole, count in (("exact", 0.0, 1), ("leaking", -1.0, 0)):
+        path = tmp_path / f"{name}.toml"
+        path.write_text("\n".join(["[controller]", *lines, f"A = [[{pole}]]"]) + "\n")
+        data = bact_json("eig", "--controller", str(path), "--q-psf", "100")
+        assert data["stable"] is True and data["marginal_poles"] == count
+        nearest = min(abs(complex(*v)) for v in data["eigenvalues"])
+        assert (nearest < 1e-9) == bool(count)
+        verdict = bact("eig", "--controller", str(path), "--q-psf", "100").stdout.splitlines()[-1]
+        assert verdict.startswith("stable, with 1 pole on the boundary") if count else verdict == "stable"
+        assert bact_json("rms", "--controller", str(path), "--q-psf", "100")["rms"]["tei"] > 0
+        frf = bact_json("frf", "--controller", str(path), "--q-psf", "100", "--points", "5")
+        assert len(frf["magnitude"]) == 5 and np.all(np.isfinite(frf["magnitude"]))

@@ -116,6 +116,8 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         "frequency_hz": values.imag / (2 * np.pi),
         "damping_ratio": damping,
         "stable": result.stable,
+        # poles within the marginal band of the boundary (an exact integrator's): stable to the analyses
+        "marginal_poles": int(np.count_nonzero(np.abs(values.real) <= cli._marginal())),
     }
     if note:
         payload["note"] = note.removeprefix("note: ")
@@ -128,7 +130,14 @@ def eig(args: argparse.Namespace, model: Model) -> int:
             f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}   {mode}"
             for v, zi, mode in zip(values, damping, modes, strict=True)
         ]
-        lines.append("stable" if result.stable else "UNSTABLE")
+        verdict = "stable" if result.stable else "UNSTABLE"
+        marginal = payload["marginal_poles"]
+        if result.stable and marginal:
+            verdict += (
+                f", with {marginal} pole{'s' if marginal > 1 else ''} on the boundary (within {cli._marginal():g} 1/s "
+                "of it, such as an exact integrator's: frf and rms refuse a response that sees it)"
+            )
+        lines.append(verdict)
         return "\n".join([*lines, note] if note else lines)
 
     cli._emit(args, payload, text)
