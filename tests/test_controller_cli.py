@@ -50,7 +50,7 @@ def test_flutter_with_controller_matches_hand_closure(tmp_path, paper_parameters
     assert abs(data["q_psf"] / q_hand - 1) < 2e-6 and abs(data["frequency_hz"] / f_hand - 1) < 1e-5
     assert data["kind"] == "flutter" and data["mode"] == "pitch"
     text = bact("flutter", "--controller", str(path)).stdout
-    assert f"flutter at {data['q_psf']:.6g} psf" in text and "digital, dt 0.005 s, delay 1 samples" in text
+    assert f"flutter at {data['q_psf']:.6g} psf" in text and "digital, dt 0.005 s, delay 1 sample)" in text
 
 
 def test_flutter_boundary_with_controller(tmp_path):
@@ -389,3 +389,24 @@ def test_eig_says_a_pole_on_the_boundary_is_marginal_and_frf_rms_give_its_hidden
         assert bact_json("rms", "--controller", str(path), "--q-psf", "100")["rms"]["tei"] > 0
         frf = bact_json("frf", "--controller", str(path), "--q-psf", "100", "--points", "5")
         assert len(frf["magnitude"]) == 5 and np.all(np.isfinite(frf["magnitude"]))
+
+
+def test_margins_note_a_loop_on_a_surface_that_moves_nothing_the_controller_reads(tmp_path, paper_parameters):
+    """The paper gives the lower spoiler no aerodynamic or inertial coupling (zero in Tables
+    1-5): the hand plant's response from LS to TEI and TEO is zero, so a loop on ls_cmd is
+    open, and margins say so; the TE loop of the same controller is not."""
+    A, B, C, D = hand_reference.state_space(paper_parameters, 140.0, 400.0)
+    ls = hand_closure.INPUTS.index("ls_cmd")
+    for s in (0.5j, 20j, 100j):
+        assert not np.any(C[2:4] @ np.linalg.solve(s * np.eye(12) - A, B[:, ls]) + D[2:4, ls])
+    path = tmp_path / "te-and-ls.toml"
+    path.write_text(
+        '[controller]\ninputs = ["tei", "teo"]\noutputs = ["te_cmd", "ls_cmd"]\n'
+        "A = []\nB = []\nC = []\nD = [[-0.01, 0.0], [0.02, 0.01]]\n"
+    )
+    data = bact_json("margins", "--controller", str(path), "--q-psf", "140")
+    assert data["note"].startswith("ls_cmd reaches none of the signals the controller reads (tei, teo)")
+    assert (
+        bact("margins", "--controller", str(path), "--q-psf", "140").stdout.splitlines()[-1].startswith("note: ls_cmd")
+    )
+    assert "note" not in bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "170")

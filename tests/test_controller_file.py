@@ -85,6 +85,21 @@ def test_mat_static_gain(model, tmp_path):
     assert K.order == 0 and K.D.tolist() == [[-0.02]]
 
 
+def test_mat_static_gain_of_octave_has_no_time_base(model, tmp_path):
+    """GNU Octave's ``ss(D).Ts`` is -2 (a gain with no time base): a static gain reads as
+    continuous, as the documented ``'dt', K.Ts`` recipe gives it; a controller with states
+    and that Ts is refused, naming Octave's convention."""
+    names = {"inputs": np.array(["tei"], dtype=object), "outputs": np.array(["te_cmd"], dtype=object)}
+    gain = {"A": np.zeros((0, 0)), "B": np.zeros((0, 1)), "C": np.zeros((1, 0)), "D": np.array([[-0.02]])}
+    savemat(tmp_path / "octave-gain.mat", {"controller": names | gain | {"dt": -2.0}})
+    K = load_controller(tmp_path / "octave-gain.mat", model)
+    assert K.order == 0 and K.dt == 0.0 and not K.digital and K.D.tolist() == [[-0.02]]
+    states = {"A": np.array([[-1.0]]), "B": np.array([[1.0]]), "C": np.array([[-0.01]]), "D": np.array([[0.0]])}
+    savemat(tmp_path / "octave-states.mat", {"controller": names | states | {"dt": -2.0}})
+    with pytest.raises(InputError, match=r"key controller\.dt: .* got -2 \(GNU Octave's Ts = -2 of a static gain"):
+        load_controller(tmp_path / "octave-states.mat", model)
+
+
 BAD = [
     # (replace in the good text, or the whole text; the message's key part)
     (("B = [[1.0, -0.5, 2.0], [0.3, 1.0, -1.0]]", "B = [[1.0, -0.5], [0.3, 1.0]]"), "key controller.B: must be 2 x 3"),

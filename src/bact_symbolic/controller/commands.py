@@ -81,7 +81,8 @@ DIGITAL_RESPONSE = (
 def _digital_note(controller: Controller) -> str:
     if not controller.digital:
         return ""
-    return f" (digital, dt {controller.dt:g} s, delay {controller.delay_samples} samples)"
+    d = controller.delay_samples
+    return f" (digital, dt {controller.dt:g} s, delay {d} sample{'' if d == 1 else 's'})"
 
 
 def eig(args: argparse.Namespace, model: Model) -> int:
@@ -353,8 +354,45 @@ def margins(args: argparse.Namespace, model: Model) -> int:
     velocity = args.velocity_fps
     cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
     result = compute(model, controller, q, velocity)
-    cli._emit(args, result.as_dict(), lambda: "\n".join(margin_lines(result)))
+    unread = blind_commands(model, controller, velocity)
+    payload = result.as_dict()
+    if unread:
+        payload["note"] = _blind_note(unread, controller)
+
+    def text() -> str:
+        return "\n".join([*margin_lines(result), *([f"note: {payload['note']}"] if unread else [])])
+
+    cli._emit(args, payload, text)
     return 0
+
+
+def blind_commands(model: Model, controller: Controller, velocity_fps: float) -> list[str]:
+    """The commands the controller drives that reach none of the outputs it reads, at any q̄ (their
+    loops are open: a surface without aerodynamic or inertial coupling, as the BACT lower spoiler,
+    whose Tables 1-5 data are zero), from the plant's nonzero pattern at q̄ = 0 and 1 psf."""
+    from bact_symbolic.analysis.reach import reached_mask
+
+    plants = [model.matrices(np.float64(q), velocity_fps) for q in (0.0, 1.0)]
+    rows = [model.output_names.index(name) for name in controller.inputs]
+    blind = []
+    for command in controller.outputs:
+        column = model.input_names.index(command)
+        reached = np.zeros(len(model.state_names), dtype=bool)
+        for m in plants:
+            reached |= reached_mask(m.A, m.B, [column])
+        seen = any(np.any(m.C[np.ix_(rows, np.flatnonzero(reached))]) or np.any(m.D[rows, column]) for m in plants)
+        if not seen:
+            blind.append(command)
+    return blind
+
+
+def _blind_note(commands: list[str], controller: Controller) -> str:
+    both = "s reach" if len(commands) > 1 else " reaches"
+    return (
+        f"{', '.join(commands)}{both} none of the signals the controller reads ({', '.join(controller.inputs)}) "
+        f"at any dynamic pressure: {'those loops are' if len(commands) > 1 else 'that loop is'} open, "
+        "and its margins are those of no feedback"
+    )
 
 
 def margin_lines(result: Margins) -> list[str]:

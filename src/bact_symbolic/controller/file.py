@@ -129,7 +129,10 @@ def make_controller(
         raise InputError(f"{where('dt')}: a digital controller needs its sample period in s, got True")
     dt = _number(dt, where("dt"))
     if dt < 0:
-        unspecified = " (MATLAB's Ts = -1, a sample period left unspecified: give it)" if dt == -1 else ""
+        unspecified = {
+            -1.0: " (MATLAB's Ts = -1, a sample period left unspecified: give it)",
+            -2.0: " (GNU Octave's Ts = -2 of a static gain: this controller has states)",
+        }.get(dt, "")
         raise InputError(
             f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}{unspecified}"
         )
@@ -348,7 +351,22 @@ def _load_mat(path: Path) -> Controller:
     for key, value in fields.items():
         if hasattr(value, "toarray") and not isinstance(value, np.ndarray):  # (scipy's sparse matrices)
             raise InputError(f"{path}: key {section}{key}: a sparse matrix: save it full (full({key}))")
+    if _octave_static_gain(fields):
+        fields["dt"] = 0.0
     return _from_fields(fields, str(path), section)
+
+
+#: The sample period GNU Octave's control package gives a static gain (``ss(D).Ts``): no time base.
+OCTAVE_STATIC_TS = -2.0
+
+
+def _octave_static_gain(fields: dict) -> bool:
+    """Whether the fields are a static gain (A empty) whose dt is Octave's ``ss(D).Ts`` of -2: a gain
+    with no time base, taken as continuous (found by review: the documented recipe refused it)."""
+    dt, A = fields.get("dt"), fields.get("A")
+    if not isinstance(dt, np.ndarray) or dt.size != 1 or dt.dtype.kind not in "fiu":
+        return False
+    return float(dt.reshape(-1)[0]) == OCTAVE_STATIC_TS and isinstance(A, np.ndarray) and A.size == 0
 
 
 def _mat_strings(value, where: str) -> list[str]:
