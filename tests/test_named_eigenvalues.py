@@ -114,3 +114,33 @@ def test_closed_loop_eigenvalues_are_named_by_block_and_by_the_pole_they_continu
         omega, zeta = paper_parameters[f"omega_{surface}"], paper_parameters[f"zeta_{surface}"]
         roots = np.roots([1.0, 2 * zeta * omega, omega**2])
         np.testing.assert_allclose(np.sort_complex(by_name[f"{surface} actuator"]), np.sort_complex(roots), rtol=1e-9)
+
+
+@pytest.mark.parametrize("dt", [0.0, 0.005])
+def test_a_loop_that_does_not_reach_the_wing_leaves_its_modes_named_as_open_loop(paper_parameters, tmp_path, dt):
+    """A loop from pitch to the lower spoiler, which does not move the wing (no lower-spoiler
+    data in Tables 1-5): the wing's poles are the hand plant's own and are named by mode as
+    the open loop names them (they were named by their states, "h_dot, theta_dot, h, theta");
+    digital, with a sample of delay, the delay's pole at z = 0 is shown as such, not as the
+    made-up s of its rounding."""
+    path = tmp_path / "pitch-to-ls.toml"
+    timing = f"dt = {dt}\ndelay_samples = 1\n" if dt else ""
+    path.write_text(
+        '[controller]\ninputs = ["pitch"]\noutputs = ["ls_cmd"]\nA = [[0.5]]\nB = [[1.0]]\nC = [[0.1]]\nD = [[0.0]]\n'
+        + timing
+    )
+    values, modes = eig_json("--q-psf", "100", "--controller", str(path))
+    open_values, open_modes = eig_json("--q-psf", "100")
+    hand = np.linalg.eigvals(hand_reference.state_space(paper_parameters, 100.0, 400.0)[0])
+    for name in ("plunge", "pitch"):
+        ours = values[[m == name for m in modes]]
+        expected = open_values[[m == name for m in open_modes]]
+        assert ours.size == 2
+        np.testing.assert_allclose(np.sort_complex(ours), np.sort_complex(expected), rtol=1e-9)
+        assert all(np.min(np.abs(hand - v)) < 1e-9 * abs(v) for v in ours)
+    assert not any("theta" in m for m in modes)
+    text = subprocess.run(
+        [sys.executable, "-m", "bact_symbolic", "eig", "--q-psf", "100", "--controller", str(path)],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    assert ("z = 0 (gone in one sample)" in text) == bool(dt)

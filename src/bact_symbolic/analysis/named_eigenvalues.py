@@ -91,6 +91,7 @@ def named_eigenvalues(
     label: Callable[[np.ndarray], str],
     named_block: np.ndarray | None = None,
     names: Callable[[np.ndarray], Sequence[str]] | None = None,
+    more: Sequence[tuple[np.ndarray, Callable[[np.ndarray], Sequence[str]]]] = (),
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """The eigenvalues of A (n × n) and a name for each, by its block (see the
     module docstring), sorted by frequency (|Im|), then name, then Im.
@@ -98,22 +99,24 @@ def named_eigenvalues(
     block named eigenvalue by eigenvalue: ``names(values)`` gives the names of
     its eigenvalues (the components that meet it, merged). Where those
     components hold other states too, or ``names`` fails, the block is one
-    component named by ``label``."""
+    component named by ``label``. ``more``: further (block, names) pairs, named
+    alike where they are blocks of their own."""
     values, labels = [], []
     parts = components(A)
-    if named_block is not None and names is not None:
-        meets = [part for part in parts if np.isin(part, named_block).any()]
+    pairs = [(named_block, names)] if named_block is not None and names is not None else []
+    for named_part, named_by in [*pairs, *more]:
+        meets = [part for part in parts if np.isin(part, named_part).any()]
         merged = np.sort(np.concatenate(meets)) if meets else np.zeros(0, dtype=int)
-        if np.array_equal(merged, np.sort(named_block)):
+        if merged.size and np.array_equal(merged, np.sort(named_part)):
             block = block_eigenvalues(A[np.ix_(merged, merged)])
             try:
-                given = list(names(block))
+                given = list(named_by(block))
             except (ArithmeticError, ValueError, np.linalg.LinAlgError):
                 given = None
             if given is not None and len(given) == block.size:
                 values += list(block)
                 labels += given
-                parts = [part for part in parts if not np.isin(part, named_block).any()]
+                parts = [part for part in parts if not np.isin(part, named_part).any()]
     for part in parts:
         block = block_eigenvalues(A[np.ix_(part, part)])
         values += list(block)

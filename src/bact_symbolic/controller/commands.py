@@ -85,6 +85,10 @@ def _digital_note(controller: Controller) -> str:
     return f" (digital, dt {controller.dt:g} s, delay {d} sample{'' if d == 1 else 's'})"
 
 
+#: A digital loop's pole of |z| up to this is z = 0 (its rounding: a delay state nothing feeds back into).
+DEADBEAT_Z = 1e-12
+
+
 def eig(args: argparse.Namespace, model: Model) -> int:
     """``bact eig --controller FILE``: every closed-loop eigenvalue."""
     from bact_symbolic.controller.flutter import closed_loop_eigenvalues
@@ -127,9 +131,14 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         lines = [f"closed-loop eigenvalues with {controller.source} at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
         if controller.digital:
             lines[0] = lines[0].removesuffix("):") + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
+        # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
+        # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review)
+        at_zero = np.zeros(values.size, dtype=bool) if result.z is None else np.abs(result.z) <= DEADBEAT_Z
         lines += [
-            f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}   {mode}"
-            for v, zi, mode in zip(values, damping, modes, strict=True)
+            f"  {'-inf':>12s} {'':13s}   z = 0 (gone in one sample)   {mode}"
+            if zero
+            else f"  {v.real:12.5g} {v.imag:+12.5g}j   {abs(v.imag) / (2 * np.pi):8.4f} Hz   zeta {zi:8.5f}   {mode}"
+            for v, zi, mode, zero in zip(values, damping, modes, at_zero, strict=True)
         ]
         verdict = "stable" if result.stable else "UNSTABLE"
         marginal = payload["marginal_poles"]

@@ -841,7 +841,21 @@ def _named_blocks(
         plane = s_plane(block_values, loop.dt) if loop.digital else block_values
         return named.matched_names(plane, tracked[0], names)
 
-    return named.named_eigenvalues(loop.A, loop.states, named.model_labeller(model, loop.states), block, loop_names)
+    more = []
+    wing = np.array([model.state_names.index(name) for name in model.aeroelastic_states])
+    if not np.isin(wing, block).any():
+        # the wing outside the loop (a surface that does not move it): its poles are the open loop's, named
+        # by mode as the open loop names them (they were named by their states, "h_dot, theta_dot, h, theta")
+        from bact_symbolic.analysis.flutter import wing_mode_names
+
+        def wing_names(block_values: np.ndarray) -> list[str]:
+            plane = s_plane(block_values, loop.dt) if loop.digital else block_values
+            reference, names = wing_mode_names(model, float(q_psf), velocity_fps)
+            return named.matched_names(plane, reference, names)
+
+        more.append((wing, wing_names))
+    label = named.model_labeller(model, loop.states)
+    return named.named_eigenvalues(loop.A, loop.states, label, block, loop_names, more)
 
 
 def closed_loop_eigenvalues(
