@@ -224,8 +224,10 @@ def _seen_system(
 
 #: A marginal mode is hidden where its residue is within this many roundings of zero.
 HIDDEN_ROUNDINGS = 64
-#: Marginal modes whose eigenvectors are this ill-conditioned (a Jordan block: a double integrator) are not moved.
+#: Marginal modes whose eigenvectors are this ill-conditioned (a Jordan block: a double integrator) are not moved;
+#: nor are they where a stable pole lies within this fraction of the matrix's largest entry of one of them.
 HIDDEN_CONDITION = 1e8
+HIDDEN_GAP = 1e-8
 
 
 def _without_hidden_marginal(
@@ -257,6 +259,8 @@ def _without_hidden_marginal(
     condition = 1.0 / np.abs(np.diagonal(overlap))  # each marginal eigenvalue's condition number
     gap = float(np.abs(values[stable][:, None] - values[~stable][None, :]).min())
     size = float(np.abs(A).max())
+    if gap <= HIDDEN_GAP * size:
+        return None  # a stable pole all but on the marginal one: their eigenvectors are not separable
     rounding = HIDDEN_ROUNDINGS * EPS * size / max(gap, EPS * size) * np.linalg.norm(C) * np.linalg.norm(B)
     residue = np.linalg.norm(C @ X, axis=0) * np.linalg.norm(W.conj().T @ B, axis=1) * condition
     if np.any(residue > rounding * condition):
