@@ -230,6 +230,13 @@ BAD_FILES = {
         # (found by review: "tei," was taken as "tei", and delay_samples = true was "got True")
         (["design", "lqg", "--q-psf", "170", "--sensors", "tei,", "--surfaces", "te", "--out", "x.toml"], "empty name"),
         (["eig", "--q-psf", "120", "--controller", "{boolean-delay}"], "got true (a boolean)"),
+        # (found by review: an empty --controller, as an unset "$K" gives, was the open loop with exit 0)
+        (["flutter", "--controller", ""], "argument --controller: give a file name (got an empty one)"),
+        (["plot", "vg", "--out", "x", "--controller", ""], "argument --controller: give a file name"),
+        (["margins", "--q-psf", "120", "--controller", ""], "argument --controller: give a file name"),
+        (["montecarlo", "--uncertainty", ""], "argument --uncertainty: give a file name"),
+        (["montecarlo", "--samples-file", ""], "argument --samples-file: give a file name"),
+        (["derive", "--system", "", "--out", "x"], "argument --system: give a file name"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, argv, message):

@@ -121,6 +121,24 @@ def test_a_parameter_file_value_may_be_a_plain_number_in_the_models_unit(tmp_pat
         load_parameters(plain)
 
 
+@pytest.mark.parametrize(
+    "entry, message",
+    [
+        # (found by review: both were taken, the first as 3000 ft lb/rad, the second moving the turbulence column)
+        ('K_theta = { value = 3000, units = "ft lb/deg" }', r"\] K_theta: unknown key 'units' \(an entry holds value"),
+        ("V_ref = 1000", r"\] V_ref: V_ref is the reference speed .* it cannot be set"),
+        ("alpha_t = 0.5", r"\] alpha_t: a Table 4 column, over the reference speeds: give it in \[turbulence\]"),
+    ],
+)
+def test_a_parameter_file_entry_is_what_the_format_says(tmp_path, entry, message):
+    good = default_parameter_file().read_text()
+    line = next(line for line in good.splitlines() if line.startswith("K_theta = {"))
+    bad = tmp_path / "parameters.toml"
+    bad.write_text(good.replace(line, entry))
+    with pytest.raises(ParameterError, match=message):
+        load_parameters(bad)
+
+
 def test_a_parameter_file_may_start_with_a_byte_order_mark(tmp_path):
     marked = tmp_path / "parameters.toml"
     marked.write_bytes(b"\xef\xbb\xbf" + default_parameter_file().read_bytes())

@@ -354,6 +354,14 @@ def flutter_line(p: FlutterPoint, mach: float) -> str:
     return f"{where}: {p.kind} at {p.q_psf:.6g} psf, {p.frequency_hz:.5g} Hz ({mode_label(p.mode)})"
 
 
+def file_name(text: str) -> str:
+    """An argparse ``type`` for a file option: an empty name is refused (it would be read as the
+    current folder, or, for ``--controller``, as no controller: the open loop, silently)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("give a file name (got an empty one)")
+    return text
+
+
 def search_arguments(p: argparse.ArgumentParser) -> None:
     """The flutter search's options: ``--q-max-psf`` and ``--points``."""
     p.add_argument(
@@ -977,6 +985,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     def controller(p, required: bool = False):
         p.add_argument(
             "--controller",
+            type=file_name,
             required=required,
             default=None,
             metavar="FILE",
@@ -1222,7 +1231,13 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument("--markdown", action="store_true", help="as a Markdown list (the README's)")
 
     p = command("derive", _cmd_derive, "derive the equations and generate a model folder (loads SymPy)")
-    p.add_argument("--system", default=None, metavar="FILE", help="system file (default: the shipped bact-system.toml)")
+    p.add_argument(
+        "--system",
+        type=file_name,
+        default=None,
+        metavar="FILE",
+        help="system file (default: the shipped bact-system.toml)",
+    )
     p.add_argument("--out", default=None, metavar="DIR", help="model folder to write (default: the generated/ package)")
     p.add_argument("--check", action="store_true", help="compare with the output folder instead of writing")
     p.add_argument(

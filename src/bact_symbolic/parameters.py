@@ -162,6 +162,18 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
                 raise ParameterError(f"{path}: [{section}] {name} must be a number or a table with a 'value'")
             if name in entries:
                 raise ParameterError(f"{path}: parameter {name} given twice")
+            # (found by review: `units = "ft lb/deg"` was ignored, and the value taken in the model's unit)
+            unknown = sorted(set(entry) - {"value", "unit", "source"})
+            if unknown:
+                raise ParameterError(
+                    f"{path}: [{section}] {name}: unknown key {unknown[0]!r} (an entry holds value, unit and source)"
+                )
+            if name == REFERENCE_SPEED:  # (found by review: it was taken, and moved the turbulence column)
+                raise ParameterError(f"{path}: [{section}] {name}: {REFERENCE_SPEED_FIXED}")
+            if name in TURBULENCE_COLUMNS:
+                raise ParameterError(
+                    f"{path}: [{section}] {name}: a Table 4 column, over the reference speeds: give it in [turbulence]"
+                )
             value = _finite(entry["value"], f"{path}: [{section}] {name}")
             try:  # the range --set, samples and uncertainty files hold a value to
                 ranges.PARAMETER.verify(value)

@@ -25,8 +25,14 @@ if TYPE_CHECKING:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     source = p.add_mutually_exclusive_group(required=True)
-    source.add_argument("--samples-file", metavar="CSV", help="one sample per row, columns named after parameters")
-    source.add_argument("--uncertainty", metavar="TOML", help="a distribution per parameter (docs/uncertainty-file.md)")
+    from bact_symbolic.cli import file_name
+
+    source.add_argument(
+        "--samples-file", type=file_name, metavar="CSV", help="one sample per row, columns named after parameters"
+    )
+    source.add_argument(
+        "--uncertainty", type=file_name, metavar="TOML", help="a distribution per parameter (docs/uncertainty-file.md)"
+    )
     p.add_argument(
         "--samples", type=ranges.SAMPLE_COUNT.argument(), default=None, metavar="N", help="with --uncertainty: samples"
     )
@@ -52,6 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     search_arguments(p)
     p.add_argument(
         "--controller",
+        type=file_name,
         default=None,
         metavar="FILE",
         help="the closed loop's flutter point per sample, with this controller (.toml or .mat; u = K y as written)",
