@@ -358,12 +358,15 @@ def test_a_digital_loop_above_nyquist_names_the_option(tmp_path):
                           "D = [[-0.01]]\ndt = 0.1\n")  # fmt: skip
     refusals = {
         ("frf", "--q-psf", "100", "--f-max-hz", "8"): "--f-max-hz: a digital loop's response ends at the Nyquist",
-        ("plot", "bode", "--out", str(tmp_path / "p")): "--f-max-hz (default 12 for bode): a digital loop's response",
+        ("plot", "bode", "--out", str(tmp_path / "p"), "--f-max-hz", "12"): "--f-max-hz: a digital loop's response",
     }
     for args, refusal in refusals.items():
         done = bact(*args, "--controller", str(controller), check=False)
         assert done.returncode == 2 and done.stderr.startswith(f"bact: error: {refusal}"), done.stderr
     assert not (tmp_path / "p").exists()
+    # the defaults end at the Nyquist frequency, 5 Hz, where it is below theirs (12 Hz)
+    bact("plot", "bode", "--out", str(tmp_path / "p"), "--controller", str(controller))
+    assert (tmp_path / "p" / "bode-closed-loop.png").exists()
 
 
 def test_a_digital_loops_response_says_what_it_is(tmp_path, capsys):
@@ -417,3 +420,17 @@ def test_margins_note_a_loop_on_a_surface_that_moves_nothing_the_controller_read
         bact("margins", "--controller", str(path), "--q-psf", "140").stdout.splitlines()[-1].startswith("note: ls_cmd")
     )
     assert "note" not in bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "170")
+
+
+def test_a_slow_digital_loops_default_response_ends_at_its_nyquist_frequency(tmp_path):
+    """With dt = 50 ms the Nyquist frequency, 10 Hz, is below frf's default top of 12 Hz:
+    the default was refused as past it, naming an option the user had not given. The
+    default ends there; an --f-max-hz past it is still refused by name."""
+    path = tmp_path / "slow.toml"
+    path.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = []\nB = []\nC = []\n'
+                    "D = [[-0.01]]\ndt = 0.05\n")  # fmt: skip
+    data = bact_json("frf", "--controller", str(path), "--q-psf", "100")
+    assert data["frequency_hz"][-1] == pytest.approx(0.5 / 0.05, rel=1e-12) and len(data["frequency_hz"]) == 241
+    result = bact("frf", "--controller", str(path), "--q-psf", "100", "--f-max-hz", "12", check=False)
+    assert result.returncode == 2 and result.stderr.startswith("bact: error: --f-max-hz: a digital loop's response")
+    assert bact_json("frf", "--q-psf", "100")["frequency_hz"][-1] == 12.0  # (the open loop's default)

@@ -141,9 +141,17 @@ class _Parser(argparse.ArgumentParser):
 # ---------------------------------------------------------------- checks
 
 
-def _frequency_range(args) -> np.ndarray:
-    """The frequencies of --f-min-hz, --f-max-hz and --points (each in its range already)."""
-    return _frequencies(args.f_min_hz, args.f_max_hz, args.points)
+#: ``bact frf``'s default highest frequency (Hz).
+FRF_F_MAX_HZ = 12.0
+
+
+def _frequency_range(args, top_hz: float | None = None) -> np.ndarray:
+    """The frequencies of --f-min-hz, --f-max-hz (default ``FRF_F_MAX_HZ``, or ``top_hz`` where lower:
+    a digital loop's Nyquist frequency) and --points (each in its range already)."""
+    f_max = args.f_max_hz
+    if f_max is None:
+        f_max = FRF_F_MAX_HZ if top_hz is None else min(FRF_F_MAX_HZ, top_hz)
+    return _frequencies(args.f_min_hz, f_max, args.points, "frf" if args.f_max_hz is None else None)
 
 
 def _frequencies(f_min: float, f_max: float, points: int, default_for: str | None = None) -> np.ndarray:
@@ -645,10 +653,13 @@ PLOT_POINTS = {"vg": 401, "rootlocus": 401, "bode": 1201, "psd": 4001}
 PLOT_F_MAX_HZ = {"bode": 12.0, "psd": 40.0}
 
 
-def _plot_frequencies(args, kind: str) -> np.ndarray:
-    """The frequencies (Hz) of plot ``kind`` (bode or psd): --f-min-hz (default 0) to --f-max-hz (default per kind)."""
+def _plot_frequencies(args, kind: str, top_hz: float | None = None) -> np.ndarray:
+    """The frequencies (Hz) of plot ``kind`` (bode or psd): --f-min-hz (default 0) to --f-max-hz (default per
+    kind, or ``top_hz`` where lower: a digital loop's Nyquist frequency)."""
     f_min = 0.0 if args.f_min_hz is None else args.f_min_hz
-    f_max = PLOT_F_MAX_HZ[kind] if args.f_max_hz is None else args.f_max_hz
+    f_max = args.f_max_hz
+    if f_max is None:
+        f_max = PLOT_F_MAX_HZ[kind] if top_hz is None else min(PLOT_F_MAX_HZ[kind], top_hz)
     # (plot all: one --f-min-hz against each kind's own default top)
     return _frequencies(f_min, f_max, _plot_points(args, kind), kind if args.f_max_hz is None else None)
 
@@ -1039,7 +1050,13 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     p.add_argument("--output", choices=outputs, default=default_output, help=f"output (default {default_output})")
     frequency = ranges.FREQUENCY_HZ.argument()
     p.add_argument("--f-min-hz", type=frequency, default=0.0, metavar="HZ", help="lowest frequency, Hz (default 0)")
-    p.add_argument("--f-max-hz", type=frequency, default=12.0, metavar="HZ", help="highest frequency, Hz (default 12)")
+    p.add_argument(
+        "--f-max-hz",
+        type=frequency,
+        default=None,
+        metavar="HZ",
+        help="highest frequency, Hz (default 12, or a digital controller's Nyquist frequency where lower)",
+    )
     p.add_argument("--points", type=ranges.POINTS.argument(), default=241, help="number of frequencies (default 241)")
     controller(p)
 

@@ -166,7 +166,8 @@ def frf(args: argparse.Namespace, model: Model) -> int:
     q = args.q_psf
     velocity = args.velocity_fps
     mach = args.mach
-    f = cli._frequency_range(args)
+    # (found by review: the default 12 Hz was refused, as past the Nyquist frequency, with a 50 ms controller)
+    f = cli._frequency_range(args, 0.5 / controller.dt if controller.digital else None)
     cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
     try:
         f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g})"
@@ -337,7 +338,7 @@ def _closed_loop_bode(args, model, controller):
     figures = paper.FREQUENCY_RESPONSE
     q = figures.q_psf if args.q_psf is None else args.q_psf
     inputs = (args.input,) if args.input else default_inputs(model, controller)
-    f = cli._plot_frequencies(args, "bode")
+    f = cli._plot_frequencies(args, "bode", 0.5 / controller.dt if controller.digital else None)
     output = args.output or cli._preferred(model.sensor_names, figures.output)
     f_max_option = "--f-max-hz" if args.f_max_hz is not None else f"--f-max-hz (default {f[-1]:g} for bode)"
     option = "--q-psf" if args.q_psf is not None else f"--q-psf (default {q:g} for bode)"
