@@ -34,7 +34,7 @@ import sympy as sp
 
 from bact_symbolic.derivation.augmentations import neutral_values
 from bact_symbolic.derivation.bact import Derivation, derive
-from bact_symbolic.derivation.system import load_system
+from bact_symbolic.derivation.system import SystemFileError, load_system
 from bact_symbolic.errors import InputError
 from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-exported)
     MANIFEST_FORMAT,
@@ -451,9 +451,24 @@ def known_values(d: Derivation, tables: Parameters | None = None) -> Parameters:
     entries = {name: tables.entry(name) for name in names if name in tables}
     for name, value in d.system.parameter_values().items():
         entries[name] = (value, d.parameters.entries[name].unit, f"system file {d.system.name}")
+    _check_positive_values(d)
     for name, value in neutral_values(d.declarations.augmentations, d.system).items():
         entries[name] = (value, d.parameters.entries[name].unit, "neutral value of the augmentation")
     return Parameters.from_entries(entries, tables.turbulence, tables.turbulence_units)
+
+
+def _check_positive_values(d: Derivation) -> None:
+    """A system file's ``values`` entry for a parameter that must be > 0 (an actuator's omega) is
+    refused naming its table and key (found by review: derive wrote it, and every command then
+    refused the folder it had written, naming the generated parameters.toml)."""
+    for kind, items in (("surfaces", d.system.surfaces), ("sensors", d.system.sensors)):
+        for item in items:
+            for stem, value in item.values:
+                name = f"{stem}_{item.name}"
+                if d.parameters.entries[name].must_be_positive and not value > 0:
+                    raise SystemFileError(
+                        f"{d.system.source}: [{kind}.{item.name}] values.{stem}: {name} must be positive, got {value:g}"
+                    )
 
 
 def render_model_folder(

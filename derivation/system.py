@@ -82,6 +82,7 @@ class System:
     sensors: tuple[Sensor, ...]
     augmentations: tuple[AugmentationSpec, ...] = ()
     text: str = field(default="", compare=False, repr=False)
+    source: str = field(default="system file", compare=False, repr=False)  # (the file, as messages name it)
 
     @property
     def surface_names(self) -> tuple[str, ...]:
@@ -190,7 +191,7 @@ def parse_system(text: str, where: str = "system file") -> System:
     if shared:
         raise SystemFileError(f"{where}: {', '.join(sorted(shared))} names both a surface and a sensor")
     augmentations = _augmentations(_table(data.get("augmentations", {}), where, "[augmentations]"), where)
-    system = System(name, title, surfaces, sensors, augmentations, text)
+    system = System(name, title, surfaces, sensors, augmentations, text, where)
     from bact_symbolic.derivation.bact import name_clash
 
     clash = name_clash(system)

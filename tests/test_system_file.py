@@ -70,6 +70,16 @@ def test_a_value_outside_the_set_range_is_refused(tmp_path, capsys, value):
     assert "outside the parameter value range -1e+06 to 1e+06" in err
 
 
+def test_a_value_that_must_be_positive_is_refused_by_its_key_before_the_folder_is_written(tmp_path, capsys):
+    """An actuator's omega of -5: derive wrote the folder, and every command then refused it,
+    naming a line of the generated parameters.toml rather than the system file's key."""
+    assert derive(tmp_path, "[surfaces.te]\nvalues = { omega = -5 }\n[sensors.a]\n") == 2
+    err = capsys.readouterr().err
+    where = tmp_path / "system.toml"
+    assert err == f"bact: error: {where}: [surfaces.te] values.omega: omega_te must be positive, got -5\n"
+    assert not (tmp_path / "model").exists()
+
+
 def test_values_at_the_ends_of_the_range_are_kept():
     system = parse_system("[surfaces.te]\nvalues = { k = -1e6 }\n[sensors.a]\nvalues = { d = 1e6 }\n")
     assert system.parameter_values() == {"k_te": -1e6, "d_a": 1e6}
