@@ -207,7 +207,46 @@ BAD_FILES = {
         (["frf", "--q-psf", "170", "--controller", "{good}"], "--q-psf: the closed loop with"),
         (["plot", "psd", "--out", "x", "--controller", "{good}"], "plot psd"),
         (["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.txt"], "--out"),
-        (["design", "lqg", "--q-psf", "170", "--sensors", "tex", "--surfaces", "te", "--out", "x.toml"], "'tex'"),
+        (["design", "lqg", "--q-psf", "170", "--sensors", "tex", "--surfaces", "te", "--out", "x.toml"], "--sensors: "),
+        (
+            ["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "tx", "--out", "x.toml"],
+            "--surfaces: ",
+        ),
+        # (found by review: refused after the design, naming no option; and an error of the Riccati solve)
+        (
+            [
+                "design",
+                "lqg",
+                "--q-psf",
+                "170",
+                "--velocity-fps",
+                "1",
+                "--sensors",
+                "tei",
+                "--surfaces",
+                "te",
+                "--out",
+                "x.toml",
+            ],
+            "--q-psf: 170 psf is at or past the apparent-mass singularity",
+        ),
+        (
+            [
+                "design",
+                "lqg",
+                "--q-psf",
+                "170",
+                "--sensors",
+                "tei,teo",
+                "--surfaces",
+                "te",
+                "--out",
+                "x.toml",
+                "--weights",
+                "energy=1e12,control=1e-12",
+            ],
+            "--weights: the LQG design at 170 psf, 400 fps with the weights energy=1e+12",
+        ),
         (
             [
                 "design",

@@ -460,6 +460,15 @@ def design(args: argparse.Namespace, model: Model) -> int:
     out = Path(args.out)
     sensors = _list("--sensors", args.sensors)
     surfaces = _list("--surfaces", args.surfaces)
+    for option, names, valid in (
+        ("--sensors", sensors, model.output_names),
+        ("--surfaces", surfaces, model.surface_names),
+    ):
+        unknown = [name for name in names if name not in valid]
+        if unknown:  # (named by the option: found by review)
+            raise InputError(f"{option}: unknown name {unknown[0]!r}: choose from {', '.join(valid)}")
+    # (found by review: refused only after the design, as "no open-loop flutter point", naming no option)
+    cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")
     result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))
     evaluation = evaluate_design(model, result)
     command = " ".join(["bact design lqg", *_argv(args)])

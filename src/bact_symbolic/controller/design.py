@@ -153,7 +153,18 @@ def design_lqg(
 
     Q = weights.energy * _energy_weight(model, states, q, velocity)
     R = weights.control * np.eye(len(u))
-    K, _, regulator_poles = control.lqr(A, B, Q, R)
+    chosen = ", ".join(f"{k}={v:g}" for k, v in weights.as_dict().items())
+
+    def riccati(*problem):
+        try:
+            return control.lqr(*problem)
+        except (np.linalg.LinAlgError, ValueError) as error:  # (found by review: named no option)
+            raise InputError(
+                f"--weights: the LQG design at {q:g} psf, {velocity:g} fps with the weights {chosen} has no Riccati "
+                f"solution to working precision ({' '.join(str(error).split())}): choose weights nearer the defaults"
+            ) from None
+
+    K, _, regulator_poles = riccati(A, B, Q, R)
     # Kalman filter by duality: process noise G_w w, w = (eta, nu), and the
     # measurement noise D_eta eta + v, correlated with w through eta.
     G_w = np.hstack([G, B])
@@ -161,7 +172,7 @@ def design_lqg(
     noise = _symmetric(G_w @ W @ G_w.T)
     measurement = _symmetric(weights.sensor_noise * np.eye(len(y)) + D_eta @ D_eta.T)
     cross = G @ D_eta.T
-    L_T, _, estimator_poles = control.lqr(A.T, C.T, noise, measurement, cross)
+    L_T, _, estimator_poles = riccati(A.T, C.T, noise, measurement, cross)
     L = L_T.T
     # where the surfaces cannot move an unstable mode (or the sensors not see it) the Riccati
     # equations keep it: the design would not stabilize the plant
@@ -172,17 +183,22 @@ def design_lqg(
     for poles, what in checks:
         worst = complex(poles[np.argmax(np.real(poles))])
         if worst.real >= 0:
-            raise InputError(
-                f"the plant at {q:g} psf, {velocity:g} fps is not {what}: the LQG design keeps a pole at "
-                f"{worst.real:.4g}{worst.imag:+.4g}j 1/s"
-            )
+            default = weights == LqgWeights()
+            # (found by review: with weights of 1e12 the Riccati solve loses the pole, and the sensors
+            # that work with the default weights were said to be unable to see it)
+            cause = f"the plant at {q:g} psf, {velocity:g} fps is not {what}"
+            if not default:
+                cause = (
+                    f"--weights: {cause}, or the weights {chosen} are too far from the defaults for the Riccati "
+                    "solve to keep it to working precision"
+                )
+            raise InputError(f"{cause}: the LQG design keeps a pole at {worst.real:.4g}{worst.imag:+.4g}j 1/s")
     Ac = A - B @ K - L @ C + L @ D @ K
     Ac, L, K, scale = _within_file_range(Ac, L, K)
     largest = max(np.abs(m).max(initial=0.0) for m in (Ac, L, K))
     if not largest <= ranges.CONTROLLER_ENTRY.high:  # (named by the design, not by the file it would be written to)
         raise InputError(
-            f"the LQG design at {q:g} psf, {velocity:g} fps with the weights "
-            f"{', '.join(f'{k}={v:g}' for k, v in weights.as_dict().items())} gives a controller "
+            f"the LQG design at {q:g} psf, {velocity:g} fps with the weights {chosen} gives a controller "
             f"entry of {largest:.4g}, beyond the controller file's {ranges.CONTROLLER_ENTRY.high:g} even balanced: "
             "choose other --weights"
         )
