@@ -134,6 +134,19 @@ def test_mat_json(tmp_path, capsys):
     assert scipy.io.loadmat(path)["A"].shape[2:] in ((), (1,))
 
 
+def test_mat_at_a_condition_past_the_mass_singularity_says_so(tmp_path, capsys, paper_parameters):
+    """At 1 fps the apparent mass cancels the structural mass at q = rho U^2/2 of about 0.52 psf
+    (hand: det(M_s - M_a) of Eq 18 changes sign below 100 psf): the export is written, as the
+    matrices are asked for, with the note the other commands give (it said nothing)."""
+    masses = [hand_reference.eq18(paper_parameters, q, 1.0) for q in (0.0, 100.0)]
+    determinants = [np.linalg.det(e["M_s"] - e["M_a"]) for e in masses]
+    assert determinants[0] * determinants[1] < 0  # (the hand model's singularity lies between)
+    path = tmp_path / "past.mat"
+    assert cli.main(["export", "mat", "--q-psf", "0,100", "--velocity-fps", "1", "--out", str(path), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["note"].startswith("the model is not valid at 100 psf, 1 fps: ") and path.exists()
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

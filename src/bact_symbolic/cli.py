@@ -882,14 +882,24 @@ def _cmd_export(args) -> int:
         if args.velocity_fps is None:
             raise InputError("--velocity-fps is required for `bact export mat`")
         velocity = args.velocity_fps
+        model = _model(args)
+        # (found by review: written without a word where the other commands refuse the condition or note it)
+        invalid = [x for x in q if _mass_singularity_note(model, x, velocity) is not None]
         try:
-            write_mat(_model(args), q, velocity, args.out, option="--out")
+            write_mat(model, q, velocity, args.out, option="--out")
         except MatlabNameError as error:
             raise InputError(f"{_model_named(args)}: {error}") from None
         except ModelAnswerError as error:  # (a condition without a solution: the option that gave it)
             raise ModelAnswerError(f"--q-psf: {error}") from None
         files = [Path(args.out)]  # (as given, as export matlab and every other command print their outputs)
         payload = {"format": "mat", "files": [args.out], "q_psf": q, "velocity_fps": velocity}
+        if invalid:
+            payload["note"] = (
+                f"the model is not valid at {', '.join(f'{x:g}' for x in invalid)} psf, {velocity:g} fps: "
+                + _mass_singularity_note(model, invalid[0], velocity).removeprefix(
+                    "note: the model is not valid here: "
+                )
+            )
     else:
         from bact_symbolic.derivation.bact import derive
         from bact_symbolic.derivation.system import load_system
@@ -913,7 +923,8 @@ def _cmd_export(args) -> int:
                 raise InputError(f"{_model_named(args)}: {error}") from None
             files = [final_path(path, folder, args.out) for path in written]
         payload = {"format": "matlab", "files": [str(path) for path in files]}
-    _emit(args, payload, lambda: "\n".join(f"wrote {path}" for path in files))
+    notes = [f"note: {payload['note']}"] if "note" in payload else []
+    _emit(args, payload, lambda: "\n".join([*(f"wrote {path}" for path in files), *notes]))
     return 0
 
 
