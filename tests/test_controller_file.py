@@ -85,6 +85,12 @@ def test_mat_static_gain(model, tmp_path):
     assert K.order == 0 and K.D.tolist() == [[-0.02]]
 
 
+def test_a_mat_file_without_variables_says_so(model, tmp_path):
+    savemat(tmp_path / "empty.mat", {})
+    with pytest.raises(InputError, match=r"empty\.mat: a MAT-file without variables"):
+        load_controller(tmp_path / "empty.mat", model)
+
+
 def test_mat_static_gain_of_octave_has_no_time_base(model, tmp_path):
     """GNU Octave's ``ss(D).Ts`` is -2 (a gain with no time base): a static gain reads as
     continuous, as the documented ``'dt', K.Ts`` recipe gives it; a controller with states
@@ -184,6 +190,12 @@ def test_bad_toml_is_refused_naming_file_and_key(model, tmp_path, change, messag
         ({"dt": np.array([[np.array([[0.005]])]], dtype=object)}, "key dt: must be one number, got a cell array"),
         ({"C": np.ones((2, 2)) * (1 + 1j)}, "key C: must hold real numbers, got complex ones"),
         ({"D": sparse_zeros((2, 3))}, "key D: a sparse matrix: save it full (full(D))"),
+        # (found by review: both read as "missing key inputs")
+        ({"controller": np.array([[3.0]])}, "variable controller must be one struct of the controller's fields, got"),
+        (
+            {"controller": np.array([[{"inputs": "tei"}]], dtype=object)},
+            "variable controller must be one struct of the controller's fields, got a cell array",
+        ),
     ],
 )
 def test_bad_mat_is_refused_naming_file_and_key(model, tmp_path, fields, message):

@@ -331,8 +331,14 @@ def _load_mat(path: Path) -> Controller:
         reason = " ".join(str(error).split())
         raise InputError(f"{path}: not a readable v4-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
     fields = {key: value for key, value in data.items() if not key.startswith("__")}
+    if not fields:  # (found by review: a header-only file read as "missing key inputs")
+        raise InputError(f"{path}: a MAT-file without variables: save the controller's fields in it")
     section = ""
     struct = fields.get("controller")
+    if struct is not None and not (isinstance(struct, np.ndarray) and struct.dtype.names):
+        kinds = {"O": "a cell array", "U": "text", "S": "text"}
+        kind = kinds.get(struct.dtype.kind, "numbers") if isinstance(struct, np.ndarray) else type(struct).__name__
+        raise InputError(f"{path}: variable controller must be one struct of the controller's fields, got {kind}")
     if isinstance(struct, np.ndarray) and struct.dtype.names:
         if struct.size != 1:
             raise InputError(f"{path}: variable controller must be one struct, got {struct.size}")
