@@ -73,6 +73,7 @@ REFUSED = [
     (["flutter", "--set", "m=1_0"], "--set m: '1_0' is not a number"),
     (["flutter", "--set", "m=inf"], "--set m: 'inf' is not a number"),
     (["flutter", "--set", "m"], "--set expects NAME=VALUE"),
+    (["flutter", "--set", "m=6", "--set", "m=7"], "--set m=7: m is set twice (also --set m=6)"),
     # in range, but the model has no finite answer with them: the input's fault, exit 2
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),

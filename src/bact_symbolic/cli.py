@@ -294,6 +294,11 @@ def _model(args):
     from bact_symbolic.model import check_override_names, check_positive_values, positive_parameters
 
     given = {text: set_assignment(text) for text in args.set or ()}
+    seen: dict[str, str] = {}
+    for text, (name, _) in given.items():  # (found by review: the last of two took effect, silently)
+        if name in seen:
+            raise InputError(f"--set {text.strip()}: {name} is set twice (also --set {seen[name].strip()})")
+        seen[name] = text
     module = args.module or _model_module(args.model)
     for text, (name, value) in given.items():
         try:
