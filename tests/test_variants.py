@@ -378,3 +378,30 @@ def test_matlab_export_of_a_model_folder(augmented_dirs, tmp_path):
         np.testing.assert_allclose(
             results[name], getattr(m, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(m, name)).max()
         )
+
+
+def test_montecarlo_varies_a_parameter_the_folder_leaves_without_a_value(variant_dir, tmp_path):
+    """A new sensor's station d_mid has no value: a samples file that gives it in every row
+    took a --set to load the model, which it then refused ("set it in one place"). The --set
+    is taken for such a parameter (the rows replace it); for one the folder's file gives, the
+    refusal stands."""
+    samples = tmp_path / "samples.csv"
+    samples.write_text("d_mid,K_theta\n0.1,3000\n0.2,3100\n")
+
+    def montecarlo(*argv):
+        done = subprocess.run(
+            [sys.executable, "-m", "bact_symbolic", "montecarlo", "--model", str(variant_dir), *argv, "--json"],
+            capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        return done.returncode, done.stdout, done.stderr
+
+    code, _, err = montecarlo("--samples-file", str(samples))
+    assert code == 2 and "without a value: d_mid (give them with --set" in err
+    code, out, err = montecarlo("--samples-file", str(samples), "--set", "d_mid=0")
+    assert code == 0, err
+    rows = json.loads(out)["samples"]
+    assert [row["values"]["d_mid"] for row in rows] == [0.1, 0.2]
+    assert [row["values"]["K_theta"] for row in rows] == [3000.0, 3100.0]
+    assert rows[0]["q_psf"] < rows[1]["q_psf"]  # (a stiffer pitch spring flutters later; d_mid moves no pole)
+    code, _, err = montecarlo("--samples-file", str(samples), "--set", "d_mid=0", "--set", "K_theta=3000")
+    assert code == 2 and "--set K_theta=3000: " in err and "gives K_theta in every row: set it in one place" in err

@@ -116,7 +116,9 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
 
         for assignment in getattr(args, "set", None) or ():  # (the file's value replaces it in every row)
             name, _ = set_assignment(assignment)
-            if name in samples.parameters:
+            # a parameter the model's file leaves without a value needs one to load the model at all
+            # (found by review: a samples file could never vary a new sensor's station)
+            if name in samples.parameters and _file_gives_value(model, name):
                 given = assignment.strip()
                 raise InputError(f"--set {given}: {samples.source} gives {name} in every row: set it in one place")
     with executor(args.scheduler, args.workers) as where:
@@ -161,3 +163,15 @@ def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
         lines.append(f"  P(q_f < {s.q_threshold_psf:g} psf) = {s.probability_q_below:.6g}")
     lines += [f"  {path}" for path in files]
     return "\n".join(lines)
+
+
+def _file_gives_value(model: Model, name: str) -> bool:
+    """Whether the model's parameter file (its folder's, else the package's) gives ``name`` a value."""
+    from bact_symbolic import model_folder
+    from bact_symbolic.parameters import default_parameter_file, load_parameters
+
+    if model.folder is None:
+        path = default_parameter_file()
+    else:
+        path = model.folder / model_folder.read_manifest(model.folder)["parameter_file"]
+    return name in load_parameters(path)
