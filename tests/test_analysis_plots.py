@@ -45,6 +45,17 @@ def test_bode_axes_are_paper_style(figures):
     assert [t.get_text() for t in top.get_legend().get_texts()] == ["TEI due to TE", "TEI due to US"]
 
 
+def test_bode_draws_no_phase_where_the_response_is_zero(model):
+    """An accelerometer reads nothing at 0 Hz, and the lower spoiler (no data in Tables
+    1-5) moves nothing: the phase there was drawn, the neighbour's or 0, as if it were one."""
+    response = frequency_response(model, 125.0, 400.0, np.linspace(0, 12, 25), ["te", "ls"], "tei")
+    _, bottom = plots.bode_figure(response).axes
+    te, ls = (line.get_ydata() for line in bottom.get_lines())
+    assert np.isnan(te[0]) and np.all(np.isfinite(te[1:])) and np.all(np.isnan(ls))
+    texts = [t.get_text() for t in bottom.get_legend().get_texts()]
+    assert texts == ["TEI due to TE", "TEI due to LS (zero: no phase)"]
+
+
 def test_writes_png_and_pdf_without_dates_or_versions(figures, tmp_path):
     png, pdf = plots.save(figures["bode"], tmp_path / "sub" / "bode")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")

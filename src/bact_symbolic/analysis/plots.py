@@ -272,8 +272,12 @@ def bode_figure(
     """Magnitude (per degree of command) and phase (deg) on a linear frequency
     axis from ``f_min_hz`` to ``f_max_hz`` (Hz; None: the data's own range);
     the title says "closed-loop" and "(unstable plant)" where asked (G(jω) of
-    an unstable plant is no response a test can measure)."""
-    magnitude, phase = response.magnitude, response.phase_deg
+    an unstable plant is no response a test can measure). The phase is drawn
+    where it is defined (``FrequencyResponse.phase_defined``): not where the
+    response is zero (an accelerometer at 0 Hz; a channel without effect, such
+    as the lower spoiler's, whose legend says so), where a value borrowed from a
+    neighbour would read as a phase."""
+    magnitude, phase, defined = response.magnitude, response.phase_deg, response.phase_defined
     with _style():
         figure, (top, bottom) = _figure(2, sharex=True)
         units = sorted(set(response.units.values()))
@@ -281,7 +285,10 @@ def bode_figure(
             for j, surface in enumerate(response.inputs):
                 label = f"{output.upper()} due to {surface.upper()}"
                 top.plot(response.frequency_hz, magnitude[:, i, j], label=label)
-                bottom.plot(response.frequency_hz, phase[:, i, j], label=label)
+                shown = np.where(defined[:, i, j], phase[:, i, j], np.nan)
+                bottom.plot(
+                    response.frequency_hz, shown, label=label if defined[:, i, j].any() else f"{label} (zero: no phase)"
+                )
         top.set_ylabel(f"magnitude ({', '.join(units)})")
         bottom.set_ylabel("phase (deg)")
         bottom.set_xlabel("frequency (Hz)")
