@@ -137,6 +137,8 @@ def test_no_effect_answers_none(tmp_path):
     assert result["effect"] == "none"
     assert result["effects"] == []
     assert result["gap_before"] < 0.3
+    # nothing the criterion supports either: the summary may say that nothing is missing
+    assert result["selection"]["supported_below_gap"] == [] and "no effect is missing" in result["description"]
     # its model folder is the paper's model, and says that nothing was fitted (it said "fitted", found by review)
     parameters = (tmp_path / "out" / "model" / "parameters.toml").read_text(encoding="utf-8")
     assert "named no effect" in parameters.splitlines()[0] and "fitted by" not in parameters
@@ -391,3 +393,72 @@ def test_a_delay_on_channels_of_eight_frequencies_is_named(tmp_path):
     assert [e["effect"] for e in result["effects"]] == ["time_delay"], result["description"]
     fitted, sigma = result["parameters"]["delay_s"], result["uncertainties"]["delay_s"]
     assert abs(fitted - truth.delay_s) < max(3 * sigma, 1e-5), (fitted, sigma, truth.delay_s)
+
+
+@pytest.mark.slow
+def test_a_delay_below_the_resolved_gap_is_said_to_be_supported(tmp_path):
+    """A 0.4 ms delay (1.9 deg of phase at the data's 15 Hz, against 1.5 deg of noise) leaves a
+    gap below 0.3, where the selection names nothing; its fit still lowers the criterion by far
+    more than 2. Found by review on a 0.2 ms delay: the summary said "no effect is missing" over a
+    ranking that gave the delay a score of 327. It names none but says that the delay is supported,
+    and the delay fitted is the generator's within its uncertainty."""
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(zlib.crc32(b"small-delay"))
+    truth = make_truth("time_delay", paper, rng)
+    truth.delay_s = 0.0004
+    folder = write_dataset(tmp_path / "small-delay", truth, rng, q_values=(60.0, 120.0), points=60)
+    result = run(folder).to_json()
+    assert result["gap_before"] < 0.3 and result["effect"] == "none" and result["effects"] == []
+    assert "no effect is missing" not in result["description"], result["description"]
+    assert "the data support time_delay" in result["description"], result["description"]
+    (best, *_) = result["selection"]["supported_below_gap"]
+    assert best["effect"] == "time_delay" and best["evidence"] >= 2
+    fitted, sigma = best["parameters"]["delay_s"], best["uncertainties"]["delay_s"]
+    assert abs(fitted - 0.0004) <= 3 * sigma, (fitted, sigma)
+
+
+def _static_rows_with_a_weak_flap_effect(folder: Path, z_squared: float) -> Path:
+    """Noise-free static rows of the truth model with the flap's C_Mδ doubled: a baseline and a
+    +10 deg flap row at 126 psf, and a row at q̄ = 0 read 3σ high (a misfit no effect of the catalog
+    reaches: no aerodynamics at q̄ = 0). σ is stated so that the flap increment's misfit is
+    z² = ``z_squared``: Δθ = q̄ S c ΔC_Mδ δ / (K_θ − q̄ S c C_Mα) by hand, compared with σ√2."""
+    from synthetic import Truth
+
+    paper = bact_symbolic.load_model().parameters.scalars()
+    truth = Truth(dict(paper), "control_effectiveness")
+    truth.p["C_Mdelta_te"] *= 2.0
+    q, theta_t, delta = 126.0, 1.6, 10.0
+    qsc = q * paper["S"] * paper["c"]
+    d_theta = np.degrees(qsc * paper["C_Mdelta_te"] * np.radians(delta) / (paper["K_theta"] - qsc * paper["C_Malpha"]))
+    sigma = abs(d_theta) / np.sqrt(2 * z_squared)
+    rows = ["mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,pitch_deg"]
+    rows.append(f"0.7,0,{theta_t:g},0,0,{truth.static_pitch_deg(0.0, theta_t, [0.0, 0.0, 0.0]) + 3 * sigma:.9f}")
+    for te in (0.0, delta):
+        rows.append(f"0.7,{q:g},{theta_t:g},{te:g},0,{truth.static_pitch_deg(q, theta_t, [te, 0.0, 0.0]):.9f}")
+    folder.mkdir()
+    (folder / "static.csv").write_text("\n".join(rows) + "\n")
+    (folder / "dataset.toml").write_text(f'name = "weak flap"\n[noise]\nstatic_pitch_deg = {sigma:.9g}\n')
+    return folder
+
+
+def test_an_effect_whose_evidence_is_a_bare_mention_is_not_named(tmp_path):
+    """Found by review: eight RMS values named a sensor location on evidence 1.6, below the 2 that
+    the workflow takes elsewhere as "not worth more than a bare mention"; adding nothing (evidence 0)
+    was not among the rivals. Three static rows (N = 3) whose flap increment misfits by z² = 3.5:
+    the flap's C_Mδ removes it, evidence 3.5 − ln 3 − 2 ln M by hand (M candidates fitted), about 1.
+    None is named; at z² = 7.5 (evidence 4 more) the flap is."""
+    result = run(_static_rows_with_a_weak_flap_effect(tmp_path / "weak", 3.5)).to_json()
+    tried = len(result["ranking"]) - 1  # (the ranking lists none and each candidate fitted)
+    best = max(result["ranking"][1:] + result["ranking"][:1], key=lambda row: row.get("evidence", 0.0))
+    assert best["effect"] == "control_effectiveness" and best["variant"] == {"surface": "te", "coefficient": "C_M"}
+    assert best["evidence"] == pytest.approx(3.5 - np.log(3) - 2 * np.log(tried), abs=1e-3)
+    assert 0 < best["evidence"] < 2 and result["gap_before"] >= 0.3
+    assert result["effect"] == "none" and result["effects"] == [], result["description"]
+    assert [t["effect"] for t in result["selection"]["ambiguous"]] == [
+        "control_effectiveness[surface=te,coefficient=C_M]",
+        "none",
+    ]
+    assert "not worth more than a bare mention" in result["description"]
+    strong = run(_static_rows_with_a_weak_flap_effect(tmp_path / "strong", 7.5)).to_json()
+    assert strong["effect"] == "control_effectiveness"
+    assert strong["parameters"]["factor"] == pytest.approx(2.0, rel=1e-3)

@@ -107,23 +107,72 @@ class Result:
     def effect(self) -> str:
         return self.steps[0].chosen.added.candidate.effect_id if self.steps else "none"
 
-    def description(self) -> str:
-        tied = ""
-        if self.ambiguous:
-            keys = ", ".join(t.added.candidate.key for t in self.ambiguous)
-            tied = (
-                f"The data cannot tell apart {keys}: their evidence is within {AMBIGUOUS_EVIDENCE:g} of each "
-                "other, so none of them is named (data of other kinds would decide)."
+    @property
+    def weak(self) -> bool:
+        """Whether the best candidate of the round that ended the selection leads adding nothing
+        (evidence 0) by less than ``AMBIGUOUS_EVIDENCE``: it is one of those not told apart."""
+        return bool(self.ambiguous) and self.ambiguous[0].evidence < AMBIGUOUS_EVIDENCE
+
+    @property
+    def supported_below_gap(self) -> tuple[Trial, ...]:
+        """Where the paper's model leaves a gap below what the noise resolves (no selection ran):
+        the candidates fitted alone that the criterion supports by ``AMBIGUOUS_EVIDENCE`` or more
+        and that are not refused, best first."""
+        if self.steps or self.criterion.open(self.baseline):
+            return ()
+        supported = [t for t in self.trials if t.refused is None and t.evidence >= AMBIGUOUS_EVIDENCE]
+        return tuple(sorted(supported, key=lambda t: -t.evidence))
+
+    def _tied(self) -> str:
+        """What the round that ended the selection could not tell apart ('' if nothing)."""
+        if not self.ambiguous:
+            return ""
+        nothing = "none (the model as it is)" if not self.steps else "none (no further effect)"
+        keys = [t.added.candidate.key for t in self.ambiguous] + ([nothing] if self.weak else [])
+        if len(keys) == 2 and self.weak:
+            best = self.ambiguous[0]
+            return (
+                f"The best candidate, {keys[0]}, has evidence {best.evidence:.1f}, less than "
+                f"{AMBIGUOUS_EVIDENCE:g} (not worth more than a bare mention): the data cannot tell it apart "
+                f"from {nothing}, so it is not named."
             )
+        return (
+            f"The data cannot tell apart {', '.join(keys)}: their evidence is within {AMBIGUOUS_EVIDENCE:g} of each "
+            "other, so none of them is named (data of other kinds would decide)."
+        )
+
+    def _below_gap(self) -> str:
+        """A gap below what the noise resolves, and the effects the criterion still supports."""
+        total, resolved = self.baseline.gaps.total, self.criterion.resolved_gap
+        supported = self.supported_below_gap
+        if not supported:
+            return (
+                f"The model agrees with the data within their noise (normalized gap {total:.2f}); no effect is missing."
+            )
+        best = supported[0]
+        alike = [t for t in supported if t.evidence >= best.evidence - AMBIGUOUS_EVIDENCE]
+        if len(alike) > 1:
+            listed = ", ".join(f"{t.added.candidate.key} (evidence {t.evidence:.1f})" for t in alike)
+            support = f"the data support {listed} alike (within {AMBIGUOUS_EVIDENCE:g} of each other)."
+        else:
+            support = (
+                f"the data support {best.added.candidate.key} (evidence {best.evidence:.1f}; it lowers the gap to "
+                f"{best.fit.gaps.total:.2f}). Fitted alone: {best.added.describe(self.baseline.model)}"
+            )
+        return (
+            f"The model's gap is below what the noise resolves (normalized gap {total:.2f}, less than {resolved:g}), "
+            f"so no effect is named, but {support} An effect too small to show in the gap may be missing, or the "
+            "model's form may differ a little from the data's (why nothing is named below that gap)."
+        )
+
+    def description(self) -> str:
+        tied = self._tied()
         if not self.steps and tied:
             return tied
         if not self.steps:
             total = self.baseline.gaps.total
             if not self.criterion.open(self.baseline):
-                return (
-                    f"The model agrees with the data within their noise (normalized gap {total:.2f}); "
-                    "no effect is missing."
-                )
+                return self._below_gap()
             return (
                 f"No effect of the catalog explains the gap (normalized gap {total:.2f}) clearly enough to be "
                 "named; see the findings."
@@ -239,7 +288,18 @@ class Result:
                     for s in self.steps
                 ],
                 "best_not_named": self._best_not_named(),
-                "ambiguous": [{"effect": t.added.candidate.key, "evidence": t.evidence} for t in self.ambiguous],
+                "ambiguous": [{"effect": t.added.candidate.key, "evidence": t.evidence} for t in self.ambiguous]
+                + ([{"effect": "none", "evidence": 0.0}] if self.weak else []),
+                "supported_below_gap": [
+                    {
+                        "effect": t.added.candidate.key,
+                        "evidence": t.evidence,
+                        "gap_after": t.fit.gaps.total,
+                        "parameters": {**t.added.candidate.labels, **t.added.values},
+                        "uncertainties": _finite_or_none(t.added.sigmas),
+                    }
+                    for t in self.supported_below_gap
+                ],
                 "not_fitted": [
                     {"effect": s.candidate.key, "step": s.step + 1, "reason": s.reason} for s in self.skipped
                 ],
@@ -327,7 +387,8 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
         chosen = max(supported, key=lambda t: t.evidence)
         rivals = [t for t in supported if t.added.candidate.key != chosen.added.candidate.key]
         rivals = [t for t in rivals if t.evidence >= chosen.evidence - AMBIGUOUS_EVIDENCE]
-        if rivals:  # the data cannot tell these apart: none is named
+        if rivals or chosen.evidence < AMBIGUOUS_EVIDENCE:  # the data cannot tell these apart: none is named
+            # (adding nothing, evidence 0, is a rival too: a lead below 2 over it is a bare mention)
             ambiguous = (chosen, *sorted(rivals, key=lambda t: -t.evidence))
             break
         refused = tuple(t for t in round_trials if t.evidence > 0 and t.refused is not None)
