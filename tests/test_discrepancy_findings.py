@@ -173,11 +173,17 @@ def test_a_model_phase_is_drawn_beside_the_measured_one():
 
 
 def test_a_rise_of_the_gap_is_written_with_the_digits_that_show_it():
-    """A candidate refused for raising the gap by 3e-9 read 'from 2.18 to 2.18' (found by review)."""
-    from bact_symbolic.discrepancy.workflow import _distinct
+    """A candidate refused for raising the gap by 3e-9 read 'from 2.18 to 2.18', and then, with
+    every digit, 'from 2.2440427791955053 to 2.2440427791955861' for a fit that never left its
+    neutral start (both found by review): a rise below half the summary's last decimal is no
+    improvement; a visible one is written to the decimals that show it, at most four."""
+    from bact_symbolic.discrepancy.workflow import _gap_rise
 
-    assert _distinct(2.1834254807, 2.1834254833) == ("2.183425481", "2.183425483")
-    assert _distinct(2.1, 3.4) == ("2.10", "3.40")
+    for before, after in ((2.2440427791955053, 2.2440427791955861), (2.1834254807, 2.1834254833)):
+        assert _gap_rise(before, after) == f"no improvement: it leaves the total gap at {before:.3f} noise units"
+    assert _gap_rise(2.1, 3.4) == "it raises the total gap from 2.10 to 3.40 noise units"
+    assert _gap_rise(2.1834, 2.1841) == "it raises the total gap from 2.183 to 2.184 noise units"
+    assert _gap_rise(2.1826, 2.1834) == "it raises the total gap from 2.1826 to 2.1834 noise units"
 
 
 def test_an_effect_whose_values_sit_within_their_uncertainty_of_neutral_is_not_determined():

@@ -518,19 +518,27 @@ def _contradicts(current: Fit, fit: Fit) -> str | None:
         said = ", ".join(f"{k} {before.get(k, 0.0):.2f} -> {after[k]:.2f}" for k in worse)
         return f"it contradicts the {', '.join(worse)} data (gap {said} noise units)"
     if fit.gaps.total > current.gaps.total:
-        before_text, after_text = _distinct(current.gaps.total, fit.gaps.total)
-        return f"it raises the total gap from {before_text} to {after_text} noise units"
+        return _gap_rise(current.gaps.total, fit.gaps.total)
     return None
 
 
-def _distinct(a: float, b: float) -> tuple[str, str]:
-    """``a`` and ``b`` to two decimals, or to as many more as tell them apart (a rise of
-    3e-9 read 'from 2.18 to 2.18', found by review)."""
-    for decimals in range(2, 13):
-        texts = f"{a:.{decimals}f}", f"{b:.{decimals}f}"
+#: A rise of the total gap below this (noise units, half the last of the three decimals the
+#: summary shows) is no change: a fit that stays at its neutral start moves the gap by rounding.
+NO_CHANGE = 5e-4
+
+
+def _gap_rise(before: float, after: float) -> str:
+    """Why a fit whose total gap is above ``before`` is refused, in numbers that show it: 'no
+    improvement' for a rise within ``NO_CHANGE`` (a fit at its neutral start read 'from
+    2.2440427791955053 to 2.2440427791955861', found by review), else both to two decimals or
+    as many more (up to four) as tell them apart."""
+    if after - before < NO_CHANGE:
+        return f"no improvement: it leaves the total gap at {before:.3f} noise units"
+    for decimals in range(2, 5):
+        texts = f"{before:.{decimals}f}", f"{after:.{decimals}f}"
         if texts[0] != texts[1]:
-            return texts
-    return f"{a:.17g}", f"{b:.17g}"
+            break
+    return f"it raises the total gap from {texts[0]} to {texts[1]} noise units"
 
 
 def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
