@@ -283,3 +283,70 @@ def test_a_marginal_structure_has_the_flutter_point_of_the_flutter_analysis(tmp_
     expected = flutter_point(marginal, 400.0)
     np.testing.assert_allclose(q_psf[0], expected.q_psf, rtol=1e-5)
     np.testing.assert_allclose(frequency_hz[0], expected.frequency_hz, rtol=1e-5)
+
+
+def _scaled_dataset(folder: Path, factor: float, change=None, points: int = 60) -> Path:
+    """The truth model (tests/synthetic.py) with ``change(truth.p)`` applied, its magnitudes
+    written times ``factor`` (180/π: per radian of command, as a units slip gives them)."""
+    from synthetic import Truth, write_dataset
+
+    truth = Truth(dict(load_model().parameters.scalars()), "none")
+    if change is not None:
+        change(truth.p)
+    write_dataset(folder, truth, np.random.default_rng(11), q_values=(60.0, 120.0), points=points, flutter=False)
+    lines = (folder / "frf.csv").read_text().splitlines()
+    rows = [line.split(",") for line in lines[1:]]
+    for row in rows:
+        row[5] = f"{float(row[5]) * factor:.8g}"
+    (folder / "frf.csv").write_text("\n".join([lines[0], *(",".join(row) for row in rows)]) + "\n")
+    return folder
+
+
+def _units_findings(folder: Path, model) -> list[dict]:
+    dataset = load_dataset(folder, model)
+    noise = estimate_noise(dataset)
+    prediction = Predictor(dataset).predict(model)
+    where = localize(dataset, noise, prediction, Comparison(dataset, noise).residuals(prediction), model).to_json()
+    return [f for f in where if f["kind"] == "frf" and "ratio" in f]
+
+
+def _times(name: str, factor: float):
+    def change(p: dict) -> None:
+        p[name] *= factor
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("case", "factor", "change", "ratio"),
+    [
+        ("per-radian", 180 / np.pi, None, 180 / np.pi),
+        ("pi-over-180", np.pi / 180, None, np.pi / 180),
+        ("as-is", 1.0, None, None),
+        ("actuator-gain", 1.0, _times("k_te", 0.94), None),
+        ("flap-moment", 1.0, _times("C_Mdelta_te", 4.0), None),
+        ("both-actuators", 1.0, lambda p: p.update(k_te=p["k_te"] * 0.5, k_us=p["k_us"] * 0.5), None),
+    ],
+)
+def test_magnitudes_per_radian_are_said_to_be_so(tmp_path, model, case, factor, change, ratio):
+    """Found by review: magnitudes per radian (57.3 times the model's on every channel) were fitted
+    as four effects at the bounds of their ranges. Every channel's magnitudes about 180/π (or π/180)
+    times the model's give one finding that says so; real effects (an actuator gain 0.94 or both
+    halved, the flap's C_Mδ times 4) give none."""
+    found = _units_findings(_scaled_dataset(tmp_path / case, factor, change), model)
+    if ratio is None:
+        assert found == [], found
+    else:
+        (finding,) = found
+        assert finding["ratio"] == pytest.approx(ratio, rel=0.01)
+        assert "per radian" in finding["finding"] or "radians" in finding["finding"]
+
+
+@pytest.mark.slow
+def test_the_summary_opens_with_the_units_note(tmp_path):
+    """The note leads the description, before whatever the fits then make of such data."""
+    from bact_symbolic.discrepancy.workflow import run
+
+    result = run(_scaled_dataset(tmp_path / "per-radian", 180 / np.pi, points=8)).to_json()
+    assert result["description"].startswith("The measured frequency-response magnitudes are 57."), result["description"]
+    assert "the data may be per radian of command" in result["description"]

@@ -164,6 +164,45 @@ class StaticIncrement(Finding):
 
 
 @dataclass(frozen=True)
+class UnitsSuspect(Finding):
+    """Every channel's magnitudes about 180/π (or π/180) times the model's: degrees and radians mixed up."""
+
+    ratio: float
+
+
+#: The magnitudes of every channel (each its median over frequency of measured/model) within
+#: this factor of 180/π (or π/180) suggest radians for degrees. No effect of the catalog comes
+#: near: an actuator gain 0.94 of Table 3's gives 0.94, a flap's C_Mδ 4 times the paper's at most 4
+#: and on some channels only.
+UNITS_FACTOR = 1.25
+
+
+def units_suspect(channels, prediction: Prediction) -> UnitsSuspect | None:
+    """The finding that the frequency responses may be per radian (or the model's π/180), if every
+    channel of at least three points where the model responds says so."""
+    medians = []
+    for c, model_response in zip(channels, prediction.frf, strict=True):
+        responds = np.isfinite(model_response) & (np.abs(model_response) > 0)
+        if np.count_nonzero(responds) < 3:
+            continue
+        medians.append(float(np.median(np.log(c.magnitude[responds] / np.abs(model_response[responds])))))
+    if not medians:
+        return None
+    ratio = math.exp(float(np.median(medians)))
+    for factor, words in ((180 / math.pi, "180/π"), (math.pi / 180, "π/180")):
+        if all(abs(m - math.log(factor)) < math.log(UNITS_FACTOR) for m in medians):
+            times = f"{ratio:.3g} times" if factor > 1 else f"1/{1 / ratio:.3g} of"
+            why = "per radian of command" if factor > 1 else "angles in radians where degrees are meant, or the like"
+            text = (
+                f"the measured frequency-response magnitudes are {times} the model's on every channel (median; "
+                f"{words} = {factor:.4g}): the data may be {why}; the format is per degree of command, angles in "
+                "degrees (docs/measured-data.md), and what follows takes them so"
+            )
+            return UnitsSuspect("frf", text, ratio)
+    return None
+
+
+@dataclass(frozen=True)
 class Hints:
     """Starting guesses the findings suggest: a delay (s), a mode's frequency (Hz)."""
 
@@ -281,6 +320,9 @@ def _frf(dataset, noise, prediction, r, model, gap, findings, hints) -> None:
     )
     text = f"frequency responses: gap {gap:.2f} (magnitude {magnitude:.2f}, phase {phase:.2f}), mostly in {dominant}"
     findings.append(FrfGap("frf", text, gap, magnitude, phase))
+    suspect = units_suspect(channels, prediction)
+    if suspect is not None:
+        findings.append(suspect)
     per_channel = _channel_gaps(dataset, r)
     if gap < MIN_FINDING_GAP:
         return

@@ -25,7 +25,7 @@ from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
 from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
 from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
 from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Noise, estimate_noise
-from bact_symbolic.discrepancy.localize import Localization, localize, misfit_pattern
+from bact_symbolic.discrepancy.localize import Localization, UnitsSuspect, localize, misfit_pattern
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.discrepancy.selection import Change, Criterion, Step, Trial
 from bact_symbolic.jsonable import jsonable
@@ -166,6 +166,11 @@ class Result:
         )
 
     def description(self) -> str:
+        units = [f.finding for f in self.localization.findings if isinstance(f, UnitsSuspect)]
+        text = self._description()
+        return " ".join([*(u[0].upper() + u[1:] + "." for u in units), text])
+
+    def _description(self) -> str:
         tied = self._tied()
         if not self.steps and tied:
             return tied
