@@ -247,17 +247,20 @@ def write_dataset(
     velocity_fps: float = 380.0,
     points: int = 200,
     flutter: bool = True,
+    correlated: int = 1,
 ) -> Path:
     """Write frf.csv, static.csv, flutter.csv and dataset.toml with noise:
-    magnitude × exp(N(0, 0.02)), phase + N(0, 1.5°), static + N(0, 0.01°)."""
+    magnitude × exp(N(0, 0.02)), phase + N(0, 1.5°), static + N(0, 0.01°); the
+    frequency-response noise a moving average over ``correlated`` neighbouring
+    frequencies (of the same standard deviation) where that is above 1."""
     folder.mkdir(parents=True, exist_ok=True)
     frequencies = np.geomspace(0.5, 15.0, points)
     lines = ["q_psf,velocity_fps,input,output,frequency_hz,magnitude,phase_deg,coherence"]
     for q in q_values:
         responses = truth.frf(q, velocity_fps, frequencies)
         for (inp, out), response in responses.items():
-            magnitude = np.abs(response) * np.exp(rng.normal(0.0, 0.02, frequencies.size))
-            phase = np.degrees(np.angle(response)) + rng.normal(0.0, 1.5, frequencies.size)
+            magnitude = np.abs(response) * np.exp(_noise(rng, 0.02, frequencies.size, correlated))
+            phase = np.degrees(np.angle(response)) + _noise(rng, 1.5, frequencies.size, correlated)
             coherence = rng.uniform(0.94, 0.99, frequencies.size)
             for f, a, b, g in zip(frequencies, magnitude, phase, coherence, strict=True):
                 lines.append(f"{q:g},{velocity_fps:g},{inp},{out},{f:.6f},{a:.8g},{b:.4f},{g:.4f}")
@@ -275,3 +278,12 @@ def write_dataset(
     meta = f'name = "synthetic-{truth.effect}"\ndescription = "synthetic test data"\n'
     (folder / "dataset.toml").write_text(meta + f"mach = 0.77\nvelocity_fps = {velocity_fps}\n")
     return folder
+
+
+def _noise(rng: np.random.Generator, sd: float, n: int, correlated: int) -> np.ndarray:
+    """N(0, sd²) at n points: independent, or the mean of ``correlated`` neighbours' white noise
+    (a boxcar of weights 1/√correlated, so that each point keeps the standard deviation sd)."""
+    if correlated <= 1:
+        return rng.normal(0.0, sd, n)
+    white = rng.normal(0.0, sd, n + correlated - 1)
+    return np.convolve(white, np.ones(correlated) / math.sqrt(correlated), "valid")

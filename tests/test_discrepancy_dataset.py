@@ -266,6 +266,9 @@ def test_rms_range_and_huge_values(tmp_path):
         ("[noise]\nstatic_pitch = 0.01", r"\[noise\] unknown key 'static_pitch' \(did you mean 'static_pitch_deg'\?\)"),
         ("[noise]\nrms_log = -0.1", r"key noise\.rms_log: -0\.1 is outside"),
         ("[noise]\nflutter_q_rel = 0", r"key noise\.flutter_q_rel: 0 is outside"),
+        ("[noise]\nfrf_log_magnitude = 0", r"key noise\.frf_log_magnitude: 0 is outside the relative standard"),
+        ("[noise]\nfrf_phase_deg = 100", r"key noise\.frf_phase_deg: 100 is outside the standard deviation range"),
+        ("[noise]\nfrf_phase = 1.5", r"\[noise\] unknown key 'frf_phase' \(did you mean 'frf_phase_deg'\?\)"),
         ('noise = "loud"', r"key noise: must be a table"),
     ],
 )

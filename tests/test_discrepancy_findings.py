@@ -350,3 +350,58 @@ def test_the_summary_opens_with_the_units_note(tmp_path):
     result = run(_scaled_dataset(tmp_path / "per-radian", 180 / np.pi, points=8)).to_json()
     assert result["description"].startswith("The measured frequency-response magnitudes are 57."), result["description"]
     assert "the data may be per radian of command" in result["description"]
+
+
+def _correlated_dataset(folder: Path, noise_toml: str = "", points: int = 60) -> Path:
+    """The paper's wing without an effect (tests/synthetic.py), its frequency-response noise a mean
+    over 5 neighbouring frequencies of the same 0.02 in ln|G| and 1.5 deg (as spectra averaged over
+    neighbouring lines are); ``noise_toml`` appended to dataset.toml."""
+    from synthetic import Truth, write_dataset
+
+    truth = Truth(dict(load_model().parameters.scalars()), "none")
+    write_dataset(folder, truth, np.random.default_rng(5), q_values=(60.0, 120.0), points=points, correlated=5)
+    if noise_toml:
+        with (folder / "dataset.toml").open("a") as file:
+            file.write(noise_toml)
+    return folder
+
+
+def test_the_frequency_response_noise_can_be_stated(tmp_path, model):
+    """Noise correlated over 5 frequencies (boxcar weights 1/√5: lag correlations 0.8 and 0.6) has
+    second differences of variance (6 − 8·0.8 + 2·0.6) σ² = 0.8 σ², where white noise has 6 σ²: the
+    estimate from them is √(0.8/6) = 0.37 of the truth (found by review: 0.0074 for 0.02, and false
+    effects followed). dataset.toml [noise] frf_log_magnitude and frf_phase_deg state it; one stated
+    replaces its part of the estimate alone."""
+    dataset = load_dataset(_correlated_dataset(tmp_path / "estimated"), model)
+    magnitude, phase = _median_sigmas(estimate_noise(dataset, Predictor(dataset).frf(model)))
+    assert magnitude / 0.02 == pytest.approx(np.sqrt(0.8 / 6), rel=0.25) and phase / 1.5 < 0.6, (magnitude, phase)
+    stated = "[noise]\nfrf_log_magnitude = 0.02\nfrf_phase_deg = 1.5\n"
+    dataset = load_dataset(_correlated_dataset(tmp_path / "stated", stated), model)
+    noise = estimate_noise(dataset, Predictor(dataset).frf(model))
+    np.testing.assert_array_equal(np.concatenate(noise.log_magnitude), 0.02)
+    np.testing.assert_allclose(np.concatenate(noise.phase_rad), np.radians(1.5), rtol=1e-15)
+    assert noise.sources["frf"].count("stated in dataset.toml") == 2, noise.sources
+    dataset = load_dataset(_correlated_dataset(tmp_path / "half", "[noise]\nfrf_phase_deg = 1.5\n"), model)
+    noise = estimate_noise(dataset, Predictor(dataset).frf(model))
+    np.testing.assert_allclose(np.concatenate(noise.phase_rad), np.radians(1.5), rtol=1e-15)
+    assert np.median(np.concatenate(noise.log_magnitude)) == pytest.approx(magnitude, rel=1e-12)
+    assert "estimated from the data" in noise.sources["frf"] and "1.5 deg (stated" in noise.sources["frf"]
+
+
+@pytest.mark.slow
+def test_correlated_residuals_are_warned_of_and_stated_noise_names_nothing(tmp_path):
+    """The correlated noise above, no effect in the data: from the estimate the residuals' second
+    differences correlate well above white noise's −2/3 (−0.5 for a mean over 5 frequencies, by
+    the boxcar's weights), and the summary warns of it (found by review: two such datasets named
+    false effects, unwarned). With the noise stated as the generator made it, nothing is named and
+    nothing is warned of; white noise is not warned of either."""
+    from bact_symbolic.discrepancy.workflow import run
+
+    estimated = run(_correlated_dataset(tmp_path / "estimated")).to_json()
+    assert estimated["noise"]["warning"] and "correlated from one frequency to the next" in estimated["description"]
+    stated = "[noise]\nfrf_log_magnitude = 0.02\nfrf_phase_deg = 1.5\n"
+    result = run(_correlated_dataset(tmp_path / "stated", stated)).to_json()
+    assert result["effect"] == "none" and result["effects"] == [], result["description"]
+    assert result["noise"]["warning"] is None and "no effect is missing" in result["description"]
+    white = run(_noisy_dataset(tmp_path / "white", "none", 60)).to_json()
+    assert white["noise"]["warning"] is None, white["noise"]

@@ -45,6 +45,8 @@ NOISE_KEYS = {
     "rms_log": ("standard deviation of ln(rms_g)", ranges.NOISE_RELATIVE),
     "flutter_q_rel": ("relative standard deviation of the flutter dynamic pressure", ranges.NOISE_RELATIVE),
     "flutter_frequency_rel": ("relative standard deviation of the flutter frequency", ranges.NOISE_RELATIVE),
+    "frf_log_magnitude": ("standard deviation of ln|G| of a frequency-response point", ranges.NOISE_RELATIVE),
+    "frf_phase_deg": ("standard deviation of a frequency-response phase, deg", ranges.NOISE_DEG),
 }
 #: Top-level keys of dataset.toml (``noise`` is the table above).
 TOML_KEYS = ("name", "description", "mach", "velocity_fps", "noise")

@@ -23,8 +23,12 @@ went unnamed). One estimate serves every channel, but a channel whose own
 differs from it by more than its sampling spread allows; a channel of fewer
 than ``SHORT_CHANNEL`` frequencies is too short to tell. Coherence, when
 given, scales σ point by point where the data's scatter follows it
-(``_follows_coherence``). Other kinds use stated noise from dataset.toml
-``[noise]`` or the defaults below.
+(``_follows_coherence``). Noise correlated from one frequency to the next
+(spectra averaged over neighbouring lines) has second differences smaller
+than white noise of its size; ``frf_log_magnitude`` and ``frf_phase_deg`` of
+dataset.toml ``[noise]`` state σ instead (one for every point), and
+``second_difference_correlation`` tells when the residuals are so. Other
+kinds use stated noise from dataset.toml ``[noise]`` or the defaults below.
 
 The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): the
 misfit in excess of noise, in units of the noise, beyond the two-sigma band
@@ -110,7 +114,10 @@ def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = No
     phase = [sigma[1] * scale for sigma, scale in zip(sigmas, scales, strict=True)]
     stated = dataset.noise
     sources = {}
-    if dataset.channels:
+    if dataset.channels and STATED_FRF.keys() & stated.keys():
+        magnitude_text, phase_text = _stated_frf(stated, log_magnitude, phase, channels)
+        sources["frf"] = f"σ {magnitude_text} in ln|G|, {phase_text} in phase"
+    elif dataset.channels:
         sigma_mag = float(np.median(np.concatenate(log_magnitude)))
         sigma_phase = math.degrees(float(np.median(np.concatenate(phase))))
         how = "estimated from the data" + (" less the paper model's response" if subtracted else "")
@@ -145,6 +152,50 @@ def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = No
         if present[key]:
             sources[key] = f"{values[key]:.3g}: {source}"
     return Noise(tuple(log_magnitude), tuple(phase), sources=sources, **values)
+
+
+#: ``[noise]`` keys of the frequency responses and what each replaces.
+STATED_FRF = {"frf_log_magnitude": "ln|G|", "frf_phase_deg": "phase"}
+
+
+def _stated_frf(stated, log_magnitude: list, phase: list, channels) -> tuple[str, str]:
+    """Put the σ stated in dataset.toml in place of the estimate (in ``log_magnitude`` and ``phase``,
+    one per point); how each was obtained."""
+    texts = []
+    for key, series, to_rad in (("frf_log_magnitude", log_magnitude, 1.0), ("frf_phase_deg", phase, math.pi / 180)):
+        if key in stated:
+            series[:] = [np.full(c.frequency_hz.size, float(stated[key]) * to_rad) for c in channels]
+            texts.append(f"{float(stated[key]):.3g}{' deg' if to_rad != 1.0 else ''} (stated in dataset.toml)")
+        else:
+            value = float(np.median(np.concatenate(series))) / to_rad
+            texts.append(f"median {value:.3g}{' deg' if to_rad != 1.0 else ''} (estimated from the data)")
+    return texts[0], texts[1]
+
+
+#: White noise's second differences (weights 1, −2, 1) correlate by −4/6 from one to the next.
+WHITE_SECOND_DIFFERENCE_CORRELATION = -2.0 / 3.0
+
+
+def second_difference_correlation(residuals: Residuals) -> tuple[float, int]:
+    """The lag-one correlation of the second differences along frequency of the frequency-response
+    residuals (each series over its robust spread, clipped at 4; channels of ``SHORT_CHANNEL`` or
+    more points), pooled, and their number (nan, 0 with none). White noise gives −2/3 whatever
+    smooth misfit is left; noise averaged over neighbouring frequencies more (−0.5 over five)."""
+    products = squares = 0.0
+    count = 0
+    for values in (*residuals.frf_magnitude, *residuals.frf_phase):
+        if values.size < SHORT_CHANNEL:
+            continue
+        d = np.diff(values, 2)
+        d = d - np.median(d)
+        spread = 1.4826 * float(np.median(np.abs(d)))
+        if not spread > 0:
+            continue
+        d = np.clip(d / spread, -4.0, 4.0)
+        products += float(np.sum(d[:-1] * d[1:]))
+        squares += float(np.sum(d * d))
+        count += d.size
+    return (products / squares, count) if squares > 0 else (math.nan, 0)
 
 
 def _coherence_scale(channel) -> np.ndarray:

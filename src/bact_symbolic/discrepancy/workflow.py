@@ -24,7 +24,14 @@ import numpy as np
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
 from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
 from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
-from bact_symbolic.discrepancy.gap import RESOLVED_GAP, Noise, estimate_noise
+from bact_symbolic.discrepancy.gap import (
+    RESOLVED_GAP,
+    STATED_FRF,
+    WHITE_SECOND_DIFFERENCE_CORRELATION,
+    Noise,
+    estimate_noise,
+    second_difference_correlation,
+)
 from bact_symbolic.discrepancy.localize import Localization, UnitsSuspect, localize, misfit_pattern
 from bact_symbolic.discrepancy.predict import Predictor
 from bact_symbolic.discrepancy.selection import Change, Criterion, Step, Trial
@@ -33,6 +40,16 @@ from bact_symbolic.model import Model, load_model
 
 #: At most this many effects are named (a bound on the work, not a criterion).
 MAX_EFFECTS = 4
+#: The residuals' second differences (``gap.second_difference_correlation``) are said to be
+#: correlated beyond white noise's −2/3 by more than ``correlation_margin``, from this many on.
+LEAST_CORRELATION_POINTS = 100
+
+
+def correlation_margin(n: int) -> float:
+    """0.1, or 5 sampling deviations of the lag-one correlation of n second differences of white
+    noise if more (Bartlett's formula: variance 0.61/n; measured -0.64 to -0.67 on white data of
+    9504, -0.47 to -0.50 on noise averaged over 5 frequencies, found by review)."""
+    return max(0.1, 5.0 * math.sqrt(0.61 / max(n, 1)))
 
 
 def derive_model(system_text: str, augmentations: tuple[Augmentation, ...]) -> DerivedModel:
@@ -167,8 +184,25 @@ class Result:
 
     def description(self) -> str:
         units = [f.finding for f in self.localization.findings if isinstance(f, UnitsSuspect)]
-        text = self._description()
-        return " ".join([*(u[0].upper() + u[1:] + "." for u in units), text])
+        parts = [*(u[0].upper() + u[1:] + "." for u in units), self._description(), self.noise_warning]
+        return " ".join(part for part in parts if part)
+
+    @property
+    def noise_warning(self) -> str | None:
+        """Where the frequency-response noise is estimated: a warning that the residuals the effects
+        named leave are correlated from one frequency to the next (None: they are not, or too few)."""
+        if not self.dataset.channels or STATED_FRF.keys() & self.dataset.noise.keys():
+            return None
+        rho, n = second_difference_correlation(self.final.residuals)
+        if n < LEAST_CORRELATION_POINTS or not rho > WHITE_SECOND_DIFFERENCE_CORRELATION + correlation_margin(n):
+            return None
+        return (
+            f"The frequency-response residuals left are correlated from one frequency to the next (their second "
+            f"differences correlate by {rho:.2f}; white noise's by -0.67): the noise may be correlated, and its "
+            "estimate from second differences then too small (for noise averaged over 5 neighbouring frequencies, "
+            "0.37 of it), so that what is named on it may not be there; or a misfit is left that the model does not "
+            "follow. State the noise in dataset.toml [noise] (frf_log_magnitude, frf_phase_deg) if it is known."
+        )
 
     def _description(self) -> str:
         tied = self._tied()
@@ -309,7 +343,7 @@ class Result:
                     {"effect": s.candidate.key, "step": s.step + 1, "reason": s.reason} for s in self.skipped
                 ],
             },
-            "noise": {"sources": self.noise.sources},
+            "noise": {"sources": self.noise.sources, "warning": self.noise_warning},
             "seconds": self.seconds,
         }
 
