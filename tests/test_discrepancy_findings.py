@@ -405,3 +405,22 @@ def test_correlated_residuals_are_warned_of_and_stated_noise_names_nothing(tmp_p
     assert result["noise"]["warning"] is None and "no effect is missing" in result["description"]
     white = run(_noisy_dataset(tmp_path / "white", "none", 60)).to_json()
     assert white["noise"]["warning"] is None, white["noise"]
+
+
+@pytest.mark.parametrize(
+    ("gaps", "trend"),
+    [
+        ((7.36, 5.79, 4.95), "shrinks with q̄ (to 0.67 of it from 60 to 120 psf)"),  # 4.95/7.36 by hand
+        ((1.0, 1.5, 2.0), "grows with q̄ (2 times from 60 to 120 psf)"),
+        ((148.56, 148.58, 148.57), "is about the same at every q̄"),
+        ((2.42, 2.43, 2.51), "is about the same at every q̄"),
+        ((3.0, 1.0, 3.0), "does not follow q̄ steadily"),
+        ((0.02, 0.05, 0.09), "is about the same at every q̄"),  # (all below 0.1: none resolved)
+    ],
+)
+def test_the_gap_by_condition_is_said_to_follow_q_as_it_does(gaps, trend):
+    """Found by review: gaps of 7.36, 5.79 and 4.95 at 60, 95 and 120 psf, falling steadily, read
+    'the gap does not follow q̄' (the rule asked for a factor 1.5)."""
+    from bact_symbolic.discrepancy.localize import q_trend
+
+    assert q_trend([60.0, 95.0, 120.0], list(gaps)) == trend

@@ -487,11 +487,29 @@ def _by_condition(channels, r, per_channel, findings) -> None:
         for cond in conditions
     ]
     text = ", ".join(f"{q:g} psf {v:.2f}" for (q, _), v in zip(conditions, by_q, strict=True))
-    increasing = all(b >= a for a, b in itertools.pairwise(by_q)) and by_q[-1] > 1.5 * max(by_q[0], 0.1)
-    decreasing = all(b <= a for a, b in itertools.pairwise(by_q)) and by_q[0] > 1.5 * max(by_q[-1], 0.1)
-    trend = "grows with q̄" if increasing else ("shrinks with q̄" if decreasing else "does not follow q̄")
+    trend = q_trend([q for q, _ in conditions], by_q)
     by_condition = dict(zip([q for q, _ in conditions], by_q, strict=True))
     findings.append(ByCondition("frf", f"by condition: {text}; the gap {trend}", by_condition))
+
+
+#: Gaps at the conditions within this factor of each other are about the same; a steady change
+#: by more is a trend with q̄.
+SAME_GAP = 1.2
+
+
+def q_trend(q_psf: list[float], gaps: list[float]) -> str:
+    """How the gap at each condition (ascending q̄) goes with q̄, in words: 'grows' or 'shrinks'
+    where it changes steadily by more than ``SAME_GAP`` from the lowest q̄ to the highest (found
+    by review: 7.36, 5.79, 4.95 read 'does not follow q̄'), 'about the same' within it."""
+    floor = [max(g, 0.1) for g in gaps]
+    if max(floor) < SAME_GAP * min(floor):
+        return "is about the same at every q̄"
+    ratio, span = floor[-1] / floor[0], f"from {q_psf[0]:g} to {q_psf[-1]:g} psf"
+    if all(b >= a for a, b in itertools.pairwise(gaps)) and ratio >= SAME_GAP:
+        return f"grows with q̄ ({ratio:.2g} times {span})"
+    if all(b <= a for a, b in itertools.pairwise(gaps)) and ratio <= 1 / SAME_GAP:
+        return f"shrinks with q̄ (to {ratio:.2g} of it {span})"
+    return "does not follow q̄ steadily"
 
 
 def _static(dataset, prediction, r, gap, findings, model) -> None:
