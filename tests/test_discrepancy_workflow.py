@@ -114,6 +114,7 @@ def test_hidden_effect_is_named_fitted_and_removes_the_gap(case, tmp_path):
     check_parameters(effect, result["parameters"], truth.notes)
     assert result["gap_after"] <= 0.2 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert "normalized gap of" not in result["description"]  # (it removed most of the gap: no caveat)
+    assert result["noise"]["warning"] is None  # (white noise left: no warning of correlated residuals)
     assert all(e["determined"] for e in result["effects"]) and "do not determine" not in result["description"]
     assert [e["effect"] for e in result["effects"]] == [effect]
     if effect != "structural_mode":
