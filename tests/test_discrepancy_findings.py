@@ -393,8 +393,9 @@ def test_correlated_residuals_are_warned_of_and_stated_noise_names_nothing(tmp_p
     """The correlated noise above, no effect in the data: from the estimate the residuals' second
     differences correlate well above white noise's −2/3 (−0.5 for a mean over 5 frequencies, by
     the boxcar's weights), and the summary warns of it (found by review: two such datasets named
-    false effects, unwarned). With the noise stated as the generator made it, nothing is named and
-    nothing is warned of; white noise is not warned of either."""
+    false effects, unwarned). With the noise stated as the generator made it, nothing is named, and
+    the warning says that the evidence, which takes the residuals as independent, overstates; white
+    noise is not warned of."""
     from bact_symbolic.discrepancy.workflow import run
 
     estimated = run(_correlated_dataset(tmp_path / "estimated")).to_json()
@@ -402,7 +403,7 @@ def test_correlated_residuals_are_warned_of_and_stated_noise_names_nothing(tmp_p
     stated = "[noise]\nfrf_log_magnitude = 0.02\nfrf_phase_deg = 1.5\n"
     result = run(_correlated_dataset(tmp_path / "stated", stated)).to_json()
     assert result["effect"] == "none" and result["effects"] == [], result["description"]
-    assert result["noise"]["warning"] is None and "no effect is missing" in result["description"]
+    assert "its evidence overstates what the data show" in result["noise"]["warning"]
     white = run(_noisy_dataset(tmp_path / "white", "none", 60)).to_json()
     assert white["noise"]["warning"] is None, white["noise"]
 

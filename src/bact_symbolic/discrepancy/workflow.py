@@ -189,16 +189,24 @@ class Result:
 
     @property
     def noise_warning(self) -> str | None:
-        """Where the frequency-response noise is estimated: a warning that the residuals the effects
-        named leave are correlated from one frequency to the next (None: they are not, or too few)."""
-        if not self.dataset.channels or STATED_FRF.keys() & self.dataset.noise.keys():
+        """A warning that the frequency-response residuals the effects named leave are correlated from
+        one frequency to the next (None: they are not, or too few to tell)."""
+        if not self.dataset.channels:
             return None
         rho, n = second_difference_correlation(self.final.residuals)
         if n < LEAST_CORRELATION_POINTS or not rho > WHITE_SECOND_DIFFERENCE_CORRELATION + correlation_margin(n):
             return None
-        return (
+        said = (
             f"The frequency-response residuals left are correlated from one frequency to the next (their second "
-            f"differences correlate by {rho:.2f}; white noise's by -0.67): the noise may be correlated, and its "
+            f"differences correlate by {rho:.2f}; white noise's by -0.67)"
+        )
+        if STATED_FRF.keys() & self.dataset.noise.keys():  # (the σ stated may be right; the independence is not)
+            return (
+                f"{said}: the criterion takes them as independent, so its evidence overstates what the data show "
+                "(a fit follows the correlated noise), or a misfit is left that the model does not follow."
+            )
+        return (
+            f"{said}: the noise may be correlated, and its "
             "estimate from second differences then too small (for noise averaged over 5 neighbouring frequencies, "
             "0.37 of it), so that what is named on it may not be there; or a misfit is left that the model does not "
             "follow. State the noise in dataset.toml [noise] (frf_log_magnitude, frf_phase_deg) if it is known."
