@@ -11,12 +11,13 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from bact_symbolic.analysis.modal import damped_frequencies_hz
-from bact_symbolic.discrepancy.dataset import Dataset
+from bact_symbolic.discrepancy.dataset import Channel, Dataset
 from bact_symbolic.discrepancy.gap import Noise, Residuals, excess
 from bact_symbolic.discrepancy.predict import Prediction, static_deflections_deg
 from bact_symbolic.model import Model
@@ -177,7 +178,7 @@ class UnitsSuspect(Finding):
 UNITS_FACTOR = 1.25
 
 
-def units_suspect(channels, prediction: Prediction) -> UnitsSuspect | None:
+def units_suspect(channels: Sequence[Channel], prediction: Prediction) -> UnitsSuspect | None:
     """The finding that the frequency responses may be per radian (or the model's π/180), if every
     channel of at least three points where the model responds says so."""
     medians = []
