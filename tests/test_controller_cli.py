@@ -191,6 +191,10 @@ BAD_FILES = {
 }
 
 
+#: ``bact design lqg`` at 170 psf into x.toml, sensors and surfaces to add.
+DESIGN = ["design", "lqg", "--q-psf", "170", "--out", "x.toml"]
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -207,63 +211,18 @@ BAD_FILES = {
         (["frf", "--q-psf", "170", "--controller", "{good}"], "--q-psf: the closed loop with"),
         (["plot", "psd", "--out", "x", "--controller", "{good}"], "plot psd"),
         (["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.txt"], "--out"),
-        (["design", "lqg", "--q-psf", "170", "--sensors", "tex", "--surfaces", "te", "--out", "x.toml"], "--sensors: "),
-        (
-            ["design", "lqg", "--q-psf", "170", "--sensors", "tei", "--surfaces", "tx", "--out", "x.toml"],
-            "--surfaces: ",
-        ),
+        ([*DESIGN, "--sensors", "tex", "--surfaces", "te"], "--sensors: "),
+        ([*DESIGN, "--sensors", "tei", "--surfaces", "tx"], "--surfaces: "),
         # (found by review: refused after the design, naming no option; and an error of the Riccati solve)
         (
-            [
-                "design",
-                "lqg",
-                "--q-psf",
-                "170",
-                "--velocity-fps",
-                "1",
-                "--sensors",
-                "tei",
-                "--surfaces",
-                "te",
-                "--out",
-                "x.toml",
-            ],
+            [*DESIGN, "--velocity-fps", "1", "--sensors", "tei", "--surfaces", "te"],
             "--q-psf: 170 psf is at or past the apparent-mass singularity",
         ),
         (
-            [
-                "design",
-                "lqg",
-                "--q-psf",
-                "170",
-                "--sensors",
-                "tei,teo",
-                "--surfaces",
-                "te",
-                "--out",
-                "x.toml",
-                "--weights",
-                "energy=1e12,control=1e-12",
-            ],
+            [*DESIGN, "--sensors", "tei,teo", "--surfaces", "te", "--weights", "energy=1e12,control=1e-12"],
             "--weights: the LQG design at 170 psf, 400 fps with the weights energy=1e+12",
         ),
-        (
-            [
-                "design",
-                "lqg",
-                "--q-psf",
-                "170",
-                "--sensors",
-                "tei",
-                "--surfaces",
-                "te",
-                "--out",
-                "x.toml",
-                "--weights",
-                "gain=3",
-            ],
-            "--weights",
-        ),
+        ([*DESIGN, "--sensors", "tei", "--surfaces", "te", "--weights", "gain=3"], "--weights"),
         (["design", "lqg", "--q-psf", "-170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "--q-psf"),
         (["design", "pid", "--q-psf", "170", "--sensors", "tei", "--surfaces", "te", "--out", "x.toml"], "pid"),
         # (found by review: "tei," was taken as "tei", and delay_samples = true was "got True")
