@@ -397,11 +397,11 @@ def blind_commands(model: Model, controller: Controller, velocity_fps: float) ->
 
 
 def _blind_note(commands: list[str], controller: Controller) -> str:
-    both = "s reach" if len(commands) > 1 else " reaches"
+    many = len(commands) > 1
     return (
-        f"{', '.join(commands)}{both} none of the signals the controller reads ({', '.join(controller.inputs)}) "
-        f"at any dynamic pressure: {'those loops are' if len(commands) > 1 else 'that loop is'} open, "
-        "and its margins are those of no feedback"
+        f"{', '.join(commands)} reach{'' if many else 'es'} none of the signals the controller reads "
+        f"({', '.join(controller.inputs)}) at any dynamic pressure: {'those loops are' if many else 'that loop is'} "
+        f"open, and {'their' if many else 'its'} margins are those of no feedback"
     )
 
 
