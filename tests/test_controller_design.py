@@ -119,6 +119,11 @@ def test_a_surface_that_cannot_reach_the_unstable_mode_is_refused(model):
     one comma-separated string, as on the command line."""
     with pytest.raises(InputError, match=r"not stabilizable from the surfaces ls: the LQG design keeps a pole at 0\.3"):
         design_lqg(model, 170.0, 400.0, ["tei"], ["ls"])
+    # (found by review: with any weight not the default, the surface's fault was laid on --weights)
+    with pytest.raises(InputError, match=r"^--surfaces: the plant at 170 psf, 400 fps is not stabilizable"):
+        design_lqg(model, 170.0, 400.0, ["tei"], ["ls"], {"energy": 2.0})
+    with pytest.raises(InputError, match=r"^--weights: with the weights .* which the default weights remove"):
+        design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"], {"sensor_noise": 1e-12, "input_noise": 1e12})
     as_text = design_lqg(model, 170.0, 400.0, "tei, teo", "te")
     as_lists = design_lqg(model, 170.0, 400.0, ["tei", "teo"], ["te"])
     assert as_text.sensors == ("tei", "teo") and as_text.surfaces == ("te",)

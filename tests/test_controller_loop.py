@@ -414,6 +414,35 @@ def test_a_marginal_pole_the_response_sees_is_refused(model, paper_parameters):
         closed_loop_rms(model, K, 160.0, 400.0)
 
 
+def test_a_chain_of_integrators_is_hidden_only_where_the_whole_chain_is(model, paper_parameters):
+    """An integrator of TEI on the flap (hidden: TEI's double zero) and one of the pitch on the
+    lower spoiler: the flap's constant moves the pitch, which the second integrates, so the two
+    poles at s = 0 form a Jordan chain, which rounding splits into two modes with all but parallel
+    eigenvectors (found by review: their residues, taken mode by mode, passed the chain as hidden,
+    and the RMS of a spoiler command that walks was given). The spoiler's response and the RMS are
+    refused; TEI's response to the flap, which the chain does not reach, is the hand closure's. An
+    integrator of the pitch that feeds nothing back instead is hidden by its output: the RMS is
+    that of the flap's integrator alone."""
+    K = make_controller(["tei", "pitch"], ["te_cmd", "ls_cmd"], np.zeros((2, 2)), np.eye(2), [[1e-3, 0.0], [0.0, 0.1]],
+                        np.zeros((2, 2)))  # fmt: skip
+    for call in (
+        lambda: closed_loop_rms(model, K, 100.0, 400.0),
+        lambda: closed_loop_frequency_response(model, K, 100.0, 400.0, [0.5], ["te"], ["delta_ls"]),
+    ):
+        with pytest.raises(InputError, match="is marginally stable at 100 psf, 400 fps"):
+            call()
+    f = np.array([0.5, 3.0])
+    response = closed_loop_frequency_response(model, K, 100.0, 400.0, f, ["te"], ["tei"])
+    expected = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, f, ["te"])[:, 0]
+    np.testing.assert_allclose(response.response[:, 0], expected, rtol=1e-8)
+    quiet = make_controller(["tei", "pitch"], ["te_cmd", "ls_cmd"], np.zeros((2, 2)), np.eye(2),
+                            [[1e-3, 0.0], [0.0, 0.0]], np.zeros((2, 2)))  # fmt: skip
+    alone = make_controller(["tei"], ["te_cmd"], [[0.0]], [[1.0]], [[1e-3]], [[0.0]])
+    ours, theirs = closed_loop_rms(model, quiet, 100.0, 400.0), closed_loop_rms(model, alone, 100.0, 400.0)
+    for name in ("tei", "delta_te", "pitch"):
+        assert ours[name] == pytest.approx(theirs[name], rel=1e-10)
+
+
 def test_a_digital_integrator_of_an_accelerometer_random_walks_in_turbulence(model):
     """Sampled, the accelerometer's double zero hides the integrator from the
     held commands (its response is computed above) but not from the turbulence:

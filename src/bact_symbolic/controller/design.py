@@ -27,7 +27,7 @@ surface keeps the loop stable from 0 to beyond 1.3 q_f (the requirement is
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -111,6 +111,15 @@ def _names(chosen, valid, what: str) -> tuple[str, ...]:
     return chosen
 
 
+def _stabilizes(solve: Callable, weights: LqgWeights) -> bool:
+    """Whether the Riccati problem ``solve(weights)`` gives only stable poles (False where it has no solution)."""
+    try:
+        poles = solve(weights)[2]
+    except InputError:
+        return False
+    return bool(np.all(np.real(poles) < 0))
+
+
 def design_lqg(
     model: Model,
     q_psf: float,
@@ -151,8 +160,7 @@ def design_lqg(
     D_eta = plant.D[np.ix_(y, [eta])]
     states = tuple(plant.states[i] for i in keep)
 
-    Q = weights.energy * _energy_weight(model, states, q, velocity)
-    R = weights.control * np.eye(len(u))
+    energy = _energy_weight(model, states, q, velocity)
     chosen = ", ".join(f"{k}={v:g}" for k, v in weights.as_dict().items())
 
     def riccati(*problem):
@@ -164,35 +172,40 @@ def design_lqg(
                 f"solution to working precision ({' '.join(str(error).split())}): choose weights nearer the defaults"
             ) from None
 
-    K, _, regulator_poles = riccati(A, B, Q, R)
-    # Kalman filter by duality: process noise G_w w, w = (eta, nu), and the
-    # measurement noise D_eta eta + v, correlated with w through eta.
-    G_w = np.hstack([G, B])
-    W = np.diag([1.0, *([weights.input_noise] * len(u))])
-    noise = _symmetric(G_w @ W @ G_w.T)
-    measurement = _symmetric(weights.sensor_noise * np.eye(len(y)) + D_eta @ D_eta.T)
-    cross = G @ D_eta.T
-    L_T, _, estimator_poles = riccati(A.T, C.T, noise, measurement, cross)
+    def regulator(w: LqgWeights):
+        return riccati(A, B, w.energy * energy, w.control * np.eye(len(u)))
+
+    def estimator(w: LqgWeights):
+        # Kalman filter by duality: process noise G_w w, w = (eta, nu), and the
+        # measurement noise D_eta eta + v, correlated with w through eta.
+        G_w = np.hstack([G, B])
+        W = np.diag([1.0, *([w.input_noise] * len(u))])
+        noise = _symmetric(G_w @ W @ G_w.T)
+        measurement = _symmetric(w.sensor_noise * np.eye(len(y)) + D_eta @ D_eta.T)
+        return riccati(A.T, C.T, noise, measurement, G @ D_eta.T)
+
+    K, _, regulator_poles = regulator(weights)
+    L_T, _, estimator_poles = estimator(weights)
     L = L_T.T
     # where the surfaces cannot move an unstable mode (or the sensors not see it) the Riccati
     # equations keep it: the design would not stabilize the plant
     checks = (
-        (regulator_poles, f"stabilizable from the surfaces {', '.join(surfaces)}"),
-        (estimator_poles, f"detectable with the sensors {', '.join(sensors)}"),
+        ("--surfaces", regulator_poles, regulator, f"stabilizable from the surfaces {', '.join(surfaces)}"),
+        ("--sensors", estimator_poles, estimator, f"detectable with the sensors {', '.join(sensors)}"),
     )
-    for poles, what in checks:
+    for option, poles, solve, what in checks:
         worst = complex(poles[np.argmax(np.real(poles))])
-        if worst.real >= 0:
-            default = weights == LqgWeights()
-            # (found by review: with weights of 1e12 the Riccati solve loses the pole, and the sensors
-            # that work with the default weights were said to be unable to see it)
-            cause = f"the plant at {q:g} psf, {velocity:g} fps is not {what}"
-            if not default:
-                cause = (
-                    f"--weights: {cause}, or the weights {chosen} are too far from the defaults for the Riccati "
-                    "solve to keep it to working precision"
-                )
-            raise InputError(f"{cause}: the LQG design keeps a pole at {worst.real:.4g}{worst.imag:+.4g}j 1/s")
+        if worst.real < 0:
+            continue
+        kept = f"the LQG design keeps a pole at {worst.real:.4g}{worst.imag:+.4g}j 1/s"
+        if weights != LqgWeights() and _stabilizes(solve, LqgWeights()):
+            # (found by review: with weights of 1e12 the Riccati solve lost the pole, and the sensors that
+            # work with the default weights were said to be unable to see it)
+            raise InputError(
+                f"--weights: with the weights {chosen} {kept}, which the default weights remove: they are too far "
+                "from the defaults for the Riccati solve to working precision"
+            )
+        raise InputError(f"{option}: the plant at {q:g} psf, {velocity:g} fps is not {what}: {kept}")
     Ac = A - B @ K - L @ C + L @ D @ K
     Ac, L, K, scale = _within_file_range(Ac, L, K)
     largest = max(np.abs(m).max(initial=0.0) for m in (Ac, L, K))

@@ -222,11 +222,9 @@ def _seen_system(
     return moved, B, C
 
 
-#: A marginal mode is hidden where its residue is within this many roundings of zero.
+#: The marginal modes are hidden where their block's response is within this many roundings of zero.
 HIDDEN_ROUNDINGS = 64
-#: Marginal modes whose eigenvectors are this ill-conditioned (a Jordan block: a double integrator) are not moved;
-#: nor are they where a stable pole lies within this fraction of the matrix's largest entry of one of them.
-HIDDEN_CONDITION = 1e8
+#: Nor are they taken as hidden where a stable pole lies within this fraction of the matrix's largest entry of one.
 HIDDEN_GAP = 1e-8
 
 
@@ -234,40 +232,47 @@ def _without_hidden_marginal(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, is_stable: Callable[[complex], bool], target: float | None
 ) -> np.ndarray | None:
     """A with its marginal modes (the eigenvalues ``is_stable`` rejects) moved to ``target`` (a
-    z-plane pole; None: s = -max|λ|), where none of them takes part in the response from B to C;
-    None where one does.
+    z-plane pole; None: s = -max|λ|), where they take no part in the response from B to C; None
+    where they do.
 
-    A mode λ_k with unit right and left eigenvectors x_k, w_k has the residue
-    (C x_k)(w_kᴴ B)/(w_kᴴ x_k) in C(sI − A)⁻¹B. Where every marginal mode's is zero (to rounding:
-    the eigenvectors are computed to about eps ‖A‖ over the gap to the other eigenvalues), the
-    response is that of the other modes, and so is the output covariance in white noise through B,
-    which the response determines. A + (μI − A)Π, Π the marginal modes' spectral projector, has
-    those modes at μ and every other mode as A has it, in A's own coordinates (so the outputs keep
-    the accuracy of a stable loop's)."""
-    from scipy.linalg import eig
+    In the real Schur form Zᵀ A Z = [[T₁₁, T₁₂], [0, T₂₂]] with the marginal modes first, the
+    spectral projector onto them is P = Z₁(Z₁ᵀ − Y Z₂ᵀ), T₁₁Y − Y T₂₂ = −T₁₂, and their part of
+    C(sI − A)⁻¹B is C Z₁ (sI − T₁₁)⁻¹ B_m, B_m = (Z₁ᵀ − Y Z₂ᵀ)B: zero where its Markov parameters
+    C Z₁ T₁₁ᵏ B_m, k < m, are (to rounding: the subspaces are computed to about eps ‖A‖ over the gap
+    between the two sets of eigenvalues). That holds for a mode not driven (an integrator of an
+    accelerometer), one not seen, several of either kind, and a Jordan block (a chain of
+    integrators) only where the chain as a whole is hidden (found by review: per-mode residues of
+    a Jordan block split by rounding passed a chain whose command walks). Then the response, and
+    the output covariance in white noise through B that it determines, are those of
+    A + (μI − A)P, which has the marginal modes at μ and every other mode as A has it, in A's own
+    coordinates (so the outputs keep the accuracy of a stable loop's)."""
+    from scipy.linalg import schur, solve_sylvester
 
-    values, left, right = eig(A, left=True, right=True)
-    stable = np.array([is_stable(v) for v in values])
-    if stable.all():
+    n = A.shape[0]
+    T, Z, m = schur(A, output="real", sort=lambda re, im: not is_stable(complex(re, im)))
+    if m == 0:
         return A
-    if not stable.any():
+    if m == n:
         return None
-    X, W = right[:, ~stable], left[:, ~stable]
-    overlap = W.conj().T @ X
-    if not np.linalg.cond(overlap) < HIDDEN_CONDITION:
-        return None
-    condition = 1.0 / np.abs(np.diagonal(overlap))  # each marginal eigenvalue's condition number
-    gap = float(np.abs(values[stable][:, None] - values[~stable][None, :]).min())
+    T11, T12, T22 = T[:m, :m], T[:m, m:], T[m:, m:]
+    marginal, stable = np.linalg.eigvals(T11), np.linalg.eigvals(T22)
+    gap = float(np.abs(stable[:, None] - marginal[None, :]).min())
     size = float(np.abs(A).max())
     if gap <= HIDDEN_GAP * size:
-        return None  # a stable pole all but on the marginal one: their eigenvectors are not separable
-    rounding = HIDDEN_ROUNDINGS * EPS * size / max(gap, EPS * size) * np.linalg.norm(C) * np.linalg.norm(B)
-    residue = np.linalg.norm(C @ X, axis=0) * np.linalg.norm(W.conj().T @ B, axis=1) * condition
-    if np.any(residue > rounding * condition):
-        return None
-    projector = X @ np.linalg.solve(overlap, W.conj().T)
-    mu = -float(np.abs(values).max()) if target is None else target
-    return A + ((mu * np.eye(A.shape[0]) - A) @ projector).real
+        return None  # a stable pole all but on a marginal one: the two are not separable
+    Y = solve_sylvester(T11, -T22, -T12)
+    onto = Z[:, :m].T - Y @ Z[:, m:].T  # (m, n): the marginal modes' coordinates along the others
+    seen, driven = C @ Z[:, :m], onto @ B
+    rounding = HIDDEN_ROUNDINGS * EPS * size / max(gap, EPS * size)
+    scale = np.linalg.norm(C) * np.linalg.norm(B) * (1.0 + np.linalg.norm(Y))
+    step = max(1.0, float(np.linalg.norm(T11)))
+    power = np.eye(m)
+    for k in range(m):  # the Markov parameters of the marginal block's response
+        if np.abs(seen @ power @ driven).max(initial=0.0) > rounding * scale * step**k:
+            return None
+        power = T11 @ power
+    mu = -float(np.abs(np.concatenate([marginal, stable])).max()) if target is None else target
+    return A + (mu * np.eye(n) - A) @ (Z[:, :m] @ onto)
 
 
 def closed_loop_rms(
