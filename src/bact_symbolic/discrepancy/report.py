@@ -249,8 +249,6 @@ def summary(result: Result, files: bool = True) -> str:
         note = f"refused: {row['refused']}" if row.get("refused") else ""
         lines.append(f"| {row['effect']} | {variant} | {row['gap_after']:.3f} | {row['score']:.1f} | {note} |")
     lines += ["", "## Noise", ""] + [f"- {kind}: {how}" for kind, how in data["noise"].get("sources", {}).items()]
-    if data["noise"].get("warning"):
-        lines += ["", data["noise"]["warning"]]
     if files:
         lines += [
             "",

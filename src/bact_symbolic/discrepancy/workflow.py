@@ -12,6 +12,7 @@ criterion of ``selection`` most, while one does.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -47,9 +48,10 @@ LEAST_CORRELATION_POINTS = 100
 
 def correlation_margin(n: int) -> float:
     """0.1, or 5 sampling deviations of the lag-one correlation of n second differences of white
-    noise if more (Bartlett's formula: variance 0.61/n; measured -0.64 to -0.67 on white data of
-    9504, -0.47 to -0.50 on noise averaged over 5 frequencies, found by review)."""
-    return max(0.1, 5.0 * math.sqrt(0.61 / max(n, 1)))
+    noise if more (Bartlett's formula with ρ₁ = −2/3, ρ₂ = 1/6: variance 0.30/n, as a simulation
+    gives; measured -0.64 to -0.67 on white data of 9504, -0.47 to -0.50 on noise averaged over 5
+    frequencies, found by review; it read 0.61/n, seven deviations, and missed those below 2000)."""
+    return max(0.1, 5.0 * math.sqrt(0.30 / max(n, 1)))
 
 
 def derive_model(system_text: str, augmentations: tuple[Augmentation, ...]) -> DerivedModel:
@@ -167,7 +169,16 @@ class Result:
                 f"The model agrees with the data within their noise (normalized gap {total:.2f}); no effect is missing."
             )
         best = supported[0]
-        alike = [t for t in supported if t.evidence >= best.evidence - AMBIGUOUS_EVIDENCE]
+        # rivals as the selection counts them (``analyse``): any other effect the criterion supports at all,
+        # within AMBIGUOUS_EVIDENCE of the best (found by review: only those of evidence 2 or more were)
+        alike = [best] + [
+            t
+            for t in self.trials
+            if t.refused is None
+            and t.evidence > 0
+            and t.evidence >= best.evidence - AMBIGUOUS_EVIDENCE
+            and t.added.candidate.key != best.added.candidate.key
+        ]
         if len(alike) > 1:
             listed = ", ".join(f"{t.added.candidate.key} (evidence {t.evidence:.1f})" for t in alike)
             support = f"the data support {listed} alike (within {AMBIGUOUS_EVIDENCE:g} of each other)."
@@ -187,7 +198,7 @@ class Result:
         parts = [*(u[0].upper() + u[1:] + "." for u in units), self._description(), self.noise_warning]
         return " ".join(part for part in parts if part)
 
-    @property
+    @functools.cached_property  # (asked for by the description and the JSON: computed once, found by review)
     def noise_warning(self) -> str | None:
         """A warning that the frequency-response residuals the effects named leave are correlated from
         one frequency to the next (None: they are not, or too few to tell)."""
@@ -305,7 +316,8 @@ class Result:
         return sorted(rows, key=lambda row: -row["score"])
 
     def _best_not_named(self) -> dict | None:
-        """The strongest candidate of the round that ended the selection (evidence ≤ 0, or refused)."""
+        """The strongest candidate of the round that ended the selection (evidence ≤ 0 or a bare mention
+        below ``AMBIGUOUS_EVIDENCE``, tied, or refused)."""
         if len(self.rounds) <= len(self.steps) or not self.rounds[len(self.steps)]:
             return None
         best = max(self.rounds[len(self.steps)], key=lambda t: t.evidence)
