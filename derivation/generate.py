@@ -36,6 +36,7 @@ from bact_symbolic.derivation.augmentations import neutral_values
 from bact_symbolic.derivation.bact import Derivation, derive
 from bact_symbolic.derivation.system import SystemFileError, load_system
 from bact_symbolic.errors import InputError
+from bact_symbolic.model import not_positive
 from bact_symbolic.model_folder import (  # noqa: F401 (module_from_source: re-exported)
     MANIFEST_FORMAT,
     MANIFEST_NAME,
@@ -467,7 +468,7 @@ def _check_positive_values(d: Derivation) -> None:
                 name = f"{stem}_{item.name}"
                 if d.parameters.entries[name].must_be_positive and not value > 0:
                     raise SystemFileError(
-                        f"{d.system.source}: [{kind}.{item.name}] values.{stem}: {name} must be positive, got {value:g}"
+                        f"{d.system.source}: [{kind}.{item.name}] values.{stem}: {not_positive(name, value)}"
                     )
 
 

@@ -382,16 +382,13 @@ def blind_commands(model: Model, controller: Controller, velocity_fps: float) ->
     whose Tables 1-5 data are zero), from the plant's nonzero pattern at q̄ = 0 and 1 psf."""
     from bact_symbolic.analysis.reach import reached_mask
 
-    plants = [model.matrices(np.float64(q), velocity_fps) for q in (0.0, 1.0)]
+    plant = model.matrices(np.array([0.0, 1.0]), velocity_fps)  # (reached_mask takes the pattern of the batch)
     rows = [model.output_names.index(name) for name in controller.inputs]
     blind = []
     for command in controller.outputs:
         column = model.input_names.index(command)
-        reached = np.zeros(len(model.state_names), dtype=bool)
-        for m in plants:
-            reached |= reached_mask(m.A, m.B, [column])
-        seen = any(np.any(m.C[np.ix_(rows, np.flatnonzero(reached))]) or np.any(m.D[rows, column]) for m in plants)
-        if not seen:
+        reached = np.flatnonzero(reached_mask(plant.A, plant.B, [column]))
+        if not (np.any(plant.C[:, rows][..., reached]) or np.any(plant.D[:, rows, column])):
             blind.append(command)
     return blind
 

@@ -129,9 +129,10 @@ def make_controller(
         raise InputError(f"{where('dt')}: a digital controller needs its sample period in s, got True")
     dt = _number(dt, where("dt"))
     if dt < 0:
+        octave = "this controller has states" if n else "give 0 for a continuous gain"  # (.mat: read as 0)
         unspecified = {
             -1.0: " (MATLAB's Ts = -1, a sample period left unspecified: give it)",
-            -2.0: " (GNU Octave's Ts = -2 of a static gain: this controller has states)",
+            -2.0: f" (GNU Octave's Ts = -2 of a static gain: {octave})",
         }.get(dt, "")
         raise InputError(
             f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}{unspecified}"
