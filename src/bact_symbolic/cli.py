@@ -141,7 +141,7 @@ class _Parser(argparse.ArgumentParser):
 # ---------------------------------------------------------------- checks
 
 
-#: ``bact frf``'s default highest frequency (Hz).
+#: ``bact frf``'s default highest frequency (Hz), that of ``plot bode`` too (``PLOT_F_MAX_HZ``).
 FRF_F_MAX_HZ = 12.0
 
 
@@ -655,7 +655,7 @@ PLOT_OPTIONS = {
 #: ``bact plot`` defaults: q̄ range of vg and rootlocus (psf), samples per kind, highest frequency per kind (Hz).
 PLOT_Q_MAX_PSF = 200.0
 PLOT_POINTS = {"vg": 401, "rootlocus": 401, "bode": 1201, "psd": 4001}
-PLOT_F_MAX_HZ = {"bode": 12.0, "psd": 40.0}
+PLOT_F_MAX_HZ = {"bode": FRF_F_MAX_HZ, "psd": 40.0}
 
 
 def _plot_frequencies(args, kind: str, top_hz: float | None = None) -> np.ndarray:
