@@ -19,7 +19,8 @@ def eig_json(*args):
         [sys.executable, "-m", "bact_symbolic", "eig", *args, "--json"], capture_output=True, text=True, check=True
     )
     data = json.loads(result.stdout)
-    return np.array([complex(re, im) for re, im in data["eigenvalues"]]), data["modes"]
+    # (a digital loop's pole at z = 0 has s = -inf: null in JSON)
+    return np.array([complex(-np.inf if re is None else re, im) for re, im in data["eigenvalues"]]), data["modes"]
 
 
 def test_the_named_eigenvalues_are_the_hand_models_and_each_block_is_its_own(paper_parameters):
@@ -122,7 +123,7 @@ def test_a_loop_that_does_not_reach_the_wing_leaves_its_modes_named_as_open_loop
     data in Tables 1-5): the wing's poles are the hand plant's own and are named by mode as
     the open loop names them (they were named by their states, "h_dot, theta_dot, h, theta");
     digital, with a sample of delay, the delay's pole at z = 0 is shown as such, not as the
-    made-up s of its rounding."""
+    made-up s of its rounding (in JSON: s = -inf, null, z = 0 and 0 Hz, not ln(1e-300)/dt)."""
     path = tmp_path / "pitch-to-ls.toml"
     timing = f"dt = {dt}\ndelay_samples = 1\n" if dt else ""
     path.write_text(
@@ -144,3 +145,13 @@ def test_a_loop_that_does_not_reach_the_wing_leaves_its_modes_named_as_open_loop
         capture_output=True, text=True, check=True,
     ).stdout  # fmt: skip
     assert ("z = 0 (gone in one sample)" in text) == bool(dt)
+    data = json.loads(
+        subprocess.run(
+            [sys.executable, "-m", "bact_symbolic", "eig", "--q-psf", "100", "--controller", str(path), "--json"],
+            capture_output=True, text=True, check=True,
+        ).stdout
+    )  # fmt: skip
+    gone = [i for i, (re, _) in enumerate(data["eigenvalues"]) if re is None]
+    assert len(gone) == (1 if dt else 0)
+    assert all(data["z"][i] == [0.0, 0.0] and data["frequency_hz"][i] == 0.0 for i in gone)
+    assert np.isneginf(values.real).sum() == len(gone) and np.isfinite(values).sum() == values.size - len(gone)

@@ -108,6 +108,11 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     magnitude = np.abs(values)
     finite = np.isfinite(magnitude) & (magnitude > 0)
     damping = np.divide(-values.real, magnitude, out=np.ones_like(magnitude), where=finite)
+    # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
+    # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review), and s_plane's floor
+    # on |z| an s of ln(1e-300)/dt in JSON: there its real part is null (-inf), its z and frequency 0
+    at_zero = np.zeros(values.size, dtype=bool) if result.z is None else np.abs(result.z) <= DEADBEAT_Z
+    damping = np.where(at_zero, 1.0, damping)
     payload = {
         "q_psf": q,
         "velocity_fps": velocity,
@@ -115,10 +120,12 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         "states": "closed loop",
         "controller": controller.source,
         "sample_period_s": controller.dt if controller.digital else None,
-        "eigenvalues": [[v.real, v.imag] for v in values],
+        "eigenvalues": [[None, 0.0] if zero else [v.real, v.imag] for v, zero in zip(values, at_zero, strict=True)],
         "modes": list(modes),
-        "z": None if result.z is None else [[v.real, v.imag] for v in result.z],
-        "frequency_hz": values.imag / (2 * np.pi),
+        "z": None
+        if result.z is None
+        else [[0.0, 0.0] if zero else [v.real, v.imag] for v, zero in zip(result.z, at_zero, strict=True)],
+        "frequency_hz": np.where(at_zero, 0.0, values.imag / (2 * np.pi)),
         "damping_ratio": damping,
         "stable": result.stable,
         # poles within the marginal band of the boundary (an exact integrator's): stable to the analyses
@@ -131,9 +138,6 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         lines = [f"closed-loop eigenvalues with {controller.source} at {q:g} psf, {velocity:g} fps (1/s, rad/s):"]
         if controller.digital:
             lines[0] = lines[0].removesuffix("):") + f"; s = ln(z)/dt, dt {controller.dt:g} s):"
-        # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
-        # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review)
-        at_zero = np.zeros(values.size, dtype=bool) if result.z is None else np.abs(result.z) <= DEADBEAT_Z
         lines += [
             f"  {'-inf':>12s} {'':13s}   z = 0 (gone in one sample)   {mode}"
             if zero
