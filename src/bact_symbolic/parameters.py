@@ -30,7 +30,7 @@ TURBULENCE_NAMES = (*TURBULENCE_COLUMNS, REFERENCE_SPEED)
 #: Why ``V_ref`` is never set by hand (``--set``, the API, uncertainty and samples files).
 REFERENCE_SPEED_FIXED = (
     f"{REFERENCE_SPEED} is the reference speed of the Table 4 column the turbulence takes (the column nearest "
-    "the flow speed, or --reference-speed-fps): it cannot be set"
+    "the flow speed, or the one rms and psd take with --reference-speed-fps): it cannot be set"
 )
 
 
