@@ -178,7 +178,14 @@ def test_samples_csv_round_trip_and_errors(model, tmp_path):
     samples = load_samples_csv(path, model)
     assert samples.parameters == ("K_theta", "C_Malpha")
     np.testing.assert_array_equal(samples.values, [[1300.5, 0.6], [1250, 0.61]])
+    # a spreadsheet's trailing comma (a last column with no name and no values) is no column
+    path.write_text("K_theta,C_Malpha,\n1300.5,0.6,\n1250,0.61\n")
+    trailing = load_samples_csv(path, model)
+    assert trailing.parameters == ("K_theta", "C_Malpha")
+    np.testing.assert_array_equal(trailing.values, [[1300.5, 0.6], [1250, 0.61]])
     cases = {
+        "K_theta,\n3000,5\n": "line 2, column 2: a value in the column with no name",
+        "K_theta,,m\n3000,,6\n": "line 1, column 2: a column with no name",
         "K_thetaa,C_Malpha\n1,2\n": r"line 1, column 1: unknown parameter 'K_thetaa'; closest: K_theta",
         "K_theta,K_theta\n1,2\n": "given twice",
         "K_theta,V_ref\n1,2\n": r"line 1, column 2: V_ref is the reference speed of the Table 4 column",
@@ -321,6 +328,28 @@ def test_a_set_value_a_samples_file_replaces_is_refused(tmp_path, capsys):
     capsys.readouterr()
     assert main(["montecarlo", "--uncertainty", str(law), "--samples", "3", "--set", "K_theta=2000", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["distributions"] == ["K_theta: normal, mean 2000, std 100"]
+
+
+@pytest.mark.parametrize(
+    "law, own",
+    [("distribution = 'uniform'\nlow = 1.4\nhigh = 1.6", "low and high"),
+     ("distribution = 'normal'\nmean = 1.5\nstd = 0.05", "mean"),
+     ("distribution = 'lognormal'\nmean = 1.5\nrelative_std = 0.05", "mean")],
+)  # fmt: skip
+def test_a_set_value_a_law_with_its_own_center_ignores_is_refused(tmp_path, capsys, law, own):
+    """Every draw of a uniform law, or of one with its own mean, lay where the file said whatever
+    the --set value, silently (found by review)."""
+    path = tmp_path / "u.toml"
+    path.write_text(f"[parameters.C_Malpha]\n{law}\n")
+    argv = ["montecarlo", "--uncertainty", str(path), "--samples", "3", "--json"]
+    assert main([*argv, "--set", "C_Malpha=1.0"]) == 2
+    assert capsys.readouterr().err == (
+        f"bact: error: --set C_Malpha=1.0: {path}: [parameters.C_Malpha] gives its own {own}: "
+        "the --set would change no draw: set it in one place\n"
+    )
+    assert main([*argv, "--set", "C_Lalpha=4.0"]) == 0  # (another parameter's --set stands)
+    draws = [row["values"]["C_Malpha"] for row in json.loads(capsys.readouterr().out)["samples"]]
+    assert all(1.0 < d < 2.0 for d in draws)
 
 
 @pytest.mark.parametrize(

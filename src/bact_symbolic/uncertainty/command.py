@@ -101,6 +101,13 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
         if args.samples is None:
             raise InputError("--uncertainty needs --samples N")
         laws = distributions.load_uncertainty(args.uncertainty, model, args.velocity_fps)
+        centered = {
+            law.parameter: f"{args.uncertainty}: [parameters.{law.parameter}] gives its own "
+            f"{'low and high' if law.kind == 'uniform' else 'mean'}: the --set would change no draw"
+            for law in laws
+            if law.own_center
+        }
+        _check_sets(args, model, centered)
         seed = 0 if args.seed is None else args.seed
         samples = distributions.sample_parameters(
             laws, args.samples, seed, str(args.uncertainty), model.positive_parameters
@@ -112,15 +119,7 @@ def _run(args, model, out: Path | None) -> tuple[dict, Callable[[], str]]:
         if args.seed is not None:
             raise InputError("--seed goes with --uncertainty; a --samples-file has its own rows")
         samples = distributions.load_samples_csv(args.samples_file, model)
-        from bact_symbolic.cli import set_assignment
-
-        for assignment in getattr(args, "set", None) or ():  # (the file's value replaces it in every row)
-            name, _ = set_assignment(assignment)
-            # a parameter the model's file leaves without a value needs one to load the model at all
-            # (found by review: a samples file could never vary a new sensor's station)
-            if name in samples.parameters and _file_gives_value(model, name):
-                given = assignment.strip()
-                raise InputError(f"--set {given}: {samples.source} gives {name} in every row: set it in one place")
+        _check_sets(args, model, {name: f"{samples.source} gives {name} in every row" for name in samples.parameters})
     with executor(args.scheduler, args.workers) as where:
         result = run_montecarlo(
             model,
@@ -163,6 +162,21 @@ def text(result: MonteCarloResult, files: Sequence[Path]) -> str:
         lines.append(f"  P(q_f < {s.q_threshold_psf:g} psf) = {s.probability_q_below:.6g}")
     lines += [f"  {path}" for path in files]
     return "\n".join(lines)
+
+
+def _check_sets(args, model: Model, replaced: dict[str, str]) -> None:
+    """Refuse a ``--set`` of a parameter whose every draw a file gives (``replaced``: name → how):
+    the file's value would replace it, silently (found by review: a uniform law's, or one with its own
+    mean, made a --set do nothing). A parameter the model's file leaves without a value needs one
+    to load the model at all (found by review: a samples file could never vary a new sensor's
+    station): its --set stands."""
+    from bact_symbolic.cli import set_assignment
+
+    for assignment in getattr(args, "set", None) or ():
+        name, _ = set_assignment(assignment)
+        if name in replaced and _file_gives_value(model, name):
+            given = assignment.strip()
+            raise InputError(f"--set {given}: {replaced[name]}: set it in one place")
 
 
 def _file_gives_value(model: Model, name: str) -> bool:

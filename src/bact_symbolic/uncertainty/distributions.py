@@ -62,6 +62,9 @@ class Distribution:
     std: float = math.nan
     low: float = math.nan
     high: float = math.nan
+    #: Whether the file states the law's center (a uniform's bounds, a given mean): the model's value
+    #: (and a ``--set`` of it) then plays no part in the draws.
+    own_center: bool = False
 
     def sample(self, count: int, seed: int) -> np.ndarray:
         """``count`` draws, reproducible from ``seed``."""
@@ -180,7 +183,7 @@ def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> 
             raise InputError(f"{where}: need low < high, got {values['low']:g} >= {values['high']:g}")
         if name in positive and not values["low"] > 0:
             raise InputError(f"{where}: low: {not_positive(name, values['low'])}")
-        return Distribution(name, kind, low=values["low"], high=values["high"])
+        return Distribution(name, kind, low=values["low"], high=values["high"], own_center=True)
     mean = values.get("mean", float(nominal[name]))
     if name in positive and not mean > 0:
         raise InputError(f"{where}: mean: {not_positive(name, mean)}")
@@ -193,7 +196,7 @@ def _distribution(path: Path, name: str, table, known, nominal, positive=()) -> 
     if not std > 0:
         why = " (relative_std of a mean of 0: give std, or a nonzero mean)" if mean == 0 else ""
         raise InputError(f"{where}: the standard deviation must be positive, got {std:g}{why}")
-    return Distribution(name, kind, mean=mean, std=std)
+    return Distribution(name, kind, mean=mean, std=std, own_center="mean" in values)
 
 
 def sample_parameters(
@@ -244,8 +247,15 @@ def load_samples_csv(path: str | Path, model: Model) -> Samples:
         except csv.Error as error:
             raise InputError(f"{path}: line {number}: not valid CSV: {error}") from None
     header_line, header = lines[0][0], [cell.strip() for cell in rows[0]]
+    # a spreadsheet's trailing comma: a last column with no name, empty in every row (found by review:
+    # it was refused as "unknown parameter ''")
+    trailing = len(header) > 1 and not header[-1]
+    if trailing:
+        header = header[:-1]
     known = tuple(model.parameter_names)
     for column, name in enumerate(header, start=1):
+        if not name:
+            raise InputError(f"{path}: line {header_line}, column {column}: a column with no name (name a parameter)")
         if name not in known:
             raise InputError(f"{path}: line {header_line}, column {column}: {unknown_parameter(name, known)}")
         if name == REFERENCE_SPEED:
@@ -256,6 +266,10 @@ def load_samples_csv(path: str | Path, model: Model) -> Samples:
         raise InputError(f"{path}: no sample rows after the header")
     values = np.empty((len(rows) - 1, len(header)))
     for r, ((number, _), row) in enumerate(zip(lines[1:], rows[1:], strict=True)):
+        if trailing and len(row) == len(header) + 1:
+            if row[-1].strip():
+                raise InputError(f"{path}: line {number}, column {len(row)}: a value in the column with no name")
+            row = row[:-1]
         if len(row) != len(header):
             raise InputError(f"{path}: line {number}: {len(row)} values for {len(header)} columns")
         for column, cell in enumerate(row):
