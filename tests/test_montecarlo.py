@@ -430,9 +430,11 @@ def test_closed_loop_rows_match_the_hand_closure(model, paper_parameters, tmp_pa
     assert np.all(np.abs(result.rows.q_psf / open_loop.rows.q_psf - 1) > 0.005)
 
 
-def test_a_zero_controller_gives_the_open_loop_rows_and_outcomes(model):
+def test_a_zero_controller_gives_the_open_loop_rows_and_outcomes(model, paper_parameters):
     """u = 0·y: the closed loop is the plant, so every row (flutter, none in range, unstable
-    wind-off) is the open loop's, found by another kernel; the probability counts them alike."""
+    wind-off) is the open loop's, found by another kernel; the probability counts them alike.
+    The closed loop's unstable row keeps its pole's frequency and mode, as ``bact flutter
+    --controller`` gives them (the open loop's rows have none): the hand plant's at q̄ = 0."""
     names = ("K_theta", "zeta_theta")
     nominal = [model.parameters["K_theta"], model.parameters["zeta_theta"]]
     values = np.array([nominal, [20 * nominal[0], nominal[1]], [nominal[0], -0.05], [0.9 * nominal[0], nominal[1]]])
@@ -442,7 +444,13 @@ def test_a_zero_controller_gives_the_open_loop_rows_and_outcomes(model):
     opened = run_montecarlo(model, data, 400.0, q_max_psf=200.0, q_threshold_psf=160.0)
     assert closed.rows.kind == opened.rows.kind == ("flutter", "none", "unstable", "flutter")
     np.testing.assert_allclose(closed.rows.q_psf, opened.rows.q_psf, rtol=1e-6)
-    np.testing.assert_allclose(closed.rows.frequency_hz, opened.rows.frequency_hz, rtol=1e-6)
+    found = [0, 1, 3]
+    np.testing.assert_allclose(closed.rows.frequency_hz[found], opened.rows.frequency_hz[found], rtol=1e-6)
+    assert np.isnan(opened.rows.frequency_hz[2]) and opened.rows.mode[2] == "-"
+    hand = np.linalg.eigvals(hand_reference.state_space(hand_parameters(paper_parameters, data, 2), 0.0, 400.0)[0])
+    unstable = hand[hand.real > 0]
+    assert unstable.size == 2 and closed.rows.mode[2] == "pitch"  # (zeta_theta < 0: the pitch mode, a pair)
+    np.testing.assert_allclose(closed.rows.frequency_hz[2], abs(unstable[0].imag) / (2 * np.pi), rtol=1e-9)
     assert closed.summary.probability_q_below == opened.summary.probability_q_below == 0.75
     singular = Samples(("I_theta", "s_htheta"), np.array([[0.0, 0.0]]), "test")  # the structural mass wind-off
     assert run_montecarlo(model, singular, 400.0, controller=K).rows.kind == ("mass-singularity",)

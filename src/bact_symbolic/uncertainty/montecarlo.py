@@ -120,9 +120,11 @@ def solve_chunk(chunk: Chunk) -> FlutterRows:
 
 
 def _unstable(point: FlutterPoint) -> FlutterPoint:
-    """A closed-loop point at q̄ = 0 as the open-loop rows give an outcome "unstable"."""
+    """A closed-loop point at q̄ = 0 as the open-loop rows give an outcome "unstable", with the
+    frequency and mode of its unstable pole as ``bact flutter --controller`` gives them (found by
+    review: they were dropped, where the open-loop rows have none to give)."""
     return FlutterPoint(
-        point.velocity_fps, 0.0, math.nan, "unstable", "-", complex(math.nan, math.nan), point.q_max_psf
+        point.velocity_fps, 0.0, point.frequency_hz, "unstable", point.mode, point.eigenvalue, point.q_max_psf
     )
 
 

@@ -26,11 +26,21 @@ def histogram_figure(result: MonteCarloResult) -> Figure:
     with nothing to count says so, and samples all at one value are one bar there."""
     found, flutter = _found(result)
     q_max = result.rows.q_max_psf
+    # (found by review: "no sample became unstable" where some were unstable wind-off, which are not counted here)
+    unstable = int(np.count_nonzero(np.array(result.rows.kind) == "unstable"))
+    aside = f"\n({unstable} unstable wind-off, not counted here)" if unstable else ""
     with _style():
         figure, (top, bottom) = _figure(2)
-        _histogram(top, result.rows.q_psf[found], "tab:blue", f"no sample became unstable up to {q_max:g} psf")
+        nothing = (
+            f"no sample became unstable above 0 and up to {q_max:g} psf"
+            if unstable
+            else (f"no sample became unstable up to {q_max:g} psf")
+        )
+        _histogram(top, result.rows.q_psf[found], "tab:blue", nothing + aside)
         top.set_xlabel(r"first instability $\bar q_f$ (psf)")
-        _histogram(bottom, result.rows.frequency_hz[flutter], "tab:orange", f"no sample fluttered up to {q_max:g} psf")
+        _histogram(
+            bottom, result.rows.frequency_hz[flutter], "tab:orange", f"no sample fluttered up to {q_max:g} psf{aside}"
+        )
         bottom.set_xlabel("flutter frequency $f_f$ (Hz)")
         counts = ", ".join(f"{n} {k}" for k, n in result.summary.counts.items() if n)
         top.set_title(
