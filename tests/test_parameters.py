@@ -119,6 +119,11 @@ def test_a_parameter_file_value_may_be_a_plain_number_in_the_models_unit(tmp_pat
     plain.write_text("K_theta = 3300\n" + good.replace(line, ""))  # above every table: not a parameter
     with pytest.raises(ParameterError, match=r"K_theta is outside every table: a parameter goes in a table such as"):
         load_parameters(plain)
+    # an entry above every table (a file without its [parameters] line): refused as such, not as
+    # a table named K_theta whose "unit" is not a number (found by review)
+    plain.write_text(line + "\n" + good.replace(line, ""))
+    with pytest.raises(ParameterError, match=r"K_theta is outside every table: a parameter goes in a table such as"):
+        load_parameters(plain)
 
 
 @pytest.mark.parametrize(

@@ -150,8 +150,11 @@ def load_parameters(path: str | Path | None = None, overrides: Mapping[str, floa
     for section, table in data.items():
         if section == "turbulence":
             continue
-        if not isinstance(table, dict):
-            # (found by review: a plain number above the first table read as a table's name)
+        # (found by review: a plain number above the first table read as a table's name; an entry
+        # { value, unit, source } there, a file without its [parameters] line, as a table of them,
+        # refused as "[m] unit must be a number or a table with a 'value'")
+        entry_like = isinstance(table, dict) and "value" in table and set(table) <= {"value", "unit", "source"}
+        if not isinstance(table, dict) or entry_like:
             raise ParameterError(
                 f"{path}: {section} is outside every table: a parameter goes in a table such as [parameters]"
             )
