@@ -78,7 +78,15 @@ REFUSED = [
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),
     # the model with these values has no answer at the condition: the refusal says which values (found by review)
-    (["flutter", "--set", "m=0"], "already unstable at the start of the range, q = 0 psf (at 400 fps); with --set m=0"),
+    # and why, where the structure's own matrices say (found by review: m = 0 was only "already unstable")
+    (
+        ["flutter", "--set", "m=0"],
+        "q = 0 psf (at 400 fps): the structural mass matrix is not positive definite "
+        "(kinetic energy cannot be negative: check the masses, inertias and couplings); with --set m=0",
+    ),
+    (["flutter", "--set", "I_theta=-1"], "the structural mass matrix is not positive definite"),
+    (["flutter", "--set", "K_theta=-10"], "the structural stiffness matrix is not positive semidefinite"),
+    (["flutter", "--set", "omega_theta=-32"], "the structural damping matrix is not positive semidefinite"),
     (["rms", "--q-over-qf", "0.9", "--set", "K_theta=0"], "it has no stationary response); with --set K_theta=0"),
     (["rms", "--q-over-qf", "0.9", "--set", "K_theta=300000"], "there is none (none); with --set K_theta=300000"),
     (["plot", "psd", "--set", "K_theta=20000", "--out", "p"], "(no flutter point up to 1000 psf at 400 fps for"),

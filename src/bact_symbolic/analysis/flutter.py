@@ -326,6 +326,24 @@ def first_crossing(growth: Callable[[np.ndarray], np.ndarray], q_grid: np.ndarra
     return brent_root(scalar, *bracket, xtol=1e-12, rtol=rtol, maxiter=200)
 
 
+def _wind_off_cause(model: Model) -> str:
+    """Why the structure is unstable wind-off, where its matrices say (found by review: ``--set m=0``
+    was only "already unstable"): a structural mass, stiffness or damping matrix that is not
+    positive (semi)definite, and the parameters that make it (Table 1's, and an augmentation's); else nothing."""
+    blocks = model.second_order(0.0, 400.0)  # (the structural matrices do not depend on the speed)
+    causes = (
+        ("M_s", "mass", "kinetic energy cannot be negative: check the masses, inertias and couplings", False),
+        ("K_s", "stiffness", "a static instability: check the stiffnesses", True),
+        ("D_s", "damping", "negative damping: check the damping ratios and frequencies", True),
+    )
+    for key, what, names, semidefinite in causes:
+        matrix = np.asarray(blocks[key], dtype=float)
+        lowest = float(np.linalg.eigvalsh(0.5 * (matrix + matrix.T)).min())
+        if lowest < 0 or (lowest == 0 and not semidefinite):
+            return f": the structural {what} matrix is not positive {'semi' if semidefinite else ''}definite ({names})"
+    return ""
+
+
 def structural_mass_singular(model: Model, velocity_fps: float) -> bool:
     """Whether the mass block at q̄ = 0 (the structural mass) is singular to
     working precision (m I_θ = s_hθ², say, or within 1e-12 of it): the model
@@ -433,7 +451,9 @@ def _point(model: Model, velocity: float, q_max: float, points: int, rtol: float
     ):
         return FlutterPoint(velocity, 0.0, math.nan, "mass-singularity", "-", complex(math.inf, 0.0), q_max)
     if kind == flutter_search.UNSTABLE:
-        raise ModelAnswerError(f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps)")
+        raise ModelAnswerError(
+            f"already unstable at the start of the range, q = 0 psf (at {velocity:g} fps){_wind_off_cause(model)}"
+        )
     eigenvalue, column = complex(solution.eigenvalue[0]), int(solution.column[0])
     frequency = {flutter_search.FLUTTER: abs(eigenvalue.imag) / (2 * math.pi), flutter_search.DIVERGENCE: 0.0}
     mode = start.name(0, column) if column >= 0 else "-"
