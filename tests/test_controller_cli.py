@@ -379,6 +379,24 @@ def test_a_digital_loops_response_says_what_it_is(tmp_path, capsys):
     assert capsys.readouterr().out.splitlines()[-1].startswith("note: a digital loop's response is that of the sampled")
 
 
+def test_a_pole_on_the_boundary_has_no_damping_in_the_vg_data(model):
+    """The V-g damping of an exact integrator's pole jumped between +1 and -1 by the sign of its
+    rounding, filling the damping panel (found by review): on the boundary, as the analyses count
+    it, ζ is 0; every other root's is -Re λ/|λ| of its eigenvalue."""
+    from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
+    from bact_symbolic.controller.file import make_controller
+    from bact_symbolic.controller.flutter import closed_loop_vg_data
+
+    for dt in (0.0, 0.01):
+        K = make_controller(["tei"], ["te_cmd"], [[1.0 if dt else 0.0]], [[1.0]], [[0.01]], [[0.0]], dt=dt)
+        vg = closed_loop_vg_data(model, K, np.linspace(0.0, 200.0, 41), 400.0)
+        on = np.abs(vg.eigenvalues.real) <= MARGINAL_GROWTH
+        column = vg.modes.index("controller")
+        assert on[:, column].all() and np.all(vg.damping_ratio[:, column] == 0.0)
+        values = vg.eigenvalues[~on]
+        np.testing.assert_allclose(vg.damping_ratio[~on], -values.real / np.abs(values), rtol=1e-12)
+
+
 def test_eig_says_a_pole_on_the_boundary_is_marginal_and_frf_rms_give_its_hidden_response(tmp_path):
     """An exact integrator of TEI: its pole stays at s = 0 (the accelerometer reads nothing
     there), within the marginal band. eig calls the loop stable and counts that pole; frf
@@ -392,6 +410,9 @@ def test_eig_says_a_pole_on_the_boundary_is_marginal_and_frf_rms_give_its_hidden
         assert data["stable"] is True and data["marginal_poles"] == count
         nearest = min(abs(complex(*v)) for v in data["eigenvalues"])
         assert (nearest < 1e-9) == bool(count)
+        # on the boundary: ζ 0 (it was ±1 by the sign of the pole's rounding, found by review)
+        at = int(np.argmin([abs(complex(*v)) for v in data["eigenvalues"]]))
+        assert data["damping_ratio"][at] == (0.0 if count else 1.0)
         verdict = bact("eig", "--controller", str(path), "--q-psf", "100").stdout.splitlines()[-1]
         assert verdict.startswith("stable, with 1 pole on the boundary") if count else verdict == "stable"
         assert bact_json("rms", "--controller", str(path), "--q-psf", "100")["rms"]["tei"] > 0

@@ -602,7 +602,7 @@ def _cmd_eig(args) -> int:
 
     values, modes = plant_eigenvalues(model, q, velocity, args.states == "wing", valid=note is None)
     frequency = np.sign(values.imag) * modal.frequency_hz(values)  # signed: one per member of a pair
-    damping = modal.damping_ratio(values)
+    damping = modal.damping_ratio(values, _marginal())
     payload = {
         "q_psf": q,
         "velocity_fps": velocity,

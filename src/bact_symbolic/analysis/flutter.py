@@ -279,7 +279,7 @@ def tracked_vg_data(velocity_fps: float, q_psf: np.ndarray, values: np.ndarray, 
         modes=tuple(names[i] for i in keep),
         eigenvalues=eig,
         frequency_hz=modal.frequency_hz(eig),
-        damping_ratio=modal.damping_ratio(eig),
+        damping_ratio=modal.damping_ratio(eig, flutter_search.MARGINAL_GROWTH),
     )
 
 

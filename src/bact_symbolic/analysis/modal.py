@@ -12,11 +12,17 @@ def frequency_hz(eigenvalue: ArrayLike) -> np.ndarray:
     return np.abs(np.imag(eigenvalue)) / (2 * np.pi)
 
 
-def damping_ratio(eigenvalue: ArrayLike) -> np.ndarray:
-    """Damping ratio −Re λ/|λ| of eigenvalue(s) λ (negative: unstable; 1 at λ = 0)."""
+def damping_ratio(eigenvalue: ArrayLike, marginal: float = 0.0) -> np.ndarray:
+    """Damping ratio −Re λ/|λ| of eigenvalue(s) λ (negative: unstable; 1 at λ = 0); 0 where
+    ``marginal`` > 0 (1/s) and |Re λ| ≤ ``marginal``: on the stability boundary as the analyses
+    count it (found by review: an exact integrator's pole at 0, computed at ±1e-14 1/s, had
+    ζ = ±1 by the sign of its rounding, in eig beside "on the boundary" and in the V-g plot)."""
     value = np.asarray(eigenvalue, dtype=complex)
     magnitude = np.abs(value)
-    return np.divide(-value.real, magnitude, out=np.ones_like(magnitude), where=magnitude > 0)
+    ratio = np.divide(-value.real, magnitude, out=np.ones_like(magnitude), where=magnitude > 0)
+    if marginal > 0:
+        ratio = np.where(np.abs(value.real) <= marginal, 0.0, ratio)
+    return ratio
 
 
 def damped_frequencies_hz(eigenvalues: ArrayLike) -> np.ndarray:

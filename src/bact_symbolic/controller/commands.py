@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bact_symbolic.analysis import modal
 from bact_symbolic.controller.file import Controller, load_controller
 from bact_symbolic.errors import InputError, ModelAnswerError
 
@@ -105,9 +106,8 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     result = closed_loop_eigenvalues(model, controller, q, velocity, names=not note)
     modes = result.modes or ("-",) * result.s.size
     values = result.s
-    magnitude = np.abs(values)
-    finite = np.isfinite(magnitude) & (magnitude > 0)
-    damping = np.divide(-values.real, magnitude, out=np.ones_like(magnitude), where=finite)
+    with np.errstate(invalid="ignore"):
+        damping = np.where(np.isfinite(values), modal.damping_ratio(values, cli._marginal()), 1.0)
     # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
     # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review), and s_plane's floor
     # on |z| an s of ln(1e-300)/dt in JSON: there its real part is null (-inf), its z and frequency 0
