@@ -379,6 +379,22 @@ def test_a_digital_loops_response_says_what_it_is(tmp_path, capsys):
     assert capsys.readouterr().out.splitlines()[-1].startswith("note: a digital loop's response is that of the sampled")
 
 
+def test_a_closed_loop_zero_has_no_phase_and_the_phase_does_not_hang_on_it(tmp_path):
+    """TEI due to TE at 0 Hz is zero (a static deflection has no acceleration). Through a loop
+    its block solve came out at ten roundings and was given a phase, -179.99 deg, from which the
+    followed phase started: a turn from its value with --f-min-hz 0.001 (found by review)."""
+    path = tmp_path / "leak.toml"
+    path.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = [[-1e-3]]\nB = [[1.0]]\n'
+                    "C = [[0.01]]\nD = [[0.0]]\n")  # fmt: skip
+    argv = ("frf", "--controller", str(path), "--q-psf", "100", "--input", "te", "--output", "tei", "--points", "3")
+    from_zero = bact_json(*argv)
+    assert from_zero["frequency_hz"][0] == 0.0 and from_zero["phase_deg"][0] is None
+    from_above = bact_json(*argv, "--f-min-hz", "0.001")
+    assert from_zero["frequency_hz"][-1] == from_above["frequency_hz"][-1] == 12.0
+    assert abs(from_zero["phase_deg"][-1] - from_above["phase_deg"][-1]) < 1e-6
+    assert bact(*argv).stdout.splitlines()[2].split()[-1] == "-"
+
+
 def test_a_pole_on_the_boundary_has_no_damping_in_the_vg_data(model):
     """The V-g damping of an exact integrator's pole jumped between +1 and -1 by the sign of its
     rounding, filling the damping panel (found by review): on the boundary, as the analyses count

@@ -347,7 +347,9 @@ def test_a_hidden_integrator_leaves_the_response_of_the_other_modes(model, paper
     at s = 0 cancels it. The response from the commands is that of the other
     modes: the hand closure's transfer functions at s = jω (z = e^{jω dt});
     at 0 Hz, where the controller's transfer function has its pole, their
-    limit (from 1e-6 and 2e-6 Hz, Richardson). Sampled, the accelerometer's
+    limit: real, as a real system's at a real point, and the limit of the real
+    part, even in ω, by Richardson from 1e-4 and 2e-4 Hz (nearer the pole the
+    hand's rounding grows as eps/(ω dt): 2e-12 at 1e-6 Hz). Sampled, the accelerometer's
     zero at z = 1 is simple: the loop still acts at 0 Hz."""
     K = make_controller(["tei"], ["te_cmd"], [[pole]], [[1.0]], [[1e-3]], [[0.0]], dt=dt, delay_samples=delay)
     assert closed_loop_eigenvalues(model, K, 100.0, 400.0).stable
@@ -356,9 +358,10 @@ def test_a_hidden_integrator_leaves_the_response_of_the_other_modes(model, paper
     expected = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, f[1:], ["te", "us"])
     expected[:, 1] *= 180 / np.pi
     np.testing.assert_allclose(response.response[1:], expected, rtol=1e-8)
-    near = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, [1e-6, 2e-6], ["te", "us"])
+    near = np.radians(1.0) * _hand_response(paper_parameters, K, 100.0, 400.0, [1e-4, 2e-4], ["te", "us"])
     near[:, 1] *= 180 / np.pi
-    np.testing.assert_allclose(response.response[0], 2 * near[0] - near[1], rtol=1e-8, atol=1e-12)
+    assert np.all(np.abs(response.response[0].imag) <= 1e-12)
+    np.testing.assert_allclose(response.response[0].real, (4 * near[0].real - near[1].real) / 3, rtol=1e-8, atol=1e-12)
 
 
 @pytest.mark.parametrize("pole", [0.0, -1e-12])

@@ -99,6 +99,13 @@ def default_inputs(model: Model, controller: Controller) -> tuple[str, ...]:
     return remaining or tuple(commands)
 
 
+#: Frequencies where a response lies within this many roundings (``rounding_floor``) of zero are
+#: evaluated again by LU solves, which the floor bounds: the block solve's eigenvectors round by up
+#: to their condition times eps (found by review: a closed loop's TEI at 0 Hz, a zero, came out at
+#: ten floors from them and was given a phase, which the followed phase then started from).
+NEAR_FLOOR = 1e4
+
+
 def closed_loop_frequency_response(
     model: Model,
     controller: Controller,
@@ -137,8 +144,14 @@ def closed_loop_frequency_response(
     units = {name: per_degree(loop.output_units[name]) for name in chosen_outputs}
     factors = np.array([units[name][1] for name in chosen_outputs])[:, None]
     units = {name: unit for name, (unit, _) in units.items()}
+    floor = None
+    if rounding:
+        floor = rounding_floor(*system, points)
+        near = np.any(np.abs(G) <= NEAR_FLOOR * floor, axis=(1, 2))
+        if near.any():  # (the floor bounds the rounding of LU solves: those frequencies are solved so)
+            G[near] = evaluate_at(*system, points[near], method="solve")
+        floor = floor * factors
     response = G * factors
-    floor = rounding_floor(*system, points) * factors if rounding else None
     followed = None
     if follow_phase:
 
