@@ -190,6 +190,8 @@ def test_bad_toml_is_refused_naming_file_and_key(model, tmp_path, change, messag
         ({"dt": np.array([[np.array([[0.005]])]], dtype=object)}, "key dt: must be one number, got a cell array"),
         ({"C": np.ones((2, 2)) * (1 + 1j)}, "key C: must hold real numbers, got complex ones"),
         ({"D": sparse_zeros((2, 3))}, "key D: a sparse matrix: save it full (full(D))"),
+        # a whole workspace saved (found by review): said how to save the controller alone
+        ({"Ts": 0.005}, "variable Ts is not a controller field: save only the controller's variables"),
         # (found by review: both read as "missing key inputs")
         ({"controller": np.array([[3.0]])}, "variable controller must be one struct of the controller's fields, got"),
         (

@@ -360,6 +360,13 @@ def _load_mat(path: Path) -> Controller:
             raise InputError(f"{path}: key {section}{key}: a sparse matrix: save it full (full({key}))")
     if _octave_static_gain(fields):
         fields["dt"] = 0.0
+    unknown = [key for key in fields if key not in (*REQUIRED_KEYS, *OPTIONAL_KEYS)]
+    if unknown and not section:  # (found by review: a whole workspace's save was refused as an unknown key)
+        raise InputError(
+            f"{path}: variable {unknown[0]} is not a controller field: save only the controller's variables "
+            "(save('-v7', 'k.mat', 'inputs', 'outputs', 'A', 'B', 'C', 'D', 'dt')), or its fields in one "
+            "struct named controller (other variables beside it are ignored)"
+        )
     return _from_fields(fields, str(path), section)
 
 
