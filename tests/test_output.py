@@ -3,6 +3,7 @@ any work, foreign folders refused unless --force, old output replaced whole,
 nothing left behind by a failure or a Ctrl-C, usual permissions."""
 
 import os
+import shutil
 import signal
 import stat
 import subprocess
@@ -180,10 +181,27 @@ def test_plot_out_rules(tmp_path, capsys):
     assert entries(out) == [MARKER, "bode.pdf", "bode.png"]
     assert capsys.readouterr().out.split() == [str(out / "bode.png"), str(out / "bode.pdf")]
     assert cli.main(["plot", "bode", "--out", str(out), "--points", "60"]) == 0  # its own output: replaced
-    assert cli.main(["plot", "vg", "--out", str(out), "--points", "50"]) == 2  # another kind's: refused
-    assert "not an earlier output of `bact plot vg`" in capsys.readouterr().err
+    bode = (out / "bode.png").read_bytes()
+    # another kind adds to it, keeping the bode figures as they were (found by review: it was refused, and
+    # --force then deleted them)
+    assert cli.main(["plot", "vg", "--out", str(out), "--points", "50"]) == 0
+    assert entries(out) == [MARKER, "bode.pdf", "bode.png", "vg.pdf", "vg.png"]
+    assert (out / "bode.png").read_bytes() == bode
+    assert (out / MARKER).read_text().splitlines() == ["bact plot", "bode.pdf", "bode.png", "vg.pdf", "vg.png"]
+    assert cli.main(["plot", "bode", "--out", str(out), "--points", "50"]) == 0  # and the kinds take turns
+    assert (
+        entries(out) == [MARKER, "bode.pdf", "bode.png", "vg.pdf", "vg.png"] and (out / "bode.png").read_bytes() != bode
+    )
+    capsys.readouterr()
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / MARKER).write_text("bact export matlab\nbact_state_space.m\n")
+    (other / "bact_state_space.m").write_text("% mine")
+    assert cli.main(["plot", "vg", "--out", str(other), "--points", "50"]) == 2  # another command's: refused
+    assert "not an earlier output of `bact plot`" in capsys.readouterr().err
+    shutil.rmtree(other)
     assert cli.main(["plot", "vg", "--out", str(out), "--points", "50", "--force"]) == 0
-    assert entries(out) == [MARKER, "vg.pdf", "vg.png"]  # replaced whole: no stale bode files
+    assert entries(out) == [MARKER, "vg.pdf", "vg.png"]  # --force replaces it whole: no stale bode files
     assert entries(tmp_path) == ["figures"]
     assert all(stat.S_IMODE(p.stat().st_mode) == 0o644 for p in out.iterdir())
     (out / "notes.txt").write_text("mine")  # a file of the user's in an earlier output: not replaced silently

@@ -695,7 +695,9 @@ def _cmd_plot(args) -> int:
         if name in kinds:
             _plot_frequencies(args, name)  # checked before any work
     model = _model(args)
-    with output_folder(args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args)) as out:
+    with output_folder(
+        args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args), family="bact plot"
+    ) as out:
         with plots.footnote(figures_made_with(args)):
             files, notes = _plots(args, model, kinds, out)
         shown = [final_path(path, out, args.out) for path in files]

@@ -12,8 +12,12 @@ Every ``--out DIR`` of the command line goes through ``output_folder``:
   (outputs are marked with a small ``.bact-output`` file naming the command
   and what it wrote) is refused unless ``force``, and so is an earlier output
   that holds anything else; an earlier output, or with ``force`` any folder,
-  is replaced whole, never merged with. A folder that holds one of the
-  command's own inputs (``keep``) is never replaced.
+  is replaced whole, never merged with, except within a ``family`` of
+  commands (``bact plot``'s kinds): an earlier output of any of them keeps
+  the files it wrote that this one does not write (found by review: a second
+  kind's figures in the same folder were refused, and ``--force`` deleted the
+  first's). A folder that holds one of the command's own inputs (``keep``)
+  is never replaced.
 - Results are written into a temporary folder beside DIR, given the usual
   permissions (files 0644, folders 0755), marked, and renamed into place at
   the end. A failure or Ctrl-C on the way removes the temporary folder:
@@ -227,8 +231,16 @@ def check_replaceable(
     _check_contents(target, command, force, option)
 
 
-def _check_contents(target: Path, command: str, force: bool, option: str) -> None:
-    """Refuse a non-empty ``target`` that is not an earlier output of ``command`` (unless ``force``)."""
+def _of(marked: str | None, command: str, family: str | None) -> bool:
+    """Whether a folder marked by ``marked`` is an output of ``command``, or of its ``family``."""
+    if marked == command:
+        return True
+    return family is not None and marked is not None and (marked == family or marked.startswith(family + " "))
+
+
+def _check_contents(target: Path, command: str, force: bool, option: str, family: str | None = None) -> None:
+    """Refuse a non-empty ``target`` that is not an earlier output of ``command`` or its
+    ``family`` (unless ``force``)."""
     if not target.is_dir():
         return
     try:
@@ -238,7 +250,8 @@ def _check_contents(target: Path, command: str, force: bool, option: str) -> Non
     if not entries or force:
         return
     marked, written = _marker(target)
-    if marked == command:
+    if _of(marked, command, family):
+        command = marked
         # (__pycache__: what Python writes beside modules it imports, as an earlier version did from a model folder)
         added = [name for name in entries if name not in (MARKER, "__pycache__") and name not in written]
         if not written or not added:
@@ -248,7 +261,7 @@ def _check_contents(target: Path, command: str, force: bool, option: str) -> Non
             "move it away, or give --force to replace the folder whole"
         )
     raise InputError(
-        f"{option} {target}: the folder is not empty and not an earlier output of `{command}`; "
+        f"{option} {target}: the folder is not empty and not an earlier output of `{family or command}`; "
         "give an empty or new folder, or --force to replace it whole"
     )
 
@@ -330,14 +343,16 @@ def output_folder(
     force: bool = False,
     option: str = "--out",
     keep: Sequence[Path] = (),
+    family: str | None = None,
 ) -> Iterator[Path]:
     """Check ``out`` now; yield a temporary folder to write into; on success
-    put it in place of ``out`` whole, else remove it (see the module docstring)."""
+    put it in place of ``out`` whole, else remove it (see the module docstring);
+    with ``family``, an earlier output of the family keeps what this does not write."""
     if out is not None and str(out).strip():  # the guards first: not even a probe inside an input
         with path_errors(option, out):
             _check_guards(_normalized(out), option, keep)
     target = check_output_path(out, option)
-    _check_contents(target, command, force, option)
+    _check_contents(target, command, force, option, family)
     with path_errors(option, out):
         created = _make_parents(target.parent, option)
         try:
@@ -348,7 +363,16 @@ def output_folder(
     try:
         yield temporary
         written = sorted(path.name for path in temporary.iterdir())
-        (temporary / MARKER).write_text("".join(f"{line}\n" for line in (command, *written)), encoding="utf-8")
+        kept = _kept(target, command, family, written) if not force else []
+        for name in kept:  # (copied: until the rename, the earlier folder stays as it was)
+            source = target / name
+            if source.is_dir():
+                shutil.copytree(source, temporary / name, symlinks=True)
+            else:
+                shutil.copy2(source, temporary / name, follow_symlinks=False)
+        marked = family if kept else command
+        lines = (marked, *sorted([*written, *kept]))
+        (temporary / MARKER).write_text("".join(f"{line}\n" for line in lines), encoding="utf-8")
         set_modes(temporary)
         with _held_signals(target):
             _move_into_place(temporary, target)
@@ -356,6 +380,17 @@ def output_folder(
         shutil.rmtree(temporary, ignore_errors=True)
         _remove_created(created)
         raise
+
+
+def _kept(target: Path, command: str, family: str | None, written: Sequence[str]) -> list[str]:
+    """The entries of an earlier output of ``family`` at ``target`` that the new one keeps: those its
+    marker lists and the new output does not write (none for another command's folder, or none)."""
+    if family is None or not target.is_dir():
+        return []
+    marked, listed = _marker(target)
+    if marked == command or not _of(marked, command, family):
+        return []  # (an earlier output of the command itself is replaced whole: no stale files of its own)
+    return [name for name in listed if name not in written and name != MARKER and (target / name).exists()]
 
 
 def _remove_created(created: Sequence[Path]) -> None:
