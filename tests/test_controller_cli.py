@@ -457,6 +457,25 @@ def test_margins_note_a_loop_on_a_surface_that_moves_nothing_the_controller_read
     assert "note" not in bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "170")
 
 
+def test_margins_and_design_note_an_open_loop(tmp_path):
+    """A command the controller never moves (zero rows of C and D) is an open loop too; and
+    design lqg said neither (found by review: margins listed "none .. none, disk 2" unexplained)."""
+    path = tmp_path / "zero-row.toml"
+    path.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd", "us_cmd"]\nA = []\nB = []\nC = []\n'
+                    "D = [[-0.5], [0.0]]\n")  # fmt: skip
+    data = bact_json("margins", "--controller", str(path), "--q-psf", "100")
+    assert data["note"] == (
+        "the controller never moves us_cmd (zero rows of C and D): that loop is open, and its margins are those "
+        "of no feedback"
+    )
+    us = next(loop for loop in data["loops"] if loop["loop"] == "us_cmd")
+    assert us["gain_margin_upper"] is None and us["gain_margin_lower"] is None
+    out = tmp_path / "k.toml"
+    argv = ("design", "lqg", "--q-psf", "170", "--sensors", "pitch,plunge", "--surfaces", "te,ls", "--out", str(out))
+    assert bact_json(*argv)["note"].startswith("ls_cmd reaches none of the signals the controller reads (pitch,")
+    assert bact(*argv, "--force").stdout.splitlines()[-1].startswith("note: ls_cmd reaches none")
+
+
 def test_a_slow_digital_loops_default_response_ends_at_its_nyquist_frequency(tmp_path):
     """With dt = 50 ms the Nyquist frequency, 10 Hz, is below frf's default top of 12 Hz:
     the default was refused as past it, naming an option the user had not given. The

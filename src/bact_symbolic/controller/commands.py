@@ -368,16 +368,37 @@ def margins(args: argparse.Namespace, model: Model) -> int:
     velocity = args.velocity_fps
     cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
     result = compute(model, controller, q, velocity)
-    unread = blind_commands(model, controller, velocity)
     payload = result.as_dict()
-    if unread:
-        payload["note"] = _blind_note(unread, controller)
+    note = open_loops_note(model, controller, velocity)
+    if note:
+        payload["note"] = note
 
     def text() -> str:
-        return "\n".join([*margin_lines(result), *([f"note: {payload['note']}"] if unread else [])])
+        return "\n".join([*margin_lines(result), *([f"note: {note}"] if note else [])])
 
     cli._emit(args, payload, text)
     return 0
+
+
+def open_loops_note(model: Model, controller: Controller, velocity_fps: float) -> str:
+    """Why some loops the margins list are open ("" if none): commands that reach none of the
+    signals the controller reads (``blind_commands``), and commands the controller never moves (its
+    rows of C and D zero: found by review, their "none .. none" margins went unexplained)."""
+    unread = blind_commands(model, controller, velocity_fps)
+    silent = [
+        name
+        for k, name in enumerate(controller.outputs)
+        if name not in unread and not np.any(controller.C[k]) and not np.any(controller.D[k])
+    ]
+    notes = [_blind_note(unread, controller)] if unread else []
+    if silent:
+        many = len(silent) > 1
+        notes.append(
+            f"the controller never moves {', '.join(silent)} (zero rows of C and D): "
+            f"{'those loops are' if many else 'that loop is'} open, and {'their' if many else 'its'} margins "
+            "are those of no feedback"
+        )
+    return "; ".join(notes)
 
 
 def blind_commands(model: Model, controller: Controller, velocity_fps: float) -> list[str]:
@@ -492,7 +513,14 @@ def design(args: argparse.Namespace, model: Model) -> int:
             for fraction, r in evaluation.rms.items()
         ],
     }
-    cli._emit(args, payload, lambda: "\n".join(design_lines(model, result, evaluation, out)))
+    note = open_loops_note(model, result.controller, velocity)
+    if note:  # (found by review: margins said so, design did not)
+        payload["note"] = note
+    cli._emit(
+        args,
+        payload,
+        lambda: "\n".join([*design_lines(model, result, evaluation, out), *([f"note: {note}"] if note else [])]),
+    )
     return 0
 
 
