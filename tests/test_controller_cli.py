@@ -457,6 +457,15 @@ def test_margins_note_a_loop_on_a_surface_that_moves_nothing_the_controller_read
     assert "note" not in bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "170")
 
 
+def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
+    """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
+    q_f = bact_json("flutter")["q_psf"]
+    by_fraction = bact_json("margins", "--controller", EXAMPLE_FILE, "--q-over-qf", "0.9")
+    by_q = bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", repr(0.9 * q_f))
+    assert by_fraction["q_flutter_psf"] == q_f and by_fraction["q_psf"] == by_q["q_psf"]
+    assert by_fraction["loops"] == by_q["loops"] and by_fraction["disk_margin"] == by_q["disk_margin"]
+
+
 def test_margins_and_design_note_an_open_loop(tmp_path):
     """A command the controller never moves (zero rows of C and D) is an open loop too; and
     design lqg said neither (found by review: margins listed "none .. none, disk 2" unexplained)."""

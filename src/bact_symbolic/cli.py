@@ -1180,7 +1180,14 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
 
     p = command("margins", _cmd_margins, "stability margins of a closed loop: loop at a time and multivariable")
     controller(p, required=True)
-    q(p)
+    group = p.add_mutually_exclusive_group(required=True)  # (as rms: found by review)
+    group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
+    group.add_argument(
+        "--q-over-qf",
+        type=ranges.Q_OVER_QF.argument(),
+        metavar="FRACTION",
+        help="dynamic pressure as a fraction of the open-loop flutter q",
+    )
     velocity(p)
 
     p = command("design", _cmd_design, "design a flutter-suppression controller and write it as a controller file")

@@ -364,11 +364,19 @@ def margins(args: argparse.Namespace, model: Model) -> int:
 
     cli = _cli()
     controller = controller_from(args, model)
-    q = args.q_psf
     velocity = args.velocity_fps
-    cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")  # (the plant's fault, not the loop's)
+    q_flutter = None
+    if args.q_over_qf is not None:
+        q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
+        q = args.q_over_qf * q_flutter
+    else:
+        q = args.q_psf
+    option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
+    cli.refuse_past_mass_singularity(model, q, velocity, option)  # (the plant's fault, not the loop's)
     result = compute(model, controller, q, velocity)
     payload = result.as_dict()
+    if q_flutter is not None:
+        payload["q_flutter_psf"] = q_flutter
     note = open_loops_note(model, controller, velocity)
     if note:
         payload["note"] = note
