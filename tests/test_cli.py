@@ -47,6 +47,16 @@ def test_flutter_json():
     assert data["kind"] == "flutter" and data["mode"] == "pitch" and "0.77" in data["note"]
 
 
+def test_a_json_result_records_the_set_values_it_was_made_with(tmp_path):
+    """A saved JSON did not say which --set or --model its numbers are of (found by review)."""
+    assert "made_with" not in bact_json("flutter")
+    made = bact_json("flutter", "--set", "K_theta=3100", "--set", "C_Malpha=1.4")
+    assert made["made_with"] == {"set": {"K_theta": 3100.0, "C_Malpha": 1.4}}
+    samples = tmp_path / "s.csv"
+    samples.write_text("K_theta\n3000\n")
+    assert bact_json("montecarlo", "--samples-file", str(samples), "--set", "m=6.1")["made_with"] == {"set": {"m": 6.1}}
+
+
 def test_flutter_boundary_json_is_quiet_off_a_terminal():
     result = bact("flutter", "--velocity-fps", "30", "400", "--json")
     data = json.loads(result.stdout)

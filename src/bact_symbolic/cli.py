@@ -322,6 +322,17 @@ def figures_made_with(args: argparse.Namespace) -> str | None:
     return "made with " + " ".join(parts) if parts else None
 
 
+def _made_with(args: argparse.Namespace) -> dict:
+    """A JSON result's record of what its numbers are of, where the command line changed the
+    model: ``model`` (the --model folder) and ``set`` (each --set, by name); empty without them."""
+    record: dict[str, object] = {}
+    if getattr(args, "model", None):
+        record["model"] = str(args.model)
+    if getattr(args, "set", None):
+        record["set"] = dict(set_assignment(text) for text in args.set)
+    return record
+
+
 def _model_named(args) -> str:
     """The model of a command, as an error names it: ``--model DIR``, or the shipped one."""
     return f"--model {args.model}" if args.model else "the model"
@@ -345,6 +356,9 @@ def _preferred(choices: Sequence[str], preferred: str) -> str:
 def _emit(args, payload: dict, text: Callable[[], str]) -> None:
     require_finite(payload)
     if args.json:
+        made_with = _made_with(args)
+        if made_with and "made_with" not in payload:  # (found by review: a saved JSON did not say them)
+            payload = payload | {"made_with": made_with}
         print(json.dumps(jsonable(payload), indent=2, allow_nan=False))
     else:
         print(text())
