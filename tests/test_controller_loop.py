@@ -12,6 +12,7 @@ from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov, solve_
 import controllers
 import hand_closure
 import hand_reference
+from bact_symbolic.analysis.stability import on_boundary
 from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.controller.flutter import (
     closed_loop_eigenvalues,
@@ -444,6 +445,53 @@ def test_a_chain_of_integrators_is_hidden_only_where_the_whole_chain_is(model, p
     ours, theirs = closed_loop_rms(model, quiet, 100.0, 400.0), closed_loop_rms(model, alone, 100.0, 400.0)
     for name in ("tei", "delta_te", "pitch"):
         assert ours[name] == pytest.approx(theirs[name], rel=1e-10)
+
+
+def test_a_chain_of_integrators_on_the_boundary_is_not_flutter(model, paper_parameters):
+    """The chain above stays at s = 0 at every q̄ (the flap's integrator is hidden by TEI's double
+    zero, the spoiler moves nothing), but rounding splits it into a pair whose members lie past the
+    marginal band (±1.25e-9 1/s on one machine, within it on another): eig called the loop unstable
+    at 100 psf and flutter found a divergence of the controller at 22 psf. The pair's mean is on the
+    boundary: eig counts both poles as marginal, and the flutter point is the hand closure's with the
+    chain's two poles left out (bisection on the others' growth), the wing's pitch flutter."""
+    K = make_controller(["tei", "pitch"], ["te_cmd", "ls_cmd"], np.zeros((2, 2)), np.eye(2), [[1e-3, 0.0], [0.0, 0.1]],
+                        np.zeros((2, 2)))  # fmt: skip
+    at = closed_loop_eigenvalues(model, K, 100.0, 400.0)
+    assert at.stable and at.on_boundary.sum() == 2 and np.all(np.abs(at.s[at.on_boundary]) < 1e-7)
+
+    def others(q):  # the hand loop's poles but the chain's two (nearest s = 0, exactly 0 unrounded)
+        values = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
+        return values[np.argsort(np.abs(values))[2:]]
+
+    assert np.abs(others(100.0)).min() > 1.0
+    lo, hi = 100.0, 200.0
+    assert others(lo).real.max() < 0 < others(hi).real.max()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if others(mid).real.max() > 0 else (mid, hi)
+    point = closed_loop_flutter_point(model, K, 400.0)
+    assert (point.kind, point.mode) == ("flutter", "pitch"), point
+    assert abs(point.q_psf / lo - 1) < 2e-6
+
+
+def test_on_boundary_takes_a_split_multiple_pole_whose_mean_is_on_it():
+    """A Jordan block at 0 (and a pair of them at ±5j) beside a stable one, in random coordinates,
+    split as rounding splits it: by δ = 1e-8, past the band, the square root of an entry δ² below
+    the block's 1 (rounding of 1e-16 of an entry of 1 splits it by 1e-8). Its members' mean stays on
+    the boundary; a simple pole past the band, or two whose mean is past it too, are not."""
+    rng = np.random.default_rng(3)
+    split = np.array([[0.0, 1.0], [1e-16, 0.0]])
+    pair = np.kron(split, np.eye(2)) + np.kron(np.eye(2), [[0.0, 5.0], [-5.0, 0.0]])  # (at ±5j)
+    stable = np.array([[-3.0, 1.0], [0.0, -3.0]])
+    for chain in (split, pair):
+        J = np.block([[chain, np.zeros((len(chain), 2))], [np.zeros((2, len(chain))), stable]])
+        T = rng.normal(size=J.shape)
+        values = np.linalg.eigvals(np.linalg.solve(T, J @ T))
+        near = np.abs(values.real) < 1e-3
+        assert near.sum() == len(chain) and np.abs(values[near].real).min() > 5e-9  # (each past the band)
+        assert np.array_equal(on_boundary(values, 1e-9), near)
+    assert not on_boundary(np.array([2e-9, -1.0]), 1e-9).any()
+    assert not on_boundary(np.array([5e-8, -1e-8]), 1e-9).any()  # (their mean, 2e-8, is past the band)
 
 
 def test_a_digital_integrator_of_an_accelerometer_random_walks_in_turbulence(model):

@@ -187,3 +187,41 @@ def routh_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             above, row = row, below
     stable &= np.isfinite(last)
     return stable, last, a[..., n - 1].copy()
+
+
+#: Eigenvalues within this distance (1/s) of one another whose mean lies within the marginal band
+#: of the boundary are one defective eigenvalue on it, split by rounding (``on_boundary``).
+DEFECTIVE_SPREAD = 1e-6
+
+
+def on_boundary(values: ArrayLike, marginal: float) -> np.ndarray:
+    """Which eigenvalues (1/s, s-plane; each row of the last axis those of one matrix) lie on the
+    stability boundary as the analyses count it: within ``marginal`` (1/s) of it, or in a cluster
+    within ``DEFECTIVE_SPREAD`` of one another (single linkage) whose mean is within ``marginal`` of
+    it. That is a defective eigenvalue on the boundary (a Jordan chain, integrators in series),
+    which rounding splits into k members on a circle of radius about (eps ‖A‖ c)^(1/k) around it,
+    c the chain's coupling, while their mean keeps the accuracy of a simple eigenvalue (found on a
+    machine that split a chain at s = 0 into ±1.25e-9 1/s, past a band of 1e-9: the loop was
+    called unstable there, and marginally stable on another machine)."""
+    s = np.asarray(values, dtype=complex)
+    with np.errstate(invalid="ignore"):
+        on = np.abs(s.real) <= marginal
+        near = np.isfinite(s) & (np.abs(s.real) <= DEFECTIVE_SPREAD) & ~on
+    rows = s.reshape(-1, s.shape[-1]) if s.ndim else s.reshape(1, 1)
+    flags, candidates = on.reshape(rows.shape), near.reshape(rows.shape)
+    for r in np.flatnonzero(candidates.any(axis=1)):
+        index = np.flatnonzero(candidates[r] | (flags[r] & np.isfinite(rows[r])))
+        if index.size < 2:
+            continue
+        close = np.abs(rows[r, index, None] - rows[r, None, index]) <= DEFECTIVE_SPREAD
+        label = np.arange(index.size)
+        for _ in range(index.size):  # each member takes the least label among its neighbours, to a fixed point
+            new = np.where(close, label[None, :], index.size).min(axis=1)
+            if np.array_equal(new, label):
+                break
+            label = new
+        for k in np.unique(label):
+            members = index[label == k]
+            if members.size > 1 and abs(float(rows[r, members].real.mean())) <= marginal:
+                flags[r, members] = True
+    return flags.reshape(on.shape)

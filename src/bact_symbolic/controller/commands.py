@@ -108,6 +108,8 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     values = result.s
     with np.errstate(invalid="ignore"):
         damping = np.where(np.isfinite(values), modal.damping_ratio(values, cli._marginal()), 1.0)
+    boundary = result.on_boundary  # (a Jordan chain's members, split by rounding past the band, too)
+    damping = np.where(boundary, 0.0, damping)
     # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
     # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review), and s_plane's floor
     # on |z| an s of ln(1e-300)/dt in JSON: there its real part is null (-inf), its z and frequency 0
@@ -129,7 +131,7 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         "damping_ratio": damping,
         "stable": result.stable,
         # poles within the marginal band of the boundary (an exact integrator's): stable to the analyses
-        "marginal_poles": int(np.count_nonzero(np.abs(values.real) <= cli._marginal())),
+        "marginal_poles": int(np.count_nonzero(boundary)),
     }
     if note:
         payload["note"] = note.removeprefix("note: ")
@@ -149,7 +151,8 @@ def eig(args: argparse.Namespace, model: Model) -> int:
         if result.stable and marginal:
             verdict += (
                 f", with {marginal} pole{'s' if marginal > 1 else ''} on the boundary (within {cli._marginal():g} 1/s "
-                "of it, such as an exact integrator's: frf and rms refuse a response that sees it)"
+                "of it, or a multiple pole there split by rounding, such as an exact integrator's or a chain of "
+                "them: frf and rms refuse a response that sees it)"
             )
         lines.append(verdict)
         return "\n".join([*lines, note] if note else lines)

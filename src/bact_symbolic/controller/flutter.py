@@ -56,6 +56,7 @@ from bact_symbolic.analysis.flutter import (
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.modes import assignment, participation_base
 from bact_symbolic.analysis.reach import reached_mask
+from bact_symbolic.analysis.stability import DEFECTIVE_SPREAD, on_boundary
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
 from bact_symbolic.controller.loop import (
@@ -103,7 +104,12 @@ class ClosedLoopEigenvalues:
 
     @property
     def stable(self) -> bool:
-        return bool(np.all(self.s.real < MARGINAL_GROWTH))
+        return bool(np.all((self.s.real < MARGINAL_GROWTH) | self.on_boundary))
+
+    @property
+    def on_boundary(self) -> np.ndarray:
+        """Which poles lie on the stability boundary, as the analyses count it (``stability.on_boundary``)."""
+        return on_boundary(self.s, MARGINAL_GROWTH)
 
 
 #: |z| below this is taken as this in ln(z): a pole at z = 0 (a pure delay) stays finite in the s-plane.
@@ -453,7 +459,11 @@ class LoopGrowth:
         values = _eigvals(closed)
         if self.controller.digital:
             values = s_plane(values, self.controller.dt)
-        growth = np.maximum(values.real.max(axis=-1), self.outside_growth(A, outside))
+        # the poles on the boundary take no part: a chain of integrators' members too, which rounding
+        # splits past the marginal band (found on a machine where that was flutter at 22 psf)
+        split = on_boundary(values, MARGINAL_GROWTH) & (np.abs(values.real) > MARGINAL_GROWTH)
+        inside = np.where(split, -np.inf, values.real).max(axis=-1)
+        growth = np.maximum(inside, self.outside_growth(A, outside))
         return growth - MARGINAL_GROWTH, values
 
     def __call__(self, q) -> np.ndarray:
@@ -574,8 +584,16 @@ class _Prepared:
             plant = growth._coefficient_plant() if controller.digital else None
             matrix = self._matrix if plant is None else lambda q: growth.close_part(*plant(np.asarray(q, dtype=float)))
             self.evaluator = loop_search.LoopEvaluator(matrix, controller.dt, MARGINAL_GROWTH, size=start.size)
-        rate = (s_plane(start, controller.dt) if controller.digital else start).real
-        self.start = start if own < 0 and np.all(np.isfinite(start)) and rate.max() <= MARGINAL_GROWTH else None
+        plane = s_plane(start, controller.dt) if controller.digital else start
+        # a multiple pole on the boundary (a chain of integrators), which rounding splits past the
+        # kernel's shift: the sampled search, whose growth leaves such poles out (``evaluate``)
+        boundary = on_boundary(plane, MARGINAL_GROWTH)
+        multiple = boundary.sum() > 1 and np.any(
+            np.abs(plane[boundary][:, None] - plane[boundary][None, :])[~np.eye(int(boundary.sum()), dtype=bool)]
+            <= DEFECTIVE_SPREAD
+        )
+        stable = own < 0 and np.all(np.isfinite(start)) and plane.real.max() <= MARGINAL_GROWTH
+        self.start = start if stable and not multiple else None
         self._names: tuple[str, ...] | None = None
         self._modes = None
         self._singular: dict[tuple, float | None] = {}

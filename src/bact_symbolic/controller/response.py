@@ -46,6 +46,7 @@ from bact_symbolic.analysis.frequency import (
     rounding_floor,
 )
 from bact_symbolic.analysis.signals import per_degree
+from bact_symbolic.analysis.stability import DEFECTIVE_SPREAD, on_boundary
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
@@ -195,12 +196,14 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
-    with np.errstate(divide="ignore"):  # (every pole at z = 0: growth -inf)
-        growth = np.log(np.abs(values).max()) / loop.dt if loop.digital else values.real.max()
+    with np.errstate(divide="ignore"):  # (a pole at z = 0: growth -inf)
+        s = (np.log(np.abs(values)) + 1j * np.angle(values)) / loop.dt if loop.digital else values
+    boundary = on_boundary(s, MARGINAL_GROWTH)  # (a Jordan chain's members, split by rounding, too)
+    growth = float(s.real[~boundary].max(initial=-np.inf))
     where = f"the closed loop with {controller.source}"
     if growth > MARGINAL_GROWTH:
         raise UnstableLoop(f"{where} is unstable at {q:g} psf, {velocity:g} fps: its response is unbounded")
-    if growth < -MARGINAL_GROWTH:
+    if not boundary.any():
         return loop, None
     # stable to the flutter analyses (within MARGINAL_GROWTH), but a pole on the axis, computed within
     # rounding of it on either side (an exact integrator's came out at -1e-17 1/s on one machine)
@@ -219,15 +222,18 @@ def _seen_system(
     ``marginal`` is raised."""
     if marginal is None:
         return loop.A, B, C
-    if loop.digital:
 
-        def is_stable(value: complex) -> bool:
-            return math.log(max(abs(value), 1e-300)) / loop.dt < -MARGINAL_GROWTH
+    def plane(value: complex) -> complex:  # (the s-plane: growth in 1/s)
+        return (
+            complex(math.log(max(abs(value), 1e-300)) / loop.dt, np.angle(value) / loop.dt) if loop.digital else value
+        )
 
-    else:
+    values = np.array([plane(v) for v in np.linalg.eigvals(loop.A)])
+    boundary = values[on_boundary(values, MARGINAL_GROWTH)]
 
-        def is_stable(value: complex) -> bool:
-            return value.real < -MARGINAL_GROWTH
+    def is_stable(value: complex) -> bool:  # (a member of a split Jordan chain is not, wherever the sort puts it)
+        s = plane(value)
+        return s.real < -MARGINAL_GROWTH and not np.any(np.abs(boundary - s) <= DEFECTIVE_SPREAD)
 
     moved = _without_hidden_marginal(loop.A, B, C, is_stable, 0.0 if loop.digital else None)
     if moved is None:
@@ -262,7 +268,10 @@ def _without_hidden_marginal(
     from scipy.linalg import schur, solve_sylvester
 
     n = A.shape[0]
-    T, Z, m = schur(A, output="real", sort=lambda re, im: not is_stable(complex(re, im)))
+    try:
+        T, Z, m = schur(A, output="real", sort=lambda re, im: not is_stable(complex(re, im)))
+    except np.linalg.LinAlgError:  # the reordering moved an eigenvalue across the test (found by fuzzing)
+        return None
     if m == 0:
         return A
     if m == n:
