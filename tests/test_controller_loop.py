@@ -22,6 +22,7 @@ from bact_symbolic.controller.flutter import (
     closed_loop_vg_data,
 )
 from bact_symbolic.controller.loop import close_loop
+from bact_symbolic.controller.margins import margins
 from bact_symbolic.controller.response import closed_loop_frequency_response, closed_loop_rms
 from bact_symbolic.errors import InputError
 
@@ -472,6 +473,7 @@ def test_a_chain_of_integrators_on_the_boundary_is_not_flutter(model, paper_para
     point = closed_loop_flutter_point(model, K, 400.0)
     assert (point.kind, point.mode) == ("flutter", "pitch"), point
     assert abs(point.q_psf / lo - 1) < 2e-6
+    assert margins(model, K, 100.0, 400.0).stable  # (it said "unstable as it is")
 
 
 def test_on_boundary_takes_a_split_multiple_pole_whose_mean_is_on_it():
