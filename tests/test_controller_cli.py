@@ -457,6 +457,35 @@ def test_margins_note_a_loop_on_a_surface_that_moves_nothing_the_controller_read
     assert "note" not in bact_json("margins", "--controller", EXAMPLE_FILE, "--q-psf", "170")
 
 
+def test_flutter_gives_the_ranges_where_the_loop_is_stable_again(tmp_path, paper_parameters, model):
+    """A digital integrator of TEI flutters from 16.8 psf and is stable again in a band higher up;
+    only the first instability was said (found by review). Each range ends where the hand
+    closure's stability changes (0.1 % inside stable, outside not; its growth within the analyses'
+    marginal band of 1e-9 1/s counts as stable: the integrator's own pole stays at z = 1, where
+    TEI's sampled zero cancels it)."""
+    path = tmp_path / "integrator.toml"
+    path.write_text('[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = [[1.0]]\nB = [[1.0]]\nC = [[0.01]]\n'
+                    "D = [[0.0]]\ndt = 0.01\n")  # fmt: skip
+    data = bact_json("flutter", "--controller", str(path))
+    ranges = data["stable_ranges_psf"]
+    assert len(ranges) == 2 and ranges[0] == [0.0, data["q_psf"]] and ranges[1][0] > 2 * data["q_psf"]
+    K = load_controller(path, model)
+
+    def stable(q):
+        return hand_closure.growth(paper_parameters, q, 400.0, K) < 1e-9
+
+    for low, high in ranges:
+        inside = [(low + high) / 2, high * (1 - 1e-3)] + ([low * (1 + 1e-3)] if low else [])
+        assert all(stable(q) for q in inside)
+        outside = [high * (1 + 1e-3)] + ([low * (1 - 1e-3)] if low else [])
+        assert not any(stable(q) for q in outside)
+    text = bact("flutter", "--controller", str(path)).stdout.splitlines()
+    assert text[2] == f"  stable again from {ranges[1][0]:.6g} to {ranges[1][1]:.6g} psf"
+    assert bact_json("flutter", "--controller", EXAMPLE_FILE)["stable_ranges_psf"] == [
+        [0.0, bact_json("flutter", "--controller", EXAMPLE_FILE)["q_psf"]]
+    ]
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

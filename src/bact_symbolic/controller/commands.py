@@ -47,7 +47,7 @@ def controller_from(args: argparse.Namespace, model: Model) -> Controller:
 
 def flutter(args: argparse.Namespace, model: Model) -> int:
     """``bact flutter --controller FILE``: the closed-loop flutter point (boundary over speed)."""
-    from bact_symbolic.controller.flutter import closed_loop_flutter_boundary
+    from bact_symbolic.controller.flutter import closed_loop_flutter_boundary, closed_loop_stable_ranges
 
     cli = _cli()
     controller = controller_from(args, model)
@@ -57,7 +57,11 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
     points = args.points
     progress = cli._progress(args) and velocities.size > 1
     boundary = closed_loop_flutter_boundary(model, controller, velocities, q_max, points, progress=progress)
-    rows = [p.as_dict() | {"mach": mach} for p in boundary.points]
+    ranges = [closed_loop_stable_ranges(model, controller, p, points) for p in boundary.points]
+    rows = [
+        p.as_dict() | {"mach": mach, "stable_ranges_psf": [list(r) for r in stable]}
+        for p, stable in zip(boundary.points, ranges, strict=True)
+    ]
     if len(rows) == 1:
         payload = rows[0] | {"note": cli.MACH_NOTE}
     else:
@@ -65,11 +69,25 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
 
     def text() -> str:
         lines = [f"closed loop with {controller.source}{_digital_note(controller)}:"]
-        lines += [cli.flutter_line(p, mach) for p in boundary.points]
+        for p, stable in zip(boundary.points, ranges, strict=True):
+            lines += [cli.flutter_line(p, mach), *stable_range_lines(p, stable)]
         return "\n".join([*lines, f"note: {cli.MACH_NOTE}"])
 
     cli._emit(args, payload, text)
     return 0
+
+
+def stable_range_lines(point, ranges: Sequence[tuple[float, float]]) -> list[str]:
+    """The stable ranges of q̄ besides the one up to the flutter point, as text (none if there are none)."""
+    later = [r for r in ranges if r[0] > 0]
+    again = "again " if point.q_psf > 0 else ""
+    lines = []
+    for low, high in later:
+        end = f"{high:.6g} psf"
+        if high >= point.q_max_psf * (1 - 1e-6):
+            end = f"the end of the range, {point.q_max_psf:g} psf"
+        lines.append(f"  stable {again}from {low:.6g} to {end}")
+    return lines
 
 
 #: What the response of a digital loop is (``frf --controller`` with ``dt > 0``).
@@ -524,19 +542,28 @@ def design(args: argparse.Namespace, model: Model) -> int:
             for fraction, r in evaluation.rms.items()
         ],
     }
+    from bact_symbolic.controller.flutter import closed_loop_stable_ranges
+
+    ranges = closed_loop_stable_ranges(model, result.controller, evaluation.flutter)
+    payload["closed_loop_stable_ranges_psf"] = [list(r) for r in ranges]
     note = open_loops_note(model, result.controller, velocity)
     if note:  # (found by review: margins said so, design did not)
         payload["note"] = note
     cli._emit(
         args,
         payload,
-        lambda: "\n".join([*design_lines(model, result, evaluation, out), *([f"note: {note}"] if note else [])]),
+        lambda: "\n".join(
+            [*design_lines(model, result, evaluation, out, ranges), *([f"note: {note}"] if note else [])]
+        ),
     )
     return 0
 
 
-def design_lines(model: Model, result: LqgDesign, evaluation: DesignEvaluation, out: Path) -> list[str]:
-    """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter, RMS."""
+def design_lines(
+    model: Model, result: LqgDesign, evaluation: DesignEvaluation, out: Path, ranges: Sequence = ()
+) -> list[str]:
+    """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter (and the
+    loop's ``ranges`` of stability beyond it, ``closed_loop_stable_ranges``), RMS."""
     from bact_symbolic.analysis.modes import mode_label
     from bact_symbolic.controller.loop import surface_states
 
@@ -559,6 +586,7 @@ def design_lines(model: Model, result: LqgDesign, evaluation: DesignEvaluation, 
         )
     else:
         lines.append(f"closed loop: {point.kind} up to {point.q_max_psf:g} psf")
+    lines += stable_range_lines(point, ranges)
     motion = [name for surface in result.surfaces for name in surface_states(model).get(surface, ())]
     for fraction, r in evaluation.rms.items():
         where = f"{fraction:g} q_f = {fraction * q_f:.5g} psf"

@@ -820,6 +820,54 @@ def _eigenvectors(matrix: np.ndarray, value: complex) -> tuple[np.ndarray, np.nd
     return rights[:, k], lefts[:, k].conj()
 
 
+def closed_loop_stable_ranges(
+    model: Model, controller: Controller, point: ClosedLoopFlutterPoint, points: int = 201, rtol: float = 1e-6
+) -> tuple[tuple[float, float], ...]:
+    """The q̄ ranges (psf) of [0, q_max] in which the closed loop is stable at the speed of
+    ``point`` (its ``closed_loop_flutter_point``): up to that point, and any above it where the loop
+    is stable again (a loop unstable wind-off may be stable higher up, and a stable one turn
+    unstable in a band only; found by review: the first instability was all any command said).
+    Above the point, the growth rate is sampled on the grid of ``points`` (a band narrower than
+    a step may be missed) and each change of sign refined by Brent's method to ``rtol``; the
+    ranges end at the plant's mass singularity, past which the model is not valid."""
+    from bact_symbolic.analysis.solvers import brent_root
+
+    q_max, velocity = float(point.q_max_psf), float(point.velocity_fps)
+    if point.kind == "none":
+        return ((0.0, q_max),)
+    ranges = [(0.0, float(point.q_psf))] if point.q_psf > 0 else []
+    if point.kind not in ("flutter", "divergence"):
+        return tuple(ranges)
+    grid = np.linspace(0.0, q_max, int(points))
+    singular = mass_singularity(model, grid, velocity, rtol)
+    top = q_max if singular is None else float(singular)
+    growth = _prepared(model, controller, velocity).growth
+    start = float(point.q_psf) * (1 + 2 * rtol)
+    above = grid[(grid > start) & (grid < top)]
+    x = np.concatenate([[start], above, [top * (1 - 2 * rtol)] if top > start else []])
+    if x.size < 2:
+        return tuple(ranges)
+    g = np.asarray(growth(x), dtype=float)
+    g[0] = max(g[0], np.finfo(float).tiny)  # (just past the point the loop is unstable, whatever its rounding)
+
+    def scalar(q: float) -> float:
+        return float(np.asarray(growth(np.array([q])))[0])
+
+    stable, begin = False, None
+    for k in range(1, x.size):
+        if (g[k] <= 0) == stable:
+            continue
+        edge = brent_root(scalar, float(x[k - 1]), float(x[k]), xtol=rtol * float(x[k]), rtol=rtol)
+        if stable:
+            ranges.append((begin, edge))
+        else:
+            begin = edge
+        stable = not stable
+    if stable:
+        ranges.append((begin, top))
+    return tuple(ranges)
+
+
 def closed_loop_flutter_boundary(
     model: Model,
     controller: Controller,
