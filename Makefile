@@ -5,6 +5,14 @@
 
 PYTHON ?= python3
 VENV ?= .venv
+# OpenBLAS picks its kernels by processor at run time (AVX-512 ones on some, AVX2 on others), and
+# their roundings differ in the last bits: enough to move a root-locus branch through a double
+# root and change the committed figures' bytes. The report and the tests pin the AVX2 kernels,
+# which every x86-64 processor of the last decade runs (found: a figure derived on another
+# processor differed from the committed one).
+ifeq ($(shell uname -m),x86_64)
+export OPENBLAS_CORETYPE ?= Haswell
+endif
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 

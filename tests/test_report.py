@@ -37,7 +37,21 @@ def test_report_sources_match_derivation(files):
     """Fails with a diff when generated/report/ is not what the derivation
     and the model give; `make derive` updates it."""
     diff = build.output_drift(files, REPORT_DIR)
-    assert not diff, "generated/report/ is out of date; run `make derive`:\n" + diff
+    assert not diff, f"generated/report/ is out of date; run `make derive`{_kernels()}:\n" + diff
+
+
+def _kernels() -> str:
+    """Where the tests run without make's pinned OpenBLAS kernels, which the committed figures were
+    derived with (the Makefile: their roundings differ by processor), a note saying so."""
+    import threadpoolctl
+
+    picked = {
+        info.get("architecture") for info in threadpoolctl.threadpool_info() if info.get("internal_api") == "openblas"
+    }
+    if picked <= {"Haswell", None}:
+        return ""
+    kernels = ", ".join(sorted(map(str, picked)))
+    return f" (OpenBLAS runs its {kernels} kernels here: run through make, which pins Haswell's)"
 
 
 def test_report_rendering_is_deterministic(files):

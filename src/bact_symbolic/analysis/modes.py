@@ -256,7 +256,12 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
 
     Row k+1 is matched to a linear prediction from rows k−1, k (the previous
     row alone at the start) by the Hungarian algorithm on the distance, so the
-    order LAPACK happens to return and mode crossings do not switch modes."""
+    order LAPACK happens to return and mode crossings do not switch modes.
+    Distances within ``TIE_TOLERANCE`` of the row's scale are ties, broken the
+    same way on every machine: two real roots that meet and leave as a pair
+    are equally far from both members, and the order LAPACK returned them in
+    (or a rounding of 1e-16) chose which took the upper one (found by the
+    report's root-locus figure, whose bytes differed on another processor)."""
     values = np.array(eigenvalues, dtype=complex)
     if values.ndim != 2:
         raise InputError(f"eigenvalues must be (n_steps, n), got shape {values.shape}")
@@ -265,11 +270,22 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
+    n = values.shape[1]
+    order_bias = np.outer(np.arange(n), np.arange(n)) / (10.0 * max(n, 1) ** 2)  # (< 1/10 of a grid step in all)
     for k in steps:
         predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
-        cost = np.abs(predicted[:, None] - values[k][None, :])
-        values[k] = values[k][assignment(cost)]
+        candidates = values[k][np.lexsort((-values[k].imag, values[k].real))]  # (by real part, upper member first)
+        cost = np.abs(predicted[:, None] - candidates[None, :])
+        finite = np.abs(candidates[np.isfinite(candidates)])
+        grid = TIE_TOLERANCE * max(float(finite.max(initial=0.0)), 1.0)
+        with np.errstate(invalid="ignore"):
+            cost = np.where(np.isfinite(cost), (np.round(cost / grid) + order_bias) * grid, cost)
+        values[k] = candidates[assignment(cost)]
     return values
+
+
+#: ``track_modes``: distances within this fraction of a row's largest eigenvalue are ties.
+TIE_TOLERANCE = 1e-9
 
 
 def assignment(cost: np.ndarray) -> np.ndarray:
