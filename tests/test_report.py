@@ -4,6 +4,7 @@ log is clean, its text carries every section and the key numbers, and the
 committed PDF is what the build gives, byte for byte."""
 
 import hashlib
+import os
 import re
 import shutil
 import subprocess
@@ -293,9 +294,9 @@ def test_wheel_carries_templates_and_report(tmp_path):
         assert not build.output_drift(files, build.default_output_dir())
         """
     )
-    subprocess.run(
-        [sys.executable, "-c", code], check=True, cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}
-    )
+    pinned = {name: value for name, value in os.environ.items() if name.startswith("OPENBLAS_")}  # (the Makefile's)
+    env = {"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin", **pinned}
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path, env=env)
 
 
 def test_overridden_values_are_marked(files):
