@@ -12,13 +12,14 @@ from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov, solve_
 import controllers
 import hand_closure
 import hand_reference
-from bact_symbolic.analysis.stability import on_boundary
+from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.controller.file import load_controller, make_controller
 from bact_symbolic.controller.flutter import (
     closed_loop_eigenvalues,
     closed_loop_flutter_boundary,
     closed_loop_flutter_point,
     closed_loop_root_locus,
+    closed_loop_stable_ranges,
     closed_loop_vg_data,
 )
 from bact_symbolic.controller.loop import close_loop
@@ -476,6 +477,33 @@ def test_a_chain_of_integrators_on_the_boundary_is_not_flutter(model, paper_para
     assert margins(model, K, 100.0, 400.0).stable  # (it said "unstable as it is")
 
 
+@pytest.mark.parametrize("gain", [1.0, 3.0, 10.0])
+def test_a_hidden_double_integrator_is_on_the_boundary_to_every_analysis(model, paper_parameters, gain):
+    """A double integrator of TEI (found by review): TEI's double zero hides it, so its two poles stay
+    at s = 0 at every q̄, split by rounding by up to 1e-6 1/s and more with the gain (past a fixed
+    spread of 1e-6, a chain of gain 1 was unstable to frf and rms while eig called it stable, and its
+    flutter point a divergence of the controller). The flutter point and its stable range are the hand
+    closure's with the chain's two poles left out; eig, rms and margins call the loop stable below it."""
+    K = make_controller(["tei"], ["te_cmd"], [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[gain, 0.0]], [[0.0]])
+
+    def others(q):  # the hand loop's poles but the chain's two (nearest s = 0, exactly 0 unrounded)
+        values = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
+        return values[np.argsort(np.abs(values))[2:]]
+
+    lo, hi = 100.0, 200.0
+    assert others(lo).real.max() < 0 < others(hi).real.max()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if others(mid).real.max() > 0 else (mid, hi)
+    point = closed_loop_flutter_point(model, K, 400.0)
+    assert (point.kind, point.mode) == ("flutter", "pitch"), point
+    assert abs(point.q_psf / lo - 1) < 2e-6
+    assert closed_loop_stable_ranges(model, K, point) == ((0.0, point.q_psf),)
+    for q in (15.0, 100.0):
+        assert closed_loop_eigenvalues(model, K, q, 400.0).stable and margins(model, K, q, 400.0).stable
+        assert closed_loop_rms(model, K, q, 400.0)["tei"] > 0
+
+
 def test_on_boundary_takes_a_split_multiple_pole_whose_mean_is_on_it():
     """A Jordan block at 0 (and a pair of them at ±5j) beside a stable one, in random coordinates,
     split as rounding splits it: by δ = 1e-8, past the band, the square root of an entry δ² below
@@ -492,6 +520,11 @@ def test_on_boundary_takes_a_split_multiple_pole_whose_mean_is_on_it():
         near = np.abs(values.real) < 1e-3
         assert near.sum() == len(chain) and np.abs(values[near].real).min() > 5e-9  # (each past the band)
         assert np.array_equal(on_boundary(values, 1e-9), near)
+    # beside another candidate pair far from it (the wing's, crossing the axis): clusters are by distance
+    # (found by review: an indexing slip put every candidate in one cluster, whose mean was past the band)
+    near_flutter = np.array([-92.6 - 137.0j, -92.6 + 137.0j, -5.836e-07, 5.836e-07, 3.0e-05 - 26.2j, 3.0e-05 + 26.2j])
+    assert split_spread(near_flutter) > 3.0e-05  # (the wing's pair is a candidate too)
+    assert on_boundary(near_flutter, 1e-9).tolist() == [False, False, True, True, False, False]
     assert not on_boundary(np.array([2e-9, -1.0]), 1e-9).any()
     assert not on_boundary(np.array([5e-8, -1e-8]), 1e-9).any()  # (their mean, 2e-8, is past the band)
 

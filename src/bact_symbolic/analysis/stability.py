@@ -190,30 +190,42 @@ def routh_margins(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 #: Eigenvalues within this distance (1/s) of one another whose mean lies within the marginal band
-#: of the boundary are one defective eigenvalue on it, split by rounding (``on_boundary``).
+#: of the boundary are one defective eigenvalue on it, split by rounding (``on_boundary``), at least;
+#: and at most ``SPLIT_ROUNDINGS`` √eps times the scale of the eigenvalues.
 DEFECTIVE_SPREAD = 1e-6
+SPLIT_ROUNDINGS = 16.0
 
 
-def on_boundary(values: ArrayLike, marginal: float) -> np.ndarray:
+def on_boundary(values: ArrayLike, marginal: float, scale: float | None = None) -> np.ndarray:
     """Which eigenvalues (1/s, s-plane; each row of the last axis those of one matrix) lie on the
     stability boundary as the analyses count it: within ``marginal`` (1/s) of it, or in a cluster
-    within ``DEFECTIVE_SPREAD`` of one another (single linkage) whose mean is within ``marginal`` of
+    within the split spread of one another (single linkage) whose mean is within ``marginal`` of
     it. That is a defective eigenvalue on the boundary (a Jordan chain, integrators in series),
-    which rounding splits into k members on a circle of radius about (eps ‖A‖ c)^(1/k) around it,
-    c the chain's coupling, while their mean keeps the accuracy of a simple eigenvalue (found on a
-    machine that split a chain at s = 0 into ±1.25e-9 1/s, past a band of 1e-9: the loop was
-    called unstable there, and marginally stable on another machine)."""
+    which rounding splits into k members on a circle of radius up to about √(eps ‖A‖ c) around
+    it for k = 2 (c, the chain's coupling, at most ‖A‖), while their mean keeps the accuracy of a
+    simple eigenvalue (found on a machine that split a chain at s = 0 into ±1.25e-9 1/s, past a
+    band of 1e-9: the loop was called unstable there, and marginally stable on another machine;
+    and by review, a chain of gain 1 split at ±1e-6). The spread is ``SPLIT_ROUNDINGS`` √eps
+    times ``scale`` (1/s: the row's largest finite |eigenvalue| by default; π/dt for a digital
+    loop's, whose z-plane split of √eps is √eps/dt in s), and at least ``DEFECTIVE_SPREAD``."""
     s = np.asarray(values, dtype=complex)
     with np.errstate(invalid="ignore"):
         on = np.abs(s.real) <= marginal
-        near = np.isfinite(s) & (np.abs(s.real) <= DEFECTIVE_SPREAD) & ~on
+    if s.size == 0:
+        return on
     rows = s.reshape(-1, s.shape[-1]) if s.ndim else s.reshape(1, 1)
-    flags, candidates = on.reshape(rows.shape), near.reshape(rows.shape)
+    flags = on.reshape(rows.shape)
+    finite = np.isfinite(rows)
+    size = np.where(finite, np.abs(rows), 0.0).max(axis=1) if scale is None else np.full(rows.shape[0], float(scale))
+    spread = np.maximum(DEFECTIVE_SPREAD, SPLIT_ROUNDINGS * np.sqrt(np.finfo(float).eps) * size)
+    with np.errstate(invalid="ignore"):
+        candidates = finite & (np.abs(rows.real) <= spread[:, None]) & ~flags
     for r in np.flatnonzero(candidates.any(axis=1)):
-        index = np.flatnonzero(candidates[r] | (flags[r] & np.isfinite(rows[r])))
+        index = np.flatnonzero(candidates[r] | (flags[r] & finite[r]))
         if index.size < 2:
             continue
-        close = np.abs(rows[r, index, None] - rows[r, None, index]) <= DEFECTIVE_SPREAD
+        members = rows[r, index]
+        close = np.abs(members[:, None] - members[None, :]) <= spread[r]
         label = np.arange(index.size)
         for _ in range(index.size):  # each member takes the least label among its neighbours, to a fixed point
             new = np.where(close, label[None, :], index.size).min(axis=1)
@@ -225,3 +237,11 @@ def on_boundary(values: ArrayLike, marginal: float) -> np.ndarray:
             if members.size > 1 and abs(float(rows[r, members].real.mean())) <= marginal:
                 flags[r, members] = True
     return flags.reshape(on.shape)
+
+
+def split_spread(values: ArrayLike, scale: float | None = None) -> float:
+    """The spread within which ``on_boundary`` takes eigenvalues ``values`` (1/s, one matrix's)
+    as the members of one split pole, with its ``scale``."""
+    s = np.asarray(values, dtype=complex).reshape(-1)
+    size = float(np.abs(s[np.isfinite(s)]).max(initial=0.0)) if scale is None else float(scale)
+    return max(DEFECTIVE_SPREAD, SPLIT_ROUNDINGS * float(np.sqrt(np.finfo(float).eps)) * size)

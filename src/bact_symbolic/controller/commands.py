@@ -25,6 +25,7 @@ from bact_symbolic.errors import InputError, ModelAnswerError
 if TYPE_CHECKING:
     import argparse
 
+    from bact_symbolic.analysis.flutter import FlutterPoint
     from bact_symbolic.controller.design import DesignEvaluation, LqgDesign
     from bact_symbolic.controller.margins import Margins
     from bact_symbolic.controller.response import ClosedLoopRms
@@ -77,7 +78,7 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
     return 0
 
 
-def stable_range_lines(point, ranges: Sequence[tuple[float, float]]) -> list[str]:
+def stable_range_lines(point: FlutterPoint, ranges: Sequence[tuple[float, float]]) -> list[str]:
     """The stable ranges of q̄ besides the one up to the flutter point, as text (none if there are none)."""
     later = [r for r in ranges if r[0] > 0]
     again = "again " if point.q_psf > 0 else ""

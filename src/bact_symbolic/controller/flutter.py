@@ -56,7 +56,7 @@ from bact_symbolic.analysis.flutter import (
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.modes import assignment, participation_base
 from bact_symbolic.analysis.reach import reached_mask
-from bact_symbolic.analysis.stability import DEFECTIVE_SPREAD, on_boundary
+from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
 from bact_symbolic.controller.loop import (
@@ -64,6 +64,7 @@ from bact_symbolic.controller.loop import (
     close_arrays,
     controller_state_names,
     delayed,
+    digital_scale,
     surface_states,
     zoh,
 )
@@ -109,7 +110,7 @@ class ClosedLoopEigenvalues:
     @property
     def on_boundary(self) -> np.ndarray:
         """Which poles lie on the stability boundary, as the analyses count it (``stability.on_boundary``)."""
-        return on_boundary(self.s, MARGINAL_GROWTH)
+        return on_boundary(self.s, MARGINAL_GROWTH, digital_scale(self.sample_period_s))
 
 
 #: |z| below this is taken as this in ln(z): a pole at z = 0 (a pure delay) stays finite in the s-plane.
@@ -461,7 +462,8 @@ class LoopGrowth:
             values = s_plane(values, self.controller.dt)
         # the poles on the boundary take no part: a chain of integrators' members too, which rounding
         # splits past the marginal band (found on a machine where that was flutter at 22 psf)
-        split = on_boundary(values, MARGINAL_GROWTH) & (np.abs(values.real) > MARGINAL_GROWTH)
+        split = on_boundary(values, MARGINAL_GROWTH, digital_scale(self.controller.dt))
+        split &= np.abs(values.real) > MARGINAL_GROWTH
         inside = np.where(split, -np.inf, values.real).max(axis=-1)
         growth = np.maximum(inside, self.outside_growth(A, outside))
         return growth - MARGINAL_GROWTH, values
@@ -587,11 +589,11 @@ class _Prepared:
         plane = s_plane(start, controller.dt) if controller.digital else start
         # a multiple pole on the boundary (a chain of integrators), which rounding splits past the
         # kernel's shift: the sampled search, whose growth leaves such poles out (``evaluate``)
-        boundary = on_boundary(plane, MARGINAL_GROWTH)
-        multiple = boundary.sum() > 1 and np.any(
-            np.abs(plane[boundary][:, None] - plane[boundary][None, :])[~np.eye(int(boundary.sum()), dtype=bool)]
-            <= DEFECTIVE_SPREAD
-        )
+        scale = digital_scale(controller.dt)
+        boundary = on_boundary(plane, MARGINAL_GROWTH, scale)
+        members = plane[boundary]
+        apart = np.abs(members[:, None] - members[None, :])[~np.eye(members.size, dtype=bool)]
+        multiple = members.size > 1 and bool(np.any(apart <= split_spread(plane, scale)))
         stable = own < 0 and np.all(np.isfinite(start)) and plane.real.max() <= MARGINAL_GROWTH
         self.start = start if stable and not multiple else None
         self._names: tuple[str, ...] | None = None
@@ -716,7 +718,10 @@ def _critical_pole(
     rows = [closing, scan.eigenvalues[below][1:], growth.eigenvalues(np.array([past]))]
     last = track_modes(np.concatenate(rows, axis=0))[-1]
     scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
-    index = int(np.argmax(last.real + 1e-12 * scale * np.sign(last.imag)))  # the upper member of a pair
+    # (a chain of integrators' poles, split past the marginal band, are not the crossing one: found by review)
+    split = on_boundary(last, MARGINAL_GROWTH, digital_scale(dt)) & (np.abs(last.real) > MARGINAL_GROWTH)
+    key = np.where(split, -np.inf, last.real + 1e-12 * scale * np.sign(last.imag))
+    index = int(np.argmax(key))  # the upper member of a pair
     eigenvalue = complex(last[index])
     mode = _participation_name(growth, past, eigenvalue, names[index])
     if float(growth.outside_growth(A, outside)) > eigenvalue.real:  # a plant pole the loop does not reach
@@ -848,16 +853,20 @@ def closed_loop_stable_ranges(
     if x.size < 2:
         return tuple(ranges)
     g = np.asarray(growth(x), dtype=float)
-    g[0] = max(g[0], np.finfo(float).tiny)  # (just past the point the loop is unstable, whatever its rounding)
 
     def scalar(q: float) -> float:
         return float(np.asarray(growth(np.array([q])))[0])
 
-    stable, begin = False, None
+    # (found by review: where the search's point and this growth disagree, a rounding's flicker,
+    # Brent was handed an interval without a change of sign; each change is confirmed first)
+    stable = scalar(float(x[0])) <= 0
+    begin = float(x[0]) if stable else None
     for k in range(1, x.size):
         if (g[k] <= 0) == stable:
             continue
-        edge = brent_root(scalar, float(x[k - 1]), float(x[k]), xtol=rtol * float(x[k]), rtol=rtol)
+        a, b = float(x[k - 1]), float(x[k])
+        # (where the batch and the single evaluation differ by rounding, the sample decides)
+        edge = brent_root(scalar, a, b, xtol=rtol * b, rtol=rtol) if (scalar(a) <= 0) != (scalar(b) <= 0) else b
         if stable:
             ranges.append((begin, edge))
         else:
@@ -865,7 +874,13 @@ def closed_loop_stable_ranges(
         stable = not stable
     if stable:
         ranges.append((begin, top))
-    return tuple(ranges)
+    merged: list[tuple[float, float]] = []
+    for low, high in ranges:  # (ranges that touch within the tolerance are one)
+        if merged and low <= merged[-1][1] * (1 + 4 * rtol):
+            merged[-1] = (merged[-1][0], max(high, merged[-1][1]))
+        elif high > low:
+            merged.append((low, high))
+    return tuple(merged)
 
 
 def closed_loop_flutter_boundary(

@@ -31,6 +31,7 @@ driven input (the plant input's name), and the surface deflections and rates
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -68,6 +69,12 @@ class ClosedLoop:
     @property
     def digital(self) -> bool:
         return self.dt > 0
+
+
+def digital_scale(dt: float) -> float | None:
+    """The scale of a digital loop's s-plane poles for ``stability.on_boundary``: π/dt (None when
+    continuous: the largest pole's); its poles at z = 0 lie far beyond, at ln(1e-300)/dt."""
+    return math.pi / dt if dt > 0 else None
 
 
 def delayed(controller: Controller) -> Controller:

@@ -46,10 +46,10 @@ from bact_symbolic.analysis.frequency import (
     rounding_floor,
 )
 from bact_symbolic.analysis.signals import per_degree
-from bact_symbolic.analysis.stability import DEFECTIVE_SPREAD, on_boundary
+from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
-from bact_symbolic.controller.loop import ClosedLoop, close_loop, surface_states
+from bact_symbolic.controller.loop import ClosedLoop, close_loop, digital_scale, surface_states
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
@@ -198,7 +198,7 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     values = np.linalg.eigvals(loop.A)
     with np.errstate(divide="ignore"):  # (a pole at z = 0: growth -inf)
         s = (np.log(np.abs(values)) + 1j * np.angle(values)) / loop.dt if loop.digital else values
-    boundary = on_boundary(s, MARGINAL_GROWTH)  # (a Jordan chain's members, split by rounding, too)
+    boundary = on_boundary(s, MARGINAL_GROWTH, digital_scale(loop.dt))  # (a Jordan chain's members, split, too)
     growth = float(s.real[~boundary].max(initial=-np.inf))
     where = f"the closed loop with {controller.source}"
     if growth > MARGINAL_GROWTH:
@@ -229,11 +229,12 @@ def _seen_system(
         )
 
     values = np.array([plane(v) for v in np.linalg.eigvals(loop.A)])
-    boundary = values[on_boundary(values, MARGINAL_GROWTH)]
+    scale = digital_scale(loop.dt)
+    boundary, spread = values[on_boundary(values, MARGINAL_GROWTH, scale)], split_spread(values, scale)
 
     def is_stable(value: complex) -> bool:  # (a member of a split Jordan chain is not, wherever the sort puts it)
         s = plane(value)
-        return s.real < -MARGINAL_GROWTH and not np.any(np.abs(boundary - s) <= DEFECTIVE_SPREAD)
+        return s.real < -MARGINAL_GROWTH and not np.any(np.abs(boundary - s) <= spread)
 
     moved = _without_hidden_marginal(loop.A, B, C, is_stable, 0.0 if loop.digital else None)
     if moved is None:
