@@ -271,15 +271,20 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
 
         steps = tqdm(steps, desc="tracking modes", unit="step", leave=False)
     n = values.shape[1]
-    order_bias = np.outer(np.arange(n), np.arange(n)) / (10.0 * max(n, 1) ** 2)  # (< 1/10 of a grid step in all)
+    # the bias breaks ties the same way on every machine; summed over any assignment it stays below
+    # a tenth of the finest grid step, so it never outweighs a distance (found by review: i j/n² did for n > 60)
+    order_bias = np.outer(np.arange(n), np.arange(n)) / (10.0 * max(n, 1) ** 3)
     for k in steps:
         predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
         candidates = values[k][np.lexsort((-values[k].imag, values[k].real))]  # (by real part, upper member first)
         cost = np.abs(predicted[:, None] - candidates[None, :])
-        finite = np.abs(candidates[np.isfinite(candidates)])
-        grid = TIE_TOLERANCE * max(float(finite.max(initial=0.0)), 1.0)
+        # each root's ties on the scale of its own prediction (found by review: a digital pole at z = 0,
+        # s = ln(1e-300)/dt, made one grid for all so coarse that nearby branches swapped)
         with np.errstate(invalid="ignore"):
-            cost = np.where(np.isfinite(cost), (np.round(cost / grid) + order_bias) * grid, cost)
+            grid = TIE_TOLERANCE * np.maximum(np.where(np.isfinite(predicted), np.abs(predicted), 0.0), 1.0)
+            finest = float(grid.min(initial=TIE_TOLERANCE))
+            quantized = np.round(cost / grid[:, None]) * grid[:, None] + order_bias * finest
+            cost = np.where(np.isfinite(cost), quantized, cost)
         values[k] = candidates[assignment(cost)]
     return values
 
