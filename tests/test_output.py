@@ -187,11 +187,22 @@ def test_plot_out_rules(tmp_path, capsys):
     assert cli.main(["plot", "vg", "--out", str(out), "--points", "50"]) == 0
     assert entries(out) == [MARKER, "bode.pdf", "bode.png", "vg.pdf", "vg.png"]
     assert (out / "bode.png").read_bytes() == bode
-    assert (out / MARKER).read_text().splitlines() == ["bact plot", "bode.pdf", "bode.png", "vg.pdf", "vg.png"]
+    owners = ["bact plot", "bode.pdf\tbact plot bode", "bode.png\tbact plot bode", "vg.pdf\tbact plot vg"]
+    assert (out / MARKER).read_text().splitlines() == [*owners, "vg.png\tbact plot vg"]
     assert cli.main(["plot", "bode", "--out", str(out), "--points", "50"]) == 0  # and the kinds take turns
     assert (
         entries(out) == [MARKER, "bode.pdf", "bode.png", "vg.pdf", "vg.png"] and (out / "bode.png").read_bytes() != bode
     )
+    # a kind's own earlier files go, as from a folder of its own; a marker line naming a path outside
+    # the folder is no entry of it (found by review: both were kept, the second with a traceback)
+    (out / "bode-old.png").write_text("stale")
+    (tmp_path / "outside.txt").write_text("mine")
+    marker = (out / MARKER).read_text() + "bode-old.png\tbact plot bode\n../outside.txt\tbact plot vg\n"
+    (out / MARKER).write_text(marker)
+    assert cli.main(["plot", "bode", "--out", str(out), "--points", "50"]) == 0
+    assert entries(out) == [MARKER, "bode.pdf", "bode.png", "vg.pdf", "vg.png"]
+    assert (tmp_path / "outside.txt").read_text() == "mine"
+    (tmp_path / "outside.txt").unlink()
     capsys.readouterr()
     other = tmp_path / "other"
     other.mkdir()

@@ -213,13 +213,27 @@ def marked_command(folder: Path) -> str | None:
 
 def _marker(folder: Path) -> tuple[str | None, list[str]]:
     """The command that wrote ``folder`` and the entries it wrote there (the marker's other lines)."""
+    command, owners = _owners(folder)
+    return command, list(owners)
+
+
+def _owners(folder: Path) -> tuple[str | None, dict[str, str]]:
+    """The command that wrote ``folder`` and, for each entry listed, the command that wrote it: a
+    line ``name`` (that command) or, in a folder a family shares, ``name<TAB>command``. Only plain
+    names count (found by review: a marker line ``../x`` named a file outside the folder)."""
     try:
         lines = (folder / MARKER).read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError):
-        return None, []
+        return None, {}
     if not lines:
-        return None, []
-    return lines[0].strip(), [line.strip() for line in lines[1:] if line.strip()]
+        return None, {}
+    command, owners = lines[0].strip(), {}
+    for line in lines[1:]:
+        name, _, owner = line.partition("\t")
+        name = name.strip()
+        if name and name not in (".", "..") and "/" not in name and "\\" not in name:
+            owners[name] = owner.strip() or command
+    return command, owners
 
 
 def check_replaceable(
@@ -363,15 +377,18 @@ def output_folder(
     try:
         yield temporary
         written = sorted(path.name for path in temporary.iterdir())
-        kept = _kept(target, command, family, written) if not force else []
+        kept = _kept(target, command, family, written) if not force else {}
         for name in kept:  # (copied: until the rename, the earlier folder stays as it was)
             source = target / name
             if source.is_dir():
                 shutil.copytree(source, temporary / name, symlinks=True)
             else:
                 shutil.copy2(source, temporary / name, follow_symlinks=False)
-        marked = family if kept else command
-        lines = (marked, *sorted([*written, *kept]))
+        if kept:  # a shared folder: each entry with the command that wrote it
+            owners = {name: command for name in written} | kept
+            lines = [family, *(f"{name}\t{owners[name]}" for name in sorted(owners))]
+        else:
+            lines = [command, *written]
         (temporary / MARKER).write_text("".join(f"{line}\n" for line in lines), encoding="utf-8")
         set_modes(temporary)
         with _held_signals(target):
@@ -382,15 +399,21 @@ def output_folder(
         raise
 
 
-def _kept(target: Path, command: str, family: str | None, written: Sequence[str]) -> list[str]:
-    """The entries of an earlier output of ``family`` at ``target`` that the new one keeps: those its
-    marker lists and the new output does not write (none for another command's folder, or none)."""
+def _kept(target: Path, command: str, family: str | None, written: Sequence[str]) -> dict[str, str]:
+    """The entries of an earlier output of ``family`` at ``target`` that the new one keeps, with the
+    command that wrote each: those another command of the family wrote and this one does not write
+    now (the command's own earlier files go, as from a folder of its own: found by review, they
+    stayed where the folder was shared)."""
     if family is None or not target.is_dir():
-        return []
-    marked, listed = _marker(target)
-    if marked == command or not _of(marked, command, family):
-        return []  # (an earlier output of the command itself is replaced whole: no stale files of its own)
-    return [name for name in listed if name not in written and name != MARKER and (target / name).exists()]
+        return {}
+    marked, owners = _owners(target)
+    if not _of(marked, command, family):
+        return {}
+    return {
+        name: owner
+        for name, owner in owners.items()
+        if owner != command and name not in written and name != MARKER and (target / name).exists()
+    }
 
 
 def _remove_created(created: Sequence[Path]) -> None:
