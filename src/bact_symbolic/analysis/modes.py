@@ -250,7 +250,7 @@ def _assign(cost: np.ndarray, match: np.ndarray) -> np.ndarray:
     return match
 
 
-def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
+def track_modes(eigenvalues: np.ndarray, progress: bool = False, ties: bool = True) -> np.ndarray:
     """Reorder each row of ``eigenvalues`` (n_steps, n) so that each column
     follows one root by continuity.
 
@@ -261,7 +261,9 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
     same way on every machine: two real roots that meet and leave as a pair
     are equally far from both members, and the order LAPACK returned them in
     (or a rounding of 1e-16) chose which took the upper one (found by the
-    report's root-locus figure, whose bytes differed on another processor)."""
+    report's root-locus figure, whose bytes differed on another processor).
+    Without ``ties`` (the flutter point's naming, where each step's cost counts) each root takes its
+    nearest as it comes, as before."""
     values = np.array(eigenvalues, dtype=complex)
     if values.ndim != 2:
         raise InputError(f"eigenvalues must be (n_steps, n), got shape {values.shape}")
@@ -276,12 +278,24 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False) -> np.ndarray:
     order_bias = np.outer(np.arange(n), np.arange(n)) / (10.0 * max(n, 1) ** 3)
     for k in steps:
         predicted = values[k - 1] if k == 1 else 2 * values[k - 1] - values[k - 2]
-        candidates = values[k][np.lexsort((-values[k].imag, values[k].real))]  # (by real part, upper member first)
-        cost = np.abs(predicted[:, None] - candidates[None, :])
+        if not ties:
+            values[k] = values[k][assignment(np.abs(predicted[:, None] - values[k][None, :]))]
+            continue
         # each root's ties on the scale of its own prediction (found by review: a digital pole at z = 0,
         # s = ln(1e-300)/dt, made one grid for all so coarse that nearby branches swapped)
+        finite = bool(np.isfinite(predicted).all() and np.isfinite(values[k]).all())
+        grid = TIE_TOLERANCE * np.maximum(np.where(np.isfinite(predicted), np.abs(predicted), 0.0), 1.0)
+        if finite and n > 1:  # each root's nearest, distinct and clearly the nearest: taken as it is
+            cost = np.abs(predicted[:, None] - values[k][None, :])
+            match = cost.argmin(axis=1)
+            if len(set(match.tolist())) == n:
+                two = np.partition(cost, 1, axis=1)
+                if np.all(two[:, 1] - two[:, 0] > grid):
+                    values[k] = values[k][match]
+                    continue
+        candidates = values[k][np.lexsort((-values[k].imag, values[k].real))]  # (by real part, upper member first)
+        cost = np.abs(predicted[:, None] - candidates[None, :])
         with np.errstate(invalid="ignore"):
-            grid = TIE_TOLERANCE * np.maximum(np.where(np.isfinite(predicted), np.abs(predicted), 0.0), 1.0)
             finest = float(grid.min(initial=TIE_TOLERANCE))
             quantized = np.round(cost / grid[:, None]) * grid[:, None] + order_bias * finest
             cost = np.where(np.isfinite(cost), quantized, cost)

@@ -620,7 +620,7 @@ class _Prepared:
     def names(self) -> tuple[str, ...]:
         """The name of each q̄ = 0 eigenvalue (``start`` order): the open-loop pole it continues."""
         if self._names is None:
-            closing, names = _closing(self.growth, CLOSING_STEPS)
+            closing, names = _closing(self.growth, CLOSING_STEPS, ties=False)  # (the point's hot path)
             values = self.start
             if self.growth.controller.digital:
                 values = s_plane(values, self.growth.controller.dt)
@@ -1000,16 +1000,16 @@ def _open_loop_names(growth: LoopGrowth) -> tuple[np.ndarray, list[str]]:
 CLOSING_STEPS = 21
 
 
-def _closing(growth: LoopGrowth, steps: int) -> tuple[np.ndarray, tuple[str, ...]]:
+def _closing(growth: LoopGrowth, steps: int, ties: bool = True) -> tuple[np.ndarray, tuple[str, ...]]:
     """The loop part's eigenvalues at q̄ = 0 as the loop factor rises from 0
-    (loop open) to 1 (closed), tracked, (steps, n); and each column's name,
-    that of the open-loop pole it starts from."""
+    (loop open) to 1 (closed), tracked (``track_modes``, with its ``ties``), (steps, n); and each
+    column's name, that of the open-loop pole it starts from."""
     start, names = _open_loop_names(growth)
     factors = np.linspace(0.0, 1.0, steps)[:, None] * np.ones(len(growth.u_cols))
     closing = growth.eigenvalues(np.float64(0.0), factors)  # one plant, the factors batched
     # the open loop's eigenvalues are the named blocks' (equal up to rounding)
     order = assignment(np.abs(start[:, None] - closing[0][None, :]))
-    return track_modes(closing[:, order]), tuple(names)
+    return track_modes(closing[:, order], ties=ties), tuple(names)
 
 
 def _tracked_closed_loop(growth: LoopGrowth, q: np.ndarray, progress: bool = False):
