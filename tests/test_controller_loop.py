@@ -461,20 +461,27 @@ def test_a_chain_of_integrators_on_the_boundary_is_not_flutter(model, paper_para
     at = closed_loop_eigenvalues(model, K, 100.0, 400.0)
     assert at.stable and at.on_boundary.sum() == 2 and np.all(np.abs(at.s[at.on_boundary]) < 1e-7)
 
-    def others(q):  # the hand loop's poles but the chain's two (nearest s = 0, exactly 0 unrounded)
-        values = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
-        return values[np.argsort(np.abs(values))[2:]]
-
-    assert np.abs(others(100.0)).min() > 1.0
-    lo, hi = 100.0, 200.0
-    assert others(lo).real.max() < 0 < others(hi).real.max()
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if others(mid).real.max() > 0 else (mid, hi)
+    assert np.abs(_without_chain(paper_parameters, K, 100.0)).min() > 1.0
     point = closed_loop_flutter_point(model, K, 400.0)
     assert (point.kind, point.mode) == ("flutter", "pitch"), point
-    assert abs(point.q_psf / lo - 1) < 2e-6
+    assert abs(point.q_psf / _flutter_without_chain(paper_parameters, K) - 1) < 2e-6
     assert margins(model, K, 100.0, 400.0).stable  # (it said "unstable as it is")
+
+
+def _without_chain(paper_parameters, K, q):
+    """The hand closed loop's poles at q̄ but a chain's two (those nearest s = 0, exactly 0 unrounded)."""
+    values = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
+    return values[np.argsort(np.abs(values))[2:]]
+
+
+def _flutter_without_chain(paper_parameters, K):
+    """The lowest q̄ (psf, 100 to 200) where the hand loop but its chain's two poles is unstable (bisection)."""
+    lo, hi = 100.0, 200.0
+    assert _without_chain(paper_parameters, K, lo).real.max() < 0 < _without_chain(paper_parameters, K, hi).real.max()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if _without_chain(paper_parameters, K, mid).real.max() > 0 else (mid, hi)
+    return lo
 
 
 @pytest.mark.parametrize("gain", [1.0, 3.0, 10.0])
@@ -486,18 +493,9 @@ def test_a_hidden_double_integrator_is_on_the_boundary_to_every_analysis(model, 
     closure's with the chain's two poles left out; eig, rms and margins call the loop stable below it."""
     K = make_controller(["tei"], ["te_cmd"], [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[gain, 0.0]], [[0.0]])
 
-    def others(q):  # the hand loop's poles but the chain's two (nearest s = 0, exactly 0 unrounded)
-        values = np.linalg.eigvals(hand_closure.closed_loop_matrix(paper_parameters, q, 400.0, K))
-        return values[np.argsort(np.abs(values))[2:]]
-
-    lo, hi = 100.0, 200.0
-    assert others(lo).real.max() < 0 < others(hi).real.max()
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if others(mid).real.max() > 0 else (mid, hi)
     point = closed_loop_flutter_point(model, K, 400.0)
     assert (point.kind, point.mode) == ("flutter", "pitch"), point
-    assert abs(point.q_psf / lo - 1) < 2e-6
+    assert abs(point.q_psf / _flutter_without_chain(paper_parameters, K) - 1) < 2e-6
     assert closed_loop_stable_ranges(model, K, point) == ((0.0, point.q_psf),)
     for q in (15.0, 100.0):
         assert closed_loop_eigenvalues(model, K, q, 400.0).stable and margins(model, K, q, 400.0).stable

@@ -1025,6 +1025,16 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
     def q(p, required: bool = True, help_text: str = "dynamic pressure, psf"):
         p.add_argument("--q-psf", type=ranges.Q_PSF.argument(), required=required, metavar="PSF", help=help_text)
 
+    def q_or_fraction(p):
+        group = p.add_mutually_exclusive_group(required=True)
+        group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
+        group.add_argument(
+            "--q-over-qf",
+            type=ranges.Q_OVER_QF.argument(),
+            metavar="FRACTION",
+            help="dynamic pressure as a fraction of the open-loop flutter q",
+        )
+
     def controller(p, required: bool = False):
         p.add_argument(
             "--controller",
@@ -1094,14 +1104,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
 
     default_sensor = _preferred(sensors, paper.TABLE7_SENSOR)
     p = command("rms", _cmd_rms, "RMS accelerations in tunnel turbulence (Lyapunov, Eq 24 filter)")
-    group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
-    group.add_argument(
-        "--q-over-qf",
-        type=ranges.Q_OVER_QF.argument(),
-        metavar="FRACTION",
-        help="dynamic pressure as a fraction of the open-loop flutter q",
-    )
+    q_or_fraction(p)
     velocity(p)
     mach(p)
     p.add_argument(
@@ -1194,14 +1197,7 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
 
     p = command("margins", _cmd_margins, "stability margins of a closed loop: loop at a time and multivariable")
     controller(p, required=True)
-    group = p.add_mutually_exclusive_group(required=True)  # (as rms: found by review)
-    group.add_argument("--q-psf", type=ranges.Q_PSF.argument(), metavar="PSF", help="dynamic pressure, psf")
-    group.add_argument(
-        "--q-over-qf",
-        type=ranges.Q_OVER_QF.argument(),
-        metavar="FRACTION",
-        help="dynamic pressure as a fraction of the open-loop flutter q",
-    )
+    q_or_fraction(p)  # (as rms: found by review)
     velocity(p)
 
     p = command("design", _cmd_design, "design a flutter-suppression controller and write it as a controller file")

@@ -125,15 +125,13 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     result = closed_loop_eigenvalues(model, controller, q, velocity, names=not note)
     modes = result.modes or ("-",) * result.s.size
     values = result.s
-    with np.errstate(invalid="ignore"):
-        damping = np.where(np.isfinite(values), modal.damping_ratio(values, cli._marginal()), 1.0)
-    boundary = result.on_boundary  # (a Jordan chain's members, split by rounding past the band, too)
-    damping = np.where(boundary, 0.0, damping)
     # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
     # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review), and s_plane's floor
     # on |z| an s of ln(1e-300)/dt in JSON: there its real part is null (-inf), its z and frequency 0
     at_zero = np.zeros(values.size, dtype=bool) if result.z is None else np.abs(result.z) <= DEADBEAT_Z
-    damping = np.where(at_zero, 1.0, damping)
+    boundary = result.on_boundary  # (damping 0; a Jordan chain's members, split by rounding past the band, too)
+    with np.errstate(invalid="ignore"):
+        damping = np.where(boundary, 0.0, np.where(at_zero | ~np.isfinite(values), 1.0, modal.damping_ratio(values)))
     payload = {
         "q_psf": q,
         "velocity_fps": velocity,
@@ -244,14 +242,7 @@ def rms(args: argparse.Namespace, model: Model) -> int:
     mach = args.mach
     if args.bandwidth_hz is not None:
         raise InputError("--bandwidth-hz is for the open loop: with --controller the RMS is by the Lyapunov equation")
-    q_flutter = None
-    if args.q_over_qf is not None:
-        q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
-        q = args.q_over_qf * q_flutter
-    else:
-        q = args.q_psf
-    option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
-    cli.refuse_past_mass_singularity(model, q, velocity, option)  # (the plant's fault, not the loop's)
+    q, q_flutter, option = _condition(args, model, velocity)
     try:
         result = closed_loop_rms(model, controller, q, velocity, reference)
     except UnstableLoop as error:  # the condition's fault; a refused controller names its file itself
@@ -295,6 +286,21 @@ def rms_lines(result: ClosedLoopRms) -> list[str]:
         else:
             lines.append(f"{name}: {value:.5g} {unit}")
     return lines
+
+
+def _condition(args: argparse.Namespace, model: Model, velocity: float) -> tuple[float, float | None, str]:
+    """The q̄ (psf) of ``--q-psf`` or ``--q-over-qf`` (times the open-loop flutter q̄, also
+    returned, else None) and the option that gave it; refused past the mass singularity (the
+    plant's fault, not the loop's)."""
+    q_flutter = None
+    if args.q_over_qf is not None:
+        q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
+        q = args.q_over_qf * q_flutter
+    else:
+        q = args.q_psf
+    option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
+    _cli().refuse_past_mass_singularity(model, q, velocity, option)
+    return q, q_flutter, option
 
 
 def _open_loop_flutter_q(model, velocity: float, option: str) -> float:
@@ -387,14 +393,7 @@ def margins(args: argparse.Namespace, model: Model) -> int:
     cli = _cli()
     controller = controller_from(args, model)
     velocity = args.velocity_fps
-    q_flutter = None
-    if args.q_over_qf is not None:
-        q_flutter = _open_loop_flutter_q(model, velocity, "--q-over-qf")
-        q = args.q_over_qf * q_flutter
-    else:
-        q = args.q_psf
-    option = "--q-psf" if args.q_over_qf is None else "--q-over-qf"
-    cli.refuse_past_mass_singularity(model, q, velocity, option)  # (the plant's fault, not the loop's)
+    q, q_flutter, _ = _condition(args, model, velocity)
     result = compute(model, controller, q, velocity)
     payload = result.as_dict()
     if q_flutter is not None:

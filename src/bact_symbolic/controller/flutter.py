@@ -844,9 +844,10 @@ def closed_loop_stable_ranges(
     if point.kind not in ("flutter", "divergence"):
         return tuple(ranges)
     grid = np.linspace(0.0, q_max, int(points))
-    singular = mass_singularity(model, grid, velocity, rtol)
+    prepared = _prepared(model, controller, velocity)  # (the point's own: its loop and mass singularity)
+    singular = prepared.singularity(q_max, int(points), rtol)
     top = q_max if singular is None else float(singular)
-    growth = _prepared(model, controller, velocity).growth
+    growth = prepared.growth
     start = float(point.q_psf) * (1 + 2 * rtol)
     above = grid[(grid > start) & (grid < top)]
     x = np.concatenate([[start], above, [top * (1 - 2 * rtol)] if top > start else []])
