@@ -257,7 +257,7 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False, ties: bool = Tr
     Row k+1 is matched to a linear prediction from rows k−1, k (the previous
     row alone at the start) by the Hungarian algorithm on the distance, so the
     order LAPACK happens to return and mode crossings do not switch modes.
-    Distances within ``TIE_TOLERANCE`` of the row's scale are ties, broken the
+    Distances within ``TIE_TOLERANCE`` of a root's predicted value are ties, broken the
     same way on every machine: two real roots that meet and leave as a pair
     are equally far from both members, and the order LAPACK returned them in
     (or a rounding of 1e-16) chose which took the upper one (found by the
@@ -303,7 +303,7 @@ def track_modes(eigenvalues: np.ndarray, progress: bool = False, ties: bool = Tr
     return values
 
 
-#: ``track_modes``: distances within this fraction of a row's largest eigenvalue are ties.
+#: ``track_modes``: distances within this fraction of a root's predicted value (at least 1) are ties.
 TIE_TOLERANCE = 1e-9
 
 

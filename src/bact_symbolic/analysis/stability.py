@@ -217,7 +217,7 @@ def on_boundary(values: ArrayLike, marginal: float, scale: float | None = None) 
     flags = on.reshape(rows.shape)
     finite = np.isfinite(rows)
     size = np.where(finite, np.abs(rows), 0.0).max(axis=1) if scale is None else np.full(rows.shape[0], float(scale))
-    spread = np.maximum(DEFECTIVE_SPREAD, SPLIT_ROUNDINGS * np.sqrt(np.finfo(float).eps) * size)
+    spread = _spread(size)
     with np.errstate(invalid="ignore"):
         candidates = finite & (np.abs(rows.real) <= spread[:, None]) & ~flags
     for r in np.flatnonzero(candidates.any(axis=1)):
@@ -244,4 +244,17 @@ def split_spread(values: ArrayLike, scale: float | None = None) -> float:
     as the members of one split pole, with its ``scale``."""
     s = np.asarray(values, dtype=complex).reshape(-1)
     size = float(np.abs(s[np.isfinite(s)]).max(initial=0.0)) if scale is None else float(scale)
-    return max(DEFECTIVE_SPREAD, SPLIT_ROUNDINGS * float(np.sqrt(np.finfo(float).eps)) * size)
+    return float(_spread(np.array(size)))
+
+
+def split_members(values: ArrayLike, marginal: float, scale: float | None = None) -> np.ndarray:
+    """The members of split multiple poles on the boundary (``on_boundary``) that rounding put past
+    the marginal band: the poles a growth rate leaves out (each row of the last axis one matrix's)."""
+    s = np.asarray(values, dtype=complex)
+    with np.errstate(invalid="ignore"):
+        return on_boundary(s, marginal, scale) & (np.abs(s.real) > marginal)
+
+
+def _spread(size: np.ndarray) -> np.ndarray:
+    """``on_boundary``'s spread (1/s) for eigenvalues of scale ``size`` (1/s)."""
+    return np.maximum(DEFECTIVE_SPREAD, SPLIT_ROUNDINGS * np.sqrt(np.finfo(float).eps) * size)

@@ -56,7 +56,7 @@ from bact_symbolic.analysis.flutter import (
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH, determinant
 from bact_symbolic.analysis.modes import assignment, participation_base
 from bact_symbolic.analysis.reach import reached_mask
-from bact_symbolic.analysis.stability import on_boundary, split_spread
+from bact_symbolic.analysis.stability import on_boundary, split_members, split_spread
 from bact_symbolic.controller import loop_search
 from bact_symbolic.controller.file import Controller, check_controller, check_signals
 from bact_symbolic.controller.loop import (
@@ -65,6 +65,7 @@ from bact_symbolic.controller.loop import (
     controller_state_names,
     delayed,
     digital_scale,
+    s_plane,
     surface_states,
     zoh,
 )
@@ -107,20 +108,10 @@ class ClosedLoopEigenvalues:
     def stable(self) -> bool:
         return bool(np.all((self.s.real < MARGINAL_GROWTH) | self.on_boundary))
 
-    @property
+    @functools.cached_property
     def on_boundary(self) -> np.ndarray:
         """Which poles lie on the stability boundary, as the analyses count it (``stability.on_boundary``)."""
         return on_boundary(self.s, MARGINAL_GROWTH, digital_scale(self.sample_period_s))
-
-
-#: |z| below this is taken as this in ln(z): a pole at z = 0 (a pure delay) stays finite in the s-plane.
-SMALLEST_Z = 1e-300
-
-
-def s_plane(z: np.ndarray, dt: float) -> np.ndarray:
-    """z-plane poles as s = ln(z)/dt (1/s, rad/s; |Im s| ≤ π/dt)."""
-    z = np.asarray(z, dtype=complex)
-    return (np.log(np.maximum(np.abs(z), SMALLEST_Z)) + 1j * np.angle(z)) / dt
 
 
 @dataclass(frozen=True)
@@ -462,8 +453,7 @@ class LoopGrowth:
             values = s_plane(values, self.controller.dt)
         # the poles on the boundary take no part: a chain of integrators' members too, which rounding
         # splits past the marginal band (found on a machine where that was flutter at 22 psf)
-        split = on_boundary(values, MARGINAL_GROWTH, digital_scale(self.controller.dt))
-        split &= np.abs(values.real) > MARGINAL_GROWTH
+        split = split_members(values, MARGINAL_GROWTH, digital_scale(self.controller.dt))
         inside = np.where(split, -np.inf, values.real).max(axis=-1)
         growth = np.maximum(inside, self.outside_growth(A, outside))
         return growth - MARGINAL_GROWTH, values
@@ -719,7 +709,7 @@ def _critical_pole(
     last = track_modes(np.concatenate(rows, axis=0))[-1]
     scale = max(float(np.abs(last).max(initial=0.0)), 1.0)
     # (a chain of integrators' poles, split past the marginal band, are not the crossing one: found by review)
-    split = on_boundary(last, MARGINAL_GROWTH, digital_scale(dt)) & (np.abs(last.real) > MARGINAL_GROWTH)
+    split = split_members(last, MARGINAL_GROWTH, digital_scale(dt))
     key = np.where(split, -np.inf, last.real + 1e-12 * scale * np.sign(last.imag))
     index = int(np.argmax(key))  # the upper member of a pair
     eigenvalue = complex(last[index])

@@ -71,6 +71,16 @@ class ClosedLoop:
         return self.dt > 0
 
 
+#: |z| below this is taken as this in ln(z): a pole at z = 0 (a pure delay) stays finite in the s-plane.
+SMALLEST_Z = 1e-300
+
+
+def s_plane(z: ArrayLike, dt: float) -> np.ndarray:
+    """z-plane poles as s = ln(z)/dt (1/s, rad/s; |Im s| ≤ π/dt)."""
+    z = np.asarray(z, dtype=complex)
+    return (np.log(np.maximum(np.abs(z), SMALLEST_Z)) + 1j * np.angle(z)) / dt
+
+
 def digital_scale(dt: float) -> float | None:
     """The scale of a digital loop's s-plane poles for ``stability.on_boundary``: π/dt (None when
     continuous: the largest pole's); its poles at z = 0 lie far beyond, at ln(1e-300)/dt."""

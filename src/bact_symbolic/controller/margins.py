@@ -61,7 +61,7 @@ from bact_symbolic.analysis.flutter import SMALLEST_RTOL, first_crossing
 from bact_symbolic.analysis.frequency import evaluate_at
 from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.analysis.solvers import bounded_minimum
-from bact_symbolic.analysis.stability import on_boundary
+from bact_symbolic.analysis.stability import split_members
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.flutter import MARGINAL_GROWTH, LoopGrowth, s_plane, scan_until_unstable
 from bact_symbolic.controller.loop import IllPosedLoop, close_loop, digital_scale
@@ -185,9 +185,9 @@ class _FactorGrowth:
         if self.growth.controller.digital:
             values = s_plane(values, self.growth.controller.dt)
         # (a multiple pole on the boundary, a chain of integrators, split by rounding past the band: none)
-        split = on_boundary(values, MARGINAL_GROWTH, digital_scale(self.growth.controller.dt))
-        split &= np.abs(values.real) > MARGINAL_GROWTH
-        rates = np.where(split, -np.inf, values.real)
+        rates = np.where(
+            split_members(values, MARGINAL_GROWTH, digital_scale(self.growth.controller.dt)), -np.inf, values.real
+        )
         rates = rates if not half else np.where(half * values.imag >= 0, rates, -np.inf)
         return np.maximum(rates.max(axis=-1), self.outside) - MARGINAL_GROWTH
 

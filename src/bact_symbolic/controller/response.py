@@ -49,7 +49,7 @@ from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
-from bact_symbolic.controller.loop import ClosedLoop, close_loop, digital_scale, surface_states
+from bact_symbolic.controller.loop import ClosedLoop, close_loop, digital_scale, s_plane, surface_states
 from bact_symbolic.errors import InputError
 from bact_symbolic.model import Model, check_scalar
 
@@ -196,8 +196,7 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     velocity = check_scalar("velocity_fps", velocity_fps)
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
-    with np.errstate(divide="ignore"):  # (a pole at z = 0: growth -inf)
-        s = (np.log(np.abs(values)) + 1j * np.angle(values)) / loop.dt if loop.digital else values
+    s = s_plane(values, loop.dt) if loop.digital else values
     boundary = on_boundary(s, MARGINAL_GROWTH, digital_scale(loop.dt))  # (a Jordan chain's members, split, too)
     growth = float(s.real[~boundary].max(initial=-np.inf))
     where = f"the closed loop with {controller.source}"
@@ -223,17 +222,15 @@ def _seen_system(
     if marginal is None:
         return loop.A, B, C
 
-    def plane(value: complex) -> complex:  # (the s-plane: growth in 1/s)
-        return (
-            complex(math.log(max(abs(value), 1e-300)) / loop.dt, np.angle(value) / loop.dt) if loop.digital else value
-        )
+    def plane(value):  # (the s-plane: growth in 1/s)
+        return s_plane(value, loop.dt) if loop.digital else value
 
-    values = np.array([plane(v) for v in np.linalg.eigvals(loop.A)])
+    values = plane(np.linalg.eigvals(loop.A))
     scale = digital_scale(loop.dt)
     boundary, spread = values[on_boundary(values, MARGINAL_GROWTH, scale)], split_spread(values, scale)
 
     def is_stable(value: complex) -> bool:  # (a member of a split Jordan chain is not, wherever the sort puts it)
-        s = plane(value)
+        s = complex(plane(value))
         return s.real < -MARGINAL_GROWTH and not np.any(np.abs(boundary - s) <= spread)
 
     moved = _without_hidden_marginal(loop.A, B, C, is_stable, 0.0 if loop.digital else None)
