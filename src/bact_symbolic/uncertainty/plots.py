@@ -27,15 +27,11 @@ def histogram_figure(result: MonteCarloResult) -> Figure:
     found, flutter = _found(result)
     q_max = result.rows.q_max_psf
     # (found by review: "no sample became unstable" where some were unstable wind-off, which are not counted here)
-    unstable = int(np.count_nonzero(np.array(result.rows.kind) == "unstable"))
+    unstable = result.summary.counts.get("unstable", 0)
     aside = f"\n({unstable} unstable wind-off, not counted here)" if unstable else ""
     with _style():
         figure, (top, bottom) = _figure(2)
-        nothing = (
-            f"no sample became unstable above 0 and up to {q_max:g} psf"
-            if unstable
-            else (f"no sample became unstable up to {q_max:g} psf")
-        )
+        nothing = f"no sample became unstable {'above 0 and ' if unstable else ''}up to {q_max:g} psf"
         _histogram(top, result.rows.q_psf[found], "tab:blue", nothing + aside)
         top.set_xlabel(r"first instability $\bar q_f$ (psf)")
         _histogram(
