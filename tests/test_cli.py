@@ -474,7 +474,7 @@ def test_a_singular_structural_mass_is_named_as_such_not_as_cancelled_by_the_app
             assert err.count("\n") == 1, err
         # at 0 psf there is no model at all: refused as such (found by review: "no solution (Singular matrix)")
         for command in (["eig"], ["frf", "--points", "3"]):
-            assert cli.main([*command, *singular, *extra, "--q-psf", "0"]) == 2
+            assert cli.main([*command, "--q-psf", "0", *singular[2:], *extra]) == 2
             err = capsys.readouterr().err
             assert "structural mass M_s itself is singular" in err and err.count("\n") == 1, err
 

@@ -74,6 +74,10 @@ REFUSED = [
     (["flutter", "--set", "m=inf"], "--set m: 'inf' is not a number"),
     (["flutter", "--set", "m"], "--set expects NAME=VALUE"),
     (["flutter", "--set", "m=6", "--set", "m=7"], "--set m=7: m is set twice (also --set m=6)"),
+    # an option's value given twice is refused, not the last taken (found by review: two --controller ran one)
+    (["flutter", "--controller", "a.toml", "--controller", "b.toml"], "argument --controller: given twice"),
+    (["rms", "--q-psf", "100", "--q-psf=120"], "argument --q-psf: given twice; give it once"),
+    ([*DESIGN, "--out", "a.toml", "--out", "b.toml"], "argument --out: given twice"),
     # in range, but the model has no finite answer with them: the input's fault, exit 2
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),
@@ -114,6 +118,30 @@ def _options(parser, path=()):
                 yield from _options(sub, (*path, name))
         elif action.option_strings:
             yield path, action.option_strings[-1], action.type
+
+
+def _value_options(parser, path=()):
+    """(subcommand path, option) of every option that takes one value, subcommands included."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _value_options(sub, (*path, name))
+        elif action.option_strings and action.nargs != 0 and not isinstance(action, argparse._AppendAction):
+            yield path, action.option_strings[-1]
+
+
+def test_every_option_given_twice_is_refused(capsys, tmp_path, monkeypatch):
+    """Any option that takes a value, given twice, is refused in one line naming it (exit 2), nothing written."""
+    monkeypatch.chdir(tmp_path)
+    options = list(_value_options(cli.build_parser()))
+    assert len(options) > 50  # (the walk reaches the subcommands)
+    for path, option in options:
+        assert cli.main([*path, option, "1", option, "2"]) == 2, (path, option)
+        err = capsys.readouterr().err
+        assert err == f"bact: error: argument {option}: given twice; give it once\n", (path, option)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_every_numeric_option_is_read_against_a_range():

@@ -112,6 +112,9 @@ class _Parser(argparse.ArgumentParser):
         """argparse's, but an option it does not know is named before the arguments it then
         finds missing: ``bact --vers`` or ``montecarlo --uncertain X`` said only that a
         command, or one of --samples-file and --uncertainty, is required (found by review)."""
+        repeated = self._repeated_option(sys.argv[1:] if args is None else list(args))
+        if repeated:
+            raise UsageError(repeated)
         try:
             return super().parse_known_args(args, namespace)
         except UsageError as missing:
@@ -121,6 +124,29 @@ class _Parser(argparse.ArgumentParser):
             if unknown:
                 raise UsageError(f"unrecognized arguments: {' '.join(unknown)}") from None
             raise
+
+    def _repeated_option(self, args: list[str]) -> str | None:
+        """The message for an option that takes a value given twice (argparse keeps the
+        last: ``--controller a.toml --controller b.toml`` ran b alone, found by review), or
+        None; the words after a command's name are its own parser's."""
+        commands = any(isinstance(action, argparse._SubParsersAction) for action in self._actions)
+        seen: dict[str, str] = {}
+        for word in args:
+            if word == "--":
+                break
+            if not word.startswith("--"):
+                if commands:
+                    break
+                continue
+            name = word.split("=", 1)[0]
+            action = self._option_string_actions.get(name)
+            if action is None or action.nargs == 0 or isinstance(action, argparse._AppendAction):
+                continue
+            if action.dest in seen:
+                spelt = "" if seen[action.dest] == name else f" (as {seen[action.dest]} and {name})"
+                return f"argument {name}: given twice{spelt}; give it once"
+            seen[action.dest] = name
+        return None
 
     def _unknown_options(self, args) -> list[str]:
         """What this parser leaves over when nothing is required, if an option ('-…') is among it."""
