@@ -486,6 +486,28 @@ def test_flutter_gives_the_ranges_where_the_loop_is_stable_again(tmp_path, paper
     ]
 
 
+def test_a_stable_range_that_ends_at_the_mass_singularity_says_so(paper_parameters):
+    """The ranges end at the plant's apparent-mass singularity, past which the model is not valid;
+    the text read as the loop turning unstable there (found by review). JSON gives the singularity:
+    where the hand mass matrix M_s - M_a(q) turns singular (at 30 fps; none up to 1000 psf at 400)."""
+    from bact_symbolic.controller.commands import stable_range_lines
+    from bact_symbolic.controller.flutter import ClosedLoopFlutterPoint
+
+    q = bact_json("flutter", "--controller", EXAMPLE_FILE, "--velocity-fps", "30")["mass_singularity_psf"]
+
+    def determinant(x):
+        matrices = hand_reference.eq18(paper_parameters, x, 30.0)
+        return np.linalg.det(matrices["M_s"] - matrices["M_a"])
+
+    assert determinant(q * (1 - 1e-5)) * determinant(q * (1 + 1e-5)) < 0
+    assert bact_json("flutter", "--controller", EXAMPLE_FILE)["mass_singularity_psf"] is None
+    point = ClosedLoopFlutterPoint(30.0, 100.0, 4.0, "flutter", "pitch", 25j, 1000.0, "k.toml", 0.0)
+    assert stable_range_lines(point, [(0.0, 100.0), (200.0, q)], q) == [
+        f"  stable again from 200 to the apparent-mass singularity at {q:.6g} psf (the model is not valid past it)"
+    ]
+    assert stable_range_lines(point, [(0.0, 100.0), (200.0, 300.0)], q) == ["  stable again from 200 to 300 psf"]
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

@@ -48,7 +48,11 @@ def controller_from(args: argparse.Namespace, model: Model) -> Controller:
 
 def flutter(args: argparse.Namespace, model: Model) -> int:
     """``bact flutter --controller FILE``: the closed-loop flutter point (boundary over speed)."""
-    from bact_symbolic.controller.flutter import closed_loop_flutter_boundary, closed_loop_stable_ranges
+    from bact_symbolic.controller.flutter import (
+        closed_loop_flutter_boundary,
+        closed_loop_stable_ranges,
+        plant_mass_singularity,
+    )
 
     cli = _cli()
     controller = controller_from(args, model)
@@ -59,9 +63,10 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
     progress = cli._progress(args) and velocities.size > 1
     boundary = closed_loop_flutter_boundary(model, controller, velocities, q_max, points, progress=progress)
     ranges = [closed_loop_stable_ranges(model, controller, p, points) for p in boundary.points]
+    singular = [plant_mass_singularity(model, controller, p, points) for p in boundary.points]
     rows = [
-        p.as_dict() | {"mach": mach, "stable_ranges_psf": [list(r) for r in stable]}
-        for p, stable in zip(boundary.points, ranges, strict=True)
+        p.as_dict() | {"mach": mach, "stable_ranges_psf": [list(r) for r in stable], "mass_singularity_psf": end}
+        for p, stable, end in zip(boundary.points, ranges, singular, strict=True)
     ]
     if len(rows) == 1:
         payload = rows[0] | {"note": cli.MACH_NOTE}
@@ -70,22 +75,28 @@ def flutter(args: argparse.Namespace, model: Model) -> int:
 
     def text() -> str:
         lines = [f"closed loop with {controller.source}{_digital_note(controller)}:"]
-        for p, stable in zip(boundary.points, ranges, strict=True):
-            lines += [cli.flutter_line(p, mach), *stable_range_lines(p, stable)]
+        for p, stable, end in zip(boundary.points, ranges, singular, strict=True):
+            lines += [cli.flutter_line(p, mach), *stable_range_lines(p, stable, end)]
         return "\n".join([*lines, f"note: {cli.MACH_NOTE}"])
 
     cli._emit(args, payload, text)
     return 0
 
 
-def stable_range_lines(point: FlutterPoint, ranges: Sequence[tuple[float, float]]) -> list[str]:
-    """The stable ranges of q̄ besides the one up to the flutter point, as text (none if there are none)."""
+def stable_range_lines(
+    point: FlutterPoint, ranges: Sequence[tuple[float, float]], singular_psf: float | None = None
+) -> list[str]:
+    """The stable ranges of q̄ besides the one up to the flutter point, as text (none if there are none);
+    a range that ends at the plant's mass singularity ``singular_psf`` says so (found by review: it read
+    as the loop turning unstable there)."""
     later = [r for r in ranges if r[0] > 0]
     again = "again " if point.q_psf > 0 else ""
     lines = []
     for low, high in later:
         end = f"{high:.6g} psf"
-        if high >= point.q_max_psf * (1 - 1e-6):
+        if singular_psf is not None and high >= singular_psf * (1 - 1e-5):
+            end = f"the apparent-mass singularity at {singular_psf:.6g} psf (the model is not valid past it)"
+        elif high >= point.q_max_psf * (1 - 1e-6):
             end = f"the end of the range, {point.q_max_psf:g} psf"
         lines.append(f"  stable {again}from {low:.6g} to {end}")
     return lines
@@ -542,9 +553,10 @@ def design(args: argparse.Namespace, model: Model) -> int:
             for fraction, r in evaluation.rms.items()
         ],
     }
-    from bact_symbolic.controller.flutter import closed_loop_stable_ranges
+    from bact_symbolic.controller.flutter import closed_loop_stable_ranges, plant_mass_singularity
 
     ranges = closed_loop_stable_ranges(model, result.controller, evaluation.flutter)
+    singular = plant_mass_singularity(model, result.controller, evaluation.flutter)
     payload["closed_loop_stable_ranges_psf"] = [list(r) for r in ranges]
     note = open_loops_note(model, result.controller, velocity)
     if note:  # (found by review: margins said so, design did not)
@@ -553,17 +565,23 @@ def design(args: argparse.Namespace, model: Model) -> int:
         args,
         payload,
         lambda: "\n".join(
-            [*design_lines(model, result, evaluation, out, ranges), *([f"note: {note}"] if note else [])]
+            [*design_lines(model, result, evaluation, out, ranges, singular), *([f"note: {note}"] if note else [])]
         ),
     )
     return 0
 
 
 def design_lines(
-    model: Model, result: LqgDesign, evaluation: DesignEvaluation, out: Path, ranges: Sequence = ()
+    model: Model,
+    result: LqgDesign,
+    evaluation: DesignEvaluation,
+    out: Path,
+    ranges: Sequence = (),
+    singular_psf: float | None = None,
 ) -> list[str]:
     """What ``bact design`` prints: the file, the weights, margins, closed-loop flutter (and the
-    loop's ``ranges`` of stability beyond it, ``closed_loop_stable_ranges``), RMS."""
+    loop's ``ranges`` of stability beyond it, ``closed_loop_stable_ranges``, which end at the
+    plant's mass singularity ``singular_psf``), RMS."""
     from bact_symbolic.analysis.modes import mode_label
     from bact_symbolic.controller.loop import surface_states
 
@@ -586,7 +604,7 @@ def design_lines(
         )
     else:
         lines.append(f"closed loop: {point.kind} up to {point.q_max_psf:g} psf")
-    lines += stable_range_lines(point, ranges)
+    lines += stable_range_lines(point, ranges, singular_psf)
     motion = [name for surface in result.surfaces for name in surface_states(model).get(surface, ())]
     for fraction, r in evaluation.rms.items():
         where = f"{fraction:g} q_f = {fraction * q_f:.5g} psf"

@@ -874,6 +874,15 @@ def closed_loop_stable_ranges(
     return tuple(merged)
 
 
+def plant_mass_singularity(
+    model: Model, controller: Controller, point: ClosedLoopFlutterPoint, points: int = 201, rtol: float = 1e-6
+) -> float | None:
+    """The plant's apparent-mass singularity (psf) in [0, q_max] at the speed of ``point``, where
+    ``closed_loop_stable_ranges`` ends its ranges (the model is not valid past it); None if there is none."""
+    prepared = _prepared(model, controller, float(point.velocity_fps))
+    return prepared.singularity(float(point.q_max_psf), int(points), rtol)
+
+
 def closed_loop_flutter_boundary(
     model: Model,
     controller: Controller,
