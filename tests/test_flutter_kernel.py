@@ -607,3 +607,39 @@ def test_a_mass_determinant_that_changes_sign_or_vanishes_across_the_bracket_mak
     row = np.zeros(1, dtype=int)
     assert flutter_search._kind(linear, pair, one, row, lo[:1], hi[:1])[0] == flutter_search.SINGULARITY
     assert flutter_search._kind(linear, pair, one, row, lo[1:2], hi[1:2])[0] == flutter_search.FLUTTER
+
+
+def test_following_one_row_gives_the_batched_rows_answer_bit_for_bit():
+    """``modes.follow`` takes one row its own way (matches step by step, flags at once); a batch of
+    two rows the batched way. The same row in both gives the same numbers, flags and ties included
+    (random paths, some rounded so that distances tie, some resumed from an ``Origin``)."""
+    from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow
+
+    rng = np.random.default_rng(5)
+    for trial in range(600):
+        n, count = int(rng.integers(1, 16)), int(rng.integers(1, 12))
+        start_values = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        path = start_values + np.cumsum(
+            0.3 * (rng.standard_normal((count, n)) + 1j * rng.standard_normal((count, n))), 0
+        )
+        if trial % 3 == 0:
+            start_values, path = np.round(start_values, 1), np.round(path, 1)
+        path = np.array([row[rng.permutation(n)] for row in path])
+        base, rank = rng.integers(0, 3, (1, n)), rng.integers(0, 2, (1, n))
+        q = np.sort(rng.uniform(0.1, 5.0, count))[None]
+        origin = None
+        if trial % 2:
+            before = (np.zeros(1), start_values[None]) if trial % 4 == 1 else (None, None)
+            origin = Origin(np.array([0.05]), 1.01 * start_values[None], *before)
+
+        def twice(x):
+            return None if x is None else np.concatenate([x, x])
+
+        one = InVacuoModes(start_values[None], base, rank, np.zeros((1, n), dtype=bool), ("a", "b", "c"))
+        two = InVacuoModes(*(twice(x) for x in (one.eigenvalues, base, rank, one.numbered)), one.labels)
+        batched_origin = None if origin is None else Origin(*(twice(x) for x in vars(origin).values()))
+        for steps in (False, True):
+            alone = follow(one, q, path[None], origin=origin, steps=steps)
+            batched = follow(two, twice(q), twice(path[None]), origin=batched_origin, steps=steps)
+            for a, b in zip(alone, batched, strict=True):
+                assert a.dtype == b.dtype and np.array_equal(a[0], b[0]), (trial, steps)

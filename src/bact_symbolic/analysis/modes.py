@@ -179,6 +179,8 @@ def follow(
     the others. With ``steps``: both at every point, (k, T, n)."""
     codes = start.codes
     k, count, n = path_values.shape
+    if k == 1:
+        return _follow_row(codes[0], path_q, path_values, origin, start, steps)
     rows, columns = np.arange(k)[:, None], np.arange(n)
     if origin is None:
         origin = Origin(np.zeros(k), start.eigenvalues, None, None)
@@ -216,6 +218,47 @@ def follow(
     if steps:
         return ordered_steps, ambiguous_steps
     return previous, ambiguous
+
+
+def _follow_row(codes: np.ndarray, path_q, path_values, origin, start: InVacuoModes, steps: bool):
+    """``follow`` for one row: the matches step by step, then every step's flags at once (numpy's
+    cost per call, paid per step for a dozen small arrays, was most of a short path's). The same
+    operations on the same numbers: the results are ``follow``'s, bit for bit."""
+    values = np.asarray(path_values, dtype=complex)[0]
+    count, n = values.shape
+    if origin is None:
+        previous_q, previous, before_q, before = 0.0, start.eigenvalues[0], None, None
+    else:
+        previous_q, previous = float(origin.q[0]), origin.values[0]
+        before_q = None if origin.before_q is None else float(origin.before_q[0])
+        before = None if origin.before is None else origin.before[0]
+    costs = np.empty((count, n, n))
+    matches = np.empty((count, n), dtype=int)
+    ordered = np.empty((count, n), dtype=complex)
+    for t, q in enumerate(np.asarray(path_q, dtype=float)[0].tolist()):
+        if before is None:
+            predicted = previous
+        else:
+            predicted = previous + (previous - before) * ((q - previous_q) / (previous_q - before_q))
+        cost = np.abs(predicted[:, None] - values[t][None, :])
+        match = cost.argmin(axis=1)
+        if len(set(match.tolist())) < n:
+            match = assignment(cost)
+        costs[t], matches[t] = cost, match
+        before_q, before = previous_q, previous
+        previous_q, previous = q, values[t][match]
+        ordered[t] = previous
+    # the flags as ``follow`` has them, for every step at once (steps as its rows)
+    steps_index, columns = np.arange(count)[:, None], np.arange(n)
+    owner = np.empty_like(matches)
+    owner[steps_index, matches] = columns
+    held = codes[owner][:, None, :] != codes[None, :, None]
+    kin = np.where(held, np.inf, costs).min(axis=2)
+    close = held & (costs < CLEAR_RATIO * kin[:, :, None])
+    flags = close.any(axis=2) | np.take_along_axis(close.any(axis=1), matches, axis=1)
+    if steps:
+        return ordered[None], flags[None]
+    return (ordered[-1:] if count else previous[None]), flags.any(axis=0)[None]
 
 
 def _last_axis(operation: np.ufunc, x: np.ndarray) -> np.ndarray:
