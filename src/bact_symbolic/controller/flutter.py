@@ -879,6 +879,8 @@ def plant_mass_singularity(
 ) -> float | None:
     """The plant's apparent-mass singularity (psf) in [0, q_max] at the speed of ``point``, where
     ``closed_loop_stable_ranges`` ends its ranges (the model is not valid past it); None if there is none."""
+    if point.kind == "mass-singularity":  # (the point is the singularity; at 0 psf a singular structure)
+        return float(point.q_psf)
     prepared = _prepared(model, controller, float(point.velocity_fps))
     return prepared.singularity(float(point.q_max_psf), int(points), rtol)
 
