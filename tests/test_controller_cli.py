@@ -508,6 +508,26 @@ def test_a_stable_range_that_ends_at_the_mass_singularity_says_so(paper_paramete
     assert stable_range_lines(point, [(0.0, 100.0), (200.0, 300.0)], q) == ["  stable again from 200 to 300 psf"]
 
 
+def test_design_says_an_rms_condition_past_the_mass_singularity_has_no_answer(tmp_path, paper_parameters):
+    """At 30 fps 1.2 q_f lies past the apparent-mass singularity (where the hand mass matrix
+    M_s - M_a turns singular): design said the closed loop was unstable there (found by review)."""
+    design = ["design", "lqg", "--q-psf", "300", "--velocity-fps", "30", "--sensors", "tei,teo", "--surfaces", "te"]
+    data = bact_json(*design, "--out", str(tmp_path / "k.toml"), "--json")
+    late = next(row for row in data["rms"] if row["q_over_qf"] == 1.2)
+
+    def determinant(x):
+        matrices = hand_reference.eq18(paper_parameters, x, 30.0)
+        return np.linalg.det(matrices["M_s"] - matrices["M_a"])
+
+    assert determinant(0.0) * determinant(late["q_psf"]) < 0  # (the reference: past the singularity by hand)
+    assert "unstable" not in late and "rms" not in late
+    assert late["no_answer"].startswith(f"{late['q_psf']:.6g} psf is at or past the apparent-mass singularity")
+    early = next(row for row in data["rms"] if row["q_over_qf"] == 0.9)
+    assert determinant(0.0) * determinant(early["q_psf"]) > 0 and "rms" in early
+    text = bact(*design, "--out", str(tmp_path / "k2.toml")).stdout
+    assert f"RMS in turbulence at 1.2 q_f = {late['q_psf']:.5g} psf: {late['no_answer']}" in text
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

@@ -221,17 +221,10 @@ def _plant_note(growth: float) -> str | None:
 
 
 def _mass_singularity_at(model, q_psf: float, velocity_fps: float) -> float | None:
-    """The q̄ (psf) of the mass singularity at this speed if ``q_psf`` lies at or past
-    it, else None: 0 where the structural mass itself is singular (to working precision,
-    as ``flutter_point`` has it), else where the apparent mass cancels it
-    (det(M_s − M_a) changes sign on [0, q̄(1 + 1e-6)])."""
-    from bact_symbolic.analysis.flutter import mass_singularity, structural_mass_singular
+    """``analysis.flutter.mass_singularity_at``."""
+    from bact_symbolic.analysis.flutter import mass_singularity_at
 
-    if structural_mass_singular(model, velocity_fps):
-        return 0.0
-    if not q_psf > 0:
-        return None
-    return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
+    return mass_singularity_at(model, q_psf, velocity_fps)
 
 
 def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | None:

@@ -353,6 +353,18 @@ def structural_mass_singular(model: Model, velocity_fps: float) -> bool:
     return bool(flutter_search.singular_mass(model.coefficients(velocity_fps)[0]))
 
 
+def mass_singularity_at(model: Model, q_psf: float, velocity_fps: float) -> float | None:
+    """The q̄ (psf) of the mass singularity at this speed if ``q_psf`` lies at or past
+    it, else None: 0 where the structural mass itself is singular (to working precision,
+    as ``flutter_point`` has it), else where the apparent mass cancels it
+    (det(M_s − M_a) changes sign on [0, q̄(1 + 1e-6)])."""
+    if structural_mass_singular(model, velocity_fps):
+        return 0.0
+    if not q_psf > 0:
+        return None
+    return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
+
+
 def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
     """Lowest q̄ on the grid's range where det(M_s − M_a) changes sign, or None
     (the quasi-steady apparent mass cancels the structural mass: the model is

@@ -549,7 +549,13 @@ def design(args: argparse.Namespace, model: Model) -> int:
         "open_loop_flutter_q_psf": q_f,
         "rms": [
             {"q_over_qf": fraction, "q_psf": fraction * q_f}
-            | ({"rms": r.rms, "units": r.units} if r is not None else {"unstable": True})
+            | (
+                {"unstable": True}
+                if r is None
+                else {"no_answer": r}
+                if isinstance(r, str)
+                else {"rms": r.rms, "units": r.units}
+            )
             for fraction, r in evaluation.rms.items()
         ],
     }
@@ -608,8 +614,8 @@ def design_lines(
     motion = [name for surface in result.surfaces for name in surface_states(model).get(surface, ())]
     for fraction, r in evaluation.rms.items():
         where = f"{fraction:g} q_f = {fraction * q_f:.5g} psf"
-        if r is None:
-            lines.append(f"RMS in turbulence at {where}: the closed loop is unstable")
+        if r is None or isinstance(r, str):
+            lines.append(f"RMS in turbulence at {where}: {'the closed loop is unstable' if r is None else r}")
             continue
         values = [f"{name} {math.degrees(r.rms[name]):.4g} {r.units[name].replace('rad', 'deg')}" for name in motion]
         lines.append(f"RMS in turbulence at {where}: " + ", ".join(values))

@@ -274,7 +274,8 @@ class DesignEvaluation:
     """What ``bact design`` prints about a design: its margins at the design
     point, its closed-loop flutter point at the design speed, the open-loop
     q_f there (psf), and the closed-loop RMS in turbulence at fractions of
-    it (None where the closed loop is unstable)."""
+    it (None where the closed loop is unstable; the reason, a string, where the model has no
+    answer: at or past the mass singularity)."""
 
     margins: object
     flutter: object
@@ -291,7 +292,7 @@ def evaluate_design(model: Model, design: LqgDesign) -> DesignEvaluation:
     from bact_symbolic.analysis.flutter import flutter_point
     from bact_symbolic.controller.flutter import closed_loop_flutter_point
     from bact_symbolic.controller.margins import margins
-    from bact_symbolic.controller.response import closed_loop_rms
+    from bact_symbolic.controller.response import PastMassSingularity, UnstableLoop, closed_loop_rms
 
     controller, velocity = design.controller, design.velocity_fps
     opened = flutter_point(model, velocity)
@@ -303,8 +304,10 @@ def evaluate_design(model: Model, design: LqgDesign) -> DesignEvaluation:
     for fraction in RMS_FRACTIONS:
         try:
             rms[fraction] = closed_loop_rms(model, controller, fraction * opened.q_psf, velocity)
-        except InputError:  # unstable there
+        except UnstableLoop:
             rms[fraction] = None
+        except PastMassSingularity as error:  # (found by review: it was called unstable there)
+            rms[fraction] = str(error)
     return DesignEvaluation(
         margins=margins(model, controller, design.q_psf, velocity),
         flutter=closed_loop_flutter_point(model, controller, velocity),

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from bact_symbolic.analysis.flutter import mass_singularity_at
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import (
     FrequencyResponse,
@@ -50,7 +51,7 @@ from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
 from bact_symbolic.controller.loop import ClosedLoop, close_loop, digital_scale, s_plane, surface_states
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.model import Model, check_scalar
 
 EPS = float(np.finfo(float).eps)
@@ -188,12 +189,26 @@ class UnstableLoop(InputError):
     """The closed loop is unstable at the asked condition: it has no bounded response there."""
 
 
+class PastMassSingularity(ModelAnswerError):
+    """The asked condition is at or past the plant's mass singularity: the model is not valid there."""
+
+
 def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=None) -> tuple[ClosedLoop, str | None]:
     """The closed loop at the condition, refused if unstable; and, where it is marginally stable (a pole
     within the flutter analyses' marginal band of the boundary), the refusal to give if that pole
     is not hidden from the response asked for (``_seen_system``), else None."""
     q = check_scalar("q_psf", q_psf, allow_zero=True)
     velocity = check_scalar("velocity_fps", velocity_fps)
+    singular = mass_singularity_at(model, q, velocity)
+    if singular is not None:  # (found by review: design's RMS past it said the loop was unstable)
+        if singular == 0:
+            raise PastMassSingularity(
+                f"the model is not valid at {velocity:g} fps: its structural mass M_s is singular"
+            )
+        raise PastMassSingularity(
+            f"{q:.6g} psf is at or past the apparent-mass singularity at {velocity:g} fps "
+            f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
+        )
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
     s = s_plane(values, loop.dt) if loop.digital else values
