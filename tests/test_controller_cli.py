@@ -508,6 +508,25 @@ def test_a_stable_range_that_ends_at_the_mass_singularity_says_so(paper_paramete
     assert stable_range_lines(point, [(0.0, 100.0), (200.0, 300.0)], q) == ["  stable again from 200 to 300 psf"]
 
 
+def test_design_searches_its_stable_ranges_past_its_own_design_point(tmp_path, paper_parameters, model):
+    """Designed at 1200 psf the loop is unstable wind-off and stable in a band around the design
+    point; the search stopped at 1000 psf and gave no range (found by review). It now covers twice
+    the design q̄: the band is there, and its ends are where the hand closure's stability changes."""
+    path = tmp_path / "k.toml"
+    design = ["design", "lqg", "--q-psf", "1200", "--sensors", "tei,teo", "--surfaces", "te", "--out", str(path)]
+    data = bact_json(*design, "--json")
+    assert data["closed_loop_flutter"]["q_max_psf"] == 2000.0
+    [(low, high)] = [r for r in data["closed_loop_stable_ranges_psf"] if r[0] > 0]
+    assert low < 1200 < high
+    K = load_controller(path, model)
+
+    def stable(q):
+        return hand_closure.growth(paper_parameters, q, 400.0, K) < 1e-9
+
+    assert stable(1200.0) and stable(low * (1 + 1e-3)) and stable(high * (1 - 1e-3))
+    assert not stable(low * (1 - 1e-3)) and not stable(high * (1 + 1e-3))
+
+
 def test_design_says_an_rms_condition_past_the_mass_singularity_has_no_answer(tmp_path, paper_parameters):
     """At 30 fps 1.2 q_f lies past the apparent-mass singularity (where the hand mass matrix
     M_s - M_a turns singular): design said the closed loop was unstable there (found by review)."""

@@ -283,6 +283,9 @@ class DesignEvaluation:
     rms: dict
 
 
+#: The closed-loop flutter search of a design covers at least this (psf), and twice its design q̄.
+SEARCH_PSF = 1000.0
+
 #: Fractions of the open-loop q_f at which a design's turbulence RMS is evaluated.
 RMS_FRACTIONS = (0.9, 1.2)
 
@@ -308,9 +311,12 @@ def evaluate_design(model: Model, design: LqgDesign) -> DesignEvaluation:
             rms[fraction] = None
         except PastMassSingularity as error:  # (found by review: it was called unstable there)
             rms[fraction] = str(error)
+    # the search covers twice the design point (found by review: designed at 1200 psf, the default
+    # 1000 psf left out the range in which the loop is stable, around its own design point)
+    q_max = min(max(SEARCH_PSF, 2.0 * design.q_psf), ranges.Q_PSF.high)
     return DesignEvaluation(
         margins=margins(model, controller, design.q_psf, velocity),
-        flutter=closed_loop_flutter_point(model, controller, velocity),
+        flutter=closed_loop_flutter_point(model, controller, velocity, q_max),
         q_flutter_open_loop_psf=opened.q_psf,
         rms=rms,
     )
