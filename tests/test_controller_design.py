@@ -198,5 +198,7 @@ def test_a_design_beyond_the_file_range_is_named_by_its_weights(tmp_path, capsys
     arguments = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei,teo"]
     assert cli.main([*arguments, "--surfaces", "te", "--out", str(out), "--weights", "control=1e-12"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("bact: error: the LQG design at 170 psf, 400 fps with the weights energy=1, control=1e-12")
+    assert err.startswith(
+        "bact: error: --weights: the LQG design at 170 psf, 400 fps with the weights energy=1, control=1e-12"
+    )
     assert "choose other --weights" in err and str(out) not in err and not out.exists()

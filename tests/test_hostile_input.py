@@ -78,6 +78,8 @@ REFUSED = [
     (["flutter", "--controller", "a.toml", "--controller", "b.toml"], "argument --controller: given twice"),
     (["rms", "--q-psf", "100", "--q-psf=120"], "argument --q-psf: given twice; give it once"),
     ([*DESIGN, "--out", "a.toml", "--out", "b.toml"], "argument --out: given twice"),
+    ([*DESIGN[:7], "tei,tei", "--surfaces", "te", "--out", "k.toml"], "--sensors: tei is given twice"),
+    ([*DESIGN[:9], "te,us,te", "--out", "k.toml"], "--surfaces: te is given twice"),
     # in range, but the model has no finite answer with them: the input's fault, exit 2
     (["frf", "--q-psf", "125", "--set", "g=0"], "--set g=0: the model has no finite answer with these values"),
     (["frf", "--q-psf", "125", "--set", "m=7", "--set", "g=0"], "--set m=7 g=0: the model has no finite answer"),

@@ -628,6 +628,9 @@ def _list(option: str, text: str) -> tuple[str, ...]:
         raise InputError(f"{option}: give a comma-separated list of names")
     if not all(names):  # (found by review: "tei," was taken as "tei")
         raise InputError(f"{option}: an empty name in {text!r} (a comma too many?)")
+    twice = next((name for k, name in enumerate(names) if name in names[:k]), None)
+    if twice is not None:  # (found by review: the refusal did not name the option)
+        raise InputError(f"{option}: {twice} is given twice")
     return names
 
 

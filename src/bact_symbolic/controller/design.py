@@ -211,9 +211,9 @@ def design_lqg(
     largest = max(np.abs(m).max(initial=0.0) for m in (Ac, L, K))
     if not largest <= ranges.CONTROLLER_ENTRY.high:  # (named by the design, not by the file it would be written to)
         raise InputError(
-            f"the LQG design at {q:g} psf, {velocity:g} fps with the weights {chosen} gives a controller "
-            f"entry of {largest:.4g}, beyond the controller file's {ranges.CONTROLLER_ENTRY.high:g} even balanced: "
-            "choose other --weights"
+            f"--weights: the LQG design at {q:g} psf, {velocity:g} fps with the weights {chosen} gives a "
+            f"controller entry of {largest:.4g}, beyond the controller file's {ranges.CONTROLLER_ENTRY.high:g} "
+            "even balanced: choose other --weights"
         )
     design = {
         "method": "lqg",
