@@ -272,3 +272,27 @@ def test_python_control_timebases_and_python_paths(model, tmp_path):
     with pytest.raises(InputError) as refused:
         write_controller(K, tmp_path / "k.txt")
     assert str(refused.value) == f"path {tmp_path / 'k.txt'}: the file name must end in .toml"
+
+
+@pytest.mark.parametrize(
+    "A, B, C, message",
+    [
+        ("[[]]", "[]", "[]", "key controller.A: an empty 1 x 0 matrix; a static gain's is 0 x 0, or [] in TOML"),
+        ("[]", "[[]]", "[]", "key controller.B: an empty 1 x 0 matrix; a static gain's is 0 x 2, or [] in TOML"),
+        ("[]", "[]", "[[], []]", "key controller.C: an empty 2 x 0 matrix; a static gain's is 1 x 0, or [] in TOML"),
+    ],
+)
+def test_a_static_gain_of_wrongly_shaped_empty_matrices_is_refused(model, tmp_path, A, B, C, message):
+    """A = [[]] is 1 x 0, not the empty square a static gain has; it was read as one (found by review).
+    The shapes MATLAB gives a static gain's B and C (0 x inputs, outputs x 0) stand, and so does
+    C = [[]] for one output, which is its shape."""
+    text = (
+        f'[controller]\ninputs = ["tei", "teo"]\noutputs = ["te_cmd"]\nA = {A}\nB = {B}\nC = {C}\nD = [[0.01, 0.0]]\n'
+    )
+    path = tmp_path / "gain.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as error:
+        load_controller(path, model)
+    assert str(error.value) == f"{path}: {message}"
+    path.write_text(text.replace(f"A = {A}", "A = []").replace(f"B = {B}", "B = []").replace(f"C = {C}", "C = [[]]"))
+    assert load_controller(path, model).order == 0
