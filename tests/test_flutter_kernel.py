@@ -612,7 +612,8 @@ def test_a_mass_determinant_that_changes_sign_or_vanishes_across_the_bracket_mak
 def test_following_one_row_gives_the_batched_rows_answer_bit_for_bit():
     """``modes.follow`` takes one row its own way (matches step by step, flags at once); a batch of
     two rows the batched way. The same row in both gives the same numbers, flags and ties included
-    (random paths, some rounded so that distances tie, some resumed from an ``Origin``)."""
+    (random paths, some rounded so that distances tie, some resumed from an ``Origin``, some real,
+    some with steps of zero width or from q̄ = 0, some with a NaN)."""
     from bact_symbolic.analysis.modes import InVacuoModes, Origin, follow
 
     rng = np.random.default_rng(5)
@@ -627,6 +628,12 @@ def test_following_one_row_gives_the_batched_rows_answer_bit_for_bit():
         path = np.array([row[rng.permutation(n)] for row in path])
         base, rank = rng.integers(0, 3, (1, n)), rng.integers(0, 2, (1, n))
         q = np.sort(rng.uniform(0.1, 5.0, count))[None]
+        if trial % 5 == 0:  # real roots only
+            start_values, path = start_values.real, path.real
+        if trial % 7 == 0:  # a step of zero width, or a path from q̄ = 0 (found by review: it raised)
+            q[0, -1 if count > 1 and trial % 2 else 0] = q[0, -2] if count > 1 and trial % 2 else 0.0
+        if trial % 11 == 0:
+            path = np.where(np.arange(n) == 0, np.nan, path)
         origin = None
         if trial % 2:
             before = (np.zeros(1), start_values[None]) if trial % 4 == 1 else (None, None)
@@ -639,7 +646,29 @@ def test_following_one_row_gives_the_batched_rows_answer_bit_for_bit():
         two = InVacuoModes(*(twice(x) for x in (one.eigenvalues, base, rank, one.numbered)), one.labels)
         batched_origin = None if origin is None else Origin(*(twice(x) for x in vars(origin).values()))
         for steps in (False, True):
-            alone = follow(one, q, path[None], origin=origin, steps=steps)
-            batched = follow(two, twice(q), twice(path[None]), origin=batched_origin, steps=steps)
+            with np.errstate(all="ignore"):
+                alone = follow(one, q, path[None], origin=origin, steps=steps)
+                batched = follow(two, twice(q), twice(path[None]), origin=batched_origin, steps=steps)
             for a, b in zip(alone, batched, strict=True):
-                assert a.dtype == b.dtype and np.array_equal(a[0], b[0]), (trial, steps)
+                assert a.dtype == b.dtype and np.array_equal(a[0], b[0], equal_nan=True), (trial, steps)
+
+
+def test_the_assignment_takes_a_non_finite_cost_with_scipy_loaded_too():
+    """``modes.assignment`` takes scipy's solver once scipy.optimize is loaded; that one refuses a
+    NaN or infinite cost (a root at a mass singularity), which ours takes as dearer than any finite
+    one: with such a cost it is ours, whatever is loaded. The reference: the least-cost matching
+    by enumeration of the permutations with fewest non-finite entries."""
+    import itertools
+
+    import scipy.optimize  # noqa: F401  (loaded: the path under test)
+
+    from bact_symbolic.analysis.modes import assignment
+
+    cost = np.array([[1.0, 1.5, np.nan], [0.9, np.inf, 2.0], [0.8, 3.0, 0.5]])
+    columns = assignment(cost)
+
+    def key(p):
+        entries = cost[np.arange(3), list(p)]
+        return (int((~np.isfinite(entries)).sum()), float(entries[np.isfinite(entries)].sum()))
+
+    assert tuple(columns.tolist()) == min(itertools.permutations(range(3)), key=key)

@@ -223,19 +223,20 @@ def follow(
 def _follow_row(codes: np.ndarray, path_q, path_values, origin, start: InVacuoModes, steps: bool):
     """``follow`` for one row: the matches step by step, then every step's flags at once (numpy's
     cost per call, paid per step for a dozen small arrays, was most of a short path's). The same
-    operations on the same numbers: the results are ``follow``'s, bit for bit."""
-    values = np.asarray(path_values, dtype=complex)[0]
+    operations on the same numbers (numpy's, q̄ as numpy floats: a step of zero width predicts
+    inf or NaN, as the batched way does): the results are ``follow``'s, bit for bit."""
+    values = np.asarray(path_values)[0]
     count, n = values.shape
     if origin is None:
-        previous_q, previous, before_q, before = 0.0, start.eigenvalues[0], None, None
+        previous_q, previous, before_q, before = np.float64(0.0), start.eigenvalues[0], None, None
     else:
-        previous_q, previous = float(origin.q[0]), origin.values[0]
-        before_q = None if origin.before_q is None else float(origin.before_q[0])
+        previous_q, previous = origin.q[0], origin.values[0]
+        before_q = None if origin.before_q is None else origin.before_q[0]
         before = None if origin.before is None else origin.before[0]
     costs = np.empty((count, n, n))
     matches = np.empty((count, n), dtype=int)
     ordered = np.empty((count, n), dtype=complex)
-    for t, q in enumerate(np.asarray(path_q, dtype=float)[0].tolist()):
+    for t, q in enumerate(np.asarray(path_q, dtype=float)[0]):
         if before is None:
             predicted = previous
         else:
@@ -258,7 +259,7 @@ def _follow_row(codes: np.ndarray, path_q, path_values, origin, start: InVacuoMo
     flags = close.any(axis=2) | np.take_along_axis(close.any(axis=1), matches, axis=1)
     if steps:
         return ordered[None], flags[None]
-    return (ordered[-1:] if count else previous[None]), flags.any(axis=0)[None]
+    return previous[None], flags.any(axis=0)[None]
 
 
 def _last_axis(operation: np.ufunc, x: np.ndarray) -> np.ndarray:
@@ -360,6 +361,8 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     columns = cost.argmin(axis=1)
     if len(set(columns.tolist())) == columns.size:  # (a set of a few ints: a tenth of np.unique's cost)
         return columns
-    if "scipy.optimize" in sys.modules:
+    if "scipy.optimize" in sys.modules and np.isfinite(cost).all():
         return sys.modules["scipy.optimize"].linear_sum_assignment(cost)[1]
+    # (scipy's refuses a NaN or infinite cost, a root at a mass singularity's: found by a test that
+    # ran after scipy.optimize was loaded; ours takes such a cost as dearer than any finite ones)
     return solvers.assignment(cost)
