@@ -209,7 +209,7 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
                     raise InputError(f"{where}: entry ({i + 1}, {j + 1}) is not a number: {_show(x)}")
         array = np.array(rows, dtype=float).reshape(len(rows), widths.pop() if widths else 0)
     if array.size == 0 and empty_shape is not None:
-        if array.shape not in ((0, 0), tuple(empty_shape)):  # (found by review: A = [[]], 1 x 0, was taken)
+        if array.ndim == 2 and array.shape not in ((0, 0), tuple(empty_shape)):  # (review: A = [[]], 1 x 0)
             rows, columns = empty_shape
             raise InputError(
                 f"{where}: an empty {array.shape[0]} x {array.shape[-1]} matrix; a static gain's is "
