@@ -539,6 +539,8 @@ def test_design_says_an_rms_condition_past_the_mass_singularity_has_no_answer(tm
         return np.linalg.det(matrices["M_s"] - matrices["M_a"])
 
     assert determinant(0.0) * determinant(late["q_psf"]) < 0  # (the reference: past the singularity by hand)
+    singular = data["mass_singularity_psf"]
+    assert determinant(singular * (1 - 1e-5)) * determinant(singular * (1 + 1e-5)) < 0
     assert "unstable" not in late and "rms" not in late
     assert late["no_answer"].startswith(f"{late['q_psf']:.6g} psf is at or past the apparent-mass singularity")
     early = next(row for row in data["rms"] if row["q_over_qf"] == 0.9)

@@ -88,11 +88,12 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args, repeats: bool = False, **kwargs) -> None:
         # an option is spelt out: a prefix is refused, not taken for the option it starts
         # (found by review: --q ran as --q-psf, --velocity-fp as --velocity-fps)
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
+        self.repeats = repeats  # (the pre-parse of --model, whose full parse refuses a repeat)
 
     #: The model's surfaces, for the hint on a ``--delta-<surface>-deg`` of another model (set by ``build_parser``).
     surfaces: tuple[str, ...] = ()
@@ -112,7 +113,7 @@ class _Parser(argparse.ArgumentParser):
         """argparse's, but an option it does not know is named before the arguments it then
         finds missing: ``bact --vers`` or ``montecarlo --uncertain X`` said only that a
         command, or one of --samples-file and --uncertainty, is required (found by review)."""
-        repeated = self._repeated_option(sys.argv[1:] if args is None else list(args))
+        repeated = None if self.repeats else self._repeated_option(sys.argv[1:] if args is None else list(args))
         if repeated:
             raise UsageError(repeated)
         try:
@@ -143,8 +144,7 @@ class _Parser(argparse.ArgumentParser):
             if action is None or action.nargs == 0 or isinstance(action, argparse._AppendAction):
                 continue
             if action.dest in seen:
-                spelt = "" if seen[action.dest] == name else f" (as {seen[action.dest]} and {name})"
-                return f"argument {name}: given twice{spelt}; give it once"
+                return f"argument {name}: given twice; give it once"
             seen[action.dest] = name
         return None
 
@@ -220,18 +220,13 @@ def _plant_note(growth: float) -> str | None:
     return None
 
 
-def _mass_singularity_at(model, q_psf: float, velocity_fps: float) -> float | None:
-    """``analysis.flutter.mass_singularity_at``."""
-    from bact_symbolic.analysis.flutter import mass_singularity_at
-
-    return mass_singularity_at(model, q_psf, velocity_fps)
-
-
 def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | None:
     """The note that the model is not valid at q̄ (psf), U (fps): at or past its mass
     singularity. At 0 psf a singular structural mass leaves no model at all: refused
     (ModelAnswerError naming --q-psf), before the matrices' solve fails."""
-    singular = _mass_singularity_at(model, q_psf, velocity_fps)
+    from bact_symbolic.analysis.flutter import mass_singularity_at
+
+    singular = mass_singularity_at(model, q_psf, velocity_fps)
     if singular is None:
         return None
     if singular == 0:  # (found by review: a singular M_s was said to be cancelled by the apparent mass)
@@ -250,22 +245,18 @@ def _mass_singularity_note(model, q_psf: float, velocity_fps: float) -> str | No
 
 def refuse_past_mass_singularity(model: Model, q_psf: float, velocity_fps: float, option: str) -> None:
     """ModelAnswerError naming ``option`` where q̄ (psf) is at or past the model's mass singularity at U (fps)."""
-    singular = _mass_singularity_at(model, q_psf, velocity_fps)
+    from bact_symbolic.analysis.flutter import mass_singularity_at
+
+    singular = mass_singularity_at(model, q_psf, velocity_fps)
     if singular is not None:
         raise _mass_refusal(singular, q_psf, velocity_fps, option)
 
 
 def _mass_refusal(singular: float, q_psf: float, velocity_fps: float, option: str) -> ModelAnswerError:
     """The refusal of q̄ (psf) at or past the mass singularity ``singular`` (psf; 0: the structural mass)."""
-    if singular == 0:
-        return ModelAnswerError(
-            f"{option}: the model is not valid at {velocity_fps:g} fps: its structural mass M_s itself is "
-            "singular (bact flutter reports a mass singularity at 0 psf)"
-        )
-    return ModelAnswerError(
-        f"{option}: {q_psf:.6g} psf is at or past the apparent-mass singularity at {velocity_fps:g} fps "
-        f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
-    )
+    from bact_symbolic.analysis.flutter import past_mass_singularity
+
+    return ModelAnswerError(f"{option}: {past_mass_singularity(singular, q_psf, velocity_fps)}")
 
 
 def _velocities(args) -> np.ndarray:
@@ -1341,12 +1332,15 @@ def _model_dir_argument(argv: Sequence[str]) -> str | None:
     """The ``--model DIR`` of a command line, before the full parse (its names shape the parser);
     None for a command that takes no model (the full parse refuses its --model), and an
     empty name refused (it would be read as the current folder)."""
-    pre = _Parser(add_help=False)
+    pre = _Parser(add_help=False, repeats=True)
     pre.add_argument("command", nargs="?")
     pre.add_argument("--model", default=None)
     known, _ = pre.parse_known_args(list(argv))
     if known.command not in MODEL_COMMANDS or known.model is None:
-        return None
+        return None  # (the full parse names a --model where it is not an option: found by review)
+    words = list(argv)[: list(argv).index("--")] if "--" in argv else list(argv)
+    if sum(word == "--model" or word.startswith("--model=") for word in words) > 1:
+        raise UsageError("argument --model: given twice; give it once")  # (before either folder is read)
     if not known.model.strip():
         raise UsageError("argument --model: give a folder name (got an empty one)")
     return known.model

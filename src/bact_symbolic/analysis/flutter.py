@@ -365,6 +365,20 @@ def mass_singularity_at(model: Model, q_psf: float, velocity_fps: float) -> floa
     return mass_singularity(model, np.linspace(0.0, q_psf * (1 + 1e-6), 65), velocity_fps, 1e-9)
 
 
+def past_mass_singularity(singular: float, q_psf: float, velocity_fps: float) -> str:
+    """Why q̄ (psf) at U (fps) has no model: it is at or past the mass singularity ``singular``
+    (psf, ``mass_singularity_at``'s; 0: the structural mass itself is singular)."""
+    if singular == 0:
+        return (
+            f"the model is not valid at {velocity_fps:g} fps: its structural mass M_s itself is "
+            "singular (bact flutter reports a mass singularity at 0 psf)"
+        )
+    return (
+        f"{q_psf:.6g} psf is at or past the apparent-mass singularity at {velocity_fps:g} fps "
+        f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
+    )
+
+
 def mass_singularity(model: Model, q: np.ndarray, velocity_fps: float, rtol: float) -> float | None:
     """Lowest q̄ on the grid's range where det(M_s − M_a) changes sign, or None
     (the quasi-steady apparent mass cancels the structural mass: the model is

@@ -564,6 +564,7 @@ def design(args: argparse.Namespace, model: Model) -> int:
     ranges = closed_loop_stable_ranges(model, result.controller, evaluation.flutter)
     singular = plant_mass_singularity(model, result.controller, evaluation.flutter)
     payload["closed_loop_stable_ranges_psf"] = [list(r) for r in ranges]
+    payload["mass_singularity_psf"] = singular  # (where the ranges end, as flutter --controller gives it)
     note = open_loops_note(model, result.controller, velocity)
     if note:  # (found by review: margins said so, design did not)
         payload["note"] = note

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bact_symbolic.analysis.flutter import mass_singularity_at
+from bact_symbolic.analysis.flutter import mass_singularity_at, past_mass_singularity
 from bact_symbolic.analysis.flutter_search import MARGINAL_GROWTH
 from bact_symbolic.analysis.frequency import (
     FrequencyResponse,
@@ -201,14 +201,7 @@ def _stable_loop(model, controller, q_psf, velocity_fps, reference_speed_fps=Non
     velocity = check_scalar("velocity_fps", velocity_fps)
     singular = mass_singularity_at(model, q, velocity)
     if singular is not None:  # (found by review: design's RMS past it said the loop was unstable)
-        if singular == 0:
-            raise PastMassSingularity(
-                f"the model is not valid at {velocity:g} fps: its structural mass M_s is singular"
-            )
-        raise PastMassSingularity(
-            f"{q:.6g} psf is at or past the apparent-mass singularity at {velocity:g} fps "
-            f"({singular:.6g} psf: M_s - M_a singular), where the model is not valid"
-        )
+        raise PastMassSingularity(past_mass_singularity(singular, q, velocity))
     loop = close_loop(model, controller, q, velocity, reference_speed_fps)
     values = np.linalg.eigvals(loop.A)
     s = s_plane(values, loop.dt) if loop.digital else values
