@@ -88,12 +88,12 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def __init__(self, *args, repeats: bool = False, **kwargs) -> None:
+    def __init__(self, *args, allow_repeats: bool = False, **kwargs) -> None:
         # an option is spelt out: a prefix is refused, not taken for the option it starts
         # (found by review: --q ran as --q-psf, --velocity-fp as --velocity-fps)
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
-        self.repeats = repeats  # (the pre-parse of --model, whose full parse refuses a repeat)
+        self.allow_repeats = allow_repeats  # (the pre-parse of --model, whose full parse refuses a repeat)
 
     #: The model's surfaces, for the hint on a ``--delta-<surface>-deg`` of another model (set by ``build_parser``).
     surfaces: tuple[str, ...] = ()
@@ -113,7 +113,7 @@ class _Parser(argparse.ArgumentParser):
         """argparse's, but an option it does not know is named before the arguments it then
         finds missing: ``bact --vers`` or ``montecarlo --uncertain X`` said only that a
         command, or one of --samples-file and --uncertainty, is required (found by review)."""
-        repeated = None if self.repeats else self._repeated_option(sys.argv[1:] if args is None else list(args))
+        repeated = None if self.allow_repeats else self._repeated_option(sys.argv[1:] if args is None else list(args))
         if repeated:
             raise UsageError(repeated)
         try:
@@ -131,7 +131,7 @@ class _Parser(argparse.ArgumentParser):
         last: ``--controller a.toml --controller b.toml`` ran b alone, found by review), or
         None; the words after a command's name are its own parser's."""
         commands = any(isinstance(action, argparse._SubParsersAction) for action in self._actions)
-        seen: dict[str, str] = {}
+        seen: set[str] = set()
         for word in args:
             if word == "--":
                 break
@@ -145,7 +145,7 @@ class _Parser(argparse.ArgumentParser):
                 continue
             if action.dest in seen:
                 return f"argument {name}: given twice; give it once"
-            seen[action.dest] = name
+            seen.add(action.dest)
         return None
 
     def _unknown_options(self, args) -> list[str]:
@@ -1332,7 +1332,7 @@ def _model_dir_argument(argv: Sequence[str]) -> str | None:
     """The ``--model DIR`` of a command line, before the full parse (its names shape the parser);
     None for a command that takes no model (the full parse refuses its --model), and an
     empty name refused (it would be read as the current folder)."""
-    pre = _Parser(add_help=False, repeats=True)
+    pre = _Parser(add_help=False, allow_repeats=True)
     pre.add_argument("command", nargs="?")
     pre.add_argument("--model", default=None)
     known, _ = pre.parse_known_args(list(argv))
