@@ -549,6 +549,28 @@ def test_design_says_an_rms_condition_past_the_mass_singularity_has_no_answer(tm
     assert f"RMS in turbulence at 1.2 q_f = {late['q_psf']:.5g} psf: {late['no_answer']}" in text
 
 
+def test_a_response_that_no_path_reaches_is_zero_with_no_phase(tmp_path, paper_parameters):
+    """The lower spoiler moves nothing: Tables 2-3 give it no coefficient, so in the hand plant
+    no entry leads from its actuator to the wing or an output. Through a loop that drives it (a
+    pitch integrator, continuous and digital), its response at every sensor is then exactly zero;
+    the rounding of the loop's arithmetic, 1e-16, was given phases (found by review)."""
+    A, B, C, _ = hand_reference.state_space(paper_parameters, 100.0, 400.0)
+    ls_states, ls_input = [8, 9], 2  # (states: wing 4, then (delta, delta') of te, us, ls; inputs te, us, ls, eta)
+    assert not A[np.ix_([0, 1, 2, 3, 4, 5, 6, 7, 10, 11], ls_states)].any() and not C[:, ls_states].any()
+    assert not B[:8, ls_input].any() and not B[10:, ls_input].any()
+    text = (
+        '[controller]\ninputs = ["pitch"]\noutputs = ["ls_cmd"]\nA = [[0.0]]\nB = [[1.0]]\nC = [[0.05]]\nD = [[0.0]]\n'
+    )
+    for name, extra in (("continuous", ""), ("digital", "dt = 0.01\ndelay_samples = 1\n")):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text + extra)
+        for output in ("lei", "leo", "tei", "teo"):
+            data = bact_json("frf", "--controller", str(path), "--q-psf", "100", "--input", "ls", "--output", output)
+            assert set(data["magnitude"]) == {0.0} and set(data["phase_deg"]) == {None}, (name, output)
+        reached = bact_json("frf", "--controller", str(path), "--q-psf", "100", "--input", "te", "--output", "tei")
+        assert min(reached["magnitude"][1:]) > 0 and None not in reached["phase_deg"][1:]
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

@@ -46,11 +46,19 @@ from bact_symbolic.analysis.frequency import (
     phase_defined,
     rounding_floor,
 )
+from bact_symbolic.analysis.reach import reached_mask
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.analysis.stability import on_boundary, split_spread
 from bact_symbolic.analysis.turbulence import CONVENTION, column_speed_fps, output_variance
 from bact_symbolic.controller.file import Controller
-from bact_symbolic.controller.loop import ClosedLoop, close_loop, digital_scale, s_plane, surface_states
+from bact_symbolic.controller.loop import (
+    ClosedLoop,
+    close_loop,
+    digital_scale,
+    loop_indices,
+    s_plane,
+    surface_states,
+)
 from bact_symbolic.errors import InputError, ModelAnswerError
 from bact_symbolic.model import Model, check_scalar
 
@@ -138,6 +146,7 @@ def closed_loop_frequency_response(
         )
     columns = [loop.inputs.index(name) for name in chosen_inputs]
     rows = [loop.outputs.index(name) for name in chosen_outputs]
+    reached = reached_outputs(model, controller, q_psf, velocity_fps, loop)[np.ix_(rows, columns)]
     omega = 2 * np.pi * f
     points = np.exp(1j * omega * loop.dt) if loop.digital else 1j * omega
     seen = _seen_system(loop, loop.B[:, columns], loop.C[rows], marginal)
@@ -153,6 +162,11 @@ def closed_loop_frequency_response(
         if near.any():  # (the floor bounds the rounding of LU solves: those frequencies are solved so)
             G[near] = evaluate_at(*system, points[near], method="solve")
         floor = floor * factors
+    # an output no path reaches from an input responds not at all: exactly 0, no phase (found by review:
+    # the rounding of a loop through a surface that moves nothing, 1e-16, was given phases)
+    G[:, ~reached] = 0.0
+    if floor is not None:
+        floor[:, ~reached] = 0.0
     response = G * factors
     followed = None
     if follow_phase:
@@ -173,6 +187,36 @@ def closed_loop_frequency_response(
         rounding=floor,
         followed_phase=followed,
     )
+
+
+def reached_outputs(model: Model, controller: Controller, q_psf: float, velocity_fps: float, loop: ClosedLoop):
+    """Whether a path of nonzero entries leads from each input of the closed loop ``loop`` (of
+    ``controller`` at q̄ psf, U fps) to each of its outputs, (outputs, inputs): over the plant's
+    continuous-time pattern at that condition and the controller's, whose graph a digital loop's
+    sampling and delay leave as it is (e^{A dt} reaches what A reaches). Where none does, the
+    response is zero exactly, whatever the rounding of the closed loop's arithmetic gives."""
+    plant = model.matrices(q_psf, velocity_fps)
+    u_cols, y_rows = loop_indices(plant, controller)
+    n, m, p, order = plant.A.shape[-1], plant.B.shape[-1], plant.C.shape[-2], controller.order
+    x, xc, u, y = 0, n, n + order, n + order + m  # the node blocks: plant and controller states, inputs, outputs
+    graph = np.zeros((y + p, y + p), dtype=bool)  # graph[to, from]
+    graph[x:xc, x:xc], graph[x:xc, u:y] = plant.A != 0, plant.B != 0
+    graph[y:, x:xc], graph[y:, u:y] = plant.C != 0, plant.D != 0
+    read = y + np.asarray(y_rows, dtype=int)
+    driven = u + np.asarray(u_cols, dtype=int)
+    graph[xc:u, xc:u] = controller.A != 0
+    graph[np.ix_(np.arange(xc, u), read)] = controller.B != 0
+    graph[np.ix_(driven, np.arange(xc, u))] = controller.C != 0
+    graph[np.ix_(driven, read)] |= controller.D != 0
+    # the closed loop's outputs as nodes: the plant's outputs, the driven commands, the surface states
+    nodes = {name: y + k for k, name in enumerate(plant.outputs)}
+    nodes |= {name: u + plant.inputs.index(name) for name in controller.outputs}
+    nodes |= {name: x + plant.states.index(name) for name in loop.outputs if name in plant.states}
+    targets = [nodes[name] for name in loop.outputs]
+    reached = np.empty((len(loop.outputs), len(loop.inputs)), dtype=bool)
+    for j, name in enumerate(loop.inputs):
+        reached[:, j] = reached_mask(graph, np.eye(y + p)[:, [u + plant.inputs.index(name)]])[targets]
+    return reached
 
 
 def _outputs(loop: ClosedLoop, outputs) -> tuple[str, ...]:
