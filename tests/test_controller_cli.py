@@ -571,6 +571,22 @@ def test_a_response_that_no_path_reaches_is_zero_with_no_phase(tmp_path, paper_p
         assert min(reached["magnitude"][1:]) > 0 and None not in reached["phase_deg"][1:]
 
 
+def test_a_digital_loops_rms_says_its_sample_period_and_its_variance(tmp_path):
+    """rms --controller of a digital loop gave no sample_period_s (frf, eig and flutter do) and stated
+    the continuous Lyapunov equation while its method was the discrete one (found by review)."""
+    path = tmp_path / "digital.toml"
+    path.write_text(
+        '[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = [[0.9]]\nB = [[1.0]]\nC = [[-0.004]]\n'
+        "D = [[-0.01]]\ndt = 0.005\ndelay_samples = 1\n"
+    )
+    digital = bact_json("rms", "--controller", str(path), "--q-psf", "100")
+    assert digital["sample_period_s"] == 0.005 and "discrete lyapunov" in digital["method"]
+    assert "P = Phi P Phi^T + Q_d" in digital["convention"] and "A P + P A^T" not in digital["convention"]
+    continuous = bact_json("rms", "--controller", EXAMPLE_FILE, "--q-psf", "100")
+    assert continuous["sample_period_s"] is None
+    assert continuous["convention"] == bact_json("rms", "--q-psf", "100")["convention"]
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

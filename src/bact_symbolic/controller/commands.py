@@ -243,7 +243,7 @@ def frf(args: argparse.Namespace, model: Model) -> int:
 
 def rms(args: argparse.Namespace, model: Model) -> int:
     """``bact rms --controller FILE``: closed-loop RMS of sensors, commands and surfaces in turbulence."""
-    from bact_symbolic.analysis.turbulence import CONVENTION, READING
+    from bact_symbolic.analysis.turbulence import READING
     from bact_symbolic.controller.response import UnstableLoop, closed_loop_rms
 
     cli = _cli()
@@ -267,10 +267,11 @@ def rms(args: argparse.Namespace, model: Model) -> int:
         "reference_speed_fps": result.reference_speed_fps,
         "mach": mach,
         "controller": controller.source,
+        "sample_period_s": controller.dt if controller.digital else None,
         "rms": result.rms,
         "units": result.units,
         "method": result.method,
-        "convention": CONVENTION,
+        "convention": result.convention,
         "reading": READING,
     }
 
@@ -281,7 +282,7 @@ def rms(args: argparse.Namespace, model: Model) -> int:
         ]
         lines += [f"  {line}" for line in rms_lines(result)]
         lines.append(f"rms_g (--sensor {args.sensor}): {result[args.sensor]:.5g} g")
-        return "\n".join([*lines, f"method: {result.method}", f"convention: {CONVENTION}"])
+        return "\n".join([*lines, f"method: {result.method}", f"convention: {result.convention}"])
 
     cli._emit(args, payload, text)
     return 0

@@ -403,7 +403,15 @@ def closed_loop_rms(
         reference_speed_fps=column_speed_fps(model, float(velocity_fps), reference),
         controller=controller.source,
         method=method,
+        convention=DIGITAL_CONVENTION if loop.digital else CONVENTION,
     )
+
+
+#: The digital loop's variance: at the samples, of the plant driven by the same continuous noise.
+DIGITAL_CONVENTION = (
+    CONVENTION.split("; variance")[0] + "; variance at the samples = C P C^T with P = Phi P Phi^T + Q_d, "
+    "Q_d = integral over one sample period of e^(A t) B B^T e^(A^T t) dt (the noise over a sample, exactly)"
+)
 
 
 def noise_covariance(A: np.ndarray, B: np.ndarray, dt: float) -> np.ndarray:
