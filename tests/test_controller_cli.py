@@ -587,6 +587,38 @@ def test_a_digital_loops_rms_says_its_sample_period_and_its_variance(tmp_path):
     assert continuous["convention"] == bact_json("rms", "--q-psf", "100")["convention"]
 
 
+def test_design_writes_a_mat_file_that_reads_back_and_loads_in_octave(tmp_path, model):
+    """``design lqg --out k.mat`` (found by review: only TOML was written, and MATLAB users had no
+    way back): the same controller as the TOML file to the bit, read back by bact and loaded by
+    GNU Octave; a second run replaces its own file, and a MAT-file of the user's is kept."""
+    import shutil
+
+    from scipy.io import savemat
+
+    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out"]
+    bact(*design, str(tmp_path / "k.toml"))
+    bact(*design, str(tmp_path / "k.mat"))
+    toml, mat = (load_controller(tmp_path / name, model) for name in ("k.toml", "k.mat"))
+    assert (mat.inputs, mat.outputs, mat.dt) == (toml.inputs, toml.outputs, toml.dt)
+    for key in "ABCD":
+        assert np.array_equal(getattr(mat, key), getattr(toml, key)), key
+    assert bact(*design, str(tmp_path / "k.mat")).returncode == 0  # (its own earlier output)
+    savemat(tmp_path / "mine.mat", {"x": np.eye(2)})
+    refused = bact(*design, str(tmp_path / "mine.mat"), check=False)
+    assert refused.returncode == 2 and "is not an earlier output of `bact design lqg`" in refused.stderr
+    octave = shutil.which("octave-cli")
+    assert octave is not None, "GNU Octave (octave-cli) is needed: apt-get install octave"
+    script = (
+        f"data = load('{tmp_path / 'k.mat'}'); K = data.controller; "
+        "printf('%s %s %s %s\\n', K.inputs{1}, K.inputs{2}, K.outputs{1}, data.design.generator); "
+        "printf('%d %d %d\\n', size(K.A, 1), size(K.B, 2), size(K.C, 1)); printf('%.17g\\n', K.A(1, :));"
+    )
+    run = subprocess.run([octave, "--no-gui", "--norc", "--quiet", "--eval", script], capture_output=True, text=True)
+    lines = run.stdout.split("\n")
+    assert lines[0] == "tei teo te_cmd bact design lqg" and lines[1] == "8 2 1", run.stdout + run.stderr
+    assert [float(x) for x in lines[2 : 2 + 8]] == toml.A[0].tolist()
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

@@ -271,7 +271,7 @@ def test_python_control_timebases_and_python_paths(model, tmp_path):
         make_controller(["tei"], ["te_cmd"], [], [], [], [[-0.02]], dt=True)
     with pytest.raises(InputError) as refused:
         write_controller(K, tmp_path / "k.txt")
-    assert str(refused.value) == f"path {tmp_path / 'k.txt'}: the file name must end in .toml"
+    assert str(refused.value) == f"path {tmp_path / 'k.txt'}: the file name must end in .toml or .mat"
 
 
 @pytest.mark.parametrize(

@@ -125,15 +125,15 @@ def _check_writable_parent(target: Path, out, option: str) -> None:
 
 def check_output_file(
     out: str | os.PathLike | None,
-    suffix: str,
+    suffix: str | tuple[str, ...],
     option: str = "--out",
     command: str | None = None,
     earlier: Callable[[Path], bool] | None = None,
     force: bool = False,
     keep: Sequence[Path] = (),
 ) -> Path:
-    """``out`` as an absolute path of a ``suffix`` file that can be created (or
-    replaced) and written; else InputError naming ``option``. Checked before any work.
+    """``out`` as an absolute path of a ``suffix`` file (or one of several) that can be created
+    (or replaced) and written; else InputError naming ``option``. Checked before any work.
 
     As for folders: a file that is one of the command's inputs, or lies in
     one of its input folders (``keep``), is never replaced; an existing file
@@ -145,13 +145,17 @@ def check_output_file(
         return _check_output_file(out, suffix, option, command, earlier, force, keep)
 
 
-def _check_output_file(out, suffix: str, option: str, command, earlier, force: bool, keep: Sequence[Path]) -> Path:
+def _check_output_file(
+    out, suffix: str | tuple[str, ...], option: str, command, earlier, force: bool, keep: Sequence[Path]
+) -> Path:
+    suffixes = (suffix,) if isinstance(suffix, str) else tuple(suffix)
+    named = " or ".join(suffixes)
     target = _normalized(out)
     _check_name(target, out, option)
     if str(out).endswith(("/", os.sep)) or target.is_dir():
-        raise InputError(f"{option} {out}: is a folder; give a file name ending in {suffix}")
-    if target.suffix.lower() != suffix:
-        raise InputError(f"{option} {out}: the file name must end in {suffix}")
+        raise InputError(f"{option} {out}: is a folder; give a file name ending in {named}")
+    if target.suffix.lower() not in suffixes:
+        raise InputError(f"{option} {out}: the file name must end in {named}")
     if target.is_symlink():  # the rename would replace the link, not the file it points to
         raise InputError(f"{option} {out}: is a symbolic link; give the file itself")
     resolved = target.resolve()

@@ -509,16 +509,21 @@ def margin_lines(result: Margins) -> list[str]:
 def design(args: argparse.Namespace, model: Model) -> int:
     """``bact design lqg``: design, write the controller file, print its evaluation."""
     from bact_symbolic.controller.design import design_lqg, evaluate_design, parse_weights
-    from bact_symbolic.controller.file import write_controller
+    from bact_symbolic.controller.file import WRITTEN_SUFFIXES, write_controller
     from bact_symbolic.output import check_output_file
 
     cli = _cli()
     q = args.q_psf
     velocity = args.velocity_fps
     weights = parse_weights(args.weights)
-    # the controller is written as TOML; checked before the design
+    # the controller is written as TOML or a MAT-file; checked before the design
     check_output_file(
-        args.out, ".toml", command="bact design lqg", earlier=_designed, force=args.force, keep=cli.command_inputs(args)
+        args.out,
+        WRITTEN_SUFFIXES,
+        command="bact design lqg",
+        earlier=_designed,
+        force=args.force,
+        keep=cli.command_inputs(args),
     )
     out = Path(args.out)
     sensors = _list("--sensors", args.sensors)
@@ -654,7 +659,12 @@ DESIGN_TITLE = "LQG flutter-suppression controller written by `"
 
 
 def _designed(path: Path) -> bool:
-    """Whether the file is an earlier output of ``bact design lqg`` (its first line)."""
+    """Whether the file is an earlier output of ``bact design lqg`` (a TOML file's first line, a
+    MAT-file's ``design.generator``)."""
+    if path.suffix.lower() == ".mat":
+        from bact_symbolic.controller.file import written_by
+
+        return written_by(path, "bact design lqg")
     with open(path, encoding="utf-8") as file:
         return file.readline().startswith(f"# {DESIGN_TITLE}bact design lqg")
 

@@ -488,13 +488,70 @@ def _toml_value(value) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
+#: The file types a controller is written as.
+WRITTEN_SUFFIXES = (".toml", ".mat")
+
+
+def controller_mat(controller: Controller, comments: Sequence[str] = ()) -> dict:
+    """The controller as MAT-file variables: a struct ``controller`` of the file format's fields
+    (what ``load_controller`` reads back; MATLAB's ``ss(K.A, K.B, K.C, K.D)``, with ``K.dt`` for a
+    digital one), a struct ``design`` of its design record where it has one, and ``notes``, the
+    header lines a TOML file has as comments (cell arrays of text for lists of names)."""
+
+    def value(x):
+        if isinstance(x, Mapping):
+            return {key: value(v) for key, v in x.items()}
+        if isinstance(x, Sequence) and not isinstance(x, str):
+            return _text_cell(x) if all(isinstance(v, str) for v in x) else np.array(x, dtype=float)
+        return x
+
+    fields = {"inputs": _text_cell(controller.inputs), "outputs": _text_cell(controller.outputs)}
+    fields |= {key: np.asarray(getattr(controller, key), dtype=float) for key in ("A", "B", "C", "D")}
+    if controller.digital:
+        fields |= {"dt": float(controller.dt), "delay_samples": float(controller.delay_samples)}
+    contents: dict = {"controller": fields}
+    if controller.design:
+        contents["design"] = value(dict(controller.design))
+    if comments:
+        contents["notes"] = _text_cell(comments)
+    return contents
+
+
+def _text_cell(texts: Sequence[str]) -> np.ndarray:
+    """A column cell array of text for savemat."""
+    cell = np.empty((len(texts), 1), dtype=object)
+    for index, text in enumerate(texts):
+        cell[index, 0] = str(text)
+    return cell
+
+
+def written_by(path: Path, generator: str) -> bool:
+    """Whether a controller ``.mat`` file's ``design`` struct names ``generator`` (an earlier output)."""
+    from scipy.io import loadmat, whosmat
+
+    if "design" not in {name for name, *_ in whosmat(path)}:
+        return False
+    design = loadmat(path, variable_names=["design"])["design"]
+    if not (isinstance(design, np.ndarray) and design.dtype.names and "generator" in design.dtype.names):
+        return False
+    value = design.reshape(-1)[0]["generator"]
+    return value.dtype.kind == "U" and value.size == 1 and str(value.reshape(-1)[0]) == generator
+
+
 def write_controller(
     controller: Controller, path: str | Path, comments: Sequence[str] = (), option: str = "path"
 ) -> Path:
-    """Write the controller as TOML to ``path`` atomically (nothing half-written),
-    replacing one that is there; errors name ``option`` (the CLI's ``--out``)."""
+    """Write the controller to ``path`` atomically (nothing half-written), replacing one that is
+    there: TOML (``controller_toml``) or a v5 MAT-file (``controller_mat``) by its suffix; errors
+    name ``option`` (the CLI's ``--out``)."""
     from bact_symbolic.output import check_output_file, write_file
 
-    path = check_output_file(path, ".toml", option=option)
+    path = check_output_file(path, WRITTEN_SUFFIXES, option=option)
+    if path.suffix.lower() == ".mat":
+        from scipy.io import savemat
+
+        contents = controller_mat(controller, comments)
+        options = {"appendmat": False, "oned_as": "column", "long_field_names": True}
+        return write_file(path, lambda temporary: savemat(temporary, contents, **options), option=option)
     text = controller_toml(controller, comments)
     return write_file(path, lambda temporary: temporary.write_text(text, encoding="utf-8"), option=option)
