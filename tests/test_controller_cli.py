@@ -619,6 +619,24 @@ def test_design_writes_a_mat_file_that_reads_back_and_loads_in_octave(tmp_path, 
     assert [float(x) for x in lines[2 : 2 + 8]] == toml.A[0].tolist()
 
 
+def test_a_chain_of_poles_at_z_zero_is_given_as_z_zero(tmp_path, paper_parameters, model):
+    """A one-state controller driving two commands with a two-sample delay leaves a chain of two
+    poles at z = 0 (by hand: the loop's transition matrix loses one rank and its square two),
+    which rounding splits to |z| ~ 1e-8: eig gave them an s of rounding (found by review)."""
+    path = tmp_path / "chain.toml"
+    path.write_text(
+        '[controller]\ninputs = ["teo"]\noutputs = ["te_cmd", "us_cmd"]\nA = [[0.92]]\nB = [[-0.35]]\n'
+        "C = [[0.0016], [0.056]]\nD = [[-0.011], [0.0036]]\ndt = 0.008\ndelay_samples = 2\n"
+    )
+    M = hand_closure.closed_loop_matrix(paper_parameters, 80.0, 350.0, load_controller(path, model))
+    n = M.shape[0]
+    assert np.linalg.matrix_rank(M) == n - 1 and np.linalg.matrix_rank(M @ M) == n - 2
+    data = bact_json("eig", "--controller", str(path), "--q-psf", "80", "--velocity-fps", "350")
+    zero = [k for k, z in enumerate(data["z"]) if z == [0.0, 0.0]]
+    assert len(zero) == 2 and all(data["eigenvalues"][k] == [None, 0.0] for k in zero)
+    assert min(abs(complex(*z)) for k, z in enumerate(data["z"]) if k not in zero) > 1e-3
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]
