@@ -281,6 +281,12 @@ def test_figures_say_the_model_options_their_titles_do_not(tmp_path, monkeypatch
     assert heads == ["made with --set K_theta=2800 --set 'zeta_h = 0.02'"]
     assert cli.main(["plot", "vg", "--points", "21", "--out", str(tmp_path / "plain")]) == 0
     assert heads[1:] == [""]
+    # a closed-loop figure names its controller (found by review: its title said "Closed-loop" only)
+    from bact_symbolic.controller.report_section import EXAMPLE
+
+    closed = ["plot", "vg", "--points", "21", "--controller", str(EXAMPLE), "--out", str(tmp_path / "closed")]
+    assert cli.main(closed) == 0
+    assert heads[2:] == [f"made with --controller {EXAMPLE}"]
 
 
 def test_a_long_footnote_is_wrapped_to_the_figure(model, tmp_path):

@@ -324,11 +324,14 @@ def _set_words(args) -> str:
     return shlex.join(word for text in args.set or () for word in ("--set", text))
 
 
-def figures_made_with(args: argparse.Namespace) -> str | None:
-    """The options a figure's title does not show (``--model`` and each ``--set``),
-    as the command line gave them, for ``plots.footnote``; None without them."""
+def figures_made_with(args: argparse.Namespace, controller: bool = False) -> str | None:
+    """The options a figure's title does not show (``--model``, each ``--set``, and with
+    ``controller`` the ``--controller`` file), as the command line gave them, for
+    ``plots.footnote``; None without them."""
     parts = [shlex.join(["--model", args.model])] if args.model else []
     parts += [_set_words(args)] if args.set else []
+    if controller and getattr(args, "controller", None):  # (found by review: a closed-loop figure named none)
+        parts.append(shlex.join(["--controller", str(args.controller)]))
     return "made with " + " ".join(parts) if parts else None
 
 
@@ -722,7 +725,7 @@ def _cmd_plot(args) -> int:
     with output_folder(
         args.out, f"bact plot {kind}", force=args.force, keep=command_inputs(args), family="bact plot"
     ) as out:
-        with plots.footnote(figures_made_with(args)):
+        with plots.footnote(figures_made_with(args, controller=True)):
             files, notes = _plots(args, model, kinds, out)
         shown = [final_path(path, out, args.out) for path in files]
     payload = {"kind": list(kinds), "files": [str(path) for path in shown], "notes": notes}
