@@ -637,6 +637,31 @@ def test_a_chain_of_poles_at_z_zero_is_given_as_z_zero(tmp_path, paper_parameter
     assert min(abs(complex(*z)) for k, z in enumerate(data["z"]) if k not in zero) > 1e-3
 
 
+def test_a_design_records_its_model_and_says_so_on_another(tmp_path):
+    """A design made on a model folder ran on the shipped model without a word (found by review):
+    its [design] table records the folder and the --set values (made_with), and a run on another
+    model than the design's says so on stderr; a --set of its own (the robustness question) is
+    not noted, nor the shipped example on the shipped model."""
+    import tomllib
+
+    folder = tmp_path / "model"
+    bact("derive", "--out", str(folder))
+    path = tmp_path / "k.toml"
+    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out", str(path)]
+    bact(*design, "--model", str(folder), "--set", "K_theta=2800")
+    record = tomllib.loads(path.read_text())["design"]["made_with"]
+    assert record == {"model": str(folder.resolve()), "set": {"K_theta": 2800.0}}
+    elsewhere = bact("flutter", "--controller", str(path))
+    assert elsewhere.stderr == (
+        f"bact: note: {path} was designed on the model folder {folder.resolve()}; this run is on the shipped model\n"
+    )
+    assert bact("flutter", "--controller", str(path), "--model", str(folder)).stderr == ""
+    assert bact("flutter", "--controller", str(path), "--model", str(folder), "--set", "K_theta=2900").stderr == ""
+    assert bact("flutter", "--controller", EXAMPLE_FILE).stderr == ""
+    shipped = bact("eig", "--controller", EXAMPLE_FILE, "--q-psf", "100", "--model", str(folder)).stderr
+    assert shipped.endswith(f"was designed on the shipped model; this run is on the model folder {folder.resolve()}\n")
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import shlex
-from collections.abc import Sequence
+import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -39,8 +40,31 @@ def _cli():
 
 
 def controller_from(args: argparse.Namespace, model: Model) -> Controller:
-    """The ``--controller`` file, checked against the model."""
-    return load_controller(args.controller, model)
+    """The ``--controller`` file, checked against the model; a design of ``bact design lqg`` made
+    on another model folder than this run's is noted on stderr (found by review: it ran without a
+    word; a --set that differs is the robustness question, and is not noted)."""
+    controller = load_controller(args.controller, model)
+    if controller.design.get("generator") == "bact design lqg":
+        record = controller.design.get("made_with", {})
+        designed = record.get("model") if isinstance(record, Mapping) else None
+        running = made_with(args).get("model")
+        if designed != running:
+            on = f"the model folder {designed}" if designed else "the shipped model"
+            now = f"the model folder {running}" if running else "the shipped model"
+            print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
+    return controller
+
+
+def made_with(args: argparse.Namespace) -> dict:
+    """The model folder (resolved) and ``--set`` values of a command line, for a design's record."""
+    from bact_symbolic.cli import set_assignment
+
+    record: dict[str, object] = {}
+    if getattr(args, "model", None):
+        record["model"] = str(Path(args.model).expanduser().resolve())
+    if getattr(args, "set", None):
+        record["set"] = dict(set_assignment(text) for text in args.set)
+    return record
 
 
 # ---------------------------------------------------------------- flutter, eig
@@ -550,7 +574,7 @@ def design(args: argparse.Namespace, model: Model) -> int:
             raise InputError(f"{option}: unknown name {unknown[0]!r}: choose from {', '.join(valid)}")
     # (found by review: refused only after the design, as "no open-loop flutter point", naming no option)
     cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")
-    result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out))
+    result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out), made_with=made_with(args))
     evaluation = evaluate_design(model, result)
     command = " ".join(["bact design lqg", *_argv(args)])
     write_controller(result.controller, out, comments=design_comments(result, command), option="--out")

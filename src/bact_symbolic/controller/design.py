@@ -27,7 +27,7 @@ surface keeps the loop stable from 0 to beyond 1.3 q_f (the requirement is
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -129,10 +129,12 @@ def design_lqg(
     weights: LqgWeights | None = None,
     reference_speed_fps: float | None = None,
     source: str = "lqg design",
+    made_with: Mapping[str, object] | None = None,
 ) -> LqgDesign:
     """An LQG controller reading ``sensors`` (model outputs) and driving
     ``surfaces`` (short names, ``te``), designed at q̄ (psf), U (fps); the
-    turbulence model at ``reference_speed_fps`` (default U)."""
+    turbulence model at ``reference_speed_fps`` (default U). ``made_with`` (the
+    model folder and ``--set`` values the design was made with) goes into its design record."""
     import control
 
     weights = weights or LqgWeights()
@@ -227,6 +229,8 @@ def design_lqg(
             f"estimate of {name}" + ("" if k == 1 else f" / {k:g}") for name, k in zip(states, scale, strict=True)
         ],
     }
+    if made_with:
+        design["made_with"] = dict(made_with)
     controller = make_controller(sensors, commands, Ac, L, -K, np.zeros((len(u), len(y))), source=source, design=design)
     return LqgDesign(controller, q, velocity, sensors, surfaces, weights, states, regulator_poles, estimator_poles)
 
