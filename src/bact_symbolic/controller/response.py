@@ -189,7 +189,9 @@ def closed_loop_frequency_response(
     )
 
 
-def reached_outputs(model: Model, controller: Controller, q_psf: float, velocity_fps: float, loop: ClosedLoop):
+def reached_outputs(
+    model: Model, controller: Controller, q_psf: float, velocity_fps: float, loop: ClosedLoop
+) -> np.ndarray:
     """Whether a path of nonzero entries leads from each input of the closed loop ``loop`` (of
     ``controller`` at q̄ psf, U fps) to each of its outputs, (outputs, inputs): over the plant's
     continuous-time pattern at that condition and the controller's, whose graph a digital loop's
