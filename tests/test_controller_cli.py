@@ -635,6 +635,16 @@ def test_a_chain_of_poles_at_z_zero_is_given_as_z_zero(tmp_path, paper_parameter
     zero = [k for k, z in enumerate(data["z"]) if z == [0.0, 0.0]]
     assert len(zero) == 2 and all(data["eigenvalues"][k] == [None, 0.0] for k in zero)
     assert min(abs(complex(*z)) for k, z in enumerate(data["z"]) if k not in zero) > 1e-3
+    # distinct fast poles are not a chain: a controller that feeds nothing back (C = 0) keeps its
+    # own poles, here 1e-4 ... 9e-4, each given as itself (found by review: all five were "z = 0")
+    fast = [1e-4, 3e-4, 5e-4, 7e-4, 9e-4]
+    rows = ", ".join("[" + ", ".join(repr(v if i == j else 0.0) for j in range(5)) + "]" for i, v in enumerate(fast))
+    path.write_text(
+        f'[controller]\ninputs = ["tei"]\noutputs = ["te_cmd"]\nA = [{rows}]\nB = [[1.0], [1.0], [1.0], [1.0], '
+        "[1.0]]\nC = [[0.0, 0.0, 0.0, 0.0, 0.0]]\nD = [[0.0]]\ndt = 0.01\n"
+    )
+    z = sorted(abs(complex(*z)) for z in bact_json("eig", "--controller", str(path), "--q-psf", "100")["z"])
+    assert np.allclose(z[:5], fast, rtol=1e-9, atol=0.0) and z[5] > 0.1
 
 
 def test_a_design_records_its_model_and_says_so_on_another(tmp_path):

@@ -140,23 +140,6 @@ def _digital_note(controller: Controller) -> str:
     return f" (digital, dt {controller.dt:g} s, delay {d} sample{'' if d == 1 else 's'})"
 
 
-#: A digital loop's pole of |z| up to this is z = 0 (its rounding: a delay state nothing feeds back into).
-DEADBEAT_Z = 1e-12
-#: Poles within this |z| of 0 are counted as a chain that rounding may have split.
-CHAIN_Z = 1e-3
-
-
-def at_z_zero(z: np.ndarray) -> np.ndarray:
-    """Which digital poles are z = 0: a chain of k of them (a delay line nothing feeds back into,
-    a Jordan block) is split by rounding to about eps^(1/k) around 0, so each of the k poles
-    within ``CHAIN_Z`` is z = 0 if within (16 eps)^(1/k) (found by review: a two-sample delay's
-    pair came out at z = ±2.5e-8, and was given an s = ln(z)/dt of rounding), or ``DEADBEAT_Z``."""
-    size = np.abs(z)
-    chain = int(np.count_nonzero(size <= CHAIN_Z))
-    limit = max(DEADBEAT_Z, (16 * np.finfo(float).eps) ** (1.0 / max(chain, 1)))
-    return size <= limit
-
-
 def eig(args: argparse.Namespace, model: Model) -> int:
     """``bact eig --controller FILE``: every closed-loop eigenvalue."""
     from bact_symbolic.controller.flutter import closed_loop_eigenvalues
@@ -176,7 +159,7 @@ def eig(args: argparse.Namespace, model: Model) -> int:
     # a pole at z = 0 (a delay state nothing feeds back into) has no s = ln(z)/dt: its rounding
     # (|z| ~ 1e-18) gave a made-up s at the Nyquist frequency (found by review), and s_plane's floor
     # on |z| an s of ln(1e-300)/dt in JSON: there its real part is null (-inf), its z and frequency 0
-    at_zero = np.zeros(values.size, dtype=bool) if result.z is None else at_z_zero(result.z)
+    at_zero = np.zeros(values.size, dtype=bool) if result.at_zero is None else result.at_zero
     boundary = result.on_boundary  # (damping 0; a Jordan chain's members, split by rounding past the band, too)
     with np.errstate(invalid="ignore"):
         damping = np.where(boundary, 0.0, np.where(at_zero | ~np.isfinite(values), 1.0, modal.damping_ratio(values)))

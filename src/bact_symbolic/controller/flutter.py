@@ -65,6 +65,7 @@ from bact_symbolic.controller.loop import (
     controller_state_names,
     delayed,
     digital_scale,
+    poles_at_zero,
     s_plane,
     surface_states,
     zoh,
@@ -103,6 +104,7 @@ class ClosedLoopEigenvalues:
     z: np.ndarray | None
     sample_period_s: float
     modes: tuple[str, ...] | None = None  # (where asked for: each eigenvalue's name, as ``s``)
+    at_zero: np.ndarray | None = None  # (a digital loop's: which poles are z = 0, ``loop.poles_at_zero``)
 
     @property
     def stable(self) -> bool:
@@ -960,7 +962,8 @@ def closed_loop_eigenvalues(
     s = s_plane(values, loop.dt) if loop.digital else values
     order = np.lexsort((s.real, s.imag, np.abs(s.imag)))
     named_modes = None if modes is None else tuple(modes[k] for k in order)
-    return ClosedLoopEigenvalues(q, velocity, s[order], None if z is None else z[order], loop.dt, named_modes)
+    at_zero = None if z is None else poles_at_zero(z)[order]
+    return ClosedLoopEigenvalues(q, velocity, s[order], None if z is None else z[order], loop.dt, named_modes, at_zero)
 
 
 # ---------------------------------------------------------------- V-g and root locus

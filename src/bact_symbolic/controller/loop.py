@@ -81,6 +81,38 @@ def s_plane(z: ArrayLike, dt: float) -> np.ndarray:
     return (np.log(np.maximum(np.abs(z), SMALLEST_Z)) + 1j * np.angle(z)) / dt
 
 
+#: A digital loop's pole of |z| up to this is z = 0 (its rounding: a delay state nothing feeds back into).
+DEADBEAT_Z = 1e-12
+
+
+def poles_at_zero(z: np.ndarray) -> np.ndarray:
+    """Which poles ``z`` of a digital loop are z = 0: those within ``DEADBEAT_Z``, and the k
+    smallest beside them where they look like a chain of k poles at 0 that rounding split (a
+    delay line nothing feeds back into: found by review, a two-sample delay's pair came out at
+    |z| 2.5e-8 and was given an s of rounding). Rounding splits such a chain onto a circle of
+    radius about eps^(1/k) times its entries' size: k poles within (16 eps)^(1/k) of 0, their
+    moduli within a factor of 2 of each other, are taken as one (distinct fast poles, |z| 1e-4 to
+    9e-4, are not; a chain whose entries are far above 1, split wider, is left as rounding gives
+    it: a bound scaled by the loop's norm took a large gain's plant poles for a chain, found by review)."""
+    size = np.abs(np.asarray(z, dtype=complex))
+    at_zero = size <= DEADBEAT_Z
+    rest = np.sort(size[~at_zero])
+    chain = 0
+    for k in range(1, rest.size + 1):
+        members = rest[:k]
+        if members[-1] > CHAIN_Z:
+            break
+        if members[-1] <= (16 * EPS) ** (1.0 / k) and members[-1] <= 2.0 * members[0]:
+            chain = k
+    if chain:
+        at_zero |= size <= rest[chain - 1]
+    return at_zero
+
+
+#: ``poles_at_zero`` looks for a split chain among the poles within this |z| of 0.
+CHAIN_Z = 1e-2
+
+
 def digital_scale(dt: float) -> float | None:
     """The scale of a digital loop's s-plane poles for ``stability.on_boundary``: π/dt (None when
     continuous: the largest pole's); its poles at z = 0 lie far beyond, at ln(1e-300)/dt."""
