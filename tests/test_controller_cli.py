@@ -649,27 +649,43 @@ def test_a_chain_of_poles_at_z_zero_is_given_as_z_zero(tmp_path, paper_parameter
 
 def test_a_design_records_its_model_and_says_so_on_another(tmp_path):
     """A design made on a model folder ran on the shipped model without a word (found by review):
-    its [design] table records the folder and the --set values (made_with), and a run on another
-    model than the design's says so on stderr; a --set of its own (the robustness question) is
-    not noted, nor the shipped example on the shipped model."""
+    its [design] table records the folder, the --set values and the model's identity (generated
+    code and parameter values), and a run on a model of another identity says so on stderr, for a
+    TOML and a MAT-file design. A --set of the run's own (the robustness question), a folder that
+    `bact derive --out` wrote of the shipped system, and a file without the record are not noted."""
     import tomllib
 
-    folder = tmp_path / "model"
-    bact("derive", "--out", str(folder))
-    path = tmp_path / "k.toml"
-    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out", str(path)]
-    bact(*design, "--model", str(folder), "--set", "K_theta=2800")
-    record = tomllib.loads(path.read_text())["design"]["made_with"]
-    assert record == {"model": str(folder.resolve()), "set": {"K_theta": 2800.0}}
-    elsewhere = bact("flutter", "--controller", str(path))
-    assert elsewhere.stderr == (
-        f"bact: note: {path} was designed on the model folder {folder.resolve()}; this run is on the shipped model\n"
+    same, other = tmp_path / "same", tmp_path / "other"
+    bact("derive", "--out", str(same))
+    bact("derive", "--out", str(other))
+    parameters = other / "parameters.toml"
+    text = parameters.read_text()
+    assert "K_theta = { value = 3000.0," in text
+    parameters.write_text(text.replace("K_theta = { value = 3000.0,", "K_theta = { value = 2900.0,"))
+    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out"]
+    for name in ("k.toml", "k.mat"):
+        path = tmp_path / name
+        bact(*design, str(path), "--model", str(other), "--set", "zeta_h=0.02")
+        elsewhere = bact("flutter", "--controller", str(path))
+        assert elsewhere.stderr == (
+            f"bact: note: {path} was designed on the model folder {other.resolve()}; this run is on the shipped model\n"
+        )
+        assert bact("flutter", "--controller", str(path), "--model", str(other)).stderr == ""
+        assert (
+            bact(
+                "eig", "--controller", str(path), "--model", str(other), "--set", "zeta_h=0.03", "--q-psf", "100"
+            ).stderr
+            == ""
+        )
+    record = tomllib.loads((tmp_path / "k.toml").read_text())["design"]["made_with"]
+    assert (
+        record["model"] == str(other.resolve()) and record["set"] == {"zeta_h": 0.02} and len(record["identity"]) == 16
     )
-    assert bact("flutter", "--controller", str(path), "--model", str(folder)).stderr == ""
-    assert bact("flutter", "--controller", str(path), "--model", str(folder), "--set", "K_theta=2900").stderr == ""
-    assert bact("flutter", "--controller", EXAMPLE_FILE).stderr == ""
-    shipped = bact("eig", "--controller", EXAMPLE_FILE, "--q-psf", "100", "--model", str(folder)).stderr
-    assert shipped.endswith(f"was designed on the shipped model; this run is on the model folder {folder.resolve()}\n")
+    bact(*design, str(tmp_path / "shipped.toml"))
+    assert bact("flutter", "--controller", str(tmp_path / "shipped.toml"), "--model", str(same)).stderr == ""
+    noted = bact("flutter", "--controller", str(tmp_path / "shipped.toml"), "--model", str(other)).stderr
+    assert noted.endswith(f"was designed on the shipped model; this run is on the model folder {other.resolve()}\n")
+    assert bact("flutter", "--controller", EXAMPLE_FILE, "--model", str(other)).stderr == ""  # (no record in it)
 
 
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():

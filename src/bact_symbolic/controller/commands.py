@@ -40,23 +40,41 @@ def _cli():
 
 
 def controller_from(args: argparse.Namespace, model: Model) -> Controller:
-    """The ``--controller`` file, checked against the model; a design of ``bact design lqg`` made
-    on another model folder than this run's is noted on stderr (found by review: it ran without a
-    word; a --set that differs is the robustness question, and is not noted)."""
+    """The ``--controller`` file, checked against the model; a design of ``bact design lqg``
+    whose record says it was made on another model than this run's (``model_identity``: its
+    generated code and parameter values) is noted on stderr (found by review: it ran without a
+    word). A --set that differs is the robustness question, and is not noted; a file without the
+    record (written before it was kept) is taken as it is."""
     controller = load_controller(args.controller, model)
-    if controller.design.get("generator") == "bact design lqg":
-        record = controller.design.get("made_with", {})
-        designed = record.get("model") if isinstance(record, Mapping) else None
-        running = made_with(args).get("model")
-        if designed != running:
-            on = f"the model folder {designed}" if designed else "the shipped model"
-            now = f"the model folder {running}" if running else "the shipped model"
-            print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
+    record = controller.design.get("made_with") if controller.design.get("generator") == "bact design lqg" else None
+    if isinstance(record, Mapping) and "identity" in record and record["identity"] != model_identity(model):
+        on = f"the model folder {record['model']}" if record.get("model") else "the shipped model"
+        now = f"the model folder {Path(args.model).expanduser().resolve()}" if args.model else "the shipped model"
+        print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
     return controller
 
 
-def made_with(args: argparse.Namespace) -> dict:
-    """The model folder (resolved) and ``--set`` values of a command line, for a design's record."""
+def model_identity(model: Model) -> str:
+    """What a design was made on, as a digest of the model's generated code and its parameter file's
+    values (before any --set): a folder that ``bact derive --out`` wrote of the shipped system is the
+    shipped model, wherever it lies."""
+    import hashlib
+
+    from bact_symbolic import model_folder
+    from bact_symbolic.parameters import default_parameter_file, load_parameters
+
+    if model.folder is None:
+        path = default_parameter_file()
+    else:
+        path = model.folder / model_folder.read_manifest(model.folder)["parameter_file"]
+    digest = hashlib.sha256(Path(model.module.__file__).read_bytes())
+    digest.update(repr(sorted(load_parameters(path).values.items())).encode())
+    return digest.hexdigest()[:16]
+
+
+def made_with(args: argparse.Namespace, model: Model) -> dict:
+    """A design's record of what it was made with: the model folder (resolved, if any), the
+    ``--set`` values (if any) and the model's identity (``model_identity``)."""
     from bact_symbolic.cli import set_assignment
 
     record: dict[str, object] = {}
@@ -64,6 +82,7 @@ def made_with(args: argparse.Namespace) -> dict:
         record["model"] = str(Path(args.model).expanduser().resolve())
     if getattr(args, "set", None):
         record["set"] = dict(set_assignment(text) for text in args.set)
+    record["identity"] = model_identity(model)
     return record
 
 
@@ -557,7 +576,9 @@ def design(args: argparse.Namespace, model: Model) -> int:
             raise InputError(f"{option}: unknown name {unknown[0]!r}: choose from {', '.join(valid)}")
     # (found by review: refused only after the design, as "no open-loop flutter point", naming no option)
     cli.refuse_past_mass_singularity(model, q, velocity, "--q-psf")
-    result = design_lqg(model, q, velocity, sensors, surfaces, weights, source=str(out), made_with=made_with(args))
+    result = design_lqg(
+        model, q, velocity, sensors, surfaces, weights, source=str(out), made_with=made_with(args, model)
+    )
     evaluation = evaluate_design(model, result)
     command = " ".join(["bact design lqg", *_argv(args)])
     write_controller(result.controller, out, comments=design_comments(result, command), option="--out")

@@ -366,6 +366,7 @@ def _load_mat(path: Path) -> Controller:
             raise InputError(f"{path}: key {section}{key}: a sparse matrix: save it full (full({key}))")
     if _octave_static_gain(fields):
         fields["dt"] = 0.0
+    design = _mat_design(data.get("design"))
     unknown = [key for key in fields if key not in (*REQUIRED_KEYS, *OPTIONAL_KEYS)]
     if unknown and not section:  # (found by review: a whole workspace's save was refused as an unknown key)
         raise InputError(
@@ -373,7 +374,28 @@ def _load_mat(path: Path) -> Controller:
             "(save('-v7', 'k.mat', 'inputs', 'outputs', 'A', 'B', 'C', 'D', 'dt')), or its fields in one "
             "struct named controller (other variables beside it are ignored)"
         )
-    return _from_fields(fields, str(path), section)
+    return _from_fields(fields, str(path), section, design)
+
+
+def _mat_design(struct) -> dict:
+    """The design record of a MAT-file that ``controller_mat`` wrote, as far as the commands read it
+    (its generator and ``made_with``'s model and identity); {} for anything else."""
+    if not (isinstance(struct, np.ndarray) and struct.dtype.names and struct.size == 1):
+        return {}
+
+    def text(record, name):
+        if record is None or name not in (record.dtype.names or ()):
+            return None
+        value = record.reshape(-1)[0][name]
+        return str(value.reshape(-1)[0]) if value.dtype.kind == "U" and value.size == 1 else None
+
+    design = {}
+    if text(struct, "generator"):
+        design["generator"] = text(struct, "generator")
+    made = struct.reshape(-1)[0]["made_with"] if "made_with" in struct.dtype.names else None
+    if isinstance(made, np.ndarray) and made.dtype.names and made.size == 1:
+        design["made_with"] = {key: text(made, key) for key in ("model", "identity") if text(made, key)}
+    return design
 
 
 #: The sample period GNU Octave's control package gives a static gain (``ss(D).Ts``): no time base.
