@@ -1221,7 +1221,9 @@ def build_parser(module: ModuleType | None = None) -> argparse.ArgumentParser:
         "--sensors", required=True, metavar="NAMES", help="plant outputs the controller reads, comma-separated"
     )
     p.add_argument("--surfaces", required=True, metavar="NAMES", help="surfaces it drives, comma-separated")
-    p.add_argument("--out", required=True, metavar="FILE", help="controller file to write (.toml)")
+    p.add_argument(
+        "--out", required=True, metavar="FILE", help="controller file to write (.toml, or .mat for MATLAB and Octave)"
+    )
     p.add_argument(
         "--force", action="store_true", help="replace an existing --out that is not an earlier design's file"
     )

@@ -534,8 +534,9 @@ def controller_mat(controller: Controller, comments: Sequence[str] = ()) -> dict
     contents: dict = {"controller": fields}
     if controller.design:
         contents["design"] = value(dict(controller.design))
-    if comments:
-        contents["notes"] = _text_cell(comments)
+    lines = [line for line in comments if line]
+    if lines:
+        contents["notes"] = _text_cell(lines)
     return contents
 
 
