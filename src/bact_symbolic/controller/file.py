@@ -519,15 +519,16 @@ def controller_mat(controller: Controller, comments: Sequence[str] = ()) -> dict
     (what ``load_controller`` reads back; MATLAB's ``ss(K.A, K.B, K.C, K.D)``, with ``K.dt`` for a
     digital one), a struct ``design`` of its design record where it has one, and ``notes``, the
     header lines a TOML file has as comments (cell arrays of text for lists of names)."""
+    from bact_symbolic.export.mat import text_cell
 
     def value(x):
         if isinstance(x, Mapping):
             return {key: value(v) for key, v in x.items()}
         if isinstance(x, Sequence) and not isinstance(x, str):
-            return _text_cell(x) if all(isinstance(v, str) for v in x) else np.array(x, dtype=float)
+            return text_cell(x) if all(isinstance(v, str) for v in x) else np.array(x, dtype=float)
         return x
 
-    fields = {"inputs": _text_cell(controller.inputs), "outputs": _text_cell(controller.outputs)}
+    fields = {"inputs": text_cell(controller.inputs), "outputs": text_cell(controller.outputs)}
     fields |= {key: np.asarray(getattr(controller, key), dtype=float) for key in ("A", "B", "C", "D")}
     if controller.digital:
         fields |= {"dt": float(controller.dt), "delay_samples": float(controller.delay_samples)}
@@ -536,16 +537,8 @@ def controller_mat(controller: Controller, comments: Sequence[str] = ()) -> dict
         contents["design"] = value(dict(controller.design))
     lines = [line for line in comments if line]
     if lines:
-        contents["notes"] = _text_cell(lines)
+        contents["notes"] = text_cell(lines)
     return contents
-
-
-def _text_cell(texts: Sequence[str]) -> np.ndarray:
-    """A column cell array of text for savemat."""
-    cell = np.empty((len(texts), 1), dtype=object)
-    for index, text in enumerate(texts):
-        cell[index, 0] = str(text)
-    return cell
 
 
 def written_by(path: Path, generator: str) -> bool:

@@ -17,6 +17,7 @@ numpy and scipy only: no SymPy at run time.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -50,8 +51,8 @@ GENERATOR_VARIABLE, GENERATOR = "generator", "bact export mat"
 MATLAB_NAME_LENGTH = 63
 
 
-def _cell(names) -> np.ndarray:
-    """A column cell array of strings for savemat."""
+def text_cell(names: Sequence[str]) -> np.ndarray:
+    """A column cell array of strings for savemat (the controller's MAT-file takes it too)."""
     cell = np.empty((len(names), 1), dtype=object)
     for index, name in enumerate(names):
         cell[index, 0] = str(name)
@@ -108,10 +109,10 @@ def mat_contents(model: Model, q_psf: ArrayLike, velocity_fps: float) -> dict[st
         "D": np.moveaxis(m.D, 0, -1),
         "q_psf": q.reshape(-1, 1),
         "velocity_fps": velocity,
-        "state_names": _cell(m.states),
-        "input_names": _cell(m.inputs),
-        "output_names": _cell(m.outputs),
-        "output_units": _cell([m.output_units[name] for name in m.outputs]),
+        "state_names": text_cell(m.states),
+        "input_names": text_cell(m.inputs),
+        "output_names": text_cell(m.outputs),
+        "output_units": text_cell([m.output_units[name] for name in m.outputs]),
         "parameters": {name: float(value) for name, value in zip(model.parameter_names, vector, strict=True)},
         "parameter_units": {name: units.get(name, "") for name in model.parameter_names},
     }
