@@ -688,6 +688,23 @@ def test_a_design_records_its_model_and_says_so_on_another(tmp_path):
     assert bact("flutter", "--controller", EXAMPLE_FILE, "--model", str(other)).stderr == ""  # (no record in it)
 
 
+def test_a_design_file_edited_since_is_kept_without_force(tmp_path):
+    """A design's file edited by hand was replaced by the next design without --force (found by
+    review): its header holds the digest of the text below it, and an edit that changes the text
+    makes it the user's file; as written, it is replaced."""
+    path = tmp_path / "k.toml"
+    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out", str(path)]
+    bact(*design)
+    assert bact(*design).returncode == 0  # (as written: an earlier output)
+    text = path.read_text()
+    assert "\nD = [\n    [0.0, 0.0],\n]\n" in text
+    path.write_text(text.replace("\nD = [\n    [0.0, 0.0],\n]\n", "\nD = [\n    [0.001, 0.0],\n]\n"))
+    refused = bact(*design, check=False)
+    assert refused.returncode == 2 and "is not an earlier output of `bact design lqg`" in refused.stderr
+    assert "[0.001, 0.0]" in path.read_text()
+    assert bact(*design, "--force").returncode == 0 and "[0.001, 0.0]" not in path.read_text()
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

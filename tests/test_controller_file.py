@@ -1,6 +1,8 @@
 """Controller files: TOML and .mat read, written back exactly, and every bad
 file refused in one line that names the file and the key."""
 
+import hashlib
+
 import numpy as np
 import pytest
 from scipy.io import savemat
@@ -48,7 +50,10 @@ def test_written_file_reads_back_exactly(model, tmp_path):
         np.testing.assert_array_equal(getattr(back, key), getattr(K, key))
     assert (back.inputs, back.outputs, back.dt, back.delay_samples) == (K.inputs, K.outputs, 0.0025, 3)
     assert back.design == {"method": "test", "weights": {"a": 1.5}, "names": ["x", "y"]}
-    assert path.read_text().startswith("# a comment\n[controller]\n")
+    # the header, then the digest of the text below it (an edited design file is the user's)
+    header, digest, body = path.read_text().split("\n", 2)
+    assert header == "# a comment" and body.startswith("[controller]\n")
+    assert digest == "# sha256 of the lines below: " + hashlib.sha256(body.encode()).hexdigest()
 
 
 def test_mat_file_variables_and_struct(model, tmp_path):

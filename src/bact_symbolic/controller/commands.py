@@ -700,14 +700,17 @@ DESIGN_TITLE = "LQG flutter-suppression controller written by `"
 
 
 def _designed(path: Path) -> bool:
-    """Whether the file is an earlier output of ``bact design lqg`` (a TOML file's first line, a
-    MAT-file's ``design.generator``)."""
+    """Whether the file is an earlier output of ``bact design lqg``, as written (a TOML file's first
+    line and its header's digest of the rest, a MAT-file's ``design.generator``)."""
     if path.suffix.lower() == ".mat":
         from bact_symbolic.controller.file import written_by
 
         return written_by(path, "bact design lqg")
-    with open(path, encoding="utf-8") as file:
-        return file.readline().startswith(f"# {DESIGN_TITLE}bact design lqg")
+    from bact_symbolic.controller.file import unedited
+
+    text = path.read_text(encoding="utf-8")
+    # (an earlier output edited since is the user's: found by review, a changed D was replaced silently)
+    return text.startswith(f"# {DESIGN_TITLE}bact design lqg") and unedited(text)
 
 
 def design_comments(result: LqgDesign, command: str) -> list[str]:

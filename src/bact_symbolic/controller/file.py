@@ -468,10 +468,40 @@ def _comment_text(text: str) -> str:
     return "".join(c if c == "\t" or " " <= c != "\x7f" else repr(c)[1:-1] for c in text)
 
 
+#: The last header line of a written controller file: the digest of what follows it.
+DIGEST_LINE = "# sha256 of the lines below: "
+
+
 def controller_toml(controller: Controller, comments: Sequence[str] = ()) -> str:
-    """The controller as TOML text (floats written to round-trip exactly)."""
-    lines = [f"# {_comment_text(line)}" if line else "#" for line in comments]
-    lines += ["[controller]", f"inputs = {_toml_value(list(controller.inputs))}"]
+    """The controller as TOML text (floats written to round-trip exactly); with ``comments``, a
+    header of them and, last, the digest of the text below it (``unedited`` tells an edited file)."""
+    body = _toml_body(controller)
+    if not comments:
+        return body
+    header = [f"# {_comment_text(line)}" if line else "#" for line in comments]
+    return "\n".join([*header, DIGEST_LINE + _digest(body)]) + "\n" + body
+
+
+def unedited(text: str) -> bool:
+    """Whether a written controller file's text below its header still has the header's digest
+    (True for a file written before the digest was kept: nothing to compare)."""
+    lines = text.split("\n")
+    for index, line in enumerate(lines):
+        if line.startswith(DIGEST_LINE):
+            return line[len(DIGEST_LINE) :].strip() == _digest("\n".join(lines[index + 1 :]))
+        if not line.startswith("#"):
+            return True
+    return True
+
+
+def _digest(text: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _toml_body(controller: Controller) -> str:
+    lines = ["[controller]", f"inputs = {_toml_value(list(controller.inputs))}"]
     lines += [f"outputs = {_toml_value(list(controller.outputs))}"]
     if controller.digital:
         lines += [f"dt = {_toml_float(controller.dt)}", f"delay_samples = {controller.delay_samples}"]
