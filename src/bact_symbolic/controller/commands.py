@@ -49,9 +49,13 @@ def controller_from(args: argparse.Namespace, model: Model) -> Controller:
     record = controller.design.get("made_with") if controller.design.get("generator") == "bact design lqg" else None
     if isinstance(record, Mapping) and "identity" in record and record["identity"] != model_identity(model):
         on = f"the model folder {record['model']}" if record.get("model") else "the shipped model"
-        now = f"the model folder {Path(args.model).expanduser().resolve()}" if args.model else "the shipped model"
+        now = f"the model folder {_resolved_model(args)}" if args.model else "the shipped model"
         print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
     return controller
+
+
+def _resolved_model(args: argparse.Namespace) -> str:
+    return str(Path(args.model).expanduser().resolve())
 
 
 def model_identity(model: Model) -> str:
@@ -73,15 +77,11 @@ def model_identity(model: Model) -> str:
 
 
 def made_with(args: argparse.Namespace, model: Model) -> dict:
-    """A design's record of what it was made with: the model folder (resolved, if any), the
-    ``--set`` values (if any) and the model's identity (``model_identity``)."""
-    from bact_symbolic.cli import set_assignment
-
-    record: dict[str, object] = {}
-    if getattr(args, "model", None):
-        record["model"] = str(Path(args.model).expanduser().resolve())
-    if getattr(args, "set", None):
-        record["set"] = dict(set_assignment(text) for text in args.set)
+    """A design's record of what it was made with: the command line's (``cli._made_with``: the
+    model folder, here resolved, and the ``--set`` values) and the model's identity (``model_identity``)."""
+    record = _cli()._made_with(args)
+    if "model" in record:
+        record["model"] = _resolved_model(args)
     record["identity"] = model_identity(model)
     return record
 

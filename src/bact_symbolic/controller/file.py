@@ -577,11 +577,7 @@ def written_by(path: Path, generator: str) -> bool:
 
     if "design" not in {name for name, *_ in whosmat(path)}:
         return False
-    design = loadmat(path, variable_names=["design"])["design"]
-    if not (isinstance(design, np.ndarray) and design.dtype.names and "generator" in design.dtype.names):
-        return False
-    value = design.reshape(-1)[0]["generator"]
-    return value.dtype.kind == "U" and value.size == 1 and str(value.reshape(-1)[0]) == generator
+    return _mat_design(loadmat(path, variable_names=["design"])["design"]).get("generator") == generator
 
 
 def write_controller(
