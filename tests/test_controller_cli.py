@@ -705,6 +705,31 @@ def test_a_design_file_edited_since_is_kept_without_force(tmp_path):
     assert bact(*design, "--force").returncode == 0 and "[0.001, 0.0]" not in path.read_text()
 
 
+def test_a_mat_design_edited_since_is_kept_without_force(tmp_path, model):
+    """The same for a MAT-file design (found by review: it was told by ``design.generator`` alone,
+    and a changed D was replaced silently): ``design.digest`` keeps the controller's digest. An
+    edit of D, saved back with the rest of the file as it was, makes it the user's file."""
+    from scipy.io import loadmat, savemat
+
+    path = tmp_path / "k.mat"
+    design = ["design", "lqg", "--q-psf", "170", "--sensors", "tei,teo", "--surfaces", "te", "--out", str(path)]
+    bact(*design)
+    assert bact(*design).returncode == 0  # (as written: an earlier output)
+    contents = {k: v for k, v in loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
+    assert contents["controller"]["D"][0, 0].tolist() == [[0.0, 0.0]]
+    contents["controller"]["D"][0, 0][0, 0] = 0.001
+    savemat(path, contents, long_field_names=True)
+    assert load_controller(path, model).D.tolist() == [[0.001, 0.0]]
+    refused = bact(*design, check=False)
+    assert refused.returncode == 2 and "is not an earlier output of `bact design lqg`" in refused.stderr
+    assert load_controller(path, model).D.tolist() == [[0.001, 0.0]]
+    assert bact(*design, "--force").returncode == 0 and load_controller(path, model).D.tolist() == [[0.0, 0.0]]
+    contents = {k: v for k, v in loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
+    savemat(path, contents, long_field_names=True)  # (saved back unchanged: still as written)
+    assert bact(*design).returncode == 0
+    assert "digest" not in load_controller(path, model).design
+
+
 def test_margins_take_the_condition_as_a_fraction_of_the_open_loop_flutter_q():
     """--q-over-qf, as rms has it (found by review): the margins at that fraction of flutter's q̄."""
     q_f = bact_json("flutter")["q_psf"]

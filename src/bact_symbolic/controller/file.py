@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -366,7 +366,7 @@ def _load_mat(path: Path) -> Controller:
             raise InputError(f"{path}: key {section}{key}: a sparse matrix: save it full (full({key}))")
     if _octave_static_gain(fields):
         fields["dt"] = 0.0
-    design = _mat_design(data.get("design"))
+    design = {key: value for key, value in _mat_design(data.get("design")).items() if key != "digest"}
     unknown = [key for key in fields if key not in (*REQUIRED_KEYS, *OPTIONAL_KEYS)]
     if unknown and not section:  # (found by review: a whole workspace's save was refused as an unknown key)
         raise InputError(
@@ -379,7 +379,7 @@ def _load_mat(path: Path) -> Controller:
 
 def _mat_design(struct) -> dict:
     """The design record of a MAT-file that ``controller_mat`` wrote, as far as the commands read it
-    (its generator and ``made_with``'s model and identity); {} for anything else."""
+    (its generator, digest and ``made_with``'s model and identity); {} for anything else."""
     if not (isinstance(struct, np.ndarray) and struct.dtype.names and struct.size == 1):
         return {}
 
@@ -390,8 +390,9 @@ def _mat_design(struct) -> dict:
         return str(value.reshape(-1)[0]) if value.dtype.kind == "U" and value.size == 1 else None
 
     design = {}
-    if text(struct, "generator"):
-        design["generator"] = text(struct, "generator")
+    for key in ("generator", "digest"):
+        if text(struct, key):
+            design[key] = text(struct, key)
     made = struct.reshape(-1)[0]["made_with"] if "made_with" in struct.dtype.names else None
     if isinstance(made, np.ndarray) and made.dtype.names and made.size == 1:
         design["made_with"] = {key: text(made, key) for key in ("model", "identity") if text(made, key)}
@@ -564,20 +565,37 @@ def controller_mat(controller: Controller, comments: Sequence[str] = ()) -> dict
         fields |= {"dt": float(controller.dt), "delay_samples": float(controller.delay_samples)}
     contents: dict = {"controller": fields}
     if controller.design:
-        contents["design"] = value(dict(controller.design))
+        contents["design"] = value(dict(controller.design)) | {"digest": mat_digest(controller)}
     lines = [line for line in comments if line]
     if lines:
         contents["notes"] = text_cell(lines)
     return contents
 
 
+def mat_digest(controller: Controller) -> str:
+    """The digest a MAT-file's ``design.digest`` keeps of its controller: of the names, the
+    sample period and delay and the matrices, as the TOML body writes them (exact: repr)."""
+    return _digest(_toml_body(replace(controller, design={})))
+
+
 def written_by(path: Path, generator: str) -> bool:
-    """Whether a controller ``.mat`` file's ``design`` struct names ``generator`` (an earlier output)."""
+    """Whether a controller ``.mat`` file is an earlier output of ``generator``, as written: its
+    ``design`` struct names the generator, and its ``digest`` (where it has one: a file written
+    before the digest was kept has none) still matches the controller the file holds."""
     from scipy.io import loadmat, whosmat
 
     if "design" not in {name for name, *_ in whosmat(path)}:
         return False
-    return _mat_design(loadmat(path, variable_names=["design"])["design"]).get("generator") == generator
+    design = _mat_design(loadmat(path, variable_names=["design"])["design"])
+    if design.get("generator") != generator:
+        return False
+    if "digest" not in design:
+        return True
+    try:
+        held = _load_mat(path)
+    except InputError:
+        return False  # (no longer a controller file: edited)
+    return mat_digest(held) == design["digest"]
 
 
 def write_controller(
