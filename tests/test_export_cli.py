@@ -83,6 +83,24 @@ def test_a_name_too_long_for_matlab_is_one_line_and_nothing_written(tmp_path, ca
         assert not out.exists()
 
 
+def test_matlab_files_name_the_system_they_were_derived_from(tmp_path, capsys):
+    """Exported from a model folder of another system file, every file's header said only
+    "from derivation/bact.py", as for the shipped system (found by review): it names the system."""
+    system = tmp_path / "one-sensor.toml"
+    system.write_text(
+        '[system]\nname = "onesensor"\ntitle = "a flap and one accelerometer"\n\n'
+        "[surfaces.te]\nlabel = 'flap'\nabbreviation = 'TE'\nlatex = 'TE'\n\n"
+        "[sensors.tip]\nlabel = 'tip'\nabbreviation = 'T'\nlatex = 'T'\nside = 'inboard'\n"
+        "values = { d = 0.5 }\n"
+    )
+    model, out = tmp_path / "model", tmp_path / "matlab"
+    assert cli.main(["derive", "--system", str(system), "--out", str(model)]) == 0
+    assert cli.main(["export", "matlab", "--model", str(model), "--out", str(out)]) == 0
+    capsys.readouterr()
+    for path in sorted(out.glob("*.m")):
+        assert "% for the system onesensor: a flap and one accelerometer.\n" in path.read_text(), path.name
+
+
 def test_mat_layout_is_that_of_ss_arrays(exported, model):
     n, m, p, k = len(model.state_names), len(model.input_names), len(model.output_names), len(Q_PSF)
     assert exported["A"].shape == (n, n, k) and exported["B"].shape == (n, m, k)

@@ -339,6 +339,7 @@ def matlab_context(d: Derivation, values: ParameterValues, versions: str, values
         title += f" augmented with {d.label}"
     return {
         "derivation": generate.DERIVATION_FILE,
+        "system": ascii_text(f"{d.system.name}: {d.system.title}"),
         "versions": versions,
         "title": title,
         "heading": title[0].upper() + title[1:],
