@@ -333,6 +333,33 @@ def test_a_model_folders_parameter_the_model_does_not_have_is_refused_by_line(tm
     assert err.startswith("bact: error: " + expected) and len(err.splitlines()) == 1, err
 
 
+def test_a_model_folders_own_values_the_analyses_cannot_use_are_one_line(tmp_path, capsys):
+    """The parameter file of a model folder is the user's input as --set is (found by review: an
+    omega_te of 1e-300 there was a ValueError traceback with exit 1, as --set it was one line): the
+    refusal names the folder's parameter file, and the --set values beside it."""
+    import shutil
+
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    text = (folder / "parameters.toml").read_text()
+    assert text.count("\nomega_te = { value = 165.3,") == 1
+    (folder / "parameters.toml").write_text(
+        text.replace("\nomega_te = { value = 165.3,", "\nomega_te = { value = 1e-300,")
+    )
+    for more, named in (([], ""), (["--set", "K_theta=3000"], " with --set K_theta=3000")):
+        assert cli.main(["validate", "--model", str(folder), *more]) == 2
+        err = capsys.readouterr().err
+        expected = (
+            f"bact: error: --model {folder} (its parameters.toml){named}: the model has no answer with these values"
+        )
+        assert err.startswith(expected) and err.count("\n") == 1, err
+
+
 def test_a_closed_pipe_ends_quietly():
     """``bact ... | head``: exit 1, no traceback on stderr."""
     command = [sys.executable, "-m", "bact_symbolic", "frf", "--q-psf", "125", "--points", "100000", "--json"]
@@ -548,6 +575,8 @@ def test_a_name_too_long_for_the_file_system_is_refused_in_one_line(tmp_path, ca
         ["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(tmp_path / f"{long}.mat")],
         ["plot", "vg", "--out", str(tmp_path / long / "figures")],
         ["flutter", "--model", str(tmp_path / long)],
+        ["flutter", "--controller", str(tmp_path / f"{long}.toml")],  # (a traceback: found by review)
+        ["eig", "--q-psf", "100", "--controller", str(tmp_path / f"{long}.mat")],
     ):
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
@@ -582,3 +611,13 @@ def test_a_long_multibyte_name_and_a_loop_of_links_are_handled(tmp_path, capsys)
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("bact: error: --out ") and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize("value, degrees", [("-1e1", -10.0), ("-1.", -1.0), ("-2.5e-1", -0.25), ("-.5", -0.5)])
+def test_a_negative_number_in_any_form_the_reader_takes_is_a_value(value, degrees, capsys):
+    """argparse took -1e1 and -1. for options ("expected one argument"; found by review), though
+    the number reader takes scientific notation and a trailing point; -inf is refused as a number."""
+    assert cli.main(["equilibrium", "--q-psf", "100", "--theta-t-deg", value, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["theta_t_deg"] == degrees
+    assert cli.main(["equilibrium", "--q-psf", "100", "--theta-t-deg", "-inf"]) == 2
+    assert "'-inf' is not a number" in capsys.readouterr().err

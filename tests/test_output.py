@@ -587,3 +587,20 @@ def test_an_existing_file_that_is_not_a_mat_file_is_named_not_a_traceback(tmp_pa
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "the file exists and is not an earlier output of `bact export mat`" in result.stderr
     assert (tmp_path / "e.mat").read_text() == "x"
+
+
+def test_a_mount_point_as_out_is_refused_before_the_work(tmp_path, monkeypatch, capsys):
+    """A container's volume given as --out was a traceback after the work (EBUSY: a mount point
+    cannot be renamed, found by review): it is refused first, in one line, and left as it was."""
+    volume = tmp_path / "volume"
+    volume.mkdir()
+    (volume / "kept.txt").write_text("x")
+    real = os.path.ismount
+    monkeypatch.setattr(os.path, "ismount", lambda path: Path(path) == volume or real(path))
+    for argv in (["plot", "vg", "--points", "11"], ["derive"], ["export", "matlab"]):
+        assert cli.main([*argv, "--out", str(volume), "--force"]) == 2, argv
+        err = capsys.readouterr().err
+        assert err == f"bact: error: --out {volume}: is a mount point, which cannot be replaced whole " + (
+            "(the output is written beside it and renamed into place); give a folder inside it\n"
+        )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["volume"] and (volume / "kept.txt").read_text() == "x"

@@ -87,6 +87,10 @@ class UsageError(Exception):
     """An argparse error, reported in one line."""
 
 
+#: A negative number as ``ranges.parse_number`` reads it (-10, -1., -.5, -2.5e-1, -inf, -nan).
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*(e[-+]?\d+)?|\.\d+(e[-+]?\d+)?|inf(inity)?|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, allow_repeats: bool = False, **kwargs) -> None:
         # an option is spelt out: a prefix is refused, not taken for the option it starts
@@ -94,6 +98,9 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         self.allow_repeats = allow_repeats  # (the pre-parse of --model, whose full parse refuses a repeat)
+        # a negative number in every form the number reader takes is a value, not an option (found by
+        # review: argparse's own pattern took -1e1 and -1. for options, "expected one argument")
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     #: The model's surfaces, for the hint on a ``--delta-<surface>-deg`` of another model (set by ``build_parser``).
     surfaces: tuple[str, ...] = ()
@@ -1371,8 +1378,16 @@ def program() -> int:
     return main()
 
 
+def _values_given(model_dir: str | None, assigned: str) -> str:
+    """Where the run's parameter values come from when the user gave them: a model folder's
+    parameter file (which may be edited: found by review, an omega_te of 1e-300 there was a
+    traceback where the same --set was one line) and the --set values; '' for the shipped model's."""
+    given = [f"--model {model_dir} (its parameters.toml)"] if model_dir is not None else []
+    return " with ".join([*given, *([f"--set {assigned}"] if assigned else [])])
+
+
 def _main(argv: list[str]) -> int:
-    assigned = ""
+    assigned, model_dir = "", None
     try:
         model_dir = _model_dir_argument(argv)
         module = _model_module(model_dir)
@@ -1408,16 +1423,18 @@ def _main(argv: list[str]) -> int:
             print(f"bact: error: cannot write the output ({error.strerror})", file=sys.stderr)
         return 1
     except (ValueError, IndexError, ArithmeticError, TypeError) as error:
-        if not assigned:
-            raise  # with the model's own values this is a fault: keep its traceback
+        values = _values_given(model_dir, assigned)
+        if not values:
+            raise  # with the shipped model's own values this is a fault: keep its traceback
         # parameter values the analyses cannot work with (zero gains, frequencies, lengths)
         message = f"the model has no answer with these values ({type(error).__name__}: {_one_line(error)})"
-        print(f"bact: error: --set {assigned}: {message}", file=sys.stderr)
+        print(f"bact: error: {values}: {message}", file=sys.stderr)
         return 2
     except ResultError as error:
-        if assigned:  # the user's parameter values gave the model no finite answer: the input's fault
+        values = _values_given(model_dir, assigned)
+        if values:  # the user's parameter values gave the model no finite answer: the input's fault
             message = f"the model has no finite answer with these values ({error.field} came out NaN or infinite)"
-            print(f"bact: error: --set {assigned}: {message}", file=sys.stderr)
+            print(f"bact: error: {values}: {message}", file=sys.stderr)
             return 2
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 1

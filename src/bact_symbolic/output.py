@@ -100,6 +100,13 @@ def _check_output_path(out, option: str) -> Path:
         raise InputError(f"{option} {out}: is a symbolic link; give the folder itself")
     if target.exists() and not target.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
+    if target.is_dir() and os.path.ismount(target):
+        # (found by review: a container's volume as --out gave a traceback after the work, EBUSY on
+        # the rename that puts a folder in place whole)
+        raise InputError(
+            f"{option} {out}: is a mount point, which cannot be replaced whole (the output is written beside "
+            "it and renamed into place); give a folder inside it"
+        )
     _check_writable_parent(target, out, option)
     if target.exists() and not os.access(target, os.R_OK | os.W_OK | os.X_OK):
         raise InputError(f"{option} {out}: the folder cannot be read and replaced (permissions)")

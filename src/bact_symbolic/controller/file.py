@@ -246,6 +246,13 @@ def load_controller(path: str | Path, model: Model | None = None) -> Controller:
     """Read a controller from a ``.toml`` or ``.mat`` file; with ``model``,
     check its signal names against the model's (``check_signals``)."""
     path = Path(path)
+    try:
+        return _load_controller(path, model)
+    except OSError as error:  # (a name too long, a loop of links: in one line, found by review)
+        raise InputError(f"controller file {path}: not readable ({error.strerror or error})") from None
+
+
+def _load_controller(path: Path, model: Model | None) -> Controller:
     if not path.is_file():
         if path.is_dir():
             raise InputError(f"controller file {path}: is a folder, not a file")
