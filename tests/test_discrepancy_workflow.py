@@ -397,16 +397,41 @@ def test_a_delay_on_channels_of_eight_frequencies_is_named(tmp_path):
 
 
 @pytest.mark.slow
+def test_data_the_model_matches_do_not_hide_another_kinds_gap(tmp_path):
+    """The flap actuator's frequency 7 % below Table 3's, in frequency responses with static and
+    flutter files of the same truth (an actuator moves neither, so the model matches them). As
+    the root mean square over the kinds, the total gap was the responses' divided by √3, below
+    0.3, and the actuator went unnamed (found by review); the total is the largest kind's, and
+    the actuator is named with the truth's frequency."""
+    from synthetic import Truth
+
+    paper = bact_symbolic.load_model().parameters.scalars()
+    truth = Truth(dict(paper), "actuator_dynamics")
+    truth.p["omega_te"] *= 0.93
+    rng = np.random.default_rng(zlib.crc32(b"diluted"))
+    folder = write_dataset(tmp_path / "diluted", truth, rng, q_values=(60.0, 95.0, 120.0), points=200)
+    result = run(folder).to_json()
+    gaps = result["gaps_before"]
+    assert set(gaps) == {"frf", "static", "flutter", "total"} and gaps["static"] < 0.3 and gaps["flutter"] < 0.3
+    assert 0.3 <= gaps["frf"] < 0.3 * np.sqrt(3), gaps  # (a gap the mean over three kinds would dilute)
+    assert gaps["total"] == max(gaps["frf"], gaps["static"], gaps["flutter"])
+    assert result["effect"] == "actuator_dynamics" and result["parameters"]["surface"] == "te", result["description"]
+    fitted, sigma = result["parameters"]["frequency_rad_s"], result["uncertainties"]["frequency_rad_s"]
+    assert abs(fitted - truth.p["omega_te"]) <= 3 * sigma, (fitted, sigma, truth.p["omega_te"])
+
+
+@pytest.mark.slow
 def test_a_delay_below_the_resolved_gap_is_said_to_be_supported(tmp_path):
-    """A 0.4 ms delay (1.9 deg of phase at the data's 15 Hz, against 1.5 deg of noise) leaves a
+    """A 0.3 ms delay (1.6 deg of phase at the data's 15 Hz, against 1.5 deg of noise) leaves a
     gap below 0.3, where the selection names nothing; its fit still lowers the criterion by far
-    more than 2. Found by review on a 0.2 ms delay: the summary said "no effect is missing" over a
+    more than 2 (0.4 ms did, while the total gap was the mean over the kinds, which diluted the
+    responses' 0.38 with the static and flutter files' 0). Found by review on a 0.2 ms delay: the summary said "no effect is missing" over a
     ranking that gave the delay a score of 327. It names none but says that the delay is supported,
     and the delay fitted is the generator's within its uncertainty."""
     paper = bact_symbolic.load_model().parameters.scalars()
     rng = np.random.default_rng(zlib.crc32(b"small-delay"))
     truth = make_truth("time_delay", paper, rng)
-    truth.delay_s = 0.0004
+    truth.delay_s = 0.0003
     folder = write_dataset(tmp_path / "small-delay", truth, rng, q_values=(60.0, 120.0), points=60)
     result = run(folder).to_json()
     assert result["gap_before"] < 0.3 and result["effect"] == "none" and result["effects"] == []
@@ -415,7 +440,7 @@ def test_a_delay_below_the_resolved_gap_is_said_to_be_supported(tmp_path):
     (best, *_) = result["selection"]["supported_below_gap"]
     assert best["effect"] == "time_delay" and best["evidence"] >= 2
     fitted, sigma = best["parameters"]["delay_s"], best["uncertainties"]["delay_s"]
-    assert abs(fitted - 0.0004) <= 3 * sigma, (fitted, sigma)
+    assert abs(fitted - 0.0003) <= 3 * sigma, (fitted, sigma)
 
 
 def _static_rows_with_a_weak_flap_effect(folder: Path, z_squared: float) -> Path:

@@ -33,9 +33,12 @@ kinds use stated noise from dataset.toml ``[noise]`` or the defaults below.
 The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): the
 misfit in excess of noise, in units of the noise, beyond the two-sigma band
 that the mean square of N noise samples spans by chance (0 when the model
-agrees with the data within their noise). The total is the root mean square
-over the kinds present, so each kind counts once whatever its number of
-points.
+agrees with the data within their noise). The total is the largest over the
+kinds present, so each kind counts once whatever its number of points, and
+data the model agrees with do not dilute a kind's misfit (found by review:
+as the root mean square over the kinds, static and flutter files the model
+matched divided a frequency-response gap by √3, below ``RESOLVED_GAP``, and
+an actuator change of evidence 1593 went unnamed).
 """
 
 from __future__ import annotations
@@ -306,7 +309,7 @@ KINDS = ("frf", "static", "rms", "flutter")
 @dataclass(frozen=True)
 class Gaps:
     """The normalized gap (noise units) of each data kind present (None:
-    absent) and the total, the root mean square over the kinds present."""
+    absent) and the total, the largest over the kinds present."""
 
     total: float
     frf: float | None = None
@@ -316,7 +319,7 @@ class Gaps:
 
     @classmethod
     def of(cls, by_kind: dict[str, float]) -> Gaps:
-        total = math.sqrt(sum(v**2 for v in by_kind.values()) / max(len(by_kind), 1))
+        total = max(by_kind.values(), default=0.0)
         return cls(total, **by_kind)
 
     def by_kind(self) -> dict[str, float]:

@@ -5,7 +5,8 @@ At each step the current fit (at first the paper's model) is extended by
 the candidate that lowers the criterion most, if one does:
 
 1. The current fit must still disagree with the data beyond their noise:
-   its total gap is at least ``gap.RESOLVED_GAP`` noise units. Below that a
+   its total gap (the largest of its kinds') is at least ``gap.RESOLVED_GAP``
+   noise units. Below that a
    misfit is not resolved by the noise estimate (a correct model shows a gap
    of 0.19 on the benchmark's 9600-point no-effect dataset), and an effect
    fitted to it explains model-form error or the noise estimate's error,
