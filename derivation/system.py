@@ -204,7 +204,8 @@ def _known(table: Mapping, keys: tuple[str, ...], where: str, prefix: str) -> No
     for key in table:
         if key not in keys:
             close = difflib.get_close_matches(key, keys, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(keys)})"
+            known = f" (known: {', '.join(keys)})" if keys else " (it takes none)"  # (not "known: ": review)
+            hint = f" (did you mean {close[0]!r}?)" if close else known
             raise SystemFileError(f"{where}: {prefix}unknown key {key!r}{hint}")
 
 

@@ -686,6 +686,14 @@ def test_a_design_records_its_model_and_says_so_on_another(tmp_path):
     noted = bact("flutter", "--controller", str(tmp_path / "shipped.toml"), "--model", str(other)).stderr
     assert noted.endswith(f"was designed on the shipped model; this run is on the model folder {other.resolve()}\n")
     assert bact("flutter", "--controller", EXAMPLE_FILE, "--model", str(other)).stderr == ""  # (no record in it)
+    # the shipped model as it was when designed (another identity) is not "the shipped model" twice (review)
+    text = (tmp_path / "shipped.toml").read_text()
+    identity = tomllib.loads(text)["design"]["made_with"]["identity"]
+    (tmp_path / "older.toml").write_text(text.replace(identity, "0" * 16))
+    assert bact("flutter", "--controller", str(tmp_path / "older.toml")).stderr.endswith(
+        "was designed on the shipped model as it was then; this run is on it as it is now (its generated code or "
+        "parameter values changed since)\n"
+    )
 
 
 def test_a_design_file_edited_since_is_kept_without_force(tmp_path):

@@ -125,6 +125,15 @@ def test_variants_follow_the_data_and_the_model(model):
     assert all(isinstance(c, Candidate) and c.parameter_names for c in found)
 
 
+def test_effects_refuses_markdown_and_json_together(capsys):
+    """--markdown was ignored beside --json (found by review)."""
+    from bact_symbolic import cli
+
+    assert cli.main(["effects", "--markdown", "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err == "bact: error: --markdown and --json: give one (--json gives the listing as data)\n"
+
+
 def test_listing_is_the_json_of_bact_effects(model):
     rows = listing(model)
     assert [r["effect"] for r in rows] == list(REGISTRY)

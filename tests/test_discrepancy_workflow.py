@@ -425,9 +425,10 @@ def test_a_delay_below_the_resolved_gap_is_said_to_be_supported(tmp_path):
     """A 0.3 ms delay (1.6 deg of phase at the data's 15 Hz, against 1.5 deg of noise) leaves a
     gap below 0.3, where the selection names nothing; its fit still lowers the criterion by far
     more than 2 (0.4 ms did, while the total gap was the mean over the kinds, which diluted the
-    responses' 0.38 with the static and flutter files' 0). Found by review on a 0.2 ms delay: the summary said "no effect is missing" over a
-    ranking that gave the delay a score of 327. It names none but says that the delay is supported,
-    and the delay fitted is the generator's within its uncertainty."""
+    responses' 0.38 with the static and flutter files' 0). Found by review on a 0.2 ms delay: the
+    summary said "no effect is missing" over a ranking that gave the delay a score of 327. It
+    names none but says that the delay is supported, and the delay fitted is the generator's
+    within its uncertainty."""
     paper = bact_symbolic.load_model().parameters.scalars()
     rng = np.random.default_rng(zlib.crc32(b"small-delay"))
     truth = make_truth("time_delay", paper, rng)

@@ -189,6 +189,13 @@ def test_derive_prints_its_out_as_given(tmp_path, monkeypatch, capsys):
     assert lines and all(line.startswith("wrote given/") for line in lines), lines
 
 
+def test_an_option_of_an_augmentation_that_takes_none_says_so(tmp_path, capsys):
+    """Found by review: "unknown key 'foo' (known: )"."""
+    assert derive(tmp_path, "[surfaces.te]\n[sensors.tei]\n[augmentations]\nstructural_mode = { foo = 1 }\n") == 2
+    err = capsys.readouterr().err
+    assert err.rstrip().endswith("[augmentations] structural_mode: unknown key 'foo' (it takes none)"), err
+
+
 def test_a_sensor_may_not_take_the_structural_modes_name(tmp_path, capsys):
     """Found by review: a sensor "xi" beside the structural mode gave an output xi (g) beside the
     coordinate and state xi (ft); xi is reserved as h and theta are."""

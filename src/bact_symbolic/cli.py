@@ -984,6 +984,8 @@ def _number_list(option: str, texts: Sequence[str]) -> list[float]:
 def _cmd_effects(args) -> int:
     from bact_symbolic.discrepancy.effects import listing, listing_markdown, listing_text
 
+    if args.markdown and args.json:  # (found by review: --markdown was ignored)
+        raise UsageError("--markdown and --json: give one (--json gives the listing as data)")
     rows = listing()
     _emit(args, rows, lambda: listing_markdown(rows) if args.markdown else listing_text(rows))
     return 0

@@ -39,6 +39,12 @@ def _cli():
     return cli
 
 
+def _printable(text: object) -> str:
+    """A recorded text as one line: as it is, or quoted with escapes where it holds a line break or the like."""
+    text = str(text)
+    return text if text.isprintable() else repr(text)
+
+
 def controller_from(args: argparse.Namespace, model: Model) -> Controller:
     """The ``--controller`` file, checked against the model; a design of ``bact design lqg``
     whose record says it was made on another model than this run's (``model_identity``: its
@@ -48,8 +54,10 @@ def controller_from(args: argparse.Namespace, model: Model) -> Controller:
     controller = load_controller(args.controller, model)
     record = controller.design.get("made_with") if controller.design.get("generator") == "bact design lqg" else None
     if isinstance(record, Mapping) and "identity" in record and record["identity"] != model_identity(model):
-        on = f"the model folder {record['model']}" if record.get("model") else "the shipped model"
+        on = f"the model folder {_printable(record['model'])}" if record.get("model") else "the shipped model"
         now = f"the model folder {_resolved_model(args)}" if args.model else "the shipped model"
+        if on == now:  # (found by review: "designed on the shipped model; this run is on the shipped model")
+            on, now = f"{on} as it was then", "it as it is now (its generated code or parameter values changed since)"
         print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
     return controller
 
