@@ -134,6 +134,39 @@ def test_effects_refuses_markdown_and_json_together(capsys):
     assert err == "bact: error: --markdown and --json: give one (--json gives the listing as data)\n"
 
 
+def test_texts_name_where_the_models_values_come_from(tmp_path):
+    """A custom system's own sensor station and actuator were said to be "as Table 5 says" and
+    "(Table 3: ...)" (found by review): the paper's table where the value is the table's, else
+    --set or the model's parameter file."""
+    import shutil
+
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    text = (folder / "parameters.toml").read_text()
+    line = 'd_tei = { value = 0.433, unit = "ft", source = "Table 5" }'
+    assert line in text
+    (folder / "parameters.toml").write_text(text.replace(line, line.replace("Table 5", "system file mine")))
+    sensor, actuator = REGISTRY["sensor_location"], REGISTRY["actuator_dynamics"]
+    at = {"gain": 1.0, "frequency_rad_s": 150.0, "damping_ratio": 0.6}
+    ones = dict.fromkeys(at, 0.01)
+    shipped = bact_symbolic.load_model()
+    assert sensor.text(shipped, {"sensor": "tei"}, {"d_ft": 0.6}, {"d_ft": 0.01}).endswith("as Table 5 says.")
+    assert actuator.text(shipped, {"surface": "te"}, at, ones).endswith("(Table 3: 1.02, 165.3 rad/s, 0.56).")
+    mine = bact_symbolic.load_model(model_dir=folder)
+    said = sensor.text(mine, {"sensor": "tei"}, {"d_ft": 0.6}, {"d_ft": 0.01})
+    assert said.endswith("not 0.433 ft as the model's parameter file says."), said
+    with_set = bact_symbolic.load_model(overrides={"omega_te": 150.0})
+    said = actuator.text(with_set, {"surface": "te"}, at, ones)
+    assert said.endswith("(Table 3 and --set: 1.02, 150 rad/s, 0.56)."), said
+    said = actuator.tex(with_set, {"surface": "te"}, at, ones)
+    assert "(Table 3 and \\texttt{-{}-set}: 1.02, 150 rad/s, 0.56)" in said, said
+
+
 def test_listing_is_the_json_of_bact_effects(model):
     rows = listing(model)
     assert [r["effect"] for r in rows] == list(REGISTRY)

@@ -158,6 +158,27 @@ def _exponent_tex(text: str) -> str:
     return rf"{mantissa}\times 10^{{{int(exponent)}}}"
 
 
+def _stated_by(model: Model, names: Sequence[str], tex: bool = False) -> str:
+    """Where the model's values of ``names`` come from, as the effects' texts name it: the paper's
+    table ("Table 3"), the run's --set, or the model's parameter file, joined by "and" where they
+    differ (found by review: a custom system's own values were said to be Table 5's)."""
+
+    def where(source: str) -> str:
+        if source.startswith("Table"):
+            return source.split(":")[0]
+        if source == "override":
+            return r"\texttt{-{}-set}" if tex else "--set"
+        return "the model's parameter file"
+
+    return " and ".join(dict.fromkeys(where(model.parameters.sources.get(name, "")) for name in names))
+
+
+def _not_stated(model: Model, names: Sequence[str], paper: str, tex: bool = False) -> str:
+    """ "not Table 1's 0.02, 0.04" (or "not 0.02, 0.04 (the model's parameter file)")."""
+    by = _stated_by(model, names, tex)
+    return f"not {by}'s {paper}" if by.startswith("Table") and " and " not in by else f"not {paper} ({by})"
+
+
 def _symbol_tex(name: str) -> str:
     """A coordinate's name in LaTeX: Greek letters by their macro (``theta`` → ``\\theta``)."""
     greek = {"alpha", "beta", "gamma", "delta", "eta", "theta", "xi", "phi", "psi", "zeta"}
@@ -568,7 +589,8 @@ class StructuralDamping(Effect):
         found = " and ".join(
             f"ζ_{p.name.removeprefix('zeta_')} = {_pm(values, sigmas, p.name)}" for p in self.parameters(model)
         )
-        return f"The structural damping ratios are {found}, not Table 1's {paper}."
+        stated = _not_stated(model, [p.name for p in self.parameters(model)], paper)
+        return f"The structural damping ratios are {found}, {stated}."
 
     def tex(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
@@ -578,7 +600,8 @@ class StructuralDamping(Effect):
             f"$\\zeta_{{{_symbol_tex(p.name.removeprefix('zeta_'))}}} = {_pm_tex(values, sigmas, p.name)}$"
             for p in self.parameters(model)
         )
-        return f"The structural damping ratios are {found}, not Table 1's {paper}."
+        stated = _not_stated(model, [p.name for p in self.parameters(model)], paper, tex=True)
+        return f"The structural damping ratios are {found}, {stated}."
 
 
 class ActuatorDynamics(Effect):
@@ -604,6 +627,9 @@ class ActuatorDynamics(Effect):
         k, omega, zeta = self.neutral(model, variant)
         return ((k, omega, zeta), (k, 0.7 * omega, 1.3 * zeta), (k, 1.4 * omega, 0.8 * zeta))
 
+    def _stated(self, model, variant, tex: bool = False) -> str:
+        return _stated_by(model, list(self.targets(model, variant).values()), tex)
+
     def _paper(self, model, variant) -> str:
         j = variant["surface"]
         p = model.parameters
@@ -615,7 +641,7 @@ class ActuatorDynamics(Effect):
         return (
             f"The {model.surface_labels[variant['surface']]} actuator has gain {_pm(values, sigmas, 'gain')}, "
             f"frequency {_pm(values, sigmas, 'frequency_rad_s')} rad/s and damping ratio "
-            f"{_pm(values, sigmas, 'damping_ratio')} (Table 3: {self._paper(model, variant)})."
+            f"{_pm(values, sigmas, 'damping_ratio')} ({self._stated(model, variant)}: {self._paper(model, variant)})."
         )
 
     def tex(
@@ -624,7 +650,8 @@ class ActuatorDynamics(Effect):
         return (
             f"The {model.surface_labels[variant['surface']]} actuator has gain ${_pm_tex(values, sigmas, 'gain')}$, "
             f"frequency ${_pm_tex(values, sigmas, 'frequency_rad_s')}$~rad/s and damping ratio "
-            f"${_pm_tex(values, sigmas, 'damping_ratio')}$ (Table 3: {self._paper(model, variant)})."
+            f"${_pm_tex(values, sigmas, 'damping_ratio')}$ ({self._stated(model, variant, True)}: "
+            f"{self._paper(model, variant)})."
         )
 
 
@@ -652,7 +679,7 @@ class SensorLocation(Effect):
         sensor = variant["sensor"]
         return (
             f"The {sensor.upper()} accelerometer sits {_pm(values, sigmas, 'd_ft')} ft aft of the shear center, "
-            f"not {model.parameters[f'd_{sensor}']:g} ft as Table 5 says."
+            f"not {model.parameters[f'd_{sensor}']:g} ft as {_stated_by(model, [f'd_{sensor}'])} says."
         )
 
     def tex(
@@ -661,7 +688,7 @@ class SensorLocation(Effect):
         sensor = variant["sensor"]
         return (
             f"The {sensor.upper()} accelerometer sits ${_pm_tex(values, sigmas, 'd_ft')}$~ft aft of the shear "
-            f"center, not ${model.parameters[f'd_{sensor}']:g}$~ft as Table 5 says."
+            f"center, not ${model.parameters[f'd_{sensor}']:g}$~ft as {_stated_by(model, [f'd_{sensor}'], True)} says."
         )
 
 
