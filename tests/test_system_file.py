@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import pytest
 
+import bact_symbolic
 from bact_symbolic import cli
 from bact_symbolic.derivation import augmentations, bact
 from bact_symbolic.derivation.system import SystemFileError, load_system, parse_system
@@ -214,3 +215,29 @@ def test_derive_names_the_parameters_no_one_gives(tmp_path, capsys):
     (tmp_path / "again").mkdir()
     assert derive(tmp_path / "again", "[surfaces.te]\n[sensors.lei]\n") == 0
     assert capsys.readouterr().err == ""
+
+
+def test_the_system_files_abbreviations_are_the_short_names_everywhere(tmp_path, capsys):
+    """A surface's and a sensor's ``abbreviation`` ("FLP", "ACC1") was used by equilibrium and
+    ignored by frf's header, the Bode legend and sensitivity --equilibrium, which printed the
+    names in upper case (found by review)."""
+    from bact_symbolic.analysis.frequency import frequency_response
+
+    text = (
+        '[system]\nname = "short"\n[surfaces.te]\nabbreviation = "FLP"\nlabel = "my flap"\n'
+        '[sensors.tei]\nabbreviation = "ACC1"\nvalues = { d = 0.5 }\n'
+    )
+    assert derive(tmp_path, text) == 0
+    model_dir = str(tmp_path / "model")
+    capsys.readouterr()
+    for argv, first in (
+        (["frf", "--q-psf", "100", "--input", "te", "--output", "tei"], "ACC1 due to FLP command at 100 psf"),
+        (["frf", "--q-psf", "100", "--input", "te", "--output", "pitch"], "PITCH due to FLP command at 100 psf"),
+        (["sensitivity", "--equilibrium", "--q-psf", "100", "--theta-t-deg", "1"], "static pitch"),
+    ):
+        assert cli.main([*argv, "--model", model_dir]) == 0
+        line = capsys.readouterr().out.splitlines()[0]
+        assert line.startswith(first) and "TE" not in line.replace("THETA", ""), line
+    model = bact_symbolic.load_model(model_dir=model_dir)
+    response = frequency_response(model, 100.0, 400.0, [1.0, 2.0], "te", "tei")
+    assert response.short_names == {"te": "FLP", "tei": "ACC1"}

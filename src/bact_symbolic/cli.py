@@ -531,7 +531,8 @@ def _cmd_frf(args) -> int:
         payload["note"] = note.removeprefix("note: ")
 
     def text() -> str:
-        head = f"{args.output.upper()} due to {args.input.upper()} command at {q:g} psf, {velocity:g} fps"
+        output, surface = model.short_name(args.output), model.short_name(args.input)
+        head = f"{output} due to {surface} command at {q:g} psf, {velocity:g} fps"
         lines = [head, *response_table(f, magnitude, phase, unit)]
         return "\n".join([*lines, note] if note else lines)
 

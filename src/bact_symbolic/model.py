@@ -230,6 +230,15 @@ class Model:
         return dict(self.module.SENSOR_LABELS)
 
     @property
+    def sensor_abbreviations(self) -> dict[str, str]:
+        return dict(self.module.SENSOR_ABBREVIATIONS)
+
+    def short_name(self, name: str) -> str:
+        """A surface's or accelerometer's abbreviation as the system file gives it ("TE", "TEI"),
+        the upper-case name of another output ("PITCH"): for tables, legends and headers."""
+        return self.surface_abbreviations.get(name) or self.sensor_abbreviations.get(name) or name.upper()
+
+    @property
     def coordinate_names(self) -> tuple[str, ...]:
         return tuple(self.module.COORDINATE_NAMES)
 

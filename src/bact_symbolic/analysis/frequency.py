@@ -14,7 +14,7 @@ eigenvectors, vectorized over all frequencies.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -333,6 +333,11 @@ class FrequencyResponse:
     velocity_fps: float
     rounding: np.ndarray | None = None
     followed_phase: np.ndarray | None = None  # (deg) where asked for: ``followed_phase_deg``
+    #: The inputs' and outputs' abbreviations for legends (``Model.short_name``; else upper case).
+    short_names: dict[str, str] = field(default_factory=dict)
+
+    def short_name(self, name: str) -> str:
+        return self.short_names.get(name, name.upper())
 
     @property
     def magnitude(self) -> np.ndarray:
@@ -509,6 +514,7 @@ def frequency_response(
         velocity_fps=float(velocity_fps),
         rounding=floor,
         followed_phase=followed,
+        short_names={name: model.short_name(name) for name in (*chosen_inputs, *chosen_outputs)},
     )
 
 

@@ -283,7 +283,7 @@ def bode_figure(
         units = sorted(set(response.units.values()))
         for i, output in enumerate(response.outputs):
             for j, surface in enumerate(response.inputs):
-                label = f"{output.upper()} due to {surface.upper()}"
+                label = f"{response.short_name(output)} due to {response.short_name(surface)}"
                 top.plot(response.frequency_hz, magnitude[:, i, j], label=label)
                 shown = np.where(defined[:, i, j], phase[:, i, j], np.nan)
                 bottom.plot(

@@ -278,7 +278,8 @@ def frf(args: argparse.Namespace, model: Model) -> int:
 
     def text() -> str:
         extra = " (added to the controller's command)" if driven else ""
-        head = f"closed loop with {controller.source}: {args.output.upper()} due to {args.input.upper()} command{extra}"
+        output, surface = model.short_name(args.output), model.short_name(args.input)
+        head = f"closed loop with {controller.source}: {output} due to {surface} command{extra}"
         lines = [f"{head} at {q:g} psf, {velocity:g} fps", *cli.response_table(f, magnitude, phase, unit)]
         if controller.digital:  # (found by review: only the code said what a digital loop's response is)
             lines.append(f"note: {DIGITAL_RESPONSE.format(dt=controller.dt)}")

@@ -176,16 +176,18 @@ def closed_loop_frequency_response(
             return evaluate_at(*system, at) * factors
 
         followed = followed_phase_deg(f, response, phase_defined(response, rounding=floor), respond)
+    inputs = tuple(_surface_of(model, name) for name in chosen_inputs)
     return FrequencyResponse(
         frequency_hz=f,
         response=response,
-        inputs=tuple(_surface_of(model, name) for name in chosen_inputs),
+        inputs=inputs,
         outputs=chosen_outputs,
         units=units,
         q_psf=float(q_psf),
         velocity_fps=float(velocity_fps),
         rounding=floor,
         followed_phase=followed,
+        short_names={name: model.short_name(name) for name in (*inputs, *chosen_outputs)},
     )
 
 
