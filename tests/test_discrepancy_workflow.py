@@ -489,3 +489,28 @@ def test_an_effect_whose_evidence_is_a_bare_mention_is_not_named(tmp_path):
     strong = run(_static_rows_with_a_weak_flap_effect(tmp_path / "strong", 7.5)).to_json()
     assert strong["effect"] == "control_effectiveness"
     assert strong["parameters"]["factor"] == pytest.approx(2.0, rel=1e-3)
+
+
+def test_static_pitch_in_radians_is_said_and_names_no_undetermined_effect(tmp_path):
+    """The paper's Table 6 with its pitch readings in radians (found by review): the summary said
+    nothing of the unit and named three effects, each "not determined by the data" (C_Mα at its
+    bound). It says the readings may be in radians (1/57.3 of the model's), and a candidate whose
+    fitted values are all within one standard deviation of their values without it is refused."""
+    import math
+
+    folder = tmp_path / "radians"
+    folder.mkdir()
+    (folder / "dataset.toml").write_text((PAPER_TABLE6 / "dataset.toml").read_text())
+    header, *rows = (PAPER_TABLE6 / "static.csv").read_text().splitlines()
+    assert header.endswith(",pitch_deg")
+    rows = [row.rpartition(",")[0] + f",{math.radians(float(row.rpartition(',')[2])):.6f}" for row in rows]
+    (folder / "static.csv").write_text("\n".join([header, *rows]) + "\n")
+    result = run(folder).to_json()
+    assert result["effect"] == "none" and result["effects"] == [], result["description"]
+    assert result["description"].startswith("The measured static pitch is 1/"), result["description"]
+    assert "the readings may be in radians" in result["description"]
+    undetermined = [t for t in result["ranking"] if "do not determine it" in (t.get("refused") or "")]
+    assert undetermined, result["ranking"]
+    # the paper's own readings, in degrees: no such finding, and its two effects named as before
+    paper = run(PAPER_TABLE6).to_json()
+    assert "radians" not in paper["description"] and len(paper["effects"]) == 2

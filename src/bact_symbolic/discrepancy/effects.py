@@ -388,7 +388,8 @@ class TimeDelay(Effect):
     ) -> str:
         return (
             f"Every surface command reaches its actuator {_pm(values, sigmas, 'delay_s', 1000.0)} ms late "
-            "(a pure delay, as from digital control or computation)."
+            "(a pure delay, as from digital control or computation; open-loop data cannot tell it from the "
+            "same delay in the sensors' signals, or from their filters' low-frequency group delay)."
         )
 
     def tex(
@@ -396,7 +397,8 @@ class TimeDelay(Effect):
     ) -> str:
         return (
             f"Every surface command reaches its actuator ${_pm_tex(values, sigmas, 'delay_s', 1000.0)}$~ms late "
-            "(a pure delay, as from digital control or computation)."
+            "(a pure delay, as from digital control or computation; open-loop data cannot tell it from the "
+            "same delay in the sensors' signals, or from their filters' low-frequency group delay)."
         )
 
 

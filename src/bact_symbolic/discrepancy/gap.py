@@ -322,6 +322,12 @@ class Gaps:
         total = max(by_kind.values(), default=0.0)
         return cls(total, **by_kind)
 
+    @property
+    def root_mean_square(self) -> float:
+        """The kinds' gaps together: their root mean square (each kind once)."""
+        values = self.by_kind().values()
+        return math.sqrt(sum(v**2 for v in values) / max(len(values), 1))
+
     def by_kind(self) -> dict[str, float]:
         """Kind → gap for the kinds present."""
         return {kind: value for kind in KINDS if (value := getattr(self, kind)) is not None}

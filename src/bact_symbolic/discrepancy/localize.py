@@ -166,7 +166,8 @@ class StaticIncrement(Finding):
 
 @dataclass(frozen=True)
 class UnitsSuspect(Finding):
-    """Every channel's magnitudes about 180/π (or π/180) times the model's: degrees and radians mixed up."""
+    """Every channel's magnitudes about 180/π (or π/180) times the model's, or every static pitch
+    reading about π/180 of it: degrees and radians mixed up."""
 
     ratio: float
 
@@ -201,6 +202,32 @@ def units_suspect(channels: Sequence[Channel], prediction: Prediction) -> UnitsS
             )
             return UnitsSuspect("frf", text, ratio)
     return None
+
+
+#: Static rows whose model pitch is at least this (deg) tell the unit of the readings.
+STATIC_UNITS_LEAST_DEG = 0.5
+
+
+def static_units_suspect(static, model_pitch_deg: np.ndarray) -> UnitsSuspect | None:
+    """The finding that the static pitch readings may be in radians, if every row of at least three
+    whose model pitch is 0.5 deg or more reads about π/180 of it (found by review: such a file was
+    fitted into effects at their bounds without a word on its unit)."""
+    measured = np.asarray(static.pitch_deg, dtype=float)
+    use = np.isfinite(model_pitch_deg) & (np.abs(model_pitch_deg) >= STATIC_UNITS_LEAST_DEG)
+    if np.count_nonzero(use) < 3:
+        return None
+    with np.errstate(all="ignore"):
+        ratios = measured[use] / model_pitch_deg[use]
+    factor = math.pi / 180
+    if not np.all((ratios > 0) & (np.abs(np.log(np.abs(ratios) / factor)) < math.log(UNITS_FACTOR))):
+        return None
+    ratio = float(np.median(ratios))
+    text = (
+        f"the measured static pitch is 1/{1 / ratio:.3g} of the model's on every row where the model's is "
+        f"{STATIC_UNITS_LEAST_DEG:g} deg or more (median; π/180 = 1/57.3): the readings may be in radians; the "
+        "format is degrees (docs/measured-data.md), and what follows takes them so"
+    )
+    return UnitsSuspect("static", text, ratio)
 
 
 @dataclass(frozen=True)
@@ -531,6 +558,9 @@ def _static(dataset, prediction, r, gap, findings, model) -> None:
             "no pitch there"
         )
     findings.append(KindGap("static", "; ".join(parts), gap))
+    suspect = static_units_suspect(s, prediction.static_pitch_deg)
+    if suspect is not None:
+        findings.append(suspect)
     # Increments between rows that differ in one setting only (at most 3 %
     # apart in q̄), as the paper compares them: from the row with the setting
     # at zero (or the lower turntable angle) to the other.

@@ -547,7 +547,13 @@ class _Selection:
                 refused = _contradicts(current, fit)
             if refused is None and fit.n_parameters >= fit.n_residuals:
                 refused = f"{fit.n_parameters} parameters fitted to {fit.n_residuals} residuals: the data cannot decide"
-            trials.append(Trial(fit, self.criterion.evidence(current, fit, tried), refused))
+            evidence = self.criterion.evidence(current, fit, tried)
+            if refused is None and evidence >= AMBIGUOUS_EVIDENCE and effect.estimates and not effect.determined:
+                # an effect the evidence would name, whose values the data do not determine (found by review:
+                # static pitch read in radians named three effects, each "not determined by the data")
+                refused = "the data do not determine it: each fitted value is within one standard deviation of its "
+                refused += "value without the effect"
+            trials.append(Trial(fit, evidence, refused))
         return trials
 
     def further(self, current: Fit, baseline: Fit, singles: list[Trial], catalog: list[Candidate]) -> list[Candidate]:
@@ -568,7 +574,8 @@ class _Selection:
 def _contradicts(current: Fit, fit: Fit) -> str | None:
     """Why a fit cannot be what the data show because it explains some data
     kinds by contradicting others (None: it does not): a kind whose gap grows
-    by more than the noise estimate resolves, or a total gap that grows. The
+    by more than the noise estimate resolves, or gaps that grow together (their
+    root mean square over the kinds; of one kind, the total gap). The
     fit minimizes χ² over every residual, where the kind with the most points
     (frequency responses) outweighs the others; the gap weighs each kind once."""
     before, after = current.gaps.by_kind(), fit.gaps.by_kind()
@@ -576,8 +583,11 @@ def _contradicts(current: Fit, fit: Fit) -> str | None:
     if worse:
         said = ", ".join(f"{k} {before.get(k, 0.0):.2f} -> {after[k]:.2f}" for k in worse)
         return f"it contradicts the {', '.join(worse)} data (gap {said} noise units)"
-    if fit.gaps.total > current.gaps.total:
-        return _gap_rise(current.gaps.total, fit.gaps.total)
+    # (the gaps together, not the total: of several kinds that is the largest kind's, and a fit that
+    # mends another kind while the largest moves by rounding contradicts nothing)
+    together, now = current.gaps.root_mean_square, fit.gaps.root_mean_square
+    if now > together:
+        return _gap_rise(together, now, "the total gap" if len(after) == 1 else "the kinds' root-mean-square gap")
     return None
 
 
@@ -586,18 +596,18 @@ def _contradicts(current: Fit, fit: Fit) -> str | None:
 NO_CHANGE = 5e-4
 
 
-def _gap_rise(before: float, after: float) -> str:
+def _gap_rise(before: float, after: float, gap: str = "the total gap") -> str:
     """Why a fit whose total gap is above ``before`` is refused, in numbers that show it: 'no
     improvement' for a rise within ``NO_CHANGE`` (a fit at its neutral start read 'from
     2.2440427791955053 to 2.2440427791955861', found by review), else both to two decimals or
     as many more (up to four) as tell them apart."""
     if after - before < NO_CHANGE:
-        return f"no improvement: it leaves the total gap at {before:.3f} noise units"
+        return f"no improvement: it leaves {gap} at {before:.3f} noise units"
     for decimals in range(2, 5):
         texts = f"{before:.{decimals}f}", f"{after:.{decimals}f}"
         if texts[0] != texts[1]:
             break
-    return f"it raises the total gap from {texts[0]} to {texts[1]} noise units"
+    return f"it raises {gap} from {texts[0]} to {texts[1]} noise units"
 
 
 def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
