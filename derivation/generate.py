@@ -584,7 +584,7 @@ def report_drift(diff: str, output_dir: Path, what: str, remedy: str, caution: s
     after it), or "up to date" (0)."""
     if diff:
         sys.stdout.write(diff)
-        print(f"\n{what} in {output_dir} is out of date: run `{remedy}`{caution}", file=sys.stderr)
+        print(f"{what} in {output_dir} is out of date: run `{remedy}`{caution}", file=sys.stderr)
         return 1
     print(f"{output_dir}: up to date")
     return 0

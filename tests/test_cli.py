@@ -264,6 +264,31 @@ def test_derive_check_of_a_folder_without_a_model_is_one_line(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes"]
 
 
+def test_derive_check_of_an_outdated_folder_says_so_in_one_line(tmp_path):
+    """The diff on stdout, the remedy on stderr in one line (it began with an empty one: review)."""
+    out = tmp_path / "model"
+    bact("derive", "--out", str(out))
+    path = out / "bact_linear.py"
+    path.write_text(path.read_text() + "# edited\n")
+    result = bact("derive", "--check", "--out", str(out), check=False)
+    assert result.returncode == 1 and "-# edited" in result.stdout
+    assert result.stderr.count("\n") == 1 and "is out of date: run `" in result.stderr, result.stderr
+
+
+def test_plot_all_refuses_a_psd_condition_before_any_figure(tmp_path, monkeypatch, capsys):
+    """plot all --q-psf 0 was refused for psd after vg, rootlocus and bode were computed (review)."""
+    import bact_symbolic.analysis.flutter as flutter
+
+    def drawn(*args, **kwargs):
+        raise AssertionError("a figure was computed before the refusal")
+
+    monkeypatch.setattr(flutter, "vg_data", drawn)
+    assert cli.main(["plot", "all", "--q-psf", "0", "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert err == "bact: error: --q-psf: at 0 psf there are no airloads: the response to turbulence is zero\n"
+    assert not (tmp_path / "p").exists()
+
+
 ERRORS = [
     (["flutter", "--velocity-fps", "0"], "argument --velocity-fps: 0 is outside the speed range 1 to 3000 fps"),
     (["flutter", "--velocity-fps", "-400"], "argument --velocity-fps: -400 is outside the speed range 1 to 3000 fps"),

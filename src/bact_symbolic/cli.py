@@ -760,6 +760,11 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
         raise ModelAnswerError(
             f"psd: give --q-psf (no flutter point{searched} at {velocity:g} fps for the 0.9 q_f default)"
         )
+    if "psd" in kinds:  # (before any figure: found by review, plot all refused q = 0 after three of them)
+        q_psd = 0.9 * flutter.q_psf if q is None else q
+        if q_psd == 0:
+            raise InputError("--q-psf: at 0 psf there are no airloads: the response to turbulence is zero")
+        refuse_past_mass_singularity(model, q_psd, velocity, "--q-psf" if q is not None else "psd")
     figures = paper.FREQUENCY_RESPONSE
     files: list[Path] = []
     notes: list[str] = []
@@ -796,10 +801,6 @@ def _plots(args, model, kinds, out: Path) -> tuple[list[Path], list[str]]:
 
             f = _plot_frequencies(args, name)
             sensor = args.sensor or _preferred(model.sensor_names, paper.TABLE7_SENSOR)
-            q_psd = 0.9 * flutter.q_psf if q is None else q
-            if q_psd == 0:
-                raise InputError("--q-psf: at 0 psf there are no airloads: the response to turbulence is zero")
-            refuse_past_mass_singularity(model, q_psd, velocity, "--q-psf" if q is not None else "psd")
             try:
                 psd = turbulence_psd(model, q_psd, velocity, f, args.reference_speed_fps, sensor)
             except InputError as error:
