@@ -74,6 +74,7 @@ REFUSED = [
     (["flutter", "--set", "m=inf"], "--set m: 'inf' is not a number"),
     (["flutter", "--set", "m"], "--set expects NAME=VALUE"),
     (["flutter", "--set", "m=6", "--set", "m=7"], "--set m=7: m is set twice (also --set m=6)"),
+    (["flutter", "--set", "m=6", "--set", "m=6"], "--set m=6: m is set twice (also --set m=6)"),  # (alike: review)
     # an option's value given twice is refused, not the last taken (found by review: two --controller ran one)
     (["flutter", "--controller", "a.toml", "--controller", "b.toml"], "argument --controller: given twice"),
     (["rms", "--q-psf", "100", "--q-psf=120"], "argument --q-psf: given twice; give it once"),

@@ -310,9 +310,11 @@ def _model(args):
     from bact_symbolic import load_model
     from bact_symbolic.model import check_override_names, check_positive_values, positive_parameters
 
-    given = {text: set_assignment(text) for text in args.set or ()}
+    texts = list(args.set or ())
+    given = {text: set_assignment(text) for text in texts}
     seen: dict[str, str] = {}
-    for text, (name, _) in given.items():  # (found by review: the last of two took effect, silently)
+    for text in texts:  # (found by review: the last of two took effect, silently; and one given twice alike)
+        name = given[text][0]
         if name in seen:
             raise InputError(f"--set {text.strip()}: {name} is set twice (also --set {seen[name].strip()})")
         seen[name] = text
