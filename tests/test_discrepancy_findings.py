@@ -425,3 +425,32 @@ def test_the_gap_by_condition_is_said_to_follow_q_as_it_does(gaps, trend):
     from bact_symbolic.discrepancy.localize import q_trend
 
     assert q_trend([60.0, 95.0, 120.0], list(gaps)) == trend
+
+
+def test_the_total_gap_is_the_largest_kinds_and_the_contradiction_rule_the_kinds_together():
+    """By hand: the total is the largest kind's gap (NaN if any is; 0 with no kind), and a fit is
+    refused as a contradiction when a kind's gap grows by more than 0.3, or the kinds' root mean
+    square grows; of one kind, the message speaks of the total gap (found by the diff review)."""
+    import math
+    from types import SimpleNamespace
+
+    from bact_symbolic.discrepancy.gap import Gaps
+    from bact_symbolic.discrepancy.workflow import _contradicts
+
+    assert Gaps.of({"frf": 0.4, "static": 0.0, "flutter": 0.1}).total == 0.4
+    assert math.isnan(Gaps.of({"frf": 1.0, "static": math.nan}).total)
+    assert math.isnan(Gaps.of({"frf": math.nan, "static": 1.0}).total)
+    assert Gaps.of({}).total == 0.0
+    assert Gaps.of({"frf": 3.0, "static": 4.0}).root_mean_square == pytest.approx(math.sqrt(12.5), rel=1e-15)
+
+    def fit(**gaps):
+        return SimpleNamespace(gaps=Gaps.of(gaps))
+
+    # frf mended, static 0.2 worse (within 0.3) and now the largest: together they fell (0.95 -> 0.83)
+    assert _contradicts(fit(frf=1.0, static=0.9), fit(frf=0.4, static=1.1)) is None
+    # static 0.29 worse while frf moved by rounding: together they rose
+    refused = _contradicts(fit(frf=2.0, static=0.0), fit(frf=1.99, static=0.29))
+    assert refused == "it raises the kinds' root-mean-square gap from 1.41 to 1.42 noise units", refused
+    assert _contradicts(fit(frf=2.0, static=0.0), fit(frf=0.1, static=0.35)).startswith("it contradicts the static")
+    assert _contradicts(fit(frf=1.0), fit(frf=1.2)) == "it raises the total gap from 1.00 to 1.20 noise units"
+    assert _contradicts(fit(static=0.9, frf=0.5), fit(static=0.2, frf=0.5)) is None

@@ -173,6 +173,15 @@ def _stated_by(model: Model, names: Sequence[str], tex: bool = False) -> str:
     return " and ".join(dict.fromkeys(where(model.parameters.sources.get(name, "")) for name in names))
 
 
+def _whose_value(model: Model, name: str, value: str, tex: bool = False) -> str:
+    """ "the paper's value 1.49 per rad", or "the model's value 2 per rad (--set)" where the value is not
+    a table's (found by review: a --set C_Mα was "the paper's value")."""
+    by = _stated_by(model, [name], tex)
+    if by.startswith("Table"):
+        return f"the paper's value {value} per rad"
+    return f"the model's value {value} per rad ({by})"
+
+
 def _not_stated(model: Model, names: Sequence[str], paper: str, tex: bool = False) -> str:
     """ "not Table 1's 0.02, 0.04" (or "not 0.02, 0.04 (the model's parameter file)")."""
     by = _stated_by(model, names, tex)
@@ -301,9 +310,12 @@ class ControlEffectiveness(Effect):
     def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         return (*super().starts(model, variant, scope), (3.0,))
 
-    def _paper(self, model, variant) -> float:
+    def _name(self, variant) -> str:
         letter = self.COEFFICIENTS[variant["coefficient"]][1]
-        return model.parameters[f"C_{letter}delta_{variant['surface']}"]
+        return f"C_{letter}delta_{variant['surface']}"
+
+    def _paper(self, model, variant) -> float:
+        return model.parameters[self._name(variant)]
 
     def text(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
@@ -311,7 +323,8 @@ class ControlEffectiveness(Effect):
         word = self.COEFFICIENTS[variant["coefficient"]][0]
         return (
             f"The {model.surface_labels[variant['surface']]}'s {word} effectiveness {variant['coefficient']}δ is "
-            f"{_pm(values, sigmas, 'factor')} times the paper's value {self._paper(model, variant):g} per rad."
+            f"{_pm(values, sigmas, 'factor')} times "
+            f"{_whose_value(model, self._name(variant), f'{self._paper(model, variant):g}')}."
         )
 
     def tex(
@@ -321,8 +334,8 @@ class ControlEffectiveness(Effect):
         letter = self.COEFFICIENTS[variant["coefficient"]][1]
         return (
             f"The {model.surface_labels[variant['surface']]}'s {word} effectiveness "
-            f"$C_{{{letter}_\\delta}}$ is ${_pm_tex(values, sigmas, 'factor')}$ times the paper's value "
-            f"${self._paper(model, variant):g}$ per rad."
+            f"$C_{{{letter}_\\delta}}$ is ${_pm_tex(values, sigmas, 'factor')}$ times "
+            f"{_whose_value(model, self._name(variant), f'${self._paper(model, variant):g}$', tex=True)}."
         )
 
 
@@ -680,7 +693,8 @@ class SensorLocation(Effect):
     ) -> str:
         sensor = variant["sensor"]
         return (
-            f"The {sensor.upper()} accelerometer sits {_pm(values, sigmas, 'd_ft')} ft aft of the shear center, "
+            f"The {model.short_name(sensor)} accelerometer sits {_pm(values, sigmas, 'd_ft')} ft aft of the shear "
+            "center, "
             f"not {model.parameters[f'd_{sensor}']:g} ft as {_stated_by(model, [f'd_{sensor}'])} says."
         )
 
@@ -688,9 +702,10 @@ class SensorLocation(Effect):
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
     ) -> str:
         sensor = variant["sensor"]
+        by = _stated_by(model, [f"d_{sensor}"], True)
         return (
-            f"The {sensor.upper()} accelerometer sits ${_pm_tex(values, sigmas, 'd_ft')}$~ft aft of the shear "
-            f"center, not ${model.parameters[f'd_{sensor}']:g}$~ft as {_stated_by(model, [f'd_{sensor}'], True)} says."
+            f"The {model.short_name(sensor)} accelerometer sits ${_pm_tex(values, sigmas, 'd_ft')}$~ft aft of the "
+            f"shear center, not ${model.parameters[f'd_{sensor}']:g}$~ft as {by} says."
         )
 
 
@@ -733,8 +748,8 @@ class StabilityDerivatives(Effect):
     ) -> str:
         c = variant["coefficient"]
         return (
-            f"The stability derivative {self.COEFFICIENTS[c][0]} is {_pm(values, sigmas, 'factor')} times the "
-            f"paper's value {model.parameters[c]:g} per rad."
+            f"The stability derivative {self.COEFFICIENTS[c][0]} is {_pm(values, sigmas, 'factor')} times "
+            f"{_whose_value(model, c, f'{model.parameters[c]:g}')}."
         )
 
     def tex(
@@ -743,7 +758,7 @@ class StabilityDerivatives(Effect):
         c = variant["coefficient"]
         return (
             f"The stability derivative ${self.COEFFICIENTS[c][1]}$ is ${_pm_tex(values, sigmas, 'factor')}$ times "
-            f"the paper's value ${model.parameters[c]:g}$ per rad."
+            f"{_whose_value(model, c, f'${model.parameters[c]:g}$', tex=True)}."
         )
 
 

@@ -65,9 +65,10 @@ FLOOR_PHASE_RAD = math.radians(0.05)
 #: Residual standing in for a prediction the model cannot make (unstable).
 MISSING = 30.0
 #: The least total gap (noise units) the noise estimate resolves: a misfit below
-#: this is no evidence of a missing effect (a correct model shows 0.04 on the
-#: tests' no-effect dataset, 0 on two blind ones of 4800 points; it showed 0.19
-#: before the estimate took the model's curvature and the coherence's fit out).
+#: this is no evidence of a missing effect (a correct model shows 0.077 on the
+#: tests' no-effect dataset, its frequency responses' gap; 0 on two blind ones of
+#: 4800 points; it showed 0.19 before the estimate took the model's curvature and
+#: the coherence's fit out).
 RESOLVED_GAP = 0.3
 
 
@@ -319,7 +320,8 @@ class Gaps:
 
     @classmethod
     def of(cls, by_kind: dict[str, float]) -> Gaps:
-        total = max(by_kind.values(), default=0.0)
+        values = list(by_kind.values())
+        total = math.nan if any(math.isnan(v) for v in values) else max(values, default=0.0)
         return cls(total, **by_kind)
 
     @property

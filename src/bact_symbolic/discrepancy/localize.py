@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bact_symbolic.analysis.modal import damped_frequencies_hz
-from bact_symbolic.discrepancy.dataset import Channel, Dataset
+from bact_symbolic.discrepancy.dataset import Channel, Dataset, StaticData
 from bact_symbolic.discrepancy.gap import Noise, Residuals, excess
 from bact_symbolic.discrepancy.predict import Prediction, static_deflections_deg
 from bact_symbolic.model import Model
@@ -208,7 +208,7 @@ def units_suspect(channels: Sequence[Channel], prediction: Prediction) -> UnitsS
 STATIC_UNITS_LEAST_DEG = 0.5
 
 
-def static_units_suspect(static, model_pitch_deg: np.ndarray) -> UnitsSuspect | None:
+def static_units_suspect(static: StaticData, model_pitch_deg: np.ndarray) -> UnitsSuspect | None:
     """The finding that the static pitch readings may be in radians, if every row of at least three
     whose model pitch is 0.5 deg or more reads about π/180 of it (found by review: such a file was
     fitted into effects at their bounds without a word on its unit)."""
@@ -288,7 +288,7 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
     if dataset.static is not None:
         _static(dataset, prediction, r, gaps.static, findings, model)
     if dataset.rms is not None:
-        findings.append(_rms(dataset, prediction, gaps.rms))
+        findings.append(_rms(dataset, prediction, gaps.rms, model))
     if dataset.flutter is not None:
         f = dataset.flutter
         dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf * 100
@@ -307,7 +307,7 @@ def localize(dataset: Dataset, noise: Noise, prediction: Prediction, r: Residual
     return Localization(tuple(findings), Hints(**hints))
 
 
-def _rms(dataset: Dataset, prediction: Prediction, gap: float) -> RmsGap:
+def _rms(dataset: Dataset, prediction: Prediction, gap: float, model: Model) -> RmsGap:
     """The largest RMS difference among the conditions where the model is
     stable; the conditions where it is not (no RMS: at or above its flutter) named as such."""
     r = dataset.rms
@@ -318,7 +318,7 @@ def _rms(dataset: Dataset, prediction: Prediction, gap: float) -> RmsGap:
         ratio = np.where(responds, prediction.rms_g, 1.0) / r.rms_g
         worst = int(np.argmax(np.where(responds, np.abs(np.log(ratio)), -1.0)))
         parts.append(
-            f"the largest difference is {r.sensor[worst].upper()} at {r.q_psf[worst]:g} psf, "
+            f"the largest difference is {model.short_name(r.sensor[worst])} at {r.q_psf[worst]:g} psf, "
             f"model/measured = {ratio[worst]:.3g}"
         )
     silent = sorted({f"{q:g} psf" for q, ok, no in zip(r.q_psf, stable, responds, strict=True) if ok and not no})
@@ -356,16 +356,18 @@ def _frf(dataset, noise, prediction, r, model, gap, findings, hints) -> None:
         return
     ranked = sorted(per_channel, key=lambda g: -g.gap)
     words = model.surface_abbreviations
-    top = ", ".join(f"{words[g.input]}→{g.output.upper()} at {g.q_psf:g} psf ({g.gap:.2f})" for g in ranked[:3])
+    top = ", ".join(
+        f"{words[g.input]}→{model.short_name(g.output)} at {g.q_psf:g} psf ({g.gap:.2f})" for g in ranked[:3]
+    )
     findings.append(LargestChannels("frf", f"largest on {top}", tuple(ranked[:3])))
-    _shares(per_channel, findings)
+    _shares(per_channel, findings, model)
     _phase_slope(channels, prediction, noise, phase, findings, hints)
     edges = _bands(channels, r, model, findings)
     _spectrum(channels, r, edges, findings, hints)
     _by_condition(channels, r, per_channel, findings)
 
 
-def _shares(per_channel: list[ChannelGap], findings: list[Finding]) -> None:
+def _shares(per_channel: list[ChannelGap], findings: list[Finding], model: Model) -> None:
     squared = np.array([g.gap**2 for g in per_channel])
     for attribute in ("input", "output"):
         names = sorted({getattr(g, attribute) for g in per_channel})
@@ -375,10 +377,10 @@ def _shares(per_channel: list[ChannelGap], findings: list[Finding]) -> None:
         shares = {n: squared[[getattr(g, attribute) == n for g in per_channel]].sum() / total for n in names}
         name, share = max(shares.items(), key=lambda item: item[1])
         if share > 0.7:
-            text = f"concentrated on {attribute} {name.upper()} ({100 * share:.0f} % of the excess)"
+            text = f"concentrated on {attribute} {model.short_name(name)} ({100 * share:.0f} % of the excess)"
             findings.append(Concentrated("frf", text, attribute, name, float(share)))
         elif min(shares.values()) > 0.5 / len(names):
-            listed = ", ".join(f"{n.upper()} {100 * s:.0f} %" for n, s in shares.items())
+            listed = ", ".join(f"{model.short_name(n)} {100 * s:.0f} %" for n, s in shares.items())
             findings.append(Spread("frf", f"spread over every {attribute} ({listed})", attribute))
 
 

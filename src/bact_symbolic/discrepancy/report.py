@@ -79,7 +79,7 @@ def frf_overlays(result: Result, folder: Path) -> list[Path]:
                 augmented_phase = _beside(augmented_phase, np.interp(f, c.frequency_hz, measured_phase))
                 phase.plot(f, augmented_phase, "--", lw=1, color="tab:red")
                 unit = per_degree(model.output_units[c.output])[0]
-                magnitude.set_title(f"{words[c.input]} → {c.output.upper()}", fontsize=8)
+                magnitude.set_title(f"{words[c.input]} → {model.short_name(c.output)}", fontsize=8)
                 magnitude.set_ylabel(f"|G| ({unit})")
                 phase.set_ylabel("phase (deg)")
                 phase.set_xlabel("frequency (Hz)")
@@ -132,7 +132,8 @@ def residual_map(result: Result, folder: Path) -> list[Path]:
     channels = dataset.channels
     grid = np.unique(np.concatenate([c.frequency_hz for c in channels]))
     words = result.baseline.model.surface_abbreviations
-    labels = [f"{words[c.input]}→{c.output.upper()} {c.q_psf:g}" for c in channels]
+    short = result.baseline.model.short_name
+    labels = [f"{words[c.input]}→{short(c.output)} {c.q_psf:g}" for c in channels]
     with _style():
         # at least 3.2 in: with few channels a shorter figure leaves the axes no room (constrained layout)
         figure, axes = _figure(1, 2, 10.0, max(0.25 * len(channels) + 1.8, 3.2))

@@ -6,9 +6,8 @@ the candidate that lowers the criterion most, if one does:
 
 1. The current fit must still disagree with the data beyond their noise:
    its total gap (the largest of its kinds') is at least ``gap.RESOLVED_GAP``
-   noise units. Below that a
-   misfit is not resolved by the noise estimate (a correct model shows a gap
-   of 0.19 on the benchmark's 9600-point no-effect dataset), and an effect
+   noise units. Below that a misfit is not resolved by the noise estimate
+   (what a correct model shows: ``gap.RESOLVED_GAP``), and an effect
    fitted to it explains model-form error or the noise estimate's error,
    not physics: measured on the benchmark's unsteady-aerodynamics dataset,
    after the one-lag fit to data made with Theodorsen's function left a gap
