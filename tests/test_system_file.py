@@ -9,6 +9,7 @@ surface ``dot`` and surface ``ddot`` have the commands ``delta_c_dot`` and
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 import bact_symbolic
@@ -221,7 +222,10 @@ def test_the_system_files_abbreviations_are_the_short_names_everywhere(tmp_path,
     """A surface's and a sensor's ``abbreviation`` ("FLP", "ACC1") was used by equilibrium and
     ignored by frf's header, the Bode legend and sensitivity --equilibrium, which printed the
     names in upper case (found by review)."""
+    from bact_symbolic.analysis import plots
     from bact_symbolic.analysis.frequency import frequency_response
+    from bact_symbolic.analysis.turbulence import turbulence_psd
+    from bact_symbolic.discrepancy.effects import REGISTRY
 
     text = (
         '[system]\nname = "short"\n[surfaces.te]\nabbreviation = "FLP"\nlabel = "my flap"\n'
@@ -240,4 +244,10 @@ def test_the_system_files_abbreviations_are_the_short_names_everywhere(tmp_path,
         assert line.startswith(first) and "TE" not in line.replace("THETA", ""), line
     model = bact_symbolic.load_model(model_dir=model_dir)
     response = frequency_response(model, 100.0, 400.0, [1.0, 2.0], "te", "tei")
-    assert response.short_names == {"te": "FLP", "tei": "ACC1"}
+    figure = plots.bode_figure(response)
+    assert [t.get_text() for t in figure.axes[0].get_legend().get_texts()] == ["ACC1 due to FLP"]
+    psd = turbulence_psd(model, 100.0, 400.0, np.array([1.0, 2.0]))
+    legend = [t.get_text() for t in plots.psd_figure(psd).axes[0].get_legend().get_texts()]
+    assert legend[0].startswith("ACC1, ") and all("TEI" not in text for text in legend), legend
+    said = REGISTRY["sensor_location"].text(model, {"sensor": "tei"}, {"d_ft": 0.6}, {"d_ft": 0.01})
+    assert said.startswith("The ACC1 accelerometer sits"), said

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from bact_symbolic import ranges
@@ -99,7 +99,7 @@ def run(model: Model, args: argparse.Namespace) -> tuple[dict, Callable[[], str]
             result = equilibrium_sensitivity(model, q, theta_t, deltas)
         except NoStaticEquilibrium as error:
             raise error.for_option("--q-psf", sets) from None
-        return result.as_dict(), lambda: equilibrium_table(result, model.surface_abbreviations)
+        return result.as_dict(), lambda: equilibrium_table(result, model.short_name)
     misplaced = [option for option, value in (("--q-psf", args.q_psf), ("--theta-t-deg", args.theta_t_deg))
                  if value is not None]  # fmt: skip
     misplaced += [f"--delta-{name}-deg" for name in deltas]
@@ -173,10 +173,9 @@ def flutter_table(result: FlutterSensitivity) -> str:
     return "\n".join(lines)
 
 
-def equilibrium_table(result: EquilibriumSensitivity, abbreviations: Mapping[str, str]) -> str:
-    """The static pitch and the parameters ranked by |normalized| (``abbreviations``: the surfaces')."""
-    deflections = result.delta_deg.items()
-    surfaces = ", ".join(f"{abbreviations.get(name, name.upper())} {value:g}" for name, value in deflections)
+def equilibrium_table(result: EquilibriumSensitivity, short_name: Callable[[str], str]) -> str:
+    """The static pitch and the parameters ranked by |normalized| (``short_name``: ``Model.short_name``)."""
+    surfaces = ", ".join(f"{short_name(name)} {value:g}" for name, value in result.delta_deg.items())
     lines = [
         f"static pitch (theta_T + theta_0) at q {result.q_psf:g} psf, theta_T {result.theta_t_deg:g} deg, "
         f"{surfaces} deg: {result.pitch_deg:.6g} deg",

@@ -321,14 +321,14 @@ def psd_figure(psd: TurbulencePsd) -> Figure:
         figure, (axis,) = _figure()
         for k, sensor in enumerate(psd.sensors):
             (line,) = axis.semilogy(
-                psd.frequency_hz, psd.psd_g2_per_hz[:, k], label=f"{sensor.upper()}, strictly proper (RMS)"
+                psd.frequency_hz, psd.psd_g2_per_hz[:, k], label=f"{psd.short_name(sensor)}, strictly proper (RMS)"
             )
             axis.semilogy(
                 psd.frequency_hz,
                 psd.psd_with_feedthrough_g2_per_hz[:, k],
                 linestyle=":",
                 color=line.get_color(),
-                label=f"{sensor.upper()} with $\\dot w_g$ feed-through",
+                label=f"{psd.short_name(sensor)} with $\\dot w_g$ feed-through",
             )
         axis.set_xlabel("frequency (Hz)")
         axis.set_ylabel("one-sided PSD (g$^2$/Hz)")

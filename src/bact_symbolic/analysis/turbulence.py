@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -80,6 +80,11 @@ class TurbulencePsd:
     velocity_fps: float
     reference_speed_fps: float
     convention: str = CONVENTION
+    #: The sensors' abbreviations for legends (``Model.short_name``; else upper case).
+    short_names: dict[str, str] = field(default_factory=dict)
+
+    def short_name(self, sensor: str) -> str:
+        return self.short_names.get(sensor, sensor.upper())
 
 
 def _noise_system(model: Model, q_psf, velocity_fps, reference_speed_fps, sensors):
@@ -403,4 +408,5 @@ def turbulence_psd(
         q_psf=q,
         velocity_fps=velocity,
         reference_speed_fps=column_speed_fps(model, velocity, reference),
+        short_names={name: model.short_name(name) for name in chosen},
     )
