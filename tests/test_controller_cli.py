@@ -778,3 +778,11 @@ def test_a_slow_digital_loops_default_response_ends_at_its_nyquist_frequency(tmp
     result = bact("frf", "--controller", str(path), "--q-psf", "100", "--f-max-hz", "12", check=False)
     assert result.returncode == 2 and result.stderr.startswith("bact: error: --f-max-hz: a digital loop's response")
     assert bact_json("frf", "--q-psf", "100")["frequency_hz"][-1] == 12.0  # (the open loop's default)
+
+
+def test_a_recorded_folder_name_is_noted_on_one_line():
+    """A design's recorded folder with a line break made the note two lines (found by review)."""
+    from bact_symbolic.controller.commands import _printable
+
+    assert _printable("/data/model") == "/data/model"
+    assert _printable("/data/x\ny") == "'/data/x\\ny'"

@@ -347,11 +347,14 @@ def test_a_model_folders_own_values_the_analyses_cannot_use_are_one_line(tmp_pat
     folder.mkdir()
     for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
         shutil.copy(generated / name, folder / name)
+    # a copy of the shipped model's values is not the user's: a fault there keeps its traceback
+    assert not cli._own_parameters(str(folder)) and not cli._values_given(str(folder), "")
     text = (folder / "parameters.toml").read_text()
     assert text.count("\nomega_te = { value = 165.3,") == 1
     (folder / "parameters.toml").write_text(
         text.replace("\nomega_te = { value = 165.3,", "\nomega_te = { value = 1e-300,")
     )
+    assert cli._own_parameters(str(folder))
     for more, named in (([], ""), (["--set", "K_theta=3000"], " with --set K_theta=3000")):
         assert cli.main(["validate", "--model", str(folder), *more]) == 2
         err = capsys.readouterr().err

@@ -604,3 +604,23 @@ def test_a_mount_point_as_out_is_refused_before_the_work(tmp_path, monkeypatch, 
             "(the output is written beside it and renamed into place); give a folder inside it\n"
         )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["volume"] and (volume / "kept.txt").read_text() == "x"
+
+
+def test_a_rename_onto_a_mount_point_is_one_line(tmp_path, monkeypatch, capsys):
+    """A bind-mounted file as --out (EBUSY at the rename that puts it in place, after the work) was a
+    traceback (found by review): one line naming the option, and the file as it was."""
+    import errno as errnos
+
+    out = tmp_path / "k.mat"
+    out.write_bytes(b"the volume's")
+
+    def busy(self, target):
+        raise OSError(errnos.EBUSY, "Device or resource busy", str(self), str(target))
+
+    monkeypatch.setattr(Path, "replace", busy)
+    argv = ["export", "mat", "--q-psf", "100", "--velocity-fps", "400", "--out", str(out), "--force"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    busy_text = "cannot be replaced (Device or resource busy: a mount point?); give a path inside it"
+    assert err == f"bact: error: --out {out}: {busy_text}\n"
+    assert out.read_bytes() == b"the volume's" and sorted(p.name for p in tmp_path.iterdir()) == ["k.mat"]

@@ -87,7 +87,8 @@ class UsageError(Exception):
     """An argparse error, reported in one line."""
 
 
-#: A negative number as ``ranges.parse_number`` reads it (-10, -1., -.5, -2.5e-1, -inf, -nan).
+#: A negative number in the forms ``ranges.parse_number`` reads (-10, -1., -.5, -2.5e-1), and -inf and
+#: -nan, which it refuses as numbers (else argparse says "expected one argument").
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*(e[-+]?\d+)?|\.\d+(e[-+]?\d+)?|inf(inity)?|nan)$", re.IGNORECASE)
 
 
@@ -1386,10 +1387,25 @@ def program() -> int:
 
 def _values_given(model_dir: str | None, assigned: str) -> str:
     """Where the run's parameter values come from when the user gave them: a model folder's
-    parameter file (which may be edited: found by review, an omega_te of 1e-300 there was a
-    traceback where the same --set was one line) and the --set values; '' for the shipped model's."""
-    given = [f"--model {model_dir} (its parameters.toml)"] if model_dir is not None else []
+    parameter file, where it is not the shipped model's (edited, or of another system file: found
+    by review, an omega_te of 1e-300 there was a traceback where the same --set was one line), and
+    the --set values; '' for the shipped model's own values (a fault then keeps its traceback)."""
+    given = [f"--model {model_dir} (its parameters.toml)"] if _own_parameters(model_dir) else []
     return " with ".join([*given, *([f"--set {assigned}"] if assigned else [])])
+
+
+def _own_parameters(model_dir: str | None) -> bool:
+    """Whether a model folder's parameter file differs from the shipped model's (its content)."""
+    from bact_symbolic.model_folder import PARAMETER_FILE, content_digest, default_model_dir
+
+    if model_dir is None:
+        return False
+    try:
+        theirs = (Path(model_dir) / PARAMETER_FILE).read_bytes()
+        shipped = (default_model_dir() / PARAMETER_FILE).read_bytes()
+    except OSError:
+        return True
+    return content_digest(theirs) != content_digest(shipped)
 
 
 def _main(argv: list[str]) -> int:

@@ -208,13 +208,28 @@ def write_file(path: Path, write: Callable[[Path], None], option: str = "--out")
     try:
         write(temporary)
         temporary.chmod(FILE_MODE)
-        with _held_signals(path):
+        with _held_signals(path), _busy(option, path):
             temporary.replace(path)
     except BaseException:
         temporary.unlink(missing_ok=True)
         _remove_created(created)
         raise
     return path
+
+
+@contextmanager
+def _busy(option: str, target: Path) -> Iterator[None]:
+    """A rename onto a mount point (a container's bind-mounted file or folder, EBUSY) as an
+    InputError naming ``option``: the output cannot be put in place whole there (found by
+    review: a traceback after the work; a folder that is a mount point is refused before it)."""
+    try:
+        yield
+    except OSError as error:
+        if error.errno != errno.EBUSY:
+            raise
+        raise InputError(
+            f"{option} {target}: cannot be replaced ({error.strerror}: a mount point?); give a path inside it"
+        ) from None
 
 
 def marked_command(folder: Path) -> str | None:
@@ -402,7 +417,7 @@ def output_folder(
             lines = [command, *written]
         (temporary / MARKER).write_text("".join(f"{line}\n" for line in lines), encoding="utf-8")
         set_modes(temporary)
-        with _held_signals(target):
+        with _held_signals(target), _busy(option, target):
             _move_into_place(temporary, target)
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)

@@ -55,7 +55,7 @@ def controller_from(args: argparse.Namespace, model: Model) -> Controller:
     record = controller.design.get("made_with") if controller.design.get("generator") == "bact design lqg" else None
     if isinstance(record, Mapping) and "identity" in record and record["identity"] != model_identity(model):
         on = f"the model folder {_printable(record['model'])}" if record.get("model") else "the shipped model"
-        now = f"the model folder {_resolved_model(args)}" if args.model else "the shipped model"
+        now = f"the model folder {_printable(_resolved_model(args))}" if args.model else "the shipped model"
         if on == now:  # (found by review: "designed on the shipped model; this run is on the shipped model")
             on, now = f"{on} as it was then", "it as it is now (its generated code or parameter values changed since)"
         print(f"bact: note: {controller.source} was designed on {on}; this run is on {now}", file=sys.stderr)
@@ -710,7 +710,7 @@ DESIGN_TITLE = "LQG flutter-suppression controller written by `"
 
 def _designed(path: Path) -> bool:
     """Whether the file is an earlier output of ``bact design lqg``, as written (a TOML file's first
-    line and its header's digest of the rest, a MAT-file's ``design.generator``)."""
+    line and its header's digest of the rest, a MAT-file's ``design.generator`` and ``design.digest``)."""
     if path.suffix.lower() == ".mat":
         from bact_symbolic.controller.file import written_by
 

@@ -245,11 +245,11 @@ def _number(value, where: str) -> float:
 def load_controller(path: str | Path, model: Model | None = None) -> Controller:
     """Read a controller from a ``.toml`` or ``.mat`` file; with ``model``,
     check its signal names against the model's (``check_signals``)."""
+    from bact_symbolic.output import path_errors
+
     path = Path(path)
-    try:
+    with path_errors("controller file", path):  # (a name too long, a loop of links: in one line, found by review)
         return _load_controller(path, model)
-    except OSError as error:  # (a name too long, a loop of links: in one line, found by review)
-        raise InputError(f"controller file {path}: not readable ({error.strerror or error})") from None
 
 
 def _load_controller(path: Path, model: Model | None) -> Controller:

@@ -337,9 +337,10 @@ def matlab_context(d: Derivation, values: ParameterValues, versions: str, values
     title = "linear BACT model (Waszak, AIAA 96-3437)"
     if d.augmented:
         title += f" augmented with {d.label}"
+    system = d.system.name if d.system.title == d.system.name else f"{d.system.name}: {d.system.title}"
     return {
         "derivation": generate.DERIVATION_FILE,
-        "system": ascii_text(f"{d.system.name}: {d.system.title}"),
+        "system": ascii_text(system),
         "versions": versions,
         "title": title,
         "heading": title[0].upper() + title[1:],
