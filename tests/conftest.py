@@ -1,4 +1,7 @@
-"""Shared fixtures: the default model and random parameter sets."""
+"""Shared fixtures: the default model and random parameter sets; a copy of the shipped model folder."""
+
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,3 +36,14 @@ def random_parameters(base: dict, seed: int) -> dict:
         else:
             values[name] = float(value * rng.uniform(0.5, 1.5))
     return values
+
+
+def shipped_model_copy(folder: Path) -> Path:
+    """A model folder at ``folder`` holding the shipped model's files (to edit in a test)."""
+    from bact_symbolic.model_folder import MANIFEST_NAME
+
+    generated = Path(__file__).resolve().parents[1] / "generated"
+    folder.mkdir()
+    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
+        shutil.copy(generated / name, folder / name)
+    return folder

@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ import hand_closure
 import hand_reference
 from bact_symbolic.controller.file import load_controller
 from bact_symbolic.controller.report_section import EXAMPLE
+from conftest import shipped_model_copy
 
 EXAMPLE_FILE = str(EXAMPLE)
 
@@ -100,16 +100,10 @@ def test_design_writes_the_readme_controller(tmp_path, paper_parameters, model):
 def test_design_out_replaces_only_its_own_earlier_file(tmp_path, capsys):
     """A file that is not an earlier design is kept unless --force; a file of
     the command's inputs (here the model folder's parameters) never is."""
-    import shutil
 
     from bact_symbolic import cli
-    from bact_symbolic.model_folder import MANIFEST_NAME
 
-    generated = Path(__file__).resolve().parents[1] / "generated"
-    folder = tmp_path / "model"
-    folder.mkdir()
-    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
-        shutil.copy(generated / name, folder / name)
+    folder = shipped_model_copy(tmp_path / "model")
     parameters = (folder / "parameters.toml").read_text()
     (tmp_path / "notes.toml").write_text("mine = 1\n")
     args = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei", "--surfaces", "te"]

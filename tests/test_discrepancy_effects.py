@@ -17,6 +17,7 @@ from bact_symbolic.derivation.system import load_system
 from bact_symbolic.discrepancy.effects import REGISTRY, Candidate, Scope, candidates, listing, readme_with_catalog
 from bact_symbolic.discrepancy.localize import Hints, MisfitPattern
 from bact_symbolic.discrepancy.selection import Change
+from conftest import shipped_model_copy
 
 ALL_KINDS = frozenset({"frf", "static", "rms", "flutter"})
 
@@ -138,15 +139,8 @@ def test_texts_name_where_the_models_values_come_from(tmp_path):
     """A custom system's own sensor station and actuator were said to be "as Table 5 says" and
     "(Table 3: ...)" (found by review): the paper's table where the value is the table's, else
     --set or the model's parameter file."""
-    import shutil
 
-    from bact_symbolic.model_folder import MANIFEST_NAME
-
-    generated = Path(__file__).resolve().parents[1] / "generated"
-    folder = tmp_path / "model"
-    folder.mkdir()
-    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
-        shutil.copy(generated / name, folder / name)
+    folder = shipped_model_copy(tmp_path / "model")
     text = (folder / "parameters.toml").read_text()
     line = 'd_tei = { value = 0.433, unit = "ft", source = "Table 5" }'
     assert line in text

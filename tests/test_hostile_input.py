@@ -14,6 +14,7 @@ import pytest
 
 from bact_symbolic import cli, ranges
 from bact_symbolic.errors import InputError
+from conftest import shipped_model_copy
 
 #: An LQG design, without its --out.
 DESIGN = ["design", "lqg", "--q-psf", "170", "--velocity-fps", "400", "--sensors", "tei", "--surfaces", "te"]
@@ -294,15 +295,10 @@ def test_a_model_folder_that_is_a_symlink_loop_is_refused_in_one_line(tmp_path, 
 def test_a_manifest_cannot_point_at_code_outside_its_folder(tmp_path, capsys, module):
     """--model runs the folder's generated module: a manifest naming another file is refused before anything runs."""
     import json
-    import shutil
 
     from bact_symbolic.model_folder import MANIFEST_NAME
 
-    generated = Path(__file__).resolve().parents[1] / "generated"
-    folder = tmp_path / "model"
-    folder.mkdir()
-    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
-        shutil.copy(generated / name, folder / name)
+    folder = shipped_model_copy(tmp_path / "model")
     (tmp_path / "evil.py").write_text(f"open({str(tmp_path / 'ran')!r}, 'w').close()\n")
     manifest = json.loads((folder / MANIFEST_NAME).read_text())
     manifest["modules"]["linear"] = module
@@ -315,15 +311,8 @@ def test_a_manifest_cannot_point_at_code_outside_its_folder(tmp_path, capsys, mo
 
 def test_a_model_folders_parameter_the_model_does_not_have_is_refused_by_line(tmp_path, capsys):
     """A misspelt second entry beside the right one (K_hh beside K_h) would be silently ignored."""
-    import shutil
 
-    from bact_symbolic.model_folder import MANIFEST_NAME
-
-    generated = Path(__file__).resolve().parents[1] / "generated"
-    folder = tmp_path / "model"
-    folder.mkdir()
-    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
-        shutil.copy(generated / name, folder / name)
+    folder = shipped_model_copy(tmp_path / "model")
     lines = (folder / "parameters.toml").read_text().splitlines()
     at = next(i for i, line in enumerate(lines) if line.startswith("K_h "))
     lines.insert(at + 1, 'K_hh = { value = 2700.0, unit = "lb/ft", source = "a typo" }')
@@ -338,15 +327,8 @@ def test_a_model_folders_own_values_the_analyses_cannot_use_are_one_line(tmp_pat
     """The parameter file of a model folder is the user's input as --set is (found by review: an
     omega_te of 1e-300 there was a ValueError traceback with exit 1, as --set it was one line): the
     refusal names the folder's parameter file, and the --set values beside it."""
-    import shutil
 
-    from bact_symbolic.model_folder import MANIFEST_NAME
-
-    generated = Path(__file__).resolve().parents[1] / "generated"
-    folder = tmp_path / "model"
-    folder.mkdir()
-    for name in ("bact_linear.py", "parameters.toml", "system.toml", MANIFEST_NAME):
-        shutil.copy(generated / name, folder / name)
+    folder = shipped_model_copy(tmp_path / "model")
     # a copy of the shipped model's values is not the user's: a fault there keeps its traceback
     assert not cli._own_parameters(str(folder)) and not cli._values_given(str(folder), "")
     text = (folder / "parameters.toml").read_text()
