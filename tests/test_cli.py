@@ -332,6 +332,9 @@ ERRORS = [
     (["frf", "--q-psf", "125", "--out", "teo"], "unrecognized arguments: --out teo"),
     # a misspelt option is named, not what it leaves missing (found by review: "arguments are required")
     (["--vers"], "unrecognized arguments: --vers"),
+    # a command's option before the command (found by review: "invalid choice: 'generated'")
+    (["--model", "generated", "flutter"], "argument --model: an option of a command goes after it (bact flutter"),
+    (["--q-psf=100"], "argument --q-psf: an option of a command goes after it (bact COMMAND --q-psf ...)"),
     (["montecarlo", "--uncertain", "u.toml", "--samples", "3"], "unrecognized arguments: --uncertain u.toml"),
     (["margins", "--q-psf", "100", "--contrller", "k.toml"], "unrecognized arguments: --contrller k.toml"),
     (["montecarlo", "u.toml"], "one of the arguments --samples-file --uncertainty is required"),

@@ -1385,6 +1385,21 @@ def program() -> int:
     return main()
 
 
+def _refuse_option_before_command(argv: Sequence[str]) -> None:
+    """An option of a command given before it (``bact --model DIR flutter``) is named as such: argparse
+    took its value for the command ("invalid choice: 'DIR'", found by review). Checked first, on the
+    shipped model's parser (a command line that begins with its command costs nothing)."""
+    if not argv or not argv[0].startswith("-") or argv[0].split("=")[0] in ("-h", "--help", "--version"):
+        return
+    parser = build_parser(None)
+    commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    option = argv[0].split("=")[0]
+    if not any(option in sub._option_string_actions for sub in commands.values()):
+        return  # (no command's option: argparse names it as unrecognized)
+    command = next((word for word in argv if word in commands), "COMMAND")
+    raise UsageError(f"argument {option}: an option of a command goes after it (bact {command} {option} ...)")
+
+
 def _values_given(model_dir: str | None, assigned: str) -> str:
     """Where the run's parameter values come from when the user gave them: a model folder's
     parameter file, where it is not the shipped model's (edited, or of another system file: found
@@ -1411,6 +1426,7 @@ def _own_parameters(model_dir: str | None) -> bool:
 def _main(argv: list[str]) -> int:
     assigned, model_dir = "", None
     try:
+        _refuse_option_before_command(argv)
         model_dir = _model_dir_argument(argv)
         module = _model_module(model_dir)
         args = build_parser(module).parse_args(argv)
