@@ -333,17 +333,23 @@ def _unreadable_kind(path: Path) -> str | None:
     return None
 
 
-def _load_mat(path: Path) -> Controller:
+def _read_mat(path: Path) -> dict:
+    """The variables of a MAT-file (``scipy.io.loadmat``); a file bact cannot read is refused in one line."""
     from scipy.io import loadmat
 
     kind = _unreadable_kind(path)
     if kind is not None:
         raise InputError(f"{path}: {kind}, which bact does not read: save it as a v7 MAT-file (save('-v7', ...))")
     try:
-        data = loadmat(path, squeeze_me=False, chars_as_strings=True)
+        return loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as error:  # scipy raises several types for a file it cannot read
         reason = " ".join(str(error).split())
         raise InputError(f"{path}: not a readable v4-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
+
+
+def _load_mat(path: Path, data: dict | None = None) -> Controller:
+    """The controller of a MAT-file (its variables ``data`` where they are read already)."""
+    data = _read_mat(path) if data is None else data
     fields = {key: value for key, value in data.items() if not key.startswith("__")}
     if not fields:  # (found by review: a header-only file read as "missing key inputs")
         raise InputError(f"{path}: a MAT-file without variables: save the controller's fields in it")
@@ -589,17 +595,17 @@ def written_by(path: Path, generator: str) -> bool:
     """Whether a controller ``.mat`` file is an earlier output of ``generator``, as written: its
     ``design`` struct names the generator, and its ``digest`` (where it has one: a file written
     before the digest was kept has none) still matches the controller the file holds."""
-    from scipy.io import loadmat, whosmat
-
-    if "design" not in {name for name, *_ in whosmat(path)}:
+    try:
+        data = _read_mat(path)  # (read once: the design record and the controller it keeps the digest of)
+    except InputError:
         return False
-    design = _mat_design(loadmat(path, variable_names=["design"])["design"])
+    design = _mat_design(data.get("design"))
     if design.get("generator") != generator:
         return False
     if "digest" not in design:
         return True
     try:
-        held = _load_mat(path)
+        held = _load_mat(path, data)
     except InputError:
         return False  # (no longer a controller file: edited)
     return mat_digest(held) == design["digest"]
