@@ -53,6 +53,8 @@ class Truth:
 
     mode: dict | None = None
     notes: dict = field(default_factory=dict)
+    #: The surfaces whose command the frequency responses drive (and whose static deflection varies).
+    driven: tuple[str, ...] = ("te", "us")
 
     # --- frequency-domain model -------------------------------------------------
     def _aero(self, q_psf: float, U: float, s: complex):
@@ -140,8 +142,8 @@ class Truth:
                     shape = self.mode["outboard"] if OUTBOARD[sensor] else self.mode["inboard"]
                     down = down + (shape[0] + shape[1] * d) * x[2]
                 acceleration = -(s**2) * down / self.p["g"] * math.pi / 180
-                for j, name in enumerate(("te", "us")):
-                    out.setdefault((name, sensor), []).append(acceleration[j])
+                for name in self.driven:
+                    out.setdefault((name, sensor), []).append(acceleration[SURFACES.index(name)])
         return {key: np.array(values) for key, values in out.items()}
 
     def static_pitch_deg(self, q_psf: float, theta_t_deg: float, delta_deg) -> float:
@@ -196,6 +198,12 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         # the upper spoiler's moment rate derivative alone (a case where a fitted mode used to stand in)
         p["C_Mdeltadot_us"] = float(rng.uniform(-1.0, -0.4))
         truth.notes |= {"surface": "us", "C_L_rate": 0.0, "C_M_rate": p["C_Mdeltadot_us"]}
+    elif effect == "surface_aerodynamics":
+        # the lower spoiler, which the paper gives no aerodynamics, has some: driven in the responses
+        p["C_Ldelta_ls"] = float(rng.choice([-1, 1]) * rng.uniform(0.1, 0.3))
+        p["C_Mdelta_ls"] = float(rng.choice([-1, 1]) * rng.uniform(0.02, 0.08))
+        truth.driven = SURFACES
+        truth.notes |= {"surface": "ls", "C_L_delta": p["C_Ldelta_ls"], "C_M_delta": p["C_Mdelta_ls"]}
     elif effect == "structural_damping":
         p["zeta_h"] = float(rng.uniform(0.012, 0.025))
         p["zeta_theta"] = float(rng.uniform(0.008, 0.02))
@@ -266,9 +274,12 @@ def write_dataset(
                 lines.append(f"{q:g},{velocity_fps:g},{inp},{out},{f:.6f},{a:.8g},{b:.4f},{g:.4f}")
     (folder / "frf.csv").write_text("\n".join(lines) + "\n")
     static = ["mach,q_psf,theta_t_deg,delta_te_deg,delta_us_deg,delta_ls_deg,pitch_deg"]
-    for mach, q, theta_t, te, us in TABLE6:
-        pitch = truth.static_pitch_deg(q, theta_t, [te, us, 0.0]) + rng.normal(0.0, 0.01)
-        static.append(f"{mach:g},{q:g},{theta_t:g},{te:g},{us:g},0,{pitch:.4f}")
+    rows = [(*row, 0.0) for row in TABLE6]
+    if "ls" in truth.driven:  # the lower spoiler deflected too, at the last Table 6 condition
+        rows.append((*TABLE6[-2][:3], 0.0, 0.0, 10.0))
+    for mach, q, theta_t, te, us, ls in rows:
+        pitch = truth.static_pitch_deg(q, theta_t, [te, us, ls]) + rng.normal(0.0, 0.01)
+        static.append(f"{mach:g},{q:g},{theta_t:g},{te:g},{us:g},{ls:g},{pitch:.4f}")
     (folder / "static.csv").write_text("\n".join(static) + "\n")
     if flutter:
         q_f, f_f = truth.flutter(velocity_fps)

@@ -53,8 +53,8 @@ def with_neutral_values(model, effect, system):
     return bact_symbolic.Model(model.parameters.replace(**neutral), model.module)
 
 
-def test_ten_effects_with_unique_ids():
-    assert len(REGISTRY) == 10
+def test_eleven_effects_with_unique_ids():
+    assert len(REGISTRY) == 11
     assert all(key == effect.id for key, effect in REGISTRY.items())
     assert "none" in REGISTRY and "stability_derivatives" in REGISTRY
 
@@ -120,6 +120,10 @@ def test_variants_follow_the_data_and_the_model(model):
     keys = {c.key for c in found}
     assert "control_rate_derivatives[surface=te]" in keys and "control_rate_derivatives[surface=us]" not in keys
     assert "sensor_location[sensor=tei]" in keys and "sensor_location[sensor=lei]" not in keys
+    # the lower spoiler, which the paper gives no aerodynamics, can have some; the other surfaces have theirs
+    every_surface = Scope(frozenset({"frf"}), ("te", "us", "ls"), (), ("tei",), (0.5, 15.0), (2.3, 6.3))
+    keys = {c.key for c in candidates(every_surface, model)}
+    assert {k for k in keys if k.startswith("surface_aerodynamics")} == {"surface_aerodynamics[surface=ls]"}
     static_only = Scope(frozenset({"static"}), (), ("te",), (), None)
     effects = {c.effect_id for c in candidates(static_only, model)}
     assert effects == {"control_effectiveness", "stability_derivatives"}

@@ -31,6 +31,8 @@ TOLERANCE = {
     "time_delay": {"delay_s": 0.03},
     "control_effectiveness": {"factor": 0.03},
     "control_rate_derivatives": {"C_L_rate": 0.05, "C_M_rate": 0.05},
+    # the lower spoiler's, which the paper gives none (its responses are in the data)
+    "surface_aerodynamics": {"C_L_delta": 0.02, "C_M_delta": 0.02},
     "structural_damping": {"zeta_h": 0.05, "zeta_theta": 0.05},
     # the data's actuator has a further real pole at 2000 rad/s: the fitted
     # second-order model sits a little off the data's second-order part
@@ -514,3 +516,21 @@ def test_static_pitch_in_radians_is_said_and_names_no_undetermined_effect(tmp_pa
     # the paper's own readings, in degrees: no such finding, and its two effects named as before
     paper = run(PAPER_TABLE6).to_json()
     assert "radians" not in paper["description"] and len(paper["effects"]) == 2
+
+
+@pytest.mark.slow
+def test_a_lower_spoiler_deflected_in_statics_alone_gives_its_moment_not_its_lift(tmp_path):
+    """The static pitch sees a surface's moment about the pitch axis and not its lift (the plunge
+    takes that): from static data alone the lower spoiler's C_Mδ is found and its C_Lδ is said not
+    to be determined by the data, not given a value."""
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(5)
+    truth = make_truth("surface_aerodynamics", paper, rng)
+    folder = write_dataset(tmp_path / "ls-static", truth, rng, q_values=(60.0,), points=20, flutter=False)
+    (folder / "frf.csv").unlink()
+    assert "0,0,10," in (folder / "static.csv").read_text()  # (the lower spoiler deflected in one row)
+    result = run(folder).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["surface_aerodynamics"]
+    fitted, sigma = result["parameters"], result["uncertainties"]
+    assert sigma["C_L_delta"] is None and "C_Lδ = 0.2 (not determined by the data)" in result["description"]
+    assert abs(fitted["C_M_delta"] - truth.notes["C_M_delta"]) <= 3 * sigma["C_M_delta"]

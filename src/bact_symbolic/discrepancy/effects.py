@@ -16,9 +16,11 @@ derivation hook in ``augmentations.py`` where its physics is new).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
 
 from bact_symbolic.discrepancy.dataset import Dataset
 from bact_symbolic.discrepancy.localize import Hints, MisfitPattern, mode_edges
@@ -336,6 +338,88 @@ class ControlEffectiveness(Effect):
             f"The {model.surface_labels[variant['surface']]}'s {word} effectiveness "
             f"$C_{{{letter}_\\delta}}$ is ${_pm_tex(values, sigmas, 'factor')}$ times "
             f"{_whose_value(model, self._name(variant), f'${self._paper(model, variant):g}$', tex=True)}."
+        )
+
+
+class SurfaceAerodynamics(Effect):
+    id = "surface_aerodynamics"
+    description = (
+        "A surface the model gives no aerodynamic effectiveness (C_Lδ = C_Mδ = 0: the lower spoiler, of which "
+        "the paper has no data) has lift and pitching-moment derivatives."
+    )
+    changes_tex = r"non-zero $C_{L_\delta}$, $C_{M_\delta}$ of a surface that has none in the model (Eqs (15)--(16))"
+    choices = (Choice("surface", "a control surface whose C_Lδ and C_Mδ are both zero in the model"),)
+    fitted = (
+        Parameter("C_L_delta", "1/rad", "lift per radian of deflection", -10.0, 10.0),
+        Parameter("C_M_delta", "1/rad", "pitching moment per radian of deflection", -10.0, 10.0),
+    )
+    informed_by = frozenset({"frf", "static"})
+    #: Starts on each side of zero (at zero the surface moves nothing: its responses are exactly
+    #: zero, whose logarithm the fit cannot follow), at about the upper spoiler's size.
+    STARTS = ((0.2, 0.05), (-0.2, -0.05), (0.2, -0.05), (-0.2, 0.05))
+
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
+        p = model.parameters
+        driven = [j for j in model.surface_names if j in scope.frf_inputs or j in scope.static_surfaces]
+        return [{"surface": j} for j in driven if p[f"C_Ldelta_{j}"] == 0 and p[f"C_Mdelta_{j}"] == 0]
+
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
+        j = variant["surface"]
+        return {"C_L_delta": f"C_Ldelta_{j}", "C_M_delta": f"C_Mdelta_{j}"}
+
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
+        """The data's linear estimate first (``linear_estimates``), then ``STARTS``."""
+        first = [
+            tuple(min(max(x, p.lower), p.upper) for x, p in zip(values, self.fitted, strict=True))
+            for surface, *values in scope.hints.surface_derivatives
+            if surface == variant["surface"]
+        ]
+        return (*first, *self.STARTS)
+
+    def linear_estimates(
+        self, dataset: Dataset, model: Model, scope: Scope, frf_points: Callable[[Model], np.ndarray]
+    ) -> tuple[tuple[str, float, float], ...]:
+        """(surface, C_Lδ, C_Mδ) for each variant's surface driven in the frequency responses: the
+        weighted least-squares fit of its measured responses, which are affine in the two derivatives,
+        from the model's responses at zero and at unit values (``frf_points(model)``: every point)."""
+        out = []
+        inputs = np.concatenate([np.full(c.frequency_hz.size, c.input) for c in dataset.channels])
+        measured = np.concatenate([c.response for c in dataset.channels])
+        for j in (v["surface"] for v in self.variants(model, scope)):
+            rows = (inputs == j) & (np.abs(measured) > 0)
+            if not rows.any():
+                continue
+            names = self.targets(model, {"surface": j})
+            at_zero = frf_points(model)[rows]
+            columns = [frf_points(model.with_parameters(**{names[p.name]: 1.0}))[rows] - at_zero for p in self.fitted]
+            weight = 1.0 / np.abs(measured[rows])  # relative error: the fit's log-magnitude residuals, near the data
+            X = np.stack([column * weight for column in columns], axis=-1)
+            y = (measured[rows] - at_zero) * weight
+            coefficients, *_ = np.linalg.lstsq(np.concatenate([X.real, X.imag]), np.concatenate([y.real, y.imag]))
+            if np.all(np.isfinite(coefficients)):
+                out.append((j, *(float(x) for x in coefficients)))
+        return tuple(out)
+
+    def _stated(self, model: Model, variant: Mapping[str, str], tex: bool = False) -> str:
+        return _stated_by(model, list(self.targets(model, variant).values()), tex)
+
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        return (
+            f"The {model.surface_labels[variant['surface']]} has lift and pitching-moment effectiveness C_Lδ = "
+            f"{_pm(values, sigmas, 'C_L_delta')} and C_Mδ = {_pm(values, sigmas, 'C_M_delta')} per rad "
+            f"(zero in {self._stated(model, variant)})."
+        )
+
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        return (
+            f"The {model.surface_labels[variant['surface']]} has lift and pitching-moment effectiveness "
+            f"$C_{{L_\\delta}} = {_pm_tex(values, sigmas, 'C_L_delta')}$ and "
+            f"$C_{{M_\\delta}} = {_pm_tex(values, sigmas, 'C_M_delta')}$ per rad "
+            f"(zero in {self._stated(model, variant, True)})."
         )
 
 
@@ -768,6 +852,7 @@ REGISTRY: dict[str, Effect] = {
     for e in (
         NoEffect(),
         ControlEffectiveness(),
+        SurfaceAerodynamics(),
         StabilityDerivatives(),
         ControlRateDerivatives(),
         TimeDelay(),

@@ -232,10 +232,12 @@ def static_units_suspect(static: StaticData, model_pitch_deg: np.ndarray) -> Uni
 
 @dataclass(frozen=True)
 class Hints:
-    """Starting guesses the findings suggest: a delay (s), a mode's frequency (Hz)."""
+    """Starting guesses the findings suggest: a delay (s), a mode's frequency (Hz), and the lift
+    and moment derivatives (1/rad) of surfaces the model gives none (surface, C_Lδ, C_Mδ)."""
 
     delay_s: float | None = None
     mode_frequency_hz: float | None = None
+    surface_derivatives: tuple[tuple[str, float, float], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from bact_symbolic.discrepancy.dataset import Dataset, load_dataset
-from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, candidates
+from bact_symbolic.discrepancy.effects import Augmentation, Candidate, Scope, SurfaceAerodynamics, candidates
 from bact_symbolic.discrepancy.fit import DerivedModel, Fit, Fitter, Mapper, ModelFactory, starting_points
 from bact_symbolic.discrepancy.gap import (
     RESOLVED_GAP,
@@ -430,7 +430,11 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
     prediction = fitter.predictor.predict(base)
     baseline = fitter.baseline(prediction)
     where = localize(dataset, fitter.problem.noise, prediction, baseline.residuals, base)
-    selection = _Selection(fitter, Scope.of(dataset, base, where.hints), say)
+    scope = Scope.of(dataset, base, where.hints)
+    if dataset.channels:  # the data's own estimate of the derivatives of surfaces that have none
+        found = SurfaceAerodynamics().linear_estimates(dataset, base, scope, fitter.predictor.frf_points)
+        scope = replace(scope, hints=replace(scope.hints, surface_derivatives=found))
+    selection = _Selection(fitter, scope, say)
     catalog = candidates(selection.scope, base)
     # Derive the models the fits share in the background (the largest first).
     for names in reversed(factory.plan(catalog)):
