@@ -204,7 +204,11 @@ def change(pattern, magnitude_pattern=None, share_at=None):
     [
         (12.0, MisfitPattern("localized", 12.2), None, 12.0, None),  # a mode where the misfit is
         (5.0, MisfitPattern("localized", 12.2), None, 5.0, "among the model's own modes"),
-        (40.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 14.0, "outside the measured band"),
+        (50.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 14.0, "outside the measured band"),
+        # far above the band (up to 3 times its top), a mode shows through its mass line at the band's top
+        (40.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 14.0, None),
+        (40.0, MisfitPattern("localized", 12.2), None, 12.0, "does not grow toward its top"),
+        (40.0, MisfitPattern("growing", 22.5), MisfitPattern("growing", 22.5), 5.0, "of the band's top"),
         (9.0, None, None, 9.0, "neither localized nor growing"),
         (7.0, MisfitPattern("localized", 13.0), None, 7.0, "not at its frequency"),
         (14.0, MisfitPattern("growing", 22.5), None, 14.0, "in phase, not in magnitude"),

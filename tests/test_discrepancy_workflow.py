@@ -534,3 +534,20 @@ def test_a_lower_spoiler_deflected_in_statics_alone_gives_its_moment_not_its_lif
     fitted, sigma = result["parameters"], result["uncertainties"]
     assert sigma["C_L_delta"] is None and "C_Lδ = 0.2 (not determined by the data)" in result["description"]
     assert abs(fitted["C_M_delta"] - truth.notes["C_M_delta"]) <= 3 * sigma["C_M_delta"]
+
+
+@pytest.mark.slow
+def test_a_mode_above_the_band_is_named_by_its_mass_line(tmp_path):
+    """The paper puts the next structural mode above six times the pitch and plunge frequencies:
+    at 30 Hz, twice the top of a 0.5-15 Hz band, it shows only as a magnitude misfit growing toward
+    the top. It was refused as outside the band, and four effects stood in for it."""
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(11)
+    truth = make_truth("structural_mode", paper, rng)
+    truth.mode["frequency_hz"] = 30.0
+    folder = write_dataset(tmp_path / "mode30", truth, rng, q_values=(60.0, 95.0, 120.0), points=200)
+    result = run(folder).to_json()
+    assert [e["effect"] for e in result["effects"]] == ["structural_mode"], result["description"]
+    fitted, sigma = result["parameters"]["frequency_hz"], result["uncertainties"]["frequency_hz"]
+    assert abs(fitted - 30.0) <= 3 * sigma and sigma < 0.1 * fitted, (fitted, sigma)
+    assert result["gap_after"] < 0.3 <= result["gap_before"]

@@ -517,6 +517,8 @@ class StructuralMode(Effect):
     fixed: ClassVar[Mapping[str, float]] = {"mode_mass": 1.0}
     #: How far outside the measured band (as a ratio of frequencies) a fitted mode may sit.
     BAND_MARGIN = 1.5
+    #: How far above the band (as a ratio to its top) a mode may sit whose mass line the top of the band shows.
+    ABOVE_BAND = 3.0
     #: The least share of the fit's improvement that must lie near the mode's frequency.
     LOCAL_SHARE = 0.5
 
@@ -594,8 +596,11 @@ class StructuralMode(Effect):
         has a mode's pattern (``unsupported``), it sits in or near the measured
         band, away from the model's own modes (there it would stand for a
         change of those, which other effects describe), at the pattern's
-        frequency, and most of its improvement lies around its frequency.
-        Otherwise its parameters are standing in for another effect."""
+        frequency, and most of its improvement lies around its frequency; or it
+        sits far above the band (up to ``ABOVE_BAND`` times its top: the paper's
+        next mode is above six times the pitch and plunge frequencies), the
+        misfit grows toward the top, and most of its improvement lies there, its
+        mass line's. Otherwise its parameters are standing in for another effect."""
         if scope.band_hz is None:
             return None
         reason = self.unsupported(scope, (change.pattern, change.magnitude_pattern))
@@ -603,8 +608,14 @@ class StructuralMode(Effect):
             return reason
         low, high = scope.band_hz
         f, margin, pattern = values["frequency_hz"], self.BAND_MARGIN, change.pattern
-        if not low <= f <= high * margin:
-            return f"its frequency {f:.3g} Hz is outside the measured band {low:.3g}-{high:.3g} Hz"
+        if not low <= f <= high * self.ABOVE_BAND:
+            return (
+                f"its frequency {f:.3g} Hz is outside the measured band {low:.3g}-{high:.3g} Hz "
+                f"(a mode up to {self.ABOVE_BAND:g} times its top shows in it)"
+            )
+        far_above = f > high * margin
+        if far_above and pattern.kind != "growing":
+            return f"its frequency {f:.3g} Hz is far above the band, but the misfit does not grow toward its top"
         if scope.modes_hz is not None and scope.modes_hz[0] <= f <= scope.modes_hz[1]:
             return (
                 f"its frequency {f:.3g} Hz is among the model's own modes ({scope.modes_hz[0]:.3g}-"
@@ -614,6 +625,14 @@ class StructuralMode(Effect):
             return f"the localized misfit is near {pattern.frequency_hz:.3g} Hz, not at its frequency {f:.3g} Hz"
         if pattern.kind == "growing" and f < high / margin:
             return f"the misfit grows toward {high:.3g} Hz, far above its frequency {f:.3g} Hz"
+        if far_above:  # it shows through its mass line, at the top of the band
+            share = change.share(high / margin, high)
+            if share < self.LOCAL_SHARE:
+                return (
+                    f"{share:.0%} of its improvement lies within a factor {margin:g} of the band's top {high:.3g} Hz, "
+                    f"below its frequency {f:.3g} Hz (at least {self.LOCAL_SHARE:.0%} for a mode above the band)"
+                )
+            return None
         share = change.share(f / margin, f * margin)
         if share < self.LOCAL_SHARE:
             return (
