@@ -204,6 +204,11 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         p["C_Mdelta_ls"] = float(rng.choice([-1, 1]) * rng.uniform(0.02, 0.08))
         truth.driven = SURFACES
         truth.notes |= {"surface": "ls", "C_L_delta": p["C_Ldelta_ls"], "C_M_delta": p["C_Mdelta_ls"]}
+    elif effect == "structural_stiffness":
+        # the pitch spring off Table 1's (its in-vacuo frequency, which the damping uses, stays Table 1's)
+        factor = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.15))
+        p["K_theta"] *= factor
+        truth.notes |= {"K_theta_factor": factor, "K_h_factor": 1.0}
     elif effect == "structural_damping":
         p["zeta_h"] = float(rng.uniform(0.012, 0.025))
         p["zeta_theta"] = float(rng.uniform(0.008, 0.02))

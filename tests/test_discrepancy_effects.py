@@ -53,8 +53,8 @@ def with_neutral_values(model, effect, system):
     return bact_symbolic.Model(model.parameters.replace(**neutral), model.module)
 
 
-def test_eleven_effects_with_unique_ids():
-    assert len(REGISTRY) == 11
+def test_twelve_effects_with_unique_ids():
+    assert len(REGISTRY) == 12
     assert all(key == effect.id for key, effect in REGISTRY.items())
     assert "none" in REGISTRY and "stability_derivatives" in REGISTRY
 
@@ -126,7 +126,7 @@ def test_variants_follow_the_data_and_the_model(model):
     assert {k for k in keys if k.startswith("surface_aerodynamics")} == {"surface_aerodynamics[surface=ls]"}
     static_only = Scope(frozenset({"static"}), (), ("te",), (), None)
     effects = {c.effect_id for c in candidates(static_only, model)}
-    assert effects == {"control_effectiveness", "stability_derivatives"}
+    assert effects == {"control_effectiveness", "stability_derivatives", "structural_stiffness"}
     assert all(isinstance(c, Candidate) and c.parameter_names for c in found)
 
 

@@ -34,6 +34,7 @@ TOLERANCE = {
     # the lower spoiler's, which the paper gives none (its responses are in the data)
     "surface_aerodynamics": {"C_L_delta": 0.02, "C_M_delta": 0.02},
     "structural_damping": {"zeta_h": 0.05, "zeta_theta": 0.05},
+    "structural_stiffness": {"K_h_factor": 0.01, "K_theta_factor": 0.01},
     # the data's actuator has a further real pole at 2000 rad/s: the fitted
     # second-order model sits a little off the data's second-order part
     "actuator_dynamics": {"frequency_rad_s": 0.08, "damping_ratio": 0.08, "gain": 0.03},
@@ -238,28 +239,30 @@ def test_a_starting_model_that_is_not_the_papers_is_not_called_so(tmp_path):
     assert result.selected  # (the same effects as from the paper's model: the same values)
 
 
-def test_paper_static_data_name_te_moment_effectiveness_and_c_malpha():
+def test_paper_static_data_name_te_moment_effectiveness_and_cannot_tell_c_malpha_from_the_spring():
     """Table 6, experimental column: the TE pitch increment is about five
-    times the model's and the θ_T increment 7 % below it; the workflow names
-    the TE moment effectiveness and C_Mα, and cuts the static gap by at least 35 %."""
+    times the model's and the θ_T increment 7 % below it. The workflow names
+    the TE moment effectiveness; the θ_T increment fits a C_Mα 7 % smaller
+    and a pitch spring 7 % stiffer alike (the static pitch is the moment over
+    K_θ − q̄Sc C_Mα, and the rows' q̄ span 112-126 psf), so neither is named
+    and the summary says the data cannot tell them apart."""
     result = run(PAPER_TABLE6, workers=0).to_json()
     named = {e["effect"]: e["parameters"] for e in result["effects"]}
-    assert set(named) == {"control_effectiveness", "stability_derivatives"}, named
+    assert set(named) == {"control_effectiveness"}, named
     assert (named["control_effectiveness"]["surface"], named["control_effectiveness"]["coefficient"]) == ("te", "C_M")
     assert 4.0 <= named["control_effectiveness"]["factor"] <= 7.0
-    assert named["stability_derivatives"]["coefficient"] == "C_Malpha"
-    # the model's θ_T increment is 7.8 % larger than measured: C_Mα smaller by about that
-    assert 0.88 <= named["stability_derivatives"]["factor"] <= 0.97
-    assert result["gap_after"] <= 0.65 * result["gap_before"], (result["gap_before"], result["gap_after"])
-    assert "C_Mα" in result["description"] and "C_Mδ" in result["description"]
-    # the gap the two leave (2.9 noise units) is still resolved: the summary says they may only stand in
+    ambiguous = {row["effect"] for row in result["selection"]["ambiguous"]}
+    assert ambiguous == {"stability_derivatives[coefficient=C_Malpha]", "structural_stiffness"}, ambiguous
+    fits = {row["effect"]: row for row in result["ranking"] if row["variant"].get("coefficient") in (None, "C_Malpha")}
+    assert 0.88 <= fits["stability_derivatives"]["parameters"]["factor"] <= 0.97
+    assert 1.03 <= fits["structural_stiffness"]["parameters"]["K_theta_factor"] <= 1.12
+    assert result["gap_after"] <= 0.85 * result["gap_before"], (result["gap_before"], result["gap_after"])
+    assert "C_Mδ" in result["description"] and "cannot tell apart" in result["description"]
     assert result["gap_resolved"] is False and result["gap_after"] >= 0.3
     assert (
-        "These effects leave a normalized gap of 2.93 (of 5.31; a model that explains the data leaves less than"
+        "This effect leaves a normalized gap of 4.16 (of 5.31; a model that explains the data leaves less than"
         in (result["description"])
     )
-    (correlation,) = result["correlations"]
-    assert {correlation["first"].split("[")[0], correlation["second"].split("[")[0]} == set(named)
     findings = [f["finding"] for f in result["where"]]
     assert any("TE static pitch increment" in f and "times the model's" in f for f in findings)
 
@@ -513,9 +516,9 @@ def test_static_pitch_in_radians_is_said_and_names_no_undetermined_effect(tmp_pa
     assert "the readings may be in radians" in result["description"]
     undetermined = [t for t in result["ranking"] if "do not determine it" in (t.get("refused") or "")]
     assert undetermined, result["ranking"]
-    # the paper's own readings, in degrees: no such finding, and its two effects named as before
+    # the paper's own readings, in degrees: no such finding, and its effect named as before
     paper = run(PAPER_TABLE6).to_json()
-    assert "radians" not in paper["description"] and len(paper["effects"]) == 2
+    assert "radians" not in paper["description"] and len(paper["effects"]) == 1
 
 
 @pytest.mark.slow

@@ -722,6 +722,57 @@ class StructuralDamping(Effect):
         return f"The structural damping ratios are {found}, {stated}."
 
 
+class StructuralStiffness(Effect):
+    id = "structural_stiffness"
+    description = "The plunge and pitch springs of the mount are stiffer or softer than Table 1's, by factors."
+    changes_tex = r"Eq (11) with the springs $K_h$, $K_\theta$ times factors"
+
+    def parameters(self, model: Model) -> tuple[Parameter, ...]:
+        return tuple(
+            Parameter(
+                f"K_{c}_factor", "-", f"{model.coordinate_labels.get(c, c)} stiffness over the model's", 0.3, 3.0, True
+            )
+            for c in model.coordinate_names
+            if f"K_{c}" in model.parameter_names
+        )
+
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
+        return {p.name: p.name.removesuffix("_factor") for p in self.parameters(model)}
+
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
+        n = len(self.parameters(model))
+        return ((1.0,) * n, (1.1,) * n, (0.9,) * n)
+
+    def _found(self, model: Model, values, sigmas, tex: bool) -> str:
+        parts = []
+        for p in self.parameters(model):
+            name = p.name.removesuffix("_factor")
+            coordinate = name.removeprefix("K_")
+            if tex:
+                parts.append(f"$K_{{{_symbol_tex(coordinate)}}}$ ${_pm_tex(values, sigmas, p.name)}$")
+            else:
+                parts.append(f"K_{coordinate} {_pm(values, sigmas, p.name)}")
+        return " and ".join(parts)
+
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        names = list(self.targets(model, variant).values())
+        return (
+            f"The mount's springs are {self._found(model, values, sigmas, False)} times "
+            f"{_stated_by(model, names)}'s values ({', '.join(f'{model.parameters[n]:g}' for n in names)})."
+        )
+
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        names = list(self.targets(model, variant).values())
+        return (
+            f"The mount's springs are {self._found(model, values, sigmas, True)} times "
+            f"{_stated_by(model, names, True)}'s values ({', '.join(f'${model.parameters[n]:g}$' for n in names)})."
+        )
+
+
 class ActuatorDynamics(Effect):
     id = "actuator_dynamics"
     description = "A surface's actuator has another gain, natural frequency or damping than Table 3's."
@@ -878,6 +929,7 @@ REGISTRY: dict[str, Effect] = {
         StructuralMode(),
         UnsteadyAerodynamics(),
         StructuralDamping(),
+        StructuralStiffness(),
         ActuatorDynamics(),
         SensorLocation(),
     )

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from bact_symbolic.discrepancy.effects import REGISTRY
 from bact_symbolic.discrepancy.gap import RESOLVED_GAP
 from bact_symbolic.discrepancy.localize import StaticIncrement
+from bact_symbolic.discrepancy.workflow import AMBIGUOUS_EVIDENCE
 from bact_symbolic.report.build import Inputs, Section
 from bact_symbolic.report.latex import escape_tex, number_tex
 
@@ -76,12 +77,22 @@ def _context(inputs: Inputs) -> Mapping[str, object]:
         {"first": _breakable(c.first), "second": _breakable(c.second), "value": number_tex(c.correlation, 2)}
         for c in result.correlations()
     ]
+    ambiguous = [
+        {
+            "key": _breakable(t.added.candidate.key),
+            "evidence": number_tex(t.evidence, 3),
+            "text": t.added.describe_tex(model),
+        }
+        for t in result.ambiguous
+    ]
     before, after = data["gap_before"], data["gap_after"]
     return {
         "catalog": catalog_rows(model),
         "resolved_gap": number_tex(RESOLVED_GAP, 3),
         "named": named,
         "correlations": correlations,
+        "ambiguous": ambiguous,
+        "ambiguous_within": number_tex(AMBIGUOUS_EVIDENCE, 3),
         "gap_before": number_tex(before, 3),
         "gap_after": number_tex(after, 3),
         "removed": number_tex(100 * (before - after) / before, 2) if before else "0",
