@@ -18,7 +18,8 @@ Hooks, by stage (``d`` is the stage's ``Declarations``):
 - ``command_filter(d, s)``: a transfer function in every command path, the stem of its state names and
   the time scale it is realized in (None: none);
 - ``lags(d, alpha, speed)``: lag states of the circulatory forces;
-- ``sensor_motion(d, sensor)``: downward acceleration it adds at an accelerometer.
+- ``sensor_motion(d, sensor)``: downward acceleration it adds at an accelerometer;
+- ``sensor_gain(d, sensor)``: a factor on what an accelerometer reads (its calibration).
 """
 
 from __future__ import annotations
@@ -106,6 +107,9 @@ class Augmentation:
 
     def sensor_motion(self, d: Declarations, sensor: Sensor) -> sp.Expr:
         return sp.Integer(0)
+
+    def sensor_gain(self, d: Declarations, sensor: Sensor) -> sp.Expr:
+        return sp.Integer(1)
 
 
 class ControlEffectiveness(Augmentation):
@@ -277,6 +281,30 @@ class CirculatoryLags(Augmentation):
         return LagTerms(tuple(states), tuple(derivatives), force)
 
 
+class SensorGain(Augmentation):
+    """A calibration factor κ on each accelerometer's reading (Eq 25 times κ); neutral κ = 1."""
+
+    ID = "sensor_gain"
+    LABEL = "sensor gain"
+
+    def declare(self, system: System) -> SymbolTable:
+        a = SymbolTable()
+        for sensor in system.sensors:
+            a.declare(
+                f"gain_{sensor.name}",
+                rf"\kappa_{{{sensor.latex}}}",
+                "-",
+                f"{sensor.abbreviation} accelerometer gain (what it reads per g of acceleration)",
+            )
+        return a
+
+    def neutral(self, system: System) -> dict[str, float]:
+        return {f"gain_{sensor.name}": 1.0 for sensor in system.sensors}
+
+    def sensor_gain(self, d: Declarations, sensor: Sensor) -> sp.Expr:
+        return d.parameters[f"gain_{sensor.name}"]
+
+
 def pade_delay(s: sp.Symbol, delay: sp.Expr, order: int) -> sp.Expr:
     """The [order/order] Padé approximant of e^{−sτ}:
     Σ c_k (−sτ)^k / Σ c_k (sτ)^k with c_k = (2n−k)! n! / ((2n)! k! (n−k)!)."""
@@ -290,7 +318,7 @@ def pade_delay(s: sp.Symbol, delay: sp.Expr, order: int) -> sp.Expr:
 
 #: Every augmentation, by id, in the order their parameters and states follow the paper's.
 REGISTRY: dict[str, type[Augmentation]] = {
-    cls.ID: cls for cls in (ControlEffectiveness, StructuralMode, TimeDelay, CirculatoryLags)
+    cls.ID: cls for cls in (ControlEffectiveness, StructuralMode, TimeDelay, CirculatoryLags, SensorGain)
 }
 
 

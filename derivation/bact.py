@@ -639,9 +639,11 @@ def sensor_stage(d: Declarations) -> Sensors:
     accelerations = {}
     for sensor in d.system.sensors:
         down = sig.plunge.acceleration + p[f"d_{sensor.name}"] * sig.pitch.acceleration
+        gain = sp.Integer(1)
         for a in d.augmentations:
             down += a.sensor_motion(d, sensor)
-        accelerations[sensor.name] = -down / p["g"]
+            gain *= a.sensor_gain(d, sensor)
+        accelerations[sensor.name] = -gain * down / p["g"]
     outputs = (*accelerations.items(), ("pitch", sig.pitch.value), ("plunge", sig.plunge.value))
     units = dict.fromkeys(accelerations, "g") | dict(MOTION_OUTPUTS)
     return Sensors(accelerations, outputs, units)

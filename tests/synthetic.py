@@ -55,6 +55,8 @@ class Truth:
     notes: dict = field(default_factory=dict)
     #: The surfaces whose command the frequency responses drive (and whose static deflection varies).
     driven: tuple[str, ...] = ("te", "us")
+    #: What each accelerometer reads per g (its calibration; absent: 1).
+    gains: dict = field(default_factory=dict)
 
     # --- frequency-domain model -------------------------------------------------
     def _aero(self, q_psf: float, U: float, s: complex):
@@ -141,7 +143,7 @@ class Truth:
                 if self.mode is not None:
                     shape = self.mode["outboard"] if OUTBOARD[sensor] else self.mode["inboard"]
                     down = down + (shape[0] + shape[1] * d) * x[2]
-                acceleration = -(s**2) * down / self.p["g"] * math.pi / 180
+                acceleration = -(s**2) * down / self.p["g"] * math.pi / 180 * self.gains.get(sensor, 1.0)
                 for name in self.driven:
                     out.setdefault((name, sensor), []).append(acceleration[SURFACES.index(name)])
         return {key: np.array(values) for key, values in out.items()}
@@ -209,6 +211,10 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         factor = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.15))
         p["K_theta"] *= factor
         truth.notes |= {"K_theta_factor": factor, "K_h_factor": 1.0}
+    elif effect == "sensor_gain":
+        gain = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.15))
+        truth.gains["tei"] = gain
+        truth.notes |= {"sensor": "tei", "gain": gain}
     elif effect == "structural_damping":
         p["zeta_h"] = float(rng.uniform(0.012, 0.025))
         p["zeta_theta"] = float(rng.uniform(0.008, 0.02))

@@ -53,8 +53,8 @@ def with_neutral_values(model, effect, system):
     return bact_symbolic.Model(model.parameters.replace(**neutral), model.module)
 
 
-def test_twelve_effects_with_unique_ids():
-    assert len(REGISTRY) == 12
+def test_thirteen_effects_with_unique_ids():
+    assert len(REGISTRY) == 13
     assert all(key == effect.id for key, effect in REGISTRY.items())
     assert "none" in REGISTRY and "stability_derivatives" in REGISTRY
 
@@ -230,6 +230,25 @@ def test_mode_plausibility(model, frequency_hz, pattern, magnitude_pattern, shar
 def test_mode_without_frequency_responses_is_not_refused(model):
     scope = Scope(frozenset({"flutter"}), (), (), (), None)
     assert REGISTRY["structural_mode"].implausible({"frequency_hz": 12.0}, scope, change(None)) is None
+
+
+def test_mode_among_the_models_own_is_refused_without_frequency_responses_too(model):
+    """On RMS data alone a mode fitted at 5 Hz, among the model's own modes, tied with the sensor
+    station hidden in the data (found by review): it stands for a change of those modes there too."""
+    scope = Scope(frozenset({"rms"}), (), (), ("tei",), None, (2.3, 6.3))
+    mode = REGISTRY["structural_mode"]
+    assert "among the model's own modes" in mode.implausible({"frequency_hz": 5.0}, scope, change(None))
+    assert mode.implausible({"frequency_hz": 12.0}, scope, change(None)) is None
+
+
+def test_the_scope_has_the_models_modes_at_rms_and_flutter_conditions(model, tmp_path):
+    from bact_symbolic.discrepancy.dataset import load_dataset
+    from bact_symbolic.discrepancy.localize import mode_edges
+
+    (tmp_path / "rms.csv").write_text("q_psf,velocity_fps,sensor,rms_g\n60,380,tei,0.01\n120,380,tei,0.02\n")
+    scope = Scope.of(load_dataset(tmp_path, model), model)
+    low, high = mode_edges(model, 60.0, 380.0), mode_edges(model, 120.0, 380.0)
+    assert scope.band_hz is None and scope.modes_hz == (min(low[0], high[0]), max(low[1], high[1]))
     assert math.isfinite(REGISTRY["structural_mode"].BAND_MARGIN)
 
 

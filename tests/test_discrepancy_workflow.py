@@ -39,6 +39,7 @@ TOLERANCE = {
     # second-order model sits a little off the data's second-order part
     "actuator_dynamics": {"frequency_rad_s": 0.08, "damping_ratio": 0.08, "gain": 0.03},
     "sensor_location": {"d_ft": 0.02},
+    "sensor_gain": {"gain": 0.01},
     # the data's mode is coupled inertially and has its own shape
     "structural_mode": {"frequency_hz": 0.02, "damping_ratio": 0.3},
     "unsteady_aerodynamics": {},

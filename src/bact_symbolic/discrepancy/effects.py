@@ -97,7 +97,14 @@ class Scope:
                 min(float(c.frequency_hz.min()) for c in dataset.channels),
                 max(float(c.frequency_hz.max()) for c in dataset.channels),
             )
-            edges = [mode_edges(model, q, u) for q, u in sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})]
+        # the model's own modes at the dynamic data's conditions (the flutter onsets' too: a fitted mode
+        # there stands for a change of those, with or without frequency responses; found by review)
+        conditions = {(c.q_psf, c.velocity_fps) for c in dataset.channels}
+        for rows in (dataset.rms, dataset.flutter):
+            if rows is not None:
+                conditions |= set(zip(rows.q_psf.tolist(), rows.velocity_fps.tolist(), strict=True))
+        if conditions:
+            edges = [mode_edges(model, q, u) for q, u in sorted(conditions)]
             modes = (min(e[0] for e in edges), max(e[1] for e in edges))
         sensors = tuple(s for s in model.sensor_names if s in measured)
         return cls(frozenset(dataset.kinds), frf_inputs, static_surfaces, sensors, band, modes, hints or Hints())
@@ -591,6 +598,13 @@ class StructuralMode(Effect):
             return "the misfit growing toward the top of the band is in phase, not in magnitude as a mode's would be"
         return None
 
+    @staticmethod
+    def _among_own_modes(f: float, own: tuple[float, float]) -> str:
+        return (
+            f"its frequency {f:.3g} Hz is among the model's own modes ({own[0]:.3g}-{own[1]:.3g} Hz), where it "
+            "would stand for a change of those"
+        )
+
     def implausible(self, values: Mapping[str, float], scope: Scope, change: Change) -> str | None:
         """A fitted mode is what the data show only if the misfit it extends
         has a mode's pattern (``unsupported``), it sits in or near the measured
@@ -601,7 +615,11 @@ class StructuralMode(Effect):
         next mode is above six times the pitch and plunge frequencies), the
         misfit grows toward the top, and most of its improvement lies there, its
         mass line's. Otherwise its parameters are standing in for another effect."""
-        if scope.band_hz is None:
+        own = scope.modes_hz
+        if scope.band_hz is None:  # nothing to locate it by but the model's own modes (found by review: on RMS
+            # data alone an 8-parameter mode fitted at 5 Hz, among them, tied with the sensor station hidden)
+            if own is not None and own[0] <= values["frequency_hz"] <= own[1]:
+                return self._among_own_modes(values["frequency_hz"], own)
             return None
         reason = self.unsupported(scope, (change.pattern, change.magnitude_pattern))
         if reason is not None:
@@ -616,11 +634,8 @@ class StructuralMode(Effect):
         far_above = f > high * margin
         if far_above and pattern.kind != "growing":
             return f"its frequency {f:.3g} Hz is far above the band, but the misfit does not grow toward its top"
-        if scope.modes_hz is not None and scope.modes_hz[0] <= f <= scope.modes_hz[1]:
-            return (
-                f"its frequency {f:.3g} Hz is among the model's own modes ({scope.modes_hz[0]:.3g}-"
-                f"{scope.modes_hz[1]:.3g} Hz), where it would stand for a change of those"
-            )
+        if own is not None and own[0] <= f <= own[1]:
+            return self._among_own_modes(f, own)
         if pattern.kind == "localized" and not pattern.frequency_hz / margin <= f <= pattern.frequency_hz * margin:
             return f"the localized misfit is near {pattern.frequency_hz:.3g} Hz, not at its frequency {f:.3g} Hz"
         if pattern.kind == "growing" and f < high / margin:
@@ -863,6 +878,41 @@ class SensorLocation(Effect):
         )
 
 
+class SensorGain(Effect):
+    id = "sensor_gain"
+    description = "An accelerometer reads its acceleration times a factor (its calibration is off)."
+    changes_tex = r"Eq (25) times a calibration factor $\kappa$ of one accelerometer"
+    choices = (Choice("sensor", "the accelerometer"),)
+    fitted = (Parameter("gain", "-", "what it reads per g of acceleration", 0.2, 5.0),)
+    augmentation = Augmentation("sensor_gain")
+    informed_by = frozenset({"frf", "rms"})
+
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
+        return [{"sensor": s} for s in scope.sensors]
+
+    def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
+        return {"gain": f"gain_{variant['sensor']}"}
+
+    def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
+        return ((1.0,), (1.2,), (0.8,))
+
+    def text(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        return (
+            f"The {model.short_name(variant['sensor'])} accelerometer reads {_pm(values, sigmas, 'gain')} times "
+            "its acceleration (its calibration; the model takes it as exact)."
+        )
+
+    def tex(
+        self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
+    ) -> str:
+        return (
+            f"The {model.short_name(variant['sensor'])} accelerometer reads ${_pm_tex(values, sigmas, 'gain')}$ "
+            "times its acceleration (its calibration; the model takes it as exact)."
+        )
+
+
 #: The stability derivatives an effect can scale, with their names in text and in LaTeX.
 STABILITY_DERIVATIVES = {
     "C_Lalpha": ("C_Lα", r"C_{L_\alpha}"),
@@ -932,6 +982,7 @@ REGISTRY: dict[str, Effect] = {
         StructuralStiffness(),
         ActuatorDynamics(),
         SensorLocation(),
+        SensorGain(),
     )
 }
 
