@@ -249,6 +249,10 @@ class Effect:
             out[targets[p.name]] = value * base.parameters[targets[p.name]] if p.scales else value
         return out
 
+    def _stated(self, model: Model, variant: Mapping[str, str], tex: bool = False) -> str:
+        """Where the model's values of the parameters it sets come from (``_stated_by``)."""
+        return _stated_by(model, list(self.targets(model, variant).values()), tex)
+
     def text(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
     ) -> str:
@@ -406,9 +410,6 @@ class SurfaceAerodynamics(Effect):
             if np.all(np.isfinite(coefficients)):
                 out.append((j, *(float(x) for x in coefficients)))
         return tuple(out)
-
-    def _stated(self, model: Model, variant: Mapping[str, str], tex: bool = False) -> str:
-        return _stated_by(model, list(self.targets(model, variant).values()), tex)
 
     def text(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
@@ -775,7 +776,7 @@ class StructuralStiffness(Effect):
         names = list(self.targets(model, variant).values())
         return (
             f"The mount's springs are {self._found(model, values, sigmas, False)} times "
-            f"{_stated_by(model, names)}'s values ({', '.join(f'{model.parameters[n]:g}' for n in names)})."
+            f"{self._stated(model, variant)}'s values ({', '.join(f'{model.parameters[n]:g}' for n in names)})."
         )
 
     def tex(
@@ -784,7 +785,7 @@ class StructuralStiffness(Effect):
         names = list(self.targets(model, variant).values())
         return (
             f"The mount's springs are {self._found(model, values, sigmas, True)} times "
-            f"{_stated_by(model, names, True)}'s values ({', '.join(f'${model.parameters[n]:g}$' for n in names)})."
+            f"{self._stated(model, variant, True)}'s values ({', '.join(f'${model.parameters[n]:g}$' for n in names)})."
         )
 
 
@@ -810,9 +811,6 @@ class ActuatorDynamics(Effect):
     def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
         k, omega, zeta = self.neutral(model, variant)
         return ((k, omega, zeta), (k, 0.7 * omega, 1.3 * zeta), (k, 1.4 * omega, 0.8 * zeta))
-
-    def _stated(self, model, variant, tex: bool = False) -> str:
-        return _stated_by(model, list(self.targets(model, variant).values()), tex)
 
     def _paper(self, model, variant) -> str:
         j = variant["surface"]
