@@ -210,7 +210,7 @@ def _inject(truth: Truth, effect: str, rng: np.random.Generator) -> None:
         # the pitch spring off Table 1's (its in-vacuo frequency, which the damping uses, stays Table 1's)
         factor = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.15))
         p["K_theta"] *= factor
-        truth.notes |= {"K_theta_factor": factor, "K_h_factor": 1.0}
+        truth.notes |= {"coordinate": "theta", "factor": factor}
     elif effect == "sensor_gain":
         gain = 1.0 + float(rng.choice([-1, 1]) * rng.uniform(0.05, 0.15))
         truth.gains["tei"] = gain

@@ -230,6 +230,7 @@ def test_mode_plausibility(model, frequency_hz, pattern, magnitude_pattern, shar
 def test_mode_without_frequency_responses_is_not_refused(model):
     scope = Scope(frozenset({"flutter"}), (), (), (), None)
     assert REGISTRY["structural_mode"].implausible({"frequency_hz": 12.0}, scope, change(None)) is None
+    assert math.isfinite(REGISTRY["structural_mode"].BAND_MARGIN)
 
 
 def test_mode_among_the_models_own_is_refused_without_frequency_responses_too(model):
@@ -246,10 +247,12 @@ def test_the_scope_has_the_models_modes_at_rms_and_flutter_conditions(model, tmp
     from bact_symbolic.discrepancy.localize import mode_edges
 
     (tmp_path / "rms.csv").write_text("q_psf,velocity_fps,sensor,rms_g\n60,380,tei,0.01\n120,380,tei,0.02\n")
+    (tmp_path / "flutter.csv").write_text("mach,velocity_fps,q_psf,frequency_hz\n0.77,300,20,4.3\n")
     scope = Scope.of(load_dataset(tmp_path, model), model)
-    low, high = mode_edges(model, 60.0, 380.0), mode_edges(model, 120.0, 380.0)
-    assert scope.band_hz is None and scope.modes_hz == (min(low[0], high[0]), max(low[1], high[1]))
-    assert math.isfinite(REGISTRY["structural_mode"].BAND_MARGIN)
+    edges = [mode_edges(model, *condition) for condition in ((60.0, 380.0), (120.0, 380.0), (20.0, 300.0))]
+    assert scope.band_hz is None and scope.modes_hz == (min(e[0] for e in edges), max(e[1] for e in edges))
+    without_flutter = mode_edges(model, 60.0, 380.0), mode_edges(model, 120.0, 380.0)
+    assert scope.modes_hz != (min(e[0] for e in without_flutter), max(e[1] for e in without_flutter))
 
 
 def test_a_fit_on_the_bound_of_its_range_says_so():

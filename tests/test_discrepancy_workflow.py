@@ -34,7 +34,7 @@ TOLERANCE = {
     # the lower spoiler's, which the paper gives none (its responses are in the data)
     "surface_aerodynamics": {"C_L_delta": 0.02, "C_M_delta": 0.02},
     "structural_damping": {"zeta_h": 0.05, "zeta_theta": 0.05},
-    "structural_stiffness": {"K_h_factor": 0.01, "K_theta_factor": 0.01},
+    "structural_stiffness": {"factor": 0.01},
     # the data's actuator has a further real pole at 2000 rad/s: the fitted
     # second-order model sits a little off the data's second-order part
     "actuator_dynamics": {"frequency_rad_s": 0.08, "damping_ratio": 0.08, "gain": 0.03},
@@ -64,7 +64,7 @@ def check_parameters(effect: str, fitted: dict, truth: dict) -> None:
             assert abs(fitted[name] - truth[name]) <= tolerance, (name, fitted[name], truth[name])
         else:
             assert fitted[name] == pytest.approx(truth[name], rel=tolerance), (name, fitted[name], truth[name])
-    for label in ("surface", "coefficient", "sensor"):
+    for label in ("surface", "coefficient", "sensor", "coordinate"):
         if label in truth and label in fitted:
             assert fitted[label] == truth[label]
 
@@ -253,10 +253,11 @@ def test_paper_static_data_name_te_moment_effectiveness_and_cannot_tell_c_malpha
     assert (named["control_effectiveness"]["surface"], named["control_effectiveness"]["coefficient"]) == ("te", "C_M")
     assert 4.0 <= named["control_effectiveness"]["factor"] <= 7.0
     ambiguous = {row["effect"] for row in result["selection"]["ambiguous"]}
-    assert ambiguous == {"stability_derivatives[coefficient=C_Malpha]", "structural_stiffness"}, ambiguous
+    assert ambiguous == {"stability_derivatives[coefficient=C_Malpha]", "structural_stiffness[coordinate=theta]"}
     fits = {row["effect"]: row for row in result["ranking"] if row["variant"].get("coefficient") in (None, "C_Malpha")}
     assert 0.88 <= fits["stability_derivatives"]["parameters"]["factor"] <= 0.97
-    assert 1.03 <= fits["structural_stiffness"]["parameters"]["K_theta_factor"] <= 1.12
+    assert 1.03 <= fits["structural_stiffness"]["parameters"]["factor"] <= 1.12
+    assert fits["structural_stiffness"]["variant"] == {"coordinate": "theta"}  # (static pitch does not see K_h)
     assert result["gap_after"] <= 0.85 * result["gap_before"], (result["gap_before"], result["gap_after"])
     assert "C_Mδ" in result["description"] and "cannot tell apart" in result["description"]
     assert result["gap_resolved"] is False and result["gap_after"] >= 0.3
@@ -536,7 +537,9 @@ def test_a_lower_spoiler_deflected_in_statics_alone_gives_its_moment_not_its_lif
     result = run(folder).to_json()
     assert [e["effect"] for e in result["effects"]] == ["surface_aerodynamics"]
     fitted, sigma = result["parameters"], result["uncertainties"]
-    assert sigma["C_L_delta"] is None and "C_Lδ = 0.2 (not determined by the data)" in result["description"]
+    # (the undetermined lift stays at zero, where no start moved it: 0.2 from a start was written, found by review)
+    assert sigma["C_L_delta"] is None and fitted["C_L_delta"] == 0.0
+    assert "C_Lδ = 0 (not determined by the data)" in result["description"]
     assert abs(fitted["C_M_delta"] - truth.notes["C_M_delta"]) <= 3 * sigma["C_M_delta"]
 
 

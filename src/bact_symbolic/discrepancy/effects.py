@@ -69,8 +69,9 @@ class Scope:
     """What a dataset offers the effects: the data kinds present, the
     surfaces driven in frequency responses or deflected in statics, the
     sensors measured, the frequency band (Hz) of the responses, the band
-    around the model's own modes over the responses' conditions
-    (``localize.mode_edges``), and the localization's hints."""
+    around the model's own modes over the dynamic data's conditions (the
+    responses', the RMS rows' and the flutter onsets': ``localize.mode_edges``),
+    and the localization's hints."""
 
     kinds: frozenset[str]
     frf_inputs: tuple[str, ...]
@@ -365,9 +366,11 @@ class SurfaceAerodynamics(Effect):
         Parameter("C_M_delta", "1/rad", "pitching moment per radian of deflection", -10.0, 10.0),
     )
     informed_by = frozenset({"frf", "static"})
-    #: Starts on each side of zero (at zero the surface moves nothing: its responses are exactly
-    #: zero, whose logarithm the fit cannot follow), at about the upper spoiler's size.
-    STARTS = ((0.2, 0.05), (-0.2, -0.05), (0.2, -0.05), (-0.2, 0.05))
+    #: Starts away from (0, 0), where the surface moves nothing: its responses are exactly zero, whose
+    #: logarithm the fit cannot follow; at about the upper spoiler's size.
+    #: Zero-lift starts come first: where the data do not see the lift (static pitch alone), the
+    #: undetermined C_Lδ stays at zero, not at a start's value (found by review: 0.2 was written).
+    STARTS = ((0.0, 0.05), (0.0, -0.05), (0.2, 0.05), (-0.2, -0.05), (0.2, -0.05), (-0.2, 0.05))
 
     def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
         p = model.parameters
@@ -417,7 +420,7 @@ class SurfaceAerodynamics(Effect):
         return (
             f"The {model.surface_labels[variant['surface']]} has lift and pitching-moment effectiveness C_Lδ = "
             f"{_pm(values, sigmas, 'C_L_delta')} and C_Mδ = {_pm(values, sigmas, 'C_M_delta')} per rad "
-            f"(zero in {self._stated(model, variant)})."
+            "(the model has none)."
         )
 
     def tex(
@@ -427,7 +430,7 @@ class SurfaceAerodynamics(Effect):
             f"The {model.surface_labels[variant['surface']]} has lift and pitching-moment effectiveness "
             f"$C_{{L_\\delta}} = {_pm_tex(values, sigmas, 'C_L_delta')}$ and "
             f"$C_{{M_\\delta}} = {_pm_tex(values, sigmas, 'C_M_delta')}$ per rad "
-            f"(zero in {self._stated(model, variant, True)})."
+            "(the model has none)."
         )
 
 
@@ -740,52 +743,53 @@ class StructuralDamping(Effect):
 
 class StructuralStiffness(Effect):
     id = "structural_stiffness"
-    description = "The plunge and pitch springs of the mount are stiffer or softer than Table 1's, by factors."
-    changes_tex = r"Eq (11) with the springs $K_h$, $K_\theta$ times factors"
+    description = "A spring of the mount (plunge or pitch) is stiffer or softer than Table 1's, by a factor."
+    changes_tex = r"Eq (11) with the spring $K_h$ or $K_\theta$ times a factor"
+    choices = (Choice("coordinate", "the wing's coordinate whose spring it is"),)
+    fitted = (Parameter("factor", "-", "the spring over the model's", 0.3, 3.0, scales=True),)
+    #: The coordinates' names in text (the others by their own names).
+    SYMBOLS: ClassVar[dict[str, str]] = {"theta": "θ"}
 
-    def parameters(self, model: Model) -> tuple[Parameter, ...]:
-        return tuple(
-            Parameter(
-                f"K_{c}_factor", "-", f"{model.coordinate_labels.get(c, c)} stiffness over the model's", 0.3, 3.0, True
-            )
-            for c in model.coordinate_names
-            if f"K_{c}" in model.parameter_names
-        )
+    def variants(self, model: Model, scope: Scope) -> list[dict[str, str]]:
+        if not scope.kinds & self.informed_by:
+            return []
+        # one spring per variant: static pitch sees K_θ and not K_h, and a factor it cannot see would be
+        # charged in the criterion all the same (found by review: a tie with C_Mα that hung on the row count)
+        return [{"coordinate": c} for c in model.coordinate_names if f"K_{c}" in model.parameter_names]
 
     def targets(self, model: Model, variant: Mapping[str, str]) -> dict[str, str]:
-        return {p.name: p.name.removesuffix("_factor") for p in self.parameters(model)}
+        return {"factor": f"K_{variant['coordinate']}"}
 
     def starts(self, model: Model, variant: Mapping[str, str], scope: Scope) -> tuple[tuple[float, ...], ...]:
-        n = len(self.parameters(model))
-        return ((1.0,) * n, (1.1,) * n, (0.9,) * n)
+        return ((1.0,), (1.1,), (0.9,))
 
-    def _found(self, model: Model, values, sigmas, tex: bool) -> str:
-        parts = []
-        for p in self.parameters(model):
-            name = p.name.removesuffix("_factor")
-            coordinate = name.removeprefix("K_")
-            if tex:
-                parts.append(f"$K_{{{_symbol_tex(coordinate)}}}$ ${_pm_tex(values, sigmas, p.name)}$")
-            else:
-                parts.append(f"K_{coordinate} {_pm(values, sigmas, p.name)}")
-        return " and ".join(parts)
+    def _spring(self, model: Model, variant: Mapping[str, str], tex: bool) -> tuple[str, str]:
+        """The spring's name and the model's value with its unit."""
+        c = variant["coordinate"]
+        name = f"K_{c}"
+        value, unit = model.parameters[name], model.parameters.units.get(name, "")
+        if tex:
+            return f"$K_{{{_symbol_tex(c)}}}$", f"${value:g}$~{unit}"
+        return f"K_{self.SYMBOLS.get(c, c)}", f"{value:g} {unit}".strip()
 
     def text(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
     ) -> str:
-        names = list(self.targets(model, variant).values())
+        name, value = self._spring(model, variant, False)
+        label = model.coordinate_labels.get(variant["coordinate"], variant["coordinate"])
         return (
-            f"The mount's springs are {self._found(model, values, sigmas, False)} times "
-            f"{self._stated(model, variant)}'s values ({', '.join(f'{model.parameters[n]:g}' for n in names)})."
+            f"The mount's {label} spring {name} is {_pm(values, sigmas, 'factor')} times the model's {value} "
+            f"({self._stated(model, variant)})."
         )
 
     def tex(
         self, model: Model, variant: Mapping[str, str], values: Mapping[str, float], sigmas: Mapping[str, float]
     ) -> str:
-        names = list(self.targets(model, variant).values())
+        name, value = self._spring(model, variant, True)
+        label = model.coordinate_labels.get(variant["coordinate"], variant["coordinate"])
         return (
-            f"The mount's springs are {self._found(model, values, sigmas, True)} times "
-            f"{self._stated(model, variant, True)}'s values ({', '.join(f'${model.parameters[n]:g}$' for n in names)})."
+            f"The mount's {label} spring {name} is ${_pm_tex(values, sigmas, 'factor')}$ times the model's {value} "
+            f"({self._stated(model, variant, True)})."
         )
 
 

@@ -89,8 +89,8 @@ class Correlation:
 AMBIGUOUS_EVIDENCE = 2.0
 #: Effects named that leave this share of the total gap or more, where the noise still
 #: resolves it, are said to leave most of it: what is missing may be outside the catalog
-#: (a pitch spring 10 % stiff left 83 % as four unrelated effects; the tests' hidden catalog
-#: effects, named, leave at most 20 %).
+#: (a structural mode at 35 Hz in data to 15 Hz, too weak for the localization's growth test,
+#: left 70 % as four unrelated effects; the tests' hidden catalog effects, named, leave at most 20 %).
 MOSTLY_LEFT = 0.5
 
 
