@@ -304,3 +304,29 @@ def test_the_report_shows_a_fitted_value_to_the_place_of_its_sigma_as_the_text_d
     from bact_symbolic.discrepancy.effects import _pm_tex
 
     assert _pm_tex({"factor": value}, {"factor": sigma}, "factor") == tex
+
+
+@pytest.mark.slow
+def test_shared_fits_keep_the_base_models_own_values_of_an_augmentation(tmp_path, capsys):
+    """A model folder derived with sensor_gain whose TEI gain is calibrated to 1.2: the fits that
+    share a model derived with the catalog's augmentations took the augmentations' neutral 1.0
+    over the folder's own 1.2 (found by review), and so fitted another model than the user's."""
+    from bact_symbolic import cli
+    from bact_symbolic.discrepancy.fit import ModelFactory
+    from bact_symbolic.discrepancy.workflow import derive_model
+
+    shipped = (Path(__file__).parents[1] / "derivation" / "bact-system.toml").read_text(encoding="utf-8")
+    system = tmp_path / "calibrated.toml"
+    system.write_text(shipped + "\n[augmentations]\nsensor_gain = {}\n", encoding="utf-8")
+    folder = tmp_path / "model"
+    assert cli.main(["derive", "--system", str(system), "--out", str(folder)]) == 0
+    capsys.readouterr()
+    base = bact_symbolic.load_model(overrides={"gain_tei": 1.2}, model_dir=folder)
+    scope = Scope(frozenset({"frf"}), ("te",), (), ("tei",), (0.5, 15.0), (2.3, 6.3))
+    catalog = candidates(scope, base)
+    factory = ModelFactory(base, derive_model)
+    factory.plan(catalog)
+    shared = next(c for c in catalog if c.effect_id == "control_effectiveness")
+    assert factory.key([shared])  # (fitted on a model derived with the catalog's augmentations)
+    assert factory.source([shared]).parameters["gain_tei"] == 1.2
+    assert factory.source([shared]).parameters["factor_CM_te"] == 1.0  # (the base lacks it: neutral)

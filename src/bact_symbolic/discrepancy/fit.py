@@ -497,7 +497,10 @@ class ModelFactory:
                 derived = self.derived(names)
                 source = derived.files[LINEAR_MODULE]
                 module = module_from_source(source, "bact_linear_" + "_".join(a.id for a in self._ordered(names)))
-                parameters = self.base.parameters.replace(source="neutral value of the augmentation", **derived.neutral)
+                # neutral values only for what the base lacks: a base derived with the augmentation keeps its own
+                # (found by review: a model folder's calibrated gain_tei = 1.2 was reset to 1 in the shared fits)
+                neutral = {k: v for k, v in derived.neutral.items() if k not in self.base.parameter_names}
+                parameters = self.base.parameters.replace(source="neutral value of the augmentation", **neutral)
             self.sources[names] = ModelSource.of("+".join(a.id for a in self._ordered(names)) or "base",
                                                  source, parameters)  # fmt: skip
             register_module(self.sources[names], module)
