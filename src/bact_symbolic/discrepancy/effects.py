@@ -391,11 +391,17 @@ class SurfaceAerodynamics(Effect):
         return (*first, *self.STARTS)
 
     def linear_estimates(
-        self, dataset: Dataset, model: Model, scope: Scope, frf_points: Callable[[Model], np.ndarray]
+        self,
+        dataset: Dataset,
+        model: Model,
+        scope: Scope,
+        model_points: np.ndarray,
+        frf_points: Callable[[Model], np.ndarray],
     ) -> tuple[tuple[str, float, float], ...]:
         """(surface, C_Lδ, C_Mδ) for each variant's surface driven in the frequency responses: the
         weighted least-squares fit of its measured responses, which are affine in the two derivatives,
-        from the model's responses at zero and at unit values (``frf_points(model)``: every point)."""
+        from the model's responses (``model_points``, where its derivatives are zero: every point, as
+        ``frf_points(model)`` gives them) and those at unit values."""
         out = []
         inputs = np.concatenate([np.full(c.frequency_hz.size, c.input) for c in dataset.channels])
         measured = np.concatenate([c.response for c in dataset.channels])
@@ -404,7 +410,7 @@ class SurfaceAerodynamics(Effect):
             if not rows.any():
                 continue
             names = self.targets(model, {"surface": j})
-            at_zero = frf_points(model)[rows]
+            at_zero = model_points[rows]
             columns = [frf_points(model.with_parameters(**{names[p.name]: 1.0}))[rows] - at_zero for p in self.fitted]
             weight = 1.0 / np.abs(measured[rows])  # relative error: the fit's log-magnitude residuals, near the data
             X = np.stack([column * weight for column in columns], axis=-1)
@@ -603,7 +609,10 @@ class StructuralMode(Effect):
         return None
 
     @staticmethod
-    def _among_own_modes(f: float, own: tuple[float, float]) -> str:
+    def _among_own_modes(f: float, own: tuple[float, float] | None) -> str | None:
+        """Why a mode at f Hz among the model's own modes (``Scope.modes_hz``) is refused (None: it is not)."""
+        if own is None or not own[0] <= f <= own[1]:
+            return None
         return (
             f"its frequency {f:.3g} Hz is among the model's own modes ({own[0]:.3g}-{own[1]:.3g} Hz), where it "
             "would stand for a change of those"
@@ -619,12 +628,9 @@ class StructuralMode(Effect):
         next mode is above six times the pitch and plunge frequencies), the
         misfit grows toward the top, and most of its improvement lies there, its
         mass line's. Otherwise its parameters are standing in for another effect."""
-        own = scope.modes_hz
         if scope.band_hz is None:  # nothing to locate it by but the model's own modes (found by review: on RMS
             # data alone an 8-parameter mode fitted at 5 Hz, among them, tied with the sensor station hidden)
-            if own is not None and own[0] <= values["frequency_hz"] <= own[1]:
-                return self._among_own_modes(values["frequency_hz"], own)
-            return None
+            return self._among_own_modes(values["frequency_hz"], scope.modes_hz)
         reason = self.unsupported(scope, (change.pattern, change.magnitude_pattern))
         if reason is not None:
             return reason
@@ -638,8 +644,9 @@ class StructuralMode(Effect):
         far_above = f > high * margin
         if far_above and pattern.kind != "growing":
             return f"its frequency {f:.3g} Hz is far above the band, but the misfit does not grow toward its top"
-        if own is not None and own[0] <= f <= own[1]:
-            return self._among_own_modes(f, own)
+        among = self._among_own_modes(f, scope.modes_hz)
+        if among is not None:
+            return among
         if pattern.kind == "localized" and not pattern.frequency_hz / margin <= f <= pattern.frequency_hz * margin:
             return f"the localized misfit is near {pattern.frequency_hz:.3g} Hz, not at its frequency {f:.3g} Hz"
         if pattern.kind == "growing" and f < high / margin:

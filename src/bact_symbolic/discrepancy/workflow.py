@@ -432,7 +432,10 @@ def analyse(fitter: Fitter, say: Callable[[str], None], start: float) -> Result:
     where = localize(dataset, fitter.problem.noise, prediction, baseline.residuals, base)
     scope = Scope.of(dataset, base, where.hints)
     if dataset.channels:  # the data's own estimate of the derivatives of surfaces that have none
-        found = SurfaceAerodynamics().linear_estimates(dataset, base, scope, fitter.predictor.frf_points)
+        # (the base model's prediction is that at zero derivatives: not evaluated again)
+        found = SurfaceAerodynamics().linear_estimates(
+            dataset, base, scope, prediction.frf_points, fitter.predictor.frf_points
+        )
         scope = replace(scope, hints=replace(scope.hints, surface_derivatives=found))
     selection = _Selection(fitter, scope, say)
     catalog = candidates(selection.scope, base)
