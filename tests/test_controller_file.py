@@ -90,6 +90,27 @@ def test_mat_static_gain(model, tmp_path):
     assert K.order == 0 and K.D.tolist() == [[-0.02]]
 
 
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"dt": np.array(True)}, r"key dt: must be a number, got the logical true"),
+        ({"dt": 0.005, "delay_samples": np.array(True)}, r"key delay_samples: must be a number, got the logical true"),
+        ({"controller.dt": np.array(True)}, r"key controller\.dt: must be a number, got the logical true"),
+        ({"D": np.array([[True]])}, r"key D: must hold numbers, got a logical array"),
+    ],
+)
+def test_mat_logicals_are_refused(model, tmp_path, fields, message):
+    """A MATLAB logical is not a number (found by review: scipy read a logical dt of true as
+    uint8 1, and the loop was closed as digital at 1 s)."""
+    names = {"inputs": np.array(["tei"], dtype=object), "outputs": np.array(["te_cmd"], dtype=object)}
+    gain = names | {"A": np.array([[0.9]]), "B": np.array([[1.0]]), "C": np.array([[-0.004]]), "D": np.array([[-0.01]])}
+    struct = {k.removeprefix("controller."): v for k, v in fields.items() if k.startswith("controller.")}
+    variables = gain | {k: v for k, v in fields.items() if not k.startswith("controller.")}
+    savemat(tmp_path / "k.mat", {"controller": gain | struct} if struct else variables)
+    with pytest.raises(InputError, match=r"k\.mat: " + message):
+        load_controller(tmp_path / "k.mat", model)
+
+
 def test_a_mat_file_without_variables_says_so(model, tmp_path):
     savemat(tmp_path / "empty.mat", {})
     with pytest.raises(InputError, match=r"empty\.mat: a MAT-file without variables"):

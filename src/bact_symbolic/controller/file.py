@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -191,6 +192,8 @@ def _matrix(value, where: str, empty_shape: tuple[int, int] | None = None) -> np
             raise InputError(f"{where}: must hold real numbers, got complex ones")
         if value.dtype.kind == "O":
             raise InputError(f"{where}: must be a numeric matrix, got a cell array")
+        if value.dtype.kind == "b":
+            raise InputError(f"{where}: must hold numbers, got a logical array (save it as double)")
         if value.dtype.kind not in "iuf":
             raise InputError(f"{where}: must hold numbers, got an array of {value.dtype}")
         array = np.array(value, dtype=float)
@@ -229,6 +232,9 @@ def _number(value, where: str) -> float:
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "O":
             raise InputError(f"{where}: must be one number, got a cell array")
+        if value.dtype.kind == "b":
+            shown = "true" if value.size == 1 and value.reshape(-1)[0] else "false" if value.size == 1 else _show(value)
+            raise InputError(f"{where}: must be a number, got the logical {shown}")
         if value.size != 1 or value.dtype.kind not in "iuf":
             raise InputError(f"{where}: must be one number, got {_show(value)}")
         value = value.reshape(-1)[0]
@@ -341,10 +347,38 @@ def _read_mat(path: Path) -> dict:
     if kind is not None:
         raise InputError(f"{path}: {kind}, which bact does not read: save it as a v7 MAT-file (save('-v7', ...))")
     try:
-        return loadmat(path, squeeze_me=False, chars_as_strings=True)
+        data = loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as error:  # scipy raises several types for a file it cannot read
         reason = " ".join(str(error).split())
         raise InputError(f"{path}: not a readable v4-v7 MAT-file ({reason}); save it with save('-v7', ...)") from None
+    return _with_logicals(path, data)
+
+
+def _with_logicals(path: Path, data: dict) -> dict:
+    """The variables with MATLAB's logicals as bool arrays (variables and a
+    struct's fields), where scipy reads them as uint8 (found by review: a
+    logical dt of true was read as 1 s). They are found by a second read in
+    MATLAB's classes (``mat_dtype``), which is not the read itself since it
+    drops the imaginary part of complex values."""
+    from scipy.io import loadmat
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (the complex values it drops, warned of)
+            classes = loadmat(path, squeeze_me=False, chars_as_strings=True, mat_dtype=True)
+    except Exception:  # (what the first read took, this one need not: nothing is changed)
+        return data
+    for key, value in classes.items():
+        if not isinstance(value, np.ndarray) or not isinstance(data.get(key), np.ndarray):
+            continue
+        if value.dtype.kind == "b":
+            data[key] = value
+        elif value.dtype.names and value.size == 1 and data[key].dtype.names == value.dtype.names:
+            record, read = value.reshape(-1)[0], data[key].reshape(-1)[0]
+            for name in value.dtype.names:
+                if isinstance(record[name], np.ndarray) and record[name].dtype.kind == "b":
+                    read[name] = record[name]
+    return data
 
 
 def _load_mat(path: Path, data: dict | None = None) -> Controller:
