@@ -78,7 +78,9 @@ def footnote(text: str | None) -> Iterator[None]:
 
 def save(figure: Figure, path_stem: str | Path) -> tuple[Path, Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically (``steady``
-    rounds the figure's data and fixes its limits first, in place); return their paths."""
+    rounds the figure's data and fixes its limits first, in place); return their paths.
+    The PDF keeps the layout the PNG's drawing found (the figure's layout engine is
+    left off after it: laid out again, a many-axes figure took 40 % longer)."""
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")
@@ -92,6 +94,7 @@ def save(figure: Figure, path_stem: str | Path) -> tuple[Path, Path]:
     steady(figure)
     with _style():
         figure.savefig(png, dpi=DPI, metadata=PNG_METADATA)
+        figure.set_layout_engine("none")
         figure.savefig(pdf, dpi=DPI, metadata=PDF_METADATA)
     return png, pdf
 
