@@ -558,3 +558,79 @@ def test_a_mode_above_the_band_is_named_by_its_mass_line(tmp_path):
     fitted, sigma = result["parameters"]["frequency_hz"], result["uncertainties"]["frequency_hz"]
     assert abs(fitted - 30.0) <= 3 * sigma and sigma < 0.1 * fitted, (fitted, sigma)
     assert result["gap_after"] < 0.3 <= result["gap_before"]
+
+
+@pytest.mark.slow
+def test_outputs_made_in_the_worker_are_those_made_here(tmp_path):
+    """With a worker process, the FRF figures are drawn partly there and the model folder
+    derived there: every file is byte for byte that of a run without workers, the command
+    line's footnote on the figures included, and the footnote does change them."""
+    from bact_symbolic.analysis.plots import footnote
+
+    paper = bact_symbolic.load_model().parameters.scalars()
+    rng = np.random.default_rng(11)
+    data = write_dataset(tmp_path / "delay", make_truth("time_delay", paper, rng), rng, points=40)
+    with footnote("made with --set C_Malpha=1.3"):
+        run(data, out=tmp_path / "here", workers=0)
+        result = run(data, out=tmp_path / "there", workers=1)
+    run(data, out=tmp_path / "plain", workers=1)
+    assert [e.candidate.key for e in result.final.effects] == ["time_delay"]
+    here = sorted(p.relative_to(tmp_path / "here") for p in (tmp_path / "here").rglob("*") if p.is_file())
+    assert here == sorted(p.relative_to(tmp_path / "there") for p in (tmp_path / "there").rglob("*") if p.is_file())
+    assert len([p for p in here if p.name.startswith("frf_")]) == 6  # three conditions, PNG and PDF
+    assert Path("model/bact_sensitivity.py") in here  # (the whole folder: the fits' models have no such module)
+    for name in here:
+        a, b = (tmp_path / "here" / name).read_bytes(), (tmp_path / "there" / name).read_bytes()
+        if name.name == "result.json":  # (its times differ)
+            a, b = (_timeless(json.loads(x)) for x in (a, b))
+        assert a == b, name
+    for name in (p for p in here if p.suffix == ".png"):
+        assert (tmp_path / "there" / name).read_bytes() != (tmp_path / "plain" / name).read_bytes(), name
+
+
+def test_a_dead_worker_leaves_the_derivations_and_figures_to_this_process(tmp_path):
+    """A pool whose worker died refuses all further work (``BrokenProcessPool`` on submit):
+    the fits' derivations, the output's model folder and the FRF figures are then made
+    here (found by review: the folder's and the figures' submits raised), the figures
+    byte for byte those a working worker draws."""
+    import os
+    from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
+
+    from bact_symbolic.discrepancy import report
+    from bact_symbolic.discrepancy.effects import REGISTRY
+    from bact_symbolic.discrepancy.workflow import derive_model
+    from bact_symbolic.model_folder import LINEAR_MODULE, MANIFEST_NAME
+
+    base = bact_symbolic.load_model()
+    delay = frozenset({REGISTRY["time_delay"].augmentation})
+    f = np.linspace(1.0, 10.0, 30)
+    panel = report.FrfPanel(0, 0, "TE → TEI", "g/deg", f, 1 / f, -f, f, 1 / f, -f, 1.1 / f, -1.1 * f)
+    figures = [
+        report.FrfFigure(tmp_path / f"{name}-{k}", 2, 1, (panel,), ("measured", "paper's model", "x"), "t", None)
+        for name in ("dead", "alive")
+        for k in range(3)
+    ]
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        with pytest.raises(BrokenExecutor):
+            pool.submit(os._exit, 1).result()
+        factory = fit.ModelFactory(base, derive_model, pool)
+        factory.prefetch(delay)
+        assert set(factory.derived(delay).files) == {LINEAR_MODULE}  # (the fits' derivation: its module alone)
+        factory.prefetch_folder(delay)
+        assert {LINEAR_MODULE, MANIFEST_NAME} <= set(factory.folder(delay).files)
+        dead, rest = report._draw_shared(figures[:3], pool, lambda: ["meanwhile"])
+    assert rest == ["meanwhile"] and [paths[0].name for paths in dead] == [f"dead-{k}.png" for k in range(3)]
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        alive, _ = report._draw_shared(figures[3:], pool, list)
+    for here, there in zip(dead, alive, strict=True):
+        for a, b in zip(here, there, strict=True):
+            assert a.read_bytes() == b.read_bytes()
+
+
+def _timeless(data):
+    """JSON data without its "seconds" keys, at any depth."""
+    if isinstance(data, dict):
+        return {k: _timeless(v) for k, v in data.items() if k != "seconds"}
+    if isinstance(data, list):
+        return [_timeless(v) for v in data]
+    return data

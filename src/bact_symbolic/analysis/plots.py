@@ -76,6 +76,11 @@ def footnote(text: str | None) -> Iterator[None]:
         _FOOTNOTE.pop()
 
 
+def current_footnote() -> str | None:
+    """The footnote ``save`` adds now (``footnote``): to hand to a process that draws a figure."""
+    return _FOOTNOTE[-1]
+
+
 def save(figure: Figure, path_stem: str | Path) -> tuple[Path, Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf`` deterministically (``steady``
     rounds the figure's data and fixes its limits first, in place); return their paths.

@@ -17,6 +17,7 @@ least squares from the candidates' starting points.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import time
@@ -166,8 +167,9 @@ class Fit:
 
 @dataclass(frozen=True)
 class DerivedModel:
-    """A model folder's files (name → text) derived for a set of augmentations,
-    and the neutral values of the parameters the augmentations add."""
+    """A model folder's files (name → text; the linear module alone where
+    derived for the fits) derived for a set of augmentations, and the neutral
+    values of the parameters the augmentations add."""
 
     files: dict[str, str]
     neutral: dict[str, float]
@@ -407,9 +409,11 @@ def covariance(jacobian: np.ndarray, chi_square: float, n: int) -> tuple[np.ndar
 class ModelFactory:
     """Numeric models of the base model's family, one per set of augmentations,
     each derived and generated once. ``derive`` (a picklable function of the
-    base system file's text and the augmentations returning a
-    ``DerivedModel``) runs in ``executor``'s worker processes when one is
-    given, so derivations overlap the fits.
+    base system file's text, the augmentations and whether to render the
+    whole model folder, returning a ``DerivedModel``) runs in ``executor``'s
+    worker processes when one is given, so derivations overlap the fits.
+    The fits' models are their linear modules alone; ``folder`` gives a
+    whole model folder.
 
     The fits share models: ``plan`` takes the catalog's augmentations; every
     fit needing an exactly neutral one (``Augmentation.exact_neutral``) runs
@@ -421,7 +425,7 @@ class ModelFactory:
     def __init__(
         self,
         base: Model,
-        derive: Callable[[str, tuple[Augmentation, ...]], DerivedModel],
+        derive: Callable[[str, tuple[Augmentation, ...], bool], DerivedModel],
         executor: Executor | None = None,
     ):
         self.base = base
@@ -430,6 +434,7 @@ class ModelFactory:
         self.system_text = base.system_file.read_text(encoding="utf-8")
         self.pending: dict[frozenset[Augmentation], Future | DerivedModel] = {}
         self.results: dict[frozenset[Augmentation], DerivedModel] = {}
+        self.folders: dict[frozenset[Augmentation], Future | DerivedModel] = {}
         self.sources: dict[frozenset[Augmentation], ModelSource] = {}
         self.shared: frozenset[Augmentation] = frozenset()
 
@@ -460,9 +465,10 @@ class ModelFactory:
         if not names or names in self.results or names in self.pending:
             return
         if self.executor is None:
-            self.pending[names] = self.derive(self.system_text, self._ordered(names))
-        else:
-            self.pending[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names))
+            self.pending[names] = self.derive(self.system_text, self._ordered(names), False)
+            return
+        with contextlib.suppress(BrokenExecutor):  # (a worker died earlier: ``derived`` derives it here)
+            self.pending[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names), False)
 
     def ready(self, names: frozenset[Augmentation]) -> bool:
         """Whether ``source(names)`` would return without waiting."""
@@ -475,12 +481,35 @@ class ModelFactory:
             self.prefetch(names)
             pending = self.pending.get(names)
             if pending is None:  # the base model itself
-                pending = self.derive(self.system_text, self._ordered(names))
+                pending = self.derive(self.system_text, self._ordered(names), False)
             try:
                 self.results[names] = pending.result() if isinstance(pending, Future) else pending
             except BrokenExecutor:  # a worker died: derive here instead
-                self.results[names] = self.derive(self.system_text, self._ordered(names))
+                self.results[names] = self.derive(self.system_text, self._ordered(names), False)
         return self.results[names]
+
+    def prefetch_folder(self, names: frozenset[Augmentation]) -> None:
+        """Start deriving the whole model folder (``folder``) in a worker, where there is one."""
+        if names in self.folders or self.executor is None:
+            return
+        with contextlib.suppress(BrokenExecutor):  # (a worker died earlier: ``folder`` derives it here)
+            self.folders[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names), True)
+
+    def folder(self, names: frozenset[Augmentation]) -> DerivedModel:
+        """The whole model folder of the base system with these augmentations
+        (none: the base's own), derived in a worker where there is one (its
+        caches warm)."""
+        self.prefetch_folder(names)
+        found = self.folders.get(names)
+        if isinstance(found, Future):
+            try:
+                found = found.result()
+            except BrokenExecutor:  # a worker died: derive here instead
+                found = None
+        if found is None:
+            found = self.derive(self.system_text, self._ordered(names), True)
+        self.folders[names] = found
+        return found
 
     def source(self, candidates: Sequence[Candidate]) -> ModelSource:
         """The model to fit ``candidates`` on: the base's module, or the one

@@ -4,14 +4,19 @@ and channel, and a short markdown summary."""
 
 from __future__ import annotations
 
+import collections
 import math
 import textwrap
+import threading
+from collections.abc import Callable
+from concurrent.futures import BrokenExecutor, Executor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bact_symbolic.analysis.plots import _style, save
+from bact_symbolic.analysis.plots import _style, current_footnote, footnote, save
 from bact_symbolic.analysis.signals import per_degree
 from bact_symbolic.discrepancy.effects import value_with_sigma
 from bact_symbolic.discrepancy.predict import Predictor, static_deflections_deg
@@ -37,65 +42,130 @@ def baseline_label(model: Model) -> str:
     return "paper's model" if is_paper_model(model) else "starting model"
 
 
-def frf_overlays(result: Result, folder: Path) -> list[Path]:
+@dataclass(frozen=True)
+class FrfPanel:
+    """One channel's pair of axes in an FRF figure: its grid cell (magnitude
+    row, column), title and unit, the measured points and the two models'
+    curves (Hz; per degree; phases in deg, each on the branch it is drawn on)."""
+
+    row: int
+    col: int
+    title: str
+    unit: str
+    frequency_hz: np.ndarray
+    magnitude: np.ndarray
+    phase_deg: np.ndarray
+    curve_hz: np.ndarray
+    base_magnitude: np.ndarray
+    base_phase_deg: np.ndarray
+    augmented_magnitude: np.ndarray
+    augmented_phase_deg: np.ndarray
+
+
+@dataclass(frozen=True)
+class FrfFigure:
+    """One condition's FRF figure as plain data (``draw_frf`` draws it, in a
+    worker process where there is one): where to save it, its grid of
+    rows × columns, panels, legend labels (measured, baseline, augmented),
+    title and the command line's footnote (``plots.footnote``)."""
+
+    stem: Path
+    rows: int
+    cols: int
+    panels: tuple[FrfPanel, ...]
+    labels: tuple[str, str, str]
+    title: str
+    footnote: str | None
+
+
+def frf_figures(result: Result, folder: Path) -> list[FrfFigure]:
     """One figure per condition: magnitude and phase of every channel."""
     dataset = result.dataset
-    written = []
     conditions = sorted({(c.q_psf, c.velocity_fps) for c in dataset.channels})
     model = result.baseline.model
     start = baseline_label(model)
     label = result.final.key if result.selected else start
     words = model.surface_abbreviations
+    figures = []
     for q, velocity in conditions:
-        members = [i for i, c in enumerate(dataset.channels) if (c.q_psf, c.velocity_fps) == (q, velocity)]
-        inputs = sorted({dataset.channels[i].input for i in members}, key=model.surface_names.index)
-        outputs = sorted({dataset.channels[i].output for i in members})
-        with _style():
-            figure, axes = _figure(2 * len(outputs), len(inputs), 3.4 * len(inputs), 1.6 * 2 * len(outputs))
-            legend = None  # the first axes with data: a grid cell without a channel has nothing to label
-            used = set()
-            for i in members:
-                c = dataset.channels[i]
-                row, col = 2 * outputs.index(c.output), inputs.index(c.input)
-                used.add((row, col))
-                magnitude, phase = axes[row, col], axes[row + 1, col]
-                legend = legend or magnitude
-                # the models as curves, on the measured frequencies and a fine grid between them (found by
-                # review: drawn on a 0.5 Hz grid alone, a curve dipped between two peaks where the model does not)
-                f = _curve_grid(c.frequency_hz)
-                base_curve = _curve(result.baseline.model, c, f)
-                augmented_curve = _curve(result.final.model, c, f)
-                magnitude.semilogy(c.frequency_hz, c.magnitude, ".", ms=2, color="0.4", label="measured")
-                magnitude.semilogy(f, np.abs(base_curve), "-", lw=1, color="tab:blue", label=start)
-                magnitude.semilogy(f, np.abs(augmented_curve), "--", lw=1, color="tab:red", label=label)
-                # every curve on the paper model's branch (noise-free, from the principal value at the
-                # first frequency): the data unwrapped from a first point near ±180 deg moved a panel a turn
-                base_phase = np.degrees(np.unwrap(np.angle(base_curve)))
-                measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
-                measured_phase = _beside(measured_phase, np.interp(c.frequency_hz, f, base_phase))
-                phase.plot(c.frequency_hz, measured_phase, ".", ms=2, color="0.4")
-                phase.plot(f, base_phase, "-", lw=1, color="tab:blue")
-                augmented_phase = np.degrees(np.unwrap(np.angle(augmented_curve)))
-                augmented_phase = _beside(augmented_phase, np.interp(f, c.frequency_hz, measured_phase))
-                phase.plot(f, augmented_phase, "--", lw=1, color="tab:red")
-                unit = per_degree(model.output_units[c.output])[0]
-                magnitude.set_title(f"{words[c.input]} → {model.short_name(c.output)}", fontsize=8)
-                magnitude.set_ylabel(f"|G| ({unit})")
-                phase.set_ylabel("phase (deg)")
-                phase.set_xlabel("frequency (Hz)")
-            for row in range(0, 2 * len(outputs), 2):  # (found by review: an empty pair of axes, 0-1 ticks)
-                for col in range(len(inputs)):
-                    if (row, col) not in used:
-                        axes[row, col].set_visible(False)
-                        axes[row + 1, col].set_visible(False)
-            # below the grid, not inside one small axes: a long effect label would squeeze the layout to nothing;
-            # one column of labels where the figure is one column wide (found by review: cut at the right)
-            handles, labels = legend.get_legend_handles_labels()
-            labels = [textwrap.fill(text, 50) for text in labels]
-            figure.legend(handles, labels, loc="outside lower center", ncols=min(3, len(inputs)))
-            figure.suptitle(f"{dataset.name}: {q:g} psf, {velocity:g} fps")
-            written += save(figure, folder / f"frf_{q:g}psf_{velocity:g}fps")
-    return written
+        members = [c for c in dataset.channels if (c.q_psf, c.velocity_fps) == (q, velocity)]
+        inputs = sorted({c.input for c in members}, key=model.surface_names.index)
+        outputs = sorted({c.output for c in members})
+        panels = []
+        for c in members:
+            # the models as curves, on the measured frequencies and a fine grid between them (found by
+            # review: drawn on a 0.5 Hz grid alone, a curve dipped between two peaks where the model does not)
+            f = _curve_grid(c.frequency_hz)
+            base_curve = _curve(result.baseline.model, c, f)
+            augmented_curve = _curve(result.final.model, c, f)
+            # every curve on the paper model's branch (noise-free, from the principal value at the
+            # first frequency): the data unwrapped from a first point near ±180 deg moved a panel a turn
+            base_phase = np.degrees(np.unwrap(np.angle(base_curve)))
+            measured_phase = np.degrees(np.unwrap(np.radians(c.phase_deg)))
+            measured_phase = _beside(measured_phase, np.interp(c.frequency_hz, f, base_phase))
+            augmented_phase = np.degrees(np.unwrap(np.angle(augmented_curve)))
+            augmented_phase = _beside(augmented_phase, np.interp(f, c.frequency_hz, measured_phase))
+            panels.append(
+                FrfPanel(
+                    row=2 * outputs.index(c.output),
+                    col=inputs.index(c.input),
+                    title=f"{words[c.input]} → {model.short_name(c.output)}",
+                    unit=per_degree(model.output_units[c.output])[0],
+                    frequency_hz=c.frequency_hz,
+                    magnitude=c.magnitude,
+                    phase_deg=measured_phase,
+                    curve_hz=f,
+                    base_magnitude=np.abs(base_curve),
+                    base_phase_deg=base_phase,
+                    augmented_magnitude=np.abs(augmented_curve),
+                    augmented_phase_deg=augmented_phase,
+                )
+            )
+        figures.append(
+            FrfFigure(
+                stem=folder / f"frf_{q:g}psf_{velocity:g}fps",
+                rows=2 * len(outputs),
+                cols=len(inputs),
+                panels=tuple(panels),
+                labels=("measured", start, label),
+                title=f"{dataset.name}: {q:g} psf, {velocity:g} fps",
+                footnote=current_footnote(),
+            )
+        )
+    return figures
+
+
+def draw_frf(spec: FrfFigure) -> tuple[Path, Path]:
+    """Draw and save an FRF figure (``plots.save``): its PNG and PDF paths."""
+    with footnote(spec.footnote), _style():
+        figure, axes = _figure(spec.rows, spec.cols, 3.4 * spec.cols, 1.6 * spec.rows)
+        measured, start, label = spec.labels
+        for p in spec.panels:
+            magnitude, phase = axes[p.row, p.col], axes[p.row + 1, p.col]
+            magnitude.semilogy(p.frequency_hz, p.magnitude, ".", ms=2, color="0.4", label=measured)
+            magnitude.semilogy(p.curve_hz, p.base_magnitude, "-", lw=1, color="tab:blue", label=start)
+            magnitude.semilogy(p.curve_hz, p.augmented_magnitude, "--", lw=1, color="tab:red", label=label)
+            phase.plot(p.frequency_hz, p.phase_deg, ".", ms=2, color="0.4")
+            phase.plot(p.curve_hz, p.base_phase_deg, "-", lw=1, color="tab:blue")
+            phase.plot(p.curve_hz, p.augmented_phase_deg, "--", lw=1, color="tab:red")
+            magnitude.set_title(p.title, fontsize=8)
+            magnitude.set_ylabel(f"|G| ({p.unit})")
+            phase.set_ylabel("phase (deg)")
+            phase.set_xlabel("frequency (Hz)")
+        used = {(p.row, p.col) for p in spec.panels}
+        for row in range(0, spec.rows, 2):  # (found by review: an empty pair of axes, 0-1 ticks)
+            for col in range(spec.cols):
+                if (row, col) not in used:
+                    axes[row, col].set_visible(False)
+                    axes[row + 1, col].set_visible(False)
+        # below the grid, not inside one small axes: a long effect label would squeeze the layout to nothing;
+        # one column of labels where the figure is one column wide (found by review: cut at the right)
+        first = spec.panels[0]  # (the first axes with data: a grid cell without a channel has nothing to label)
+        handles, labels = axes[first.row, first.col].get_legend_handles_labels()
+        labels = [textwrap.fill(text, 50) for text in labels]
+        figure.legend(handles, labels, loc="outside lower center", ncols=min(3, spec.cols))
+        figure.suptitle(spec.title)
+        return save(figure, spec.stem)
 
 
 #: Points of a model's curve in an FRF figure, evenly spaced over the channel's range (besides its own).
@@ -259,14 +329,70 @@ def summary(result: Result, files: bool = True) -> str:
     return "\n".join([*lines, ""])
 
 
-def write(result: Result, out: Path, predictor: Predictor) -> list[Path]:
-    written: list[Path] = []
-    if result.dataset.channels:
-        written += frf_overlays(result, out)
-        written += residual_map(result, out)
-    if result.dataset.static is not None:
-        written += static_plot(result, predictor, out)
+def write(result: Result, out: Path, predictor: Predictor, executor: Executor | None = None) -> list[Path]:
+    """The figures and ``summary.md`` into folder ``out``. The FRF figures
+    (about 2 s each, of 16 axes) are shared with ``executor``'s worker, if
+    given (``_draw_shared``), while this process draws the others."""
+
+    def others() -> list[Path]:
+        paths = residual_map(result, out) if result.dataset.channels else []
+        if result.dataset.static is not None:
+            paths += static_plot(result, predictor, out)
+        return paths
+
+    figures = frf_figures(result, out) if result.dataset.channels else []
+    drawn, rest = _draw_shared(figures, executor, others)
+    written = [path for paths in drawn for path in paths] + rest
     path = out / "summary.md"
     path.write_text(summary(result), encoding="utf-8")
     written.append(path)
     return written
+
+
+def _draw_shared(figures: list[FrfFigure], executor: Executor | None, meanwhile: Callable[[], list[Path]]):
+    """Each figure's paths (in order), and what ``meanwhile()`` returns: a
+    thread hands the worker one figure at a time from the first, while this
+    process runs ``meanwhile`` and then draws from the last (a worker is
+    handed one at a time since a process pool takes queued work as started:
+    three handed at once left it two and this process one). Where the pool
+    is broken (a worker died), this process draws the rest."""
+    left = collections.deque(range(len(figures)))
+    lock = threading.Lock()
+    drawn: dict[int, tuple[Path, Path]] = {}
+    failed: list[BaseException] = []
+
+    def take(first: bool) -> int | None:
+        with lock:
+            return (left.popleft() if first else left.pop()) if left else None
+
+    def feed() -> None:
+        while (k := take(first=True)) is not None:
+            try:
+                drawn[k] = executor.submit(draw_frf, figures[k]).result()
+            except BrokenExecutor:
+                with lock:
+                    left.appendleft(k)
+                return
+            except BaseException as error:  # raised in this process below, as a figure drawn here would
+                failed.append(error)
+                return
+
+    feeder = threading.Thread(target=feed) if executor is not None and figures else None
+    if feeder is not None:
+        feeder.start()
+    try:
+        rest = meanwhile()
+        while (k := take(first=False)) is not None:
+            drawn[k] = draw_frf(figures[k])
+    except BaseException:
+        with lock:
+            left.clear()  # (the thread stops after the figure the worker draws)
+        raise
+    finally:
+        if feeder is not None:
+            feeder.join()
+    if failed:
+        raise failed[0]
+    while (k := take(first=False)) is not None:  # (given back by a broken pool)
+        drawn[k] = draw_frf(figures[k])
+    return [drawn[k] for k in range(len(figures))], rest

@@ -54,17 +54,21 @@ def correlation_margin(n: int) -> float:
     return max(0.1, 5.0 * math.sqrt(0.30 / max(n, 1)))
 
 
-def derive_model(system_text: str, augmentations: tuple[Augmentation, ...]) -> DerivedModel:
+def derive_model(system_text: str, augmentations: tuple[Augmentation, ...], folder: bool = False) -> DerivedModel:
     """Derive the base system with the augmentations symbolically and render
-    its model folder (runs in a worker process)."""
+    its linear module, what the fits evaluate, or with ``folder`` its whole
+    model folder, as the output's ``model/`` (runs in a worker process; the
+    folder's sensitivity module is half of the time)."""
     from bact_symbolic.derivation import augmentations as derivation_augmentations
     from bact_symbolic.derivation import bact, generate, system
+    from bact_symbolic.model_folder import LINEAR_MODULE
 
     base = system.parse_system(system_text, "the model's system file")
     specs = tuple(derivation_augmentations.spec(a.id, **dict(a.options)) for a in augmentations)
     d = bact.derive(base, augmentations=specs, nonlinear=False)
     neutral = derivation_augmentations.neutral_values(d.declarations.augmentations, d.system)
-    return DerivedModel(generate.render_model_folder(d), neutral)
+    files = generate.render_model_folder(d) if folder else {LINEAR_MODULE: generate.render_linear(d)}
+    return DerivedModel(files, neutral)
 
 
 def is_paper_model(model: Model) -> bool:
@@ -380,10 +384,11 @@ def run(
     this model); write into the folder ``out``
     only if given (``bact discrepancy --out`` gives a temporary folder that
     ``bact_symbolic.output`` checks first and puts in place at the end).
-    ``workers`` processes derive the augmented models while fits run (0:
-    derive in this process; one, the default, derives them one after the
-    other with its caches warm and leaves the other core of a two-core
-    machine to the fits: measured faster than two); ``mapper`` runs the fit
+    ``workers`` processes derive the augmented models while fits run, and
+    with ``out`` the model folder and a share of the FRF figures (0: all in
+    this process; one, the default, derives them one after the other with
+    its caches warm and leaves the other core of a two-core machine to the
+    fits: measured faster than two); ``mapper`` runs the fit
     tasks of a round (``map(fit_task, tasks)``-like, e.g. a Dask client's;
     default: in this process). ``progress(message, total=None)`` is told of
     each fit and of the number of fits planned so far."""
@@ -524,12 +529,15 @@ class _Selection:
         if patterns[0] is not None:  # start a mode where the current misfit is
             scope = replace(scope, hints=replace(scope.hints, mode_frequency_hz=patterns[0].frequency_hz))
         held = current.n_parameters
-        plans = [(m, self._starts(m, scope, known or {}, warm or {}), held) for m in viable]
+        plans = [(m, functools.partial(self._starts, m, scope, known or {}, warm or {}), held) for m in viable]
         fits = [f for f in _fit_round(self.fitter, plans, self.say) if f.informed]  # the candidates tried
         trials = self._judge(current, fits, patterns, len(fits))
         if held:
             promising = [k for k, t in enumerate(trials) if t.evidence + t.fit.freed_gain > 0]
-            plans = [(list(trials[k].fit.candidates), [self._values(trials[k].fit)], 0) for k in promising]
+            plans = [
+                (list(trials[k].fit.candidates), functools.partial(list, [self._values(trials[k].fit)]), 0)
+                for k in promising
+            ]
             joint = self._judge(current, _fit_round(self.fitter, plans, self.say), patterns, len(fits))
             for k, trial in zip(promising, joint, strict=True):
                 trials[k] = trial
@@ -618,9 +626,12 @@ def _gap_rise(before: float, after: float, gap: str = "the total gap") -> str:
 
 
 def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
-    """Fit each plan (candidates, starts, number of leading parameters held)
-    as independent tasks: those whose model is ready first, the others as
-    their derivations finish."""
+    """Fit each plan (candidates, a function giving the starts, number of
+    leading parameters held) as independent tasks: those whose model is
+    ready first, the others as their derivations finish. The starts are
+    asked for only then, since a start may need the derived model (its
+    values of the augmentation's parameters): asked for while planning, the
+    fits on the base model waited for every derivation."""
     factory = fitter.factory
     for names in {factory.key(members) for members, _, _ in plans}:
         factory.prefetch(names)
@@ -636,7 +647,7 @@ def _fit_round(fitter: Fitter, plans, say) -> list[Fit]:
         for i in ready:
             members, starts, held = plans[i]
             say("fitting " + " + ".join(c.key for c in members))
-            tasks.append(fitter.task(members, starts, held))
+            tasks.append(fitter.task(members, starts(), held))
         fits.update(zip(ready, fitter.fit_many(tasks), strict=True))
     return [fits[i] for i in range(len(plans))]
 
@@ -650,7 +661,10 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
 
     out.mkdir(parents=True, exist_ok=True)
     final = result.final
-    derived = factory.derived(factory.needs(final.candidates))  # exactly the effects named
+    named = factory.needs(final.candidates)  # exactly the effects named
+    factory.prefetch_folder(named)  # (derived in a worker while this process draws the figures)
+    figures = report.write(result, out, predictor, factory.executor)
+    derived = factory.folder(named)
     source = f"fitted by bact discrepancy to {result.dataset.name}"
     fitted_model = factory.model(factory.source(final.candidates))
     fitted = set()
@@ -683,7 +697,7 @@ def write_outputs(result: Result, out: Path, factory: ModelFactory, predictor: P
     for name, text in files.items():
         (folder / name).write_text(text, encoding="utf-8")
         written.append(folder / name)
-    written += report.write(result, out, predictor)
+    written += figures
     (out / "result.json").write_text(json.dumps(jsonable(result.to_json()), indent=2) + "\n", encoding="utf-8")
     written.append(out / "result.json")
     return written

@@ -220,7 +220,7 @@ def _format_arguments() -> list[str]:
 def format_python(source: str, filename: str) -> str:
     """Format generated Python with the pinned ruff (isolated from any config)."""
     command = [*ruff_command(), *_format_arguments(), f"--stdin-filename={filename}", "-"]
-    result = subprocess.run(command, input=source, capture_output=True, text=True, check=False)
+    result = subprocess.run(command, input=source, capture_output=True, text=True, encoding="utf-8", check=False)
     if result.returncode != 0:
         raise CodegenError(f"ruff could not format {filename}: {result.stderr.strip()}")
     return result.stdout
