@@ -217,8 +217,16 @@ def residual_map(result: Result, folder: Path) -> list[Path]:
                 zip(channels, fit.residuals.frf_magnitude, fit.residuals.frf_phase, strict=True)
             ):
                 values[k, np.searchsorted(grid, c.frequency_hz)] = np.sqrt((zm**2 + zp**2) / 2)
+            # (rasterized in the PDF: thousands of cells as vectors took 1.5 s and 0.5 MB, as an image 0.3 s)
             image = ax.pcolormesh(
-                grid, np.arange(len(channels)), values, shading="nearest", vmin=0, vmax=6, cmap="magma_r"
+                grid,
+                np.arange(len(channels)),
+                values,
+                shading="nearest",
+                vmin=0,
+                vmax=6,
+                cmap="magma_r",
+                rasterized=True,
             )
             ax.set_xscale("log")
             ax.set_yticks(range(len(channels)), labels if ax is axes[0, 0] else [""] * len(channels), fontsize=6)
