@@ -83,6 +83,23 @@ def test_effectiveness_factor_scales_the_derivative(base):
     assert_same(response(model), Truth(p).frf(*CONDITION, FREQUENCIES_HZ), 1e-10)
 
 
+def test_sensor_gain_scales_its_own_accelerometer(base):
+    """Neutral gains give the paper's model; κ on TEI and LEO scales those two
+    readings alone, against the hand model with the same gains (the pitch and
+    plunge outputs, which are no accelerometer's, unchanged)."""
+    model = augmented(spec("sensor_gain"))
+    assert {f"gain_{s}" for s in SENSORS} <= set(model.parameter_names)
+    assert_same(response(model), response(base), 1e-12)
+    gains = {"tei": 0.8635, "leo": 1.12}
+    scaled = model.with_parameters(**{f"gain_{s}": g for s, g in gains.items()})
+    assert_same(response(scaled), Truth(base.parameters.scalars(), gains=gains).frf(*CONDITION, FREQUENCIES_HZ), 1e-10)
+    ours, paper = scaled.matrices(*CONDITION), base.matrices(*CONDITION)
+    for output in ("pitch", "plunge"):
+        k = ours.outputs.index(output)
+        np.testing.assert_array_equal(ours.C[k], paper.C[k])
+        np.testing.assert_array_equal(ours.D[k], paper.D[k])
+
+
 @pytest.mark.parametrize("delay_s", [0.002, 0.006])
 def test_delay_is_the_pade_approximant(base, delay_s):
     """[2/2] Padé: (1 − sτ/2 + (sτ)²/12)/(1 + sτ/2 + (sτ)²/12), written by hand;
