@@ -578,6 +578,7 @@ def test_outputs_made_in_the_worker_are_those_made_here(tmp_path):
     here = sorted(p.relative_to(tmp_path / "here") for p in (tmp_path / "here").rglob("*") if p.is_file())
     assert here == sorted(p.relative_to(tmp_path / "there") for p in (tmp_path / "there").rglob("*") if p.is_file())
     assert len([p for p in here if p.name.startswith("frf_")]) == 6  # three conditions, PNG and PDF
+    assert not [p for p in here if p.suffix == ".taken"]  # (the markers of who draws which figure, removed)
     assert Path("model/bact_sensitivity.py") in here  # (the whole folder: the fits' models have no such module)
     for name in here:
         a, b = (tmp_path / "here" / name).read_bytes(), (tmp_path / "there" / name).read_bytes()

@@ -4,12 +4,11 @@ and channel, and a short markdown summary."""
 
 from __future__ import annotations
 
-import collections
 import math
+import os
 import textwrap
-import threading
 from collections.abc import Callable
-from concurrent.futures import BrokenExecutor, Executor
+from concurrent.futures import BrokenExecutor, Executor, Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -357,50 +356,55 @@ def write(result: Result, out: Path, predictor: Predictor, executor: Executor | 
     return written
 
 
-def _draw_shared(figures: list[FrfFigure], executor: Executor | None, meanwhile: Callable[[], list[Path]]):
-    """Each figure's paths (in order), and what ``meanwhile()`` returns: a
-    thread hands the worker one figure at a time from the first, while this
-    process runs ``meanwhile`` and then draws from the last (a worker is
-    handed one at a time since a process pool takes queued work as started:
-    three handed at once left it two and this process one). Where the pool
-    is broken (a worker died), this process draws the rest."""
-    left = collections.deque(range(len(figures)))
-    lock = threading.Lock()
+def _draw_shared(
+    figures: list[FrfFigure], executor: Executor | None, meanwhile: Callable[[], list[Path]]
+) -> tuple[list[tuple[Path, Path]], list[Path]]:
+    """Each figure's paths (in order), and what ``meanwhile()`` returns. Every
+    figure is handed to the worker, which draws from the first, while this
+    process runs ``meanwhile`` and then draws from the last; whoever starts
+    a figure first takes it (``_take``), and the other skips it. (A pool
+    cannot take back work it has queued; a second thread to hand it over one
+    at a time forked the worker at a submit while this one drew, and the
+    worker deadlocked on a lock held here.) What a dead worker had taken is
+    drawn here. On an error the worker is stopped (``workers.worker_pool``)
+    before the output folder is given up."""
+    futures: list[Future] = []
+    for spec in figures if executor is not None else ():
+        try:
+            futures.append(executor.submit(draw_untaken, spec))
+        except BrokenExecutor:  # (a worker died earlier)
+            break
+    rest = meanwhile()
     drawn: dict[int, tuple[Path, Path]] = {}
-    failed: list[BaseException] = []
-
-    def take(first: bool) -> int | None:
-        with lock:
-            return (left.popleft() if first else left.pop()) if left else None
-
-    def feed() -> None:
-        while (k := take(first=True)) is not None:
-            try:
-                drawn[k] = executor.submit(draw_frf, figures[k]).result()
-            except BrokenExecutor:
-                with lock:
-                    left.appendleft(k)
-                return
-            except BaseException as error:  # raised in this process below, as a figure drawn here would
-                failed.append(error)
-                return
-
-    feeder = threading.Thread(target=feed) if executor is not None and figures else None
-    if feeder is not None:
-        feeder.start()
-    try:
-        rest = meanwhile()
-        while (k := take(first=False)) is not None:
+    for k in reversed(range(len(figures))):
+        if _take(figures[k]):
             drawn[k] = draw_frf(figures[k])
-    except BaseException:
-        with lock:
-            left.clear()  # (the thread stops after the figure the worker draws)
-        raise
-    finally:
-        if feeder is not None:
-            feeder.join()
-    if failed:
-        raise failed[0]
-    while (k := take(first=False)) is not None:  # (given back by a broken pool)
-        drawn[k] = draw_frf(figures[k])
+    for k, future in enumerate(futures):  # every one: no task of these may be left to write after this returns
+        try:
+            paths = future.result()
+        except BrokenExecutor:
+            paths = None
+        if k not in drawn:
+            drawn[k] = paths or draw_frf(figures[k])
+    for spec in figures:
+        _taken(spec).unlink(missing_ok=True)
     return [drawn[k] for k in range(len(figures))], rest
+
+
+def draw_untaken(spec: FrfFigure) -> tuple[Path, Path] | None:
+    """``draw_frf`` if no other process has taken the figure (``_take``), else None."""
+    return draw_frf(spec) if _take(spec) else None
+
+
+def _taken(spec: FrfFigure) -> Path:
+    return spec.stem.with_name(spec.stem.name + ".taken")
+
+
+def _take(spec: FrfFigure) -> bool:
+    """Whether this process is the first to take the figure: the exclusive
+    creation of a marker file beside it, atomic across processes."""
+    try:
+        os.close(os.open(_taken(spec), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
