@@ -449,6 +449,68 @@ def test_a_stop_during_the_renames_comes_after_them_and_says_the_output_is_whole
     assert (tmp_path / "model" / "manifest.json").is_file() and entries(tmp_path) == ["model"]
 
 
+class _DroppedInterrupt:
+    """Collected at once, its ``__del__`` sends this process a SIGINT (or ``signum``): the
+    handler raises ``KeyboardInterrupt`` there, where Python drops it (as in a weakref
+    callback while matplotlib draws: found by review, 3 of 50 Ctrl-C's exited 0)."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        self.signum = signum
+
+    def __del__(self):
+        os.kill(os.getpid(), self.signum)
+
+
+def _program(monkeypatch, argv: list[str]) -> int:
+    """``cli.program`` (the ``bact`` program, its signal handlers) run here on ``argv``."""
+    monkeypatch.setattr(sys, "argv", ["bact", *argv])
+    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # (restored after: the program sets its own)
+    try:
+        return cli.program()
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+
+
+@pytest.mark.parametrize("stop", ["SIGINT", "SIGTERM"])
+def test_a_dropped_interrupt_still_stops_the_output(tmp_path, monkeypatch, capsys, stop):
+    """A Ctrl-C (or kill) that Python dropped before the output is put in place: nothing
+    is put in place, exit 130 (143), as for one that is not dropped, and the drop prints
+    no traceback."""
+    from bact_symbolic import output
+
+    modes = output.set_modes
+
+    def dropping(folder):
+        _DroppedInterrupt(getattr(signal, stop))
+        return modes(folder)
+
+    monkeypatch.setattr(output, "set_modes", dropping)
+    what, code = ("interrupted", 130) if stop == "SIGINT" else ("terminated", 143)
+    assert _program(monkeypatch, ["derive", "--out", str(tmp_path / "model")]) == code
+    err = capsys.readouterr().err
+    assert err == f"bact: {what}; nothing written\n"  # (and no traceback of the drop)
+    assert entries(tmp_path) == []
+
+
+def test_a_dropped_interrupt_still_ends_the_program_with_130(monkeypatch, capsys):
+    """A command without an output folder, interrupted where Python dropped it: its work
+    done, the program still says it was interrupted, exit 130; without the drop, 0."""
+    assert _program(monkeypatch, ["flutter", "--velocity-fps", "400"]) == 0
+    capsys.readouterr()
+    parser = cli.build_parser
+
+    def dropping(*args, **kwargs):
+        _DroppedInterrupt()
+        return parser(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "build_parser", dropping)
+    assert _program(monkeypatch, ["flutter", "--velocity-fps", "400"]) == 130
+    err = capsys.readouterr().err
+    assert err == "bact: interrupted\n"
+
+
 def test_a_symbolic_link_as_out_file_is_refused_and_both_stay(tmp_path):
     """``--out FILE`` that is a symbolic link is refused, as a linked folder
     is: the rename would have replaced the link with a regular file, leaving

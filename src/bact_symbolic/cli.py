@@ -54,7 +54,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bact_symbolic import __version__, ranges
-from bact_symbolic.errors import InputError, ModelAnswerError, Terminated, raise_terminated
+from bact_symbolic.errors import (
+    InputError,
+    ModelAnswerError,
+    Terminated,
+    dropped_stop,
+    raise_interrupt,
+    raise_terminated,
+    stop_seen,
+)
 from bact_symbolic.finite import ResultError, require_finite
 from bact_symbolic.jsonable import jsonable
 
@@ -1379,10 +1387,30 @@ def main(argv: Sequence[str] | None = None) -> int:
 def program() -> int:
     """The ``bact`` program (its console script and ``python -m bact_symbolic``):
     ``main`` with SIGTERM raised as ``Terminated``, so that a ``kill`` cleans
-    up as a Ctrl-C does (main thread, where SIGTERM has its default action)."""
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, raise_terminated)
-    return main()
+    up as a Ctrl-C does (main thread, where SIGTERM has its default action),
+    and SIGINT as ``KeyboardInterrupt``; both remembered (``errors.raise_interrupt``):
+    one that Python dropped (in a weakref callback) still ends it, with 130 or 143,
+    and without a traceback."""
+    if threading.current_thread() is threading.main_thread():
+        if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, raise_terminated)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, raise_interrupt)
+        previous = sys.unraisablehook
+
+        def unraisable(info) -> None:  # (a dropped stop: ended below, not printed as a traceback)
+            if not isinstance(info.exc_value, (KeyboardInterrupt, Terminated)):
+                previous(info)
+
+        sys.unraisablehook = unraisable
+    status = main()
+    dropped = dropped_stop()
+    if dropped is not None:
+        stop_seen()
+        interrupted = isinstance(dropped, KeyboardInterrupt)
+        print(f"bact: {'interrupted' if interrupted else 'terminated'}", file=sys.stderr)
+        return 130 if interrupted else 143
+    return status
 
 
 def _refuse_option_before_command(argv: Sequence[str]) -> None:
@@ -1477,6 +1505,7 @@ def _main(argv: list[str]) -> int:
         print(f"bact: error: {_one_line(error)}", file=sys.stderr)
         return 1
     except (KeyboardInterrupt, Terminated) as stop:
+        stop_seen()
         what = "interrupted" if isinstance(stop, KeyboardInterrupt) else "terminated"
         # an argument: the output that was put in place whole before the stop was raised
         written = f"{stop.args[0]} was written whole" if stop.args else "nothing written"

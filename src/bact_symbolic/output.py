@@ -37,7 +37,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from bact_symbolic.errors import InputError, Terminated, raise_terminated
+from bact_symbolic.errors import InputError, Terminated, dropped_stop, raise_interrupt, raise_terminated
 
 #: The file that marks a folder as the output of a command; it holds the command.
 MARKER = ".bact-output"
@@ -517,7 +517,11 @@ def _held_signals(target: Path) -> Iterator[None]:
     as ``KeyboardInterrupt`` or ``Terminated`` with ``target`` as argument (the
     output is in place); where the program had no such handler, it gets the
     signal's own action then. (Blocking the signal would not do: another
-    thread, BLAS's, would take it.)"""
+    thread, BLAS's, would take it.) An interrupt raised before and dropped
+    (``errors.dropped_stop``) stops it before anything is put in place."""
+    dropped = dropped_stop()
+    if dropped is not None:  # (a Ctrl-C or kill raised where Python dropped it: nothing is put in place)
+        raise dropped
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -531,7 +535,7 @@ def _held_signals(target: Path) -> Iterator[None]:
             signal.signal(signum, signal.SIG_DFL if handler is None else handler)
     for signum in dict.fromkeys(received):
         handler = previous[signum]
-        if handler is signal.default_int_handler:
+        if handler in (signal.default_int_handler, raise_interrupt):
             raise KeyboardInterrupt(str(target))
         if handler is raise_terminated:
             raise Terminated(str(target))
