@@ -233,7 +233,7 @@ def _number(value, where: str) -> float:
         if value.dtype.kind == "O":
             raise InputError(f"{where}: must be one number, got a cell array")
         if value.dtype.kind == "b":
-            shown = "true" if value.size == 1 and value.reshape(-1)[0] else "false" if value.size == 1 else _show(value)
+            shown = str(bool(value.reshape(-1)[0])).lower() if value.size == 1 else _show(value)
             raise InputError(f"{where}: must be a number, got the logical {shown}")
         if value.size != 1 or value.dtype.kind not in "iuf":
             raise InputError(f"{where}: must be one number, got {_show(value)}")

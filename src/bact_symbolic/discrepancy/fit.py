@@ -461,14 +461,14 @@ class ModelFactory:
         return tuple(sorted(names, key=lambda a: (a.id, a.options)))
 
     def prefetch(self, names: frozenset[Augmentation]) -> None:
-        """Start deriving a model without waiting for it."""
+        """Start deriving a model without waiting for it (without a worker: derive it now)."""
         if not names or names in self.results or names in self.pending:
             return
-        if self.executor is None:
+        started = self._submit(names, False)
+        if started is not None:
+            self.pending[names] = started
+        elif self.executor is None:
             self.pending[names] = self.derive(self.system_text, self._ordered(names), False)
-            return
-        with contextlib.suppress(BrokenExecutor):  # (a worker died earlier: ``derived`` derives it here)
-            self.pending[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names), False)
 
     def ready(self, names: frozenset[Augmentation]) -> bool:
         """Whether ``source(names)`` would return without waiting."""
@@ -479,37 +479,42 @@ class ModelFactory:
         """The derived model folder of the base system with these augmentations (none: the base's own)."""
         if names not in self.results:
             self.prefetch(names)
-            pending = self.pending.get(names)
-            if pending is None:  # the base model itself
-                pending = self.derive(self.system_text, self._ordered(names), False)
-            try:
-                self.results[names] = pending.result() if isinstance(pending, Future) else pending
-            except BrokenExecutor:  # a worker died: derive here instead
-                self.results[names] = self.derive(self.system_text, self._ordered(names), False)
+            self.results[names] = self._collected(self.pending.get(names), names, False)
         return self.results[names]
 
     def prefetch_folder(self, names: frozenset[Augmentation]) -> None:
         """Start deriving the whole model folder (``folder``) in a worker, where there is one."""
-        if names in self.folders or self.executor is None:
-            return
-        with contextlib.suppress(BrokenExecutor):  # (a worker died earlier: ``folder`` derives it here)
-            self.folders[names] = self.executor.submit(self.derive, self.system_text, self._ordered(names), True)
+        if names not in self.folders:
+            started = self._submit(names, True)
+            if started is not None:
+                self.folders[names] = started
 
     def folder(self, names: frozenset[Augmentation]) -> DerivedModel:
         """The whole model folder of the base system with these augmentations
         (none: the base's own), derived in a worker where there is one (its
         caches warm)."""
         self.prefetch_folder(names)
-        found = self.folders.get(names)
-        if isinstance(found, Future):
+        self.folders[names] = self._collected(self.folders.get(names), names, True)
+        return self.folders[names]
+
+    def _submit(self, names: frozenset[Augmentation], folder: bool) -> Future | None:
+        """The derivation started in a worker; None without one, or where the pool is
+        broken (a worker died earlier: ``_collected`` derives it here)."""
+        if self.executor is None:
+            return None
+        with contextlib.suppress(BrokenExecutor):
+            return self.executor.submit(self.derive, self.system_text, self._ordered(names), folder)
+        return None
+
+    def _collected(self, pending: Future | DerivedModel | None, names, folder: bool) -> DerivedModel:
+        """What the derivation ``pending`` gave: waited for if a worker's, derived here
+        if not started (None) or if its worker died."""
+        if isinstance(pending, Future):
             try:
-                found = found.result()
-            except BrokenExecutor:  # a worker died: derive here instead
-                found = None
-        if found is None:
-            found = self.derive(self.system_text, self._ordered(names), True)
-        self.folders[names] = found
-        return found
+                return pending.result()
+            except BrokenExecutor:
+                pending = None
+        return self.derive(self.system_text, self._ordered(names), folder) if pending is None else pending
 
     def source(self, candidates: Sequence[Candidate]) -> ModelSource:
         """The model to fit ``candidates`` on: the base's module, or the one

@@ -371,7 +371,7 @@ def _draw_shared(
     futures: list[Future] = []
     for spec in figures if executor is not None else ():
         try:
-            futures.append(executor.submit(draw_untaken, spec))
+            futures.append(executor.submit(_draw_untaken, spec))
         except BrokenExecutor:  # (a worker died earlier)
             break
     rest = meanwhile()
@@ -391,7 +391,7 @@ def _draw_shared(
     return [drawn[k] for k in range(len(figures))], rest
 
 
-def draw_untaken(spec: FrfFigure) -> tuple[Path, Path] | None:
+def _draw_untaken(spec: FrfFigure) -> tuple[Path, Path] | None:
     """``draw_frf`` if no other process has taken the figure (``_take``), else None."""
     return draw_frf(spec) if _take(spec) else None
 
