@@ -257,6 +257,46 @@ def test_the_noise_estimate_is_the_noise_the_data_were_made_with(tmp_path, model
     assert residuals.gaps().total < (0.1 if points >= 60 else RESOLVED_GAP), residuals.gaps()
 
 
+def test_the_noise_estimates_own_chance_error_is_in_the_allowance():
+    """By hand: two estimates, of 10 and 5 second differences, serving 2 and 1 of 4 points (the
+    fourth's σ stated): 4·(2²/10 + 1²/5)/4² = 0.15 added to the 2/N of mean z²'s chance variance."""
+    from bact_symbolic.discrepancy.gap import estimate_variance, excess
+
+    assert estimate_variance(np.array([0, 0, 1, -1]), np.array([10, 5])) == pytest.approx(0.15, rel=1e-15)
+    z = np.full(4, 2.0)  # mean z² = 4: 3 − 2·sqrt(2/4 + 0.15) above noise
+    assert excess(z, 0.15) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(0.65)), rel=1e-15)
+    assert excess(z) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(0.5)), rel=1e-15)
+
+
+@pytest.mark.slow
+def test_a_correct_model_shows_no_gap_on_one_short_channel(tmp_path, model):
+    """One channel of 80 frequencies with white noise (tests/synthetic.py's generator, the
+    model hidden none), 60 seeds: the paper's model shows a gap the workflow counts
+    (``RESOLVED_GAP``) on no more than 5 of them (3 do; by simulation of white noise 3.6 % of
+    such channels would, against 0.5 % with σ known: the estimate's error is skewed). With
+    the σ estimated from the same 80 points taken as exact, 8 did (found by review: 6 of 22
+    such datasets gave 'no effect of the catalog explains the gap')."""
+    from synthetic import Truth, write_dataset
+
+    truth = Truth(dict(model.parameters.scalars()), "none")
+    counted = []
+    for seed in range(60):
+        folder = write_dataset(
+            tmp_path / f"d{seed}", truth, np.random.default_rng(seed), q_values=(95.0,), points=80, flutter=False
+        )
+        lines = (folder / "frf.csv").read_text().splitlines()
+        channel = lines[1].split(",")[2:4]
+        kept = [lines[0], *(line for line in lines[1:] if line.split(",")[2:4] == channel)]
+        (folder / "frf.csv").write_text("\n".join(kept) + "\n")
+        (folder / "static.csv").unlink()
+        dataset = load_dataset(folder, model)
+        predictor = Predictor(dataset)
+        noise = estimate_noise(dataset, predictor.frf(model))
+        gap = Comparison(dataset, noise).residuals(predictor.predict(model)).gaps().total
+        counted += [seed] if gap >= RESOLVED_GAP else []
+    assert len(counted) <= 5, counted
+
+
 def test_noise_that_follows_the_coherence_is_scaled_by_it(tmp_path, model):
     """Noise made to grow where the coherence is low, sqrt((1 − γ)/γ): the scaling is taken."""
     from bact_symbolic.discrepancy.predict import Predictor

@@ -30,10 +30,17 @@ dataset.toml ``[noise]`` state σ instead (one for every point), and
 ``second_difference_correlation`` tells when the residuals are so. Other
 kinds use stated noise from dataset.toml ``[noise]`` or the defaults below.
 
-The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): the
-misfit in excess of noise, in units of the noise, beyond the two-sigma band
-that the mean square of N noise samples spans by chance (0 when the model
-agrees with the data within their noise). The total is the largest over the
+The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N + e), 0)):
+the misfit in excess of noise, in units of the noise, beyond the two-sigma
+band that the mean square of N noise samples spans by chance (0 when the
+model agrees with the data within their noise). e is the variance that a σ
+estimated from the data adds: such a σ is itself off by chance, by about
+1.39/√M from M second differences, and the mean z² of the n points it serves
+moves with it, by 4n²/M over N² (by simulation of white noise: the estimate
+and the points' own scatter partly move together, so less than the 7.7 of an
+independent estimate); a stated σ adds none (found by review: without it a
+correct model showed a gap above ``RESOLVED_GAP`` on 6 of 22 datasets of one
+80-point channel). The total is the largest over the
 kinds present, so each kind counts once whatever its number of points, and
 data the model agrees with do not dilute a kind's misfit (found by review:
 as the root mean square over the kinds, static and flutter files the model
@@ -45,7 +52,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -65,10 +72,11 @@ FLOOR_PHASE_RAD = math.radians(0.05)
 #: Residual standing in for a prediction the model cannot make (unstable).
 MISSING = 30.0
 #: The least total gap (noise units) the noise estimate resolves: a misfit below
-#: this is no evidence of a missing effect (a correct model shows 0.077 on the
-#: tests' no-effect dataset, its frequency responses' gap; 0 on two blind ones of
-#: 4800 points; it showed 0.19 before the estimate took the model's curvature and
-#: the coherence's fit out).
+#: this is no evidence of a missing effect (a correct model shows 0 on the tests'
+#: no-effect dataset, 0.077 before the allowance took the noise estimate's own
+#: error in, and 0.19 before the estimate took the model's curvature and the
+#: coherence's fit out; 0 on two blind ones of 4800 points; on one channel of 80
+#: frequencies it is reached by chance on about 4 % of white-noise datasets).
 RESOLVED_GAP = 0.3
 
 
@@ -93,6 +101,11 @@ class Noise:
     flutter_q_rel: float
     flutter_frequency_rel: float
     sources: dict[str, str]
+    #: Per channel, the estimate its (ln|G|, phase) σ came from: an index into
+    #: ``estimate_sizes``, or −1 for a σ stated or assumed (not estimated).
+    estimates: tuple[tuple[int, int], ...] = ()
+    #: The number of second differences each estimate was made from.
+    estimate_sizes: tuple[int, ...] = ()
 
 
 def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = None) -> Noise:
@@ -113,13 +126,15 @@ def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = No
     followed = given and _follows_coherence(series, scales)
     if not followed:
         scales = [np.ones(channel.frequency_hz.size) for channel in channels]
-    sigmas, pooled = _channel_sigmas(series, scales)
+    sigmas, pooled, estimates, estimate_sizes = _channel_sigmas(series, scales)
     log_magnitude = [sigma[0] * scale for sigma, scale in zip(sigmas, scales, strict=True)]
     phase = [sigma[1] * scale for sigma, scale in zip(sigmas, scales, strict=True)]
     stated = dataset.noise
     sources = {}
     if dataset.channels and STATED_FRF.keys() & stated.keys():
         magnitude_text, phase_text = _stated_frf(stated, log_magnitude, phase, channels)
+        kept = [key not in stated for key in STATED_FRF]  # (ln|G|, phase): still estimated
+        estimates = [tuple(e if keep else -1 for e, keep in zip(pair, kept, strict=True)) for pair in estimates]
         sources["frf"] = f"σ {magnitude_text} in ln|G|, {phase_text} in phase"
     elif dataset.channels:
         sigma_mag = float(np.median(np.concatenate(log_magnitude)))
@@ -155,7 +170,14 @@ def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = No
                 source = f"the data's rounding to {10.0 ** (-dataset.static.decimals):g} deg (its width over √12)"
         if present[key]:
             sources[key] = f"{values[key]:.3g}: {source}"
-    return Noise(tuple(log_magnitude), tuple(phase), sources=sources, **values)
+    return Noise(
+        tuple(log_magnitude),
+        tuple(phase),
+        sources=sources,
+        estimates=tuple(estimates),
+        estimate_sizes=tuple(estimate_sizes),
+        **values,
+    )
 
 
 #: ``[noise]`` keys of the frequency responses and what each replaces.
@@ -259,9 +281,10 @@ def _follows_coherence(series, scales) -> bool:
     return imbalance(d / c) < imbalance(d)
 
 
-def _channel_sigmas(series, scales) -> tuple[list[tuple[float, float]], tuple[float, float] | None]:
-    """Each channel's (σ ln|G|, σ phase rad), and the pooled pair they share (None: too few
-    points, 0.05 and 3 deg assumed). One estimate from every channel's second differences
+def _channel_sigmas(series, scales):
+    """Each channel's (σ ln|G|, σ phase rad), the pooled pair they share (None: too few
+    points, 0.05 and 3 deg assumed), each channel's pair of estimates (``Noise.estimates``) and
+    the estimates' sizes. One estimate from every channel's second differences
     together, where a channel's own agrees with it within SEPARATE of its sampling spread: a
     channel's own from 60 points scatters by 18 %, and its error inflates that channel's mean z²
     (found by review: a correct model showed a gap of 0.36 on 60-point channels). A channel whose
@@ -282,12 +305,14 @@ def _channel_sigmas(series, scales) -> tuple[list[tuple[float, float]], tuple[fl
     floors = (FLOOR_LOG_MAGNITUDE, FLOOR_PHASE_RAD)
     assumed = (0.05, math.radians(3.0))
     if sum(d.size for d in parts[0]) < LEAST_POOLED:
-        return [assumed] * len(series), None
+        return [assumed] * len(series), None, [(-1, -1)] * len(series), []
     pooled = tuple(max(robust_spread(np.concatenate(parts[kind])), floors[kind]) for kind in (0, 1))
-    sigmas = []
+    sizes = [sum(d.size for d in parts[kind]) for kind in (0, 1)]  # estimates 0 and 1: the pooled pair
+    sigmas, estimates = [], []
     for pair in own:
         if pair is None:
             sigmas.append(assumed)
+            estimates.append((-1, -1))
             continue
         separate = any(
             n >= 3
@@ -295,8 +320,14 @@ def _channel_sigmas(series, scales) -> tuple[list[tuple[float, float]], tuple[fl
             and abs(math.log(max(sigma, floors[kind]) / pooled[kind])) > SEPARATE * MAD_SPREAD / math.sqrt(n)
             for kind, (sigma, n) in enumerate(pair)
         )
-        sigmas.append(tuple(max(sigma, floors[kind]) for kind, (sigma, _) in enumerate(pair)) if separate else pooled)
-    return sigmas, pooled
+        if separate:
+            sigmas.append(tuple(max(sigma, floors[kind]) for kind, (sigma, _) in enumerate(pair)))
+            estimates.append((len(sizes), len(sizes) + 1))
+            sizes += [n for _, n in pair]
+        else:
+            sigmas.append(pooled)
+            estimates.append((0, 1))
+    return sigmas, pooled, estimates, sizes
 
 
 def wrap(angle_rad: np.ndarray) -> np.ndarray:
@@ -339,6 +370,10 @@ class Gaps:
         return {**self.by_kind(), "total": self.total}
 
 
+def _none() -> np.ndarray:
+    return np.zeros(0, dtype=int)
+
+
 @dataclass(frozen=True)
 class Residuals:
     """Normalized residuals (z = error/σ) by kind, plus raw errors. The
@@ -353,6 +388,11 @@ class Residuals:
     static_deg: np.ndarray | None
     rms: np.ndarray | None
     flutter: np.ndarray | None
+    #: The estimate each point's σ came from (``Noise.estimates``, per point; −1: not estimated),
+    #: and the estimates' sizes: for the chance spread of the frequency-response gaps.
+    magnitude_estimate: np.ndarray = field(default_factory=_none)
+    phase_estimate: np.ndarray = field(default_factory=_none)
+    estimate_sizes: np.ndarray = field(default_factory=_none)
 
     def _split(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
         return tuple(np.split(values, self.offsets[1:-1])) if len(self.offsets) > 1 else ()
@@ -390,19 +430,49 @@ class Residuals:
 
     def gaps(self) -> Gaps:
         """The normalized gap per kind and in total."""
-        return Gaps.of({kind: excess(z) for kind, z in self.by_kind().items()})
+        return Gaps.of({kind: self.frf_gap() if kind == "frf" else excess(z) for kind, z in self.by_kind().items()})
 
     def frf_gaps(self) -> tuple[float, float]:
         """The frequency-response gap split into (magnitude, phase)."""
-        return excess(self.magnitude_z), excess(self.phase_z)
+        return self.frf_gap(phase=False), self.frf_gap(magnitude=False)
+
+    def frf_gap(self, points: np.ndarray | None = None, magnitude: bool = True, phase: bool = True) -> float:
+        """The gap of the frequency-response points selected by ``points`` (a mask or index
+        into the flat points; None: all), of their magnitude, phase or both residuals."""
+        where = slice(None) if points is None else points
+        parts = [(self.magnitude_z, self.magnitude_estimate)] if magnitude else []
+        parts += [(self.phase_z, self.phase_estimate)] if phase else []
+        z = np.concatenate([values[where] for values, _ in parts])
+        if not self.estimate_sizes.size:
+            return excess(z)
+        ids = np.concatenate([ids[where] for _, ids in parts])
+        return excess(z, estimate_variance(ids, self.estimate_sizes))
 
 
-def excess(z: np.ndarray) -> float:
-    """sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): misfit beyond noise and its
-    chance spread, in noise units."""
+def excess(z: np.ndarray, estimated: float = 0.0) -> float:
+    """sqrt(max(mean z² − 1 − 2 sqrt(2/N + estimated), 0)): misfit beyond noise and its
+    chance spread, in noise units; ``estimated``: the variance of mean z² that the σ's
+    estimates add (``estimate_variance``)."""
     if z.size == 0:
         return 0.0
-    return math.sqrt(max(float(np.mean(z**2)) - 1.0 - 2.0 * math.sqrt(2.0 / z.size), 0.0))
+    return math.sqrt(max(float(np.mean(z**2)) - 1.0 - 2.0 * math.sqrt(2.0 / z.size + estimated), 0.0))
+
+
+#: The variance of the mean z² of n points that one estimate of σ from M second differences serves,
+#: from that estimate's chance error: ESTIMATE_VARIANCE/M (by simulation of white noise, with the
+#: points those the differences came from: 4.0-4.2 from M = 200 to 800).
+ESTIMATE_VARIANCE = 4.0
+
+
+def estimate_variance(ids: np.ndarray, sizes: np.ndarray) -> float:
+    """The variance that the noise estimates add to the mean z² of the points whose σ came
+    from estimates ``ids`` (−1: none), ``sizes`` each estimate's number of second differences:
+    Σ n²·ESTIMATE_VARIANCE/M over the estimates, over N², n the points an estimate serves."""
+    used = ids[ids >= 0]
+    if not used.size:
+        return 0.0
+    served = np.bincount(used, minlength=sizes.size)
+    return ESTIMATE_VARIANCE * float(np.sum(served**2 / np.maximum(sizes, 1))) / ids.size**2
 
 
 def _finite(z: np.ndarray) -> np.ndarray:
@@ -419,6 +489,7 @@ class Comparison:
         channels = dataset.channels
         sizes = [c.frequency_hz.size for c in channels]
         self.offsets = (0, *np.cumsum(sizes).tolist()) if channels else (0,)
+        self.frf_estimated = 0.0
         if channels:
             self.measured = np.concatenate([c.response for c in channels])
             self.log_magnitude = np.concatenate([np.log(c.magnitude) for c in channels])
@@ -426,6 +497,12 @@ class Comparison:
             self.angle = np.angle(self.measured)
             self.sigma_magnitude = np.concatenate(noise.log_magnitude)
             self.sigma_phase = np.concatenate(noise.phase_rad)
+            ids = np.array(noise.estimates or [(-1, -1)] * len(channels), dtype=int).reshape(-1, 2)
+            self.magnitude_estimate = np.repeat(ids[:, 0], sizes)
+            self.phase_estimate = np.repeat(ids[:, 1], sizes)
+            self.estimate_sizes = np.array(noise.estimate_sizes, dtype=int)
+            both = np.concatenate([self.magnitude_estimate, self.phase_estimate])
+            self.frf_estimated = estimate_variance(both, self.estimate_sizes) if self.estimate_sizes.size else 0.0
         if dataset.static is not None:
             baselines = dataset.static.baselines()
             self.paired = np.nonzero(baselines >= 0)[0]
@@ -443,7 +520,7 @@ class Comparison:
         """The gaps of a residual vector (``Residuals.vector()``'s layout)."""
         out, start = {}, 0
         for kind, n in self.kinds:
-            out[kind] = excess(vector[start : start + n])
+            out[kind] = excess(vector[start : start + n], self.frf_estimated if kind == "frf" else 0.0)
             start += n
         return Gaps.of(out)
 
@@ -471,4 +548,5 @@ class Comparison:
             dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf / noise.flutter_q_rel
             df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz / noise.flutter_frequency_rel
             flutter = _finite(np.concatenate([dq, df]))
-        return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter)
+        estimates = (self.magnitude_estimate, self.phase_estimate, self.estimate_sizes) if d.channels else ()
+        return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter, *estimates)
