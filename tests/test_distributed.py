@@ -3,6 +3,7 @@ in-process, on a LocalCluster, and on a scheduler with two workers started
 here as processes on 127.0.0.1 (the `dask` command of this environment)."""
 
 import contextlib
+import logging
 import operator
 import signal
 import subprocess
@@ -229,6 +230,16 @@ def test_local_cluster_starts_when_the_dashboard_port_is_taken():
             assert where.map(operator.neg, [1, 2]) == [-1, -2]
     finally:
         holder.close()
+
+
+@pytest.mark.slow
+def test_what_a_local_worker_logs_at_error_stays_off_the_terminal(capfd):
+    """A worker's ERROR log (its heartbeat meeting a scheduler that has closed, on a Ctrl-C under
+    load: found by CI, a traceback under the one line) does not reach the terminal; the workers
+    inherit this process's stderr, which capfd reads."""
+    with executor(workers=1) as where:
+        where.map(logging.getLogger("distributed.worker").error, ["bact-test: the scheduler went away"])
+    assert "bact-test" not in capfd.readouterr().err
 
 
 def _descendants(pid: int) -> list[int]:

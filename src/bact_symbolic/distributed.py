@@ -187,7 +187,10 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",  # the HTTP server on a free port: 8787 may be taken by another cluster
-            silence_logs=logging.ERROR,
+            # the worker processes' own logs: a failed task is raised here, in one line, and what a
+            # worker says at ERROR is the cluster's housekeeping (found by CI: on a Ctrl-C under load
+            # a worker's heartbeat met the closed scheduler and printed its traceback)
+            silence_logs=logging.CRITICAL,
         )
     client = Client(cluster)
     with _closed_after(client, cluster):
