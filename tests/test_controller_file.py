@@ -169,7 +169,10 @@ BAD = [
         "key controller.delay_samples: a delay in samples needs a digital controller",
     ),
     (("D = [", "dt = nan\nD = ["), "key controller.dt: must be finite"),
-    (("D = [", "dt = 1e308\nD = ["), "key controller.dt (0 for a continuous controller): 1e+308 is outside the sample"),
+    (
+        ("D = [", "dt = 1e308\nD = ["),
+        "key controller.dt: 1e+308 is outside the sample period range 1e-06 to 1 s (or 0 for a continuous controller)",
+    ),
     (("D = [", "dt = 1e-300\nD = ["), "1e-300 is outside the sample period range 1e-06 to 1 s"),
     (("D = [", "dt = 0.01\ndelay_samples = 100000\nD = ["), "delay_samples: 100000 is outside the computational"),
     (

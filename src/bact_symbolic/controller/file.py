@@ -139,7 +139,10 @@ def make_controller(
             f"{where('dt')}: must be zero (continuous) or a positive sample period in s, got {dt:g}{unspecified}"
         )
     if dt > 0:
-        ranges.SAMPLE_PERIOD_S.check(dt, f"{where('dt')} (0 for a continuous controller)")
+        try:
+            ranges.SAMPLE_PERIOD_S.verify(dt)
+        except ValueError as error:
+            raise InputError(f"{where('dt')}: {error} (or 0 for a continuous controller)") from None
     delay = _number(delay_samples, where("delay_samples"))
     if delay != int(delay) or delay < 0:
         raise InputError(f"{where('delay_samples')}: must be a whole number of samples >= 0, got {delay:g}")
