@@ -268,33 +268,47 @@ def test_the_noise_estimates_own_chance_error_is_in_the_allowance():
     assert excess(z) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(0.5)), rel=1e-15)
 
 
-@pytest.mark.slow
-def test_a_correct_model_shows_no_gap_on_one_short_channel(tmp_path, model):
-    """One channel of 80 frequencies with white noise (tests/synthetic.py's generator, the
-    model hidden none), 60 seeds: the paper's model shows a gap the workflow counts
-    (``RESOLVED_GAP``) on no more than 5 of them (3 do; by simulation of white noise 3.6 % of
-    such channels would, against 0.5 % with σ known: the estimate's error is skewed). With
-    the σ estimated from the same 80 points taken as exact, 8 did (found by review: 6 of 22
-    such datasets gave 'no effect of the catalog explains the gap')."""
+def _one_short_channel(folder: Path, model, seed: int) -> Path:
+    """One channel (TE to LEI) of 80 frequencies of the paper's model with white noise
+    (tests/synthetic.py's generator, no effect hidden), at 95 psf, and no other data."""
     from synthetic import Truth, write_dataset
 
     truth = Truth(dict(model.parameters.scalars()), "none")
+    write_dataset(folder, truth, np.random.default_rng(seed), q_values=(95.0,), points=80, flutter=False)
+    lines = (folder / "frf.csv").read_text().splitlines()
+    channel = lines[1].split(",")[2:4]
+    kept = [lines[0], *(line for line in lines[1:] if line.split(",")[2:4] == channel)]
+    (folder / "frf.csv").write_text("\n".join(kept) + "\n")
+    (folder / "static.csv").unlink()
+    return folder
+
+
+@pytest.mark.slow
+def test_a_correct_models_gap_on_one_short_channel_is_within_the_estimates_error(tmp_path, model):
+    """60 seeds of ``_one_short_channel``: the paper's model's gap with the noise estimate's own
+    chance error allowed for reaches ``RESOLVED_GAP`` on no more than 5 (3 do; by simulation of
+    white noise 3.6 % of such channels would, against 0.5 % with σ known: the estimate's error is
+    skewed). The gap without it reached it on 8, where the summary said that no effect of the
+    catalog explained the gap (found by review)."""
     counted = []
     for seed in range(60):
-        folder = write_dataset(
-            tmp_path / f"d{seed}", truth, np.random.default_rng(seed), q_values=(95.0,), points=80, flutter=False
-        )
-        lines = (folder / "frf.csv").read_text().splitlines()
-        channel = lines[1].split(",")[2:4]
-        kept = [lines[0], *(line for line in lines[1:] if line.split(",")[2:4] == channel)]
-        (folder / "frf.csv").write_text("\n".join(kept) + "\n")
-        (folder / "static.csv").unlink()
-        dataset = load_dataset(folder, model)
+        dataset = load_dataset(_one_short_channel(tmp_path / f"d{seed}", model, seed), model)
         predictor = Predictor(dataset)
         noise = estimate_noise(dataset, predictor.frf(model))
-        gap = Comparison(dataset, noise).residuals(predictor.predict(model)).gaps().total
-        counted += [seed] if gap >= RESOLVED_GAP else []
+        residuals = Comparison(dataset, noise).residuals(predictor.predict(model))
+        counted += [seed] if residuals.frf_gap_within_estimate() >= RESOLVED_GAP else []
     assert len(counted) <= 5, counted
+
+
+@pytest.mark.slow
+def test_a_gap_within_the_estimates_error_is_said_to_show_nothing_missing(tmp_path, model):
+    """Seed 16 of ``_one_short_channel``: a gap of 0.37, 0 with the noise estimate's error allowed
+    for. Nothing is named, and the summary says the data do not show a missing effect."""
+    from bact_symbolic.discrepancy.workflow import run
+
+    result = run(_one_short_channel(tmp_path / "d16", model, 16)).to_json()
+    assert result["effects"] == [] and result["gap_before"] >= RESOLVED_GAP, result["gap_before"]
+    assert "the data do not show that the model lacks an effect" in result["description"], result["description"]
 
 
 def test_noise_that_follows_the_coherence_is_scaled_by_it(tmp_path, model):

@@ -30,17 +30,19 @@ dataset.toml ``[noise]`` state σ instead (one for every point), and
 ``second_difference_correlation`` tells when the residuals are so. Other
 kinds use stated noise from dataset.toml ``[noise]`` or the defaults below.
 
-The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N + e), 0)):
-the misfit in excess of noise, in units of the noise, beyond the two-sigma
-band that the mean square of N noise samples spans by chance (0 when the
-model agrees with the data within their noise). e is the variance that a σ
-estimated from the data adds: such a σ is itself off by chance, by about
-1.39/√M from M second differences, and the mean z² of the n points it serves
-moves with it, by 4n²/M over N² (by simulation of white noise: the estimate
-and the points' own scatter partly move together, so less than the 7.7 of an
-independent estimate); a stated σ adds none (found by review: without it a
-correct model showed a gap above ``RESOLVED_GAP`` on 6 of 22 datasets of one
-80-point channel). The total is the largest over the
+The normalized gap of a kind is sqrt(max(mean z² − 1 − 2 sqrt(2/N), 0)): the
+misfit in excess of noise, in units of the noise, beyond the two-sigma band
+that the mean square of N noise samples spans by chance (0 when the model
+agrees with the data within their noise). A σ estimated from the data is
+itself off by chance, by about 1.39/√M from M second differences, which
+moves the mean z² of the n points it serves by a variance of about 4n²/M over
+N² (``estimate_variance``); on few points that is more than 2/N (a correct
+model's gap reached ``RESOLVED_GAP`` on 8 of 60 white-noise datasets of one
+80-point channel). The gaps and the selection leave it out: a fitted effect's
+evidence, a difference of χ², hardly moves with σ's scale, and with it in the
+allowance effects of evidence 50-100 went unnamed on such data (found by
+review). ``Residuals.frf_gap_within_estimate`` tells where an unexplained gap
+is within it. The total is the largest over the
 kinds present, so each kind counts once whatever its number of points, and
 data the model agrees with do not dilute a kind's misfit (found by review:
 as the root mean square over the kinds, static and flutter files the model
@@ -72,11 +74,10 @@ FLOOR_PHASE_RAD = math.radians(0.05)
 #: Residual standing in for a prediction the model cannot make (unstable).
 MISSING = 30.0
 #: The least total gap (noise units) the noise estimate resolves: a misfit below
-#: this is no evidence of a missing effect (a correct model shows 0 on the tests'
-#: no-effect dataset, 0.077 before the allowance took the noise estimate's own
-#: error in, and 0.19 before the estimate took the model's curvature and the
-#: coherence's fit out; 0 on two blind ones of 4800 points; on one channel of 80
-#: frequencies it is reached by chance on about 4 % of white-noise datasets).
+#: this is no evidence of a missing effect (a correct model shows 0.077 on the
+#: tests' no-effect dataset, its frequency responses' gap; 0 on two blind ones of
+#: 4800 points; it showed 0.19 before the estimate took the model's curvature and
+#: the coherence's fit out).
 RESOLVED_GAP = 0.3
 
 
@@ -389,7 +390,7 @@ class Residuals:
     rms: np.ndarray | None
     flutter: np.ndarray | None
     #: The estimate each point's σ came from (``Noise.estimates``, per point; −1: not estimated),
-    #: and the estimates' sizes: for the chance spread of the frequency-response gaps.
+    #: and the estimates' sizes (``frf_gap_within_estimate``).
     magnitude_estimate: np.ndarray = field(default_factory=_none)
     phase_estimate: np.ndarray = field(default_factory=_none)
     estimate_sizes: np.ndarray = field(default_factory=_none)
@@ -430,23 +431,18 @@ class Residuals:
 
     def gaps(self) -> Gaps:
         """The normalized gap per kind and in total."""
-        return Gaps.of({kind: self.frf_gap() if kind == "frf" else excess(z) for kind, z in self.by_kind().items()})
+        return Gaps.of({kind: excess(z) for kind, z in self.by_kind().items()})
 
     def frf_gaps(self) -> tuple[float, float]:
         """The frequency-response gap split into (magnitude, phase)."""
-        return self.frf_gap(phase=False), self.frf_gap(magnitude=False)
+        return excess(self.magnitude_z), excess(self.phase_z)
 
-    def frf_gap(self, points: np.ndarray | None = None, magnitude: bool = True, phase: bool = True) -> float:
-        """The gap of the frequency-response points selected by ``points`` (a mask or index
-        into the flat points; None: all), of their magnitude, phase or both residuals."""
-        where = slice(None) if points is None else points
-        parts = [(self.magnitude_z, self.magnitude_estimate)] if magnitude else []
-        parts += [(self.phase_z, self.phase_estimate)] if phase else []
-        z = np.concatenate([values[where] for values, _ in parts])
-        if not self.estimate_sizes.size:
-            return excess(z)
-        ids = np.concatenate([ids[where] for _, ids in parts])
-        return excess(z, estimate_variance(ids, self.estimate_sizes))
+    def frf_gap_within_estimate(self) -> float:
+        """The frequency-response gap with the noise estimates' own chance error in its
+        allowance (``estimate_variance``; the gap itself where no σ was estimated)."""
+        z = np.concatenate([self.magnitude_z, self.phase_z])
+        ids = np.concatenate([self.magnitude_estimate, self.phase_estimate])
+        return excess(z, estimate_variance(ids, self.estimate_sizes) if self.estimate_sizes.size else 0.0)
 
 
 def excess(z: np.ndarray, estimated: float = 0.0) -> float:
@@ -489,7 +485,6 @@ class Comparison:
         channels = dataset.channels
         sizes = [c.frequency_hz.size for c in channels]
         self.offsets = (0, *np.cumsum(sizes).tolist()) if channels else (0,)
-        self.frf_estimated = 0.0
         if channels:
             self.measured = np.concatenate([c.response for c in channels])
             self.log_magnitude = np.concatenate([np.log(c.magnitude) for c in channels])
@@ -501,8 +496,6 @@ class Comparison:
             self.magnitude_estimate = np.repeat(ids[:, 0], sizes)
             self.phase_estimate = np.repeat(ids[:, 1], sizes)
             self.estimate_sizes = np.array(noise.estimate_sizes, dtype=int)
-            both = np.concatenate([self.magnitude_estimate, self.phase_estimate])
-            self.frf_estimated = estimate_variance(both, self.estimate_sizes) if self.estimate_sizes.size else 0.0
         if dataset.static is not None:
             baselines = dataset.static.baselines()
             self.paired = np.nonzero(baselines >= 0)[0]
@@ -520,7 +513,7 @@ class Comparison:
         """The gaps of a residual vector (``Residuals.vector()``'s layout)."""
         out, start = {}, 0
         for kind, n in self.kinds:
-            out[kind] = excess(vector[start : start + n], self.frf_estimated if kind == "frf" else 0.0)
+            out[kind] = excess(vector[start : start + n])
             start += n
         return Gaps.of(out)
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from bact_symbolic.analysis.modal import damped_frequencies_hz
 from bact_symbolic.discrepancy.dataset import Channel, Dataset, StaticData
-from bact_symbolic.discrepancy.gap import Noise, Residuals
+from bact_symbolic.discrepancy.gap import Noise, Residuals, excess
 from bact_symbolic.discrepancy.predict import Prediction, static_deflections_deg
 from bact_symbolic.model import Model
 
@@ -336,10 +336,9 @@ def _rms(dataset: Dataset, prediction: Prediction, gap: float, model: Model) -> 
 
 def _channel_gaps(dataset: Dataset, r: Residuals) -> list[ChannelGap]:
     out = []
-    for k, c in enumerate(dataset.channels):
-        points = slice(r.offsets[k], r.offsets[k + 1])
-        gaps = r.frf_gap(points), r.frf_gap(points, phase=False), r.frf_gap(points, magnitude=False)
-        out.append(ChannelGap(c.q_psf, c.velocity_fps, c.input, c.output, *gaps))
+    for c, zm, zp in zip(dataset.channels, r.frf_magnitude, r.frf_phase, strict=True):
+        gap = excess(np.concatenate([zm, zp]))
+        out.append(ChannelGap(c.q_psf, c.velocity_fps, c.input, c.output, gap, excess(zm), excess(zp)))
     return out
 
 
@@ -431,13 +430,15 @@ def _bands(channels, r, model, findings) -> tuple[float, float]:
     """The gap below, around and above the modes of the first condition; returns the band's edges (Hz)."""
     first = channels[0]
     edges = mode_edges(model, first.q_psf, first.velocity_fps)
-    f = np.concatenate([c.frequency_hz for c in channels])  # (the flat points' frequencies)
-    bands = {
-        "below the modes": f < edges[0],
-        "around the modes": (f >= edges[0]) & (f <= edges[1]),
-        "above the modes": f > edges[1],
-    }
-    band_gaps = {name: r.frf_gap(mask) for name, mask in bands.items() if mask.any()}
+    band_z = {"below the modes": [], "around the modes": [], "above the modes": []}
+    for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True):
+        for name, mask in (
+            ("below the modes", c.frequency_hz < edges[0]),
+            ("around the modes", (c.frequency_hz >= edges[0]) & (c.frequency_hz <= edges[1])),
+            ("above the modes", c.frequency_hz > edges[1]),
+        ):
+            band_z[name].append(np.concatenate([zm[mask], zp[mask]]))
+    band_gaps = {name: excess(np.concatenate(values)) for name, values in band_z.items() if np.concatenate(values).size}
     worst_band = max(band_gaps, key=band_gaps.get)
     text = (
         f"by band ({edges[0]:.2g} and {edges[1]:.2g} Hz edges): "
@@ -505,8 +506,18 @@ def _by_condition(channels, r, per_channel, findings) -> None:
     conditions = sorted({(g.q_psf, g.velocity_fps) for g in per_channel})
     if len(conditions) < 2:
         return
-    sizes = [c.frequency_hz.size for c in channels]
-    by_q = [r.frf_gap(np.repeat([(c.q_psf, c.velocity_fps) == cond for c in channels], sizes)) for cond in conditions]
+    by_q = [
+        excess(
+            np.concatenate(
+                [
+                    np.concatenate([zm, zp])
+                    for c, zm, zp in zip(channels, r.frf_magnitude, r.frf_phase, strict=True)
+                    if (c.q_psf, c.velocity_fps) == cond
+                ]
+            )
+        )
+        for cond in conditions
+    ]
     text = ", ".join(f"{q:g} psf {v:.2f}" for (q, _), v in zip(conditions, by_q, strict=True))
     trend = q_trend([q for q, _ in conditions], by_q)
     by_condition = dict(zip([q for q, _ in conditions], by_q, strict=True))

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bact_symbolic.discrepancy.effects import REGISTRY
-from bact_symbolic.discrepancy.gap import ESTIMATE_VARIANCE, RESOLVED_GAP
+from bact_symbolic.discrepancy.gap import RESOLVED_GAP
 from bact_symbolic.discrepancy.localize import StaticIncrement
 from bact_symbolic.discrepancy.workflow import AMBIGUOUS_EVIDENCE
 from bact_symbolic.report.build import Inputs, Section
@@ -89,7 +89,6 @@ def _context(inputs: Inputs) -> Mapping[str, object]:
     return {
         "catalog": catalog_rows(model),
         "resolved_gap": number_tex(RESOLVED_GAP, 3),
-        "estimate_variance": number_tex(ESTIMATE_VARIANCE, 3),
         "named": named,
         "correlations": correlations,
         "ambiguous": ambiguous,

@@ -235,6 +235,9 @@ class Result:
             total = self.baseline.gaps.total
             if not self.criterion.open(self.baseline):
                 return self._below_gap()
+            within = self._within_estimate()
+            if within is not None:
+                return within
             return (
                 f"No effect of the catalog explains the gap (normalized gap {total:.2f}) clearly enough to be "
                 "named; see the findings."
@@ -242,6 +245,25 @@ class Result:
         named = [e.describe(self.baseline.model) for e in self.final.effects]
         left = self.final.gaps.total >= MOSTLY_LEFT * self.baseline.gaps.total and not self.gap_resolved
         return " ".join([*named, *([self._gap_left()] if left else []), *([tied] if tied else [])])
+
+    def _within_estimate(self) -> str | None:
+        """Where no effect is supported and the gap is the frequency responses' alone: that it is within
+        what the noise estimate's own chance error allows, if it is (``Residuals.frf_gap_within_estimate``);
+        None otherwise."""
+        gaps, resolved = self.baseline.gaps, self.criterion.resolved_gap
+        if any(value >= resolved for kind, value in gaps.by_kind().items() if kind != "frf"):
+            return None
+        residuals = self.baseline.residuals
+        within = residuals.frf_gap_within_estimate()
+        if within >= resolved:
+            return None
+        return (
+            f"No effect of the catalog is clearly enough supported to be named, and the gap (normalized gap "
+            f"{gaps.total:.2f}) is within what the noise estimate's own chance error allows on these "
+            f"{residuals.magnitude_z.size} frequency-response points ({within:.2f} with it allowed for, less than "
+            f"{resolved:g}): the data do not show that the model lacks an effect. State the noise in dataset.toml "
+            "[noise] if it is known."
+        )
 
     @property
     def gap_resolved(self) -> bool:
