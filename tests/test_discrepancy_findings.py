@@ -259,12 +259,13 @@ def test_the_noise_estimate_is_the_noise_the_data_were_made_with(tmp_path, model
 
 def test_the_noise_estimates_own_chance_error_is_in_the_allowance():
     """By hand: two estimates, of 10 and 5 second differences, serving 2 and 1 of 4 points (the
-    fourth's σ stated): 4·(2²/10 + 1²/5)/4² = 0.15 added to the 2/N of mean z²'s chance variance."""
+    fourth's σ stated): (2²·(4 + 90/10)/10 + 1²·(4 + 90/5)/5)/4² = 0.6 added to the 2/N of mean
+    z²'s chance variance."""
     from bact_symbolic.discrepancy.gap import estimate_variance, excess
 
-    assert estimate_variance(np.array([0, 0, 1, -1]), np.array([10, 5])) == pytest.approx(0.15, rel=1e-15)
-    z = np.full(4, 2.0)  # mean z² = 4: 3 − 2·sqrt(2/4 + 0.15) above noise
-    assert excess(z, 0.15) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(0.65)), rel=1e-15)
+    assert estimate_variance(np.array([0, 0, 1, -1]), np.array([10, 5])) == pytest.approx(0.6, rel=1e-15)
+    z = np.full(4, 2.0)  # mean z² = 4: 3 − 2·sqrt(2/4 + 0.6) above noise
+    assert excess(z, 0.6) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(1.1)), rel=1e-15)
     assert excess(z) == pytest.approx(np.sqrt(3 - 2 * np.sqrt(0.5)), rel=1e-15)
 
 
@@ -286,10 +287,10 @@ def _one_short_channel(folder: Path, model, seed: int) -> Path:
 @pytest.mark.slow
 def test_a_correct_models_gap_on_one_short_channel_is_within_the_estimates_error(tmp_path, model):
     """60 seeds of ``_one_short_channel``: the paper's model's gap with the noise estimate's own
-    chance error allowed for reaches ``RESOLVED_GAP`` on no more than 5 (3 do; by simulation of
-    white noise 3.6 % of such channels would, against 0.5 % with σ known: the estimate's error is
-    skewed). The gap without it reached it on 8, where the summary said that no effect of the
-    catalog explained the gap (found by review)."""
+    chance error allowed for reaches ``RESOLVED_GAP`` on no more than 5 (a check on these seeds:
+    2 of them do, and 15 of seeds 0-199, 7.5 %; by simulation of pure white noise the plain gap
+    does on 11 %, 0.5 % with σ known). The plain gap reaches it on 8 of them (36 of 200), where
+    the summary said that no effect of the catalog explained the gap (found by review)."""
     counted = []
     for seed in range(60):
         dataset = load_dataset(_one_short_channel(tmp_path / f"d{seed}", model, seed), model)

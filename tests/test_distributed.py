@@ -5,6 +5,7 @@ here as processes on 127.0.0.1 (the `dask` command of this environment)."""
 import contextlib
 import logging
 import operator
+import os
 import signal
 import subprocess
 import sys
@@ -240,6 +241,20 @@ def test_what_a_local_worker_logs_at_error_stays_off_the_terminal(capfd):
     with executor(workers=1) as where:
         where.map(logging.getLogger("distributed.worker").error, ["bact-test: the scheduler went away"])
     assert "bact-test" not in capfd.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_worker_that_dies_is_one_error():
+    """A chunk that kills its worker (as the system's out-of-memory killer would), with no retry
+    allowed: ``WorkerLost``, which the command line prints in one line, not Dask's KilledWorker,
+    whose text sends the user to worker logs a local cluster never shows (found by review)."""
+    import dask
+
+    from bact_symbolic.errors import WorkerLost
+
+    no_retry = dask.config.set({"distributed.scheduler.allowed-failures": 0})
+    with no_retry, pytest.raises(WorkerLost, match="died running a chunk"), executor(workers=1) as where:
+        where.map(os._exit, [3])
 
 
 def _descendants(pid: int) -> list[int]:

@@ -58,6 +58,7 @@ from bact_symbolic.errors import (
     InputError,
     ModelAnswerError,
     Terminated,
+    WorkerLost,
     dropped_stop,
     raise_interrupt,
     raise_terminated,
@@ -1475,6 +1476,9 @@ def _main(argv: list[str]) -> int:
         where = f"with --set {assigned} " if assigned else ""
         print(f"bact: error: the model has no solution {where}at this condition ({_one_line(error)})", file=sys.stderr)
         return 2
+    except WorkerLost as error:
+        print(f"bact: error: {error}", file=sys.stderr)
+        return 1
     except MemoryError:
         # a request larger than the machine (``--samples 100000000`` holds about 50 GB of results)
         print("bact: error: out of memory: ask for less (fewer --samples, points or speeds)", file=sys.stderr)

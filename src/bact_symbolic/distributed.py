@@ -27,7 +27,7 @@ from contextlib import contextmanager, nullcontext
 from typing import TYPE_CHECKING, Any
 
 from bact_symbolic import ranges
-from bact_symbolic.errors import InputError
+from bact_symbolic.errors import InputError, WorkerLost
 from bact_symbolic.workers import interrupts_ignored
 
 if TYPE_CHECKING:
@@ -75,7 +75,15 @@ class DaskCluster:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Sending large graph", category=UserWarning)
             futures = self.client.map(function, list(chunks), pure=False)
-        return self.client.gather(futures)
+        from distributed import KilledWorker
+
+        try:
+            return self.client.gather(futures)
+        except KilledWorker:  # (its text points to worker logs that a local cluster never shows)
+            raise WorkerLost(
+                f"a worker of the {self.description} died running a chunk, as often as the scheduler retries "
+                "one (killed by the system, e.g. out of memory?): try fewer --workers, or none"
+            ) from None
 
     @property
     def workers(self) -> int:
@@ -187,9 +195,10 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",  # the HTTP server on a free port: 8787 may be taken by another cluster
-            # the worker processes' own logs: a failed task is raised here, in one line, and what a
-            # worker says at ERROR is the cluster's housekeeping (found by CI: on a Ctrl-C under load
-            # a worker's heartbeat met the closed scheduler and printed its traceback)
+            # the distributed logs of this process (its scheduler and nannies) and of the workers: a
+            # failed task is raised here, and a worker that died is ``WorkerLost``, each in one line;
+            # what they say at ERROR is the cluster's housekeeping (found by CI: on a Ctrl-C under
+            # load a worker's heartbeat met the closed scheduler and printed its traceback)
             silence_logs=logging.CRITICAL,
         )
     client = Client(cluster)

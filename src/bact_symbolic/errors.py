@@ -7,6 +7,11 @@ class InputError(ValueError):
     """Bad input from a user: the command line reports it in one line, exit 2."""
 
 
+class WorkerLost(RuntimeError):
+    """A worker process of a cluster died running a task (as often as the scheduler allows):
+    the command line reports it in one line, exit 1."""
+
+
 class ModelAnswerError(InputError):
     """The model, with the values it has, has no answer at the condition asked
     (unstable from q̄ = 0, not below flutter there, no flutter point to scale by):

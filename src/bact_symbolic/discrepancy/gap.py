@@ -35,14 +35,14 @@ misfit in excess of noise, in units of the noise, beyond the two-sigma band
 that the mean square of N noise samples spans by chance (0 when the model
 agrees with the data within their noise). A σ estimated from the data is
 itself off by chance, by about 1.39/√M from M second differences, which
-moves the mean z² of the n points it serves by a variance of about 4n²/M over
-N² (``estimate_variance``); on few points that is more than 2/N (a correct
-model's gap reached ``RESOLVED_GAP`` on 8 of 60 white-noise datasets of one
-80-point channel). The gaps and the selection leave it out: a fitted effect's
-evidence, a difference of χ², hardly moves with σ's scale, and with it in the
-allowance effects of evidence 50-100 went unnamed on such data (found by
-review). ``Residuals.frf_gap_within_estimate`` tells where an unexplained gap
-is within it. The total is the largest over the
+moves the mean z² of the n points it serves by a variance of about
+(4 + 90/M)n²/M over N² (``estimate_variance``); on few points that is more
+than 2/N (a correct model's gap reached ``RESOLVED_GAP`` on 36 of 200 of the
+tests' synthetic datasets of one 80-point channel). The gaps and the selection
+leave it out: a fitted effect's evidence, a difference of χ², hardly moves
+with σ's scale, and with it in the allowance effects of evidence 50-100 went
+unnamed on such data (found by review). ``Residuals.frf_gap_within_estimate``
+tells where an unexplained gap is within it. The total is the largest over the
 kinds present, so each kind counts once whatever its number of points, and
 data the model agrees with do not dilute a kind's misfit (found by review:
 as the root mean square over the kinds, static and flutter files the model
@@ -454,21 +454,25 @@ def excess(z: np.ndarray, estimated: float = 0.0) -> float:
     return math.sqrt(max(float(np.mean(z**2)) - 1.0 - 2.0 * math.sqrt(2.0 / z.size + estimated), 0.0))
 
 
-#: The variance of the mean z² of n points that one estimate of σ from M second differences serves,
-#: from that estimate's chance error: ESTIMATE_VARIANCE/M (by simulation of white noise, with the
-#: points those the differences came from: 4.0-4.2 from M = 200 to 800).
+#: The variance of the mean z² of the n points that one estimate of σ from M second differences
+#: serves, from that estimate's chance error: (ESTIMATE_VARIANCE + ESTIMATE_VARIANCE_FEW/M)/M, with
+#: the points those the differences came from (by simulation of white noise: 6.4, 5.1, 4.2 and
+#: 4.0 over 1/M at M = 38, 78, 198 and 798; the estimate's bias, mean z² about 1 + 3/M, is left out).
 ESTIMATE_VARIANCE = 4.0
+ESTIMATE_VARIANCE_FEW = 90.0
 
 
 def estimate_variance(ids: np.ndarray, sizes: np.ndarray) -> float:
     """The variance that the noise estimates add to the mean z² of the points whose σ came
-    from estimates ``ids`` (−1: none), ``sizes`` each estimate's number of second differences:
-    Σ n²·ESTIMATE_VARIANCE/M over the estimates, over N², n the points an estimate serves."""
+    from estimates ``ids`` (−1: none), ``sizes`` each estimate's number M of second differences:
+    Σ n²·(ESTIMATE_VARIANCE + ESTIMATE_VARIANCE_FEW/M)/M over the estimates, over N², n the
+    points an estimate serves."""
     used = ids[ids >= 0]
     if not used.size:
         return 0.0
     served = np.bincount(used, minlength=sizes.size)
-    return ESTIMATE_VARIANCE * float(np.sum(served**2 / np.maximum(sizes, 1))) / ids.size**2
+    m = np.maximum(sizes, 1)
+    return float(np.sum(served**2 * (ESTIMATE_VARIANCE + ESTIMATE_VARIANCE_FEW / m) / m)) / ids.size**2
 
 
 def _finite(z: np.ndarray) -> np.ndarray:

@@ -247,22 +247,26 @@ class Result:
         return " ".join([*named, *([self._gap_left()] if left else []), *([tied] if tied else [])])
 
     def _within_estimate(self) -> str | None:
-        """Where no effect is supported and the gap is the frequency responses' alone: that it is within
-        what the noise estimate's own chance error allows, if it is (``Residuals.frf_gap_within_estimate``);
-        None otherwise."""
+        """Where nothing is named, no candidate had evidence of ``AMBIGUOUS_EVIDENCE`` or more (refused
+        or not), and the gap is the frequency responses' alone: that it is within what the noise
+        estimate's own chance error allows, if it is (``Residuals.frf_gap_within_estimate``); None
+        otherwise."""
         gaps, resolved = self.baseline.gaps, self.criterion.resolved_gap
         if any(value >= resolved for kind, value in gaps.by_kind().items() if kind != "frf"):
             return None
+        if any(t.evidence >= AMBIGUOUS_EVIDENCE for t in self.trials):
+            return None  # (a candidate refused as implausible may still be what is missing)
         residuals = self.baseline.residuals
         within = residuals.frf_gap_within_estimate()
         if within >= resolved:
             return None
+        shown = math.floor(100 * within) / 100  # (not 0.30 for 0.2996, "less than 0.3")
         return (
             f"No effect of the catalog is clearly enough supported to be named, and the gap (normalized gap "
             f"{gaps.total:.2f}) is within what the noise estimate's own chance error allows on these "
-            f"{residuals.magnitude_z.size} frequency-response points ({within:.2f} with it allowed for, less than "
-            f"{resolved:g}): the data do not show that the model lacks an effect. State the noise in dataset.toml "
-            "[noise] if it is known."
+            f"{residuals.magnitude_z.size} frequency-response points ({shown:.2f} with it allowed for, less than "
+            f"{resolved:g}): the data do not show that the model lacks an effect; see the findings. State the "
+            "noise in dataset.toml [noise] (frf_log_magnitude, frf_phase_deg) if it is known."
         )
 
     @property
