@@ -64,9 +64,11 @@ class InProcess:
 class DaskCluster:
     """Runs the chunks as Dask tasks through a ``distributed.Client``."""
 
-    def __init__(self, client, description: str) -> None:
+    def __init__(self, client, description: str, remedy: str) -> None:
         self.client = client
         self.description = description
+        #: What to try when a worker dies (``WorkerLost``).
+        self.remedy = remedy
 
     def map(self, function: Callable[[Any], Any], chunks: Sequence[Any]) -> list:
         # pure=False: equal chunks are still separate tasks (no result sharing by hash).
@@ -82,7 +84,7 @@ class DaskCluster:
         except KilledWorker:  # (its text points to worker logs that a local cluster never shows)
             raise WorkerLost(
                 f"a worker of the {self.description} died running a chunk, as often as the scheduler retries "
-                "one (killed by the system, e.g. out of memory?): try fewer --workers, or none"
+                f"one (killed by the system, e.g. out of memory?): {self.remedy}"
             ) from None
 
     @property
@@ -187,7 +189,7 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
                     f"--scheduler: the Dask scheduler at {scheduler} has no workers (none joined in "
                     f"{WORKERS_TIMEOUT_S} s): start some with `dask worker {scheduler}`"
                 ) from None
-            yield DaskCluster(client, f"Dask scheduler {scheduler}")
+            yield DaskCluster(client, f"Dask scheduler {scheduler}", "see the workers' logs")
         return
     with interrupts_ignored():  # the worker processes inherit it: a Ctrl-C is this process's alone
         cluster = LocalCluster(
@@ -203,4 +205,4 @@ def executor(scheduler: str | None = None, workers: int | None = None) -> Iterat
         )
     client = Client(cluster)
     with _closed_after(client, cluster):
-        yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)")
+        yield DaskCluster(client, f"local Dask cluster of {int(workers)} worker(s)", "try fewer --workers, or none")
