@@ -297,7 +297,7 @@ def test_a_correct_models_gap_on_one_short_channel_is_within_the_estimates_error
         predictor = Predictor(dataset)
         noise = estimate_noise(dataset, predictor.frf(model))
         residuals = Comparison(dataset, noise).residuals(predictor.predict(model))
-        counted += [seed] if residuals.frf_gap_within_estimate() >= RESOLVED_GAP else []
+        counted += [seed] if residuals.frf_gap_within_estimate(noise) >= RESOLVED_GAP else []
     assert len(counted) <= 5, counted
 
 

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -107,6 +107,16 @@ class Noise:
     estimates: tuple[tuple[int, int], ...] = ()
     #: The number of second differences each estimate was made from.
     estimate_sizes: tuple[int, ...] = ()
+
+    def frf_estimate_variance(self) -> float:
+        """The variance that the frequency-response σ estimates add to the mean z² of every
+        frequency-response point, ln|G| and phase (``estimate_variance``; 0: none estimated)."""
+        if not self.estimate_sizes:
+            return 0.0
+        points = [sigma.size for sigma in self.log_magnitude]
+        ids = np.array(self.estimates, dtype=int).reshape(-1, 2)
+        served = np.concatenate([np.repeat(ids[:, 0], points), np.repeat(ids[:, 1], points)])
+        return estimate_variance(served, np.array(self.estimate_sizes))
 
 
 def estimate_noise(dataset: Dataset, reference: Sequence[np.ndarray] | None = None) -> Noise:
@@ -371,10 +381,6 @@ class Gaps:
         return {**self.by_kind(), "total": self.total}
 
 
-def _none() -> np.ndarray:
-    return np.zeros(0, dtype=int)
-
-
 @dataclass(frozen=True)
 class Residuals:
     """Normalized residuals (z = error/σ) by kind, plus raw errors. The
@@ -389,11 +395,6 @@ class Residuals:
     static_deg: np.ndarray | None
     rms: np.ndarray | None
     flutter: np.ndarray | None
-    #: The estimate each point's σ came from (``Noise.estimates``, per point; −1: not estimated),
-    #: and the estimates' sizes (``frf_gap_within_estimate``).
-    magnitude_estimate: np.ndarray = field(default_factory=_none)
-    phase_estimate: np.ndarray = field(default_factory=_none)
-    estimate_sizes: np.ndarray = field(default_factory=_none)
 
     def _split(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
         return tuple(np.split(values, self.offsets[1:-1])) if len(self.offsets) > 1 else ()
@@ -437,12 +438,10 @@ class Residuals:
         """The frequency-response gap split into (magnitude, phase)."""
         return excess(self.magnitude_z), excess(self.phase_z)
 
-    def frf_gap_within_estimate(self) -> float:
-        """The frequency-response gap with the noise estimates' own chance error in its
-        allowance (``estimate_variance``; the gap itself where no σ was estimated)."""
-        z = np.concatenate([self.magnitude_z, self.phase_z])
-        ids = np.concatenate([self.magnitude_estimate, self.phase_estimate])
-        return excess(z, estimate_variance(ids, self.estimate_sizes) if self.estimate_sizes.size else 0.0)
+    def frf_gap_within_estimate(self, noise: Noise) -> float:
+        """The frequency-response gap with the chance error of ``noise``'s estimates (the noise
+        these residuals were divided by) in its allowance (``Noise.frf_estimate_variance``)."""
+        return excess(np.concatenate([self.magnitude_z, self.phase_z]), noise.frf_estimate_variance())
 
 
 def excess(z: np.ndarray, estimated: float = 0.0) -> float:
@@ -496,10 +495,6 @@ class Comparison:
             self.angle = np.angle(self.measured)
             self.sigma_magnitude = np.concatenate(noise.log_magnitude)
             self.sigma_phase = np.concatenate(noise.phase_rad)
-            ids = np.array(noise.estimates or [(-1, -1)] * len(channels), dtype=int).reshape(-1, 2)
-            self.magnitude_estimate = np.repeat(ids[:, 0], sizes)
-            self.phase_estimate = np.repeat(ids[:, 1], sizes)
-            self.estimate_sizes = np.array(noise.estimate_sizes, dtype=int)
         if dataset.static is not None:
             baselines = dataset.static.baselines()
             self.paired = np.nonzero(baselines >= 0)[0]
@@ -545,5 +540,4 @@ class Comparison:
             dq = (prediction.flutter_q_psf - f.q_psf) / f.q_psf / noise.flutter_q_rel
             df = (prediction.flutter_frequency_hz - f.frequency_hz) / f.frequency_hz / noise.flutter_frequency_rel
             flutter = _finite(np.concatenate([dq, df]))
-        estimates = (self.magnitude_estimate, self.phase_estimate, self.estimate_sizes) if d.channels else ()
-        return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter, *estimates)
+        return Residuals(magnitude, phase, complex_error, self.offsets, static, static_deg, rms, flutter)

@@ -257,7 +257,7 @@ class Result:
         if any(t.evidence >= AMBIGUOUS_EVIDENCE for t in self.trials):
             return None  # (a candidate refused as implausible may still be what is missing)
         residuals = self.baseline.residuals
-        within = residuals.frf_gap_within_estimate()
+        within = residuals.frf_gap_within_estimate(self.noise)
         if within >= resolved:
             return None
         shown = math.floor(100 * within) / 100  # (not 0.30 for 0.2996, "less than 0.3")
